@@ -1,0 +1,51 @@
+"""The ``sod`` command line. Each subcommand lives in ``sodschema.commands.<name>``.
+
+A command module provides ``HELP`` (one line), ``add_arguments(parser)`` and
+``run(args) -> int`` (the exit status). Only this layer prints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from typing import Sequence
+
+from . import __version__
+
+COMMANDS: tuple[str, ...] = ("info",)
+"""Subcommand modules, in the order ``sod --help`` lists them."""
+
+EXIT_OK = 0
+EXIT_FAILED = 1  # some input failed (parse error, validation error)
+EXIT_USAGE = 2  # bad command line (argparse's own code)
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="sod",
+        description="Inspect, check and convert Storm3D SOD models (Star Trek: Armada I and II).",
+    )
+    parser.add_argument("--version", action="version", version=f"sodschema {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name in COMMANDS:
+        module = importlib.import_module(f"sodschema.commands.{name}")
+        command = sub.add_parser(name, help=module.HELP, description=module.HELP)
+        module.add_arguments(command)
+        command.set_defaults(run=module.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = make_parser().parse_args(argv)
+    try:
+        return int(args.run(args))
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # `sod info x | head`
+        return EXIT_OK
+
+
+if __name__ == "__main__":
+    sys.exit(main())

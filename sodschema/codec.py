@@ -1,0 +1,322 @@
+"""Parse, build and size SOD files through the one schema, with errors that say where.
+
+Every failure becomes a :class:`~sodschema.errors.SodError` naming the field path, the byte
+offset and the version. ``sizeof`` walks the schema with the object's values (it never
+builds), so it answers from the same field definitions that parse and build use.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import re
+import struct
+import tempfile
+from pathlib import Path
+from typing import Any, Callable, Union
+
+from construct import (
+    Adapter,
+    Bytes,
+    Computed,
+    Const,
+    Construct,
+    ConstructError,
+    Container,
+    FormatField,
+    GreedyBytes,
+    Pass,
+    Prefixed,
+    Rebuild,
+    Renamed,
+    Select,
+    Struct,
+    Switch,
+    evaluate,
+)
+
+from .errors import SodBuildError, SodError, SodParseError, UnsupportedVersionError
+from .model import Sod
+from .primitives import FieldError, VersionError
+from .schema import SOD
+from .versions import version_of_bits
+
+__all__ = ["parse", "build", "sizeof", "load", "save", "size_of"]
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+
+# --------------------------------------------------------------------------------------------
+# parse
+
+
+def parse(data: bytes | bytearray | memoryview) -> Sod:
+    """Read a whole SOD file from its bytes.
+
+    Raises:
+        SodParseError: truncated or corrupt data, or bytes after the end of the file.
+        UnsupportedVersionError: a version the codec does not decode (1.0, 1.2, unknown).
+    """
+    if not isinstance(data, (bytes, bytearray, memoryview)):
+        raise TypeError(f"parse() takes bytes, not {type(data).__name__}")
+    data = bytes(data)
+    stream = io.BytesIO(data)
+    try:
+        sod = SOD.parse_stream(stream)
+    except Exception as exc:  # every failure becomes a SodError, located by a traced re-read
+        raise _locate_parse_error(data, exc) from None
+    end = stream.tell()
+    if end != len(data):
+        raise SodParseError(
+            f"{len(data) - end} bytes after the end of the SOD data (file is {len(data)} bytes)",
+            path="",
+            offset=end,
+            version=sod.version,
+        )
+    return sod
+
+
+class _TracedStream(io.BytesIO):
+    """Remembers where the last read started: the field that failed, when a parse fails."""
+
+    last_read = 0
+
+    def read(self, size=-1):
+        self.last_read = self.tell()
+        return super().read(size)
+
+    def readinto(self, buffer):
+        self.last_read = self.tell()
+        return super().readinto(buffer)
+
+
+def _locate_parse_error(data: bytes, first: Exception) -> SodError:
+    stream = _TracedStream(data)
+    exc: Exception = first
+    try:
+        SOD.parse_stream(stream)
+    except Exception as again:
+        exc = again
+    offset = min(stream.last_read, len(data))
+    version = _version_in(data)
+    cls = UnsupportedVersionError if isinstance(exc, VersionError) else SodParseError
+    return cls(_reason(exc), path=_field_path(exc), offset=offset, version=version)
+
+
+def _version_in(data: bytes) -> str | None:
+    if len(data) < 14:
+        return None
+    row = version_of_bits(struct.unpack_from("<I", data, 10)[0])
+    return row.name if row else None
+
+
+# --------------------------------------------------------------------------------------------
+# build
+
+
+def build(sod: Sod) -> bytes:
+    """Encode a :class:`Sod` to bytes. Counts are derived; nothing is written on failure.
+
+    Raises:
+        SodBuildError: a value the format or the object's version cannot hold, with its path.
+    """
+    if not isinstance(sod, Sod):
+        raise SodBuildError(f"build() takes a Sod, not {type(sod).__name__}")
+    stream = io.BytesIO()
+    try:
+        SOD.build_stream(sod, stream)
+    except Exception as exc:
+        raise SodBuildError(
+            _reason(exc), path=_field_path(exc), offset=stream.tell(), version=_str_or_none(sod.version)
+        ) from None
+    return stream.getvalue()
+
+
+def _str_or_none(value: Any) -> str | None:
+    return value if isinstance(value, str) else None
+
+
+# --------------------------------------------------------------------------------------------
+# sizeof: a walk of the schema with the object's values
+
+
+def sizeof(sod: Sod) -> int:
+    """The number of bytes ``build(sod)`` produces, computed from the schema without building.
+
+    Raises:
+        SodBuildError: the same value errors that build would raise.
+    """
+    if not isinstance(sod, Sod):
+        raise SodBuildError(f"sizeof() takes a Sod, not {type(sod).__name__}")
+    context = Container(_parsing=False, _building=False, _sizing=True, _params=Container())
+    try:
+        return size_of(SOD, sod, context, "(sizeof)")
+    except Exception as exc:
+        raise SodBuildError(_reason(exc), path=_field_path(exc), version=_str_or_none(sod.version)) from None
+
+
+def size_of(con: Construct, obj: Any, context: Container, path: str) -> int:
+    """The size in bytes of ``obj`` built by ``con`` in ``context``."""
+    own = getattr(type(con), "sizeof_value", None)  # on the class: Renamed forwards attributes
+    if own is not None:
+        return own(con, obj, context, path, size_of)
+    for cls in type(con).__mro__:
+        rule = _SIZE_RULES.get(cls)
+        if rule is not None:
+            return rule(con, obj, context, path)
+    raise FieldError(f"no size rule for {type(con).__name__}", path=path)
+
+
+def _size_renamed(con, obj, context, path):
+    return size_of(con.subcon, obj, context, f"{path} -> {con.name}" if con.name else path)
+
+
+def _size_struct(con, obj, context, path):
+    inner = Container(_=context, _params=context.get("_params"), _root=None, _parsing=False,
+                      _building=False, _sizing=True, _subcons=None, _io=None, _index=context.get("_index"))
+    inner._root = context.get("_root") or inner
+    inner.update(obj)
+    total = 0
+    for sc in con.subcons:
+        total += size_of(sc, obj.get(sc.name) if sc.name else None, inner, path)
+    return total
+
+
+def _size_rebuild(con, obj, context, path):
+    return size_of(con.subcon, evaluate(con.func, context), context, path)
+
+
+def _size_format(con, obj, context, path):
+    try:
+        struct.pack(con.fmtstr, obj)
+    except struct.error as exc:
+        raise FieldError(f"cannot store {obj!r} as {con.fmtstr}: {exc}", path=path) from None
+    return con.length
+
+
+def _size_adapter(con, obj, context, path):
+    return size_of(con.subcon, con._encode(obj, context, path), context, path)
+
+
+def _size_prefixed(con, obj, context, path):
+    n = len(obj)
+    return size_of(con.lengthfield, n, context, path) + n
+
+
+def _size_bytes(con, obj, context, path):
+    length = evaluate(con.length, context)
+    if not isinstance(obj, (bytes, bytearray)) or len(obj) != length:
+        raise FieldError(f"expected {length} bytes, got {obj!r}", path=path)
+    return length
+
+
+def _size_select(con, obj, context, path):
+    for sc in con.subcons:
+        try:
+            return size_of(sc, obj, context, path)
+        except ConstructError:
+            continue
+    raise FieldError(f"no alternative can hold {obj!r}", path=path)
+
+
+def _size_const(con, obj, context, path):
+    if obj is not None and obj != con.value:
+        raise FieldError(f"expected {con.value!r}, got {obj!r}", path=path)
+    return len(con.value)
+
+
+def _size_switch(con, obj, context, path):
+    key = evaluate(con.keyfunc, context)
+    return size_of(con.cases.get(key, con.default), obj, context, path)
+
+
+_SIZE_RULES: dict[type, Callable[[Any, Any, Container, str], int]] = {
+    Renamed: _size_renamed,
+    Struct: _size_struct,
+    Rebuild: _size_rebuild,
+    FormatField: _size_format,
+    Prefixed: _size_prefixed,
+    Bytes: _size_bytes,
+    GreedyBytes.__class__: lambda con, obj, context, path: len(obj),
+    Select: _size_select,
+    Const: _size_const,
+    Switch: _size_switch,
+    Pass.__class__: lambda con, obj, context, path: 0,
+    Computed: lambda con, obj, context, path: 0,
+    Adapter: _size_adapter,
+}
+
+
+# --------------------------------------------------------------------------------------------
+# files
+
+
+def load(path: PathLike) -> Sod:
+    """Read and parse a SOD file. A ``SodError`` from it names the file in its reason."""
+    data = Path(path).read_bytes()
+    try:
+        return parse(data)
+    except SodError as exc:
+        raise type(exc)(f"{os.fspath(path)}: {exc.reason}", path=exc.path, offset=exc.offset,
+                        version=exc.version) from None
+
+
+def save(sod: Sod, path: PathLike) -> int:
+    """Build ``sod`` and write it to ``path`` atomically; returns the number of bytes written.
+
+    The object is built in memory first, so a build error leaves the file system untouched,
+    and the bytes go to a temporary file in the same folder that replaces ``path`` only once
+    complete: a failed save never leaves a partial file.
+    """
+    data = build(sod)
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent or ".")
+    try:
+        with os.fdopen(fd, "wb") as out:
+            out.write(data)
+            out.flush()
+            os.fsync(out.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    return len(data)
+
+
+# --------------------------------------------------------------------------------------------
+# error wording
+
+
+def _field_path(exc: Exception) -> str:
+    """``(parsing) -> nodes -> nodes[3] -> mesh -> mesh`` -> ``nodes[3].mesh``."""
+    raw = getattr(exc, "path", None)
+    if not raw:
+        return ""
+    parts: list[str] = []
+    for part in raw.split(" -> ")[1:]:
+        if not part or part == "None" or part == "(???)":
+            continue
+        if parts and (part == parts[-1] or part.startswith(parts[-1] + "[")):
+            parts[-1] = part
+            continue
+        parts.append(part)
+    return ".".join(parts)
+
+
+_SHORT_READ = re.compile(r"stream read less than specified amount, expected (\d+), found (\d+)")
+
+
+def _reason(exc: Exception) -> str:
+    if isinstance(exc, ConstructError):
+        text = str(exc)
+        if getattr(exc, "path", None) and text.startswith("Error in path"):
+            text = text.split("\n", 1)[1] if "\n" in text else ""
+        short = _SHORT_READ.match(text)
+        if short:
+            need, left = short.groups()
+            return f"file ends inside this field: {need} bytes needed, {left} left"
+        return text or type(exc).__name__
+    return f"unexpected {type(exc).__name__}: {exc}"

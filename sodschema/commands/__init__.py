@@ -1,0 +1,1 @@
+"""Subcommands of ``sod``; see :mod:`sodschema.cli`."""

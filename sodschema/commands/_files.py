@@ -1,0 +1,33 @@
+"""Expanding command-line inputs (files, folders, globs) into SOD file paths."""
+
+from __future__ import annotations
+
+import glob
+from pathlib import Path
+from typing import Iterable
+
+SOD_SUFFIXES = (".sod",)
+
+
+def expand_inputs(inputs: Iterable[str]) -> tuple[list[Path], list[str]]:
+    """Files named, SOD files under folders named (recursively), and glob matches.
+
+    Returns the paths in a stable order and the inputs that matched nothing.
+    """
+    paths: list[Path] = []
+    missing: list[str] = []
+    for item in inputs:
+        path = Path(item)
+        if path.is_dir():
+            found = sorted(p for p in path.rglob("*") if p.is_file() and p.suffix.lower() in SOD_SUFFIXES)
+            paths.extend(found)
+            if not found:
+                missing.append(item)
+        elif path.exists():
+            paths.append(path)
+        else:
+            matches = sorted(Path(m) for m in glob.glob(item, recursive=True) if Path(m).is_file())
+            paths.extend(matches)
+            if not matches:
+                missing.append(item)
+    return paths, missing

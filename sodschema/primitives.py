@@ -1,0 +1,587 @@
+"""The building blocks of the schema: SOD's primitive types as construct classes.
+
+Each class here is a construct ``Construct`` or ``Adapter`` that parses and builds one kind
+of value the format holds: the IDENTIFIER string, a float32 that keeps its exact bits, bulk
+numpy arrays of floats or indices, counted lists whose error paths carry the index, fields
+that exist only in some versions or node types, and records that become dataclasses.
+
+They raise :class:`FieldError` (a construct error carrying the field path) and nothing else;
+the codec turns that into :class:`~sodschema.errors.SodError` with the byte offset.
+
+Every class that holds variable-size data also answers ``sizeof_value(obj, context, path,
+size_of)``: its size given the value it would build, which the codec's size walker calls.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import struct
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from .versions import SUPPORTED, version_named, version_of_bits
+from construct.expr import ExprMixin
+from construct import (
+    Adapter,
+    Const,
+    Construct,
+    ConstructError,
+    Container,
+    GreedyBytes,
+    Int16ul,
+    Int32ul,
+    ListContainer,
+    Prefixed,
+    Rebuild,
+    Renamed,
+    Select,
+    StringEncoded,
+    Struct,
+    Subconstruct,
+    evaluate,
+    stream_read,
+    stream_write,
+)
+
+__all__ = [
+    "FieldError",
+    "ArraySpec",
+    "VEC2",
+    "VEC3",
+    "COLOUR",
+    "MATRIX34",
+    "FACE",
+    "INDEX",
+    "SCALAR",
+    "BulkArray",
+    "Float32",
+    "Identifier",
+    "IntEnumField",
+    "Items",
+    "Guard",
+    "LenOf",
+    "Count",
+    "Unknown",
+    "Magic",
+    "VersionField",
+    "VersionError",
+    "Record",
+    "public_fields",
+]
+
+
+class FieldError(ConstructError):
+    """A value that cannot be parsed or built, raised with the construct path of its field."""
+
+
+# --------------------------------------------------------------------------------------------
+# bulk numpy arrays
+
+
+@dataclass(frozen=True)
+class ArraySpec:
+    """The element type of a bulk array: a little-endian dtype and the shape of one item."""
+
+    name: str
+    """The format's name for one item: VECTOR3, FACE, MATRIX34 ..."""
+    dtype: np.dtype
+    item_shape: tuple[int, ...]
+
+    @property
+    def item_size(self) -> int:
+        return int(self.dtype.itemsize * int(np.prod(self.item_shape, dtype=np.int64)))
+
+    def coerce(self, value: Any, *, count: int | None = None) -> Any:
+        """Turn a nested sequence into an array of this spec; keep an ndarray as it is.
+
+        An ndarray is left alone so that its dtype and shape are checked, not silently
+        converted, when it is built. ``count`` is the item count of a fixed-size value.
+        """
+        if isinstance(value, np.ndarray) or value is None:
+            return value
+        try:
+            arr = np.array(value, dtype=self.dtype)
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise ValueError(f"cannot make {self.name} items of {self.dtype} from {value!r}: {exc}") from None
+        if arr.size == 0 and count is None:
+            arr = arr.reshape((0, *self.item_shape))
+        return arr
+
+    def check(self, obj: Any, count: int | None, path: str) -> np.ndarray:
+        """Validate an array to be built; ``count`` None means one item with no leading axis."""
+        if not isinstance(obj, np.ndarray):
+            raise FieldError(
+                f"expected a numpy array of {self.name} ({self.dtype.str}), got {type(obj).__name__}",
+                path=path,
+            )
+        shape = self.item_shape if count is None else (count, *self.item_shape)
+        if obj.dtype != self.dtype:
+            raise FieldError(
+                f"expected dtype {self.dtype.str} ({self.dtype.name}), got {obj.dtype.str}: "
+                f"convert it with .astype({self.dtype.str!r}) if that is what you mean",
+                path=path,
+            )
+        if obj.shape != shape:
+            want = ("n", *self.item_shape) if count is not None else self.item_shape
+            raise FieldError(f"expected shape {_shape(want)}, got {_shape(obj.shape)}", path=path)
+        return obj
+
+
+def _shape(shape: tuple) -> str:
+    return "(" + ", ".join(str(s) for s in shape) + ("," if len(shape) == 1 else "") + ")"
+
+
+VEC2 = ArraySpec("VECTOR2", np.dtype("<f4"), (2,))
+VEC3 = ArraySpec("VECTOR3", np.dtype("<f4"), (3,))
+COLOUR = ArraySpec("COLOUR", np.dtype("<f4"), (3,))
+MATRIX34 = ArraySpec("MATRIX34", np.dtype("<f4"), (4, 3))
+FACE = ArraySpec("FACE", np.dtype("<u2"), (3, 2))
+INDEX = ArraySpec("UINT16", np.dtype("<u2"), ())
+SCALAR = ArraySpec("FLOAT", np.dtype("<f4"), ())
+
+
+def _read_array(stream, spec: ArraySpec, shape: tuple[int, ...], path: str) -> np.ndarray:
+    arr = np.empty(shape, dtype=spec.dtype)
+    want = arr.nbytes
+    if want == 0:
+        return arr
+    readinto = getattr(stream, "readinto", None)
+    if readinto is not None:
+        got = readinto(memoryview(arr).cast("B"))
+        if got != want:
+            raise FieldError(f"file ends inside {spec.name} data: {want} bytes needed, {got} left", path=path)
+        return arr
+    data = stream_read(stream, want, path)
+    return np.frombuffer(data, dtype=spec.dtype).reshape(shape).copy()
+
+
+class BulkArray(Construct):
+    """``count`` items of one ``ArraySpec``, decoded and encoded in one step as a numpy array.
+
+    With ``count=None`` the field is a single fixed-shape item (a MATRIX34, a COLOUR) with
+    no leading axis. Float bits, NaN payloads included, pass through untouched.
+    """
+
+    def __init__(self, spec: ArraySpec, count: Any = None) -> None:
+        super().__init__()
+        self.spec = spec
+        self.count = count
+
+    def _shape(self, context) -> tuple[int, ...]:
+        if self.count is None:
+            return self.spec.item_shape
+        return (int(evaluate(self.count, context)), *self.spec.item_shape)
+
+    def _parse(self, stream, context, path):
+        return _read_array(stream, self.spec, self._shape(context), path)
+
+    def _build(self, obj, stream, context, path):
+        count = None if self.count is None else evaluate(self.count, context)
+        arr = self.spec.check(obj, count, path)
+        stream_write(stream, arr.tobytes(), arr.nbytes, path)
+        return obj
+
+    def _sizeof(self, context, path):
+        if self.count is None:
+            return self.spec.item_size
+        return super()._sizeof(context, path)
+
+    def sizeof_value(self, obj, context, path, size_of):
+        # the count field is derived from this array, so its length is the count
+        count = None
+        if self.count is not None:
+            count = obj.shape[0] if isinstance(obj, np.ndarray) and obj.ndim else -1
+        return self.spec.check(obj, count, path).nbytes
+
+
+class Float32(Construct):
+    """A FLOAT kept as ``numpy.float32``, so that its exact bits (signalling NaNs too) survive.
+
+    Building accepts any real number and rounds it to float32; a value outside the float32
+    range is refused rather than turned into infinity.
+    """
+
+    def _parse(self, stream, context, path):
+        return np.frombuffer(stream_read(stream, 4, path), dtype="<f4")[0]
+
+    def _build(self, obj, stream, context, path):
+        stream_write(stream, _float32(obj, path).tobytes(), 4, path)
+        return obj
+
+    def _sizeof(self, context, path):
+        return 4
+
+    def sizeof_value(self, obj, context, path, size_of):
+        _float32(obj, path)
+        return 4
+
+
+def _float32(obj, path) -> np.float32:
+    if isinstance(obj, np.float32):
+        return obj
+    if isinstance(obj, (bool, np.bool_)) or not isinstance(obj, (int, float, np.floating, np.integer)):
+        raise FieldError(f"expected a float, got {type(obj).__name__}", path=path)
+    with np.errstate(over="raise"):
+        try:
+            return np.float32(obj)
+        except (FloatingPointError, OverflowError):
+            raise FieldError(f"{obj!r} is outside the float32 range", path=path) from None
+
+
+# --------------------------------------------------------------------------------------------
+# IDENTIFIER
+
+
+class _Latin1(StringEncoded):
+    """Bytes <-> str one to one: every byte value is one character, so any name survives."""
+
+    def _encode(self, obj, context, path):
+        if not isinstance(obj, str):
+            raise FieldError(f"expected a str, got {type(obj).__name__}", path=path)
+        try:
+            data = obj.encode("latin-1")
+        except UnicodeEncodeError as exc:
+            raise FieldError(
+                f"character {obj[exc.start]!r} in {obj!r} cannot be stored: identifiers are 8-bit "
+                "(one byte per character, U+0000 to U+00FF)",
+                path=path,
+            ) from None
+        if len(data) > 0xFFFF:
+            raise FieldError(f"identifier of {len(data)} bytes is longer than 65,535 bytes", path=path)
+        return data
+
+    def _decode(self, obj, context, path):
+        return obj.decode("latin-1")
+
+    def sizeof_value(self, obj, context, path, size_of):
+        return 2 + len(self._encode(obj, context, path))
+
+
+def Identifier() -> Construct:
+    """IDENTIFIER: a UINT16 byte length and that many bytes, no terminating NUL.
+
+    The null identifier ``00 00`` is the empty string. Text is mapped byte for byte to
+    characters U+0000 to U+00FF (latin-1), so names with any byte values round-trip.
+    """
+    return _Latin1(Prefixed(Int16ul, GreedyBytes), "latin-1")
+
+
+# --------------------------------------------------------------------------------------------
+# enumerations
+
+
+class IntEnumField(Adapter):
+    """An integer field whose known values are an ``IntEnum``; unknown values stay plain ints."""
+
+    def __init__(self, subcon, enum_type: type[enum.IntEnum]) -> None:
+        super().__init__(subcon)
+        self.enum_type = enum_type
+        self._members = {int(m): m for m in enum_type}
+
+    def _decode(self, obj, context, path):
+        return self._members.get(obj, obj)
+
+    def _encode(self, obj, context, path):
+        if isinstance(obj, (bool, np.bool_)) or not isinstance(obj, (int, np.integer)):
+            raise FieldError(f"expected an int or {self.enum_type.__name__}, got {type(obj).__name__}", path=path)
+        return int(obj)
+
+
+# --------------------------------------------------------------------------------------------
+# counted lists and conditional fields
+
+
+class Items(Subconstruct):
+    """``count`` records one after another; a record's error path carries its index."""
+
+    def __init__(self, count: Any, subcon) -> None:
+        super().__init__(subcon)
+        self.count = count
+
+    def _parse(self, stream, context, path):
+        count = evaluate(self.count, context)
+        items = ListContainer()
+        sub = self.subcon
+        for i in range(count):
+            context._index = i
+            items.append(sub._parsereport(stream, context, f"{path}[{i}]"))
+        return items
+
+    def _build(self, obj, stream, context, path):
+        count = evaluate(self.count, context)
+        if not isinstance(obj, (list, tuple)):
+            raise FieldError(f"expected a list, got {type(obj).__name__}", path=path)
+        if len(obj) != count:
+            raise FieldError(f"count {count} does not match {len(obj)} items", path=path)
+        sub = self.subcon
+        for i, item in enumerate(obj):
+            context._index = i
+            sub._build(item, stream, context, f"{path}[{i}]")
+        return obj
+
+    def _sizeof(self, context, path):
+        return evaluate(self.count, context) * self.subcon._sizeof(context, path)
+
+    def sizeof_value(self, obj, context, path, size_of):
+        if not isinstance(obj, (list, tuple)):
+            raise FieldError(f"expected a list, got {type(obj).__name__}", path=path)
+        sub = self.subcon
+        total = 0
+        for i, item in enumerate(obj):
+            context._index = i
+            total += size_of(sub, item, context, f"{path}[{i}]")
+        return total
+
+
+class LenOf(ExprMixin):
+    """The number of items in field ``name`` of the record being built: what a count counts.
+
+    A construct expression (so compilable); documentation reads ``name``.
+    """
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def __call__(self, context, *args):
+        value = context[self.name]
+        try:
+            return len(value)
+        except TypeError:
+            if value is None:
+                raise FieldError("a value is required here (a list or array)") from None
+            raise FieldError(f"expected a list or array, got {type(value).__name__}") from None
+
+    def __repr__(self) -> str:
+        return f"len(this[{self.name!r}])"
+
+
+class Count(Rebuild):
+    """A count rebuilt from the length of the field it counts (``of``); never set by a user.
+
+    An uncountable value is reported at the counted field's path, not the count's.
+    """
+
+    def __init__(self, subcon, of: str) -> None:
+        super().__init__(subcon, LenOf(of))
+        self.of = of
+
+    def _value(self, context, path):
+        try:
+            return evaluate(self.func, context)
+        except FieldError as exc:
+            raise FieldError(str(exc), path=f"{_parent_path(path)} -> {self.of}") from None
+
+    def _build(self, obj, stream, context, path):
+        return self.subcon._build(self._value(context, path), stream, context, path)
+
+    def sizeof_value(self, obj, context, path, size_of):
+        return size_of(self.subcon, self._value(context, path), context, path)
+
+
+def _last(path: str) -> str:
+    return path.rsplit(" -> ", 1)[-1]
+
+
+def _parent_path(path: str) -> str:
+    """The path of the record holding the field at ``path`` (drops the field's own names)."""
+    name = _last(path)
+    while path.endswith(" -> " + name):
+        path = path[: -len(" -> " + name)]
+    return path
+
+
+class Unknown(Construct):
+    """A case the format does not define (an unknown channel type): refused with a reason."""
+
+    def __init__(self, what: str) -> None:
+        super().__init__()
+        self.what = what
+
+    def _parse(self, stream, context, path):
+        raise FieldError(self.what, path=path)
+
+    def _build(self, obj, stream, context, path):
+        raise FieldError(self.what, path=path)
+
+    def sizeof_value(self, obj, context, path, size_of):
+        raise FieldError(self.what, path=path)
+
+
+class Guard(Subconstruct):
+    """A field that exists only when ``condition`` holds (a version set, a node type).
+
+    Parsing gives ``None`` where the field is absent. Building refuses a value where the field
+    cannot exist and a missing value where it must, instead of silently dropping or inventing
+    bytes. ``condition`` is a construct expression, so the schema stays compilable.
+    """
+
+    flagbuildnone = True
+
+    def __init__(self, condition: Any, subcon, absent: str) -> None:
+        super().__init__(subcon)
+        self.condition = condition
+        self.absent = absent
+        """Words for where the field does not exist: ``"before 1.9"``, ``"in non-mesh nodes"``."""
+        self.derived = isinstance(_unwrap(subcon), Rebuild)
+
+    def _parse(self, stream, context, path):
+        if evaluate(self.condition, context):
+            return self.subcon._parsereport(stream, context, path)
+        return None
+
+    def _check(self, obj, context, path) -> bool:
+        present = bool(evaluate(self.condition, context))
+        if self.derived:
+            return present
+        if present and obj is None:
+            raise FieldError(f"a value is required here ({self._where(context)})", path=path)
+        if not present and obj is not None:
+            raise FieldError(
+                f"this field does not exist {self.absent} ({self._where(context)}); set it to None",
+                path=path,
+            )
+        return present
+
+    def _where(self, context) -> str:
+        root = context.get("_root") or context
+        version = root.get("version") if hasattr(root, "get") else None
+        return f"version {version}" if version is not None else "this record"
+
+    def _build(self, obj, stream, context, path):
+        if self._check(obj, context, path):
+            return self.subcon._build(obj, stream, context, path)
+        return None
+
+    def _sizeof(self, context, path):
+        return self.subcon._sizeof(context, path) if evaluate(self.condition, context) else 0
+
+    def sizeof_value(self, obj, context, path, size_of):
+        if self._check(obj, context, path):
+            return size_of(self.subcon, obj, context, path)
+        return 0
+
+
+# --------------------------------------------------------------------------------------------
+# records
+
+
+def public_fields(struct: Struct) -> list[str]:
+    """The fields of a struct that a user sets: named, and not derived by ``Rebuild``."""
+    names = []
+    for sc in struct.subcons:
+        if sc.name and not sc.name.startswith("_") and not isinstance(_unwrap(sc), Rebuild):
+            names.append(sc.name)
+    return names
+
+
+def _unwrap(con):
+    while isinstance(con, (Renamed, Guard)):
+        con = con.subcon
+    return con
+
+
+class Record(Adapter):
+    """A struct whose parsed value is a dataclass: the edge where a Container becomes a model.
+
+    The dataclass must have exactly the struct's public fields (checked here, once), so the
+    model and the schema cannot drift apart. Derived counts are not in the dataclass: build
+    computes them.
+    """
+
+    def __init__(self, cls: type, struct: Struct) -> None:
+        super().__init__(struct)
+        self.cls = cls
+        self.fields = public_fields(struct)
+        model = [f.name for f in dataclasses.fields(cls)]
+        if sorted(model) != sorted(self.fields):
+            raise TypeError(
+                f"{cls.__name__} fields {model} do not match its schema's fields {self.fields}"
+            )
+        self._new = object.__new__
+
+    def _decode(self, obj, context, path):
+        record = self._new(self.cls)
+        d = record.__dict__
+        for name in self.fields:
+            d[name] = obj[name]
+        return record
+
+    def _encode(self, obj, context, path):
+        if not isinstance(obj, self.cls):
+            raise FieldError(f"expected a {self.cls.__name__}, got {type(obj).__name__}", path=path)
+        d = obj.__dict__
+        return {name: d[name] for name in self.fields}
+
+
+# --------------------------------------------------------------------------------------------
+# the header's two fields
+
+
+class Magic(Adapter):
+    """One of several constant byte strings (``Select`` of ``Const``), as a str."""
+
+    def __init__(self, values: tuple[bytes, ...]) -> None:
+        super().__init__(Select(*(Const(v) for v in values)))
+        self.values = values
+        self.length = len(values[0])
+
+    def _parse(self, stream, context, path):
+        start = stream.tell()
+        try:
+            return self._decode(self.subcon._parsereport(stream, context, path), context, path)
+        except ConstructError:
+            stream.seek(start)
+            head = stream.read(self.length)
+            raise FieldError(
+                f"not a SOD file: it starts with {head!r}, expected "
+                + " or ".join(repr(v) for v in self.values),
+                path=path,
+            ) from None
+
+    def _decode(self, obj, context, path):
+        return obj.decode("latin-1")
+
+    def _encode(self, obj, context, path):
+        data = obj.encode("latin-1") if isinstance(obj, str) else obj
+        if data not in self.values:
+            raise FieldError(f"magic must be one of {[v.decode() for v in self.values]}, got {obj!r}", path=path)
+        return data
+
+
+class VersionField(Adapter):
+    """The version FLOAT, decided by its exact UINT32 bits through the version table.
+
+    Parses to the version's name (``"1.8"``); build takes the name back to its bits.
+    """
+
+    def __init__(self) -> None:
+        super().__init__(Int32ul)
+
+    def _decode(self, obj, context, path):
+        version = version_of_bits(obj)
+        if version is None:
+            value = struct.unpack("<f", struct.pack("<I", obj))[0]
+            raise VersionError(
+                f"unknown SOD version {value:.6g} (float bits 0x{obj:08X}); known versions: "
+                + ", ".join(SUPPORTED),
+                path=path,
+            )
+        if not version.supported:
+            raise VersionError(f"SOD version {version.name} is not supported yet: {version.note}", path=path)
+        return version.name
+
+    def _encode(self, obj, context, path):
+        try:
+            version = version_named(obj)
+        except (KeyError, TypeError):
+            raise FieldError(f"unknown version {obj!r}; versions: {', '.join(SUPPORTED)}", path=path) from None
+        if not version.supported:
+            raise FieldError(f"version {version.name} cannot be written: {version.note}", path=path)
+        return version.bits
+
+
+class VersionError(FieldError):
+    """A version that is not in the table, or not supported."""

@@ -1,0 +1,196 @@
+"""The SOD layout, written once, top-down in the order of the bytes.
+
+Version 1.8 is the reference. Every other version goes through the same structs: a field
+that only some versions have is a ``Guard`` on a version set (``since("1.9")``), next to the
+field it concerns. Counts are ``Rebuild`` fields derived from what they count, so a user
+never sets one. Every field carries its one-line description (``* "..."``): the format
+documentation is generated from these.
+
+The reference for every field is ``sod-format.md`` (sections in brackets below).
+"""
+
+from __future__ import annotations
+
+from construct import Bytes, Int8ul, Int16ul, Int32ul, Struct, Switch, this
+
+from .model import (
+    AnimationChannel,
+    AnimationReference,
+    ChannelType,
+    CullType,
+    LegacyEntry,
+    LightingMaterial,
+    LightingModel,
+    Mesh,
+    Node,
+    NodeType,
+    Sod,
+    Texture,
+    VertexLightingGroup,
+)
+from .primitives import (
+    COLOUR,
+    FACE,
+    INDEX,
+    MATRIX34,
+    SCALAR,
+    VEC2,
+    VEC3,
+    BulkArray,
+    Float32,
+    Guard,
+    Identifier,
+    IntEnumField,
+    Items,
+    Count,
+    Magic,
+    Record,
+    Unknown,
+    VersionField,
+)
+from .versions import MAGICS, since, until
+
+__all__ = [
+    "IDENTIFIER",
+    "LEGACY_ENTRY",
+    "LIGHTING_MATERIAL",
+    "TEXTURE",
+    "VERTEX_LIGHTING_GROUP",
+    "MESH",
+    "NODE",
+    "ANIMATION_CHANNEL",
+    "ANIMATION_REFERENCE",
+    "SOD",
+]
+
+IDENTIFIER = Identifier()
+"""UINT16 length + that many bytes, no NUL; ``00 00`` is the null identifier (1.2)."""
+
+
+def count(of: str, type=Int16ul) -> Count:
+    """A count field rebuilt from the length of the field it counts."""
+    return Count(type, of)
+
+
+# [3.1] Legacy table of old files
+LEGACY_ENTRY = Record(LegacyEntry, Struct(
+    "first" / IDENTIFIER * "a name (a texture or mesh name in stock files); meaning unknown",
+    "second" / IDENTIFIER * "a second name, often null; meaning unknown",
+    "data" / Bytes(7) * "7 bytes of unknown meaning, kept as they are",
+))
+
+# [4] Lighting materials
+LIGHTING_MATERIAL = Record(LightingMaterial, Struct(
+    "name" / IDENTIFIER * "material name, referenced by vertex-lighting groups (shared across files by name)",
+    "ambient" / BulkArray(COLOUR) * "ambient colour, r g b",
+    "diffuse" / BulkArray(COLOUR) * "diffuse colour, r g b",
+    "specular" / BulkArray(COLOUR) * "specular colour, r g b (used by phong only)",
+    "specular_power" / Float32() * "phong exponent (shininess)",
+    "lighting_model" / IntEnumField(Int8ul, LightingModel) * "lighting model",
+    "extra" / Guard(since("1.9"), Int8ul, "before 1.9")
+    * "unknown flag of Armada II (possibly self-illumination); 1.9 and later",
+))
+
+# [6.3] 1.93 texture list entry
+TEXTURE = Record(Texture, Struct(
+    "name" / IDENTIFIER * "texture base name, no path and no extension",
+    "flags" / Int32ul * "texture flags: 0 for the diffuse texture, 0x200 for a height-map bump texture",
+))
+
+# [6.2] Vertex-lighting group; the face count comes before the name
+VERTEX_LIGHTING_GROUP = Record(VertexLightingGroup, Struct(
+    "face_count" / count("faces") * "number of triangles",
+    "lighting_material" / IDENTIFIER * "lighting material of these faces; null means default",
+    "faces" / BulkArray(FACE, this.face_count)
+    * "triangles: per corner a vertex index then a texcoord index (independent index spaces)",
+))
+
+# [6.1, 6.3, 6.5] The mesh; only the part between texture_material and the counts varies
+MESH = Record(Mesh, Struct(
+    "texture_material" / Guard(since("1.7"), IDENTIFIER, "before 1.7")
+    * "rasteriser and blend mode by name (default, additive, alpha, opaque ...); 1.7 and later",
+    "texture" / Guard(until("1.92"), IDENTIFIER, "in 1.93, which has a texture list")
+    * "texture base name, no path or extension; null means untextured; up to 1.92",
+    "mesh_flags" / Guard(since("1.93"), Int32ul, "before 1.93")
+    * "mesh flags: 2 bump map present, 4 diffuse alpha is self-illumination; 1.93",
+    "texture_count" / Guard(since("1.93"), count("textures", Int32ul), "before 1.93")
+    * "number of textures: 1, or 2 with a bump map; 1.93",
+    "textures" / Guard(since("1.93"), Items(this.texture_count, TEXTURE), "before 1.93")
+    * "diffuse texture, then the bump map if any; 1.93",
+    "assimilation_texture" / Guard(since("1.92"), IDENTIFIER, "before 1.92")
+    * "texture used once the unit is assimilated, usually null; 1.92 and later",
+    "texture_trailer" / Guard(since("1.91"), Int16ul, "before 1.91")
+    * "unknown UINT16, 0 in every file seen; 1.91 and later",
+    "vertex_count" / count("vertices") * "number of vertex positions",
+    "texcoord_count" / count("texcoords") * "number of texture coordinates",
+    "group_count" / count("vertex_lighting_groups") * "number of vertex-lighting groups",
+    "vertices" / BulkArray(VEC3, this.vertex_count) * "vertex positions x y z",
+    "texcoords" / BulkArray(VEC2, this.texcoord_count) * "texture coordinates u v",
+    "vertex_lighting_groups" / Items(this.group_count, VERTEX_LIGHTING_GROUP)
+    * "faces grouped by lighting material",
+    "cull_type" / IntEnumField(Int8ul, CullType) * "face culling",
+    "end_count" / count("end_indices")
+    * "number of end indices (the spec's 'unused, must be 0' field; not 0 in some real files)",
+    "end_indices" / BulkArray(INDEX, this.end_count) * "vertex indices of unknown purpose",
+))
+
+# [5] Nodes: a flat list, each naming its parent
+NODE = Record(Node, Struct(
+    "node_type" / IntEnumField(Int16ul, NodeType) * "node type; comes before the name",
+    "name" / IDENTIFIER * "node name; not unique (sprites share names)",
+    "parent" / IDENTIFIER * "name of the parent node; null for the root",
+    "local_transform" / BulkArray(MATRIX34) * "transform relative to the parent: right, up, front, position",
+    "mesh" / Guard(this.node_type == int(NodeType.MESH), MESH, "in nodes that are not meshes")
+    * "the mesh, for mesh nodes",
+    "emitter" / Guard(this.node_type == int(NodeType.EMITTER), IDENTIFIER, "in nodes that are not emitters")
+    * "@emitter name from the .spr files, for emitter nodes",
+))
+
+# [7] Animation channels
+ANIMATION_CHANNEL = Record(AnimationChannel, Struct(
+    "node" / IDENTIFIER * "name of the animated node",
+    "key_count" / count("keys") * "number of keys",
+    "period" / Float32() * "seconds for one loop; keys are spaced evenly over it",
+    "channel_type" / IntEnumField(Int16ul, ChannelType) * "what one key holds",
+    "keys" / Switch(
+        this.channel_type,
+        {
+            int(ChannelType.MATRIX): BulkArray(MATRIX34, this.key_count),
+            int(ChannelType.SCALE): BulkArray(SCALAR, this.key_count),
+        },
+        default=Unknown("unknown animation channel type: the size of its keys is not known"),
+    ) * "the keys: a MATRIX34 local transform each, or a FLOAT scale each",
+))
+
+# [8] Animation references
+ANIMATION_REFERENCE = Record(AnimationReference, Struct(
+    "reference_type" / Int8ul * "reference type; 4 in every file seen",
+    "node" / IDENTIFIER * "mesh node the animation is applied to",
+    "anim" / IDENTIFIER * "animation name from the .spr files",
+    "playback_offset" / Guard(since("1.8"), Float32(), "before 1.8")
+    * "playback time offset in seconds; 1.8 and later",
+))
+
+# [2, 3] The whole file
+SOD = Record(Sod, Struct(
+    "magic" / Magic(MAGICS) * "Storm3D_SW, or StarTrekDB in old files; no length, no NUL",
+    "version" / VersionField() * "format version: a FLOAT, looked up by its exact bits",
+    "legacy_count" / Guard(until("1.6"), count("legacy_table"), "after 1.6")
+    * "number of legacy entries; 1.6 and earlier",
+    "legacy_table" / Guard(until("1.6"), Items(this.legacy_count, LEGACY_ENTRY), "after 1.6")
+    * "legacy table of unknown purpose; 1.6 and earlier",
+    "lighting_material_count" / count("lighting_materials") * "number of lighting materials",
+    "lighting_materials" / Items(this.lighting_material_count, LIGHTING_MATERIAL)
+    * "lighting materials",
+    "node_count" / count("nodes") * "number of nodes",
+    "nodes" / Items(this.node_count, NODE)
+    * "nodes, parents before children in a depth-first walk from the root",
+    "animation_channel_count" / count("animation_channels") * "number of animation channels",
+    "animation_channels" / Items(this.animation_channel_count, ANIMATION_CHANNEL)
+    * "transform animation channels",
+    "animation_reference_count" / Guard(since("1.6"), count("animation_references"), "before 1.6")
+    * "number of animation references; 1.6 and later",
+    "animation_references" / Guard(since("1.6"), Items(this.animation_reference_count, ANIMATION_REFERENCE), "before 1.6")
+    * "texture animation references; 1.6 and later (1.4 and 1.5 files end before)",
+))
+"""The whole SOD file."""

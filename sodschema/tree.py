@@ -1,0 +1,101 @@
+"""The node hierarchy as a tree, derived from the flat node list.
+
+On disk nodes are a counted list, each naming its parent. Real files are a depth-first
+pre-order walk with one root, but a file may break that: several roots, a child before its
+parent, a parent name that no node has, repeated names, even cycles. The list stays the
+truth (it is what build writes); this module derives a tree from it that always exists and
+always terminates.
+
+How a parent name is resolved, since names are not unique: to the nearest node *before* the
+child with that name; failing that, to the first node after it. A node whose parent is null
+or names no node is a root (``orphan`` tells the second case). A link that would close a
+cycle is cut, and the node becomes a root with ``cycle`` set.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Iterator, Sequence
+
+from .model import Node
+
+__all__ = ["TreeNode", "node_tree"]
+
+
+@dataclass(eq=False)
+class TreeNode:
+    """One node in the tree view: the node, its place in the file, its parent and children."""
+
+    node: Node
+    index: int
+    """Position of the node in ``Sod.nodes`` (its order in the file)."""
+    parent: TreeNode | None = None
+    children: list[TreeNode] = field(default_factory=list)
+    orphan: bool = False
+    """The node names a parent that no node in the file has."""
+    cycle: bool = False
+    """The node's parent link was cut because it closed a cycle."""
+
+    @property
+    def name(self) -> str:
+        return self.node.name
+
+    def walk(self) -> Iterator[tuple[int, TreeNode]]:
+        """This node and all below it, depth first in file order, as ``(depth, tree_node)``."""
+        stack: list[tuple[int, TreeNode]] = [(0, self)]
+        while stack:
+            depth, current = stack.pop()
+            yield depth, current
+            stack.extend((depth + 1, child) for child in reversed(current.children))
+
+    def __repr__(self) -> str:
+        return f"TreeNode({self.index}: {self.node.name!r}, {len(self.children)} children)"
+
+
+def node_tree(nodes: Sequence[Node]) -> list[TreeNode]:
+    """The roots of the hierarchy of ``nodes``, in file order; each holds its children.
+
+    Runs in time linear in the number of nodes whatever the file holds.
+    """
+    items = [TreeNode(node, i) for i, node in enumerate(nodes)]
+    last_seen: dict[str, int] = {}
+    first_seen: dict[str, int] = {}
+    for i, node in enumerate(nodes):
+        first_seen.setdefault(node.name, i)
+    parent_of: list[int | None] = []
+    for i, node in enumerate(nodes):
+        target: int | None = None
+        if node.parent != "":
+            target = last_seen.get(node.parent)
+            if target is None:
+                target = first_seen.get(node.parent)
+                if target is None or target == i:
+                    items[i].orphan = target is None
+                    target = None
+        parent_of.append(target)
+        last_seen[node.name] = i
+
+    # cut cycles: follow parent links, marking each walk; meeting the current walk is a cycle
+    state = [0] * len(items)  # 0 unvisited, 1 on the current walk, 2 done
+    for start in range(len(items)):
+        walk = []
+        i: int | None = start
+        while i is not None and state[i] == 0:
+            state[i] = 1
+            walk.append(i)
+            i = parent_of[i]
+        if i is not None and state[i] == 1:  # i is on this walk: a cycle through i
+            parent_of[i] = None
+            items[i].cycle = True
+        for j in walk:
+            state[j] = 2
+
+    roots: list[TreeNode] = []
+    for i, item in enumerate(items):
+        p = parent_of[i]
+        if p is None:
+            roots.append(item)
+        else:
+            item.parent = items[p]
+            items[p].children.append(item)
+    return roots

@@ -1,0 +1,170 @@
+"""The version table: every SOD version, decided by the exact bits of its stored float.
+
+The version is stored as a little-endian float32. Several values are not exactly
+representable (float32(1.8) lies just below 1.8, float32(1.6) just above 1.6), so a version
+is never compared as a widened float. It is looked up by its bit pattern here, and the
+schema's version conditions are sets of names from this table.
+
+Positive float32 bit patterns sort in the same order as the floats, so "since 1.9" is the set
+of table entries at or after 1.9 in this order.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+from typing import Iterable
+
+from construct.expr import ExprMixin
+
+__all__ = [
+    "Version",
+    "VERSIONS",
+    "SUPPORTED",
+    "REFERENCE_VERSION",
+    "MAGICS",
+    "version_named",
+    "version_of_bits",
+    "VersionSet",
+    "since",
+    "until",
+    "only",
+    "every_version",
+]
+
+
+@dataclass(frozen=True)
+class Version:
+    """One row of the version table."""
+
+    name: str
+    """The version as modders write it: ``"1.8"``."""
+    bits: int
+    """The UINT32 bit pattern of the stored float32."""
+    supported: bool
+    """Whether the codec decodes this version."""
+    verified: bool
+    """Whether real files of this version have been read byte for byte by this codec."""
+    note: str
+    """Where the version is seen, and why it is unverified or unsupported."""
+
+    @property
+    def raw(self) -> bytes:
+        """The four bytes on disk."""
+        return struct.pack("<I", self.bits)
+
+    @property
+    def value(self) -> float:
+        """The stored float32, widened (for display only, never for comparison)."""
+        return struct.unpack("<f", self.raw)[0]
+
+    def __str__(self) -> str:
+        return self.name
+
+
+def _v(name: str, supported: bool, verified: bool, note: str) -> Version:
+    return Version(name, struct.unpack("<I", struct.pack("<f", float(name)))[0], supported, verified, note)
+
+
+VERSIONS: tuple[Version, ...] = (
+    _v("1.0", False, False, "StarTrekDB magic; one stock Armada file; no known reader decodes its mesh"),
+    _v("1.2", False, False, "StarTrekDB magic; stock Armada files; no known reader decodes its mesh"),
+    _v("1.4", True, True, "StarTrekDB magic; stock Armada files"),
+    _v("1.5", True, True, "StarTrekDB magic; stock Armada files"),
+    _v("1.6", True, True, "stock Armada and Armada II files"),
+    _v("1.7", True, True, "stock Armada files"),
+    _v("1.8", True, True, "the reference version: the official 1.8 spec; Armada's main format"),
+    _v("1.9", True, False, "no known real file; layout from other readers only"),
+    _v("1.91", True, False, "no known real file; layout from other readers only"),
+    _v("1.92", True, False, "no known real file; layout from other readers only (disputed)"),
+    _v("1.93", True, True, "Armada II's main format (ship hulls)"),
+)
+"""Every version, in the order of its float value (and so of its bits)."""
+
+SUPPORTED: tuple[str, ...] = tuple(v.name for v in VERSIONS if v.supported)
+"""Names of the versions the codec reads and writes, oldest first."""
+
+REFERENCE_VERSION = "1.8"
+"""The version the format documentation is written for; the others are told as differences."""
+
+MAGICS: tuple[bytes, ...] = (b"Storm3D_SW", b"StarTrekDB")
+"""The two 10-byte magics. The layout after the magic does not depend on it."""
+
+_BY_NAME = {v.name: v for v in VERSIONS}
+_BY_BITS = {v.bits: v for v in VERSIONS}
+_ORDER = {v.name: i for i, v in enumerate(VERSIONS)}
+assert list(_BY_BITS) == sorted(_BY_BITS), "table must be in float order"
+
+
+def version_named(name: str) -> Version:
+    """The table row for ``"1.8"`` and so on; ``KeyError`` for a name not in the table."""
+    return _BY_NAME[name]
+
+
+def version_of_bits(bits: int) -> Version | None:
+    """The table row whose stored float has exactly these bits, or ``None``."""
+    return _BY_BITS.get(bits)
+
+
+class VersionSet(ExprMixin):
+    """A schema condition: true when the file's version is one of ``names``.
+
+    It is a construct expression, so the schema stays compilable: it reads the version name
+    that the header put in the root context. Documentation and Kaitai export read ``names``.
+    """
+
+    def __init__(self, names: Iterable[str]) -> None:
+        self.names = frozenset(names)
+        unknown = self.names - set(_BY_NAME)
+        if unknown:
+            raise ValueError(f"not in the version table: {sorted(unknown)}")
+
+    def __call__(self, context, *args):
+        return context["_root"]["version"] in self.names
+
+    def __repr__(self) -> str:  # valid Python in construct's compiled code, where `this` is the context
+        return f"(this['_root']['version'] in {set(self.ordered())!r})"
+
+    def ordered(self) -> list[str]:
+        """The names, oldest first."""
+        return sorted(self.names, key=_ORDER.__getitem__)
+
+    def supported(self) -> list[str]:
+        """The supported names, oldest first."""
+        return [n for n in self.ordered() if _BY_NAME[n].supported]
+
+    def describe(self) -> str:
+        """Human wording: ``"1.9 and later"``, ``"1.4 to 1.6"``, ``"1.91"``."""
+        names = self.supported()
+        if not names:
+            return "no version"
+        if names == list(SUPPORTED):
+            return "all versions"
+        first, last = _ORDER[names[0]], _ORDER[names[-1]]
+        span = [v.name for v in VERSIONS[first : last + 1] if v.supported]
+        if span == names:
+            if len(names) == 1:
+                return names[0]
+            if names[-1] == SUPPORTED[-1]:
+                return f"{names[0]} and later"
+            return f"{names[0]} to {names[-1]}"
+        return ", ".join(names)
+
+
+def since(name: str) -> VersionSet:
+    """This version and every later one."""
+    return VersionSet(v.name for v in VERSIONS[_ORDER[name] :])
+
+
+def until(name: str) -> VersionSet:
+    """Every version up to and including this one."""
+    return VersionSet(v.name for v in VERSIONS[: _ORDER[name] + 1])
+
+
+def only(*names: str) -> VersionSet:
+    """Exactly these versions."""
+    return VersionSet(names)
+
+
+def every_version() -> VersionSet:
+    return VersionSet(_BY_NAME)

@@ -1,0 +1,68 @@
+"""Shared fixtures: the real-file corpus, read only through SOD_CORPUS.
+
+Without SOD_CORPUS the corpus tests skip, saying why; with SOD_CORPUS set to a folder that
+does not exist (or has no MANIFEST.tsv) they fail, since that is a broken setup, not an
+absent one.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+SUPPORTED_CORPUS_VERSIONS = {"1.4", "1.5", "1.6", "1.7", "1.8", "1.93"}
+
+
+@dataclass(frozen=True)
+class CorpusFile:
+    path: Path
+    name: str
+    version: str
+    magic: str
+    size: int
+
+    def read(self) -> bytes:
+        return self.path.read_bytes()
+
+
+def corpus_root() -> Path | None:
+    value = os.environ.get("SOD_CORPUS")
+    return Path(value) if value else None
+
+
+def _manifest() -> list[CorpusFile] | None:
+    root = corpus_root()
+    if root is None:
+        return None
+    manifest = root / "MANIFEST.tsv"
+    if not manifest.is_file():
+        return []
+    with manifest.open(newline="") as f:
+        rows = list(csv.DictReader(f, delimiter="\t"))
+    return [CorpusFile(root / r["file"], r["file"], r["version"], r["magic"], int(r["bytes"])) for r in rows]
+
+
+_FILES = _manifest()
+
+
+def corpus_files(*, supported: bool | None = True) -> list:
+    """pytest params, one per corpus file (ids are the file names); one skipping param if unset."""
+    if _FILES is None:
+        return [pytest.param(None, marks=pytest.mark.skip(reason="SOD_CORPUS is not set: real-file tests skipped"), id="no-corpus")]
+    if not _FILES:
+        return [pytest.param(None, id="corpus-missing")]
+    chosen = [f for f in _FILES if supported is None or (f.version in SUPPORTED_CORPUS_VERSIONS) == supported]
+    return [pytest.param(f, id=f.name) for f in chosen]
+
+
+def need(corpus_file: CorpusFile | None) -> CorpusFile:
+    """Fail loudly when SOD_CORPUS names a folder that is not there."""
+    if corpus_file is None:
+        pytest.fail(f"SOD_CORPUS={os.environ.get('SOD_CORPUS')!r} has no MANIFEST.tsv (folder missing?)")
+    if not corpus_file.path.is_file():
+        pytest.fail(f"corpus file missing: {corpus_file.path}")
+    return corpus_file
