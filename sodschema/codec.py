@@ -11,7 +11,6 @@ import io
 import os
 import re
 import struct
-import tempfile
 from pathlib import Path
 from typing import Any, Callable, Union
 
@@ -37,6 +36,7 @@ from construct import (
 
 from .errors import SodBuildError, SodError, SodParseError, UnsupportedVersionError
 from .model import Sod
+from .outputs import atomic_write
 from .primitives import FieldError, VersionError
 from .schema import SOD
 from .versions import version_of_bits
@@ -268,22 +268,7 @@ def save(sod: Sod, path: PathLike) -> int:
     and the bytes go to a temporary file in the same folder that replaces ``path`` only once
     complete: a failed save never leaves a partial file.
     """
-    data = build(sod)
-    target = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent or ".")
-    try:
-        with os.fdopen(fd, "wb") as out:
-            out.write(data)
-            out.flush()
-            os.fsync(out.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return len(data)
+    return atomic_write(path, build(sod))
 
 
 # --------------------------------------------------------------------------------------------

@@ -1,0 +1,84 @@
+"""Writing output files safely: atomically, inside the output folder, never over an input.
+
+Names that come from a SOD file (texture and node names) may hold anything: ``..``, path
+separators, drive letters, control characters. :func:`safe_name` turns such a name into one
+plain file name, and :func:`path_inside` refuses any path that would leave its folder.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+from pathlib import Path
+from typing import Iterable, Union
+
+__all__ = ["OutputError", "safe_name", "path_inside", "atomic_write", "refuse_overwriting_inputs"]
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+_UNSAFE = re.compile(r"[\x00-\x1f\x7f/\\:*?\"<>|]")
+_RESERVED = {"CON", "PRN", "AUX", "NUL", *(f"COM{i}" for i in range(1, 10)), *(f"LPT{i}" for i in range(1, 10))}
+
+
+class OutputError(OSError):
+    """An output that would escape its folder or replace an input."""
+
+
+def safe_name(name: str, *, default: str = "unnamed", max_length: int = 120) -> str:
+    """One plain file name made from an untrusted name.
+
+    Path separators, drive colons, control and shell-hostile characters become ``_``;
+    leading dots and spaces are dropped (no ``..``, no hidden files); reserved device names
+    get a ``_`` suffix; the result is never empty and at most ``max_length`` characters.
+    """
+    cleaned = _UNSAFE.sub("_", name).strip().lstrip(".").strip()
+    cleaned = cleaned.rstrip(". ")
+    if not cleaned:
+        cleaned = default
+    if cleaned.split(".")[0].upper() in _RESERVED:
+        cleaned += "_"
+    return cleaned[:max_length]
+
+
+def path_inside(folder: PathLike, name: str) -> Path:
+    """``folder / safe_name(name)``, checked to resolve inside ``folder``."""
+    base = Path(folder).resolve()
+    target = (base / safe_name(name)).resolve()
+    if target.parent != base:
+        raise OutputError(f"output name {name!r} would leave {base}")
+    return target
+
+
+def refuse_overwriting_inputs(output: PathLike, inputs: Iterable[PathLike], *, force: bool = False) -> None:
+    """Raise :class:`OutputError` when ``output`` is one of ``inputs`` (unless ``force``)."""
+    if force:
+        return
+    out = Path(output).resolve()
+    for item in inputs:
+        if Path(item).resolve() == out:
+            raise OutputError(f"{output} is an input; refusing to overwrite it (use --force)")
+
+
+def atomic_write(path: PathLike, data: bytes) -> int:
+    """Write ``data`` to ``path`` through a temporary file in the same folder.
+
+    The file at ``path`` is replaced only once the new bytes are complete on disk, so an
+    interrupted or failed write leaves either the old file or none, never a partial one.
+    """
+    target = Path(path)
+    folder = target.parent if str(target.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    try:
+        with os.fdopen(fd, "wb") as out:
+            out.write(data)
+            out.flush()
+            os.fsync(out.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    return len(data)
