@@ -31,3 +31,18 @@ def test_readme_starts_with_the_two_commands_and_ci_runs_the_test_command():
     test_command = first_two[1].strip().splitlines()[-1]
     ci = (TOP / ".ci" / "run").read_text()
     assert test_command in ci.splitlines(), (test_command, ci)
+
+
+def test_every_subpackage_is_installed_by_a_plain_install():
+    """`pip install .` (not editable) must ship sodschema.commands and any other subpackage."""
+    import pytest
+    from setuptools import find_packages
+
+    tomllib = pytest.importorskip("tomllib")  # Python 3.11+
+
+    config = tomllib.loads((TOP / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]["find"]
+    shipped = set(find_packages(str(TOP), include=config["include"]))
+    on_disk = {
+        ".".join(p.parent.relative_to(TOP).parts) for p in (TOP / "sodschema").rglob("__init__.py")
+    }
+    assert on_disk <= shipped, on_disk - shipped
