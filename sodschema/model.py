@@ -117,18 +117,22 @@ class _Record:
     def __eq__(self, other: object) -> bool:
         if type(other) is not type(self):
             return NotImplemented
-        return all(_same(self.__dict__[f.name], other.__dict__[f.name]) for f in dataclasses.fields(self))
+        return all(_same(self.__dict__[f.name], other.__dict__[f.name]) for f in _fields(self))
 
     __hash__ = None  # type: ignore[assignment]  # mutable
 
     def __repr__(self) -> str:
         parts = []
-        for f in dataclasses.fields(self):
+        for f in _fields(self):
             value = self.__dict__[f.name]
             if value is None and f.default is None:
                 continue
             parts.append(f"{f.name}={_short(value)}")
         return f"{type(self).__name__}({', '.join(parts)})"
+
+
+def _fields(record: Any) -> tuple[dataclasses.Field, ...]:
+    return dataclasses.fields(record)
 
 
 def _same(a: Any, b: Any) -> bool:

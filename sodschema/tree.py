@@ -79,14 +79,14 @@ def node_tree(nodes: Sequence[Node]) -> list[TreeNode]:
     state = [0] * len(items)  # 0 unvisited, 1 on the current walk, 2 done
     for start in range(len(items)):
         walk = []
-        i: int | None = start
-        while i is not None and state[i] == 0:
-            state[i] = 1
-            walk.append(i)
-            i = parent_of[i]
-        if i is not None and state[i] == 1:  # i is on this walk: a cycle through i
-            parent_of[i] = None
-            items[i].cycle = True
+        at: int | None = start
+        while at is not None and state[at] == 0:
+            state[at] = 1
+            walk.append(at)
+            at = parent_of[at]
+        if at is not None and state[at] == 1:  # `at` is on this walk: a cycle through it
+            parent_of[at] = None
+            items[at].cycle = True
         for j in walk:
             state[j] = 2
 
