@@ -50,21 +50,31 @@ PathLike = Union[str, "os.PathLike[str]"]
 # parse
 
 
-def parse(data: bytes | bytearray | memoryview) -> Sod:
+TRAILING = ("error", "keep")
+"""What ``parse`` does with bytes after the last section: refuse them, or keep them."""
+
+
+def parse(data: bytes | bytearray | memoryview, *, trailing: str = "error") -> Sod:
     """Read a whole SOD file from its bytes.
 
+    ``trailing="keep"`` accepts bytes after the last section and keeps them in
+    ``Sod.trailing`` (``b""`` when there are none), so that build writes them back; by
+    default they are an error saying how many there are and where they start.
+
     Raises:
-        SodParseError: truncated or corrupt data, or bytes after the end of the file.
+        SodParseError: truncated or corrupt data, or (by default) bytes after the end of the file.
         UnsupportedVersionError: a version the codec does not decode (1.0, 1.2, unknown).
     """
     if not isinstance(data, (bytes, bytearray, memoryview)):
         raise TypeError(f"parse() takes bytes, not {type(data).__name__}")
+    if trailing not in TRAILING:
+        raise ValueError(f"trailing must be one of {TRAILING}, not {trailing!r}")
     data = bytes(data)
     stream = io.BytesIO(data)
     try:
-        sod = SOD.parse_stream(stream)
+        sod = SOD.parse_stream(stream, trailing=trailing)
     except Exception as exc:  # every failure becomes a SodError, located by a traced re-read
-        raise _locate_parse_error(data, exc) from None
+        raise _locate_parse_error(data, exc, trailing) from None
     end = stream.tell()
     if end != len(data):
         raise SodParseError(
@@ -90,11 +100,11 @@ class _TracedStream(io.BytesIO):
         return super().readinto(buffer)
 
 
-def _locate_parse_error(data: bytes, first: Exception) -> SodError:
+def _locate_parse_error(data: bytes, first: Exception, trailing: str) -> SodError:
     stream = _TracedStream(data)
     exc: Exception = first
     try:
-        SOD.parse_stream(stream)
+        SOD.parse_stream(stream, trailing=trailing)
     except Exception as again:
         exc = again
     offset = min(stream.last_read, len(data))
@@ -251,11 +261,12 @@ _SIZE_RULES: dict[type, Callable[[Any, Any, Container, str], int]] = {
 # files
 
 
-def load(path: PathLike) -> Sod:
-    """Read and parse a SOD file. A ``SodError`` from it names the file in its reason."""
+def load(path: PathLike, *, trailing: str = "error") -> Sod:
+    """Read and parse a SOD file (``trailing`` as in :func:`parse`). A ``SodError`` from it
+    names the file in its reason."""
     data = Path(path).read_bytes()
     try:
-        return parse(data)
+        return parse(data, trailing=trailing)
     except SodError as exc:
         raise type(exc)(f"{os.fspath(path)}: {exc.reason}", path=exc.path, offset=exc.offset,
                         version=exc.version) from None

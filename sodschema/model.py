@@ -296,6 +296,8 @@ class Sod(_Record):
     nodes: list[Node] = field(default_factory=list)
     animation_channels: list[AnimationChannel] = field(default_factory=list)
     animation_references: list[AnimationReference] | None = field(default_factory=list)
+    trailing: bytes | None = None
+    """Bytes after the last section: ``None`` unless parsed with ``trailing="keep"``."""
 
     def tree(self):
         """The node hierarchy: see :func:`sodschema.tree.node_tree`."""

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import io
 import struct
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -63,6 +64,7 @@ __all__ = [
     "Items",
     "Guard",
     "LenOf",
+    "OptIn",
     "Count",
     "Unknown",
     "Magic",
@@ -144,10 +146,16 @@ SCALAR = ArraySpec("FLOAT", np.dtype("<f4"), ())
 
 
 def _read_array(stream, spec: ArraySpec, shape: tuple[int, ...], path: str) -> np.ndarray:
-    arr = np.empty(shape, dtype=spec.dtype)
-    want = arr.nbytes
+    want = spec.dtype.itemsize * int(np.prod(shape, dtype=np.int64))
     if want == 0:
-        return arr
+        return np.empty(shape, dtype=spec.dtype)
+    left = _bytes_left(stream)
+    if left is not None and left < want:
+        # a count says more than the rest of the data holds: refuse before allocating. Reading
+        # what is left puts the failure at this array's first byte, where the codec reports it.
+        stream.read(left)
+        raise FieldError(f"file ends inside {spec.name} data: {want} bytes needed, {left} left", path=path)
+    arr = np.empty(shape, dtype=spec.dtype)
     readinto = getattr(stream, "readinto", None)
     if readinto is not None:
         got = readinto(memoryview(arr).cast("B"))
@@ -156,6 +164,17 @@ def _read_array(stream, spec: ArraySpec, shape: tuple[int, ...], path: str) -> n
         return arr
     data = stream_read(stream, want, path)
     return np.frombuffer(data, dtype=spec.dtype).reshape(shape).copy()
+
+
+def _bytes_left(stream) -> int | None:
+    """Bytes from the position to the end of a seekable stream; ``None`` if it cannot tell."""
+    try:
+        here = stream.tell()
+        end = stream.seek(0, io.SEEK_END)
+        stream.seek(here)
+    except (AttributeError, OSError, ValueError):
+        return None
+    return end - here
 
 
 class BulkArray(Construct):
@@ -295,7 +314,13 @@ class IntEnumField(Adapter):
 
 
 class Items(Subconstruct):
-    """``count`` records one after another; a record's error path carries its index."""
+    """``count`` records one after another; a record's error path carries its index.
+
+    A hostile count cannot make it loop or allocate beyond the data: nothing is reserved up
+    front, and every record of the schema reads at least one byte, so the loop meets the end
+    of the data after at most as many records as there are bytes left (the hostile-input
+    tests check this for every counted list).
+    """
 
     def __init__(self, count: Any, subcon) -> None:
         super().__init__(subcon)
@@ -356,6 +381,29 @@ class LenOf(ExprMixin):
 
     def __repr__(self) -> str:
         return f"len(this[{self.name!r}])"
+
+
+class OptIn(ExprMixin):
+    """The condition of a field that exists only when the caller asks for it.
+
+    Parsing: true when the parse was given the option ``option=value`` (passed to construct's
+    ``parse_stream`` as a context keyword). Building and sizing: true when the record holds a
+    value (not ``None``) for ``name``. A construct expression, like ``LenOf``.
+    """
+
+    def __init__(self, option: str, value: Any, name: str) -> None:
+        self.option = option
+        self.value = value
+        self.name = name
+
+    def __call__(self, context, *args):
+        if context.get("_parsing"):
+            params = context.get("_params")
+            return params is not None and params.get(self.option) == self.value
+        return context.get(self.name) is not None
+
+    def __repr__(self) -> str:
+        return f"parse option {self.option}={self.value!r}"
 
 
 class Count(Rebuild):

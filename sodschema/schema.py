@@ -11,7 +11,7 @@ The reference for every field is ``sod-format.md`` (sections in brackets below).
 
 from __future__ import annotations
 
-from construct import Bytes, Int8ul, Int16ul, Int32ul, Struct, Switch, this
+from construct import Bytes, GreedyBytes, Int8ul, Int16ul, Int32ul, Struct, Switch, this
 
 from .model import (
     AnimationChannel,
@@ -28,6 +28,7 @@ from .model import (
     Texture,
     VertexLightingGroup,
 )
+from .hints import Hinted
 from .primitives import (
     COLOUR,
     FACE,
@@ -44,6 +45,7 @@ from .primitives import (
     Items,
     Count,
     Magic,
+    OptIn,
     Record,
     Unknown,
     VersionField,
@@ -63,8 +65,20 @@ __all__ = [
     "SOD",
 ]
 
-IDENTIFIER = Identifier()
+NAME_CHARACTERS = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_"
+"""The characters of names in stock files (9.2: printable, ``[A-Za-z0-9_]+`` in the game's own)."""
+
+IDENTIFIER = Hinted(Identifier(), text=NAME_CHARACTERS)
 """UINT16 length + that many bytes, no NUL; ``00 00`` is the null identifier (1.2)."""
+
+TEXTURE_MATERIALS = ("default", "additive", "translucent", "alphathreshold", "alpha", "wireframe",
+                     "wormhole", "opaque")
+"""The texture-material names the executable knows (6.6)."""
+
+
+def colour() -> Hinted:
+    """A COLOUR, plausibly in 0.0 to 1.0."""
+    return Hinted(BulkArray(COLOUR), floats=(0.0, 1.0))
 
 
 def count(of: str, type=Int16ul) -> Count:
@@ -81,76 +95,79 @@ LEGACY_ENTRY = Record(LegacyEntry, Struct(
 
 # [4] Lighting materials
 LIGHTING_MATERIAL = Record(LightingMaterial, Struct(
-    "name" / IDENTIFIER * "material name, referenced by vertex-lighting groups (shared across files by name)",
-    "ambient" / BulkArray(COLOUR) * "ambient colour, r g b",
-    "diffuse" / BulkArray(COLOUR) * "diffuse colour, r g b",
-    "specular" / BulkArray(COLOUR) * "specular colour, r g b (used by phong only)",
-    "specular_power" / Float32() * "phong exponent (shininess)",
+    "name" / Hinted(IDENTIFIER, unique=True, min_length=1) * "material name, referenced by vertex-lighting groups (shared across files by name)",
+    "ambient" / colour() * "ambient colour, r g b",
+    "diffuse" / colour() * "diffuse colour, r g b",
+    "specular" / colour() * "specular colour, r g b (used by phong only)",
+    "specular_power" / Hinted(Float32(), floats=(0.0, 128.0)) * "phong exponent (shininess)",
     "lighting_model" / IntEnumField(Int8ul, LightingModel) * "lighting model",
-    "extra" / Guard(since("1.9"), Int8ul, "before 1.9")
+    "extra" / Guard(since("1.9"), Hinted(Int8ul, values=(0, 1)), "before 1.9")
     * "unknown flag of Armada II (possibly self-illumination); 1.9 and later",
 ))
 
 # [6.3] 1.93 texture list entry
 TEXTURE = Record(Texture, Struct(
-    "name" / IDENTIFIER * "texture base name, no path and no extension",
-    "flags" / Int32ul * "texture flags: 0 for the diffuse texture, 0x200 for a height-map bump texture",
+    "name" / Hinted(IDENTIFIER, min_length=1) * "texture base name, no path and no extension",
+    "flags" / Hinted(Int32ul, values=(0, 0x200)) * "texture flags: 0 for the diffuse texture, 0x200 for a height-map bump texture",
 ))
 
 # [6.2] Vertex-lighting group; the face count comes before the name
 VERTEX_LIGHTING_GROUP = Record(VertexLightingGroup, Struct(
     "face_count" / count("faces") * "number of triangles",
-    "lighting_material" / IDENTIFIER * "lighting material of these faces; null means default",
-    "faces" / BulkArray(FACE, this.face_count)
+    "lighting_material" / Hinted(IDENTIFIER, refers_to="lighting_materials.name", optional=True)
+    * "lighting material of these faces; null means default",
+    "faces" / Hinted(BulkArray(FACE, this.face_count), size="faces", indexes=("vertices", "texcoords"))
     * "triangles: per corner a vertex index then a texcoord index (independent index spaces)",
 ))
 
 # [6.1, 6.3, 6.5] The mesh; only the part between texture_material and the counts varies
 MESH = Record(Mesh, Struct(
-    "texture_material" / Guard(since("1.7"), IDENTIFIER, "before 1.7")
+    "texture_material" / Guard(since("1.7"), Hinted(IDENTIFIER, values=TEXTURE_MATERIALS), "before 1.7")
     * "rasteriser and blend mode by name (default, additive, alpha, opaque ...); 1.7 and later",
     "texture" / Guard(until("1.92"), IDENTIFIER, "in 1.93, which has a texture list")
     * "texture base name, no path or extension; null means untextured; up to 1.92",
-    "mesh_flags" / Guard(since("1.93"), Int32ul, "before 1.93")
+    "mesh_flags" / Guard(since("1.93"), Hinted(Int32ul, values=(0, 2, 4, 6)), "before 1.93")
     * "mesh flags: 2 bump map present, 4 diffuse alpha is self-illumination; 1.93",
     "texture_count" / Guard(since("1.93"), count("textures", Int32ul), "before 1.93")
     * "number of textures: 1, or 2 with a bump map; 1.93",
-    "textures" / Guard(since("1.93"), Items(this.texture_count, TEXTURE), "before 1.93")
+    "textures" / Guard(since("1.93"), Hinted(Items(this.texture_count, TEXTURE), items=(1, 2)), "before 1.93")
     * "diffuse texture, then the bump map if any; 1.93",
     "assimilation_texture" / Guard(since("1.92"), IDENTIFIER, "before 1.92")
     * "texture used once the unit is assimilated, usually null; 1.92 and later",
-    "texture_trailer" / Guard(since("1.91"), Int16ul, "before 1.91")
+    "texture_trailer" / Guard(since("1.91"), Hinted(Int16ul, values=(0,)), "before 1.91")
     * "unknown UINT16, 0 in every file seen; 1.91 and later",
     "vertex_count" / count("vertices") * "number of vertex positions",
     "texcoord_count" / count("texcoords") * "number of texture coordinates",
     "group_count" / count("vertex_lighting_groups") * "number of vertex-lighting groups",
-    "vertices" / BulkArray(VEC3, this.vertex_count) * "vertex positions x y z",
-    "texcoords" / BulkArray(VEC2, this.texcoord_count) * "texture coordinates u v",
-    "vertex_lighting_groups" / Items(this.group_count, VERTEX_LIGHTING_GROUP)
+    "vertices" / Hinted(BulkArray(VEC3, this.vertex_count), size="vertices") * "vertex positions x y z",
+    "texcoords" / Hinted(BulkArray(VEC2, this.texcoord_count), size="vertices") * "texture coordinates u v",
+    "vertex_lighting_groups" / Hinted(Items(this.group_count, VERTEX_LIGHTING_GROUP), size="groups")
     * "faces grouped by lighting material",
     "cull_type" / IntEnumField(Int8ul, CullType) * "face culling",
     "end_count" / count("end_indices")
     * "number of end indices (the spec's 'unused, must be 0' field; not 0 in some real files)",
-    "end_indices" / BulkArray(INDEX, this.end_count) * "vertex indices of unknown purpose",
+    "end_indices" / Hinted(BulkArray(INDEX, this.end_count), indexes=("vertices",))
+    * "vertex indices of unknown purpose",
 ))
 
 # [5] Nodes: a flat list, each naming its parent
 NODE = Record(Node, Struct(
     "node_type" / IntEnumField(Int16ul, NodeType) * "node type; comes before the name",
-    "name" / IDENTIFIER * "node name; not unique (sprites share names)",
-    "parent" / IDENTIFIER * "name of the parent node; null for the root",
+    "name" / Hinted(IDENTIFIER, unique=True, min_length=1) * "node name; not unique (sprites share names)",
+    "parent" / Hinted(IDENTIFIER, refers_to="nodes.name", root=True) * "name of the parent node; null for the root",
     "local_transform" / BulkArray(MATRIX34) * "transform relative to the parent: right, up, front, position",
     "mesh" / Guard(this.node_type == int(NodeType.MESH), MESH, "in nodes that are not meshes")
     * "the mesh, for mesh nodes",
-    "emitter" / Guard(this.node_type == int(NodeType.EMITTER), IDENTIFIER, "in nodes that are not emitters")
+    "emitter" / Guard(this.node_type == int(NodeType.EMITTER), Hinted(IDENTIFIER, min_length=1),
+                      "in nodes that are not emitters")
     * "@emitter name from the .spr files, for emitter nodes",
 ))
 
 # [7] Animation channels
 ANIMATION_CHANNEL = Record(AnimationChannel, Struct(
-    "node" / IDENTIFIER * "name of the animated node",
+    "node" / Hinted(IDENTIFIER, refers_to="nodes.name") * "name of the animated node",
     "key_count" / count("keys") * "number of keys",
-    "period" / Float32() * "seconds for one loop; keys are spaced evenly over it",
+    "period" / Hinted(Float32(), floats=(0.0, 60.0)) * "seconds for one loop; keys are spaced evenly over it",
     "channel_type" / IntEnumField(Int16ul, ChannelType) * "what one key holds",
     "keys" / Switch(
         this.channel_type,
@@ -164,10 +181,10 @@ ANIMATION_CHANNEL = Record(AnimationChannel, Struct(
 
 # [8] Animation references
 ANIMATION_REFERENCE = Record(AnimationReference, Struct(
-    "reference_type" / Int8ul * "reference type; 4 in every file seen",
-    "node" / IDENTIFIER * "mesh node the animation is applied to",
-    "anim" / IDENTIFIER * "animation name from the .spr files",
-    "playback_offset" / Guard(since("1.8"), Float32(), "before 1.8")
+    "reference_type" / Hinted(Int8ul, values=(4,)) * "reference type; 4 in every file seen",
+    "node" / Hinted(IDENTIFIER, refers_to="nodes.name") * "mesh node the animation is applied to",
+    "anim" / Hinted(IDENTIFIER, min_length=1) * "animation name from the .spr files",
+    "playback_offset" / Guard(since("1.8"), Hinted(Float32(), floats=(0.0, 10.0)), "before 1.8")
     * "playback time offset in seconds; 1.8 and later",
 ))
 
@@ -183,7 +200,7 @@ SOD = Record(Sod, Struct(
     "lighting_materials" / Items(this.lighting_material_count, LIGHTING_MATERIAL)
     * "lighting materials",
     "node_count" / count("nodes") * "number of nodes",
-    "nodes" / Items(this.node_count, NODE)
+    "nodes" / Hinted(Items(this.node_count, NODE), size="nodes", items=(1, 0xFFFF))
     * "nodes, parents before children in a depth-first walk from the root",
     "animation_channel_count" / count("animation_channels") * "number of animation channels",
     "animation_channels" / Items(this.animation_channel_count, ANIMATION_CHANNEL)
@@ -192,5 +209,7 @@ SOD = Record(Sod, Struct(
     * "number of animation references; 1.6 and later",
     "animation_references" / Guard(since("1.6"), Items(this.animation_reference_count, ANIMATION_REFERENCE), "before 1.6")
     * "texture animation references; 1.6 and later (1.4 and 1.5 files end before)",
+    "trailing" / Guard(OptIn("trailing", "keep", "trailing"), GreedyBytes, 'unless parsed with trailing="keep"')
+    * "bytes after the last section, in no real file: an error unless the caller keeps them",
 ))
 """The whole SOD file."""
