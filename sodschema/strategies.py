@@ -1,0 +1,458 @@
+"""Hypothesis strategies for SOD files, derived by walking the schema.
+
+Nothing here knows the SOD layout. :func:`from_schema` walks any construct schema built from
+our primitives, a rule per construct class (as :func:`sodschema.codec.size_of` does), and
+draws a value for each field in the order of the bytes: guards are evaluated against the
+version being generated and the fields already drawn, switches follow their key, derived
+counts are left for build to compute, counted lists and arrays get a drawn length. A field
+added to the schema is generated with no change here.
+
+Two levels:
+
+* **structural** (``plausible=False``): anything the layout can hold: names of any bytes,
+  floats of any bit pattern, indices and enum values of any value, references to nothing.
+  For testing a reader's robustness.
+* **plausible** (``plausible=True``): what the game could load. What a field's type cannot
+  say (a face index below the vertex count, a parent that is an earlier node, names in the
+  game's character set) is read from the :class:`~sodschema.hints.Hint` beside the field in
+  the schema.
+
+Both levels always build. Shrinking works through Hypothesis's own draws: a failing example
+shrinks to few nodes, short lists and small values.
+
+Example::
+
+    from hypothesis import given
+    from sodschema.strategies import sods
+
+    @given(sods(version="1.93", max_nodes=4))
+    def test_my_reader(sod): ...
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+from construct import (
+    Bytes,
+    Computed,
+    Const,
+    Construct,
+    Container,
+    FormatField,
+    GreedyBytes,
+    ListContainer,
+    Pass,
+    Prefixed,
+    Rebuild,
+    Renamed,
+    Select,
+    StringEncoded,
+    Struct,
+    Switch,
+    evaluate,
+)
+from construct.expr import Path as _ExprPath
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from .codec import build
+from .hints import Hint, Hinted
+from .model import Sod
+from .primitives import (
+    BulkArray,
+    Float32,
+    Guard,
+    IntEnumField,
+    Items,
+    Magic,
+    Record,
+    Unknown,
+    VersionField,
+)
+from .schema import SOD
+from .versions import SUPPORTED
+
+__all__ = ["sods", "sod_files", "from_schema", "Sizes", "DEFAULT_SIZES"]
+
+
+@dataclass(frozen=True)
+class Sizes:
+    """Upper bounds of what is generated. A list or array names its knob in its hint
+    (``Hint(size="nodes")``); one that names none is bounded by ``items``."""
+
+    knobs: dict[str, int] = field(default_factory=dict)
+    items: int = 3
+    """Any counted list or array whose hint names no knob."""
+    name: int = 12
+    """Characters of an identifier."""
+
+    def limit(self, knob: str | None) -> int:
+        if knob is None:
+            return self.items
+        return self.knobs.get(knob, self.items)
+
+
+DEFAULT_SIZES = {"nodes": 6, "vertices": 12, "groups": 3, "faces": 8}
+"""The default size knobs of :func:`sods`."""
+
+_NO_HINT = Hint()
+_PLAUSIBLE_FLOATS = (-1.0e4, 1.0e4)
+"""Plausible range of a float whose hint gives none: finite, and far from float32's limits."""
+
+
+def sods(
+    version: str | None = "1.8",
+    plausible: bool = True,
+    *,
+    max_nodes: int = DEFAULT_SIZES["nodes"],
+    max_vertices: int = DEFAULT_SIZES["vertices"],
+    max_groups: int = DEFAULT_SIZES["groups"],
+    max_faces: int = DEFAULT_SIZES["faces"],
+    max_items: int = 3,
+    max_name: int = 12,
+) -> st.SearchStrategy[Sod]:
+    """:class:`~sodschema.Sod` objects of ``version`` (``None``: any supported version).
+
+    ``max_vertices`` bounds vertex positions and texture coordinates per mesh, ``max_groups``
+    the vertex-lighting groups per mesh, ``max_faces`` the triangles per group, ``max_items``
+    every other list (materials, channels, keys ...), ``max_name`` identifier lengths.
+    """
+    sizes = Sizes(
+        knobs={"nodes": max_nodes, "vertices": max_vertices, "groups": max_groups, "faces": max_faces},
+        items=max_items,
+        name=max_name,
+    )
+    for knob, value in (*sizes.knobs.items(), ("items", max_items), ("name", max_name)):
+        if not isinstance(value, int) or value < 0:
+            raise ValueError(f"max_{knob} must be an int >= 0, got {value!r}")
+    return from_schema(SOD, version=version, plausible=plausible, sizes=sizes)
+
+
+def sod_files(version: str | None = "1.8", plausible: bool = True, **sizes: int) -> st.SearchStrategy[bytes]:
+    """The bytes of SOD files: :func:`sods` with the same arguments, built."""
+    return sods(version, plausible, **sizes).map(build)
+
+
+def from_schema(
+    schema: Construct,
+    *,
+    version: str | None = "1.8",
+    plausible: bool = True,
+    sizes: Sizes | None = None,
+) -> st.SearchStrategy[Any]:
+    """Values that ``schema`` builds, drawn by walking it (any schema of our primitives)."""
+    if version is not None and version not in SUPPORTED:
+        raise ValueError(f"unknown or unsupported version {version!r}; versions: {', '.join(SUPPORTED)}")
+    versions = st.just(version) if version is not None else st.sampled_from(SUPPORTED)
+    sizes = sizes or Sizes(knobs=dict(DEFAULT_SIZES))
+
+    @st.composite
+    def values(draw):
+        walk = _Walk(draw, plausible, sizes, draw(versions))
+        root = Container(_parsing=False, _building=False, _sizing=False, _params=Container())
+        return walk.value(schema, root, _NO_HINT, None, "")
+
+    return values()
+
+
+# --------------------------------------------------------------------------------------------
+# the walk: one rule per construct class
+
+
+class _Walk:
+    def __init__(self, draw: Callable, plausible: bool, sizes: Sizes, version: str) -> None:
+        self.draw = draw
+        self.plausible = plausible
+        self.sizes = sizes
+        self.version = version
+
+    def value(self, con, ctx: Container, hint: Hint, only: tuple | None, name: str | None) -> Any:
+        """A value for ``con`` in ``ctx``. ``only``: the values a later switch can follow."""
+        for cls in type(con).__mro__:
+            rule = _RULES.get(cls)
+            if rule is not None:
+                return rule(self, con, ctx, hint, only, name)
+        raise TypeError(f"no strategy rule for {type(con).__name__} (field {name!r})")
+
+    # -- helpers the rules share
+
+    def hinted(self, hint: Hint) -> Hint:
+        """The hint that applies at this level: none at all when structural."""
+        return hint if self.plausible else _NO_HINT
+
+    def length(self, hint: Hint, ceiling: int | None = None) -> int:
+        high = self.sizes.limit(hint.size)
+        low = 0
+        plausible = self.hinted(hint)
+        if plausible.items is not None:
+            low, high = max(low, plausible.items[0]), min(high, plausible.items[1])
+        if ceiling is not None:
+            high = min(high, ceiling)
+        low = min(low, high)
+        return self.draw(st.integers(low, high))
+
+
+def _hinted(walk: _Walk, con: Hinted, ctx, hint, only, name):
+    # the outer (field-level) hint refines the inner (type-level) one
+    return walk.value(con.subcon, ctx, con.hint.merged(hint), only, name)
+
+
+def _renamed(walk, con: Renamed, ctx, hint, only, name):
+    return walk.value(con.subcon, ctx, hint, only, con.name or name)
+
+
+def _record(walk, con: Record, ctx, hint, only, name):
+    return con._decode(walk.value(con.subcon, ctx, hint, only, name), ctx, name or "")
+
+
+def _switch_keys(struct: Struct) -> dict[str, tuple]:
+    """Fields that key a switch with no default case: only the switch's keys can be built."""
+    keys: dict[str, tuple] = {}
+    for sc in struct.subcons:
+        inner = _unwrap(sc)
+        if isinstance(inner, Switch) and isinstance(inner.default, Unknown) and isinstance(inner.keyfunc, _ExprPath):
+            keys[inner.keyfunc._Path__field] = tuple(sorted(inner.cases))
+    return keys
+
+
+def _struct(walk, con: Struct, ctx, hint, only, name):
+    # _siblings: the list this record is an item of (for unique names), for this struct only
+    inner = Container(_=ctx, _params=ctx.get("_params"), _root=None, _parsing=False, _building=False,
+                      _sizing=False, _index=ctx.get("_index"), _siblings=ctx.get("_items"))
+    inner._root = ctx.get("_root") or inner
+    ctx._items = None
+    keys = _switch_keys(con)
+    result = Container()
+    for sc in con.subcons:
+        if isinstance(_unwrap(sc), Rebuild):
+            continue  # derived: build computes it
+        value = walk.value(sc, inner, _NO_HINT, keys.get(sc.name), sc.name)
+        if sc.name:
+            inner[sc.name] = value
+            result[sc.name] = value
+    return result
+
+
+def _guard(walk, con: Guard, ctx, hint, only, name):
+    if not evaluate(con.condition, ctx):
+        return None
+    return walk.value(con.subcon, ctx, hint, only, name)
+
+
+def _items(walk, con: Items, ctx, hint, only, name):
+    items = ListContainer()
+    if name:
+        ctx[name] = items  # visible while it grows: later items refer to earlier ones
+    n = walk.length(hint)
+    outer_items, outer_index = ctx.get("_items"), ctx.get("_index")
+    for i in range(n):
+        ctx._items, ctx._index = items, i
+        items.append(walk.value(con.subcon, ctx, _NO_HINT, None, name))
+    ctx._items, ctx._index = outer_items, outer_index
+    return items
+
+
+def _switch(walk, con: Switch, ctx, hint, only, name):
+    case = con.cases.get(evaluate(con.keyfunc, ctx), con.default)
+    return walk.value(case, ctx, hint, only, name)
+
+
+def _unknown(walk, con: Unknown, ctx, hint, only, name):
+    raise TypeError(f"field {name!r}: {con.what}")  # _switch_keys keeps the walk away from it
+
+
+def _version(walk, con: VersionField, ctx, hint, only, name):
+    return walk.version
+
+
+def _magic(walk, con: Magic, ctx, hint, only, name):
+    values = walk.hinted(hint).values or con.values
+    return con._decode(walk.draw(st.sampled_from(values)), ctx, name)
+
+
+def _enum(walk, con: IntEnumField, ctx, hint, only, name):
+    if only is not None:
+        raw = st.sampled_from(only)
+    elif walk.plausible:
+        raw = st.sampled_from(hint.values or tuple(int(m) for m in con.enum_type))
+    else:
+        raw = _ints(con.subcon)
+    return con._decode(walk.draw(raw), ctx, name)
+
+
+def _ints(con: FormatField) -> st.SearchStrategy[int]:
+    bits = 8 * con.length
+    if con.fmtstr[-1].islower():  # b h l q: signed
+        return st.integers(-(1 << (bits - 1)), (1 << (bits - 1)) - 1)
+    return st.integers(0, (1 << bits) - 1)
+
+
+def _format(walk, con: FormatField, ctx, hint, only, name):
+    if only is not None:
+        return walk.draw(st.sampled_from(only))
+    if con.fmtstr[-1] in "efd":
+        raise TypeError(f"field {name!r}: a float FormatField; the schema uses Float32 for FLOATs")
+    values = walk.hinted(hint).values
+    return walk.draw(st.sampled_from(values) if values else _ints(con))
+
+
+def _float32(walk, con: Float32, ctx, hint, only, name):
+    if not walk.plausible:  # any bit pattern: NaN payloads, infinities, subnormals
+        return np.uint32(walk.draw(st.integers(0, 0xFFFFFFFF))).view(np.float32)
+    if hint.values:
+        return np.float32(walk.draw(st.sampled_from(hint.values)))
+    low, high = hint.floats or _PLAUSIBLE_FLOATS
+    return np.float32(walk.draw(st.floats(low, high, width=32)))
+
+
+def _string(walk, con: StringEncoded, ctx, hint, only, name):
+    plausible = walk.hinted(hint)
+    if plausible.refers_to:
+        choice = _reference(walk, ctx, plausible)
+        if choice is not None:
+            return choice
+    if plausible.values:
+        return walk.draw(st.sampled_from(plausible.values))
+    alphabet = plausible.text or _alphabet(con.encoding)
+    text = st.text(alphabet=alphabet, min_size=min(plausible.min_length or 0, walk.sizes.name),
+                   max_size=walk.sizes.name)
+    if plausible.unique and name:
+        taken = {_field_of(item, name) for item in (ctx.get("_siblings") or ())}
+        text = text.filter(lambda s: s not in taken)
+    return walk.draw(text)
+
+
+def _reference(walk, ctx, hint: Hint) -> str | None:
+    """A value naming an earlier item (``refers_to``), or ``None`` when nothing can be named."""
+    list_name, field_name = hint.refers_to.split(".", 1)
+    items = _lookup(ctx, list_name)
+    items = () if items is None else items
+    names = sorted({_field_of(item, field_name) for item in items} - {""})
+    if hint.root:
+        if not items:
+            return ""  # the first item is the root: no parent
+        return walk.draw(st.sampled_from(names)) if names else None
+    if hint.optional:
+        return walk.draw(st.sampled_from(["", *names]))
+    return walk.draw(st.sampled_from(names)) if names else None
+
+
+def _lookup(ctx, key: str):
+    while ctx is not None:
+        if key in ctx:
+            return ctx[key]
+        ctx = ctx.get("_")
+    return None
+
+
+def _length_of(value) -> int:
+    return 0 if value is None else len(value)
+
+
+def _field_of(item, name: str):
+    return item[name] if isinstance(item, dict) else getattr(item, name)
+
+
+def _alphabet(encoding: str) -> str:
+    chars = []
+    for code in range(256):
+        try:
+            if chr(code).encode(encoding) == bytes([code]):
+                chars.append(chr(code))
+        except UnicodeEncodeError:
+            pass
+    return "".join(chars)
+
+
+def _prefixed(walk, con: Prefixed, ctx, hint, only, name):
+    return walk.draw(st.binary(max_size=walk.sizes.name))
+
+
+def _bytes(walk, con: Bytes, ctx, hint, only, name):
+    n = evaluate(con.length, ctx)
+    return walk.draw(st.binary(min_size=n, max_size=n))
+
+
+def _bulk(walk, con: BulkArray, ctx, hint, only, name):
+    spec = con.spec
+    plausible = walk.hinted(hint)
+    bounds = [_length_of(_lookup(ctx, target)) for target in plausible.indexes]
+    if con.count is None:
+        shape = spec.item_shape
+    else:
+        empty_target = any(b == 0 for b in bounds)  # nothing to index: no item can be plausible
+        shape = (walk.length(hint, 0 if empty_target else None), *spec.item_shape)
+    kind = spec.dtype.kind
+    if kind == "f":
+        if not walk.plausible:
+            raw = np.dtype(f"<u{spec.dtype.itemsize}")
+            return walk.draw(hnp.arrays(raw, shape)).view(spec.dtype)
+        low, high = plausible.floats or _PLAUSIBLE_FLOATS
+        elements = st.floats(low, high, width=8 * spec.dtype.itemsize)
+        return walk.draw(hnp.arrays(spec.dtype, shape, elements=elements))
+    if kind in "ui" and bounds:
+        return _indices(walk, spec.dtype, shape, bounds)
+    return walk.draw(hnp.arrays(spec.dtype, shape))
+
+
+def _indices(walk, dtype: np.dtype, shape: tuple, bounds: list[int]) -> np.ndarray:
+    """Index arrays: column ``i`` of the last axis below ``bounds[i]`` (one bound: every value)."""
+    if 0 in shape:
+        return np.zeros(shape, dtype)
+    top = int(np.iinfo(dtype).max)
+    bounds = [min(b, top + 1) for b in bounds]
+    if len(bounds) == 1:
+        return walk.draw(hnp.arrays(dtype, shape, elements=st.integers(0, bounds[0] - 1)))
+    if not shape or shape[-1] != len(bounds):
+        raise TypeError(f"{len(bounds)} index bounds for items of shape {shape}")
+    columns = [walk.draw(hnp.arrays(dtype, shape[:-1], elements=st.integers(0, max(b - 1, 0))))
+               for b in bounds]
+    return np.ascontiguousarray(np.stack(columns, axis=-1), dtype=dtype)
+
+
+def _const(walk, con: Const, ctx, hint, only, name):
+    return con.value
+
+
+def _select(walk, con: Select, ctx, hint, only, name):
+    return walk.value(con.subcons[0], ctx, hint, only, name)
+
+
+def _nothing(walk, con, ctx, hint, only, name):
+    return None
+
+
+def _unwrap(con):
+    while isinstance(con, (Renamed, Guard)):
+        con = con.subcon
+    return con
+
+
+_RULES: dict[type, Callable[..., Any]] = {
+    Hinted: _hinted,
+    Renamed: _renamed,
+    Record: _record,
+    Struct: _struct,
+    Guard: _guard,
+    Items: _items,
+    Switch: _switch,
+    Unknown: _unknown,
+    VersionField: _version,
+    Magic: _magic,
+    IntEnumField: _enum,
+    FormatField: _format,
+    Float32: _float32,
+    StringEncoded: _string,
+    Prefixed: _prefixed,
+    GreedyBytes.__class__: lambda walk, con, ctx, hint, only, name: walk.draw(st.binary(max_size=walk.sizes.name)),
+    Bytes: _bytes,
+    BulkArray: _bulk,
+    Const: _const,
+    Select: _select,
+    Pass.__class__: _nothing,
+    Computed: _nothing,
+}
+
