@@ -1,0 +1,353 @@
+"""Kaitai Struct export: the schema as a ``.ksy`` spec (``spec/sod.ksy``).
+
+Built from the same walk of the schema as the Markdown (:func:`sodschema.docs.layout`): one
+Kaitai type per record, one ``seq`` entry per field with the field's own doc, an ``if:`` for
+each guard and ``repeat-expr`` for each count. Version conditions become comparisons of the
+version's raw UINT32 bits (positive float32 bit patterns sort like the floats), which is exact
+because ``version_bits`` is validated against the supported versions.
+
+The spec claims the supported versions (``sodschema.versions.SUPPORTED``); 1.0 and 1.2 fail
+its validation, as they fail the codec.
+"""
+
+from __future__ import annotations
+
+import enum
+import json
+import re
+from typing import Any
+
+from construct import Bytes, Construct, FormatField, Switch
+from construct.expr import BinExpr, Path
+
+from .docs import (
+    Field,
+    RecordType,
+    array_specs,
+    enum_member_docs,
+    enumerations,
+    expr_text,
+    first_sentence,
+    layout,
+    plain,
+    unwrap,
+)
+from .primitives import (
+    ArraySpec,
+    BulkArray,
+    Count,
+    Float32,
+    IntEnumField,
+    Items,
+    Magic,
+    OptIn,
+    Record,
+    Unknown,
+    VersionField,
+    _Latin1,
+)
+from .versions import SUPPORTED, VERSIONS, VersionSet, version_named
+
+__all__ = ["KsyError", "ksy_spec", "ksy_text", "kaitai_name", "version_enum_name", "VERSION_BITS"]
+
+VERSION_BITS = "version_bits"
+"""The Kaitai name of the version field: its raw UINT32 bits."""
+
+_KAITAI_INTS = {"<B": "u1", "<H": "u2", "<L": "u4", "<I": "u4"}
+_KAITAI_OPS = {"==": "==", "!=": "!=", "<": "<", "<=": "<=", ">": ">", ">=": ">=", "and": "and", "or": "or"}
+
+
+class KsyError(ValueError):
+    """A schema construct that has no Kaitai translation."""
+
+
+def kaitai_name(name: str) -> str:
+    """``LIGHTING_MATERIAL`` / ``LightingModel`` -> ``lighting_material`` / ``lighting_model``."""
+    return re.sub(r"(?<=[a-z0-9])(?=[A-Z])", "_", name).lower()
+
+
+def version_enum_name(name: str) -> str:
+    """``1.91`` -> ``v1_91``: the member of the ``sod_version`` enum."""
+    return "v" + name.replace(".", "_")
+
+
+def kaitai_field(f: Field) -> bool:
+    """Whether the spec has this field: not when only a parse option of the codec makes it exist
+    (the bytes after the last section, which no real file has)."""
+    return not any(isinstance(c, OptIn) for c in f.conditions)
+
+
+def field_id(f: Field) -> str:
+    """The Kaitai id of a field: its schema name (the version field is ``version_bits``)."""
+    return VERSION_BITS if isinstance(f.con, VersionField) else f.name
+
+
+# --------------------------------------------------------------------------------------------
+# expressions
+
+
+def _version_expr(versions: VersionSet) -> str:
+    """A version set as comparisons of ``_root.version_bits``, one range per run of versions."""
+    names = versions.supported()
+    if not names:
+        return "false"
+    runs: list[list[str]] = []
+    for name in SUPPORTED:
+        if name in names:
+            if runs and runs[-1][-1] == SUPPORTED[SUPPORTED.index(name) - 1]:
+                runs[-1].append(name)
+            else:
+                runs.append([name])
+    parts = []
+    for run in runs:
+        bounds = []
+        if run[0] != SUPPORTED[0]:
+            bounds.append(f"_root.{VERSION_BITS} >= 0x{version_named(run[0]).bits:08x}")
+        if run[-1] != SUPPORTED[-1]:
+            bounds.append(f"_root.{VERSION_BITS} <= 0x{version_named(run[-1]).bits:08x}")
+        parts.append(" and ".join(bounds) if bounds else "true")
+    return " or ".join(f"({p})" if len(parts) > 1 and " and " in p else p for p in parts)
+
+
+def _expr(expr: Any, record: RecordType) -> str:
+    if isinstance(expr, VersionSet):
+        return _version_expr(expr)
+    if isinstance(expr, Path):
+        text = expr_text(expr)
+        return ".".join("_parent" if part == "_" else part for part in text.split("."))
+    if isinstance(expr, BinExpr):
+        op = expr_text(expr, None).split(" ")[1]
+        if op not in _KAITAI_OPS:
+            raise KsyError(f"no Kaitai operator for {op!r} in {expr_text(expr, record)}")
+        lhs = _expr(expr.lhs, record)
+        rhs = _expr(expr.rhs, record)
+        enum_type = record.enum_of(lhs) if isinstance(expr.lhs, Path) else None
+        if enum_type is not None and isinstance(expr.rhs, int):
+            rhs = f"{kaitai_name(enum_type.__name__)}::{_member(enum_type(expr.rhs))}"
+        return f"{lhs} {_KAITAI_OPS[op]} {rhs}"
+    if isinstance(expr, bool):
+        return "true" if expr else "false"
+    if isinstance(expr, int):
+        return str(expr)
+    raise KsyError(f"no Kaitai expression for {expr!r}")
+
+
+def _member(member: enum.Enum) -> str:
+    return member.name.lower()
+
+
+# --------------------------------------------------------------------------------------------
+# types
+
+
+def _spec_type(spec: ArraySpec) -> str:
+    if not spec.item_shape:
+        return _dtype(spec)
+    return kaitai_name(spec.name)
+
+
+def _dtype(spec: ArraySpec) -> str:
+    kind = {"f": "f", "u": "u", "i": "s"}[spec.dtype.kind]
+    return f"{kind}{spec.dtype.itemsize}"
+
+
+def _field_type(con: Construct, record: RecordType) -> dict[str, Any]:
+    """The Kaitai keys (type, size, repeat, enum, valid ...) for one field's construct."""
+    con, _ = unwrap(con)
+    if isinstance(con, Count):
+        return _field_type(con.subcon, record)
+    if isinstance(con, FormatField):
+        if con.fmtstr not in _KAITAI_INTS:
+            raise KsyError(f"no Kaitai type for format {con.fmtstr!r}")
+        return {"type": _KAITAI_INTS[con.fmtstr]}
+    if isinstance(con, Float32):
+        return {"type": "f4"}
+    if isinstance(con, VersionField):
+        return {"type": "u4", "valid": {"any-of": [version_named(v).bits for v in SUPPORTED]}}
+    if isinstance(con, Magic):
+        return {"type": "str", "size": con.length, "encoding": "ASCII",
+                "valid": {"any-of": [json.dumps(v.decode("ascii")) for v in con.values]}}
+    if isinstance(con, _Latin1):
+        return {"type": "identifier"}
+    if isinstance(con, IntEnumField):
+        return {**_field_type(con.subcon, record), "enum": kaitai_name(con.enum_type.__name__)}
+    if isinstance(con, Bytes):
+        return {"size": _expr(con.length, record)if not isinstance(con.length, int) else con.length}
+    if isinstance(con, BulkArray):
+        keys: dict[str, Any] = {"type": _spec_type(con.spec)}
+        if con.count is not None:
+            keys.update({"repeat": "expr", "repeat-expr": _expr(con.count, record)})
+        return keys
+    if isinstance(con, Record):
+        return {"type": kaitai_name(con.cls.__name__)}
+    if isinstance(con, Items):
+        return {**_field_type(con.subcon, record), "repeat": "expr", "repeat-expr": _expr(con.count, record)}
+    if isinstance(con, Switch):
+        return _switch(con, record)
+    raise KsyError(f"no Kaitai translation for {type(con).__name__} in {record.name}")
+
+
+def _switch(con: Switch, record: RecordType) -> dict[str, Any]:
+    """A switch whose cases are arrays of one count: one repeat, the element type switched."""
+    key = _expr(con.keyfunc, record)
+    enum_type = record.enum_of(key)
+    cases: dict[str, Any] = {}
+    repeats = set()
+    for value, case in con.cases.items():
+        keys = _field_type(case, record)
+        repeats.add((keys.pop("repeat", None), keys.pop("repeat-expr", None)))
+        if set(keys) != {"type"}:
+            raise KsyError(f"switch case {value} of {record.name} is not a plain type")
+        label = f"{kaitai_name(enum_type.__name__)}::{_member(enum_type(value))}" if enum_type else str(value)
+        cases[label] = keys["type"]
+    if len(repeats) != 1:
+        raise KsyError(f"the cases of a switch in {record.name} have different counts")
+    repeat, repeat_expr = repeats.pop()
+    out: dict[str, Any] = {"type": {"switch-on": key, "cases": cases}}
+    if repeat:
+        out.update({"repeat": repeat, "repeat-expr": repeat_expr})
+    return out
+
+
+def _seq_entry(f: Field) -> dict[str, Any]:
+    entry: dict[str, Any] = {"id": field_id(f)}
+    entry.update(_field_type(f.con, f.record))
+    if f.conditions:
+        entry["if"] = " and ".join(
+            f"({c})" if len(f.conditions) > 1 else c for c in (_expr(c, f.record) for c in f.conditions))
+    doc = f.doc
+    if isinstance(f.con, Count):
+        doc += f" (the count of `{f.con.of}`)"
+    if isinstance(_switch_of(f.con), Switch) and isinstance(_switch_of(f.con).default, Unknown):
+        doc += f"; other values: {_switch_of(f.con).default.what}"
+    if doc:
+        entry["doc"] = doc
+    return entry
+
+
+def _switch_of(con: Construct) -> Construct:
+    return unwrap(con)[0]
+
+
+def ksy_spec() -> dict[str, Any]:
+    """The Kaitai spec as plain data (dicts, lists, str, int), in a stable order."""
+    records = layout()
+    root, rest = records[0], records[1:]
+    unverified = [v.name for v in VERSIONS if v.supported and not v.verified]
+    verified = [v.name for v in VERSIONS if v.supported and v.verified]
+    spec: dict[str, Any] = {
+        "meta": {
+            "id": kaitai_name(root.name),
+            "title": "Storm3D Object Definition (SOD), the 3D models of Star Trek: Armada I and II",
+            "file-extension": ["sod"],
+            "license": "MIT",
+            "endian": "le",
+        },
+        "doc": (
+            "Generated by `sod doc --format ksy` from the sodschema schema (sodschema/schema.py); "
+            "do not edit by hand. Versions " + ", ".join(SUPPORTED) + " are described; "
+            + ", ".join(verified) + " are verified against real files, and "
+            + ", ".join(unverified) + " have no known real file (unverified). Versions are compared "
+            "by the raw bits of the version float. The file ends after the last field."
+        ),
+        "seq": [_seq_entry(f) for f in root.fields if kaitai_field(f)],
+        "instances": {
+            "version": {
+                "value": VERSION_BITS,
+                "enum": "sod_version",
+                "doc": "the version by name",
+            }
+        },
+        "types": {},
+        "enums": {},
+    }
+    types = spec["types"]
+    types["identifier"] = {
+        "doc": plain(_identifier_doc()),
+        "seq": [
+            {"id": "length", "type": "u2"},
+            {"id": "text", "type": "str", "size": "length", "encoding": "ISO-8859-1"},
+        ],
+    }
+    for arr in array_specs(records):
+        if not arr.item_shape:
+            continue
+        n = 1
+        for dim in arr.item_shape:
+            n *= dim
+        types[kaitai_name(arr.name)] = {
+            "doc": f"{arr.name}: {n} values, shape {arr.item_shape!r} with the last index fastest",
+            "seq": [{"id": "values", "type": _dtype(arr), "repeat": "expr", "repeat-expr": n}],
+        }
+    for rt in rest:
+        entry: dict[str, Any] = {}
+        if rt.doc:
+            entry["doc"] = first_sentence(rt.doc)
+        entry["seq"] = [_seq_entry(f) for f in rt.fields if kaitai_field(f)]
+        types[kaitai_name(rt.name)] = entry
+    enums = spec["enums"]
+    enums["sod_version"] = {
+        version_named(v).bits: {"id": version_enum_name(v), "doc": version_named(v).note} for v in SUPPORTED
+    }
+    for enum_type in enumerations(records):
+        docs = enum_member_docs(enum_type)
+        enums[kaitai_name(enum_type.__name__)] = {
+            int(m): ({"id": _member(m), "doc": docs[m.name]} if m.name in docs else _member(m)) for m in enum_type
+        }
+    return spec
+
+
+def _identifier_doc() -> str:
+    from .primitives import Identifier
+
+    return Identifier.__doc__ or ""
+
+
+# --------------------------------------------------------------------------------------------
+# YAML text
+
+
+_PLAIN = re.compile(r"^[A-Za-z_][A-Za-z0-9_.-]*$")
+_YAML_WORDS = {"true", "false", "null", "yes", "no", "on", "off", "y", "n", "~"}
+
+
+def _scalar(value: Any, *, key: bool = False) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return f"0x{value:08x}" if value > 0xFFFF else str(value)
+    text = str(value)
+    if _PLAIN.match(text) and text.lower() not in _YAML_WORDS:
+        return text
+    return json.dumps(text, ensure_ascii=False)  # a JSON string is a YAML double-quoted scalar
+
+
+def _emit(value: Any, indent: int, lines: list[str]) -> None:
+    pad = "  " * indent
+    if isinstance(value, dict):
+        for k, v in value.items():
+            head = f"{pad}{_scalar(k, key=True)}:"
+            if isinstance(v, (dict, list)) and v:
+                lines.append(head)
+                _emit(v, indent + 1, lines)
+            else:
+                lines.append(f"{head} {_scalar(v) if not isinstance(v, (dict, list)) else '{}' if isinstance(v, dict) else '[]'}")
+    elif isinstance(value, list):
+        for item in value:
+            if isinstance(item, dict) and item:
+                sub: list[str] = []
+                _emit(item, indent + 1, sub)
+                first = sub[0][len("  " * (indent + 1)):]
+                lines.append(f"{pad}- {first}")
+                lines.extend(sub[1:])
+            else:
+                lines.append(f"{pad}- {_scalar(item)}")
+    else:
+        lines.append(pad + _scalar(value))
+
+
+def ksy_text() -> str:
+    """The ``.ksy`` file: YAML in block style, deterministic."""
+    lines: list[str] = ["# generated by `sod doc --format ksy` from sodschema/schema.py; do not edit by hand"]
+    _emit(ksy_spec(), 0, lines)
+    return "\n".join(lines) + "\n"
