@@ -1,0 +1,206 @@
+"""What a SOD file shows: world transforms, node roles, the most detailed LOD, clean triangles.
+
+The exporters (:mod:`sodschema.gltf`) and the preview renderer (:mod:`sodschema.render`) both
+need these views of a :class:`~sodschema.model.Sod`; they are derived here once, from the node
+list and :meth:`Sod.tree` (names are not unique, so nothing here is keyed by name).
+
+Coordinates stay in the SOD frame (reference 9.5: Y up, left-handed, X mirrored against
+right-handed tools). A MATRIX34 holds the rows RIGHT, UP, FRONT, POSITION and maps a point of
+the node to its parent as a row vector: ``p_parent = p @ [right; up; front] + position``.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .model import Mesh, NodeType, Sod, VertexLightingGroup
+from .tree import TreeNode
+
+__all__ = [
+    "Role",
+    "node_role",
+    "matrix4",
+    "world_matrices",
+    "most_detailed",
+    "Triangles",
+    "group_triangles",
+]
+
+_LOD = re.compile(r"lod[ _]?(-?\d+)", re.I)
+
+
+class Role:
+    """What a node is for, in the words of the game's naming conventions (reference 5.4)."""
+
+    MESH = "mesh"
+    SPRITE = "sprite"
+    EMITTER = "emitter"
+    LOD_CONTROL = "lod control"
+    LOD = "lod"
+    """A null node named ``Lod<N>``: one level of detail."""
+    HARDPOINT = "hardpoint"
+    """A null node named ``hp...`` or below a node named ``hardpoints``."""
+    DAMAGE_POINT = "damage point"
+    """A null node below a node named ``damage``."""
+    NULL = "null"
+
+
+def node_role(tree_node: TreeNode) -> str:
+    """The :class:`Role` of one node; an unknown node type gives ``"type N"``."""
+    node = tree_node.node
+    kind = node.node_type
+    if kind == NodeType.MESH:
+        return Role.MESH
+    if kind == NodeType.SPRITE:
+        return Role.SPRITE
+    if kind == NodeType.EMITTER:
+        return Role.EMITTER
+    if kind == NodeType.LOD_CONTROL:
+        return Role.LOD_CONTROL
+    if kind != NodeType.NULL:
+        return f"type {int(kind)}"
+    if _LOD.fullmatch(node.name):
+        return Role.LOD
+    if node.name.lower().startswith("hp"):
+        return Role.HARDPOINT
+    above = tree_node.parent
+    while above is not None:
+        name = above.node.name.lower()
+        if name == "hardpoints":
+            return Role.HARDPOINT
+        if name == "damage":
+            return Role.DAMAGE_POINT
+        above = above.parent
+    return Role.NULL
+
+
+def matrix4(local_transform: np.ndarray) -> np.ndarray:
+    """A MATRIX34 as a 4x4 float64 matrix for row vectors (``[x y z 1] @ M``).
+
+    Non-finite entries make the identity: a transform with a NaN places nothing anywhere.
+    """
+    m = np.asarray(local_transform, dtype=np.float64).reshape(4, 3)
+    out = np.eye(4)
+    if np.all(np.isfinite(m)):
+        out[:, :3] = m
+    return out
+
+
+def world_matrices(sod: Sod) -> list[np.ndarray]:
+    """Each node's transform to the world (the frame of the roots), in ``sod.nodes`` order."""
+    world: list[np.ndarray] = [np.eye(4)] * len(sod.nodes)
+    for root in sod.tree():
+        for _, tree_node in root.walk():
+            local = matrix4(tree_node.node.local_transform)
+            parent = tree_node.parent
+            world[tree_node.index] = local if parent is None else local @ world[parent.index]
+    return world
+
+
+def most_detailed(sod: Sod) -> list[int]:
+    """Indexes of the nodes drawn at the highest level of detail, in file order.
+
+    Where sibling nodes are levels of detail (null nodes ``Lod0``, ``lod1``, ...), only the
+    lowest-numbered one that holds a mesh is kept, with everything below it; a LOD-control
+    node keeps its first child that holds a mesh. All other nodes are kept.
+    """
+    roots = sod.tree()
+    has_mesh: dict[int, bool] = {}
+
+    def holds_mesh(t: TreeNode) -> bool:
+        if t.index not in has_mesh:
+            has_mesh[t.index] = any(n.node.node_type == NodeType.MESH for _, n in t.walk())
+        return has_mesh[t.index]
+
+    kept: list[int] = []
+    stack = list(reversed(roots))
+    while stack:
+        current = stack.pop()
+        kept.append(current.index)
+        children = current.children
+        levels = {c.index: (int(m.group(1)), c) for c in children
+                  if c.node.node_type == NodeType.NULL and (m := _LOD.fullmatch(c.node.name))}
+        drop: set[int] = set()
+        if levels:
+            filled = [lvl for lvl, c in levels.values() if holds_mesh(c)]
+            if filled:
+                best = min(filled)
+                drop = {i for i, (lvl, _) in levels.items() if lvl != best}
+        elif current.node.node_type == NodeType.LOD_CONTROL:
+            first = next((c for c in children if holds_mesh(c)), None)
+            if first is not None:
+                drop = {c.index for c in children if c is not first}
+        stack.extend(c for c in reversed(children) if c.index not in drop)
+    return sorted(kept)
+
+
+@dataclass
+class Triangles:
+    """One vertex-lighting group as indexed triangles over unique (position, texcoord) pairs.
+
+    A SOD face corner holds a position index and a separate texcoord index; formats with one
+    index per corner need a vertex for every distinct pair, which these are.
+    """
+
+    positions: np.ndarray
+    """``(n, 3)`` float32, the SOD frame."""
+    texcoords: np.ndarray | None
+    """``(n, 2)`` float32, or ``None`` when the mesh has no texture coordinates."""
+    indices: np.ndarray
+    """``(m, 3)`` uint32 into ``positions``, in the file's corner order."""
+    source_vertices: np.ndarray
+    """``(n,)`` the SOD vertex index each output vertex came from."""
+    skipped: dict[str, int] = field(default_factory=dict)
+    """Faces left out, by reason (``"index out of range"``, ``"non-finite vertex"``)."""
+    sanitised: dict[str, int] = field(default_factory=dict)
+    """Values replaced, by kind (``"non-finite texcoord"``: set to 0)."""
+
+    def notes(self) -> list[str]:
+        """Human-readable lines for what was skipped or replaced."""
+        return ([f"skipped {n} face(s): {why}" for why, n in self.skipped.items()]
+                + [f"replaced {n} {what}(s) by 0" for what, n in self.sanitised.items()])
+
+
+def group_triangles(mesh: Mesh, group: VertexLightingGroup) -> Triangles:
+    """The triangles of ``group`` with their own vertex list; bad faces are skipped and counted."""
+    faces = np.asarray(group.faces, dtype=np.int64).reshape(-1, 3, 2)
+    vertices = np.asarray(mesh.vertices, dtype="<f4").reshape(-1, 3)
+    texcoords = np.asarray(mesh.texcoords, dtype="<f4").reshape(-1, 2)
+    use_uv = len(texcoords) > 0
+    skipped: dict[str, int] = {}
+
+    ok = np.all(faces[:, :, 0] < len(vertices), axis=1)
+    if use_uv:
+        ok &= np.all(faces[:, :, 1] < len(texcoords), axis=1)
+    if (bad := int(np.count_nonzero(~ok))):
+        skipped["index out of range"] = bad
+    faces = faces[ok]
+    finite = np.all(np.isfinite(vertices), axis=1)
+    ok = np.all(finite[faces[:, :, 0]], axis=1) if len(faces) else np.ones(0, bool)
+    if (bad := int(np.count_nonzero(~ok))):
+        skipped["non-finite vertex"] = bad
+    faces = faces[ok]
+
+    corners = faces.reshape(-1, 2)
+    keys = corners[:, 0] * 65536 + corners[:, 1] if use_uv else corners[:, 0]
+    _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
+    pairs = corners[first]
+    sanitised: dict[str, int] = {}
+    uv = None
+    if use_uv:
+        uv = texcoords[pairs[:, 1]].copy()
+        bad_uv = ~np.isfinite(uv)
+        if bad_uv.any():
+            sanitised["non-finite texcoord"] = int(np.count_nonzero(np.any(bad_uv, axis=1)))
+            uv[bad_uv] = 0.0
+    return Triangles(
+        positions=vertices[pairs[:, 0]] if len(pairs) else np.zeros((0, 3), "<f4"),
+        texcoords=uv,
+        indices=inverse.reshape(-1, 3).astype(np.uint32),
+        source_vertices=pairs[:, 0].astype(np.int64),
+        skipped=skipped,
+        sanitised=sanitised,
+    )
