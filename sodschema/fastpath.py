@@ -1,0 +1,744 @@
+"""Fast paths derived from the schema: generated Python for parse, build and sizeof.
+
+The interpreted schema (:mod:`sodschema.schema` run by construct) stays the source of truth.
+This module walks that same schema, one rule per construct class (like ``codec.size_of``),
+and writes straight-line Python source for each supported version: the version guards are
+decided when the code is generated, runs of fixed-size integer fields become one ``struct``
+call, bulk arrays one numpy call, and the size of fixed parts is summed ahead of time. No
+field name, count or byte size is written here: all come from the schema.
+
+The generated code checks less than construct does, so it is only allowed to *decline*:
+
+* parse declines (raises) on any short read, bad magic, unknown version, unknown case or
+  trailing byte, and the codec then runs the interpreted parse, which raises the proper
+  ``SodError`` with path and offset (or, if the generated code was merely conservative,
+  returns the same result);
+* build and sizeof accept only exact types (``type(x) is int``, the exact dtype object, the
+  exact record class ...) and decline everything else, so whatever they accept, the
+  interpreted path accepts with the same bytes; the rest goes to the interpreted path.
+
+A schema part with no rule here (a construct class added later) makes :func:`compiled`
+return ``None`` for every version, and the codec silently uses the interpreted path only.
+"""
+
+from __future__ import annotations
+
+import operator
+import struct
+from typing import Any, Callable
+
+import numpy as np
+from construct import Bytes, Construct, FormatField, GreedyBytes, ListContainer, Renamed, Switch
+from construct.expr import BinExpr, Path, UniExpr
+
+from .versions import VersionSet
+from .primitives import (
+    BulkArray,
+    Count,
+    Float32,
+    Guard,
+    IntEnumField,
+    Items,
+    Magic,
+    OptIn,
+    Record,
+    Unknown,
+    VersionField,
+    _Latin1,
+)
+
+__all__ = ["Declined", "FastCodec", "compiled", "parse", "build", "sizeof"]
+
+
+class Declined(Exception):
+    """The generated code does not take this input; the interpreted path decides."""
+
+
+class _NoRule(Exception):
+    """The schema holds something the generator has no rule for (compile time)."""
+
+
+# --------------------------------------------------------------------------------------------
+# expressions: construct expressions evaluated over symbols give Python source
+
+
+class _Sym:
+    """A value known only at run time: the source of a local (or expression) in generated code."""
+
+    def __init__(self, src: str) -> None:
+        self.src = src
+
+
+def _literal(value: Any) -> str:
+    if type(value) in (int, bool, str, bytes, float) or value is None:
+        return repr(value)
+    raise _NoRule(f"constant {value!r} in an expression")
+
+
+class _Scope(dict):
+    """The context an expression sees: symbols of the current record's fields, a static root.
+
+    ``_root`` holds the version name; ``_parsing`` and ``_params`` the parse options.
+    """
+
+    def __missing__(self, key):
+        raise _NoRule(f"expression reads {key!r}, which the generator does not know")
+
+
+_OPS = {
+    operator.eq: "==", operator.ne: "!=", operator.lt: "<", operator.le: "<=",
+    operator.gt: ">", operator.ge: ">=", operator.add: "+", operator.sub: "-",
+    operator.mul: "*", operator.floordiv: "//", operator.mod: "%",
+    operator.and_: "&", operator.or_: "|", operator.xor: "^",
+}
+_UNARY = {operator.neg: "-", operator.not_: "not ", operator.inv: "~"}
+
+
+def _evaluate(expr: Any, scope: _Scope) -> Any:
+    """A static bool or int, or a ``_Sym`` whose source computes the value at run time.
+
+    Only expression classes known here are evaluated (construct's ``this`` paths and
+    operators, version sets, parse options); anything else has no rule, so no fast path.
+    """
+    if type(expr) in (int, bool):
+        return expr
+    if isinstance(expr, VersionSet):
+        return scope["_root"]["version"] in expr.names
+    if isinstance(expr, OptIn):
+        if scope["_parsing"]:
+            return scope["_params"].get(expr.option) == expr.value
+        value = scope[expr.name]
+        return False if value is None else _Sym(f"({value.src} is not None)")
+    if type(expr) is Path:
+        parent = expr._Path__parent  # type: ignore[attr-defined]
+        if parent is None:
+            return scope
+        base = _evaluate(parent, scope)
+        if not isinstance(base, dict):
+            raise _NoRule(f"path {expr!r}")
+        value = base[expr._Path__field]  # type: ignore[attr-defined]
+        if isinstance(value, (_Sym, dict)) or type(value) in (int, bool, str):
+            return value
+        raise _NoRule(f"path {expr!r} gives {value!r}")
+    if type(expr) is BinExpr and expr.op in _OPS:
+        lhs, rhs = _evaluate(expr.lhs, scope), _evaluate(expr.rhs, scope)
+        if not isinstance(lhs, _Sym) and not isinstance(rhs, _Sym):
+            return expr.op(lhs, rhs)
+        return _Sym(f"({_source(lhs)} {_OPS[expr.op]} {_source(rhs)})")
+    if type(expr) is UniExpr and expr.op in _UNARY:
+        value = _evaluate(expr.operand, scope)
+        if not isinstance(value, _Sym):
+            return expr.op(value)
+        return _Sym(f"({_UNARY[expr.op]}{value.src})")
+    raise _NoRule(f"no rule for the expression {expr!r}")
+
+
+def _source(value: Any) -> str:
+    return value.src if isinstance(value, _Sym) else _literal(value)
+
+
+# --------------------------------------------------------------------------------------------
+# the code writer
+
+
+class _Writer:
+    def __init__(self) -> None:
+        self.lines: list[str] = []
+        self.depth = 1
+        self.consts: dict[str, Any] = {}
+        self._ids: dict[int, str] = {}
+        self._n = 0
+
+    def line(self, text: str) -> None:
+        self.lines.append("    " * self.depth + text)
+
+    def fresh(self, stem: str) -> str:
+        self._n += 1
+        return f"{stem}{self._n}"
+
+    def const(self, value: Any, stem: str = "K") -> str:
+        """A global name for an object the generated code uses (a class, a dtype, a Struct)."""
+        key = id(value)
+        if key not in self._ids:
+            name = f"{stem}_{len(self.consts)}"
+            self.consts[name] = value
+            self._ids[key] = name
+        return self._ids[key]
+
+    def packer(self, fmt: str) -> str:
+        return self.const(_STRUCTS.setdefault(fmt, struct.Struct(fmt)), "S")
+
+
+_STRUCTS: dict[str, struct.Struct] = {}
+
+
+def _fields(struct_con) -> list[tuple[str | None, Construct]]:
+    """(name, construct without its Renamed wrappers) for each field of a Struct."""
+    out = []
+    for sc in struct_con.subcons:
+        name = sc.name
+        while isinstance(sc, Renamed):
+            sc = sc.subcon
+        out.append((name, sc))
+    return out
+
+
+def _unrenamed(con):
+    while isinstance(con, Renamed):
+        con = con.subcon
+    return con
+
+
+def _atom(con, scope: _Scope):
+    """A field ``struct`` can pack in a run: ``(format char, con)``, ``("", None)`` if absent here.
+
+    ``None`` when the field is not a fixed-size integer field (in this version).
+    """
+    con = _unrenamed(con)
+    if isinstance(con, Guard):
+        present = _evaluate(con.condition, scope)
+        if isinstance(present, _Sym):
+            return None
+        if not present:
+            return ("", None)
+        return _atom(con.subcon, scope)
+    inner = _unrenamed(con.subcon) if isinstance(con, (Count, IntEnumField)) else con
+    if type(inner) is FormatField and inner.fmtstr[0] == "<" and len(inner.fmtstr) == 2 and inner.fmtstr[1] in "BHILQbhilq":
+        return (inner.fmtstr[1], con)
+    if type(inner) is Bytes and type(inner.length) is int:
+        return (f"{inner.length}s", con)
+    return None
+
+
+def _static_guard(con, scope):
+    """For a Guard: True/False when decided here, or a _Sym; for any other field: True."""
+    con = _unrenamed(con)
+    if isinstance(con, Guard):
+        return _evaluate(con.condition, scope)
+    return True
+
+
+# --------------------------------------------------------------------------------------------
+# parse
+
+
+class _ParseGen:
+    """Source of ``parse(d) -> (record, end)`` for one version. ``d`` is bytes; ``p`` the position."""
+
+    def __init__(self, w: _Writer) -> None:
+        self.w = w
+
+    def value(self, con, scope: _Scope) -> str:
+        """Emit code reading one value of ``con`` at ``p``; returns the local that holds it."""
+        w = self.w
+        con = _unrenamed(con)
+        if isinstance(con, Record):
+            return self.record(con, scope)
+        if isinstance(con, Guard):
+            present = _evaluate(con.condition, scope)
+            if present is True:
+                return self.value(con.subcon, scope)
+            out = w.fresh("g")
+            if present is False:
+                w.line(f"{out} = None")
+                return out
+            w.line(f"if {present.src}:")
+            w.depth += 1
+            w.line(f"{out} = {self.value(con.subcon, scope)}")
+            w.depth -= 1
+            w.line("else:")
+            w.line(f"    {out} = None")
+            return out
+        atom = _atom(con, scope)
+        if atom is not None:
+            return self.run([atom], scope)[0]
+        out = w.fresh("v")
+        if type(con) is _Latin1:
+            n = w.fresh("n")
+            w.line(f"{n} = {w.packer('<H')}.unpack_from(d, p)[0]")
+            w.line(f"{out} = d[p + 2:p + 2 + {n}]")
+            w.line(f"if len({out}) != {n}: raise Declined")
+            w.line(f"p += 2 + {n}")
+            w.line(f"{out} = {out}.decode('latin-1')")
+            if con.encoding != "latin-1" or not _is_identifier(con):
+                raise _NoRule("a string other than IDENTIFIER")
+            return out
+        if type(con) is BulkArray:
+            spec = con.spec
+            dt = w.const(spec.dtype, "DT")
+            if con.count is None:
+                w.line(f"{out} = ndarray({spec.item_shape!r}, {dt}, d, p).copy()")
+                w.line(f"p += {spec.item_size}")
+            else:
+                count = _source(_evaluate(con.count, scope))
+                shape = "(" + ", ".join([count, *map(str, spec.item_shape)]) + ",)"
+                w.line(f"{out} = ndarray({shape}, {dt}, d, p).copy()")
+                w.line(f"p += {count} * {spec.item_size}")
+            return out
+        if con is GreedyBytes:
+            w.line(f"{out} = d[p:]")
+            w.line("p = len(d)")
+            return out
+        if type(con) is Float32:
+            w.line(f"{out} = F[p & 3][p >> 2]")
+            w.line("p += 4")
+            return out
+        if type(con) is Items:
+            count = _source(_evaluate(con.count, scope))
+            w.line(f"{out} = ListContainer()")
+            w.line(f"for _ in range({count}):")
+            w.depth += 1
+            w.line(f"{out}.append({self.value(con.subcon, scope)})")
+            w.depth -= 1
+            return out
+        if type(con) is Switch:
+            key = _evaluate(con.keyfunc, scope)
+            if not isinstance(key, _Sym):
+                raise _NoRule("a Switch with a static key")
+            first = True
+            for case, sub in con.cases.items():
+                if type(case) is not int:
+                    raise _NoRule("a Switch case that is not an int")
+                w.line(f"{'if' if first else 'elif'} {key.src} == {case!r}:")
+                first = False
+                w.depth += 1
+                w.line(f"{out} = {self.value(sub, scope)}")
+                w.depth -= 1
+            w.line("else:")
+            w.depth += 1
+            default = _unrenamed(con.default)
+            if isinstance(default, Unknown):
+                w.line("raise Declined")
+            else:
+                w.line(f"{out} = {self.value(default, scope)}")
+            w.depth -= 1
+            return out
+        if type(con) is Unknown:
+            w.line("raise Declined")
+            w.line(f"{out} = None")
+            return out
+        if type(con) is Magic:
+            values = w.const(con.values, "MAGICS")
+            w.line(f"{out} = d[p:p + {con.length}]")
+            w.line(f"if {out} not in {values}: raise Declined")
+            w.line(f"p += {con.length}")
+            w.line(f"{out} = {out}.decode('latin-1')")
+            if len({len(v) for v in con.values}) != 1:
+                raise _NoRule("magics of different lengths")
+            return out
+        if type(con) is VersionField:
+            name = scope["_root"]["version"]
+            bits = con._encode(name, None, "")
+            w.line(f"if {w.packer('<I')}.unpack_from(d, p)[0] != {bits}: raise Declined")
+            w.line("p += 4")
+            w.line(f"{out} = {name!r}")
+            return out
+        raise _NoRule(f"no parse rule for {type(con).__name__}")
+
+    def run(self, atoms, scope) -> list[str]:
+        """One ``struct`` call for consecutive integer fields; enum values mapped after."""
+        w = self.w
+        fmt = "<" + "".join(a[0] for a in atoms)
+        names = []
+        for char, con in atoms:
+            names.append(w.fresh("i") if char else "None")
+        real = [n for n in names if n != "None"]
+        if real:
+            w.line(f"{', '.join(real)}, = {w.packer(fmt)}.unpack_from(d, p)")
+            w.line(f"p += {struct.calcsize(fmt)}")
+        for (char, con), name in zip(atoms, names):
+            if isinstance(con, IntEnumField):
+                w.line(f"{name} = {w.const(con._members, 'ENUM')}.get({name}, {name})")
+        return names
+
+    def record(self, con: Record, parent: _Scope) -> str:
+        w = self.w
+        scope = _Scope(_=parent, _root=parent["_root"], _parsing=parent["_parsing"], _params=parent["_params"])
+        fields = _fields(con.subcon)
+        values: dict[str, str] = {}
+        i = 0
+        while i < len(fields):
+            run = []
+            while i + len(run) < len(fields):
+                atom = _atom(fields[i + len(run)][1], scope)
+                if atom is None:
+                    break
+                run.append(atom)
+            if run:
+                for (name, _), var in zip(fields[i:i + len(run)], self.run(run, scope)):
+                    if name:
+                        values[name] = var
+                        scope[name] = _Sym(var) if var != "None" else None
+                i += len(run)
+                continue
+            name, sub = fields[i]
+            var = self.value(sub, scope)
+            if name:
+                values[name] = var
+                scope[name] = _Sym(var)
+            i += 1
+        out = w.fresh("r")
+        w.line(f"{out} = new({w.const(con.cls, 'CLS')})")
+        items = ", ".join(f"{name!r}: {values[name]}" for name in con.fields)
+        w.line(f"{out}.__dict__.update({{{items}}})")
+        return out
+
+
+def _is_identifier(con) -> bool:
+    from construct import Prefixed
+
+    inner = con.subcon
+    return (
+        isinstance(inner, Prefixed)
+        and type(inner.lengthfield) is FormatField
+        and inner.lengthfield.fmtstr == "<H"
+        and type(inner.subcon).__name__ == "GreedyBytes"
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# build and sizeof
+
+
+class _BuildGen:
+    """Source of ``build(obj) -> bytearray`` (``sizing=False``) or ``size(obj) -> int``.
+
+    Build appends to the bytearray ``o``; sizeof adds to ``n``. Both check the same things:
+    exact types, the exact dtype object, shapes, ``None`` exactly where a field is absent.
+    """
+
+    def __init__(self, w: _Writer, sizing: bool) -> None:
+        self.w = w
+        self.sizing = sizing
+
+    def emit(self, data: str, size: str) -> None:
+        self.w.line(f"n += {size}" if self.sizing else f"o += {data}")
+
+    def value(self, con, obj: str, scope: _Scope) -> None:
+        w = self.w
+        con = _unrenamed(con)
+        if isinstance(con, Record):
+            return self.record(con, obj, scope)
+        if isinstance(con, Guard):
+            present = _evaluate(con.condition, scope)
+            if present is True:
+                return self.value(con.subcon, obj, scope)
+            if present is False:
+                if not con.derived:
+                    w.line(f"if {obj} is not None: raise Declined")
+                return None
+            w.line(f"if {present.src}:")
+            w.depth += 1
+            self.value(con.subcon, obj, scope)
+            w.line("pass")
+            w.depth -= 1
+            if not con.derived:
+                w.line(f"elif {obj} is not None: raise Declined")
+            return None
+        atom = _atom(con, scope)
+        if atom is not None:
+            return self.run([(atom, obj)])
+        if type(con) is _Latin1:
+            if not _is_identifier(con):
+                raise _NoRule("a string other than IDENTIFIER")
+            b = w.fresh("b")
+            w.line(f"if type({obj}) is not str: raise Declined")
+            w.line(f"{b} = {obj}.encode('latin-1')")
+            if self.sizing:
+                w.line(f"if len({b}) > 65535: raise Declined")
+                w.line(f"n += 2 + len({b})")
+            else:
+                w.line(f"o += {w.packer('<H')}.pack(len({b}))")
+                w.line(f"o += {b}")
+            return None
+        if type(con) is BulkArray:
+            spec = con.spec
+            dt = w.const(spec.dtype, "DT")
+            w.line(f"if type({obj}) is not ndarray or {obj}.dtype is not {dt}: raise Declined")
+            if con.count is None:
+                w.line(f"if {obj}.shape != {spec.item_shape!r}: raise Declined")
+            else:
+                count = _source(_evaluate(con.count, scope))
+                shape = "(" + ", ".join([count, *map(str, spec.item_shape)]) + ",)"
+                w.line(f"if {obj}.shape != {shape}: raise Declined")
+            self.emit(f"{obj}.tobytes()", f"{obj}.nbytes")
+            return None
+        if con is GreedyBytes:
+            w.line(f"if type({obj}) is not bytes: raise Declined")
+            self.emit(obj, f"len({obj})")
+            return None
+        if type(con) is Float32:
+            w.line(f"if type({obj}) is not float32: raise Declined")
+            self.emit(f"{obj}.tobytes()", "4")
+            return None
+        if type(con) is Items:
+            w.line(f"if type({obj}) is not list and type({obj}) is not ListContainer: raise Declined")
+            w.line(f"if len({obj}) != {_source(_evaluate(con.count, scope))}: raise Declined")
+            item = w.fresh("e")
+            w.line(f"for {item} in {obj}:")
+            w.depth += 1
+            self.value(con.subcon, item, scope)
+            w.depth -= 1
+            return None
+        if type(con) is Switch:
+            key = _evaluate(con.keyfunc, scope)
+            if not isinstance(key, _Sym):
+                raise _NoRule("a Switch with a static key")
+            first = True
+            for case, sub in con.cases.items():
+                if type(case) is not int:
+                    raise _NoRule("a Switch case that is not an int")
+                w.line(f"{'if' if first else 'elif'} {key.src} == {case!r}:")
+                first = False
+                w.depth += 1
+                self.value(sub, obj, scope)
+                w.line("pass")
+                w.depth -= 1
+            w.line("else:")
+            w.depth += 1
+            default = _unrenamed(con.default)
+            if isinstance(default, Unknown):
+                w.line("raise Declined")
+            else:
+                self.value(default, obj, scope)
+                w.line("pass")
+            w.depth -= 1
+            return None
+        if type(con) is Unknown:
+            w.line("raise Declined")
+            return None
+        if type(con) is Magic:
+            values = w.const(con.values, "MAGICS")
+            m = w.fresh("m")
+            w.line(f"if type({obj}) is not str: raise Declined")
+            w.line(f"{m} = {obj}.encode('latin-1')")
+            w.line(f"if {m} not in {values}: raise Declined")
+            self.emit(m, str(con.length))
+            return None
+        if type(con) is VersionField:
+            name = scope["_root"]["version"]
+            w.line(f"if {obj} != {name!r}: raise Declined")
+            self.emit(repr(struct.pack("<I", con._encode(name, None, ""))), "4")
+            return None
+        raise _NoRule(f"no build rule for {type(con).__name__}")
+
+    def run(self, items) -> None:
+        """Consecutive integer fields: checked, then one ``struct.pack`` (build) or a constant."""
+        w = self.w
+        fmt = "<"
+        args = []
+        for (char, con), obj in items:
+            if not char:
+                continue
+            fmt += char
+            args.append(obj)
+            if isinstance(con, IntEnumField):
+                enum_cls = w.const(con.enum_type, "ENUMCLS")
+                w.line(f"if type({obj}) is not int and type({obj}) is not {enum_cls}: raise Declined")
+            elif self.sizing:
+                w.line(f"if type({obj}) is not {'bytes' if char.endswith('s') else 'int'}: raise Declined")
+            if self.sizing:
+                if char.endswith("s"):
+                    w.line(f"if len({obj}) != {char[:-1]}: raise Declined")
+                else:
+                    bits = struct.calcsize("<" + char) * 8
+                    lo, hi = (0, 2**bits - 1) if char.isupper() else (-(2 ** (bits - 1)), 2 ** (bits - 1) - 1)
+                    w.line(f"if not {lo} <= {obj} <= {hi}: raise Declined")
+            elif char.endswith("s"):
+                # struct pads or cuts a wrong length silently; construct refuses it
+                w.line(f"if type({obj}) is not bytes or len({obj}) != {char[:-1]}: raise Declined")
+        if not args:
+            return
+        if self.sizing:
+            w.line(f"n += {struct.calcsize(fmt)}")
+        else:
+            w.line(f"o += {w.packer(fmt)}.pack({', '.join(args)})")
+
+    def record(self, con: Record, obj: str, parent: _Scope) -> None:
+        w = self.w
+        scope = _Scope(_=parent, _root=parent["_root"], _parsing=parent["_parsing"], _params=parent["_params"])
+        cls = w.const(con.cls, "CLS")
+        od = w.fresh("od")
+        w.line(f"if type({obj}) is not {cls}: raise Declined")
+        w.line(f"{od} = {obj}.__dict__")
+        fields = _fields(con.subcon)
+        local: dict[str, str] = {}
+        for name, sub in fields:
+            if name and name in con.fields:
+                local[name] = w.fresh("f")
+                w.line(f"{local[name]} = {od}[{name!r}]")
+        for name, sub in fields:  # derived counts: the length of what they count
+            inner = _unrenamed(sub.subcon) if isinstance(sub, Guard) else sub
+            if isinstance(inner, Count):
+                if _static_guard(sub, scope) is False:
+                    local[name] = "None"
+                    continue
+                if isinstance(_static_guard(sub, scope), _Sym):
+                    raise _NoRule("a count under a record-dependent condition")
+                local[name] = w.fresh("c")
+                w.line(f"{local[name]} = len({local[inner.of]})")
+            elif name and name not in local:
+                raise _NoRule(f"field {name!r} is neither public nor a count")
+        for name in local:
+            scope[name] = _Sym(local[name]) if local[name] != "None" else None
+        i = 0
+        while i < len(fields):
+            run = []
+            while i + len(run) < len(fields):
+                atom = _atom(fields[i + len(run)][1], scope)
+                if atom is None:
+                    break
+                run.append((atom, local.get(fields[i + len(run)][0], "None")))
+            if run:
+                for (atom, value), (name, sub) in zip(run, fields[i:]):
+                    if atom == ("", None) and not _unrenamed(sub).derived:
+                        w.line(f"if {value} is not None: raise Declined")
+                self.run(run)
+                i += len(run)
+                continue
+            name, sub = fields[i]
+            self.value(sub, local[name], scope)
+            i += 1
+
+
+# --------------------------------------------------------------------------------------------
+# the generated module
+
+
+_GLOBALS = {
+    "Declined": Declined,
+    "ndarray": np.ndarray,
+    "float32": np.float32,
+    "ListContainer": ListContainer,
+    "new": object.__new__,
+}
+
+
+class FastCodec:
+    """Generated functions for one version: ``parse`` (for one set of parse options), ``build``
+    and ``size``. ``source`` keeps the generated text, for reading and for tests."""
+
+    def __init__(self, schema: Record, version: str, params: dict[str, Any] | None = None) -> None:
+        self.version = version
+        self.source: dict[str, str] = {}
+        root = {"version": version}
+        w = _Writer()
+        scope = _Scope(_root=root, _parsing=True, _params=dict(params or {}))
+        w.line("F = _float_views(d)")
+        w.line("p = 0")
+        result = _ParseGen(w).value(schema, scope)
+        w.line(f"return {result}, p")
+        self.parse: Callable[[bytes], tuple[Any, int]] = self._define("parse", "d", w)
+        for sizing in (False, True):
+            w = _Writer()
+            scope = _Scope(_root=root, _parsing=False, _params={})
+            w.line("n = 0" if sizing else "o = bytearray()")
+            _BuildGen(w, sizing).value(schema, "obj", scope)
+            w.line("return n" if sizing else "return o")
+            fn = self._define("size" if sizing else "build", "obj", w)
+            if sizing:
+                self.size: Callable[[Any], int] = fn
+            else:
+                self.build: Callable[[Any], bytearray] = fn
+
+    def _define(self, name: str, arg: str, w: _Writer):
+        source = f"def {name}({arg}):\n" + "\n".join(w.lines) + "\n"
+        self.source[name] = source
+        namespace = dict(_GLOBALS, _float_views=_float_views, **w.consts)
+        exec(compile(source, f"<sodschema fast {name} {self.version}>", "exec"), namespace)
+        return namespace[name]
+
+
+def _float_views(data: bytes) -> list[np.ndarray]:
+    """float32 views of ``data`` at byte offsets 0 to 3: ``F[p & 3][p >> 2]`` is the FLOAT at ``p``."""
+    views = []
+    for k in range(4):
+        count = max(0, (len(data) - k) // 4)
+        views.append(np.frombuffer(data, "<f4", count, k) if count else np.empty(0, "<f4"))
+    return views
+
+
+_CACHE: dict[tuple, FastCodec | None] = {}
+
+
+def compiled(version: Any, **params: Any) -> FastCodec | None:
+    """The generated codec of a supported version name and parse options (made on first
+    use, then kept), or ``None`` when the version is not supported or the schema holds a
+    part the generator has no rule for."""
+    if type(version) is not str:
+        return None
+    key = (version, *sorted(params.items()))
+    try:
+        return _CACHE[key]
+    except KeyError:
+        pass
+    from .schema import SOD
+    from .versions import SUPPORTED
+
+    codec = None
+    if version in SUPPORTED:
+        try:
+            codec = FastCodec(SOD, version, params)
+        except _NoRule:
+            codec = None
+    _CACHE[key] = codec
+    return codec
+
+
+def _version_offset() -> int:
+    """Where the version field starts: the fixed sizes of the fields before it."""
+    from .schema import SOD
+
+    offset = 0
+    for name, con in _fields(SOD.subcon):
+        if isinstance(con, VersionField):
+            return offset
+        if isinstance(con, Magic) and len({len(v) for v in con.values}) == 1:
+            offset += con.length
+            continue
+        return -1
+    return -1
+
+
+_BY_BITS: dict[int, str] | None = None
+
+
+def _version_of(data: bytes) -> str | None:
+    global _BY_BITS
+    if _BY_BITS is None:
+        from .versions import SUPPORTED, version_named
+
+        _BY_BITS = {version_named(name).bits: name for name in SUPPORTED}
+        _BY_BITS[-1] = _version_offset()  # type: ignore[assignment]
+    offset = _BY_BITS[-1]
+    if offset < 0 or len(data) < offset + 4:  # type: ignore[operator]
+        return None
+    return _BY_BITS.get(struct.unpack_from("<I", data, offset)[0])  # type: ignore[arg-type]
+
+
+def parse(data: bytes, **params: Any):
+    """The generated parse of ``data`` (bytes) with parse options ``params`` (``trailing=``);
+    raises :class:`Declined` (or any other exception) where it does not take the input."""
+    codec = compiled(_version_of(data), **params)
+    if codec is None:
+        raise Declined
+    sod, end = codec.parse(data)
+    if end != len(data):
+        raise Declined
+    return sod
+
+
+def build(sod) -> bytes:
+    """The generated build of ``sod``; raises :class:`Declined` (or anything) if not taken."""
+    codec = compiled(getattr(sod, "version", None), trailing="error")
+    if codec is None:
+        raise Declined
+    return bytes(codec.build(sod))
+
+
+def sizeof(sod) -> int:
+    """The generated size of ``sod``; raises :class:`Declined` (or anything) if not taken."""
+    codec = compiled(getattr(sod, "version", None), trailing="error")
+    if codec is None:
+        raise Declined
+    return codec.size(sod)
