@@ -12,7 +12,7 @@ API
     Adds ``--jobs N`` and ``--no-progress``; with ``outputs=".json"`` (the suffix of the
     files the command writes) also ``-o/--output PATH`` and ``--force``.
 
-``run_batch(command, args, work, *, options=None, suffix=None, report=None) -> int``
+``run_batch(command, args, work, *, options=None, suffix=None, report=None, inputs=SOD_SUFFIXES) -> int``
     ``command`` is the name used in messages (``"dump"``); ``args`` the parsed namespace (its
     ``files``, and the options ``add_batch_arguments`` added); ``work`` a *module-level*
     function (it is pickled to worker processes) called as ``work(task)`` with a
@@ -20,7 +20,8 @@ API
     the main process, in input order, as each result arrives (it does the printing); the
     default prints a result that is a non-empty ``str``. Returns ``0`` when every file
     succeeded, ``1`` when any input failed or matched nothing, ``2`` for an output plan that
-    cannot work (``-o FILE`` with several inputs).
+    cannot work (``-o FILE`` with several inputs). ``inputs`` are the suffixes of the files
+    taken from folders (``(".json",)`` for ``sod build``).
 
 ``write_output(task, data)``
     For ``work``: writes ``data`` to ``task.output`` atomically (the plan already refused
@@ -56,7 +57,7 @@ from typing import Any, Callable, Iterator, TextIO
 
 from ..errors import SodError
 from ..outputs import atomic_write, path_inside, refuse_overwriting_inputs
-from ._files import expand_inputs
+from ._files import SOD_SUFFIXES, expand_inputs
 
 __all__ = ["Task", "add_batch_arguments", "run_batch", "write_output", "PARALLEL_FROM", "PROGRESS_FROM"]
 
@@ -221,11 +222,12 @@ def run_batch(
     options: Any = None,
     suffix: str | None = None,
     report: Callable[[Task, Any], None] | None = None,
+    inputs: tuple[str, ...] = SOD_SUFFIXES,
 ) -> int:
     """Run ``work`` over every input of ``args.files``; see the module docstring."""
     err: TextIO = sys.stderr
     report = report or _print_result
-    paths, missing = expand_inputs(args.files)
+    paths, missing = expand_inputs(args.files, inputs)
     for item in missing:
         print(f"sod {command}: {item}: no such file", file=err)
     try:

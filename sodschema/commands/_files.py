@@ -9,8 +9,8 @@ from typing import Iterable
 SOD_SUFFIXES = (".sod",)
 
 
-def expand_inputs(inputs: Iterable[str]) -> tuple[list[Path], list[str]]:
-    """Files named, SOD files under folders named (recursively), and glob matches.
+def expand_inputs(inputs: Iterable[str], suffixes: tuple[str, ...] = SOD_SUFFIXES) -> tuple[list[Path], list[str]]:
+    """Files named, files with one of ``suffixes`` under folders named (recursively), and glob matches.
 
     Returns the paths in a stable order and the inputs that matched nothing.
     """
@@ -19,7 +19,7 @@ def expand_inputs(inputs: Iterable[str]) -> tuple[list[Path], list[str]]:
     for item in inputs:
         path = Path(item)
         if path.is_dir():
-            found = sorted(p for p in path.rglob("*") if p.is_file() and p.suffix.lower() in SOD_SUFFIXES)
+            found = sorted(p for p in path.rglob("*") if p.is_file() and p.suffix.lower() in suffixes)
             paths.extend(found)
             if not found:
                 missing.append(item)
