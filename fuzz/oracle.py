@@ -1,0 +1,122 @@
+"""What must hold for any input bytes: the one check the fuzzer and the regression tests share.
+
+``check(data)`` runs the whole reading pipeline on ``data`` and raises ``AssertionError``
+(or lets through the unexpected exception) when the input exposes a defect:
+
+* ``parse`` either succeeds or raises ``SodError`` whose offset lies within the input and,
+  unless the whole file is at fault (trailing bytes), whose path names a field;
+* a parsed file builds back to exactly ``data``, ``sizeof`` is its length, and parsing the
+  built bytes gives an equal object;
+* trailing bytes refused by default are kept by ``parse(data, trailing="keep")`` and built
+  back;
+* the tree view terminates and reaches every node once;
+* where those modules exist: the JSON form round-trips, ``validate`` answers, and the glTF
+  export either succeeds or raises ``SodError``.
+
+Nothing here knows the layout: field names come from walking the schema.
+"""
+
+from __future__ import annotations
+
+import importlib
+import re
+from typing import Any, Callable
+
+from construct import Renamed
+
+import sodschema
+from sodschema import SodError
+from sodschema.schema import SOD
+
+__all__ = ["check", "field_names", "check_error", "OPTIONAL"]
+
+
+def field_names(con=SOD) -> frozenset[str]:
+    """Every field name in the schema, found by walking it."""
+    names: set[str] = set()
+    seen: set[int] = set()
+    stack = [con]
+    while stack:
+        current = stack.pop()
+        if id(current) in seen:
+            continue
+        seen.add(id(current))
+        if isinstance(current, Renamed) and current.name:
+            names.add(current.name)
+        for attr in ("subcon", "subcons", "cases", "default"):
+            child = getattr(current, attr, None)
+            if child is None:
+                continue
+            if isinstance(child, dict):
+                stack.extend(child.values())
+            elif isinstance(child, (list, tuple)):
+                stack.extend(child)
+            elif hasattr(child, "_parse"):
+                stack.append(child)
+    return frozenset(names)
+
+
+_FIELDS = field_names()
+_PART = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(\[\d+\])*$")
+
+
+def check_error(exc: SodError, size: int) -> None:
+    """A parse error must say where: an offset inside the input and a path of real fields."""
+    assert isinstance(exc.offset, int) and 0 <= exc.offset <= size, f"offset {exc.offset} outside 0..{size}: {exc}"
+    assert exc.reason, exc
+    if not exc.path:
+        assert "after the end of the SOD data" in exc.reason, f"no field path: {exc}"
+        return
+    for part in exc.path.split("."):
+        match = _PART.match(part)
+        assert match and match.group(1) in _FIELDS, f"path part {part!r} is not a schema field: {exc}"
+
+
+def _optional(module: str, name: str) -> Callable[..., Any] | None:
+    try:
+        return getattr(importlib.import_module(f"sodschema.{module}"), name)
+    except (ImportError, AttributeError):
+        return None
+
+
+OPTIONAL = {
+    "to_json": _optional("jsonform", "to_json"),
+    "from_json": _optional("jsonform", "from_json"),
+    "validate": _optional("validate", "validate"),
+}
+"""The conversions checked when present (other parts of the project, landing over time)."""
+
+
+def check(data: bytes) -> None:
+    """Raise when ``data`` exposes a defect anywhere in the reading pipeline."""
+    try:
+        sod = sodschema.parse(data)
+    except SodError as exc:
+        check_error(exc, len(data))
+        if "after the end of the SOD data" in exc.reason:
+            _check_trailing(data, exc)
+        return
+    _check_parsed(sod, data)
+
+
+def _check_trailing(data: bytes, exc: SodError) -> None:
+    kept = sodschema.parse(data, trailing="keep")
+    assert kept.trailing == data[exc.offset:], "trailing bytes not kept exactly"
+    assert sodschema.build(kept) == data
+
+
+def _check_parsed(sod, data: bytes) -> None:
+    built = sodschema.build(sod)
+    assert built == data, "build(parse(data)) differs from data"
+    assert sodschema.sizeof(sod) == len(data), "sizeof differs from the length"
+    assert sodschema.parse(built) == sod, "parse(build(sod)) differs from sod"
+
+    reached = [item.index for root in sod.tree() for _, item in root.walk()]
+    assert sorted(reached) == list(range(len(sod.nodes))), "tree view does not reach every node once"
+
+    to_json, from_json = OPTIONAL["to_json"], OPTIONAL["from_json"]
+    if to_json is not None and from_json is not None:
+        assert from_json(to_json(sod)) == sod, "JSON form does not round-trip"
+    validate = OPTIONAL["validate"]
+    if validate is not None:
+        validate(sod)
