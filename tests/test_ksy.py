@@ -64,11 +64,18 @@ def test_committed_ksy_is_current():
     assert KSY.read_text() == ksy_text(), "spec/sod.ksy is stale: run `sod doc --format ksy`"
 
 
+def _missing(why: str) -> None:
+    """Skip on a developer's machine; under CI (which installs everything) a missing tool fails."""
+    if os.environ.get("CI"):
+        pytest.fail(f"{why}; .ci/run should have installed it")
+    pytest.skip(why)
+
+
 def compile_ksy(ksy: Path, language: str, out: Path) -> dict:
     if shutil.which("node") is None:
-        pytest.skip("node is not installed: the Kaitai compiler is a JavaScript build")
+        _missing("node is not installed: the Kaitai compiler is a JavaScript build")
     if not (NODE_MODULES / "kaitai-struct-compiler").is_dir():
-        pytest.skip(f"kaitai-struct-compiler is not installed in {NODE_MODULES} (see .ci/run)")
+        _missing(f"kaitai-struct-compiler is not installed in {NODE_MODULES} (see .ci/run)")
     done = subprocess.run(["node", "-e", _COMPILE_JS, str(NODE_MODULES), str(ksy), language, str(out)],
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, f"kaitai-struct-compiler rejected {ksy.name}:\n{done.stderr}"
@@ -78,7 +85,8 @@ def compile_ksy(ksy: Path, language: str, out: Path) -> dict:
 @pytest.fixture(scope="module")
 def kaitai_sod(tmp_path_factory):
     """The parser class the Kaitai compiler generates from spec/sod.ksy."""
-    pytest.importorskip("kaitaistruct", reason="the kaitaistruct runtime is in the test extra")
+    if importlib.util.find_spec("kaitaistruct") is None:
+        _missing("the kaitaistruct runtime is not installed (it is in the test extra)")
     out = tmp_path_factory.mktemp("kaitai")
     result = compile_ksy(KSY, "python", out)
     assert result["files"] == ["sod.py"]
