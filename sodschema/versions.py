@@ -47,6 +47,8 @@ class Version:
     """Whether real files of this version have been read byte for byte by this codec."""
     note: str
     """Where the version is seen, and why it is unverified or unsupported."""
+    magic: bytes | None = None
+    """The magic every real file of this version carries; None where no real file is known."""
 
     @property
     def raw(self) -> bytes:
@@ -62,22 +64,25 @@ class Version:
         return self.name
 
 
-def _v(name: str, supported: bool, verified: bool, note: str) -> Version:
-    return Version(name, struct.unpack("<I", struct.pack("<f", float(name)))[0], supported, verified, note)
+def _v(name: str, supported: bool, verified: bool, note: str, magic: bytes | None = None) -> Version:
+    return Version(name, struct.unpack("<I", struct.pack("<f", float(name)))[0], supported, verified, note, magic)
+
+
+_OLD, _NEW = b"StarTrekDB", b"Storm3D_SW"  # the magics of real files: old ones up to 1.5, then the new
 
 
 VERSIONS: tuple[Version, ...] = (
-    _v("1.0", False, False, "StarTrekDB magic; one stock Armada file; no known reader decodes its mesh"),
-    _v("1.2", False, False, "StarTrekDB magic; stock Armada files; no known reader decodes its mesh"),
-    _v("1.4", True, True, "StarTrekDB magic; stock Armada files"),
-    _v("1.5", True, True, "StarTrekDB magic; stock Armada files"),
-    _v("1.6", True, True, "stock Armada and Armada II files"),
-    _v("1.7", True, True, "stock Armada files"),
-    _v("1.8", True, True, "the reference version: the official 1.8 spec; Armada's main format"),
+    _v("1.0", False, False, "StarTrekDB magic; one stock Armada file; no known reader decodes its mesh", _OLD),
+    _v("1.2", False, False, "StarTrekDB magic; stock Armada files; no known reader decodes its mesh", _OLD),
+    _v("1.4", True, True, "StarTrekDB magic; stock Armada files", _OLD),
+    _v("1.5", True, True, "StarTrekDB magic; stock Armada files", _OLD),
+    _v("1.6", True, True, "stock Armada and Armada II files", _NEW),
+    _v("1.7", True, True, "stock Armada files", _NEW),
+    _v("1.8", True, True, "the reference version: the official 1.8 spec; Armada's main format", _NEW),
     _v("1.9", True, False, "no known real file; layout from other readers only"),
     _v("1.91", True, False, "no known real file; layout from other readers only"),
     _v("1.92", True, False, "no known real file; layout from other readers only (disputed)"),
-    _v("1.93", True, True, "Armada II's main format (ship hulls)"),
+    _v("1.93", True, True, "Armada II's main format (ship hulls)", _NEW),
 )
 """Every version, in the order of its float value (and so of its bits)."""
 
@@ -87,7 +92,7 @@ SUPPORTED: tuple[str, ...] = tuple(v.name for v in VERSIONS if v.supported)
 REFERENCE_VERSION = "1.8"
 """The version the format documentation is written for; the others are told as differences."""
 
-MAGICS: tuple[bytes, ...] = (b"Storm3D_SW", b"StarTrekDB")
+MAGICS: tuple[bytes, ...] = (_NEW, _OLD)
 """The two 10-byte magics. The layout after the magic does not depend on it."""
 
 _BY_NAME = {v.name: v for v in VERSIONS}
