@@ -158,7 +158,7 @@ def _read_array(stream, spec: ArraySpec, shape: tuple[int, ...], path: str) -> n
     arr = np.empty(shape, dtype=spec.dtype)
     readinto = getattr(stream, "readinto", None)
     if readinto is not None:
-        got = readinto(memoryview(arr).cast("B"))
+        got = readinto(arr.reshape(-1).view(np.uint8).data)
         if got != want:
             raise FieldError(f"file ends inside {spec.name} data: {want} bytes needed, {got} left", path=path)
         return arr
