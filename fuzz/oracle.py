@@ -82,7 +82,10 @@ def _optional(module: str, name: str) -> Callable[..., Any] | None:
 OPTIONAL = {
     "to_json": _optional("jsonform", "to_json"),
     "from_json": _optional("jsonform", "from_json"),
+    "dumps": _optional("jsonform", "dumps"),
+    "loads": _optional("jsonform", "loads"),
     "validate": _optional("validate", "validate"),
+    "to_gltf": _optional("gltf", "to_gltf"),
 }
 """The conversions checked when present (other parts of the project, landing over time)."""
 
@@ -117,6 +120,18 @@ def _check_parsed(sod, data: bytes) -> None:
     to_json, from_json = OPTIONAL["to_json"], OPTIONAL["from_json"]
     if to_json is not None and from_json is not None:
         assert from_json(to_json(sod)) == sod, "JSON form does not round-trip"
+    dumps, loads = OPTIONAL["dumps"], OPTIONAL["loads"]
+    if dumps is not None and loads is not None:
+        assert loads(dumps(sod)) == sod, "JSON text does not round-trip"
     validate = OPTIONAL["validate"]
     if validate is not None:
         validate(sod)
+    to_gltf = OPTIONAL["to_gltf"]
+    if to_gltf is not None:
+        try:
+            export = to_gltf(sod, binary=True)
+        except SodError as exc:  # a file the export cannot show may say so, and where
+            assert exc.reason, exc
+        else:
+            assert export.files and all(isinstance(b, bytes) and b for b in export.files.values()), \
+                "glTF export gave no file"

@@ -1,0 +1,186 @@
+"""Coverage-guided fuzzing of the whole reading pipeline with atheris (libFuzzer).
+
+Every input goes through :func:`fuzz.oracle.check`: parse, build after parse, sizeof, the tree
+view, the JSON form (to and from, text dump and load), validate and the glTF export where those
+modules exist. A finding is any exception other than ``SodError`` (an ``AssertionError`` from
+the oracle included), an input that takes over 1 s, or memory over 512 MB.
+
+Seeds come from two places, both written to ``fuzz/work/seeds`` (git-ignored, never committed):
+
+* the real files named by ``SOD_CORPUS`` (copied, so libFuzzer never writes beside them);
+* files generated from the schema by :func:`sodschema.strategies.sod_files`, of every
+  supported version, both levels (plausible and structural), drawn deterministically.
+
+Run (one core, stops after the given number of executions)::
+
+    SOD_CORPUS=../shared/corpus python3 fuzz/harness.py -runs=1000000 -max_len=2048
+
+Any libFuzzer flag may be added; ``-timeout=1 -rss_limit_mb=512`` and the artifact prefix are
+set unless given. libFuzzer stops at the first finding; a campaign goes on past them, running
+libFuzzer in chunks (each continues from the inputs the earlier ones kept) until the total
+number of executions is reached, and prints the sum::
+
+    SOD_CORPUS=../shared/corpus python3 fuzz/harness.py --campaign 1000000 -max_len=2048
+ Inputs libFuzzer finds interesting go to ``fuzz/work/corpus``, findings to
+``fuzz/work/artifacts``. ``python3 fuzz/harness.py --replay FILE...`` runs the oracle on files
+without libFuzzer (what the regression test does).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import sys
+import warnings
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+WORK = HERE / "work"
+SEEDS = WORK / "seeds"
+CORPUS = WORK / "corpus"
+ARTIFACTS = WORK / "artifacts"
+GENERATED_PER_KIND = 40
+"""Generated seeds per (version, level): enough to reach every version's branches."""
+DEFAULT_FLAGS = ("-timeout=1", "-rss_limit_mb=512")
+
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+
+def _store(folder: Path, data: bytes, prefix: str) -> None:
+    name = f"{prefix}-{hashlib.sha1(data).hexdigest()[:16]}"
+    (folder / name).write_bytes(data)
+
+
+def generated_files(per_kind: int = GENERATED_PER_KIND) -> list[bytes]:
+    """Files built from the schema's strategies: each version, plausible and structural."""
+    from hypothesis import HealthCheck, given, settings
+
+    from sodschema.strategies import sod_files
+    from sodschema.versions import SUPPORTED
+
+    found: list[bytes] = []
+    for version in SUPPORTED:
+        for plausible in (True, False):
+            @settings(max_examples=per_kind, database=None, derandomize=True, deadline=None,
+                      suppress_health_check=list(HealthCheck))
+            @given(sod_files(version=version, plausible=plausible))
+            def collect(data: bytes) -> None:
+                found.append(data)
+
+            collect()
+    return found
+
+
+def prepare_seeds() -> Path:
+    """Fill ``fuzz/work/seeds`` once (a marker file says it is done); returns the folder."""
+    marker = SEEDS / ".complete"
+    if marker.exists():
+        return SEEDS
+    if SEEDS.exists():
+        shutil.rmtree(SEEDS)
+    SEEDS.mkdir(parents=True)
+    corpus = os.environ.get("SOD_CORPUS")
+    if corpus:
+        root = Path(corpus)
+        if not root.is_dir():
+            raise SystemExit(f"SOD_CORPUS={corpus!r} is not a folder")
+        for path in sorted(root.rglob("*")):
+            if path.is_file() and path.suffix.lower() == ".sod":
+                _store(SEEDS, path.read_bytes(), "real")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for data in generated_files():
+            _store(SEEDS, data, "gen")
+    marker.write_text("")
+    return SEEDS
+
+
+def test_one_input(data: bytes) -> None:
+    """The libFuzzer entry point: the oracle, on bytes libFuzzer chose."""
+    _ORACLE.check(data)
+
+
+CHUNK = 100_000
+"""Executions per libFuzzer run of a campaign."""
+
+
+def campaign(total: int, flags: list[str]) -> int:
+    """Run libFuzzer in chunks until ``total`` executions are done; returns the number done.
+
+    Each chunk is a fresh process (so a finding ends only its chunk); its executions are read
+    from libFuzzer's final statistics. Findings stay in ``fuzz/work/artifacts``.
+    """
+    import re
+    import subprocess
+    import time
+
+    prepare_seeds()
+    done = 0
+    started = time.monotonic()
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    chunk = 0
+    while done < total:
+        chunk += 1
+        runs = min(CHUNK, total - done)
+        proc = subprocess.run(
+            [sys.executable, str(Path(__file__).resolve()), f"-runs={runs}", "-print_final_stats=1", *flags],
+            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, errors="replace",
+        )
+        log = WORK / "campaign.log"
+        with log.open("a") as out:
+            out.write(proc.stderr)
+        counted = re.findall(r"stat::number_of_executed_units:\s*(\d+)", proc.stderr)
+        ran = int(counted[-1]) if counted else 0
+        done += ran
+        elapsed = time.monotonic() - started
+        print(f"chunk {chunk}: {ran} executions, exit {proc.returncode}; total {done} in {elapsed:.0f} s "
+              f"({done / max(elapsed, 1e-9):.0f} exec/s)", flush=True)
+        if ran == 0:
+            raise SystemExit("a chunk ran no input (see fuzz/work/campaign.log)")
+    return done
+
+
+def main(argv: list[str]) -> None:
+    """Prepare the seeds and run libFuzzer over them (or replay files with ``--replay``)."""
+    global _ORACLE
+    if len(argv) > 2 and argv[1] == "--campaign":
+        campaign(int(argv[2]), argv[3:])
+        return
+    if len(argv) > 1 and argv[1] == "--replay":
+        from fuzz import oracle
+
+        for name in argv[2:]:
+            oracle.check(Path(name).read_bytes())
+        return
+
+    import atheris
+
+    with atheris.instrument_imports(include=["sodschema", "fuzz"]):
+        import construct  # noqa: F401  (instrumented for coverage)
+
+        import sodschema  # noqa: F401
+        from fuzz import oracle
+    _ORACLE = oracle
+
+    flags = [a for a in argv[1:] if a.startswith("-")]
+    folders = [a for a in argv[1:] if not a.startswith("-")]
+    for default in DEFAULT_FLAGS:
+        if not any(f.startswith(default.split("=")[0] + "=") for f in flags):
+            flags.append(default)
+    if not folders:  # the default run: our own corpus folder, then the seeds
+        CORPUS.mkdir(parents=True, exist_ok=True)
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        folders = [str(CORPUS), str(prepare_seeds())]
+        if not any(f.startswith("-artifact_prefix=") for f in flags):
+            flags.append(f"-artifact_prefix={ARTIFACTS}/")
+    atheris.Setup([argv[0], *flags, *folders], test_one_input)
+    atheris.Fuzz()
+
+
+_ORACLE = None
+
+if __name__ == "__main__":
+    main(sys.argv)
