@@ -26,9 +26,10 @@ texture list (:data:`TEXTURE_LISTS`). Going to 1.93 the texture becomes a one-en
 entry for an untextured mesh); going back the first entry's name becomes the texture, and the
 bump map (the second entry) and any non-zero texture flags are losses.
 
-The magic: ``StarTrekDB`` is only ever seen with 1.5 and older files, so a ``StarTrekDB`` file
-going to a version with no such file gets ``Storm3D_SW`` (:data:`STARTREKDB_VERSIONS`); the
-layout does not depend on the magic, so this loses nothing. Node types and animation channel
+The magic: a model whose version changes gets the magic real files of the target version carry
+(the version table's ``magic``: ``StarTrekDB`` up to 1.5, ``Storm3D_SW`` after), and
+``Storm3D_SW`` for a version with no known file; the layout does not depend on the magic, so
+this loses nothing. Node types and animation channel
 types have no version condition in the schema: every version can hold every node (1.4 and 1.5
 files show no emitters, but nothing says they cannot have them), so none is dropped.
 """
@@ -44,9 +45,9 @@ from .errors import SodError
 from .model import Sod
 from .primitives import BulkArray, Float32, Guard, IntEnumField, Items, Record, _unwrap
 from .schema import SOD
-from .versions import SUPPORTED, VersionSet, version_named
+from .versions import MAGICS, SUPPORTED, VersionSet, version_named
 
-__all__ = ["convert_version", "DEFAULTS", "TEXTURE_LISTS", "STARTREKDB_VERSIONS"]
+__all__ = ["convert_version", "DEFAULTS", "TEXTURE_LISTS"]
 
 DEFAULTS: dict[str, Any] = {
     "texture_material": "default",
@@ -57,9 +58,6 @@ files written by the game's own tools spell it out."""
 
 TEXTURE_LISTS: dict[str, str] = {"texture": "textures"}
 """A single-texture field and the texture list that replaces it (1.93, 6.3)."""
-
-STARTREKDB_VERSIONS = ("1.0", "1.2", "1.4", "1.5")
-"""The versions seen with the ``StarTrekDB`` magic (section 0)."""
 
 MAX_LISTED = 200
 """At most this many losses are spelled out in the error; the rest are counted."""
@@ -129,7 +127,7 @@ class _Walk:
         for name, sc, guard in plan:
             if out[name] is None and present[name]:
                 out[name] = _default(sc, name)
-        record = object.__new__(con.cls)
+        record: Any = object.__new__(con.cls)
         record.__dict__.update(out)
         return record
 
@@ -141,7 +139,7 @@ class _Walk:
             return []
         first = _field_names(entry)[0]  # the entry's name
         values = {n: (texture if n == first else _default(sc, n)) for n, sc in _named(entry)}
-        item = object.__new__(entry.cls)
+        item: Any = object.__new__(entry.cls)
         item.__dict__.update(values)
         return [item]
 
@@ -329,8 +327,8 @@ def convert_version(sod: Sod, version: str, *, lossy: bool = False) -> tuple[Sod
         raise SodError(f"cannot convert: the model is malformed ({type(exc).__name__}: {exc})",
                        version=sod.version) from None
     converted.version = row.name
-    if converted.magic not in (None, "Storm3D_SW") and row.name not in STARTREKDB_VERSIONS:
-        converted.magic = "Storm3D_SW"
+    if row.name != sod.version:
+        converted.magic = (row.magic or MAGICS[0]).decode("latin-1")
     if walk.losses and not lossy:
         shown = walk.losses[:MAX_LISTED]
         more = len(walk.losses) - len(shown)

@@ -189,6 +189,9 @@ def test_magic_follows_the_versions_it_is_seen_with():
     old = _model("1.4")
     assert convert_version(old, "1.5")[0].magic == "StarTrekDB"
     assert convert_version(old, "1.8")[0].magic == "Storm3D_SW"
+    assert convert_version(_model("1.8"), "1.4")[0].magic == "StarTrekDB"
+    odd = _model("1.5", magic="Storm3D_SW")
+    assert convert_version(odd, "1.5")[0] == odd  # same version: a copy, magic and all
 
 
 def test_bad_requests_are_sod_errors():
