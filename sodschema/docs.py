@@ -43,6 +43,7 @@ __all__ = [
     "Field",
     "RecordType",
     "layout",
+    "field_records",
     "enumerations",
     "enum_member_docs",
     "array_specs",
@@ -142,6 +143,11 @@ def _children(con: Construct) -> Iterator[Record]:
     elif isinstance(con, Switch):
         for case in con.cases.values():
             yield from _children(case)
+
+
+def field_records(f: Field) -> list[Record]:
+    """The records a field holds (a counted list of them, one record, a case of a switch)."""
+    return list(dict.fromkeys(_children(f.con)))
 
 
 def layout(root: Record = SOD) -> list[RecordType]:
@@ -445,10 +451,13 @@ def markdown(diagram: str | None = "sod.svg", kaitai: str | None = "sod.ksy") ->
     out += ["", "## Versions", "",
             "The version is a FLOAT, told apart by its exact bit pattern (never by a rounded value).", ""]
     out += _table(
-        ["Version", "UINT32 bits", "Bytes on disk", "Decoded", "Verified against real files", "Note"],
-        [[v.name, f"0x{v.bits:08X}", " ".join(f"{b:02X}" for b in v.raw), "yes" if v.supported else "no",
-          "yes" if v.verified else "**no**", v.note] for v in VERSIONS],
+        ["Version", "UINT32 bits", "Bytes on disk", "Magic of real files", "Decoded", "Verified against real files",
+         "Note"],
+        [[v.name, f"0x{v.bits:08X}", " ".join(f"{b:02X}" for b in v.raw), _magic_text(v),
+          "yes" if v.supported else "no", "yes" if v.verified else "**no**", v.note] for v in VERSIONS],
     )
+    out += ["", "A reader accepts either magic with any version: the layout after the magic does not depend on it.",
+            ]
 
     out += ["", "## Types", ""]
     rows = [
@@ -535,6 +544,16 @@ def array_layout(spec: ArraySpec) -> str:
     return f"{base} × {dims}" if dims else base
 
 
+def _byte_order(rows: list[list[str]], records: list[RecordType]) -> list[list[str]]:
+    """Rows sorted by where their field sits in the walk (record order, then field order)."""
+    rank = {f"`{f.path}`": i for i, f in enumerate(f for rt in records for f in rt.fields)}
+    return sorted(rows, key=lambda r: rank[r[0]])
+
+
+def _magic_text(v: Any) -> str:
+    return f"`{v.magic.decode('ascii')}`" if v.magic is not None else "no real file known"
+
+
 def _differences(records: list[RecordType]) -> list[str]:
     ref = REFERENCE_VERSION
     guarded = [f for rt in records for f in rt.fields if f.versions is not None]
@@ -546,18 +565,25 @@ def _differences(records: list[RecordType]) -> list[str]:
         ["Field"] + [_version_label(v) for v in SUPPORTED],
         [[f"`{f.path}`"] + ["✓" if v in field_versions(f) else "–" for v in SUPPORTED] for f in guarded],
     )
-    out += ["", f"### Each version against {ref}", ""]
     ref_fields = {f.path for f in guarded if ref in field_versions(f)}
     for v in SUPPORTED:
         if v == ref:
             continue
+        row = next(r for r in VERSIONS if r.name == v)
         have = {f.path for f in guarded if v in field_versions(f)}
-        added = [f"`{f.path}`" for f in guarded if f.path in have - ref_fields]
-        removed = [f"`{f.path}`" for f in guarded if f.path in ref_fields - have]
-        parts = []
-        if added:
-            parts.append("adds " + ", ".join(added))
-        if removed:
-            parts.append("has no " + ", ".join(removed))
-        out.append(f"- **{_version_label(v)}**: " + ("; ".join(parts) if parts else f"the same as {ref}") + ".")
+        added = [f for f in guarded if f.path in have - ref_fields]
+        removed = [f for f in guarded if f.path in ref_fields - have]
+        status = "verified against real files" if row.verified else "**unverified**"
+        magic = f", magic {_magic_text(row)} in real files" if row.magic is not None else ""
+        out += ["", f"### Version {v}", "",
+                f"Bits 0x{row.bits:08X}{magic}; {status}. {row.note[:1].upper()}{row.note[1:]}.", ""]
+        if not added and not removed:
+            out.append(f"The same layout as {ref}.")
+            continue
+        rows = [[f"`{f.path}`", f"adds (not in {ref})", type_text(f.con, f.record, link=_link),
+                 size_text(f.con, f.record), f.doc] for f in added]
+        rows += [[f"`{f.path}`", f"has no (in {ref})", type_text(f.con, f.record, link=_link),
+                  size_text(f.con, f.record), f.doc] for f in removed]
+        out += [f"Against {ref}, in the order of the bytes:", ""]
+        out += _table(["Field", "Difference", "Type", "Size", "Description"], _byte_order(rows, records))
     return out
