@@ -210,6 +210,7 @@ class _TextureFolder:
 
     def __init__(self, folder: PathLike | None) -> None:
         self.files: dict[str, Path] = {}
+        self.given = folder is not None
         if folder is not None:
             root = Path(folder)
             if not root.is_dir():
@@ -385,7 +386,7 @@ class _Exporter:
         if key in self.images:
             return self.images[key]
         self.images[key] = None
-        if not self.textures.files:
+        if not self.textures.given:
             return None
         png = self.textures.png(name)
         if isinstance(png, str):

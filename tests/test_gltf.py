@@ -1,0 +1,418 @@
+"""glTF export: every corpus file converts, the Khronos validator finds no error, trimesh agrees.
+
+The expected counts are derived here from the SOD alone (triangles per vertex-lighting group,
+distinct (position, texcoord) index pairs per group), not from the exporter's own helpers.
+The Khronos glTF Validator runs once, in one node process, over every file written here
+(``tests/gltf_validate.js``); ``.ci/run`` installs it into ``.ci/node``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import sodschema
+from sodschema import (
+    AnimationChannel,
+    LightingMaterial,
+    LightingModel,
+    Mesh,
+    Node,
+    NodeType,
+    Sod,
+    VertexLightingGroup,
+    identity_matrix,
+)
+
+from conftest import corpus_files, need
+
+pytest.importorskip("pygltflib")
+trimesh = pytest.importorskip("trimesh")
+from PIL import Image  # noqa: E402  (Pillow is part of the gltf and test extras)
+
+from sodschema.gltf import decompose, mirror_matrix, save_gltf, to_gltf  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+NODE_MODULES = Path(os.environ.get("GLTF_VALIDATOR_NODE_MODULES", REPO / ".ci" / "node" / "node_modules"))
+SHUTTLE = REPO / "examples" / "shuttle.sod"
+
+CORPUS = [p.values[0] for p in corpus_files()]
+"""Every corpus file of a supported version (or one placeholder when the corpus is absent)."""
+
+
+def _missing(why: str) -> None:
+    """Skip on a developer's machine; under CI (which installs everything) a missing tool fails."""
+    if os.environ.get("CI"):
+        pytest.fail(f"{why}; .ci/run should have installed it")
+    pytest.skip(why)
+
+
+def _sample(files: list) -> set[str]:
+    """Two files of each version: these are also written as .gltf + .bin."""
+    seen: dict[str, int] = {}
+    chosen = set()
+    for f in files:
+        if f is not None and seen.get(f.version, 0) < 2:
+            seen[f.version] = seen.get(f.version, 0) + 1
+            chosen.add(f.name)
+    return chosen
+
+
+def expected_counts(sod: Sod) -> tuple[int, int]:
+    """(vertices, triangles) a correct export has: per group, distinct (pos, uv) pairs and faces."""
+    vertices = triangles = 0
+    for node in sod.nodes:
+        mesh = node.mesh
+        if mesh is None:
+            continue
+        has_uv = len(mesh.texcoords) > 0
+        for group in mesh.vertex_lighting_groups:
+            corners = {(int(p), int(t) if has_uv else 0) for face in group.faces for p, t in face}
+            vertices += len(corners)
+            triangles += len(group.faces)
+    return vertices, triangles
+
+
+def expected_bounds(sod: Sod) -> tuple[np.ndarray, np.ndarray] | None:
+    """World-space bounds of every vertex a face uses, in glTF's frame (X negated).
+
+    Parents are found by name (names used as parents are unique in real files) and the
+    MATRIX34 rows are applied as row vectors: ``p_parent = p @ [right; up; front] + position``.
+    """
+    by_name = {n.name: n for n in sod.nodes}
+
+    def to_world(node: Node, points: np.ndarray) -> np.ndarray:
+        while True:
+            m = np.asarray(node.local_transform, dtype=np.float64)
+            points = points @ m[:3] + m[3]
+            if not node.parent:
+                return points
+            node = by_name[node.parent]
+
+    used = []
+    for node in sod.nodes:
+        if node.mesh is not None:
+            for group in node.mesh.vertex_lighting_groups:
+                index = np.asarray(group.faces, dtype=np.int64)[:, :, 0].reshape(-1)
+                if len(index):
+                    used.append(to_world(node, np.asarray(node.mesh.vertices, np.float64)[index]))
+    if not used:
+        return None
+    points = np.concatenate(used) * [-1.0, 1.0, 1.0]
+    return points.min(axis=0), points.max(axis=0)
+
+
+def _trimesh_counts(path: Path) -> tuple[int, int, "trimesh.Scene"]:
+    scene = trimesh.load(str(path), force="scene", process=False)
+    meshes = list(scene.geometry.values())
+    return sum(len(m.vertices) for m in meshes), sum(len(m.faces) for m in meshes), scene
+
+
+# --------------------------------------------------------------------------------------------
+# the one validator run over everything this module writes
+
+
+def _hostile_sod() -> Sod:
+    names = ["../x", "/abs", "C:\\x", "..", "a\x01b\x1f", "sub/../../y", "CON", ""]
+    nodes = [Node(name="root")]
+    for i, name in enumerate(names):
+        nodes.append(Node(node_type=NodeType.MESH, name=f"m{i}", parent="root", mesh=Mesh(
+            texture=name, vertices=[[0, 0, i], [1, 0, i], [0, 1, i]], texcoords=[[0, 0], [1, 0], [0, 1]],
+            vertex_lighting_groups=[VertexLightingGroup(lighting_material="mat", faces=[[[0, 0], [1, 1], [2, 2]]])],
+        )))
+    return Sod(lighting_materials=[LightingMaterial(name="mat")], nodes=nodes)
+
+
+def _hostile_texture_folder(folder: Path) -> None:
+    """TGA files whose stems are the hostile names that a Linux file name can hold."""
+    folder.mkdir()
+    for stem in ["..", "C:\\x", "a\x01b\x1f", "CON"]:
+        Image.new("RGB", (4, 4), (200, 10, 10)).save(folder / f"{stem}.tga", format="TGA")
+
+
+def _animated_sod() -> Sod:
+    keys = np.stack([identity_matrix() for _ in range(4)]).astype("<f4")
+    for i, key in enumerate(keys):
+        angle = i * np.pi / 2
+        key[0] = (np.cos(angle), 0, -np.sin(angle))
+        key[2] = (np.sin(angle), 0, np.cos(angle))
+        key[3] = (i, 0, 0)
+    sod = sodschema.load(SHUTTLE)
+    sod.animation_channels = [
+        AnimationChannel(node="m_hull", period=np.float32(2.0), keys=keys),
+        AnimationChannel(node="m_hull", period=np.float32(1.0), keys=np.zeros((0, 4, 3), "<f4")),
+        AnimationChannel(node="no such node", period=np.float32(1.0), keys=keys[:1]),
+    ]
+    return sod
+
+
+@pytest.fixture(scope="session")
+def exported(tmp_path_factory) -> dict:
+    """Write every export of this module, validate them all in one node process.
+
+    Returns ``{"files": {key: path}, "reports": {path: report}, "sods": {key: Sod}}``; the keys
+    are corpus file names with ``.glb``/``.gltf`` appended, and the names of the made-up files.
+    """
+    root = tmp_path_factory.mktemp("gltf")
+    files: dict[str, Path] = {}
+    sods: dict[str, Sod] = {}
+    sample = _sample(CORPUS)
+    for f in CORPUS:
+        if f is None or not f.path.is_file():
+            continue
+        sod = sodschema.load(f.path)
+        stem = f.name.replace("/", "__")
+        sods[f.name] = sod
+        files[f.name + ".glb"] = root / "glb" / (stem + ".glb")
+        files[f.name + ".glb"].parent.mkdir(exist_ok=True)
+        save_gltf(sod, files[f.name + ".glb"])
+        if f.name in sample:
+            files[f.name + ".gltf"] = root / "gltf" / (stem + ".gltf")
+            files[f.name + ".gltf"].parent.mkdir(exist_ok=True)
+            save_gltf(sod, files[f.name + ".gltf"])
+    made = root / "made"
+    made.mkdir()
+    for key, sod in {"shuttle": sodschema.load(SHUTTLE), "shuttle_193": sodschema.load(REPO / "examples" / "shuttle_193.sod"),
+                     "animated": _animated_sod(), "empty": Sod(nodes=[Node(name="root")])}.items():
+        sods[key] = sod
+        for suffix in (".glb", ".gltf"):
+            files[key + suffix] = made / (key + suffix)
+            save_gltf(sod, files[key + suffix])
+    textures = root / "textures"
+    _hostile_texture_folder(textures)
+    for suffix in (".glb", ".gltf"):
+        out = root / f"hostile{suffix[1:]}" / "inner"
+        out.mkdir(parents=True)
+        files["hostile" + suffix] = out / ("hostile" + suffix)
+        save_gltf(_hostile_sod(), files["hostile" + suffix], textures=textures)
+    broken = made / "broken.glb"
+    broken.write_bytes(files["shuttle.glb"].read_bytes()[:-7])
+    files["broken"] = broken
+
+    if shutil.which("node") is None:
+        reports = None
+    elif not (NODE_MODULES / "gltf-validator").is_dir():
+        reports = None
+    else:
+        done = subprocess.run(["node", str(REPO / "tests" / "gltf_validate.js"), str(NODE_MODULES / "gltf-validator"),
+                               *map(str, files.values())], capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, done.stderr
+        reports = {Path(r["file"]): r for r in map(json.loads, done.stdout.splitlines())}
+        assert len(reports) == len(files)
+    return {"files": files, "reports": reports, "sods": sods, "root": root}
+
+
+def _report(exported: dict, key: str) -> dict:
+    if exported["reports"] is None:
+        if shutil.which("node") is None:
+            _missing("node is not installed: the glTF validator is a JavaScript package")
+        _missing(f"gltf-validator is not installed in {NODE_MODULES} (see .ci/run)")
+    return exported["reports"][exported["files"][key]]
+
+
+# --------------------------------------------------------------------------------------------
+# every corpus file
+
+
+@pytest.mark.parametrize("corpus_file", corpus_files())
+def test_corpus_file_converts_validates_and_loads_with_the_same_counts(corpus_file, exported):
+    f = need(corpus_file)
+    sod = exported["sods"][f.name]
+    vertices, triangles = expected_counts(sod)
+    bounds = expected_bounds(sod)
+    for suffix in (".glb", ".gltf"):
+        key = f.name + suffix
+        if key not in exported["files"]:
+            continue
+        path = exported["files"][key]
+        got_v, got_t, scene = _trimesh_counts(path)
+        assert (got_v, got_t) == (vertices, triangles), key
+        if bounds is not None:  # the hierarchy's matrices place the geometry where the SOD does
+            lo, hi = scene.bounds
+            size = max(1.0, float(np.abs(np.concatenate(bounds)).max()))
+            assert np.allclose(lo, bounds[0], atol=1e-4 * size) and np.allclose(hi, bounds[1], atol=1e-4 * size), key
+        report = _report(exported, key)
+        assert report["errors"] == 0, report["messages"]
+        assert (report["vertices"], report["triangles"]) == (vertices, triangles)
+
+
+@pytest.mark.parametrize("corpus_file", corpus_files())
+def test_corpus_file_animations_and_node_roles(corpus_file, exported):
+    f = need(corpus_file)
+    sod = exported["sods"][f.name]
+    result = to_gltf(sod, binary=True)
+    doc = result.document
+    assert [n.name for n in doc.nodes] == [n.name for n in sod.nodes]
+    names = {n.name for n in sod.nodes}
+    assert len(doc.animations) == sum(1 for c in sod.animation_channels if len(c.keys) and c.node in names)
+    for node, out in zip(sod.nodes, doc.nodes):
+        if node.node_type in (NodeType.SPRITE, NodeType.EMITTER) or node.mesh is None:
+            assert out.mesh is None
+        assert out.extras["sod_type"] != "mesh" or node.node_type == NodeType.MESH
+
+
+def test_validator_reports_a_broken_file(exported):
+    report = _report(exported, "broken")
+    assert report["errors"] > 0
+
+
+@pytest.mark.parametrize("key", ["shuttle", "shuttle_193", "animated", "empty", "hostile"])
+def test_made_up_files_validate(exported, key):
+    for suffix in (".glb", ".gltf"):
+        report = _report(exported, key + suffix)
+        assert report["errors"] == 0, (key + suffix, report["messages"])
+        assert report["warnings"] == 0, (key + suffix, report["messages"])
+
+
+# --------------------------------------------------------------------------------------------
+# what goes where
+
+
+def test_shuttle_nodes_types_materials_and_mirror():
+    sod = sodschema.load(SHUTTLE)
+    doc = to_gltf(sod).document
+    types = {n.name: n.extras["sod_type"] for n in doc.nodes}
+    assert types["hp01"] == types["hp02"] == "hardpoint"
+    assert types["engines"] == types["life"] == "damage point"
+    assert types["redlight"] == types["greenlight"] == "sprite"
+    assert types["e_exhaust"] == "emitter" and doc.nodes[6].extras["sod_emitter"] == "exhaust"
+    assert types["Lod0"] == "lod" and types["m_hull"] == "mesh"
+    assert doc.scenes[0].nodes == [0]
+    assert doc.nodes[0].children == [1, 4, 8, 11]
+    # hp01 sits at SOD (0, 0.6, 2.5); redlight at SOD (-2.1, 0.5, 1) is at glTF x = +2.1
+    assert doc.nodes[2].translation == pytest.approx([0, 0.6, 2.5])
+    assert doc.nodes[9].translation == pytest.approx([2.1, 0.5, 1])
+    (material,) = doc.materials
+    assert material.name == "shuttle_hull"
+    assert material.pbrMetallicRoughness.baseColorFactor == pytest.approx([0.7, 0.7, 0.75, 1.0])
+    assert material.pbrMetallicRoughness.roughnessFactor == pytest.approx((2 / 14) ** 0.5)
+    assert material.doubleSided is False and material.extras["sod_texture"] == "shuttle"
+    assert material.extras["sod_lighting_material"]["lighting_model"] == "phong"
+
+
+def _signed_volume(scene) -> float:
+    """Sum of the signed volumes of every triangle in world space, about the centre of the model.
+
+    Positive when the counter-clockwise (glTF front) side of the triangles faces outwards.
+    """
+    total = 0.0
+    if scene.bounds is None:  # nothing drawn
+        return total
+    centre = scene.bounds.mean(axis=0)
+    for mesh in scene.dump():
+        v = mesh.triangles - centre
+        total += float(np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2])).sum()) / 6
+    return total
+
+
+def test_winding_fronts_face_outwards_in_the_corpus(exported):
+    """SOD fronts are clockwise in a left-handed frame (reference 9.5): after the X mirror with
+    the corner order kept, real ships are closed shells whose glTF fronts face outwards. The
+    backgrounds (``Mbg*``: sky spheres seen from inside) face inwards and are left out."""
+    keys = [k for k in exported["files"] if k.endswith(".glb") and "/" in k and "/Mbg" not in k]
+    if not keys:
+        pytest.skip("SOD_CORPUS is not set")
+    volumes = [_signed_volume(trimesh.load(str(exported["files"][k]), force="scene", process=False)) for k in keys]
+    closed = [v for v in volumes if v != 0]
+    outward = sum(v > 0 for v in closed)
+    assert outward >= 0.95 * len(closed), (outward, len(closed))
+
+
+def test_matrix_conversion_is_a_mirror_of_the_sod_frame():
+    m = identity_matrix()
+    c, s = np.cos(0.3), np.sin(0.3)
+    m[0], m[2], m[3] = (c, 0, -s), (s, 0, c), (1, 2, 3)
+    g = mirror_matrix(m).reshape(4, 4).T  # column-major -> rows
+    point = np.array([0.5, -1.0, 2.0])
+    sod_world = point @ m[:3] + m[3]
+    gltf_world = g @ np.append(point * [-1, 1, 1], 1.0)
+    assert gltf_world[:3] == pytest.approx(sod_world * [-1, 1, 1])
+    t, r, scale, residual = decompose(m)
+    assert t[0] == pytest.approx([-1, 2, 3]) and scale[0] == pytest.approx([1, 1, 1]) and residual[0] < 1e-9
+    assert np.linalg.norm(r[0]) == pytest.approx(1.0)
+
+
+def test_animation_channel_becomes_a_looping_animation():
+    result = to_gltf(_animated_sod())
+    (animation,) = result.document.animations
+    assert animation.name == "m_hull matrix"
+    assert sorted(c.target.path for c in animation.channels) == ["rotation", "scale", "translation"]
+    assert {c.target.node for c in animation.channels} == {13}
+    times = result.document.accessors[animation.samplers[0].input]
+    assert times.count == 5 and times.min == [0.0] and times.max == [2.0]
+    assert any("no keys" in n for n in result.notes) and any("no node of that name" in n for n in result.notes)
+
+
+def test_textures_found_case_insensitively_and_written_as_png(tmp_path):
+    folder = tmp_path / "tex" / "deep"
+    folder.mkdir(parents=True)
+    pixels = Image.new("RGBA", (8, 4), (10, 20, 30, 128))
+    pixels.putpixel((0, 0), (255, 0, 0, 255))
+    pixels.save(folder / "SHUTTLE.TGA")
+    sod = sodschema.load(SHUTTLE)
+    out = tmp_path / "out"
+    out.mkdir()
+    result = save_gltf(sod, out / "s.gltf", textures=tmp_path / "tex")
+    assert sorted(p.name for p in out.iterdir()) == ["s.bin", "s.gltf", "shuttle.png"]
+    with Image.open(out / "shuttle.png") as png:
+        assert png.format == "PNG" and png.size == (8, 4) and png.getpixel((0, 0)) == (255, 0, 0, 255)
+    assert result.document.images[0].uri == "shuttle.png" and not result.notes
+    glb = to_gltf(sod, binary=True, textures=tmp_path / "tex")
+    assert glb.document.images[0].bufferView is not None and list(glb.files) == ["model.glb"]
+    missing = to_gltf(sod, textures=tmp_path / "out")  # a folder without the texture
+    assert any("no shuttle.tga" in n for n in missing.notes) and not missing.document.images
+    with pytest.raises(NotADirectoryError):
+        to_gltf(sod, textures=tmp_path / "nope")
+
+
+def test_hostile_texture_names_never_leave_the_output_folder(exported):
+    root = exported["root"]
+    for suffix in ("glb", "gltf"):
+        top = root / f"hostile{suffix}"
+        written = sorted(p.relative_to(top) for p in top.rglob("*"))
+        inner = [p for p in written if p != Path("inner")]
+        assert all(p.parent == Path("inner") for p in inner), written
+        assert not (root / "x").exists() and not Path("/abs.png").exists() and not (root / "y.png").exists()
+    gltf = json.loads(exported["files"]["hostile.gltf"].read_text())
+    uris = [img["uri"] for img in gltf["images"]]
+    assert len(uris) == 4 and all("/" not in u and "\\" not in u and ":" not in u and not u.startswith(".")
+                                  for u in uris)
+    for name in os.listdir(exported["files"]["hostile.gltf"].parent):
+        assert not any(ord(ch) < 32 for ch in name)
+
+
+def test_model_without_geometry_has_no_buffer():
+    result = to_gltf(Sod(nodes=[Node(name="root")]), binary=True)
+    assert result.document.buffers == [] and result.files["model.glb"][:4] == b"glTF"
+
+
+def test_bad_faces_and_values_are_left_out_and_noted():
+    sod = sodschema.load(SHUTTLE)
+    mesh = sod.nodes[13].mesh
+    mesh.vertices[0] = np.nan
+    faces = mesh.vertex_lighting_groups[0].faces.copy()
+    faces[1, 0, 0] = 999
+    mesh.vertex_lighting_groups[0].faces = faces
+    sod.nodes[2].local_transform[0, 0] = np.inf
+    result = to_gltf(sod)
+    uses_v0 = int(np.count_nonzero(np.any(faces[:, :, 0] == 0, axis=1)))
+    assert result.triangles == len(faces) - 1 - uses_v0
+    notes = "\n".join(result.notes)
+    assert "index out of range" in notes and "non-finite vertex" in notes and "non-finite transform" in notes
+    assert result.document.nodes[2].extras["sod_notes"]
+
+
+def test_lighting_models_map_to_materials():
+    sod = sodschema.load(SHUTTLE)
+    sod.lighting_materials[0].lighting_model = LightingModel.CONSTANT
+    doc = to_gltf(sod).document
+    assert "KHR_materials_unlit" in doc.materials[0].extensions and doc.extensionsUsed == ["KHR_materials_unlit"]
+    sod.lighting_materials = []
+    doc = to_gltf(sod).document
+    assert doc.materials[0].extras["sod_lighting_material_missing"] is True
