@@ -31,6 +31,7 @@ Example::
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -103,6 +104,13 @@ _PLAUSIBLE_FLOATS = (-1.0e4, 1.0e4)
 """Plausible range of a float whose hint gives none: finite, and far from float32's limits."""
 
 
+@functools.lru_cache(maxsize=8192)
+def _s(factory: Callable[..., st.SearchStrategy], *args: Any, **kwargs: Any) -> st.SearchStrategy:
+    """``factory(*args, **kwargs)``, made once: building and validating a strategy costs more
+    than drawing from it, and the walk asks for the same few strategies for every field."""
+    return factory(*args, **kwargs)
+
+
 def sods(
     version: str | None = "1.8",
     plausible: bool = True,
@@ -126,14 +134,29 @@ def sods(
         name=max_name,
     )
     for knob, value in (*sizes.knobs.items(), ("items", max_items), ("name", max_name)):
-        if not isinstance(value, int) or value < 0:
+        if not isinstance(value, int) or isinstance(value, bool) or value < 0:
             raise ValueError(f"max_{knob} must be an int >= 0, got {value!r}")
+    if plausible and max_nodes < 1:
+        raise ValueError("a plausible file has a root node: max_nodes must be at least 1")
+    if plausible and max_name < 1:
+        raise ValueError("plausible names are not empty: max_name must be at least 1")
     return from_schema(SOD, version=version, plausible=plausible, sizes=sizes)
 
 
-def sod_files(version: str | None = "1.8", plausible: bool = True, **sizes: int) -> st.SearchStrategy[bytes]:
+def sod_files(
+    version: str | None = "1.8",
+    plausible: bool = True,
+    *,
+    max_nodes: int = DEFAULT_SIZES["nodes"],
+    max_vertices: int = DEFAULT_SIZES["vertices"],
+    max_groups: int = DEFAULT_SIZES["groups"],
+    max_faces: int = DEFAULT_SIZES["faces"],
+    max_items: int = 3,
+    max_name: int = 12,
+) -> st.SearchStrategy[bytes]:
     """The bytes of SOD files: :func:`sods` with the same arguments, built."""
-    return sods(version, plausible, **sizes).map(build)
+    return sods(version, plausible, max_nodes=max_nodes, max_vertices=max_vertices, max_groups=max_groups,
+                max_faces=max_faces, max_items=max_items, max_name=max_name).map(build)
 
 
 def from_schema(
@@ -192,7 +215,7 @@ class _Walk:
         if ceiling is not None:
             high = min(high, ceiling)
         low = min(low, high)
-        return self.draw(st.integers(low, high))
+        return self.draw(_s(st.integers, low, high))
 
 
 def _hinted(walk: _Walk, con: Hinted, ctx, hint, only, name):
@@ -250,9 +273,21 @@ def _items(walk, con: Items, ctx, hint, only, name):
     outer_items, outer_index = ctx.get("_items"), ctx.get("_index")
     for i in range(n):
         ctx._items, ctx._index = items, i
-        items.append(walk.value(con.subcon, ctx, _NO_HINT, None, name))
+        items.append(walk.draw(_item(walk, con.subcon, ctx, name)))
     ctx._items, ctx._index = outer_items, outer_index
     return items
+
+
+@st.composite
+def _item(draw: Callable, walk: _Walk, con: Construct, ctx: Container, name: str | None) -> Any:
+    """One item of a counted list, drawn as a strategy of its own so that its draws form one
+    span: the shrinker can then drop a whole item (lowering the count and deleting the
+    item's span together) instead of misaligning every draw after it."""
+    outer, walk.draw = walk.draw, draw
+    try:
+        return walk.value(con, ctx, _NO_HINT, None, name)
+    finally:
+        walk.draw = outer
 
 
 def _switch(walk, con: Switch, ctx, hint, only, name):
@@ -270,14 +305,14 @@ def _version(walk, con: VersionField, ctx, hint, only, name):
 
 def _magic(walk, con: Magic, ctx, hint, only, name):
     values = walk.hinted(hint).values or con.values
-    return con._decode(walk.draw(st.sampled_from(values)), ctx, name)
+    return con._decode(walk.draw(_s(st.sampled_from, tuple(values))), ctx, name)
 
 
 def _enum(walk, con: IntEnumField, ctx, hint, only, name):
     if only is not None:
-        raw = st.sampled_from(only)
+        raw = _s(st.sampled_from, tuple(only))
     elif walk.plausible:
-        raw = st.sampled_from(hint.values or tuple(int(m) for m in con.enum_type))
+        raw = _s(st.sampled_from, hint.values or tuple(int(m) for m in con.enum_type))
     else:
         raw = _ints(con.subcon)
     return con._decode(walk.draw(raw), ctx, name)
@@ -286,26 +321,26 @@ def _enum(walk, con: IntEnumField, ctx, hint, only, name):
 def _ints(con: FormatField) -> st.SearchStrategy[int]:
     bits = 8 * con.length
     if con.fmtstr[-1].islower():  # b h l q: signed
-        return st.integers(-(1 << (bits - 1)), (1 << (bits - 1)) - 1)
-    return st.integers(0, (1 << bits) - 1)
+        return _s(st.integers, -(1 << (bits - 1)), (1 << (bits - 1)) - 1)
+    return _s(st.integers, 0, (1 << bits) - 1)
 
 
 def _format(walk, con: FormatField, ctx, hint, only, name):
     if only is not None:
-        return walk.draw(st.sampled_from(only))
+        return walk.draw(_s(st.sampled_from, tuple(only)))
     if con.fmtstr[-1] in "efd":
         raise TypeError(f"field {name!r}: a float FormatField; the schema uses Float32 for FLOATs")
     values = walk.hinted(hint).values
-    return walk.draw(st.sampled_from(values) if values else _ints(con))
+    return walk.draw(_s(st.sampled_from, tuple(values)) if values else _ints(con))
 
 
 def _float32(walk, con: Float32, ctx, hint, only, name):
     if not walk.plausible:  # any bit pattern: NaN payloads, infinities, subnormals
-        return np.uint32(walk.draw(st.integers(0, 0xFFFFFFFF))).view(np.float32)
+        return np.uint32(walk.draw(_s(st.integers, 0, 0xFFFFFFFF))).view(np.float32)
     if hint.values:
-        return np.float32(walk.draw(st.sampled_from(hint.values)))
+        return np.float32(walk.draw(_s(st.sampled_from, tuple(hint.values))))
     low, high = hint.floats or _PLAUSIBLE_FLOATS
-    return np.float32(walk.draw(st.floats(low, high, width=32)))
+    return np.float32(walk.draw(_s(st.floats, low, high, width=32)))
 
 
 def _string(walk, con: StringEncoded, ctx, hint, only, name):
@@ -315,10 +350,10 @@ def _string(walk, con: StringEncoded, ctx, hint, only, name):
         if choice is not None:
             return choice
     if plausible.values:
-        return walk.draw(st.sampled_from(plausible.values))
+        return walk.draw(_s(st.sampled_from, tuple(plausible.values)))
     alphabet = plausible.text or _alphabet(con.encoding)
-    text = st.text(alphabet=alphabet, min_size=min(plausible.min_length or 0, walk.sizes.name),
-                   max_size=walk.sizes.name)
+    text = _s(st.text, alphabet=alphabet, min_size=min(plausible.min_length or 0, walk.sizes.name),
+              max_size=walk.sizes.name)
     if plausible.unique and name:
         taken = {_field_of(item, name) for item in (ctx.get("_siblings") or ())}
         text = text.filter(lambda s: s not in taken)
@@ -334,10 +369,10 @@ def _reference(walk, ctx, hint: Hint) -> str | None:
     if hint.root:
         if not items:
             return ""  # the first item is the root: no parent
-        return walk.draw(st.sampled_from(names)) if names else None
+        return walk.draw(_s(st.sampled_from, tuple(names))) if names else None
     if hint.optional:
-        return walk.draw(st.sampled_from(["", *names]))
-    return walk.draw(st.sampled_from(names)) if names else None
+        return walk.draw(_s(st.sampled_from, ("", *names)))
+    return walk.draw(_s(st.sampled_from, tuple(names))) if names else None
 
 
 def _lookup(ctx, key: str):
@@ -368,12 +403,12 @@ def _alphabet(encoding: str) -> str:
 
 
 def _prefixed(walk, con: Prefixed, ctx, hint, only, name):
-    return walk.draw(st.binary(max_size=walk.sizes.name))
+    return walk.draw(_s(st.binary, max_size=walk.sizes.name))
 
 
 def _bytes(walk, con: Bytes, ctx, hint, only, name):
     n = evaluate(con.length, ctx)
-    return walk.draw(st.binary(min_size=n, max_size=n))
+    return walk.draw(_s(st.binary, min_size=n, max_size=n))
 
 
 def _bulk(walk, con: BulkArray, ctx, hint, only, name):
@@ -385,17 +420,20 @@ def _bulk(walk, con: BulkArray, ctx, hint, only, name):
     else:
         empty_target = any(b == 0 for b in bounds)  # nothing to index: no item can be plausible
         shape = (walk.length(hint, 0 if empty_target else None), *spec.item_shape)
+    if not walk.plausible:
+        # any bit pattern (NaN payloads, infinities, any index): the bytes themselves, one
+        # draw for the whole array, which shrinks towards zeros
+        size = spec.dtype.itemsize * int(np.prod(shape, dtype=np.int64))
+        raw = walk.draw(_s(st.binary, min_size=size, max_size=size))
+        return np.frombuffer(raw, dtype=spec.dtype).reshape(shape).copy()
     kind = spec.dtype.kind
     if kind == "f":
-        if not walk.plausible:
-            raw = np.dtype(f"<u{spec.dtype.itemsize}")
-            return walk.draw(hnp.arrays(raw, shape)).view(spec.dtype)
         low, high = plausible.floats or _PLAUSIBLE_FLOATS
-        elements = st.floats(low, high, width=8 * spec.dtype.itemsize)
-        return walk.draw(hnp.arrays(spec.dtype, shape, elements=elements))
+        elements = _s(st.floats, low, high, width=8 * spec.dtype.itemsize)
+        return walk.draw(_s(hnp.arrays, spec.dtype, shape, elements=elements))
     if kind in "ui" and bounds:
         return _indices(walk, spec.dtype, shape, bounds)
-    return walk.draw(hnp.arrays(spec.dtype, shape))
+    return walk.draw(_s(hnp.arrays, spec.dtype, shape))
 
 
 def _indices(walk, dtype: np.dtype, shape: tuple, bounds: list[int]) -> np.ndarray:
@@ -405,10 +443,10 @@ def _indices(walk, dtype: np.dtype, shape: tuple, bounds: list[int]) -> np.ndarr
     top = int(np.iinfo(dtype).max)
     bounds = [min(b, top + 1) for b in bounds]
     if len(bounds) == 1:
-        return walk.draw(hnp.arrays(dtype, shape, elements=st.integers(0, bounds[0] - 1)))
+        return walk.draw(_s(hnp.arrays, dtype, shape, elements=_s(st.integers, 0, bounds[0] - 1)))
     if not shape or shape[-1] != len(bounds):
         raise TypeError(f"{len(bounds)} index bounds for items of shape {shape}")
-    columns = [walk.draw(hnp.arrays(dtype, shape[:-1], elements=st.integers(0, max(b - 1, 0))))
+    columns = [walk.draw(_s(hnp.arrays, dtype, shape[:-1], elements=_s(st.integers, 0, max(b - 1, 0))))
                for b in bounds]
     return np.ascontiguousarray(np.stack(columns, axis=-1), dtype=dtype)
 
@@ -447,7 +485,7 @@ _RULES: dict[type, Callable[..., Any]] = {
     Float32: _float32,
     StringEncoded: _string,
     Prefixed: _prefixed,
-    GreedyBytes.__class__: lambda walk, con, ctx, hint, only, name: walk.draw(st.binary(max_size=walk.sizes.name)),
+    GreedyBytes.__class__: lambda walk, con, ctx, hint, only, name: walk.draw(_s(st.binary, max_size=walk.sizes.name)),
     Bytes: _bytes,
     BulkArray: _bulk,
     Const: _const,
