@@ -283,3 +283,14 @@ def test_sod_doc_reports_an_unwritable_folder(tmp_path, capsys):
     assert main(["doc", "-o", str(blocker)]) == 1
     assert "sod doc:" in capsys.readouterr().err
     assert blocker.read_text() == "x"
+
+
+def test_readme_shows_real_sod_explain_output(monkeypatch, capsys):
+    """The README's pasted `sod explain` output is what the command prints today."""
+    command = "$ sod explain examples/shuttle.sod --limit 12\n"
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    assert command in readme and "spec/sod.md" in readme and "spec/sod.ksy" in readme and "spec/sod.svg" in readme
+    pasted = readme.split(command, 1)[1].split("\n```", 1)[0] + "\n"
+    monkeypatch.chdir(REPO)
+    assert main(command.split()[2:]) == 0
+    assert capsys.readouterr().out == pasted, "README's sod explain output is stale: paste it again"
