@@ -13,6 +13,16 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, settings
+
+# Hypothesis in CI: few examples (CI time is shared), the same ones every run, no example
+# database, no deadlines (a slow machine is not a bug). HYPOTHESIS_PROFILE=fuzz runs every
+# property that does not set its own max_examples 200 times longer, randomly.
+settings.register_profile("ci", max_examples=10, deadline=None, database=None, derandomize=True, print_blob=True,
+                          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+settings.register_profile("fuzz", deadline=None, max_examples=2000,
+                          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 SUPPORTED_CORPUS_VERSIONS = {"1.4", "1.5", "1.6", "1.7", "1.8", "1.93"}
 
