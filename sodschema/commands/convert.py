@@ -1,0 +1,117 @@
+"""``sod convert``: SOD files to glTF 2.0 (``--to gltf|glb``) or to another SOD version (``--version``).
+
+glTF: see :mod:`sodschema.gltf` for what goes where and the coordinate conversion. A
+``.gltf`` gets its ``.bin`` (and, with ``--textures DIR``, PNG textures) beside it; a ``.glb``
+holds everything. Versions: see :mod:`sodschema.versionconv`; what the target version cannot
+hold fails that file with the list of values, unless ``--lossy`` drops them (and says which).
+
+Outputs follow the batch runner (:mod:`sodschema.commands._batch`): beside each input by
+default, ``-o FILE`` for one input, ``-o DIR`` for many. A version conversion keeps the file
+name (``-o DIR``), so without ``-o`` it would replace its input and is refused unless ``--force``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..codec import build, load
+from ..versions import SUPPORTED
+from ._batch import Task, add_batch_arguments, run_batch, write_output
+
+HELP = "convert SOD files to glTF 2.0 (--to gltf|glb) or to another SOD version (--version)"
+
+FORMATS = {"gltf": ".gltf", "glb": ".glb"}
+"""``--to`` choices and the suffix of the file each writes."""
+
+
+@dataclass(frozen=True)
+class ConvertOptions:
+    """What every file of one ``sod convert`` run is converted to (picklable for the workers)."""
+
+    to: str | None = None
+    """``gltf`` or ``glb``, or ``None`` for a version conversion."""
+    version: str | None = None
+    """The target SOD version, or ``None`` for a glTF export."""
+    lossy: bool = False
+    textures: str | None = None
+    verbose: bool = False
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``FILE... (--to gltf|glb | --version V) [--lossy] [--textures DIR] [-o PATH] [--force]``."""
+    target = parser.add_mutually_exclusive_group()
+    target.add_argument("--to", choices=sorted(FORMATS), help="write glTF 2.0: .gltf + .bin, or one binary .glb")
+    target.add_argument("--version", dest="target_version", metavar="VERSION",
+                        help=f"write SOD of this version ({', '.join(SUPPORTED)})")
+    parser.add_argument("--lossy", action="store_true",
+                        help="with --version: drop what the target version cannot hold, and list it")
+    parser.add_argument("--textures", metavar="DIR",
+                        help="with --to: find NAME.tga for each texture in DIR (any case, subfolders too) "
+                             "and write it as PNG")
+    parser.add_argument("-v", "--verbose", action="store_true",
+                        help="print every note (what the glTF export skipped or replaced, what --lossy dropped)")
+    add_batch_arguments(parser, outputs=".gltf, .glb or .sod")
+
+
+def convert_file(task: Task) -> str:
+    """Convert one file to the task's output; the lines to print. Runs in a worker process."""
+    options: ConvertOptions = task.options
+    sod = load(task.path)
+    if options.to is not None:
+        from ..gltf import save_gltf
+
+        result = save_gltf(sod, task.output, textures=options.textures, binary=options.to == "glb")
+        lines = [f"{task.path} -> {task.output} ({result.vertices} vertices, {result.triangles} triangles"
+                 + (f", {len(result.files) - 1} file(s) beside it" if len(result.files) > 1 else "")
+                 + (f", {len(result.notes)} note(s)" if result.notes else "") + ")"]
+        notes = result.notes
+    else:
+        from ..versionconv import convert_version
+
+        converted, dropped = convert_version(sod, options.version, lossy=options.lossy)
+        written = write_output(task, build(converted))
+        lines = [f"{task.path} -> {task.output} (SOD {sod.version} -> {converted.version}, {written} bytes"
+                 + (f", dropped {len(dropped)} value(s)" if dropped else "") + ")"]
+        notes = [f"dropped {d}" for d in dropped]
+    if options.verbose or options.version is not None:  # what --lossy dropped is always listed
+        lines.extend(f"  {note}" for note in notes)
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Convert every input; exit status 1 when any failed, 2 for a bad command line."""
+    to, version = args.to, args.target_version
+    if to is None and version is None and args.output:
+        to = {".gltf": "gltf", ".glb": "glb"}.get(Path(args.output).suffix.lower())
+    named = Path(args.output).suffix.lower() if args.output else ""
+    if to is not None and named in (".gltf", ".glb") and named != FORMATS[to]:
+        print(f"sod convert: -o {args.output} does not match --to {to}", file=sys.stderr)
+        return 2
+    if to is None and version is None:
+        print("sod convert: say what to convert to: --to gltf|glb or --version VERSION", file=sys.stderr)
+        return 2
+    if version is not None and version not in SUPPORTED:
+        print(f"sod convert: --version {version}: not a version that can be written ({', '.join(SUPPORTED)})",
+              file=sys.stderr)
+        return 2
+    if args.lossy and version is None:
+        print("sod convert: --lossy only goes with --version", file=sys.stderr)
+        return 2
+    if args.textures is not None and to is None:
+        print("sod convert: --textures only goes with --to", file=sys.stderr)
+        return 2
+    if to is not None:
+        try:
+            import sodschema.gltf  # noqa: F401  (fail once, here, not once per file)
+        except ImportError as exc:
+            print(f"sod convert: {exc}", file=sys.stderr)
+            return 1
+        if args.textures is not None and not Path(args.textures).is_dir():
+            print(f"sod convert: --textures {args.textures}: not a folder", file=sys.stderr)
+            return 2
+    options = ConvertOptions(to=to, version=version, lossy=args.lossy, textures=args.textures, verbose=args.verbose)
+    suffix = FORMATS[to] if to is not None else ".sod"
+    return run_batch("convert", args, convert_file, options=options, suffix=suffix)

@@ -1,0 +1,104 @@
+"""``sod convert``: glTF and version conversions through the batch runner."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+import sodschema
+from sodschema.cli import main
+
+pytest.importorskip("pygltflib")
+from PIL import Image  # noqa: E402
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+@pytest.fixture
+def inputs(tmp_path) -> Path:
+    folder = tmp_path / "in"
+    folder.mkdir()
+    for name in ("shuttle.sod", "shuttle_193.sod"):
+        shutil.copy(EXAMPLES / name, folder / name)
+    return folder
+
+
+def test_glb_for_one_file_and_gltf_for_a_folder(inputs, tmp_path, capsys):
+    out = tmp_path / "one.glb"
+    assert main(["convert", str(inputs / "shuttle.sod"), "--to", "glb", "-o", str(out)]) == 0
+    assert out.read_bytes()[:4] == b"glTF"
+    assert "-> " + str(out) + " (60 vertices, 36 triangles)" in capsys.readouterr().out
+    folder = tmp_path / "many"
+    assert main(["convert", str(inputs), "--to", "gltf", "-o", str(folder)]) == 0
+    assert sorted(p.name for p in folder.iterdir()) == ["shuttle.bin", "shuttle.gltf", "shuttle_193.bin", "shuttle_193.gltf"]
+    doc = json.loads((folder / "shuttle_193.gltf").read_text())
+    assert doc["buffers"][0]["uri"] == "shuttle_193.bin" and doc["asset"]["extras"]["sod_version"] == "1.93"
+    assert "2 input(s), 2 ok, 0 failed" in capsys.readouterr().err
+
+
+def test_default_output_goes_beside_the_input_and_suffix_of_o_chooses_the_format(inputs, capsys):
+    assert main(["convert", str(inputs / "shuttle.sod"), "--to", "glb"]) == 0
+    assert (inputs / "shuttle.glb").is_file()
+    assert main(["convert", str(inputs / "shuttle.sod"), "-o", str(inputs / "x.gltf")]) == 0
+    assert json.loads((inputs / "x.gltf").read_text())["asset"]["version"] == "2.0"
+
+
+def test_textures_folder_writes_png_beside_the_gltf(inputs, tmp_path):
+    textures = tmp_path / "tex"
+    textures.mkdir()
+    Image.new("RGB", (2, 2), (1, 2, 3)).save(textures / "Shuttle.tga")
+    out = tmp_path / "t"
+    assert main(["convert", str(inputs / "shuttle.sod"), "--to", "gltf", "--textures", str(textures), "-o", str(out) + "/"]) == 0
+    assert (out / "shuttle.png").is_file()
+    assert main(["convert", str(inputs / "shuttle.sod"), "--to", "gltf", "--textures", str(tmp_path / "nope")]) == 2
+
+
+def test_a_failing_file_is_reported_and_the_batch_goes_on(inputs, tmp_path, capsys):
+    (inputs / "broken.sod").write_bytes(b"Storm3D_SW\x66\x66\xe6\x3f\x01")
+    out = tmp_path / "out"
+    assert main(["convert", str(inputs), "--to", "glb", "-o", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "broken.sod" in err and "3 input(s), 2 ok, 1 failed" in err
+    assert sorted(p.name for p in out.iterdir()) == ["shuttle.glb", "shuttle_193.glb"]
+
+
+def test_version_conversion_keeps_names_and_refuses_to_replace_inputs(inputs, tmp_path, capsys):
+    before = (inputs / "shuttle.sod").read_bytes()
+    assert main(["convert", str(inputs / "shuttle.sod"), "--version", "1.93"]) == 1
+    assert "is an input; refusing to overwrite it (use --force)" in capsys.readouterr().err
+    assert (inputs / "shuttle.sod").read_bytes() == before
+    out = tmp_path / "v"
+    assert main(["convert", str(inputs / "shuttle.sod"), "--version", "1.93", "-o", str(out) + "/"]) == 0
+    assert sodschema.load(out / "shuttle.sod").version == "1.93"
+    assert main(["convert", str(inputs / "shuttle.sod"), "--version", "1.6", "--force"]) == 0
+    upgraded = sodschema.load(inputs / "shuttle.sod")
+    assert upgraded.version == "1.6" and upgraded.magic == "Storm3D_SW" and upgraded.legacy_table == []
+
+
+def test_what_the_target_cannot_hold_fails_unless_lossy(inputs, tmp_path, capsys):
+    out = tmp_path / "s18.sod"
+    assert main(["convert", str(inputs / "shuttle_193.sod"), "--version", "1.8", "-o", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "mesh_flags" in err and "lossy" in err and not out.exists()
+    assert main(["convert", str(inputs / "shuttle_193.sod"), "--version", "1.8", "--lossy", "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "dropped 2 value(s)" in printed and "  dropped nodes[13].mesh.mesh_flags: 4" in printed
+    assert sodschema.load(out).version == "1.8"
+
+
+@pytest.mark.parametrize("argv", [
+    ["convert", "x.sod"],                                      # no target
+    ["convert", "x.sod", "--to", "glb", "--version", "1.8"],   # both
+    ["convert", "x.sod", "--to", "glb", "-o", "y.gltf"],       # -o disagrees with --to
+    ["convert", "x.sod", "--version", "1.2"],                  # cannot be written
+    ["convert", "x.sod", "--to", "glb", "--lossy"],            # --lossy without --version
+    ["convert", "x.sod", "--version", "1.8", "--textures", "."],
+])
+def test_bad_command_lines_exit_2(argv, capsys):
+    with pytest.raises(SystemExit) as stop:
+        raise SystemExit(main(argv))
+    assert stop.value.code == 2
+    assert capsys.readouterr().err
