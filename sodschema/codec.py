@@ -3,6 +3,13 @@
 Every failure becomes a :class:`~sodschema.errors.SodError` naming the field path, the byte
 offset and the version. ``sizeof`` walks the schema with the object's values (it never
 builds), so it answers from the same field definitions that parse and build use.
+
+Speed: parse, build and sizeof first try the code :mod:`sodschema.fastpath` generates from
+this same schema (per version, on first use). That code only ever *declines*: on any input
+it does not take, or any failure at all, the interpreted schema runs instead and raises the
+error, so errors (class, reason, path, offset) are exactly those of the interpreted path.
+``SODSCHEMA_FASTPATH=0`` (or ``sodschema.fastpath.ENABLED = False``) forces the interpreted
+path.
 """
 
 from __future__ import annotations
@@ -34,6 +41,7 @@ from construct import (
     evaluate,
 )
 
+from . import fastpath
 from .errors import SodBuildError, SodError, SodParseError, UnsupportedVersionError
 from .model import Sod
 from .outputs import atomic_write
@@ -70,6 +78,11 @@ def parse(data: bytes | bytearray | memoryview, *, trailing: str = "error") -> S
     if trailing not in TRAILING:
         raise ValueError(f"trailing must be one of {TRAILING}, not {trailing!r}")
     data = bytes(data)
+    if fastpath.ENABLED:
+        try:
+            return fastpath.parse(data, SOD, trailing=trailing)
+        except Exception:  # declined or failed: the interpreted parse decides, with its errors
+            pass
     stream = io.BytesIO(data)
     try:
         sod = SOD.parse_stream(stream, trailing=trailing)
@@ -132,6 +145,11 @@ def build(sod: Sod) -> bytes:
     """
     if not isinstance(sod, Sod):
         raise SodBuildError(f"build() takes a Sod, not {type(sod).__name__}")
+    if fastpath.ENABLED:
+        try:
+            return fastpath.build(sod, SOD)
+        except Exception:  # declined: the interpreted build decides, with its errors
+            pass
     stream = io.BytesIO()
     try:
         SOD.build_stream(sod, stream)
@@ -158,6 +176,11 @@ def sizeof(sod: Sod) -> int:
     """
     if not isinstance(sod, Sod):
         raise SodBuildError(f"sizeof() takes a Sod, not {type(sod).__name__}")
+    if fastpath.ENABLED:
+        try:
+            return fastpath.sizeof(sod, SOD)
+        except Exception:  # declined: the interpreted walk decides, with its errors
+            pass
     context = Container(_parsing=False, _building=False, _sizing=True, _params=Container())
     try:
         return size_of(SOD, sod, context, "(sizeof)")

@@ -24,6 +24,7 @@ return ``None`` for every version, and the codec silently uses the interpreted p
 from __future__ import annotations
 
 import operator
+import os
 import struct
 from typing import Any, Callable
 
@@ -47,7 +48,7 @@ from .primitives import (
     _Latin1,
 )
 
-__all__ = ["Declined", "FastCodec", "compiled", "parse", "build", "sizeof"]
+__all__ = ["ENABLED", "Declined", "FastCodec", "compiled", "parse", "build", "sizeof"]
 
 
 class Declined(Exception):
@@ -658,39 +659,51 @@ def _float_views(data: bytes) -> list[np.ndarray]:
     return views
 
 
-_CACHE: dict[tuple, FastCodec | None] = {}
+ENABLED: bool = os.environ.get("SODSCHEMA_FASTPATH", "1").strip().lower() not in ("0", "no", "off", "false")
+"""Whether the codec tries the generated code first. ``SODSCHEMA_FASTPATH=0`` in the
+environment (read at import) or ``sodschema.fastpath.ENABLED = False`` at run time makes
+every parse, build and sizeof run the interpreted schema only: the escape hatch."""
+
+_CACHE: dict[tuple, tuple[Record, FastCodec | None]] = {}
+"""Generated codecs by (schema id, version, options); the schema is kept so its id stays its own."""
 
 
-def compiled(version: Any, **params: Any) -> FastCodec | None:
-    """The generated codec of a supported version name and parse options (made on first
-    use, then kept), or ``None`` when the version is not supported or the schema holds a
-    part the generator has no rule for."""
+def _default_schema() -> Record:
+    from .schema import SOD
+
+    return SOD
+
+
+def compiled(version: Any, schema: Record | None = None, **params: Any) -> FastCodec | None:
+    """The generated codec of ``schema`` (default: :data:`sodschema.schema.SOD`) for a
+    supported version name and parse options, made on first use and then kept; ``None``
+    when the version is not supported or the schema holds a part the generator has no
+    rule for."""
     if type(version) is not str:
         return None
-    key = (version, *sorted(params.items()))
+    if schema is None:
+        schema = _default_schema()
+    key = (id(schema), version, *sorted(params.items()))
     try:
-        return _CACHE[key]
+        return _CACHE[key][1]
     except KeyError:
         pass
-    from .schema import SOD
     from .versions import SUPPORTED
 
     codec = None
     if version in SUPPORTED:
         try:
-            codec = FastCodec(SOD, version, params)
+            codec = FastCodec(schema, version, params)
         except _NoRule:
             codec = None
-    _CACHE[key] = codec
+    _CACHE[key] = (schema, codec)
     return codec
 
 
-def _version_offset() -> int:
-    """Where the version field starts: the fixed sizes of the fields before it."""
-    from .schema import SOD
-
+def _version_offset(schema: Record) -> int:
+    """Where the version field starts: the fixed sizes of the fields before it (-1: unknown)."""
     offset = 0
-    for name, con in _fields(SOD.subcon):
+    for name, con in _fields(schema.subcon):
         if isinstance(con, VersionField):
             return offset
         if isinstance(con, Magic) and len({len(v) for v in con.values}) == 1:
@@ -700,26 +713,30 @@ def _version_offset() -> int:
     return -1
 
 
-_BY_BITS: dict[int, str] | None = None
+_BY_BITS: dict[int, str] = {}
+_OFFSETS: dict[int, tuple[Record, int]] = {}
 
 
-def _version_of(data: bytes) -> str | None:
-    global _BY_BITS
-    if _BY_BITS is None:
+def _version_of(data: bytes, schema: Record) -> str | None:
+    if not _BY_BITS:
         from .versions import SUPPORTED, version_named
 
-        _BY_BITS = {version_named(name).bits: name for name in SUPPORTED}
-        _BY_BITS[-1] = _version_offset()  # type: ignore[assignment]
-    offset = _BY_BITS[-1]
-    if offset < 0 or len(data) < offset + 4:  # type: ignore[operator]
+        _BY_BITS.update({version_named(name).bits: name for name in SUPPORTED})
+    found = _OFFSETS.get(id(schema))
+    if found is None:
+        found = _OFFSETS[id(schema)] = (schema, _version_offset(schema))
+    offset = found[1]
+    if offset < 0 or len(data) < offset + 4:
         return None
-    return _BY_BITS.get(struct.unpack_from("<I", data, offset)[0])  # type: ignore[arg-type]
+    return _BY_BITS.get(struct.unpack_from("<I", data, offset)[0])
 
 
-def parse(data: bytes, **params: Any):
+def parse(data: bytes, schema: Record | None = None, **params: Any):
     """The generated parse of ``data`` (bytes) with parse options ``params`` (``trailing=``);
     raises :class:`Declined` (or any other exception) where it does not take the input."""
-    codec = compiled(_version_of(data), **params)
+    if schema is None:
+        schema = _default_schema()
+    codec = compiled(_version_of(data, schema), schema, **params)
     if codec is None:
         raise Declined
     sod, end = codec.parse(data)
@@ -728,17 +745,17 @@ def parse(data: bytes, **params: Any):
     return sod
 
 
-def build(sod) -> bytes:
+def build(sod, schema: Record | None = None) -> bytes:
     """The generated build of ``sod``; raises :class:`Declined` (or anything) if not taken."""
-    codec = compiled(getattr(sod, "version", None), trailing="error")
+    codec = compiled(getattr(sod, "version", None), schema, trailing="error")
     if codec is None:
         raise Declined
     return bytes(codec.build(sod))
 
 
-def sizeof(sod) -> int:
+def sizeof(sod, schema: Record | None = None) -> int:
     """The generated size of ``sod``; raises :class:`Declined` (or anything) if not taken."""
-    codec = compiled(getattr(sod, "version", None), trailing="error")
+    codec = compiled(getattr(sod, "version", None), schema, trailing="error")
     if codec is None:
         raise Declined
     return codec.size(sod)

@@ -1,0 +1,354 @@
+"""The generated fast paths: same results as the interpreted schema, same errors, derived.
+
+The codec tries :mod:`sodschema.fastpath` first and falls back to the interpreted schema on
+anything the generated code declines. These tests hold the fast path to the interpreted one
+(every corpus file, generated objects of every version, every error case of
+``test_errors.py``), show that it is generated from the schema (change the schema, the code
+changes; an unknown construct class means no fast path and a working codec), and test the
+escape hatch that forces the interpreted path.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import os
+import shutil
+import subprocess
+import sys
+from typing import Any
+
+import numpy as np
+import pytest
+from construct import Construct, Int8ul, Int16ul, Struct, this
+from hypothesis import HealthCheck, given, settings
+
+import sodschema
+from sodschema import codec, fastpath
+from sodschema.primitives import VEC3, BulkArray, Count, Float32, Items, Record
+from sodschema.schema import IDENTIFIER, SOD
+from sodschema.strategies import sods
+from conftest import corpus_files, need
+import test_errors
+from test_versions import full_model
+from test_worked_example import REFERENCE_18, worked_example
+
+
+@pytest.fixture
+def interpreted(monkeypatch):
+    """Run the codec on the interpreted schema only (the escape hatch)."""
+    monkeypatch.setattr(fastpath, "ENABLED", False)
+
+
+def _interpreted(call, *args, **kwargs):
+    saved = fastpath.ENABLED
+    fastpath.ENABLED = False
+    try:
+        return call(*args, **kwargs)
+    finally:
+        fastpath.ENABLED = saved
+
+
+# --------------------------------------------------------------------------------------------
+# same results
+
+
+def _same_everywhere(data: bytes) -> None:
+    """The generated parse, build and sizeof take ``data`` and agree with the interpreted ones."""
+    expected = _interpreted(sodschema.parse, data)
+    fast = fastpath.parse(data)  # raises Declined if the generated code did not take it
+    assert fast == expected
+    assert type(fast) is type(expected)
+    assert fastpath.build(expected) == data == _interpreted(sodschema.build, expected)
+    assert fastpath.sizeof(expected) == len(data) == _interpreted(sodschema.sizeof, expected)
+    kept = fastpath.parse(data + b"\x01\x02", trailing="keep")
+    assert kept == _interpreted(sodschema.parse, data + b"\x01\x02", trailing="keep")
+    assert kept.trailing == b"\x01\x02" and fastpath.build(kept) == data + b"\x01\x02"
+
+
+@pytest.mark.parametrize("corpus_file", corpus_files())
+def test_fast_path_matches_the_interpreted_schema_on_real_files(corpus_file):
+    _same_everywhere(need(corpus_file).read())
+
+
+def test_full_models_of_every_version():
+    for version in sodschema.SUPPORTED:
+        _same_everywhere(_interpreted(sodschema.build, full_model(version)))
+
+
+@pytest.mark.parametrize("plausible", [True, False], ids=["plausible", "structural"])
+@pytest.mark.parametrize("version", sodschema.SUPPORTED)
+def test_fast_path_matches_on_generated_objects(version, plausible):
+    @settings(max_examples=20, deadline=None, database=None, suppress_health_check=list(HealthCheck))
+    @given(sods(version, plausible))
+    def check(sod):
+        data = _interpreted(sodschema.build, sod)
+        assert fastpath.build(sod) == data
+        assert fastpath.sizeof(sod) == len(data) == _interpreted(sodschema.sizeof, sod)
+        _same_everywhere(data)
+
+    check()
+
+
+def test_fast_parse_declines_what_it_must_not_decide():
+    with pytest.raises(fastpath.Declined):
+        fastpath.parse(REFERENCE_18 + b"\0")  # trailing bytes: only the interpreted path words that
+    for cut in (0, 5, 13, 100, 280, 293):
+        with pytest.raises(Exception):
+            fastpath.parse(REFERENCE_18[:cut])
+    sod = worked_example()
+    sod.nodes[1].mesh.vertices = sod.nodes[1].mesh.vertices.astype("<f8")
+    for call in (fastpath.build, fastpath.sizeof):
+        with pytest.raises(fastpath.Declined):
+            call(sod)
+
+
+def test_values_the_fast_path_declines_still_work_through_the_codec():
+    # a list of dataclasses, a big-endian copy of an equal dtype, a Python float and an int
+    # subclass: the generated code takes only exact types; the interpreted path takes these
+    sod = worked_example()
+    sod.nodes[0].local_transform = sod.nodes[0].local_transform.astype(">f4").astype("<f4").copy()
+    sod.lighting_materials[0].specular_power = 4.0
+    sod.nodes = tuple(sod.nodes)  # type: ignore[assignment]
+    with pytest.raises(fastpath.Declined):
+        fastpath.build(sod)
+    assert sodschema.build(sod) == REFERENCE_18
+    assert sodschema.sizeof(sod) == len(REFERENCE_18)
+
+
+# --------------------------------------------------------------------------------------------
+# same errors
+
+
+class _Recorder:
+    """Wraps the public codec functions and records every outcome: value or error details."""
+
+    NAMES = ("parse", "build", "sizeof", "load", "save")
+
+    def __init__(self, monkeypatch) -> None:
+        self.calls: list[tuple] = []
+        for name in self.NAMES:
+            monkeypatch.setattr(sodschema, name, self._wrap(name, getattr(codec, name)))
+
+    def _wrap(self, name, real):
+        def call(*args, **kwargs):
+            try:
+                result = real(*args, **kwargs)
+            except sodschema.SodError as exc:
+                self.calls.append((name, type(exc), exc.reason, exc.path, exc.offset, exc.version))
+                raise
+            self.calls.append((name, "ok", result if name != "save" else "saved"))
+            return result
+
+        return call
+
+
+_ERROR_TESTS = [
+    (name, fn) for name, fn in inspect.getmembers(test_errors, inspect.isfunction)
+    if name.startswith("test_") and fn.__module__ == test_errors.__name__
+]
+
+
+@pytest.mark.parametrize("name, test", _ERROR_TESTS, ids=[n for n, _ in _ERROR_TESTS])
+def test_every_error_case_gives_identical_errors(name, test, monkeypatch, tmp_path):
+    runs = []
+    for enabled in (True, False):
+        with monkeypatch.context() as m:
+            m.setattr(fastpath, "ENABLED", enabled)
+            recorder = _Recorder(m)
+            folder = tmp_path / "run"  # the same path both times: errors name the file
+            if folder.exists():
+                shutil.rmtree(folder)
+            folder.mkdir()
+            kwargs = {"tmp_path": folder} if "tmp_path" in inspect.signature(test).parameters else {}
+            test(**kwargs)
+            runs.append(recorder.calls)
+    fast, slow = runs
+    assert fast == slow
+    if fast:  # a case that calls the codec (two only build error objects) meets a SodError
+        assert any(call[1] != "ok" for call in fast), "the case raised no SodError through the codec"
+
+
+@pytest.mark.parametrize("corpus_file", corpus_files(supported=False))
+def test_unsupported_files_give_identical_errors(corpus_file):
+    data = need(corpus_file).read()
+    errors = []
+    for enabled in (True, False):
+        fastpath.ENABLED, saved = enabled, fastpath.ENABLED
+        try:
+            with pytest.raises(sodschema.UnsupportedVersionError) as info:
+                sodschema.parse(data)
+        finally:
+            fastpath.ENABLED = saved
+        errors.append((info.value.reason, info.value.path, info.value.offset, info.value.version))
+    assert errors[0] == errors[1]
+
+
+def test_every_cut_of_a_real_layout_gives_identical_errors():
+    data = sodschema.build(full_model("1.93"))
+    for cut in range(len(data)):
+        got = []
+        for enabled in (True, False):
+            fastpath.ENABLED, saved = enabled, fastpath.ENABLED
+            try:
+                with pytest.raises(sodschema.SodParseError) as info:
+                    sodschema.parse(data[:cut])
+            finally:
+                fastpath.ENABLED = saved
+            got.append((info.value.reason, info.value.path, info.value.offset))
+        assert got[0] == got[1], cut
+
+
+# --------------------------------------------------------------------------------------------
+# derived from the schema
+
+
+@dataclasses.dataclass(eq=False)
+class _Point:
+    kind: Any
+    name: Any
+    weight: Any
+    position: Any
+
+
+def _point_schema(extra: bool) -> Record:
+    fields = [
+        "kind" / Int16ul,
+        "name" / IDENTIFIER,
+        "weight" / Float32(),
+        "position" / BulkArray(VEC3),
+    ]
+    cls: type = _Point
+    if extra:
+        fields.append("flags" / Int8ul)
+        cls = dataclasses.make_dataclass(
+            "_FlaggedPoint", [(f.name, Any) for f in dataclasses.fields(_Point)] + [("flags", Any)], eq=False
+        )
+    return Record(cls, Struct(*fields))
+
+
+def _fields_of(record) -> dict:
+    """A record's fields, arrays as (dtype, shape, bytes), for comparing."""
+    out = {}
+    for f in dataclasses.fields(record):
+        value = getattr(record, f.name)
+        out[f.name] = (value.dtype.str, value.shape, value.tobytes()) if isinstance(value, np.ndarray) else value
+    return out
+
+
+def test_the_generated_code_follows_the_schema():
+    plain, flagged = _point_schema(False), _point_schema(True)
+    fast_plain = fastpath.FastCodec(plain, "1.8")
+    fast_flagged = fastpath.FastCodec(flagged, "1.8")
+    assert fast_plain.source != fast_flagged.source
+    assert "'flags'" in fast_flagged.source["parse"] and "'flags'" not in fast_plain.source["parse"]
+
+    data = b"\x07\x00\x03\x00abc" + np.float32(2.5).tobytes() + np.arange(3, dtype="<f4").tobytes()
+    point, end = fast_plain.parse(data)
+    assert end == len(data) and _fields_of(point) == _fields_of(plain.parse(data))
+    assert bytes(fast_plain.build(point)) == plain.build(point) == data
+    assert fast_plain.size(point) == len(data)
+
+    flagged_data = data + b"\x05"
+    point, end = fast_flagged.parse(flagged_data)
+    assert end == len(flagged_data) and point.flags == 5
+    assert _fields_of(point) == _fields_of(flagged.parse(flagged_data))
+    assert bytes(fast_flagged.build(point)) == flagged_data
+    assert fast_flagged.size(point) == len(flagged_data)
+
+
+def test_counts_and_lists_are_derived_too():
+    @dataclasses.dataclass(eq=False)
+    class Bag:
+        names: Any
+        points: Any
+
+    schema = Record(Bag, Struct(
+        "name_count" / Count(Int8ul, "names"),
+        "point_count" / Count(Int16ul, "points"),
+        "names" / Items(this.name_count, IDENTIFIER),
+        "points" / BulkArray(VEC3, this.point_count),
+    ))
+    fast = fastpath.FastCodec(schema, "1.8")
+    bag = Bag(names=["a", "bc"], points=np.ones((2, 3), "<f4"))
+    data = schema.build(bag)
+    assert bytes(fast.build(bag)) == data and fast.size(bag) == len(data)
+    back, end = fast.parse(data)
+    assert end == len(data) and _fields_of(back) == _fields_of(schema.parse(data))
+
+
+class _Mystery(Construct):
+    """A construct class the generator has no rule for: one byte, always 0x07."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.flagbuildnone = True  # it takes no value from the record
+
+    def _parse(self, stream, context, path):
+        return stream.read(1)[0]
+
+    def _build(self, obj, stream, context, path):
+        stream.write(b"\x07")
+        return 7
+
+    def _sizeof(self, context, path):
+        return 1
+
+    def sizeof_value(self, obj, context, path, size_of):
+        return 1
+
+
+def test_an_unknown_construct_class_means_no_fast_path_and_a_working_codec(monkeypatch):
+    fields = list(SOD.subcon.subcons)
+    mystery = Record(sodschema.Sod, Struct(*fields[:-1], _Mystery(), fields[-1]))
+    assert fastpath.compiled("1.8", mystery) is None
+    assert fastpath.compiled("1.8") is not None  # the real schema still has its fast path
+    monkeypatch.setattr(codec, "SOD", mystery)
+    data = REFERENCE_18 + b"\x07"
+    sod = sodschema.parse(data)
+    assert sod == worked_example()
+    assert sodschema.build(sod) == data and sodschema.sizeof(sod) == len(data)
+    with pytest.raises(sodschema.SodParseError) as info:
+        sodschema.parse(REFERENCE_18)  # the changed schema wants one byte more
+    assert info.value.offset == len(REFERENCE_18)
+
+
+def test_unsupported_versions_have_no_fast_path():
+    assert fastpath.compiled("1.2") is None and fastpath.compiled(1.8) is None
+    assert fastpath.compiled("1.8") is fastpath.compiled("1.8")  # generated once, then kept
+
+
+# --------------------------------------------------------------------------------------------
+# the escape hatch
+
+
+def test_the_module_flag_forces_the_interpreted_path(monkeypatch):
+    used = []
+    for name in ("parse", "build", "sizeof"):
+        real = getattr(fastpath, name)
+        monkeypatch.setattr(fastpath, name, lambda *a, _real=real, _name=name, **k: (used.append(_name), _real(*a, **k))[1])
+    sod = sodschema.parse(REFERENCE_18)
+    assert sodschema.build(sod) == REFERENCE_18 and sodschema.sizeof(sod) == 294
+    assert used == ["parse", "build", "sizeof"]
+    used.clear()
+    monkeypatch.setattr(fastpath, "ENABLED", False)
+    sod = sodschema.parse(REFERENCE_18)
+    assert sodschema.build(sod) == REFERENCE_18 and sodschema.sizeof(sod) == 294
+    assert used == []
+
+
+@pytest.mark.parametrize("value, enabled", [("0", False), ("off", False), ("1", True), (None, True)])
+def test_the_environment_variable_sets_the_flag(value, enabled):
+    env = {k: v for k, v in os.environ.items() if k != "SODSCHEMA_FASTPATH"}
+    if value is not None:
+        env["SODSCHEMA_FASTPATH"] = value
+    code = "import sodschema, sodschema.fastpath as f; print(f.ENABLED)"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == str(enabled)
+
+
+def test_the_interpreted_path_alone_still_round_trips(interpreted):
+    for version in sodschema.SUPPORTED:
+        sod = full_model(version)
+        data = sodschema.build(sod)
+        assert sodschema.parse(data) == sod and sodschema.sizeof(sod) == len(data)
