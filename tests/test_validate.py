@@ -1,0 +1,274 @@
+"""validate(): every code triggered by a hand-built model, clean models and stock files, sod validate."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import pytest
+
+import sodschema
+from conftest import corpus_files, need
+from sodschema import (
+    AnimationChannel,
+    AnimationReference,
+    LightingMaterial,
+    Mesh,
+    Node,
+    NodeType,
+    Sod,
+    Texture,
+    VertexLightingGroup,
+)
+from sodschema import validate as validate_module
+from sodschema.cli import main
+from sodschema.validate import CODES, SEVERITIES, Finding, validate
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def _mesh(**changes) -> Mesh:
+    mesh = Mesh(
+        texture="hulltex",
+        vertices=[[0, 0, 0], [1, 0, 0], [0, 1, 0]],
+        texcoords=[[0, 0], [1, 0], [0, 1]],
+        vertex_lighting_groups=[VertexLightingGroup(lighting_material="hull", faces=[[[0, 0], [1, 1], [2, 2]]])],
+    )
+    for name, value in changes.items():
+        setattr(mesh, name, value)
+    return mesh
+
+
+def good() -> Sod:
+    """A small valid 1.8 model: a root, a hardpoint group, a mesh, an animation."""
+    return Sod(
+        lighting_materials=[LightingMaterial(name="hull")],
+        nodes=[
+            Node(name="root"),
+            Node(name="hardpoints", parent="root"),
+            Node(name="hp01", parent="hardpoints"),
+            Node(node_type=NodeType.MESH, name="m_hull", parent="root", mesh=_mesh()),
+        ],
+        animation_channels=[AnimationChannel(node="hp01", period=1.0, keys=np.stack([np.eye(4, 3, dtype="<f4")] * 2))],
+        animation_references=[AnimationReference(node="m_hull", anim="shield")],
+    )
+
+
+def _node(sod: Sod, name: str) -> Node:
+    return next(n for n in sod.nodes if n.name == name)
+
+
+def _set(obj, **values):
+    for name, value in values.items():
+        setattr(obj, name, value)
+
+
+def _scaled(sod: Sod) -> None:
+    _node(sod, "hp01").local_transform[0] *= 2.0
+
+
+def _mirrored(sod: Sod) -> None:
+    _node(sod, "hp01").local_transform[0] *= -1.0
+
+
+def _nan_matrix(sod: Sod) -> None:
+    _node(sod, "hp01").local_transform[3, 1] = np.nan
+
+
+def _faces(sod: Sod, faces) -> None:
+    _node(sod, "m_hull").mesh.vertex_lighting_groups[0].faces = np.array(faces, dtype="<u2")
+
+
+BREAKERS: dict[str, tuple[Callable[[Sod], None], str]] = {
+    "H101": (lambda s: _set(_node(s, "hp01"), parent="nowhere"), "nodes[2].parent"),
+    "H102": (lambda s: s.nodes.insert(2, Node(name="hardpoints", parent="root")), "nodes[3].parent"),
+    "H103": (lambda s: _set(_node(s, "hardpoints"), parent="hp01"), "nodes[1].parent"),
+    "H104": (lambda s: s.nodes.append(Node(name="second_root")), "nodes"),
+    "H105": (lambda s: s.nodes.insert(1, s.nodes.pop(2)), "nodes[1].parent"),
+    "H106": (lambda s: _set(s.nodes[0], parent="m_hull"), "nodes"),
+    "M201": (lambda s: _faces(s, [[[0, 0], [1, 1], [2, 2]], [[0, 0], [3, 1], [2, 2]]]),
+             "nodes[3].mesh.vertex_lighting_groups[0].faces[1]"),
+    "M202": (lambda s: _faces(s, [[[0, 0], [1, 1], [2, 7]]]), "nodes[3].mesh.vertex_lighting_groups[0].faces[0]"),
+    "M203": (lambda s: _set(_node(s, "m_hull").mesh, end_indices=np.array([0, 2, 3], "<u2")),
+             "nodes[3].mesh.end_indices[2]"),
+    "M204": (lambda s: _faces(s, np.zeros((0, 3, 2))), "nodes[3].mesh"),
+    "M205": (lambda s: _set(_node(s, "m_hull").mesh, texture="textures\\hull.tga"), "nodes[3].mesh.texture"),
+    "M206": (lambda s: _node(s, "m_hull").mesh.texcoords.__setitem__((1, 0), np.inf), "nodes[3].mesh.texcoords[1]"),
+    "L301": (lambda s: _set(_node(s, "m_hull").mesh.vertex_lighting_groups[0], lighting_material="elsewhere"),
+             "nodes[3].mesh.vertex_lighting_groups[0].lighting_material"),
+    "L302": (lambda s: s.lighting_materials.append(LightingMaterial(name="hull")), "lighting_materials[1].name"),
+    "T401": (_scaled, "nodes[2].local_transform"),
+    "T402": (_mirrored, "nodes[2].local_transform"),
+    "T403": (_nan_matrix, "nodes[2].local_transform"),
+    "E501": (lambda s: _set(_node(s, "hp01"), node_type=7), "nodes[2].node_type"),
+    "E502": (lambda s: _set(s.lighting_materials[0], lighting_model=3), "lighting_materials[0].lighting_model"),
+    "E503": (lambda s: _set(_node(s, "m_hull").mesh, cull_type=2), "nodes[3].mesh.cull_type"),
+    "E504": (lambda s: _set(_node(s, "m_hull").mesh, texture_material="glowing"), "nodes[3].mesh.texture_material"),
+    "E505": (lambda s: _set(s.animation_references[0], reference_type=3), "animation_references[0].reference_type"),
+    "A601": (lambda s: _set(s.animation_channels[0], node="gone"), "animation_channels[0].node"),
+    "A602": (lambda s: _set(s.animation_references[0], node="gone"), "animation_references[0].node"),
+}
+
+
+def test_every_code_has_a_breaker():
+    assert set(BREAKERS) == set(CODES)
+
+
+def test_good_model_has_no_findings():
+    sod = good()
+    sodschema.build(sod)
+    assert validate(sod) == []
+
+
+@pytest.mark.parametrize("code", sorted(CODES))
+def test_each_code_is_triggered_where_it_should_be(code):
+    sod = good()
+    breaker, path = BREAKERS[code]
+    breaker(sod)
+    sod = sodschema.parse(sodschema.build(sod))  # every broken model is still a valid layout
+    findings = validate(sod)
+    mine = [f for f in findings if f.code == code]
+    assert mine, findings
+    assert mine[0].path == path
+    assert mine[0].severity == CODES[code][0]
+    assert mine[0].message
+    # the breaker breaks one thing: other codes appear only as its direct consequences
+    consequences = {"H106": {"H103"}, "H103": set(), "H105": set()}
+    assert {f.code for f in findings} - {code} <= consequences.get(code, set()), findings
+
+
+def test_index_findings_count_every_bad_face_and_name_the_first():
+    sod = good()
+    _faces(sod, [[[0, 0], [1, 1], [2, 2]], [[5, 0], [1, 1], [9, 2]], [[0, 0], [1, 1], [4, 2]]])
+    (finding,) = [f for f in validate(sod) if f.code == "M201"]
+    assert finding.message.startswith("2 face(s)") and "face 1 corner 0, index 5" in finding.message
+
+
+def test_matrix_keys_are_checked_too_one_finding_per_channel():
+    sod = good()
+    sod.animation_channels[0].keys[1, 1] *= 3.0
+    (finding,) = validate(sod)
+    assert finding.code == "T401" and finding.path == "animation_channels[0].keys[1]"
+    assert finding.message.startswith("1 of 2 keys")
+
+
+def test_tolerance_passes_float_noise_and_small_exporter_error():
+    sod = good()
+    m = _node(sod, "hp01").local_transform
+    m[:3] *= np.float32(1.004)  # the worst stock matrix is off by 0.0037
+    assert validate(sod) == []
+    m[:3] *= np.float32(1.01)
+    assert [f.code for f in validate(sod)] == ["T401"]
+
+
+def test_names_that_only_look_like_extensions_pass():
+    sod = good()
+    _node(sod, "m_hull").mesh.texture = "Mbg01.5"  # stock background names
+    assert validate(sod) == []
+    sod.version = "1.93"
+    _set(_node(sod, "m_hull").mesh, texture=None, mesh_flags=6, assimilation_texture="borg/hull", texture_trailer=0,
+         textures=[Texture(name="hull"), Texture(name="hull_bump.TGA", flags=0x200)])
+    sod.lighting_materials[0].extra = 0
+    paths = [f.path for f in validate(sod) if f.code == "M205"]
+    assert paths == ["nodes[3].mesh.textures[1].name", "nodes[3].mesh.assimilation_texture"]
+
+
+def test_null_names_mean_default_and_are_not_reported():
+    sod = good()
+    _node(sod, "m_hull").mesh.vertex_lighting_groups[0].lighting_material = ""
+    _node(sod, "m_hull").mesh.texture_material = ""
+    assert validate(sod) == []
+
+
+def test_self_parent_is_a_cycle():
+    sod = good()
+    _node(sod, "hp01").parent = "hp01"
+    assert [f.code for f in validate(sod)] == ["H103"]
+
+
+def test_docstring_table_lists_every_code_with_its_severity():
+    rows = re.findall(r"^([HMLTEA]\d{3})\s+(\w+)\s+\S", validate_module.__doc__, re.M)
+    assert dict(rows) == {code: severity for code, (severity, _) in CODES.items()}
+    assert {severity for severity, _ in CODES.values()} == set(SEVERITIES)
+
+
+def test_readme_table_lists_every_code():
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    rows = dict(re.findall(r"^\| `([HMLTEA]\d{3})` \| (\w+) \|", readme, re.M))
+    assert rows == {code: severity for code, (severity, _) in CODES.items()}
+
+
+def test_finding_is_json_ready():
+    (finding,) = [f for f in validate(_broken("H101"))]
+    assert json.loads(json.dumps(finding.to_dict())) == {
+        "severity": "error", "code": "H101", "path": "nodes[2].parent", "message": finding.message}
+    assert isinstance(finding, Finding)
+
+
+def _broken(code: str) -> Sod:
+    sod = good()
+    BREAKERS[code][0](sod)
+    return sod
+
+
+# --------------------------------------------------------------------------------------------
+# real files
+
+
+@pytest.mark.parametrize("corpus_file", corpus_files())
+def test_stock_files_have_no_errors(corpus_file):
+    sod = sodschema.parse(need(corpus_file).read())
+    findings = validate(sod)
+    assert [f for f in findings if f.severity == "error"] == []
+    assert all(f.code in CODES for f in findings)
+
+
+# --------------------------------------------------------------------------------------------
+# sod validate
+
+
+def _write(tmp_path: Path, name: str, sod: Sod) -> Path:
+    path = tmp_path / name
+    path.write_bytes(sodschema.build(sod))
+    return path
+
+
+def test_cli_prints_findings_and_exit_status_follows_errors(tmp_path, capsys):
+    bad = _write(tmp_path, "bad.sod", _broken("M201"))
+    warn = _write(tmp_path, "warn.sod", _broken("L301"))
+    assert main(["validate", str(warn)]) == 0
+    assert main(["validate", "--strict", str(warn)]) == 1
+    capsys.readouterr()
+    assert main(["validate", str(bad), str(warn)]) == 1
+    out, err = capsys.readouterr()
+    assert f"{bad}: error M201 nodes[3].mesh.vertex_lighting_groups[0].faces[1]: " in out
+    assert f"{warn}: warning L301 " in out
+    assert "1 error, 1 warning, 0 info" in err and "1 file(s) with errors" in err
+
+
+def test_cli_json_and_unparsable_files(tmp_path, capsys):
+    bad = _write(tmp_path, "bad.sod", _broken("H101"))
+    broken = tmp_path / "broken.sod"
+    broken.write_bytes(b"Storm3D_SW\x66\x66\xe6\x3f\x01")
+    ok = EXAMPLES / "shuttle.sod"
+    assert main(["validate", "--json", str(ok)]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["files"][0]["findings"] == [] and doc["counts"] == {"error": 0, "warning": 0, "info": 0}
+    assert main(["validate", "--json", str(bad), str(broken)]) == 1
+    out, err = capsys.readouterr()
+    doc = json.loads(out)
+    assert [f["file"] for f in doc["files"]] == [str(bad)]
+    assert doc["files"][0]["findings"][0]["code"] == "H101"
+    assert "broken.sod" in err and "2 input(s), 1 ok, 1 failed" in err
+
+
+def test_cli_quiet_hides_info(tmp_path, capsys):
+    path = _write(tmp_path, "mirror.sod", _broken("T402"))
+    assert main(["validate", str(path)]) == 0
+    assert "info T402" in capsys.readouterr().out
+    assert main(["validate", "-q", str(path)]) == 0
+    out, err = capsys.readouterr()
+    assert out == "" and "1 info" in err
