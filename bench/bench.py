@@ -1,0 +1,330 @@
+"""Benchmark: parse, build and sizeof of the whole corpus, against three baselines.
+
+Usage (from the repository root)::
+
+    SOD_CORPUS=../shared/corpus python3 bench/bench.py            # the full run (a few minutes)
+    SOD_CORPUS=../shared/corpus python3 bench/bench.py --quick    # a correctness smoke run
+
+Approaches, each checked for correct output on every file before it is timed:
+
+* ``sodschema``: the library as users call it (the generated fast path, with the
+  interpreted schema behind it);
+* ``interpreted``: the library with the fast path switched off (``fastpath.ENABLED``);
+* (a) ``handwritten``: ``bench/handwritten.py``, one ``struct`` call per field and per vertex;
+* (b) ``plain construct``: ``bench/plain_construct.py``, the schema derived into stock
+  construct with no bulk arrays and no compilation;
+* (c) ``floor``: copying the file's bytes plus ``numpy.frombuffer`` over its arrays (parse),
+  joining the file's pieces and its arrays' buffers (build): the least a full decode or
+  encode must cost.
+
+Each sample is one pass over the whole corpus with garbage collection paused; samples of
+the approaches are interleaved round by round; the table shows the median and the spread
+(min to max). Ratios are medians of the same run. Also measured: import time of
+``sodschema`` and start-up of ``sod info`` (fresh processes, median), and the peak memory
+(tracemalloc) of parsing the largest corpus file. The exit status is 0 when every
+approach's output was correct; the targets are reported, never enforced.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import gc
+import os
+import statistics
+import subprocess
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(ROOT))
+
+import sodschema  # noqa: E402
+from sodschema import explain, fastpath  # noqa: E402
+
+import handwritten  # noqa: E402
+from plain_construct import PLAIN_SOD  # noqa: E402
+
+UNSUPPORTED = {"1.0", "1.2"}
+
+
+# --------------------------------------------------------------------------------------------
+# the corpus
+
+
+def load_corpus(root: Path, every: int = 1) -> list[tuple[str, bytes]]:
+    """(name, bytes) of the supported corpus files, every ``every``-th one."""
+    with (root / "MANIFEST.tsv").open(newline="") as f:
+        rows = [r for r in csv.DictReader(f, delimiter="\t") if r["version"] not in UNSUPPORTED]
+    return [(r["file"], (root / r["file"]).read_bytes()) for r in rows[::every]]
+
+
+def interpreted(call: Callable, *args: Any) -> Any:
+    saved = fastpath.ENABLED
+    fastpath.ENABLED = False
+    try:
+        return call(*args)
+    finally:
+        fastpath.ENABLED = saved
+
+
+# --------------------------------------------------------------------------------------------
+# the floor: where the arrays are, from the schema walk of sodschema.explain (untimed)
+
+
+def array_regions(data: bytes) -> list[tuple[int, np.dtype, int]]:
+    """(offset, dtype, element count) of every array of a file: bulk arrays and fixed items."""
+    regions: list[tuple[int, np.dtype, int]] = []
+    last_path = None
+    for span in explain.explain(data).spans:
+        if not isinstance(span.value, np.ndarray):
+            last_path = None
+            continue
+        path = span.path.rsplit("[", 1)[0] if span.path.endswith("]") else span.path
+        count = span.value.size
+        if regions and path == last_path and regions[-1][0] + regions[-1][2] * span.value.itemsize == span.start:
+            start, dtype, n = regions[-1]
+            regions[-1] = (start, dtype, n + count)
+        else:
+            regions.append((span.start, span.value.dtype, count))
+        last_path = path
+    return regions
+
+
+def floor_parse(item: tuple[bytes, list]) -> list[np.ndarray]:
+    data, regions = item
+    copy = bytes(bytearray(data))
+    return [np.frombuffer(copy, dtype, count, offset) for offset, dtype, count in regions]
+
+
+def floor_pieces(data: bytes, regions: list) -> list:
+    """The file as pieces: the bytes between arrays, and each array (as numpy, to be joined)."""
+    pieces: list = []
+    at = 0
+    for offset, dtype, count in regions:
+        if offset > at:
+            pieces.append(data[at:offset])
+        array = np.frombuffer(data, dtype, count, offset).copy()
+        pieces.append(array)
+        at = offset + array.nbytes
+    if at < len(data):
+        pieces.append(data[at:])
+    return pieces
+
+
+def floor_build(pieces: list) -> bytes:
+    return b"".join(pieces)
+
+
+# --------------------------------------------------------------------------------------------
+# correctness checks (before timing)
+
+
+def check_sod(name: str, data: bytes) -> Any:
+    sod = sodschema.parse(data)
+    slow = interpreted(sodschema.parse, data)
+    assert sod == slow, f"{name}: fast and interpreted parse differ"
+    assert sodschema.build(sod) == data, f"{name}: build is not the file"
+    assert interpreted(sodschema.build, sod) == data, f"{name}: interpreted build is not the file"
+    assert sodschema.sizeof(sod) == len(data) == interpreted(sodschema.sizeof, sod), f"{name}: sizeof"
+    return sod
+
+
+def _mesh_arrays(sod) -> list[bytes]:
+    return [n.mesh.vertices.tobytes() for n in sod.nodes if n.mesh is not None]
+
+
+def check_handwritten(name: str, data: bytes, sod) -> dict:
+    obj = handwritten.read_sod(data)
+    assert handwritten.write_sod(obj) == data, f"{name}: handwritten round trip"
+    assert [n["name"].decode("latin-1") for n in obj["nodes"]] == [n.name for n in sod.nodes], name
+    got = [np.array(n["mesh"]["vertices"], "<f4").reshape(-1, 3).tobytes() for n in obj["nodes"] if "mesh" in n]
+    assert got == _mesh_arrays(sod), f"{name}: handwritten vertices"
+    return obj
+
+
+def check_plain(name: str, data: bytes, sod) -> Any:
+    obj = PLAIN_SOD.parse(data)
+    assert PLAIN_SOD.build(obj) == data, f"{name}: plain construct round trip"
+    assert [n.name for n in obj.nodes] == [n.name for n in sod.nodes], name
+    got = [np.array(n.mesh.vertices, "<f4").reshape(-1, 3).tobytes() for n in obj.nodes if n.mesh is not None]
+    assert got == _mesh_arrays(sod), f"{name}: plain construct vertices"
+    return obj
+
+
+def check_floor(name: str, data: bytes, sod, regions: list, pieces: list) -> None:
+    arrays = floor_parse((data, regions))
+    vertex_bytes = {a.tobytes() for a in arrays}
+    for expected in _mesh_arrays(sod):
+        assert not expected or expected in vertex_bytes, f"{name}: floor misses a vertex array"
+    assert floor_build(pieces) == data, f"{name}: floor pieces are not the file"
+
+
+# --------------------------------------------------------------------------------------------
+# timing
+
+
+def sample(call: Callable, items: list) -> float:
+    """Seconds for one pass of ``call`` over ``items``, garbage collection paused."""
+    gc.collect()
+    gc.disable()
+    try:
+        start = time.perf_counter()
+        for item in items:
+            call(item)
+        return time.perf_counter() - start
+    finally:
+        gc.enable()
+
+
+def interleaved(approaches: dict[str, tuple[Callable, list]], repeats: int) -> dict[str, list[float]]:
+    """``repeats`` rounds; each round times every approach once, in a rotating order."""
+    times: dict[str, list[float]] = {name: [] for name in approaches}
+    names = list(approaches)
+    for r in range(repeats):
+        order = names[r % len(names):] + names[: r % len(names)]
+        for name in order:
+            call, items = approaches[name]
+            times[name].append(sample(call, items))
+    return times
+
+
+def fresh_process(args: list[str], repeats: int) -> list[float]:
+    walls = []
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    for _ in range(repeats):
+        start = time.perf_counter()
+        subprocess.run(args, check=True, stdout=subprocess.DEVNULL, env=env, cwd=ROOT)
+        walls.append(time.perf_counter() - start)
+    return walls
+
+
+def peak_memory(data: bytes) -> tuple[int, int]:
+    """(peak, kept) bytes traced while parsing ``data`` (code generation done beforehand)."""
+    sodschema.parse(data)
+    gc.collect()
+    tracemalloc.start()
+    try:
+        sod = sodschema.parse(data)
+        kept, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    del sod
+    return peak, kept
+
+
+# --------------------------------------------------------------------------------------------
+# report
+
+
+def spread(times: list[float]) -> str:
+    return f"{statistics.median(times) * 1000:9.1f} ms  ({min(times) * 1000:.1f} to {max(times) * 1000:.1f})"
+
+
+def table(title: str, times: dict[str, list[float]], mbytes: float, files: int, ours: str) -> None:
+    print(f"\n{title}")
+    print(f"  {'approach':<18} {'median (min to max)':<34} {'MB/s':>8} {'files/s':>9} {'x ' + ours:>10}")
+    mine = statistics.median(times[ours])
+    for name, t in times.items():
+        m = statistics.median(t)
+        print(f"  {name:<18} {spread(t):<34} {mbytes / m:8.1f} {files / m:9.0f} {m / mine:10.2f}")
+
+
+def target(label: str, ratio: float, want: float) -> bool:
+    ok = ratio >= want
+    print(f"  {label:<58} {ratio:8.1f}x  (target >= {want:g}x)  {'met' if ok else 'NOT met'}")
+    return ok
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="a smoke run: every 10th file, one sample, correctness first")
+    ap.add_argument("--repeats", type=int, default=None, help="samples per approach (default 7, --quick 1)")
+    args = ap.parse_args(argv)
+    corpus = os.environ.get("SOD_CORPUS")
+    if not corpus or not (Path(corpus) / "MANIFEST.tsv").is_file():
+        print("SOD_CORPUS must name the corpus folder (with MANIFEST.tsv)", file=sys.stderr)
+        return 2
+    repeats = args.repeats or (1 if args.quick else 7)
+    files = load_corpus(Path(corpus), every=10 if args.quick else 1)
+    total = sum(len(d) for _, d in files)
+    mbytes = total / 1e6
+
+    # correctness of every approach on every file, before any timing
+    sods, hand, plains, floor_items, pieces = [], [], [], [], []
+    for name, data in files:
+        sod = check_sod(name, data)
+        regions = array_regions(data)
+        sods.append(sod)
+        hand.append(check_handwritten(name, data, sod))
+        plains.append(check_plain(name, data, sod))
+        floor_items.append((data, regions))
+        pieces.append(floor_pieces(data, regions))
+        check_floor(name, data, sod, regions, pieces[-1])
+    datas = [d for _, d in files]
+    print(f"corpus: {len(files)} files, {total:,} bytes; every approach checked correct on every file")
+    print(f"python {sys.version.split()[0]}, {os.cpu_count()} CPUs; {repeats} interleaved samples each, gc paused per sample")
+
+    slow_parse = lambda d: interpreted(sodschema.parse, d)  # noqa: E731
+    slow_build = lambda s: interpreted(sodschema.build, s)  # noqa: E731
+    slow_size = lambda s: interpreted(sodschema.sizeof, s)  # noqa: E731
+    parse = interleaved({
+        "sodschema": (sodschema.parse, datas),
+        "interpreted": (slow_parse, datas),
+        "(a) handwritten": (handwritten.read_sod, datas),
+        "(b) plain construct": (PLAIN_SOD.parse, datas),
+        "(c) floor": (floor_parse, floor_items),
+    }, repeats)
+    build = interleaved({
+        "sodschema": (sodschema.build, sods),
+        "interpreted": (slow_build, sods),
+        "(a) handwritten": (handwritten.write_sod, hand),
+        "(b) plain construct": (PLAIN_SOD.build, plains),
+        "(c) floor": (floor_build, pieces),
+    }, repeats)
+    size = interleaved({
+        "sodschema": (sodschema.sizeof, sods),
+        "interpreted": (slow_size, sods),
+        "sodschema build": (sodschema.build, sods),
+    }, repeats)
+    table("parse (bytes -> objects)", parse, mbytes, len(files), "sodschema")
+    table("build (objects -> bytes)", build, mbytes, len(files), "sodschema")
+    table("sizeof (objects -> size)", size, mbytes, len(files), "sodschema")
+
+    n = 3 if args.quick else 9
+    bare = fresh_process([sys.executable, "-c", "pass"], n)
+    imp = fresh_process([sys.executable, "-c", "import sodschema"], n)
+    info = fresh_process([sys.executable, "-m", "sodschema", "info", "examples/shuttle.sod"], n)
+    print("\nstart-up (fresh processes, median of %d)" % n)
+    print(f"  python -c pass                      {statistics.median(bare) * 1000:7.0f} ms")
+    print(f"  python -c 'import sodschema'        {statistics.median(imp) * 1000:7.0f} ms"
+          f"  (import itself ~{(statistics.median(imp) - statistics.median(bare)) * 1000:.0f} ms)")
+    print(f"  sod info examples/shuttle.sod       {statistics.median(info) * 1000:7.0f} ms")
+
+    name, largest = max(files, key=lambda f: len(f[1]))
+    peak, kept = peak_memory(largest)
+    print(f"\nmemory: parsing the largest file ({name}, {len(largest):,} bytes)")
+    print(f"  peak traced {peak:,} bytes = {peak / len(largest):.2f}x the file; result holds {kept:,} bytes;"
+          f" peak beyond the result {(peak - kept) / len(largest):.2f}x the file")
+
+    med = {k: {n: statistics.median(t) for n, t in v.items()} for k, v in
+           (("parse", parse), ("build", build), ("size", size))}
+    print("\ntargets (medians of this run)")
+    target("parse: handwritten (a) / sodschema", med["parse"]["(a) handwritten"] / med["parse"]["sodschema"], 3)
+    target("build: handwritten (a) / sodschema", med["build"]["(a) handwritten"] / med["build"]["sodschema"], 3)
+    target("sizeof: sodschema build / sodschema sizeof", med["size"]["sodschema build"] / med["size"]["sodschema"], 10)
+    target("parse: plain construct (b) / sodschema", med["parse"]["(b) plain construct"] / med["parse"]["sodschema"], 20)
+    target("build: plain construct (b) / sodschema", med["build"]["(b) plain construct"] / med["build"]["sodschema"], 20)
+    target("sod info start-up: 0.3 s / measured", 0.3 / statistics.median(info), 1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

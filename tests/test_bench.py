@@ -1,0 +1,39 @@
+"""The benchmark runs in CI as a smoke test: correctness of every approach, no thresholds."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import corpus_root
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_bench_quick_checks_every_approach_and_reports():
+    root = corpus_root()
+    if root is None:
+        pytest.skip("SOD_CORPUS is not set: the benchmark needs the corpus")
+    if not (root / "MANIFEST.tsv").is_file():
+        pytest.fail(f"SOD_CORPUS={os.environ.get('SOD_CORPUS')!r} has no MANIFEST.tsv (folder missing?)")
+    run = subprocess.run([sys.executable, str(ROOT / "bench" / "bench.py"), "--quick"],
+                         capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert run.returncode == 0, run.stderr[-3000:]
+    out = run.stdout
+    assert "every approach checked correct on every file" in out
+    for section in ("parse (bytes -> objects)", "build (objects -> bytes)", "sizeof (objects -> size)",
+                    "start-up", "memory: parsing the largest file", "targets"):
+        assert section in out
+    for approach in ("(a) handwritten", "(b) plain construct", "(c) floor", "interpreted"):
+        assert approach in out
+
+
+def test_bench_without_a_corpus_says_so():
+    env = {k: v for k, v in os.environ.items() if k != "SOD_CORPUS"}
+    run = subprocess.run([sys.executable, str(ROOT / "bench" / "bench.py"), "--quick"],
+                         capture_output=True, text=True, cwd=ROOT, env=env, timeout=120)
+    assert run.returncode == 2 and "SOD_CORPUS" in run.stderr
