@@ -118,7 +118,7 @@ def place(records: list[RecordType] | None = None) -> list[Box]:
     depths = max(b.depth for b in order) + 1
     col_w = [max(b.width for b in order if b.depth == d) for d in range(depths)]
     col_x = [MARGIN + sum(col_w[:d]) + COL_GAP * d for d in range(depths)]
-    bottom = [MARGIN + TITLE_H] * depths
+    bottom: list[float] = [MARGIN + TITLE_H] * depths
     for box in order:  # parents are placed before their children: walk order
         box.x = col_x[box.depth]
         want = bottom[box.depth]
