@@ -1,17 +1,28 @@
-"""``sod info``: version, counts and the node tree of SOD files."""
+"""``sod info``: version, counts, textures, lighting materials and the node tree of SOD files.
+
+Each node of the tree shows its role as the game's naming conventions give it (hardpoint,
+damage point, lod, sprite, emitter, mesh; :func:`sodschema.scene.node_role`), so the parts of
+a ship are recognisable at a glance. ``--json`` prints one JSON document instead:
+``{"files": [{"file", "version", "magic", "counts", "roles", "textures",
+"lighting_materials", "tree"}]}``, where ``tree`` lists the nodes, each
+``{"index", "name", "type", "role", "depth", "parent", ...}`` in depth-first order.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
+from collections import Counter
+from typing import Any
 
-from ..codec import load
-from ..errors import SodError
-from ..model import NodeType, Sod
+from ..codec import parse
+from ..model import Mesh, NodeType, Sod
+from ..scene import Role, node_role
 from ..tree import TreeNode
-from ._files import expand_inputs
+from ._batch import Task, add_batch_arguments, run_batch
 
-HELP = "print the version, counts, textures, materials and node tree of SOD files"
+HELP = "print the version, counts, textures, materials and node tree (with node roles) of SOD files"
 
 _TYPE_WORDS = {
     NodeType.NULL: "null",
@@ -21,72 +32,169 @@ _TYPE_WORDS = {
     NodeType.EMITTER: "emitter",
 }
 
+MAX_INDENT = 24
+"""Deeper nodes are indented no further and say their depth (a hostile file can nest 65,535 deep)."""
+
+_ROLE_COUNTS = (
+    (Role.HARDPOINT, "hardpoints"),
+    (Role.DAMAGE_POINT, "damage points"),
+    (Role.SPRITE, "sprites"),
+    (Role.EMITTER, "emitters"),
+    (Role.LOD, "LODs"),
+    (Role.LOD_CONTROL, "LOD controls"),
+)
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("files", nargs="+", metavar="FILE", help="SOD files, folders or globs")
+    """``FILE... [--json]`` and the batch options."""
+    add_batch_arguments(parser)
+    parser.add_argument("--json", action="store_true", help="print one JSON document for all files")
+
+
+def info_file(task: Task) -> Any:
+    """One file's description: its text lines, or (``task.options`` true) a JSON-ready dict."""
+    sod = parse(task.path.read_bytes())
+    return summary(sod, str(task.path)) if task.options else describe(sod, str(task.path))
 
 
 def run(args: argparse.Namespace) -> int:
-    paths, missing = expand_inputs(args.files)
-    failed = len(missing)
-    for item in missing:
-        print(f"sod info: {item}: no such file", file=sys.stderr)
-    for n, path in enumerate(paths):
-        try:
-            sod = load(path)
-        except (SodError, OSError) as exc:
-            print(f"sod info: {exc}", file=sys.stderr)
-            failed += 1
-            continue
-        if n:
+    """Describe every input; exit status 1 when any failed."""
+    described: list[Any] = []
+
+    def report(task: Task, result: Any) -> None:
+        if args.json:
+            described.append(result)
+            return
+        if described:
             print()
-        print("\n".join(describe(sod, str(path))))
-    return 1 if failed else 0
+        described.append(task.path)
+        print("\n".join(result))
+
+    status = run_batch("info", args, info_file, options=bool(args.json), report=report)
+    if args.json:
+        json.dump({"files": described}, sys.stdout, indent=1)
+        print()
+    return status
+
+
+# --------------------------------------------------------------------------------------------
+# what is shown
+
+
+def _meshes(sod: Sod) -> list[Mesh]:
+    return [node.mesh for node in sod.nodes if node.mesh is not None]
+
+
+def _triangles(mesh: Mesh) -> int:
+    return sum(len(g.faces) for g in mesh.vertex_lighting_groups)
+
+
+def _textures(mesh: Mesh) -> list[str]:
+    names = [mesh.texture] if mesh.texture is not None else [t.name for t in (mesh.textures or [])]
+    if mesh.assimilation_texture:
+        names.append(mesh.assimilation_texture)
+    return [n for n in names if n]
+
+
+def _walk(sod: Sod) -> list[tuple[int, TreeNode, str]]:
+    return [(depth, t, node_role(t)) for root in sod.tree() for depth, t in root.walk()]
+
+
+def _counts(sod: Sod) -> dict[str, Any]:
+    meshes = _meshes(sod)
+    return {
+        "nodes": len(sod.nodes),
+        "meshes": len(meshes),
+        "vertices": sum(len(m.vertices) for m in meshes),
+        "triangles": sum(_triangles(m) for m in meshes),
+        "lighting_materials": len(sod.lighting_materials),
+        "animation_channels": len(sod.animation_channels),
+        "animation_references": None if sod.animation_references is None else len(sod.animation_references),
+        "legacy_entries": None if sod.legacy_table is None else len(sod.legacy_table),
+    }
 
 
 def describe(sod: Sod, title: str) -> list[str]:
     """The lines ``sod info`` prints for one file."""
-    meshes = [node.mesh for node in sod.nodes if node.mesh is not None]
-    vertices = sum(len(m.vertices) for m in meshes)
-    faces = sum(len(g.faces) for m in meshes for g in m.vertex_lighting_groups)
+    counts = _counts(sod)
+    walk = _walk(sod)
+    roles = Counter(role for _, _, role in walk)
     lines = [
         f"{title}: SOD {sod.version} ({sod.magic})",
-        f"  nodes {len(sod.nodes)}, meshes {len(meshes)}, vertices {vertices}, triangles {faces}",
-        f"  lighting materials {len(sod.lighting_materials)}, animation channels "
-        f"{len(sod.animation_channels)}, animation references "
-        + (str(len(sod.animation_references)) if sod.animation_references is not None else "-"),
+        f"  nodes {counts['nodes']}, meshes {counts['meshes']}, vertices {counts['vertices']}, "
+        f"triangles {counts['triangles']}",
+        f"  lighting materials {counts['lighting_materials']}, animation channels "
+        f"{counts['animation_channels']}, animation references "
+        + ("-" if counts["animation_references"] is None else str(counts["animation_references"])),
     ]
-    if sod.legacy_table is not None:
-        lines.append(f"  legacy table entries {len(sod.legacy_table)}")
-    textures = sorted({t for m in meshes for t in _textures(m) if t})
+    shown = [f"{words} {roles[role]}" for role, words in _ROLE_COUNTS if roles[role]]
+    if shown:
+        lines.append("  " + ", ".join(shown))
+    if counts["legacy_entries"] is not None:
+        lines.append(f"  legacy table entries {counts['legacy_entries']}")
+    textures = sorted({t for m in _meshes(sod) for t in _textures(m)})
     if textures:
         lines.append(f"  textures: {', '.join(textures)}")
     if sod.lighting_materials:
         lines.append(f"  lighting materials: {', '.join(m.name for m in sod.lighting_materials)}")
     lines.append("  node tree:")
-    for root in sod.tree():
-        for depth, tree_node in root.walk():
-            lines.append("    " + "  " * depth + _node_line(tree_node))
+    for depth, tree_node, role in walk:
+        indent = "  " * min(depth, MAX_INDENT) + (f"(depth {depth}) " if depth > MAX_INDENT else "")
+        lines.append("    " + indent + _node_line(tree_node, role))
     return lines
 
 
-def _textures(mesh) -> list[str]:
-    names = [mesh.texture] if mesh.texture is not None else [t.name for t in (mesh.textures or [])]
-    if mesh.assimilation_texture:
-        names.append(mesh.assimilation_texture)
-    return names
-
-
-def _node_line(tree_node: TreeNode) -> str:
+def _node_line(tree_node: TreeNode, role: str) -> str:
     node = tree_node.node
-    kind = _TYPE_WORDS.get(node.node_type, f"type {int(node.node_type)}")
     extra = ""
     if node.mesh is not None:
-        groups = node.mesh.vertex_lighting_groups
-        extra = f" ({len(node.mesh.vertices)} vertices, {sum(len(g.faces) for g in groups)} triangles)"
+        mesh = node.mesh
+        textures = _textures(mesh)
+        extra = (f" ({len(mesh.vertices)} vertices, {_triangles(mesh)} triangles"
+                 + (f", {' + '.join(textures)}" if textures else "") + ")")
     elif node.emitter is not None:
         extra = f" (@{node.emitter})"
-    elif node.node_type == NodeType.NULL and node.name.lower().startswith("hp"):
-        kind = "hardpoint"
     flags = " [parent not found]" if tree_node.orphan else " [cycle cut]" if tree_node.cycle else ""
-    return f"{node.name or '(unnamed)'} [{kind}]{extra}{flags}"
+    return f"{node.name or '(unnamed)'} [{role}]{extra}{flags}"
+
+
+def summary(sod: Sod, title: str) -> dict[str, Any]:
+    """What ``sod info --json`` prints for one file.
+
+    The tree is flat (a hostile file can nest 65,535 levels deep, beyond what JSON readers
+    recurse into): the nodes in depth-first order, each with its ``depth`` and the ``parent``
+    index it is attached to (``null`` for a root).
+    """
+    walk = _walk(sod)
+    tree: list[dict[str, Any]] = []
+    for depth, tree_node, role in walk:
+        node = tree_node.node
+        item: dict[str, Any] = {
+            "index": tree_node.index,
+            "name": node.name,
+            "type": _TYPE_WORDS.get(node.node_type, int(node.node_type)),
+            "role": role,
+            "depth": depth,
+            "parent": None if tree_node.parent is None else tree_node.parent.index,
+        }
+        if node.mesh is not None:
+            item.update(vertices=len(node.mesh.vertices), triangles=_triangles(node.mesh),
+                        textures=_textures(node.mesh), texture_material=node.mesh.texture_material)
+        if node.emitter is not None:
+            item["emitter"] = node.emitter
+        if tree_node.orphan:
+            item["parent_not_found"] = node.parent
+        if tree_node.cycle:
+            item["cycle_cut"] = True
+        tree.append(item)
+    roles = Counter(role for _, _, role in walk)
+    return {
+        "file": title,
+        "version": sod.version,
+        "magic": sod.magic,
+        "counts": _counts(sod),
+        "roles": dict(sorted(roles.items())),
+        "textures": sorted({t for m in _meshes(sod) for t in _textures(m)}),
+        "lighting_materials": [m.name for m in sod.lighting_materials],
+        "tree": tree,
+    }

@@ -1,0 +1,169 @@
+"""The sod commands of issue 5 part A: info, dump, build, and what every command shares."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import sodschema
+from conftest import corpus_files
+from sodschema import Node, Sod
+from sodschema.cli import COMMANDS, main
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+SHUTTLE = EXAMPLES / "shuttle.sod"
+
+
+# --------------------------------------------------------------------------------------------
+# every command
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_every_command_has_help(command, capsys):
+    with pytest.raises(SystemExit) as info:
+        main([command, "--help"])
+    assert info.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f"usage: sod {command}")
+    assert "-h, --help" in out
+
+
+def test_the_command_list_has_every_command_in_its_help(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    out = capsys.readouterr().out
+    assert all(command in out for command in COMMANDS)
+
+
+@pytest.mark.parametrize("argv", [["frobnicate"], ["dump", "--no-such-option", str(SHUTTLE)], ["dump"],
+                                  ["validate", "-j", "0", str(SHUTTLE)]])
+def test_bad_command_lines_exit_2(argv, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 2 and "usage: sod" in capsys.readouterr().err
+
+
+def test_python_dash_m_exit_status():
+    result = subprocess.run([sys.executable, "-m", "sodschema", "validate", str(SHUTTLE)], capture_output=True, text=True)
+    assert result.returncode == 0 and "0 errors" in result.stderr
+
+
+# --------------------------------------------------------------------------------------------
+# sod info
+
+
+def test_info_shows_roles_and_role_counts(capsys):
+    assert main(["info", str(SHUTTLE)]) == 0
+    out = capsys.readouterr().out
+    assert "hardpoints 2, damage points 2, sprites 2, emitters 1, LODs 1" in out
+    assert "        engines [damage point]\n" in out
+    assert "        Lod0 [lod]\n          m_hull [mesh] (24 vertices, 36 triangles, shuttle)" in out
+    assert "redlight [sprite]" in out and "textures: shuttle" in out
+
+
+def test_info_json_is_one_document_for_all_files(capsys):
+    assert main(["info", "--json", str(SHUTTLE), str(EXAMPLES / "shuttle_193.sod")]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    first, second = doc["files"]
+    assert first["version"] == "1.8" and second["version"] == "1.93"
+    assert first["counts"]["triangles"] == 36 and first["counts"]["legacy_entries"] is None
+    assert first["roles"]["hardpoint"] == 2 and first["lighting_materials"] == ["shuttle_hull"]
+    tree = first["tree"]
+    assert [n["index"] for n in tree] == sorted(n["index"] for n in tree)  # shuttle is in pre-order
+    hp01 = next(n for n in tree if n["name"] == "hp01")
+    assert hp01["role"] == "hardpoint" and tree[hp01["parent"]]["name"] == "hardpoints" and hp01["depth"] == 2
+    mesh = next(n for n in tree if n["type"] == "mesh")
+    assert mesh["textures"] == ["shuttle"] and mesh["vertices"] == 24
+
+
+def test_info_copes_with_a_deep_chain_and_broken_hierarchy(tmp_path, capsys):
+    nodes = [Node(name="n0")] + [Node(name=f"n{i}", parent=f"n{i - 1}") for i in range(1, 3000)]
+    nodes.append(Node(name="lost", parent="nobody"))
+    path = tmp_path / "deep.sod"
+    path.write_bytes(sodschema.build(Sod(nodes=nodes)))
+    assert main(["info", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "(depth 2999) n2999 [null]" in out and "lost [null] [parent not found]" in out
+    assert max(len(line) for line in out.splitlines()) < 120
+    assert main(["info", "--json", str(path)]) == 0
+    tree = json.loads(capsys.readouterr().out)["files"][0]["tree"]
+    assert tree[2999]["depth"] == 2999 and tree[-1]["parent_not_found"] == "nobody"
+
+
+# --------------------------------------------------------------------------------------------
+# sod dump / sod build
+
+
+def _sample() -> list:
+    """The smallest and the largest corpus file of each version."""
+    files = [p.values[0] for p in corpus_files()]
+    if files == [None] or not files:
+        return files
+    by_version: dict[str, list] = {}
+    for f in sorted(files, key=lambda f: f.size):
+        by_version.setdefault(f.version, []).append(f)
+    chosen = {g[0].path: g[0] for g in by_version.values()} | {g[-1].path: g[-1] for g in by_version.values()}
+    return list(chosen.values())
+
+
+def test_dump_then_build_gives_the_same_bytes_through_the_commands(tmp_path, capsys):
+    sample = _sample()
+    if sample == [None]:
+        pytest.skip("SOD_CORPUS is not set: real-file tests skipped")
+    assert sample, "SOD_CORPUS has no MANIFEST.tsv (folder missing?)"
+    inputs = [str(f.path) for f in sample] + [str(SHUTTLE)]
+    assert main(["dump", "-o", str(tmp_path / "json"), *inputs]) == 0
+    assert main(["build", "-o", str(tmp_path / "sod"), str(tmp_path / "json")]) == 0
+    for name in inputs:
+        source = Path(name)
+        assert (tmp_path / "sod" / (source.stem + ".sod")).read_bytes() == source.read_bytes(), name
+    err = capsys.readouterr().err
+    assert f"{len(inputs)} input(s), {len(inputs)} ok, 0 failed" in err
+
+
+def test_dump_writes_beside_the_input_and_build_refuses_to_replace_an_input(tmp_path, capsys):
+    sod_path = tmp_path / "ship.sod"
+    sod_path.write_bytes(SHUTTLE.read_bytes())
+    assert main(["dump", str(sod_path)]) == 0
+    json_path = tmp_path / "ship.json"
+    assert sodschema.jsonform.loads(json_path.read_text()) == sodschema.load(SHUTTLE)
+    assert f"{sod_path} -> {json_path}" in capsys.readouterr().out
+    before = json_path.read_bytes()
+    assert main(["build", str(json_path), "-o", str(json_path)]) == 1
+    assert "is an input; refusing to overwrite it (use --force)" in capsys.readouterr().err
+    assert json_path.read_bytes() == before
+    assert main(["build", str(json_path)]) == 0  # beside the input: ship.sod, not an input here
+    assert sod_path.read_bytes() == SHUTTLE.read_bytes()
+
+
+def test_build_reports_the_json_path_and_goes_on(tmp_path, capsys):
+    good = tmp_path / "good.json"
+    good.write_text(sodschema.jsonform.dumps(sodschema.load(SHUTTLE)))
+    doc = json.loads(good.read_text())
+    doc["nodes"][3]["local_transform"][1] = [0.0, "up"]
+    (tmp_path / "bad.json").write_text(json.dumps(doc))
+    (tmp_path / "nan.json").write_text(good.read_text().replace('"specular_power": 12.0', '"specular_power": NaN'))
+    (tmp_path / "text.json").write_text("{not json")
+    assert main(["build", str(tmp_path), "-o", str(tmp_path / "out")]) == 1
+    err = capsys.readouterr().err
+    assert "bad.json: bad SOD JSON: " in err and "[at $.nodes[3].local_transform[1]" in err
+    assert "nan.json: " in err and '"f32"' in err
+    assert "text.json: not valid JSON" in err and "line 1" in err
+    assert "4 input(s), 1 ok, 3 failed" in err
+    assert (tmp_path / "out" / "good.sod").read_bytes() == SHUTTLE.read_bytes()
+    assert not (tmp_path / "out" / "bad.sod").exists()
+
+
+def test_dump_reports_unparsable_files_and_missing_inputs(tmp_path, capsys):
+    broken = tmp_path / "broken.sod"
+    broken.write_bytes(SHUTTLE.read_bytes()[:100])
+    status = main(["dump", "-o", str(tmp_path / "out"), str(broken), str(SHUTTLE), str(tmp_path / "none*.sod")])
+    assert status == 1
+    err = capsys.readouterr().err
+    assert f"{broken}: file ends inside" in err and "byte offset" in err
+    assert "none*.sod: no such file" in err
+    assert (tmp_path / "out" / "shuttle.json").is_file() and not (tmp_path / "out" / "broken.json").exists()
