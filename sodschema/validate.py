@@ -134,6 +134,11 @@ def _finding(code: str, message: str, path: str) -> Finding:
 
 def validate(sod: Sod) -> list[Finding]:
     """Every finding for ``sod``, in file order within each group of checks."""
+    with np.errstate(all="ignore"):  # NaN, infinities and overflow are findings, not warnings
+        return _validate(sod)
+
+
+def _validate(sod: Sod) -> list[Finding]:
     findings: list[Finding] = []
     findings.extend(_hierarchy(sod))
     findings.extend(_lighting_materials(sod))

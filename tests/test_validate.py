@@ -272,3 +272,27 @@ def test_cli_quiet_hides_info(tmp_path, capsys):
     assert main(["validate", "-q", str(path)]) == 0
     out, err = capsys.readouterr()
     assert out == "" and "1 info" in err
+
+
+# --------------------------------------------------------------------------------------------
+# generated files
+
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from sodschema.strategies import sods  # noqa: E402
+
+
+@settings(max_examples=40, deadline=None, database=None, suppress_health_check=list(HealthCheck))
+@given(sods(version=None, plausible=False, max_nodes=6))
+def test_any_layout_validates_without_raising(sod):
+    findings = validate(sod)
+    assert all(f.code in CODES and f.severity == CODES[f.code][0] for f in findings)
+
+
+@settings(max_examples=25, deadline=None, database=None, suppress_health_check=list(HealthCheck))
+@given(sods(version=None, plausible=True, max_nodes=6), st.data())
+def test_plausible_files_have_sound_hierarchy_and_indices(sod, data):
+    codes = {f.code for f in validate(sod)}
+    assert not codes & {"H101", "H103", "H106", "M201", "M202", "M203"}, validate(sod)

@@ -235,3 +235,27 @@ def test_every_version_conditioned_field_has_a_default():
 
     walk(SOD)
     assert {"texture_material", "extra", "playback_offset", "legacy_table", "textures", "mesh_flags"} <= set(seen)
+
+
+# --------------------------------------------------------------------------------------------
+# generated files
+
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from sodschema.strategies import sods  # noqa: E402
+
+
+@settings(max_examples=40, deadline=None, database=None, suppress_health_check=list(HealthCheck))
+@given(sods(version=None, plausible=False, max_nodes=5), st.sampled_from(SUPPORTED))
+def test_any_layout_converts_to_any_version_and_builds(sod, version):
+    try:
+        out, losses = convert_version(sod, version)
+        assert losses == []
+    except SodError as exc:
+        out, losses = convert_version(sod, version, lossy=True)
+        assert losses and losses[0].split(":", 1)[0] == exc.path
+    assert sodschema.parse(sodschema.build(out)) == out
+    back, _ = convert_version(out, sod.version, lossy=True)
+    sodschema.build(back)
