@@ -21,14 +21,16 @@ EXIT_FAILED = 1  # some input failed (parse error, validation error)
 EXIT_USAGE = 2  # bad command line (argparse's own code)
 
 
-def make_parser() -> argparse.ArgumentParser:
+def make_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The ``sod`` parser with every subcommand, or with only the subcommand ``only``: a run
+    of one command imports that command's module alone, so start-up stays short."""
     parser = argparse.ArgumentParser(
         prog="sod",
         description="Inspect, check and convert Storm3D SOD models (Star Trek: Armada I and II).",
     )
     parser.add_argument("--version", action="version", version=f"sodschema {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name in COMMANDS:
+    for name in COMMANDS if only is None else (only,):
         module = importlib.import_module(f"sodschema.commands.{name}")
         command = sub.add_parser(name, help=module.HELP, description=module.HELP)
         module.add_arguments(command)
@@ -37,7 +39,9 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = make_parser().parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    first = next((a for a in argv if not a.startswith("-")), None)
+    args = make_parser(first if first in COMMANDS else None).parse_args(argv)
     try:
         return int(args.run(args))
     except KeyboardInterrupt:
