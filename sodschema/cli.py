@@ -13,7 +13,7 @@ from typing import Sequence
 
 from . import __version__
 
-COMMANDS: tuple[str, ...] = ("info", "explain", "doc", "dump", "build", "convert", "render", "validate")
+COMMANDS: tuple[str, ...] = ("info", "explain", "doc", "dump", "build", "convert", "render", "validate", "generate")
 """Subcommand modules, in the order ``sod --help`` lists them."""
 
 EXIT_OK = 0
