@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any, Callable, Hashable, TypeVar
 
 import numpy as np
 from construct import (
@@ -56,6 +56,7 @@ from construct import (
     evaluate,
 )
 from construct.expr import Path as _ExprPath
+from hypothesis import HealthCheck, Phase, Verbosity, given, seed as _seed, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
@@ -76,7 +77,9 @@ from .primitives import (
 from .schema import SOD
 from .versions import SUPPORTED
 
-__all__ = ["sods", "sod_files", "from_schema", "Sizes", "DEFAULT_SIZES"]
+__all__ = ["sods", "sod_files", "from_schema", "seeded_examples", "Sizes", "DEFAULT_SIZES"]
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -179,6 +182,56 @@ def from_schema(
         return walk.value(schema, root, _NO_HINT, None, "")
 
     return values()
+
+
+def seeded_examples(strategy: st.SearchStrategy[T], n: int, seed: int | str, *,
+                    key: Callable[[T], Hashable] | None = None) -> list[T]:
+    """``n`` examples of ``strategy``, the same ones for the same ``seed`` (and ``n``).
+
+    Drawn by Hypothesis's own engine, as a ``@given`` test run would draw them: a test that
+    collects its examples, under ``@seed(seed)``, generate phase only, no example database,
+    default settings otherwise (whatever profile is loaded). So the examples vary the way
+    Hypothesis varies them (the first is the simplest, sizes spread over the knobs), and the
+    same seed gives the same examples with the same Hypothesis version and the same
+    strategy; another Hypothesis version may draw others. (``strategy.example()`` is not
+    reproducible and is meant for the interactive prompt only.) Should Hypothesis stop before
+    ``n`` (it does when a strategy has fewer distinct examples), further runs with seeds
+    derived from ``seed`` fill up the list. With ``key``, examples whose keys are equal are
+    kept once (``key=lambda b: b`` for distinct files).
+
+    Not for use inside a ``@given`` test (Hypothesis does not nest).
+    """
+    if not isinstance(n, int) or isinstance(n, bool) or n < 0:
+        raise ValueError(f"n must be an int >= 0, got {n!r}")
+    out: list[T] = []
+    seen: set = set()
+    run = 0
+    while len(out) < n:
+        before = len(out)
+        # the first run asks for exactly n; a refill run (after early stops or duplicates)
+        # asks for more than are missing, since each run starts from the simplest example
+        wanted = n if run == 0 else max(2 * (n - len(out)), 10)
+        rules = settings(settings.get_profile("default"), max_examples=wanted, database=None,
+                         deadline=None, derandomize=False, phases=(Phase.generate,),
+                         suppress_health_check=list(HealthCheck), verbosity=Verbosity.quiet)
+
+        @_seed(seed if run == 0 else f"{seed}/{run}")
+        @rules
+        @given(strategy)
+        def collect(value: T) -> None:
+            if len(out) < n:
+                if key is not None:
+                    k = key(value)
+                    if k in seen:
+                        return
+                    seen.add(k)
+                out.append(value)
+
+        collect()
+        if len(out) == before:
+            raise ValueError(f"the strategy gave {len(out)} distinct examples, not {n}")
+        run += 1
+    return out
 
 
 # --------------------------------------------------------------------------------------------
