@@ -1,8 +1,10 @@
-"""Make the example SOD files that sodschema ships: a small shuttle, in versions 1.8 and 1.93.
+"""Make the example SOD files that sodschema ships: a small shuttle, in versions 1.8 and 1.93,
+and a cruiser (saucer, hull, two nacelles on pylons, hardpoints, two LODs) in 1.8.
 
 These models are made here from scratch (no game asset is used). Run from anywhere:
 
-    python examples/make_examples.py            # writes examples/shuttle.sod, shuttle_193.sod
+    python examples/make_examples.py            # writes examples/shuttle.sod, shuttle_193.sod, cruiser.sod
+    sod render examples/cruiser.sod -o examples/cruiser.png
 
 The test suite checks that the committed files are exactly what this script makes.
 """
@@ -112,12 +114,179 @@ def shuttle(version: str) -> Sod:
     return Sod(version=version, lighting_materials=[material], nodes=nodes)
 
 
-EXAMPLES = {"shuttle.sod": "1.8", "shuttle_193.sod": "1.93"}
+# -- the cruiser ----------------------------------------------------------------------------
+#
+# SOD frame: Y up, the ship faces +Z, +X is its right (starboard). Real files wind their
+# triangles so that, computed as numbers, (b - a) x (c - a) points into the shape (clockwise
+# fronts in the left-handed frame, reference 9.5); ``sod_winding`` makes every closed part
+# here follow them, whatever order a part was built in.
+
+
+def sod_winding(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """``faces`` of a closed part, corner order reversed where needed so the signed volume is
+    negative, as in the real files."""
+    v = vertices.astype(np.float64)[faces[:, :, 0].astype(np.int64)]
+    v -= v.reshape(-1, 3).mean(axis=0)
+    volume = np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2])).sum()
+    return faces[:, ::-1].copy() if volume > 0 else faces
+
+
+def lathe(profile, segments: int, axis: str):
+    """A surface of revolution: ``profile`` is ``(radius, height)`` from one end to the other,
+    radius 0 at a closed end. ``axis`` is ``"y"`` or ``"z"``. Returns vertices, texcoords and
+    faces; the seam has its own texture column (u = 1), so positions and texture coordinates
+    have different indices there."""
+    angles = np.arange(segments) * 2 * np.pi / segments
+    vertices, rings = [], []
+    for radius, height in profile:
+        if radius == 0:
+            rings.append([len(vertices)] * segments)
+            vertices.append((0.0, height, 0.0) if axis == "y" else (0.0, 0.0, height))
+            continue
+        ring = []
+        for a in angles:
+            c, s = radius * np.cos(a), radius * np.sin(a)
+            ring.append(len(vertices))
+            vertices.append((c, height, s) if axis == "y" else (c, s, height))
+        rings.append(ring)
+    columns = segments + 1
+    texcoords = [(j / segments, i / (len(profile) - 1)) for i in range(len(profile)) for j in range(columns)]
+    faces = []
+    for i in range(len(profile) - 1):
+        for j in range(segments):
+            k = (j + 1) % segments
+            a, b, c, d = rings[i][j], rings[i][k], rings[i + 1][k], rings[i + 1][j]
+            ta, tb, tc, td = i * columns + j, i * columns + j + 1, (i + 1) * columns + j + 1, (i + 1) * columns + j
+            if a != b:
+                faces.append([[a, ta], [b, tb], [c, tc]])
+            if c != d:
+                faces.append([[a, ta], [c, tc], [d, td]])
+    vertices = np.array(vertices, dtype="<f4")
+    return vertices, np.array(texcoords, dtype="<f4"), sod_winding(vertices, np.array(faces, dtype="<u2"))
+
+
+def merge(parts, offsets):
+    """One vertex and texcoord list from several ``(vertices, texcoords, faces)`` parts."""
+    vertices, texcoords, faces = [], [], []
+    nv = nt = 0
+    for (v, t, f), offset in zip(parts, offsets):
+        f = f.astype(np.int64)
+        f[:, :, 0] += nv
+        f[:, :, 1] += nt
+        vertices.append(v + np.asarray(offset, dtype="<f4"))
+        texcoords.append(t)
+        faces.append(f)
+        nv, nt = nv + len(v), nt + len(t)
+    return np.concatenate(vertices), np.concatenate(texcoords), np.concatenate(faces).astype("<u2")
+
+
+def cruiser_mesh(parts, offsets=None) -> Mesh:
+    vertices, texcoords, faces = merge(parts, offsets or [(0, 0, 0)] * len(parts))
+    return Mesh(texture="cruiser", vertices=vertices, texcoords=texcoords, cull_type=CullType.BACKFACE,
+                vertex_lighting_groups=[VertexLightingGroup(lighting_material="cruiser_hull", faces=faces)])
+
+
+def saucer(segments: int):
+    """The primary hull: a wide disc, thick at the rim's inside, with a bridge dome on top."""
+    profile = [(0, -0.55), (1.2, -0.5), (2.6, -0.3), (3.4, -0.08), (3.5, 0.05), (3.2, 0.2),
+               (2.2, 0.38), (0.9, 0.5), (0.55, 0.72), (0, 0.78)]
+    return lathe(profile, segments, "y")
+
+
+def engineering_hull(segments: int):
+    """The secondary hull along Z: a rounded aft end, a long body, the deflector at the front."""
+    profile = [(0, -3.6), (0.45, -3.5), (0.8, -3.0), (0.95, -1.5), (0.95, 0.4), (0.85, 1.1),
+               (0.7, 1.3), (0.4, 1.25), (0, 1.2)]
+    return lathe(profile, segments, "z")
+
+
+def nacelle(segments: int):
+    """A warp nacelle along Z, with a blunt front (the bussard collector) and a tapered back."""
+    profile = [(0, -2.4), (0.18, -2.35), (0.34, -1.9), (0.36, 1.2), (0.33, 1.55), (0.2, 1.75), (0, 1.8)]
+    return lathe(profile, segments, "z")
+
+
+def slab(length: float, height: float, depth: float):
+    """A box centred on the origin, ``length`` along X (a pylon or the neck)."""
+    vertices, texcoords, faces = box((0, 0, 0), (length, height, depth))
+    return vertices, texcoords, sod_winding(vertices, faces)
+
+
+def frame(right, up, front, position):
+    """A MATRIX34 from its rows."""
+    return np.array([right, up, front, position], dtype="<f4")
+
+
+def pylon_transform(start, end):
+    """A frame whose X axis runs from ``start`` to ``end`` (in the YZ-upright plane), at their middle."""
+    start, end = np.asarray(start, np.float64), np.asarray(end, np.float64)
+    direction = (end - start) / np.linalg.norm(end - start)
+    front = np.array([0.0, 0.0, 1.0])
+    up = np.cross(front, direction)  # right x up = front in the ship's frame: a proper rotation
+    return frame(direction, up, front, (start + end) / 2), float(np.linalg.norm(end - start))
+
+
+def cruiser() -> Sod:
+    """A cruiser: saucer at the front, engineering hull below and behind it, two nacelles on
+    pylons, hardpoints, damage points, running lights, warp-trail emitters and two LODs."""
+    material = LightingMaterial(name="cruiser_hull", ambient=[0.3, 0.3, 0.32], diffuse=[0.75, 0.76, 0.8],
+                                specular=[0.8, 0.8, 0.8], specular_power=20.0, lighting_model=LightingModel.PHONG)
+    nacelle_x, nacelle_y, nacelle_z = 2.3, 1.1, -3.9
+    hull_y, hull_z = -1.25, -2.0
+    nodes = [
+        Node(name="root"),
+        Node(name="hardpoints", parent="root"),
+        Node(name="hp01", parent="hardpoints", local_transform=at(0, 0.8, 2.2)),   # saucer top, forward
+        Node(name="hp02", parent="hardpoints", local_transform=at(0, -0.6, 2.6)),  # saucer belly
+        Node(name="hp03", parent="hardpoints", local_transform=at(-2.9, 0.3, 1.6)),  # saucer rim, port
+        Node(name="hp04", parent="hardpoints", local_transform=at(2.9, 0.3, 1.6)),  # saucer rim, starboard
+        Node(name="hp05", parent="hardpoints", local_transform=at(0, hull_y, hull_z + 1.3)),  # torpedo, deflector
+        Node(name="hp06", parent="hardpoints", local_transform=at(0, hull_y + 0.5, hull_z - 3.5)),  # aft
+        Node(name="damage", parent="root"),
+        Node(name="engines", parent="damage", local_transform=at(0, nacelle_y, nacelle_z)),
+        Node(node_type=NodeType.EMITTER, name="e_warp_port", parent="engines",
+             local_transform=at(-nacelle_x, 0, -2.4), emitter="warptrail"),
+        Node(node_type=NodeType.EMITTER, name="e_warp_starboard", parent="engines",
+             local_transform=at(nacelle_x, 0, -2.4), emitter="warptrail"),
+        Node(name="life", parent="damage", local_transform=at(0, 0.5, 1.5)),
+        Node(name="sensors", parent="damage", local_transform=at(0, hull_y, hull_z + 1.2)),
+        Node(name="shield", parent="damage"),
+        Node(name="lights", parent="root"),
+        Node(node_type=NodeType.SPRITE, name="redlight", parent="lights", local_transform=at(-3.5, 0.05, 0)),
+        Node(node_type=NodeType.SPRITE, name="greenlight", parent="lights", local_transform=at(3.5, 0.05, 0)),
+        Node(name="geometry", parent="root"),
+    ]
+    for lod, segments in (("Lod0", 32), ("Lod1", 10)):
+        nodes.append(Node(name=lod, parent="geometry"))
+        suffix = "" if lod == "Lod0" else "_lod1"
+        nodes.append(Node(node_type=NodeType.MESH, name="m_saucer" + suffix, parent=lod,
+                          local_transform=at(0, 0, 1.6), mesh=cruiser_mesh([saucer(segments)])))
+        nodes.append(Node(node_type=NodeType.MESH, name="m_hull" + suffix, parent=lod,
+                          local_transform=at(0, hull_y, hull_z), mesh=cruiser_mesh([
+                              engineering_hull(segments // 2 * 2),
+                              slab(0.7, 1.1, 1.6)], [(0, 0, 0), (0, 0.75, 0.4)])))  # with the neck
+        for side, sign in (("port", -1), ("starboard", 1)):
+            nodes.append(Node(node_type=NodeType.MESH, name=f"m_nacelle_{side}{suffix}", parent=lod,
+                              local_transform=at(sign * nacelle_x, nacelle_y, nacelle_z),
+                              mesh=cruiser_mesh([nacelle(max(8, segments // 2))])))
+            transform, length = pylon_transform((sign * 0.5, hull_y + 0.3, 0), (sign * nacelle_x, nacelle_y, 0))
+            transform[3, 2] = hull_z - 1.9
+            nodes.append(Node(node_type=NodeType.MESH, name=f"m_pylon_{side}{suffix}", parent=lod,
+                              local_transform=transform, mesh=cruiser_mesh([slab(length, 0.12, 0.9)])))
+    return Sod(version="1.8", lighting_materials=[material], nodes=nodes)
+
+
+EXAMPLES = {"shuttle.sod": "1.8", "shuttle_193.sod": "1.93", "cruiser.sod": "1.8"}
+
+
+def make(name: str) -> Sod:
+    """The model written to ``name`` (one of :data:`EXAMPLES`)."""
+    return cruiser() if name == "cruiser.sod" else shuttle(EXAMPLES[name])
 
 
 def main(folder: Path = HERE) -> None:
     for name, version in EXAMPLES.items():
-        size = save(shuttle(version), folder / name)
+        size = save(make(name), folder / name)
         print(f"{folder / name}: {size} bytes, version {version}")
 
 

@@ -5,7 +5,8 @@ Needs the ``render`` extra (``pip install sodschema[render]``: Pillow).
 What is drawn: the meshes of the most detailed level of detail (:func:`~sodschema.scene.most_detailed`),
 placed by their world matrices, with a depth buffer and two-sided Lambert shading (or, with
 ``wireframe``, every triangle edge); meshes whose texture material is ``additive`` are glows
-and are left out. Hardpoints are marked with small red dots drawn on top. The picture is fitted
+and are left out. Hardpoints are marked with small red dots drawn on top, as rings where the
+hull hides them. The picture is fitted
 to the frame with a margin, on a plain background, and rendered at ``supersample`` times the
 size and then box-filtered down, so edges are smooth and the result depends on nothing but the
 model and the options (the same input gives the same PNG bytes).
@@ -167,8 +168,8 @@ def _camera(view: View) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return screen_right, screen_up, forward
 
 
-def _rasterise(screen: np.ndarray, depth: np.ndarray, width: int, height: int) -> np.ndarray:
-    """For each pixel, the index of the nearest triangle covering its centre, or -1.
+def _rasterise(screen: np.ndarray, depth: np.ndarray, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+    """For each pixel, the index of the nearest triangle covering its centre (or -1), and its depth.
 
     ``screen`` is ``(n, 3, 2)`` pixel coordinates, ``depth`` ``(n, 3)`` (smaller is nearer).
     Small triangles are grouped by the power-of-two width and height of their bounding box
@@ -221,7 +222,7 @@ def _rasterise(screen: np.ndarray, depth: np.ndarray, width: int, height: int) -
             draw(chosen[start:start + batch], int(sw), int(sh))
     for t in np.flatnonzero(visible & ~small):
         draw(np.array([t]), int(extent[t, 0]), int(extent[t, 1]))
-    return owner.reshape(height, width)
+    return owner.reshape(height, width), zbuffer.reshape(height, width)
 
 
 def render(sod: Sod, *, size: tuple[int, int] = (800, 600), view: View = DEFAULT_VIEW, wireframe: bool = False,
@@ -240,6 +241,7 @@ def render(sod: Sod, *, size: tuple[int, int] = (800, 600), view: View = DEFAULT
     corners = scene.triangles.reshape(-1, 3)
     everything = np.concatenate([corners, scene.hardpoints]) if hardpoints else corners
     image = Image.new("RGB", (big_w, big_h), BACKGROUND)
+    zbuffer = None
     if len(everything):
         centre = (everything.min(axis=0) + everything.max(axis=0)) / 2
         sx, sy = (everything - centre) @ right, (everything - centre) @ up
@@ -263,7 +265,7 @@ def render(sod: Sod, *, size: tuple[int, int] = (800, 600), view: View = DEFAULT
                     draw.line([tuple(p) for p in tri] + [tuple(tri[0])], fill=EDGE, width=line)
             else:
                 depth = (tris - centre) @ forward
-                owner = _rasterise(screen, depth, big_w, big_h)
+                owner, zbuffer = _rasterise(screen, depth, big_w, big_h)
                 normals = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
                 length = np.linalg.norm(normals, axis=1, keepdims=True)
                 normals = np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
@@ -278,8 +280,18 @@ def render(sod: Sod, *, size: tuple[int, int] = (800, 600), view: View = DEFAULT
         if hardpoints and len(scene.hardpoints):
             draw = ImageDraw.Draw(image)
             radius = 3 * ss
-            for x, y in to_screen(scene.hardpoints):
-                draw.ellipse([x - radius, y - radius, x + radius, y + radius], fill=HARDPOINT, outline=(90, 0, 0))
+            spots = to_screen(scene.hardpoints)
+            depths = (scene.hardpoints - centre) @ forward
+            slack = 0.02 * float(np.ptp(everything @ forward)) + 1e-9  # points set into the surface count as seen
+            for (x, y), d in zip(spots, depths):
+                col, row = int(math.floor(x)), int(math.floor(y))
+                hidden = (zbuffer is not None and 0 <= row < big_h and 0 <= col < big_w
+                          and d > zbuffer[row, col] + slack)
+                box = [x - radius, y - radius, x + radius, y + radius]
+                if hidden:  # behind the hull: a ring, so it is not mistaken for a point in front
+                    draw.ellipse(box, outline=HARDPOINT, width=max(1, ss))
+                else:
+                    draw.ellipse(box, fill=HARDPOINT, outline=(90, 0, 0))
     return image.reduce(ss) if ss > 1 else image
 
 

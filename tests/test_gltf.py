@@ -179,6 +179,7 @@ def exported(tmp_path_factory) -> dict:
     made = root / "made"
     made.mkdir()
     for key, sod in {"shuttle": sodschema.load(SHUTTLE), "shuttle_193": sodschema.load(REPO / "examples" / "shuttle_193.sod"),
+                     "cruiser": sodschema.load(REPO / "examples" / "cruiser.sod"),
                      "animated": _animated_sod(), "empty": Sod(nodes=[Node(name="root")])}.items():
         sods[key] = sod
         for suffix in (".glb", ".gltf"):
@@ -262,7 +263,7 @@ def test_validator_reports_a_broken_file(exported):
     assert report["errors"] > 0
 
 
-@pytest.mark.parametrize("key", ["shuttle", "shuttle_193", "animated", "empty", "hostile"])
+@pytest.mark.parametrize("key", ["shuttle", "shuttle_193", "cruiser", "animated", "empty", "hostile"])
 def test_made_up_files_validate(exported, key):
     for suffix in (".glb", ".gltf"):
         report = _report(exported, key + suffix)
@@ -322,6 +323,19 @@ def test_winding_fronts_face_outwards_in_the_corpus(exported):
     closed = [v for v in volumes if v != 0]
     outward = sum(v > 0 for v in closed)
     assert outward >= 0.95 * len(closed), (outward, len(closed))
+
+
+def test_cruiser_example_has_outward_fronts_and_its_counts(exported):
+    """The project's own ship is wound like the real files: every part's glTF fronts face out."""
+    path = exported["files"]["cruiser.glb"]
+    scene = trimesh.load(str(path), force="scene", process=False)
+    for name, mesh in scene.geometry.items():
+        v = mesh.triangles - mesh.triangles.reshape(-1, 3).mean(axis=0)
+        assert np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2])).sum() > 0, name
+    sod = exported["sods"]["cruiser"]
+    assert _trimesh_counts(path)[:2] == expected_counts(sod)
+    uv_split = sum(len(n.mesh.texcoords) != len(n.mesh.vertices) for n in sod.nodes if n.mesh is not None)
+    assert uv_split > 0  # the seams need vertices split by texture coordinate
 
 
 def test_matrix_conversion_is_a_mirror_of_the_sod_frame():

@@ -178,3 +178,23 @@ def test_real_ships_render_with_their_front_forward(corpus_file):
     three_quarter = _object(_pixels(render_png(sod, size=(200, 150))))
     assert 0.05 < three_quarter.mean() < 0.9
     assert render(sod, size=(50, 40)).size == (50, 40)
+
+
+def test_readme_preview_is_what_sod_render_makes():
+    """examples/cruiser.png is `sod render examples/cruiser.sod -o examples/cruiser.png` (compared
+    by pixels, not bytes: PNG compression may differ between Pillow builds)."""
+    committed = _pixels((EXAMPLES / "cruiser.png").read_bytes())
+    made = _pixels(render_png(sodschema.load(EXAMPLES / "cruiser.sod")))
+    assert committed.shape == made.shape == (600, 800, 3)
+    differs = np.any(np.abs(committed.astype(int) - made.astype(int)) > 8, axis=2)
+    assert differs.mean() < 0.005
+    assert 0.15 < _object(made).mean() < 0.6
+    assert _red(made).sum() > 0
+
+
+def test_cruiser_draws_only_lod0_and_marks_six_hardpoints():
+    sod = sodschema.load(EXAMPLES / "cruiser.sod")
+    scene = collect(sod)
+    lod0 = sum(len(g.faces) for n in sod.nodes if n.mesh is not None and not n.name.endswith("_lod1")
+               for g in n.mesh.vertex_lighting_groups)
+    assert len(scene.triangles) == lod0 and scene.meshes == 6 and len(scene.hardpoints) == 6
