@@ -233,7 +233,7 @@ def test_mutated_real_bytes_that_parse_build_back_identical(corpus_file):
         parsed.append(_parses_and_builds_back_or_raises_sod_error(_mutate(original, mutations)))
 
     check()
-    assert len(parsed) >= 10
+    assert len(parsed) >= 10 and any(parsed)  # the build-back half of the property ran too
 
 
 @settings(max_examples=60)
