@@ -59,6 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def convert_file(task: Task) -> str:
     """Convert one file to the task's output; the lines to print. Runs in a worker process."""
     options: ConvertOptions = task.options
+    assert task.output is not None, "the runner plans an output for every file"
     sod = load(task.path)
     if options.to is not None:
         from ..gltf import save_gltf
@@ -71,6 +72,7 @@ def convert_file(task: Task) -> str:
     else:
         from ..versionconv import convert_version
 
+        assert options.version is not None, "run() sets --to or --version"
         converted, dropped = convert_version(sod, options.version, lossy=options.lossy)
         written = write_output(task, build(converted))
         lines = [f"{task.path} -> {task.output} (SOD {sod.version} -> {converted.version}, {written} bytes"
