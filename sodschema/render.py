@@ -9,7 +9,9 @@ and are left out. Hardpoints are marked with small red dots drawn on top, as rin
 hull hides them. The picture is fitted
 to the frame with a margin, on a plain background, and rendered at ``supersample`` times the
 size and then box-filtered down, so edges are smooth and the result depends on nothing but the
-model and the options (the same input gives the same PNG bytes).
+model and the options (the same input gives the same PNG bytes). A model whose triangles
+would cost the depth buffer more than :data:`_ZBUFFER_WORK` picture-fulls of pixel tests (no
+real one comes near) is painted far to near instead, so hostile input cannot take hours.
 
 The view: an orthographic camera looking at the centre of the model's bounding box from a
 direction given by azimuth and elevation in the model's own frame. Ships face +Z (their front;
@@ -74,6 +76,9 @@ MAX_SIDE = 8192
 _GLOWS = {"additive"}
 _FRAGMENT_BUDGET = 1 << 20  # pixels tested per rasteriser batch (memory, not speed)
 _SMALL = 32  # bounding boxes up to this many pixels a side are rasterised in batches
+_ZBUFFER_WORK = 200
+"""Most bounding-box pixels, as a multiple of the picture's, the depth buffer tests; beyond
+that (only made-up models get there) triangles are painted far to near, which bounds the time."""
 
 
 def parse_view(text: str) -> View:
@@ -265,7 +270,6 @@ def render(sod: Sod, *, size: tuple[int, int] = (800, 600), view: View = DEFAULT
                     draw.line([tuple(p) for p in tri] + [tuple(tri[0])], fill=EDGE, width=line)
             else:
                 depth = (tris - centre) @ forward
-                owner, zbuffer = _rasterise(screen, depth, big_w, big_h)
                 normals = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
                 length = np.linalg.norm(normals, axis=1, keepdims=True)
                 normals = np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
@@ -273,10 +277,17 @@ def render(sod: Sod, *, size: tuple[int, int] = (800, 600), view: View = DEFAULT
                 light /= np.linalg.norm(light)
                 shade = 0.4 + 0.6 * np.abs(normals @ light)  # two-sided: winding is not trusted here
                 colours = np.clip(HULL[None, :] * shade[:, None] * 1.2, 0, 255).astype(np.uint8)
-                pixels = np.asarray(image).copy()
-                covered = owner >= 0
-                pixels[covered] = colours[owner[covered]]
-                image = Image.fromarray(pixels, "RGB")
+                span = screen.max(axis=1) - screen.min(axis=1) + 1
+                if float(np.prod(span, axis=1).sum()) <= _ZBUFFER_WORK * big_w * big_h:
+                    owner, zbuffer = _rasterise(screen, depth, big_w, big_h)
+                    pixels = np.asarray(image).copy()
+                    covered = owner >= 0
+                    pixels[covered] = colours[owner[covered]]
+                    image = Image.fromarray(pixels, "RGB")
+                else:  # thousands of frame-sized triangles (no real model): far to near instead
+                    draw = ImageDraw.Draw(image)
+                    for t in np.argsort(-depth.mean(axis=1), kind="stable"):
+                        draw.polygon([tuple(p) for p in screen[t]], fill=tuple(int(c) for c in colours[t]))
         if hardpoints and len(scene.hardpoints):
             draw = ImageDraw.Draw(image)
             radius = 3 * ss

@@ -198,3 +198,16 @@ def test_cruiser_draws_only_lod0_and_marks_six_hardpoints():
     lod0 = sum(len(g.faces) for n in sod.nodes if n.mesh is not None and not n.name.endswith("_lod1")
                for g in n.mesh.vertex_lighting_groups)
     assert len(scene.triangles) == lod0 and scene.meshes == 6 and len(scene.hardpoints) == 6
+
+
+def test_many_frame_sized_triangles_are_painted_in_bounded_time():
+    """A made-up model of thousands of large overlapping triangles takes the painter's path."""
+    rng = np.random.default_rng(5)
+    corners = rng.uniform(-1, 1, size=(3000, 3, 3)).astype("<f4")
+    faces = np.arange(9000, dtype="<u2").reshape(-1, 3)
+    mesh = Mesh(vertices=corners.reshape(-1, 3), texcoords=np.zeros((0, 2), "<f4"),
+                vertex_lighting_groups=[VertexLightingGroup(lighting_material="m",
+                                                            faces=np.stack([faces, faces * 0], axis=2))])
+    sod = Sod(nodes=[Node(name="root"), Node(node_type=NodeType.MESH, name="m", parent="root", mesh=mesh)])
+    pixels = _pixels(render_png(sod, size=(200, 150)))
+    assert _object(pixels).mean() > 0.3
