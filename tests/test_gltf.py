@@ -240,6 +240,7 @@ def test_corpus_file_converts_validates_and_loads_with_the_same_counts(corpus_fi
             assert np.allclose(lo, bounds[0], atol=1e-4 * size) and np.allclose(hi, bounds[1], atol=1e-4 * size), key
         report = _report(exported, key)
         assert report["errors"] == 0, report["messages"]
+        assert report["warnings"] == 0, key
         assert (report["vertices"], report["triangles"]) == (vertices, triangles)
 
 
