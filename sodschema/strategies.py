@@ -58,7 +58,6 @@ from construct import (
 from construct.expr import Path as _ExprPath
 from hypothesis import HealthCheck, Phase, Verbosity, given, seed as _seed, settings
 from hypothesis import strategies as st
-from hypothesis.extra import numpy as hnp
 
 from .codec import build
 from .hints import Hint, Hinted
@@ -407,10 +406,27 @@ def _string(walk, con: StringEncoded, ctx, hint, only, name):
     alphabet = plausible.text or _alphabet(con.encoding)
     text = _s(st.text, alphabet=alphabet, min_size=min(plausible.min_length or 0, walk.sizes.name),
               max_size=walk.sizes.name)
+    value = walk.draw(text)
     if plausible.unique and name:
         taken = {_field_of(item, name) for item in (ctx.get("_siblings") or ())}
-        text = text.filter(lambda s: s not in taken)
-    return walk.draw(text)
+        value = _unique(value, taken, alphabet, walk.sizes.name)
+    return value
+
+
+def _unique(value: str, taken: set, alphabet: str, longest: int) -> str:
+    """``value``, or made different from every name in ``taken`` by a suffix counted in
+    ``alphabet``. Not by filtering: Hypothesis draws short, simple names first, so a filter
+    would reject most draws of a list of names; a suffix never rejects, and shrinks with the
+    name. The name outgrows ``longest`` only when no shorter unique one is left."""
+    base, k = value, 0
+    while value in taken:
+        k += 1
+        suffix, n = "", k
+        while n:
+            n, digit = divmod(n - 1, len(alphabet))
+            suffix = alphabet[digit] + suffix
+        value = base[: max(longest - len(suffix), 0)] + suffix
+    return value
 
 
 def _reference(walk, ctx, hint: Hint) -> str | None:
@@ -473,20 +489,35 @@ def _bulk(walk, con: BulkArray, ctx, hint, only, name):
     else:
         empty_target = any(b == 0 for b in bounds)  # nothing to index: no item can be plausible
         shape = (walk.length(hint, 0 if empty_target else None), *spec.item_shape)
-    if not walk.plausible:
-        # any bit pattern (NaN payloads, infinities, any index): the bytes themselves, one
-        # draw for the whole array, which shrinks towards zeros
-        size = spec.dtype.itemsize * int(np.prod(shape, dtype=np.int64))
-        raw = walk.draw(_s(st.binary, min_size=size, max_size=size))
-        return np.frombuffer(raw, dtype=spec.dtype).reshape(shape).copy()
-    kind = spec.dtype.kind
-    if kind == "f":
+    # One draw of raw bytes for the whole array, not one per element: Hypothesis's cost is per
+    # draw, and a mesh holds hundreds of numbers. Zero bytes are the simplest value, so an
+    # array shrinks towards zeros (0.0, or the low end of a range without 0; index 0).
+    count = int(np.prod(shape, dtype=np.int64))
+    if not walk.plausible:  # any bit pattern: NaN payloads, infinities, any index
+        return _raw(walk, count, spec.dtype).reshape(shape).copy()
+    if spec.dtype.kind == "f":
         low, high = plausible.floats or _PLAUSIBLE_FLOATS
-        elements = _s(st.floats, low, high, width=8 * spec.dtype.itemsize)
-        return walk.draw(_s(hnp.arrays, spec.dtype, shape, elements=elements))
-    if kind in "ui" and bounds:
+        return _in_range(_raw(walk, count, np.dtype("<u4")), low, high, spec.dtype).reshape(shape)
+    if spec.dtype.kind in "ui" and bounds:
         return _indices(walk, spec.dtype, shape, bounds)
-    return walk.draw(_s(hnp.arrays, spec.dtype, shape))
+    return _raw(walk, count, spec.dtype).reshape(shape).copy()
+
+
+def _raw(walk, count: int, dtype: np.dtype) -> np.ndarray:
+    """``count`` values of ``dtype`` made of drawn bytes."""
+    size = count * dtype.itemsize
+    return np.frombuffer(walk.draw(_s(st.binary, min_size=size, max_size=size)), dtype=dtype)
+
+
+def _in_range(bits: np.ndarray, low: float, high: float, dtype: np.dtype) -> np.ndarray:
+    """Floats in ``[low, high]`` from uniform uint32s; all-zero bits give 0.0 when the range
+    holds it (the origin: where a shrunk vertex belongs), else ``low``."""
+    if low <= 0.0 <= high:
+        unit = bits.view("<i4").astype(np.float64) / 2.0**31  # [-1, 1), 0 for zero bits
+        values = np.where(unit >= 0, unit * high, unit * -low)
+    else:
+        values = low + (high - low) * (bits.astype(np.float64) / 2.0**32)
+    return np.clip(values.astype(dtype), dtype.type(low), dtype.type(high))
 
 
 def _indices(walk, dtype: np.dtype, shape: tuple, bounds: list[int]) -> np.ndarray:
@@ -494,14 +525,12 @@ def _indices(walk, dtype: np.dtype, shape: tuple, bounds: list[int]) -> np.ndarr
     if 0 in shape:
         return np.zeros(shape, dtype)
     top = int(np.iinfo(dtype).max)
-    bounds = [min(b, top + 1) for b in bounds]
-    if len(bounds) == 1:
-        return walk.draw(_s(hnp.arrays, dtype, shape, elements=_s(st.integers, 0, bounds[0] - 1)))
-    if not shape or shape[-1] != len(bounds):
+    limits = np.array([min(b, top + 1) for b in bounds], dtype=np.uint64)
+    if len(bounds) > 1 and (not shape or shape[-1] != len(bounds)):
         raise TypeError(f"{len(bounds)} index bounds for items of shape {shape}")
-    columns = [walk.draw(_s(hnp.arrays, dtype, shape[:-1], elements=_s(st.integers, 0, max(b - 1, 0))))
-               for b in bounds]
-    return np.ascontiguousarray(np.stack(columns, axis=-1), dtype=dtype)
+    count = int(np.prod(shape, dtype=np.int64))
+    bits = _raw(walk, count, np.dtype("<u4")).astype(np.uint64).reshape(shape)
+    return np.ascontiguousarray(bits % (limits if len(bounds) > 1 else limits[0]), dtype=dtype)
 
 
 def _const(walk, con: Const, ctx, hint, only, name):
