@@ -190,10 +190,11 @@ def _unrenamed(con):
     return con
 
 
-def _atom(con, scope: _Scope):
+def _atom(con, scope: _Scope, floats: bool = False):
     """A field ``struct`` can pack in a run: ``(format char, con)``, ``("", None)`` if absent here.
 
-    ``None`` when the field is not a fixed-size integer field (in this version).
+    ``None`` when the field is not a fixed-size integer field (in this version), nor, with
+    ``floats``, a FLOAT (build packs those in runs too; parse keeps their float32 objects).
     """
     con = _unrenamed(con)
     if isinstance(con, Guard):
@@ -202,13 +203,23 @@ def _atom(con, scope: _Scope):
             return None
         if not present:
             return ("", None)
-        return _atom(con.subcon, scope)
+        return _atom(con.subcon, scope, floats)
+    if floats and type(con) is Float32:
+        return ("f", con)
     inner = _unrenamed(con.subcon) if isinstance(con, (Count, IntEnumField)) else con
     if type(inner) is FormatField and inner.fmtstr[0] == "<" and len(inner.fmtstr) == 2 and inner.fmtstr[1] in "BHILQbhilq":
         return (inner.fmtstr[1], con)
     if type(inner) is Bytes and type(inner.length) is int:
         return (f"{inner.length}s", con)
     return None
+
+
+def _identifier(con, scope: _Scope):
+    """The IDENTIFIER construct of a field that is one (and present here), else ``None``."""
+    con = _unrenamed(con)
+    if isinstance(con, Guard):
+        return _identifier(con.subcon, scope) if _evaluate(con.condition, scope) is True else None
+    return con if type(con) is _Latin1 and _is_identifier(con) else None
 
 
 def _static_guard(con, scope):
@@ -442,9 +453,7 @@ class _BuildGen:
         if type(con) is _Latin1:
             if not _is_identifier(con):
                 raise _NoRule("a string other than IDENTIFIER")
-            b = w.fresh("b")
-            w.line(f"if type({obj}) is not str: raise Declined")
-            w.line(f"{b} = {obj}.encode('latin-1')")
+            b = self.encode(obj)
             if self.sizing:
                 w.line(f"if len({b}) > 65535: raise Declined")
                 w.line(f"n += 2 + len({b})")
@@ -528,18 +537,34 @@ class _BuildGen:
         w = self.w
         fmt = "<"
         args = []
+        nans: list[tuple[str, str, str]] = []
         for (char, con), obj in items:
             if not char:
                 continue
             fmt += char
             args.append(obj)
+            if char == "f":
+                w.line(f"if type({obj}) is not float32: raise Declined")
+                if not self.sizing:
+                    # a float32 widens to a double exactly and packs back to the same bits,
+                    # except a NaN, whose payload could change: its own bytes go over it after
+                    x = w.fresh("x")
+                    w.line(f"{x} = float({obj})")
+                    args[-1] = x
+                    nans.append((x, obj, fmt[:-1]))
+                continue
+            if con is None:  # an IDENTIFIER's length: struct refuses one over 65,535
+                continue
             if isinstance(con, IntEnumField):
                 enum_cls = w.const(con.enum_type, "ENUMCLS")
                 w.line(f"if type({obj}) is not int and type({obj}) is not {enum_cls}: raise Declined")
-            elif self.sizing:
+            elif self.sizing and not isinstance(con, Count):  # a count is a len(): an int >= 0
                 w.line(f"if type({obj}) is not {'bytes' if char.endswith('s') else 'int'}: raise Declined")
             if self.sizing:
-                if char.endswith("s"):
+                if isinstance(con, Count):
+                    bits = struct.calcsize("<" + char) * 8
+                    w.line(f"if {obj} > {2**bits - 1}: raise Declined")
+                elif char.endswith("s"):
                     w.line(f"if len({obj}) != {char[:-1]}: raise Declined")
                 else:
                     bits = struct.calcsize("<" + char) * 8
@@ -552,8 +577,13 @@ class _BuildGen:
             return
         if self.sizing:
             w.line(f"n += {struct.calcsize(fmt)}")
-        else:
-            w.line(f"o += {w.packer(fmt)}.pack({', '.join(args)})")
+            return
+        w.line(f"o += {w.packer(fmt)}.pack({', '.join(args)})")
+        size = struct.calcsize(fmt)
+        for x, obj, before in nans:
+            start = struct.calcsize(before) - size
+            end = f"{start + 4}" if start + 4 else ""
+            w.line(f"if {x} != {x}: o[{start}:{end}] = {obj}.tobytes()")
 
     def record(self, con: Record, obj: str, parent: _Scope) -> None:
         w = self.w
@@ -586,20 +616,33 @@ class _BuildGen:
         while i < len(fields):
             run = []
             while i + len(run) < len(fields):
-                atom = _atom(fields[i + len(run)][1], scope)
+                atom = _atom(fields[i + len(run)][1], scope, floats=True)
                 if atom is None:
                     break
                 run.append((atom, local.get(fields[i + len(run)][0], "None")))
+            text = None  # build: an IDENTIFIER after the run; its length ends the run, its bytes follow
+            if not self.sizing and i + len(run) < len(fields) and _identifier(fields[i + len(run)][1], scope):
+                text = self.encode(local[fields[i + len(run)][0]])
+                run.append((("H", None), f"len({text})"))
             if run:
                 for (atom, value), (name, sub) in zip(run, fields[i:]):
                     if atom == ("", None) and not _unrenamed(sub).derived:
                         w.line(f"if {value} is not None: raise Declined")
                 self.run(run)
+                if text is not None:
+                    w.line(f"o += {text}")
                 i += len(run)
                 continue
             name, sub = fields[i]
             self.value(sub, local[name], scope)
             i += 1
+
+    def encode(self, obj: str) -> str:
+        """Check and encode an IDENTIFIER's text; returns the local holding its bytes."""
+        b = self.w.fresh("b")
+        self.w.line(f"if type({obj}) is not str: raise Declined")
+        self.w.line(f"{b} = {obj}.encode('latin-1')")
+        return b
 
 
 # --------------------------------------------------------------------------------------------

@@ -352,3 +352,14 @@ def test_the_interpreted_path_alone_still_round_trips(interpreted):
         sod = full_model(version)
         data = sodschema.build(sod)
         assert sodschema.parse(data) == sod and sodschema.sizeof(sod) == len(data)
+
+
+def test_float_payloads_survive_the_packed_build():
+    # build packs FLOATs with struct via a double; a NaN's own bytes are written over it
+    sod = worked_example()
+    signalling = np.frombuffer(bytes.fromhex("0100807f"), "<f4")[0]
+    sod.lighting_materials[0].specular_power = signalling
+    data = fastpath.build(sod)
+    assert data == _interpreted(sodschema.build, sod)
+    assert data[58:62] == bytes.fromhex("0100807f")  # offset 58: the worked example's specular power
+    assert fastpath.parse(data) == _interpreted(sodschema.parse, data)
