@@ -266,14 +266,12 @@ class _ParseGen:
             return self.run([atom], scope)[0]
         out = w.fresh("v")
         if type(con) is _Latin1:
-            n = w.fresh("n")
-            w.line(f"{n} = {w.packer('<H')}.unpack_from(d, p)[0]")
-            w.line(f"{out} = d[p + 2:p + 2 + {n}]")
-            w.line(f"if len({out}) != {n}: raise Declined")
-            w.line(f"p += 2 + {n}")
-            w.line(f"{out} = {out}.decode('latin-1')")
             if con.encoding != "latin-1" or not _is_identifier(con):
                 raise _NoRule("a string other than IDENTIFIER")
+            n = w.fresh("n")
+            w.line(f"{n} = {w.packer('<H')}.unpack_from(d, p)[0]")
+            w.line("p += 2")
+            return self.text(n)
             return out
         if type(con) is BulkArray:
             spec = con.spec
@@ -347,6 +345,15 @@ class _ParseGen:
             return out
         raise _NoRule(f"no parse rule for {type(con).__name__}")
 
+    def text(self, length: str) -> str:
+        """Emit code reading ``length`` bytes at ``p`` as an IDENTIFIER's text (latin-1)."""
+        w = self.w
+        out = w.fresh("v")
+        w.line(f"{out} = d[p:p + {length}].decode('latin-1')")  # latin-1: a character per byte
+        w.line(f"if len({out}) != {length}: raise Declined")
+        w.line(f"p += {length}")
+        return out
+
     def run(self, atoms, scope) -> list[str]:
         """One ``struct`` call for consecutive integer fields; enum values mapped after."""
         w = self.w
@@ -376,8 +383,15 @@ class _ParseGen:
                 if atom is None:
                     break
                 run.append(atom)
+            # an IDENTIFIER after the run: the run reads its length too, then its text follows
+            text = i + len(run) < len(fields) and _identifier(fields[i + len(run)][1], scope) is not None
+            if text:
+                run.append(("H", None))
             if run:
-                for (name, _), var in zip(fields[i:i + len(run)], self.run(run, scope)):
+                got = self.run(run, scope)
+                if text:
+                    got[-1] = self.text(got[-1])
+                for (name, _), var in zip(fields[i:i + len(run)], got):
                     if name:
                         values[name] = var
                         scope[name] = _Sym(var) if var != "None" else None
@@ -392,7 +406,7 @@ class _ParseGen:
         out = w.fresh("r")
         w.line(f"{out} = new({w.const(con.cls, 'CLS')})")
         items = ", ".join(f"{name!r}: {values[name]}" for name in con.fields)
-        w.line(f"{out}.__dict__.update({{{items}}})")
+        w.line(f"{out}.__dict__ = {{{items}}}")
         return out
 
 
