@@ -363,3 +363,47 @@ def test_float_payloads_survive_the_packed_build():
     assert data == _interpreted(sodschema.build, sod)
     assert data[58:62] == bytes.fromhex("0100807f")  # offset 58: the worked example's specular power
     assert fastpath.parse(data) == _interpreted(sodschema.parse, data)
+
+
+_BAD_VALUES = [None, "x", "Ω", b"xy", 1.5, np.float64(2.0), 1e39, -1, 70_000, 2**40, True, [], [1],
+               np.zeros(3, "<f8"), np.zeros((2, 3), "<f4"), np.zeros((1, 4, 3), ">f4"), np.zeros(0, "<u2")]
+
+
+def _records(obj, path=""):
+    """(path, record) of every record inside a Sod, the Sod first."""
+    yield path, obj
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        items = value if isinstance(value, list) else [value]
+        for i, item in enumerate(items):
+            if dataclasses.is_dataclass(item):
+                yield from _records(item, f"{path}{f.name}[{i}]." if isinstance(value, list) else f"{path}{f.name}.")
+
+
+def _outcome(call, sod):
+    try:
+        return ("ok", call(sod))
+    except sodschema.SodError as exc:
+        return (type(exc), exc.reason, exc.path, exc.offset, exc.version)
+
+
+@pytest.mark.parametrize("version", ["1.6", "1.8", "1.93"])  # legacy table; the reference; texture list
+def test_any_wrong_value_in_any_field_gives_the_interpreted_outcome(version):
+    # every field of every record of a full model, set to values of every wrong kind: build
+    # and sizeof through the fast path give exactly what the interpreted path gives
+    model = full_model(version)
+    compared = 0
+    for path, record in list(_records(model)):
+        for f in dataclasses.fields(record):
+            original = getattr(record, f.name)
+            for bad in _BAD_VALUES:
+                setattr(record, f.name, bad)
+                try:
+                    for call in (sodschema.build, sodschema.sizeof):
+                        fast = _outcome(call, model)
+                        slow = _outcome(lambda s: _interpreted(call, s), model)
+                        assert fast == slow, (path + f.name, bad, call.__name__)
+                        compared += 1
+                finally:
+                    setattr(record, f.name, original)
+    assert compared > 100
