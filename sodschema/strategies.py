@@ -74,7 +74,7 @@ from .primitives import (
     VersionField,
 )
 from .schema import SOD
-from .versions import SUPPORTED
+from .versions import SUPPORTED, version_named
 
 __all__ = ["sods", "sod_files", "from_schema", "seeded_examples", "Sizes", "DEFAULT_SIZES"]
 
@@ -357,6 +357,9 @@ def _version(walk, con: VersionField, ctx, hint, only, name):
 
 def _magic(walk, con: Magic, ctx, hint, only, name):
     values = walk.hinted(hint).values or con.values
+    if walk.plausible:  # the magic real files of this version carry, where the table knows it
+        real = version_named(walk.version).magic
+        values = (real,) if real in values else values
     return con._decode(walk.draw(_s(st.sampled_from, tuple(values))), ctx, name)
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from construct import Int8ul, Int16ul, Struct, this
-from hypothesis import HealthCheck, given, note, settings
+from hypothesis import HealthCheck, Phase, given, note, settings
 from hypothesis import find as hypothesis_find
 from hypothesis import strategies as st
 
@@ -275,6 +275,9 @@ def _validator():
 def plausibility_problems(sod: Sod) -> list[str]:
     """What keeps the game from loading ``sod``, checked here independently of the hints."""
     problems = []
+    real_magic = version_named(sod.version).magic
+    if real_magic is not None and sod.magic != real_magic.decode("latin-1"):
+        problems.append(f"magic {sod.magic!r}: real {sod.version} files carry {real_magic!r}")
     nodes = sod.nodes
     if not nodes:
         return ["no nodes"]
@@ -348,6 +351,7 @@ def _tiny_plausible() -> Sod:
     (lambda s: s.nodes[1].mesh.vertex_lighting_groups[0].faces.__setitem__((0, 2, 0), 3), "out of range"),
     (lambda s: s.nodes[1].mesh.vertex_lighting_groups[0].faces.__setitem__((0, 2, 1), 2), "out of range"),
     (lambda s: setattr(s.nodes[0], "name", "r\u00f6\u00f6t"), "outside the game's set"),
+    (lambda s: setattr(s, "magic", "StarTrekDB"), "real 1.8 files carry"),
 ])
 def test_the_plausibility_check_itself_can_fail(breakage, words):
     sod = _tiny_plausible()
@@ -398,9 +402,11 @@ def test_size_knobs_bound_what_is_generated(version, plausible):
 
 
 def test_size_knobs_are_reached_not_only_respected():
-    examples = _examples(sods("1.8", max_nodes=3, max_vertices=5), 40)
-    assert max(len(s.nodes) for s in examples) == 3
-    assert max(len(n.mesh.vertices) for s in examples for n in s.nodes if n.mesh is not None) == 5
+    first = settings(FIND, max_examples=2000, phases=[Phase.generate])  # the first found, unshrunk
+    strategy = sods("1.8", max_nodes=3, max_vertices=5)
+    assert len(hypothesis_find(strategy, lambda s: len(s.nodes) == 3, settings=first).nodes) == 3
+    hypothesis_find(strategy, lambda s: any(n.mesh is not None and len(n.mesh.vertices) == 5 for n in s.nodes),
+                    settings=first)
 
 
 def test_defaults_and_bad_knobs():
