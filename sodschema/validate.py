@@ -219,7 +219,9 @@ def _mesh(sod: Sod, mesh: Mesh, path: str, name: str) -> Iterator[Finding]:
     if nvertices == 0 or triangles == 0:
         yield _finding("M204", f"mesh {name!r} has {nvertices} vertices and {triangles} triangles", path)
     for field, values in (("vertices", mesh.vertices), ("texcoords", mesh.texcoords)):
-        bad = np.flatnonzero(~np.isfinite(values).all(axis=-1)) if values.size else []
+        if not values.size:
+            continue
+        bad = np.flatnonzero(~np.isfinite(values).all(axis=-1))
         if len(bad):
             yield _finding("M206", f"{len(bad)} of the {len(values)} {field} of mesh {name!r} are not finite "
                                    f"(first: {field}[{bad[0]}] = {values[bad[0]].tolist()})", f"{path}.{field}[{bad[0]}]")
@@ -241,11 +243,11 @@ def _mesh(sod: Sod, mesh: Mesh, path: str, name: str) -> Iterator[Finding]:
                                      f"its {count} {what}s (first: face {f} corner {c}, index {int(faces[f, c, column])})",
                                f"{gpath}.faces[{f}]")
     if mesh.end_indices.size:
-        out = np.flatnonzero(mesh.end_indices >= nvertices)
-        if len(out):
-            yield _finding("M203", f"{len(out)} end index(es) of mesh {name!r} are not below its {nvertices} vertices "
-                                   f"(first: end_indices[{out[0]}] = {int(mesh.end_indices[out[0]])})",
-                           f"{path}.end_indices[{out[0]}]")
+        beyond = np.flatnonzero(mesh.end_indices >= nvertices)
+        if len(beyond):
+            yield _finding("M203", f"{len(beyond)} end index(es) of mesh {name!r} are not below its {nvertices} "
+                                   f"vertices (first: end_indices[{beyond[0]}] = {int(mesh.end_indices[beyond[0]])})",
+                           f"{path}.end_indices[{beyond[0]}]")
     for tpath, texture in _texture_names(mesh, path):
         why = _file_like(texture)
         if why:
@@ -288,7 +290,7 @@ def _matrices(matrices: np.ndarray, path: str, *, single: bool) -> Iterator[Find
         return
     where = (lambda k: path) if single else (lambda k: f"{path}[{k}]")
     m = matrices.astype(np.float64)
-    finite = np.isfinite(m).all(axis=(1, 2))
+    finite: np.ndarray = np.asarray(np.isfinite(m).all(axis=(1, 2)))
     if not finite.all():
         k = int(np.flatnonzero(~finite)[0])
         yield _finding("T403", f"{_count(~finite, single)}matrix has a value that is not finite: "

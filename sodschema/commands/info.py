@@ -24,7 +24,7 @@ from ._batch import Task, add_batch_arguments, run_batch
 
 HELP = "print the version, counts, textures, materials and node tree (with node roles) of SOD files"
 
-_TYPE_WORDS = {
+_TYPE_WORDS: dict[int, str] = {
     NodeType.NULL: "null",
     NodeType.MESH: "mesh",
     NodeType.SPRITE: "sprite",
