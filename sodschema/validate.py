@@ -233,14 +233,14 @@ def _mesh(sod: Sod, mesh: Mesh, path: str, name: str) -> Iterator[Finding]:
                                    "(the game shares lighting materials by name: it may come from another file)",
                            f"{gpath}.lighting_material")
         faces = group.faces
-        for column, code, what, count in ((0, "M201", "vertex", nvertices), (1, "M202", "texcoord", ntexcoords)):
+        for column, code, what, count in ((0, "M201", "vertices", nvertices), (1, "M202", "texcoords", ntexcoords)):
             if not faces.size:
                 continue
             out = faces[:, :, column] >= count
             if out.any():
                 f, c = (int(x) for x in np.argwhere(out)[0])
-                yield _finding(code, f"{int(out.any(axis=1).sum())} face(s) of mesh {name!r} index a {what} beyond "
-                                     f"its {count} {what}s (first: face {f} corner {c}, index {int(faces[f, c, column])})",
+                yield _finding(code, f"{int(out.any(axis=1).sum())} face(s) of mesh {name!r} index beyond "
+                                     f"its {count} {what} (first: face {f} corner {c}, index {int(faces[f, c, column])})",
                                f"{gpath}.faces[{f}]")
     if mesh.end_indices.size:
         beyond = np.flatnonzero(mesh.end_indices >= nvertices)
