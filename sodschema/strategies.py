@@ -272,7 +272,12 @@ class _Walk:
 
 def _hinted(walk: _Walk, con: Hinted, ctx, hint, only, name):
     # the outer (field-level) hint refines the inner (type-level) one
-    return walk.value(con.subcon, ctx, con.hint.merged(hint), only, name)
+    return walk.value(con.subcon, ctx, _merged(con.hint, hint), only, name)
+
+
+@functools.lru_cache(maxsize=1024)
+def _merged(inner: Hint, outer: Hint) -> Hint:
+    return inner.merged(outer)
 
 
 def _renamed(walk, con: Renamed, ctx, hint, only, name):
@@ -283,6 +288,7 @@ def _record(walk, con: Record, ctx, hint, only, name):
     return con._decode(walk.value(con.subcon, ctx, hint, only, name), ctx, name or "")
 
 
+@functools.lru_cache(maxsize=256)
 def _switch_keys(struct: Struct) -> dict[str, tuple]:
     """Fields that key a switch with no default case: only the switch's keys can be built."""
     keys: dict[str, tuple] = {}
