@@ -17,8 +17,12 @@ Two levels:
   game's character set) is read from the :class:`~sodschema.hints.Hint` beside the field in
   the schema.
 
-Both levels always build. Shrinking works through Hypothesis's own draws: a failing example
-shrinks to few nodes, short lists and small values.
+Both levels always build. Shrinking works through Hypothesis's own draws: each list item is
+drawn as a strategy of its own (one span the shrinker can delete along with the count), and
+each bulk array (vertices, faces, matrices) is one draw of raw bytes, mapped into the hinted
+range at the plausible level, so a failing example shrinks to few nodes, short lists and
+zeros (a single empty mesh node, one triangle of index 0). :func:`seeded_examples` draws the
+same examples for the same seed (``sod generate`` uses it).
 
 Example::
 
@@ -189,7 +193,8 @@ def seeded_examples(strategy: st.SearchStrategy[T], n: int, seed: int | str, *,
 
     Drawn by Hypothesis's own engine, as a ``@given`` test run would draw them: a test that
     collects its examples, under ``@seed(seed)``, generate phase only, no example database,
-    default settings otherwise (whatever profile is loaded). So the examples vary the way
+    Hypothesis's built-in defaults otherwise (so a loaded test profile cannot change the
+    examples). Hash randomisation does not change them either. So the examples vary the way
     Hypothesis varies them (the first is the simplest, sizes spread over the knobs), and the
     same seed gives the same examples with the same Hypothesis version and the same
     strategy; another Hypothesis version may draw others. (``strategy.example()`` is not
@@ -440,6 +445,7 @@ def _unique(value: str, taken: set, alphabet: str, longest: int) -> str:
 
 def _reference(walk, ctx, hint: Hint) -> str | None:
     """A value naming an earlier item (``refers_to``), or ``None`` when nothing can be named."""
+    assert hint.refers_to is not None
     list_name, field_name = hint.refers_to.split(".", 1)
     items = _lookup(ctx, list_name)
     items = () if items is None else items
