@@ -19,6 +19,12 @@ The generated code checks less than construct does, so it is only allowed to *de
 
 A schema part with no rule here (a construct class added later) makes :func:`compiled`
 return ``None`` for every version, and the codec silently uses the interpreted path only.
+
+construct's own ``compile()`` is not used: compiled construct code skips checks (short reads,
+wrong lengths), and this fallback design is what keeps errors exactly as good. The same
+design would hold for any faster code: only the interpreted schema ever raises.
+
+:data:`ENABLED` (``SODSCHEMA_FASTPATH=0`` in the environment) switches the fast paths off.
 """
 
 from __future__ import annotations
@@ -261,7 +267,7 @@ class _ParseGen:
             w.line("else:")
             w.line(f"    {out} = None")
             return out
-        atom = _atom(con, scope)
+        atom = _atom(con, scope, floats=True)
         if atom is not None:
             return self.run([atom], scope)[0]
         out = w.fresh("v")
@@ -288,10 +294,6 @@ class _ParseGen:
         if con is GreedyBytes:
             w.line(f"{out} = d[p:]")
             w.line("p = len(d)")
-            return out
-        if type(con) is Float32:
-            w.line(f"{out} = F[p & 3][p >> 2]")
-            w.line("p += 4")
             return out
         if type(con) is Items:
             count = _source(_evaluate(con.count, scope))
@@ -365,9 +367,17 @@ class _ParseGen:
         if real:
             w.line(f"{', '.join(real)}, = {w.packer(fmt)}.unpack_from(d, p)")
             w.line(f"p += {struct.calcsize(fmt)}")
-        for (char, con), name in zip(atoms, names):
+        size = struct.calcsize(fmt)
+        for k, ((char, con), name) in enumerate(zip(atoms, names)):
             if isinstance(con, IntEnumField):
                 w.line(f"{name} = {w.const(con._members, 'ENUM')}.get({name}, {name})")
+            elif char == "f":
+                # the double struct gives is the float32 exactly, except a NaN, whose payload
+                # the widening may change: that one is read again from its own bytes
+                at = struct.calcsize("<" + "".join(a[0] for a in atoms[:k])) - size
+                v = w.fresh("v")
+                w.line(f"{v} = float32({name}) if {name} == {name} else ndarray((), F32, d, p + {at})[()]")
+                names[k] = v
         return names
 
     def record(self, con: Record, parent: _Scope) -> str:
@@ -379,7 +389,7 @@ class _ParseGen:
         while i < len(fields):
             run = []
             while i + len(run) < len(fields):
-                atom = _atom(fields[i + len(run)][1], scope)
+                atom = _atom(fields[i + len(run)][1], scope, floats=True)
                 if atom is None:
                     break
                 run.append(atom)
@@ -667,6 +677,7 @@ _GLOBALS = {
     "Declined": Declined,
     "ndarray": np.ndarray,
     "float32": np.float32,
+    "F32": np.dtype("<f4"),
     "ListContainer": ListContainer,
     "new": object.__new__,
 }
@@ -682,7 +693,6 @@ class FastCodec:
         root = {"version": version}
         w = _Writer()
         scope = _Scope(_root=root, _parsing=True, _params=dict(params or {}))
-        w.line("F = _float_views(d)")
         w.line("p = 0")
         result = _ParseGen(w).value(schema, scope)
         w.line(f"return {result}, p")
@@ -702,18 +712,9 @@ class FastCodec:
     def _define(self, name: str, arg: str, w: _Writer):
         source = f"def {name}({arg}):\n" + "\n".join(w.lines) + "\n"
         self.source[name] = source
-        namespace = dict(_GLOBALS, _float_views=_float_views, **w.consts)
+        namespace = dict(_GLOBALS, **w.consts)
         exec(compile(source, f"<sodschema fast {name} {self.version}>", "exec"), namespace)
         return namespace[name]
-
-
-def _float_views(data: bytes) -> list[np.ndarray]:
-    """float32 views of ``data`` at byte offsets 0 to 3: ``F[p & 3][p >> 2]`` is the FLOAT at ``p``."""
-    views = []
-    for k in range(4):
-        count = max(0, (len(data) - k) // 4)
-        views.append(np.frombuffer(data, "<f4", count, k) if count else np.empty(0, "<f4"))
-    return views
 
 
 ENABLED: bool = os.environ.get("SODSCHEMA_FASTPATH", "1").strip().lower() not in ("0", "no", "off", "false")
