@@ -237,9 +237,17 @@ def table(title: str, times: dict[str, list[float]], mbytes: float, files: int, 
         print(f"  {name:<18} {spread(t):<34} {mbytes / m:8.1f} {files / m:9.0f} {m / mine:10.2f}")
 
 
-def target(label: str, ratio: float, want: float) -> bool:
+def round_ratio(slow: list[float], fast: list[float]) -> float:
+    """The median over rounds of ``slow / fast`` measured in the same round: the two samples
+    of a round are seconds apart, so a change of machine load cancels out."""
+    return statistics.median(s / f for s, f in zip(slow, fast))
+
+
+def target(label: str, slow: list[float], fast: list[float], want: float) -> bool:
+    ratio = round_ratio(slow, fast)
     ok = ratio >= want
-    print(f"  {label:<58} {ratio:8.1f}x  (target >= {want:g}x)  {'met' if ok else 'NOT met'}")
+    print(f"  {label:<50} {ratio:7.1f}x  (of medians {statistics.median(slow) / statistics.median(fast):5.1f}x)"
+          f"  target >= {want:g}x: {'met' if ok else 'NOT met'}")
     return ok
 
 
@@ -314,15 +322,14 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  peak traced {peak:,} bytes = {peak / len(largest):.2f}x the file; result holds {kept:,} bytes;"
           f" peak beyond the result {(peak - kept) / len(largest):.2f}x the file")
 
-    med = {k: {n: statistics.median(t) for n, t in v.items()} for k, v in
-           (("parse", parse), ("build", build), ("size", size))}
-    print("\ntargets (medians of this run)")
-    target("parse: handwritten (a) / sodschema", med["parse"]["(a) handwritten"] / med["parse"]["sodschema"], 3)
-    target("build: handwritten (a) / sodschema", med["build"]["(a) handwritten"] / med["build"]["sodschema"], 3)
-    target("sizeof: sodschema build / sodschema sizeof", med["size"]["sodschema build"] / med["size"]["sodschema"], 10)
-    target("parse: plain construct (b) / sodschema", med["parse"]["(b) plain construct"] / med["parse"]["sodschema"], 20)
-    target("build: plain construct (b) / sodschema", med["build"]["(b) plain construct"] / med["build"]["sodschema"], 20)
-    target("sod info start-up: 0.3 s / measured", 0.3 / statistics.median(info), 1)
+    print("\ntargets (median over rounds of the ratio within a round; ratio of the medians in brackets)")
+    target("parse: handwritten (a) / sodschema", parse["(a) handwritten"], parse["sodschema"], 3)
+    target("build: handwritten (a) / sodschema", build["(a) handwritten"], build["sodschema"], 3)
+    target("sizeof: sodschema build / sodschema sizeof", size["sodschema build"], size["sodschema"], 10)
+    target("parse: plain construct (b) / sodschema", parse["(b) plain construct"], parse["sodschema"], 20)
+    target("build: plain construct (b) / sodschema", build["(b) plain construct"], build["sodschema"], 20)
+    info_ok = statistics.median(info) < 0.3
+    print(f"  {'sod info start-up':<50} {statistics.median(info):6.2f} s   target < 0.3 s: {'met' if info_ok else 'NOT met'}")
     return 0
 
 
