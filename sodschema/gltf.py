@@ -18,8 +18,8 @@ What goes where:
   model -> ``KHR_materials_unlit``, blended texture materials -> ``alphaMode``, no culling ->
   ``doubleSided``. The SOD values themselves are kept in ``extras.sod_lighting_material``.
 * textures are referenced by name (``extras.sod_texture`` of the material). With a texture
-  folder, ``<name>.tga`` is looked up there (case-insensitively, in the folder and below) and
-  written as PNG: beside a ``.gltf`` under a :func:`~sodschema.outputs.safe_name`, inside a
+  folder, ``<name>.tga`` is looked up there (case-insensitively, in the folder and below; a
+  name with a folder part or a ``.tga`` ending is also tried without them) and written as PNG: beside a ``.gltf`` under a :func:`~sodschema.outputs.safe_name`, inside a
   ``.glb``. A name from the file never chooses a path outside the output folder.
 * animation channels become glTF animations, one per channel, named ``<node> <kind>``: the
   ``n`` keys of a channel sit at ``i * period / n`` and a closing key equal to the first at
@@ -47,6 +47,7 @@ from __future__ import annotations
 import io
 import math
 import os
+import re
 import struct
 import urllib.parse
 from dataclasses import dataclass, field
@@ -205,6 +206,19 @@ def _diffuse_texture(mesh: Mesh) -> str:
     return mesh.texture or ""
 
 
+def _texture_keys(name: str) -> list[str]:
+    """Lower-case stems to look a texture name up by: the name, then its last path component,
+    each also without a ``.tga`` ending (names such as ``ships\\hull.tga`` occur; validate
+    warns about them). Only files found under the texture folder are ever read."""
+    keys: list[str] = []
+    for candidate in (name, re.split(r"[\\/]", name)[-1]):
+        low = candidate.lower()
+        for key in (low, low[:-4] if low.endswith(".tga") else low):
+            if key and key not in keys:
+                keys.append(key)
+    return keys
+
+
 class _TextureFolder:
     """``<name>.tga`` files under a folder, found by name case-insensitively."""
 
@@ -221,7 +235,7 @@ class _TextureFolder:
 
     def png(self, name: str) -> bytes | str:
         """The texture as PNG bytes, or why not (a string)."""
-        path = self.files.get(name.lower())
+        path = next((self.files[c] for c in _texture_keys(name) if c in self.files), None)
         if path is None:
             return f"texture {name!r}: no {name}.tga in the texture folder"
         try:

@@ -384,6 +384,11 @@ def test_textures_found_case_insensitively_and_written_as_png(tmp_path):
     assert any("no shuttle.tga" in n for n in missing.notes) and not missing.document.images
     with pytest.raises(NotADirectoryError):
         to_gltf(sod, textures=tmp_path / "nope")
+    sod.nodes[13].mesh.texture = "ships\\Shuttle.tga"  # a folder part and an ending: still found
+    found = to_gltf(sod, textures=tmp_path / "tex")
+    assert len(found.document.images) == 1 and not found.notes
+    assert found.document.materials[0].extras["sod_texture"] == "ships\\Shuttle.tga"
+    assert "\\" not in found.document.images[0].uri and "/" not in found.document.images[0].uri
 
 
 def test_hostile_texture_names_never_leave_the_output_folder(exported):
