@@ -15,7 +15,9 @@ Approaches, each checked for correct output on every file before it is timed:
   construct with no bulk arrays and no compilation;
 * (c) ``floor``: copying the file's bytes plus ``numpy.frombuffer`` over its arrays (parse),
   joining the file's pieces and its arrays' buffers (build): the least a full decode or
-  encode must cost.
+  encode must cost;
+* ``size-only (exp.)``: ``bench/size_only.py``, a size program that checks nothing (an
+  experiment beside sizeof, which must check what build checks).
 
 Each sample is one pass over the whole corpus with garbage collection paused; samples of
 the approaches are interleaved round by round; the table shows the median and the spread
@@ -51,6 +53,7 @@ from sodschema import explain, fastpath  # noqa: E402
 
 import handwritten  # noqa: E402
 from plain_construct import PLAIN_SOD  # noqa: E402
+from size_only import size_only  # noqa: E402
 
 UNSUPPORTED = {"1.0", "1.2"}
 
@@ -134,6 +137,7 @@ def check_sod(name: str, data: bytes) -> Any:
     assert sodschema.build(sod) == data, f"{name}: build is not the file"
     assert interpreted(sodschema.build, sod) == data, f"{name}: interpreted build is not the file"
     assert sodschema.sizeof(sod) == len(data) == interpreted(sodschema.sizeof, sod), f"{name}: sizeof"
+    assert size_only(sod) == len(data), f"{name}: size-only experiment"
     return sod
 
 
@@ -185,9 +189,12 @@ def sample(call: Callable, items: list) -> float:
 
 
 def interleaved(approaches: dict[str, tuple[Callable, list]], repeats: int) -> dict[str, list[float]]:
-    """``repeats`` rounds; each round times every approach once, in a rotating order."""
+    """``repeats`` rounds after a warm-up; each round times every approach once, in a rotating order."""
     times: dict[str, list[float]] = {name: [] for name in approaches}
     names = list(approaches)
+    for call, items in approaches.values():  # one untimed pass each: caches and code warm
+        for item in items:
+            call(item)
     for r in range(repeats):
         order = names[r % len(names):] + names[: r % len(names)]
         for name in order:
@@ -301,6 +308,7 @@ def main(argv: list[str] | None = None) -> int:
         "sodschema": (sodschema.sizeof, sods),
         "interpreted": (slow_size, sods),
         "sodschema build": (sodschema.build, sods),
+        "size-only (exp.)": (size_only, sods),
     }, repeats)
     table("parse (bytes -> objects)", parse, mbytes, len(files), "sodschema")
     table("build (objects -> bytes)", build, mbytes, len(files), "sodschema")
@@ -326,6 +334,8 @@ def main(argv: list[str] | None = None) -> int:
     target("parse: handwritten (a) / sodschema", parse["(a) handwritten"], parse["sodschema"], 3)
     target("build: handwritten (a) / sodschema", build["(a) handwritten"], build["sodschema"], 3)
     target("sizeof: sodschema build / sodschema sizeof", size["sodschema build"], size["sodschema"], 10)
+    ratio = round_ratio(size["sodschema build"], size["size-only (exp.)"])
+    print(f"  {'  (experiment: build / unchecked size-only program)':<50} {ratio:7.1f}x  (not what sizeof runs: bench/size_only.py)")
     target("parse: plain construct (b) / sodschema", parse["(b) plain construct"], parse["sodschema"], 20)
     target("build: plain construct (b) / sodschema", build["(b) plain construct"], build["sodschema"], 20)
     info_ok = statistics.median(info) < 0.3
