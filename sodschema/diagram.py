@@ -28,6 +28,7 @@ ROW_H = 18
 HEAD_H = 24
 PAD = 8  # inside a box, left and right of the text
 COL_GAP = 70  # between columns, room for the arrows
+LANE_EDGE = 14  # the arrows' vertical lanes keep this far from the boxes
 BOX_GAP = 16  # between boxes of one column
 MARGIN = 20
 TITLE_H = 46
@@ -172,20 +173,26 @@ def _box(box: Box) -> list[str]:
 
 
 def _arrows(boxes: list[Box]) -> list[str]:
+    """Right-angled arrows from the field's row to the held record's header.
+
+    The arrows leaving one box run down in separate lanes, the first one furthest right, so
+    that (with targets stacked in the same order as the rows) no two of them cross.
+    """
     by_con = {id(b.record.con): b for b in boxes}
     out = []
     for box in boxes:
-        for i, f in enumerate(box.record.fields):
-            for child in field_records(f):
-                target = by_con[id(child)]
-                x1, y1 = box.x + box.width, box.row_middle(i)
-                x2, y2 = target.x - 2, target.y + HEAD_H / 2
-                bend = COL_GAP / 2 if target.x > box.x else COL_GAP
-                out.append(f'<path d="M{_num(x1)},{_num(y1)} C{_num(x1 + bend)},{_num(y1)} '
-                           f'{_num(x2 - bend)},{_num(y2)} {_num(x2)},{_num(y2)}" fill="none" '
-                           f'stroke="{COLOURS["arrow"]}" stroke-width="1.5" marker-end="url(#arrow)">'
-                           f'<title>{escape(f.path)} holds {escape(target.record.name)}</title></path>')
-                out.append(f'<circle cx="{_num(x1)}" cy="{_num(y1)}" r="2.5" fill="{COLOURS["arrow"]}"/>')
+        links = [(i, f, by_con[id(child)]) for i, f in enumerate(box.record.fields) for child in field_records(f)]
+        for k, (i, f, target) in enumerate(links):
+            x1, y1 = box.x + box.width, box.row_middle(i)
+            x2, y2 = target.x - 2, target.y + HEAD_H / 2
+            lanes = max(len(links) - 1, 1)
+            lane = x1 + LANE_EDGE + (COL_GAP - 2 * LANE_EDGE) * (len(links) - 1 - k) / lanes
+            d = (f"M{_num(x1)},{_num(y1)} L{_num(x2)},{_num(y2)}" if abs(y2 - y1) < 0.5 else
+                 f"M{_num(x1)},{_num(y1)} L{_num(lane)},{_num(y1)} L{_num(lane)},{_num(y2)} L{_num(x2)},{_num(y2)}")
+            out.append(f'<path d="{d}" fill="none" stroke="{COLOURS["arrow"]}" stroke-width="1.5" '
+                       f'stroke-linejoin="round" marker-end="url(#arrow)">'
+                       f'<title>{escape(f.path)} holds {escape(target.record.name)}</title></path>')
+            out.append(f'<circle cx="{_num(x1)}" cy="{_num(y1)}" r="2.5" fill="{COLOURS["arrow"]}"/>')
     return out
 
 
