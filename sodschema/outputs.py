@@ -70,6 +70,8 @@ def atomic_write(path: PathLike, data: bytes) -> int:
     folder = target.parent if str(target.parent) else Path(".")
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
     try:
+        # mkstemp makes the file private (0600); give it the mode a plain open() would have
+        os.chmod(tmp, _file_mode(target))
         with os.fdopen(fd, "wb") as out:
             out.write(data)
             out.flush()
@@ -82,3 +84,14 @@ def atomic_write(path: PathLike, data: bytes) -> int:
             pass
         raise
     return len(data)
+
+
+def _file_mode(target: Path) -> int:
+    """The mode of the file being replaced, or 0666 less the umask for a new file."""
+    try:
+        return target.stat().st_mode & 0o7777
+    except OSError:
+        pass
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
