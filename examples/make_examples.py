@@ -45,7 +45,9 @@ def box(centre, size, first_vertex=0):
     quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
     faces = []
     for a, b, c, d in quads:
-        for tri, uvs in (((a, b, c), (0, 1, 2)), ((a, c, d), (0, 2, 3))):
+        # (a, b, c, d) runs counter-clockwise seen from outside; real files wind the other way
+        # (clockwise fronts, as Direct3D draws them), so each triangle is written a, c, b
+        for tri, uvs in (((a, c, b), (0, 2, 1)), ((a, d, c), (0, 3, 2))):
             faces.append([[first_vertex + v, t] for v, t in zip(tri, uvs)])
     return corners, uv, np.array(faces, dtype="<u2")
 
