@@ -20,12 +20,11 @@ from hypothesis import HealthCheck, Phase, given, note, settings
 from hypothesis import find as hypothesis_find
 from hypothesis import strategies as st
 
-import sodschema
 from sodschema import SodError, build, parse, sizeof
 from sodschema.hints import Hinted
 from sodschema.model import NodeType, Sod
 from sodschema.primitives import INDEX, VEC3, BulkArray, Count, Float32, Guard, Identifier, IntEnumField, Items, VersionField
-from sodschema.schema import NAME_CHARACTERS, SOD
+from sodschema.schema import NAME_CHARACTERS
 from sodschema.strategies import DEFAULT_SIZES, Sizes, from_schema, sod_files, sods
 from sodschema.versions import MAGICS, SUPPORTED, since, version_named
 from conftest import corpus_files, need
