@@ -111,3 +111,16 @@ def test_impossible_requests_are_usage_errors(tmp_path, capsys):
     assert list(tmp_path.iterdir()) == []
     with pytest.raises(SystemExit):
         main(["generate", "--version", "1.2", str(tmp_path)])
+
+
+def test_without_hypothesis_the_command_says_what_to_install(tmp_path):
+    script = ("import sys; sys.modules['hypothesis'] = None\n"  # import hypothesis now fails
+              "from sodschema.cli import main\n"
+              f"sys.exit(main(['generate', '-n', '1', {str(tmp_path / 'out')!r}]))")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert done.returncode == 1
+    assert "pip install 'sodschema[generate]'" in done.stderr
+    assert not (tmp_path / "out").exists()
+    helped = subprocess.run([sys.executable, "-c", script.replace("'generate', '-n', '1'", "'--help'")],
+                            capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert helped.returncode == 0 and "generate" in helped.stdout  # sod --help works without it
