@@ -387,7 +387,7 @@ class _ParseGen:
         values: dict[str, str] = {}
         i = 0
         while i < len(fields):
-            run = []
+            run: list[Any] = []
             while i + len(run) < len(fields):
                 atom = _atom(fields[i + len(run)][1], scope, floats=True)
                 if atom is None:
@@ -617,7 +617,7 @@ class _BuildGen:
         w.line(f"if type({obj}) is not {cls}: raise Declined")
         w.line(f"{od} = {obj}.__dict__")
         fields = _fields(con.subcon)
-        local: dict[str, str] = {}
+        local: dict[str | None, str] = {}
         for name, sub in fields:
             if name and name in con.fields:
                 local[name] = w.fresh("f")
@@ -638,7 +638,7 @@ class _BuildGen:
             scope[name] = _Sym(local[name]) if local[name] != "None" else None
         i = 0
         while i < len(fields):
-            run = []
+            run: list[Any] = []
             while i + len(run) < len(fields):
                 atom = _atom(fields[i + len(run)][1], scope, floats=True)
                 if atom is None:
@@ -752,7 +752,7 @@ def compiled(version: Any, schema: Record | None = None, **params: Any) -> FastC
     if version in SUPPORTED:
         try:
             codec = FastCodec(schema, version, params)
-        except _NoRule:
+        except Exception:  # _NoRule, or a schema shape the generator did not foresee
             codec = None
     _CACHE[key] = (schema, codec)
     return codec
