@@ -155,7 +155,7 @@ NODE = Record(Node, Struct(
     "node_type" / IntEnumField(Int16ul, NodeType) * "node type; comes before the name",
     "name" / Hinted(IDENTIFIER, unique=True, min_length=1) * "node name; not unique (sprites share names)",
     "parent" / Hinted(IDENTIFIER, refers_to="nodes.name", root=True) * "name of the parent node; null for the root",
-    "local_transform" / BulkArray(MATRIX34) * "transform relative to the parent: right, up, front, position",
+    "local_transform" / Hinted(BulkArray(MATRIX34), rotation=True) * "transform relative to the parent: right, up, front, position",
     "mesh" / Guard(this.node_type == int(NodeType.MESH), MESH, "in nodes that are not meshes")
     * "the mesh, for mesh nodes",
     "emitter" / Guard(this.node_type == int(NodeType.EMITTER), Hinted(IDENTIFIER, min_length=1),
@@ -172,7 +172,7 @@ ANIMATION_CHANNEL = Record(AnimationChannel, Struct(
     "keys" / Switch(
         this.channel_type,
         {
-            int(ChannelType.MATRIX): BulkArray(MATRIX34, this.key_count),
+            int(ChannelType.MATRIX): Hinted(BulkArray(MATRIX34, this.key_count), rotation=True),
             int(ChannelType.SCALE): BulkArray(SCALAR, this.key_count),
         },
         default=Unknown("unknown animation channel type: the size of its keys is not known"),
