@@ -46,6 +46,9 @@ class Hint:
     field ``indexes[i]`` (an index below that field's length)."""
     floats: tuple[float, float] | None = None
     """Plausible range of a float field or of every float of a float array."""
+    rotation: bool = False
+    """Items of shape (4, 3) are transforms: the first three rows an orthonormal right-handed
+    basis (a rotation), the last a position (within ``floats`` when given)."""
     size: str | None = None
     """The size knob that bounds the length of this list or array (``nodes``, ``vertices``)."""
     items: tuple[int, int] | None = None

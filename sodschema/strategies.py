@@ -512,6 +512,8 @@ def _bulk(walk, con: BulkArray, ctx, hint, only, name):
         return _raw(walk, count, spec.dtype).reshape(shape).copy()
     if spec.dtype.kind == "f":
         low, high = plausible.floats or _PLAUSIBLE_FLOATS
+        if plausible.rotation:
+            return _transforms(walk, shape, low, high, spec.dtype)
         return _in_range(_raw(walk, count, np.dtype("<u4")), low, high, spec.dtype).reshape(shape)
     if spec.dtype.kind in "ui" and bounds:
         return _indices(walk, spec.dtype, shape, bounds)
@@ -533,6 +535,25 @@ def _in_range(bits: np.ndarray, low: float, high: float, dtype: np.dtype) -> np.
     else:
         values = low + (high - low) * (bits.astype(np.float64) / 2.0**32)
     return np.clip(values.astype(dtype), dtype.type(low), dtype.type(high))
+
+
+def _transforms(walk, shape: tuple, low: float, high: float, dtype: np.dtype) -> np.ndarray:
+    """Rotation + position transforms of ``shape`` ``(..., 4, 3)``: a rotation from a drawn
+    quaternion (zero bits: no rotation), a position in ``[low, high]`` (zero bits: the origin)."""
+    if shape[-2:] != (4, 3):
+        raise TypeError(f"rotation hint on items of shape {shape[-2:]}, not (4, 3)")
+    count = int(np.prod(shape[:-2], dtype=np.int64))
+    q = _raw(walk, 4 * count, np.dtype("<i4")).astype(np.float64).reshape(count, 4)
+    q[~q.any(axis=1), 0] = 1.0  # the simplest quaternion is the identity
+    w, x, y, z = (q / np.linalg.norm(q, axis=1, keepdims=True)).T
+    rotation = np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)], axis=-1),
+        np.stack([2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x)], axis=-1),
+        np.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], axis=-1),
+    ], axis=1)
+    position = _in_range(_raw(walk, 3 * count, np.dtype("<u4")), low, high, np.dtype(np.float64))
+    matrices = np.concatenate([rotation, position.reshape(count, 1, 3)], axis=1)
+    return matrices.astype(dtype).reshape(shape)
 
 
 def _indices(walk, dtype: np.dtype, shape: tuple, bounds: list[int]) -> np.ndarray:

@@ -22,7 +22,7 @@ from hypothesis import strategies as st
 
 from sodschema import SodError, build, parse, sizeof
 from sodschema.hints import Hinted
-from sodschema.model import NodeType, Sod
+from sodschema.model import NodeType, Sod, identity_matrix
 from sodschema.primitives import INDEX, VEC3, BulkArray, Count, Float32, Guard, Identifier, IntEnumField, Items, VersionField
 from sodschema.schema import NAME_CHARACTERS
 from sodschema.strategies import DEFAULT_SIZES, Sizes, from_schema, sod_files, sods
@@ -430,7 +430,7 @@ def test_a_failing_property_shrinks_to_a_single_small_mesh():
     assert len(node.mesh.vertices) == 0 and node.mesh.vertex_lighting_groups == []
     assert smallest.lighting_materials == [] and smallest.animation_channels == []
     assert smallest.animation_references == []
-    assert not node.local_transform.any()
+    assert np.array_equal(node.local_transform, identity_matrix())  # no rotation, at the origin
 
 
 def test_a_failing_property_about_faces_shrinks_to_one_triangle():
