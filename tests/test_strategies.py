@@ -309,6 +309,11 @@ def plausibility_problems(sod: Sod) -> list[str]:
             problems.append(f"{node.name!r}: an end index is out of range")
         if not np.all(np.isfinite(mesh.vertices)) or not np.all(np.isfinite(mesh.texcoords)):
             problems.append(f"{node.name!r}: vertices or texcoords not finite")
+    matrices = [n.local_transform for n in nodes] + [k for c in sod.animation_channels if c.keys.ndim == 3 for k in c.keys]
+    for m in matrices:
+        r = m[:3].astype(np.float64)
+        if not np.all(np.isfinite(m)) or np.abs(r @ r.T - np.eye(3)).max() > 1e-3:
+            problems.append(f"a transform is not a rotation and a position: {m.tolist()}")
     for channel in sod.animation_channels:
         if channel.node not in names:
             problems.append(f"animation channel for missing node {channel.node!r}")
@@ -351,6 +356,7 @@ def _tiny_plausible() -> Sod:
     (lambda s: s.nodes[1].mesh.vertex_lighting_groups[0].faces.__setitem__((0, 2, 1), 2), "out of range"),
     (lambda s: setattr(s.nodes[0], "name", "r\u00f6\u00f6t"), "outside the game's set"),
     (lambda s: setattr(s, "magic", "StarTrekDB"), "real 1.8 files carry"),
+    (lambda s: s.nodes[0].local_transform.__setitem__((0, 0), 2.0), "not a rotation"),
 ])
 def test_the_plausibility_check_itself_can_fail(breakage, words):
     sod = _tiny_plausible()
