@@ -317,7 +317,9 @@ def main(argv: list[str] | None = None) -> int:
     n = 3 if args.quick else 9
     bare = fresh_process([sys.executable, "-c", "pass"], n)
     imp = fresh_process([sys.executable, "-c", "import sodschema"], n)
-    info = fresh_process([sys.executable, "-m", "sodschema", "info", "examples/shuttle.sod"], n)
+    script = Path(sys.executable).with_name("sod")  # the console script, as users start it
+    sod_cmd = [str(script)] if script.is_file() else [sys.executable, "-m", "sodschema"]
+    info = fresh_process([*sod_cmd, "info", "examples/shuttle.sod"], n)
     print("\nstart-up (fresh processes, median of %d)" % n)
     print(f"  python -c pass                      {statistics.median(bare) * 1000:7.0f} ms")
     print(f"  python -c 'import sodschema'        {statistics.median(imp) * 1000:7.0f} ms"

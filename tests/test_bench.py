@@ -37,3 +37,18 @@ def test_bench_without_a_corpus_says_so():
     run = subprocess.run([sys.executable, str(ROOT / "bench" / "bench.py"), "--quick"],
                          capture_output=True, text=True, cwd=ROOT, env=env, timeout=120)
     assert run.returncode == 2 and "SOD_CORPUS" in run.stderr
+
+
+def test_sod_info_imports_only_what_it_needs():
+    # start-up of `sod info`: no test or export libraries, and no other command's module
+    code = (
+        "import sys, io, contextlib, sodschema.cli\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    status = sodschema.cli.main(['info', 'examples/shuttle.sod'])\n"
+        "heavy = sorted(m for m in sys.modules if m.split('.')[0] in {'hypothesis', 'pygltflib', 'PIL', 'trimesh'})\n"
+        "commands = sorted(m for m in sys.modules if m.startswith('sodschema.commands.') and not m.split('.')[-1].startswith('_'))\n"
+        "print(status, heavy, commands)\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split("\n")[0] == "0 [] ['sodschema.commands.info']"
