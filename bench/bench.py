@@ -33,6 +33,7 @@ import argparse
 import csv
 import gc
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -203,14 +204,22 @@ def interleaved(approaches: dict[str, tuple[Callable, list]], repeats: int) -> d
     return times
 
 
-def fresh_process(args: list[str], repeats: int) -> list[float]:
-    walls = []
+def fresh_process(args: list[str], repeats: int) -> tuple[list[float], list[float]]:
+    """Wall-clock and CPU (user + system) seconds of ``repeats`` runs of a fresh process.
+
+    The CPU time is what the process itself costs; on a busy machine the wall time also
+    holds the time it waited for a core.
+    """
+    walls, cpus = [], []
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     for _ in range(repeats):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         start = time.perf_counter()
         subprocess.run(args, check=True, stdout=subprocess.DEVNULL, env=env, cwd=ROOT)
         walls.append(time.perf_counter() - start)
-    return walls
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    return walls, cpus
 
 
 def peak_memory(data: bytes) -> tuple[int, int]:
@@ -315,16 +324,17 @@ def main(argv: list[str] | None = None) -> int:
     table("sizeof (objects -> size)", size, mbytes, len(files), "sodschema")
 
     n = 3 if args.quick else 9
-    bare = fresh_process([sys.executable, "-c", "pass"], n)
-    imp = fresh_process([sys.executable, "-c", "import sodschema"], n)
     script = Path(sys.executable).with_name("sod")  # the console script, as users start it
     sod_cmd = [str(script)] if script.is_file() else [sys.executable, "-m", "sodschema"]
+    bare = fresh_process([sys.executable, "-c", "pass"], n)
+    imp = fresh_process([sys.executable, "-c", "import sodschema"], n)
     info = fresh_process([*sod_cmd, "info", "examples/shuttle.sod"], n)
-    print("\nstart-up (fresh processes, median of %d)" % n)
-    print(f"  python -c pass                      {statistics.median(bare) * 1000:7.0f} ms")
-    print(f"  python -c 'import sodschema'        {statistics.median(imp) * 1000:7.0f} ms"
-          f"  (import itself ~{(statistics.median(imp) - statistics.median(bare)) * 1000:.0f} ms)")
-    print(f"  sod info examples/shuttle.sod       {statistics.median(info) * 1000:7.0f} ms")
+    med = statistics.median
+    print("\nstart-up (fresh processes, median of %d; wall clock, and CPU time of the process)" % n)
+    print(f"  python -c pass                      {med(bare[0]) * 1000:7.0f} ms wall {med(bare[1]) * 1000:7.0f} ms CPU")
+    print(f"  python -c 'import sodschema'        {med(imp[0]) * 1000:7.0f} ms wall {med(imp[1]) * 1000:7.0f} ms CPU"
+          f"  (the import itself ~{(med(imp[0]) - med(bare[0])) * 1000:.0f} ms wall)")
+    print(f"  sod info examples/shuttle.sod       {med(info[0]) * 1000:7.0f} ms wall {med(info[1]) * 1000:7.0f} ms CPU")
 
     name, largest = max(files, key=lambda f: len(f[1]))
     peak, kept = peak_memory(largest)
@@ -340,8 +350,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  {'  (experiment: build / unchecked size-only program)':<50} {ratio:7.1f}x  (not what sizeof runs: bench/size_only.py)")
     target("parse: plain construct (b) / sodschema", parse["(b) plain construct"], parse["sodschema"], 20)
     target("build: plain construct (b) / sodschema", build["(b) plain construct"], build["sodschema"], 20)
-    info_ok = statistics.median(info) < 0.3
-    print(f"  {'sod info start-up':<50} {statistics.median(info):6.2f} s   target < 0.3 s: {'met' if info_ok else 'NOT met'}")
+    info_ok = statistics.median(info[0]) < 0.3
+    print(f"  {'sod info start-up (wall clock)':<50} {statistics.median(info[0]):6.2f} s   target < 0.3 s: "
+          f"{'met' if info_ok else 'NOT met'} (CPU {statistics.median(info[1]):.2f} s)")
     return 0
 
 
