@@ -12,6 +12,7 @@ the node to its parent as a row vector: ``p_parent = p @ [right; up; front] + po
 from __future__ import annotations
 
 import re
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -66,15 +67,34 @@ def node_role(tree_node: TreeNode) -> str:
         return Role.LOD
     if node.name.lower().startswith("hp"):
         return Role.HARDPOINT
-    above = tree_node.parent
+    return _marked_by_ancestor(tree_node.parent)
+
+
+_ANCESTOR_MARK: "weakref.WeakKeyDictionary[TreeNode, str]" = weakref.WeakKeyDictionary()
+"""What the nearest ``hardpoints``/``damage`` node at or above a tree node makes a null node
+below it, remembered so that roles of a whole (maybe 65,535-deep) chain cost linear time."""
+
+
+def _marked_by_ancestor(above: TreeNode | None) -> str:
+    walked: list[TreeNode] = []
+    mark = Role.NULL
     while above is not None:
+        known = _ANCESTOR_MARK.get(above)
+        if known is not None:
+            mark = known
+            break
+        walked.append(above)
         name = above.node.name.lower()
         if name == "hardpoints":
-            return Role.HARDPOINT
+            mark = Role.HARDPOINT
+            break
         if name == "damage":
-            return Role.DAMAGE_POINT
+            mark = Role.DAMAGE_POINT
+            break
         above = above.parent
-    return Role.NULL
+    for tree_node in walked:
+        _ANCESTOR_MARK[tree_node] = mark
+    return mark
 
 
 def matrix4(local_transform: np.ndarray) -> np.ndarray:
