@@ -30,14 +30,16 @@ def safe_name(name: str, *, default: str = "unnamed", max_length: int = 120) -> 
 
     Path separators, drive colons, control and shell-hostile characters become ``_``;
     leading dots and spaces are dropped (no ``..``, no hidden files); reserved device names
-    get a ``_`` suffix; the result is never empty and at most ``max_length`` characters.
+    (with any extension: ``CON.png``) get a ``_`` after the device name; the result is never
+    empty and at most ``max_length`` characters.
     """
     cleaned = _UNSAFE.sub("_", name).strip().lstrip(".").strip()
     cleaned = cleaned.rstrip(". ")
     if not cleaned:
         cleaned = default
-    if cleaned.split(".")[0].upper() in _RESERVED:
-        cleaned += "_"
+    stem, dot, rest = cleaned.partition(".")
+    if stem.rstrip(" ").upper() in _RESERVED:  # Windows reserves CON.png as much as CON
+        cleaned = f"{stem}_{dot}{rest}"
     return cleaned[:max_length]
 
 
