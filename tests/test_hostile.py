@@ -208,7 +208,7 @@ def test_safe_name_is_one_plain_name(name):
     assert out and len(out) <= 120
     assert not any(c in out for c in "/\\:\x00") and all(ord(c) >= 0x20 and c != "\x7f" for c in out)
     assert out not in (".", "..") and not out.startswith(".")
-    assert out.split(".")[0].upper() not in {"CON", "PRN", "AUX", "NUL", "LPT1", "COM9"}
+    assert _plain(Path(out))
 
 
 @pytest.mark.parametrize("name", HOSTILE_NAMES, ids=range(len(HOSTILE_NAMES)))
@@ -247,7 +247,13 @@ def _textured(names: list[str]) -> Sod:
 
 # names a texture folder can hold (the export writes a PNG only for a texture it finds)
 TEXTURE_NAMES = ["../../x", "..\\..\\x", "/etc/x", "C:\\x", "a/b", "sub/../../../x", "..", "CON",
-                 "x\x01y", "y" * 300, "Z.TGA"]
+                 "CON.tga", "x\x01y", "y" * 300, "Z.TGA"]
+RESERVED = {"CON", "PRN", "AUX", "NUL", *(f"COM{i}" for i in range(1, 10)), *(f"LPT{i}" for i in range(1, 10))}
+
+
+def _plain(path: Path) -> bool:
+    """A name Windows would create as a file: not a device name, with or without extensions."""
+    return path.name.split(".")[0].rstrip(" ").upper() not in RESERVED
 
 
 def _texture_folder(root: Path) -> Path:
@@ -278,6 +284,7 @@ def test_hostile_texture_names_stay_in_the_glTF_folder(tmp_path):
     assert written and all(p.parent == out for p in written), sorted(map(str, written))
     pngs = [p for p in written if p.suffix == ".png"]
     assert len(pngs) >= 4, (sorted(p.name for p in written), result.notes)
+    assert all(_plain(p) for p in written), sorted(p.name for p in written)
     assert not any(name.startswith(".") for name in os.listdir(out))  # no temporaries left
 
 
@@ -436,3 +443,47 @@ def test_nan_as_a_count_like_value_is_refused(tmp_path):
     sod.nodes[0].node_type = float("nan")
     err = _refused(sod, tmp_path)
     assert err.path == "nodes[0].node_type"
+
+
+# --------------------------------------------------------------------------------------------
+# inputs that once exposed a defect (tests/regressions/README.md says which and why)
+
+REGRESSIONS = Path(__file__).resolve().parent / "regressions"
+_REGRESSION_FILES = sorted(p for p in REGRESSIONS.iterdir() if p.is_file() and p.suffix != ".md")
+
+
+def _oracle():
+    import sys
+
+    root = str(Path(__file__).resolve().parent.parent)
+    if root not in sys.path:
+        sys.path.insert(0, root)
+    from fuzz import oracle
+
+    return oracle
+
+
+def test_regression_folder_is_not_empty():
+    assert _REGRESSION_FILES
+
+
+@pytest.mark.parametrize("path", _REGRESSION_FILES, ids=lambda p: p.name)
+def test_regression_inputs(path, tmp_path):
+    data = path.read_bytes()
+    _oracle().check(data)
+    try:
+        sod = sodschema.parse(data)
+    except SodError:
+        return
+    if not any(n.mesh is not None and (n.mesh.texture or n.mesh.textures) for n in sod.nodes):
+        return
+    gltf = pytest.importorskip("sodschema.gltf", reason="glTF export needs the gltf extra")
+    pytest.importorskip("PIL", reason="textures need Pillow")
+    textures = _texture_folder(tmp_path)
+    out = tmp_path / "out"
+    out.mkdir()
+    before = _files_under(tmp_path)
+    gltf.save_gltf(sod, out / "model.gltf", textures=textures)
+    written = _files_under(tmp_path) - before
+    assert written and all(p.parent == out for p in written), sorted(map(str, written))
+    assert all(_plain(p) for p in written), sorted(p.name for p in written)
