@@ -453,10 +453,17 @@ def _reference(walk, ctx, hint: Hint) -> str | None:
     if hint.root:
         if not items:
             return ""  # the first item is the root: no parent
-        return walk.draw(_s(st.sampled_from, tuple(names))) if names else None
+        return _pick(walk, names) if names else None
     if hint.optional:
-        return walk.draw(_s(st.sampled_from, ("", *names)))
-    return walk.draw(_s(st.sampled_from, tuple(names))) if names else None
+        return _pick(walk, ["", *names])
+    return _pick(walk, names) if names else None
+
+
+def _pick(walk, options: list[str]) -> str:
+    """One of ``options`` by a drawn index. Always one draw, even of one option (where
+    ``sampled_from`` draws nothing): removing a referenced item then leaves every later draw
+    where it was, so the shrinker can remove it."""
+    return options[walk.draw(_s(st.integers, 0, len(options) - 1))]
 
 
 def _lookup(ctx, key: str):
