@@ -196,8 +196,13 @@ def seeded_examples(strategy: st.SearchStrategy[T], n: int, seed: int | str, *,
     Hypothesis's built-in defaults otherwise (so a loaded test profile cannot change the
     examples). Hash randomisation does not change them either. So the examples vary the way
     Hypothesis varies them (the first is the simplest, sizes spread over the knobs), and the
-    same seed gives the same examples with the same Hypothesis version and the same
-    strategy; another Hypothesis version may draw others. (``strategy.example()`` is not
+    same seed gives the same examples with the same Hypothesis version, the same strategy
+    and the same modules loaded; another Hypothesis version may draw others. (Hypothesis
+    now and then draws a constant found in the source of the *local* modules loaded at the
+    time, those not installed in site-packages and not tests: from a source checkout of
+    sodschema, or with more of your own modules imported, a few examples can differ. ``sod
+    generate`` always loads the same modules, so its files differ only between versions or
+    between an installed and a checked-out sodschema.) (``strategy.example()`` is not
     reproducible and is meant for the interactive prompt only.) Should Hypothesis stop before
     ``n`` (it does when a strategy has fewer distinct examples), further runs with seeds
     derived from ``seed`` fill up the list. With ``key``, examples whose keys are equal are

@@ -10,7 +10,8 @@
   index): what a reader should survive without crashing.
 
 The same arguments (seed, count, version, level, size knobs) give the same bytes, with the
-same Hypothesis version (:func:`sodschema.strategies.seeded_examples`). Files are named
+same sodschema and Hypothesis versions (:func:`sodschema.strategies.seeded_examples` says
+why an installed and a checked-out sodschema may differ in a few files). Files are named
 ``sod-<version>-<level>-seed<seed>-<index>.sod``, so a run's names depend only on its
 arguments; each is written atomically, and the run refuses to start when any of its names
 already exists in ``OUTDIR`` unless ``--force``. Every file is parsed back before it is
