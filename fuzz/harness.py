@@ -24,6 +24,11 @@ number of executions is reached, and prints the sum::
  Inputs libFuzzer finds interesting go to ``fuzz/work/corpus``, findings to
 ``fuzz/work/artifacts``. ``python3 fuzz/harness.py --replay FILE...`` runs the oracle on files
 without libFuzzer (what the regression test does).
+
+``--target=json`` fuzzes the JSON reader instead (:func:`fuzz.oracle.check_json` on JSON text),
+seeded with the JSON form of the same seeds, in ``fuzz/work/json-*``::
+
+    SOD_CORPUS=../shared/corpus python3 fuzz/harness.py --campaign 200000 --target=json -max_len=8192
 """
 
 from __future__ import annotations
@@ -39,8 +44,6 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 WORK = HERE / "work"
 SEEDS = WORK / "seeds"
-CORPUS = WORK / "corpus"
-ARTIFACTS = WORK / "artifacts"
 GENERATED_PER_KIND = 40
 """Generated seeds per (version, level): enough to reach every version's branches."""
 DEFAULT_FLAGS = ("-timeout=1", "-rss_limit_mb=512")
@@ -98,9 +101,40 @@ def prepare_seeds() -> Path:
     return SEEDS
 
 
+def prepare_json_seeds(max_size: int = 8192) -> Path:
+    """The JSON form of every seed that parses and is at most ``max_size`` bytes as JSON."""
+    folder = WORK / "json-seeds"
+    marker = folder / ".complete"
+    if marker.exists():
+        return folder
+    if folder.exists():
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True)
+    import sodschema
+    from sodschema.jsonform import dumps
+
+    for path in sorted(prepare_seeds().iterdir()):
+        if path.name.startswith("."):
+            continue
+        try:
+            text = dumps(sodschema.parse(path.read_bytes())).encode()
+        except sodschema.SodError:
+            continue
+        if len(text) <= max_size:
+            _store(folder, text, "json")
+    marker.write_text("")
+    return folder
+
+
+TARGETS = ("sod", "json")
+
+
 def test_one_input(data: bytes) -> None:
     """The libFuzzer entry point: the oracle, on bytes libFuzzer chose."""
-    _ORACLE.check(data)
+    if _TARGET == "json":
+        _ORACLE.check_json(data)
+    else:
+        _ORACLE.check(data)
 
 
 CHUNK = 100_000
@@ -117,7 +151,8 @@ def campaign(total: int, flags: list[str]) -> int:
     import subprocess
     import time
 
-    prepare_seeds()
+    target = next((f.split("=", 1)[1] for f in flags if f.startswith("--target=")), "sod")
+    prepare_json_seeds() if target == "json" else prepare_seeds()
     done = 0
     started = time.monotonic()
     env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
@@ -129,7 +164,7 @@ def campaign(total: int, flags: list[str]) -> int:
             [sys.executable, str(Path(__file__).resolve()), f"-runs={runs}", "-print_final_stats=1", *flags],
             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, errors="replace",
         )
-        log = WORK / "campaign.log"
+        log = WORK / ("campaign.log" if target == "sod" else f"campaign-{target}.log")
         with log.open("a") as out:
             out.write(proc.stderr)
         counted = re.findall(r"stat::number_of_executed_units:\s*(\d+)", proc.stderr)
@@ -145,7 +180,7 @@ def campaign(total: int, flags: list[str]) -> int:
 
 def main(argv: list[str]) -> None:
     """Prepare the seeds and run libFuzzer over them (or replay files with ``--replay``)."""
-    global _ORACLE
+    global _ORACLE, _TARGET
     if len(argv) > 2 and argv[1] == "--campaign":
         campaign(int(argv[2]), argv[3:])
         return
@@ -165,22 +200,30 @@ def main(argv: list[str]) -> None:
         from fuzz import oracle
     _ORACLE = oracle
 
+    _TARGET = next((a.split("=", 1)[1] for a in argv[1:] if a.startswith("--target=")), "sod")
+    if _TARGET not in TARGETS:
+        raise SystemExit(f"--target must be one of {TARGETS}")
+    argv = [a for a in argv if not a.startswith("--target=")]
     flags = [a for a in argv[1:] if a.startswith("-")]
     folders = [a for a in argv[1:] if not a.startswith("-")]
     for default in DEFAULT_FLAGS:
         if not any(f.startswith(default.split("=")[0] + "=") for f in flags):
             flags.append(default)
     if not folders:  # the default run: our own corpus folder, then the seeds
-        CORPUS.mkdir(parents=True, exist_ok=True)
-        ARTIFACTS.mkdir(parents=True, exist_ok=True)
-        folders = [str(CORPUS), str(prepare_seeds())]
+        prefix = "" if _TARGET == "sod" else f"{_TARGET}-"
+        corpus, artifacts = WORK / f"{prefix}corpus", WORK / f"{prefix}artifacts"
+        corpus.mkdir(parents=True, exist_ok=True)
+        artifacts.mkdir(parents=True, exist_ok=True)
+        seeds = prepare_json_seeds() if _TARGET == "json" else prepare_seeds()
+        folders = [str(corpus), str(seeds)]
         if not any(f.startswith("-artifact_prefix=") for f in flags):
-            flags.append(f"-artifact_prefix={ARTIFACTS}/")
+            flags.append(f"-artifact_prefix={artifacts}/")
     atheris.Setup([argv[0], *flags, *folders], test_one_input)
     atheris.Fuzz()
 
 
 _ORACLE = None
+_TARGET = "sod"
 
 if __name__ == "__main__":
     main(sys.argv)

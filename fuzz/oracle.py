@@ -13,6 +13,10 @@
 * where those modules exist: the JSON form round-trips, ``validate`` answers, and the glTF
   export either succeeds or raises ``SodError``.
 
+``check_json(data)`` does the same for JSON text (``sodschema.jsonform.loads``): it gives a
+``Sod`` or raises ``SodError``; a ``Sod`` it gives builds (or ``build`` refuses it with a
+``SodError`` naming a field), and what builds parses back to an equal object.
+
 Nothing here knows the layout: field names come from walking the schema.
 """
 
@@ -28,7 +32,7 @@ import sodschema
 from sodschema import SodError
 from sodschema.schema import SOD
 
-__all__ = ["check", "field_names", "check_error", "OPTIONAL"]
+__all__ = ["check", "check_json", "field_names", "check_error", "OPTIONAL"]
 
 
 def field_names(con=SOD) -> frozenset[str]:
@@ -135,3 +139,22 @@ def _check_parsed(sod, data: bytes) -> None:
         else:
             assert export.files and all(isinstance(b, bytes) and b for b in export.files.values()), \
                 "glTF export gave no file"
+
+
+def check_json(data: bytes) -> None:
+    """Raise when JSON text ``data`` exposes a defect of ``loads`` or of building what it gives."""
+    loads = OPTIONAL["loads"]
+    if loads is None:
+        return
+    try:
+        sod = loads(data)
+    except SodError as exc:
+        assert exc.reason, exc
+        return
+    try:
+        built = sodschema.build(sod)
+    except SodError as exc:
+        assert exc.path, f"build refused a loaded object without naming a field: {exc}"
+        return
+    assert sodschema.sizeof(sod) == len(built), "sizeof differs from the built length"
+    assert sodschema.parse(built) == sod, "a loaded object does not survive build and parse"
