@@ -177,6 +177,8 @@ class _Writer:
 
 
 _STRUCTS: dict[str, struct.Struct] = {}
+_LISTS = frozenset({list, ListContainer})
+"""The list types the generated build takes (what parse gives, and plain lists)."""
 
 
 def _fields(struct_con) -> list[tuple[str | None, Construct]]:
@@ -446,6 +448,8 @@ class _BuildGen:
     def __init__(self, w: _Writer, sizing: bool) -> None:
         self.w = w
         self.sizing = sizing
+        self.lengths: dict[str, str] = {}
+        """Count locals made as ``len(x)``: count -> x."""
 
     def emit(self, data: str, size: str) -> None:
         self.w.line(f"n += {size}" if self.sizing else f"o += {data}")
@@ -488,13 +492,12 @@ class _BuildGen:
         if type(con) is BulkArray:
             spec = con.spec
             dt = w.const(spec.dtype, "DT")
-            w.line(f"if type({obj}) is not ndarray or {obj}.dtype is not {dt}: raise Declined")
             if con.count is None:
-                w.line(f"if {obj}.shape != {spec.item_shape!r}: raise Declined")
+                shape = repr(spec.item_shape)
             else:
                 count = _source(_evaluate(con.count, scope))
                 shape = "(" + ", ".join([count, *map(str, spec.item_shape)]) + ",)"
-                w.line(f"if {obj}.shape != {shape}: raise Declined")
+            w.line(f"if type({obj}) is not ndarray or {obj}.dtype is not {dt} or {obj}.shape != {shape}: raise Declined")
             self.emit(f"{obj}.tobytes()", f"{obj}.nbytes")
             return None
         if con is GreedyBytes:
@@ -506,8 +509,10 @@ class _BuildGen:
             self.emit(f"{obj}.tobytes()", "4")
             return None
         if type(con) is Items:
-            w.line(f"if type({obj}) is not list and type({obj}) is not ListContainer: raise Declined")
-            w.line(f"if len({obj}) != {_source(_evaluate(con.count, scope))}: raise Declined")
+            w.line(f"if type({obj}) not in {w.const(_LISTS, 'LISTS')}: raise Declined")
+            count = _source(_evaluate(con.count, scope))
+            if self.lengths.get(count) != obj:  # a count derived from this very list needs no check
+                w.line(f"if len({obj}) != {count}: raise Declined")
             item = w.fresh("e")
             w.line(f"for {item} in {obj}:")
             w.depth += 1
@@ -580,8 +585,7 @@ class _BuildGen:
             if con is None:  # an IDENTIFIER's length: struct refuses one over 65,535
                 continue
             if isinstance(con, IntEnumField):
-                enum_cls = w.const(con.enum_type, "ENUMCLS")
-                w.line(f"if type({obj}) is not int and type({obj}) is not {enum_cls}: raise Declined")
+                w.line(f"if type({obj}) not in {w.const(frozenset({int, con.enum_type}), 'INTS')}: raise Declined")
             elif self.sizing and not isinstance(con, Count):  # a count is a len(): an int >= 0
                 w.line(f"if type({obj}) is not {'bytes' if char.endswith('s') else 'int'}: raise Declined")
             if self.sizing:
@@ -632,6 +636,7 @@ class _BuildGen:
                     raise _NoRule("a count under a record-dependent condition")
                 local[name] = w.fresh("c")
                 w.line(f"{local[name]} = len({local[inner.of]})")
+                self.lengths[local[name]] = local[inner.of]
             elif name and name not in local:
                 raise _NoRule(f"field {name!r} is neither public nor a count")
         for name in local:
