@@ -159,9 +159,14 @@ def test_self_parent_and_two_cycles():
     assert reached == [0, 1, 2]
 
 
-def test_glTF_export_of_a_cyclic_file_terminates():
+@pytest.mark.parametrize("cycle", [False, True])
+def test_validate_and_glTF_export_of_deep_and_cyclic_chains_terminate(cycle):
+    """3,000 deep: enough for any recursion to fail (Python's limit is 1,000), cheap to export."""
+    from sodschema.validate import validate
+
+    sod = _chain(3_000, cycle=cycle)
+    validate(sod)
     gltf = pytest.importorskip("sodschema.gltf", reason="glTF export needs the gltf extra")
-    sod = _chain(50, cycle=True)
     result = gltf.to_gltf(sod, binary=True)
     assert result.files
 
