@@ -561,11 +561,15 @@ class _BuildGen:
             return None
         raise _NoRule(f"no build rule for {type(con).__name__}")
 
-    def run(self, items) -> None:
-        """Consecutive integer fields: checked, then one ``struct.pack`` (build) or a constant."""
+    def run(self, items, conds: list[str] | None = None, before: list[str] | None = None) -> None:
+        """Consecutive integer and float fields: checked in one test (with the record's
+        ``conds``), then one ``struct.pack`` (build) or a constant size (sizeof). ``before``:
+        lines that need the checks passed and must come before the pack."""
         w = self.w
         fmt = "<"
         args = []
+        conds = list(conds or ())
+        converts: list[str] = []
         nans: list[tuple[str, str, str]] = []
         for (char, con), obj in items:
             if not char:
@@ -573,34 +577,38 @@ class _BuildGen:
             fmt += char
             args.append(obj)
             if char == "f":
-                w.line(f"if type({obj}) is not float32: raise Declined")
+                conds.append(f"type({obj}) is not float32")
                 if not self.sizing:
                     # a float32 widens to a double exactly and packs back to the same bits,
                     # except a NaN, whose payload could change: its own bytes go over it after
                     x = w.fresh("x")
-                    w.line(f"{x} = float({obj})")
+                    converts.append(f"{x} = float({obj})")
                     args[-1] = x
                     nans.append((x, obj, fmt[:-1]))
                 continue
             if con is None:  # an IDENTIFIER's length: struct refuses one over 65,535
                 continue
             if isinstance(con, IntEnumField):
-                w.line(f"if type({obj}) not in {w.const(frozenset({int, con.enum_type}), 'INTS')}: raise Declined")
+                conds.append(f"type({obj}) not in {w.const(frozenset({int, con.enum_type}), 'INTS')}")
             elif self.sizing and not isinstance(con, Count):  # a count is a len(): an int >= 0
-                w.line(f"if type({obj}) is not {'bytes' if char.endswith('s') else 'int'}: raise Declined")
+                conds.append(f"type({obj}) is not {'bytes' if char.endswith('s') else 'int'}")
             if self.sizing:
                 if isinstance(con, Count):
                     bits = struct.calcsize("<" + char) * 8
-                    w.line(f"if {obj} > {2**bits - 1}: raise Declined")
+                    conds.append(f"{obj} > {2**bits - 1}")
                 elif char.endswith("s"):
-                    w.line(f"if len({obj}) != {char[:-1]}: raise Declined")
+                    conds.append(f"len({obj}) != {char[:-1]}")
                 else:
                     bits = struct.calcsize("<" + char) * 8
                     lo, hi = (0, 2**bits - 1) if char.isupper() else (-(2 ** (bits - 1)), 2 ** (bits - 1) - 1)
-                    w.line(f"if not {lo} <= {obj} <= {hi}: raise Declined")
+                    conds.append(f"not {lo} <= {obj} <= {hi}")
             elif char.endswith("s"):
                 # struct pads or cuts a wrong length silently; construct refuses it
-                w.line(f"if type({obj}) is not bytes or len({obj}) != {char[:-1]}: raise Declined")
+                conds.append(f"type({obj}) is not bytes or len({obj}) != {char[:-1]}")
+        if conds:
+            w.line(f"if {' or '.join(conds)}: raise Declined")
+        for line in [*(before or ()), *converts]:
+            w.line(line)
         if not args:
             return
         if self.sizing:
@@ -608,8 +616,8 @@ class _BuildGen:
             return
         w.line(f"o += {w.packer(fmt)}.pack({', '.join(args)})")
         size = struct.calcsize(fmt)
-        for x, obj, before in nans:
-            start = struct.calcsize(before) - size
+        for x, obj, head in nans:
+            start = struct.calcsize(head) - size
             end = f"{start + 4}" if start + 4 else ""
             w.line(f"if {x} != {x}: o[{start}:{end}] = {obj}.tobytes()")
 
@@ -649,17 +657,19 @@ class _BuildGen:
                 if atom is None:
                     break
                 run.append((atom, local.get(fields[i + len(run)][0], "None")))
-            text = None  # build: an IDENTIFIER after the run; its length ends the run, its bytes follow
+            conds = [f"{value} is not None" for (atom, value), (name, sub) in zip(run, fields[i:])
+                     if atom == ("", None) and not _unrenamed(sub).derived]
+            text, before = None, []  # build: an IDENTIFIER after the run; its length ends the run
             if not self.sizing and i + len(run) < len(fields) and _identifier(fields[i + len(run)][1], scope):
-                text = self.encode(local[fields[i + len(run)][0]])
+                name = local[fields[i + len(run)][0]]
+                text = w.fresh("b")
+                conds.append(f"type({name}) is not str")
+                before.append(f"{text} = {name}.encode('latin-1')")
                 run.append((("H", None), f"len({text})"))
             if run:
-                for (atom, value), (name, sub) in zip(run, fields[i:]):
-                    if atom == ("", None) and not _unrenamed(sub).derived:
-                        w.line(f"if {value} is not None: raise Declined")
-                self.run(run)
+                self.run(run, conds, before)
                 if text is not None:
-                    w.line(f"o += {text}")
+                    w.line(f"o += {text}")  # the text's bytes follow its length
                 i += len(run)
                 continue
             name, sub = fields[i]
