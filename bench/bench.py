@@ -19,8 +19,9 @@ Approaches, each checked for correct output on every file before it is timed:
 * ``size-only (exp.)``: ``bench/size_only.py``, a size program that checks nothing (an
   experiment beside sizeof, which must check what build checks).
 
-Each sample is one pass over the whole corpus with garbage collection paused; samples of
-the approaches are interleaved round by round; the table shows the median and the spread
+Each sample is one pass over the whole corpus with garbage collection paused, timed as the
+CPU time of the process (a shared machine's wall clock also counts waits for a core); samples
+of the approaches are interleaved round by round; the table shows the median and the spread
 (min to max). Ratios are medians of the same run. Also measured: import time of
 ``sodschema`` and start-up of ``sod info`` (fresh processes, median), and the peak memory
 (tracemalloc) of parsing the largest corpus file. The exit status is 0 when every
@@ -177,14 +178,19 @@ def check_floor(name: str, data: bytes, sod, regions: list, pieces: list) -> Non
 
 
 def sample(call: Callable, items: list) -> float:
-    """Seconds for one pass of ``call`` over ``items``, garbage collection paused."""
+    """CPU seconds of one pass of ``call`` over ``items``, garbage collection paused.
+
+    CPU time of this process (``time.process_time``), not the wall clock: on a shared
+    machine the wall clock also counts the time spent waiting for a core, which varies from
+    one second to the next and blurs the ratios.
+    """
     gc.collect()
     gc.disable()
     try:
-        start = time.perf_counter()
+        start = time.process_time()
         for item in items:
             call(item)
-        return time.perf_counter() - start
+        return time.process_time() - start
     finally:
         gc.enable()
 
@@ -294,7 +300,8 @@ def main(argv: list[str] | None = None) -> int:
         check_floor(name, data, sod, regions, pieces[-1])
     datas = [d for _, d in files]
     print(f"corpus: {len(files)} files, {total:,} bytes; every approach checked correct on every file")
-    print(f"python {sys.version.split()[0]}, {os.cpu_count()} CPUs; {repeats} interleaved samples each, gc paused per sample")
+    print(f"python {sys.version.split()[0]}, {os.cpu_count()} CPUs; {repeats} interleaved samples each, gc paused per sample;"
+          " times are CPU time of the process")
 
     slow_parse = lambda d: interpreted(sodschema.parse, d)  # noqa: E731
     slow_build = lambda s: interpreted(sodschema.build, s)  # noqa: E731
