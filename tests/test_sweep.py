@@ -173,13 +173,6 @@ def cuts(field: Field) -> list[int]:
     return sorted({field.start, min(field.start + 1, field.end - 1), field.end - 1})
 
 
-def names_the_field(error_path: str, field_path: str) -> bool:
-    """The error is at the field, or at the record or list it belongs to."""
-    return error_path == field_path or (
-        field_path.startswith(error_path) and field_path[len(error_path)] in ".["
-    ) if error_path else False
-
-
 def _located(exc: SodError, size: int) -> None:
     assert isinstance(exc.offset, int) and 0 <= exc.offset <= size, f"offset outside 0..{size}: {exc}"
     assert exc.reason
@@ -201,7 +194,7 @@ def test_truncation_by_field(corpus_file):
             except SodError as exc:
                 _located(exc, len(cut))
                 assert exc.offset >= field.start, f"cut at {k} in {field}: error before the field: {exc}"
-                assert names_the_field(exc.path, field.path), f"cut at {k} in {field}: {exc}"
+                assert exc.path == field.path, f"cut at {k} in {field}: the error names another field: {exc}"
             else:  # the shorter bytes happen to be a whole file
                 assert sodschema.build(sod) == cut
             checked += 1
