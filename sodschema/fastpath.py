@@ -3,9 +3,10 @@
 The interpreted schema (:mod:`sodschema.schema` run by construct) stays the source of truth.
 This module walks that same schema, one rule per construct class (like ``codec.size_of``),
 and writes straight-line Python source for each supported version: the version guards are
-decided when the code is generated, runs of fixed-size integer fields become one ``struct``
-call, bulk arrays one numpy call, and the size of fixed parts is summed ahead of time. No
-field name, count or byte size is written here: all come from the schema.
+decided when the code is generated, runs of fixed-size integer and float fields (with the
+length of an IDENTIFIER that follows them) become one ``struct`` call, bulk arrays one numpy
+call, and the size of fixed parts is summed ahead of time. No field name, count or byte size
+is written here: all come from the schema.
 
 The generated code checks less than construct does, so it is only allowed to *decline*:
 
