@@ -26,7 +26,8 @@ number of executions is reached, and prints the sum::
 without libFuzzer (what the regression test does).
 
 ``--target=json`` fuzzes the JSON reader instead (:func:`fuzz.oracle.check_json` on JSON text),
-seeded with the JSON form of the same seeds, in ``fuzz/work/json-*``::
+seeded with the JSON form of the same seeds, with a dictionary of the schema's field names as
+keys, in ``fuzz/work/json-*``::
 
     SOD_CORPUS=../shared/corpus python3 fuzz/harness.py --campaign 200000 --target=json -max_len=8192
 """
@@ -128,6 +129,23 @@ def prepare_json_seeds(max_size: int = 8192) -> Path:
 
 TARGETS = ("sod", "json")
 
+_JSON_TOKENS = ("null", "true", "false", "[]", "{}", "0", "-1", "65535", "65536", "4294967296",
+                "1e39", "-0.0", "0.5", '"f32"', '{"f32": "7fc00001"}', '{"f32": "ff800000"}',
+                '"1.8"', '"1.93"', '"Storm3D_SW"', '"StarTrekDB"', '"\\u00ff"', '"\\ud800"')
+
+
+def json_dictionary() -> Path:
+    """A libFuzzer dictionary for the JSON target: every schema field name as a key (found
+    by walking the schema) and the values that sit at the edges of what a field holds."""
+    import json
+
+    from fuzz.oracle import field_names
+
+    path = WORK / "json.dict"
+    tokens = [f'"{name}":' for name in sorted(field_names())] + list(_JSON_TOKENS)
+    path.write_text("".join(f"{json.dumps(t)}\n" for t in tokens))
+    return path
+
 
 def test_one_input(data: bytes) -> None:
     """The libFuzzer entry point: the oracle, on bytes libFuzzer chose."""
@@ -218,6 +236,8 @@ def main(argv: list[str]) -> None:
         folders = [str(corpus), str(seeds)]
         if not any(f.startswith("-artifact_prefix=") for f in flags):
             flags.append(f"-artifact_prefix={artifacts}/")
+        if _TARGET == "json" and not any(f.startswith("-dict=") for f in flags):
+            flags.append(f"-dict={json_dictionary()}")
     atheris.Setup([argv[0], *flags, *folders], test_one_input)
     atheris.Fuzz()
 
