@@ -46,3 +46,25 @@ def test_every_subpackage_is_installed_by_a_plain_install():
         ".".join(p.parent.relative_to(TOP).parts) for p in (TOP / "sodschema").rglob("__init__.py")
     }
     assert on_disk <= shipped, on_disk - shipped
+
+
+def _readme_python_blocks() -> list[str]:
+    text = (TOP / "README.md").read_text(encoding="utf-8")
+    return re.findall(r"^```python\n(.*?)^```", text, flags=re.S | re.M)
+
+
+def test_readme_python_examples_run(tmp_path, monkeypatch, capsys):
+    """Every Python example of the README runs as printed (the save goes to a temporary folder),
+    and the ``@given`` tests it defines pass."""
+    blocks = _readme_python_blocks()
+    assert len(blocks) >= 2
+    monkeypatch.chdir(TOP)
+    for number, block in enumerate(blocks, 1):
+        code = block.replace("/tmp/", f"{tmp_path.as_posix()}/")
+        namespace: dict = {"__name__": f"readme_block_{number}"}
+        exec(compile(code, f"README.md python block {number}", "exec"), namespace)
+        for name, value in list(namespace.items()):
+            if name.startswith("test_") and callable(value):
+                value()
+    assert "1.8 14" in capsys.readouterr().out
+    assert (tmp_path / "big_shuttle.sod").exists()
