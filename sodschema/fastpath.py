@@ -243,6 +243,32 @@ def _static_guard(con, scope):
 # parse
 
 
+
+def _switch(w: "_Writer", con: Switch, scope: "_Scope", case: Callable[[Construct], Any]) -> None:
+    """An if/elif chain over a Switch's int cases; ``case(sub)`` writes one branch's body. A
+    default that is ``Unknown`` declines, any other default is one more branch."""
+    key = _evaluate(con.keyfunc, scope)
+    if not isinstance(key, _Sym):
+        raise _NoRule("a Switch with a static key")
+    first = True
+    for value, sub in con.cases.items():
+        if type(value) is not int:
+            raise _NoRule("a Switch case that is not an int")
+        w.line(f"{'if' if first else 'elif'} {key.src} == {value!r}:")
+        first = False
+        w.depth += 1
+        case(sub)
+        w.depth -= 1
+    w.line("else:")
+    w.depth += 1
+    default = _unrenamed(con.default)
+    if isinstance(default, Unknown):
+        w.line("raise Declined")
+    else:
+        case(default)
+    w.depth -= 1
+
+
 class _ParseGen:
     """Source of ``parse(d) -> (record, end)`` for one version. ``d`` is bytes; ``p`` the position."""
 
@@ -307,26 +333,7 @@ class _ParseGen:
             w.depth -= 1
             return out
         if type(con) is Switch:
-            key = _evaluate(con.keyfunc, scope)
-            if not isinstance(key, _Sym):
-                raise _NoRule("a Switch with a static key")
-            first = True
-            for case, sub in con.cases.items():
-                if type(case) is not int:
-                    raise _NoRule("a Switch case that is not an int")
-                w.line(f"{'if' if first else 'elif'} {key.src} == {case!r}:")
-                first = False
-                w.depth += 1
-                w.line(f"{out} = {self.value(sub, scope)}")
-                w.depth -= 1
-            w.line("else:")
-            w.depth += 1
-            default = _unrenamed(con.default)
-            if isinstance(default, Unknown):
-                w.line("raise Declined")
-            else:
-                w.line(f"{out} = {self.value(default, scope)}")
-            w.depth -= 1
+            _switch(w, con, scope, lambda sub: w.line(f"{out} = {self.value(sub, scope)}"))
             return out
         if type(con) is Unknown:
             w.line("raise Declined")
@@ -521,28 +528,12 @@ class _BuildGen:
             w.depth -= 1
             return None
         if type(con) is Switch:
-            key = _evaluate(con.keyfunc, scope)
-            if not isinstance(key, _Sym):
-                raise _NoRule("a Switch with a static key")
-            first = True
-            for case, sub in con.cases.items():
-                if type(case) is not int:
-                    raise _NoRule("a Switch case that is not an int")
-                w.line(f"{'if' if first else 'elif'} {key.src} == {case!r}:")
-                first = False
-                w.depth += 1
+
+            def case(sub):
                 self.value(sub, obj, scope)
                 w.line("pass")
-                w.depth -= 1
-            w.line("else:")
-            w.depth += 1
-            default = _unrenamed(con.default)
-            if isinstance(default, Unknown):
-                w.line("raise Declined")
-            else:
-                self.value(default, obj, scope)
-                w.line("pass")
-            w.depth -= 1
+
+            _switch(w, con, scope, case)
             return None
         if type(con) is Unknown:
             w.line("raise Declined")
