@@ -127,9 +127,11 @@ def _locate_parse_error(data: bytes, first: Exception, trailing: str) -> SodErro
 
 
 def _version_in(data: bytes) -> str | None:
-    if len(data) < 14:
+    """The version named by the bits where the schema puts the version field, for the error."""
+    offset = fastpath.version_offset(SOD)
+    if offset < 0 or len(data) < offset + 4:
         return None
-    row = version_of_bits(struct.unpack_from("<I", data, 10)[0])
+    row = version_of_bits(struct.unpack_from("<I", data, offset)[0])
     return row.name if row else None
 
 

@@ -765,7 +765,7 @@ def compiled(version: Any, schema: Record | None = None, **params: Any) -> FastC
     return codec
 
 
-def _version_offset(schema: Record) -> int:
+def version_offset(schema: Record) -> int:
     """Where the version field starts: the fixed sizes of the fields before it (-1: unknown)."""
     offset = 0
     for name, con in _fields(schema.subcon):
@@ -789,7 +789,7 @@ def _version_of(data: bytes, schema: Record) -> str | None:
         _BY_BITS.update({version_named(name).bits: name for name in SUPPORTED})
     found = _OFFSETS.get(id(schema))
     if found is None:
-        found = _OFFSETS[id(schema)] = (schema, _version_offset(schema))
+        found = _OFFSETS[id(schema)] = (schema, version_offset(schema))
     offset = found[1]
     if offset < 0 or len(data) < offset + 4:
         return None
