@@ -57,24 +57,47 @@ from typing import Any, Union
 import numpy as np
 
 from . import __version__
+from .gltf_contract import (
+    CONTRACT_VERSION,
+    FALLBACK_KEY_SPACING,
+    INDEX_ATTRIBUTE,
+    UNLIT,
+    Key,
+    alpha_mode,
+    base_colour,
+    compose,
+    decompose,
+    key_times,
+    roughness,
+)
 from .model import ChannelType, CullType, LightingMaterial, LightingModel, Mesh, Sod
 from .outputs import atomic_write, path_inside, safe_name
-from .scene import Role, group_triangles, node_role
+from .scene import Role, group_triangles, node_role  # noqa: F401  (Role: documented beside the export)
 
 try:
     import pygltflib as gl
 except ImportError as exc:  # pragma: no cover - exercised only without the extra
     raise ImportError("sodschema.gltf needs pygltflib: pip install 'sodschema[gltf]'") from exc
 
-__all__ = ["GltfExport", "to_gltf", "save_gltf", "mirror_matrix", "decompose"]
+__all__ = [
+    "GltfExport",
+    "GltfImport",
+    "GltfImportError",
+    "decompose",
+    "from_gltf",
+    "load_gltf",
+    "mirror_matrix",
+    "save_gltf",
+    "save_textures",
+    "to_gltf",
+]
 
 PathLike = Union[str, "os.PathLike[str]"]
 
 _MIRROR = np.diag([-1.0, 1.0, 1.0, 1.0])
 _ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
 _FLOAT, _UNSIGNED_SHORT, _UNSIGNED_INT = 5126, 5123, 5125
-_BLENDED = {"additive", "translucent", "alpha", "wormhole"}
-_UNLIT = "KHR_materials_unlit"
+_UNLIT = UNLIT
 
 
 @dataclass
@@ -103,50 +126,6 @@ def mirror_matrix(local_transform: np.ndarray) -> np.ndarray:
     m = np.eye(4)
     m[:, :3] = np.asarray(local_transform, dtype=np.float64).reshape(4, 3)
     return (_MIRROR @ m @ _MIRROR).reshape(16)
-
-
-def decompose(local_transforms: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Translation, rotation (unit quaternions x y z w), scale of MATRIX34s, in the glTF frame.
-
-    Works on a stack ``(n, 4, 3)``. The rotation is the nearest one to the 3x3 part (polar
-    decomposition); the last array holds, per matrix, how far ``T R S`` is from the input
-    (0 for every orthogonal matrix, also mirrored ones: a reflection is a negative scale).
-    """
-    m = np.asarray(local_transforms, dtype=np.float64).reshape(-1, 4, 3)
-    linear = np.swapaxes(m[:, :3, :], 1, 2)  # column vectors: columns right, up, front
-    flip = np.diag([-1.0, 1.0, 1.0])
-    linear = flip @ linear @ flip
-    translation = m[:, 3, :] * np.array([-1.0, 1.0, 1.0])
-    u, _, vt = np.linalg.svd(linear)
-    rotation = u @ vt
-    improper = np.linalg.det(rotation) < 0
-    u[improper, :, 2] *= -1  # make a proper rotation; the reflection goes into the scale
-    rotation = u @ vt
-    scale = np.einsum("nji,nji->ni", rotation, linear)  # diag(R^T L)
-    residual = np.abs(rotation * scale[:, None, :] - linear).max(axis=(1, 2))
-    return translation, _quaternions(rotation), scale, residual
-
-
-def _quaternions(r: np.ndarray) -> np.ndarray:
-    """Unit quaternions (x, y, z, w) of proper rotation matrices ``(n, 3, 3)``."""
-    q = np.empty((len(r), 4))
-    for i, m in enumerate(r):
-        trace = m[0, 0] + m[1, 1] + m[2, 2]
-        if trace > 0:
-            s = 2.0 * math.sqrt(1.0 + trace)
-            q[i] = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, s / 4]
-        elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-            s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-            q[i] = [s / 4, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
-        elif m[1, 1] > m[2, 2]:
-            s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
-            q[i] = [(m[0, 1] + m[1, 0]) / s, s / 4, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
-        else:
-            s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
-            q[i] = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, s / 4, (m[1, 0] - m[0, 1]) / s]
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
-    q[q[:, 3] < 0] *= -1
-    return q
 
 
 def _json_value(value: Any) -> Any:
@@ -264,6 +243,9 @@ class _Exporter:
         self.materials: dict[tuple, int] = {}
         self.images: dict[str, int | None] = {}  # texture name (lowercase) -> glTF texture index
         self.lighting = {m.name: m for m in reversed(sod.lighting_materials)}  # first wins
+        self.name_counts: dict[str, int] = {}
+        for node in sod.nodes:
+            self.name_counts[node.name] = self.name_counts.get(node.name, 0) + 1
         self.vertices = self.triangles = 0
 
     # -- nodes and meshes ------------------------------------------------------------------
@@ -276,15 +258,27 @@ class _Exporter:
             for _, tree_node in root.walk():
                 self.node(tree_node)
         doc.scenes = [gl.Scene(name=self.name, nodes=[r.index for r in roots])]
-        self.animations()
+        channels = self.animations()
+        file_hints = {Key.CONTRACT: CONTRACT_VERSION, Key.VERSION: sod.version, Key.MAGIC: sod.magic}
         doc.asset.extras = {
-            "sod_version": sod.version,
-            "sod_magic": sod.magic,
-            "sod_conversion": "X mirrored (SOD is left-handed), corner order kept (fronts become "
-                              "counter-clockwise), texture coordinates as stored",
+            **file_hints,
+            Key.CONVERSION: "X mirrored (SOD is left-handed), corner order kept (fronts become "
+                            "counter-clockwise), texture coordinates as stored",
         }
+        if roots:  # Blender keeps node extras but not asset.extras: the root carries the file's
+            file_hints[Key.LIGHTING_MATERIALS] = [
+                _json_value({"name": m.name, **_lighting_values(m)}) for m in sod.lighting_materials]
+            if sod.legacy_table is not None:
+                file_hints[Key.LEGACY_TABLE] = [[e.first, e.second, bytes(e.data).hex()] for e in sod.legacy_table]
+            file_hints[Key.ANIMATION_CHANNELS] = channels
+            if sod.animation_references is not None:
+                file_hints[Key.ANIMATION_REFERENCES] = [
+                    _json_value([r.reference_type, r.node, r.anim,
+                                 None if r.playback_offset is None else float(r.playback_offset)])
+                    for r in sod.animation_references]
+            doc.nodes[roots[0].index].extras.update(file_hints)
         if self.notes:
-            doc.asset.extras["sod_notes"] = self.notes
+            doc.asset.extras[Key.NOTES] = self.notes
         if any(_UNLIT in (m.extensions or {}) for m in doc.materials):
             doc.extensionsUsed = [_UNLIT]
         self.finish()
@@ -294,14 +288,18 @@ class _Exporter:
         node, out = tree_node.node, self.doc.nodes[tree_node.index]
         out.children = [c.index for c in tree_node.children]
         role = node_role(tree_node)
-        out.extras = {"sod_type": role}
+        out.extras = {Key.TYPE: role, Key.INDEX: tree_node.index}
+        if self.name_counts[node.name] > 1:
+            out.extras[Key.NAME] = node.name
         if node.emitter is not None:
-            out.extras["sod_emitter"] = node.emitter
+            out.extras[Key.EMITTER] = node.emitter
         notes: list[str] = []
         if tree_node.orphan:
             notes.append(f"parent {node.parent!r} not found: made a root")
         if tree_node.cycle:
             notes.append(f"parent {node.parent!r} closes a cycle: made a root")
+        if tree_node.orphan or tree_node.cycle:
+            out.extras[Key.PARENT] = node.parent
         transform = np.asarray(node.local_transform, dtype=np.float64)
         if not np.all(np.isfinite(transform)):
             notes.append("non-finite transform: replaced by the identity")
@@ -315,6 +313,10 @@ class _Exporter:
                 out.rotation = r[0].tolist()
             if not np.allclose(s[0], 1):
                 out.scale = s[0].tolist()
+            written = compose(np.asarray(out.translation or [0.0, 0, 0]), np.asarray(out.rotation or [0.0, 0, 0, 1]),
+                              np.asarray(out.scale or [1.0, 1, 1]))
+            if written.astype("<f4").tobytes() != np.asarray(transform, "<f4").tobytes():
+                out.extras[Key.MATRIX] = _json_value(np.asarray(transform, "<f4").reshape(12))
         if node.mesh is not None:
             mesh_index = self.mesh(node.name, node.mesh, notes)
             if mesh_index is not None:
@@ -334,6 +336,8 @@ class _Exporter:
                 tris.positions * np.array([-1, 1, 1], "<f4"), "VEC3", target=_ARRAY_BUFFER, bounds=True))
             if tris.texcoords is not None:
                 attributes.TEXCOORD_0 = self.blob.accessor(tris.texcoords, "VEC2", target=_ARRAY_BUFFER)
+            sod_index = np.stack([tris.source_vertices, tris.source_texcoords], axis=1).astype("<u2")
+            setattr(attributes, INDEX_ATTRIBUTE, self.blob.accessor(sod_index, "VEC2", target=_ARRAY_BUFFER))
             indices = self.blob.accessor(tris.indices.reshape(-1), "SCALAR", target=_ELEMENT_ARRAY_BUFFER)
             material = self.material(group.lighting_material, mesh)
             primitives.append(gl.Primitive(attributes=attributes, indices=indices, material=material))
@@ -342,8 +346,7 @@ class _Exporter:
         if not primitives:
             notes.append("mesh has no triangles: exported as an empty node")
             return None
-        extras = {"sod_texture_material": mesh.texture_material, "sod_cull_type": _enum_word(mesh.cull_type)}
-        self.doc.meshes.append(gl.Mesh(name=name, primitives=primitives, extras=_json_value(extras)))
+        self.doc.meshes.append(gl.Mesh(name=name, primitives=primitives, extras=_json_value(_mesh_hints(mesh))))
         return len(self.doc.meshes) - 1
 
     # -- materials and textures ------------------------------------------------------------
@@ -357,34 +360,30 @@ class _Exporter:
             return self.materials[key]
         lm = self.lighting.get(lighting_name)
         pbr = gl.PbrMetallicRoughness(metallicFactor=0.0)
-        extras: dict[str, Any] = {"sod_texture_material": mesh.texture_material}
+        extras: dict[str, Any] = {Key.TEXTURE_MATERIAL: mesh.texture_material}
         extensions: dict[str, Any] = {}
         if lm is not None:
-            pbr.baseColorFactor = [_unit(c, 1.0) for c in lm.diffuse] + [1.0]
-            pbr.roughnessFactor = _roughness(lm)
+            pbr.baseColorFactor = base_colour(lm.diffuse)
+            pbr.roughnessFactor = roughness(lm.lighting_model, lm.specular_power)
             if lm.lighting_model == LightingModel.CONSTANT:
                 extensions[_UNLIT] = {}
-            extras["sod_lighting_material"] = _json_value({
-                "ambient": lm.ambient, "diffuse": lm.diffuse, "specular": lm.specular,
-                "specular_power": lm.specular_power, "lighting_model": _enum_word(lm.lighting_model),
-                "extra": lm.extra,
-            })
+            extras[Key.LIGHTING_MATERIAL] = _json_value(_lighting_values(lm))
         else:
             pbr.baseColorFactor = [1.0, 1.0, 1.0, 1.0]
             pbr.roughnessFactor = 1.0
             if lighting_name:
-                extras["sod_lighting_material_missing"] = True  # shared by name across files
+                extras[Key.LIGHTING_MATERIAL_MISSING] = True  # shared by name across files
         if texture:
-            extras["sod_texture"] = texture
+            extras[Key.TEXTURE] = texture
             index = self.texture(texture)
             if index is not None:
                 pbr.baseColorTexture = gl.TextureInfo(index=index)
         if mesh.textures is not None and len(mesh.textures) > 1:
-            extras["sod_bump_texture"] = mesh.textures[1].name
+            extras[Key.BUMP_TEXTURE] = mesh.textures[1].name
         material = gl.Material(
             name=lighting_name or "default",
             pbrMetallicRoughness=pbr,
-            alphaMode="BLEND" if blend in _BLENDED else "MASK" if blend == "alphathreshold" else "OPAQUE",
+            alphaMode=alpha_mode(blend),
             doubleSided=double,
             extras=extras,
             extensions=extensions,
@@ -432,15 +431,20 @@ class _Exporter:
 
     # -- animation -------------------------------------------------------------------------
 
-    def animations(self) -> None:
+    def animations(self) -> list[dict[str, Any]]:
+        """The glTF animations; returns every channel's entry for the root's hints."""
         first_of: dict[str, int] = {}
-        counts: dict[str, int] = {}
         for i, node in enumerate(self.sod.nodes):
             first_of.setdefault(node.name, i)
-            counts[node.name] = counts.get(node.name, 0) + 1
         empty = 0
+        entries: list[dict[str, Any]] = []
         for c, channel in enumerate(self.sod.animation_channels):
             keys = np.asarray(channel.keys, dtype=np.float64)
+            exact = np.asarray(channel.keys)
+            entry: dict[str, Any] = _json_value({"node": channel.node, "period": float(channel.period),
+                                                 "type": _enum_word(channel.channel_type)})
+            entry.update(animation=None, keys=None)
+            entries.append(entry)
             where = f"animation channel {c} ({channel.node!r})"
             if len(keys) == 0:
                 empty += 1
@@ -448,9 +452,10 @@ class _Exporter:
             target = first_of.get(channel.node)
             if target is None:
                 self.notes.append(f"{where}: no node of that name: skipped")
+                entry["keys"] = self.blob.view(exact.tobytes())
                 continue
-            if counts[channel.node] > 1:
-                self.notes.append(f"{where}: {counts[channel.node]} nodes have that name: the first is animated")
+            if self.name_counts[channel.node] > 1:
+                self.notes.append(f"{where}: {self.name_counts[channel.node]} nodes have that name: the first is animated")
             times = self.key_times(len(keys), float(channel.period), where)
             if channel.channel_type == ChannelType.MATRIX:
                 keys = keys.reshape(-1, 4, 3)
@@ -465,12 +470,16 @@ class _Exporter:
                         r[q] = -r[q]
                 outputs = {"translation": (t, "VEC3"), "rotation": (r, "VEC4"), "scale": (s, "VEC3")}
                 kind = "matrix"
+                stored = [v.astype("<f4").astype(np.float64) for v in (t, r, s)]
+                if compose(*stored)[:-1].astype("<f4").tobytes() != exact.astype("<f4").tobytes():
+                    entry["keys"] = self.blob.view(exact.tobytes())
             elif channel.channel_type == ChannelType.SCALE:
                 keys = keys.reshape(-1)
                 bad = ~np.isfinite(keys)
                 if bad.any():
                     self.notes.append(f"{where}: {int(bad.sum())} non-finite key(s) replaced by 1")
                     keys[bad] = 1.0
+                    entry["keys"] = self.blob.view(exact.tobytes())
                 keys = np.concatenate([keys, keys[:1]])
                 outputs = {"scale": (np.repeat(keys[:, None], 3, axis=1), "VEC3")}
                 kind = "scale"
@@ -485,16 +494,20 @@ class _Exporter:
                     interpolation="LINEAR"))
                 animation.channels.append(gl.AnimationChannel(
                     sampler=len(animation.samplers) - 1, target=gl.AnimationChannelTarget(node=target, path=path)))
+            if entry["keys"] is not None:
+                animation.extras = {Key.KEYS: entry["keys"]}
+            entry["animation"] = len(self.doc.animations)
             self.doc.animations.append(animation)
         if empty:
             self.notes.append(f"{empty} animation channel(s) with no keys: skipped")
+        return entries
 
     def key_times(self, n: int, period: float, where: str) -> np.ndarray:
         """``n + 1`` strictly increasing float32 times: the keys, then the loop's closing key."""
-        times = (np.arange(n + 1) * (period / n)).astype("<f4") if math.isfinite(period) and period > 0 else None
-        if times is None or not np.all(np.diff(times) > 0):
+        times = key_times(n, period)
+        if times is None:
             self.notes.append(f"{where}: period {period!r} cannot space {n} key(s): 1/30 s apart instead")
-            times = (np.arange(n + 1) / 30.0).astype("<f4")
+            times = (np.arange(n + 1) * FALLBACK_KEY_SPACING).astype("<f4")
         return times
 
     # -- output ----------------------------------------------------------------------------
@@ -529,22 +542,39 @@ def _glb_without_buffer(json_text: str) -> bytes:
                      struct.pack("<I", len(chunk)), b"JSON", chunk])
 
 
-def _unit(value: Any, default: float) -> float:
-    f = float(value)
-    return min(1.0, max(0.0, f)) if math.isfinite(f) else default
-
-
-def _roughness(lm: LightingMaterial) -> float:
-    if lm.lighting_model != LightingModel.PHONG:
-        return 1.0
-    power = float(lm.specular_power)
-    if not math.isfinite(power) or power < 0:
-        return 1.0
-    return _unit(math.sqrt(2.0 / (power + 2.0)), 1.0)
-
-
 def _enum_word(value: Any) -> Any:
     return value.name.lower() if hasattr(value, "name") else int(value)
+
+
+def _lighting_values(lm: LightingMaterial) -> dict[str, Any]:
+    return {"ambient": lm.ambient, "diffuse": lm.diffuse, "specular": lm.specular,
+            "specular_power": lm.specular_power, "lighting_model": _enum_word(lm.lighting_model), "extra": lm.extra}
+
+
+def _mesh_hints(mesh: Mesh) -> dict[str, Any]:
+    """The mesh's ``extras``: the SOD fields glTF has no place for, and the unused vertices."""
+    extras: dict[str, Any] = {Key.TEXTURE_MATERIAL: mesh.texture_material, Key.CULL_TYPE: _enum_word(mesh.cull_type),
+                              Key.GROUPS: [g.lighting_material for g in mesh.vertex_lighting_groups],
+                              Key.VERTEX_COUNT: len(mesh.vertices), Key.TEXCOORD_COUNT: len(mesh.texcoords)}
+    for key, array in ((Key.UNUSED_VERTICES, mesh.vertices), (Key.UNUSED_TEXCOORDS, mesh.texcoords)):
+        axis = 0 if key == Key.UNUSED_VERTICES else 1
+        used = np.zeros(len(array), bool)
+        for group in mesh.vertex_lighting_groups:
+            index = np.asarray(group.faces, np.int64)[:, :, axis].reshape(-1)
+            used[index[index < len(array)]] = True
+        if not used.all():
+            extras[key] = [[int(i), *np.asarray(array[i], np.float64).tolist()] for i in np.flatnonzero(~used)]
+    if mesh.mesh_flags is not None:
+        extras[Key.MESH_FLAGS] = mesh.mesh_flags
+    if mesh.textures is not None:
+        extras[Key.TEXTURES] = [[t.name, t.flags] for t in mesh.textures]
+    if mesh.assimilation_texture is not None:
+        extras[Key.ASSIMILATION_TEXTURE] = mesh.assimilation_texture
+    if mesh.texture_trailer is not None:
+        extras[Key.TEXTURE_TRAILER] = mesh.texture_trailer
+    if len(mesh.end_indices):
+        extras[Key.END_INDICES] = np.asarray(mesh.end_indices).tolist()
+    return extras
 
 
 def to_gltf(sod: Sod, *, binary: bool = False, name: str = "model", textures: PathLike | None = None) -> GltfExport:
@@ -576,3 +606,12 @@ def save_gltf(sod: Sod, path: PathLike, *, textures: PathLike | None = None,
     atomic_write(target, result.files[names[0]])
     return result
 
+
+
+from .gltf_import import (
+    GltfImport,
+    GltfImportError,
+    from_gltf,
+    load_gltf,
+    save_textures,
+)

@@ -173,6 +173,9 @@ class Triangles:
     """``(m, 3)`` uint32 into ``positions``, in the file's corner order."""
     source_vertices: np.ndarray
     """``(n,)`` the SOD vertex index each output vertex came from."""
+    source_texcoords: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    """``(n,)`` the SOD texture-coordinate index of each output vertex (of its first corner
+    when the mesh has no texture coordinates)."""
     skipped: dict[str, int] = field(default_factory=dict)
     """Faces left out, by reason (``"index out of range"``, ``"non-finite vertex"``)."""
     sanitised: dict[str, int] = field(default_factory=dict)
@@ -221,6 +224,7 @@ def group_triangles(mesh: Mesh, group: VertexLightingGroup) -> Triangles:
         texcoords=uv,
         indices=inverse.reshape(-1, 3).astype(np.uint32),
         source_vertices=pairs[:, 0].astype(np.int64),
+        source_texcoords=pairs[:, 1].astype(np.int64),
         skipped=skipped,
         sanitised=sanitised,
     )

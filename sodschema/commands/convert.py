@@ -1,9 +1,13 @@
-"""``sod convert``: SOD files to glTF 2.0 (``--to gltf|glb``) or to another SOD version (``--version``).
+"""``sod convert``: SOD files to glTF 2.0 (``--to gltf|glb``) or to another SOD version
+(``--version``), and glTF 2.0 files to SOD (``--to sod [--version V]``).
 
 glTF: see :mod:`sodschema.gltf` for what goes where and the coordinate conversion. A
 ``.gltf`` gets its ``.bin`` (and, with ``--textures DIR``, PNG textures) beside it; a ``.glb``
 holds everything. Versions: see :mod:`sodschema.versionconv`; what the target version cannot
 hold fails that file with the list of values, unless ``--lossy`` drops them (and says which).
+Import (:mod:`sodschema.gltf_import`): ``.glb`` and ``.gltf`` inputs (folders are searched for
+both) become ``.sod`` of ``--version``, else of the version the file's extras record, else 1.8;
+``--textures-out DIR`` writes each base-colour image as ``NAME.tga`` with its half-size copies.
 
 Outputs follow the batch runner (:mod:`sodschema.commands._batch`): beside each input by
 default, ``-o FILE`` for one input, ``-o DIR`` for many. A version conversion keeps the file
@@ -20,10 +24,14 @@ from pathlib import Path
 from ..codec import build, load
 from ..versions import SUPPORTED
 from ._batch import Task, add_batch_arguments, run_batch, write_output
+from ._files import SOD_SUFFIXES
+
+GLTF_SUFFIXES = (".glb", ".gltf")
+"""Files a folder input gives ``--to sod``."""
 
 HELP = "convert SOD files to glTF 2.0 (--to gltf|glb) or to another SOD version (--version)"
 
-FORMATS = {"gltf": ".gltf", "glb": ".glb"}
+FORMATS = {"gltf": ".gltf", "glb": ".glb", "sod": ".sod"}
 """``--to`` choices and the suffix of the file each writes."""
 
 
@@ -32,20 +40,25 @@ class ConvertOptions:
     """What every file of one ``sod convert`` run is converted to (picklable for the workers)."""
 
     to: str | None = None
-    """``gltf`` or ``glb``, or ``None`` for a version conversion."""
+    """``gltf``, ``glb`` or ``sod`` (an import), or ``None`` for a version conversion."""
     version: str | None = None
-    """The target SOD version, or ``None`` for a glTF export."""
+    """The target SOD version, or ``None`` for a glTF export (and an import of the file's own)."""
     lossy: bool = False
     textures: str | None = None
     verbose: bool = False
+    textures_out: str | None = None
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """``FILE... (--to gltf|glb | --version V) [--lossy] [--textures DIR] [-o PATH] [--force]``."""
-    target = parser.add_mutually_exclusive_group()
-    target.add_argument("--to", choices=sorted(FORMATS), help="write glTF 2.0: .gltf + .bin, or one binary .glb")
-    target.add_argument("--version", dest="target_version", metavar="VERSION",
-                        help=f"write SOD of this version ({', '.join(SUPPORTED)})")
+    """``FILE... (--to gltf|glb | --version V | --to sod [--version V] [--textures-out DIR]) [--lossy]
+    [--textures DIR] [-o PATH] [--force]``."""
+    parser.add_argument("--to", choices=sorted(FORMATS),
+                        help="gltf, glb: write glTF 2.0 (.gltf + .bin, or one .glb); sod: import .glb/.gltf files")
+    parser.add_argument("--version", dest="target_version", metavar="VERSION",
+                        help=f"write SOD of this version ({', '.join(SUPPORTED)}); with --to sod the default is "
+                             "the version the glTF's extras record, else 1.8")
+    parser.add_argument("--textures-out", metavar="DIR",
+                        help="with --to sod: write each image as DIR/NAME.tga, with half-size copies NAME.1 to NAME.4")
     parser.add_argument("--lossy", action="store_true",
                         help="with --version: drop what the target version cannot hold, and list it")
     parser.add_argument("--textures", metavar="DIR",
@@ -60,6 +73,8 @@ def convert_file(task: Task) -> str:
     """Convert one file to the task's output; the lines to print. Runs in a worker process."""
     options: ConvertOptions = task.options
     assert task.output is not None, "the runner plans an output for every file"
+    if options.to == "sod":
+        return _import_file(task)
     sod = load(task.path)
     if options.to is not None:
         from ..gltf import save_gltf
@@ -83,9 +98,32 @@ def convert_file(task: Task) -> str:
     return "\n".join(lines)
 
 
+def _import_file(task: Task) -> str:
+    from ..gltf import load_gltf, save_textures
+
+    options: ConvertOptions = task.options
+    result = load_gltf(task.path, version=options.version)
+    notes = list(result.notes)
+    if options.textures_out is not None:
+        notes.extend(save_textures(result, options.textures_out))
+    written = write_output(task, build(result.sod))
+    lines = [f"{task.path} -> {task.output} (SOD {result.sod.version}, {len(result.sod.nodes)} nodes, {written} bytes"
+             + (f", {len(result.images)} texture(s)" if options.textures_out is not None and result.images else "")
+             + (f", {len(notes)} note(s)" if notes else "") + ")"]
+    if options.verbose:
+        lines.extend(f"  {note}" for note in notes)
+    return "\n".join(lines)
+
+
 def run(args: argparse.Namespace) -> int:
     """Convert every input; exit status 1 when any failed, 2 for a bad command line."""
     to, version = args.to, args.target_version
+    if to in ("gltf", "glb") and version is not None:
+        print("sod convert: --to and --version: say one (--version goes with --to sod)", file=sys.stderr)
+        return 2
+    if args.textures_out is not None and to != "sod":
+        print("sod convert: --textures-out only goes with --to sod", file=sys.stderr)
+        return 2
     if to is None and version is None and args.output:
         to = {".gltf": "gltf", ".glb": "glb"}.get(Path(args.output).suffix.lower())
     named = Path(args.output).suffix.lower() if args.output else ""
@@ -93,19 +131,19 @@ def run(args: argparse.Namespace) -> int:
         print(f"sod convert: -o {args.output} does not match --to {to}", file=sys.stderr)
         return 2
     if to is None and version is None:
-        print("sod convert: say what to convert to: --to gltf|glb or --version VERSION", file=sys.stderr)
+        print("sod convert: say what to convert to: --to gltf|glb|sod or --version VERSION", file=sys.stderr)
         return 2
     if version is not None and version not in SUPPORTED:
         print(f"sod convert: --version {version}: not a version that can be written ({', '.join(SUPPORTED)})",
               file=sys.stderr)
         return 2
-    if args.lossy and version is None:
+    if args.lossy and (version is None or to == "sod"):
         print("sod convert: --lossy only goes with --version", file=sys.stderr)
         return 2
-    if args.textures is not None and to is None:
+    if args.textures is not None and to in (None, "sod"):
         print("sod convert: --textures only goes with --to", file=sys.stderr)
         return 2
-    if to is not None:
+    if to is not None and to != "sod":
         try:
             import sodschema.gltf  # noqa: F401  (fail once, here, not once per file)
         except ImportError as exc:
@@ -114,6 +152,8 @@ def run(args: argparse.Namespace) -> int:
         if args.textures is not None and not Path(args.textures).is_dir():
             print(f"sod convert: --textures {args.textures}: not a folder", file=sys.stderr)
             return 2
-    options = ConvertOptions(to=to, version=version, lossy=args.lossy, textures=args.textures, verbose=args.verbose)
+    options = ConvertOptions(to=to, version=version, lossy=args.lossy, textures=args.textures, verbose=args.verbose,
+                             textures_out=args.textures_out)
     suffix = FORMATS[to] if to is not None else ".sod"
-    return run_batch("convert", args, convert_file, options=options, suffix=suffix)
+    inputs = GLTF_SUFFIXES if to == "sod" else SOD_SUFFIXES
+    return run_batch("convert", args, convert_file, options=options, suffix=suffix, inputs=inputs)

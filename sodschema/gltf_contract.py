@@ -1,0 +1,235 @@
+"""What the glTF export writes and the import reads back: the frame change and the extras contract.
+
+Both directions read every name and mapping from here, so a key is spelt once.
+
+The frame (reference 9.5): SOD is Y up and left-handed, glTF Y up and right-handed. The export
+mirrors X (``S = diag(-1, 1, 1)``): a position ``(x, y, z)`` becomes ``(-x, y, z)`` and a
+transform ``M`` becomes ``S M S``; corner order is kept, so clockwise SOD fronts become
+counter-clockwise glTF fronts. :func:`decompose` and :func:`compose` are the two directions of
+one node or key transform.
+
+The contract (:data:`CONTRACT_VERSION`): ``extras`` keys beginning ``sod_`` and the vertex
+attribute :data:`INDEX_ATTRIBUTE`. Each value that glTF holds too (a transform, a colour, the
+alpha mode) is a *checked hint*: the import takes it only while exporting it again gives what
+the glTF holds (within float32 rounding), so a value edited in another tool wins. Values glTF
+has no place for (end indices, the legacy table, texture flags) are taken as they are once they
+have the right type. Contract 1 is the first; an import reads every contract version up to its
+own.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "CONTRACT_VERSION",
+    "INDEX_ATTRIBUTE",
+    "UNLIT",
+    "Key",
+    "agrees",
+    "alpha_mode",
+    "compose",
+    "decompose",
+    "roughness",
+    "texture_material_of",
+]
+
+CONTRACT_VERSION = 1
+"""The version of the extras contract an export writes (``sod_contract``)."""
+
+INDEX_ATTRIBUTE = "_SOD_INDEX"
+"""Vertex attribute, VEC2 UNSIGNED_SHORT: the SOD vertex index and texture-coordinate index
+behind each glTF vertex (SOD indices are UINT16, so every one fits; two shorts keep each
+element on the 4-byte boundary glTF asks of vertex attributes)."""
+
+UNLIT = "KHR_materials_unlit"
+
+
+class Key:
+    """The ``extras`` keys, by the glTF object that carries them."""
+
+    # asset and the SOD root node (Blender keeps node extras, not asset.extras)
+    CONTRACT = "sod_contract"
+    VERSION = "sod_version"
+    MAGIC = "sod_magic"
+    CONVERSION = "sod_conversion"
+    NOTES = "sod_notes"
+    LEGACY_TABLE = "sod_legacy_table"
+    """``[[first, second, data as hex], ...]`` (1.4 to 1.6)."""
+    LIGHTING_MATERIALS = "sod_lighting_materials"
+    """Every lighting material in file order, each as :data:`LIGHTING_MATERIAL` holds one."""
+    ANIMATION_CHANNELS = "sod_animation_channels"
+    """Every animation channel in file order: ``{node, period, type, animation, keys}``
+    (``animation`` the glTF animation index or null, ``keys`` a buffer view of the exact keys)."""
+    ANIMATION_REFERENCES = "sod_animation_references"
+    """``[[reference_type, node, anim, playback_offset], ...]``."""
+    # nodes
+    TYPE = "sod_type"
+    EMITTER = "sod_emitter"
+    INDEX = "sod_index"
+    """The node's place in the SOD node list."""
+    NAME = "sod_name"
+    """The SOD name, written only where several nodes share it (tools rename duplicates)."""
+    PARENT = "sod_parent"
+    """The stored parent name, written only where it names no node or closed a cycle."""
+    MATRIX = "sod_matrix"
+    """The exact MATRIX34 (12 numbers), written only where the TRS does not give its bits."""
+    # meshes
+    TEXTURE_MATERIAL = "sod_texture_material"
+    CULL_TYPE = "sod_cull_type"
+    GROUPS = "sod_groups"
+    """The lighting-material name of every vertex-lighting group, empty ones included."""
+    VERTEX_COUNT = "sod_vertex_count"
+    TEXCOORD_COUNT = "sod_texcoord_count"
+    UNUSED_VERTICES = "sod_unused_vertices"
+    """``[[index, x, y, z], ...]`` (SOD frame) of vertices no face uses."""
+    UNUSED_TEXCOORDS = "sod_unused_texcoords"
+    MESH_FLAGS = "sod_mesh_flags"
+    TEXTURES = "sod_textures"
+    """``[[name, flags], ...]``: a 1.93 texture list."""
+    ASSIMILATION_TEXTURE = "sod_assimilation_texture"
+    TEXTURE_TRAILER = "sod_texture_trailer"
+    END_INDICES = "sod_end_indices"
+    # materials
+    LIGHTING_MATERIAL = "sod_lighting_material"
+    """``{ambient, diffuse, specular, specular_power, lighting_model, extra}`` (and ``name`` in
+    the root's list)."""
+    LIGHTING_MATERIAL_MISSING = "sod_lighting_material_missing"
+    TEXTURE = "sod_texture"
+    BUMP_TEXTURE = "sod_bump_texture"
+    # animations
+    KEYS = "sod_keys"
+
+
+BLENDED = ("additive", "translucent", "alpha", "wormhole")
+"""Texture materials drawn blended (``alphaMode`` BLEND)."""
+
+
+def alpha_mode(texture_material: str | None) -> str:
+    """The glTF ``alphaMode`` of a SOD texture material."""
+    blend = (texture_material or "default").lower()
+    return "BLEND" if blend in BLENDED else "MASK" if blend == "alphathreshold" else "OPAQUE"
+
+
+def texture_material_of(mode: str) -> str:
+    """The SOD texture material for a glTF ``alphaMode``."""
+    return {"BLEND": "alpha", "MASK": "alphathreshold"}.get(mode, "default")
+
+
+def _unit(value: Any, default: float) -> float:
+    f = float(value)
+    return min(1.0, max(0.0, f)) if math.isfinite(f) else default
+
+
+def base_colour(diffuse: Any) -> list[float]:
+    """``baseColorFactor`` of a lighting material's diffuse colour."""
+    return [_unit(c, 1.0) for c in diffuse] + [1.0]
+
+
+def roughness(lighting_model: Any, specular_power: Any) -> float:
+    """``roughnessFactor`` of a phong exponent (``sqrt(2 / (power + 2))``); 1 for other models."""
+    if int(lighting_model) != 2:
+        return 1.0
+    power = float(specular_power)
+    if not math.isfinite(power) or power < 0:
+        return 1.0
+    return _unit(math.sqrt(2.0 / (power + 2.0)), 1.0)
+
+
+def agrees(a: Any, b: Any, tolerance: float = 1e-6) -> bool:
+    """Whether two numbers or arrays are equal within float32 rounding (relative to 1 or the value)."""
+    x = np.asarray(a, dtype=np.float64)
+    y = np.asarray(b, dtype=np.float64)
+    if x.shape != y.shape:
+        return False
+    return bool(np.all(np.abs(x - y) <= tolerance * np.maximum(1.0, np.abs(y))))
+
+
+_FLIP3 = np.diag([-1.0, 1.0, 1.0])
+
+
+def decompose(local_transforms: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Translation, rotation (unit quaternions x y z w), scale of MATRIX34s, in the glTF frame.
+
+    Works on a stack ``(n, 4, 3)``. The rotation is the nearest one to the 3x3 part (polar
+    decomposition); the last array holds, per matrix, how far ``T R S`` is from the input
+    (0 for every orthogonal matrix, also mirrored ones: a reflection is a negative scale).
+    """
+    m = np.asarray(local_transforms, dtype=np.float64).reshape(-1, 4, 3)
+    linear = np.swapaxes(m[:, :3, :], 1, 2)  # column vectors: columns right, up, front
+    linear = _FLIP3 @ linear @ _FLIP3
+    translation = m[:, 3, :] * np.array([-1.0, 1.0, 1.0])
+    u, _, vt = np.linalg.svd(linear)
+    rotation = u @ vt
+    improper = np.linalg.det(rotation) < 0
+    u[improper, :, 2] *= -1  # make a proper rotation; the reflection goes into the scale
+    rotation = u @ vt
+    scale = np.einsum("nji,nji->ni", rotation, linear)  # diag(R^T L)
+    residual = np.abs(rotation * scale[:, None, :] - linear).max(axis=(1, 2))
+    return translation, quaternions(rotation), scale, residual
+
+
+def quaternions(r: np.ndarray) -> np.ndarray:
+    """Unit quaternions (x, y, z, w) of proper rotation matrices ``(n, 3, 3)``."""
+    q = np.empty((len(r), 4))
+    for i, m in enumerate(r):
+        trace = m[0, 0] + m[1, 1] + m[2, 2]
+        if trace > 0:
+            s = 2.0 * math.sqrt(1.0 + trace)
+            q[i] = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, s / 4]
+        elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+            s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+            q[i] = [s / 4, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
+        elif m[1, 1] > m[2, 2]:
+            s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+            q[i] = [(m[0, 1] + m[1, 0]) / s, s / 4, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
+        else:
+            s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+            q[i] = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, s / 4, (m[1, 0] - m[0, 1]) / s]
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q[q[:, 3] < 0] *= -1
+    return q
+
+
+def rotation_matrices(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices ``(n, 3, 3)`` of quaternions ``(n, 4)`` (x y z w; normalised here)."""
+    q = np.asarray(q, dtype=np.float64).reshape(-1, 4)
+    norm = np.linalg.norm(q, axis=1, keepdims=True)
+    q = np.divide(q, norm, out=np.tile([0.0, 0, 0, 1], (len(q), 1)), where=norm > 0)
+    x, y, z, w = q.T
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+    ], 1)
+
+
+def compose(translation: np.ndarray, rotation: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`decompose`: MATRIX34s ``(n, 4, 3)`` float64 in the SOD frame."""
+    linear = rotation_matrices(rotation) * np.asarray(scale, np.float64).reshape(-1, 1, 3)
+    return from_gltf_matrix(linear, translation)
+
+
+def from_gltf_matrix(linear: np.ndarray, translation: np.ndarray) -> np.ndarray:
+    """MATRIX34s ``(n, 4, 3)`` of glTF-frame 3x3 parts (column vectors) and translations."""
+    linear = _FLIP3 @ np.asarray(linear, np.float64).reshape(-1, 3, 3) @ _FLIP3
+    out = np.empty((len(linear), 4, 3))
+    out[:, :3, :] = np.swapaxes(linear, 1, 2)
+    out[:, 3, :] = np.asarray(translation, np.float64).reshape(-1, 3) * np.array([-1.0, 1.0, 1.0])
+    return out
+
+
+def key_times(n: int, period: float) -> np.ndarray | None:
+    """The ``n + 1`` float32 key times of a looping channel: ``i * period / n``, the last one
+    closing the loop; ``None`` where ``period`` cannot space them strictly increasing."""
+    if n <= 0 or not math.isfinite(period) or period <= 0:
+        return None
+    times = (np.arange(n + 1) * (period / n)).astype("<f4")
+    return times if np.all(np.diff(times) > 0) else None
+
+
+FALLBACK_KEY_SPACING = 1.0 / 30.0
+"""Seconds between keys where the period cannot space them."""
