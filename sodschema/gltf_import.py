@@ -750,11 +750,11 @@ class _Importer:
         lin = sod[:3] @ carried_above
         pos = sod[3] @ carried_above
         u, _, vt = np.linalg.svd(lin)
-        rotation = u @ vt
-        if np.linalg.det(rotation) < 0:
-            u[:, 2] *= -1
-            rotation = u @ vt
-        carried = lin @ rotation.T  # lin = carried @ rotation
+        rotation = u @ vt  # the polar decomposition: lin = carried @ rotation, carried symmetric
+        if np.linalg.det(rotation) < 0:  # a mirror: carry a reflection too, the one leaving least rotation
+            options = [(np.eye(3) - 2 * np.outer(u[:, k], u[:, k])) @ rotation for k in range(3)]
+            rotation = max(options, key=np.trace)
+        carried = lin @ rotation.T
         if not np.all(np.isfinite(rotation)):
             raise _fail(where, "the transform is not finite")
         if not np.allclose(carried, np.eye(3), atol=1e-6):

@@ -132,3 +132,354 @@ def test_load_gltf_reads_a_gltf_beside_its_bin(tmp_path):
     assert sodschema.build(load_gltf(tmp_path / "c.gltf").sod) == sodschema.build(sod)
     with pytest.raises(GltfImportError):
         from_gltf((tmp_path / "c.gltf").read_bytes())  # the .bin is a file, and no folder was given
+
+
+# --------------------------------------------------------------------------------------------
+# the game's conventions, on glTF files written here with pygltflib (not by our export)
+
+import base64  # noqa: E402
+import io  # noqa: E402
+
+import pygltflib as gl  # noqa: E402
+from PIL import Image  # noqa: E402
+
+from sodschema.model import ChannelType, CullType, LightingModel, NodeType  # noqa: E402
+
+TRIANGLE = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "<f4")
+QUAD = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], "<f4")
+
+
+class Doc:
+    """A glTF document written the way other tools write one: data in one data: URI buffer."""
+
+    def __init__(self) -> None:
+        self.doc = gl.GLTF2(scene=0, scenes=[gl.Scene(nodes=[])])
+        self.doc.asset = gl.Asset(version="2.0", generator="a test")
+        self.blob = bytearray()
+
+    def view(self, payload: bytes, stride: int | None = None) -> int:
+        self.blob.extend(b"\0" * (-len(self.blob) % 4))
+        self.doc.bufferViews.append(gl.BufferView(buffer=0, byteOffset=len(self.blob), byteLength=len(payload),
+                                                  byteStride=stride))
+        self.blob.extend(payload)
+        return len(self.doc.bufferViews) - 1
+
+    def accessor(self, array, kind: str, component: int | None = None, normalized: bool = False) -> int:
+        array = np.asarray(array)
+        if component is None:
+            component = {np.dtype("<f4"): 5126, np.dtype("<u2"): 5123, np.dtype("<u4"): 5125,
+                         np.dtype("u1"): 5121, np.dtype("<i2"): 5122}[array.dtype]
+        flat = array.reshape(len(array), -1)
+        acc = gl.Accessor(bufferView=self.view(array.tobytes()), componentType=component, count=len(array), type=kind,
+                          normalized=normalized or None)
+        if kind == "VEC3" and array.dtype.kind == "f":
+            acc.min, acc.max = flat.min(axis=0).tolist(), flat.max(axis=0).tolist()
+        self.doc.accessors.append(acc)
+        return len(self.doc.accessors) - 1
+
+    def mesh(self, *primitives: dict, name: str = "m") -> int:
+        prims = []
+        for p in primitives:
+            attributes = gl.Attributes(POSITION=self.accessor(np.asarray(p["positions"], "<f4"), "VEC3"))
+            if "uv" in p:
+                attributes.TEXCOORD_0 = self.accessor(np.asarray(p["uv"], "<f4"), "VEC2")
+            prim = gl.Primitive(attributes=attributes, material=p.get("material"), mode=p.get("mode", 4))
+            if "indices" in p:
+                prim.indices = self.accessor(np.asarray(p["indices"], "<u2"), "SCALAR")
+            prims.append(prim)
+        self.doc.meshes.append(gl.Mesh(name=name, primitives=prims))
+        return len(self.doc.meshes) - 1
+
+    def node(self, name: str, *, parent: int | None = None, top: bool = False, **kw) -> int:
+        self.doc.nodes.append(gl.Node(name=name, **kw))
+        i = len(self.doc.nodes) - 1
+        if parent is not None:
+            self.doc.nodes[parent].children.append(i)
+        elif top:
+            self.doc.scenes[0].nodes.append(i)
+        return i
+
+    def material(self, name: str, **kw) -> int:
+        self.doc.materials.append(gl.Material(name=name, **kw))
+        return len(self.doc.materials) - 1
+
+    def image(self, name: str, size: int = 32, alpha: bool = False) -> int:
+        out = io.BytesIO()
+        Image.new("RGBA" if alpha else "RGB", (size, size), (10, 200, 30, 128) if alpha else (10, 200, 30)).save(out, "PNG")
+        self.doc.images.append(gl.Image(name=name, mimeType="image/png", bufferView=self.view(out.getvalue())))
+        self.doc.textures.append(gl.Texture(source=len(self.doc.images) - 1))
+        return len(self.doc.textures) - 1
+
+    def gltf(self) -> bytes:
+        self.doc.buffers = [gl.Buffer(byteLength=len(self.blob),
+                                      uri="data:application/octet-stream;base64," + base64.b64encode(bytes(self.blob)).decode())]
+        return self.doc.to_json().encode()
+
+    def load(self, **kw):
+        return from_gltf(self.gltf(), **kw)
+
+
+def _nodes(sod):
+    return {n.name: n for n in sod.nodes}
+
+
+def test_roles_from_extras_mesh_or_empty_and_prefixes():
+    d = Doc()
+    m = d.mesh({"positions": TRIANGLE})
+    root = d.node("ship", top=True)
+    d.node("hull", parent=root, mesh=m)
+    d.node("hp01", parent=root)
+    d.node("s_redstrobe_03", parent=root)
+    d.node("e_sparks_big", parent=root)
+    d.node("glow", parent=root, extras={"sod_type": "sprite"})
+    d.node("smoke", parent=root, extras={"sod_type": "emitter", "sod_emitter": "smoke_trail"})
+    d.node("picker", parent=root, extras={"sod_type": "lod control"})
+    sod = d.load().sod
+    n = _nodes(sod)
+    assert n["hull"].node_type == NodeType.MESH and n["hp01"].node_type == NodeType.NULL
+    assert n["redstrobe_03"].node_type == NodeType.SPRITE
+    assert n["sparks_big"].node_type == NodeType.EMITTER and n["sparks_big"].emitter == "sparks"
+    assert n["glow"].node_type == NodeType.SPRITE
+    assert n["smoke"].node_type == NodeType.EMITTER and n["smoke"].emitter == "smoke_trail"
+    assert n["picker"].node_type == NodeType.LOD_CONTROL
+    sodschema.parse(sodschema.build(sod))
+
+
+def test_one_root_parents_first_sibling_order_kept():
+    d = Doc()
+    d.doc.nodes = [gl.Node(name="c2"), gl.Node(name="b", children=[3, 0]), gl.Node(name="a", children=[1]),
+                   gl.Node(name="c1"), gl.Node(name="other")]
+    d.doc.scenes[0].nodes = [2, 4]
+    sod = d.load().sod
+    assert [(x.name, x.parent) for x in sod.nodes] == [
+        ("root", ""), ("a", "root"), ("b", "a"), ("c1", "b"), ("c2", "b"), ("other", "root")]
+    d.doc.scenes[0].nodes = [2]
+    d.doc.scenes.append(gl.Scene(nodes=[4, 2]))  # a second scene: its nodes too, each once
+    assert [x.name for x in d.load().sod.nodes] == ["root", "a", "b", "c1", "c2", "other"]
+    d.doc.scenes = [gl.Scene(nodes=[2])]
+    assert [x.name for x in d.load().sod.nodes] == ["a", "b", "c1", "c2"]
+
+
+def test_blender_suffix_undone_where_extras_name_the_original():
+    d = Doc()
+    root = d.node("ship", top=True)
+    d.node("strobe", parent=root, extras={"sod_type": "sprite", "sod_name": "strobe"})
+    d.node("strobe.001", parent=root, extras={"sod_type": "sprite", "sod_name": "strobe"})
+    d.node("engine.002", parent=root)
+    names = [n.name for n in d.load().sod.nodes]
+    assert names == ["ship", "strobe", "strobe", "engine.002"]
+
+
+def test_axis_change_inverts_the_export_and_scale_is_baked():
+    d = Doc()
+    m = d.mesh({"positions": TRIANGLE + [1, 2, 3]})
+    root = d.node("ship", top=True, scale=[2.0, 3.0, 4.0], translation=[1.0, 0, 0])
+    d.node("hull", parent=root, mesh=m)
+    d.node("hp", parent=root, translation=[1.0, 1.0, 1.0])
+    result = d.load()
+    n = _nodes(result.sod)
+    assert np.allclose(n["ship"].local_transform, [[1, 0, 0], [0, 1, 0], [0, 0, 1], [-1, 0, 0]])
+    assert np.allclose(n["hull"].mesh.vertices, (TRIANGLE + [1, 2, 3]) * [-2, 3, 4])
+    assert np.allclose(n["hp"].local_transform[3], [-2, 3, 4])
+    assert any("baked" in note for note in result.notes)
+
+
+def test_mirror_flips_the_winding():
+    d = Doc()
+    m = d.mesh({"positions": TRIANGLE, "indices": [0, 1, 2]})
+    d.node("plain", top=True, mesh=m)
+    d.node("mirrored", top=True, mesh=m, scale=[-1.0, 1.0, 1.0])
+    n = _nodes(d.load().sod)
+    plain = n["plain"].mesh.vertex_lighting_groups[0].faces[0, :, 0]
+    mirrored = n["mirrored"].mesh.vertex_lighting_groups[0].faces[0, :, 0]
+    pv, mv = n["plain"].mesh.vertices[plain], n["mirrored"].mesh.vertices[mirrored]
+    assert np.allclose(n["mirrored"].local_transform[:3], np.eye(3))  # the mirror is in the vertices
+    assert np.allclose(sorted(map(tuple, mv)), sorted(map(tuple, pv * [-1, 1, 1])))  # the corners, reflected
+
+    def normal(v):
+        return np.cross(v[1] - v[0], v[2] - v[0])
+    # a reflection turns the sense of the corners; the import turns it back so fronts stay fronts
+    assert np.dot(normal(pv), [0, 0, 1]) * np.dot(normal(mv), [0, 0, 1]) > 0
+
+
+def test_primitives_are_groups_and_textures_split_meshes():
+    d = Doc()
+    a = d.material("hull", pbrMetallicRoughness=gl.PbrMetallicRoughness(baseColorTexture=gl.TextureInfo(index=d.image("fhull"))))
+    b = d.material("team_stripe", pbrMetallicRoughness=gl.PbrMetallicRoughness(baseColorTexture=gl.TextureInfo(index=0)))
+    c = d.material("glass", pbrMetallicRoughness=gl.PbrMetallicRoughness(baseColorTexture=gl.TextureInfo(index=d.image("C:\\art\\window.png"))))
+    m = d.mesh({"positions": TRIANGLE, "uv": TRIANGLE[:, :2], "material": a},
+               {"positions": TRIANGLE + 1, "uv": TRIANGLE[:, :2], "material": b},
+               {"positions": TRIANGLE + 2, "uv": TRIANGLE[:, :2], "material": c})
+    d.node("hull", top=True, mesh=m)
+    result = d.load()
+    n = _nodes(result.sod)
+    assert [g.lighting_material for g in n["hull"].mesh.vertex_lighting_groups] == ["hull", "team_stripe"]
+    assert n["hull"].mesh.texture == "fhull" and n["hull_1"].mesh.texture == "window"
+    assert n["hull_1"].parent == n["hull"].parent
+    assert {m.name for m in result.sod.lighting_materials} == {"hull", "team_stripe", "glass"}
+
+
+def test_strips_fans_non_indexed_and_points():
+    d = Doc()
+    m = d.mesh({"positions": QUAD, "mode": 5, "indices": [0, 1, 3, 2]},
+               {"positions": QUAD + 5, "mode": 6},
+               {"positions": QUAD + 9},  # non-indexed triangles: 4 vertices make one triangle
+               {"positions": QUAD, "mode": 0})
+    d.node("m", top=True, mesh=m)
+    result = d.load()
+    groups = result.sod.nodes[0].mesh.vertex_lighting_groups
+    assert [len(g.faces) for g in groups] == [2, 2, 1]
+    assert any("points dropped" in note for note in result.notes)
+
+
+def test_welding_gives_separate_index_spaces():
+    d = Doc()
+    positions = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 0], [1, 0, 0], [0, -1, 0]], "<f4")
+    uv = np.array([[0, 0], [1, 0], [0, 1], [0.5, 0.5], [1, 0], [0, 1]], "<f4")
+    m = d.mesh({"positions": positions, "uv": uv, "indices": [0, 1, 2, 3, 5, 4]})
+    d.node("m", top=True, mesh=m)
+    mesh = d.load().sod.nodes[0].mesh
+    assert len(mesh.vertices) == 4 and len(mesh.texcoords) == 4  # a seam: one vertex, two texcoords
+    assert mesh.vertex_lighting_groups[0].faces.tolist() == [[[0, 0], [1, 1], [2, 2]], [[0, 3], [3, 2], [1, 1]]]
+
+
+def test_materials_colour_unlit_alpha_modes_and_double_sided():
+    d = Doc()
+    mats = [d.material("paint", pbrMetallicRoughness=gl.PbrMetallicRoughness(baseColorFactor=[0.2, 0.4, 0.6, 1.0],
+                                                                            roughnessFactor=0.5)),
+            d.material("lamp", extensions={"KHR_materials_unlit": {}}),
+            d.material("grille", alphaMode="MASK", alphaCutoff=0.5),
+            d.material("shield", alphaMode="BLEND", doubleSided=True)]
+    for i, mat in enumerate(mats):
+        d.node(f"n{i}", top=True, mesh=d.mesh({"positions": TRIANGLE, "material": mat}))
+    sod = d.load().sod
+    lm = {m.name: m for m in sod.lighting_materials}
+    assert np.allclose(lm["paint"].diffuse, [0.2, 0.4, 0.6]) and lm["paint"].lighting_model == LightingModel.PHONG
+    assert np.isclose(lm["paint"].specular_power, 6.0)  # roughness sqrt(2 / (power + 2)) = 0.5
+    assert lm["lamp"].lighting_model == LightingModel.CONSTANT
+    meshes = [_nodes(sod)[f"n{i}"].mesh for i in range(4)]
+    assert [m.texture_material for m in meshes] == ["default", "default", "alphathreshold", "alpha"]
+    assert [m.cull_type for m in meshes] == [CullType.BACKFACE] * 3 + [CullType.NONE]
+
+
+def test_textures_out_writes_tga_and_half_size_copies(tmp_path):
+    d = Doc()
+    mat = d.material("hull", pbrMetallicRoughness=gl.PbrMetallicRoughness(
+        baseColorTexture=gl.TextureInfo(index=d.image("textures/Fhull.png", size=256))))
+    glass = d.material("glass", pbrMetallicRoughness=gl.PbrMetallicRoughness(
+        baseColorTexture=gl.TextureInfo(index=d.image("glass", size=64, alpha=True))), alphaMode="BLEND")
+    d.node("m", top=True, mesh=d.mesh({"positions": TRIANGLE, "uv": TRIANGLE[:, :2], "material": mat}))
+    d.node("w", top=True, mesh=d.mesh({"positions": TRIANGLE, "uv": TRIANGLE[:, :2], "material": glass}))
+    source = tmp_path / "ship.gltf"
+    source.write_bytes(d.gltf())
+    out = tmp_path / "ship.sod"
+    assert main(["convert", str(source), "--to", "sod", "--textures-out", str(tmp_path / "tex"), "-o", str(out)]) == 0
+    assert _nodes(sodschema.load(out))["m"].mesh.texture == "Fhull"
+    sizes = []
+    for name in ["Fhull.tga", "Fhull.1", "Fhull.2", "Fhull.3", "Fhull.4"]:
+        with Image.open(tmp_path / "tex" / name) as image:
+            assert image.format == "TGA" and image.mode == "RGB"
+            sizes.append(image.size[0])
+        assert (tmp_path / "tex" / name).read_bytes()[2] == 2  # uncompressed true-colour
+    assert sizes == [256, 128, 64, 32, 16]
+    with Image.open(tmp_path / "tex" / "glass.tga") as image:
+        assert image.mode == "RGBA"
+
+
+def test_normal_texture_gives_the_193_bump_entry():
+    d = Doc()
+    mat = d.material("hull", pbrMetallicRoughness=gl.PbrMetallicRoughness(baseColorTexture=gl.TextureInfo(index=d.image("hull"))),
+                     normalTexture=gl.NormalMaterialTexture(index=d.image("hull_bump")))
+    d.node("m", top=True, mesh=d.mesh({"positions": TRIANGLE, "uv": TRIANGLE[:, :2], "material": mat}))
+    mesh = d.load(version="1.93").sod.nodes[0].mesh
+    assert [(t.name, t.flags) for t in mesh.textures] == [("hull", 0), ("hull_bump", 0x200)]
+    assert mesh.mesh_flags & 2
+    assert d.load().sod.nodes[0].mesh.texture == "hull"  # 1.8 by default
+
+
+def test_trs_animation_becomes_an_evenly_sampled_matrix_channel():
+    d = Doc()
+    d.node("turret", top=True)
+    times = d.accessor(np.array([0.0, 1.0, 2.0], "<f4"), "SCALAR")
+    moves = d.accessor(np.array([[0, 0, 0], [1, 0, 0], [0, 0, 0]], "<f4"), "VEC3")
+    d.doc.animations = [gl.Animation(samplers=[gl.AnimationSampler(input=times, output=moves)], channels=[
+        gl.AnimationChannel(sampler=0, target=gl.AnimationChannelTarget(node=0, path="translation")),
+        gl.AnimationChannel(sampler=0, target=gl.AnimationChannelTarget(node=0, path="weights"))])]
+    result = d.load()
+    (channel,) = result.sod.animation_channels
+    assert channel.node == "turret" and channel.channel_type == ChannelType.MATRIX and channel.period == 2.0
+    assert np.allclose(channel.keys[:, 3], [[0, 0, 0], [-1, 0, 0]])
+    assert any("weights" in note for note in result.notes)
+
+
+def test_skins_are_dropped_with_a_note():
+    d = Doc()
+    d.node("body", top=True, skin=0)
+    d.doc.skins = [gl.Skin(joints=[0])]
+    assert any("skin" in note for note in d.load().notes)
+
+
+def test_a_mesh_over_65535_vertices_is_split():
+    d = Doc()
+    n = 70000
+    positions = np.zeros((n, 3), "<f4")
+    positions[:, 0] = np.arange(n)
+    positions[:, 1] = np.arange(n) % 3
+    m = d.mesh({"positions": positions[: n - n % 3]})
+    d.node("big", top=True, mesh=m)
+    result = d.load()
+    meshes = [x.mesh for x in result.sod.nodes if x.mesh is not None]
+    assert len(meshes) >= 2 and all(len(x.vertices) <= 0xFFFF for x in meshes)
+    assert sum(len(x.vertex_lighting_groups[0].faces) for x in meshes) == (n - n % 3) // 3
+    assert any("split" in note for note in result.notes)
+    sodschema.parse(sodschema.build(result.sod))
+
+
+def test_names_latin1_cannot_hold_and_too_many_nodes_are_errors():
+    d = Doc()
+    d.node("ok", top=True)
+    d.node("Schiff\u2013A", top=True)
+    with pytest.raises(GltfImportError) as caught:
+        d.load()
+    assert caught.value.path == "nodes[1].name"
+    d = Doc()
+    d.doc.nodes = [gl.Node(name=f"n{i}") for i in range(0x10000)]
+    d.doc.scenes[0].nodes = list(range(0x10000))
+    with pytest.raises(GltfImportError, match="65535"):
+        d.load()
+
+
+def test_required_extensions_it_cannot_decode_are_named():
+    d = Doc()
+    d.node("x", top=True)
+    d.doc.extensionsRequired = ["KHR_draco_mesh_compression"]
+    d.doc.extensionsUsed = ["KHR_draco_mesh_compression"]
+    with pytest.raises(GltfImportError, match="KHR_draco_mesh_compression") as caught:
+        d.load()
+    assert caught.value.path == "extensionsRequired[0]"
+
+
+def test_interleaved_sparse_and_normalised_attributes():
+    d = Doc()
+    interleaved = np.zeros(3, dtype=[("p", "<f4", 3), ("t", "<f4", 2), ("pad", "<f4", 1)])
+    interleaved["p"], interleaved["t"] = TRIANGLE, TRIANGLE[:, :2]
+    view = d.view(interleaved.tobytes(), stride=24)
+    d.doc.accessors += [gl.Accessor(bufferView=view, byteOffset=0, componentType=5126, count=3, type="VEC3",
+                                    min=[0, 0, 0], max=[1, 1, 0]),
+                        gl.Accessor(bufferView=view, byteOffset=12, componentType=5126, count=3, type="VEC2")]
+    sparse_values = d.view(np.array([[0, 0, 5]], "<f4").tobytes())
+    sparse_index = d.view(np.array([2], "<u2").tobytes())
+    d.doc.accessors.append(gl.Accessor(bufferView=d.view(TRIANGLE.tobytes()), componentType=5126, count=3, type="VEC3",
+                                       min=[0, 0, 0], max=[1, 1, 5],
+                                       sparse=gl.Sparse(count=1, indices=gl.AccessorSparseIndices(bufferView=sparse_index, componentType=5123),
+                                                        values=gl.AccessorSparseValues(bufferView=sparse_values))))
+    quantised = d.accessor(np.array([[0, 0, 0], [32767, 0, 0], [0, 32767, 0]], "<i2"), "VEC3", normalized=True)
+    d.doc.meshes = [gl.Mesh(primitives=[gl.Primitive(attributes=gl.Attributes(POSITION=0, TEXCOORD_0=1))]),
+                    gl.Mesh(primitives=[gl.Primitive(attributes=gl.Attributes(POSITION=2))]),
+                    gl.Mesh(primitives=[gl.Primitive(attributes=gl.Attributes(POSITION=quantised))])]
+    for i in range(3):
+        d.node(f"m{i}", top=True, mesh=i)
+    n = _nodes(d.load().sod)
+    assert np.allclose(n["m0"].mesh.vertices, TRIANGLE * [-1, 1, 1]) and np.allclose(n["m0"].mesh.texcoords, TRIANGLE[:, :2])
+    assert np.allclose(n["m1"].mesh.vertices[2], [0, 0, 5])  # the sparse element replaces the third
+    assert np.allclose(n["m2"].mesh.vertices, TRIANGLE * [-1, 1, 1])
