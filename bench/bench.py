@@ -24,8 +24,14 @@ CPU time of the process (a shared machine's wall clock also counts waits for a c
 of the approaches are interleaved round by round; the table shows the median and the spread
 (min to max). Ratios are medians of the same run. Also measured: import time of
 ``sodschema`` and start-up of ``sod info`` (fresh processes, median), and the peak memory
-(tracemalloc) of parsing the largest corpus file. The exit status is 0 when every
-approach's output was correct; the targets are reported, never enforced.
+(tracemalloc) of parsing the largest corpus file.
+
+glTF (when the ``gltf`` extra is installed): export (``to_gltf``, objects -> one GLB in
+memory) and import (``from_gltf``, GLB -> objects) over the same files, beside parse and
+build, as MB of SOD per second; each file's import is checked to build back to the file
+before it is timed. Also the CPU time of importing the largest file alone (median of many).
+The exit status is 0 when every approach's output was correct; the targets are reported,
+never enforced.
 """
 
 from __future__ import annotations
@@ -273,6 +279,39 @@ def target(label: str, slow: list[float], fast: list[float], want: float) -> boo
     return ok
 
 
+def gltf_section(files: list, sods: list, parse: dict, build: dict, mbytes: float, repeats: int,
+                 quick: bool) -> list[float] | None:
+    """Export and import throughput beside parse and build; the largest file's import CPU times."""
+    try:
+        from sodschema.gltf import from_gltf, to_gltf
+    except ImportError:
+        print("\nglTF: skipped (the gltf extra, pygltflib, is not installed)")
+        return None
+    glbs = []
+    for (name, data), sod in zip(files, sods):
+        glb = to_gltf(sod, binary=True).files["model.glb"]
+        assert sodschema.build(from_gltf(glb).sod) == data, f"{name}: glTF import of the export is not the file"
+        glbs.append(glb)
+    export = lambda s: to_gltf(s, binary=True)  # noqa: E731
+    times = interleaved({
+        "sodschema parse": (sodschema.parse, [d for _, d in files]),
+        "sodschema build": (sodschema.build, sods),
+        "glTF export": (export, sods),
+        "glTF import": (from_gltf, glbs),
+    }, repeats)
+    table("glTF (MB of SOD per second; export: objects -> GLB, import: GLB -> objects)", times, mbytes,
+          len(files), "sodschema parse")
+    print(f"  export / build {round_ratio(times['glTF export'], times['sodschema build']):.1f}x, "
+          f"import / parse {round_ratio(times['glTF import'], times['sodschema parse']):.1f}x (medians over rounds)")
+    k = max(range(len(files)), key=lambda i: len(files[i][1]))
+    largest = []
+    for _ in range(5 if quick else 21):
+        largest.append(sample(from_gltf, [glbs[k]]))
+    print(f"  import of the largest file ({files[k][0]}, {len(files[k][1]):,} bytes of SOD, {len(glbs[k]):,} of GLB): "
+          f"median {statistics.median(largest) * 1000:.1f} ms CPU ({min(largest) * 1000:.1f} to {max(largest) * 1000:.1f})")
+    return largest
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="a smoke run: every 10th file, one sample, correctness first")
@@ -330,6 +369,8 @@ def main(argv: list[str] | None = None) -> int:
     table("build (objects -> bytes)", build, mbytes, len(files), "sodschema")
     table("sizeof (objects -> size)", size, mbytes, len(files), "sodschema")
 
+    gltf_times = gltf_section(files, sods, parse, build, mbytes, repeats, quick=args.quick)
+
     n = 3 if args.quick else 9
     script = Path(sys.executable).with_name("sod")  # the console script, as users start it
     sod_cmd = [str(script)] if script.is_file() else [sys.executable, "-m", "sodschema"]
@@ -357,6 +398,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  {'  (experiment: build / unchecked size-only program)':<50} {ratio:7.1f}x  (not what sizeof runs: bench/size_only.py)")
     target("parse: plain construct (b) / sodschema", parse["(b) plain construct"], parse["sodschema"], 20)
     target("build: plain construct (b) / sodschema", build["(b) plain construct"], build["sodschema"], 20)
+    if gltf_times is not None:
+        largest_import = statistics.median(gltf_times)
+        print(f"  {'glTF import of the largest file (CPU time)':<50} {largest_import:6.3f} s   target < 0.2 s: "
+              f"{'met' if largest_import < 0.2 else 'NOT met'}")
     info_ok = statistics.median(info[0]) < 0.3
     print(f"  {'sod info start-up (wall clock)':<50} {statistics.median(info[0]):6.2f} s   target < 0.3 s: "
           f"{'met' if info_ok else 'NOT met'} (CPU {statistics.median(info[1]):.2f} s)")

@@ -560,8 +560,8 @@ class _Importer:
         self.contract_node = next((t for t in tops if Key.CONTRACT in _extras(r.item("nodes", t))), None)
         file_hints = _extras(r.item("nodes", self.contract_node)) if self.contract_node is not None else {}
         asset_hints = _extras(r.get(r.json, "asset", dict, "asset"))
-        hints = file_hints or (asset_hints if Key.CONTRACT in asset_hints else {})
-        contract = hints.get(Key.CONTRACT)
+        hints = file_hints or (asset_hints if Key.CONTRACT in asset_hints or Key.VERSION in asset_hints else {})
+        contract = hints.get(Key.CONTRACT, 0 if hints else None)  # 0: the export's keys before the contract
         self.contract = contract if isinstance(contract, int) and not isinstance(contract, bool) else None
         if self.contract is not None and self.contract > CONTRACT_VERSION:
             self.notes.append(f"the file's extras contract {self.contract} is newer than {CONTRACT_VERSION}: "

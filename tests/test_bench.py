@@ -26,7 +26,8 @@ def test_bench_quick_checks_every_approach_and_reports():
     out = run.stdout
     assert "every approach checked correct on every file" in out
     for section in ("parse (bytes -> objects)", "build (objects -> bytes)", "sizeof (objects -> size)",
-                    "start-up", "memory: parsing the largest file", "targets"):
+                    "start-up", "memory: parsing the largest file", "targets", "glTF (MB of SOD per second",
+                    "glTF import of the largest file"):
         assert section in out
     for approach in ("(a) handwritten", "(b) plain construct", "(c) floor", "interpreted"):
         assert approach in out

@@ -483,3 +483,35 @@ def test_interleaved_sparse_and_normalised_attributes():
     assert np.allclose(n["m0"].mesh.vertices, TRIANGLE * [-1, 1, 1]) and np.allclose(n["m0"].mesh.texcoords, TRIANGLE[:, :2])
     assert np.allclose(n["m1"].mesh.vertices[2], [0, 0, 5])  # the sparse element replaces the third
     assert np.allclose(n["m2"].mesh.vertices, TRIANGLE * [-1, 1, 1])
+
+
+def test_an_export_of_contract_0_still_reads():
+    """Exports made before the contract had a version: asset.extras, node, mesh and material
+    extras only, no index attribute. They come back with their version, nodes, matrices,
+    triangles and materials (welded, since the index spaces are not recorded)."""
+    sod = sodschema.load(EXAMPLES / "shuttle_193.sod")
+    glb = to_gltf(sod, binary=True).files["model.glb"]
+    doc = _glb_json(glb)
+    del doc["asset"]["extras"]["sod_contract"]
+    for node in doc["nodes"]:
+        for key in ("sod_contract", "sod_version", "sod_magic", "sod_lighting_materials", "sod_animation_channels",
+                    "sod_animation_references", "sod_index", "sod_matrix"):
+            node.get("extras", {}).pop(key, None)
+    for mesh in doc["meshes"]:
+        for key in list(mesh["extras"]):
+            if key not in ("sod_texture_material", "sod_cull_type"):
+                del mesh["extras"][key]
+        for prim in mesh["primitives"]:
+            del prim["attributes"]["_SOD_INDEX"]
+    result = from_gltf(_glb_with(glb, doc))
+    assert result.contract == 0
+    back = result.sod
+    assert back.version == "1.93"
+    assert [(n.name, n.node_type, n.parent) for n in back.nodes] == [(n.name, n.node_type, n.parent) for n in sod.nodes]
+    for a, b in zip(sod.nodes, back.nodes):
+        assert np.allclose(a.local_transform, b.local_transform, atol=1e-6)
+        if a.mesh is not None:
+            assert sum(len(g.faces) for g in a.mesh.vertex_lighting_groups) == sum(
+                len(g.faces) for g in b.mesh.vertex_lighting_groups)
+            assert a.mesh.texture_material == b.mesh.texture_material and a.mesh.cull_type == b.mesh.cull_type
+    assert {m.name for m in back.lighting_materials} <= {m.name for m in sod.lighting_materials}
