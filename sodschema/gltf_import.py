@@ -149,6 +149,14 @@ class GltfImport:
 # reading the container
 
 
+def _finite(value: Any) -> bool:
+    """A JSON number (not a bool) that float32 arithmetic can take: finite, and not an integer
+    too large for a float."""
+    if type(value) is float:
+        return math.isfinite(value)
+    return type(value) is int and -1e300 < value < 1e300
+
+
 def _fail(path: str, reason: str) -> GltfImportError:
     return GltfImportError(reason, path=path)
 
@@ -231,7 +239,7 @@ class _Reader:
             if isinstance(value, bool) or not isinstance(value, int):
                 raise _fail(path, f"expected an integer, found {type(value).__name__}")
         elif kind is float:
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            if not _finite(value):
                 raise _fail(path, f"expected a finite number, found {value!r:.40}")
             value = float(value)
         elif not isinstance(value, kind):
@@ -265,8 +273,9 @@ class _Reader:
         if len(value) != n:
             raise _fail(path, f"expected {n} numbers, found {len(value)}")
         for i, v in enumerate(value):
-            self.get({"v": v}, "v", float, f"{path}[{i}]")
-        return np.asarray(value, dtype=np.float64)
+            if not _finite(v):
+                self.get({"v": v}, "v", float, f"{path}[{i}]")  # raises, naming the element
+        return np.array(value, dtype=np.float64)
 
     # -- binary data
 
@@ -427,7 +436,7 @@ def _number(value: Any) -> float | None:
     if isinstance(value, bool):
         return None
     if isinstance(value, (int, float)):
-        return float(value)
+        return float(value) if _finite(value) else None
     if isinstance(value, str) and value in ("nan", "inf", "-inf"):
         return float(value)
     return None
@@ -509,7 +518,7 @@ class _NodeOut:
 
     gltf: int | None
     node: Node
-    carried: np.ndarray = field(default_factory=lambda: np.eye(3))
+    carried: np.ndarray = field(default_factory=lambda: _IDENTITY)
     """The part of the glTF transform not kept in the SOD matrix (scale, shear, mirror), in the
     SOD frame as a 3x3 for row vectors: baked into this node's vertices and children."""
     children: list[int] = field(default_factory=list)
@@ -731,20 +740,22 @@ class _Importer:
             linear, translation = m[:3, :3], m[:3, 3]
             trs = None
         else:
-            t = r.numbers(gn, "translation", 3, where + ".translation", np.zeros(3))
-            q = r.numbers(gn, "rotation", 4, where + ".rotation", np.array([0.0, 0, 0, 1]))
-            s = r.numbers(gn, "scale", 3, where + ".scale", np.ones(3))
-            linear = rotation_matrices(q)[0] * s
+            t = r.numbers(gn, "translation", 3, where + ".translation", _ZERO3)
+            q = r.numbers(gn, "rotation", 4, where + ".rotation", _UNIT_Q)
+            s = r.numbers(gn, "scale", 3, where + ".scale", _ONE3)
+            linear = _rotation(q) * s
             translation = t
             trs = (t, q, s)
-        sod = from_gltf_matrix(linear, translation)[0]  # rows: right, up, front, position
-        carried_above = parent.carried if parent is not None else np.eye(3)
+        sod = np.empty((4, 3))  # rows: right, up, front, position, in the SOD frame (X mirrored)
+        sod[:3] = (_FLIP3 @ linear @ _FLIP3).T
+        sod[3] = translation * _FLIP_X
+        carried_above = parent.carried if parent is not None else _IDENTITY
         if self.contract is not None:
             exact = _f32s(extras.get(Key.MATRIX), 12)
             if exact is not None and self.matrix_agrees(exact.reshape(4, 3), trs, linear, translation):
-                return exact.reshape(4, 3), np.eye(3)
-            if np.allclose(carried_above, np.eye(3)):
-                return sod.astype("<f4"), np.eye(3)
+                return exact.reshape(4, 3), _IDENTITY
+            if carried_above is _IDENTITY or np.array_equal(carried_above, _IDENTITY):
+                return sod.astype("<f4"), _IDENTITY
         # bake: for row vectors a point maps to its parent as p @ L + t, and the parent's carried
         # part K follows, (p @ L + t) @ K; keep the rotation of L @ K, carry the rest down
         lin = sod[:3] @ carried_above
@@ -760,16 +771,18 @@ class _Importer:
         if not np.allclose(carried, np.eye(3), atol=1e-6):
             self.notes.append(f"{where}: scale, shear or mirror of the transform baked into the vertices")
         else:
-            carried = np.eye(3)
+            carried = _IDENTITY
         return np.vstack([rotation, pos]).astype("<f4"), carried
 
     @staticmethod
     def matrix_agrees(exact: np.ndarray, trs: Any, linear: np.ndarray, translation: np.ndarray) -> bool:
         if not np.all(np.isfinite(exact)):
             return trs is not None and agrees(trs[0], 0) and agrees(trs[1], [0, 0, 0, 1]) and agrees(trs[2], 1)
+        gl = from_gltf_matrix(linear, translation)[0]
+        if agrees(gl, exact):
+            return True
         if trs is None:
-            gl = from_gltf_matrix(linear, translation)[0]
-            return agrees(gl, exact)
+            return False
         t, q, s, _ = decompose(exact)
         if np.dot(q[0], trs[1]) < 0:
             q = -q
@@ -872,7 +885,7 @@ class _Importer:
         if not len(tris):
             return None
         sod_pos = position * np.array([-1.0, 1.0, 1.0])  # the export's mirror, undone
-        if not np.allclose(carried, np.eye(3)):
+        if carried is not _IDENTITY:
             sod_pos = sod_pos @ carried
             if np.linalg.det(carried) < 0:
                 tris = tris[:, [0, 2, 1]]
@@ -1340,6 +1353,25 @@ class _Importer:
 
 # --------------------------------------------------------------------------------------------
 # helpers of the import
+
+
+_IDENTITY = np.eye(3)
+_IDENTITY.flags.writeable = False
+_ZERO3, _ONE3, _UNIT_Q = np.zeros(3), np.ones(3), np.array([0.0, 0.0, 0.0, 1.0])
+_FLIP3 = np.diag([-1.0, 1.0, 1.0])
+_FLIP_X = np.array([-1.0, 1.0, 1.0])
+
+
+def _rotation(q: np.ndarray) -> np.ndarray:
+    """The 3x3 rotation of one quaternion (x y z w), normalised; plain floats, for speed."""
+    x, y, z, w = (float(v) for v in q)
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    if norm == 0:
+        return np.eye(3)
+    x, y, z, w = x / norm, y / norm, z / norm, w / norm
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
 def _fill_by_version(sod: Sod) -> None:
