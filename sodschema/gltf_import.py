@@ -206,6 +206,8 @@ class _Reader:
 
     def __init__(self, data: bytes, folder: Path | None) -> None:
         data = bytes(data)
+        self.budget = max(1 << 20, 16 * len(data))
+        """Most bytes an accessor without a buffer view (all zeros, or sparse) may expand to."""
         if data[:4] == b"glTF":
             self.json, self.binary = _split_glb(data)
         else:
@@ -387,6 +389,9 @@ class _Reader:
                 array = np.ndarray((count, width), dtype=dtype, buffer=data, offset=offset,
                                    strides=(step, item)).copy()
             else:
+                if count * width * item > self.budget:
+                    raise _fail(where + ".count", f"{count} elements with no buffer view: more than this "
+                                f"input can stand for ({self.budget:,} bytes)")
                 array = np.zeros((count, width), dtype=dtype)
             if "sparse" in acc:
                 self.sparse(acc["sparse"], array, where + ".sparse", dtype)
@@ -1088,7 +1093,9 @@ class _Importer:
                 and not extras.get(Key.LIGHTING_MATERIAL_MISSING):
             return ""  # the export names a group without a lighting material "default"
         m = _SUFFIX.match(name)
-        if m and m.group(1) in self.listed_lighting:
+        ours = self.contract is not None and (Key.LIGHTING_MATERIAL in extras or Key.TEXTURE_MATERIAL in extras
+                                              or extras.get(Key.LIGHTING_MATERIAL_MISSING))
+        if m and (m.group(1) in self.listed_lighting or ours):  # a tool's .NNN on a name several materials share
             return m.group(1)
         return name
 

@@ -515,3 +515,44 @@ def test_an_export_of_contract_0_still_reads():
                 len(g.faces) for g in b.mesh.vertex_lighting_groups)
             assert a.mesh.texture_material == b.mesh.texture_material and a.mesh.cull_type == b.mesh.cull_type
     assert {m.name for m in back.lighting_materials} <= {m.name for m in sod.lighting_materials}
+
+
+def test_what_blender_keeps_is_enough():
+    """Blender 3.4 keeps node, mesh and material extras but drops asset.extras, custom vertex
+    attributes and buffer views no accessor uses, and renames duplicate materials ``.001``."""
+    sod = sodschema.load(EXAMPLES / "cruiser.sod")
+    glb = to_gltf(sod, binary=True).files["model.glb"]
+    doc = _glb_json(glb)
+    del doc["asset"]["extras"]
+    for mesh in doc["meshes"]:
+        for prim in mesh["primitives"]:
+            del prim["attributes"]["_SOD_INDEX"]
+    for animation in doc.get("animations", []):
+        animation.pop("extras", None)
+    names: dict[str, int] = {}
+    for material in doc["materials"]:
+        seen = names.get(material["name"], 0)
+        names[material["name"]] = seen + 1
+        if seen:
+            material["name"] += f".{seen:03d}"
+    doc["nodes"].reverse()  # another order in the file: sod_index restores the SOD's
+    count = len(doc["nodes"])
+    for node in doc["nodes"]:
+        node["children"] = [count - 1 - c for c in node.get("children", [])] or None
+        if node["children"] is None:
+            del node["children"]
+    for scene in doc["scenes"]:
+        scene["nodes"] = [count - 1 - n for n in scene["nodes"]]
+    for animation in doc.get("animations", []):
+        for channel in animation["channels"]:
+            channel["target"]["node"] = count - 1 - channel["target"]["node"]
+    back = from_gltf(_glb_with(glb, doc)).sod
+    assert back.version == sod.version
+    assert [(n.name, n.node_type, n.parent) for n in back.nodes] == [(n.name, n.node_type, n.parent) for n in sod.nodes]
+    assert [m.name for m in back.lighting_materials] == [m.name for m in sod.lighting_materials]
+    for a, b in zip(sod.nodes, back.nodes):
+        assert np.allclose(a.local_transform, b.local_transform, atol=1e-6)
+        if a.mesh is not None:
+            assert [g.lighting_material for g in a.mesh.vertex_lighting_groups] == [
+                g.lighting_material for g in b.mesh.vertex_lighting_groups]
+            assert a.mesh.texture == b.mesh.texture
