@@ -149,12 +149,15 @@ class GltfImport:
 # reading the container
 
 
+_FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
 def _finite(value: Any) -> bool:
-    """A JSON number (not a bool) that float32 arithmetic can take: finite, and not an integer
-    too large for a float."""
+    """A JSON number (not a bool) that float32 arithmetic can take: finite, and within the
+    float32 range (SOD stores float32; a larger number would become infinity there)."""
     if type(value) is float:
-        return math.isfinite(value)
-    return type(value) is int and -1e300 < value < 1e300
+        return math.isfinite(value) and -_FLOAT32_MAX <= value <= _FLOAT32_MAX
+    return type(value) is int and -_FLOAT32_MAX <= value <= _FLOAT32_MAX
 
 
 def _fail(path: str, reason: str) -> GltfImportError:
@@ -381,6 +384,8 @@ class _Reader:
                 offset = self.get(acc, "byteOffset", int, where + ".byteOffset", 0)
                 size = item * width
                 step = stride or size
+                if step < size:
+                    raise _fail(where, f"elements of {size} bytes do not fit the byteStride {step} of its buffer view")
                 if offset < 0 or offset % item:
                     raise _fail(where + ".byteOffset", f"{offset}: must be a non-negative multiple of {item}")
                 if offset + step * (count - 1) + size > len(data):
@@ -621,6 +626,7 @@ class _Importer:
     def scene_tops(self) -> list[int]:
         r = self.r
         scenes = r.items("scenes")
+        r.index(r.json, "scene", "scenes", "scene", None)  # the default scene, if named, exists
         tops: list[int] = []
         seen: set[int] = set()
         for s in range(len(scenes)):
@@ -760,6 +766,8 @@ class _Importer:
             if exact is not None and self.matrix_agrees(exact.reshape(4, 3), trs, linear, translation):
                 return exact.reshape(4, 3), _IDENTITY
             if carried_above is _IDENTITY or np.array_equal(carried_above, _IDENTITY):
+                if not np.all(np.abs(sod) <= _FLOAT32_MAX):
+                    raise _fail(where, "the transform is not finite (in float32)")
                 return sod.astype("<f4"), _IDENTITY
         # bake: for row vectors a point maps to its parent as p @ L + t, and the parent's carried
         # part K follows, (p @ L + t) @ K; keep the rotation of L @ K, carry the rest down
@@ -771,8 +779,8 @@ class _Importer:
             options = [(np.eye(3) - 2 * np.outer(u[:, k], u[:, k])) @ rotation for k in range(3)]
             rotation = max(options, key=np.trace)
         carried = lin @ rotation.T
-        if not np.all(np.isfinite(rotation)):
-            raise _fail(where, "the transform is not finite")
+        if not (np.all(np.isfinite(rotation)) and np.all(np.abs(pos) <= _FLOAT32_MAX)):
+            raise _fail(where, "the transform is not finite (in float32)")
         if not np.allclose(carried, np.eye(3), atol=1e-6):
             self.notes.append(f"{where}: scale, shear or mirror of the transform baked into the vertices")
         else:
@@ -847,6 +855,8 @@ class _Importer:
         position = r.accessor(r.index(attributes, "POSITION", "accessors", a_path), a_path)
         if position.shape[1] != 3:
             raise _fail(a_path, "POSITION must be VEC3")
+        if position.dtype == np.dtype("<u4"):
+            raise _fail(a_path, "POSITION cannot be unsigned ints (floats, or bytes and shorts with KHR_mesh_quantization)")
         n = len(position)
         if n > 16 * 1024 * 1024:
             raise _fail(a_path, f"{n} vertices in one primitive is beyond what this import reads")
@@ -856,6 +866,8 @@ class _Importer:
             uv = r.accessor(r.index(attributes, "TEXCOORD_0", "accessors", t_path), t_path)
             if uv.shape != (n, 2):
                 raise _fail(t_path, f"TEXCOORD_0 must be VEC2 with the {n} elements of POSITION")
+            if uv.dtype == np.dtype("<u4"):
+                raise _fail(t_path, "TEXCOORD_0 cannot be unsigned ints")
         sod_index = None
         if INDEX_ATTRIBUTE in attributes:
             i_path = f"{where}.attributes.{INDEX_ATTRIBUTE}"
@@ -892,6 +904,8 @@ class _Importer:
         sod_pos = position * np.array([-1.0, 1.0, 1.0])  # the export's mirror, undone
         if carried is not _IDENTITY:
             sod_pos = sod_pos @ carried
+            if not np.all(np.abs(sod_pos) <= _FLOAT32_MAX):
+                raise _fail(a_path, "the node's scale takes these positions beyond float32")
             if np.linalg.det(carried) < 0:
                 tris = tris[:, [0, 2, 1]]
         material = self.material_of(prim, where)
