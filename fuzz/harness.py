@@ -30,6 +30,12 @@ seeded with the JSON form of the same seeds, with a dictionary of the schema's f
 keys, in ``fuzz/work/json-*``::
 
     SOD_CORPUS=../shared/corpus python3 fuzz/harness.py --campaign 200000 --target=json -max_len=8192
+
+``--target=gltf`` fuzzes the glTF import (:func:`fuzz.oracle.check_gltf`), seeded with our
+GLB exports of the seeds (and each as ``.gltf`` JSON with ``data:`` URIs), up to 16 kB each,
+with a dictionary of the glTF keys they use, in ``fuzz/work/gltf-*``::
+
+    SOD_CORPUS=../shared/corpus python3 fuzz/harness.py --campaign 200000 --target=gltf -max_len=16384
 """
 
 from __future__ import annotations
@@ -127,7 +133,76 @@ def prepare_json_seeds(max_size: int = 8192) -> Path:
     return folder
 
 
-TARGETS = ("sod", "json")
+def prepare_gltf_seeds(max_size: int = 16384) -> Path:
+    """Our GLB export of every seed that parses (and the same as glTF JSON with ``data:``
+    URIs), each at most ``max_size`` bytes."""
+    folder = WORK / "gltf-seeds"
+    marker = folder / ".complete"
+    if marker.exists():
+        return folder
+    if folder.exists():
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True)
+    import base64
+    import json
+
+    import sodschema
+    from sodschema.gltf import to_gltf
+
+    for path in sorted(prepare_seeds().iterdir()):
+        if path.name.startswith("."):
+            continue
+        try:
+            sod = sodschema.parse(path.read_bytes())
+        except sodschema.SodError:
+            continue
+        glb = to_gltf(sod, binary=True).files["model.glb"]
+        if len(glb) <= max_size:
+            _store(folder, glb, "glb")
+        gltf = to_gltf(sod, binary=False).files
+        doc = json.loads(gltf["model.gltf"])
+        for buffer in doc.get("buffers", []):
+            buffer["uri"] = "data:application/octet-stream;base64," + base64.b64encode(gltf["model.bin"]).decode()
+        text = json.dumps(doc, separators=(",", ":")).encode()
+        if len(text) <= max_size:
+            _store(folder, text, "gltf")
+    marker.write_text("")
+    return folder
+
+
+def gltf_dictionary() -> Path:
+    """A libFuzzer dictionary for the glTF target: every key the seeds' JSON uses, and the
+    numbers at the edges of what a count, an offset or a component type holds."""
+    import json
+
+    keys: set[str] = set()
+
+    def walk(value) -> None:
+        if isinstance(value, dict):
+            keys.update(value)
+            for v in value.values():
+                walk(v)
+        elif isinstance(value, list):
+            for v in value:
+                walk(v)
+
+    for path in sorted(prepare_gltf_seeds().iterdir()):
+        data = path.read_bytes()
+        if data[:4] == b"glTF":
+            size = int.from_bytes(data[12:16], "little")
+            data = data[20:20 + size]
+        try:
+            walk(json.loads(data))
+        except ValueError:
+            continue
+    tokens = [f'"{k}":' for k in sorted(keys)] + list(_JSON_TOKENS) + [
+        "5120", "5121", "5122", "5123", "5125", "5126", "34962", "34963", "4294967295", "2147483648",
+        '"SCALAR"', '"VEC2"', '"VEC3"', '"VEC4"', '"MAT4"', '"KHR_mesh_quantization"', '"data:"', '"../"',
+        '"byteStride":', '"sparse":', '"normalized":true', '"matrix":', "glTF", "JSON"]
+    path = WORK / "gltf.dict"
+    path.write_text("".join(f"{json.dumps(t)}\n" for t in tokens))
+    return path
+
 
 _JSON_TOKENS = ("null", "true", "false", "[]", "{}", "0", "-1", "65535", "65536", "4294967296",
                 "1e39", "-0.0", "0.5", '"f32"', '{"f32": "7fc00001"}', '{"f32": "ff800000"}',
@@ -147,10 +222,17 @@ def json_dictionary() -> Path:
     return path
 
 
+TARGETS = ("sod", "json", "gltf")
+_SEEDS = {"sod": prepare_seeds, "json": prepare_json_seeds, "gltf": prepare_gltf_seeds}
+_DICTIONARIES = {"json": json_dictionary, "gltf": gltf_dictionary}
+
+
 def test_one_input(data: bytes) -> None:
     """The libFuzzer entry point: the oracle, on bytes libFuzzer chose."""
     if _TARGET == "json":
         _ORACLE.check_json(data)
+    elif _TARGET == "gltf":
+        _ORACLE.check_gltf(data)
     else:
         _ORACLE.check(data)
 
@@ -170,7 +252,7 @@ def campaign(total: int, flags: list[str]) -> int:
     import time
 
     target = next((f.split("=", 1)[1] for f in flags if f.startswith("--target=")), "sod")
-    prepare_json_seeds() if target == "json" else prepare_seeds()
+    _SEEDS[target]()
     done = 0
     started = time.monotonic()
     env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
@@ -206,7 +288,8 @@ def main(argv: list[str]) -> None:
         from fuzz import oracle
 
         for name in argv[2:]:
-            oracle.check(Path(name).read_bytes())
+            data = Path(name).read_bytes()
+            oracle.check_gltf(data) if name.lower().endswith((".glb", ".gltf")) else oracle.check(data)
         return
 
     import atheris
@@ -232,12 +315,12 @@ def main(argv: list[str]) -> None:
         corpus, artifacts = WORK / f"{prefix}corpus", WORK / f"{prefix}artifacts"
         corpus.mkdir(parents=True, exist_ok=True)
         artifacts.mkdir(parents=True, exist_ok=True)
-        seeds = prepare_json_seeds() if _TARGET == "json" else prepare_seeds()
+        seeds = _SEEDS[_TARGET]()
         folders = [str(corpus), str(seeds)]
         if not any(f.startswith("-artifact_prefix=") for f in flags):
             flags.append(f"-artifact_prefix={artifacts}/")
-        if _TARGET == "json" and not any(f.startswith("-dict=") for f in flags):
-            flags.append(f"-dict={json_dictionary()}")
+        if _TARGET in _DICTIONARIES and not any(f.startswith("-dict=") for f in flags):
+            flags.append(f"-dict={_DICTIONARIES[_TARGET]()}")
     atheris.Setup([argv[0], *flags, *folders], test_one_input)
     atheris.Fuzz()
 

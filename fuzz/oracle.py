@@ -17,6 +17,12 @@
 ``Sod`` or raises ``SodError``; a ``Sod`` it gives builds (or ``build`` refuses it with a
 ``SodError`` naming a field), and what builds parses back to an equal object.
 
+``check_gltf(data)`` does it for the glTF import (``sodschema.gltf.from_gltf`` on GLB or glTF
+JSON bytes): a result or a ``SodError`` with a reason, and a result is a model of finite
+numbers that builds, parses back equal and validates. A mutated GLB whose lengths no longer
+fit is also tried with its header and chunk lengths made to fit (:func:`glb_repaired`), so
+that mutations reach the JSON and the accessors instead of stopping at the header check.
+
 Nothing here knows the layout: field names come from walking the schema.
 """
 
@@ -24,7 +30,8 @@ from __future__ import annotations
 
 import importlib
 import re
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from construct import Renamed
 
@@ -32,7 +39,7 @@ import sodschema
 from sodschema import SodError
 from sodschema.schema import SOD
 
-__all__ = ["check", "check_json", "field_names", "check_error", "OPTIONAL"]
+__all__ = ["OPTIONAL", "check", "check_error", "check_gltf", "check_json", "field_names", "glb_repaired"]
 
 
 def field_names(con=SOD) -> frozenset[str]:
@@ -90,6 +97,7 @@ OPTIONAL = {
     "loads": _optional("jsonform", "loads"),
     "validate": _optional("validate", "validate"),
     "to_gltf": _optional("gltf", "to_gltf"),
+    "from_gltf": _optional("gltf", "from_gltf"),
 }
 """The conversions checked when present (other parts of the project, landing over time)."""
 
@@ -158,3 +166,54 @@ def check_json(data: bytes) -> None:
         return
     assert sodschema.sizeof(sod) == len(built), "sizeof differs from the built length"
     assert sodschema.parse(built) == sod, "a loaded object does not survive build and parse"
+
+
+def glb_repaired(data: bytes) -> bytes | None:
+    """``data`` as a GLB whose header length and chunk lengths fit the bytes there are (each
+    chunk cut to what is left, the total recomputed), or ``None`` if it is no GLB or fits."""
+    if len(data) < 20 or data[:4] != b"glTF":
+        return None
+    chunks = []
+    at = 12
+    while at + 8 <= len(data) and len(chunks) < 2:
+        size = int.from_bytes(data[at:at + 4], "little")
+        body = data[at + 8:at + 8 + size]
+        chunks.append(len(body).to_bytes(4, "little") + data[at + 4:at + 8] + body)
+        at += 8 + len(body)
+    body = b"".join(chunks)
+    repaired = data[:8] + (12 + len(body)).to_bytes(4, "little") + body
+    return None if repaired == data else repaired
+
+
+def _finite(sod) -> bool:
+    """Every number of the model that a glTF import derives is finite: glTF holds no
+    non-finite value, so one in the model would be the import's own making."""
+    import numpy as np
+
+    arrays = [n.local_transform for n in sod.nodes]
+    arrays += [a for n in sod.nodes if n.mesh is not None for a in (n.mesh.vertices, n.mesh.texcoords)]
+    arrays += [[*m.ambient, *m.diffuse, *m.specular, m.specular_power] for m in sod.lighting_materials]
+    arrays += [c.keys for c in sod.animation_channels] + [[c.period] for c in sod.animation_channels]
+    return all(np.all(np.isfinite(np.asarray(a, dtype=np.float64))) for a in arrays)
+
+
+def check_gltf(data: bytes) -> None:
+    """Raise when glTF bytes expose a defect of the import (see the module's description)."""
+    from_gltf = OPTIONAL["from_gltf"]
+    if from_gltf is None:
+        return
+    for candidate in (data, glb_repaired(data)):
+        if candidate is None:
+            continue
+        try:
+            result = from_gltf(candidate)
+        except SodError as exc:
+            assert exc.reason and isinstance(exc.path, str), f"an import error without a reason: {exc!r}"
+            continue
+        sod = result.sod
+        assert _finite(sod), "the import made a non-finite number"
+        built = sodschema.build(sod)  # the import gives what the codec writes, or it is a defect
+        assert sodschema.parse(built) == sod, "an imported model does not survive build and parse"
+        validate = OPTIONAL["validate"]
+        if validate is not None:
+            validate(sod)
