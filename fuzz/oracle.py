@@ -18,8 +18,9 @@
 ``SodError`` naming a field), and what builds parses back to an equal object.
 
 ``check_gltf(data)`` does it for the glTF import (``sodschema.gltf.from_gltf`` on GLB or glTF
-JSON bytes): a result or a ``SodError`` with a reason, and a result is a model of finite
-numbers that builds, parses back equal and validates. A mutated GLB whose lengths no longer
+JSON bytes): a result or a ``SodError`` with a reason, and a result is a model that builds,
+parses back equal and validates, with finite numbers only unless it came through the extras
+contract (which carries a SOD's exact values, NaN included). A mutated GLB whose lengths no longer
 fit is also tried with its header and chunk lengths made to fit (:func:`glb_repaired`), so
 that mutations reach the JSON and the accessors instead of stopping at the header check.
 
@@ -186,8 +187,7 @@ def glb_repaired(data: bytes) -> bytes | None:
 
 
 def _finite(sod) -> bool:
-    """Every number of the model that a glTF import derives is finite: glTF holds no
-    non-finite value, so one in the model would be the import's own making."""
+    """Every number of the model is finite."""
     import numpy as np
 
     arrays = [n.local_transform for n in sod.nodes]
@@ -211,7 +211,9 @@ def check_gltf(data: bytes) -> None:
             assert exc.reason and isinstance(exc.path, str), f"an import error without a reason: {exc!r}"
             continue
         sod = result.sod
-        assert _finite(sod), "the import made a non-finite number"
+        # glTF holds no non-finite number; only the extras contract, which carries a SOD's exact
+        # values (NaN included, in extras or in buffer views they name), may bring one back
+        assert result.contract is not None or _finite(sod), "the import made a non-finite number"
         built = sodschema.build(sod)  # the import gives what the codec writes, or it is a defect
         assert sodschema.parse(built) == sod, "an imported model does not survive build and parse"
         validate = OPTIONAL["validate"]
