@@ -562,14 +562,18 @@ class _Importer:
                 self.parent_of[c] = i
                 out.append(c)
             self.children_of[i] = out
-        for i in range(len(nodes)):  # a cycle has no top: walk up from every node
-            seen = 0
-            at = i
-            while at in self.parent_of:
-                at = self.parent_of[at]
-                seen += 1
-                if seen > len(nodes):
-                    raise _fail(f"nodes[{i}]", "the node hierarchy has a cycle through this node")
+        state = [0] * len(nodes)  # each node has one parent at most: walk up, 1 = on this walk, 2 = done
+        for i in range(len(nodes)):
+            walk = []
+            at: int | None = i
+            while at is not None and state[at] == 0:
+                state[at] = 1
+                walk.append(at)
+                at = self.parent_of.get(at)
+            if at is not None and state[at] == 1:
+                raise _fail(f"nodes[{at}]", "the node hierarchy has a cycle through this node")
+            for j in walk:
+                state[j] = 2
         tops = self.scene_tops()
         self.contract_node = next((t for t in tops if Key.CONTRACT in _extras(r.item("nodes", t))), None)
         file_hints = _extras(r.item("nodes", self.contract_node)) if self.contract_node is not None else {}
@@ -748,7 +752,7 @@ class _Importer:
             t = r.numbers(gn, "translation", 3, where + ".translation", _ZERO3)
             q = r.numbers(gn, "rotation", 4, where + ".rotation", _UNIT_Q)
             s = r.numbers(gn, "scale", 3, where + ".scale", _ONE3)
-            linear = _rotation(q) * s
+            linear = (_IDENTITY if q is _UNIT_Q else _rotation(q)) * s
             translation = t
             trs = (t, q, s)
         sod = np.empty((4, 3))  # rows: right, up, front, position, in the SOD frame (X mirrored)
@@ -761,6 +765,8 @@ class _Importer:
                 return exact.reshape(4, 3), _IDENTITY
             if carried_above is _IDENTITY or np.array_equal(carried_above, _IDENTITY):
                 return sod.astype("<f4"), _IDENTITY
+        if carried_above is _IDENTITY and trs is not None and (trs[2] is _ONE3 or bool(np.all(trs[2] == 1))):
+            return sod.astype("<f4"), _IDENTITY  # no scale here or above: nothing to bake
         # bake: for row vectors a point maps to its parent as p @ L + t, and the parent's carried
         # part K follows, (p @ L + t) @ K; keep the rotation of L @ K, carry the rest down
         lin = sod[:3] @ carried_above
