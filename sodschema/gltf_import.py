@@ -71,38 +71,11 @@ from typing import Any, Union
 import numpy as np
 
 from .errors import SodError
-from .gltf_contract import (
-    CONTRACT_VERSION,
-    FALLBACK_KEY_SPACING,
-    INDEX_ATTRIBUTE,
-    UNLIT,
-    Key,
-    agrees,
-    alpha_mode,
-    base_colour,
-    compose,
-    decompose,
-    from_gltf_matrix,
-    key_times,
-    rotation_matrices,
-    roughness,
-    texture_material_of,
-)
-from .model import (
-    AnimationChannel,
-    AnimationReference,
-    ChannelType,
-    CullType,
-    LegacyEntry,
-    LightingMaterial,
-    LightingModel,
-    Mesh,
-    Node,
-    NodeType,
-    Sod,
-    Texture,
-    VertexLightingGroup,
-)
+from .gltf_contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIBUTE, UNLIT, Key, agrees, alpha_mode,
+                            base_colour, compose, decompose, from_gltf_matrix, key_times, roughness,
+                            texture_material_of)
+from .model import (AnimationChannel, AnimationReference, ChannelType, CullType, LegacyEntry, LightingMaterial,
+                    LightingModel, Mesh, Node, NodeType, Sod, Texture, VertexLightingGroup)
 from .outputs import atomic_write, path_inside, safe_name
 from .versions import REFERENCE_VERSION, SUPPORTED
 
@@ -961,22 +934,9 @@ class _Importer:
         has_uv = all(p["texcoords"] is not None for p in parts)
         if not has_uv and any(p["texcoords"] is not None for p in parts):
             self.notes.append(f"{where}: some primitives have no TEXCOORD_0: texture coordinates dropped")
-        vkeys = np.ascontiguousarray(positions).view("<u4").reshape(-1, 3)
-        _, v_first, v_inverse = np.unique(vkeys, axis=0, return_index=True, return_inverse=True)
-        v_order = np.argsort(v_first, kind="stable")
-        v_rank = np.empty(len(v_order), np.int64)
-        v_rank[v_order] = np.arange(len(v_order))
-        vertex_of = v_rank[v_inverse.reshape(-1)]
-        vertices = positions[v_first[v_order]]
+        vertices, vertex_of = _weld(positions)
         if has_uv:
-            uvs = np.concatenate([p["texcoords"] for p in parts])
-            tkeys = np.ascontiguousarray(uvs).view("<u4").reshape(-1, 2)
-            _, t_first, t_inverse = np.unique(tkeys, axis=0, return_index=True, return_inverse=True)
-            t_order = np.argsort(t_first, kind="stable")
-            t_rank = np.empty(len(t_order), np.int64)
-            t_rank[t_order] = np.arange(len(t_order))
-            texcoord_of = t_rank[t_inverse.reshape(-1)]
-            texcoords = uvs[t_first[t_order]]
+            texcoords, texcoord_of = _weld(np.concatenate([p["texcoords"] for p in parts]))
         else:
             texcoord_of = np.zeros(len(positions), np.int64)
             texcoords = np.zeros((0, 2), "<f4")
@@ -1413,6 +1373,18 @@ def _fill_by_version(sod: Sod) -> None:
             fill(MESH, node.mesh)
     for ref in sod.animation_references or []:
         fill(ANIMATION_REFERENCE, ref)
+
+
+def _weld(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of a float32 array in first-seen order, and each row's index among them
+    (rows are equal when their numbers are: -0.0 is 0.0)."""
+    values = values + np.float32(0.0)  # -0.0 + 0.0 is 0.0, so the bits compare as the numbers do
+    keys = np.ascontiguousarray(values).view("<u4").reshape(len(values), -1)
+    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")
+    rank = np.empty(len(order), np.int64)
+    rank[order] = np.arange(len(order))
+    return values[first[order]], rank[inverse.reshape(-1)]
 
 
 def _stem(name: str) -> str:
