@@ -250,8 +250,27 @@ class _Exporter:
 
     # -- nodes and meshes ------------------------------------------------------------------
 
+    def transforms(self) -> None:
+        """Every node's TRS at once (decomposing one by one costs most of an export's time):
+        which parts are written (the export leaves out one that is nearly its default), and
+        whether the written TRS gives the exact MATRIX34 back (else ``sod_matrix`` holds it)."""
+        stored = np.array([np.asarray(n.local_transform, "<f4").reshape(4, 3) for n in self.sod.nodes],
+                          dtype="<f4").reshape(-1, 4, 3)
+        m = stored.astype(np.float64)
+        self.finite = np.all(np.isfinite(m), axis=(1, 2))
+        m[~self.finite] = np.array([[1.0, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, 0]])
+        t, r, s, self.residual = decompose(m) if len(m) else (np.zeros((0, 3)), np.zeros((0, 4)), np.zeros((0, 3)),
+                                                               np.zeros(0))
+        self.trs = (t, r, s)
+        defaults = (np.zeros(3), np.array([0.0, 0, 0, 1]), np.ones(3))
+        self.written = [~np.all(np.isclose(v, d), axis=1) for v, d in zip(self.trs, defaults)]
+        kept = [np.where(w[:, None], v, d) for w, v, d in zip(self.written, self.trs, defaults)]
+        back = compose(*kept).astype("<f4") if len(m) else stored
+        self.exact = np.all(back.view("<u4") == stored.view("<u4"), axis=(1, 2)) & self.finite
+
     def run(self) -> GltfExport:
         sod, doc = self.sod, self.doc
+        self.transforms()
         doc.nodes = [gl.Node(name=node.name) for node in sod.nodes]
         roots = sod.tree()
         for root in roots:
@@ -300,23 +319,21 @@ class _Exporter:
             notes.append(f"parent {node.parent!r} closes a cycle: made a root")
         if tree_node.orphan or tree_node.cycle:
             out.extras[Key.PARENT] = node.parent
-        transform = np.asarray(node.local_transform, dtype=np.float64)
-        if not np.all(np.isfinite(transform)):
+        i = tree_node.index
+        if not self.finite[i]:
             notes.append("non-finite transform: replaced by the identity")
         else:
-            t, r, s, residual = decompose(transform)
-            if residual[0] > 1e-4:
-                notes.append(f"transform is not rotation and scale (off by {residual[0]:.3g}): nearest one used")
-            if not np.allclose(t[0], 0):
-                out.translation = t[0].tolist()
-            if not np.allclose(r[0], [0, 0, 0, 1]):
-                out.rotation = r[0].tolist()
-            if not np.allclose(s[0], 1):
-                out.scale = s[0].tolist()
-            written = compose(np.asarray(out.translation or [0.0, 0, 0]), np.asarray(out.rotation or [0.0, 0, 0, 1]),
-                              np.asarray(out.scale or [1.0, 1, 1]))
-            if written.astype("<f4").tobytes() != np.asarray(transform, "<f4").tobytes():
-                out.extras[Key.MATRIX] = _json_value(np.asarray(transform, "<f4").reshape(12))
+            t, r, s = self.trs
+            if self.residual[i] > 1e-4:
+                notes.append(f"transform is not rotation and scale (off by {self.residual[i]:.3g}): nearest one used")
+            if self.written[0][i]:
+                out.translation = t[i].tolist()
+            if self.written[1][i]:
+                out.rotation = r[i].tolist()
+            if self.written[2][i]:
+                out.scale = s[i].tolist()
+        if not self.exact[i]:
+            out.extras[Key.MATRIX] = _json_value(np.asarray(node.local_transform, "<f4").reshape(12))
         if node.mesh is not None:
             mesh_index = self.mesh(node.name, node.mesh, notes)
             if mesh_index is not None:

@@ -1530,7 +1530,7 @@ def save_textures(result: GltfImport, folder: PathLike) -> list[str]:
             buffer = io.BytesIO()
             picture.save(buffer, format="TGA", compression=None)
             atomic_write(path_inside(out, f"{name}.tga" if level == 0 else f"{name}.{level}"), buffer.getvalue())
-            picture = picture.resize((max(1, picture.width // 2), max(1, picture.height // 2)), Image.LANCZOS)
+            picture = picture.resize((max(1, picture.width // 2), max(1, picture.height // 2)), Image.Resampling.LANCZOS)
     return notes
 
 
