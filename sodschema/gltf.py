@@ -57,19 +57,8 @@ from typing import Any, Union
 import numpy as np
 
 from . import __version__
-from .gltf_contract import (
-    CONTRACT_VERSION,
-    FALLBACK_KEY_SPACING,
-    INDEX_ATTRIBUTE,
-    UNLIT,
-    Key,
-    alpha_mode,
-    base_colour,
-    compose,
-    decompose,
-    key_times,
-    roughness,
-)
+from .gltf_contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIBUTE, UNLIT, Key, alpha_mode,
+                            base_colour, compose, decompose, key_times, records, roughness)
 from .model import ChannelType, CullType, LightingMaterial, LightingModel, Mesh, Sod
 from .outputs import atomic_write, path_inside, safe_name
 from .scene import Role, group_triangles, node_role  # noqa: F401  (Role: documented beside the export)
@@ -288,13 +277,14 @@ class _Exporter:
             file_hints[Key.LIGHTING_MATERIALS] = [
                 _json_value({"name": m.name, **_lighting_values(m)}) for m in sod.lighting_materials]
             if sod.legacy_table is not None:
-                file_hints[Key.LEGACY_TABLE] = [[e.first, e.second, bytes(e.data).hex()] for e in sod.legacy_table]
+                file_hints[Key.LEGACY_TABLE] = records(Key.LEGACY_TABLE, [
+                    (e.first, e.second, bytes(e.data).hex()) for e in sod.legacy_table])
             file_hints[Key.ANIMATION_CHANNELS] = channels
             if sod.animation_references is not None:
-                file_hints[Key.ANIMATION_REFERENCES] = [
-                    _json_value([r.reference_type, r.node, r.anim,
-                                 None if r.playback_offset is None else float(r.playback_offset)])
-                    for r in sod.animation_references]
+                file_hints[Key.ANIMATION_REFERENCES] = records(Key.ANIMATION_REFERENCES, [
+                    _json_value((r.reference_type, r.node, r.anim,
+                                 None if r.playback_offset is None else float(r.playback_offset)))
+                    for r in sod.animation_references])
             doc.nodes[roots[0].index].extras.update(file_hints)
         if self.notes:
             doc.asset.extras[Key.NOTES] = self.notes
@@ -580,11 +570,12 @@ def _mesh_hints(mesh: Mesh) -> dict[str, Any]:
             index = np.asarray(group.faces, np.int64)[:, :, axis].reshape(-1)
             used[index[index < len(array)]] = True
         if not used.all():
-            extras[key] = [[int(i), *np.asarray(array[i], np.float64).tolist()] for i in np.flatnonzero(~used)]
+            extras[key] = records(key, [(int(i), np.asarray(array[i], np.float64).tolist())
+                                        for i in np.flatnonzero(~used)])
     if mesh.mesh_flags is not None:
         extras[Key.MESH_FLAGS] = mesh.mesh_flags
     if mesh.textures is not None:
-        extras[Key.TEXTURES] = [[t.name, t.flags] for t in mesh.textures]
+        extras[Key.TEXTURES] = records(Key.TEXTURES, [(t.name, t.flags) for t in mesh.textures])
     if mesh.assimilation_texture is not None:
         extras[Key.ASSIMILATION_TEXTURE] = mesh.assimilation_texture
     if mesh.texture_trailer is not None:

@@ -37,8 +37,13 @@ __all__ = [
     "texture_material_of",
 ]
 
-CONTRACT_VERSION = 1
-"""The version of the extras contract an export writes (``sod_contract``)."""
+CONTRACT_VERSION = 2
+"""The version of the extras contract an export writes (``sod_contract``).
+
+1: tables as lists of lists (``[[name, flags], ...]``). 2: tables as lists of objects with the
+field names of :data:`RECORD_FIELDS`, since Blender keeps a list of objects but turns a list
+mixing strings and numbers into one string. Contract 0 is an export of before the contract
+(``asset.extras.sod_version``, node, mesh and material keys only)."""
 
 INDEX_ATTRIBUTE = "_SOD_INDEX"
 """Vertex attribute, VEC2 UNSIGNED_SHORT: the SOD vertex index and texture-coordinate index
@@ -58,14 +63,14 @@ class Key:
     CONVERSION = "sod_conversion"
     NOTES = "sod_notes"
     LEGACY_TABLE = "sod_legacy_table"
-    """``[[first, second, data as hex], ...]`` (1.4 to 1.6)."""
+    """``[{first, second, data (as hex)}, ...]`` (1.4 to 1.6)."""
     LIGHTING_MATERIALS = "sod_lighting_materials"
     """Every lighting material in file order, each as :data:`LIGHTING_MATERIAL` holds one."""
     ANIMATION_CHANNELS = "sod_animation_channels"
     """Every animation channel in file order: ``{node, period, type, animation, keys}``
     (``animation`` the glTF animation index or null, ``keys`` a buffer view of the exact keys)."""
     ANIMATION_REFERENCES = "sod_animation_references"
-    """``[[reference_type, node, anim, playback_offset], ...]``."""
+    """``[{reference_type, node, anim, playback_offset}, ...]``."""
     # nodes
     TYPE = "sod_type"
     EMITTER = "sod_emitter"
@@ -85,11 +90,11 @@ class Key:
     VERTEX_COUNT = "sod_vertex_count"
     TEXCOORD_COUNT = "sod_texcoord_count"
     UNUSED_VERTICES = "sod_unused_vertices"
-    """``[[index, x, y, z], ...]`` (SOD frame) of vertices no face uses."""
+    """``[{index, value: [x, y, z]}, ...]`` (SOD frame): the vertices no face uses."""
     UNUSED_TEXCOORDS = "sod_unused_texcoords"
     MESH_FLAGS = "sod_mesh_flags"
     TEXTURES = "sod_textures"
-    """``[[name, flags], ...]``: a 1.93 texture list."""
+    """``[{name, flags}, ...]``: a 1.93 texture list."""
     ASSIMILATION_TEXTURE = "sod_assimilation_texture"
     TEXTURE_TRAILER = "sod_texture_trailer"
     END_INDICES = "sod_end_indices"
@@ -102,6 +107,41 @@ class Key:
     BUMP_TEXTURE = "sod_bump_texture"
     # animations
     KEYS = "sod_keys"
+
+
+RECORD_FIELDS = {
+    Key.LEGACY_TABLE: ("first", "second", "data"),
+    Key.ANIMATION_REFERENCES: ("reference_type", "node", "anim", "playback_offset"),
+    Key.TEXTURES: ("name", "flags"),
+    Key.UNUSED_VERTICES: ("index", "value"),
+    Key.UNUSED_TEXCOORDS: ("index", "value"),
+}
+"""The fields of each table the extras hold, in order."""
+
+
+def records(key: str, rows: list[tuple]) -> list[dict[str, Any]]:
+    """A table for the extras: one object per row."""
+    fields = RECORD_FIELDS[key]
+    return [dict(zip(fields, row)) for row in rows]
+
+
+def rows_of(key: str, value: Any) -> list[tuple] | None:
+    """The rows of a table in the extras, contract 2 (objects) or 1 (lists); ``None`` if neither.
+    A field an object leaves out is ``None`` (pygltflib and Blender drop empty strings and nulls)."""
+    fields = RECORD_FIELDS[key]
+    if not isinstance(value, list):
+        return None
+    out: list[tuple] = []
+    for row in value:
+        if isinstance(row, dict):  # a field left out is null or empty (writers drop those)
+            out.append(tuple(row.get(f) for f in fields))
+        elif isinstance(row, list) and fields[-1] == "value" and len(row) > 1:
+            out.append((row[0], row[1:]))  # contract 1: [index, x, y, z]
+        elif isinstance(row, list) and len(row) == len(fields):
+            out.append(tuple(row))
+        else:
+            return None
+    return out
 
 
 BLENDED = ("additive", "translucent", "alpha", "wormhole")

@@ -72,7 +72,7 @@ import numpy as np
 
 from .errors import SodError
 from .gltf_contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIBUTE, UNLIT, Key, agrees, alpha_mode,
-                            base_colour, compose, decompose, from_gltf_matrix, key_times, roughness,
+                            base_colour, compose, decompose, from_gltf_matrix, key_times, roughness, rows_of,
                             texture_material_of)
 from .model import (AnimationChannel, AnimationReference, ChannelType, CullType, LegacyEntry, LightingMaterial,
                     LightingModel, Mesh, Node, NodeType, Sod, Texture, VertexLightingGroup)
@@ -434,16 +434,24 @@ def _f32s(values: Any, n: int | None = None) -> np.ndarray | None:
     return np.asarray(out, dtype=np.float64).astype("<f4")
 
 
+def _whole(value: Any, top: int) -> int | None:
+    """An integer of the extras from 0 to ``top`` (a float with a whole value too: Blender
+    writes the ints of a number list as floats when one of them is a float)."""
+    if type(value) is float and value.is_integer():
+        value = int(value)
+    return value if type(value) is int and 0 <= value <= top else None
+
+
 def _u16(value: Any) -> int | None:
-    return value if isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= LIMIT else None
+    return _whole(value, LIMIT)
 
 
 def _u8(value: Any) -> int | None:
-    return value if isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= 0xFF else None
+    return _whole(value, 0xFF)
 
 
 def _u32(value: Any) -> int | None:
-    return value if isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= 0xFFFFFFFF else None
+    return _whole(value, 0xFFFFFFFF)
 
 
 def _text(value: Any) -> str | None:
@@ -459,9 +467,10 @@ def _enum_value(word: Any, enum: Any) -> Any:
             if member.name.lower() == word:
                 return member
         return None
-    if isinstance(word, int) and not isinstance(word, bool) and 0 <= word <= 0xFFFF:
-        return enum(word) if word in enum._value2member_map_ else word
-    return None
+    value = _u16(word)
+    if value is None:
+        return None
+    return enum(value) if value in enum._value2member_map_ else value
 
 
 def _extras(obj: dict) -> dict:
@@ -696,7 +705,7 @@ class _Importer:
         out = _NodeOut(g, Node(node_type=kind, name=name, parent=parent_name, local_transform=matrix,
                                emitter=emitter if kind == NodeType.EMITTER else None), carried)
         order = extras.get(Key.INDEX)
-        out.order = order if isinstance(order, int) and not isinstance(order, bool) else None
+        out.order = _u16(order)
         index_of[g] = len(outs)
         outs.append(out)
         if parent_out is not None:
@@ -914,14 +923,16 @@ class _Importer:
                 return None
         for key, array, have, width in ((Key.UNUSED_VERTICES, vertices, have_v, 3),
                                         (Key.UNUSED_TEXCOORDS, texcoords, have_t, 2)):
-            for row in extras.get(key, []) if isinstance(extras.get(key, []), list) else [None]:
-                if not isinstance(row, list) or len(row) != width + 1 or _u16(row[0]) is None or row[0] >= len(array):
+            rows = rows_of(key, extras[key]) if key in extras else []
+            if rows is None:
+                return None
+            for index, listed in rows:
+                at = _u16(index)
+                value = _f32s(listed, width)
+                if at is None or at >= len(array) or value is None or have[at]:
                     return None
-                value = _f32s(row[1:], width)
-                if value is None or have[row[0]]:
-                    return None
-                array[row[0]] = value
-                have[row[0]] = True
+                array[at] = value
+                have[at] = True
             if not have.all():
                 return None
         names = extras.get(Key.GROUPS)
@@ -1004,10 +1015,10 @@ class _Importer:
             if material["bump"]:
                 self.bumps[id(mesh)] = material["bump"]
             return mesh
-        textures = extras.get(Key.TEXTURES)
-        if isinstance(textures, list) and all(isinstance(t, list) and len(t) == 2 and _text(t[0]) is not None
-                                              and _u32(t[1]) is not None for t in textures):
-            listed = [Texture(name=t[0], flags=t[1]) for t in textures]
+        textures = rows_of(Key.TEXTURES, extras.get(Key.TEXTURES))
+        if textures is not None and all(_text(name or "") is not None and _u32(flags or 0) is not None
+                                        for name, flags in textures):
+            listed = [Texture(name=name or "", flags=_u32(flags or 0)) for name, flags in textures]
             if (listed[0].name if listed else "") == material["texture"]:
                 mesh.texture, mesh.textures = None, listed
                 if material["bump"] and (len(listed) < 2 or listed[1].name != material["bump"]):
@@ -1016,7 +1027,7 @@ class _Importer:
                                  (Key.ASSIMILATION_TEXTURE, "assimilation_texture", _text),
                                  (Key.TEXTURE_TRAILER, "texture_trailer", _u16)):
             if key in extras and check(extras[key]) is not None:
-                setattr(mesh, attr, extras[key])
+                setattr(mesh, attr, check(extras[key]))
         ends = extras.get(Key.END_INDICES)
         if isinstance(ends, list) and all(_u16(e) is not None for e in ends):
             mesh.end_indices = np.asarray(ends, "<u2")
@@ -1296,26 +1307,28 @@ class _Importer:
 
     def file_tables(self, sod: Sod) -> None:
         hints = self.hints if self.contract is not None else {}
-        legacy = hints.get(Key.LEGACY_TABLE)
-        if isinstance(legacy, list):
+        legacy = rows_of(Key.LEGACY_TABLE, hints.get(Key.LEGACY_TABLE))
+        if legacy is not None:
             entries = []
-            for row in legacy:
-                if isinstance(row, list) and len(row) == 3 and _text(row[0]) is not None and _text(row[1]) is not None:
+            for first, second, hexed in legacy:
+                first, second = first or "", second or ""
+                if _text(first) is not None and _text(second) is not None:
                     try:
-                        data = bytes.fromhex(row[2]) if isinstance(row[2], str) else b""
+                        data = bytes.fromhex(hexed) if isinstance(hexed, str) else b""
                     except ValueError:
                         data = b""
                     if len(data) == 7:
-                        entries.append(LegacyEntry(first=row[0], second=row[1], data=data))
+                        entries.append(LegacyEntry(first=first, second=second, data=data))
             sod.legacy_table = entries
-        refs = hints.get(Key.ANIMATION_REFERENCES)
-        if isinstance(refs, list):
+        refs = rows_of(Key.ANIMATION_REFERENCES, hints.get(Key.ANIMATION_REFERENCES))
+        if refs is not None:
             out = []
-            for row in refs:
-                if (isinstance(row, list) and len(row) == 4 and _u8(row[0]) is not None and _text(row[1]) is not None
-                        and _text(row[2]) is not None and (row[3] is None or _number(row[3]) is not None)):
-                    out.append(AnimationReference(reference_type=row[0], node=row[1], anim=row[2],
-                                                  playback_offset=None if row[3] is None else np.float32(_number(row[3]))))
+            for kind, node, anim, offset in refs:
+                node, anim = node or "", anim or ""
+                if (_u8(kind) is not None and _text(node) is not None and _text(anim) is not None
+                        and (offset is None or _number(offset) is not None)):
+                    out.append(AnimationReference(reference_type=_u8(kind), node=node, anim=anim,
+                                                  playback_offset=None if offset is None else np.float32(_number(offset))))
             sod.animation_references = out
         elif Key.ANIMATION_REFERENCES not in hints and self.contract is not None and Key.LIGHTING_MATERIALS in hints:
             sod.animation_references = None
@@ -1434,7 +1447,8 @@ def _lighting_from(entry: Any, name: Any) -> LightingMaterial | None:
     if extra is not None and _u8(extra) is None:
         return None
     return LightingMaterial(name=name, ambient=colours[0], diffuse=colours[1], specular=colours[2],
-                            specular_power=np.float32(power), lighting_model=model, extra=extra)
+                            specular_power=np.float32(power), lighting_model=model,
+                            extra=None if extra is None else _u8(extra))
 
 
 def _lighting_agrees(lm: LightingMaterial, used: dict) -> bool:

@@ -42,7 +42,7 @@ def test_the_exports_hold_no_copy_of_the_file():
     doc = _glb_json(glb)
     text = json.dumps(doc)
     assert data.hex()[:64] not in text and "vertices" not in text
-    assert from_gltf(glb).contract == 1
+    assert from_gltf(glb).contract == 2
 
 
 # --------------------------------------------------------------------------------------------
@@ -556,3 +556,27 @@ def test_what_blender_keeps_is_enough():
             assert [g.lighting_material for g in a.mesh.vertex_lighting_groups] == [
                 g.lighting_material for g in b.mesh.vertex_lighting_groups]
             assert a.mesh.texture == b.mesh.texture
+
+
+@pytest.mark.parametrize("example", ["shuttle_193.sod", "cruiser.sod"])
+def test_contract_1_tables_as_lists_still_read(example):
+    """Contract 1 wrote tables as lists of lists; 2 writes objects (Blender keeps those)."""
+    from sodschema.gltf_contract import RECORD_FIELDS
+
+    data = (EXAMPLES / example).read_bytes()
+    sod = sodschema.parse(data)
+    glb = to_gltf(sod, binary=True).files["model.glb"]
+    doc = _glb_json(glb)
+    changed = 0
+    for holder in [doc["asset"], *doc["nodes"], *doc["meshes"]]:
+        extras = holder.get("extras", {})
+        if "sod_contract" in extras:
+            extras["sod_contract"] = 1
+        for key, fields in RECORD_FIELDS.items():
+            if key in extras:
+                rows = [[row.get(f, "") for f in fields] for row in extras[key]]
+                extras[key] = [[r[0], *r[1]] if fields[-1] == "value" else r for r in rows]
+                changed += 1
+    assert changed
+    back = from_gltf(_glb_with(glb, doc))
+    assert back.contract == 1 and sodschema.build(back.sod) == sodschema.build(sod)
