@@ -256,6 +256,14 @@ class _Exporter:
         kept = [np.where(w[:, None], v, d) for w, v, d in zip(self.written, self.trs, defaults)]
         back = compose(*kept).astype("<f4") if len(m) else stored
         self.exact = np.all(back.view("<u4") == stored.view("<u4"), axis=(1, 2)) & self.finite
+        # an animated node's TRS is what tools rewrite (Blender writes the first key there): its
+        # matrix always travels as a hint, which the import also takes beside that first key
+        first_of: dict[str, int] = {}
+        for i, node in enumerate(self.sod.nodes):
+            first_of.setdefault(node.name, i)
+        for channel in self.sod.animation_channels:
+            if len(channel.keys) and channel.node in first_of:
+                self.exact[first_of[channel.node]] = False
 
     def run(self) -> GltfExport:
         sod, doc = self.sod, self.doc

@@ -578,6 +578,7 @@ class _Importer:
         self.source_version = source_version or REFERENCE_VERSION
 
         walk = self.preorder(tops)
+        self.first_keys = self.animation_first_keys()
         if len(walk) > LIMIT:
             raise _fail("nodes", f"{len(walk)} nodes in the scenes: a SOD file holds at most {LIMIT}")
         self.lighting_plan()
@@ -608,6 +609,32 @@ class _Importer:
         sod.animation_channels = self.animations()
         self.file_tables(sod)
         return self.finish(sod)
+
+    def animation_first_keys(self) -> dict[int, dict[str, np.ndarray]]:
+        """Node -> path -> the value of its animation at the first key (the TRS parts only)."""
+        r = self.r
+        out: dict[int, dict[str, np.ndarray]] = {}
+        if self.contract is None:
+            return out
+        for a in range(len(r.items("animations"))):
+            anim = r.item("animations", a)
+            samplers = anim.get("samplers") if isinstance(anim.get("samplers"), list) else []
+            for ch in anim.get("channels") if isinstance(anim.get("channels"), list) else []:
+                target = ch.get("target") if isinstance(ch, dict) else None
+                s = ch.get("sampler") if isinstance(ch, dict) else None
+                if not isinstance(target, dict) or type(s) is not int or not 0 <= s < len(samplers):
+                    continue  # animations() names what is wrong
+                node, path, sampler = target.get("node"), target.get("path"), samplers[s]
+                if type(node) is not int or path not in ("translation", "rotation", "scale") \
+                        or not isinstance(sampler, dict) or type(sampler.get("output")) is not int:
+                    continue
+                try:
+                    values = r.accessor(sampler["output"], f"animations[{a}].samplers[{s}].output")
+                except GltfImportError:
+                    continue
+                at = 1 if sampler.get("interpolation") == "CUBICSPLINE" and len(values) > 1 else 0
+                out.setdefault(node, {})[path] = values[at].astype(np.float64)
+        return out
 
     def scene_tops(self) -> list[int]:
         r = self.r
@@ -701,7 +728,7 @@ class _Importer:
             stored = _text(extras.get(Key.PARENT))
             if stored:
                 parent_name = stored
-        matrix, carried = self.transform(gn, where, extras, parent_out)
+        matrix, carried = self.transform(g, gn, where, extras, parent_out)
         out = _NodeOut(g, Node(node_type=kind, name=name, parent=parent_name, local_transform=matrix,
                                emitter=emitter if kind == NodeType.EMITTER else None), carried)
         order = extras.get(Key.INDEX)
@@ -727,7 +754,8 @@ class _Importer:
         elif has_mesh:
             self.notes.append(f"{where} {raw_name!r}: a {role} node's mesh is not imported")
 
-    def transform(self, gn: dict, where: str, extras: dict, parent: _NodeOut | None) -> tuple[np.ndarray, np.ndarray]:
+    def transform(self, g: int, gn: dict, where: str, extras: dict,
+                  parent: _NodeOut | None) -> tuple[np.ndarray, np.ndarray]:
         """The SOD MATRIX34 (float32) of a node and what it carries down (see :class:`_NodeOut`)."""
         r = self.r
         if "matrix" in gn:
@@ -749,7 +777,8 @@ class _Importer:
         carried_above = parent.carried if parent is not None else _IDENTITY
         if self.contract is not None:
             exact = _f32s(extras.get(Key.MATRIX), 12)
-            if exact is not None and self.matrix_agrees(exact.reshape(4, 3), trs, linear, translation):
+            if exact is not None and self.matrix_agrees(exact.reshape(4, 3), trs, linear, translation,
+                                                        self.first_keys.get(g, {})):
                 return exact.reshape(4, 3), _IDENTITY
             if carried_above is _IDENTITY or np.array_equal(carried_above, _IDENTITY):
                 if not np.all(np.abs(sod) <= _FLOAT32_MAX):
@@ -776,7 +805,10 @@ class _Importer:
         return np.vstack([rotation, pos]).astype("<f4"), carried
 
     @staticmethod
-    def matrix_agrees(exact: np.ndarray, trs: Any, linear: np.ndarray, translation: np.ndarray) -> bool:
+    def matrix_agrees(exact: np.ndarray, trs: Any, linear: np.ndarray, translation: np.ndarray,
+                      first: dict[str, np.ndarray]) -> bool:
+        """Whether the exact matrix hint agrees with the node's TRS or matrix; a TRS part that an
+        animation drives may instead equal the animation's first key (Blender writes that)."""
         if not np.all(np.isfinite(exact)):
             return trs is not None and agrees(trs[0], 0) and agrees(trs[1], [0, 0, 0, 1]) and agrees(trs[2], 1)
         gl = from_gltf_matrix(linear, translation)[0]
@@ -790,7 +822,8 @@ class _Importer:
         # the export leaves out a part that is close to its default: the glTF then holds the default
         defaults = (np.zeros(3), np.array([0.0, 0, 0, 1]), np.ones(3))
         return all(agrees(given, wanted[0]) or (np.allclose(wanted[0], default) and agrees(given, default))
-                   for given, wanted, default in zip(trs, (t, q, s), defaults))
+                   or (path in first and (agrees(given, first[path]) or agrees(-given, first[path])))
+                   for given, wanted, default, path in zip(trs, (t, q, s), defaults, ("translation", "rotation", "scale")))
 
     # -- meshes
 

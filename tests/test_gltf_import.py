@@ -580,3 +580,28 @@ def test_contract_1_tables_as_lists_still_read(example):
     assert changed
     back = from_gltf(_glb_with(glb, doc))
     assert back.contract == 1 and sodschema.build(back.sod) == sodschema.build(sod)
+
+
+def test_an_animated_node_posed_at_its_first_key_keeps_its_matrix():
+    """Blender writes an animated node's TRS as the animation's first key; that TRS says
+    nothing of its own, so the exact matrix hint still holds."""
+    from sodschema.model import AnimationChannel, identity_matrix
+
+    sod = sodschema.load(EXAMPLES / "shuttle.sod")
+    node = next(i for i, n in enumerate(sod.nodes) if n.mesh is not None)
+    keys = np.stack([identity_matrix() for _ in range(3)]).astype("<f4")
+    keys[:, 3] = [[0, 0, 0], [0, 1, 0], [0, 2, 0]]
+    sod.animation_channels = [AnimationChannel(node=sod.nodes[node].name, period=np.float32(3.0), keys=keys)]
+    data = sodschema.build(sod)
+    glb = to_gltf(sod, binary=True).files["model.glb"]
+    doc = _glb_json(glb)
+    binary = _binary(glb)
+    for channel in doc["animations"][0]["channels"]:
+        output = doc["accessors"][doc["animations"][0]["samplers"][channel["sampler"]]["output"]]
+        view = doc["bufferViews"][output["bufferView"]]
+        width = {"VEC3": 3, "VEC4": 4}[output["type"]]
+        first = struct.unpack_from(f"<{width}f", binary, view.get("byteOffset", 0))
+        doc["nodes"][node][channel["target"]["path"]] = list(first)
+    assert sodschema.build(from_gltf(_glb_with(glb, doc)).sod) == data
+    doc["nodes"][node]["translation"] = [5.0, 5.0, 5.0]  # neither the matrix nor the first key: an edit
+    assert np.allclose(from_gltf(_glb_with(glb, doc)).sod.nodes[node].local_transform[3], [-5, 5, 5])
