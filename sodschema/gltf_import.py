@@ -71,38 +71,11 @@ from typing import Any, Union
 import numpy as np
 
 from .errors import SodError
-from .gltf_contract import (
-    CONTRACT_VERSION,
-    FALLBACK_KEY_SPACING,
-    INDEX_ATTRIBUTE,
-    UNLIT,
-    Key,
-    agrees,
-    alpha_mode,
-    base_colour,
-    compose,
-    decompose,
-    from_gltf_matrix,
-    key_times,
-    rotation_matrices,
-    roughness,
-    texture_material_of,
-)
-from .model import (
-    AnimationChannel,
-    AnimationReference,
-    ChannelType,
-    CullType,
-    LegacyEntry,
-    LightingMaterial,
-    LightingModel,
-    Mesh,
-    Node,
-    NodeType,
-    Sod,
-    Texture,
-    VertexLightingGroup,
-)
+from .gltf_contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIBUTE, UNLIT, Key, agrees, alpha_mode,
+                            base_colour, compose, decompose, from_gltf_matrix, key_times, roughness, rows_of,
+                            texture_material_of)
+from .model import (AnimationChannel, AnimationReference, ChannelType, CullType, LegacyEntry, LightingMaterial,
+                    LightingModel, Mesh, Node, NodeType, Sod, Texture, VertexLightingGroup)
 from .outputs import atomic_write, path_inside, safe_name
 from .versions import REFERENCE_VERSION, SUPPORTED
 
@@ -461,16 +434,24 @@ def _f32s(values: Any, n: int | None = None) -> np.ndarray | None:
     return np.asarray(out, dtype=np.float64).astype("<f4")
 
 
+def _whole(value: Any, top: int) -> int | None:
+    """An integer of the extras from 0 to ``top`` (a float with a whole value too: Blender
+    writes the ints of a number list as floats when one of them is a float)."""
+    if type(value) is float and value.is_integer():
+        value = int(value)
+    return value if type(value) is int and 0 <= value <= top else None
+
+
 def _u16(value: Any) -> int | None:
-    return value if isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= LIMIT else None
+    return _whole(value, LIMIT)
 
 
 def _u8(value: Any) -> int | None:
-    return value if isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= 0xFF else None
+    return _whole(value, 0xFF)
 
 
 def _u32(value: Any) -> int | None:
-    return value if isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= 0xFFFFFFFF else None
+    return _whole(value, 0xFFFFFFFF)
 
 
 def _text(value: Any) -> str | None:
@@ -486,9 +467,10 @@ def _enum_value(word: Any, enum: Any) -> Any:
             if member.name.lower() == word:
                 return member
         return None
-    if isinstance(word, int) and not isinstance(word, bool) and 0 <= word <= 0xFFFF:
-        return enum(word) if word in enum._value2member_map_ else word
-    return None
+    value = _u16(word)
+    if value is None:
+        return None
+    return enum(value) if value in enum._value2member_map_ else value
 
 
 def _extras(obj: dict) -> dict:
@@ -567,14 +549,18 @@ class _Importer:
                 self.parent_of[c] = i
                 out.append(c)
             self.children_of[i] = out
-        for i in range(len(nodes)):  # a cycle has no top: walk up from every node
-            seen = 0
-            at = i
-            while at in self.parent_of:
-                at = self.parent_of[at]
-                seen += 1
-                if seen > len(nodes):
-                    raise _fail(f"nodes[{i}]", "the node hierarchy has a cycle through this node")
+        state = [0] * len(nodes)  # each node has one parent at most: walk up, 1 = on this walk, 2 = done
+        for i in range(len(nodes)):
+            walk = []
+            at: int | None = i
+            while at is not None and state[at] == 0:
+                state[at] = 1
+                walk.append(at)
+                at = self.parent_of.get(at)
+            if at is not None and state[at] == 1:
+                raise _fail(f"nodes[{at}]", "the node hierarchy has a cycle through this node")
+            for j in walk:
+                state[j] = 2
         tops = self.scene_tops()
         self.contract_node = next((t for t in tops if Key.CONTRACT in _extras(r.item("nodes", t))), None)
         file_hints = _extras(r.item("nodes", self.contract_node)) if self.contract_node is not None else {}
@@ -592,6 +578,7 @@ class _Importer:
         self.source_version = source_version or REFERENCE_VERSION
 
         walk = self.preorder(tops)
+        self.first_keys = self.animation_first_keys()
         if len(walk) > LIMIT:
             raise _fail("nodes", f"{len(walk)} nodes in the scenes: a SOD file holds at most {LIMIT}")
         self.lighting_plan()
@@ -622,6 +609,32 @@ class _Importer:
         sod.animation_channels = self.animations()
         self.file_tables(sod)
         return self.finish(sod)
+
+    def animation_first_keys(self) -> dict[int, dict[str, np.ndarray]]:
+        """Node -> path -> the value of its animation at the first key (the TRS parts only)."""
+        r = self.r
+        out: dict[int, dict[str, np.ndarray]] = {}
+        if self.contract is None:
+            return out
+        for a in range(len(r.items("animations"))):
+            anim = r.item("animations", a)
+            samplers = anim.get("samplers") if isinstance(anim.get("samplers"), list) else []
+            for ch in anim.get("channels") if isinstance(anim.get("channels"), list) else []:
+                target = ch.get("target") if isinstance(ch, dict) else None
+                s = ch.get("sampler") if isinstance(ch, dict) else None
+                if not isinstance(target, dict) or type(s) is not int or not 0 <= s < len(samplers):
+                    continue  # animations() names what is wrong
+                node, path, sampler = target.get("node"), target.get("path"), samplers[s]
+                if type(node) is not int or path not in ("translation", "rotation", "scale") \
+                        or not isinstance(sampler, dict) or type(sampler.get("output")) is not int:
+                    continue
+                try:
+                    values = r.accessor(sampler["output"], f"animations[{a}].samplers[{s}].output")
+                except GltfImportError:
+                    continue
+                at = 1 if sampler.get("interpolation") == "CUBICSPLINE" and len(values) > 1 else 0
+                out.setdefault(node, {})[path] = values[at].astype(np.float64)
+        return out
 
     def scene_tops(self) -> list[int]:
         r = self.r
@@ -715,11 +728,11 @@ class _Importer:
             stored = _text(extras.get(Key.PARENT))
             if stored:
                 parent_name = stored
-        matrix, carried = self.transform(gn, where, extras, parent_out)
+        matrix, carried = self.transform(g, gn, where, extras, parent_out)
         out = _NodeOut(g, Node(node_type=kind, name=name, parent=parent_name, local_transform=matrix,
                                emitter=emitter if kind == NodeType.EMITTER else None), carried)
         order = extras.get(Key.INDEX)
-        out.order = order if isinstance(order, int) and not isinstance(order, bool) else None
+        out.order = _u16(order)
         index_of[g] = len(outs)
         outs.append(out)
         if parent_out is not None:
@@ -741,7 +754,8 @@ class _Importer:
         elif has_mesh:
             self.notes.append(f"{where} {raw_name!r}: a {role} node's mesh is not imported")
 
-    def transform(self, gn: dict, where: str, extras: dict, parent: _NodeOut | None) -> tuple[np.ndarray, np.ndarray]:
+    def transform(self, g: int, gn: dict, where: str, extras: dict,
+                  parent: _NodeOut | None) -> tuple[np.ndarray, np.ndarray]:
         """The SOD MATRIX34 (float32) of a node and what it carries down (see :class:`_NodeOut`)."""
         r = self.r
         if "matrix" in gn:
@@ -754,7 +768,7 @@ class _Importer:
             t = r.numbers(gn, "translation", 3, where + ".translation", _ZERO3)
             q = r.numbers(gn, "rotation", 4, where + ".rotation", _UNIT_Q)
             s = r.numbers(gn, "scale", 3, where + ".scale", _ONE3)
-            linear = _rotation(q) * s
+            linear = (_IDENTITY if q is _UNIT_Q else _rotation(q)) * s
             translation = t
             trs = (t, q, s)
         sod = np.empty((4, 3))  # rows: right, up, front, position, in the SOD frame (X mirrored)
@@ -763,12 +777,15 @@ class _Importer:
         carried_above = parent.carried if parent is not None else _IDENTITY
         if self.contract is not None:
             exact = _f32s(extras.get(Key.MATRIX), 12)
-            if exact is not None and self.matrix_agrees(exact.reshape(4, 3), trs, linear, translation):
+            if exact is not None and self.matrix_agrees(exact.reshape(4, 3), trs, linear, translation,
+                                                        self.first_keys.get(g, {})):
                 return exact.reshape(4, 3), _IDENTITY
             if carried_above is _IDENTITY or np.array_equal(carried_above, _IDENTITY):
                 if not np.all(np.abs(sod) <= _FLOAT32_MAX):
                     raise _fail(where, "the transform is not finite (in float32)")
                 return sod.astype("<f4"), _IDENTITY
+        if carried_above is _IDENTITY and trs is not None and (trs[2] is _ONE3 or bool(np.all(trs[2] == 1))):
+            return sod.astype("<f4"), _IDENTITY  # no scale here or above: nothing to bake
         # bake: for row vectors a point maps to its parent as p @ L + t, and the parent's carried
         # part K follows, (p @ L + t) @ K; keep the rotation of L @ K, carry the rest down
         lin = sod[:3] @ carried_above
@@ -788,7 +805,10 @@ class _Importer:
         return np.vstack([rotation, pos]).astype("<f4"), carried
 
     @staticmethod
-    def matrix_agrees(exact: np.ndarray, trs: Any, linear: np.ndarray, translation: np.ndarray) -> bool:
+    def matrix_agrees(exact: np.ndarray, trs: Any, linear: np.ndarray, translation: np.ndarray,
+                      first: dict[str, np.ndarray]) -> bool:
+        """Whether the exact matrix hint agrees with the node's TRS or matrix; a TRS part that an
+        animation drives may instead equal the animation's first key (Blender writes that)."""
         if not np.all(np.isfinite(exact)):
             return trs is not None and agrees(trs[0], 0) and agrees(trs[1], [0, 0, 0, 1]) and agrees(trs[2], 1)
         gl = from_gltf_matrix(linear, translation)[0]
@@ -802,7 +822,8 @@ class _Importer:
         # the export leaves out a part that is close to its default: the glTF then holds the default
         defaults = (np.zeros(3), np.array([0.0, 0, 0, 1]), np.ones(3))
         return all(agrees(given, wanted[0]) or (np.allclose(wanted[0], default) and agrees(given, default))
-                   for given, wanted, default in zip(trs, (t, q, s), defaults))
+                   or (path in first and (agrees(given, first[path]) or agrees(-given, first[path])))
+                   for given, wanted, default, path in zip(trs, (t, q, s), defaults, ("translation", "rotation", "scale")))
 
     # -- meshes
 
@@ -935,14 +956,16 @@ class _Importer:
                 return None
         for key, array, have, width in ((Key.UNUSED_VERTICES, vertices, have_v, 3),
                                         (Key.UNUSED_TEXCOORDS, texcoords, have_t, 2)):
-            for row in extras.get(key, []) if isinstance(extras.get(key, []), list) else [None]:
-                if not isinstance(row, list) or len(row) != width + 1 or _u16(row[0]) is None or row[0] >= len(array):
+            rows = rows_of(key, extras[key]) if key in extras else []
+            if rows is None:
+                return None
+            for index, listed in rows:
+                at = _u16(index)
+                value = _f32s(listed, width)
+                if at is None or at >= len(array) or value is None or have[at]:
                     return None
-                value = _f32s(row[1:], width)
-                if value is None or have[row[0]]:
-                    return None
-                array[row[0]] = value
-                have[row[0]] = True
+                array[at] = value
+                have[at] = True
             if not have.all():
                 return None
         names = extras.get(Key.GROUPS)
@@ -969,22 +992,9 @@ class _Importer:
         has_uv = all(p["texcoords"] is not None for p in parts)
         if not has_uv and any(p["texcoords"] is not None for p in parts):
             self.notes.append(f"{where}: some primitives have no TEXCOORD_0: texture coordinates dropped")
-        vkeys = np.ascontiguousarray(positions).view("<u4").reshape(-1, 3)
-        _, v_first, v_inverse = np.unique(vkeys, axis=0, return_index=True, return_inverse=True)
-        v_order = np.argsort(v_first, kind="stable")
-        v_rank = np.empty(len(v_order), np.int64)
-        v_rank[v_order] = np.arange(len(v_order))
-        vertex_of = v_rank[v_inverse.reshape(-1)]
-        vertices = positions[v_first[v_order]]
+        vertices, vertex_of = _weld(positions)
         if has_uv:
-            uvs = np.concatenate([p["texcoords"] for p in parts])
-            tkeys = np.ascontiguousarray(uvs).view("<u4").reshape(-1, 2)
-            _, t_first, t_inverse = np.unique(tkeys, axis=0, return_index=True, return_inverse=True)
-            t_order = np.argsort(t_first, kind="stable")
-            t_rank = np.empty(len(t_order), np.int64)
-            t_rank[t_order] = np.arange(len(t_order))
-            texcoord_of = t_rank[t_inverse.reshape(-1)]
-            texcoords = uvs[t_first[t_order]]
+            texcoords, texcoord_of = _weld(np.concatenate([p["texcoords"] for p in parts]))
         else:
             texcoord_of = np.zeros(len(positions), np.int64)
             texcoords = np.zeros((0, 2), "<f4")
@@ -1038,10 +1048,10 @@ class _Importer:
             if material["bump"]:
                 self.bumps[id(mesh)] = material["bump"]
             return mesh
-        textures = extras.get(Key.TEXTURES)
-        if isinstance(textures, list) and all(isinstance(t, list) and len(t) == 2 and _text(t[0]) is not None
-                                              and _u32(t[1]) is not None for t in textures):
-            listed = [Texture(name=t[0], flags=t[1]) for t in textures]
+        textures = rows_of(Key.TEXTURES, extras.get(Key.TEXTURES))
+        if textures is not None and all(_text(name or "") is not None and _u32(flags or 0) is not None
+                                        for name, flags in textures):
+            listed = [Texture(name=name or "", flags=_u32(flags or 0)) for name, flags in textures]
             if (listed[0].name if listed else "") == material["texture"]:
                 mesh.texture, mesh.textures = None, listed
                 if material["bump"] and (len(listed) < 2 or listed[1].name != material["bump"]):
@@ -1050,7 +1060,7 @@ class _Importer:
                                  (Key.ASSIMILATION_TEXTURE, "assimilation_texture", _text),
                                  (Key.TEXTURE_TRAILER, "texture_trailer", _u16)):
             if key in extras and check(extras[key]) is not None:
-                setattr(mesh, attr, extras[key])
+                setattr(mesh, attr, check(extras[key]))
         ends = extras.get(Key.END_INDICES)
         if isinstance(ends, list) and all(_u16(e) is not None for e in ends):
             mesh.end_indices = np.asarray(ends, "<u2")
@@ -1330,26 +1340,28 @@ class _Importer:
 
     def file_tables(self, sod: Sod) -> None:
         hints = self.hints if self.contract is not None else {}
-        legacy = hints.get(Key.LEGACY_TABLE)
-        if isinstance(legacy, list):
+        legacy = rows_of(Key.LEGACY_TABLE, hints.get(Key.LEGACY_TABLE))
+        if legacy is not None:
             entries = []
-            for row in legacy:
-                if isinstance(row, list) and len(row) == 3 and _text(row[0]) is not None and _text(row[1]) is not None:
+            for first, second, hexed in legacy:
+                first, second = first or "", second or ""
+                if _text(first) is not None and _text(second) is not None:
                     try:
-                        data = bytes.fromhex(row[2]) if isinstance(row[2], str) else b""
+                        data = bytes.fromhex(hexed) if isinstance(hexed, str) else b""
                     except ValueError:
                         data = b""
                     if len(data) == 7:
-                        entries.append(LegacyEntry(first=row[0], second=row[1], data=data))
+                        entries.append(LegacyEntry(first=first, second=second, data=data))
             sod.legacy_table = entries
-        refs = hints.get(Key.ANIMATION_REFERENCES)
-        if isinstance(refs, list):
+        refs = rows_of(Key.ANIMATION_REFERENCES, hints.get(Key.ANIMATION_REFERENCES))
+        if refs is not None:
             out = []
-            for row in refs:
-                if (isinstance(row, list) and len(row) == 4 and _u8(row[0]) is not None and _text(row[1]) is not None
-                        and _text(row[2]) is not None and (row[3] is None or _number(row[3]) is not None)):
-                    out.append(AnimationReference(reference_type=row[0], node=row[1], anim=row[2],
-                                                  playback_offset=None if row[3] is None else np.float32(_number(row[3]))))
+            for kind, node, anim, offset in refs:
+                node, anim = node or "", anim or ""
+                if (_u8(kind) is not None and _text(node) is not None and _text(anim) is not None
+                        and (offset is None or _number(offset) is not None)):
+                    out.append(AnimationReference(reference_type=_u8(kind), node=node, anim=anim,
+                                                  playback_offset=None if offset is None else np.float32(_number(offset))))
             sod.animation_references = out
         elif Key.ANIMATION_REFERENCES not in hints and self.contract is not None and Key.LIGHTING_MATERIALS in hints:
             sod.animation_references = None
@@ -1423,6 +1435,18 @@ def _fill_by_version(sod: Sod) -> None:
         fill(ANIMATION_REFERENCE, ref)
 
 
+def _weld(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of a float32 array in first-seen order, and each row's index among them
+    (rows are equal when their numbers are: -0.0 is 0.0)."""
+    values = values + np.float32(0.0)  # -0.0 + 0.0 is 0.0, so the bits compare as the numbers do
+    keys = np.ascontiguousarray(values).view("<u4").reshape(len(values), -1)
+    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")
+    rank = np.empty(len(order), np.int64)
+    rank[order] = np.arange(len(order))
+    return values[first[order]], rank[inverse.reshape(-1)]
+
+
 def _stem(name: str) -> str:
     """A texture name without folder and extension."""
     base = re.split(r"[\\/]", name)[-1]
@@ -1456,7 +1480,8 @@ def _lighting_from(entry: Any, name: Any) -> LightingMaterial | None:
     if extra is not None and _u8(extra) is None:
         return None
     return LightingMaterial(name=name, ambient=colours[0], diffuse=colours[1], specular=colours[2],
-                            specular_power=np.float32(power), lighting_model=model, extra=extra)
+                            specular_power=np.float32(power), lighting_model=model,
+                            extra=None if extra is None else _u8(extra))
 
 
 def _lighting_agrees(lm: LightingMaterial, used: dict) -> bool:
@@ -1566,7 +1591,7 @@ def save_textures(result: GltfImport, folder: PathLike) -> list[str]:
             buffer = io.BytesIO()
             picture.save(buffer, format="TGA", compression=None)
             atomic_write(path_inside(out, f"{name}.tga" if level == 0 else f"{name}.{level}"), buffer.getvalue())
-            picture = picture.resize((max(1, picture.width // 2), max(1, picture.height // 2)), Image.LANCZOS)
+            picture = picture.resize((max(1, picture.width // 2), max(1, picture.height // 2)), Image.Resampling.LANCZOS)
     return notes
 
 
