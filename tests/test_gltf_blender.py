@@ -46,23 +46,6 @@ EDITED = ("armada1/Fbase.sod", "fleetops/fed_intrepidT.SOD")
 """Edited in Blender: one vertex moved, one material's colour changed."""
 
 
-OPEN = {
-    "1.93 texture list": "Blender stores a list of mixed strings and numbers (extras.sod_textures) as one "
-                         "string, so the 1.93 texture list is lost",
-    "animated rest": "Blender writes an animated node's first key as its rest transform, and the import "
-                     "takes it",
-}
-"""Known open defects of the import through Blender: the files they touch are expected to fail
-(strictly: a fixed defect makes its files pass, and then this entry must go)."""
-KNOWN = {"armada1/Ksensor.SOD": OPEN["animated rest"], "armada1/Kmining.SOD": OPEN["animated rest"],
-         "armada1/Ryard2.SOD": OPEN["animated rest"]}
-
-
-def _known(f) -> list:
-    reason = KNOWN.get(f.name) or (OPEN["1.93 texture list"] if f.version == "1.93" else None)
-    return [pytest.mark.xfail(strict=True, reason=reason)] if reason else []
-
-
 def _sample() -> list:
     params = corpus_files()
     files = [p.values[0] for p in params]
@@ -79,7 +62,7 @@ def _sample() -> list:
             chosen += [group[i] for i in sorted(picks)]
     names = {f.name for f in chosen}
     chosen += [f for f in files if f.name in ALSO and f.name not in names]
-    return [pytest.param(f, id=f.name, marks=_known(f)) for f in chosen]
+    return [pytest.param(f, id=f.name) for f in chosen]
 
 
 SAMPLE = _sample()
@@ -222,8 +205,7 @@ def _moved(original: sodschema.Sod, back: sodschema.Sod, node_name: str, before,
     assert all(f"{node_name!r}: " in line and "triangles" in line for line in others), others
 
 
-@pytest.mark.parametrize("name", [pytest.param("armada1/Fbase.sod"), pytest.param(
-    "fleetops/fed_intrepidT.SOD", marks=pytest.mark.xfail(strict=True, reason=OPEN["1.93 texture list"]))])
+@pytest.mark.parametrize("name", EDITED)
 def test_an_edit_made_in_blender_arrives(round_trip, name):
     """A vertex moved in Blender is moved in the SOD; a base colour changed in Blender is the
     lighting material's diffuse colour (its other values kept)."""
