@@ -239,7 +239,10 @@ class _Reader:
         return value
 
     def item(self, table: str, i: int) -> dict:
-        value = self.items(table)[i]
+        items = self.items(table)
+        if not 0 <= i < len(items):  # callers check references first; this keeps a slip an error
+            raise _fail(f"{table}[{i}]", f"does not exist ({len(items)} {table})")
+        value = items[i]
         if not isinstance(value, dict):
             raise _fail(f"{table}[{i}]", "expected an object")
         return value
