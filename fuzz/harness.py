@@ -44,6 +44,7 @@ import hashlib
 import os
 import shutil
 import sys
+import time
 import warnings
 from pathlib import Path
 
@@ -227,12 +228,24 @@ _SEEDS = {"sod": prepare_seeds, "json": prepare_json_seeds, "gltf": prepare_gltf
 _DICTIONARIES = {"json": json_dictionary, "gltf": gltf_dictionary}
 
 
+SLOW_CPU = 1.0
+"""Seconds of CPU an input of the glTF target may take; more is a finding, raised (so that
+libFuzzer keeps the input) rather than left to its wall-clock timeout, which on a loaded
+machine fires on inputs that are not slow and ends the process without saving the input."""
+_TIMEOUTS = {"gltf": "-timeout=10"}
+"""libFuzzer's own timeout per target where it differs from ``DEFAULT_FLAGS``."""
+
+
 def test_one_input(data: bytes) -> None:
     """The libFuzzer entry point: the oracle, on bytes libFuzzer chose."""
     if _TARGET == "json":
         _ORACLE.check_json(data)
     elif _TARGET == "gltf":
+        started = time.process_time()
         _ORACLE.check_gltf(data)
+        spent = time.process_time() - started
+        if spent > SLOW_CPU:
+            raise AssertionError(f"the import took {spent:.2f} s of CPU on this input")
     else:
         _ORACLE.check(data)
 
@@ -307,7 +320,7 @@ def main(argv: list[str]) -> None:
     argv = [a for a in argv if not a.startswith("--target=")]
     flags = [a for a in argv[1:] if a.startswith("-")]
     folders = [a for a in argv[1:] if not a.startswith("-")]
-    for default in DEFAULT_FLAGS:
+    for default in (_TIMEOUTS.get(_TARGET, DEFAULT_FLAGS[0]), *DEFAULT_FLAGS[1:]):
         if not any(f.startswith(default.split("=")[0] + "=") for f in flags):
             flags.append(default)
     if not folders:  # the default run: our own corpus folder, then the seeds

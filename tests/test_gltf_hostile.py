@@ -496,3 +496,32 @@ def test_numbers_decode_to_the_same_model_whatever_the_layout():
     sod = from_gltf(_VALID).sod
     assert [n.name for n in sod.nodes] == [n.name for n in sodschema.load(SHUTTLE).nodes]
     assert np.isfinite(np.concatenate([n.mesh.vertices for n in sod.nodes if n.mesh is not None])).all()
+
+
+# --------------------------------------------------------------------------------------------
+# inputs that once exposed a defect of the import (tests/regressions/README.md says which)
+
+REGRESSIONS = Path(__file__).resolve().parent / "regressions"
+_GLTF_REGRESSIONS = sorted(p for p in REGRESSIONS.iterdir() if p.suffix.lower() in (".glb", ".gltf"))
+
+
+def test_the_import_has_regression_inputs():
+    assert _GLTF_REGRESSIONS
+
+
+@pytest.mark.parametrize("path", _GLTF_REGRESSIONS, ids=lambda p: p.name)
+def test_import_regression_inputs(path):
+    """Each through the fuzzer's oracle (``fuzz/oracle.py``: a model or a SodError) and
+    refused with a path, since each is broken."""
+    import sys
+
+    root = str(REPO)
+    if root not in sys.path:
+        sys.path.insert(0, root)
+    from fuzz import oracle
+
+    data = path.read_bytes()
+    oracle.check_gltf(data)
+    peak, error = _peak(data)
+    assert error is not None and error.path, path.name
+    assert peak < MEMORY_BOUND + 8 * len(data)
