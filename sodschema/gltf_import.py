@@ -123,6 +123,10 @@ class GltfImport:
 
 
 _FLOAT32_MAX = float(np.finfo(np.float32).max)
+_POSED = 1e-5
+"""How near a node's TRS must be to its animation's first key to count as Blender's posed copy
+of it: Blender evaluates its curves in float32 and changes axes, which moves a value by up to
+about 2e-6 (Zjemyard's ``cube2``: 1.7e-6 in a translation of 0.007)."""
 
 
 def _finite(value: Any) -> bool:
@@ -825,7 +829,7 @@ class _Importer:
         # the export leaves out a part that is close to its default: the glTF then holds the default
         defaults = (np.zeros(3), np.array([0.0, 0, 0, 1]), np.ones(3))
         return all(agrees(given, wanted[0]) or (np.allclose(wanted[0], default) and agrees(given, default))
-                   or (path in first and (agrees(given, first[path]) or agrees(-given, first[path])))
+                   or (path in first and (agrees(given, first[path], _POSED) or agrees(-given, first[path], _POSED)))
                    for given, wanted, default, path in zip(trs, (t, q, s), defaults, ("translation", "rotation", "scale")))
 
     # -- meshes
