@@ -8,6 +8,8 @@ sees. Blender keeps node, mesh and material extras but neither ``asset.extras`` 
 vertex attributes, so what comes back is read from those extras, the accessors and welding.
 
 Without Blender these tests skip, saying why; under ``CI`` (which installs it) they fail.
+The round trip takes a sample of the corpus (``QUOTA``, ``ALSO``); ``SOD_BLENDER_ALL=1`` in
+the environment sends every supported corpus file through instead.
 """
 
 from __future__ import annotations
@@ -51,6 +53,8 @@ def _sample() -> list:
     files = [p.values[0] for p in params]
     if any(f is None for f in files):
         return params  # the skip (no corpus) or the failing placeholder (corpus missing)
+    if os.environ.get("SOD_BLENDER_ALL"):  # every supported corpus file (about 3 minutes more)
+        return [pytest.param(f, id=f.name) for f in files]
     by_group: dict[tuple[str, str], list] = {}
     for f in files:
         by_group.setdefault((f.name.split("/")[0], f.version), []).append(f)
