@@ -257,13 +257,18 @@ class _Exporter:
         back = compose(*kept).astype("<f4") if len(m) else stored
         self.exact = np.all(back.view("<u4") == stored.view("<u4"), axis=(1, 2)) & self.finite
         # an animated node's TRS is what tools rewrite (Blender writes the first key there): its
-        # matrix always travels as a hint, which the import also takes beside that first key
+        # matrix always travels as a hint, which the import also takes beside that first key;
         first_of: dict[str, int] = {}
         for i, node in enumerate(self.sod.nodes):
             first_of.setdefault(node.name, i)
         for channel in self.sod.animation_channels:
             if len(channel.keys) and channel.node in first_of:
                 self.exact[first_of[channel.node]] = False
+        # a mesh node's too: tools move a mesh's dequantisation into its node (glTF-Transform's
+        # quantize), and the import tells that from an edit by the hint
+        for i, node in enumerate(self.sod.nodes):
+            if node.mesh is not None:
+                self.exact[i] = False
 
     def run(self) -> GltfExport:
         sod, doc = self.sod, self.doc

@@ -526,6 +526,11 @@ class _Importer:
         self.images: dict[str, bytes] = {}
         self.image_names: dict[int, str] = {}
         self.bumps: dict[int, str] = {}
+        self.affine: dict[int, np.ndarray] = {}
+        """glTF node -> a 4x3 SOD-frame affine map its mesh's vertices take (a folded child's
+        transform, or a moved mesh origin)."""
+        self.folded: set[int] = set()
+        """glTF nodes whose mesh their parent took (see :meth:`fold_mesh_child`)."""
         """id(mesh) -> the bump texture of a file without the contract, added once the mesh is 1.93."""
 
     # -- structure
@@ -585,7 +590,8 @@ class _Importer:
         outs: list[_NodeOut] = []
         index_of: dict[int, int] = {}
         for g in walk:
-            self.make_node(g, outs, index_of)
+            if g not in self.folded:
+                self.make_node(g, outs, index_of)
         roots = [i for i, o in enumerate(outs) if o.node.parent == "" and (o.gltf is None or o.gltf not in self.parent_of)]
         order = self.node_order(outs)
         if order is None:
@@ -712,6 +718,10 @@ class _Importer:
             emitter = emitter or name.split("_")[0] or name
         else:
             kind = NodeType.MESH if has_mesh else NodeType.NULL
+        mesh_at = g
+        if kind == NodeType.MESH and not has_mesh and self.contract is not None:
+            mesh_at = self.fold_mesh_child(g)
+            has_mesh = mesh_at != g
         if kind == NodeType.MESH and not has_mesh:
             self.notes.append(f"{where} {raw_name!r}: a mesh node without a mesh: made a null node")
             kind = NodeType.NULL
@@ -738,8 +748,8 @@ class _Importer:
         if parent_out is not None:
             parent_out.children.append(len(outs) - 1)
         if has_mesh and kind == NodeType.MESH:
-            m = r.index(gn, "mesh", "meshes", where + ".mesh")
-            meshes = self.meshes(m, raw_name, carried)
+            m = r.index(r.item("nodes", mesh_at), "mesh", "meshes", f"nodes[{mesh_at}].mesh")
+            meshes = self.meshes(m, raw_name, carried, self.affine.get(g))
             if not meshes:
                 out.node.node_type = NodeType.NULL
                 self.notes.append(f"{where} {raw_name!r}: its mesh has no triangles: made a null node")
@@ -757,6 +767,34 @@ class _Importer:
     def transform(self, g: int, gn: dict, where: str, extras: dict,
                   parent: _NodeOut | None) -> tuple[np.ndarray, np.ndarray]:
         """The SOD MATRIX34 (float32) of a node and what it carries down (see :class:`_NodeOut`)."""
+        sod, trs, linear, translation = self.local(gn, where)
+        carried_above = parent.carried if parent is not None else _IDENTITY
+        if self.contract is not None:
+            exact = _f32s(extras.get(Key.MATRIX), 12)
+            if exact is not None and self.matrix_agrees(exact.reshape(4, 3), trs, linear, translation,
+                                                        self.first_keys.get(g, {})):
+                return exact.reshape(4, 3), _IDENTITY
+            if (exact is not None and "mesh" in gn and not self.children_of.get(g) and g not in self.first_keys
+                    and np.all(np.isfinite(exact))):
+                # a tool rescaled the mesh into its node (quantize: a uniform scale and a
+                # translation, the mesh's origin moved): keep the matrix, the vertices take the
+                # difference. A move alone is an edit of the node, and an animated node's keys
+                # would not follow vertices.
+                difference = _affine4(sod) @ np.linalg.inv(_affine4(exact.reshape(4, 3)))
+                part = difference[:3, :3]
+                c = part[0, 0]
+                if abs(c - 1) > 1e-6 and np.allclose(part, c * np.eye(3), atol=1e-6 * max(1.0, abs(c))):
+                    self.affine[g] = difference[:, :3]
+                    return exact.reshape(4, 3), _IDENTITY
+            if carried_above is _IDENTITY or np.array_equal(carried_above, _IDENTITY):
+                if not np.all(np.abs(sod) <= _FLOAT32_MAX):
+                    raise _fail(where, "the transform is not finite (in float32)")
+                return sod.astype("<f4"), _IDENTITY
+        return self.baked(sod, trs, carried_above, where)
+
+    def local(self, gn: dict, where: str) -> tuple[np.ndarray, Any, np.ndarray, np.ndarray]:
+        """A node's own transform: the SOD-frame MATRIX34 (float64), its TRS (or None for a
+        ``matrix``), and the glTF-frame 3x3 and translation."""
         r = self.r
         if "matrix" in gn:
             m = r.numbers(gn, "matrix", 16, where + ".matrix").reshape(4, 4).T  # column-major
@@ -774,16 +812,11 @@ class _Importer:
         sod = np.empty((4, 3))  # rows: right, up, front, position, in the SOD frame (X mirrored)
         sod[:3] = (_FLIP3 @ linear @ _FLIP3).T
         sod[3] = translation * _FLIP_X
-        carried_above = parent.carried if parent is not None else _IDENTITY
-        if self.contract is not None:
-            exact = _f32s(extras.get(Key.MATRIX), 12)
-            if exact is not None and self.matrix_agrees(exact.reshape(4, 3), trs, linear, translation,
-                                                        self.first_keys.get(g, {})):
-                return exact.reshape(4, 3), _IDENTITY
-            if carried_above is _IDENTITY or np.array_equal(carried_above, _IDENTITY):
-                if not np.all(np.abs(sod) <= _FLOAT32_MAX):
-                    raise _fail(where, "the transform is not finite (in float32)")
-                return sod.astype("<f4"), _IDENTITY
+        return sod, trs, linear, translation
+
+    def baked(self, sod: np.ndarray, trs: Any, carried_above: np.ndarray, where: str) -> tuple[np.ndarray, np.ndarray]:
+        """The rotation and position of ``sod`` after what is carried from above, and what this
+        node carries down (scale, shear, mirror)."""
         if carried_above is _IDENTITY and trs is not None and (trs[2] is _ONE3 or bool(np.all(trs[2] == 1))):
             return sod.astype("<f4"), _IDENTITY  # no scale here or above: nothing to bake
         # bake: for row vectors a point maps to its parent as p @ L + t, and the parent's carried
@@ -827,7 +860,23 @@ class _Importer:
 
     # -- meshes
 
-    def meshes(self, m: int, node_name: str, carried: np.ndarray) -> list[Mesh]:
+    def fold_mesh_child(self, g: int) -> int:
+        """The child holding a mesh node's mesh, where a tool moved it there (glTF-Transform's
+        quantize gives such a node an unnamed child with the mesh and the dequantisation);
+        its transform goes into the vertices. ``g`` itself when there is none."""
+        r = self.r
+        found = [c for c in self.children_of.get(g, [])
+                 if not r.item("nodes", c).get("name") and not _extras(r.item("nodes", c))
+                 and "mesh" in r.item("nodes", c) and not self.children_of.get(c)]
+        if len(found) != 1:
+            return g
+        c = found[0]
+        self.folded.add(c)
+        self.affine[g] = self.local(r.item("nodes", c), f"nodes[{c}]")[0]
+        self.notes.append(f"nodes[{g}]: the mesh of its unnamed child nodes[{c}] taken, with the child's transform")
+        return c
+
+    def meshes(self, m: int, node_name: str, carried: np.ndarray, affine: np.ndarray | None = None) -> list[Mesh]:
         r = self.r
         gm = r.item("meshes", m)
         where = f"meshes[{m}]"
@@ -835,7 +884,7 @@ class _Importer:
         prims = r.get(gm, "primitives", list, where + ".primitives")
         parts: list[dict] = []
         for p in range(len(prims)):
-            part = self.primitive(r.item("meshes", m)["primitives"][p], f"{where}.primitives[{p}]", carried)
+            part = self.primitive(r.item("meshes", m)["primitives"][p], f"{where}.primitives[{p}]", carried, affine)
             if part is not None:
                 parts.append(part)
         if not parts:
@@ -856,7 +905,7 @@ class _Importer:
             meshes.extend(self.welded(group, key, extras, where))
         return meshes
 
-    def primitive(self, prim: dict, where: str, carried: np.ndarray) -> dict | None:
+    def primitive(self, prim: dict, where: str, carried: np.ndarray, affine: np.ndarray | None) -> dict | None:
         r = self.r
         if not isinstance(prim, dict):
             raise _fail(where, "expected an object")
@@ -923,6 +972,12 @@ class _Importer:
         if not len(tris):
             return None
         sod_pos = position * np.array([-1.0, 1.0, 1.0])  # the export's mirror, undone
+        if affine is not None:
+            sod_pos = sod_pos @ affine[:3] + affine[3]
+            if not np.all(np.abs(sod_pos) <= _FLOAT32_MAX):
+                raise _fail(a_path, "the node's transform takes these positions beyond float32")
+            if np.linalg.det(affine[:3]) < 0:
+                tris = tris[:, [0, 2, 1]]
         if carried is not _IDENTITY:
             sod_pos = sod_pos @ carried
             if not np.all(np.abs(sod_pos) <= _FLOAT32_MAX):
@@ -1393,6 +1448,13 @@ _IDENTITY.flags.writeable = False
 _ZERO3, _ONE3, _UNIT_Q = np.zeros(3), np.ones(3), np.array([0.0, 0.0, 0.0, 1.0])
 _FLIP3 = np.diag([-1.0, 1.0, 1.0])
 _FLIP_X = np.array([-1.0, 1.0, 1.0])
+
+
+def _affine4(m: np.ndarray) -> np.ndarray:
+    """A MATRIX34 as a 4x4 for row vectors."""
+    out = np.eye(4)
+    out[:, :3] = m
+    return out
 
 
 def _rotation(q: np.ndarray) -> np.ndarray:
