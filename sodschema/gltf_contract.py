@@ -13,8 +13,8 @@ attribute :data:`INDEX_ATTRIBUTE`. Each value that glTF holds too (a transform, 
 alpha mode) is a *checked hint*: the import takes it only while exporting it again gives what
 the glTF holds (within float32 rounding), so a value edited in another tool wins. Values glTF
 has no place for (end indices, the legacy table, texture flags) are taken as they are once they
-have the right type. Contract 1 is the first; an import reads every contract version up to its
-own.
+have the right type. An import reads every contract version up to its own
+(:data:`CONTRACT_VERSION` says what changed).
 """
 
 from __future__ import annotations

@@ -50,6 +50,13 @@ The game's conventions, for files from any tool (no extras needed):
 * Limits: a group over 65,535 vertices, texture coordinates or faces is split into sibling
   mesh nodes with a note; more than 65,535 nodes, or a name latin-1 cannot hold, is an error.
 
+What other tools do to our exports, undone where the contract shows it: Blender writes an
+animated node's first key as its transform (the exact matrix is still taken beside it) and
+renames duplicate names ``.NNN``; glTF-Transform's ``quantize`` puts a mesh's dequantisation
+into its node, or moves the mesh into an unnamed child (the node keeps its exact matrix and the
+vertices take the difference). :func:`save_textures` writes the images as the game's ``.tga``
+files with their half-size copies.
+
 Version: ``version`` if given, else the one the contract records (on the root node, which
 Blender keeps, or in ``asset.extras``), else 1.8.
 """
@@ -1380,9 +1387,9 @@ class _Importer:
         # sample evenly: n keys over the duration, the closing key (equal to the first) dropped
         period = period_glTF if period_glTF > 0 else n * FALLBACK_KEY_SPACING
         at = np.arange(n) * (period / n)
-        base_t = self.r.numbers(gn, "translation", 3, "", np.zeros(3))
-        base_q = self.r.numbers(gn, "rotation", 4, "", np.array([0.0, 0, 0, 1]))
-        base_s = self.r.numbers(gn, "scale", 3, "", np.ones(3))
+        base_t = self.r.numbers(gn, "translation", 3, f"nodes[{node}].translation", _ZERO3)
+        base_q = self.r.numbers(gn, "rotation", 4, f"nodes[{node}].rotation", _UNIT_Q)
+        base_s = self.r.numbers(gn, "scale", 3, f"nodes[{node}].scale", _ONE3)
         if scale_only:
             keys = _sample(*paths["scale"], at)[:, 0].astype("<f4")
             return AnimationChannel(node=name, period=np.float32(period), channel_type=ChannelType.SCALE, keys=keys)
