@@ -605,3 +605,23 @@ def test_an_animated_node_posed_at_its_first_key_keeps_its_matrix():
     assert sodschema.build(from_gltf(_glb_with(glb, doc)).sod) == data
     doc["nodes"][node]["translation"] = [5.0, 5.0, 5.0]  # neither the matrix nor the first key: an edit
     assert np.allclose(from_gltf(_glb_with(glb, doc)).sod.nodes[node].local_transform[3], [-5, 5, 5])
+
+
+def test_convert_to_sod_takes_folders_of_gltf_and_a_version(tmp_path, capsys):
+    folder = tmp_path / "in"
+    folder.mkdir()
+    for name in ("shuttle", "shuttle_193"):
+        assert main(["convert", str(EXAMPLES / f"{name}.sod"), "--to", "glb", "-o", str(folder / f"{name}.glb")]) == 0
+    (folder / "other.sod").write_bytes((EXAMPLES / "shuttle.sod").read_bytes())  # not an input of --to sod
+    out = tmp_path / "out"
+    assert main(["convert", str(folder), "--to", "sod", "--version", "1.93", "-o", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["shuttle.sod", "shuttle_193.sod"]
+    assert {sodschema.load(p).version for p in out.iterdir()} == {"1.93"}
+    assert (out / "shuttle_193.sod").read_bytes() == (EXAMPLES / "shuttle_193.sod").read_bytes()
+    assert "2 input(s), 2 ok, 0 failed" in capsys.readouterr().err
+    assert main(["convert", str(folder / "shuttle.glb"), "--to", "glb", "--version", "1.8"]) == 2
+    assert main(["convert", str(folder / "shuttle.glb"), "--to", "gltf", "--textures-out", str(tmp_path)]) == 2
+    broken = folder / "broken.glb"
+    broken.write_bytes((folder / "shuttle.glb").read_bytes()[:-9])
+    assert main(["convert", str(broken), "--to", "sod", "-o", str(tmp_path / "b.sod")]) == 1
+    assert "glb.header.length" in capsys.readouterr().err and not (tmp_path / "b.sod").exists()

@@ -29,7 +29,8 @@ from ._files import SOD_SUFFIXES
 GLTF_SUFFIXES = (".glb", ".gltf")
 """Files a folder input gives ``--to sod``."""
 
-HELP = "convert SOD files to glTF 2.0 (--to gltf|glb) or to another SOD version (--version)"
+HELP = ("convert SOD files to glTF 2.0 (--to gltf|glb) or to another SOD version (--version), "
+        "and glTF 2.0 files to SOD (--to sod)")
 
 FORMATS = {"gltf": ".gltf", "glb": ".glb", "sod": ".sod"}
 """``--to`` choices and the suffix of the file each writes."""
