@@ -204,6 +204,8 @@ class _Reader:
             raise _fail("asset.version", f"glTF version {version!r}: only 2.x is read")
         required = self.get(self.json, "extensionsRequired", list, "extensionsRequired", [])
         for i, name in enumerate(required):
+            if not isinstance(name, str):
+                raise _fail(f"extensionsRequired[{i}]", f"expected an extension name, found {type(name).__name__}")
             if name not in SUPPORTED_EXTENSIONS:
                 raise _fail(f"extensionsRequired[{i}]", f"the file requires the extension {name!r}, "
                             "which this import does not decode" + (" (compressed geometry)" if name in (
@@ -924,7 +926,7 @@ class _Importer:
             raise _fail(where + ".mode", f"{mode} is not a glTF primitive mode")
         if "targets" in prim:
             self.notes.append(f"{where}: morph targets dropped")
-        for ext in (prim.get("extensions") or {}):
+        for ext in r.get(prim, "extensions", dict, where + ".extensions", {}):
             if ext in ("KHR_draco_mesh_compression",):
                 raise _fail(f"{where}.extensions.{ext}", f"compressed geometry ({ext}) is not decoded")
         attributes = r.get(prim, "attributes", dict, where + ".attributes")
