@@ -1,9 +1,10 @@
-"""Benchmark: parse, build and sizeof of the whole corpus, against three baselines.
+"""Benchmark: parse, build and sizeof of the whole corpus, against three baselines; glTF export and import.
 
 Usage (from the repository root)::
 
     SOD_CORPUS=../shared/corpus python3 bench/bench.py            # the full run (a few minutes)
     SOD_CORPUS=../shared/corpus python3 bench/bench.py --quick    # a correctness smoke run
+    SOD_CORPUS=../shared/corpus python3 bench/bench.py --gltf     # only glTF export and import
 
 Approaches, each checked for correct output on every file before it is timed:
 
@@ -279,8 +280,7 @@ def target(label: str, slow: list[float], fast: list[float], want: float) -> boo
     return ok
 
 
-def gltf_section(files: list, sods: list, parse: dict, build: dict, mbytes: float, repeats: int,
-                 quick: bool) -> list[float] | None:
+def gltf_section(files: list, sods: list, mbytes: float, repeats: int, quick: bool) -> list[float] | None:
     """Export and import throughput beside parse and build; the largest file's import CPU times."""
     try:
         from sodschema.gltf import from_gltf, to_gltf
@@ -316,6 +316,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="a smoke run: every 10th file, one sample, correctness first")
     ap.add_argument("--repeats", type=int, default=None, help="samples per approach (default 7, --quick 1)")
+    ap.add_argument("--gltf", action="store_true", help="only the glTF export and import, beside parse and build")
     args = ap.parse_args(argv)
     corpus = os.environ.get("SOD_CORPUS")
     if not corpus or not (Path(corpus) / "MANIFEST.tsv").is_file():
@@ -325,6 +326,16 @@ def main(argv: list[str] | None = None) -> int:
     files = load_corpus(Path(corpus), every=10 if args.quick else 1)
     total = sum(len(d) for _, d in files)
     mbytes = total / 1e6
+
+    if args.gltf:
+        sods = [check_sod(name, data) for name, data in files]
+        print(f"corpus: {len(files)} files, {total:,} bytes; python {sys.version.split()[0]}, {os.cpu_count()} CPUs; "
+              f"{repeats} interleaved samples each; times are CPU time of the process")
+        largest = gltf_section(files, sods, mbytes, repeats, quick=args.quick)
+        if largest is not None:
+            print(f"  {'glTF import of the largest file (CPU time)':<50} {statistics.median(largest):6.3f} s   "
+                  f"target < 0.2 s: {'met' if statistics.median(largest) < 0.2 else 'NOT met'}")
+        return 0
 
     # correctness of every approach on every file, before any timing
     sods, hand, plains, floor_items, pieces = [], [], [], [], []
@@ -369,7 +380,7 @@ def main(argv: list[str] | None = None) -> int:
     table("build (objects -> bytes)", build, mbytes, len(files), "sodschema")
     table("sizeof (objects -> size)", size, mbytes, len(files), "sodschema")
 
-    gltf_times = gltf_section(files, sods, parse, build, mbytes, repeats, quick=args.quick)
+    gltf_times = gltf_section(files, sods, mbytes, repeats, quick=args.quick)
 
     n = 3 if args.quick else 9
     script = Path(sys.executable).with_name("sod")  # the console script, as users start it
