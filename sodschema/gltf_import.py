@@ -50,6 +50,13 @@ The game's conventions, for files from any tool (no extras needed):
 * Limits: a group over 65,535 vertices, texture coordinates or faces is split into sibling
   mesh nodes with a note; more than 65,535 nodes, or a name latin-1 cannot hold, is an error.
 
+What other tools do to our exports, undone where the contract shows it: Blender writes an
+animated node's first key as its transform (the exact matrix is still taken beside it) and
+renames duplicate names ``.NNN``; glTF-Transform's ``quantize`` puts a mesh's dequantisation
+into its node, or moves the mesh into an unnamed child (the node keeps its exact matrix and the
+vertices take the difference). :func:`save_textures` writes the images as the game's ``.tga``
+files with their half-size copies.
+
 Version: ``version`` if given, else the one the contract records (on the root node, which
 Blender keeps, or in ``asset.extras``), else 1.8.
 """
@@ -201,6 +208,8 @@ class _Reader:
             raise _fail("asset.version", f"glTF version {version!r}: only 2.x is read")
         required = self.get(self.json, "extensionsRequired", list, "extensionsRequired", [])
         for i, name in enumerate(required):
+            if not isinstance(name, str):
+                raise _fail(f"extensionsRequired[{i}]", f"expected an extension name, found {type(name).__name__}")
             if name not in SUPPORTED_EXTENSIONS:
                 raise _fail(f"extensionsRequired[{i}]", f"the file requires the extension {name!r}, "
                             "which this import does not decode" + (" (compressed geometry)" if name in (
@@ -533,6 +542,11 @@ class _Importer:
         self.images: dict[str, bytes] = {}
         self.image_names: dict[int, str] = {}
         self.bumps: dict[int, str] = {}
+        self.affine: dict[int, np.ndarray] = {}
+        """glTF node -> a 4x3 SOD-frame affine map its mesh's vertices take (a folded child's
+        transform, or a moved mesh origin)."""
+        self.folded: set[int] = set()
+        """glTF nodes whose mesh their parent took (see :meth:`fold_mesh_child`)."""
         """id(mesh) -> the bump texture of a file without the contract, added once the mesh is 1.93."""
 
     # -- structure
@@ -592,7 +606,8 @@ class _Importer:
         outs: list[_NodeOut] = []
         index_of: dict[int, int] = {}
         for g in walk:
-            self.make_node(g, outs, index_of)
+            if g not in self.folded:
+                self.make_node(g, outs, index_of)
         roots = [i for i, o in enumerate(outs) if o.node.parent == "" and (o.gltf is None or o.gltf not in self.parent_of)]
         order = self.node_order(outs)
         if order is None:
@@ -719,6 +734,10 @@ class _Importer:
             emitter = emitter or name.split("_")[0] or name
         else:
             kind = NodeType.MESH if has_mesh else NodeType.NULL
+        mesh_at = g
+        if kind == NodeType.MESH and not has_mesh and self.contract is not None:
+            mesh_at = self.fold_mesh_child(g)
+            has_mesh = mesh_at != g
         if kind == NodeType.MESH and not has_mesh:
             self.notes.append(f"{where} {raw_name!r}: a mesh node without a mesh: made a null node")
             kind = NodeType.NULL
@@ -745,8 +764,8 @@ class _Importer:
         if parent_out is not None:
             parent_out.children.append(len(outs) - 1)
         if has_mesh and kind == NodeType.MESH:
-            m = r.index(gn, "mesh", "meshes", where + ".mesh")
-            meshes = self.meshes(m, raw_name, carried)
+            m = r.index(r.item("nodes", mesh_at), "mesh", "meshes", f"nodes[{mesh_at}].mesh")
+            meshes = self.meshes(m, raw_name, carried, self.affine.get(g))
             if not meshes:
                 out.node.node_type = NodeType.NULL
                 self.notes.append(f"{where} {raw_name!r}: its mesh has no triangles: made a null node")
@@ -764,6 +783,34 @@ class _Importer:
     def transform(self, g: int, gn: dict, where: str, extras: dict,
                   parent: _NodeOut | None) -> tuple[np.ndarray, np.ndarray]:
         """The SOD MATRIX34 (float32) of a node and what it carries down (see :class:`_NodeOut`)."""
+        sod, trs, linear, translation = self.local(gn, where)
+        carried_above = parent.carried if parent is not None else _IDENTITY
+        if self.contract is not None:
+            exact = _f32s(extras.get(Key.MATRIX), 12)
+            if exact is not None and self.matrix_agrees(exact.reshape(4, 3), trs, linear, translation,
+                                                        self.first_keys.get(g, {})):
+                return exact.reshape(4, 3), _IDENTITY
+            if (exact is not None and "mesh" in gn and not self.children_of.get(g) and g not in self.first_keys
+                    and np.all(np.isfinite(exact))):
+                # a tool rescaled the mesh into its node (quantize: a uniform scale and a
+                # translation, the mesh's origin moved): keep the matrix, the vertices take the
+                # difference. A move alone is an edit of the node, and an animated node's keys
+                # would not follow vertices.
+                difference = _affine4(sod) @ np.linalg.inv(_affine4(exact.reshape(4, 3)))
+                part = difference[:3, :3]
+                c = part[0, 0]
+                if abs(c - 1) > 1e-6 and np.allclose(part, c * np.eye(3), atol=1e-6 * max(1.0, abs(c))):
+                    self.affine[g] = difference[:, :3]
+                    return exact.reshape(4, 3), _IDENTITY
+            if carried_above is _IDENTITY or np.array_equal(carried_above, _IDENTITY):
+                if not np.all(np.abs(sod) <= _FLOAT32_MAX):
+                    raise _fail(where, "the transform is not finite (in float32)")
+                return sod.astype("<f4"), _IDENTITY
+        return self.baked(sod, trs, carried_above, where)
+
+    def local(self, gn: dict, where: str) -> tuple[np.ndarray, Any, np.ndarray, np.ndarray]:
+        """A node's own transform: the SOD-frame MATRIX34 (float64), its TRS (or None for a
+        ``matrix``), and the glTF-frame 3x3 and translation."""
         r = self.r
         if "matrix" in gn:
             m = r.numbers(gn, "matrix", 16, where + ".matrix").reshape(4, 4).T  # column-major
@@ -781,16 +828,11 @@ class _Importer:
         sod = np.empty((4, 3))  # rows: right, up, front, position, in the SOD frame (X mirrored)
         sod[:3] = (_FLIP3 @ linear @ _FLIP3).T
         sod[3] = translation * _FLIP_X
-        carried_above = parent.carried if parent is not None else _IDENTITY
-        if self.contract is not None:
-            exact = _f32s(extras.get(Key.MATRIX), 12)
-            if exact is not None and self.matrix_agrees(exact.reshape(4, 3), trs, linear, translation,
-                                                        self.first_keys.get(g, {})):
-                return exact.reshape(4, 3), _IDENTITY
-            if carried_above is _IDENTITY or np.array_equal(carried_above, _IDENTITY):
-                if not np.all(np.abs(sod) <= _FLOAT32_MAX):
-                    raise _fail(where, "the transform is not finite (in float32)")
-                return sod.astype("<f4"), _IDENTITY
+        return sod, trs, linear, translation
+
+    def baked(self, sod: np.ndarray, trs: Any, carried_above: np.ndarray, where: str) -> tuple[np.ndarray, np.ndarray]:
+        """The rotation and position of ``sod`` after what is carried from above, and what this
+        node carries down (scale, shear, mirror)."""
         if carried_above is _IDENTITY and trs is not None and (trs[2] is _ONE3 or bool(np.all(trs[2] == 1))):
             return sod.astype("<f4"), _IDENTITY  # no scale here or above: nothing to bake
         # bake: for row vectors a point maps to its parent as p @ L + t, and the parent's carried
@@ -834,7 +876,23 @@ class _Importer:
 
     # -- meshes
 
-    def meshes(self, m: int, node_name: str, carried: np.ndarray) -> list[Mesh]:
+    def fold_mesh_child(self, g: int) -> int:
+        """The child holding a mesh node's mesh, where a tool moved it there (glTF-Transform's
+        quantize gives such a node an unnamed child with the mesh and the dequantisation);
+        its transform goes into the vertices. ``g`` itself when there is none."""
+        r = self.r
+        found = [c for c in self.children_of.get(g, [])
+                 if not r.item("nodes", c).get("name") and not _extras(r.item("nodes", c))
+                 and "mesh" in r.item("nodes", c) and not self.children_of.get(c)]
+        if len(found) != 1:
+            return g
+        c = found[0]
+        self.folded.add(c)
+        self.affine[g] = self.local(r.item("nodes", c), f"nodes[{c}]")[0]
+        self.notes.append(f"nodes[{g}]: the mesh of its unnamed child nodes[{c}] taken, with the child's transform")
+        return c
+
+    def meshes(self, m: int, node_name: str, carried: np.ndarray, affine: np.ndarray | None = None) -> list[Mesh]:
         r = self.r
         gm = r.item("meshes", m)
         where = f"meshes[{m}]"
@@ -842,7 +900,7 @@ class _Importer:
         prims = r.get(gm, "primitives", list, where + ".primitives")
         parts: list[dict] = []
         for p in range(len(prims)):
-            part = self.primitive(r.item("meshes", m)["primitives"][p], f"{where}.primitives[{p}]", carried)
+            part = self.primitive(r.item("meshes", m)["primitives"][p], f"{where}.primitives[{p}]", carried, affine)
             if part is not None:
                 parts.append(part)
         if not parts:
@@ -863,7 +921,7 @@ class _Importer:
             meshes.extend(self.welded(group, key, extras, where))
         return meshes
 
-    def primitive(self, prim: dict, where: str, carried: np.ndarray) -> dict | None:
+    def primitive(self, prim: dict, where: str, carried: np.ndarray, affine: np.ndarray | None) -> dict | None:
         r = self.r
         if not isinstance(prim, dict):
             raise _fail(where, "expected an object")
@@ -875,7 +933,7 @@ class _Importer:
             raise _fail(where + ".mode", f"{mode} is not a glTF primitive mode")
         if "targets" in prim:
             self.notes.append(f"{where}: morph targets dropped")
-        for ext in (prim.get("extensions") or {}):
+        for ext in r.get(prim, "extensions", dict, where + ".extensions", {}):
             if ext in ("KHR_draco_mesh_compression",):
                 raise _fail(f"{where}.extensions.{ext}", f"compressed geometry ({ext}) is not decoded")
         attributes = r.get(prim, "attributes", dict, where + ".attributes")
@@ -930,6 +988,12 @@ class _Importer:
         if not len(tris):
             return None
         sod_pos = position * np.array([-1.0, 1.0, 1.0])  # the export's mirror, undone
+        if affine is not None:
+            sod_pos = sod_pos @ affine[:3] + affine[3]
+            if not np.all(np.abs(sod_pos) <= _FLOAT32_MAX):
+                raise _fail(a_path, "the node's transform takes these positions beyond float32")
+            if np.linalg.det(affine[:3]) < 0:
+                tris = tris[:, [0, 2, 1]]
         if carried is not _IDENTITY:
             sod_pos = sod_pos @ carried
             if not np.all(np.abs(sod_pos) <= _FLOAT32_MAX):
@@ -1332,9 +1396,9 @@ class _Importer:
         # sample evenly: n keys over the duration, the closing key (equal to the first) dropped
         period = period_glTF if period_glTF > 0 else n * FALLBACK_KEY_SPACING
         at = np.arange(n) * (period / n)
-        base_t = self.r.numbers(gn, "translation", 3, "", np.zeros(3))
-        base_q = self.r.numbers(gn, "rotation", 4, "", np.array([0.0, 0, 0, 1]))
-        base_s = self.r.numbers(gn, "scale", 3, "", np.ones(3))
+        base_t = self.r.numbers(gn, "translation", 3, f"nodes[{node}].translation", _ZERO3)
+        base_q = self.r.numbers(gn, "rotation", 4, f"nodes[{node}].rotation", _UNIT_Q)
+        base_s = self.r.numbers(gn, "scale", 3, f"nodes[{node}].scale", _ONE3)
         if scale_only:
             keys = _sample(*paths["scale"], at)[:, 0].astype("<f4")
             return AnimationChannel(node=name, period=np.float32(period), channel_type=ChannelType.SCALE, keys=keys)
@@ -1400,6 +1464,13 @@ _IDENTITY.flags.writeable = False
 _ZERO3, _ONE3, _UNIT_Q = np.zeros(3), np.ones(3), np.array([0.0, 0.0, 0.0, 1.0])
 _FLIP3 = np.diag([-1.0, 1.0, 1.0])
 _FLIP_X = np.array([-1.0, 1.0, 1.0])
+
+
+def _affine4(m: np.ndarray) -> np.ndarray:
+    """A MATRIX34 as a 4x4 for row vectors."""
+    out = np.eye(4)
+    out[:, :3] = m
+    return out
 
 
 def _rotation(q: np.ndarray) -> np.ndarray:
