@@ -106,12 +106,7 @@ def _extent_tolerance(sod: sodschema.Sod) -> float:
     return max(1e-4, (0.5 * QUANTISED * largest) / s.size * 1.01 + 1e-6)
 
 
-QUANTIZE_OPEN = ("glTF-Transform's quantize moves a mesh node's origin to its mesh's bounds and puts the mesh "
-                 "of a node with children into a new unnamed child; the import keeps both")
-
-
-@pytest.mark.parametrize("command", [c if c != "quantize" else pytest.param(
-    c, marks=pytest.mark.xfail(strict=True, reason=QUANTIZE_OPEN)) for c in COMMANDS])
+@pytest.mark.parametrize("command", COMMANDS)
 @pytest.mark.parametrize("name", _inputs())
 def test_gltf_transform_rewrite_imports_as_the_same_model(pipeline, name, command):
     original = _original(name)
