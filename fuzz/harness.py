@@ -109,9 +109,10 @@ def prepare_seeds() -> Path:
     return SEEDS
 
 
-def prepare_json_seeds(max_size: int = 8192) -> Path:
-    """The JSON form of every seed that parses and is at most ``max_size`` bytes as JSON."""
-    folder = WORK / "json-seeds"
+def _derived_seeds(name: str, derive) -> Path:
+    """``fuzz/work/<name>``, filled once (a marker file says it is done) with what
+    ``derive(sod)`` makes of every seed that parses: ``(prefix, bytes)`` pairs."""
+    folder = WORK / name
     marker = folder / ".complete"
     if marker.exists():
         return folder
@@ -119,36 +120,6 @@ def prepare_json_seeds(max_size: int = 8192) -> Path:
         shutil.rmtree(folder)
     folder.mkdir(parents=True)
     import sodschema
-    from sodschema.jsonform import dumps
-
-    for path in sorted(prepare_seeds().iterdir()):
-        if path.name.startswith("."):
-            continue
-        try:
-            text = dumps(sodschema.parse(path.read_bytes())).encode()
-        except sodschema.SodError:
-            continue
-        if len(text) <= max_size:
-            _store(folder, text, "json")
-    marker.write_text("")
-    return folder
-
-
-def prepare_gltf_seeds(max_size: int = 16384) -> Path:
-    """Our GLB export of every seed that parses (and the same as glTF JSON with ``data:``
-    URIs), each at most ``max_size`` bytes."""
-    folder = WORK / "gltf-seeds"
-    marker = folder / ".complete"
-    if marker.exists():
-        return folder
-    if folder.exists():
-        shutil.rmtree(folder)
-    folder.mkdir(parents=True)
-    import base64
-    import json
-
-    import sodschema
-    from sodschema.gltf import to_gltf
 
     for path in sorted(prepare_seeds().iterdir()):
         if path.name.startswith("."):
@@ -157,18 +128,41 @@ def prepare_gltf_seeds(max_size: int = 16384) -> Path:
             sod = sodschema.parse(path.read_bytes())
         except sodschema.SodError:
             continue
+        for prefix, data in derive(sod):
+            _store(folder, data, prefix)
+    marker.write_text("")
+    return folder
+
+
+def prepare_json_seeds(max_size: int = 8192) -> Path:
+    """The JSON form of every seed that parses and is at most ``max_size`` bytes as JSON."""
+    from sodschema.jsonform import dumps
+
+    def derive(sod):
+        text = dumps(sod).encode()
+        return [("json", text)] if len(text) <= max_size else []
+
+    return _derived_seeds("json-seeds", derive)
+
+
+def prepare_gltf_seeds(max_size: int = 16384) -> Path:
+    """Our GLB export of every seed that parses (and the same as glTF JSON with ``data:``
+    URIs), each at most ``max_size`` bytes."""
+    import base64
+    import json
+
+    from sodschema.gltf import to_gltf
+
+    def derive(sod):
         glb = to_gltf(sod, binary=True).files["model.glb"]
-        if len(glb) <= max_size:
-            _store(folder, glb, "glb")
         gltf = to_gltf(sod, binary=False).files
         doc = json.loads(gltf["model.gltf"])
         for buffer in doc.get("buffers", []):
             buffer["uri"] = "data:application/octet-stream;base64," + base64.b64encode(gltf["model.bin"]).decode()
         text = json.dumps(doc, separators=(",", ":")).encode()
-        if len(text) <= max_size:
-            _store(folder, text, "gltf")
-    marker.write_text("")
-    return folder
+        return [(prefix, data) for prefix, data in (("glb", glb), ("gltf", text)) if len(data) <= max_size]
+
+    return _derived_seeds("gltf-seeds", derive)
 
 
 def gltf_dictionary() -> Path:

@@ -17,13 +17,13 @@ import copy
 import json
 import socket
 import struct
-import tracemalloc
 import urllib.request
 from pathlib import Path
 
 import numpy as np
 import pytest
 from glb import LITERAL, join, split
+from test_hostile import peak_allocation
 
 import sodschema
 
@@ -55,18 +55,8 @@ NODE = {n["name"]: i for i, n in enumerate(BASE_DOC["nodes"])}
 ROOT, HARDPOINTS, HP01, DAMAGE, HULL = (NODE[n] for n in ("root", "hardpoints", "hp01", "damage", "m_hull"))
 
 
-def _peak(data: bytes, folder: Path | None = None) -> tuple[int, SodError | None]:
-    from_gltf(join(*_base()))  # warm caches, so only this import is measured
-    tracemalloc.start()
-    try:
-        try:
-            from_gltf(data, folder=folder)
-            error = None
-        except SodError as exc:
-            error = exc
-        return tracemalloc.get_traced_memory()[1], error
-    finally:
-        tracemalloc.stop()
+def _peak(data: bytes) -> tuple[int, SodError | None]:
+    return peak_allocation(lambda: from_gltf(data), warm=lambda: from_gltf(_VALID))
 
 
 def _glb(edit=None, binary_edit=None) -> bytes:

@@ -30,18 +30,24 @@ MEMORY_BOUND = 64 * 1024
 hostile count would need more: 65,535 UINT16 end indices alone are 131,070 bytes."""
 
 
-def _peak_parse(data: bytes) -> tuple[int, SodError | None]:
-    sodschema.parse(worked_example_bytes())  # warm caches, so only this parse is measured
+def peak_allocation(call, *, warm) -> tuple[int, SodError | None]:
+    """The peak of bytes allocated while ``call()`` runs, and the SodError it raised (or
+    ``None``); ``warm()`` runs first, so that caches filled once are not counted."""
+    warm()
     tracemalloc.start()
     try:
         try:
-            sodschema.parse(data)
+            call()
             error = None
         except SodError as exc:
             error = exc
         return tracemalloc.get_traced_memory()[1], error
     finally:
         tracemalloc.stop()
+
+
+def _peak_parse(data: bytes) -> tuple[int, SodError | None]:
+    return peak_allocation(lambda: sodschema.parse(data), warm=lambda: sodschema.parse(worked_example_bytes()))
 
 
 def worked_example_bytes() -> bytes:
