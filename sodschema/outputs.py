@@ -13,7 +13,7 @@ import tempfile
 from pathlib import Path
 from typing import Iterable, Union
 
-__all__ = ["OutputError", "safe_name", "path_inside", "atomic_write", "refuse_overwriting_inputs"]
+__all__ = ["OutputError", "safe_name", "path_inside", "atomic_write", "refuse_overwriting_inputs", "same_file_name"]
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -52,13 +52,22 @@ def path_inside(folder: PathLike, name: str) -> Path:
     return target
 
 
+def same_file_name(a: PathLike, b: PathLike) -> bool:
+    """Whether two paths name the same file as Windows and macOS see it: compared without case
+    (``Ship.SOD`` is ``ship.sod``)."""
+    return str(a).casefold() == str(b).casefold()
+
+
 def refuse_overwriting_inputs(output: PathLike, inputs: Iterable[PathLike], *, force: bool = False) -> None:
-    """Raise :class:`OutputError` when ``output`` is one of ``inputs`` (unless ``force``)."""
+    """Raise :class:`OutputError` when ``output`` is one of ``inputs`` (unless ``force``).
+
+    Paths are compared resolved and without case, so ``ship.sod`` is refused for an input
+    ``Ship.SOD`` on every system (on Windows and macOS it would replace it)."""
     if force:
         return
     out = Path(output).resolve()
     for item in inputs:
-        if Path(item).resolve() == out:
+        if same_file_name(Path(item).resolve(), out):
             raise OutputError(f"{output} is an input; refusing to overwrite it (use --force)")
 
 
@@ -67,10 +76,14 @@ def atomic_write(path: PathLike, data: bytes) -> int:
 
     The file at ``path`` is replaced only once the new bytes are complete on disk, so an
     interrupted or failed write leaves either the old file or none, never a partial one.
+    Errors name ``path`` (never the temporary file) and say what is wrong with it.
     """
     target = Path(path)
     folder = target.parent if str(target.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    except OSError as exc:
+        raise _write_error(target, folder, exc) from None
     try:
         # mkstemp makes the file private (0600); give it the mode a plain open() would have
         os.chmod(tmp, _file_mode(target))
@@ -79,13 +92,28 @@ def atomic_write(path: PathLike, data: bytes) -> int:
             out.flush()
             os.fsync(out.fileno())
         os.replace(tmp, target)
-    except BaseException:
+    except BaseException as exc:
         try:
             os.unlink(tmp)
         except OSError:
             pass
+        if isinstance(exc, OSError):
+            raise _write_error(target, folder, exc) from None
         raise
     return len(data)
+
+
+def _write_error(target: Path, folder: Path, exc: OSError) -> OutputError:
+    """What is wrong with ``target``, in words that name it, not the temporary file."""
+    if not folder.exists():
+        why = f"folder {folder} does not exist"
+    elif not folder.is_dir():
+        why = f"{folder} is not a folder"
+    elif target.is_dir():
+        why = "it is a folder"
+    else:
+        why = exc.strerror or str(exc)
+    return OutputError(f"cannot write {target}: {why}")
 
 
 def _file_mode(target: Path) -> int:

@@ -48,7 +48,7 @@ def test_failing_file_is_reported_and_the_batch_goes_on(tmp_path, capsys):
     assert [line.split()[0] for line in out.splitlines()] == ["f00.sod", "f02.sod", "f03.sod"]
     assert "sod t: " + str(tmp_path / "f01.sod") + ": bad content [at nodes[0]]" in err
     assert "none*.sod: no such file" in err
-    assert "5 input(s), 3 ok, 2 failed" in err
+    assert "5 inputs, 3 ok, 2 failed" in err
 
 
 def test_all_good_exits_zero_and_single_file_prints_no_summary(tmp_path, capsys):
@@ -79,7 +79,7 @@ def test_outputs_beside_inputs_into_a_folder_and_to_a_named_file(tmp_path, capsy
     assert run_batch("t", _args([str(a), str(b)]), _copy_upper, suffix=".out") == 0
     assert (tmp_path / "f00.out").read_bytes() == b"GOOD"
     out_dir = tmp_path / "outdir"
-    assert run_batch("t", _args([str(a), str(b), "-o", str(out_dir)]), _copy_upper, suffix=".out") == 0
+    assert run_batch("t", _args([str(a), str(b), "-o", str(out_dir) + os.sep]), _copy_upper, suffix=".out") == 0
     assert sorted(p.name for p in out_dir.iterdir()) == ["f00.out", "f01.out"]
     named = tmp_path / "named.bin"
     assert run_batch("t", _args([str(a), "-o", str(named)]), _copy_upper, suffix=".out") == 0
@@ -101,7 +101,7 @@ def test_two_inputs_writing_one_output_the_second_fails(tmp_path, capsys):
     (tmp_path / "x" / "s.sod").write_bytes(b"one")
     (tmp_path / "y" / "s.sod").write_bytes(b"two")
     out_dir = tmp_path / "o"
-    status = run_batch("t", _args([str(tmp_path / "x"), str(tmp_path / "y"), "-o", str(out_dir)]), _copy_upper,
+    status = run_batch("t", _args([str(tmp_path / "x"), str(tmp_path / "y"), "-o", str(out_dir) + os.sep]), _copy_upper,
                        suffix=".out")
     assert status == 1
     assert (out_dir / "s.out").read_bytes() == b"ONE"
@@ -127,7 +127,7 @@ def test_progress_bar_only_on_a_terminal(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(_batch.sys, "stderr", tty)
     assert run_batch("t", _args([str(tmp_path)], outputs=None), _name_and_pid) == 0
     assert f"] {_batch.PROGRESS_FROM}/{_batch.PROGRESS_FROM} " in tty.getvalue()
-    assert tty.getvalue().endswith("\r\x1b[K" + f"sod t: {_batch.PROGRESS_FROM} input(s), "
+    assert tty.getvalue().endswith("\r\x1b[K" + f"sod t: {_batch.PROGRESS_FROM} inputs, "
                                    f"{_batch.PROGRESS_FROM} ok, 0 failed\n")
     quiet = Tty()
     monkeypatch.setattr(_batch.sys, "stderr", quiet)

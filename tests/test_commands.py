@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -116,13 +117,13 @@ def test_dump_then_build_gives_the_same_bytes_through_the_commands(tmp_path, cap
         pytest.skip("SOD_CORPUS is not set: real-file tests skipped")
     assert sample, "SOD_CORPUS has no MANIFEST.tsv (folder missing?)"
     inputs = [str(f.path) for f in sample] + [str(SHUTTLE)]
-    assert main(["dump", "-o", str(tmp_path / "json"), *inputs]) == 0
-    assert main(["build", "-o", str(tmp_path / "sod"), str(tmp_path / "json")]) == 0
+    assert main(["dump", "-o", str(tmp_path / "json") + os.sep, *inputs]) == 0
+    assert main(["build", "-o", str(tmp_path / "sod") + os.sep, str(tmp_path / "json")]) == 0
     for name in inputs:
         source = Path(name)
         assert (tmp_path / "sod" / (source.stem + ".sod")).read_bytes() == source.read_bytes(), name
     err = capsys.readouterr().err
-    assert f"{len(inputs)} input(s), {len(inputs)} ok, 0 failed" in err
+    assert f"{len(inputs)} inputs, {len(inputs)} ok, 0 failed" in err
 
 
 def test_dump_writes_beside_the_input_and_build_refuses_to_replace_an_input(tmp_path, capsys):
@@ -136,7 +137,11 @@ def test_dump_writes_beside_the_input_and_build_refuses_to_replace_an_input(tmp_
     assert main(["build", str(json_path), "-o", str(json_path)]) == 1
     assert "is an input; refusing to overwrite it (use --force)" in capsys.readouterr().err
     assert json_path.read_bytes() == before
-    assert main(["build", str(json_path)]) == 0  # beside the input: ship.sod, not an input here
+    sod_path.write_bytes(b"a modder's original")
+    assert main(["build", str(json_path)]) == 1  # beside the input: ship.sod exists, not an input
+    assert f"{sod_path} exists; refusing to replace it (use --force)" in capsys.readouterr().err
+    assert sod_path.read_bytes() == b"a modder's original"
+    assert main(["build", str(json_path), "--force"]) == 0
     assert sod_path.read_bytes() == SHUTTLE.read_bytes()
 
 
@@ -148,12 +153,12 @@ def test_build_reports_the_json_path_and_goes_on(tmp_path, capsys):
     (tmp_path / "bad.json").write_text(json.dumps(doc))
     (tmp_path / "nan.json").write_text(good.read_text().replace('"specular_power": 12.0', '"specular_power": NaN'))
     (tmp_path / "text.json").write_text("{not json")
-    assert main(["build", str(tmp_path), "-o", str(tmp_path / "out")]) == 1
+    assert main(["build", str(tmp_path), "-o", str(tmp_path / "out") + os.sep]) == 1
     err = capsys.readouterr().err
     assert "bad.json: bad SOD JSON: " in err and "[at $.nodes[3].local_transform[1]" in err
     assert "nan.json: " in err and '"f32"' in err
     assert "text.json: not valid JSON" in err and "line 1" in err
-    assert "4 input(s), 1 ok, 3 failed" in err
+    assert "4 inputs, 1 ok, 3 failed" in err
     assert (tmp_path / "out" / "good.sod").read_bytes() == SHUTTLE.read_bytes()
     assert not (tmp_path / "out" / "bad.sod").exists()
 
@@ -161,7 +166,7 @@ def test_build_reports_the_json_path_and_goes_on(tmp_path, capsys):
 def test_dump_reports_unparsable_files_and_missing_inputs(tmp_path, capsys):
     broken = tmp_path / "broken.sod"
     broken.write_bytes(SHUTTLE.read_bytes()[:100])
-    status = main(["dump", "-o", str(tmp_path / "out"), str(broken), str(SHUTTLE), str(tmp_path / "none*.sod")])
+    status = main(["dump", "-o", str(tmp_path / "out") + os.sep, str(broken), str(SHUTTLE), str(tmp_path / "none*.sod")])
     assert status == 1
     err = capsys.readouterr().err
     assert f"{broken}: file ends inside" in err and "byte offset" in err

@@ -32,11 +32,11 @@ def test_glb_for_one_file_and_gltf_for_a_folder(inputs, tmp_path, capsys):
     assert out.read_bytes()[:4] == b"glTF"
     assert "-> " + str(out) + " (60 vertices, 36 triangles)" in capsys.readouterr().out
     folder = tmp_path / "many"
-    assert main(["convert", str(inputs), "--to", "gltf", "-o", str(folder)]) == 0
+    assert main(["convert", str(inputs), "--to", "gltf", "-o", str(folder) + "/"]) == 0
     assert sorted(p.name for p in folder.iterdir()) == ["shuttle.bin", "shuttle.gltf", "shuttle_193.bin", "shuttle_193.gltf"]
     doc = json.loads((folder / "shuttle_193.gltf").read_text())
     assert doc["buffers"][0]["uri"] == "shuttle_193.bin" and doc["asset"]["extras"]["sod_version"] == "1.93"
-    assert "2 input(s), 2 ok, 0 failed" in capsys.readouterr().err
+    assert "2 inputs, 2 ok, 0 failed" in capsys.readouterr().err
 
 
 def test_default_output_goes_beside_the_input_and_suffix_of_o_chooses_the_format(inputs, capsys):
@@ -59,9 +59,9 @@ def test_textures_folder_writes_png_beside_the_gltf(inputs, tmp_path):
 def test_a_failing_file_is_reported_and_the_batch_goes_on(inputs, tmp_path, capsys):
     (inputs / "broken.sod").write_bytes(b"Storm3D_SW\x66\x66\xe6\x3f\x01")
     out = tmp_path / "out"
-    assert main(["convert", str(inputs), "--to", "glb", "-o", str(out)]) == 1
+    assert main(["convert", str(inputs), "--to", "glb", "-o", str(out) + "/"]) == 1
     err = capsys.readouterr().err
-    assert "broken.sod" in err and "3 input(s), 2 ok, 1 failed" in err
+    assert "broken.sod" in err and "3 inputs, 2 ok, 1 failed" in err
     assert sorted(p.name for p in out.iterdir()) == ["shuttle.glb", "shuttle_193.glb"]
 
 

@@ -149,7 +149,7 @@ def test_parse_size():
 def test_render_command_writes_each_picture(tmp_path, capsys):
     out = tmp_path / "pics"
     assert main(["render", str(EXAMPLES / "shuttle.sod"), str(EXAMPLES / "shuttle_193.sod"),
-                 "--size", "120x90", "--view", "top", "-o", str(out)]) == 0
+                 "--size", "120x90", "--view", "top", "-o", str(out) + "/"]) == 0
     for name in ("shuttle.png", "shuttle_193.png"):
         assert _pixels((out / name).read_bytes()).shape == (90, 120, 3)
     one = tmp_path / "one.png"
@@ -157,7 +157,7 @@ def test_render_command_writes_each_picture(tmp_path, capsys):
     assert _pixels(one.read_bytes()).shape == (600, 800, 3)
     bad = tmp_path / "bad.sod"
     bad.write_bytes(b"nope")
-    assert main(["render", str(bad), str(EXAMPLES / "shuttle.sod"), "-o", str(tmp_path / "more")]) == 1
+    assert main(["render", str(bad), str(EXAMPLES / "shuttle.sod"), "-o", str(tmp_path / "more") + "/"]) == 1
     assert "bad.sod" in capsys.readouterr().err and (tmp_path / "more" / "shuttle.png").is_file()
     with pytest.raises(SystemExit) as stop:
         main(["render", str(EXAMPLES / "shuttle.sod"), "--size", "huge"])

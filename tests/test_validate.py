@@ -262,7 +262,7 @@ def test_cli_json_and_unparsable_files(tmp_path, capsys):
     doc = json.loads(out)
     assert [f["file"] for f in doc["files"]] == [str(bad)]
     assert doc["files"][0]["findings"][0]["code"] == "H101"
-    assert "broken.sod" in err and "2 input(s), 1 ok, 1 failed" in err
+    assert "broken.sod" in err and "2 inputs, 1 ok, 1 failed" in err
 
 
 def test_cli_quiet_hides_info(tmp_path, capsys):

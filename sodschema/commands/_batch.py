@@ -12,7 +12,7 @@ API
     Adds ``--jobs N`` and ``--no-progress``; with ``outputs=".json"`` (the suffix of the
     files the command writes) also ``-o/--output PATH`` and ``--force``.
 
-``run_batch(command, args, work, *, options=None, suffix=None, report=None, inputs=SOD_SUFFIXES) -> int``
+``run_batch(command, args, work, *, options=None, suffix=None, report=None, failed=None, inputs=SOD_SUFFIXES) -> int``
     ``command`` is the name used in messages (``"dump"``); ``args`` the parsed namespace (its
     ``files``, and the options ``add_batch_arguments`` added); ``work`` a *module-level*
     function (it is pickled to worker processes) called as ``work(task)`` with a
@@ -21,7 +21,8 @@ API
     default prints a result that is a non-empty ``str``. Returns ``0`` when every file
     succeeded, ``1`` when any input failed or matched nothing, ``2`` for an output plan that
     cannot work (``-o FILE`` with several inputs). ``inputs`` are the suffixes of the files
-    taken from folders (``(".json",)`` for ``sod build``).
+    taken from folders (``(".json",)`` for ``sod build``). ``failed(name, message)`` hears of
+    each input that failed.
 
 ``write_output(task, data)``
     For ``work``: writes ``data`` to ``task.output`` atomically (the plan already refused
@@ -31,12 +32,21 @@ Failures: a ``SodError`` or ``OSError`` from ``work`` is that file's failure, pr
 ``sod COMMAND: PATH: message``; any other exception is a bug, reported the same way as an
 internal error (with its type) so that one bad file never stops a batch of thousands.
 
-Outputs (commands that write files): with no ``-o`` each output goes beside its input with
-the command's suffix (``ship.sod`` -> ``ship.json``); ``-o PATH`` with one input that is not
-an existing folder names that output; ``-o DIR`` (an existing folder, or any ``-o`` with
-several inputs) puts every output in ``DIR`` under ``safe_name(stem + suffix)``, checked with
-``path_inside``. An output that is one of the inputs is refused unless ``--force``; two
-inputs that would write the same output are refused (the second fails).
+Outputs (commands that write files): with no ``-o`` each output goes beside its input, named
+after it: the input's own name when the output has the input's suffix (compared without case:
+``Ship.SOD`` converted stays ``Ship.SOD``), else its stem and the command's suffix (``ship.sod``
+-> ``ship.json``). ``-o PATH`` is a folder when it is an existing folder or ends with a path
+separator (``/``; ``\\`` too on Windows), and every output goes into it under the same name
+(made safe with ``safe_name``, checked with ``path_inside``); otherwise ``-o`` names the one
+output of a single input, and several inputs with such an ``-o`` are a usage error (exit 2).
+Unless ``--force``, an output is refused when it is one of the inputs or when a file of that
+name exists (names compared without case, as Windows and macOS file systems compare them); two
+inputs that would write the same output are refused even with ``--force`` (the second fails).
+
+Results: ``work`` may return :class:`WithWarnings` to add warnings about a file that succeeded;
+they are printed on stderr as ``sod COMMAND: PATH: warning: ...`` and the result goes on to
+``report``. ``failed(name, message)`` (optional) is told about every input that failed or
+matched nothing, in order, so a command writing one JSON document can list them too.
 
 Parallelism: ``--jobs N`` (default: all cores); the pool is used only when there are at
 least ``PARALLEL_FROM`` files (or ``--jobs`` is given and above 1), since starting workers
@@ -57,9 +67,11 @@ from typing import Any, Callable, Iterator, TextIO
 
 from ..errors import SodError
 from ..outputs import atomic_write, path_inside, refuse_overwriting_inputs
-from ._files import SOD_SUFFIXES, expand_inputs
+from ._files import SOD_SUFFIXES, expand_inputs, missing_reason
+from ._words import count
 
-__all__ = ["Task", "add_batch_arguments", "run_batch", "write_output", "PARALLEL_FROM", "PROGRESS_FROM"]
+__all__ = ["Task", "WithWarnings", "add_batch_arguments", "run_batch", "write_output", "output_is_folder",
+           "PARALLEL_FROM", "PROGRESS_FROM"]
 
 PARALLEL_FROM = 16
 """Fewest files for which the process pool is used when ``--jobs`` is not given."""
@@ -79,15 +91,25 @@ class Task:
     """The command's own options (picklable), the same for every file."""
 
 
+@dataclass(frozen=True)
+class WithWarnings:
+    """A file's result with warnings about it (the file still succeeded)."""
+
+    result: Any
+    warnings: tuple[str, ...] = ()
+
+
 def add_batch_arguments(parser: argparse.ArgumentParser, *, outputs: str | None = None) -> None:
     """The options every batch command shares; ``outputs`` is the suffix of written files."""
     parser.add_argument("files", nargs="+", metavar="FILE", help="SOD files, folders (searched recursively) or globs")
     if outputs is not None:
         parser.add_argument(
             "-o", "--output", metavar="PATH",
-            help=f"output file (one input) or folder; default: beside each input, as NAME{outputs}",
+            help=f"output file (one input), or a folder: an existing one or a name ending with /; "
+                 f"default: beside each input, as NAME{outputs}",
         )
-        parser.add_argument("--force", action="store_true", help="allow an output to replace an input file")
+        parser.add_argument("--force", action="store_true",
+                            help="allow an output to replace an existing file, an input too")
     parser.add_argument("-j", "--jobs", type=_positive, metavar="N", help="worker processes (default: all cores)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
 
@@ -117,29 +139,65 @@ class _PlanError(Exception):
     """An output plan that cannot work for any file (exit status 2)."""
 
 
+def output_is_folder(output: str) -> bool:
+    """``-o`` names a folder: an existing one, or a name ending with a path separator."""
+    separators = tuple(sep for sep in ("/", os.sep, os.altsep) if sep)
+    return Path(output).is_dir() or output.endswith(separators)
+
+
+def _output_name(path: Path, suffix: str) -> str:
+    """The input's own name when only the content changes, else its stem and ``suffix``."""
+    return path.name if path.suffix.lower() == suffix.lower() else path.stem + suffix
+
+
+class _Existing:
+    """Whether a file of a name exists, the name compared without case (listings cached)."""
+
+    def __init__(self) -> None:
+        self.listings: dict[Path, dict[str, str]] = {}
+
+    def __call__(self, target: Path) -> str | None:
+        """The existing file's name, or ``None``."""
+        if target.exists():
+            return target.name
+        folder = target.parent
+        if folder not in self.listings:
+            try:
+                self.listings[folder] = {p.name.casefold(): p.name for p in folder.iterdir()}
+            except OSError:
+                self.listings[folder] = {}
+        return self.listings[folder].get(target.name.casefold())
+
+
 def _plan(paths: list[Path], output: str | None, suffix: str | None, force: bool) -> list[Path | None | OSError]:
     """Each input's output path, or the error that refuses it."""
     if suffix is None:
         return [None] * len(paths)
-    if output is not None and len(paths) > 1 and Path(output).exists() and not Path(output).is_dir():
-        raise _PlanError(f"-o {output}: with several inputs -o must be a folder")
-    to_folder = output is not None and (len(paths) > 1 or Path(output).is_dir() or output.endswith(("/", os.sep)))
+    to_folder = output is not None and output_is_folder(output)
+    if output is not None and len(paths) > 1 and not to_folder:
+        raise _PlanError(f"-o {output}: {count(len(paths), 'input')} need a folder: an existing one, "
+                         "or a name ending with /")
     if to_folder:
+        assert output is not None
         Path(output).mkdir(parents=True, exist_ok=True)
+    existing = _Existing()
     planned: list[Path | None | OSError] = []
-    claimed: dict[Path, Path] = {}
+    claimed: dict[str, Path] = {}
     for path in paths:
         try:
             if output is None:
-                target = path.with_name(path.stem + suffix)
+                target = path.with_name(_output_name(path, suffix))
             elif to_folder:
-                target = path_inside(output, path.stem + suffix)
+                target = path_inside(output, _output_name(path, suffix))
             else:
                 target = Path(output)
             refuse_overwriting_inputs(target, paths, force=force)
-            key = target.resolve()
+            key = str(target.resolve()).casefold()
             if key in claimed:
                 raise OSError(f"output {target} is already written for {claimed[key]}")
+            if not force and (found := existing(target)) is not None:
+                shown = target if found == target.name else f"{target} (as {found})"
+                raise OSError(f"{shown} exists; refusing to replace it (use --force)")
             claimed[key] = path
             planned.append(target)
         except OSError as exc:
@@ -156,13 +214,15 @@ def _call(work: Callable[[Task], Any], task: Task) -> tuple[bool, Any]:
     try:
         return True, work(task)
     except (SodError, OSError) as exc:
-        message = str(exc)
-        name = str(task.path)
-        return False, message if name in message else f"{name}: {message}"
+        return False, str(exc)
     except Exception as exc:  # a bug, but one file must not stop a batch
         where = traceback.extract_tb(exc.__traceback__)[-1]
-        return False, (f"{task.path}: internal error {type(exc).__name__}: {exc} "
+        return False, (f"internal error {type(exc).__name__}: {exc} "
                        f"({Path(where.filename).name}:{where.lineno}; please report it)")
+
+
+def _named(name: str, message: str) -> str:
+    return message if name in message else f"{name}: {message}"
 
 
 def _results(work, tasks: list[Task], jobs: int) -> Iterator[tuple[bool, Any]]:
@@ -222,25 +282,33 @@ def run_batch(
     options: Any = None,
     suffix: str | None = None,
     report: Callable[[Task, Any], None] | None = None,
+    failed: Callable[[str, str], None] | None = None,
     inputs: tuple[str, ...] = SOD_SUFFIXES,
 ) -> int:
     """Run ``work`` over every input of ``args.files``; see the module docstring."""
     err: TextIO = sys.stderr
     report = report or _print_result
     paths, missing = expand_inputs(args.files, inputs)
-    for item in missing:
-        print(f"sod {command}: {item}: no such file", file=err)
     try:
         plan = _plan(paths, getattr(args, "output", None), suffix, getattr(args, "force", False))
     except (_PlanError, OSError) as exc:
         print(f"sod {command}: {exc}", file=err)
         return 2
-    failures = len(missing)
+    failures = 0
+
+    def fail(name: str, message: str) -> None:
+        nonlocal failures
+        failures += 1
+        print(f"sod {command}: {_named(name, message)}", file=err)
+        if failed is not None:
+            failed(name, message)
+
+    for item in missing:
+        fail(item, missing_reason(item, inputs))
     tasks: list[Task] = []
     for path, target in zip(paths, plan):
         if isinstance(target, OSError):
-            print(f"sod {command}: {path}: {target}", file=err)
-            failures += 1
+            fail(str(path), str(target))
         else:
             tasks.append(Task(path, target, options))
 
@@ -255,14 +323,19 @@ def run_batch(
     for done, (task, (ok, value)) in enumerate(zip(tasks, _results(work, tasks, jobs)), 1):
         progress.clear()
         if ok:
+            if isinstance(value, WithWarnings):
+                sys.stdout.flush()
+                for warning in value.warnings:
+                    print(f"sod {command}: {task.path}: warning: {warning}", file=err)
+                value = value.result
             report(task, value)
         else:
-            failures += 1
-            print(f"sod {command}: {value}", file=err)
+            sys.stdout.flush()
+            fail(str(task.path), value)
         sys.stdout.flush()
         progress.update(done, task.path.name)
     progress.clear()
     total = len(paths) + len(missing)
     if total > 1 or failures:
-        print(f"sod {command}: {total} input(s), {total - failures} ok, {failures} failed", file=err)
+        print(f"sod {command}: {count(total, 'input')}, {total - failures} ok, {failures} failed", file=err)
     return 1 if failures else 0

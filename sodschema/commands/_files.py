@@ -9,6 +9,14 @@ from typing import Iterable
 SOD_SUFFIXES = (".sod",)
 
 
+def missing_reason(item: str, suffixes: tuple[str, ...] = SOD_SUFFIXES) -> str:
+    """Why an input that :func:`expand_inputs` listed as matching nothing gave no file."""
+    if Path(item).is_dir():
+        kinds = "SOD" if suffixes == SOD_SUFFIXES else " or ".join(suffixes)
+        return f"folder holds no {kinds} files"
+    return "no such file"
+
+
 def expand_inputs(inputs: Iterable[str], suffixes: tuple[str, ...] = SOD_SUFFIXES) -> tuple[list[Path], list[str]]:
     """Files named, files with one of ``suffixes`` under folders named (recursively), and glob matches.
 
