@@ -1,4 +1,5 @@
-"""What a SOD file shows: world transforms, node roles, the most detailed LOD, clean triangles.
+"""What a SOD file shows: world transforms, node roles, the game's view (most detailed LOD, no
+overlays), clean triangles.
 
 The exporters (:mod:`sodschema.gltf`) and the preview renderer (:mod:`sodschema.render`) both
 need these views of a :class:`~sodschema.model.Sod`; they are derived here once, from the node
@@ -14,6 +15,7 @@ from __future__ import annotations
 import re
 import weakref
 from dataclasses import dataclass, field
+from typing import Union
 
 import numpy as np
 
@@ -26,6 +28,9 @@ __all__ = [
     "matrix4",
     "world_matrices",
     "most_detailed",
+    "game_view",
+    "is_overlay",
+    "LodChoice",
     "Triangles",
     "group_triangles",
 ]
@@ -120,41 +125,88 @@ def world_matrices(sod: Sod) -> list[np.ndarray]:
     return world
 
 
-def most_detailed(sod: Sod) -> list[int]:
-    """Indexes of the nodes drawn at the highest level of detail, in file order.
+LodChoice = Union[str, int]
+"""Which level of detail a view shows: ``"best"`` (the one with the most triangles), ``"all"``,
+or a level number ``N`` (the level named ``lodN``)."""
 
-    Where sibling nodes are levels of detail (null nodes ``Lod0``, ``lod1``, ...), only the
-    lowest-numbered one that holds a mesh is kept, with everything below it; a LOD-control
-    node keeps its first child that holds a mesh. All other nodes are kept.
+
+def _triangle_count(t: TreeNode, memo: dict[int, int]) -> int:
+    """Triangles of the meshes at and below ``t``."""
+    if t.index not in memo:
+        memo[t.index] = sum(sum(len(g.faces) for g in n.node.mesh.vertex_lighting_groups)
+                            for _, n in t.walk() if n.node.mesh is not None)
+    return memo[t.index]
+
+
+def _chosen_level(current: TreeNode, lod: LodChoice, memo: dict[int, int]) -> TreeNode | None:
+    """The child of ``current`` kept where its children are levels of detail, or ``None``
+    when they are not (or ``lod`` is ``"all"``)."""
+    if lod == "all":
+        return None
+    children = current.children
+    levels = [(int(m.group(1)), c) for c in children
+              if c.node.node_type == NodeType.NULL and (m := _LOD.fullmatch(c.node.name))]
+    if not levels and current.node.node_type == NodeType.LOD_CONTROL:
+        levels = list(enumerate(children))
+    if not levels:
+        return None
+    if not isinstance(lod, str):
+        named = [c for number, c in levels if number == lod]
+        if named:
+            return named[0]
+    filled = [(_triangle_count(c, memo), -number, c) for number, c in levels]
+    most = max(filled, key=lambda item: item[:2])
+    return most[2] if most[0] > 0 else None
+
+
+def is_overlay(tree_node: TreeNode) -> bool:
+    """A mesh below a node named ``damage``: Borg-assimilation plating and damage meshes, which
+    the game shows only when a ship is assimilated or hit, not in its normal view."""
+    if tree_node.node.node_type != NodeType.MESH:
+        return False
+    above = tree_node.parent
+    while above is not None:
+        if above.node.name.lower() == "damage":
+            return True
+        above = above.parent
+    return False
+
+
+def game_view(sod: Sod, *, lod: LodChoice = "best", overlays: bool = False) -> list[int]:
+    """Indexes of the nodes the game shows in a ship's normal view, in file order.
+
+    Where sibling null nodes are levels of detail (``Lod0``, ``lod1``, ...) or a LOD-control
+    node holds them, one level is kept with everything below it: with ``lod="best"`` the one
+    whose meshes hold the most triangles (the game's numbering does not say: in the stock
+    files the highest number is the most detailed, but ``lod0`` and ``lod1`` may be either),
+    ties to the lowest number; with a number ``N`` the level numbered ``N`` (the group's best
+    where it has none); with ``"all"`` every level. Meshes below a ``damage`` node
+    (:func:`is_overlay`) and what hangs below them are left out unless ``overlays``. All other
+    nodes are kept.
     """
-    roots = sod.tree()
-    has_mesh: dict[int, bool] = {}
-
-    def holds_mesh(t: TreeNode) -> bool:
-        if t.index not in has_mesh:
-            has_mesh[t.index] = any(n.node.node_type == NodeType.MESH for _, n in t.walk())
-        return has_mesh[t.index]
-
+    memo: dict[int, int] = {}
     kept: list[int] = []
-    stack = list(reversed(roots))
-    while stack:
-        current = stack.pop()
+    stack = [(root, False) for root in reversed(sod.tree())]
+    while stack:  # top-down, carrying "below a damage node" (a chain may be 65,535 deep)
+        current, below_damage = stack.pop()
+        if below_damage and not overlays and current.node.node_type == NodeType.MESH:
+            continue
         kept.append(current.index)
+        below_damage = below_damage or current.node.name.lower() == "damage"
+        chosen = _chosen_level(current, lod, memo)
         children = current.children
-        levels = {c.index: (int(m.group(1)), c) for c in children
-                  if c.node.node_type == NodeType.NULL and (m := _LOD.fullmatch(c.node.name))}
-        drop: set[int] = set()
-        if levels:
-            filled = [lvl for lvl, c in levels.values() if holds_mesh(c)]
-            if filled:
-                best = min(filled)
-                drop = {i for i, (lvl, _) in levels.items() if lvl != best}
-        elif current.node.node_type == NodeType.LOD_CONTROL:
-            first = next((c for c in children if holds_mesh(c)), None)
-            if first is not None:
-                drop = {c.index for c in children if c is not first}
-        stack.extend(c for c in reversed(children) if c.index not in drop)
+        if chosen is not None:
+            control = current.node.node_type == NodeType.LOD_CONTROL
+            children = [c for c in children if c is chosen
+                        or not (control or c.node.node_type == NodeType.NULL and _LOD.fullmatch(c.node.name))]
+        stack.extend((c, below_damage) for c in reversed(children))
     return sorted(kept)
+
+
+def most_detailed(sod: Sod) -> list[int]:
+    """Indexes of the nodes of the game's normal view: :func:`game_view` with its defaults
+    (the level of detail with the most triangles, no overlays)."""
+    return game_view(sod)
 
 
 @dataclass

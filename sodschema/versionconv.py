@@ -36,6 +36,8 @@ files show no emitters, but nothing says they cannot have them), so none is drop
 
 from __future__ import annotations
 
+import re
+
 from typing import Any
 
 import numpy as np
@@ -47,7 +49,7 @@ from .primitives import BulkArray, Float32, Guard, IntEnumField, Items, Record, 
 from .schema import SOD
 from .versions import MAGICS, SUPPORTED, VersionSet, version_named
 
-__all__ = ["convert_version", "DEFAULTS", "TEXTURE_LISTS"]
+__all__ = ["convert_version", "summarise_losses", "DEFAULTS", "TEXTURE_LISTS"]
 
 DEFAULTS: dict[str, Any] = {
     "texture_material": "default",
@@ -59,8 +61,11 @@ files written by the game's own tools spell it out."""
 TEXTURE_LISTS: dict[str, str] = {"texture": "textures"}
 """A single-texture field and the texture list that replaces it (1.93, 6.3)."""
 
-MAX_LISTED = 200
-"""At most this many losses are spelled out in the error; the rest are counted."""
+MAX_LISTED = 8
+"""At most this many kinds of loss (field path pattern and reason) are spelled out in the
+error, each with a count and its first few values; the rest are counted."""
+MAX_VALUES = 3
+"""Values shown for one kind of loss."""
 
 
 class _Walk:
@@ -69,6 +74,11 @@ class _Walk:
     def __init__(self, source: str, target: str) -> None:
         self.source, self.target = source, target
         self.losses: list[str] = []
+        self.kinds: list[tuple[str, str, str]] = []  # (path, value shown, why) of each loss
+
+    def lost(self, path: str, shown: str, why: str) -> None:
+        self.losses.append(f"{path}: {shown} ({why})")
+        self.kinds.append((path, shown, why))
 
     # ----------------------------------------------------------------------------------------
 
@@ -150,23 +160,20 @@ class _Walk:
         first = _field_names(entry)[0]
         for i, item in enumerate(textures):
             if i:
-                self.losses.append(f"{here}[{i}]: {_show(item)} (version {self.target} holds one texture per mesh)")
+                self.lost(f"{here}[{i}]", _show(item), f"version {self.target} holds one texture per mesh")
                 continue
             for n, sc in _named(entry):
                 if n != first and not _is_default(sc, n, item.__dict__[n]):
-                    self.losses.append(f"{here}[0].{n}: {_show(item.__dict__[n])} "
-                                       f"(version {self.target} has no texture flags)")
+                    self.lost(f"{here}[0].{n}", _show(item.__dict__[n]), f"version {self.target} has no texture flags")
         return textures[0].__dict__[first]
 
     def lose(self, here: str, value: Any, guard: Guard) -> None:
         where = guard.condition.describe() if isinstance(guard.condition, VersionSet) else guard.absent
         if isinstance(value, list):
             for i, item in enumerate(value):
-                self.losses.append(f"{here}[{i}]: {_show(item)} (version {self.target} has no {_last(here)}; "
-                                   f"it exists in {where})")
+                self.lost(f"{here}[{i}]", _show(item), f"version {self.target} has no {_last(here)}; it exists in {where}")
         else:
-            self.losses.append(f"{here}: {_show(value)} (version {self.target} has no such field; "
-                               f"it exists in {where})")
+            self.lost(here, _show(value), f"version {self.target} has no such field; it exists in {where}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -330,15 +337,44 @@ def convert_version(sod: Sod, version: str, *, lossy: bool = False) -> tuple[Sod
     if row.name != sod.version:
         converted.magic = (row.magic or MAGICS[0]).decode("latin-1")
     if walk.losses and not lossy:
-        shown = walk.losses[:MAX_LISTED]
-        more = len(walk.losses) - len(shown)
+        n = len(walk.losses)
         raise SodError(
-            f"version {row.name} cannot hold {len(walk.losses)} value(s) of this {sod.version} model "
-            "(convert lossy to drop them): " + "; ".join(shown) + (f"; and {more} more" if more else ""),
-            path=walk.losses[0].split(":", 1)[0],
+            f"version {row.name} cannot hold {n} {'value' if n == 1 else 'values'} of this {sod.version} model "
+            "(lossy=True drops them): " + "; ".join(_summary(walk.kinds)),
+            path=walk.kinds[0][0],
             version=sod.version,
         )
     return converted, walk.losses
+
+
+def summarise_losses(losses: list[str]) -> list[str]:
+    """What ``convert_version(..., lossy=True)`` dropped, short: one line per field path
+    (indices as ``[*]``) and reason, with the count and the first few values."""
+    kinds = []
+    for loss in losses:
+        path, _, rest = loss.partition(": ")
+        shown, _, why = rest.rpartition(" (")
+        kinds.append((path, shown, why[:-1] if why.endswith(")") else why))
+    return _summary(kinds)
+
+
+def _summary(kinds: list[tuple[str, str, str]]) -> list[str]:
+    groups: dict[tuple[str, str], list[tuple[str, str]]] = {}
+    for path, shown, why in kinds:
+        groups.setdefault((re.sub(r"\[\d+\]", "[*]", path), why), []).append((path, shown))
+    lines = []
+    for (pattern, why), items in list(groups.items())[:MAX_LISTED]:
+        first = ", ".join(f"{path} = {_short(shown)}" for path, shown in items[:MAX_VALUES])
+        more = f", ... {len(items) - MAX_VALUES} more" if len(items) > MAX_VALUES else ""
+        lines.append(f"{pattern}: {len(items)} ({why}; {first}{more})")
+    if len(groups) > MAX_LISTED:
+        rest = sum(len(items) for items in list(groups.values())[MAX_LISTED:])
+        lines.append(f"and {rest} more in {len(groups) - MAX_LISTED} other fields")
+    return lines
+
+
+def _short(text: str, width: int = 48) -> str:
+    return text if len(text) <= width else text[: width - 3] + "..."
 
 
 def _record(con: Construct) -> Record:

@@ -85,7 +85,7 @@ def test_what_the_target_cannot_hold_fails_unless_lossy(inputs, tmp_path, capsys
     assert "mesh_flags" in err and "lossy" in err and not out.exists()
     assert main(["convert", str(inputs / "shuttle_193.sod"), "--version", "1.8", "--lossy", "-o", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert "dropped 2 value(s)" in printed and "  dropped nodes[13].mesh.mesh_flags: 4" in printed
+    assert "dropped 2 values" in printed and "  dropped nodes[13].mesh.mesh_flags: 4" in printed
     assert sodschema.load(out).version == "1.8"
 
 

@@ -246,7 +246,7 @@ def test_cli_prints_findings_and_exit_status_follows_errors(tmp_path, capsys):
     out, err = capsys.readouterr()
     assert f"{bad}: error M201 nodes[3].mesh.vertex_lighting_groups[0].faces[1]: " in out
     assert f"{warn}: warning L301 " in out
-    assert "1 error, 1 warning, 0 info" in err and "1 file(s) with errors" in err
+    assert "1 error, 1 warning, 0 info" in err and "1 file with errors" in err
 
 
 def test_cli_json_and_unparsable_files(tmp_path, capsys):
@@ -260,9 +260,12 @@ def test_cli_json_and_unparsable_files(tmp_path, capsys):
     assert main(["validate", "--json", str(bad), str(broken)]) == 1
     out, err = capsys.readouterr()
     doc = json.loads(out)
-    assert [f["file"] for f in doc["files"]] == [str(bad)]
+    assert [f["file"] for f in doc["files"]] == [str(bad), str(broken)]  # every input, failed ones too
     assert doc["files"][0]["findings"][0]["code"] == "H101"
-    assert "broken.sod" in err and "2 inputs, 1 ok, 1 failed" in err
+    assert "file ends inside" in doc["files"][1]["error"] and "findings" not in doc["files"][1]
+    assert "broken.sod" in err and "2 inputs, 1 ok, 1 failed" in err and "in 1 file" in err
+    assert main(["validate", "--json", str(tmp_path / "none.sod")]) == 1
+    assert json.loads(capsys.readouterr().out)["files"] == [{"file": str(tmp_path / "none.sod"), "error": "no such file"}]
 
 
 def test_cli_quiet_hides_info(tmp_path, capsys):

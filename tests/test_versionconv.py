@@ -85,7 +85,7 @@ def test_every_corpus_file_converts_to_every_version(corpus_file):
         except SodError as exc:
             out, losses = convert_version(sod, version, lossy=True)
             assert losses, exc
-            assert f"cannot hold {len(losses)} value(s)" in str(exc)
+            assert f"cannot hold {len(losses)} value{'' if len(losses) == 1 else 's'}" in str(exc)
             assert exc.path == losses[0].split(":", 1)[0]
         assert out.version == version
         _round(out)
@@ -118,7 +118,7 @@ def test_bump_map_flags_and_material_extra_are_losses_going_to_1_8():
     message = str(info.value)
     for path in ("lighting_materials[0].extra", "nodes[1].mesh.mesh_flags", "nodes[1].mesh.textures[1]"):
         assert path in message
-    assert "hull_bump" in message and "cannot hold 3 value(s)" in message
+    assert "hull_bump" in message and "cannot hold 3 values" in message
     out, losses = convert_version(sod, "1.8", lossy=True)
     assert [loss.split(":")[0] for loss in losses] == [
         "lighting_materials[0].extra", "nodes[1].mesh.mesh_flags", "nodes[1].mesh.textures[1]"]
@@ -163,7 +163,7 @@ def test_old_files_get_texture_material_default_and_playback_offset():
 def test_texture_material_other_than_default_is_lost_going_to_1_6():
     kept, losses = convert_version(_model("1.8"), "1.6")
     assert losses == [] and kept.nodes[1].mesh.texture_material is None and kept.legacy_table == []
-    with pytest.raises(SodError, match=r"nodes\[1\]\.mesh\.texture_material: 'alpha'.*1\.7 and later"):
+    with pytest.raises(SodError, match=r"nodes\[\*\]\.mesh\.texture_material: 1 \(.*1\.7 and later; nodes\[1\]\.mesh\.texture_material = 'alpha'\)"):
         convert_version(_model("1.8", mesh=dict(texture_material="alpha")), "1.6")
 
 

@@ -6,9 +6,12 @@ import argparse
 
 from ..codec import build
 from ..jsonform import loads
-from ._batch import Task, add_batch_arguments, run_batch, write_output
+from ..validate import validate
+from ._batch import Task, WithWarnings, add_batch_arguments, run_batch, write_output
+from ._words import count
 
-HELP = "write SOD files from their JSON form (bad JSON is reported with its JSON path)"
+HELP = ("write SOD files from their JSON form (bad JSON is reported with its JSON path; "
+        "what sod validate calls an error is a warning)")
 
 SUFFIX = ".sod"
 INPUTS = (".json",)
@@ -23,11 +26,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
             action.help = "JSON files, folders (searched recursively for .json) or globs"
 
 
-def build_file(task: Task) -> str:
-    """Read one JSON form, build it and write the SOD file; the line to print."""
-    data = build(loads(task.path.read_bytes()))  # a SodError names the JSON path
-    written = write_output(task, data)
-    return f"{task.path} -> {task.output} ({written} bytes)"
+def build_file(task: Task) -> WithWarnings:
+    """Read one JSON form, build it and write the SOD file; the line to print, and the
+    errors :func:`~sodschema.validate.validate` finds as warnings (the file is written as asked)."""
+    sod = loads(task.path.read_bytes())  # a SodError names the JSON path
+    written = write_output(task, build(sod))
+    errors = [f"{f.code} {f.path or '(file)'}: {f.message}" for f in validate(sod) if f.severity == "error"]
+    return WithWarnings(f"{task.path} -> {task.output} ({count(written, 'byte')})", tuple(errors))
 
 
 def run(args: argparse.Namespace) -> int:

@@ -18,8 +18,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..codec import build, load
+from ..errors import SodError
 from ..versions import SUPPORTED
 from ._batch import Task, add_batch_arguments, run_batch, write_output
+from ._words import count
 
 HELP = "convert SOD files to glTF 2.0 (--to gltf|glb) or to another SOD version (--version)"
 
@@ -65,18 +67,22 @@ def convert_file(task: Task) -> str:
         from ..gltf import save_gltf
 
         result = save_gltf(sod, task.output, textures=options.textures, binary=options.to == "glb")
-        lines = [f"{task.path} -> {task.output} ({result.vertices} vertices, {result.triangles} triangles"
-                 + (f", {len(result.files) - 1} file(s) beside it" if len(result.files) > 1 else "")
-                 + (f", {len(result.notes)} note(s)" if result.notes else "") + ")"]
+        lines = [f"{task.path} -> {task.output} ({count(result.vertices, 'vertex', 'vertices')}, "
+                 f"{count(result.triangles, 'triangle')}"
+                 + (f", {count(len(result.files) - 1, 'file')} beside it" if len(result.files) > 1 else "")
+                 + (f", {count(len(result.notes), 'note')}" if result.notes else "") + ")"]
         notes = result.notes
     else:
-        from ..versionconv import convert_version
+        from ..versionconv import convert_version, summarise_losses
 
         assert options.version is not None, "run() sets --to or --version"
-        converted, dropped = convert_version(sod, options.version, lossy=options.lossy)
+        converted, dropped = convert_version(sod, options.version, lossy=True)
+        if dropped and not options.lossy:
+            raise SodError(f"version {options.version} cannot hold {count(len(dropped), 'value')} of this "
+                           f"{sod.version} model; --lossy drops them:\n  " + "\n  ".join(summarise_losses(dropped)))
         written = write_output(task, build(converted))
-        lines = [f"{task.path} -> {task.output} (SOD {sod.version} -> {converted.version}, {written} bytes"
-                 + (f", dropped {len(dropped)} value(s)" if dropped else "") + ")"]
+        lines = [f"{task.path} -> {task.output} (SOD {sod.version} -> {converted.version}, {count(written, 'byte')}"
+                 + (f", dropped {count(len(dropped), 'value')}" if dropped else "") + ")"]
         notes = [f"dropped {d}" for d in dropped]
     if options.verbose or options.version is not None:  # what --lossy dropped is always listed
         lines.extend(f"  {note}" for note in notes)

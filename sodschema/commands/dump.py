@@ -7,6 +7,7 @@ import argparse
 from ..codec import parse
 from ..jsonform import dumps
 from ._batch import Task, add_batch_arguments, run_batch, write_output
+from ._words import count
 
 HELP = "write SOD files as JSON (every byte kept: sod build gives the same file back)"
 
@@ -22,7 +23,7 @@ def dump_file(task: Task) -> str:
     """Parse one SOD file and write its JSON form to the task's output; the line to print."""
     sod = parse(task.path.read_bytes())  # a SodError is this file's failure; the runner names the file
     written = write_output(task, dumps(sod).encode("utf-8"))
-    return f"{task.path} -> {task.output} ({written} bytes)"
+    return f"{task.path} -> {task.output} ({count(written, 'byte')})"
 
 
 def run(args: argparse.Namespace) -> int:

@@ -12,6 +12,8 @@ import numpy as np
 
 from ..cli import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ..explain import Explanation, explain
+from ._files import expand_inputs, missing_reason
+from ._words import count
 
 HELP = "show a SOD file field by field: offset, raw bytes, field path and decoded value"
 
@@ -23,7 +25,7 @@ PATH_WIDTH = 56  # the path column grows to the longest shown path, up to this
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("file", metavar="FILE", help="a SOD file")
+    parser.add_argument("files", nargs="+", metavar="FILE", help="SOD files, folders (searched recursively) or globs")
     start = parser.add_mutually_exclusive_group()
     start.add_argument("--offset", type=_offset, metavar="N",
                        help="start at the field holding byte N (decimal, or hex as 0x...)")
@@ -53,32 +55,46 @@ def _count(text: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    path = Path(args.file)
+    """Explain every input in turn (a blank line between files); the worst exit status."""
+    paths, missing = expand_inputs(args.files)
+    status = EXIT_OK
+    for item in missing:
+        print(f"sod explain: {item}: {missing_reason(item)}", file=sys.stderr)
+        status = EXIT_FAILED
+    for n, path in enumerate(paths):
+        if n:
+            print()
+        status = max(status, _explain_file(path, args))
+        sys.stdout.flush()
+    return status
+
+
+def _explain_file(path: Path, args: argparse.Namespace) -> int:
     try:
         data = path.read_bytes()
     except OSError as exc:
-        print(f"sod explain: {args.file}: {exc.strerror or exc}", file=sys.stderr)
+        print(f"sod explain: {path}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_FAILED
     result = explain(data)
     first = 0
     if args.offset is not None:
         if args.offset >= len(data):
-            print(f"sod explain: {args.file}: offset {args.offset} is past the end of the file "
-                  f"({len(data)} bytes)", file=sys.stderr)
+            print(f"sod explain: {path}: offset {args.offset} is past the end of the file "
+                  f"({count(len(data), 'byte')})", file=sys.stderr)
             return EXIT_USAGE
         first = result.index_at_offset(args.offset)
     elif args.path is not None:
         found = result.index_of_path(args.path)
         if found is None:
             where = f"; parsing stopped at {result.error.path or 'the start'}" if result.error else ""
-            print(f"sod explain: {args.file}: no field at {args.path}{where}", file=sys.stderr)
+            print(f"sod explain: {path}: no field at {args.path}{where}", file=sys.stderr)
             return EXIT_FAILED if result.error else EXIT_USAGE
         first = found
     for line in render(result, str(path), first=first, limit=args.limit):
         print(line)
     if result.error is not None:
         sys.stdout.flush()
-        print(f"sod explain: {args.file}: {result.error}", file=sys.stderr)
+        print(f"sod explain: {path}: {result.error}", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_OK
 
@@ -87,8 +103,8 @@ def render(result: Explanation, title: str, *, first: int = 0, limit: int | None
     """The lines ``sod explain`` prints: a title, the fields from index ``first``, and where
     parsing stopped on a broken file."""
     version = result.sod.version if result.sod is not None else (result.error.version if result.error else None)
-    yield (f"{title}: SOD {version or '(version unknown)'}, {len(result.data)} bytes, "
-           f"{len(result.spans)} fields" + ("" if result.error is None else ", does not parse"))
+    yield (f"{title}: SOD {version or '(version unknown)'}, {count(len(result.data), 'byte')}, "
+           f"{count(len(result.spans), 'field')}" + ("" if result.error is None else ", does not parse"))
     stop = len(result.spans) if limit is None else min(len(result.spans), first + limit)
     shown = result.spans[first:stop]
     width = min(PATH_WIDTH, max([len(s.path) for s in shown] + [len("field")]))
@@ -97,11 +113,11 @@ def render(result: Explanation, title: str, *, first: int = 0, limit: int | None
         yield from _rows(result.data, span.start, span.end, span.path, format_value(span.value), width,
                          _line_bytes(span.value))
     if stop < len(result.spans):
-        yield f"... {len(result.spans) - stop} more fields (see --offset, --path, --limit)"
+        yield f"... {count(len(result.spans) - stop, 'more field', 'more fields')} (see --offset, --path, --limit)"
     elif result.error is not None:
         start = result.parsed_end
         left = len(result.data) - start
-        what = f"not parsed: {left} bytes" if left else "file ends here"
+        what = f"not parsed: {count(left, 'byte')}" if left else "file ends here"
         yield from _rows(result.data, start, min(start + BYTES_PER_LINE, len(result.data)),
                          result.error.path or "(file)", f"<- {what}: {result.error.reason}", width)
 
@@ -120,7 +136,7 @@ def _rows(data: bytes, start: int, end: int, path: str, value: str, width: int,
     for n, at in enumerate(line_starts):
         chunk = data[at : min(at + line_bytes, end)]
         if n == MAX_LINES_PER_FIELD:
-            yield f"{at:08x}  ... {end - at} more bytes"
+            yield f"{at:08x}  ... {count(end - at, 'more byte', 'more bytes')}"
             return
         head = f"{at:08x}  {chunk.hex(' '):<{hex_width}}"
         yield f"{head}  {path:<{width}}  {value}" if n == 0 else head.rstrip()
@@ -138,7 +154,7 @@ def _text(value: Any) -> str:
     if isinstance(value, str):
         return f"{value!r} (null)" if value == "" else repr(value)
     if isinstance(value, (bytes, bytearray)):
-        return f"({len(value)} bytes)"
+        return f"({count(len(value), 'byte')})"
     if isinstance(value, np.ndarray):
         return _array_text(value)
     return str(value)

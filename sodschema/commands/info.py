@@ -5,7 +5,8 @@ damage point, lod, sprite, emitter, mesh; :func:`sodschema.scene.node_role`), so
 a ship are recognisable at a glance. ``--json`` prints one JSON document instead:
 ``{"files": [{"file", "version", "magic", "counts", "roles", "textures",
 "lighting_materials", "tree"}]}``, where ``tree`` lists the nodes, each
-``{"index", "name", "type", "role", "depth", "parent", ...}`` in depth-first order.
+``{"index", "name", "type", "role", "depth", "parent", ...}`` in depth-first order. An input
+that failed is listed in its place as ``{"file", "error"}``, so every input is there.
 """
 
 from __future__ import annotations
@@ -70,7 +71,11 @@ def run(args: argparse.Namespace) -> int:
         described.append(task.path)
         print("\n".join(result))
 
-    status = run_batch("info", args, info_file, options=bool(args.json), report=report)
+    def failed(name: str, message: str) -> None:
+        if args.json:
+            described.append({"file": name, "error": message})
+
+    status = run_batch("info", args, info_file, options=bool(args.json), report=report, failed=failed)
     if args.json:
         json.dump({"files": described}, sys.stdout, indent=1)
         print()

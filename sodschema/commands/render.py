@@ -1,15 +1,23 @@
-"""``sod render``: a PNG preview of each SOD file (see :mod:`sodschema.render`)."""
+"""``sod render``: a preview picture of each SOD file (see :mod:`sodschema.render`).
+
+The picture's format is the one its file suffix names (``-o ship.jpg`` writes JPEG; PNG
+beside each input or into an ``-o`` folder); a suffix Pillow is not asked to write is a usage
+error. A texture not found in ``--textures DIR`` is a warning, and its mesh is drawn
+untextured; a model with nothing to draw is a warning too (the picture is still written).
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
 from dataclasses import dataclass
+from pathlib import Path
 
 from ..codec import load
-from ._batch import Task, add_batch_arguments, run_batch, write_output
+from ._batch import Task, WithWarnings, add_batch_arguments, output_is_folder, run_batch, write_output
+from ._words import count
 
-HELP = "draw a PNG preview of SOD files (shaded or wireframe, hardpoints marked)"
+HELP = "draw a preview picture of SOD files (the game's view, shaded or textured, hardpoints marked)"
 
 SUFFIX = ".png"
 
@@ -23,6 +31,10 @@ class RenderOptions:
     elevation: float
     wireframe: bool
     hardpoints: bool
+    textures: str | None = None
+    lod: str | int = "best"
+    overlays: bool = False
+    labels: bool = False
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -43,38 +55,82 @@ def _view(text: str):
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def lod_choice(text: str) -> str | int:
+    """``--lod``: ``best``, ``all`` or a level number."""
+    word = text.strip().lower()
+    if word in ("best", "all"):
+        return word
+    try:
+        return int(word)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--lod {text!r}: use best, all or a level number N (lodN)") from None
+
+
+def add_lod_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--lod best|all|N`` and ``--overlays``, shared with ``sod convert --to``."""
+    parser.add_argument("--lod", type=lod_choice, default="best", metavar="best|all|N",
+                        help="which level of detail: best (the one with the most triangles; the default), "
+                             "all, or N (the level named lodN)")
+    parser.add_argument("--overlays", action="store_true",
+                        help="also the meshes below the damage node (Borg plating, damage), hidden by default")
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """``FILE... [-o PATH] [--wireframe] [--size WxH] [--view VIEW] [--no-hardpoints]``."""
+    """``FILE... [-o PATH] [--wireframe] [--size WxH] [--view VIEW] [--textures DIR] [--labels] ...``."""
     parser.add_argument("--wireframe", action="store_true", help="draw every triangle edge instead of shading")
     parser.add_argument("--size", type=_size, default=(800, 600), metavar="WxH",
                         help="picture size in pixels (default: 800x600)")
     parser.add_argument("--view", type=_view, default=None, metavar="VIEW",
                         help="three-quarter (default), front, back, left, right, top, bottom, or "
                              "AZIMUTH,ELEVATION in degrees (azimuth 0 = front, 90 = right side)")
+    parser.add_argument("--textures", metavar="DIR",
+                        help="draw textures: NAME.tga for each texture, found in DIR and its subfolders (any case)")
+    parser.add_argument("--labels", action="store_true",
+                        help="name the hardpoints, show their facing, mark sprites and emitters")
     parser.add_argument("--no-hardpoints", action="store_true", help="do not mark the hardpoints")
+    add_lod_arguments(parser)
     add_batch_arguments(parser, outputs=SUFFIX)
 
 
-def render_file(task: Task) -> str:
-    """Render one file to the task's output; the line to print. Runs in a worker process."""
-    from ..render import View, render_png
+def render_file(task: Task) -> WithWarnings:
+    """Render one file to the task's output; the line to print and the warnings. Runs in a
+    worker process."""
+    from ..render import TextureFolder, View, collect, encode, render
 
     options: RenderOptions = task.options
+    assert task.output is not None, "the runner plans an output for every file"
     sod = load(task.path)
-    png = render_png(sod, size=options.size, view=View(options.azimuth, options.elevation),
-                     wireframe=options.wireframe, hardpoints=options.hardpoints)
-    write_output(task, png)
+    folder = TextureFolder(options.textures) if options.textures else None
+    scene = collect(sod, lod=options.lod, overlays=options.overlays, textures=folder)
+    picture = render(sod, size=options.size, view=View(options.azimuth, options.elevation),
+                     wireframe=options.wireframe, hardpoints=options.hardpoints, labels=options.labels, scene=scene)
+    write_output(task, encode(picture, task.output.suffix))
+    warnings = list(scene.notes)
+    if not len(scene.triangles):
+        warnings.append("nothing to draw: no mesh with triangles in the view"
+                        + (" (try --lod all or --overlays)" if options.lod != "all" or not options.overlays else ""))
     width, height = options.size
-    return f"{task.path} -> {task.output} ({width}x{height})"
+    return WithWarnings(f"{task.path} -> {task.output} ({width}x{height}, {count(len(scene.triangles), 'triangle')})",
+                        tuple(warnings))
 
 
 def run(args: argparse.Namespace) -> int:
-    """Render every input; exit status 1 when any failed."""
+    """Render every input; exit status 1 when any failed, 2 for a bad command line."""
     try:
-        from ..render import DEFAULT_VIEW
+        from ..render import DEFAULT_VIEW, PICTURE_FORMATS
     except ImportError as exc:
         print(f"sod render: {exc}", file=sys.stderr)
         return 1
+    if args.output and not output_is_folder(args.output):
+        suffix = Path(args.output).suffix.lower()
+        if suffix not in PICTURE_FORMATS:
+            print(f"sod render: -o {args.output}: cannot write {suffix or 'suffix-less'} pictures; "
+                  f"name it {' or '.join(PICTURE_FORMATS)}", file=sys.stderr)
+            return 2
+    if args.textures is not None and not Path(args.textures).is_dir():
+        print(f"sod render: --textures {args.textures}: not a folder", file=sys.stderr)
+        return 2
     view = args.view or DEFAULT_VIEW
-    options = RenderOptions(args.size, view.azimuth, view.elevation, args.wireframe, not args.no_hardpoints)
+    options = RenderOptions(args.size, view.azimuth, view.elevation, args.wireframe, not args.no_hardpoints,
+                            textures=args.textures, lod=args.lod, overlays=args.overlays, labels=args.labels)
     return run_batch("render", args, render_file, options=options, suffix=SUFFIX)

@@ -2,8 +2,9 @@
 
 Each finding is printed as ``FILE: SEVERITY CODE PATH: message`` (codes: see
 :mod:`sodschema.validate`). ``--json`` prints one JSON document instead: ``{"files": [{"file",
-"version", "findings": [{"severity", "code", "message", "path"}]}], "counts": {...}}`` for the
-files that parsed; a file that does not parse is reported on stderr, as by every command.
+"version", "findings": [{"severity", "code", "message", "path"}]}], "counts": {...}}``; a
+file that does not parse (or an input that matched nothing) is listed in its place as
+``{"file", "error"}`` and reported on stderr, as by every command.
 
 ``--quiet`` leaves out info findings (they are still counted in the summary).
 
@@ -21,6 +22,7 @@ from typing import Any
 from ..codec import parse
 from ..validate import SEVERITIES, Finding, validate
 from ._batch import Task, add_batch_arguments, run_batch
+from ._words import count
 
 HELP = "check SOD files beyond the layout: hierarchy, indices, names, matrices (exit 1 on errors)"
 
@@ -62,15 +64,19 @@ def run(args: argparse.Namespace) -> int:
                 continue
             print(f"{task.path}: {f.severity} {f.code} {f.path or '(file)'}: {f.message}")
 
-    status = run_batch("validate", args, validate_file, report=report)
+    def failed(name: str, message: str) -> None:
+        if args.json:
+            files.append({"file": name, "error": message})
+
+    status = run_batch("validate", args, validate_file, report=report, failed=failed)
     if args.json:
         json.dump({"files": files, "counts": totals}, sys.stdout, indent=1)
         print()
-    checked = len(files) if args.json else None
+    checked = sum("findings" in f for f in files) if args.json else None
     summary = ", ".join(f"{n} {severity}{'s' if n != 1 and severity != 'info' else ''}"
                         for severity, n in totals.items())
-    print(f"sod validate: {summary}" + (f" in {checked} file(s)" if checked is not None else "")
-          + (f"; {bad_files} file(s) with {' or '.join(sorted(failing))}s" if bad_files else ""),
+    print(f"sod validate: {summary}" + (f" in {count(checked, 'file')}" if checked is not None else "")
+          + (f"; {count(bad_files, 'file')} with {' or '.join(sorted(failing))}s" if bad_files else ""),
           file=sys.stderr)
     if status == 2:
         return 2
