@@ -172,3 +172,143 @@ def test_dump_reports_unparsable_files_and_missing_inputs(tmp_path, capsys):
     assert f"{broken}: file ends inside" in err and "byte offset" in err
     assert "none*.sod: no such file" in err
     assert (tmp_path / "out" / "shuttle.json").is_file() and not (tmp_path / "out" / "broken.json").exists()
+
+
+# --------------------------------------------------------------------------------------------
+# what a first use ran into: each a regression test
+
+
+def test_a_version_conversion_keeps_the_input_name_whatever_its_case(tmp_path, capsys):
+    ship = tmp_path / "Ship.SOD"  # 86 of 94 stock files end in .SOD
+    ship.write_bytes((EXAMPLES / "shuttle_193.sod").read_bytes())
+    assert main(["convert", str(ship), "--version", "1.8", "--lossy"]) == 1
+    assert "is an input; refusing to overwrite it (use --force)" in capsys.readouterr().err
+    assert main(["convert", str(ship), "--version", "1.8", "--lossy", "--force"]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["Ship.SOD"]  # no second file Ship.sod
+    assert sodschema.load(ship).version == "1.8"
+    assert main(["convert", str(ship), "--version", "1.93", "-o", str(tmp_path / "out") + os.sep]) == 0
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["Ship.SOD"]
+
+
+def test_an_output_differing_from_an_input_only_in_case_is_that_input(tmp_path, capsys):
+    ship = tmp_path / "Ship.SOD"
+    ship.write_bytes(SHUTTLE.read_bytes())
+    assert main(["convert", str(ship), "--version", "1.93", "-o", str(tmp_path / "ship.sod")]) == 1
+    assert "is an input" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["Ship.SOD"]
+
+
+def test_an_existing_file_that_is_not_an_input_is_not_replaced_without_force(tmp_path, capsys):
+    json_path = tmp_path / "fb.json"
+    assert main(["dump", str(SHUTTLE), "-o", str(json_path)]) == 0
+    original = tmp_path / "fb.SOD"
+    original.write_bytes(b"the modder's original model")
+    assert main(["build", str(json_path), "-o", str(original)]) == 1
+    assert f"{original} exists; refusing to replace it (use --force)" in capsys.readouterr().err
+    assert main(["build", str(json_path), "-o", str(tmp_path / "FB.sod")]) == 1  # the same file on Windows
+    assert f"{tmp_path / 'FB.sod'} (as fb.SOD) exists" in capsys.readouterr().err
+    assert original.read_bytes() == b"the modder's original model"
+    assert main(["build", str(json_path), "-o", str(original), "--force"]) == 0
+    assert original.read_bytes() == SHUTTLE.read_bytes()
+    assert main(["dump", str(SHUTTLE), "-o", str(json_path)]) == 1  # every command that writes
+    assert main(["dump", str(SHUTTLE), "-o", str(json_path), "--force"]) == 0
+
+
+def test_a_write_error_names_the_output_asked_for_not_the_temporary_file(tmp_path, capsys):
+    wanted = tmp_path / "missing" / "saber.glb"
+    assert main(["convert", str(SHUTTLE), "--to", "glb", "-o", str(wanted)]) == 1
+    err = capsys.readouterr().err
+    assert f"cannot write {wanted}: folder {wanted.parent} does not exist" in err
+    assert ".tmp" not in err
+    folder_in_the_way = tmp_path / "x.json"
+    folder_in_the_way.mkdir()
+    (folder_in_the_way / "keep").write_text("")
+    assert main(["dump", str(SHUTTLE), "-o", str(folder_in_the_way / "keep" / "x.json")]) == 1
+    err = capsys.readouterr().err
+    assert "is not a folder" in err and ".tmp" not in err
+
+
+def test_a_folder_with_no_sod_files_says_so(tmp_path, capsys):
+    (tmp_path / "empty").mkdir()
+    (tmp_path / "empty" / "notes.txt").write_text("no models here")
+    assert main(["info", str(tmp_path / "empty")]) == 1
+    err = capsys.readouterr().err
+    assert f"{tmp_path / 'empty'}: folder holds no SOD files" in err and "no such file" not in err
+    assert main(["build", str(tmp_path / "empty")]) == 1
+    assert "folder holds no .json files" in capsys.readouterr().err
+
+
+def test_o_is_a_folder_only_when_it_exists_or_ends_with_a_separator(tmp_path, capsys):
+    one = tmp_path / "one.json"
+    two = [str(SHUTTLE), str(EXAMPLES / "shuttle_193.sod")]
+    assert main(["dump", *two, "-o", str(one)]) == 2  # several inputs, -o names a file
+    assert "2 inputs need a folder" in capsys.readouterr().err
+    assert not one.exists()
+    assert main(["dump", *two, "-o", str(tmp_path / "new") + "/"]) == 0
+    assert sorted(p.name for p in (tmp_path / "new").iterdir()) == ["shuttle.json", "shuttle_193.json"]
+    assert main(["dump", *two, "-o", str(tmp_path / "new"), "--force"]) == 0  # an existing folder
+    assert main(["dump", str(SHUTTLE), "-o", str(tmp_path / "single.json")]) == 0
+    assert (tmp_path / "single.json").is_file()
+
+
+def test_the_lossy_refusal_names_the_flag_and_summarises(tmp_path, capsys):
+    sod = sodschema.load(EXAMPLES / "shuttle_193.sod")
+    mesh_node = next(n for n in sod.nodes if n.mesh is not None)
+    for i in range(60):
+        copy = sodschema.parse(sodschema.build(sod)).nodes[13]
+        copy.name = f"m_copy{i}"
+        sod.nodes.append(copy)
+    assert mesh_node.mesh.mesh_flags == 4
+    path = tmp_path / "many.sod"
+    sodschema.save(sod, path)
+    assert main(["convert", str(path), "--version", "1.8", "-o", str(tmp_path / "out.sod")]) == 1
+    err = capsys.readouterr().err
+    assert "--lossy drops them" in err and "convert lossy" not in err
+    assert "cannot hold 62 values" in err
+    assert "nodes[*].mesh.mesh_flags: 61 (" in err and "nodes[13].mesh.mesh_flags = 4" in err
+    assert "... 58 more" in err and len(err) < 1200, err
+
+
+def test_explain_takes_several_files(tmp_path, capsys):
+    assert main(["explain", str(SHUTTLE), str(EXAMPLES / "shuttle_193.sod"), "--limit", "1"]) == 0
+    out = capsys.readouterr().out
+    assert f"{SHUTTLE}: SOD 1.8" in out and f"{EXAMPLES / 'shuttle_193.sod'}: SOD 1.93" in out
+    assert out.count("magic") == 2
+    assert main(["explain", str(SHUTTLE), str(tmp_path / "none.sod")]) == 1
+    assert "none.sod: no such file" in capsys.readouterr().err
+
+
+def test_json_outputs_list_the_inputs_that_failed(tmp_path, capsys):
+    broken = tmp_path / "broken.sod"
+    broken.write_bytes(b"Storm3D_SW\x66\x66\xe6\x3f\x01")
+    assert main(["info", "--json", str(SHUTTLE), str(broken), str(tmp_path / "none.sod")]) == 1
+    files = json.loads(capsys.readouterr().out)["files"]
+    assert [f["file"] for f in files] == [str(SHUTTLE), str(broken), str(tmp_path / "none.sod")]
+    assert "file ends inside" in files[1]["error"] and files[2] == {"file": str(tmp_path / "none.sod"),
+                                                                      "error": "no such file"}
+
+
+def test_counted_nouns_are_singular_for_one(tmp_path, capsys):
+    from sodschema.commands._words import count
+
+    assert [count(n, "byte") for n in (0, 1, 2)] == ["0 bytes", "1 byte", "2 bytes"]
+    assert count(1, "vertex", "vertices") == "1 vertex" and count(3, "vertex", "vertices") == "3 vertices"
+    assert main(["info", str(tmp_path / "none.sod")]) == 1
+    assert "1 input, 0 ok, 1 failed" in capsys.readouterr().err
+    tri = Sod(nodes=[Node(name="root")])
+    sodschema.save(tri, tmp_path / "t.sod")
+    assert main(["explain", str(tmp_path / "t.sod"), "--path", "nodes[0].mesh"]) == 2
+    capsys.readouterr()
+
+
+def test_build_warns_with_validates_errors_and_still_writes(tmp_path, capsys):
+    doc = json.loads(sodschema.jsonform.dumps(sodschema.load(SHUTTLE)))
+    faces = doc["nodes"][13]["mesh"]["vertex_lighting_groups"][0]["faces"]
+    faces[1][1][0] = 999  # beyond the 24 vertices
+    source = tmp_path / "bad.json"
+    source.write_text(json.dumps(doc))
+    assert main(["build", str(source)]) == 0
+    out, err = capsys.readouterr()
+    assert (tmp_path / "bad.sod").is_file() and "bad.sod" in out
+    assert f"sod build: {source}: warning: M201 nodes[13].mesh.vertex_lighting_groups[0].faces" in err
+    assert "index beyond its 24 vertices" in err

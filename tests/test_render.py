@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import os
 from pathlib import Path
 
 import numpy as np
@@ -211,3 +212,198 @@ def test_many_frame_sized_triangles_are_painted_in_bounded_time():
     sod = Sod(nodes=[Node(name="root"), Node(node_type=NodeType.MESH, name="m", parent="root", mesh=mesh)])
     pixels = _pixels(render_png(sod, size=(200, 150)))
     assert _object(pixels).mean() > 0.3
+
+
+# --------------------------------------------------------------------------------------------
+# the game's view, textures, labels, picture formats
+
+
+from sodschema import LightingMaterial, LightingModel  # noqa: E402
+from sodschema.render import TextureFolder, encode  # noqa: E402
+
+QUARTERS = {"top left": (255, 0, 0), "top right": (0, 255, 0), "bottom left": (0, 0, 255), "bottom right": (255, 255, 255)}
+
+
+def _four_colour_texture(folder: Path, name: str = "Quads", *, alpha: np.ndarray | None = None) -> None:
+    """An 8x8 image in four 4x4 quarters (red, green / blue, white), as a TGA file."""
+    pixels = np.zeros((8, 8, 3), np.uint8)
+    pixels[:4, :4], pixels[:4, 4:] = QUARTERS["top left"], QUARTERS["top right"]
+    pixels[4:, :4], pixels[4:, 4:] = QUARTERS["bottom left"], QUARTERS["bottom right"]
+    image = Image.fromarray(pixels, "RGB") if alpha is None else Image.fromarray(np.dstack([pixels, alpha]), "RGBA")
+    folder.mkdir(parents=True, exist_ok=True)
+    image.save(folder / f"{name}.TGA")
+
+
+def _textured(corners, uvs, *, texture="quads", texture_material=None, lighting_model=LightingModel.CONSTANT,
+              lighting="flat", version="1.8") -> Sod:
+    faces = [[[i, i] for i in range(len(corners))[k:k + 3]] for k in range(0, len(corners), 3)]
+    mesh = Mesh(texture=texture, vertices=corners, texcoords=uvs,
+                vertex_lighting_groups=[VertexLightingGroup(lighting_material=lighting, faces=faces)])
+    if texture_material is not None:
+        mesh.texture_material = texture_material
+    return Sod(version=version, lighting_materials=[LightingMaterial(name=lighting, lighting_model=lighting_model)],
+               nodes=[Node(name="root"), Node(node_type=NodeType.MESH, name="decal", parent="root", mesh=mesh)])
+
+
+def test_a_triangle_over_a_four_colour_texture_lands_the_right_way_round(tmp_path):
+    """Texture coordinates as the game reads them: (0, 0) is the image's top-left corner, V
+    runs down (as in the glTF export), U to the right. The triangle covers the image's upper
+    left half; seen from behind the ship (its +X on the picture's right, +Y up), the picture
+    shows the image as it is: not flipped (blue at the bottom), not mirrored (green right)."""
+    _four_colour_texture(tmp_path / "textures" / "sub")
+    sod = _textured([[-1, 1, 0], [1, 1, 0], [-1, -1, 0]], [[0, 0], [1, 0], [0, 1]])
+    folder = TextureFolder(tmp_path / "textures")
+    pixels = np.asarray(render(sod, size=(200, 200), view=VIEWS["back"], textures=folder, hardpoints=False))
+    inner = 0.06 * 200 + 8  # inside the margin, away from the edges
+
+    def at(x: float, y: float) -> tuple:
+        return tuple(int(c) for c in pixels[int(y), int(x)])
+
+    assert at(inner, inner) == QUARTERS["top left"]
+    assert at(200 - inner - 60, inner) == QUARTERS["top right"]
+    assert at(inner, 200 - inner - 60) == QUARTERS["bottom left"]
+    assert at(200 - inner, 200 - inner) == BACKGROUND  # the lower right half is not covered
+    # from the front the same triangle is seen from its other side: mirrored, not flipped
+    front = np.asarray(render(sod, size=(200, 200), view=VIEWS["front"], textures=folder, hardpoints=False))
+    assert tuple(int(c) for c in front[int(inner), int(200 - inner)]) == QUARTERS["top left"]
+    assert tuple(int(c) for c in front[int(200 - inner - 60), int(200 - inner)]) == QUARTERS["bottom left"]
+
+
+def test_texture_coordinates_wrap_and_names_are_found_in_any_case(tmp_path):
+    _four_colour_texture(tmp_path, "QUADS")
+    sod = _textured([[-1, 1, 0], [1, 1, 0], [-1, -1, 0]], [[1, 1], [2, 1], [1, 2]], texture="quads")
+    pixels = np.asarray(render(sod, size=(100, 100), view=VIEWS["back"], textures=TextureFolder(tmp_path),
+                               hardpoints=False))
+    assert tuple(int(c) for c in pixels[15, 15]) == QUARTERS["top left"]
+
+
+def test_a_missing_texture_is_a_note_and_the_mesh_is_drawn_untextured(tmp_path, capsys):
+    sod = _textured([[-1, 1, 0], [1, 1, 0], [-1, -1, 0]], [[0, 0], [1, 0], [0, 1]], texture="nowhere")
+    (tmp_path / "t").mkdir()
+    scene = collect(sod, textures=TextureFolder(tmp_path / "t"))
+    assert scene.notes == ["texture 'nowhere': no nowhere.tga in the texture folder: drawn untextured"]
+    assert len(scene.triangles) == 1 and scene.images.tolist() == [-1]
+    path = tmp_path / "m.sod"
+    sodschema.save(sod, path)
+    assert main(["render", str(path), "--textures", str(tmp_path / "t")]) == 0
+    err = capsys.readouterr().err
+    assert f"sod render: {path}: warning: texture 'nowhere': no nowhere.tga" in err
+    assert _object(_pixels((tmp_path / "m.png").read_bytes())).any()
+
+
+def test_alpha_threshold_cuts_holes_blended_mixes_and_additive_glows(tmp_path):
+    alpha = np.full((8, 8), 255, np.uint8)
+    alpha[:4, :4] = 0  # the red quarter is transparent
+    _four_colour_texture(tmp_path, alpha=alpha)
+    folder = TextureFolder(tmp_path)
+    corners, uvs = [[-1, 1, 0], [1, 1, 0], [-1, -1, 0]], [[0, 0], [1, 0], [0, 1]]
+
+    def pixel(texture_material: str, lighting: str = "flat") -> tuple:
+        sod = _textured(corners, uvs, texture_material=texture_material, lighting=lighting)
+        return tuple(int(c) for c in np.asarray(render(sod, size=(200, 200), view=VIEWS["back"], textures=folder,
+                                                       hardpoints=False))[25, 25])
+
+    assert pixel("default") == QUARTERS["top left"]  # opaque: alpha ignored
+    assert pixel("alphathreshold") == BACKGROUND  # a hole
+    assert pixel("alpha") == BACKGROUND  # fully transparent texel
+    glow = pixel("additive")
+    assert glow == BACKGROUND  # transparent texel adds nothing
+    sod = _textured(corners, uvs, texture_material="additive")
+    picture = np.asarray(render(sod, size=(200, 200), view=VIEWS["back"], textures=folder, hardpoints=False))
+    green = picture[25, 150].astype(int)  # the green quarter added to the background
+    assert green[1] == 255 and green[0] == BACKGROUND[0] and green[2] == BACKGROUND[2]
+    assert pixel("default", lighting="hull_glow") == BACKGROUND  # a *glow* lighting material is a glow
+
+
+def test_glows_are_hidden_by_the_hull_in_front_of_them(tmp_path):
+    _four_colour_texture(tmp_path)
+    folder = TextureFolder(tmp_path)
+    sod = _textured([[-1, 1, 0], [1, 1, 0], [-1, -1, 0]], [[0, 0], [1, 0], [0, 1]])
+    sod.nodes[1].mesh.texture_material = "additive"  # the glow at z 0 ...
+    hull = _textured([[-1, 1, -0.5], [1, 1, -0.5], [-1, -1, -0.5]], [[0, 0], [1, 0], [0, 1]], texture="none").nodes[1]
+    hull.name = "hull"
+    sod.nodes.append(hull)  # ... behind an untextured hull at z -0.5, seen from the back
+    picture = np.asarray(render(sod, size=(200, 200), view=VIEWS["back"], textures=folder, hardpoints=False))
+    from sodschema.render import HULL
+    assert np.allclose(picture[25, 25], HULL, atol=1)  # the constant-lit hull, glow not added
+    sod.nodes[2].local_transform[3] = (0, 0, 1.0)  # the hull moved behind the glow: the glow adds
+    picture = np.asarray(render(sod, size=(200, 200), view=VIEWS["back"], textures=folder, hardpoints=False))
+    assert tuple(int(c) for c in picture[25, 25]) == (255, 163, 184)
+
+
+def test_stock_ships_render_with_the_stock_textures():
+    ships = [p for p in SHIPS if p.values[0] is None or p.values[0].name.startswith("armada1/")]
+    textures = os.environ.get("SOD_CORPUS")
+    if not textures or ships[0].values[0] is None:
+        pytest.skip("SOD_CORPUS is not set: real-file tests skipped")
+    folder = TextureFolder(Path(textures) / "textures" / "armada1")
+    for param in ships:
+        sod = sodschema.load(need(param.values[0]).path)
+        scene = collect(sod, textures=folder)
+        assert scene.notes == [] and (scene.images >= 0).mean() > 0.9, param.values[0].name
+        plain = _pixels(render_png(sod, size=(200, 150)))
+        textured = _pixels(render_png(sod, size=(200, 150), textures=folder))
+        covered = _object(plain)
+        assert (_object(textured) != covered).mean() < 0.05  # the same silhouette ...
+        assert np.abs(textured.astype(int) - plain.astype(int))[covered].mean() > 10  # ... other colours
+
+
+def test_labels_name_hardpoints_and_mark_sprites_and_emitters():
+    sod = sodschema.load(EXAMPLES / "cruiser.sod")
+    scene = collect(sod)
+    assert scene.hardpoint_names == ["hp01", "hp02", "hp03", "hp04", "hp05", "hp06"]
+    assert np.allclose(scene.facings, [[0, 0, 1]] * 6)  # +Z of each matrix, the ship's front
+    assert len(scene.sprites) == 2 and scene.emitter_names == ["warptrail", "warptrail"]
+    plain = _pixels(render_png(sod, size=(400, 300)))
+    labelled = _pixels(render_png(sod, size=(400, 300), labels=True))
+    changed = np.any(plain != labelled, axis=2)
+    assert changed.sum() > 400  # names, arrows and markers
+    r, g, b = (labelled[..., i].astype(int) for i in range(3))
+    assert ((r > 200) & (g > 160) & (g < 215) & (b < 60)).sum() > 5  # yellow sprite diamonds
+    assert ((r > 200) & (g > 90) & (g < 150) & (b < 60)).sum() > 5  # orange emitter squares
+
+
+def test_the_default_view_skips_overlays_and_draws_the_best_lod():
+    sod = Sod(nodes=[
+        Node(name="root"), Node(name="damage", parent="root"), Node(name="borg", parent="damage"),
+        _triangle("plate", "borg", [[0, 0, 0], [1, 0, 0], [0, 1, 0]]),
+        Node(name="geometry", parent="root"),
+        Node(name="lod0", parent="geometry"), _triangle("far", "lod0", [[0, 0, 0], [1, 0, 0], [0, 1, 0]]),
+        Node(name="lod1", parent="geometry"), _triangle("near", "lod1", [[0, 0, 0], [1, 0, 0], [0, 1, 0]]),
+        _triangle("near2", "lod1", [[0, 0, 1], [1, 0, 1], [0, 1, 1]]),
+    ])
+    assert len(collect(sod).triangles) == 2
+    assert len(collect(sod, lod=0).triangles) == 1
+    assert len(collect(sod, lod="all").triangles) == 3
+    assert len(collect(sod, overlays=True).triangles) == 3
+
+
+def test_render_writes_the_format_its_suffix_names(tmp_path, capsys):
+    for name, magic in (("x.jpg", b"\xff\xd8\xff"), ("x.JPEG", b"\xff\xd8\xff"), ("x.bmp", b"BM"), ("x.png", b"\x89PNG")):
+        assert main(["render", str(EXAMPLES / "shuttle.sod"), "--size", "64x48", "-o", str(tmp_path / name)]) == 0
+        assert (tmp_path / name).read_bytes().startswith(magic), name
+    assert main(["render", str(EXAMPLES / "shuttle.sod"), "-o", str(tmp_path / "x.gif")]) == 2
+    assert "cannot write .gif pictures" in capsys.readouterr().err and not (tmp_path / "x.gif").exists()
+    with pytest.raises(ValueError):
+        encode(render(Sod(nodes=[Node(name="root")]), size=(16, 16)), ".xyz")
+
+
+def test_nothing_to_draw_is_said(tmp_path, capsys):
+    path = tmp_path / "empty.sod"
+    sodschema.save(Sod(nodes=[Node(name="root")]), path)
+    assert main(["render", str(path)]) == 0
+    out, err = capsys.readouterr()
+    assert "0 triangles" in out and f"sod render: {path}: warning: nothing to draw" in err
+    assert main(["render", str(EXAMPLES / "shuttle.sod"), "-o", str(tmp_path / "s.png")]) == 0
+    assert "warning" not in capsys.readouterr().err
+
+
+def test_render_command_lod_and_overlays(tmp_path, capsys):
+    assert main(["render", str(EXAMPLES / "cruiser.sod"), "--lod", "1", "--size", "64x48",
+                 "-o", str(tmp_path / "c.png")]) == 0
+    lod1 = sum(len(g.faces) for n in sodschema.load(EXAMPLES / "cruiser.sod").nodes
+               if n.mesh is not None and n.name.endswith("_lod1") for g in n.mesh.vertex_lighting_groups)
+    assert f"{lod1} triangles" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as stop:
+        main(["render", str(EXAMPLES / "cruiser.sod"), "--lod", "fine"])
+    assert stop.value.code == 2

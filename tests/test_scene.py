@@ -1,0 +1,105 @@
+"""The game's view of a model: which level of detail (by content), which overlays."""
+
+from __future__ import annotations
+
+import pytest
+
+import sodschema
+from sodschema import Mesh, Node, NodeType, Sod, VertexLightingGroup
+from sodschema.scene import game_view, is_overlay, most_detailed
+
+from conftest import corpus_files, need
+
+
+def _mesh(name: str, parent: str, triangles: int) -> Node:
+    faces = [[[0, 0], [1, 0], [2, 0]]] * triangles
+    return Node(node_type=NodeType.MESH, name=name, parent=parent, mesh=Mesh(
+        vertices=[[0, 0, 0], [1, 0, 0], [0, 1, 0]], texcoords=[[0, 0]],
+        vertex_lighting_groups=[VertexLightingGroup(lighting_material="m", faces=faces)]))
+
+
+def _ship() -> Sod:
+    """Levels numbered as in the stock files: the highest is not always the most detailed,
+    lod0 never is; a Borg plate and its glow below damage."""
+    return Sod(nodes=[
+        Node(name="root"), Node(name="damage", parent="root"), Node(name="borg", parent="damage"),
+        _mesh("Borgbig", "borg", 16), _mesh("Borgbigglow", "Borgbig", 4),
+        Node(name="geometry", parent="root"),
+        Node(name="lod1", parent="geometry"), _mesh("ship_3", "lod1", 240),
+        Node(name="lod2", parent="geometry"), _mesh("ship_1", "lod2", 1250),
+        Node(name="lod0", parent="geometry"), _mesh("ship_2", "lod0", 136),
+        Node(name="hardpoints", parent="root"), Node(name="hp01", parent="hardpoints"),
+    ])
+
+
+def _meshes(sod: Sod, kept: list[int]) -> list[str]:
+    return [sod.nodes[i].name for i in kept if sod.nodes[i].mesh is not None]
+
+
+def test_the_default_view_is_the_level_with_most_triangles_and_no_overlays():
+    sod = _ship()
+    assert _meshes(sod, game_view(sod)) == ["ship_1"]
+    assert most_detailed(sod) == game_view(sod)
+    kept = game_view(sod)
+    assert {sod.nodes[i].name for i in kept} >= {"root", "damage", "borg", "hardpoints", "hp01", "lod2"}
+
+
+def test_lod_by_number_all_and_overlays():
+    sod = _ship()
+    assert _meshes(sod, game_view(sod, lod=0)) == ["ship_2"]
+    assert _meshes(sod, game_view(sod, lod=1)) == ["ship_3"]
+    assert _meshes(sod, game_view(sod, lod=7)) == ["ship_1"]  # no lod7: the best
+    assert _meshes(sod, game_view(sod, lod="all")) == ["ship_3", "ship_1", "ship_2"]
+    assert _meshes(sod, game_view(sod, overlays=True)) == ["Borgbig", "Borgbigglow", "ship_1"]
+    assert _meshes(sod, game_view(sod, lod="all", overlays=True)) == [n.name for n in sod.nodes if n.mesh]
+
+
+def test_overlay_is_a_mesh_below_damage():
+    roots = _ship().tree()
+    by_name = {t.node.name: t for root in roots for _, t in root.walk()}
+    assert is_overlay(by_name["Borgbig"]) and is_overlay(by_name["Borgbigglow"])
+    assert not is_overlay(by_name["ship_1"]) and not is_overlay(by_name["borg"])
+
+
+def test_a_lod_control_node_keeps_its_child_with_most_triangles():
+    sod = Sod(nodes=[Node(name="root"), Node(node_type=NodeType.LOD_CONTROL, name="ctl", parent="root"),
+                     _mesh("far", "ctl", 3), _mesh("near", "ctl", 30)])
+    assert _meshes(sod, game_view(sod)) == ["near"]
+    assert _meshes(sod, game_view(sod, lod=0)) == ["far"]
+
+
+def test_a_deep_chain_below_damage_costs_linear_time():
+    nodes = [Node(name="root"), Node(name="damage", parent="root")]
+    nodes += [Node(name=f"n{i}", parent="damage" if i == 0 else f"n{i - 1}") for i in range(20000)]
+    nodes.append(_mesh("deep", "n19999", 1))
+    sod = Sod(nodes=nodes)
+    assert "deep" not in _meshes(sod, game_view(sod))
+    assert "deep" in _meshes(sod, game_view(sod, overlays=True))
+
+
+STOCK = [p for p in corpus_files() if p.values[0] is None or "/" in p.values[0].name
+         and p.values[0].name.startswith("armada1/")]
+
+
+@pytest.mark.parametrize("corpus_file", STOCK)
+def test_in_stock_files_the_best_level_holds_the_most_triangles(corpus_file):
+    """What the issue found: where a stock file has several levels, the default view draws the
+    one with the most triangles, and never a mesh below damage."""
+    sod = sodschema.load(need(corpus_file).path)
+    shown = game_view(sod)
+    every = game_view(sod, lod="all", overlays=True)
+    assert set(shown) <= set(every) and len(every) == len(sod.nodes)  # all, with overlays: every node
+    triangles = {i: sum(len(g.faces) for g in sod.nodes[i].mesh.vertex_lighting_groups)
+                 for i in every if sod.nodes[i].mesh is not None}
+    roots = sod.tree()
+    for root in roots:
+        for _, t in root.walk():
+            levels = [c for c in t.children if c.node.node_type == NodeType.NULL
+                      and c.node.name.lower().startswith("lod") and c.node.name[3:].isdigit()]
+            if len(levels) < 2:
+                continue
+            counts = {c.index: sum(triangles.get(n.index, 0) for _, n in c.walk()) for c in levels}
+            kept = [c.index for c in levels if c.index in shown]
+            if max(counts.values()):
+                assert len(kept) == 1 and counts[kept[0]] == max(counts.values())
+    assert not any(is_overlay(t) for root in roots for _, t in root.walk() if t.index in shown)
