@@ -1,10 +1,12 @@
 """Make the example SOD files that sodschema ships: a small shuttle, in versions 1.8 and 1.93,
-and a cruiser (saucer, hull, two nacelles on pylons, hardpoints, two LODs) in 1.8.
+and a cruiser (saucer, hull, two nacelles on pylons, hardpoints, two LODs) in 1.8, and the
+cruiser's texture (hull plating, panel lines, windows, a stripe, the deflector) as a TGA file.
 
-These models are made here from scratch (no game asset is used). Run from anywhere:
+These models and the texture are made here from scratch (no game asset is used). Run from anywhere:
 
     python examples/make_examples.py            # writes examples/shuttle.sod, shuttle_193.sod, cruiser.sod
-    sod render examples/cruiser.sod -o examples/cruiser.png
+                                                # and examples/textures/cruiser.tga
+    sod render examples/cruiser.sod --textures examples/textures -o examples/cruiser.png --force
 
 The test suite checks that the committed files are exactly what this script makes.
 """
@@ -278,7 +280,44 @@ def cruiser() -> Sod:
     return Sod(version="1.8", lighting_materials=[material], nodes=nodes)
 
 
+# -- the cruiser's texture --------------------------------------------------------------------
+#
+# The cruiser's meshes are lathed: U runs around a part, V along its profile from the first
+# point to the last (the saucer from its belly to the bridge dome, the hull and the nacelles
+# from aft to front). V = 0 is the image's top row, as the game reads texture coordinates.
+
+
+def cruiser_texture(size: int = 256) -> np.ndarray:
+    """``(size, size, 3)`` uint8 RGB: grey plating in panels with darker panel lines, rows of
+    lit windows, a red stripe and, at the front ends (V near 1), the blue deflector glow."""
+    v, u = np.mgrid[0:size, 0:size] / size
+    panel = 32
+    rows, cols = np.mgrid[0:size, 0:size] // (size // 8)
+    tone = ((rows * 7 + cols * 13) % 5 - 2) * 4.0  # a fixed patchwork, no randomness
+    image = np.empty((size, size, 3))
+    image[:] = (196.0, 200.0, 208.0)
+    image += tone[..., None]
+    line = (np.arange(size) % panel < 2)
+    image[line[:, None] | line[None, :]] = (140.0, 146.0, 158.0)
+    windows = (np.abs(v - 0.40) < 0.012) | (np.abs(v - 0.62) < 0.012)
+    windows &= (np.arange(size)[None, :] % 8 < 3)
+    image[windows] = (255.0, 226.0, 140.0)
+    image[np.abs(v - 0.52) < 0.018] = (168.0, 36.0, 40.0)
+    image[v > 0.9] = (70.0, 150.0, 255.0)
+    return np.clip(image, 0, 255).astype(np.uint8)
+
+
+def tga(pixels: np.ndarray) -> bytes:
+    """An uncompressed 24-bit TGA file, rows stored from the top (image descriptor 0x20)."""
+    height, width = pixels.shape[:2]
+    header = bytes([0, 0, 2, 0, 0, 0, 0, 0, 0, 0, 0, 0]) + width.to_bytes(2, "little") \
+        + height.to_bytes(2, "little") + bytes([24, 0x20])
+    return header + np.ascontiguousarray(pixels[..., ::-1]).tobytes()  # BGR
+
+
 EXAMPLES = {"shuttle.sod": "1.8", "shuttle_193.sod": "1.93", "cruiser.sod": "1.8"}
+TEXTURES = {"textures/cruiser.tga": cruiser_texture}
+"""Texture files, by path below the examples folder, and what makes each."""
 
 
 def make(name: str) -> Sod:
@@ -290,6 +329,11 @@ def main(folder: Path = HERE) -> None:
     for name, version in EXAMPLES.items():
         size = save(make(name), folder / name)
         print(f"{folder / name}: {size} bytes, version {version}")
+    for name, make_pixels in TEXTURES.items():
+        target = folder / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_bytes(tga(make_pixels()))
+        print(f"{target}: {target.stat().st_size} bytes")
 
 
 if __name__ == "__main__":

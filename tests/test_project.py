@@ -16,7 +16,7 @@ def test_examples_are_exactly_what_the_script_makes(tmp_path):
     finally:
         sys.path.pop(0)
     make_examples.main(tmp_path)
-    for name in make_examples.EXAMPLES:
+    for name in [*make_examples.EXAMPLES, *make_examples.TEXTURES]:
         assert (tmp_path / name).read_bytes() == (TOP / "examples" / name).read_bytes(), name
 
 

@@ -16,7 +16,8 @@ from sodschema.cli import main
 from conftest import corpus_files, need
 
 Image = pytest.importorskip("PIL.Image")
-from sodschema.render import BACKGROUND, VIEWS, View, collect, parse_size, parse_view, render, render_png  # noqa: E402
+from sodschema.render import (  # noqa: E402
+    BACKGROUND, VIEWS, TextureFolder, View, collect, encode, parse_size, parse_view, render, render_png)
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -182,15 +183,18 @@ def test_real_ships_render_with_their_front_forward(corpus_file):
 
 
 def test_readme_preview_is_what_sod_render_makes():
-    """examples/cruiser.png is `sod render examples/cruiser.sod -o examples/cruiser.png` (compared
-    by pixels, not bytes: PNG compression may differ between Pillow builds)."""
+    """examples/cruiser.png is `sod render examples/cruiser.sod --textures examples/textures -o
+    examples/cruiser.png --force` (compared by pixels, not bytes: PNG compression may differ
+    between Pillow builds); the texture is the project's own (examples/make_examples.py)."""
+    readme = (EXAMPLES.parent / "README.md").read_text(encoding="utf-8")
+    assert "sod render examples/cruiser.sod --textures examples/textures -o examples/cruiser.png --force" in readme
     committed = _pixels((EXAMPLES / "cruiser.png").read_bytes())
-    made = _pixels(render_png(sodschema.load(EXAMPLES / "cruiser.sod")))
+    made = _pixels(render_png(sodschema.load(EXAMPLES / "cruiser.sod"), textures=TextureFolder(EXAMPLES / "textures")))
     assert committed.shape == made.shape == (600, 800, 3)
-    differs = np.any(np.abs(committed.astype(int) - made.astype(int)) > 8, axis=2)
-    assert differs.mean() < 0.005
+    assert np.array_equal(committed, made)
     assert 0.15 < _object(made).mean() < 0.6
     assert _red(made).sum() > 0
+    assert collect(sodschema.load(EXAMPLES / "cruiser.sod"), textures=TextureFolder(EXAMPLES / "textures")).notes == []
 
 
 def test_cruiser_draws_only_lod0_and_marks_six_hardpoints():
@@ -219,7 +223,6 @@ def test_many_frame_sized_triangles_are_painted_in_bounded_time():
 
 
 from sodschema import LightingMaterial, LightingModel  # noqa: E402
-from sodschema.render import TextureFolder, encode  # noqa: E402
 
 QUARTERS = {"top left": (255, 0, 0), "top right": (0, 255, 0), "bottom left": (0, 0, 255), "bottom right": (255, 255, 255)}
 

@@ -288,7 +288,13 @@ def run_batch(
     """Run ``work`` over every input of ``args.files``; see the module docstring."""
     err: TextIO = sys.stderr
     report = report or _print_result
-    paths, missing = expand_inputs(args.files, inputs)
+    # each input in its place: a path to run, or an input that matched nothing
+    slots: list[Path | str] = []
+    for item in args.files:
+        found, unmatched = expand_inputs([item], inputs)
+        slots.extend(found or unmatched)
+    paths = [slot for slot in slots if isinstance(slot, Path)]
+    missing = [slot for slot in slots if isinstance(slot, str)]
     try:
         plan = _plan(paths, getattr(args, "output", None), suffix, getattr(args, "force", False))
     except (_PlanError, OSError) as exc:
@@ -303,14 +309,16 @@ def run_batch(
         if failed is not None:
             failed(name, message)
 
-    for item in missing:
-        fail(item, missing_reason(item, inputs))
+    planned = dict(zip(map(id, paths), plan))
     tasks: list[Task] = []
-    for path, target in zip(paths, plan):
-        if isinstance(target, OSError):
-            fail(str(path), str(target))
+    refused: dict[int, str] = {}  # slot index -> why (matched nothing, or its output is refused)
+    for n, slot in enumerate(slots):
+        if isinstance(slot, str):
+            refused[n] = missing_reason(slot, inputs)
+        elif isinstance(target := planned[id(slot)], OSError):
+            refused[n] = str(target)
         else:
-            tasks.append(Task(path, target, options))
+            tasks.append(Task(slot, target, options))
 
     jobs_given = getattr(args, "jobs", None)
     jobs = jobs_given or _cores()
@@ -320,7 +328,15 @@ def run_batch(
     show = (not getattr(args, "no_progress", False) and len(tasks) >= PROGRESS_FROM
             and getattr(err, "isatty", lambda: False)())
     progress = _Progress(err, len(tasks), bool(show))
-    for done, (task, (ok, value)) in enumerate(zip(tasks, _results(work, tasks, jobs)), 1):
+    results = zip(tasks, _results(work, tasks, jobs))
+    done = 0
+    for n, slot in enumerate(slots):
+        if n in refused:
+            progress.clear()
+            fail(str(slot), refused[n])
+            continue
+        task, (ok, value) = next(results)
+        done += 1
         progress.clear()
         if ok:
             if isinstance(value, WithWarnings):
