@@ -1,6 +1,6 @@
 """A preview picture of a SOD model: a small software rasteriser (numpy and Pillow, no GPU).
 
-Needs Pillow (installed with sodschema: ``python3 -m pip install .``).
+Needs Pillow, a regular dependency (the README's ``python3 -m pip install .`` installs it).
 
 What is drawn: the game's normal view (:func:`~sodschema.scene.game_view`: of each group of
 levels of detail the one with the most triangles, no Borg or damage overlays; ``lod`` and
@@ -45,12 +45,13 @@ import numpy as np
 
 from .model import LightingModel, NodeType, Sod
 from .scene import LodChoice, Role, game_view, group_triangles, node_role, world_matrices
+from .install import install_hint
 from .textures import TextureFolder, diffuse_texture
 
 try:
     from PIL import Image, ImageDraw, ImageFont
 except ImportError as exc:  # pragma: no cover - exercised only without Pillow
-    raise ImportError("sodschema.render needs Pillow: python3 -m pip install sodschema") from exc
+    raise ImportError(f"sodschema.render needs Pillow, which {install_hint()} installs") from exc
 
 __all__ = ["View", "VIEWS", "DEFAULT_VIEW", "PICTURE_FORMATS", "parse_view", "parse_size", "Scene", "collect",
            "render", "render_png", "encode", "TextureFolder"]

@@ -66,7 +66,9 @@ class TextureFolder:
         try:
             from PIL import Image
         except ImportError:  # pragma: no cover - Pillow comes with the render and gltf extras
-            return f"texture {name!r}: reading TGA needs Pillow (python3 -m pip install .)"
+            from .install import install_hint
+
+            return f"texture {name!r}: reading TGA needs Pillow, which {install_hint()} installs"
         try:
             with Image.open(path) as image:
                 image.load()

@@ -68,3 +68,23 @@ def test_readme_python_examples_run(tmp_path, monkeypatch, capsys):
                 value()
     assert "1.8 14" in capsys.readouterr().out
     assert (tmp_path / "big_shuttle.sod").exists()
+
+
+def test_the_first_install_command_installs_what_render_and_gltf_need_and_hints_name_it():
+    """The README's first command is a plain install; Pillow and pygltflib (render, glTF) are
+    regular dependencies, and a hint for a missing package names the README's own command."""
+    import pytest
+
+    from sodschema.install import INSTALL, install_hint
+
+    tomllib = pytest.importorskip("tomllib")  # Python 3.11+
+    first = _readme_commands()[0]
+    assert first.startswith(INSTALL + " ")
+    project = tomllib.loads((TOP / "pyproject.toml").read_text())["project"]
+    needed = {re.split(r"[<>=]", d)[0].lower() for d in project["dependencies"]}
+    assert {"construct", "numpy", "pillow", "pygltflib"} <= needed
+    readme = (TOP / "README.md").read_text(encoding="utf-8")
+    assert install_hint("generate") in readme and "hypothesis" in " ".join(project["optional-dependencies"]["all"])
+    for module in ("render.py", "textures.py", "commands/generate.py"):
+        text = (TOP / "sodschema" / module).read_text(encoding="utf-8")
+        assert "sodschema[" not in text, module  # no install command the README does not write

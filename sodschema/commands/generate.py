@@ -15,7 +15,7 @@ why an installed and a checked-out sodschema may differ in a few files). Files a
 ``sod-<version>-<level>-seed<seed>-<index>.sod``, so a run's names depend only on its
 arguments; each is written atomically, and the run refuses to start when any of its names
 already exists in ``OUTDIR`` unless ``--force``. Every file is parsed back before it is
-written. Needs Hypothesis (``pip install 'sodschema[generate]'``).
+written. Needs Hypothesis (``python3 -m pip install '.[generate]'`` in the checkout).
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ from pathlib import Path
 from ..cli import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ..codec import build, parse
 from ..errors import SodError
+from ..install import install_hint
 from ..outputs import atomic_write, path_inside
 from ..versions import REFERENCE_VERSION, SUPPORTED
 
@@ -78,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         from ..strategies import seeded_examples, sod_files
     except ImportError as exc:
-        print(f"sod generate: needs Hypothesis ({exc}); install it with pip install 'sodschema[generate]'",
+        print(f"sod generate: needs Hypothesis ({exc}); install it with {install_hint('generate')}",
               file=sys.stderr)
         return EXIT_FAILED
     if args.count < 0:
