@@ -119,7 +119,7 @@ def test_without_hypothesis_the_command_says_what_to_install(tmp_path):
               f"sys.exit(main(['generate', '-n', '1', {str(tmp_path / 'out')!r}]))")
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=REPO, timeout=120)
     assert done.returncode == 1
-    assert "pip install 'sodschema[generate]'" in done.stderr
+    assert "python3 -m pip install '.[generate]'" in done.stderr  # as the README writes it
     assert not (tmp_path / "out").exists()
     helped = subprocess.run([sys.executable, "-c", script.replace("'generate', '-n', '1'", "'--help'")],
                             capture_output=True, text=True, cwd=REPO, timeout=120)
