@@ -406,12 +406,12 @@ def _shade_triangles(scene: Scene, image: "Image.Image", screen: np.ndarray, dep
                 solid = texels[:, 3] >= 128
                 pixel, z, tri, w1, w2 = pixel[solid], z[solid], tri[solid], w1[solid], w2[solid]
             _nearest_into(zbuffer, owner, bary, pixel, z, tri, w1, w2)
-    pixels = np.asarray(image, dtype=np.float64).reshape(-1, 3).copy()
+    pixels = np.asarray(image).reshape(-1, 3).copy()  # uint8; only touched pixels go through floats
     covered = np.flatnonzero(owner >= 0)
     if len(covered):
         tri = owner[covered]
         texels = _sample(scene, tri, bary[covered, 0], bary[covered, 1])
-        pixels[covered] = _colours(scene, shade, tri, texels)
+        pixels[covered] = np.clip(_colours(scene, shade, tri, texels), 0, 255).astype(np.uint8)
     for kind in (_BLEND, _GLOW):
         found = [f for f in _fragments(screen, depth, width, height, np.flatnonzero(kinds == kind))]
         if not found:
@@ -419,11 +419,16 @@ def _shade_triangles(scene: Scene, image: "Image.Image", screen: np.ndarray, dep
         pixel, z, tri, w1, w2 = (np.concatenate(parts) for parts in zip(*found))
         seen = z < zbuffer[pixel]
         pixel, z, tri, w1, w2 = pixel[seen], z[seen], tri[seen], w1[seen], w2[seen]
+        if not len(pixel):
+            continue
         texels = _sample(scene, tri, w1, w2)
         if kind == _GLOW:
             textured = (scene.images[tri] >= 0)[:, None]
             glow = np.where(textured, texels[:, :3] * (texels[:, 3:] / 255.0), GLOW[None, :])
-            np.add.at(pixels, pixel, glow)
+            touched, slot = np.unique(pixel, return_inverse=True)
+            total = pixels[touched].astype(np.float64)
+            np.add.at(total, slot, glow)
+            pixels[touched] = np.clip(total, 0, 255).astype(np.uint8)
             continue
         colour = _colours(scene, shade, tri, texels)
         alpha = np.where(scene.images[tri] >= 0, texels[:, 3] / 255.0, 0.5)[:, None]
@@ -431,14 +436,16 @@ def _shade_triangles(scene: Scene, image: "Image.Image", screen: np.ndarray, dep
         pixel, colour, alpha = pixel[order], colour[order], alpha[order]
         starts = np.ones(len(pixel), bool)
         starts[1:] = pixel[1:] != pixel[:-1]
-        group = np.cumsum(starts) - 1
-        rank = np.arange(len(pixel)) - np.flatnonzero(starts)[group]
-        for r in range(int(rank.max()) + 1 if len(rank) else 0):
+        touched = pixel[starts]
+        slot = np.cumsum(starts) - 1
+        rank = np.arange(len(pixel)) - np.flatnonzero(starts)[slot]
+        mixed = pixels[touched].astype(np.float64)
+        for r in range(int(rank.max()) + 1):
             sel = rank == r
-            p = pixel[sel]
-            pixels[p] = pixels[p] * (1 - alpha[sel]) + colour[sel] * alpha[sel]
-    picture = np.clip(pixels, 0, 255).astype(np.uint8).reshape(height, width, 3)
-    return Image.fromarray(picture, "RGB"), zbuffer.reshape(height, width)
+            at = slot[sel]
+            mixed[at] = mixed[at] * (1 - alpha[sel]) + colour[sel] * alpha[sel]
+        pixels[touched] = np.clip(mixed, 0, 255).astype(np.uint8)
+    return Image.fromarray(pixels.reshape(height, width, 3), "RGB"), zbuffer.reshape(height, width)
 
 
 def render(sod: Sod, *, size: tuple[int, int] = (800, 600), view: View = DEFAULT_VIEW, wireframe: bool = False,

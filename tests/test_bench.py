@@ -52,3 +52,17 @@ def test_sod_info_imports_only_what_it_needs():
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert run.returncode == 0, run.stderr
     assert run.stdout.split("\n")[0] == "0 [] ['sodschema.commands.info']"
+
+
+def test_preview_bench_quick_renders_and_reports():
+    root = corpus_root()
+    if root is None:
+        pytest.skip("SOD_CORPUS is not set: the benchmark needs the corpus")
+    if not (root / "MANIFEST.tsv").is_file():
+        pytest.fail(f"SOD_CORPUS={os.environ.get('SOD_CORPUS')!r} has no MANIFEST.tsv (folder missing?)")
+    run = subprocess.run([sys.executable, str(ROOT / "bench" / "preview.py"), "--quick"],
+                         capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert run.returncode == 0, run.stderr[-3000:]
+    for line in ("render at 800x600: armada1/", "untextured", "textured / untextured", "x the floor",
+                 "sod info examples/shuttle.sod", "target <= 0.25 s"):
+        assert line in run.stdout

@@ -59,8 +59,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import traceback
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterator, TextIO
@@ -216,6 +214,8 @@ def _call(work: Callable[[Task], Any], task: Task) -> tuple[bool, Any]:
     except (SodError, OSError) as exc:
         return False, str(exc)
     except Exception as exc:  # a bug, but one file must not stop a batch
+        import traceback
+
         where = traceback.extract_tb(exc.__traceback__)[-1]
         return False, (f"internal error {type(exc).__name__}: {exc} "
                        f"({Path(where.filename).name}:{where.lineno}; please report it)")
@@ -230,6 +230,8 @@ def _results(work, tasks: list[Task], jobs: int) -> Iterator[tuple[bool, Any]]:
         for task in tasks:
             yield _call(work, task)
         return
+    from concurrent.futures import ProcessPoolExecutor  # not imported by a run of a few files (start-up)
+
     chunk = max(1, min(8, len(tasks) // (jobs * 4)))
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         try:

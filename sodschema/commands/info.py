@@ -12,7 +12,6 @@ that failed is listed in its place as ``{"file", "error"}``, so every input is t
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections import Counter
 from typing import Any
@@ -77,6 +76,8 @@ def run(args: argparse.Namespace) -> int:
 
     status = run_batch("info", args, info_file, options=bool(args.json), report=report, failed=failed)
     if args.json:
+        import json
+
         json.dump({"files": described}, sys.stdout, indent=1)
         print()
     return status
