@@ -140,13 +140,13 @@ class Scene:
     """``(m, 3)`` float64 world-space hardpoint positions."""
     meshes: int = 0
     """Mesh nodes drawn."""
-    texcoords: np.ndarray | None = None
+    texcoords: np.ndarray = field(default_factory=lambda: np.zeros((0, 3, 2)))
     """``(n, 3, 2)`` float64 texture coordinates of the corners (0 where a mesh has none)."""
-    kinds: np.ndarray | None = None
+    kinds: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int8))
     """``(n,)`` how each triangle is drawn: opaque, alpha-tested, blended or a glow."""
-    images: np.ndarray | None = None
+    images: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     """``(n,)`` index into :attr:`textures` of each triangle's texture, -1 for none."""
-    unlit: np.ndarray | None = None
+    unlit: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     """``(n,)`` true where the lighting model is constant (no shading)."""
     textures: list[np.ndarray] = field(default_factory=list)
     """``(h, w, 4)`` uint8 RGBA texture images (row 0 the image's top)."""
@@ -159,15 +159,15 @@ class Scene:
     notes: list[str] = field(default_factory=list)
     """What could not be drawn as asked (a texture not found or unreadable)."""
 
-    def __post_init__(self) -> None:
+    def __post_init__(self) -> None:  # a scene given triangles alone: opaque, untextured, lit
         n = len(self.triangles)
-        if self.texcoords is None:
+        if len(self.texcoords) != n:
             self.texcoords = np.zeros((n, 3, 2))
-        if self.kinds is None:
+        if len(self.kinds) != n:
             self.kinds = np.zeros(n, np.int8)
-        if self.images is None:
+        if len(self.images) != n:
             self.images = np.full(n, -1, np.int64)
-        if self.unlit is None:
+        if len(self.unlit) != n:
             self.unlit = np.zeros(n, bool)
 
 
@@ -184,7 +184,10 @@ class _Images:
     """Texture images by lower-case name, loaded once; notes for those not found."""
 
     def __init__(self, folder: TextureFolder | None) -> None:
-        self.folder, self.index, self.arrays, self.notes = folder, {}, [], []
+        self.folder = folder
+        self.index: dict[str, int] = {}
+        self.arrays: list[np.ndarray] = []
+        self.notes: list[str] = []
 
     def __call__(self, name: str) -> int:
         if self.folder is None or not name:
@@ -238,8 +241,8 @@ def collect(sod: Sod, *, lod: LodChoice = "best", overlays: bool = False,
                     parts.append(points[corners] * mirror)
                     uv = tris.texcoords if tris.texcoords is not None else np.zeros((len(points), 2))
                     uvs.append(uv.astype(np.float64)[corners])
-                    unlit = models.get(group.lighting_material) == LightingModel.CONSTANT
-                    looks.append((_kind(node.mesh.texture_material, group.lighting_material), image, unlit,
+                    constant = models.get(group.lighting_material) == LightingModel.CONSTANT
+                    looks.append((_kind(node.mesh.texture_material, group.lighting_material), image, constant,
                                   len(corners)))
                     drawn = True
                 meshes += drawn

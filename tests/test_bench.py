@@ -14,16 +14,21 @@ from conftest import corpus_root
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def test_bench_quick_checks_every_approach_and_reports():
+def _quick(script: str) -> str:
+    """The output of ``bench/SCRIPT --quick`` (skipped without the corpus, failed without its folder)."""
     root = corpus_root()
     if root is None:
         pytest.skip("SOD_CORPUS is not set: the benchmark needs the corpus")
     if not (root / "MANIFEST.tsv").is_file():
         pytest.fail(f"SOD_CORPUS={os.environ.get('SOD_CORPUS')!r} has no MANIFEST.tsv (folder missing?)")
-    run = subprocess.run([sys.executable, str(ROOT / "bench" / "bench.py"), "--quick"],
+    run = subprocess.run([sys.executable, str(ROOT / "bench" / script), "--quick"],
                          capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert run.returncode == 0, run.stderr[-3000:]
-    out = run.stdout
+    return run.stdout
+
+
+def test_bench_quick_checks_every_approach_and_reports():
+    out = _quick("bench.py")
     assert "every approach checked correct on every file" in out
     for section in ("parse (bytes -> objects)", "build (objects -> bytes)", "sizeof (objects -> size)",
                     "start-up", "memory: parsing the largest file", "targets"):
@@ -55,14 +60,7 @@ def test_sod_info_imports_only_what_it_needs():
 
 
 def test_preview_bench_quick_renders_and_reports():
-    root = corpus_root()
-    if root is None:
-        pytest.skip("SOD_CORPUS is not set: the benchmark needs the corpus")
-    if not (root / "MANIFEST.tsv").is_file():
-        pytest.fail(f"SOD_CORPUS={os.environ.get('SOD_CORPUS')!r} has no MANIFEST.tsv (folder missing?)")
-    run = subprocess.run([sys.executable, str(ROOT / "bench" / "preview.py"), "--quick"],
-                         capture_output=True, text=True, cwd=ROOT, timeout=300)
-    assert run.returncode == 0, run.stderr[-3000:]
+    out = _quick("preview.py")
     for line in ("render at 800x600: armada1/", "untextured", "textured / untextured", "x the floor",
                  "sod info examples/shuttle.sod", "target <= 0.25 s"):
-        assert line in run.stdout
+        assert line in out
