@@ -1,11 +1,15 @@
 """Export a SOD model to glTF 2.0 (``.gltf`` with a ``.bin`` beside it, or one ``.glb``).
 
-Needs the ``gltf`` extra (``pip install sodschema[gltf]``: pygltflib, and Pillow for textures).
+Needs pygltflib and Pillow, regular dependencies (the README's ``python3 -m pip install .``).
 
 What goes where:
 
 * every SOD node becomes one glTF node, in file order (glTF node ``i`` is ``sod.nodes[i]``),
-  linked as :meth:`Sod.tree` links them; the roots are the scene's nodes. Each node carries
+  linked as :meth:`Sod.tree` links them; the roots are the scene's nodes. When the game's
+  view (:func:`~sodschema.scene.game_view`) leaves nodes out, that scene is scene 1 and the
+  default scene 0 shows the view through copies of its nodes, after the originals in the node
+  list (``extras.sod_view`` on the scene, ``extras.sod_view_of`` on each copy); ``view_only``
+  exports the view's nodes alone. Each node carries
   ``extras.sod_type`` (its :class:`~sodschema.scene.Role`: ``mesh``, ``hardpoint``,
   ``damage point``, ``sprite``, ``emitter``, ``lod``, ``null``, ...) and, for emitters,
   ``extras.sod_emitter``. Hardpoints, damage points, sprites and emitters are empty nodes.
@@ -44,10 +48,10 @@ the node, ``extras.sod_notes``) and returned in :attr:`GltfExport.notes`.
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import math
 import os
-import re
 import struct
 import urllib.parse
 from dataclasses import dataclass, field
@@ -71,13 +75,15 @@ from .gltf_contract import (
     roughness,
 )
 from .model import ChannelType, CullType, LightingMaterial, LightingModel, Mesh, Sod
+from .install import install_hint
 from .outputs import atomic_write, path_inside, safe_name
-from .scene import Role, group_triangles, node_role  # noqa: F401  (Role: documented beside the export)
+from .scene import LodChoice, Role, game_view, group_triangles, node_role  # noqa: F401  (Role: documented)
+from .textures import TextureFolder, diffuse_texture
 
 try:
     import pygltflib as gl
 except ImportError as exc:  # pragma: no cover - exercised only without the extra
-    raise ImportError("sodschema.gltf needs pygltflib: pip install 'sodschema[gltf]'") from exc
+    raise ImportError(f"sodschema.gltf needs pygltflib, which {install_hint()} installs") from exc
 
 __all__ = [
     "GltfExport",
@@ -179,62 +185,20 @@ def _number(value: Any) -> float | int:
     return int(value) if isinstance(value, np.integer) else float(value)
 
 
-def _diffuse_texture(mesh: Mesh) -> str:
-    if mesh.textures is not None:
-        return mesh.textures[0].name if mesh.textures else ""
-    return mesh.texture or ""
-
-
-def _texture_keys(name: str) -> list[str]:
-    """Lower-case stems to look a texture name up by: the name, then its last path component,
-    each also without a ``.tga`` ending (names such as ``ships\\hull.tga`` occur; validate
-    warns about them). Only files found under the texture folder are ever read."""
-    keys: list[str] = []
-    for candidate in (name, re.split(r"[\\/]", name)[-1]):
-        low = candidate.lower()
-        for key in (low, low[:-4] if low.endswith(".tga") else low):
-            if key and key not in keys:
-                keys.append(key)
-    return keys
-
-
-class _TextureFolder:
-    """``<name>.tga`` files under a folder, found by name case-insensitively."""
-
-    def __init__(self, folder: PathLike | None) -> None:
-        self.files: dict[str, Path] = {}
-        self.given = folder is not None
-        if folder is not None:
-            root = Path(folder)
-            if not root.is_dir():
-                raise NotADirectoryError(f"texture folder {root} is not a folder")
-            for path in sorted(root.rglob("*")):
-                if path.suffix.lower() == ".tga" and path.is_file():
-                    self.files.setdefault(path.stem.lower(), path)
-
-    def png(self, name: str) -> bytes | str:
-        """The texture as PNG bytes, or why not (a string)."""
-        path = next((self.files[c] for c in _texture_keys(name) if c in self.files), None)
-        if path is None:
-            return f"texture {name!r}: no {name}.tga in the texture folder"
-        try:
-            from PIL import Image
-        except ImportError:  # pragma: no cover - Pillow is part of the extra
-            return f"texture {name!r}: writing PNG needs Pillow (pip install 'sodschema[gltf]')"
-        try:
-            with Image.open(path) as image:
-                image.load()
-                converted = image.convert("RGBA" if "A" in image.getbands() else "RGB")
-            out = io.BytesIO()
-            converted.save(out, format="PNG")
-            return out.getvalue()
-        except Exception as exc:  # noqa: BLE001  (Pillow raises many kinds for a broken file)
-            return f"texture {name!r}: {path.name} could not be read ({type(exc).__name__}: {exc})"
+def _png(folder: TextureFolder, name: str) -> bytes | str:
+    """A texture of the folder as PNG bytes, or why not (a string)."""
+    image = folder.image(name)
+    if isinstance(image, str):
+        return image
+    out = io.BytesIO()
+    image.save(out, format="PNG")
+    return out.getvalue()
 
 
 class _Exporter:
-    def __init__(self, sod: Sod, name: str, binary: bool, textures: _TextureFolder) -> None:
+    def __init__(self, sod: Sod, name: str, binary: bool, textures: TextureFolder, shown: list[int]) -> None:
         self.sod, self.name, self.binary, self.textures = sod, name, binary, textures
+        self.shown = shown
         self.doc = gl.GLTF2(scene=0)
         self.doc.asset = gl.Asset(generator=f"sodschema {__version__} (pygltflib)", version="2.0")
         self.blob = _Blob(self.doc)
@@ -257,7 +221,14 @@ class _Exporter:
         for root in roots:
             for _, tree_node in root.walk():
                 self.node(tree_node)
-        doc.scenes = [gl.Scene(name=self.name, nodes=[r.index for r in roots])]
+        everything = gl.Scene(name=self.name, nodes=[r.index for r in roots])
+        if len(self.shown) < len(sod.nodes):
+            view = gl.Scene(name=f"{self.name} (game view)", nodes=self.view_copies(roots),
+                            extras={Key.VIEW: "game"})
+            everything.name = f"{self.name} (every node)"
+            doc.scenes = [view, everything]
+        else:
+            doc.scenes = [everything]
         channels = self.animations()
         file_hints = {Key.CONTRACT: CONTRACT_VERSION, Key.VERSION: sod.version, Key.MAGIC: sod.magic}
         doc.asset.extras = {
@@ -283,6 +254,30 @@ class _Exporter:
             doc.extensionsUsed = [_UNLIT]
         self.finish()
         return GltfExport(doc, self.files, self.notes, self.vertices, self.triangles)
+
+    def view_copies(self, roots: list) -> list[int]:
+        """Copies of the shown nodes, linked as the originals, after them in the node list:
+        the roots of scene 0. A copy shares its original's mesh and transform."""
+        shown = set(self.shown)
+        nodes = self.doc.nodes
+        copy_of: dict[int, int] = {}
+        tops: list[int] = []
+        for root in roots:
+            for _, tree_node in root.walk():
+                index = tree_node.index
+                if index not in shown:
+                    continue
+                original = nodes[index]
+                copy = gl.Node(name=original.name, mesh=original.mesh, translation=original.translation,
+                               rotation=original.rotation, scale=original.scale, extras={Key.VIEW_OF: index})
+                nodes.append(copy)
+                copy_of[index] = len(nodes) - 1
+                parent = tree_node.parent
+                if parent is None:
+                    tops.append(copy_of[index])
+                else:  # parents come first in a walk, and a shown node's parent is shown
+                    nodes[copy_of[parent.index]].children.append(copy_of[index])
+        return tops
 
     def node(self, tree_node) -> None:
         node, out = tree_node.node, self.doc.nodes[tree_node.index]
@@ -352,7 +347,7 @@ class _Exporter:
     # -- materials and textures ------------------------------------------------------------
 
     def material(self, lighting_name: str, mesh: Mesh) -> int:
-        texture = _diffuse_texture(mesh)
+        texture = diffuse_texture(mesh)
         blend = (mesh.texture_material or "default").lower()
         double = mesh.cull_type == CullType.NONE
         key = (lighting_name, texture, blend, double)
@@ -401,7 +396,7 @@ class _Exporter:
         self.images[key] = None
         if not self.textures.given:
             return None
-        png = self.textures.png(name)
+        png = _png(self.textures, name)
         if isinstance(png, str):
             self.notes.append(png)
             return None
@@ -577,18 +572,38 @@ def _mesh_hints(mesh: Mesh) -> dict[str, Any]:
     return extras
 
 
-def to_gltf(sod: Sod, *, binary: bool = False, name: str = "model", textures: PathLike | None = None) -> GltfExport:
+def to_gltf(sod: Sod, *, binary: bool = False, name: str = "model", textures: PathLike | None = None,
+            lod: LodChoice = "best", overlays: bool = False, view_only: bool = False) -> GltfExport:
     """Export ``sod`` in memory. ``name`` is the stem of the files (``model.gltf``, ``model.bin``).
 
     ``textures`` is a folder to find ``<texture>.tga`` files in; found ones are written as PNG.
+    ``lod`` and ``overlays`` choose the view the default scene shows
+    (:func:`~sodschema.scene.game_view`; by default the game's: the most detailed level, no
+    overlays). Where that view leaves nodes out, scene 0 shows it through copies of its nodes
+    (``extras.sod_view``) and scene 1 holds every node, so the file keeps the whole model;
+    ``view_only`` writes the view alone instead (for viewers such as Blender 3.4, which show
+    every scene at once), a model of only those nodes.
     Raises ``NotADirectoryError`` when ``textures`` is not a folder.
     """
     stem = safe_name(name)
-    return _Exporter(sod, stem, binary, _TextureFolder(textures)).run()
+    shown = game_view(sod, lod=lod, overlays=overlays)
+    if view_only and len(shown) < len(sod.nodes):
+        sod = _only(sod, shown)
+        shown = list(range(len(sod.nodes)))
+    return _Exporter(sod, stem, binary, TextureFolder(textures), shown).run()
+
+
+def _only(sod: Sod, kept: list[int]) -> Sod:
+    """A shallow copy of ``sod`` holding only the nodes ``kept`` (and the channels of those)."""
+    nodes = [sod.nodes[i] for i in kept]
+    names = {node.name for node in nodes}
+    return dataclasses.replace(sod, nodes=nodes,
+                               animation_channels=[c for c in sod.animation_channels if c.node in names])
 
 
 def save_gltf(sod: Sod, path: PathLike, *, textures: PathLike | None = None,
-              binary: bool | None = None) -> GltfExport:
+              binary: bool | None = None, lod: LodChoice = "best", overlays: bool = False,
+              view_only: bool = False) -> GltfExport:
     """Export ``sod`` to ``path`` (``.glb`` is binary unless ``binary`` says otherwise).
 
     A ``.gltf`` gets its ``.bin`` and PNG textures beside it, each written atomically, under
@@ -598,7 +613,8 @@ def save_gltf(sod: Sod, path: PathLike, *, textures: PathLike | None = None,
     target = Path(path)
     if binary is None:
         binary = target.suffix.lower() == ".glb"
-    result = to_gltf(sod, binary=binary, name=target.stem, textures=textures)
+    result = to_gltf(sod, binary=binary, name=target.stem, textures=textures, lod=lod, overlays=overlays,
+                     view_only=view_only)
     folder = target.parent
     names = list(result.files)
     for side in names[1:]:

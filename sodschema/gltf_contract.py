@@ -66,6 +66,12 @@ class Key:
     (``animation`` the glTF animation index or null, ``keys`` a buffer view of the exact keys)."""
     ANIMATION_REFERENCES = "sod_animation_references"
     """``[[reference_type, node, anim, playback_offset], ...]``."""
+    # scenes
+    VIEW = "sod_view"
+    """On a scene that shows a view of the model (``"game"``: the game's normal view) through
+    copies of its nodes; the import reads the scene that holds the nodes themselves."""
+    VIEW_OF = "sod_view_of"
+    """On a node of a view scene: the index of the node it copies."""
     # nodes
     TYPE = "sod_type"
     EMITTER = "sod_emitter"

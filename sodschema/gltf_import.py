@@ -7,7 +7,8 @@ read: every malformed input is a :class:`GltfImportError` naming the JSON path
 the GLB's binary chunk and files in the glTF's own folder (no ``..``, no absolute path, no URL
 scheme). Read: interleaved buffer views (``byteStride``), sparse accessors, normalised integer
 attributes (``KHR_mesh_quantization``), ``matrix`` or TRS nodes, every node of every scene (a
-node in several scenes once). A file whose ``extensionsRequired`` names an extension this
+node in several scenes once), except the scenes marked ``extras.sod_view`` (the export's game
+view: copies of nodes another scene holds) when the file has another. A file whose ``extensionsRequired`` names an extension this
 module does not decode (Draco, meshopt) is refused with its name.
 
 Our own export comes back exactly. Geometry is read from the accessors and nodes; the
@@ -609,7 +610,10 @@ class _Importer:
         scenes = r.items("scenes")
         tops: list[int] = []
         seen: set[int] = set()
+        views = {s for s in range(len(scenes)) if Key.VIEW in _extras(r.item("scenes", s))}
         for s in range(len(scenes)):
+            if s in views and len(views) < len(scenes):  # copies of nodes another scene holds
+                continue
             scene = r.item("scenes", s)
             listed = r.get(scene, "nodes", list, f"scenes[{s}].nodes", [])
             for k, n in enumerate(listed):

@@ -36,7 +36,8 @@ pytest.importorskip("pygltflib")
 trimesh = pytest.importorskip("trimesh")
 from PIL import Image  # noqa: E402  (Pillow is part of the gltf and test extras)
 
-from sodschema.gltf import decompose, mirror_matrix, save_gltf, to_gltf  # noqa: E402
+from sodschema.gltf import decompose, from_gltf, load_gltf, mirror_matrix, save_gltf, to_gltf  # noqa: E402
+from sodschema.scene import game_view  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 NODE_MODULES = Path(os.environ.get("GLTF_VALIDATOR_NODE_MODULES", REPO / ".ci" / "node" / "node_modules"))
@@ -79,8 +80,9 @@ def expected_counts(sod: Sod) -> tuple[int, int]:
     return vertices, triangles
 
 
-def expected_bounds(sod: Sod) -> tuple[np.ndarray, np.ndarray] | None:
-    """World-space bounds of every vertex a face uses, in glTF's frame (X negated).
+def expected_bounds(sod: Sod, shown: set[int] | None = None) -> tuple[np.ndarray, np.ndarray] | None:
+    """World-space bounds of every vertex a face uses (of the nodes ``shown``, by default
+    all), in glTF's frame (X negated).
 
     Parents are found by name (names used as parents are unique in real files) and the
     MATRIX34 rows are applied as row vectors: ``p_parent = p @ [right; up; front] + position``.
@@ -96,8 +98,8 @@ def expected_bounds(sod: Sod) -> tuple[np.ndarray, np.ndarray] | None:
             node = by_name[node.parent]
 
     used = []
-    for node in sod.nodes:
-        if node.mesh is not None:
+    for i, node in enumerate(sod.nodes):
+        if node.mesh is not None and (shown is None or i in shown):
             for group in node.mesh.vertex_lighting_groups:
                 index = np.asarray(group.faces, dtype=np.int64)[:, :, 0].reshape(-1)
                 if len(index):
@@ -192,6 +194,9 @@ def exported(tmp_path_factory) -> dict:
         out.mkdir(parents=True)
         files["hostile" + suffix] = out / ("hostile" + suffix)
         save_gltf(_hostile_sod(), files["hostile" + suffix], textures=textures)
+    for suffix in (".glb", ".gltf"):  # the cruiser's game view alone, for viewers like Blender
+        files["cruiser_view" + suffix] = made / ("cruiser_view" + suffix)
+        save_gltf(sods["cruiser"], files["cruiser_view" + suffix], view_only=True)
     broken = made / "broken.glb"
     broken.write_bytes(files["shuttle.glb"].read_bytes()[:-7])
     files["broken"] = broken
@@ -226,7 +231,7 @@ def test_corpus_file_converts_validates_and_loads_with_the_same_counts(corpus_fi
     f = need(corpus_file)
     sod = exported["sods"][f.name]
     vertices, triangles = expected_counts(sod)
-    bounds = expected_bounds(sod)
+    bounds = expected_bounds(sod, set(game_view(sod)))  # the default scene: the game view
     for suffix in (".glb", ".gltf"):
         key = f.name + suffix
         if key not in exported["files"]:
@@ -250,7 +255,8 @@ def test_corpus_file_animations_and_node_roles(corpus_file, exported):
     sod = exported["sods"][f.name]
     result = to_gltf(sod, binary=True)
     doc = result.document
-    assert [n.name for n in doc.nodes] == [n.name for n in sod.nodes]
+    assert [n.name for n in doc.nodes[:len(sod.nodes)]] == [n.name for n in sod.nodes]  # then the view's copies
+    assert all(n.extras.get("sod_view_of") is not None for n in doc.nodes[len(sod.nodes):])
     names = {n.name for n in sod.nodes}
     assert len(doc.animations) == sum(1 for c in sod.animation_channels if len(c.keys) and c.node in names)
     for node, out in zip(sod.nodes, doc.nodes):
@@ -436,3 +442,75 @@ def test_lighting_models_map_to_materials():
     sod.lighting_materials = []
     doc = to_gltf(sod).document
     assert doc.materials[0].extras["sod_lighting_material_missing"] is True
+
+
+# --------------------------------------------------------------------------------------------
+# the default scene is the game's view; the whole model stays in the file
+
+
+def test_the_default_scene_is_the_game_view_and_scene_1_holds_every_node(exported):
+    sod = exported["sods"]["cruiser"]
+    shown = game_view(sod)
+    assert len(shown) < len(sod.nodes)  # the cruiser has two levels of detail
+    for suffix in (".glb", ".gltf"):
+        assert _report(exported, "cruiser" + suffix)["errors"] == 0
+        assert _report(exported, "cruiser_view" + suffix)["errors"] == 0
+    doc = to_gltf(sod).document
+    assert doc.scene == 0 and len(doc.scenes) == 2
+    view, everything = doc.scenes
+    assert view.extras == {"sod_view": "game"} and everything.nodes == [0]
+    copies = doc.nodes[len(sod.nodes):]
+    assert sorted(c.extras["sod_view_of"] for c in copies) == shown
+    assert all(c.mesh == doc.nodes[c.extras["sod_view_of"]].mesh for c in copies)
+    assert not any(c.name.endswith("_lod1") for c in copies if c.mesh is not None)
+
+    def walk(index: int) -> list[int]:
+        return [index] + [i for c in doc.nodes[index].children for i in walk(c)]
+
+    assert sorted(i for top in view.nodes for i in walk(top)) == list(range(len(sod.nodes), len(doc.nodes)))
+    assert sorted(i for top in everything.nodes for i in walk(top)) == list(range(len(sod.nodes)))
+    for suffix in (".glb", ".gltf"):  # the import reads the scene of the nodes themselves
+        back = load_gltf(exported["files"]["cruiser" + suffix]).sod
+        assert sodschema.build(back) == sodschema.build(sod), suffix
+
+
+def test_trimesh_sees_the_game_view_in_the_default_scene(exported):
+    sod = exported["sods"]["cruiser"]
+    lo, hi = expected_bounds(sod, set(game_view(sod)))
+    _, _, scene = _trimesh_counts(exported["files"]["cruiser.glb"])
+    assert np.allclose(scene.bounds, [lo, hi], atol=1e-4)
+    lod1 = sum(len(g.faces) for n in sod.nodes if n.mesh is not None and n.name.endswith("_lod1")
+               for g in n.mesh.vertex_lighting_groups)
+    drawn = sum(len(scene.geometry[name].faces) for name in scene.graph.nodes_geometry
+                for name in [scene.graph[name][1]])
+    assert drawn == expected_counts(sod)[1] - lod1
+
+
+def test_view_only_holds_the_view_alone_and_a_full_view_writes_one_scene(exported):
+    sod = exported["sods"]["cruiser"]
+    alone = to_gltf(sod, view_only=True).document
+    assert len(alone.scenes) == 1 and len(alone.nodes) == len(game_view(sod))
+    assert not any(n.name.endswith("_lod1") for n in alone.nodes)
+    every = to_gltf(sod, lod="all", overlays=True).document
+    assert len(every.scenes) == 1 and len(every.nodes) == len(sod.nodes)
+    one = to_gltf(sod, lod=1, view_only=True).document
+    assert {n.name for n in one.nodes if n.mesh is not None} == {
+        n.name for n in sod.nodes if n.mesh is not None and n.name.endswith("_lod1")}
+    shuttle = to_gltf(exported["sods"]["shuttle"]).document  # one level, no overlays: one scene
+    assert len(shuttle.scenes) == 1
+
+
+def test_convert_lod_and_overlays_write_a_view_alone(tmp_path, capsys):
+    from sodschema.cli import main
+
+    cruiser = REPO / "examples" / "cruiser.sod"
+    assert main(["convert", str(cruiser), "--to", "glb", "-o", str(tmp_path / "full.glb")]) == 0
+    assert main(["convert", str(cruiser), "--to", "glb", "--lod", "best", "-o", str(tmp_path / "view.glb")]) == 0
+    assert main(["convert", str(cruiser), "--to", "glb", "--lod", "1", "--overlays", "-o", str(tmp_path / "far.glb")]) == 0
+    full, view, far = (from_gltf((tmp_path / n).read_bytes()).sod for n in ("full.glb", "view.glb", "far.glb"))
+    sod = sodschema.load(cruiser)
+    assert sodschema.build(full) == sodschema.build(sod)
+    assert [n.name for n in view.nodes] == [sod.nodes[i].name for i in game_view(sod)]
+    assert all(n.name.endswith("_lod1") for n in far.nodes if n.mesh is not None)
+    out = capsys.readouterr().out
+    assert "(view only, " in out

@@ -85,6 +85,6 @@ def test_the_first_install_command_installs_what_render_and_gltf_need_and_hints_
     assert {"construct", "numpy", "pillow", "pygltflib"} <= needed
     readme = (TOP / "README.md").read_text(encoding="utf-8")
     assert install_hint("generate") in readme and "hypothesis" in " ".join(project["optional-dependencies"]["all"])
-    for module in ("render.py", "textures.py", "commands/generate.py"):
+    for module in ("render.py", "textures.py", "gltf.py", "commands/generate.py"):
         text = (TOP / "sodschema" / module).read_text(encoding="utf-8")
         assert "sodschema[" not in text, module  # no install command the README does not write

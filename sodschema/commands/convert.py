@@ -26,6 +26,7 @@ from ..errors import SodError
 from ..versions import SUPPORTED
 from ._batch import Task, add_batch_arguments, run_batch, write_output
 from ._files import SOD_SUFFIXES
+from ._views import add_lod_arguments
 from ._words import count
 
 GLTF_SUFFIXES = (".glb", ".gltf")
@@ -49,6 +50,10 @@ class ConvertOptions:
     textures: str | None = None
     verbose: bool = False
     textures_out: str | None = None
+    lod: str | int | None = None
+    """With ``--to gltf|glb``: the view written alone (``--lod``/``--overlays`` given), or
+    ``None`` for the whole model with the game view as the default scene."""
+    overlays: bool = False
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -68,6 +73,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "and write it as PNG")
     parser.add_argument("-v", "--verbose", action="store_true",
                         help="print every note (what the glTF export skipped or replaced, what --lossy dropped)")
+    add_lod_arguments(parser, default=None,
+                      note="with --to gltf|glb: write that view alone (for Blender, which shows every scene); "
+                           "without either the default scene is the game view and the file holds every node")
     add_batch_arguments(parser, outputs=".gltf, .glb or .sod")
 
 
@@ -81,9 +89,12 @@ def convert_file(task: Task) -> str:
     if options.to is not None:
         from ..gltf import save_gltf
 
-        result = save_gltf(sod, task.output, textures=options.textures, binary=options.to == "glb")
-        lines = [f"{task.path} -> {task.output} ({count(result.vertices, 'vertex', 'vertices')}, "
-                 f"{count(result.triangles, 'triangle')}"
+        view_only = options.lod is not None or options.overlays
+        result = save_gltf(sod, task.output, textures=options.textures, binary=options.to == "glb",
+                           lod="best" if options.lod is None else options.lod, overlays=options.overlays,
+                           view_only=view_only)
+        lines = [f"{task.path} -> {task.output} ({'view only, ' if view_only else ''}"
+                 f"{count(result.vertices, 'vertex', 'vertices')}, {count(result.triangles, 'triangle')}"
                  + (f", {count(len(result.files) - 1, 'file')} beside it" if len(result.files) > 1 else "")
                  + (f", {count(len(result.notes), 'note')}" if result.notes else "") + ")"]
         notes = result.notes
@@ -150,6 +161,9 @@ def run(args: argparse.Namespace) -> int:
     if args.textures is not None and to in (None, "sod"):
         print("sod convert: --textures only goes with --to", file=sys.stderr)
         return 2
+    if (args.lod is not None or args.overlays) and to not in ("gltf", "glb"):
+        print("sod convert: --lod and --overlays only go with --to gltf|glb", file=sys.stderr)
+        return 2
     if to is not None and to != "sod":
         try:
             import sodschema.gltf  # noqa: F401  (fail once, here, not once per file)
@@ -160,7 +174,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"sod convert: --textures {args.textures}: not a folder", file=sys.stderr)
             return 2
     options = ConvertOptions(to=to, version=version, lossy=args.lossy, textures=args.textures, verbose=args.verbose,
-                             textures_out=args.textures_out)
+                             textures_out=args.textures_out, lod=args.lod, overlays=args.overlays)
     suffix = FORMATS[to] if to is not None else ".sod"
     inputs = GLTF_SUFFIXES if to == "sod" else SOD_SUFFIXES
     return run_batch("convert", args, convert_file, options=options, suffix=suffix, inputs=inputs)

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from ..codec import load
 from ._batch import Task, WithWarnings, add_batch_arguments, output_is_folder, run_batch, write_output
+from ._views import add_lod_arguments
 from ._words import count
 
 HELP = "draw a preview picture of SOD files (the game's view, shaded or textured, hardpoints marked)"
@@ -53,26 +54,6 @@ def _view(text: str):
         return parse_view(text)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
-
-
-def lod_choice(text: str) -> str | int:
-    """``--lod``: ``best``, ``all`` or a level number."""
-    word = text.strip().lower()
-    if word in ("best", "all"):
-        return word
-    try:
-        return int(word)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--lod {text!r}: use best, all or a level number N (lodN)") from None
-
-
-def add_lod_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--lod best|all|N`` and ``--overlays``, shared with ``sod convert --to``."""
-    parser.add_argument("--lod", type=lod_choice, default="best", metavar="best|all|N",
-                        help="which level of detail: best (the one with the most triangles; the default), "
-                             "all, or N (the level named lodN)")
-    parser.add_argument("--overlays", action="store_true",
-                        help="also the meshes below the damage node (Borg plating, damage), hidden by default")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
