@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 import re
-import tempfile
 from pathlib import Path
 from typing import Iterable, Union
 
@@ -80,6 +79,8 @@ def atomic_write(path: PathLike, data: bytes) -> int:
     """
     target = Path(path)
     folder = target.parent if str(target.parent) else Path(".")
+    import tempfile  # here, not at import: it costs every command's start-up and only writers need it
+
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
     except OSError as exc:
