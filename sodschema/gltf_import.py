@@ -72,38 +72,11 @@ from typing import Any, Union
 import numpy as np
 
 from .errors import SodError
-from .gltf_contract import (
-    CONTRACT_VERSION,
-    FALLBACK_KEY_SPACING,
-    INDEX_ATTRIBUTE,
-    UNLIT,
-    Key,
-    agrees,
-    alpha_mode,
-    base_colour,
-    compose,
-    decompose,
-    from_gltf_matrix,
-    key_times,
-    rotation_matrices,
-    roughness,
-    texture_material_of,
-)
-from .model import (
-    AnimationChannel,
-    AnimationReference,
-    ChannelType,
-    CullType,
-    LegacyEntry,
-    LightingMaterial,
-    LightingModel,
-    Mesh,
-    Node,
-    NodeType,
-    Sod,
-    Texture,
-    VertexLightingGroup,
-)
+from .gltf_contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIBUTE, UNLIT, Key, agrees, alpha_mode,
+                            base_colour, compose, decompose, from_gltf_matrix, key_times, roughness,
+                            texture_material_of)
+from .model import (AnimationChannel, AnimationReference, ChannelType, CullType, LegacyEntry, LightingMaterial,
+                    LightingModel, Mesh, Node, NodeType, Sod, Texture, VertexLightingGroup)
 from .outputs import atomic_write, path_inside, safe_name
 from .versions import REFERENCE_VERSION, SUPPORTED
 
@@ -148,6 +121,14 @@ class GltfImport:
 
 # --------------------------------------------------------------------------------------------
 # reading the container
+
+
+def _finite(value: Any) -> bool:
+    """A JSON number (not a bool) that float32 arithmetic can take: finite, and not an integer
+    too large for a float."""
+    if type(value) is float:
+        return math.isfinite(value)
+    return type(value) is int and -1e300 < value < 1e300
 
 
 def _fail(path: str, reason: str) -> GltfImportError:
@@ -199,6 +180,8 @@ class _Reader:
 
     def __init__(self, data: bytes, folder: Path | None) -> None:
         data = bytes(data)
+        self.budget = max(1 << 20, 16 * len(data))
+        """Most bytes an accessor without a buffer view (all zeros, or sparse) may expand to."""
         if data[:4] == b"glTF":
             self.json, self.binary = _split_glb(data)
         else:
@@ -232,7 +215,7 @@ class _Reader:
             if isinstance(value, bool) or not isinstance(value, int):
                 raise _fail(path, f"expected an integer, found {type(value).__name__}")
         elif kind is float:
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            if not _finite(value):
                 raise _fail(path, f"expected a finite number, found {value!r:.40}")
             value = float(value)
         elif not isinstance(value, kind):
@@ -266,8 +249,9 @@ class _Reader:
         if len(value) != n:
             raise _fail(path, f"expected {n} numbers, found {len(value)}")
         for i, v in enumerate(value):
-            self.get({"v": v}, "v", float, f"{path}[{i}]")
-        return np.asarray(value, dtype=np.float64)
+            if not _finite(v):
+                self.get({"v": v}, "v", float, f"{path}[{i}]")  # raises, naming the element
+        return np.array(value, dtype=np.float64)
 
     # -- binary data
 
@@ -379,6 +363,9 @@ class _Reader:
                 array = np.ndarray((count, width), dtype=dtype, buffer=data, offset=offset,
                                    strides=(step, item)).copy()
             else:
+                if count * width * item > self.budget:
+                    raise _fail(where + ".count", f"{count} elements with no buffer view: more than this "
+                                f"input can stand for ({self.budget:,} bytes)")
                 array = np.zeros((count, width), dtype=dtype)
             if "sparse" in acc:
                 self.sparse(acc["sparse"], array, where + ".sparse", dtype)
@@ -428,7 +415,7 @@ def _number(value: Any) -> float | None:
     if isinstance(value, bool):
         return None
     if isinstance(value, (int, float)):
-        return float(value)
+        return float(value) if _finite(value) else None
     if isinstance(value, str) and value in ("nan", "inf", "-inf"):
         return float(value)
     return None
@@ -510,7 +497,7 @@ class _NodeOut:
 
     gltf: int | None
     node: Node
-    carried: np.ndarray = field(default_factory=lambda: np.eye(3))
+    carried: np.ndarray = field(default_factory=lambda: _IDENTITY)
     """The part of the glTF transform not kept in the SOD matrix (scale, shear, mirror), in the
     SOD frame as a 3x3 for row vectors: baked into this node's vertices and children."""
     children: list[int] = field(default_factory=list)
@@ -549,20 +536,24 @@ class _Importer:
                 self.parent_of[c] = i
                 out.append(c)
             self.children_of[i] = out
-        for i in range(len(nodes)):  # a cycle has no top: walk up from every node
-            seen = 0
-            at = i
-            while at in self.parent_of:
-                at = self.parent_of[at]
-                seen += 1
-                if seen > len(nodes):
-                    raise _fail(f"nodes[{i}]", "the node hierarchy has a cycle through this node")
+        state = [0] * len(nodes)  # each node has one parent at most: walk up, 1 = on this walk, 2 = done
+        for i in range(len(nodes)):
+            walk = []
+            at: int | None = i
+            while at is not None and state[at] == 0:
+                state[at] = 1
+                walk.append(at)
+                at = self.parent_of.get(at)
+            if at is not None and state[at] == 1:
+                raise _fail(f"nodes[{at}]", "the node hierarchy has a cycle through this node")
+            for j in walk:
+                state[j] = 2
         tops = self.scene_tops()
         self.contract_node = next((t for t in tops if Key.CONTRACT in _extras(r.item("nodes", t))), None)
         file_hints = _extras(r.item("nodes", self.contract_node)) if self.contract_node is not None else {}
         asset_hints = _extras(r.get(r.json, "asset", dict, "asset"))
-        hints = file_hints or (asset_hints if Key.CONTRACT in asset_hints else {})
-        contract = hints.get(Key.CONTRACT)
+        hints = file_hints or (asset_hints if Key.CONTRACT in asset_hints or Key.VERSION in asset_hints else {})
+        contract = hints.get(Key.CONTRACT, 0 if hints else None)  # 0: the export's keys before the contract
         self.contract = contract if isinstance(contract, int) and not isinstance(contract, bool) else None
         if self.contract is not None and self.contract > CONTRACT_VERSION:
             self.notes.append(f"the file's extras contract {self.contract} is newer than {CONTRACT_VERSION}: "
@@ -735,45 +726,51 @@ class _Importer:
             linear, translation = m[:3, :3], m[:3, 3]
             trs = None
         else:
-            t = r.numbers(gn, "translation", 3, where + ".translation", np.zeros(3))
-            q = r.numbers(gn, "rotation", 4, where + ".rotation", np.array([0.0, 0, 0, 1]))
-            s = r.numbers(gn, "scale", 3, where + ".scale", np.ones(3))
-            linear = rotation_matrices(q)[0] * s
+            t = r.numbers(gn, "translation", 3, where + ".translation", _ZERO3)
+            q = r.numbers(gn, "rotation", 4, where + ".rotation", _UNIT_Q)
+            s = r.numbers(gn, "scale", 3, where + ".scale", _ONE3)
+            linear = (_IDENTITY if q is _UNIT_Q else _rotation(q)) * s
             translation = t
             trs = (t, q, s)
-        sod = from_gltf_matrix(linear, translation)[0]  # rows: right, up, front, position
-        carried_above = parent.carried if parent is not None else np.eye(3)
+        sod = np.empty((4, 3))  # rows: right, up, front, position, in the SOD frame (X mirrored)
+        sod[:3] = (_FLIP3 @ linear @ _FLIP3).T
+        sod[3] = translation * _FLIP_X
+        carried_above = parent.carried if parent is not None else _IDENTITY
         if self.contract is not None:
             exact = _f32s(extras.get(Key.MATRIX), 12)
             if exact is not None and self.matrix_agrees(exact.reshape(4, 3), trs, linear, translation):
-                return exact.reshape(4, 3), np.eye(3)
-            if np.allclose(carried_above, np.eye(3)):
-                return sod.astype("<f4"), np.eye(3)
+                return exact.reshape(4, 3), _IDENTITY
+            if carried_above is _IDENTITY or np.array_equal(carried_above, _IDENTITY):
+                return sod.astype("<f4"), _IDENTITY
+        if carried_above is _IDENTITY and trs is not None and (trs[2] is _ONE3 or bool(np.all(trs[2] == 1))):
+            return sod.astype("<f4"), _IDENTITY  # no scale here or above: nothing to bake
         # bake: for row vectors a point maps to its parent as p @ L + t, and the parent's carried
         # part K follows, (p @ L + t) @ K; keep the rotation of L @ K, carry the rest down
         lin = sod[:3] @ carried_above
         pos = sod[3] @ carried_above
         u, _, vt = np.linalg.svd(lin)
-        rotation = u @ vt
-        if np.linalg.det(rotation) < 0:
-            u[:, 2] *= -1
-            rotation = u @ vt
-        carried = lin @ rotation.T  # lin = carried @ rotation
+        rotation = u @ vt  # the polar decomposition: lin = carried @ rotation, carried symmetric
+        if np.linalg.det(rotation) < 0:  # a mirror: carry a reflection too, the one leaving least rotation
+            options = [(np.eye(3) - 2 * np.outer(u[:, k], u[:, k])) @ rotation for k in range(3)]
+            rotation = max(options, key=np.trace)
+        carried = lin @ rotation.T
         if not np.all(np.isfinite(rotation)):
             raise _fail(where, "the transform is not finite")
         if not np.allclose(carried, np.eye(3), atol=1e-6):
             self.notes.append(f"{where}: scale, shear or mirror of the transform baked into the vertices")
         else:
-            carried = np.eye(3)
+            carried = _IDENTITY
         return np.vstack([rotation, pos]).astype("<f4"), carried
 
     @staticmethod
     def matrix_agrees(exact: np.ndarray, trs: Any, linear: np.ndarray, translation: np.ndarray) -> bool:
         if not np.all(np.isfinite(exact)):
             return trs is not None and agrees(trs[0], 0) and agrees(trs[1], [0, 0, 0, 1]) and agrees(trs[2], 1)
+        gl = from_gltf_matrix(linear, translation)[0]
+        if agrees(gl, exact):
+            return True
         if trs is None:
-            gl = from_gltf_matrix(linear, translation)[0]
-            return agrees(gl, exact)
+            return False
         t, q, s, _ = decompose(exact)
         if np.dot(q[0], trs[1]) < 0:
             q = -q
@@ -876,7 +873,7 @@ class _Importer:
         if not len(tris):
             return None
         sod_pos = position * np.array([-1.0, 1.0, 1.0])  # the export's mirror, undone
-        if not np.allclose(carried, np.eye(3)):
+        if carried is not _IDENTITY:
             sod_pos = sod_pos @ carried
             if np.linalg.det(carried) < 0:
                 tris = tris[:, [0, 2, 1]]
@@ -941,22 +938,9 @@ class _Importer:
         has_uv = all(p["texcoords"] is not None for p in parts)
         if not has_uv and any(p["texcoords"] is not None for p in parts):
             self.notes.append(f"{where}: some primitives have no TEXCOORD_0: texture coordinates dropped")
-        vkeys = np.ascontiguousarray(positions).view("<u4").reshape(-1, 3)
-        _, v_first, v_inverse = np.unique(vkeys, axis=0, return_index=True, return_inverse=True)
-        v_order = np.argsort(v_first, kind="stable")
-        v_rank = np.empty(len(v_order), np.int64)
-        v_rank[v_order] = np.arange(len(v_order))
-        vertex_of = v_rank[v_inverse.reshape(-1)]
-        vertices = positions[v_first[v_order]]
+        vertices, vertex_of = _weld(positions)
         if has_uv:
-            uvs = np.concatenate([p["texcoords"] for p in parts])
-            tkeys = np.ascontiguousarray(uvs).view("<u4").reshape(-1, 2)
-            _, t_first, t_inverse = np.unique(tkeys, axis=0, return_index=True, return_inverse=True)
-            t_order = np.argsort(t_first, kind="stable")
-            t_rank = np.empty(len(t_order), np.int64)
-            t_rank[t_order] = np.arange(len(t_order))
-            texcoord_of = t_rank[t_inverse.reshape(-1)]
-            texcoords = uvs[t_first[t_order]]
+            texcoords, texcoord_of = _weld(np.concatenate([p["texcoords"] for p in parts]))
         else:
             texcoord_of = np.zeros(len(positions), np.int64)
             texcoords = np.zeros((0, 2), "<f4")
@@ -1079,7 +1063,9 @@ class _Importer:
                 and not extras.get(Key.LIGHTING_MATERIAL_MISSING):
             return ""  # the export names a group without a lighting material "default"
         m = _SUFFIX.match(name)
-        if m and m.group(1) in self.listed_lighting:
+        ours = self.contract is not None and (Key.LIGHTING_MATERIAL in extras or Key.TEXTURE_MATERIAL in extras
+                                              or extras.get(Key.LIGHTING_MATERIAL_MISSING))
+        if m and (m.group(1) in self.listed_lighting or ours):  # a tool's .NNN on a name several materials share
             return m.group(1)
         return name
 
@@ -1346,6 +1332,25 @@ class _Importer:
 # helpers of the import
 
 
+_IDENTITY = np.eye(3)
+_IDENTITY.flags.writeable = False
+_ZERO3, _ONE3, _UNIT_Q = np.zeros(3), np.ones(3), np.array([0.0, 0.0, 0.0, 1.0])
+_FLIP3 = np.diag([-1.0, 1.0, 1.0])
+_FLIP_X = np.array([-1.0, 1.0, 1.0])
+
+
+def _rotation(q: np.ndarray) -> np.ndarray:
+    """The 3x3 rotation of one quaternion (x y z w), normalised; plain floats, for speed."""
+    x, y, z, w = (float(v) for v in q)
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    if norm == 0:
+        return np.eye(3)
+    x, y, z, w = x / norm, y / norm, z / norm, w / norm
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
 def _fill_by_version(sod: Sod) -> None:
     """Give every field the model's version has and the extras left out its default, and
     clear the fields the version does not have (the schema's version conditions decide)."""
@@ -1372,6 +1377,18 @@ def _fill_by_version(sod: Sod) -> None:
             fill(MESH, node.mesh)
     for ref in sod.animation_references or []:
         fill(ANIMATION_REFERENCE, ref)
+
+
+def _weld(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of a float32 array in first-seen order, and each row's index among them
+    (rows are equal when their numbers are: -0.0 is 0.0)."""
+    values = values + np.float32(0.0)  # -0.0 + 0.0 is 0.0, so the bits compare as the numbers do
+    keys = np.ascontiguousarray(values).view("<u4").reshape(len(values), -1)
+    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")
+    rank = np.empty(len(order), np.int64)
+    rank[order] = np.arange(len(order))
+    return values[first[order]], rank[inverse.reshape(-1)]
 
 
 def _stem(name: str) -> str:
