@@ -8,7 +8,8 @@ the GLB's binary chunk and files in the glTF's own folder (no ``..``, no absolut
 scheme). Read: interleaved buffer views (``byteStride``), sparse accessors, normalised integer
 attributes (``KHR_mesh_quantization``), ``matrix`` or TRS nodes, every node of every scene (a
 node in several scenes once), except the scenes marked ``extras.sod_view`` (the export's game
-view: copies of nodes another scene holds) when the file has another. A file whose ``extensionsRequired`` names an extension this
+view: copies of nodes another scene holds) when the file has another, and the copies
+themselves (``extras.sod_view_of``) wherever a tool that merges scenes (Blender) put them. A file whose ``extensionsRequired`` names an extension this
 module does not decode (Draco, meshopt) is refused with its name.
 
 Our own export comes back exactly. Geometry is read from the accessors and nodes; the
@@ -624,6 +625,8 @@ class _Importer:
         stack = list(reversed(tops))
         while stack:
             g = stack.pop()
+            if Key.VIEW_OF in _extras(self.r.item("nodes", g)):  # a view's copy, in one scene after Blender
+                continue
             walk.append(g)
             stack.extend(reversed(self.children_of.get(g, [])))
         return walk

@@ -556,3 +556,17 @@ def test_what_blender_keeps_is_enough():
             assert [g.lighting_material for g in a.mesh.vertex_lighting_groups] == [
                 g.lighting_material for g in b.mesh.vertex_lighting_groups]
             assert a.mesh.texture == b.mesh.texture
+
+
+def test_the_game_views_copies_are_skipped_after_blender_merges_the_scenes():
+    """Blender 3.4 imports every scene into one: re-exported, the game view's copies (which keep
+    their extras) sit beside the originals in one scene; the import leaves them out."""
+    sod = sodschema.load(EXAMPLES / "cruiser.sod")
+    glb = to_gltf(sod, binary=True).files["model.glb"]
+    doc = _glb_json(glb)
+    assert len(doc["scenes"]) == 2
+    view, everything = doc["scenes"]
+    doc["scenes"] = [{"name": "Scene", "nodes": everything["nodes"] + view["nodes"]}]
+    doc["scene"] = 0
+    back = from_gltf(_glb_with(glb, doc)).sod
+    assert sodschema.build(back) == sodschema.build(sod)
