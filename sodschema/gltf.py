@@ -79,6 +79,7 @@ from .install import install_hint
 from .outputs import atomic_write, path_inside, safe_name
 from .scene import LodChoice, Role, game_view, group_triangles, node_role  # noqa: F401  (Role: documented)
 from .textures import TextureFolder, diffuse_texture
+from .words import count
 
 try:
     import pygltflib as gl
@@ -456,7 +457,7 @@ class _Exporter:
                 keys = keys.reshape(-1, 4, 3)
                 bad = ~np.all(np.isfinite(keys), axis=(1, 2))
                 if bad.any():
-                    self.notes.append(f"{where}: {int(bad.sum())} non-finite key(s) replaced by the identity")
+                    self.notes.append(f"{where}: {count(int(bad.sum()), 'non-finite key')} replaced by the identity")
                     keys[bad] = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, 0]])
                 keys = np.concatenate([keys, keys[:1]])
                 t, r, s, _ = decompose(keys)
@@ -472,7 +473,7 @@ class _Exporter:
                 keys = keys.reshape(-1)
                 bad = ~np.isfinite(keys)
                 if bad.any():
-                    self.notes.append(f"{where}: {int(bad.sum())} non-finite key(s) replaced by 1")
+                    self.notes.append(f"{where}: {count(int(bad.sum()), 'non-finite key')} replaced by 1")
                     keys[bad] = 1.0
                     entry["keys"] = self.blob.view(exact.tobytes())
                 keys = np.concatenate([keys, keys[:1]])
@@ -494,14 +495,14 @@ class _Exporter:
             entry["animation"] = len(self.doc.animations)
             self.doc.animations.append(animation)
         if empty:
-            self.notes.append(f"{empty} animation channel(s) with no keys: skipped")
+            self.notes.append(f"{count(empty, 'animation channel')} with no keys: skipped")
         return entries
 
     def key_times(self, n: int, period: float, where: str) -> np.ndarray:
         """``n + 1`` strictly increasing float32 times: the keys, then the loop's closing key."""
         times = key_times(n, period)
         if times is None:
-            self.notes.append(f"{where}: period {period!r} cannot space {n} key(s): 1/30 s apart instead")
+            self.notes.append(f"{where}: period {period!r} cannot space {count(n, 'key')}: 1/30 s apart instead")
             times = (np.arange(n + 1) * FALLBACK_KEY_SPACING).astype("<f4")
         return times
 

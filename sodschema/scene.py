@@ -21,6 +21,7 @@ import numpy as np
 
 from .model import Mesh, NodeType, Sod, VertexLightingGroup
 from .tree import TreeNode
+from .words import count
 
 __all__ = [
     "Role",
@@ -235,8 +236,8 @@ class Triangles:
 
     def notes(self) -> list[str]:
         """Human-readable lines for what was skipped or replaced."""
-        return ([f"skipped {n} face(s): {why}" for why, n in self.skipped.items()]
-                + [f"replaced {n} {what}(s) by 0" for what, n in self.sanitised.items()])
+        return ([f"skipped {count(n, 'face')}: {why}" for why, n in self.skipped.items()]
+                + [f"replaced {count(n, what)} by 0" for what, n in self.sanitised.items()])
 
 
 def group_triangles(mesh: Mesh, group: VertexLightingGroup) -> Triangles:

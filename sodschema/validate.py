@@ -63,6 +63,7 @@ import numpy as np
 
 from .model import ChannelType, CullType, LightingModel, Mesh, NodeType, Sod
 from .schema import TEXTURE_MATERIALS
+from .words import count as counted
 from .tree import node_tree
 
 __all__ = ["Finding", "validate", "counts", "CODES", "SEVERITIES", "ORTHONORMAL_TOLERANCE", "IMAGE_EXTENSIONS"]
@@ -239,13 +240,16 @@ def _mesh(sod: Sod, mesh: Mesh, path: str, name: str) -> Iterator[Finding]:
             out = faces[:, :, column] >= count
             if out.any():
                 f, c = (int(x) for x in np.argwhere(out)[0])
-                yield _finding(code, f"{int(out.any(axis=1).sum())} face(s) of mesh {name!r} index beyond "
-                                     f"its {count} {what} (first: face {f} corner {c}, index {int(faces[f, c, column])})",
+                n = int(out.any(axis=1).sum())
+                yield _finding(code, f"{counted(n, 'face')} of mesh {name!r} {'indexes' if n == 1 else 'index'} "
+                                     f"beyond its {count} {what} (first: face {f} corner {c}, "
+                                     f"index {int(faces[f, c, column])})",
                                f"{gpath}.faces[{f}]")
     if mesh.end_indices.size:
         beyond = np.flatnonzero(mesh.end_indices >= nvertices)
         if len(beyond):
-            yield _finding("M203", f"{len(beyond)} end index(es) of mesh {name!r} are not below its {nvertices} "
+            yield _finding("M203", f"{counted(len(beyond), 'end index', 'end indexes')} of mesh {name!r} "
+                                   f"{'is' if len(beyond) == 1 else 'are'} not below its {nvertices} "
                                    f"vertices (first: end_indices[{beyond[0]}] = {int(mesh.end_indices[beyond[0]])})",
                            f"{path}.end_indices[{beyond[0]}]")
     for tpath, texture in _texture_names(mesh, path):

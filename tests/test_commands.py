@@ -289,7 +289,7 @@ def test_json_outputs_list_the_inputs_that_failed(tmp_path, capsys):
 
 
 def test_counted_nouns_are_singular_for_one(tmp_path, capsys):
-    from sodschema.commands._words import count
+    from sodschema.words import count
 
     assert [count(n, "byte") for n in (0, 1, 2)] == ["0 bytes", "1 byte", "2 bytes"]
     assert count(1, "vertex", "vertices") == "1 vertex" and count(3, "vertex", "vertices") == "3 vertices"
@@ -311,4 +311,4 @@ def test_build_warns_with_validates_errors_and_still_writes(tmp_path, capsys):
     out, err = capsys.readouterr()
     assert (tmp_path / "bad.sod").is_file() and "bad.sod" in out
     assert f"sod build: {source}: warning: M201 nodes[13].mesh.vertex_lighting_groups[0].faces" in err
-    assert "index beyond its 24 vertices" in err
+    assert "1 face of mesh 'm_hull' indexes beyond its 24 vertices" in err

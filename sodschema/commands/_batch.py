@@ -66,7 +66,7 @@ from typing import Any, Callable, Iterator, TextIO
 from ..errors import SodError
 from ..outputs import atomic_write, path_inside, refuse_overwriting_inputs
 from ._files import SOD_SUFFIXES, expand_inputs, missing_reason
-from ._words import count
+from ..words import count
 
 __all__ = ["Task", "WithWarnings", "add_batch_arguments", "run_batch", "write_output", "output_is_folder",
            "PARALLEL_FROM", "PROGRESS_FROM"]

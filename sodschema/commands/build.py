@@ -8,7 +8,7 @@ from ..codec import build
 from ..jsonform import loads
 from ..validate import validate
 from ._batch import Task, WithWarnings, add_batch_arguments, run_batch, write_output
-from ._words import count
+from ..words import count
 
 HELP = ("write SOD files from their JSON form (bad JSON is reported with its JSON path; "
         "what sod validate calls an error is a warning)")

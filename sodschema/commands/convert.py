@@ -27,7 +27,7 @@ from ..versions import SUPPORTED
 from ._batch import Task, add_batch_arguments, run_batch, write_output
 from ._files import SOD_SUFFIXES
 from ._views import add_lod_arguments
-from ._words import count
+from ..words import count
 
 GLTF_SUFFIXES = (".glb", ".gltf")
 """Files a folder input gives ``--to sod``."""

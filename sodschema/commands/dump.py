@@ -7,7 +7,7 @@ import argparse
 from ..codec import parse
 from ..jsonform import dumps
 from ._batch import Task, add_batch_arguments, run_batch, write_output
-from ._words import count
+from ..words import count
 
 HELP = "write SOD files as JSON (every byte kept: sod build gives the same file back)"
 

@@ -13,7 +13,7 @@ import numpy as np
 from ..cli import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ..explain import Explanation, explain
 from ._files import expand_inputs, missing_reason
-from ._words import count
+from ..words import count
 
 HELP = "show a SOD file field by field: offset, raw bytes, field path and decoded value"
 

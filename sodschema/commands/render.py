@@ -16,7 +16,7 @@ from pathlib import Path
 from ..codec import load
 from ._batch import Task, WithWarnings, add_batch_arguments, output_is_folder, run_batch, write_output
 from ._views import add_lod_arguments
-from ._words import count
+from ..words import count
 
 HELP = "draw a preview picture of SOD files (the game's view, shaded or textured, hardpoints marked)"
 

@@ -22,7 +22,7 @@ from typing import Any
 from ..codec import parse
 from ..validate import SEVERITIES, Finding, validate
 from ._batch import Task, add_batch_arguments, run_batch
-from ._words import count
+from ..words import count
 
 HELP = "check SOD files beyond the layout: hierarchy, indices, names, matrices (exit 1 on errors)"
 

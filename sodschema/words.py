@@ -1,4 +1,4 @@
-"""Counted nouns for what the command line prints: ``1 byte``, ``2 bytes``."""
+"""Counted nouns for messages and notes: ``1 byte``, ``2 bytes``."""
 
 from __future__ import annotations
 
