@@ -302,7 +302,9 @@ def test_counted_nouns_are_singular_for_one(tmp_path, capsys):
 
 
 def test_build_warns_with_validates_errors_and_still_writes(tmp_path, capsys):
-    doc = json.loads(sodschema.jsonform.dumps(sodschema.load(SHUTTLE)))
+    from sodschema.jsonform import dumps
+
+    doc = json.loads(dumps(sodschema.load(SHUTTLE)))
     faces = doc["nodes"][13]["mesh"]["vertex_lighting_groups"][0]["faces"]
     faces[1][1][0] = 999  # beyond the 24 vertices
     source = tmp_path / "bad.json"
