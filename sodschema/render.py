@@ -98,6 +98,8 @@ PICTURE_FORMATS = {".png": "PNG", ".jpg": "JPEG", ".jpeg": "JPEG", ".bmp": "BMP"
 """Picture suffixes (lower case) and the Pillow format each is written in."""
 
 _OPAQUE, _CUTOUT, _BLEND, _GLOW = 0, 1, 2, 3
+_LAYERS = 32
+"""Most blended layers composed in one pixel (the nearest; a made-up model may stack thousands)."""
 _BLENDED = {"alpha", "translucent"}
 _FRAGMENT_BUDGET = 1 << 20  # pixels per rasteriser batch (memory, not speed)
 _ZBUFFER_WORK = 200
@@ -415,40 +417,47 @@ def _shade_triangles(scene: Scene, image: "Image.Image", screen: np.ndarray, dep
         tri = owner[covered]
         texels = _sample(scene, tri, bary[covered, 0], bary[covered, 1])
         pixels[covered] = np.clip(_colours(scene, shade, tri, texels), 0, 255).astype(np.uint8)
-    for kind in (_BLEND, _GLOW):
-        found = [f for f in _fragments(screen, depth, width, height, np.flatnonzero(kinds == kind))]
-        if not found:
-            continue
-        pixel, z, tri, w1, w2 = (np.concatenate(parts) for parts in zip(*found))
-        seen = z < zbuffer[pixel]
-        pixel, z, tri, w1, w2 = pixel[seen], z[seen], tri[seen], w1[seen], w2[seen]
-        if not len(pixel):
-            continue
-        texels = _sample(scene, tri, w1, w2)
-        if kind == _GLOW:
-            textured = (scene.images[tri] >= 0)[:, None]
-            glow = np.where(textured, texels[:, :3] * (texels[:, 3:] / 255.0), GLOW[None, :])
-            touched, slot = np.unique(pixel, return_inverse=True)
-            total = pixels[touched].astype(np.float64)
-            np.add.at(total, slot, glow)
-            pixels[touched] = np.clip(total, 0, 255).astype(np.uint8)
-            continue
-        colour = _colours(scene, shade, tri, texels)
-        alpha = np.where(scene.images[tri] >= 0, texels[:, 3] / 255.0, 0.5)[:, None]
-        order = np.lexsort((-z, pixel))  # far to near within each pixel
-        pixel, colour, alpha = pixel[order], colour[order], alpha[order]
-        starts = np.ones(len(pixel), bool)
-        starts[1:] = pixel[1:] != pixel[:-1]
-        touched = pixel[starts]
-        slot = np.cumsum(starts) - 1
-        rank = np.arange(len(pixel)) - np.flatnonzero(starts)[slot]
-        mixed = pixels[touched].astype(np.float64)
-        for r in range(int(rank.max()) + 1):
-            sel = rank == r
-            at = slot[sel]
-            mixed[at] = mixed[at] * (1 - alpha[sel]) + colour[sel] * alpha[sel]
-        pixels[touched] = np.clip(mixed, 0, 255).astype(np.uint8)
+    blended = np.flatnonzero(kinds == _BLEND)
+    blended = blended[np.argsort(-depth[blended].mean(axis=1), kind="stable")]  # batches far to near
+    for kind, chosen in ((_BLEND, blended), (_GLOW, np.flatnonzero(kinds == _GLOW))):
+        for pixel, z, tri, w1, w2 in _fragments(screen, depth, width, height, chosen):
+            seen = z < zbuffer[pixel]
+            pixel, z, tri, w1, w2 = pixel[seen], z[seen], tri[seen], w1[seen], w2[seen]
+            if len(pixel):
+                _mix(scene, shade, pixels, kind, pixel, z, tri, _sample(scene, tri, w1, w2))
     return Image.fromarray(pixels.reshape(height, width, 3), "RGB"), zbuffer.reshape(height, width)
+
+
+def _mix(scene: Scene, shade: np.ndarray, pixels: np.ndarray, kind: int, pixel: np.ndarray, z: np.ndarray,
+         tri: np.ndarray, texels: np.ndarray) -> None:
+    """Blend (far to near within each pixel) or add (glows) one batch of visible fragments."""
+    if kind == _GLOW:
+        textured = (scene.images[tri] >= 0)[:, None]
+        glow = np.where(textured, texels[:, :3] * (texels[:, 3:] / 255.0), GLOW[None, :])
+        touched, slot = np.unique(pixel, return_inverse=True)
+        total = pixels[touched].astype(np.float64)
+        np.add.at(total, slot, glow)
+        pixels[touched] = np.clip(total, 0, 255).astype(np.uint8)
+        return
+    colour = _colours(scene, shade, tri, texels)
+    alpha = np.where(scene.images[tri] >= 0, texels[:, 3] / 255.0, 0.5)[:, None]
+    order = np.lexsort((-z, pixel))  # far to near within each pixel
+    pixel, colour, alpha = pixel[order], colour[order], alpha[order]
+    starts = np.ones(len(pixel), bool)
+    starts[1:] = pixel[1:] != pixel[:-1]
+    touched = pixel[starts]
+    slot = np.cumsum(starts) - 1
+    first = np.flatnonzero(starts)
+    layers = np.diff(np.append(first, len(pixel)))
+    rank = np.arange(len(pixel)) - first[slot] - np.maximum(layers - _LAYERS, 0)[slot]  # nearest _LAYERS kept
+    kept = rank >= 0
+    rank, slot, colour, alpha = rank[kept], slot[kept], colour[kept], alpha[kept]
+    mixed = pixels[touched].astype(np.float64)
+    for r in range(int(rank.max()) + 1 if len(rank) else 0):
+        sel = rank == r
+        at = slot[sel]
+        mixed[at] = mixed[at] * (1 - alpha[sel]) + colour[sel] * alpha[sel]
+    pixels[touched] = np.clip(mixed, 0, 255).astype(np.uint8)
 
 
 def render(sod: Sod, *, size: tuple[int, int] = (800, 600), view: View = DEFAULT_VIEW, wireframe: bool = False,

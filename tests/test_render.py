@@ -410,3 +410,18 @@ def test_render_command_lod_and_overlays(tmp_path, capsys):
     with pytest.raises(SystemExit) as stop:
         main(["render", str(EXAMPLES / "cruiser.sod"), "--lod", "fine"])
     assert stop.value.code == 2
+
+
+def test_thousands_of_blended_layers_in_one_pixel_are_bounded(tmp_path):
+    """A made-up model stacking 5,000 small blended triangles over one spot: the nearest layers
+    are composed (the time is bounded), and the picture is still made."""
+    n = 5000
+    z = np.repeat(np.linspace(0, 1, n), 3)
+    corners = np.tile(np.array([[0, 0], [1, 0], [0, 1]], "<f4"), (n, 1))
+    mesh = Mesh(vertices=np.column_stack([corners, z]).astype("<f4"), texcoords=np.zeros((0, 2), "<f4"),
+                texture_material="alpha",
+                vertex_lighting_groups=[VertexLightingGroup(lighting_material="m", faces=np.stack(
+                    [np.arange(3 * n, dtype="<u2").reshape(-1, 3), np.zeros((n, 3), "<u2")], axis=2))])
+    sod = Sod(nodes=[Node(name="root"), Node(node_type=NodeType.MESH, name="m", parent="root", mesh=mesh)])
+    pixels = _pixels(render_png(sod, size=(64, 48), view=VIEWS["back"]))
+    assert _object(pixels).mean() > 0.1
