@@ -61,19 +61,8 @@ from typing import Any, Union
 import numpy as np
 
 from . import __version__
-from .gltf_contract import (
-    CONTRACT_VERSION,
-    FALLBACK_KEY_SPACING,
-    INDEX_ATTRIBUTE,
-    UNLIT,
-    Key,
-    alpha_mode,
-    base_colour,
-    compose,
-    decompose,
-    key_times,
-    roughness,
-)
+from .gltf_contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIBUTE, UNLIT, Key, alpha_mode,
+                            base_colour, compose, decompose, key_times, records, roughness)
 from .model import ChannelType, CullType, LightingMaterial, LightingModel, Mesh, Sod
 from .install import install_hint
 from .outputs import atomic_write, path_inside, safe_name
@@ -215,8 +204,40 @@ class _Exporter:
 
     # -- nodes and meshes ------------------------------------------------------------------
 
+    def transforms(self) -> None:
+        """Every node's TRS at once (decomposing one by one costs most of an export's time):
+        which parts are written (the export leaves out one that is nearly its default), and
+        whether the written TRS gives the exact MATRIX34 back (else ``sod_matrix`` holds it)."""
+        stored = np.array([np.asarray(n.local_transform, "<f4").reshape(4, 3) for n in self.sod.nodes],
+                          dtype="<f4").reshape(-1, 4, 3)
+        m = stored.astype(np.float64)
+        self.finite = np.all(np.isfinite(m), axis=(1, 2))
+        m[~self.finite] = np.array([[1.0, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, 0]])
+        t, r, s, self.residual = decompose(m) if len(m) else (np.zeros((0, 3)), np.zeros((0, 4)), np.zeros((0, 3)),
+                                                               np.zeros(0))
+        self.trs = (t, r, s)
+        defaults = (np.zeros(3), np.array([0.0, 0, 0, 1]), np.ones(3))
+        self.written = [~np.all(np.isclose(v, d), axis=1) for v, d in zip(self.trs, defaults)]
+        kept = [np.where(w[:, None], v, d) for w, v, d in zip(self.written, self.trs, defaults)]
+        back = compose(*kept).astype("<f4") if len(m) else stored
+        self.exact = np.all(back.view("<u4") == stored.view("<u4"), axis=(1, 2)) & self.finite
+        # an animated node's TRS is what tools rewrite (Blender writes the first key there): its
+        # matrix always travels as a hint, which the import also takes beside that first key;
+        first_of: dict[str, int] = {}
+        for i, node in enumerate(self.sod.nodes):
+            first_of.setdefault(node.name, i)
+        for channel in self.sod.animation_channels:
+            if len(channel.keys) and channel.node in first_of:
+                self.exact[first_of[channel.node]] = False
+        # a mesh node's too: tools move a mesh's dequantisation into its node (glTF-Transform's
+        # quantize), and the import tells that from an edit by the hint
+        for i, node in enumerate(self.sod.nodes):
+            if node.mesh is not None:
+                self.exact[i] = False
+
     def run(self) -> GltfExport:
         sod, doc = self.sod, self.doc
+        self.transforms()
         doc.nodes = [gl.Node(name=node.name) for node in sod.nodes]
         roots = sod.tree()
         for root in roots:
@@ -241,13 +262,14 @@ class _Exporter:
             file_hints[Key.LIGHTING_MATERIALS] = [
                 _json_value({"name": m.name, **_lighting_values(m)}) for m in sod.lighting_materials]
             if sod.legacy_table is not None:
-                file_hints[Key.LEGACY_TABLE] = [[e.first, e.second, bytes(e.data).hex()] for e in sod.legacy_table]
+                file_hints[Key.LEGACY_TABLE] = records(Key.LEGACY_TABLE, [
+                    (e.first, e.second, bytes(e.data).hex()) for e in sod.legacy_table])
             file_hints[Key.ANIMATION_CHANNELS] = channels
             if sod.animation_references is not None:
-                file_hints[Key.ANIMATION_REFERENCES] = [
-                    _json_value([r.reference_type, r.node, r.anim,
-                                 None if r.playback_offset is None else float(r.playback_offset)])
-                    for r in sod.animation_references]
+                file_hints[Key.ANIMATION_REFERENCES] = records(Key.ANIMATION_REFERENCES, [
+                    _json_value((r.reference_type, r.node, r.anim,
+                                 None if r.playback_offset is None else float(r.playback_offset)))
+                    for r in sod.animation_references])
             doc.nodes[roots[0].index].extras.update(file_hints)
         if self.notes:
             doc.asset.extras[Key.NOTES] = self.notes
@@ -296,23 +318,21 @@ class _Exporter:
             notes.append(f"parent {node.parent!r} closes a cycle: made a root")
         if tree_node.orphan or tree_node.cycle:
             out.extras[Key.PARENT] = node.parent
-        transform = np.asarray(node.local_transform, dtype=np.float64)
-        if not np.all(np.isfinite(transform)):
+        i = tree_node.index
+        if not self.finite[i]:
             notes.append("non-finite transform: replaced by the identity")
         else:
-            t, r, s, residual = decompose(transform)
-            if residual[0] > 1e-4:
-                notes.append(f"transform is not rotation and scale (off by {residual[0]:.3g}): nearest one used")
-            if not np.allclose(t[0], 0):
-                out.translation = t[0].tolist()
-            if not np.allclose(r[0], [0, 0, 0, 1]):
-                out.rotation = r[0].tolist()
-            if not np.allclose(s[0], 1):
-                out.scale = s[0].tolist()
-            written = compose(np.asarray(out.translation or [0.0, 0, 0]), np.asarray(out.rotation or [0.0, 0, 0, 1]),
-                              np.asarray(out.scale or [1.0, 1, 1]))
-            if written.astype("<f4").tobytes() != np.asarray(transform, "<f4").tobytes():
-                out.extras[Key.MATRIX] = _json_value(np.asarray(transform, "<f4").reshape(12))
+            t, r, s = self.trs
+            if self.residual[i] > 1e-4:
+                notes.append(f"transform is not rotation and scale (off by {self.residual[i]:.3g}): nearest one used")
+            if self.written[0][i]:
+                out.translation = t[i].tolist()
+            if self.written[1][i]:
+                out.rotation = r[i].tolist()
+            if self.written[2][i]:
+                out.scale = s[i].tolist()
+        if not self.exact[i]:
+            out.extras[Key.MATRIX] = _json_value(np.asarray(node.local_transform, "<f4").reshape(12))
         if node.mesh is not None:
             mesh_index = self.mesh(node.name, node.mesh, notes)
             if mesh_index is not None:
@@ -559,11 +579,12 @@ def _mesh_hints(mesh: Mesh) -> dict[str, Any]:
             index = np.asarray(group.faces, np.int64)[:, :, axis].reshape(-1)
             used[index[index < len(array)]] = True
         if not used.all():
-            extras[key] = [[int(i), *np.asarray(array[i], np.float64).tolist()] for i in np.flatnonzero(~used)]
+            extras[key] = records(key, [(int(i), np.asarray(array[i], np.float64).tolist())
+                                        for i in np.flatnonzero(~used)])
     if mesh.mesh_flags is not None:
         extras[Key.MESH_FLAGS] = mesh.mesh_flags
     if mesh.textures is not None:
-        extras[Key.TEXTURES] = [[t.name, t.flags] for t in mesh.textures]
+        extras[Key.TEXTURES] = records(Key.TEXTURES, [(t.name, t.flags) for t in mesh.textures])
     if mesh.assimilation_texture is not None:
         extras[Key.ASSIMILATION_TEXTURE] = mesh.assimilation_texture
     if mesh.texture_trailer is not None:

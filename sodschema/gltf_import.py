@@ -52,6 +52,13 @@ The game's conventions, for files from any tool (no extras needed):
 * Limits: a group over 65,535 vertices, texture coordinates or faces is split into sibling
   mesh nodes with a note; more than 65,535 nodes, or a name latin-1 cannot hold, is an error.
 
+What other tools do to our exports, undone where the contract shows it: Blender writes an
+animated node's first key as its transform (the exact matrix is still taken beside it) and
+renames duplicate names ``.NNN``; glTF-Transform's ``quantize`` puts a mesh's dequantisation
+into its node, or moves the mesh into an unnamed child (the node keeps its exact matrix and the
+vertices take the difference). :func:`save_textures` writes the images as the game's ``.tga``
+files with their half-size copies.
+
 Version: ``version`` if given, else the one the contract records (on the root node, which
 Blender keeps, or in ``asset.extras``), else 1.8.
 """
@@ -74,7 +81,7 @@ import numpy as np
 
 from .errors import SodError
 from .gltf_contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIBUTE, UNLIT, Key, agrees, alpha_mode,
-                            base_colour, compose, decompose, from_gltf_matrix, key_times, roughness,
+                            base_colour, compose, decompose, from_gltf_matrix, key_times, roughness, rows_of,
                             texture_material_of)
 from .model import (AnimationChannel, AnimationReference, ChannelType, CullType, LegacyEntry, LightingMaterial,
                     LightingModel, Mesh, Node, NodeType, Sod, Texture, VertexLightingGroup)
@@ -124,12 +131,15 @@ class GltfImport:
 # reading the container
 
 
+_FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
 def _finite(value: Any) -> bool:
-    """A JSON number (not a bool) that float32 arithmetic can take: finite, and not an integer
-    too large for a float."""
+    """A JSON number (not a bool) that float32 arithmetic can take: finite, and within the
+    float32 range (SOD stores float32; a larger number would become infinity there)."""
     if type(value) is float:
-        return math.isfinite(value)
-    return type(value) is int and -1e300 < value < 1e300
+        return math.isfinite(value) and -_FLOAT32_MAX <= value <= _FLOAT32_MAX
+    return type(value) is int and -_FLOAT32_MAX <= value <= _FLOAT32_MAX
 
 
 def _fail(path: str, reason: str) -> GltfImportError:
@@ -196,6 +206,8 @@ class _Reader:
             raise _fail("asset.version", f"glTF version {version!r}: only 2.x is read")
         required = self.get(self.json, "extensionsRequired", list, "extensionsRequired", [])
         for i, name in enumerate(required):
+            if not isinstance(name, str):
+                raise _fail(f"extensionsRequired[{i}]", f"expected an extension name, found {type(name).__name__}")
             if name not in SUPPORTED_EXTENSIONS:
                 raise _fail(f"extensionsRequired[{i}]", f"the file requires the extension {name!r}, "
                             "which this import does not decode" + (" (compressed geometry)" if name in (
@@ -238,7 +250,10 @@ class _Reader:
         return value
 
     def item(self, table: str, i: int) -> dict:
-        value = self.items(table)[i]
+        items = self.items(table)
+        if not 0 <= i < len(items):  # callers check references first; this keeps a slip an error
+            raise _fail(f"{table}[{i}]", f"does not exist ({len(items)} {table})")
+        value = items[i]
         if not isinstance(value, dict):
             raise _fail(f"{table}[{i}]", "expected an object")
         return value
@@ -356,6 +371,8 @@ class _Reader:
                 offset = self.get(acc, "byteOffset", int, where + ".byteOffset", 0)
                 size = item * width
                 step = stride or size
+                if step < size:
+                    raise _fail(where, f"elements of {size} bytes do not fit the byteStride {step} of its buffer view")
                 if offset < 0 or offset % item:
                     raise _fail(where + ".byteOffset", f"{offset}: must be a non-negative multiple of {item}")
                 if offset + step * (count - 1) + size > len(data):
@@ -431,16 +448,24 @@ def _f32s(values: Any, n: int | None = None) -> np.ndarray | None:
     return np.asarray(out, dtype=np.float64).astype("<f4")
 
 
+def _whole(value: Any, top: int) -> int | None:
+    """An integer of the extras from 0 to ``top`` (a float with a whole value too: Blender
+    writes the ints of a number list as floats when one of them is a float)."""
+    if type(value) is float and value.is_integer():
+        value = int(value)
+    return value if type(value) is int and 0 <= value <= top else None
+
+
 def _u16(value: Any) -> int | None:
-    return value if isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= LIMIT else None
+    return _whole(value, LIMIT)
 
 
 def _u8(value: Any) -> int | None:
-    return value if isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= 0xFF else None
+    return _whole(value, 0xFF)
 
 
 def _u32(value: Any) -> int | None:
-    return value if isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= 0xFFFFFFFF else None
+    return _whole(value, 0xFFFFFFFF)
 
 
 def _text(value: Any) -> str | None:
@@ -456,9 +481,10 @@ def _enum_value(word: Any, enum: Any) -> Any:
             if member.name.lower() == word:
                 return member
         return None
-    if isinstance(word, int) and not isinstance(word, bool) and 0 <= word <= 0xFFFF:
-        return enum(word) if word in enum._value2member_map_ else word
-    return None
+    value = _u16(word)
+    if value is None:
+        return None
+    return enum(value) if value in enum._value2member_map_ else value
 
 
 def _extras(obj: dict) -> dict:
@@ -514,6 +540,11 @@ class _Importer:
         self.images: dict[str, bytes] = {}
         self.image_names: dict[int, str] = {}
         self.bumps: dict[int, str] = {}
+        self.affine: dict[int, np.ndarray] = {}
+        """glTF node -> a 4x3 SOD-frame affine map its mesh's vertices take (a folded child's
+        transform, or a moved mesh origin)."""
+        self.folded: set[int] = set()
+        """glTF nodes whose mesh their parent took (see :meth:`fold_mesh_child`)."""
         """id(mesh) -> the bump texture of a file without the contract, added once the mesh is 1.93."""
 
     # -- structure
@@ -566,13 +597,15 @@ class _Importer:
         self.source_version = source_version or REFERENCE_VERSION
 
         walk = self.preorder(tops)
+        self.first_keys = self.animation_first_keys()
         if len(walk) > LIMIT:
             raise _fail("nodes", f"{len(walk)} nodes in the scenes: a SOD file holds at most {LIMIT}")
         self.lighting_plan()
         outs: list[_NodeOut] = []
         index_of: dict[int, int] = {}
         for g in walk:
-            self.make_node(g, outs, index_of)
+            if g not in self.folded:
+                self.make_node(g, outs, index_of)
         roots = [i for i, o in enumerate(outs) if o.node.parent == "" and (o.gltf is None or o.gltf not in self.parent_of)]
         order = self.node_order(outs)
         if order is None:
@@ -597,9 +630,36 @@ class _Importer:
         self.file_tables(sod)
         return self.finish(sod)
 
+    def animation_first_keys(self) -> dict[int, dict[str, np.ndarray]]:
+        """Node -> path -> the value of its animation at the first key (the TRS parts only)."""
+        r = self.r
+        out: dict[int, dict[str, np.ndarray]] = {}
+        if self.contract is None:
+            return out
+        for a in range(len(r.items("animations"))):
+            anim = r.item("animations", a)
+            samplers = anim.get("samplers") if isinstance(anim.get("samplers"), list) else []
+            for ch in anim.get("channels") if isinstance(anim.get("channels"), list) else []:
+                target = ch.get("target") if isinstance(ch, dict) else None
+                s = ch.get("sampler") if isinstance(ch, dict) else None
+                if not isinstance(target, dict) or type(s) is not int or not 0 <= s < len(samplers):
+                    continue  # animations() names what is wrong
+                node, path, sampler = target.get("node"), target.get("path"), samplers[s]
+                if type(node) is not int or path not in ("translation", "rotation", "scale") \
+                        or not isinstance(sampler, dict) or type(sampler.get("output")) is not int:
+                    continue
+                try:
+                    values = r.accessor(sampler["output"], f"animations[{a}].samplers[{s}].output")
+                except GltfImportError:
+                    continue
+                at = 1 if sampler.get("interpolation") == "CUBICSPLINE" and len(values) > 1 else 0
+                out.setdefault(node, {})[path] = values[at].astype(np.float64)
+        return out
+
     def scene_tops(self) -> list[int]:
         r = self.r
         scenes = r.items("scenes")
+        r.index(r.json, "scene", "scenes", "scene", None)  # the default scene, if named, exists
         tops: list[int] = []
         seen: set[int] = set()
         views = {s for s in range(len(scenes)) if Key.VIEW in _extras(r.item("scenes", s))}
@@ -677,6 +737,10 @@ class _Importer:
             emitter = emitter or name.split("_")[0] or name
         else:
             kind = NodeType.MESH if has_mesh else NodeType.NULL
+        mesh_at = g
+        if kind == NodeType.MESH and not has_mesh and self.contract is not None:
+            mesh_at = self.fold_mesh_child(g)
+            has_mesh = mesh_at != g
         if kind == NodeType.MESH and not has_mesh:
             self.notes.append(f"{where} {raw_name!r}: a mesh node without a mesh: made a null node")
             kind = NodeType.NULL
@@ -693,18 +757,18 @@ class _Importer:
             stored = _text(extras.get(Key.PARENT))
             if stored:
                 parent_name = stored
-        matrix, carried = self.transform(gn, where, extras, parent_out)
+        matrix, carried = self.transform(g, gn, where, extras, parent_out)
         out = _NodeOut(g, Node(node_type=kind, name=name, parent=parent_name, local_transform=matrix,
                                emitter=emitter if kind == NodeType.EMITTER else None), carried)
         order = extras.get(Key.INDEX)
-        out.order = order if isinstance(order, int) and not isinstance(order, bool) else None
+        out.order = _u16(order)
         index_of[g] = len(outs)
         outs.append(out)
         if parent_out is not None:
             parent_out.children.append(len(outs) - 1)
         if has_mesh and kind == NodeType.MESH:
-            m = r.index(gn, "mesh", "meshes", where + ".mesh")
-            meshes = self.meshes(m, raw_name, carried)
+            m = r.index(r.item("nodes", mesh_at), "mesh", "meshes", f"nodes[{mesh_at}].mesh")
+            meshes = self.meshes(m, raw_name, carried, self.affine.get(g))
             if not meshes:
                 out.node.node_type = NodeType.NULL
                 self.notes.append(f"{where} {raw_name!r}: its mesh has no triangles: made a null node")
@@ -719,8 +783,37 @@ class _Importer:
         elif has_mesh:
             self.notes.append(f"{where} {raw_name!r}: a {role} node's mesh is not imported")
 
-    def transform(self, gn: dict, where: str, extras: dict, parent: _NodeOut | None) -> tuple[np.ndarray, np.ndarray]:
+    def transform(self, g: int, gn: dict, where: str, extras: dict,
+                  parent: _NodeOut | None) -> tuple[np.ndarray, np.ndarray]:
         """The SOD MATRIX34 (float32) of a node and what it carries down (see :class:`_NodeOut`)."""
+        sod, trs, linear, translation = self.local(gn, where)
+        carried_above = parent.carried if parent is not None else _IDENTITY
+        if self.contract is not None:
+            exact = _f32s(extras.get(Key.MATRIX), 12)
+            if exact is not None and self.matrix_agrees(exact.reshape(4, 3), trs, linear, translation,
+                                                        self.first_keys.get(g, {})):
+                return exact.reshape(4, 3), _IDENTITY
+            if (exact is not None and "mesh" in gn and not self.children_of.get(g) and g not in self.first_keys
+                    and np.all(np.isfinite(exact))):
+                # a tool rescaled the mesh into its node (quantize: a uniform scale and a
+                # translation, the mesh's origin moved): keep the matrix, the vertices take the
+                # difference. A move alone is an edit of the node, and an animated node's keys
+                # would not follow vertices.
+                difference = _affine4(sod) @ np.linalg.inv(_affine4(exact.reshape(4, 3)))
+                part = difference[:3, :3]
+                c = part[0, 0]
+                if abs(c - 1) > 1e-6 and np.allclose(part, c * np.eye(3), atol=1e-6 * max(1.0, abs(c))):
+                    self.affine[g] = difference[:, :3]
+                    return exact.reshape(4, 3), _IDENTITY
+            if carried_above is _IDENTITY or np.array_equal(carried_above, _IDENTITY):
+                if not np.all(np.abs(sod) <= _FLOAT32_MAX):
+                    raise _fail(where, "the transform is not finite (in float32)")
+                return sod.astype("<f4"), _IDENTITY
+        return self.baked(sod, trs, carried_above, where)
+
+    def local(self, gn: dict, where: str) -> tuple[np.ndarray, Any, np.ndarray, np.ndarray]:
+        """A node's own transform: the SOD-frame MATRIX34 (float64), its TRS (or None for a
+        ``matrix``), and the glTF-frame 3x3 and translation."""
         r = self.r
         if "matrix" in gn:
             m = r.numbers(gn, "matrix", 16, where + ".matrix").reshape(4, 4).T  # column-major
@@ -738,13 +831,11 @@ class _Importer:
         sod = np.empty((4, 3))  # rows: right, up, front, position, in the SOD frame (X mirrored)
         sod[:3] = (_FLIP3 @ linear @ _FLIP3).T
         sod[3] = translation * _FLIP_X
-        carried_above = parent.carried if parent is not None else _IDENTITY
-        if self.contract is not None:
-            exact = _f32s(extras.get(Key.MATRIX), 12)
-            if exact is not None and self.matrix_agrees(exact.reshape(4, 3), trs, linear, translation):
-                return exact.reshape(4, 3), _IDENTITY
-            if carried_above is _IDENTITY or np.array_equal(carried_above, _IDENTITY):
-                return sod.astype("<f4"), _IDENTITY
+        return sod, trs, linear, translation
+
+    def baked(self, sod: np.ndarray, trs: Any, carried_above: np.ndarray, where: str) -> tuple[np.ndarray, np.ndarray]:
+        """The rotation and position of ``sod`` after what is carried from above, and what this
+        node carries down (scale, shear, mirror)."""
         if carried_above is _IDENTITY and trs is not None and (trs[2] is _ONE3 or bool(np.all(trs[2] == 1))):
             return sod.astype("<f4"), _IDENTITY  # no scale here or above: nothing to bake
         # bake: for row vectors a point maps to its parent as p @ L + t, and the parent's carried
@@ -757,8 +848,8 @@ class _Importer:
             options = [(np.eye(3) - 2 * np.outer(u[:, k], u[:, k])) @ rotation for k in range(3)]
             rotation = max(options, key=np.trace)
         carried = lin @ rotation.T
-        if not np.all(np.isfinite(rotation)):
-            raise _fail(where, "the transform is not finite")
+        if not (np.all(np.isfinite(rotation)) and np.all(np.abs(pos) <= _FLOAT32_MAX)):
+            raise _fail(where, "the transform is not finite (in float32)")
         if not np.allclose(carried, np.eye(3), atol=1e-6):
             self.notes.append(f"{where}: scale, shear or mirror of the transform baked into the vertices")
         else:
@@ -766,7 +857,10 @@ class _Importer:
         return np.vstack([rotation, pos]).astype("<f4"), carried
 
     @staticmethod
-    def matrix_agrees(exact: np.ndarray, trs: Any, linear: np.ndarray, translation: np.ndarray) -> bool:
+    def matrix_agrees(exact: np.ndarray, trs: Any, linear: np.ndarray, translation: np.ndarray,
+                      first: dict[str, np.ndarray]) -> bool:
+        """Whether the exact matrix hint agrees with the node's TRS or matrix; a TRS part that an
+        animation drives may instead equal the animation's first key (Blender writes that)."""
         if not np.all(np.isfinite(exact)):
             return trs is not None and agrees(trs[0], 0) and agrees(trs[1], [0, 0, 0, 1]) and agrees(trs[2], 1)
         gl = from_gltf_matrix(linear, translation)[0]
@@ -780,11 +874,28 @@ class _Importer:
         # the export leaves out a part that is close to its default: the glTF then holds the default
         defaults = (np.zeros(3), np.array([0.0, 0, 0, 1]), np.ones(3))
         return all(agrees(given, wanted[0]) or (np.allclose(wanted[0], default) and agrees(given, default))
-                   for given, wanted, default in zip(trs, (t, q, s), defaults))
+                   or (path in first and (agrees(given, first[path]) or agrees(-given, first[path])))
+                   for given, wanted, default, path in zip(trs, (t, q, s), defaults, ("translation", "rotation", "scale")))
 
     # -- meshes
 
-    def meshes(self, m: int, node_name: str, carried: np.ndarray) -> list[Mesh]:
+    def fold_mesh_child(self, g: int) -> int:
+        """The child holding a mesh node's mesh, where a tool moved it there (glTF-Transform's
+        quantize gives such a node an unnamed child with the mesh and the dequantisation);
+        its transform goes into the vertices. ``g`` itself when there is none."""
+        r = self.r
+        found = [c for c in self.children_of.get(g, [])
+                 if not r.item("nodes", c).get("name") and not _extras(r.item("nodes", c))
+                 and "mesh" in r.item("nodes", c) and not self.children_of.get(c)]
+        if len(found) != 1:
+            return g
+        c = found[0]
+        self.folded.add(c)
+        self.affine[g] = self.local(r.item("nodes", c), f"nodes[{c}]")[0]
+        self.notes.append(f"nodes[{g}]: the mesh of its unnamed child nodes[{c}] taken, with the child's transform")
+        return c
+
+    def meshes(self, m: int, node_name: str, carried: np.ndarray, affine: np.ndarray | None = None) -> list[Mesh]:
         r = self.r
         gm = r.item("meshes", m)
         where = f"meshes[{m}]"
@@ -792,7 +903,7 @@ class _Importer:
         prims = r.get(gm, "primitives", list, where + ".primitives")
         parts: list[dict] = []
         for p in range(len(prims)):
-            part = self.primitive(r.item("meshes", m)["primitives"][p], f"{where}.primitives[{p}]", carried)
+            part = self.primitive(r.item("meshes", m)["primitives"][p], f"{where}.primitives[{p}]", carried, affine)
             if part is not None:
                 parts.append(part)
         if not parts:
@@ -813,7 +924,7 @@ class _Importer:
             meshes.extend(self.welded(group, key, extras, where))
         return meshes
 
-    def primitive(self, prim: dict, where: str, carried: np.ndarray) -> dict | None:
+    def primitive(self, prim: dict, where: str, carried: np.ndarray, affine: np.ndarray | None) -> dict | None:
         r = self.r
         if not isinstance(prim, dict):
             raise _fail(where, "expected an object")
@@ -825,7 +936,7 @@ class _Importer:
             raise _fail(where + ".mode", f"{mode} is not a glTF primitive mode")
         if "targets" in prim:
             self.notes.append(f"{where}: morph targets dropped")
-        for ext in (prim.get("extensions") or {}):
+        for ext in r.get(prim, "extensions", dict, where + ".extensions", {}):
             if ext in ("KHR_draco_mesh_compression",):
                 raise _fail(f"{where}.extensions.{ext}", f"compressed geometry ({ext}) is not decoded")
         attributes = r.get(prim, "attributes", dict, where + ".attributes")
@@ -833,6 +944,8 @@ class _Importer:
         position = r.accessor(r.index(attributes, "POSITION", "accessors", a_path), a_path)
         if position.shape[1] != 3:
             raise _fail(a_path, "POSITION must be VEC3")
+        if position.dtype == np.dtype("<u4"):
+            raise _fail(a_path, "POSITION cannot be unsigned ints (floats, or bytes and shorts with KHR_mesh_quantization)")
         n = len(position)
         if n > 16 * 1024 * 1024:
             raise _fail(a_path, f"{n} vertices in one primitive is beyond what this import reads")
@@ -842,6 +955,8 @@ class _Importer:
             uv = r.accessor(r.index(attributes, "TEXCOORD_0", "accessors", t_path), t_path)
             if uv.shape != (n, 2):
                 raise _fail(t_path, f"TEXCOORD_0 must be VEC2 with the {n} elements of POSITION")
+            if uv.dtype == np.dtype("<u4"):
+                raise _fail(t_path, "TEXCOORD_0 cannot be unsigned ints")
         sod_index = None
         if INDEX_ATTRIBUTE in attributes:
             i_path = f"{where}.attributes.{INDEX_ATTRIBUTE}"
@@ -876,8 +991,16 @@ class _Importer:
         if not len(tris):
             return None
         sod_pos = position * np.array([-1.0, 1.0, 1.0])  # the export's mirror, undone
+        if affine is not None:
+            sod_pos = sod_pos @ affine[:3] + affine[3]
+            if not np.all(np.abs(sod_pos) <= _FLOAT32_MAX):
+                raise _fail(a_path, "the node's transform takes these positions beyond float32")
+            if np.linalg.det(affine[:3]) < 0:
+                tris = tris[:, [0, 2, 1]]
         if carried is not _IDENTITY:
             sod_pos = sod_pos @ carried
+            if not np.all(np.abs(sod_pos) <= _FLOAT32_MAX):
+                raise _fail(a_path, "the node's scale takes these positions beyond float32")
             if np.linalg.det(carried) < 0:
                 tris = tris[:, [0, 2, 1]]
         material = self.material_of(prim, where)
@@ -907,14 +1030,16 @@ class _Importer:
                 return None
         for key, array, have, width in ((Key.UNUSED_VERTICES, vertices, have_v, 3),
                                         (Key.UNUSED_TEXCOORDS, texcoords, have_t, 2)):
-            for row in extras.get(key, []) if isinstance(extras.get(key, []), list) else [None]:
-                if not isinstance(row, list) or len(row) != width + 1 or _u16(row[0]) is None or row[0] >= len(array):
+            rows = rows_of(key, extras[key]) if key in extras else []
+            if rows is None:
+                return None
+            for index, listed in rows:
+                at = _u16(index)
+                value = _f32s(listed, width)
+                if at is None or at >= len(array) or value is None or have[at]:
                     return None
-                value = _f32s(row[1:], width)
-                if value is None or have[row[0]]:
-                    return None
-                array[row[0]] = value
-                have[row[0]] = True
+                array[at] = value
+                have[at] = True
             if not have.all():
                 return None
         names = extras.get(Key.GROUPS)
@@ -997,10 +1122,10 @@ class _Importer:
             if material["bump"]:
                 self.bumps[id(mesh)] = material["bump"]
             return mesh
-        textures = extras.get(Key.TEXTURES)
-        if isinstance(textures, list) and all(isinstance(t, list) and len(t) == 2 and _text(t[0]) is not None
-                                              and _u32(t[1]) is not None for t in textures):
-            listed = [Texture(name=t[0], flags=t[1]) for t in textures]
+        textures = rows_of(Key.TEXTURES, extras.get(Key.TEXTURES))
+        if textures is not None and all(_text(name or "") is not None and _u32(flags or 0) is not None
+                                        for name, flags in textures):
+            listed = [Texture(name=name or "", flags=_u32(flags or 0)) for name, flags in textures]
             if (listed[0].name if listed else "") == material["texture"]:
                 mesh.texture, mesh.textures = None, listed
                 if material["bump"] and (len(listed) < 2 or listed[1].name != material["bump"]):
@@ -1009,7 +1134,7 @@ class _Importer:
                                  (Key.ASSIMILATION_TEXTURE, "assimilation_texture", _text),
                                  (Key.TEXTURE_TRAILER, "texture_trailer", _u16)):
             if key in extras and check(extras[key]) is not None:
-                setattr(mesh, attr, extras[key])
+                setattr(mesh, attr, check(extras[key]))
         ends = extras.get(Key.END_INDICES)
         if isinstance(ends, list) and all(_u16(e) is not None for e in ends):
             mesh.end_indices = np.asarray(ends, "<u2")
@@ -1274,9 +1399,9 @@ class _Importer:
         # sample evenly: n keys over the duration, the closing key (equal to the first) dropped
         period = period_glTF if period_glTF > 0 else n * FALLBACK_KEY_SPACING
         at = np.arange(n) * (period / n)
-        base_t = self.r.numbers(gn, "translation", 3, "", np.zeros(3))
-        base_q = self.r.numbers(gn, "rotation", 4, "", np.array([0.0, 0, 0, 1]))
-        base_s = self.r.numbers(gn, "scale", 3, "", np.ones(3))
+        base_t = self.r.numbers(gn, "translation", 3, f"nodes[{node}].translation", _ZERO3)
+        base_q = self.r.numbers(gn, "rotation", 4, f"nodes[{node}].rotation", _UNIT_Q)
+        base_s = self.r.numbers(gn, "scale", 3, f"nodes[{node}].scale", _ONE3)
         if scale_only:
             keys = _sample(*paths["scale"], at)[:, 0].astype("<f4")
             return AnimationChannel(node=name, period=np.float32(period), channel_type=ChannelType.SCALE, keys=keys)
@@ -1289,26 +1414,28 @@ class _Importer:
 
     def file_tables(self, sod: Sod) -> None:
         hints = self.hints if self.contract is not None else {}
-        legacy = hints.get(Key.LEGACY_TABLE)
-        if isinstance(legacy, list):
+        legacy = rows_of(Key.LEGACY_TABLE, hints.get(Key.LEGACY_TABLE))
+        if legacy is not None:
             entries = []
-            for row in legacy:
-                if isinstance(row, list) and len(row) == 3 and _text(row[0]) is not None and _text(row[1]) is not None:
+            for first, second, hexed in legacy:
+                first, second = first or "", second or ""
+                if _text(first) is not None and _text(second) is not None:
                     try:
-                        data = bytes.fromhex(row[2]) if isinstance(row[2], str) else b""
+                        data = bytes.fromhex(hexed) if isinstance(hexed, str) else b""
                     except ValueError:
                         data = b""
                     if len(data) == 7:
-                        entries.append(LegacyEntry(first=row[0], second=row[1], data=data))
+                        entries.append(LegacyEntry(first=first, second=second, data=data))
             sod.legacy_table = entries
-        refs = hints.get(Key.ANIMATION_REFERENCES)
-        if isinstance(refs, list):
+        refs = rows_of(Key.ANIMATION_REFERENCES, hints.get(Key.ANIMATION_REFERENCES))
+        if refs is not None:
             out = []
-            for row in refs:
-                if (isinstance(row, list) and len(row) == 4 and _u8(row[0]) is not None and _text(row[1]) is not None
-                        and _text(row[2]) is not None and (row[3] is None or _number(row[3]) is not None)):
-                    out.append(AnimationReference(reference_type=row[0], node=row[1], anim=row[2],
-                                                  playback_offset=None if row[3] is None else np.float32(_number(row[3]))))
+            for kind, node, anim, offset in refs:
+                node, anim = node or "", anim or ""
+                if (_u8(kind) is not None and _text(node) is not None and _text(anim) is not None
+                        and (offset is None or _number(offset) is not None)):
+                    out.append(AnimationReference(reference_type=_u8(kind), node=node, anim=anim,
+                                                  playback_offset=None if offset is None else np.float32(_number(offset))))
             sod.animation_references = out
         elif Key.ANIMATION_REFERENCES not in hints and self.contract is not None and Key.LIGHTING_MATERIALS in hints:
             sod.animation_references = None
@@ -1340,6 +1467,13 @@ _IDENTITY.flags.writeable = False
 _ZERO3, _ONE3, _UNIT_Q = np.zeros(3), np.ones(3), np.array([0.0, 0.0, 0.0, 1.0])
 _FLIP3 = np.diag([-1.0, 1.0, 1.0])
 _FLIP_X = np.array([-1.0, 1.0, 1.0])
+
+
+def _affine4(m: np.ndarray) -> np.ndarray:
+    """A MATRIX34 as a 4x4 for row vectors."""
+    out = np.eye(4)
+    out[:, :3] = m
+    return out
 
 
 def _rotation(q: np.ndarray) -> np.ndarray:
@@ -1427,7 +1561,8 @@ def _lighting_from(entry: Any, name: Any) -> LightingMaterial | None:
     if extra is not None and _u8(extra) is None:
         return None
     return LightingMaterial(name=name, ambient=colours[0], diffuse=colours[1], specular=colours[2],
-                            specular_power=np.float32(power), lighting_model=model, extra=extra)
+                            specular_power=np.float32(power), lighting_model=model,
+                            extra=None if extra is None else _u8(extra))
 
 
 def _lighting_agrees(lm: LightingMaterial, used: dict) -> bool:
@@ -1537,7 +1672,7 @@ def save_textures(result: GltfImport, folder: PathLike) -> list[str]:
             buffer = io.BytesIO()
             picture.save(buffer, format="TGA", compression=None)
             atomic_write(path_inside(out, f"{name}.tga" if level == 0 else f"{name}.{level}"), buffer.getvalue())
-            picture = picture.resize((max(1, picture.width // 2), max(1, picture.height // 2)), Image.LANCZOS)
+            picture = picture.resize((max(1, picture.width // 2), max(1, picture.height // 2)), Image.Resampling.LANCZOS)
     return notes
 
 

@@ -42,7 +42,7 @@ def test_the_exports_hold_no_copy_of_the_file():
     doc = _glb_json(glb)
     text = json.dumps(doc)
     assert data.hex()[:64] not in text and "vertices" not in text
-    assert from_gltf(glb).contract == 1
+    assert from_gltf(glb).contract == 2
 
 
 # --------------------------------------------------------------------------------------------
@@ -570,3 +570,72 @@ def test_the_game_views_copies_are_skipped_after_blender_merges_the_scenes():
     doc["scene"] = 0
     back = from_gltf(_glb_with(glb, doc)).sod
     assert sodschema.build(back) == sodschema.build(sod)
+
+
+@pytest.mark.parametrize("example", ["shuttle_193.sod", "cruiser.sod"])
+def test_contract_1_tables_as_lists_still_read(example):
+    """Contract 1 wrote tables as lists of lists; 2 writes objects (Blender keeps those)."""
+    from sodschema.gltf_contract import RECORD_FIELDS
+
+    data = (EXAMPLES / example).read_bytes()
+    sod = sodschema.parse(data)
+    glb = to_gltf(sod, binary=True).files["model.glb"]
+    doc = _glb_json(glb)
+    changed = 0
+    for holder in [doc["asset"], *doc["nodes"], *doc["meshes"]]:
+        extras = holder.get("extras", {})
+        if "sod_contract" in extras:
+            extras["sod_contract"] = 1
+        for key, fields in RECORD_FIELDS.items():
+            if key in extras:
+                rows = [[row.get(f, "") for f in fields] for row in extras[key]]
+                extras[key] = [[r[0], *r[1]] if fields[-1] == "value" else r for r in rows]
+                changed += 1
+    assert changed
+    back = from_gltf(_glb_with(glb, doc))
+    assert back.contract == 1 and sodschema.build(back.sod) == sodschema.build(sod)
+
+
+def test_an_animated_node_posed_at_its_first_key_keeps_its_matrix():
+    """Blender writes an animated node's TRS as the animation's first key; that TRS says
+    nothing of its own, so the exact matrix hint still holds."""
+    from sodschema.model import AnimationChannel, identity_matrix
+
+    sod = sodschema.load(EXAMPLES / "shuttle.sod")
+    node = next(i for i, n in enumerate(sod.nodes) if n.mesh is not None)
+    keys = np.stack([identity_matrix() for _ in range(3)]).astype("<f4")
+    keys[:, 3] = [[0, 0, 0], [0, 1, 0], [0, 2, 0]]
+    sod.animation_channels = [AnimationChannel(node=sod.nodes[node].name, period=np.float32(3.0), keys=keys)]
+    data = sodschema.build(sod)
+    glb = to_gltf(sod, binary=True).files["model.glb"]
+    doc = _glb_json(glb)
+    binary = _binary(glb)
+    for channel in doc["animations"][0]["channels"]:
+        output = doc["accessors"][doc["animations"][0]["samplers"][channel["sampler"]]["output"]]
+        view = doc["bufferViews"][output["bufferView"]]
+        width = {"VEC3": 3, "VEC4": 4}[output["type"]]
+        first = struct.unpack_from(f"<{width}f", binary, view.get("byteOffset", 0))
+        doc["nodes"][node][channel["target"]["path"]] = list(first)
+    assert sodschema.build(from_gltf(_glb_with(glb, doc)).sod) == data
+    doc["nodes"][node]["translation"] = [5.0, 5.0, 5.0]  # neither the matrix nor the first key: an edit
+    assert np.allclose(from_gltf(_glb_with(glb, doc)).sod.nodes[node].local_transform[3], [-5, 5, 5])
+
+
+def test_convert_to_sod_takes_folders_of_gltf_and_a_version(tmp_path, capsys):
+    folder = tmp_path / "in"
+    folder.mkdir()
+    for name in ("shuttle", "shuttle_193"):
+        assert main(["convert", str(EXAMPLES / f"{name}.sod"), "--to", "glb", "-o", str(folder / f"{name}.glb")]) == 0
+    (folder / "other.sod").write_bytes((EXAMPLES / "shuttle.sod").read_bytes())  # not an input of --to sod
+    out = tmp_path / "out"
+    assert main(["convert", str(folder), "--to", "sod", "--version", "1.93", "-o", str(out) + "/"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["shuttle.sod", "shuttle_193.sod"]
+    assert {sodschema.load(p).version for p in out.iterdir()} == {"1.93"}
+    assert (out / "shuttle_193.sod").read_bytes() == (EXAMPLES / "shuttle_193.sod").read_bytes()
+    assert "2 inputs, 2 ok, 0 failed" in capsys.readouterr().err
+    assert main(["convert", str(folder / "shuttle.glb"), "--to", "glb", "--version", "1.8"]) == 2
+    assert main(["convert", str(folder / "shuttle.glb"), "--to", "gltf", "--textures-out", str(tmp_path)]) == 2
+    broken = folder / "broken.glb"
+    broken.write_bytes((folder / "shuttle.glb").read_bytes()[:-9])
+    assert main(["convert", str(broken), "--to", "sod", "-o", str(tmp_path / "b.sod")]) == 1
+    assert "glb.header.length" in capsys.readouterr().err and not (tmp_path / "b.sod").exists()
