@@ -7,7 +7,9 @@ read: every malformed input is a :class:`GltfImportError` naming the JSON path
 the GLB's binary chunk and files in the glTF's own folder (no ``..``, no absolute path, no URL
 scheme). Read: interleaved buffer views (``byteStride``), sparse accessors, normalised integer
 attributes (``KHR_mesh_quantization``), ``matrix`` or TRS nodes, every node of every scene (a
-node in several scenes once). A file whose ``extensionsRequired`` names an extension this
+node in several scenes once), except the scenes marked ``extras.sod_view`` (the export's game
+view: copies of nodes another scene holds) when the file has another, and the copies
+themselves (``extras.sod_view_of``) wherever a tool that merges scenes (Blender) put them. A file whose ``extensionsRequired`` names an extension this
 module does not decode (Draco, meshopt) is refused with its name.
 
 Our own export comes back exactly. Geometry is read from the accessors and nodes; the
@@ -664,7 +666,10 @@ class _Importer:
         r.index(r.json, "scene", "scenes", "scene", None)  # the default scene, if named, exists
         tops: list[int] = []
         seen: set[int] = set()
+        views = {s for s in range(len(scenes)) if Key.VIEW in _extras(r.item("scenes", s))}
         for s in range(len(scenes)):
+            if s in views and len(views) < len(scenes):  # copies of nodes another scene holds
+                continue
             scene = r.item("scenes", s)
             listed = r.get(scene, "nodes", list, f"scenes[{s}].nodes", [])
             for k, n in enumerate(listed):
@@ -684,6 +689,8 @@ class _Importer:
         stack = list(reversed(tops))
         while stack:
             g = stack.pop()
+            if Key.VIEW_OF in _extras(self.r.item("nodes", g)):  # a view's copy, in one scene after Blender
+                continue
             walk.append(g)
             stack.extend(reversed(self.children_of.get(g, [])))
         return walk

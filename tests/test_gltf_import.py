@@ -558,6 +558,20 @@ def test_what_blender_keeps_is_enough():
             assert a.mesh.texture == b.mesh.texture
 
 
+def test_the_game_views_copies_are_skipped_after_blender_merges_the_scenes():
+    """Blender 3.4 imports every scene into one: re-exported, the game view's copies (which keep
+    their extras) sit beside the originals in one scene; the import leaves them out."""
+    sod = sodschema.load(EXAMPLES / "cruiser.sod")
+    glb = to_gltf(sod, binary=True).files["model.glb"]
+    doc = _glb_json(glb)
+    assert len(doc["scenes"]) == 2
+    view, everything = doc["scenes"]
+    doc["scenes"] = [{"name": "Scene", "nodes": everything["nodes"] + view["nodes"]}]
+    doc["scene"] = 0
+    back = from_gltf(_glb_with(glb, doc)).sod
+    assert sodschema.build(back) == sodschema.build(sod)
+
+
 @pytest.mark.parametrize("example", ["shuttle_193.sod", "cruiser.sod"])
 def test_contract_1_tables_as_lists_still_read(example):
     """Contract 1 wrote tables as lists of lists; 2 writes objects (Blender keeps those)."""
@@ -614,11 +628,11 @@ def test_convert_to_sod_takes_folders_of_gltf_and_a_version(tmp_path, capsys):
         assert main(["convert", str(EXAMPLES / f"{name}.sod"), "--to", "glb", "-o", str(folder / f"{name}.glb")]) == 0
     (folder / "other.sod").write_bytes((EXAMPLES / "shuttle.sod").read_bytes())  # not an input of --to sod
     out = tmp_path / "out"
-    assert main(["convert", str(folder), "--to", "sod", "--version", "1.93", "-o", str(out)]) == 0
+    assert main(["convert", str(folder), "--to", "sod", "--version", "1.93", "-o", str(out) + "/"]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["shuttle.sod", "shuttle_193.sod"]
     assert {sodschema.load(p).version for p in out.iterdir()} == {"1.93"}
     assert (out / "shuttle_193.sod").read_bytes() == (EXAMPLES / "shuttle_193.sod").read_bytes()
-    assert "2 input(s), 2 ok, 0 failed" in capsys.readouterr().err
+    assert "2 inputs, 2 ok, 0 failed" in capsys.readouterr().err
     assert main(["convert", str(folder / "shuttle.glb"), "--to", "glb", "--version", "1.8"]) == 2
     assert main(["convert", str(folder / "shuttle.glb"), "--to", "gltf", "--textures-out", str(tmp_path)]) == 2
     broken = folder / "broken.glb"

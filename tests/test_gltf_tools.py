@@ -329,7 +329,8 @@ def test_a_gltf_of_another_tool_imports_its_geometry(tmp_path):
 
     Image.new("RGB", (8, 8), (90, 90, 100)).save(tmp_path / "cruiser.tga")
     sod = _original("cruiser")
-    doc, binary = split(to_gltf(sod, binary=True, textures=tmp_path).files["model.glb"])
+    # one scene of every node (without its extras the game view's copies would be nodes too)
+    doc, binary = split(to_gltf(sod, binary=True, textures=tmp_path, lod="all", overlays=True).files["model.glb"])
     doc, binary = _stripped(doc, binary)
     back = from_gltf(join(doc, binary)).sod
     assert back.version == "1.8"

@@ -22,9 +22,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..codec import build, load
+from ..errors import SodError
 from ..versions import SUPPORTED
 from ._batch import Task, add_batch_arguments, run_batch, write_output
 from ._files import SOD_SUFFIXES
+from ._views import add_lod_arguments
+from ..words import count
 
 GLTF_SUFFIXES = (".glb", ".gltf")
 """Files a folder input gives ``--to sod``."""
@@ -48,6 +51,10 @@ class ConvertOptions:
     textures: str | None = None
     verbose: bool = False
     textures_out: str | None = None
+    lod: str | int | None = None
+    """With ``--to gltf|glb``: the view written alone (``--lod``/``--overlays`` given), or
+    ``None`` for the whole model with the game view as the default scene."""
+    overlays: bool = False
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -67,6 +74,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "and write it as PNG")
     parser.add_argument("-v", "--verbose", action="store_true",
                         help="print every note (what the glTF export skipped or replaced, what --lossy dropped)")
+    add_lod_arguments(parser, default=None,
+                      note="with --to gltf|glb: write that view alone (for Blender, which shows every scene); "
+                           "without either the default scene is the game view and the file holds every node")
     add_batch_arguments(parser, outputs=".gltf, .glb or .sod")
 
 
@@ -80,19 +90,26 @@ def convert_file(task: Task) -> str:
     if options.to is not None:
         from ..gltf import save_gltf
 
-        result = save_gltf(sod, task.output, textures=options.textures, binary=options.to == "glb")
-        lines = [f"{task.path} -> {task.output} ({result.vertices} vertices, {result.triangles} triangles"
-                 + (f", {len(result.files) - 1} file(s) beside it" if len(result.files) > 1 else "")
-                 + (f", {len(result.notes)} note(s)" if result.notes else "") + ")"]
+        view_only = options.lod is not None or options.overlays
+        result = save_gltf(sod, task.output, textures=options.textures, binary=options.to == "glb",
+                           lod="best" if options.lod is None else options.lod, overlays=options.overlays,
+                           view_only=view_only)
+        lines = [f"{task.path} -> {task.output} ({'view only, ' if view_only else ''}"
+                 f"{count(result.vertices, 'vertex', 'vertices')}, {count(result.triangles, 'triangle')}"
+                 + (f", {count(len(result.files) - 1, 'file')} beside it" if len(result.files) > 1 else "")
+                 + (f", {count(len(result.notes), 'note')}" if result.notes else "") + ")"]
         notes = result.notes
     else:
-        from ..versionconv import convert_version
+        from ..versionconv import convert_version, summarise_losses
 
         assert options.version is not None, "run() sets --to or --version"
-        converted, dropped = convert_version(sod, options.version, lossy=options.lossy)
+        converted, dropped = convert_version(sod, options.version, lossy=True)
+        if dropped and not options.lossy:
+            raise SodError(f"version {options.version} cannot hold {count(len(dropped), 'value')} of this "
+                           f"{sod.version} model; --lossy drops them:\n  " + "\n  ".join(summarise_losses(dropped)))
         written = write_output(task, build(converted))
-        lines = [f"{task.path} -> {task.output} (SOD {sod.version} -> {converted.version}, {written} bytes"
-                 + (f", dropped {len(dropped)} value(s)" if dropped else "") + ")"]
+        lines = [f"{task.path} -> {task.output} (SOD {sod.version} -> {converted.version}, {count(written, 'byte')}"
+                 + (f", dropped {count(len(dropped), 'value')}" if dropped else "") + ")"]
         notes = [f"dropped {d}" for d in dropped]
     if options.verbose or options.version is not None:  # what --lossy dropped is always listed
         lines.extend(f"  {note}" for note in notes)
@@ -108,9 +125,10 @@ def _import_file(task: Task) -> str:
     if options.textures_out is not None:
         notes.extend(save_textures(result, options.textures_out))
     written = write_output(task, build(result.sod))
-    lines = [f"{task.path} -> {task.output} (SOD {result.sod.version}, {len(result.sod.nodes)} nodes, {written} bytes"
-             + (f", {len(result.images)} texture(s)" if options.textures_out is not None and result.images else "")
-             + (f", {len(notes)} note(s)" if notes else "") + ")"]
+    lines = [f"{task.path} -> {task.output} (SOD {result.sod.version}, {count(len(result.sod.nodes), 'node')}, "
+             f"{count(written, 'byte')}"
+             + (f", {count(len(result.images), 'texture')}" if options.textures_out is not None and result.images else "")
+             + (f", {count(len(notes), 'note')}" if notes else "") + ")"]
     if options.verbose:
         lines.extend(f"  {note}" for note in notes)
     return "\n".join(lines)
@@ -144,6 +162,9 @@ def run(args: argparse.Namespace) -> int:
     if args.textures is not None and to in (None, "sod"):
         print("sod convert: --textures only goes with --to", file=sys.stderr)
         return 2
+    if (args.lod is not None or args.overlays) and to not in ("gltf", "glb"):
+        print("sod convert: --lod and --overlays only go with --to gltf|glb", file=sys.stderr)
+        return 2
     if to is not None and to != "sod":
         try:
             import sodschema.gltf  # noqa: F401  (fail once, here, not once per file)
@@ -154,7 +175,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"sod convert: --textures {args.textures}: not a folder", file=sys.stderr)
             return 2
     options = ConvertOptions(to=to, version=version, lossy=args.lossy, textures=args.textures, verbose=args.verbose,
-                             textures_out=args.textures_out)
+                             textures_out=args.textures_out, lod=args.lod, overlays=args.overlays)
     suffix = FORMATS[to] if to is not None else ".sod"
     inputs = GLTF_SUFFIXES if to == "sod" else SOD_SUFFIXES
     return run_batch("convert", args, convert_file, options=options, suffix=suffix, inputs=inputs)
