@@ -13,7 +13,7 @@ from typing import Sequence
 
 from . import __version__
 
-COMMANDS: tuple[str, ...] = ("info", "explain", "doc", "dump", "build", "convert", "render", "validate", "generate")
+COMMANDS: tuple[str, ...] = ("info", "explain", "doc", "dump", "build", "convert", "render", "validate", "check", "generate")
 """Subcommand modules, in the order ``sod --help`` lists them."""
 
 EXIT_OK = 0

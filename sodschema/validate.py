@@ -65,7 +65,7 @@ from .model import ChannelType, CullType, LightingModel, Mesh, NodeType, Sod
 from .schema import TEXTURE_MATERIALS
 from .tree import node_tree
 
-__all__ = ["Finding", "validate", "counts", "CODES", "SEVERITIES", "ORTHONORMAL_TOLERANCE", "IMAGE_EXTENSIONS"]
+__all__ = ["Finding", "validate", "counts", "texture_fields", "CODES", "SEVERITIES", "ORTHONORMAL_TOLERANCE", "IMAGE_EXTENSIONS"]
 
 SEVERITIES = ("error", "warning", "info")
 """The severities, most serious first."""
@@ -248,7 +248,7 @@ def _mesh(sod: Sod, mesh: Mesh, path: str, name: str) -> Iterator[Finding]:
             yield _finding("M203", f"{len(beyond)} end index(es) of mesh {name!r} are not below its {nvertices} "
                                    f"vertices (first: end_indices[{beyond[0]}] = {int(mesh.end_indices[beyond[0]])})",
                            f"{path}.end_indices[{beyond[0]}]")
-    for tpath, texture in _texture_names(mesh, path):
+    for tpath, texture in texture_fields(mesh, path):
         why = _file_like(texture)
         if why:
             yield _finding("M205", f"texture name {texture!r} of mesh {name!r} {why}: the engine looks up "
@@ -262,7 +262,9 @@ def _mesh(sod: Sod, mesh: Mesh, path: str, name: str) -> Iterator[Finding]:
                        f"{path}.cull_type")
 
 
-def _texture_names(mesh: Mesh, path: str) -> Iterator[tuple[str, str]]:
+def texture_fields(mesh: Mesh, path: str) -> Iterator[tuple[str, str]]:
+    """``(field path, name)`` of every texture ``mesh`` names (not null): its texture, or every
+    entry of its 1.93 texture list, and its assimilation texture; ``path`` is the mesh's path."""
     if mesh.texture:
         yield f"{path}.texture", mesh.texture
     for t, texture in enumerate(mesh.textures or []):

@@ -1,0 +1,124 @@
+"""``sod check``: a whole mod checked against the game's textures, sprite tables and base files.
+
+``sod check PATH... [--textures DIR...] [--sprites DIR...] [--base DIR...] [--json] [-q] [--strict]``
+
+Every finding of ``sod validate`` for each file, then the checks of :mod:`sodschema.check`
+(codes ``X7xx``): texture names against the ``.tga`` files of the texture folders, sprite and
+emitter names against the sprite tables, lighting materials against the other files (those
+of the check and of ``--base``, which are read for their lighting materials but get no
+findings), duplicate hardpoint names. A check without ``--textures`` (``--sprites``) does not
+check texture (sprite and emitter) names, and says so. The option lists take several folders:
+give the PATHs first, or end a list with ``--``.
+
+Printed like ``sod validate``: ``FILE: SEVERITY CODE PATH: message``, the sprite tables' own
+findings first (their path is ``line N``), then each file in input order; ``--json`` prints one
+document in ``validate --json``'s shape, a table's entry having ``"version": null``. A file that
+cannot be read (one that does not parse, or of a version not supported) is reported on stderr
+and fails the check, as in every command; a base file that cannot be read is reported and
+left out.
+
+Exit status: 1 when any finding is an error (with ``--strict``, a warning too) or an input
+cannot be read, 0 otherwise; 2 for a bad command line or a texture or sprite folder that is
+not there.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..check import FileFacts, check, file_facts, load_resources, table_findings
+from ..codec import parse
+from ..validate import SEVERITIES, Finding
+from ._batch import Task, add_batch_arguments, run_batch
+
+HELP = "check SOD files against texture folders, sprite tables and each other (exit 1 on errors)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``PATH... [--textures DIR...] [--sprites DIR...] [--base DIR...] [--json] [-q] [--strict]``."""
+    add_batch_arguments(parser)
+    parser.add_argument("--textures", nargs="+", action="extend", metavar="DIR",
+                        help="folders holding the .tga textures (the mod's, then the game's)")
+    parser.add_argument("--sprites", nargs="+", action="extend", metavar="DIR",
+                        help="folders holding the .spr sprite tables")
+    parser.add_argument("--base", nargs="+", action="extend", metavar="DIR", default=[],
+                        help="the base game's SOD files: their lighting materials are compared, they get no findings")
+    parser.add_argument("--json", action="store_true", help="print the findings as one JSON document")
+    parser.add_argument("--strict", action="store_true", help="warnings count as errors for the exit status")
+    parser.add_argument("-q", "--quiet", action="store_true", help="do not print info findings (still counted)")
+
+
+def check_facts(task: Task) -> FileFacts:
+    """Parse one file and read what the checks need (validate's findings included)."""
+    return file_facts(parse(task.path.read_bytes()))
+
+
+def base_facts(task: Task) -> FileFacts:
+    """Parse one base file and read its lighting materials only."""
+    return file_facts(parse(task.path.read_bytes()), validated=False)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Check every input, print the findings and a summary; the exit status."""
+    err = sys.stderr
+    try:
+        resources = load_resources(args.textures, args.sprites)
+    except OSError as exc:
+        print(f"sod check: {exc}", file=err)
+        return 2
+    for option, given in (("--textures", args.textures), ("--sprites", args.sprites)):
+        if given is None:
+            what = "texture names" if option == "--textures" else "sprite and emitter names"
+            print(f"sod check: no {option}: {what} not checked", file=err)
+
+    facts: dict[Path, FileFacts] = {}
+    status = run_batch("check", args, check_facts, report=lambda task, result: facts.__setitem__(task.path, result))
+    if status == 2:
+        return 2
+    base: dict[Path, FileFacts] = {}
+    if args.base:
+        checked = {path.resolve() for path in facts}
+        base_args = argparse.Namespace(files=args.base, jobs=args.jobs, no_progress=args.no_progress)
+
+        def keep(task: Task, result: FileFacts) -> None:
+            if task.path.resolve() not in checked:
+                base[task.path] = result
+
+        run_batch("check --base", base_args, base_facts, report=keep)
+
+    results: list[tuple[Path, str | None, list[Finding]]] = [
+        (path, None, findings) for path, findings in table_findings(resources).items()]
+    for path, findings in check(facts, resources, base).items():
+        results.append((path, facts[path].version, findings))
+    return _print(args, results, status)
+
+
+def _print(args: argparse.Namespace, results: list[tuple[Path, str | None, list[Finding]]], status: int) -> int:
+    failing = {"error", "warning"} if args.strict else {"error"}
+    totals = {severity: 0 for severity in SEVERITIES}
+    bad_files = 0
+    documents: list[dict[str, Any]] = []
+    for path, version, findings in results:
+        for finding in findings:
+            totals[finding.severity] += 1
+        if any(f.severity in failing for f in findings):
+            bad_files += 1
+        if args.json:
+            documents.append({"file": str(path), "version": version, "findings": [f.to_dict() for f in findings]})
+            continue
+        for f in findings:
+            if args.quiet and f.severity == "info":
+                continue
+            print(f"{path}: {f.severity} {f.code} {f.path or '(file)'}: {f.message}")
+    if args.json:
+        json.dump({"files": documents, "counts": totals}, sys.stdout, indent=1)
+        print()
+    summary = ", ".join(f"{n} {severity}{'s' if n != 1 and severity != 'info' else ''}"
+                        for severity, n in totals.items())
+    print(f"sod check: {summary} in {len(results)} file(s)"
+          + (f"; {bad_files} file(s) with {' or '.join(sorted(failing))}s" if bad_files else ""), file=sys.stderr)
+    return 1 if status or bad_files else 0
