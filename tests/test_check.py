@@ -1,0 +1,441 @@
+"""sod check: each check on models made here, the stock data against the stock textures and
+sprite tables (exact lists), and faults planted in copies of a stock ship."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import shutil
+import struct
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import sodschema
+from conftest import corpus_files, corpus_root, need
+from sodschema import LightingMaterial, Mesh, Node, NodeType, Sod, Texture, VertexLightingGroup
+from sodschema.check import CODES, FileFacts, Resources, check, file_facts, load_resources, sprite_key, table_findings
+from sodschema.cli import main
+from sodschema.spr import load_tables
+from sodschema.validate import CODES as VALIDATE_CODES
+from sodschema.validate import validate
+from sodschema.versionconv import convert_version
+
+TABLE = """sprite_table
+@sprite_node redstrobe s strobe (.5,.5) (1,0,0) billboard
+@sprite_node greenconst s const (.5,.5) (0,1,0)
+@emitter plasmamed
+type=spray
+@end_emitter
+"""
+
+
+def tga_bytes(width: int = 2, height: int = 2) -> bytes:
+    header = struct.pack("<BBBHHBHHHHBB", 0, 0, 2, 0, 0, 0, 0, 0, width, height, 24, 0)
+    return header + bytes(width * height * 3)
+
+
+def mesh(texture: str, material: str = "hull") -> Mesh:
+    return Mesh(texture=texture, vertices=[[0, 0, 0], [1, 0, 0], [0, 1, 0]], texcoords=[[0, 0], [1, 0], [0, 1]],
+                vertex_lighting_groups=[VertexLightingGroup(lighting_material=material, faces=[[[0, 0], [1, 1], [2, 2]]])])
+
+
+def ship(*, hull: str = "Hulltex", diffuse=(0.8, 0.8, 0.8)) -> Sod:
+    """A 1.8 ship: two meshes sharing a texture, lights, an emitter, hardpoints."""
+    return Sod(
+        lighting_materials=[LightingMaterial(name="hull", diffuse=list(diffuse)), LightingMaterial(name="glow")],
+        nodes=[
+            Node(name="root"),
+            Node(node_type=NodeType.MESH, name="m_hull", parent="root", mesh=mesh(hull)),
+            Node(node_type=NodeType.MESH, name="m_saucer", parent="root", mesh=mesh(hull.lower())),
+            Node(node_type=NodeType.MESH, name="m_glow", parent="root", mesh=mesh("glowtex", "glow")),
+            Node(name="lights", parent="root"),
+            Node(node_type=NodeType.SPRITE, name="RedStrobe_01", parent="lights"),
+            Node(node_type=NodeType.SPRITE, name="redstrobe_02", parent="lights"),
+            Node(node_type=NodeType.SPRITE, name="greenconst", parent="lights"),
+            Node(node_type=NodeType.EMITTER, name="plasmamed_1", parent="root", emitter="PlasmaMed"),
+            Node(name="hardpoints", parent="root"),
+            Node(name="hp01", parent="hardpoints"),
+            Node(name="hp02", parent="hardpoints"),
+        ],
+    )
+
+
+@pytest.fixture
+def game(tmp_path) -> tuple[Path, Path]:
+    """A texture folder (with ``HULLTEX.TGA`` and ``glowtex.tga``) and a sprite folder."""
+    textures, sprites = tmp_path / "textures", tmp_path / "sprites"
+    textures.mkdir()
+    sprites.mkdir()
+    (textures / "HULLTEX.TGA").write_bytes(tga_bytes())
+    (textures / "glowtex.tga").write_bytes(tga_bytes())
+    (sprites / "lights.spr").write_text(TABLE)
+    return textures, sprites
+
+
+def run_check(sods: dict[str, Sod], game, base: dict[str, Sod] | None = None):
+    textures, sprites = game
+    resources = load_resources([textures], [sprites])
+    facts = {Path(name): file_facts(sod) for name, sod in sods.items()}
+    base_facts = {Path(name): file_facts(sod, validated=False) for name, sod in (base or {}).items()}
+    return check(facts, resources, base_facts)
+
+
+def codes(findings) -> list[tuple[str, str]]:
+    return [(f.code, f.path) for f in findings if f.code.startswith("X")]
+
+
+def test_a_clean_ship_has_no_check_findings_and_keeps_validates(game):
+    sod = ship()
+    [findings] = run_check({"ship.sod": sod}, game).values()
+    assert codes(findings) == []
+    assert findings == validate(sod)  # validate's findings are included, unchanged
+
+
+def test_codes_are_stable_and_distinct_from_validates():
+    assert not set(CODES) & set(VALIDATE_CODES)
+    assert {code: severity for code, (severity, _) in CODES.items()} == {
+        "X701": "error", "X702": "error", "X711": "warning", "X712": "error",
+        "X721": "warning", "X731": "warning", "X741": "warning", "X742": "warning"}
+
+
+def test_a_missing_texture_is_reported_once_per_file_with_its_nodes(game):
+    [findings] = run_check({"ship.sod": ship(hull="Hulltexx")}, game).values()
+    [missing] = [f for f in findings if f.code == "X701"]
+    assert missing.path == "nodes[1].mesh.texture" and missing.severity == "error"
+    assert "'Hulltexx'" in missing.message and "2 node(s): 'm_hull', 'm_saucer'" in missing.message
+
+
+def test_texture_list_entries_and_assimilation_textures_are_looked_up(game):
+    sod = convert_version(ship(), "1.93")[0]
+    sod.nodes[1].mesh.textures = [Texture(name="hulltex"), Texture(name="hull_bump", flags=0x200)]
+    sod.nodes[3].mesh.assimilation_texture = "glow_B"
+    [findings] = run_check({"ship.sod": sod}, game).values()
+    assert codes(findings) == [("X701", "nodes[1].mesh.textures[1].name"), ("X701", "nodes[3].mesh.assimilation_texture")]
+
+
+def test_a_texture_file_that_is_not_a_tga_is_reported_once_per_file(game, tmp_path):
+    textures, _ = game
+    (textures / "HULLTEX.TGA").write_bytes(tga_bytes()[:25])
+    result = run_check({"a.sod": ship(), "b.sod": ship()}, game)
+    for findings in result.values():
+        [bad] = [f for f in findings if f.code == "X702"]
+        assert bad.path == "nodes[1].mesh.texture" and "needs 30" in bad.message and "2 node(s)" in bad.message
+
+
+def test_the_first_texture_folder_that_has_a_name_wins(game, tmp_path):
+    textures, sprites = game
+    mod = tmp_path / "mod"
+    mod.mkdir()
+    (mod / "hulltex.tga").write_bytes(b"broken")
+    both = load_resources([mod, textures], [sprites])
+    assert both.textures["hulltex"] == mod / "hulltex.tga"
+    [findings] = check({Path("s.sod"): file_facts(ship())}, both).values()
+    assert codes(findings) == [("X702", "nodes[1].mesh.texture")]
+    with pytest.raises(NotADirectoryError):
+        load_resources([tmp_path / "nowhere"], None)
+
+
+def test_sprites_are_cut_at_the_first_underscore_and_lower_cased(game):
+    assert sprite_key("RedStrobe_01_b") == "redstrobe" and sprite_key("greenconst") == "greenconst"
+    sod = ship()
+    sod.nodes[6].name = "redstorbe_02"
+    sod.nodes[8].emitter = "plasmamedd"
+    [findings] = run_check({"ship.sod": sod}, game).values()
+    assert codes(findings) == [("X711", "nodes[6].name"), ("X712", "nodes[8].emitter")]
+    sprite, emitter = (f for f in findings if f.code.startswith("X"))
+    assert "'redstorbe'" in sprite.message and sprite.severity == "warning"
+    assert "'plasmamedd'" in emitter.message and emitter.severity == "error"
+
+
+def test_names_are_not_checked_against_resources_not_given():
+    facts = {Path("s.sod"): file_facts(ship(hull="gone"))}
+    [findings] = check(facts, Resources()).values()
+    assert codes(findings) == []
+
+
+def test_lighting_materials_defined_differently_are_reported_to_every_checked_file(game):
+    result = run_check({"a.sod": ship(), "b.sod": ship(diffuse=(1, 0, 0)), "c.sod": ship()}, game)
+    for name in ("a.sod", "b.sod", "c.sod"):
+        [conflict] = [f for f in result[Path(name)] if f.code == "X721"]
+        assert conflict.path == "lighting_materials[0]" and "'hull'" in conflict.message
+        assert "2 different values in 3 files" in conflict.message and "not known" in conflict.message
+    [here] = [f for f in result[Path("b.sod")] if f.code == "X721"]
+    assert "here diffuse (1, 0, 0); diffuse (0.8, 0.8, 0.8) in a.sod, c.sod" in here.message
+
+
+def test_base_files_take_part_but_get_no_findings(game):
+    result = run_check({"mod.sod": ship(diffuse=(1, 0, 0))}, game, base={"stock.sod": ship()})
+    assert list(result) == [Path("mod.sod")]
+    [conflict] = [f for f in result[Path("mod.sod")] if f.code == "X721"]
+    assert "in stock.sod" in conflict.message
+    assert codes(run_check({"mod.sod": ship()}, game, base={"stock.sod": ship()})[Path("mod.sod")]) == []
+
+
+def test_the_extra_byte_and_a_second_definition_in_one_file_are_not_conflicts(game):
+    one, other = convert_version(ship(), "1.93")[0], ship()
+    one.lighting_materials[0].extra = 1
+    other.lighting_materials.append(LightingMaterial(name="hull", diffuse=[0, 0, 1]))  # validate's L302
+    result = run_check({"a.sod": one, "b.sod": other}, game)
+    assert [f.code for f in result[Path("b.sod")] if f.code in ("X721", "L302")] == ["L302"]
+    assert codes(result[Path("a.sod")]) == []
+
+
+def test_duplicate_hardpoint_names_are_reported_at_each_repeat(game):
+    sod = ship()
+    sod.nodes[11].name = "HP01"
+    sod.nodes.append(Node(name="hp01", parent="root"))
+    [findings] = run_check({"ship.sod": sod}, game).values()
+    assert codes(findings) == [("X731", "nodes[11].name"), ("X731", "nodes[12].name")]
+    assert "3 nodes (10, 11, 12" in findings[-1].message
+
+
+def test_sprite_table_problems_are_findings_of_the_table(tmp_path):
+    (tmp_path / "a.spr").write_text("sprite_table\n@include gone.spr\n@bogus=1\n")
+    found = table_findings(Resources(sprites=load_tables([tmp_path])))
+    assert [(f.code, f.path) for f in found[tmp_path / "a.spr"]] == [("X741", "line 3"), ("X742", "line 2")]
+
+
+def test_facts_survive_pickling():
+    import pickle
+
+    facts = file_facts(ship())
+    assert isinstance(pickle.loads(pickle.dumps(facts)), FileFacts)
+
+
+# --------------------------------------------------------------------------------------------
+# the command
+
+
+def write_mod(tmp_path: Path, sods: dict[str, Sod]) -> Path:
+    mod = tmp_path / "mod"
+    mod.mkdir(exist_ok=True)
+    for name, sod in sods.items():
+        sodschema.save(sod, mod / name)
+    return mod
+
+
+def test_the_command_prints_findings_and_exits_1_on_an_error(game, tmp_path, capsys):
+    textures, sprites = game
+    mod = write_mod(tmp_path, {"good.sod": ship(), "bad.sod": ship(hull="nothere")})
+    args = [str(mod), "--textures", str(textures), "--sprites", str(sprites)]
+    assert main(["check", *args]) == 1
+    out, err = capsys.readouterr()
+    assert f"{mod / 'bad.sod'}: error X701 nodes[1].mesh.texture: texture 'nothere'" in out
+    assert "good.sod" not in out and "1 error" in err
+    assert main(["check", str(mod / "good.sod"), "--textures", str(textures), "--sprites", str(sprites)]) == 0
+
+
+def test_json_has_validates_shape(game, tmp_path, capsys):
+    textures, sprites = game
+    mod = write_mod(tmp_path, {"bad.sod": ship(hull="nothere")})
+    (sprites / "broken.spr").write_text("sprite_table\n@bogus=1\n")
+    assert main(["check", str(mod), "--textures", str(textures), "--sprites", str(sprites), "--json"]) == 1
+    document = json.loads(capsys.readouterr().out)
+    assert set(document) == {"files", "counts"} and document["counts"] == {"error": 1, "warning": 1, "info": 0}
+    table, sod = document["files"]
+    assert table == {"file": str(sprites / "broken.spr"), "version": None, "findings": [
+        {"severity": "warning", "code": "X741", "message": "unknown setting @bogus: @bogus=1", "path": "line 2"}]}
+    assert sod["file"] == str(mod / "bad.sod") and sod["version"] == "1.8"
+    assert [set(f) for f in sod["findings"]] == [{"severity", "code", "message", "path"}]
+
+
+def test_strict_quiet_and_missing_options(game, tmp_path, capsys):
+    textures, sprites = game
+    sod = ship()
+    sod.nodes[6].name = "nolight"
+    sod.nodes[1].local_transform = np.array([[-1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, 0]], "<f4")  # T402 info
+    mod = write_mod(tmp_path, {"warn.sod": sod})
+    args = ["check", str(mod), "--textures", str(textures), "--sprites", str(sprites)]
+    assert main(args) == 0
+    assert "warning X711" in (out := capsys.readouterr().out) and "info T402" in out
+    assert main([*args, "--strict", "-q"]) == 1
+    assert "info T402" not in capsys.readouterr().out
+    assert main(["check", str(mod)]) == 0
+    err = capsys.readouterr().err
+    assert "no --textures: texture names not checked" in err and "no --sprites" in err
+    assert main(["check", str(mod), "--textures", str(tmp_path / "nowhere")]) == 2
+
+
+def test_unreadable_inputs_fail_and_unreadable_base_files_do_not(game, tmp_path, capsys):
+    textures, sprites = game
+    mod = write_mod(tmp_path, {"good.sod": ship()})
+    base = tmp_path / "base"
+    base.mkdir()
+    (base / "junk.sod").write_bytes(b"Storm3D_SW" + b"\x00" * 3)
+    sodschema.save(ship(diffuse=(0, 0, 1)), base / "stock.sod")
+    sodschema.save(ship(), base / "good_copy.sod")
+    args = ["check", str(mod), "--textures", str(textures), "--sprites", str(sprites), "--base", str(base)]
+    assert main(args) == 0
+    out, err = capsys.readouterr()
+    assert "junk.sod" in err and not any(line.startswith(str(base)) for line in out.splitlines())
+    assert f"{mod / 'good.sod'}: warning X721 lighting_materials[0]" in out and "in stock.sod" in out
+    (mod / "junk.sod").write_bytes(b"not a SOD file")
+    assert main(args) == 1
+    assert "junk.sod" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------------------------
+# the stock data
+
+
+def stock() -> Path:
+    root = corpus_root()
+    if root is None:
+        pytest.skip("SOD_CORPUS is not set: real-file tests skipped")
+    for sub in ("armada1", "textures/armada1", "sprites/armada1"):
+        if not (root / sub).is_dir():
+            pytest.fail(f"{root / sub} is missing")
+    return root
+
+
+# Worked out by hand from the files, not from the tool: the texture names of the stock files
+# readable here that no file of textures/armada1 has in any case (ls | grep -i), the 8 names of
+# the corpus README; and the sprite node names (lower-cased, cut at the first "_") that no
+# @sprite_node line of any stock table holds (grep -i -w over sprites/armada1 finds none of
+# them anywhere). The 1.0 and 1.2 files (7) do not parse yet and are not in these lists.
+STOCK_MISSING_TEXTURES = {
+    "Borpod9.SOD": ["noIcon"],
+    "Mbg01.SOD": ["Mbg01.1", "Mbg01.2", "Mbg01.3", "Mbg01.4", "Mbg01.5", "Mbg01.6"],
+    "Mplanet.SOD": ["Mplanet"],
+}
+STOCK_MISSING_SPRITES = {
+    "Fturret.sod": ["assimbigftur1", "assimbigftur2", "assimmediumftur1", "assimsmallftur1", "assimsmallftur2"],
+    "Klipod5.SOD": ["kppoleron"],
+    "Ksensor.SOD": ["assimbigfsup1", "assimbigftur1", "assimbigftur2", "assimsmallfre12", "assimsmallfsup1"],
+    "Kturret.SOD": ["assimbigftur1", "assimbigftur2", "assimmediumftur1", "assimsmallftur1", "assimsmallftur2"],
+    "Kturret2.SOD": ["assimbigftur1", "assimbigftur2", "assimmediumftur1", "assimsmallftur1", "assimsmallftur2"],
+    "Mborgpl.SOD": ["borgpl"],
+    "Mearthbg.SOD": ["erthglbg"],
+    "Mearthmn.SOD": ["moonerth"],
+    "Rsensor.SOD": ["assimbigftur1", "assimmediumftur1", "assimsmallfsup1", "assimsmallftur1", "assimsmallftur2"],
+    "Rturret.SOD": ["assimbigftur1", "assimbigftur2", "assimmediumftur1", "assimsmallfsen2", "assimsmallftur1"],
+    "Zneubase.SOD": ["assimbigfre21", "assimbigfre22", "assimmediumfmin1", "assimsmallfbas1", "assimsmallfre22"],
+}
+UNSUPPORTED = {"1.0", "1.2"}
+
+
+@pytest.fixture(scope="module")
+def stock_check():
+    root = stock()
+    buffer, errors = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(buffer), contextlib.redirect_stderr(errors):
+        status = main(["check", str(root / "armada1"), "--textures", str(root / "textures" / "armada1"),
+                       "--sprites", str(root / "sprites" / "armada1"), "--json", "-j", "2"])
+    return status, json.loads(buffer.getvalue()), errors.getvalue()
+
+
+def _by_code(document, code: str) -> dict[str, list[str]]:
+    found: dict[str, list[str]] = {}
+    for entry in document["files"]:
+        for f in entry["findings"]:
+            if f["code"] == code:
+                found.setdefault(Path(entry["file"]).name, []).append(f["message"].split("'")[1])
+    return {name: sorted(values) for name, values in found.items()}
+
+
+def test_stock_check_reports_exactly_the_textures_not_in_the_copy(stock_check):
+    status, document, _ = stock_check
+    assert status == 1
+    assert _by_code(document, "X701") == STOCK_MISSING_TEXTURES
+    assert sum(len(v) for v in STOCK_MISSING_TEXTURES.values()) == 8
+    assert _by_code(document, "X702") == {}
+
+
+def test_stock_check_reports_exactly_the_sprites_no_stock_table_defines(stock_check):
+    _, document, _ = stock_check
+    found: dict[str, list[str]] = {}
+    for entry in document["files"]:
+        for f in entry["findings"]:
+            if f["code"] == "X711":
+                found.setdefault(Path(entry["file"]).name, []).append(f["message"].split("sprite '")[1].split("'")[0])
+    assert {name: sorted(v) for name, v in found.items()} == STOCK_MISSING_SPRITES
+    assert len({s for v in STOCK_MISSING_SPRITES.values() for s in v}) == 18
+    assert _by_code(document, "X712") == {} and _by_code(document, "X731") == {}
+
+
+def test_stock_check_reports_the_35_shared_lighting_materials_and_the_tables_typos(stock_check):
+    _, document, _ = stock_check
+    names = {name for values in _by_code(document, "X721").values() for name in values}
+    assert len(names) == 35 and {"team_Bglow", "base_borg", "Default"} <= names
+    tables = [e for e in document["files"] if e["version"] is None]
+    assert sorted((Path(e["file"]).name, f["code"], f["path"]) for e in tables for f in e["findings"]) == [
+        ("asteroid.spr", "X741", "line 49"), ("damage.spr", "X741", "line 75"), ("lights.spr", "X741", "line 60")]
+
+
+def test_stock_check_keeps_validates_findings_and_fails_only_the_unsupported_versions(stock_check):
+    _, document, errors = stock_check
+    root = stock()
+    rows = [need(p.values[0]) for p in corpus_files(supported=None) if p.values[0] is not None]
+    expected_failures = sorted(r.path.name for r in rows if r.name.startswith("armada1/") and r.version in UNSUPPORTED)
+    assert len(expected_failures) == 7
+    failed = sorted(Path(line.split(": ")[1]).name for line in errors.splitlines()
+                    if "not supported" in line)
+    assert failed == expected_failures
+    checked = {Path(e["file"]).name: e for e in document["files"] if e["version"] is not None}
+    assert len(checked) == 177 - 7
+    sample = checked["Fgalaxy.SOD"]
+    own = [f for f in sample["findings"] if not f["code"].startswith("X")]
+    assert own == [f.to_dict() for f in validate(sodschema.load(root / "armada1" / "Fgalaxy.SOD"))]
+
+
+# --------------------------------------------------------------------------------------------
+# faults planted in copies of a stock ship
+
+
+def _node_index(sod: Sod, name: str) -> int:
+    return next(i for i, n in enumerate(sod.nodes) if n.name == name)
+
+
+def test_planted_faults_are_found_with_the_right_code_and_path(tmp_path, capsys):
+    root = stock()
+    original = sodschema.load(root / "armada1" / "Fgalaxy.SOD")
+    faulty = sodschema.load(root / "armada1" / "Fgalaxy.SOD")
+    hull, lod = _node_index(faulty, "obj11"), _node_index(faulty, "fentd")
+    faulty.nodes[hull].mesh.texture = faulty.nodes[lod].mesh.texture = "FEntDx"   # a renamed texture
+    light = _node_index(faulty, "redstrobe_2")
+    faulty.nodes[light].name = "redstorbe_2"                                       # a misspelt sprite
+    engine = _node_index(faulty, "plasmamed_1")
+    faulty.nodes[engine].emitter = "plasmamedium"                                  # no such emitter
+    changed = sodschema.load(root / "armada1" / "Fgalaxy.SOD")
+    warp = next(i for i, m in enumerate(changed.lighting_materials) if m.name == "warp_fed")
+    changed.lighting_materials[warp].diffuse = np.array([1.0, 0.0, 0.5], "<f4")   # one material changed
+    mod = write_mod(tmp_path, {"Fgalaxy.SOD": faulty, "Fgalaxy2.SOD": changed})
+    shutil.copy(root / "armada1" / "Fgalaxy.SOD", mod / "Fgalaxy_stock.SOD")
+    assert sodschema.load(mod / "Fgalaxy_stock.SOD") == original
+
+    status = main(["check", str(mod), "--textures", str(root / "textures" / "armada1"),
+                   "--sprites", str(root / "sprites" / "armada1"), "--json"])
+    assert status == 1
+    document = json.loads(capsys.readouterr().out)
+    found = {Path(e["file"]).name: [(f["code"], f["path"]) for f in e["findings"] if f["code"].startswith("X")]
+             for e in document["files"] if e["version"] is not None}
+    conflict = ("X721", f"lighting_materials[{warp}]")
+    assert found == {
+        "Fgalaxy.SOD": [("X701", f"nodes[{hull}].mesh.texture"), ("X711", f"nodes[{light}].name"),
+                        ("X712", f"nodes[{engine}].emitter"), conflict],
+        "Fgalaxy2.SOD": [conflict],
+        "Fgalaxy_stock.SOD": [conflict],
+    }
+    messages = {f["code"]: f["message"] for e in document["files"] if Path(e["file"]).name == "Fgalaxy.SOD"
+                for f in e["findings"]}
+    assert "'FEntDx' (used by 2 node(s): 'obj11', 'fentd')" in messages["X701"]
+    assert "'redstorbe'" in messages["X711"] and "'plasmamedium'" in messages["X712"]
+    assert "diffuse (1, 0, 0.5) in Fgalaxy2.SOD" in messages["X721"]
+
+
+def test_a_broken_copy_of_a_stock_texture_in_a_mod_folder_is_reported(tmp_path, capsys):
+    root = stock()
+    hull = _node_index(sodschema.load(root / "armada1" / "Fgalaxy.SOD"), "obj11")
+    textures = tmp_path / "modtextures"
+    textures.mkdir()
+    whole = (root / "textures" / "armada1" / "Fentd.tga").read_bytes()
+    (textures / "fentd.TGA").write_bytes(whole[:len(whole) // 2])
+    status = main(["check", str(root / "armada1" / "Fgalaxy.SOD"), "--textures", str(textures),
+                   str(root / "textures" / "armada1"), "--json"])
+    assert status == 1
+    [entry] = json.loads(capsys.readouterr().out)["files"]
+    [bad] = [f for f in entry["findings"] if f["code"] == "X702"]
+    assert bad["path"] == f"nodes[{hull}].mesh.texture" and "fentd.TGA" in bad["message"] and "needs" in bad["message"]
