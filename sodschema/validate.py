@@ -142,12 +142,14 @@ def _validate(sod: Sod) -> list[Finding]:
     findings: list[Finding] = []
     findings.extend(_hierarchy(sod))
     findings.extend(_lighting_materials(sod))
+    suspect = _suspect_transforms(sod)
     for i, node in enumerate(sod.nodes):
         path = f"nodes[{i}]"
         if not isinstance(node.node_type, NodeType):
             findings.append(_finding("E501", f"node {node.name!r} has node type {int(node.node_type)}, "
                                              "which no version defines", f"{path}.node_type"))
-        findings.extend(_matrices(node.local_transform[None], f"{path}.local_transform", single=True))
+        if suspect[i]:
+            findings.extend(_matrices(node.local_transform[None], f"{path}.local_transform", single=True))
         if node.mesh is not None:
             findings.extend(_mesh(sod, node.mesh, f"{path}.mesh", node.name))
     findings.extend(_animation(sod))
@@ -311,6 +313,20 @@ def _matrices(matrices: np.ndarray, path: str, *, single: bool) -> Iterator[Find
         k = int(np.flatnonzero(mirrored)[0])
         yield _finding("T402", f"{_count(mirrored, single)}matrix is mirrored (left-handed axes, "
                                "determinant below 0)", where(k))
+
+
+def _suspect_transforms(sod: Sod) -> np.ndarray:
+    """Which node matrices :func:`_matrices` might report, screened for all nodes at once with
+    looser bounds (a per-node numpy call costs more than the whole screen); only those are
+    checked one by one, so the findings are exactly those of checking every node."""
+    try:
+        m = np.stack([node.local_transform for node in sod.nodes]).astype(np.float64).reshape(-1, 4, 3)
+    except (ValueError, TypeError, AttributeError):  # a model holding something odd: check every node
+        return np.ones(len(sod.nodes), dtype=bool)
+    finite = np.isfinite(m).all(axis=(1, 2))
+    r = np.where(finite[:, None, None], m[:, :3, :], np.eye(3))
+    deviation = np.abs(r @ r.transpose(0, 2, 1) - np.eye(3)).max(axis=(1, 2))
+    return ~finite | (deviation > ORTHONORMAL_TOLERANCE / 2) | (np.linalg.det(r) < 0.5)
 
 
 def _count(mask: np.ndarray, single: bool) -> str:

@@ -296,3 +296,26 @@ def test_any_layout_validates_without_raising(sod):
 def test_plausible_files_have_sound_hierarchy_and_indices(sod, data):
     codes = {f.code for f in validate(sod)}
     assert not codes & {"H101", "H103", "H106", "M201", "M202", "M203"}, validate(sod)
+
+
+@settings(max_examples=60, deadline=None, database=None)
+@given(st.lists(st.tuples(st.floats(0.98, 1.02), st.floats(-0.02, 0.02), st.floats(-3.2, 3.2), st.booleans(),
+                          st.sampled_from([0.0, 0.0, 0.0, float("nan"), float("inf")])), min_size=1, max_size=8))
+def test_screening_node_matrices_at_once_finds_what_checking_each_finds(rows):
+    """Node matrices near every bound (scale and shear about the tolerance, mirrored, not finite)."""
+    nodes = [Node(name="root")]
+    for k, (scale, shear, angle, mirror, odd) in enumerate(rows):
+        c, s = np.cos(angle), np.sin(angle)
+        m = np.array([[c * scale, shear, s], [0, 1, 0], [-s, 0, c], [odd, 0, 0]])
+        if mirror:
+            m[1] = -m[1]
+        nodes.append(Node(name=f"n{k}", parent="root", local_transform=m.astype("<f4")))
+    sod = Sod(nodes=nodes)
+    screened = validate(sod)
+    every = np.ones(len(nodes), dtype=bool)
+    original = validate_module._suspect_transforms
+    validate_module._suspect_transforms = lambda _sod: every
+    try:
+        assert screened == validate(sod)
+    finally:
+        validate_module._suspect_transforms = original
