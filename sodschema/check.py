@@ -292,12 +292,16 @@ def _textures(facts: FileFacts, textures: dict[str, Path], tga_problems: dict[Pa
 def _sprites(facts: FileFacts, tables: SpriteTables) -> list[Finding]:
     findings = []
     for key, uses in facts.sprites.items():
-        if key not in tables.sprite_nodes:
-            written = _names(list(dict.fromkeys(repr(u[1]) for u in uses)))
-            nodes = f"{len(uses)} sprite nodes ({written}) select" if len(uses) > 1 else f"sprite node {written} selects"
-            findings.append(_finding("X711", f"{nodes} sprite {key!r} (the name lower-cased, cut at its "
-                                             "first '_'), which no @sprite_node of the sprite tables defines",
-                                     uses[0][0]))
+        if key in tables.sprite_nodes:
+            continue
+        names = list(dict.fromkeys(u[1] for u in uses))
+        nodes = (f"{len(uses)} sprite nodes ({_names([repr(n) for n in names])}) select"
+                 if len(uses) > 1 else f"sprite node {names[0]!r} selects")
+        selects = (f"{nodes} {key!r} (the name lower-cased, cut at its first '_'), which no @sprite_node "
+                   "of the sprite tables defines")
+        if names == [key]:
+            selects = f"sprite node {key!r} matches no @sprite_node of the sprite tables"
+        findings.append(_finding("X711", selects, uses[0][0]))
     for key, emitter_uses in facts.emitters.items():
         if key not in tables.emitters:
             name, path, _ = emitter_uses[0]

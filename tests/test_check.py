@@ -350,7 +350,8 @@ def test_stock_check_reports_exactly_the_sprites_no_stock_table_defines(stock_ch
     for entry in document["files"]:
         for f in entry["findings"]:
             if f["code"] == "X711":
-                found.setdefault(Path(entry["file"]).name, []).append(f["message"].split("sprite '")[1].split("'")[0])
+                node = f["message"].split("'")[1]  # the first node named; all select the same sprite
+                found.setdefault(Path(entry["file"]).name, []).append(sprite_key(node))
     assert {name: sorted(v) for name, v in found.items()} == STOCK_MISSING_SPRITES
     assert len({s for v in STOCK_MISSING_SPRITES.values() for s in v}) == 18
     assert _by_code(document, "X712") == {} and _by_code(document, "X731") == {}
@@ -439,3 +440,18 @@ def test_a_broken_copy_of_a_stock_texture_in_a_mod_folder_is_reported(tmp_path, 
     [entry] = json.loads(capsys.readouterr().out)["files"]
     [bad] = [f for f in entry["findings"] if f["code"] == "X702"]
     assert bad["path"] == f"nodes[{hull}].mesh.texture" and "fentd.TGA" in bad["message"] and "needs" in bad["message"]
+
+
+def test_the_readme_example_is_what_the_command_prints(capsys):
+    root = stock()
+    text = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+    block = text.split("$ sod check examples/shuttle.sod", 1)[1].split("```", 1)[0]
+    command, *printed = block.strip("\n").split("\n")
+    printed = printed[:printed.index("$ echo $?")]
+    shuttle = Path(__file__).resolve().parent.parent / "examples" / "shuttle.sod"
+    status = main(["check", str(shuttle), "--textures", str(root / "textures" / "armada1"),
+                   "--sprites", str(root / "sprites" / "armada1")])
+    out, err = capsys.readouterr()
+    actual = (out + err).replace(str(root), "../shared/corpus").replace(str(shuttle), "examples/shuttle.sod")
+    assert actual.splitlines() == printed and status == 1
+    assert command.strip() == "--textures ../shared/corpus/textures/armada1 --sprites ../shared/corpus/sprites/armada1"
