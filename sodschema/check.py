@@ -34,7 +34,9 @@ How names resolve:
 - Textures (X701): every name of :func:`~sodschema.validate.texture_fields` (the texture, or
   each entry of a 1.93 texture list, bump maps too, and the assimilation texture) is looked
   up as ``NAME.tga`` by file name, case-insensitively (the game runs on Windows), in the
-  texture folders and below; the first folder given that has it wins. A missing name is
+  texture folders and below; the first folder given that has it wins. The name is taken as
+  written: one with a folder part or a ``.tga`` ending (validate's M205) is not stripped, as
+  the game adds ``.tga`` itself (``sod render`` and the glTF export are more forgiving). A missing name is
   reported once per file, with the nodes that use it. A name found is checked once per run
   by :func:`sodschema.tga.check_tga` (X702).
 - Sprites (X711): the node's name, lower-cased and cut at its first ``_`` (``redstrobe_03``
@@ -68,6 +70,7 @@ import numpy as np
 from .model import LightingMaterial, NodeType, Sod
 from .scene import Role, node_role
 from .spr import SpriteTables, load_tables
+from .textures import TextureFolder
 from .tga import check_tga
 from .validate import Finding, texture_fields, validate
 
@@ -96,6 +99,7 @@ CODES: dict[str, tuple[str, str]] = {
 """Every code of this module: its severity and a short title (the module docstring's table)."""
 
 TEXTURE_SUFFIX = ".tga"
+"""What the game adds to a texture name to find its file."""
 _SHOW = 6  # at most this many names (nodes, files) in one message
 
 
@@ -205,19 +209,15 @@ class Resources:
 
 
 def find_textures(folders: Iterable[Path | str]) -> dict[str, Path]:
-    """``NAME.tga`` files (any case) in the folders and below, keyed by lower-cased ``NAME``;
-    where several have one name, the first folder's (then the first in path order) wins.
+    """``NAME.tga`` files (any case) in the folders and below (:class:`~sodschema.textures.TextureFolder`),
+    keyed by lower-cased ``NAME``; where several folders have a name, the first folder's wins.
 
     Raises ``NotADirectoryError`` for a folder that is not one.
     """
     found: dict[str, Path] = {}
     for folder in folders:
-        root = Path(folder)
-        if not root.is_dir():
-            raise NotADirectoryError(f"texture folder {root} is not a folder")
-        for path in sorted(root.rglob("*")):
-            if path.suffix.lower() == TEXTURE_SUFFIX and path.is_file():
-                found.setdefault(path.stem.lower(), path)
+        for key, path in TextureFolder(folder).files.items():
+            found.setdefault(key, path)
     return found
 
 

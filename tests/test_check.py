@@ -108,6 +108,11 @@ def test_a_missing_texture_is_reported_once_per_file_with_its_nodes(game):
     assert "'Hulltexx'" in missing.message and "2 node(s): 'm_hull', 'm_saucer'" in missing.message
 
 
+def test_a_name_is_looked_up_as_written_since_the_game_adds_the_extension(game):
+    [findings] = run_check({"ship.sod": ship(hull="hulltex.tga")}, game).values()
+    assert [f.code for f in findings if f.code in ("M205", "X701")] == ["M205", "M205", "X701"]
+
+
 def test_texture_list_entries_and_assimilation_textures_are_looked_up(game):
     sod = convert_version(ship(), "1.93")[0]
     sod.nodes[1].mesh.textures = [Texture(name="hulltex"), Texture(name="hull_bump", flags=0x200)]
