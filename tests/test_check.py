@@ -237,10 +237,12 @@ def test_json_has_validates_shape(game, tmp_path, capsys):
     textures, sprites = game
     mod = write_mod(tmp_path, {"bad.sod": ship(hull="nothere")})
     (sprites / "broken.spr").write_text("sprite_table\n@bogus=1\n")
+    (mod / "junk.sod").write_bytes(b"not a SOD file")
     assert main(["check", str(mod), "--textures", str(textures), "--sprites", str(sprites), "--json"]) == 1
     document = json.loads(capsys.readouterr().out)
     assert set(document) == {"files", "counts"} and document["counts"] == {"error": 1, "warning": 1, "info": 0}
-    table, sod = document["files"]
+    table, sod, junk = document["files"]
+    assert set(junk) == {"file", "error"} and junk["file"] == str(mod / "junk.sod")
     assert table == {"file": str(sprites / "broken.spr"), "version": None, "findings": [
         {"severity": "warning", "code": "X741", "message": "unknown setting @bogus: @bogus=1", "path": "line 2"}]}
     assert sod["file"] == str(mod / "bad.sod") and sod["version"] == "1.8"
@@ -335,7 +337,7 @@ def stock_check():
 def _by_code(document, code: str) -> dict[str, list[str]]:
     found: dict[str, list[str]] = {}
     for entry in document["files"]:
-        for f in entry["findings"]:
+        for f in entry.get("findings", []):
             if f["code"] == code:
                 found.setdefault(Path(entry["file"]).name, []).append(f["message"].split("'")[1])
     return {name: sorted(values) for name, values in found.items()}
@@ -353,7 +355,7 @@ def test_stock_check_reports_exactly_the_sprites_no_stock_table_defines(stock_ch
     _, document, _ = stock_check
     found: dict[str, list[str]] = {}
     for entry in document["files"]:
-        for f in entry["findings"]:
+        for f in entry.get("findings", []):
             if f["code"] == "X711":
                 node = f["message"].split("'")[1]  # the first node named; all select the same sprite
                 found.setdefault(Path(entry["file"]).name, []).append(sprite_key(node))
@@ -366,7 +368,7 @@ def test_stock_check_reports_the_35_shared_lighting_materials_and_the_tables_typ
     _, document, _ = stock_check
     names = {name for values in _by_code(document, "X721").values() for name in values}
     assert len(names) == 35 and {"team_Bglow", "base_borg", "Default"} <= names
-    tables = [e for e in document["files"] if e["version"] is None]
+    tables = [e for e in document["files"] if "findings" in e and e["version"] is None]
     assert sorted((Path(e["file"]).name, f["code"], f["path"]) for e in tables for f in e["findings"]) == [
         ("asteroid.spr", "X741", "line 49"), ("damage.spr", "X741", "line 75"), ("lights.spr", "X741", "line 60")]
 
@@ -380,7 +382,9 @@ def test_stock_check_keeps_validates_findings_and_fails_only_the_unsupported_ver
     failed = sorted(Path(line.split(": ")[1]).name for line in errors.splitlines()
                     if "not supported" in line)
     assert failed == expected_failures
-    checked = {Path(e["file"]).name: e for e in document["files"] if e["version"] is not None}
+    in_place = sorted(Path(e["file"]).name for e in document["files"] if "error" in e)
+    assert in_place == expected_failures
+    checked = {Path(e["file"]).name: e for e in document["files"] if e.get("version") is not None}
     assert len(checked) == 177 - 7
     sample = checked["Fgalaxy.SOD"]
     own = [f for f in sample["findings"] if not f["code"].startswith("X")]
@@ -417,7 +421,7 @@ def test_planted_faults_are_found_with_the_right_code_and_path(tmp_path, capsys)
     assert status == 1
     document = json.loads(capsys.readouterr().out)
     found = {Path(e["file"]).name: [(f["code"], f["path"]) for f in e["findings"] if f["code"].startswith("X")]
-             for e in document["files"] if e["version"] is not None}
+             for e in document["files"] if e.get("version") is not None}
     conflict = ("X721", f"lighting_materials[{warp}]")
     assert found == {
         "Fgalaxy.SOD": [("X701", f"nodes[{hull}].mesh.texture"), ("X711", f"nodes[{light}].name"),

@@ -14,8 +14,8 @@ Printed like ``sod validate``: ``FILE: SEVERITY CODE PATH: message``, the sprite
 findings first (their path is ``line N``), then each file in input order; ``--json`` prints one
 document in ``validate --json``'s shape, a table's entry having ``"version": null``. A file that
 cannot be read (one that does not parse, or of a version not supported) is reported on stderr
-and fails the check, as in every command; a base file that cannot be read is reported and
-left out.
+and fails the check, as in every command, and is listed in its place in the JSON document as
+``{"file", "error"}``; a base file that cannot be read is reported and left out.
 
 Exit status: 1 when any finding is an error (with ``--strict``, a warning too) or an input
 cannot be read, 0 otherwise; 2 for a bad command line or a texture or sprite folder that is
@@ -34,6 +34,7 @@ from ..check import FileFacts, check, file_facts, load_resources, table_findings
 from ..codec import parse
 from ..validate import SEVERITIES, Finding
 from ._batch import Task, add_batch_arguments, run_batch
+from ._words import count
 
 HELP = "check SOD files against texture folders, sprite tables and each other (exit 1 on errors)"
 
@@ -76,7 +77,16 @@ def run(args: argparse.Namespace) -> int:
             print(f"sod check: no {option}: {what} not checked", file=err)
 
     facts: dict[Path, FileFacts] = {}
-    status = run_batch("check", args, check_facts, report=lambda task, result: facts.__setitem__(task.path, result))
+    order: list[Path | tuple[str, str]] = []  # each input in its place: a path, or (name, error)
+
+    def report(task: Task, result: FileFacts) -> None:
+        facts[task.path] = result
+        order.append(task.path)
+
+    def failed(name: str, message: str) -> None:
+        order.append((name, message))
+
+    status = run_batch("check", args, check_facts, report=report, failed=failed)
     if status == 2:
         return 2
     base: dict[Path, FileFacts] = {}
@@ -90,35 +100,48 @@ def run(args: argparse.Namespace) -> int:
 
         run_batch("check --base", base_args, base_facts, report=keep)
 
-    results: list[tuple[Path, str | None, list[Finding]]] = [
-        (path, None, findings) for path, findings in table_findings(resources).items()]
-    for path, findings in check(facts, resources, base).items():
-        results.append((path, facts[path].version, findings))
+    found = check(facts, resources, base)
+    results: list[tuple[str, str | None, list[Finding] | str]] = [
+        (str(path), None, findings) for path, findings in table_findings(resources).items()]
+    for item in order:
+        if isinstance(item, tuple):
+            results.append((item[0], None, item[1]))
+        else:
+            results.append((str(item), facts[item].version, found[item]))
     return _print(args, results, status)
 
 
-def _print(args: argparse.Namespace, results: list[tuple[Path, str | None, list[Finding]]], status: int) -> int:
+def _print(args: argparse.Namespace, results: list[tuple[str, str | None, list[Finding] | str]], status: int) -> int:
+    """Findings as text or one JSON document, the summary on stderr; the exit status.
+
+    ``results``: ``(file, version, findings)``, or ``(file, None, error)`` for an input that
+    failed (already reported on stderr; listed in its place in the JSON document)."""
     failing = {"error", "warning"} if args.strict else {"error"}
     totals = {severity: 0 for severity in SEVERITIES}
-    bad_files = 0
+    bad_files = checked = 0
     documents: list[dict[str, Any]] = []
-    for path, version, findings in results:
+    for name, version, findings in results:
+        if isinstance(findings, str):
+            documents.append({"file": name, "error": findings})
+            continue
+        checked += 1
         for finding in findings:
             totals[finding.severity] += 1
         if any(f.severity in failing for f in findings):
             bad_files += 1
         if args.json:
-            documents.append({"file": str(path), "version": version, "findings": [f.to_dict() for f in findings]})
+            documents.append({"file": name, "version": version, "findings": [f.to_dict() for f in findings]})
             continue
         for f in findings:
             if args.quiet and f.severity == "info":
                 continue
-            print(f"{path}: {f.severity} {f.code} {f.path or '(file)'}: {f.message}")
+            print(f"{name}: {f.severity} {f.code} {f.path or '(file)'}: {f.message}")
     if args.json:
         json.dump({"files": documents, "counts": totals}, sys.stdout, indent=1)
         print()
     summary = ", ".join(f"{n} {severity}{'s' if n != 1 and severity != 'info' else ''}"
                         for severity, n in totals.items())
-    print(f"sod check: {summary} in {len(results)} file(s)"
-          + (f"; {bad_files} file(s) with {' or '.join(sorted(failing))}s" if bad_files else ""), file=sys.stderr)
+    print(f"sod check: {summary} in {count(checked, 'file')}"
+          + (f"; {count(bad_files, 'file')} with {' or '.join(sorted(failing))}s" if bad_files else ""),
+          file=sys.stderr)
     return 1 if status or bad_files else 0
