@@ -25,16 +25,13 @@ not there.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
-from typing import Any
 
 from ..check import FileFacts, check, file_facts, load_resources, table_findings
 from ..codec import parse
-from ..validate import SEVERITIES, Finding
 from ._batch import Task, add_batch_arguments, run_batch
-from ._words import count
+from ._findings import FindingsReport
 
 HELP = "check SOD files against texture folders, sprite tables and each other (exit 1 on errors)"
 
@@ -101,47 +98,13 @@ def run(args: argparse.Namespace) -> int:
         run_batch("check --base", base_args, base_facts, report=keep)
 
     found = check(facts, resources, base)
-    results: list[tuple[str, str | None, list[Finding] | str]] = [
-        (str(path), None, findings) for path, findings in table_findings(resources).items()]
+    findings = FindingsReport("check", as_json=args.json, strict=args.strict, quiet=args.quiet)
+    for path, table in table_findings(resources).items():
+        findings.add(str(path), None, table)
     for item in order:
         if isinstance(item, tuple):
-            results.append((item[0], None, item[1]))
+            findings.add_failure(*item)
         else:
-            results.append((str(item), facts[item].version, found[item]))
-    return _print(args, results, status)
-
-
-def _print(args: argparse.Namespace, results: list[tuple[str, str | None, list[Finding] | str]], status: int) -> int:
-    """Findings as text or one JSON document, the summary on stderr; the exit status.
-
-    ``results``: ``(file, version, findings)``, or ``(file, None, error)`` for an input that
-    failed (already reported on stderr; listed in its place in the JSON document)."""
-    failing = {"error", "warning"} if args.strict else {"error"}
-    totals = {severity: 0 for severity in SEVERITIES}
-    bad_files = checked = 0
-    documents: list[dict[str, Any]] = []
-    for name, version, findings in results:
-        if isinstance(findings, str):
-            documents.append({"file": name, "error": findings})
-            continue
-        checked += 1
-        for finding in findings:
-            totals[finding.severity] += 1
-        if any(f.severity in failing for f in findings):
-            bad_files += 1
-        if args.json:
-            documents.append({"file": name, "version": version, "findings": [f.to_dict() for f in findings]})
-            continue
-        for f in findings:
-            if args.quiet and f.severity == "info":
-                continue
-            print(f"{name}: {f.severity} {f.code} {f.path or '(file)'}: {f.message}")
-    if args.json:
-        json.dump({"files": documents, "counts": totals}, sys.stdout, indent=1)
-        print()
-    summary = ", ".join(f"{n} {severity}{'s' if n != 1 and severity != 'info' else ''}"
-                        for severity, n in totals.items())
-    print(f"sod check: {summary} in {count(checked, 'file')}"
-          + (f"; {count(bad_files, 'file')} with {' or '.join(sorted(failing))}s" if bad_files else ""),
-          file=sys.stderr)
+            findings.add(str(item), facts[item].version, found[item])
+    bad_files = findings.finish()
     return 1 if status or bad_files else 0

@@ -15,14 +15,11 @@ parse, 0 otherwise; 2 for a bad command line.
 from __future__ import annotations
 
 import argparse
-import json
-import sys
-from typing import Any
 
 from ..codec import parse
-from ..validate import SEVERITIES, Finding, validate
+from ..validate import Finding, validate
 from ._batch import Task, add_batch_arguments, run_batch
-from ._words import count
+from ._findings import FindingsReport
 
 HELP = "check SOD files beyond the layout: hierarchy, indices, names, matrices (exit 1 on errors)"
 
@@ -43,41 +40,13 @@ def validate_file(task: Task) -> tuple[str, list[Finding]]:
 
 def run(args: argparse.Namespace) -> int:
     """Validate every input, print the findings and a summary; the exit status."""
-    failing = {"error", "warning"} if args.strict else {"error"}
-    totals = {severity: 0 for severity in SEVERITIES}
-    files: list[dict[str, Any]] = []
-    bad_files = 0
+    findings = FindingsReport("validate", as_json=args.json, strict=args.strict, quiet=args.quiet)
 
     def report(task: Task, result: tuple[str, list[Finding]]) -> None:
-        nonlocal bad_files
-        version, findings = result
-        for finding in findings:
-            totals[finding.severity] += 1
-        if any(f.severity in failing for f in findings):
-            bad_files += 1
-        if args.json:
-            files.append({"file": str(task.path), "version": version,
-                          "findings": [f.to_dict() for f in findings]})
-            return
-        for f in findings:
-            if args.quiet and f.severity == "info":
-                continue
-            print(f"{task.path}: {f.severity} {f.code} {f.path or '(file)'}: {f.message}")
+        findings.add(str(task.path), *result)
 
-    def failed(name: str, message: str) -> None:
-        if args.json:
-            files.append({"file": name, "error": message})
-
-    status = run_batch("validate", args, validate_file, report=report, failed=failed)
-    if args.json:
-        json.dump({"files": files, "counts": totals}, sys.stdout, indent=1)
-        print()
-    checked = sum("findings" in f for f in files) if args.json else None
-    summary = ", ".join(f"{n} {severity}{'s' if n != 1 and severity != 'info' else ''}"
-                        for severity, n in totals.items())
-    print(f"sod validate: {summary}" + (f" in {count(checked, 'file')}" if checked is not None else "")
-          + (f"; {count(bad_files, 'file')} with {' or '.join(sorted(failing))}s" if bad_files else ""),
-          file=sys.stderr)
+    status = run_batch("validate", args, validate_file, report=report, failed=findings.add_failure)
+    bad_files = findings.finish()
     if status == 2:
         return 2
     return 1 if status or bad_files else 0
