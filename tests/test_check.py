@@ -233,6 +233,13 @@ def test_the_command_prints_findings_and_exits_1_on_an_error(game, tmp_path, cap
     assert main(["check", str(mod / "good.sod"), "--textures", str(textures), "--sprites", str(sprites)]) == 0
 
 
+def test_folder_lists_end_at_a_double_dash(game, tmp_path, capsys):
+    textures, sprites = game
+    mod = write_mod(tmp_path, {"bad.sod": ship(hull="nothere")})
+    assert main(["check", "--textures", str(textures), "--sprites", str(sprites), "--", str(mod)]) == 1
+    assert "X701" in capsys.readouterr().out
+
+
 def test_json_has_validates_shape(game, tmp_path, capsys):
     textures, sprites = game
     mod = write_mod(tmp_path, {"bad.sod": ship(hull="nothere")})
