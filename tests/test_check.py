@@ -471,3 +471,20 @@ def test_the_readme_example_is_what_the_command_prints(capsys):
     actual = (out + err).replace(str(root), "../shared/corpus").replace(str(shuttle), "examples/shuttle.sod")
     assert actual.splitlines() == printed and status == 1
     assert command.strip() == "--textures ../shared/corpus/textures/armada1 --sprites ../shared/corpus/sprites/armada1"
+
+
+def test_the_benchmark_runs_and_reports_the_target():
+    """bench/check.py --quick as a smoke test: it runs and reports; no time is asserted."""
+    import os
+    import subprocess
+    import sys
+
+    stock()
+    top = Path(__file__).resolve().parent.parent
+    run = subprocess.run([sys.executable, str(top / "bench" / "check.py"), "--quick"], capture_output=True,
+                         text=True, cwd=top, timeout=600, env=dict(os.environ))
+    assert run.returncode == 0, run.stderr[-3000:]
+    for line in ("sod check (all cores)", "sod validate -j 1", "check / validate", "files checked", "target:"):
+        assert line in run.stdout
+    checked = int(run.stdout.split("files checked", 1)[1].split()[0])
+    assert checked >= 200  # every readable corpus file (200 while 1.0 and 1.2 are not read)
