@@ -21,6 +21,7 @@ from sodschema.cli import main
 from sodschema.spr import load_tables
 from sodschema.validate import CODES as VALIDATE_CODES
 from sodschema.validate import validate
+from sodschema.versions import SUPPORTED
 from sodschema.versionconv import convert_version
 
 TABLE = """sprite_table
@@ -309,7 +310,10 @@ def stock() -> Path:
 # readable here that no file of textures/armada1 has in any case (ls | grep -i), the 8 names of
 # the corpus README; and the sprite node names (lower-cased, cut at the first "_") that no
 # @sprite_node line of any stock table holds (grep -i -w over sprites/armada1 finds none of
-# them anywhere). The 1.0 and 1.2 files (7) do not parse yet and are not in these lists.
+# them anywhere). They cover the files of LISTED_VERSIONS; the 7 files of 1.0 and 1.2 do not
+# parse yet (their names are not known here), and the independent look-ups below hold the
+# check to the folder and the table text for any file it can read.
+LISTED_VERSIONS = {"1.4", "1.5", "1.6", "1.7", "1.8", "1.93"}
 STOCK_MISSING_TEXTURES = {
     "Borpod9.SOD": ["noIcon"],
     "Mbg01.SOD": ["Mbg01.1", "Mbg01.2", "Mbg01.3", "Mbg01.4", "Mbg01.5", "Mbg01.6"],
@@ -328,7 +332,12 @@ STOCK_MISSING_SPRITES = {
     "Rturret.SOD": ["assimbigftur1", "assimbigftur2", "assimmediumftur1", "assimsmallfsen2", "assimsmallftur1"],
     "Zneubase.SOD": ["assimbigfre21", "assimbigfre22", "assimmediumfmin1", "assimsmallfbas1", "assimsmallfre22"],
 }
-UNSUPPORTED = {"1.0", "1.2"}
+
+
+def stock_versions() -> dict[str, str]:
+    """armada1 file name -> version, from the corpus manifest."""
+    rows = [need(p.values[0]) for p in corpus_files(supported=None) if p.values[0] is not None]
+    return {r.path.name: r.version for r in rows if r.name.startswith("armada1/")}
 
 
 @pytest.fixture(scope="module")
@@ -341,9 +350,12 @@ def stock_check():
     return status, json.loads(buffer.getvalue()), errors.getvalue()
 
 
-def _by_code(document, code: str) -> dict[str, list[str]]:
+def _by_code(document, code: str, *, versions: set[str] | None = None) -> dict[str, list[str]]:
+    """File name -> the first quoted name of each finding of ``code`` (files of ``versions``)."""
     found: dict[str, list[str]] = {}
     for entry in document["files"]:
+        if versions is not None and entry.get("version") not in versions:
+            continue
         for f in entry.get("findings", []):
             if f["code"] == code:
                 found.setdefault(Path(entry["file"]).name, []).append(f["message"].split("'")[1])
@@ -352,47 +364,74 @@ def _by_code(document, code: str) -> dict[str, list[str]]:
 
 def test_stock_check_reports_exactly_the_textures_not_in_the_copy(stock_check):
     status, document, _ = stock_check
+    root = stock()
     assert status == 1
-    assert _by_code(document, "X701") == STOCK_MISSING_TEXTURES
+    assert _by_code(document, "X701", versions=LISTED_VERSIONS) == STOCK_MISSING_TEXTURES
     assert sum(len(v) for v in STOCK_MISSING_TEXTURES.values()) == 8
     assert _by_code(document, "X702") == {}
+    # any file: a name reported is truly absent from the folder, in any case
+    files = {p.name.lower() for p in (root / "textures" / "armada1").iterdir()}
+    for names in _by_code(document, "X701").values():
+        assert not [n for n in names if f"{n.lower()}.tga" in files]
+
+
+def _sprite_keys(document, *, versions: set[str] | None = None) -> dict[str, list[str]]:
+    found = {}
+    for name, nodes in _by_code(document, "X711", versions=versions).items():
+        found[name] = sorted(sprite_key(node) for node in nodes)  # the first node named; all select one sprite
+    return found
 
 
 def test_stock_check_reports_exactly_the_sprites_no_stock_table_defines(stock_check):
     _, document, _ = stock_check
-    found: dict[str, list[str]] = {}
-    for entry in document["files"]:
-        for f in entry.get("findings", []):
-            if f["code"] == "X711":
-                node = f["message"].split("'")[1]  # the first node named; all select the same sprite
-                found.setdefault(Path(entry["file"]).name, []).append(sprite_key(node))
-    assert {name: sorted(v) for name, v in found.items()} == STOCK_MISSING_SPRITES
+    root = stock()
+    assert _sprite_keys(document, versions=LISTED_VERSIONS) == STOCK_MISSING_SPRITES
     assert len({s for v in STOCK_MISSING_SPRITES.values() for s in v}) == 18
     assert _by_code(document, "X712") == {} and _by_code(document, "X731") == {}
+    # any file: a sprite reported is on no @sprite_node line of any table (a plain text search)
+    text = "\n".join(p.read_text(encoding="latin-1").lower() for p in (root / "sprites" / "armada1").iterdir())
+    defined = {line.split()[1] for line in text.splitlines() if line.strip().startswith("@sprite_node ")}
+    for keys in _sprite_keys(document).values():
+        assert not set(keys) & defined
 
 
-def test_stock_check_reports_the_35_shared_lighting_materials_and_the_tables_typos(stock_check):
+def test_stock_check_reports_the_shared_lighting_materials_and_the_tables_typos(stock_check):
     _, document, _ = stock_check
     names = {name for values in _by_code(document, "X721").values() for name in values}
-    assert len(names) == 35 and {"team_Bglow", "base_borg", "Default"} <= names
+    # the same count made independently: names with more than one set of values among the
+    # files the check read (each file's first definition)
+    values: dict[str, set] = {}
+    for entry in document["files"]:
+        if entry.get("version") is None:
+            continue
+        sod = sodschema.load(entry["file"])
+        seen = set()
+        for m in sod.lighting_materials:
+            if m.name not in seen:
+                seen.add(m.name)
+                key = (np.asarray([m.ambient, m.diffuse, m.specular], "<f4").tobytes(),
+                       np.float32(m.specular_power).tobytes(), int(m.lighting_model))
+                values.setdefault(m.name, set()).add(key)
+    assert names == {name for name, variants in values.items() if len(variants) > 1}
+    if not (set(stock_versions().values()) - LISTED_VERSIONS) & set(SUPPORTED):
+        assert len(names) == 35  # the issue's count for stock Armada, over the files read here
+    assert {"team_Bglow", "base_borg", "Default"} <= names
     tables = [e for e in document["files"] if "findings" in e and e["version"] is None]
     assert sorted((Path(e["file"]).name, f["code"], f["path"]) for e in tables for f in e["findings"]) == [
         ("asteroid.spr", "X741", "line 49"), ("damage.spr", "X741", "line 75"), ("lights.spr", "X741", "line 60")]
 
 
-def test_stock_check_keeps_validates_findings_and_fails_only_the_unsupported_versions(stock_check):
+def test_stock_check_keeps_validates_findings_and_fails_only_the_unreadable_versions(stock_check):
     _, document, errors = stock_check
     root = stock()
-    rows = [need(p.values[0]) for p in corpus_files(supported=None) if p.values[0] is not None]
-    expected_failures = sorted(r.path.name for r in rows if r.name.startswith("armada1/") and r.version in UNSUPPORTED)
-    assert len(expected_failures) == 7
-    failed = sorted(Path(line.split(": ")[1]).name for line in errors.splitlines()
-                    if "not supported" in line)
+    versions = stock_versions()
+    expected_failures = sorted(name for name, version in versions.items() if version not in SUPPORTED)
+    failed = sorted(Path(line.split(": ")[1]).name for line in errors.splitlines() if "not supported" in line)
     assert failed == expected_failures
     in_place = sorted(Path(e["file"]).name for e in document["files"] if "error" in e)
     assert in_place == expected_failures
     checked = {Path(e["file"]).name: e for e in document["files"] if e.get("version") is not None}
-    assert len(checked) == 177 - 7
+    assert len(checked) == len(versions) - len(expected_failures)
     sample = checked["Fgalaxy.SOD"]
     own = [f for f in sample["findings"] if not f["code"].startswith("X")]
     assert own == [f.to_dict() for f in validate(sodschema.load(root / "armada1" / "Fgalaxy.SOD"))]
