@@ -328,14 +328,16 @@ def run_batch(
     show = (not getattr(args, "no_progress", False) and len(tasks) >= PROGRESS_FROM
             and getattr(err, "isatty", lambda: False)())
     progress = _Progress(err, len(tasks), bool(show))
-    results = zip(tasks, _results(work, tasks, jobs))
+    # results first: the generator is then run to its end below, so the pool is shut down in
+    # the normal way, not as an abandoned generator (which cancels and can fail at exit)
+    results = zip(_results(work, tasks, jobs), tasks)
     done = 0
     for n, slot in enumerate(slots):
         if n in refused:
             progress.clear()
             fail(str(slot), refused[n])
             continue
-        task, (ok, value) = next(results)
+        (ok, value), task = next(results)
         done += 1
         progress.clear()
         if ok:
@@ -350,6 +352,7 @@ def run_batch(
             fail(str(task.path), value)
         sys.stdout.flush()
         progress.update(done, task.path.name)
+    next(results, None)  # every task had its result: let the pool close
     progress.clear()
     total = len(paths) + len(missing)
     if total > 1 or failures:
