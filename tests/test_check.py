@@ -272,6 +272,10 @@ def test_strict_quiet_and_missing_options(game, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "no --textures: texture names not checked" in err and "no --sprites" in err
     assert main(["check", str(mod), "--textures", str(tmp_path / "nowhere")]) == 2
+    assert main(["check", str(mod), "--sprites", str(tmp_path / "nowhere")]) == 2
+    assert main(["check", str(mod), "--sprites", str(textures)]) == 2
+    assert "--sprites " + str(textures) + ": no .spr files there" in capsys.readouterr().err
+    assert main(["check", str(mod), "--textures", str(sprites)]) == 2
 
 
 def test_unreadable_inputs_fail_and_unreadable_base_files_do_not(game, tmp_path, capsys):

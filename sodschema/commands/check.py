@@ -18,8 +18,8 @@ and fails the check, as in every command, and is listed in its place in the JSON
 ``{"file", "error"}``; a base file that cannot be read is reported and left out.
 
 Exit status: 1 when any finding is an error (with ``--strict``, a warning too) or an input
-cannot be read, 0 otherwise; 2 for a bad command line or a texture or sprite folder that is
-not there.
+cannot be read, 0 otherwise; 2 for a bad command line, or texture (sprite) folders that are
+not there or hold no ``.tga`` (``.spr``) file at all.
 """
 
 from __future__ import annotations
@@ -68,10 +68,15 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         print(f"sod check: {exc}", file=err)
         return 2
-    for option, given in (("--textures", args.textures), ("--sprites", args.sprites)):
+    for option, given, empty in (("--textures", args.textures, not resources.textures),
+                                 ("--sprites", args.sprites, resources.sprites is None or not resources.sprites.tables)):
         if given is None:
             what = "texture names" if option == "--textures" else "sprite and emitter names"
             print(f"sod check: no {option}: {what} not checked", file=err)
+        elif empty:
+            kind = ".tga" if option == "--textures" else ".spr"
+            print(f"sod check: {option} {' '.join(given)}: no {kind} files there", file=err)
+            return 2
 
     facts: dict[Path, FileFacts] = {}
     order: list[Path | tuple[str, str]] = []  # each input in its place: a path, or (name, error)
