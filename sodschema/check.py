@@ -180,19 +180,18 @@ def _hardpoints(sod: Sod) -> list[Finding]:
         for _, tree_node in root.walk():
             if node_role(tree_node) == Role.HARDPOINT:
                 holders[tree_node.node.name.lower()].append(tree_node.index)
-    findings = []
+    repeats: list[tuple[int, Finding]] = []
     for indices in holders.values():
         if len(indices) < 2:
             continue
         indices.sort()
         spellings = sorted({repr(sod.nodes[i].name) for i in indices})
         for i in indices[1:]:
-            findings.append(_finding(
+            repeats.append((i, _finding(
                 "X731", f"hardpoint name {sod.nodes[i].name!r} is carried by {len(indices)} nodes "
-                        f"({', '.join(map(str, indices))}; spelt {', '.join(spellings)}), so the game can "
-                        "find only one of them by name", f"nodes[{i}].name"))
-    findings.sort(key=lambda f: int(f.path[6:f.path.index("]")]))
-    return findings
+                        f"({', '.join(map(str, indices))}; spelt {', '.join(spellings)}): a look-up by that "
+                        "name cannot tell them apart", f"nodes[{i}].name")))
+    return [finding for _, finding in sorted(repeats, key=lambda item: item[0])]
 
 
 # --------------------------------------------------------------------------------------------
