@@ -194,31 +194,35 @@ class SpriteTables:
     """Lower-cased ``@emitter`` name -> the first table defining it."""
 
 
-def _spr_files(places: Iterable[Path | str]) -> list[Path]:
-    found: list[Path] = []
-    for place in places:
-        place = Path(place)
-        if place.is_dir():
-            found.extend(sorted(p for p in place.rglob("*") if p.is_file() and p.suffix.lower() == SPR_SUFFIX))
-        else:
-            found.append(place)
-    return found
+def _spr_in(folder: Path) -> list[Path]:
+    return sorted(p for p in folder.rglob("*") if p.is_file() and p.suffix.lower() == SPR_SUFFIX)
 
 
 def load_tables(places: Iterable[Path | str]) -> SpriteTables:
     """Every ``.spr`` file in ``places`` (folders, searched recursively, or files), each read once.
 
-    An ``@include`` is looked up by file name, case-insensitively, among those files; one that
-    names none of them is a problem at its line. Never raises: a table that cannot be read
-    (missing, not text) is a problem of line 0.
+    An ``@include`` is looked up by file name, case-insensitively, among the tables of the
+    folders given (and, for a table given as a file, of its own folder, whose tables are read
+    when included); one that names none of them is a problem at its line. Never raises: a
+    table that cannot be read (missing, not text) is a problem of line 0.
     """
     out = SpriteTables()
-    files = _spr_files(places)
+    queue: list[Path] = []
     by_name: dict[str, Path] = {}
-    for path in files:
+    beside: list[Path] = []  # tables next to a table given as a file: read only when included
+    for place in map(Path, places):
+        if place.is_dir():
+            queue.extend(_spr_in(place))
+        else:
+            queue.append(place)
+            if place.parent.is_dir():
+                beside.extend(p for p in sorted(place.parent.iterdir())
+                              if p.is_file() and p.suffix.lower() == SPR_SUFFIX)
+    for path in [*queue, *beside]:
         by_name.setdefault(path.name.lower(), path)
     seen: set[Path] = set()
-    for path in files:
+    while queue:
+        path = queue.pop(0)
         key = path.resolve()
         if key in seen:
             continue
@@ -235,10 +239,13 @@ def load_tables(places: Iterable[Path | str]) -> SpriteTables:
         out.tables.append(table)
         out.problems.extend(table.problems)
         for name, number, line in table.includes:
-            if Path(name).name.lower() not in by_name:
+            included = by_name.get(Path(name.replace("\\", "/")).name.lower())
+            if included is None:
                 out.problems.append(SprProblem(path, number, line,
                                                f"includes {name!r}, which is not among the sprite tables given",
                                                include=name))
+            else:
+                queue.append(included)
         for name in table.sprite_nodes:
             out.sprite_nodes.setdefault(name, path)
         for name in table.emitters:

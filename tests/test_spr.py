@@ -140,3 +140,13 @@ def test_the_stock_tables():
     assert sorted((p.file.name, p.line) for p in tables.problems) == [
         ("asteroid.spr", 49), ("damage.spr", 75), ("lights.spr", 60)]
     assert all("unbalanced" in p.reason for p in tables.problems)
+
+
+def test_a_table_given_as_a_file_reads_the_tables_it_includes_from_its_folder(tmp_path):
+    (tmp_path / "sprites.spr").write_text("sprite_table\n@include lights.SPR\n@include ..\\gone.spr\n")
+    (tmp_path / "Lights.spr").write_text("sprite_table\n@sprite_node redstrobe s a (1,1) (1,1,1)\n")
+    (tmp_path / "unrelated.spr").write_text("sprite_table\n@sprite_node other s a (1,1) (1,1,1)\n")
+    tables = load_tables([tmp_path / "sprites.spr"])
+    assert [t.path.name for t in tables.tables] == ["sprites.spr", "Lights.spr"]
+    assert set(tables.sprite_nodes) == {"redstrobe"}
+    assert [(p.line, p.include) for p in tables.problems] == [(3, "..\\gone.spr")]

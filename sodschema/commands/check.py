@@ -42,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--textures", nargs="+", action="extend", metavar="DIR",
                         help="folders holding the .tga textures (the mod's, then the game's)")
     parser.add_argument("--sprites", nargs="+", action="extend", metavar="DIR",
-                        help="folders holding the .spr sprite tables")
+                        help="folders holding the .spr sprite tables (or tables, with what they include)")
     parser.add_argument("--base", nargs="+", action="extend", metavar="DIR", default=[],
                         help="the base game's SOD files: their lighting materials are compared, they get no findings")
     parser.add_argument("--json", action="store_true", help="print the findings as one JSON document")
