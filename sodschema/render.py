@@ -140,13 +140,13 @@ class Scene:
     """``(m, 3)`` float64 world-space hardpoint positions."""
     meshes: int = 0
     """Mesh nodes drawn."""
-    texcoords: np.ndarray | None = None
+    texcoords: np.ndarray = field(default_factory=lambda: np.zeros((0, 3, 2)))
     """``(n, 3, 2)`` float64 texture coordinates of the corners (0 where a mesh has none)."""
-    kinds: np.ndarray | None = None
+    kinds: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int8))
     """``(n,)`` how each triangle is drawn: opaque, alpha-tested, blended or a glow."""
-    images: np.ndarray | None = None
+    images: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     """``(n,)`` index into :attr:`textures` of each triangle's texture, -1 for none."""
-    unlit: np.ndarray | None = None
+    unlit: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     """``(n,)`` true where the lighting model is constant (no shading)."""
     textures: list[np.ndarray] = field(default_factory=list)
     """``(h, w, 4)`` uint8 RGBA texture images (row 0 the image's top)."""
@@ -159,15 +159,15 @@ class Scene:
     notes: list[str] = field(default_factory=list)
     """What could not be drawn as asked (a texture not found or unreadable)."""
 
-    def __post_init__(self) -> None:
+    def __post_init__(self) -> None:  # a scene given triangles alone: opaque, untextured, lit
         n = len(self.triangles)
-        if self.texcoords is None:
+        if len(self.texcoords) != n:
             self.texcoords = np.zeros((n, 3, 2))
-        if self.kinds is None:
+        if len(self.kinds) != n:
             self.kinds = np.zeros(n, np.int8)
-        if self.images is None:
+        if len(self.images) != n:
             self.images = np.full(n, -1, np.int64)
-        if self.unlit is None:
+        if len(self.unlit) != n:
             self.unlit = np.zeros(n, bool)
 
 
@@ -184,7 +184,10 @@ class _Images:
     """Texture images by lower-case name, loaded once; notes for those not found."""
 
     def __init__(self, folder: TextureFolder | None) -> None:
-        self.folder, self.index, self.arrays, self.notes = folder, {}, [], []
+        self.folder = folder
+        self.index: dict[str, int] = {}
+        self.arrays: list[np.ndarray] = []
+        self.notes: list[str] = []
 
     def __call__(self, name: str) -> int:
         if self.folder is None or not name:
@@ -238,8 +241,8 @@ def collect(sod: Sod, *, lod: LodChoice = "best", overlays: bool = False,
                     parts.append(points[corners] * mirror)
                     uv = tris.texcoords if tris.texcoords is not None else np.zeros((len(points), 2))
                     uvs.append(uv.astype(np.float64)[corners])
-                    unlit = models.get(group.lighting_material) == LightingModel.CONSTANT
-                    looks.append((_kind(node.mesh.texture_material, group.lighting_material), image, unlit,
+                    constant = models.get(group.lighting_material) == LightingModel.CONSTANT
+                    looks.append((_kind(node.mesh.texture_material, group.lighting_material), image, constant,
                                   len(corners)))
                     drawn = True
                 meshes += drawn
@@ -406,12 +409,12 @@ def _shade_triangles(scene: Scene, image: "Image.Image", screen: np.ndarray, dep
                 solid = texels[:, 3] >= 128
                 pixel, z, tri, w1, w2 = pixel[solid], z[solid], tri[solid], w1[solid], w2[solid]
             _nearest_into(zbuffer, owner, bary, pixel, z, tri, w1, w2)
-    pixels = np.asarray(image, dtype=np.float64).reshape(-1, 3).copy()
+    pixels = np.asarray(image).reshape(-1, 3).copy()  # uint8; only touched pixels go through floats
     covered = np.flatnonzero(owner >= 0)
     if len(covered):
         tri = owner[covered]
         texels = _sample(scene, tri, bary[covered, 0], bary[covered, 1])
-        pixels[covered] = _colours(scene, shade, tri, texels)
+        pixels[covered] = np.clip(_colours(scene, shade, tri, texels), 0, 255).astype(np.uint8)
     for kind in (_BLEND, _GLOW):
         found = [f for f in _fragments(screen, depth, width, height, np.flatnonzero(kinds == kind))]
         if not found:
@@ -419,11 +422,16 @@ def _shade_triangles(scene: Scene, image: "Image.Image", screen: np.ndarray, dep
         pixel, z, tri, w1, w2 = (np.concatenate(parts) for parts in zip(*found))
         seen = z < zbuffer[pixel]
         pixel, z, tri, w1, w2 = pixel[seen], z[seen], tri[seen], w1[seen], w2[seen]
+        if not len(pixel):
+            continue
         texels = _sample(scene, tri, w1, w2)
         if kind == _GLOW:
             textured = (scene.images[tri] >= 0)[:, None]
             glow = np.where(textured, texels[:, :3] * (texels[:, 3:] / 255.0), GLOW[None, :])
-            np.add.at(pixels, pixel, glow)
+            touched, slot = np.unique(pixel, return_inverse=True)
+            total = pixels[touched].astype(np.float64)
+            np.add.at(total, slot, glow)
+            pixels[touched] = np.clip(total, 0, 255).astype(np.uint8)
             continue
         colour = _colours(scene, shade, tri, texels)
         alpha = np.where(scene.images[tri] >= 0, texels[:, 3] / 255.0, 0.5)[:, None]
@@ -431,14 +439,16 @@ def _shade_triangles(scene: Scene, image: "Image.Image", screen: np.ndarray, dep
         pixel, colour, alpha = pixel[order], colour[order], alpha[order]
         starts = np.ones(len(pixel), bool)
         starts[1:] = pixel[1:] != pixel[:-1]
-        group = np.cumsum(starts) - 1
-        rank = np.arange(len(pixel)) - np.flatnonzero(starts)[group]
-        for r in range(int(rank.max()) + 1 if len(rank) else 0):
+        touched = pixel[starts]
+        slot = np.cumsum(starts) - 1
+        rank = np.arange(len(pixel)) - np.flatnonzero(starts)[slot]
+        mixed = pixels[touched].astype(np.float64)
+        for r in range(int(rank.max()) + 1):
             sel = rank == r
-            p = pixel[sel]
-            pixels[p] = pixels[p] * (1 - alpha[sel]) + colour[sel] * alpha[sel]
-    picture = np.clip(pixels, 0, 255).astype(np.uint8).reshape(height, width, 3)
-    return Image.fromarray(picture, "RGB"), zbuffer.reshape(height, width)
+            at = slot[sel]
+            mixed[at] = mixed[at] * (1 - alpha[sel]) + colour[sel] * alpha[sel]
+        pixels[touched] = np.clip(mixed, 0, 255).astype(np.uint8)
+    return Image.fromarray(pixels.reshape(height, width, 3), "RGB"), zbuffer.reshape(height, width)
 
 
 def render(sod: Sod, *, size: tuple[int, int] = (800, 600), view: View = DEFAULT_VIEW, wireframe: bool = False,
