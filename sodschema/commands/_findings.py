@@ -14,7 +14,7 @@ import sys
 from typing import Any
 
 from ..validate import SEVERITIES, Finding
-from ._words import count
+from ..words import count
 
 __all__ = ["FindingsReport"]
 
