@@ -66,7 +66,7 @@ from .schema import TEXTURE_MATERIALS
 from .words import count as counted
 from .tree import node_tree
 
-__all__ = ["Finding", "validate", "counts", "CODES", "SEVERITIES", "ORTHONORMAL_TOLERANCE", "IMAGE_EXTENSIONS"]
+__all__ = ["Finding", "validate", "counts", "texture_fields", "CODES", "SEVERITIES", "ORTHONORMAL_TOLERANCE", "IMAGE_EXTENSIONS"]
 
 SEVERITIES = ("error", "warning", "info")
 """The severities, most serious first."""
@@ -143,12 +143,14 @@ def _validate(sod: Sod) -> list[Finding]:
     findings: list[Finding] = []
     findings.extend(_hierarchy(sod))
     findings.extend(_lighting_materials(sod))
+    suspect = _suspect_transforms(sod)
     for i, node in enumerate(sod.nodes):
         path = f"nodes[{i}]"
         if not isinstance(node.node_type, NodeType):
             findings.append(_finding("E501", f"node {node.name!r} has node type {int(node.node_type)}, "
                                              "which no version defines", f"{path}.node_type"))
-        findings.extend(_matrices(node.local_transform[None], f"{path}.local_transform", single=True))
+        if suspect[i]:
+            findings.extend(_matrices(node.local_transform[None], f"{path}.local_transform", single=True))
         if node.mesh is not None:
             findings.extend(_mesh(sod, node.mesh, f"{path}.mesh", node.name))
     findings.extend(_animation(sod))
@@ -252,7 +254,7 @@ def _mesh(sod: Sod, mesh: Mesh, path: str, name: str) -> Iterator[Finding]:
                                    f"{'is' if len(beyond) == 1 else 'are'} not below its {nvertices} "
                                    f"vertices (first: end_indices[{beyond[0]}] = {int(mesh.end_indices[beyond[0]])})",
                            f"{path}.end_indices[{beyond[0]}]")
-    for tpath, texture in _texture_names(mesh, path):
+    for tpath, texture in texture_fields(mesh, path):
         why = _file_like(texture)
         if why:
             yield _finding("M205", f"texture name {texture!r} of mesh {name!r} {why}: the engine looks up "
@@ -266,7 +268,9 @@ def _mesh(sod: Sod, mesh: Mesh, path: str, name: str) -> Iterator[Finding]:
                        f"{path}.cull_type")
 
 
-def _texture_names(mesh: Mesh, path: str) -> Iterator[tuple[str, str]]:
+def texture_fields(mesh: Mesh, path: str) -> Iterator[tuple[str, str]]:
+    """``(field path, name)`` of every texture ``mesh`` names (not null): its texture, or every
+    entry of its 1.93 texture list, and its assimilation texture; ``path`` is the mesh's path."""
     if mesh.texture:
         yield f"{path}.texture", mesh.texture
     for t, texture in enumerate(mesh.textures or []):
@@ -313,6 +317,20 @@ def _matrices(matrices: np.ndarray, path: str, *, single: bool) -> Iterator[Find
         k = int(np.flatnonzero(mirrored)[0])
         yield _finding("T402", f"{_count(mirrored, single)}matrix is mirrored (left-handed axes, "
                                "determinant below 0)", where(k))
+
+
+def _suspect_transforms(sod: Sod) -> np.ndarray:
+    """Which node matrices :func:`_matrices` might report, screened for all nodes at once with
+    looser bounds (a per-node numpy call costs more than the whole screen); only those are
+    checked one by one, so the findings are exactly those of checking every node."""
+    try:
+        m = np.stack([node.local_transform for node in sod.nodes]).astype(np.float64).reshape(-1, 4, 3)
+    except (ValueError, TypeError, AttributeError):  # a model holding something odd: check every node
+        return np.ones(len(sod.nodes), dtype=bool)
+    finite = np.isfinite(m).all(axis=(1, 2))
+    r = np.where(finite[:, None, None], m[:, :3, :], np.eye(3))
+    deviation = np.abs(r @ r.transpose(0, 2, 1) - np.eye(3)).max(axis=(1, 2))
+    return ~finite | (deviation > ORTHONORMAL_TOLERANCE / 2) | (np.linalg.det(r) < 0.5)
 
 
 def _count(mask: np.ndarray, single: bool) -> str:
