@@ -49,7 +49,7 @@ from sodschema.primitives import (
     Record,
     Unknown,
     VersionField,
-    _Latin1,
+    Identifier,
 )
 from sodschema.schema import SOD
 
@@ -80,8 +80,8 @@ def plain(con):
         return FormatField("<", "f")
     if isinstance(con, IntEnumField):
         return plain(con.subcon)
-    if isinstance(con, _Latin1):
-        return PascalString(Int16ul, "latin-1")
+    if isinstance(con, Identifier):
+        return PascalString(con.length_field, con.encoding)
     if isinstance(con, Items):
         return Array(con.count, plain(con.subcon))
     if isinstance(con, Count):

@@ -22,20 +22,13 @@ from pathlib import Path
 from typing import Any, Callable, Union
 
 from construct import (
-    Adapter,
     Bytes,
-    Computed,
-    Const,
     Construct,
     ConstructError,
     Container,
     FormatField,
     GreedyBytes,
-    Pass,
-    Prefixed,
-    Rebuild,
     Renamed,
-    Select,
     Struct,
     Switch,
     evaluate,
@@ -45,8 +38,25 @@ from . import fastpath
 from .errors import SodBuildError, SodError, SodParseError, UnsupportedVersionError
 from .model import Sod
 from .outputs import atomic_write
-from .primitives import FieldError, VersionError
+from .hints import Hinted
+from .primitives import (
+    BulkArray,
+    ByVersion,
+    Count,
+    FieldError,
+    Float32,
+    Guard,
+    Identifier,
+    IntEnumField,
+    Items,
+    Magic,
+    Record,
+    Unknown,
+    VersionError,
+    VersionField,
+)
 from .schema import SOD
+from .walk import SchemaError, Walker, record_context, root_context
 from .versions import version_of_bits
 
 __all__ = ["parse", "build", "sizeof", "load", "save", "size_of"]
@@ -81,6 +91,8 @@ def parse(data: bytes | bytearray | memoryview, *, trailing: str = "error") -> S
     if fastpath.ENABLED:
         try:
             return fastpath.parse(data, SOD, trailing=trailing)
+        except SchemaError:  # a fault of the schema or the generator: never hidden
+            raise
         except Exception:  # declined or failed: the interpreted parse decides, with its errors
             pass
     stream = io.BytesIO(data)
@@ -150,6 +162,8 @@ def build(sod: Sod) -> bytes:
     if fastpath.ENABLED:
         try:
             return fastpath.build(sod, SOD)
+        except SchemaError:
+            raise
         except Exception:  # declined: the interpreted build decides, with its errors
             pass
     stream = io.BytesIO()
@@ -181,25 +195,34 @@ def sizeof(sod: Sod) -> int:
     if fastpath.ENABLED:
         try:
             return fastpath.sizeof(sod, SOD)
+        except SchemaError:
+            raise
         except Exception:  # declined: the interpreted walk decides, with its errors
             pass
-    context = Container(_parsing=False, _building=False, _sizing=True, _params=Container())
+    context = root_context(sizing=True)
     try:
         return size_of(SOD, sod, context, "(sizeof)")
     except Exception as exc:
         raise SodBuildError(_reason(exc), path=_field_path(exc), version=_str_or_none(sod.version)) from None
 
 
+class _Size(Walker):
+    """The size walk: a rule per block, each answering the size of the value it would build.
+
+    A block that holds variable-size data answers for itself (``sizeof_value`` of
+    :mod:`sodschema.primitives`); the rules here are for construct's own blocks.
+    """
+
+    name = "sizeof"
+
+
 def size_of(con: Construct, obj: Any, context: Container, path: str) -> int:
     """The size in bytes of ``obj`` built by ``con`` in ``context``."""
-    own = getattr(type(con), "sizeof_value", None)  # on the class: Renamed forwards attributes
-    if own is not None:
-        return own(con, obj, context, path, size_of)
-    for cls in type(con).__mro__:
-        rule = _SIZE_RULES.get(cls)
-        if rule is not None:
-            return rule(con, obj, context, path)
-    raise FieldError(f"no size rule for {type(con).__name__}", path=path)
+    try:
+        rule = _Size.rules[type(con)]
+    except KeyError:
+        raise _Size.missing(con) from None
+    return rule(con, obj, context, path)
 
 
 def _size_renamed(con, obj, context, path):
@@ -207,18 +230,11 @@ def _size_renamed(con, obj, context, path):
 
 
 def _size_struct(con, obj, context, path):
-    inner = Container(_=context, _params=context.get("_params"), _root=None, _parsing=False,
-                      _building=False, _sizing=True, _subcons=None, _io=None, _index=context.get("_index"))
-    inner._root = context.get("_root") or inner
-    inner.update(obj)
+    inner = record_context(context, obj)
     total = 0
     for sc in con.subcons:
         total += size_of(sc, obj.get(sc.name) if sc.name else None, inner, path)
     return total
-
-
-def _size_rebuild(con, obj, context, path):
-    return size_of(con.subcon, evaluate(con.func, context), context, path)
 
 
 def _size_format(con, obj, context, path):
@@ -233,11 +249,6 @@ def _size_adapter(con, obj, context, path):
     return size_of(con.subcon, con._encode(obj, context, path), context, path)
 
 
-def _size_prefixed(con, obj, context, path):
-    n = len(obj)
-    return size_of(con.lengthfield, n, context, path) + n
-
-
 def _size_bytes(con, obj, context, path):
     length = evaluate(con.length, context)
     if not isinstance(obj, (bytes, bytearray)) or len(obj) != length:
@@ -245,19 +256,9 @@ def _size_bytes(con, obj, context, path):
     return length
 
 
-def _size_select(con, obj, context, path):
-    for sc in con.subcons:
-        try:
-            return size_of(sc, obj, context, path)
-        except ConstructError:
-            continue
-    raise FieldError(f"no alternative can hold {obj!r}", path=path)
-
-
-def _size_const(con, obj, context, path):
-    if obj is not None and obj != con.value:
-        raise FieldError(f"expected {con.value!r}, got {obj!r}", path=path)
-    return len(con.value)
+def _size_magic(con, obj, context, path):
+    con._encode(obj, context, path)  # refuses what build refuses
+    return con.length
 
 
 def _size_switch(con, obj, context, path):
@@ -265,21 +266,25 @@ def _size_switch(con, obj, context, path):
     return size_of(con.cases.get(key, con.default), obj, context, path)
 
 
-_SIZE_RULES: dict[type, Callable[[Any, Any, Container, str], int]] = {
+def _own(con, obj, context, path):
+    return con.sizeof_value(obj, context, path, size_of)
+
+
+_Size.rules.update({
     Renamed: _size_renamed,
+    Hinted: _size_renamed,
     Struct: _size_struct,
-    Rebuild: _size_rebuild,
     FormatField: _size_format,
-    Prefixed: _size_prefixed,
     Bytes: _size_bytes,
-    GreedyBytes.__class__: lambda con, obj, context, path: len(obj),
-    Select: _size_select,
-    Const: _size_const,
+    type(GreedyBytes): lambda con, obj, context, path: len(obj),
     Switch: _size_switch,
-    Pass.__class__: lambda con, obj, context, path: 0,
-    Computed: lambda con, obj, context, path: 0,
-    Adapter: _size_adapter,
-}
+    Magic: _size_magic,
+    VersionField: _size_adapter,
+    IntEnumField: _size_adapter,
+    Record: _size_adapter,
+    **{cls: _own for cls in (Count, Guard, ByVersion, Items, BulkArray, Float32, Identifier, Unknown)},
+})
+"""Rules with the signature of ``sizeof_value`` (no walker argument): the walk calls them directly."""
 
 
 # --------------------------------------------------------------------------------------------

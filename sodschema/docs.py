@@ -34,7 +34,7 @@ from .primitives import (
     Record,
     Unknown,
     VersionField,
-    _Latin1,
+    Identifier,
 )
 from .schema import SOD
 from .versions import REFERENCE_VERSION, SUPPORTED, VERSIONS, VersionSet
@@ -280,7 +280,7 @@ def type_text(con: Construct, record: RecordType | None = None, *, link=lambda n
         return type_text(con.subcon, record, link=link)
     if isinstance(con, Magic):
         return f"CHAR[{con.length}]"
-    if isinstance(con, _Latin1):
+    if isinstance(con, Identifier):
         return "IDENTIFIER"
     if isinstance(con, IntEnumField):
         return f"{type_text(con.subcon)} ({link(con.enum_type.__name__)})"
@@ -355,7 +355,7 @@ def fixed_size(con: Construct, version: str | None = None) -> int | None:
 def size_text(con: Construct, record: RecordType | None = None) -> str:
     """The size: a number of bytes, or the expression it depends on (``12 × vertex_count``)."""
     con, _ = unwrap(con)
-    if isinstance(con, _Latin1):
+    if isinstance(con, Identifier):
         return "2 + length"
     if con is GreedyBytes:
         return "the rest of the file"

@@ -1,9 +1,10 @@
 """Fast paths derived from the schema: generated Python for parse, build and sizeof.
 
 The interpreted schema (:mod:`sodschema.schema` run by construct) stays the source of truth.
-This module walks that same schema, one rule per construct class (like ``codec.size_of``),
-and writes straight-line Python source for each supported version: the version guards are
-decided when the code is generated, runs of fixed-size integer and float fields (with the
+This module walks that same schema (two walkers, :class:`~sodschema.walk.Walker`, a rule per
+building block) and writes straight-line Python source for each supported version: it starts
+from the version's resolved schema (:func:`~sodschema.walk.resolve`: version guards decided,
+``ByVersion`` chosen), runs of fixed-size integer and float fields (with the
 length of an IDENTIFIER that follows them) become one ``struct`` call, bulk arrays one numpy
 call, and the size of fixed parts is summed ahead of time. No field name, count or byte size
 is written here: all come from the schema.
@@ -18,8 +19,9 @@ The generated code checks less than construct does, so it is only allowed to *de
   exact record class ...) and decline everything else, so whatever they accept, the
   interpreted path accepts with the same bytes; the rest goes to the interpreted path.
 
-A schema part with no rule here (a construct class added later) makes :func:`compiled`
-return ``None`` for every version, and the codec silently uses the interpreted path only.
+A schema part with no rule here (a construct class added later) is a loud
+:class:`~sodschema.walk.SchemaError` from :func:`compiled`, not a silent slowdown; the
+vocabulary test checks that every block of the schema has a rule here.
 
 construct's own ``compile()`` is not used: compiled construct code skips checks (short reads,
 wrong lengths), and this fallback design is what keeps errors exactly as good. The same
@@ -37,112 +39,28 @@ from typing import Any, Callable
 
 import numpy as np
 from construct import Bytes, Construct, FormatField, GreedyBytes, ListContainer, Renamed, Switch
-from construct.expr import BinExpr, Path, UniExpr
 
-from .versions import VersionSet
+from .hints import Hinted
 from .primitives import (
     BulkArray,
     Count,
     Float32,
     Guard,
+    Identifier,
     IntEnumField,
     Items,
     Magic,
-    OptIn,
     Record,
     Unknown,
     VersionField,
-    _Latin1,
 )
+from .walk import Code, SchemaError, Scope, Walker, expr_python, resolve, source
 
 __all__ = ["ENABLED", "Declined", "FastCodec", "compiled", "parse", "build", "sizeof"]
 
 
 class Declined(Exception):
     """The generated code does not take this input; the interpreted path decides."""
-
-
-class _NoRule(Exception):
-    """The schema holds something the generator has no rule for (compile time)."""
-
-
-# --------------------------------------------------------------------------------------------
-# expressions: construct expressions evaluated over symbols give Python source
-
-
-class _Sym:
-    """A value known only at run time: the source of a local (or expression) in generated code."""
-
-    def __init__(self, src: str) -> None:
-        self.src = src
-
-
-def _literal(value: Any) -> str:
-    if type(value) in (int, bool, str, bytes, float) or value is None:
-        return repr(value)
-    raise _NoRule(f"constant {value!r} in an expression")
-
-
-class _Scope(dict):
-    """The context an expression sees: symbols of the current record's fields, a static root.
-
-    ``_root`` holds the version name; ``_parsing`` and ``_params`` the parse options.
-    """
-
-    def __missing__(self, key):
-        raise _NoRule(f"expression reads {key!r}, which the generator does not know")
-
-
-_OPS = {
-    operator.eq: "==", operator.ne: "!=", operator.lt: "<", operator.le: "<=",
-    operator.gt: ">", operator.ge: ">=", operator.add: "+", operator.sub: "-",
-    operator.mul: "*", operator.floordiv: "//", operator.mod: "%",
-    operator.and_: "&", operator.or_: "|", operator.xor: "^",
-}
-_UNARY = {operator.neg: "-", operator.not_: "not ", operator.inv: "~"}
-
-
-def _evaluate(expr: Any, scope: _Scope) -> Any:
-    """A static bool or int, or a ``_Sym`` whose source computes the value at run time.
-
-    Only expression classes known here are evaluated (construct's ``this`` paths and
-    operators, version sets, parse options); anything else has no rule, so no fast path.
-    """
-    if type(expr) in (int, bool):
-        return expr
-    if isinstance(expr, VersionSet):
-        return scope["_root"]["version"] in expr.names
-    if isinstance(expr, OptIn):
-        if scope["_parsing"]:
-            return scope["_params"].get(expr.option) == expr.value
-        value = scope[expr.name]
-        return False if value is None else _Sym(f"({value.src} is not None)")
-    if type(expr) is Path:
-        parent = expr._Path__parent  # type: ignore[attr-defined]
-        if parent is None:
-            return scope
-        base = _evaluate(parent, scope)
-        if not isinstance(base, dict):
-            raise _NoRule(f"path {expr!r}")
-        value = base[expr._Path__field]  # type: ignore[attr-defined]
-        if isinstance(value, (_Sym, dict)) or type(value) in (int, bool, str):
-            return value
-        raise _NoRule(f"path {expr!r} gives {value!r}")
-    if type(expr) is BinExpr and expr.op in _OPS:
-        lhs, rhs = _evaluate(expr.lhs, scope), _evaluate(expr.rhs, scope)
-        if not isinstance(lhs, _Sym) and not isinstance(rhs, _Sym):
-            return expr.op(lhs, rhs)
-        return _Sym(f"({_source(lhs)} {_OPS[expr.op]} {_source(rhs)})")
-    if type(expr) is UniExpr and expr.op in _UNARY:
-        value = _evaluate(expr.operand, scope)
-        if not isinstance(value, _Sym):
-            return expr.op(value)
-        return _Sym(f"({_UNARY[expr.op]}{value.src})")
-    raise _NoRule(f"no rule for the expression {expr!r}")
-
-
-def _source(value: Any) -> str:
-    return value.src if isinstance(value, _Sym) else _literal(value)
 
 
 # --------------------------------------------------------------------------------------------
@@ -199,7 +117,7 @@ def _unrenamed(con):
     return con
 
 
-def _atom(con, scope: _Scope, floats: bool = False):
+def _atom(con, scope: Scope, floats: bool = False):
     """A field ``struct`` can pack in a run: ``(format char, con)``, ``("", None)`` if absent here.
 
     ``None`` when the field is not a fixed-size integer field (in this version), nor, with
@@ -207,8 +125,8 @@ def _atom(con, scope: _Scope, floats: bool = False):
     """
     con = _unrenamed(con)
     if isinstance(con, Guard):
-        present = _evaluate(con.condition, scope)
-        if isinstance(present, _Sym):
+        present = expr_python(con.condition, scope)
+        if isinstance(present, Code):
             return None
         if not present:
             return ("", None)
@@ -223,19 +141,29 @@ def _atom(con, scope: _Scope, floats: bool = False):
     return None
 
 
-def _identifier(con, scope: _Scope):
+def _identifier(con, scope: Scope):
     """The IDENTIFIER construct of a field that is one (and present here), else ``None``."""
     con = _unrenamed(con)
     if isinstance(con, Guard):
-        return _identifier(con.subcon, scope) if _evaluate(con.condition, scope) is True else None
-    return con if type(con) is _Latin1 and _is_identifier(con) else None
+        return _identifier(con.subcon, scope) if expr_python(con.condition, scope) is True else None
+    return con if type(con) is Identifier else None
+
+
+def _length_char(con: Identifier) -> str:
+    """The ``struct`` character of an IDENTIFIER's length field. The generated code reads the
+    text as latin-1 (one character per byte); another encoding has no rule here."""
+    length = con.length_field
+    if con.encoding != "latin-1" or type(length) is not FormatField or len(length.fmtstr) != 2 \
+            or length.fmtstr[0] != "<" or length.fmtstr[1] not in "BHIL":
+        raise SchemaError(f"an IDENTIFIER of {length} length and {con.encoding} text")
+    return length.fmtstr[1]
 
 
 def _static_guard(con, scope):
-    """For a Guard: True/False when decided here, or a _Sym; for any other field: True."""
+    """For a Guard: True/False when decided here, or a Code; for any other field: True."""
     con = _unrenamed(con)
     if isinstance(con, Guard):
-        return _evaluate(con.condition, scope)
+        return expr_python(con.condition, scope)
     return True
 
 
@@ -244,16 +172,16 @@ def _static_guard(con, scope):
 
 
 
-def _switch(w: "_Writer", con: Switch, scope: "_Scope", case: Callable[[Construct], Any]) -> None:
+def _switch(w: "_Writer", con: Switch, scope: "Scope", case: Callable[[Construct], Any]) -> None:
     """An if/elif chain over a Switch's int cases; ``case(sub)`` writes one branch's body. A
     default that is ``Unknown`` declines, any other default is one more branch."""
-    key = _evaluate(con.keyfunc, scope)
-    if not isinstance(key, _Sym):
-        raise _NoRule("a Switch with a static key")
+    key = expr_python(con.keyfunc, scope)
+    if not isinstance(key, Code):
+        raise SchemaError("a Switch with a static key")
     first = True
     for value, sub in con.cases.items():
         if type(value) is not int:
-            raise _NoRule("a Switch case that is not an int")
+            raise SchemaError("a Switch case that is not an int")
         w.line(f"{'if' if first else 'elif'} {key.src} == {value!r}:")
         first = False
         w.depth += 1
@@ -269,93 +197,114 @@ def _switch(w: "_Writer", con: Switch, scope: "_Scope", case: Callable[[Construc
     w.depth -= 1
 
 
-class _ParseGen:
+class _ParseGen(Walker):
     """Source of ``parse(d) -> (record, end)`` for one version. ``d`` is bytes; ``p`` the position."""
+
+    name = "fast parse"
+    resolved = True
 
     def __init__(self, w: _Writer) -> None:
         self.w = w
 
-    def value(self, con, scope: _Scope) -> str:
+    def value(self, con, scope: Scope) -> str:
         """Emit code reading one value of ``con`` at ``p``; returns the local that holds it."""
+        return self.visit(con, scope)
+
+    def guard(self, con: Guard, scope: Scope) -> str:
         w = self.w
-        con = _unrenamed(con)
-        if isinstance(con, Record):
-            return self.record(con, scope)
-        if isinstance(con, Guard):
-            present = _evaluate(con.condition, scope)
-            if present is True:
-                return self.value(con.subcon, scope)
-            out = w.fresh("g")
-            if present is False:
-                w.line(f"{out} = None")
-                return out
-            w.line(f"if {present.src}:")
-            w.depth += 1
-            w.line(f"{out} = {self.value(con.subcon, scope)}")
-            w.depth -= 1
-            w.line("else:")
-            w.line(f"    {out} = None")
-            return out
-        atom = _atom(con, scope, floats=True)
-        if atom is not None:
-            return self.run([atom], scope)[0]
-        out = w.fresh("v")
-        if type(con) is _Latin1:
-            if con.encoding != "latin-1" or not _is_identifier(con):
-                raise _NoRule("a string other than IDENTIFIER")
-            n = w.fresh("n")
-            w.line(f"{n} = {w.packer('<H')}.unpack_from(d, p)[0]")
-            w.line("p += 2")
-            return self.text(n)
-            return out
-        if type(con) is BulkArray:
-            spec = con.spec
-            dt = w.const(spec.dtype, "DT")
-            if con.count is None:
-                w.line(f"{out} = ndarray({spec.item_shape!r}, {dt}, d, p).copy()")
-                w.line(f"p += {spec.item_size}")
-            else:
-                count = _source(_evaluate(con.count, scope))
-                shape = "(" + ", ".join([count, *map(str, spec.item_shape)]) + ",)"
-                w.line(f"{out} = ndarray({shape}, {dt}, d, p).copy()")
-                w.line(f"p += {count} * {spec.item_size}")
-            return out
-        if con is GreedyBytes:
-            w.line(f"{out} = d[p:]")
-            w.line("p = len(d)")
-            return out
-        if type(con) is Items:
-            count = _source(_evaluate(con.count, scope))
-            w.line(f"{out} = ListContainer()")
-            w.line(f"for _ in range({count}):")
-            w.depth += 1
-            w.line(f"{out}.append({self.value(con.subcon, scope)})")
-            w.depth -= 1
-            return out
-        if type(con) is Switch:
-            _switch(w, con, scope, lambda sub: w.line(f"{out} = {self.value(sub, scope)}"))
-            return out
-        if type(con) is Unknown:
-            w.line("raise Declined")
+        present = expr_python(con.condition, scope)
+        if present is True:
+            return self.value(con.subcon, scope)
+        out = w.fresh("g")
+        if present is False:
             w.line(f"{out} = None")
             return out
-        if type(con) is Magic:
-            values = w.const(con.values, "MAGICS")
-            w.line(f"{out} = d[p:p + {con.length}]")
-            w.line(f"if {out} not in {values}: raise Declined")
-            w.line(f"p += {con.length}")
-            w.line(f"{out} = {out}.decode('latin-1')")
-            if len({len(v) for v in con.values}) != 1:
-                raise _NoRule("magics of different lengths")
-            return out
-        if type(con) is VersionField:
-            name = scope["_root"]["version"]
-            bits = con._encode(name, None, "")
-            w.line(f"if {w.packer('<I')}.unpack_from(d, p)[0] != {bits}: raise Declined")
-            w.line("p += 4")
-            w.line(f"{out} = {name!r}")
-            return out
-        raise _NoRule(f"no parse rule for {type(con).__name__}")
+        w.line(f"if {present.src}:")
+        w.depth += 1
+        w.line(f"{out} = {self.value(con.subcon, scope)}")
+        w.depth -= 1
+        w.line("else:")
+        w.line(f"    {out} = None")
+        return out
+
+    def atom(self, con, scope: Scope) -> str:
+        atom = _atom(con, scope, floats=True)
+        if atom is None:
+            raise SchemaError(f"a {type(con).__name__} of no fixed size")
+        return self.run([atom], scope)[0]
+
+    def identifier(self, con: Identifier, scope: Scope) -> str:
+        w = self.w
+        char = _length_char(con)
+        n = w.fresh("n")
+        w.line(f"{n} = {w.packer('<' + char)}.unpack_from(d, p)[0]")
+        w.line(f"p += {con.length_field.sizeof()}")
+        return self.text(n)
+
+    def bulk(self, con: BulkArray, scope: Scope) -> str:
+        w = self.w
+        out = w.fresh("v")
+        spec = con.spec
+        dt = w.const(spec.dtype, "DT")
+        if con.count is None:
+            w.line(f"{out} = ndarray({spec.item_shape!r}, {dt}, d, p).copy()")
+            w.line(f"p += {spec.item_size}")
+        else:
+            count = source(expr_python(con.count, scope))
+            shape = "(" + ", ".join([count, *map(str, spec.item_shape)]) + ",)"
+            w.line(f"{out} = ndarray({shape}, {dt}, d, p).copy()")
+            w.line(f"p += {count} * {spec.item_size}")
+        return out
+
+    def greedy(self, con, scope: Scope) -> str:
+        out = self.w.fresh("v")
+        self.w.line(f"{out} = d[p:]")
+        self.w.line("p = len(d)")
+        return out
+
+    def items(self, con: Items, scope: Scope) -> str:
+        w = self.w
+        out = w.fresh("v")
+        count = source(expr_python(con.count, scope))
+        w.line(f"{out} = ListContainer()")
+        w.line(f"for _ in range({count}):")
+        w.depth += 1
+        w.line(f"{out}.append({self.value(con.subcon, scope)})")
+        w.depth -= 1
+        return out
+
+    def switch(self, con: Switch, scope: Scope) -> str:
+        out = self.w.fresh("v")
+        _switch(self.w, con, scope, lambda sub: self.w.line(f"{out} = {self.value(sub, scope)}"))
+        return out
+
+    def unknown(self, con: Unknown, scope: Scope) -> str:
+        out = self.w.fresh("v")
+        self.w.line("raise Declined")
+        self.w.line(f"{out} = None")
+        return out
+
+    def magic(self, con: Magic, scope: Scope) -> str:
+        w = self.w
+        out = w.fresh("v")
+        if len({len(v) for v in con.values}) != 1:
+            raise SchemaError("magics of different lengths")
+        values = w.const(con.values, "MAGICS")
+        w.line(f"{out} = d[p:p + {con.length}]")
+        w.line(f"if {out} not in {values}: raise Declined")
+        w.line(f"p += {con.length}")
+        w.line(f"{out} = {out}.decode('latin-1')")
+        return out
+
+    def version(self, con: VersionField, scope: Scope) -> str:
+        w = self.w
+        out = w.fresh("v")
+        name = scope["_root"]["version"]
+        bits = con._encode(name, None, "")
+        w.line(f"if {w.packer('<I')}.unpack_from(d, p)[0] != {bits}: raise Declined")
+        w.line("p += 4")
+        w.line(f"{out} = {name!r}")
+        return out
 
     def text(self, length: str) -> str:
         """Emit code reading ``length`` bytes at ``p`` as an IDENTIFIER's text (latin-1)."""
@@ -390,9 +339,9 @@ class _ParseGen:
                 names[k] = v
         return names
 
-    def record(self, con: Record, parent: _Scope) -> str:
+    def record(self, con: Record, parent: Scope) -> str:
         w = self.w
-        scope = _Scope(_=parent, _root=parent["_root"], _parsing=parent["_parsing"], _params=parent["_params"])
+        scope = Scope(_=parent, _root=parent["_root"], _parsing=parent["_parsing"], _params=parent["_params"])
         fields = _fields(con.subcon)
         values: dict[str, str] = {}
         i = 0
@@ -404,9 +353,10 @@ class _ParseGen:
                     break
                 run.append(atom)
             # an IDENTIFIER after the run: the run reads its length too, then its text follows
-            text = i + len(run) < len(fields) and _identifier(fields[i + len(run)][1], scope) is not None
-            if text:
-                run.append(("H", None))
+            ident = _identifier(fields[i + len(run)][1], scope) if i + len(run) < len(fields) else None
+            text = ident is not None
+            if ident is not None:
+                run.append((_length_char(ident), None))
             if run:
                 got = self.run(run, scope)
                 if text:
@@ -414,14 +364,14 @@ class _ParseGen:
                 for (name, _), var in zip(fields[i:i + len(run)], got):
                     if name:
                         values[name] = var
-                        scope[name] = _Sym(var) if var != "None" else None
+                        scope[name] = Code(var) if var != "None" else None
                 i += len(run)
                 continue
             name, sub = fields[i]
             var = self.value(sub, scope)
             if name:
                 values[name] = var
-                scope[name] = _Sym(var)
+                scope[name] = Code(var)
             i += 1
         out = w.fresh("r")
         w.line(f"{out} = new({w.const(con.cls, 'CLS')})")
@@ -430,28 +380,44 @@ class _ParseGen:
         return out
 
 
-def _is_identifier(con) -> bool:
-    from construct import Prefixed
+def _through(gen, con, *args):
+    return gen.visit(con.subcon, *args)
 
-    inner = con.subcon
-    return (
-        isinstance(inner, Prefixed)
-        and type(inner.lengthfield) is FormatField
-        and inner.lengthfield.fmtstr == "<H"
-        and type(inner.subcon).__name__ == "GreedyBytes"
-    )
+
+_ParseGen.rules.update({
+    Renamed: _through,
+    Hinted: _through,
+    Record: lambda g, con, scope: g.record(con, scope),
+    Guard: _ParseGen.guard,
+    FormatField: _ParseGen.atom,
+    IntEnumField: _ParseGen.atom,
+    Count: _ParseGen.atom,
+    Bytes: _ParseGen.atom,
+    Float32: _ParseGen.atom,
+    Identifier: _ParseGen.identifier,
+    BulkArray: _ParseGen.bulk,
+    type(GreedyBytes): _ParseGen.greedy,
+    Items: _ParseGen.items,
+    Switch: _ParseGen.switch,
+    Unknown: _ParseGen.unknown,
+    Magic: _ParseGen.magic,
+    VersionField: _ParseGen.version,
+})
 
 
 # --------------------------------------------------------------------------------------------
 # build and sizeof
 
 
-class _BuildGen:
+class _BuildGen(Walker):
     """Source of ``build(obj) -> bytearray`` (``sizing=False``) or ``size(obj) -> int``.
 
     Build appends to the bytearray ``o``; sizeof adds to ``n``. Both check the same things:
     exact types, the exact dtype object, shapes, ``None`` exactly where a field is absent.
     """
+
+    name = "fast build and sizeof"
+    resolved = True
 
     def __init__(self, w: _Writer, sizing: bool) -> None:
         self.w = w
@@ -462,96 +428,100 @@ class _BuildGen:
     def emit(self, data: str, size: str) -> None:
         self.w.line(f"n += {size}" if self.sizing else f"o += {data}")
 
-    def value(self, con, obj: str, scope: _Scope) -> None:
+    def value(self, con, obj: str, scope: Scope) -> None:
+        """Emit code building (or sizing) ``obj``, the local holding a value of ``con``."""
+        self.visit(con, obj, scope)
+
+    def guard(self, con: Guard, obj: str, scope: Scope) -> None:
         w = self.w
-        con = _unrenamed(con)
-        if isinstance(con, Record):
-            return self.record(con, obj, scope)
-        if isinstance(con, Guard):
-            present = _evaluate(con.condition, scope)
-            if present is True:
-                return self.value(con.subcon, obj, scope)
-            if present is False:
-                if not con.derived:
-                    w.line(f"if {obj} is not None: raise Declined")
-                return None
-            w.line(f"if {present.src}:")
-            w.depth += 1
-            self.value(con.subcon, obj, scope)
-            w.line("pass")
-            w.depth -= 1
+        present = expr_python(con.condition, scope)
+        if present is True:
+            return self.value(con.subcon, obj, scope)
+        if present is False:
             if not con.derived:
-                w.line(f"elif {obj} is not None: raise Declined")
+                w.line(f"if {obj} is not None: raise Declined")
             return None
+        w.line(f"if {present.src}:")
+        w.depth += 1
+        self.value(con.subcon, obj, scope)
+        w.line("pass")
+        w.depth -= 1
+        if not con.derived:
+            w.line(f"elif {obj} is not None: raise Declined")
+        return None
+
+    def atom(self, con, obj: str, scope: Scope) -> None:
         atom = _atom(con, scope)
-        if atom is not None:
-            return self.run([(atom, obj)])
-        if type(con) is _Latin1:
-            if not _is_identifier(con):
-                raise _NoRule("a string other than IDENTIFIER")
-            b = self.encode(obj)
-            if self.sizing:
-                w.line(f"if len({b}) > 65535: raise Declined")
-                w.line(f"n += 2 + len({b})")
-            else:
-                w.line(f"o += {w.packer('<H')}.pack(len({b}))")
-                w.line(f"o += {b}")
-            return None
-        if type(con) is BulkArray:
-            spec = con.spec
-            dt = w.const(spec.dtype, "DT")
-            if con.count is None:
-                shape = repr(spec.item_shape)
-            else:
-                count = _source(_evaluate(con.count, scope))
-                shape = "(" + ", ".join([count, *map(str, spec.item_shape)]) + ",)"
-            w.line(f"if type({obj}) is not ndarray or {obj}.dtype is not {dt} or {obj}.shape != {shape}: raise Declined")
-            self.emit(f"{obj}.tobytes()", f"{obj}.nbytes")
-            return None
-        if con is GreedyBytes:
-            w.line(f"if type({obj}) is not bytes: raise Declined")
-            self.emit(obj, f"len({obj})")
-            return None
-        if type(con) is Float32:
-            w.line(f"if type({obj}) is not float32: raise Declined")
-            self.emit(f"{obj}.tobytes()", "4")
-            return None
-        if type(con) is Items:
-            w.line(f"if type({obj}) not in {w.const(_LISTS, 'LISTS')}: raise Declined")
-            count = _source(_evaluate(con.count, scope))
-            if self.lengths.get(count) != obj:  # a count derived from this very list needs no check
-                w.line(f"if len({obj}) != {count}: raise Declined")
-            item = w.fresh("e")
-            w.line(f"for {item} in {obj}:")
-            w.depth += 1
-            self.value(con.subcon, item, scope)
-            w.depth -= 1
-            return None
-        if type(con) is Switch:
+        if atom is None:
+            raise SchemaError(f"a {type(con).__name__} of no fixed size")
+        self.run([(atom, obj)])
 
-            def case(sub):
-                self.value(sub, obj, scope)
-                w.line("pass")
+    def identifier(self, con: Identifier, obj: str, scope: Scope) -> None:
+        w = self.w
+        char = _length_char(con)
+        b = self.encode(obj)
+        if self.sizing:
+            w.line(f"if len({b}) > {con.max_length}: raise Declined")
+            w.line(f"n += {con.length_field.sizeof()} + len({b})")
+        else:  # struct refuses a length the field cannot hold
+            w.line(f"o += {w.packer('<' + char)}.pack(len({b}))")
+            w.line(f"o += {b}")
 
-            _switch(w, con, scope, case)
-            return None
-        if type(con) is Unknown:
-            w.line("raise Declined")
-            return None
-        if type(con) is Magic:
-            values = w.const(con.values, "MAGICS")
-            m = w.fresh("m")
-            w.line(f"if type({obj}) is not str: raise Declined")
-            w.line(f"{m} = {obj}.encode('latin-1')")
-            w.line(f"if {m} not in {values}: raise Declined")
-            self.emit(m, str(con.length))
-            return None
-        if type(con) is VersionField:
-            name = scope["_root"]["version"]
-            w.line(f"if {obj} != {name!r}: raise Declined")
-            self.emit(repr(struct.pack("<I", con._encode(name, None, ""))), "4")
-            return None
-        raise _NoRule(f"no build rule for {type(con).__name__}")
+    def bulk(self, con: BulkArray, obj: str, scope: Scope) -> None:
+        w = self.w
+        spec = con.spec
+        dt = w.const(spec.dtype, "DT")
+        if con.count is None:
+            shape = repr(spec.item_shape)
+        else:
+            count = source(expr_python(con.count, scope))
+            shape = "(" + ", ".join([count, *map(str, spec.item_shape)]) + ",)"
+        w.line(f"if type({obj}) is not ndarray or {obj}.dtype is not {dt} or {obj}.shape != {shape}: raise Declined")
+        self.emit(f"{obj}.tobytes()", f"{obj}.nbytes")
+
+    def greedy(self, con, obj: str, scope: Scope) -> None:
+        self.w.line(f"if type({obj}) is not bytes: raise Declined")
+        self.emit(obj, f"len({obj})")
+
+    def float32(self, con: Float32, obj: str, scope: Scope) -> None:
+        self.w.line(f"if type({obj}) is not float32: raise Declined")
+        self.emit(f"{obj}.tobytes()", "4")
+
+    def items(self, con: Items, obj: str, scope: Scope) -> None:
+        w = self.w
+        w.line(f"if type({obj}) not in {w.const(_LISTS, 'LISTS')}: raise Declined")
+        count = source(expr_python(con.count, scope))
+        if self.lengths.get(count) != obj:  # a count derived from this very list needs no check
+            w.line(f"if len({obj}) != {count}: raise Declined")
+        item = w.fresh("e")
+        w.line(f"for {item} in {obj}:")
+        w.depth += 1
+        self.value(con.subcon, item, scope)
+        w.depth -= 1
+
+    def switch(self, con: Switch, obj: str, scope: Scope) -> None:
+        def case(sub):
+            self.value(sub, obj, scope)
+            self.w.line("pass")
+
+        _switch(self.w, con, scope, case)
+
+    def unknown(self, con: Unknown, obj: str, scope: Scope) -> None:
+        self.w.line("raise Declined")
+
+    def magic(self, con: Magic, obj: str, scope: Scope) -> None:
+        w = self.w
+        values = w.const(con.values, "MAGICS")
+        m = w.fresh("m")
+        w.line(f"if type({obj}) is not str: raise Declined")
+        w.line(f"{m} = {obj}.encode('latin-1')")
+        w.line(f"if {m} not in {values}: raise Declined")
+        self.emit(m, str(con.length))
+
+    def version(self, con: VersionField, obj: str, scope: Scope) -> None:
+        name = scope["_root"]["version"]
+        self.w.line(f"if {obj} != {name!r}: raise Declined")
+        self.emit(repr(struct.pack("<I", con._encode(name, None, ""))), "4")
 
     def run(self, items, conds: list[str] | None = None, before: list[str] | None = None) -> None:
         """Consecutive integer and float fields: checked in one test (with the record's
@@ -613,9 +583,9 @@ class _BuildGen:
             end = f"{start + 4}" if start + 4 else ""
             w.line(f"if {x} != {x}: o[{start}:{end}] = {obj}.tobytes()")
 
-    def record(self, con: Record, obj: str, parent: _Scope) -> None:
+    def record(self, con: Record, obj: str, parent: Scope) -> None:
         w = self.w
-        scope = _Scope(_=parent, _root=parent["_root"], _parsing=parent["_parsing"], _params=parent["_params"])
+        scope = Scope(_=parent, _root=parent["_root"], _parsing=parent["_parsing"], _params=parent["_params"])
         cls = w.const(con.cls, "CLS")
         od = w.fresh("od")
         w.line(f"if type({obj}) is not {cls}: raise Declined")
@@ -632,15 +602,15 @@ class _BuildGen:
                 if _static_guard(sub, scope) is False:
                     local[name] = "None"
                     continue
-                if isinstance(_static_guard(sub, scope), _Sym):
-                    raise _NoRule("a count under a record-dependent condition")
+                if isinstance(_static_guard(sub, scope), Code):
+                    raise SchemaError("a count under a record-dependent condition")
                 local[name] = w.fresh("c")
                 w.line(f"{local[name]} = len({local[inner.of]})")
                 self.lengths[local[name]] = local[inner.of]
             elif name and name not in local:
-                raise _NoRule(f"field {name!r} is neither public nor a count")
+                raise SchemaError(f"field {name!r} is neither public nor a count")
         for name in local:
-            scope[name] = _Sym(local[name]) if local[name] != "None" else None
+            scope[name] = Code(local[name]) if local[name] != "None" else None
         i = 0
         while i < len(fields):
             run: list[Any] = []
@@ -652,12 +622,13 @@ class _BuildGen:
             conds = [f"{value} is not None" for (atom, value), (name, sub) in zip(run, fields[i:])
                      if atom == ("", None) and not _unrenamed(sub).derived]
             text, before = None, []  # build: an IDENTIFIER after the run; its length ends the run
-            if not self.sizing and i + len(run) < len(fields) and _identifier(fields[i + len(run)][1], scope):
+            ident = _identifier(fields[i + len(run)][1], scope) if i + len(run) < len(fields) else None
+            if not self.sizing and ident is not None:
                 name = local[fields[i + len(run)][0]]
                 text = w.fresh("b")
                 conds.append(f"type({name}) is not str")
                 before.append(f"{text} = {name}.encode('latin-1')")
-                run.append((("H", None), f"len({text})"))
+                run.append(((_length_char(ident), None), f"len({text})"))
             if run:
                 self.run(run, conds, before)
                 if text is not None:
@@ -674,6 +645,27 @@ class _BuildGen:
         self.w.line(f"if type({obj}) is not str: raise Declined")
         self.w.line(f"{b} = {obj}.encode('latin-1')")
         return b
+
+
+_BuildGen.rules.update({
+    Renamed: _through,
+    Hinted: _through,
+    Record: lambda g, con, obj, scope: g.record(con, obj, scope),
+    Guard: _BuildGen.guard,
+    FormatField: _BuildGen.atom,
+    IntEnumField: _BuildGen.atom,
+    Count: _BuildGen.atom,
+    Bytes: _BuildGen.atom,
+    Float32: _BuildGen.float32,
+    Identifier: _BuildGen.identifier,
+    BulkArray: _BuildGen.bulk,
+    type(GreedyBytes): _BuildGen.greedy,
+    Items: _BuildGen.items,
+    Switch: _BuildGen.switch,
+    Unknown: _BuildGen.unknown,
+    Magic: _BuildGen.magic,
+    VersionField: _BuildGen.version,
+})
 
 
 # --------------------------------------------------------------------------------------------
@@ -697,16 +689,17 @@ class FastCodec:
     def __init__(self, schema: Record, version: str, params: dict[str, Any] | None = None) -> None:
         self.version = version
         self.source: dict[str, str] = {}
+        schema = resolve(schema, version)
         root = {"version": version}
         w = _Writer()
-        scope = _Scope(_root=root, _parsing=True, _params=dict(params or {}))
+        scope = Scope(_root=root, _parsing=True, _params=dict(params or {}))
         w.line("p = 0")
         result = _ParseGen(w).value(schema, scope)
         w.line(f"return {result}, p")
         self.parse: Callable[[bytes], tuple[Any, int]] = self._define("parse", "d", w)
         for sizing in (False, True):
             w = _Writer()
-            scope = _Scope(_root=root, _parsing=False, _params={})
+            scope = Scope(_root=root, _parsing=False, _params={})
             w.line("n = 0" if sizing else "o = bytearray()")
             _BuildGen(w, sizing).value(schema, "obj", scope)
             w.line("return n" if sizing else "return o")
@@ -742,8 +735,8 @@ def _default_schema() -> Record:
 def compiled(version: Any, schema: Record | None = None, **params: Any) -> FastCodec | None:
     """The generated codec of ``schema`` (default: :data:`sodschema.schema.SOD`) for a
     supported version name and parse options, made on first use and then kept; ``None``
-    when the version is not supported or the schema holds a part the generator has no
-    rule for."""
+    when the version is not supported. A block the generator has no rule for is a
+    :class:`~sodschema.walk.SchemaError`, raised here, never a silent slow path."""
     if type(version) is not str:
         return None
     if schema is None:
@@ -755,12 +748,7 @@ def compiled(version: Any, schema: Record | None = None, **params: Any) -> FastC
         pass
     from .versions import SUPPORTED
 
-    codec = None
-    if version in SUPPORTED:
-        try:
-            codec = FastCodec(schema, version, params)
-        except Exception:  # _NoRule, or a schema shape the generator did not foresee
-            codec = None
+    codec = FastCodec(schema, version, params) if version in SUPPORTED else None
     _CACHE[key] = (schema, codec)
     return codec
 

@@ -44,7 +44,7 @@ from .primitives import (
     Record,
     Unknown,
     VersionField,
-    _Latin1,
+    Identifier,
 )
 from .versions import SUPPORTED, VERSIONS, VersionSet, version_named
 
@@ -167,7 +167,7 @@ def _field_type(con: Construct, record: RecordType) -> dict[str, Any]:
     if isinstance(con, Magic):
         return {"type": "str", "size": con.length, "encoding": "ASCII",
                 "valid": {"any-of": [json.dumps(v.decode("ascii")) for v in con.values]}}
-    if isinstance(con, _Latin1):
+    if isinstance(con, Identifier):
         return {"type": "identifier"}
     if isinstance(con, IntEnumField):
         return {**_field_type(con.subcon, record), "enum": kaitai_name(con.enum_type.__name__)}

@@ -23,7 +23,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .versions import SUPPORTED, version_named, version_of_bits
+from .versions import SUPPORTED, VersionSet, version_named, version_of_bits
 from construct.expr import ExprMixin
 from construct import (
     Adapter,
@@ -63,6 +63,7 @@ __all__ = [
     "IntEnumField",
     "Items",
     "Guard",
+    "ByVersion",
     "LenOf",
     "OptIn",
     "Count",
@@ -254,38 +255,40 @@ def _float32(obj, path) -> np.float32:
 # IDENTIFIER
 
 
-class _Latin1(StringEncoded):
-    """Bytes <-> str one to one: every byte value is one character, so any name survives."""
+class Identifier(StringEncoded):
+    """IDENTIFIER: a UINT16 byte length and that many bytes, no terminating NUL.
+
+    The null identifier ``00 00`` is the empty string. Text is mapped byte for byte to
+    characters U+0000 to U+00FF (latin-1), so names with any byte values round-trip.
+    """
+
+    def __init__(self, length: Construct = Int16ul, encoding: str = "latin-1") -> None:
+        super().__init__(Prefixed(length, GreedyBytes), encoding)
+        self.length_field = length
+        """The integer field that holds the byte length (UINT16)."""
+        self.max_length = (1 << (8 * length.sizeof())) - 1
+        """The longest identifier in bytes: what the length field can hold (65,535)."""
 
     def _encode(self, obj, context, path):
         if not isinstance(obj, str):
             raise FieldError(f"expected a str, got {type(obj).__name__}", path=path)
         try:
-            data = obj.encode("latin-1")
+            data = obj.encode(self.encoding)
         except UnicodeEncodeError as exc:
             raise FieldError(
                 f"character {obj[exc.start]!r} in {obj!r} cannot be stored: identifiers are 8-bit "
                 "(one byte per character, U+0000 to U+00FF)",
                 path=path,
             ) from None
-        if len(data) > 0xFFFF:
-            raise FieldError(f"identifier of {len(data)} bytes is longer than 65,535 bytes", path=path)
+        if len(data) > self.max_length:
+            raise FieldError(f"identifier of {len(data)} bytes is longer than {self.max_length:,} bytes", path=path)
         return data
 
     def _decode(self, obj, context, path):
-        return obj.decode("latin-1")
+        return obj.decode(self.encoding)
 
     def sizeof_value(self, obj, context, path, size_of):
-        return 2 + len(self._encode(obj, context, path))
-
-
-def Identifier() -> Construct:
-    """IDENTIFIER: a UINT16 byte length and that many bytes, no terminating NUL.
-
-    The null identifier ``00 00`` is the empty string. Text is mapped byte for byte to
-    characters U+0000 to U+00FF (latin-1), so names with any byte values round-trip.
-    """
-    return _Latin1(Prefixed(Int16ul, GreedyBytes), "latin-1")
+        return self.length_field.sizeof() + len(self._encode(obj, context, path))
 
 
 # --------------------------------------------------------------------------------------------
@@ -510,6 +513,58 @@ class Guard(Subconstruct):
         if self._check(obj, context, path):
             return size_of(self.subcon, obj, context, path)
         return 0
+
+
+class ByVersion(Construct):
+    """A field whose type (or record) changes with the version: ``default``, except in the
+    versions of a case ``(version_set, construct)``. ::
+
+        "vertex_count" / Count(ByVersion(Int16ul, (since("1.94"), Int32ul)), "vertices")
+
+    Each version has exactly one alternative (the case sets may not overlap). The version is
+    the one the header put in the root context, as for a version ``Guard``; the schema's
+    tools decide it per version (:func:`sodschema.walk.resolve`).
+    """
+
+    def __init__(self, default, *cases: tuple[Any, Any]) -> None:
+        super().__init__()
+        seen: set[str] = set()
+        for versions, _ in cases:
+            if not isinstance(versions, VersionSet):
+                raise TypeError(f"a ByVersion case needs a version set, not {versions!r}")
+            if seen & versions.names:
+                raise ValueError(f"ByVersion cases overlap in {sorted(seen & versions.names)}")
+            seen |= versions.names
+        self.default = default
+        self.cases = tuple(cases)
+        self.flagbuildnone = all(c.flagbuildnone for c in self.alternatives())
+
+    def alternatives(self) -> list:
+        """Every construct this field can be, the default first."""
+        return [self.default, *(con for _, con in self.cases)]
+
+    def choice(self, version: str):
+        """The construct of this field in ``version``."""
+        for versions, con in self.cases:
+            if version in versions.names:
+                return con
+        return self.default
+
+    def _chosen(self, context):
+        root = context.get("_root") or context
+        return self.choice(root.get("version"))
+
+    def _parse(self, stream, context, path):
+        return self._chosen(context)._parsereport(stream, context, path)
+
+    def _build(self, obj, stream, context, path):
+        return self._chosen(context)._build(obj, stream, context, path)
+
+    def _sizeof(self, context, path):
+        return self._chosen(context)._sizeof(context, path)
+
+    def sizeof_value(self, obj, context, path, size_of):
+        return size_of(self._chosen(context), obj, context, path)
 
 
 # --------------------------------------------------------------------------------------------

@@ -28,6 +28,7 @@ from sodschema import codec, fastpath
 from sodschema.primitives import VEC3, BulkArray, Count, Float32, Items, Record
 from sodschema.schema import IDENTIFIER, SOD
 from sodschema.strategies import sods
+from sodschema.walk import SchemaError
 from conftest import corpus_files, need
 import test_errors
 from test_versions import full_model
@@ -298,19 +299,21 @@ class _Mystery(Construct):
         return 1
 
 
-def test_an_unknown_construct_class_means_no_fast_path_and_a_working_codec(monkeypatch):
+def test_an_unknown_construct_class_is_a_loud_error_not_a_silent_slow_path(monkeypatch):
     fields = list(SOD.subcon.subcons)
     mystery = Record(sodschema.Sod, Struct(*fields[:-1], _Mystery(), fields[-1]))
-    assert fastpath.compiled("1.8", mystery) is None
+    with pytest.raises(SchemaError, match="_Mystery.*not a building block"):
+        fastpath.compiled("1.8", mystery)
     assert fastpath.compiled("1.8") is not None  # the real schema still has its fast path
     monkeypatch.setattr(codec, "SOD", mystery)
+    with pytest.raises(SchemaError, match="_Mystery"):
+        sodschema.parse(REFERENCE_18 + b"\x07")  # not hidden behind the interpreted path
+    # the interpreted schema itself still runs it: the error is the generator's, not construct's
+    monkeypatch.setattr(fastpath, "ENABLED", False)
     data = REFERENCE_18 + b"\x07"
     sod = sodschema.parse(data)
     assert sod == worked_example()
-    assert sodschema.build(sod) == data and sodschema.sizeof(sod) == len(data)
-    with pytest.raises(sodschema.SodParseError) as info:
-        sodschema.parse(REFERENCE_18)  # the changed schema wants one byte more
-    assert info.value.offset == len(REFERENCE_18)
+    assert sodschema.build(sod) == data
 
 
 def test_unsupported_versions_have_no_fast_path():

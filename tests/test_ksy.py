@@ -35,7 +35,7 @@ from sodschema.primitives import (
     Items,
     Record,
     VersionField,
-    _Latin1,
+    Identifier,
 )
 from sodschema.versions import SUPPORTED, version_named
 
@@ -156,7 +156,7 @@ def compare(rt: RecordType, ours, theirs, path: str, diffs: list[str], seen: lis
         elif isinstance(con, (BulkArray, Switch)):
             spec_con = con if isinstance(con, BulkArray) else unwrap(con.cases[int(getattr(ours, expr_text(con.keyfunc)))])[0]
             ok = _floats_equal(ours_value, _flat(spec_con.spec, theirs_value), spec_con.spec.dtype)
-        elif isinstance(con, _Latin1):
+        elif isinstance(con, Identifier):
             ok = theirs_value.text == ours_value and theirs_value.length == len(ours_value.encode("latin-1"))
         elif isinstance(con, IntEnumField):
             ok = int(theirs_value) == int(ours_value)
