@@ -17,17 +17,32 @@ from __future__ import annotations
 
 import io
 from dataclasses import dataclass
-from typing import Any, Callable, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from construct import ConstructError, Container, ListContainer, Renamed, Struct, Switch, evaluate
+from construct import Bytes, ConstructError, Container, FormatField, GreedyBytes, ListContainer, Renamed, Struct, Switch, evaluate
 
 from .codec import parse
 from .errors import SodError, SodParseError
+from .hints import Hinted
 from .model import Sod
-from .primitives import BulkArray, Guard, Items, Record
+from .primitives import (
+    BulkArray,
+    ByVersion,
+    Count,
+    Float32,
+    Guard,
+    Identifier,
+    IntEnumField,
+    Items,
+    Magic,
+    Record,
+    Unknown,
+    VersionField,
+)
 from .schema import SOD
+from .walk import Walker, record_context, root_context
 
 __all__ = ["Span", "Explanation", "explain"]
 
@@ -82,11 +97,12 @@ class Explanation:
         return None
 
 
-def explain(data: bytes | bytearray | memoryview) -> Explanation:
+def explain(data: bytes | bytearray | memoryview, *, schema: Record = SOD) -> Explanation:
     """The byte range, path and value of every field of a SOD file, as the schema parses it.
 
     Never raises for bad data: a file the codec refuses gives the spans up to the failure and
-    the codec's :class:`~sodschema.errors.SodError` in ``error``.
+    the codec's :class:`~sodschema.errors.SodError` in ``error``. (``schema``: the schema to
+    walk; the codec's error is given for :data:`~sodschema.schema.SOD` only.)
     """
     if not isinstance(data, (bytes, bytearray, memoryview)):
         raise TypeError(f"explain() takes bytes, not {type(data).__name__}")
@@ -95,13 +111,15 @@ def explain(data: bytes | bytearray | memoryview) -> Explanation:
     sod: Sod | None = None
     failure: Exception | None = None
     try:
-        context = Container(_parsing=True, _building=False, _sizing=False)
-        context._params = context
-        sod = walker.walk(SOD, context, "")
+        sod = walker.walk(schema, root_context(parsing=True), "")
     except Exception as exc:  # the codec says what went wrong, below
         failure = exc
     if failure is None and walker.stream.tell() == len(data):
         return Explanation(data, walker.spans, None, sod)
+    if schema is not SOD:
+        error = SodParseError(f"{type(failure).__name__}: {failure}" if failure else "bytes after the end",
+                              path=walker.path, offset=walker.stream.tell())
+        return Explanation(data, walker.spans, error, None)
     try:  # the codec's own error, so that explain and parse word a failure the same way
         checked = parse(data)
     except SodError as exc:
@@ -114,8 +132,10 @@ def explain(data: bytes | bytearray | memoryview) -> Explanation:
     return Explanation(data, walker.spans, error, None)
 
 
-class _Walker:
+class _Walker(Walker):
     """Parses by walking the schema, recording a span for every leaf it reads."""
+
+    name = "explain"
 
     def __init__(self, data: bytes) -> None:
         self.data = data
@@ -125,11 +145,7 @@ class _Walker:
         """The path of the field being read (where a failure happened)."""
 
     def walk(self, con, context: Container, path: str) -> Any:
-        for cls in type(con).__mro__:
-            rule = _WALK_RULES.get(cls)
-            if rule is not None:
-                return rule(self, con, context, path)
-        return self.leaf(con, context, path)
+        return self.visit(con, context, path)
 
     def leaf(self, con, context: Container, path: str) -> Any:
         self.path = path
@@ -147,10 +163,7 @@ class _Walker:
     def struct(self, con: Struct, context, path):
         # the context construct's Struct._parse makes, so `this.` and `_root` resolve the same
         obj = Container()
-        inner = Container(_=context, _params=context._params, _root=None, _parsing=context._parsing,
-                          _building=context._building, _sizing=context._sizing,
-                          _subcons=con._subcons, _io=self.stream, _index=context.get("_index", None))
-        inner._root = context.get("_root", inner)
+        inner = record_context(context, io=self.stream, subcons=con._subcons)
         for sc in con.subcons:
             value = self.walk(sc, inner, path)
             if sc.name:
@@ -207,13 +220,17 @@ class _Walker:
         return flat.reshape((whole, *spec.item_shape))
 
 
-_WALK_RULES: dict[type, Callable[..., Any]] = {
+_Walker.rules.update({
     Renamed: _Walker.renamed,
+    Hinted: _Walker.renamed,
     Struct: _Walker.struct,
     Record: _Walker.record,
     Items: _Walker.items,
     Guard: _Walker.guard,
+    ByVersion: lambda w, con, context, path: w.walk(con.chosen(context), context, path),
     Switch: _Walker.switch,
     BulkArray: _Walker.bulk_array,
-}
-"""The constructs that hold other fields; every other construct is one field (a leaf)."""
+    # one field each, parsed by the block itself
+    **{cls: _Walker.leaf for cls in (Count, IntEnumField, FormatField, Float32, Identifier, Bytes,
+                                     type(GreedyBytes), Magic, VersionField, Unknown)},
+})

@@ -42,30 +42,33 @@ from construct import (
     Container,
     FormatField,
     GreedyBytes,
-    Rebuild,
     Renamed,
-    StringEncoded,
     Struct,
     Switch,
     evaluate,
 )
 
 from .errors import SodError
+from .hints import Hinted
 from .model import Sod
 from .primitives import (
     BulkArray,
+    ByVersion,
+    Count,
     Float32,
     Guard,
+    Identifier,
     IntEnumField,
     Items,
     Magic,
     Record,
     Unknown,
     VersionField,
-    _unwrap,
 )
 from .schema import SOD
-from .versions import SUPPORTED, version_named
+from . import versions
+from .versions import version_named
+from .walk import Walker, fields_of, record_context
 
 __all__ = ["to_json", "from_json", "dumps", "loads", "FLOAT_TAG"]
 
@@ -142,43 +145,45 @@ def _show(value: Any) -> str:
     return f"{type(value).__name__} {value!r}"[:60]
 
 
-def _inner(context: Container | None) -> Container:
-    """A record's context: the record's fields so far, and the file's root (its version)."""
-    inner = Container(_=context)
-    inner._root = context.get("_root") if context is not None else None
-    if inner._root is None:
-        inner._root = inner
-    return inner
+class _ToJson(Walker):
+    """Objects to JSON values: a rule per block, ``rule(con, obj, context)``."""
+
+    name = "JSON encode"
+
+
+class _FromJson(Walker):
+    """JSON values to objects, checking them: a rule per block, ``rule(con, value, context, path)``."""
+
+    name = "JSON decode"
 
 
 def _to(con: Construct, obj: Any, context: Container) -> Any:
-    for cls in type(con).__mro__:
-        rule = _TO.get(cls)
-        if rule is not None:
-            return rule(con, obj, context)
-    raise TypeError(f"no JSON rule for {type(con).__name__}")
+    try:
+        rule = _ToJson.rules[type(con)]
+    except KeyError:
+        raise _ToJson.missing(con) from None
+    return rule(con, obj, context)
 
 
 def _from(con: Construct, value: Any, context: Container, path: str) -> Any:
-    for cls in type(con).__mro__:
-        rule = _FROM.get(cls)
-        if rule is not None:
-            return rule(con, value, context, path)
-    raise TypeError(f"no JSON rule for {type(con).__name__}")
+    try:
+        rule = _FromJson.rules[type(con)]
+    except KeyError:
+        raise _FromJson.missing(con) from None
+    return rule(con, value, context, path)
 
 
 def _fields(struct_: Struct):
     """The (name, construct) of a struct's fields that JSON holds: named, not derived."""
-    for sc in struct_.subcons:
-        if sc.name and not sc.name.startswith("_") and not isinstance(_unwrap(sc), Rebuild):
-            yield sc.name, sc
+    for f in fields_of(struct_):
+        if f.public:
+            yield f.name, f.declared
 
 
 def _to_record(con: Record, obj: Any, context: Container) -> dict:
     if not isinstance(obj, con.cls):
         raise SodError(f"expected a {con.cls.__name__}, got {type(obj).__name__}")
-    inner = _inner(context)
-    inner.update(obj.__dict__)
+    inner = record_context(context, obj.__dict__)
     return {name: _to(sc, obj.__dict__[name], inner) for name, sc in _fields(con.subcon)}
 
 
@@ -190,7 +195,7 @@ def _from_record(con: Record, value: Any, context: Container, path: str) -> Any:
     if unknown:
         raise _JsonError(f"unknown key {unknown[0]!r} in {con.cls.__name__}; its keys are {', '.join(names)} "
                          "(counts are derived, never given)", path)
-    inner = _inner(context)
+    inner = record_context(context)
     fields = {}
     for name, sc in _fields(con.subcon):
         if name not in value:
@@ -316,15 +321,16 @@ def _from_enum(con: IntEnumField, value: Any, context: Container, path: str) -> 
     return con._decode(number, context, path)
 
 
-def _from_string(con: StringEncoded, value: Any, context: Container, path: str) -> str:
+def _from_string(con: Identifier, value: Any, context: Container, path: str) -> str:
     if not isinstance(value, str):
         raise _JsonError(f"expected a string, got {_show(value)}", path)
-    bad = next((c for c in value if ord(c) > 0xFF), None)
-    if bad is not None:
-        raise _JsonError(f"character {bad!r} cannot be stored: identifiers are one byte per character "
-                         "(U+0000 to U+00FF)", path)
-    if len(value) > 0xFFFF:
-        raise _JsonError(f"a {len(value)}-character identifier is longer than 65,535 bytes", path)
+    try:
+        size = len(value.encode(con.encoding))
+    except UnicodeEncodeError as exc:
+        raise _JsonError(f"character {value[exc.start]!r} cannot be stored: identifiers are one byte per "
+                         "character (U+0000 to U+00FF)", path) from None
+    if size > con.max_length:
+        raise _JsonError(f"a {len(value)}-character identifier is longer than {con.max_length:,} bytes", path)
     return value
 
 
@@ -367,7 +373,7 @@ def _from_version(con: VersionField, value: Any, context: Container, path: str) 
     except KeyError:
         ok = False
     if not ok:
-        raise _JsonError(f"expected a version name, one of {', '.join(map(json.dumps, SUPPORTED))}, "
+        raise _JsonError(f"expected a version name, one of {', '.join(map(json.dumps, versions.SUPPORTED))}, "
                          f"got {_show(value)}", path)
     return value
 
@@ -384,65 +390,80 @@ def _to_unknown(con: Unknown, obj: Any, context: Container) -> Any:
     raise SodError(con.what)
 
 
-_TO: dict[type, Callable[[Any, Any, Container], Any]] = {
+def _through(con: Any, obj: Any, ctx: Container) -> Any:
+    return _to(con.subcon, obj, ctx)
+
+
+def _from_through(con: Any, value: Any, ctx: Container, path: str) -> Any:
+    return _from(con.subcon, value, ctx, path)
+
+
+_ToJson.rules.update({
     Record: _to_record,
-    Renamed: lambda con, obj, ctx: _to(con.subcon, obj, ctx),
+    Renamed: _through,
+    Hinted: _through,
     Guard: lambda con, obj, ctx: None if obj is None else _to(con.subcon, obj, ctx),
+    ByVersion: lambda con, obj, ctx: _to(con.chosen(ctx), obj, ctx),
+    Count: _through,
     Items: lambda con, obj, ctx: [_to(con.subcon, item, ctx) for item in obj],
     BulkArray: _to_bulk,
     Float32: lambda con, obj, ctx: _encode_float(obj),
     IntEnumField: lambda con, obj, ctx: int(obj),
-    StringEncoded: lambda con, obj, ctx: obj,
+    Identifier: lambda con, obj, ctx: obj,
     Magic: lambda con, obj, ctx: obj,
     VersionField: lambda con, obj, ctx: obj,
     FormatField: lambda con, obj, ctx: int(obj),
     Bytes: _to_bytes,
-    GreedyBytes.__class__: _to_bytes,
+    type(GreedyBytes): _to_bytes,
     Switch: lambda con, obj, ctx: _to(_switch_case(con, ctx), obj, ctx),
     Unknown: _to_unknown,
-}
+})
 
-_FROM: dict[type, Callable[[Any, Any, Container, str], Any]] = {
+_FromJson.rules.update({
     Record: _from_record,
-    Renamed: lambda con, value, ctx, path: _from(con.subcon, value, ctx, path),
+    Renamed: _from_through,
+    Hinted: _from_through,
     Guard: _from_guard,
+    ByVersion: lambda con, value, ctx, path: _from(con.chosen(ctx), value, ctx, path),
+    Count: _from_through,
     Items: _from_items,
     BulkArray: _from_bulk,
     Float32: lambda con, value, ctx, path: _decode_float(value, path),
     IntEnumField: _from_enum,
-    StringEncoded: _from_string,
+    Identifier: _from_string,
     Magic: _from_magic,
     VersionField: _from_version,
     FormatField: _from_format,
     Bytes: _from_bytes,
-    GreedyBytes.__class__: _from_greedy,
+    type(GreedyBytes): _from_greedy,
     Switch: lambda con, value, ctx, path: _from(_switch_case(con, ctx), value, ctx, path),
     Unknown: _from_unknown,
-}
+})
 
 
 # --------------------------------------------------------------------------------------------
 # public API
 
 
-def to_json(sod: Sod) -> dict:
-    """The JSON form of ``sod`` as plain dicts, lists, strings and numbers."""
-    if not isinstance(sod, Sod):
-        raise SodError(f"to_json() takes a Sod, not {type(sod).__name__}")
+def to_json(sod: Sod, *, schema: Record = SOD) -> dict:
+    """The JSON form of ``sod`` as plain dicts, lists, strings and numbers (``schema``: the
+    schema to walk, :data:`sodschema.schema.SOD` unless a test gives its own)."""
+    if not isinstance(sod, schema.cls):
+        raise SodError(f"to_json() takes a {schema.cls.__name__}, not {type(sod).__name__}")
     try:
-        return _to(SOD, sod, None)
+        return _to(schema, sod, None)
     except (ConstructError, ValueError, TypeError, AttributeError) as exc:  # not a well-formed object
         raise SodError(f"cannot encode as JSON: {exc}") from None
 
 
-def from_json(obj: Any) -> Sod:
+def from_json(obj: Any, *, schema: Record = SOD) -> Sod:
     """A :class:`Sod` from its JSON form (parsed JSON: dicts, lists ...).
 
     Raises:
         SodError: the JSON does not have the shape of the schema; ``path`` is the JSON path.
     """
     try:
-        return _from(SOD, obj, None, "$")
+        return _from(schema, obj, None, "$")
     except _JsonError as exc:
         raise SodError(f"bad SOD JSON: {exc.reason}", path=exc.path) from None
 

@@ -550,21 +550,22 @@ class ByVersion(Construct):
                 return con
         return self.default
 
-    def _chosen(self, context):
+    def chosen(self, context):
+        """The construct of this field in the version of ``context`` (its root's ``version``)."""
         root = context.get("_root") or context
         return self.choice(root.get("version"))
 
     def _parse(self, stream, context, path):
-        return self._chosen(context)._parsereport(stream, context, path)
+        return self.chosen(context)._parsereport(stream, context, path)
 
     def _build(self, obj, stream, context, path):
-        return self._chosen(context)._build(obj, stream, context, path)
+        return self.chosen(context)._build(obj, stream, context, path)
 
     def _sizeof(self, context, path):
-        return self._chosen(context)._sizeof(context, path)
+        return self.chosen(context)._sizeof(context, path)
 
     def sizeof_value(self, obj, context, path, size_of):
-        return size_of(self._chosen(context), obj, context, path)
+        return size_of(self.chosen(context), obj, context, path)
 
 
 # --------------------------------------------------------------------------------------------

@@ -42,24 +42,16 @@ from typing import Any, Callable, Hashable, TypeVar
 import numpy as np
 from construct import (
     Bytes,
-    Computed,
-    Const,
     Construct,
     Container,
     FormatField,
     GreedyBytes,
     ListContainer,
-    Pass,
-    Prefixed,
-    Rebuild,
     Renamed,
-    Select,
-    StringEncoded,
     Struct,
     Switch,
     evaluate,
 )
-from construct.expr import Path as _ExprPath
 from hypothesis import HealthCheck, Phase, Verbosity, given, seed as _seed, settings
 from hypothesis import strategies as st
 
@@ -68,7 +60,10 @@ from .hints import Hint, Hinted
 from .model import Sod
 from .primitives import (
     BulkArray,
+    ByVersion,
+    Count,
     Float32,
+    Identifier,
     Guard,
     IntEnumField,
     Items,
@@ -78,7 +73,9 @@ from .primitives import (
     VersionField,
 )
 from .schema import SOD
-from .versions import SUPPORTED, version_named
+from . import versions as version_table
+from .versions import version_named
+from .walk import Walker, path_of, record_context, root_context, unwrap
 
 __all__ = ["sods", "sod_files", "from_schema", "seeded_examples", "Sizes", "DEFAULT_SIZES"]
 
@@ -173,15 +170,16 @@ def from_schema(
     sizes: Sizes | None = None,
 ) -> st.SearchStrategy[Any]:
     """Values that ``schema`` builds, drawn by walking it (any schema of our primitives)."""
-    if version is not None and version not in SUPPORTED:
-        raise ValueError(f"unknown or unsupported version {version!r}; versions: {', '.join(SUPPORTED)}")
-    versions = st.just(version) if version is not None else st.sampled_from(SUPPORTED)
+    supported = version_table.SUPPORTED
+    if version is not None and version not in supported:
+        raise ValueError(f"unknown or unsupported version {version!r}; versions: {', '.join(supported)}")
+    versions = st.just(version) if version is not None else st.sampled_from(supported)
     sizes = sizes or Sizes(knobs=dict(DEFAULT_SIZES))
 
     @st.composite
     def values(draw):
         walk = _Walk(draw, plausible, sizes, draw(versions))
-        root = Container(_parsing=False, _building=False, _sizing=False, _params=Container())
+        root = root_context()
         return walk.value(schema, root, _NO_HINT, None, "")
 
     return values()
@@ -247,7 +245,11 @@ def seeded_examples(strategy: st.SearchStrategy[T], n: int, seed: int | str, *,
 # the walk: one rule per construct class
 
 
-class _Walk:
+class _Walk(Walker):
+    """Draws a value of the schema: a rule per block, ``rule(walk, con, ctx, hint, only, name)``."""
+
+    name = "strategies"
+
     def __init__(self, draw: Callable, plausible: bool, sizes: Sizes, version: str) -> None:
         self.draw = draw
         self.plausible = plausible
@@ -256,11 +258,7 @@ class _Walk:
 
     def value(self, con, ctx: Container, hint: Hint, only: tuple | None, name: str | None) -> Any:
         """A value for ``con`` in ``ctx``. ``only``: the values a later switch can follow."""
-        for cls in type(con).__mro__:
-            rule = _RULES.get(cls)
-            if rule is not None:
-                return rule(self, con, ctx, hint, only, name)
-        raise TypeError(f"no strategy rule for {type(con).__name__} (field {name!r})")
+        return self.visit(con, ctx, hint, only, name)
 
     # -- helpers the rules share
 
@@ -303,22 +301,22 @@ def _switch_keys(struct: Struct) -> dict[str, tuple]:
     """Fields that key a switch with no default case: only the switch's keys can be built."""
     keys: dict[str, tuple] = {}
     for sc in struct.subcons:
-        inner = _unwrap(sc)
-        if isinstance(inner, Switch) and isinstance(inner.default, Unknown) and isinstance(inner.keyfunc, _ExprPath):
-            keys[inner.keyfunc._Path__field] = tuple(sorted(inner.cases))
+        inner = unwrap(sc)[0]
+        key = path_of(inner.keyfunc) if isinstance(inner, Switch) else None
+        if key is not None and len(key) == 1 and isinstance(inner.default, Unknown):
+            keys[key[0]] = tuple(sorted(inner.cases))
     return keys
 
 
 def _struct(walk, con: Struct, ctx, hint, only, name):
     # _siblings: the list this record is an item of (for unique names), for this struct only
-    inner = Container(_=ctx, _params=ctx.get("_params"), _root=None, _parsing=False, _building=False,
-                      _sizing=False, _index=ctx.get("_index"), _siblings=ctx.get("_items"))
-    inner._root = ctx.get("_root") or inner
+    inner = record_context(ctx)
+    inner._siblings = ctx.get("_items")
     ctx._items = None
     keys = _switch_keys(con)
     result = Container()
     for sc in con.subcons:
-        if isinstance(_unwrap(sc), Rebuild):
+        if isinstance(unwrap(sc)[0], Count):
             continue  # derived: build computes it
         value = walk.value(sc, inner, _NO_HINT, keys.get(sc.name), sc.name)
         if sc.name:
@@ -414,7 +412,7 @@ def _float32(walk, con: Float32, ctx, hint, only, name):
     return np.float32(walk.draw(_s(st.floats, low, high, width=32)))
 
 
-def _string(walk, con: StringEncoded, ctx, hint, only, name):
+def _string(walk, con: Identifier, ctx, hint, only, name):
     plausible = walk.hinted(hint)
     if plausible.refers_to:
         choice = _reference(walk, ctx, plausible)
@@ -498,10 +496,6 @@ def _alphabet(encoding: str) -> str:
     return "".join(chars)
 
 
-def _prefixed(walk, con: Prefixed, ctx, hint, only, name):
-    return walk.draw(_s(st.binary, max_size=walk.sizes.name))
-
-
 def _bytes(walk, con: Bytes, ctx, hint, only, name):
     n = evaluate(con.length, ctx)
     return walk.draw(_s(st.binary, min_size=n, max_size=n))
@@ -581,30 +575,18 @@ def _indices(walk, dtype: np.dtype, shape: tuple, bounds: list[int]) -> np.ndarr
     return np.ascontiguousarray(bits % (limits if len(bounds) > 1 else limits[0]), dtype=dtype)
 
 
-def _const(walk, con: Const, ctx, hint, only, name):
-    return con.value
-
-
-def _select(walk, con: Select, ctx, hint, only, name):
-    return walk.value(con.subcons[0], ctx, hint, only, name)
-
-
 def _nothing(walk, con, ctx, hint, only, name):
-    return None
+    return None  # a count: build derives it
 
 
-def _unwrap(con):
-    while isinstance(con, (Renamed, Guard)):
-        con = con.subcon
-    return con
-
-
-_RULES: dict[type, Callable[..., Any]] = {
+_Walk.rules.update({
     Hinted: _hinted,
     Renamed: _renamed,
     Record: _record,
     Struct: _struct,
     Guard: _guard,
+    ByVersion: lambda walk, con, ctx, hint, only, name: walk.value(con.chosen(ctx), ctx, hint, only, name),
+    Count: _nothing,
     Items: _items,
     Switch: _switch,
     Unknown: _unknown,
@@ -613,14 +595,8 @@ _RULES: dict[type, Callable[..., Any]] = {
     IntEnumField: _enum,
     FormatField: _format,
     Float32: _float32,
-    StringEncoded: _string,
-    Prefixed: _prefixed,
-    GreedyBytes.__class__: lambda walk, con, ctx, hint, only, name: walk.draw(_s(st.binary, max_size=walk.sizes.name)),
+    Identifier: _string,
+    type(GreedyBytes): lambda walk, con, ctx, hint, only, name: walk.draw(_s(st.binary, max_size=walk.sizes.name)),
     Bytes: _bytes,
     BulkArray: _bulk,
-    Const: _const,
-    Select: _select,
-    Pass.__class__: _nothing,
-    Computed: _nothing,
-}
-
+})
