@@ -15,7 +15,8 @@ from xml.sax.saxutils import escape
 
 from construct import Construct, Switch
 
-from .docs import Field, RecordType, condition_text, field_records, layout, type_text, unwrap
+from .docs import Field, RecordType, condition_text, field_records, layout, type_text
+from .walk import unwrap
 from .primitives import Count
 from .versions import REFERENCE_VERSION
 
@@ -83,7 +84,7 @@ def _kind(f: Field) -> str:
 
 
 def _type(con: Construct, record: RecordType) -> str:
-    inner, _ = unwrap(con)
+    inner = unwrap(con)[0]
     if isinstance(inner, Switch):  # the keys of an animation channel: the full wording is in sod.md
         return " | ".join(dict.fromkeys(type_text(case, record) for case in inner.cases.values()))
     return type_text(con, record)

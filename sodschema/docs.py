@@ -19,25 +19,28 @@ from dataclasses import dataclass, field
 from typing import Any, Iterator
 
 from construct import Bytes, Construct, FormatField, GreedyBytes, Renamed, Struct, Switch
-from construct.expr import BinExpr, Path
 
+from .hints import Hinted
 from .primitives import (
     ArraySpec,
     BulkArray,
+    ByVersion,
     Count,
     Float32,
     Guard,
+    Identifier,
     IntEnumField,
     Items,
     Magic,
-    OptIn,
     Record,
     Unknown,
     VersionField,
-    Identifier,
 )
 from .schema import SOD
-from .versions import REFERENCE_VERSION, SUPPORTED, VERSIONS, VersionSet
+from . import versions as version_table
+from .versions import REFERENCE_VERSION, VersionSet
+from .walk import Field as SchemaField
+from .walk import Walker, block_of, expr_words, fields_of, records_in, resolve, unwrap
 
 __all__ = [
     "Field",
@@ -57,8 +60,6 @@ __all__ = [
 ]
 
 _FORMATS = {"<B": "UINT8", "<H": "UINT16", "<L": "UINT32", "<I": "UINT32"}
-_OPS = {operator.eq: "==", operator.ne: "!=", operator.lt: "<", operator.le: "<=",
-        operator.gt: ">", operator.ge: ">=", operator.and_: "and", operator.or_: "or"}
 
 
 # --------------------------------------------------------------------------------------------
@@ -66,32 +67,12 @@ _OPS = {operator.eq: "==", operator.ne: "!=", operator.lt: "<", operator.le: "<=
 
 
 @dataclass(frozen=True, eq=False)
-class Field:
-    """One field of a record, as the schema declares it."""
+class Field(SchemaField):
+    """One field of a record, as the schema declares it (:class:`sodschema.walk.Field`), and
+    the record it belongs to."""
 
-    name: str
-    doc: str
-    conditions: tuple[Any, ...]
-    """Guard conditions, outermost first: ``VersionSet``s or construct expressions."""
-    con: Construct
-    """The field's construct with its ``Renamed`` and ``Guard`` wrappers removed."""
-    record: "RecordType"
-    """The record the field belongs to."""
-
-    @property
-    def versions(self) -> VersionSet | None:
-        """The version set of this field, or None when every version has it."""
-        sets = [c for c in self.conditions if isinstance(c, VersionSet)]
-        if not sets:
-            return None
-        names = set(SUPPORTED)
-        for s in sets:
-            names &= s.names
-        return VersionSet(names)
-
-    @property
-    def other_conditions(self) -> tuple[Any, ...]:
-        return tuple(c for c in self.conditions if not isinstance(c, VersionSet))
+    record: Any = None
+    """The :class:`RecordType` the field belongs to."""
 
     @property
     def path(self) -> str:
@@ -123,31 +104,9 @@ def _upper_words(name: str) -> str:
     return re.sub(r"(?<=[a-z0-9])(?=[A-Z])", "_", name).upper()
 
 
-def unwrap(con: Construct) -> tuple[Construct, tuple[Any, ...]]:
-    """The construct under ``Renamed``/``Guard`` wrappers, and the guards' conditions."""
-    conditions: list[Any] = []
-    while isinstance(con, (Renamed, Guard)):
-        if isinstance(con, Guard):
-            conditions.append(con.condition)
-        con = con.subcon
-    return con, tuple(conditions)
-
-
-def _children(con: Construct) -> Iterator[Record]:
-    """Records a field's construct refers to, in byte order."""
-    con, _ = unwrap(con)
-    if isinstance(con, Record):
-        yield con
-    elif isinstance(con, Items):
-        yield from _children(con.subcon)
-    elif isinstance(con, Switch):
-        for case in con.cases.values():
-            yield from _children(case)
-
-
 def field_records(f: Field) -> list[Record]:
     """The records a field holds (a counted list of them, one record, a case of a switch)."""
-    return list(dict.fromkeys(_children(f.con)))
+    return list(dict.fromkeys(records_in(f.con)))
 
 
 def layout(root: Record = SOD) -> list[RecordType]:
@@ -161,13 +120,10 @@ def layout(root: Record = SOD) -> list[RecordType]:
         rt = RecordType(rec, _upper_words(rec.cls.__name__), inspect.cleandoc(rec.cls.__doc__ or ""))
         seen[id(rec)] = rt
         order.append(rt)
-        struct = rec.subcon
-        assert isinstance(struct, Struct)
-        for sc in struct.subcons:
-            inner, conditions = unwrap(sc)
-            rt.fields.append(Field(sc.name, getattr(sc, "docs", "") or "", conditions, inner, rt))
-        for sc in struct.subcons:
-            for child in _children(sc):
+        for f in fields_of(rec):
+            rt.fields.append(Field(f.name, f.con, f.declared, f.conditions, f.hint, f.doc, record=rt))
+        for f in rt.fields:
+            for child in records_in(f.con):
                 visit(child)
 
     visit(root)
@@ -205,22 +161,31 @@ def enum_member_docs(enum_type: type[enum.Enum]) -> dict[str, str]:
     return docs
 
 
-def array_specs(records: list[RecordType]) -> list[ArraySpec]:
-    """The bulk element types the schema uses, in the order of first use."""
-    found: list[ArraySpec] = []
+def blocks_in(records: list[RecordType]) -> list[Any]:
+    """Every construct the records' fields hold, records aside, in the order of first use."""
+    found: dict[int, Any] = {}
 
-    def visit(con: Construct) -> None:
-        con, _ = unwrap(con)
-        if isinstance(con, BulkArray) and con.spec not in found:
-            found.append(con.spec)
-        elif isinstance(con, Switch):
-            for case in con.cases.values():
-                visit(case)
+    def visit(con: Any) -> None:
+        if id(con) in found or isinstance(con, Record):
+            return
+        found[id(con)] = con
+        for child in block_of(con).children(con):
+            visit(child)
 
     for rt in records:
         for f in rt.fields:
-            visit(f.con)
-    return found
+            visit(f.declared)
+    return list(found.values())
+
+
+def array_specs(records: list[RecordType]) -> list[ArraySpec]:
+    """The bulk element types the schema uses, in the order of first use."""
+    return list(dict.fromkeys(con.spec for con in blocks_in(records) if isinstance(con, BulkArray)))
+
+
+def identifier_of(records: list[RecordType]) -> Identifier:
+    """The IDENTIFIER block the records use: where its facts (length field, encoding) are read."""
+    return next(con for con in blocks_in(records) if isinstance(con, Identifier))
 
 
 # --------------------------------------------------------------------------------------------
@@ -229,28 +194,7 @@ def array_specs(records: list[RecordType]) -> list[ArraySpec]:
 
 def expr_text(expr: Any, record: RecordType | None = None) -> str:
     """A construct expression in plain words: ``this.vertex_count`` -> ``vertex_count``."""
-    if isinstance(expr, Path):
-        parts = []
-        node: Any = expr
-        while isinstance(node, Path) and getattr(node, "_Path__parent", None) is not None:
-            parts.append(node._Path__field)
-            node = node._Path__parent
-        return ".".join(reversed(parts))
-    if isinstance(expr, BinExpr):
-        lhs, rhs = expr_text(expr.lhs, record), expr_text(expr.rhs, record)
-        text = f"{lhs} {_OPS.get(expr.op, str(expr.op))} {rhs}"
-        enum_type = record.enum_of(lhs) if record is not None and isinstance(expr.lhs, Path) else None
-        if enum_type is not None and isinstance(expr.rhs, int):
-            try:
-                text += f" ({enum_type(expr.rhs).name})"
-            except ValueError:
-                pass
-        return text
-    if isinstance(expr, VersionSet):
-        return f"version {expr.describe()}"
-    if isinstance(expr, OptIn):
-        return f"only when parsed with {expr.option}={expr.value!r}"
-    return str(expr)
+    return expr_words(expr, record.enum_of if record is not None else None)
 
 
 def condition_text(f: Field) -> str:
@@ -262,53 +206,75 @@ def condition_text(f: Field) -> str:
     return "; ".join(parts)
 
 
-def _scalar_name(con: Construct) -> str | None:
-    if isinstance(con, FormatField):
-        return _FORMATS.get(con.fmtstr, con.fmtstr)
-    if isinstance(con, (Float32, VersionField)):
-        return "FLOAT"
-    return None
+def _per_version(con: ByVersion, text: Any) -> str:
+    """A ``ByVersion``'s alternatives, each with its versions: ``UINT16 in 1.4 to 1.93; UINT32 in 1.94``."""
+    return "; ".join(f"{text(alt)} in {versions.describe()}" for versions, alt in con.by_versions())
+
+
+class _TypeText(Walker):
+    """The type of a field in the format's words: a rule per block, ``rule(con, record, link)``."""
+
+    name = "docs type"
 
 
 def type_text(con: Construct, record: RecordType | None = None, *, link=lambda name: name) -> str:
     """The field's type in the format's words: ``UINT16``, ``VECTOR3 × vertex_count`` ..."""
-    con, _ = unwrap(con)
-    scalar = _scalar_name(con)
-    if scalar is not None:
-        return scalar
-    if isinstance(con, Count):
-        return type_text(con.subcon, record, link=link)
-    if isinstance(con, Magic):
-        return f"CHAR[{con.length}]"
-    if isinstance(con, Identifier):
-        return "IDENTIFIER"
-    if isinstance(con, IntEnumField):
-        return f"{type_text(con.subcon)} ({link(con.enum_type.__name__)})"
-    if isinstance(con, Bytes):
-        return f"UINT8[{expr_text(con.length, record)}]"
-    if con is GreedyBytes:
-        return "UINT8[...] to the end of the file"
-    if isinstance(con, BulkArray):
-        if con.count is None:
-            return con.spec.name
-        return f"{con.spec.name} × {expr_text(con.count, record)}"
-    if isinstance(con, Record):
-        return link(_upper_words(con.cls.__name__))
-    if isinstance(con, Items):
-        return f"{type_text(con.subcon, record, link=link)} × {expr_text(con.count, record)}"
-    if isinstance(con, Switch):
-        key = expr_text(con.keyfunc, record)
-        enum_type = record.enum_of(key) if record is not None else None
-        cases = []
-        for value, case in con.cases.items():
-            label = f"{key} == {value}" + (f" ({enum_type(value).name})" if enum_type else "")
-            cases.append(f"{type_text(case, record, link=link)} if {label}")
-        if isinstance(con.default, Unknown):
-            cases.append("other values: not defined")
-        return "; ".join(cases)
-    if isinstance(con, Unknown):
-        return "undefined"
-    return type(con).__name__
+    try:
+        rule = _TypeText.rules[type(con)]
+    except KeyError:
+        raise _TypeText.missing(con) from None
+    return rule(con, record, link)
+
+
+def _switch_type(con: Switch, record, link) -> str:
+    key = expr_text(con.keyfunc, record)
+    enum_type = record.enum_of(key) if record is not None else None
+    cases = []
+    for value, case in con.cases.items():
+        label = f"{key} == {value}" + (f" ({enum_type(value).name})" if enum_type else "")
+        cases.append(f"{type_text(case, record, link=link)} if {label}")
+    if isinstance(con.default, Unknown):
+        cases.append("other values: not defined")
+    return "; ".join(cases)
+
+
+def _bulk_type(con: BulkArray, record, link) -> str:
+    if con.count is None:
+        return con.spec.name
+    return f"{con.spec.name} × {expr_text(con.count, record)}"
+
+
+def _through_type(con, record, link) -> str:
+    return type_text(con.subcon, record, link=link)
+
+
+_TypeText.rules.update({
+    Renamed: _through_type,
+    Hinted: _through_type,
+    Guard: _through_type,
+    Count: _through_type,
+    ByVersion: lambda con, record, link: _per_version(con, lambda alt: type_text(alt, record, link=link)),
+    FormatField: lambda con, record, link: _FORMATS.get(con.fmtstr, con.fmtstr),
+    Float32: lambda con, record, link: "FLOAT",
+    VersionField: lambda con, record, link: "FLOAT",
+    Magic: lambda con, record, link: f"CHAR[{con.length}]",
+    Identifier: lambda con, record, link: "IDENTIFIER",
+    IntEnumField: lambda con, record, link: f"{type_text(con.subcon)} ({link(con.enum_type.__name__)})",
+    Bytes: lambda con, record, link: f"UINT8[{expr_text(con.length, record)}]",
+    type(GreedyBytes): lambda con, record, link: "UINT8[...] to the end of the file",
+    BulkArray: _bulk_type,
+    Record: lambda con, record, link: link(_upper_words(con.cls.__name__)),
+    Items: lambda con, record, link: f"{type_text(con.subcon, record, link=link)} × {expr_text(con.count, record)}",
+    Switch: _switch_type,
+    Unknown: lambda con, record, link: "undefined",
+    Struct: lambda con, record, link: "a struct",
+})
+
+
+class _FixedSize(Walker):
+    """The size of a block when it does not depend on the data: ``rule(con, version)``."""
+
+    name = "docs size"
 
 
 def fixed_size(con: Construct, version: str | None = None) -> int | None:
@@ -316,65 +282,138 @@ def fixed_size(con: Construct, version: str | None = None) -> int | None:
 
     ``None`` for a variable size, and for a guard that is not a version condition.
     """
-    if isinstance(con, Renamed):
-        return fixed_size(con.subcon, version)
-    if isinstance(con, Guard):
-        if isinstance(con.condition, VersionSet) and version is not None:
-            return fixed_size(con.subcon, version) if version in con.condition.names else 0
-        return None
-    if isinstance(con, (FormatField, Float32, VersionField)):
-        return 4 if not isinstance(con, FormatField) else con.length
-    if isinstance(con, Count):
-        return fixed_size(con.subcon, version)
-    if isinstance(con, Magic):
-        return con.length
-    if isinstance(con, IntEnumField):
-        return fixed_size(con.subcon, version)
-    if isinstance(con, Bytes):
-        return con.length if isinstance(con.length, int) else None
-    if isinstance(con, BulkArray):
-        if con.count is None:
-            return con.spec.item_size
-        return con.spec.item_size * con.count if isinstance(con.count, int) else None
-    if isinstance(con, Record):
-        return fixed_size(con.subcon, version)
-    if isinstance(con, Struct):
-        total = 0
-        for sc in con.subcons:
-            size = fixed_size(sc, version)
-            if size is None:
-                return None
-            total += size
-        return total
-    if isinstance(con, Items):
-        item = fixed_size(con.subcon, version)
-        return item * con.count if item is not None and isinstance(con.count, int) else None
+    try:
+        rule = _FixedSize.rules[type(con)]
+    except KeyError:
+        raise _FixedSize.missing(con) from None
+    return rule(con, version)
+
+
+def _guard_size(con: Guard, version: str | None) -> int | None:
+    if isinstance(con.condition, VersionSet) and version is not None:
+        return fixed_size(con.subcon, version) if version in con.condition.names else 0
     return None
+
+
+def _by_version_size(con: ByVersion, version: str | None) -> int | None:
+    if version is not None:
+        return fixed_size(con.choice(version), version)
+    sizes = {fixed_size(alt) for alt in con.alternatives()}
+    return sizes.pop() if len(sizes) == 1 else None
+
+
+def _struct_size(con: Struct, version: str | None) -> int | None:
+    total = 0
+    for sc in con.subcons:
+        size = fixed_size(sc, version)
+        if size is None:
+            return None
+        total += size
+    return total
+
+
+def _items_size(con: Items, version: str | None) -> int | None:
+    item = fixed_size(con.subcon, version)
+    return item * con.count if item is not None and isinstance(con.count, int) else None
+
+
+def _bulk_size(con: BulkArray, version: str | None) -> int | None:
+    if con.count is None:
+        return con.spec.item_size
+    return con.spec.item_size * con.count if isinstance(con.count, int) else None
+
+
+def _sub_size(con, version: str | None) -> int | None:
+    return fixed_size(con.subcon, version)
+
+
+def _varies(con, version: str | None) -> None:
+    return None
+
+
+_FixedSize.rules.update({
+    Renamed: _sub_size,
+    Hinted: _sub_size,
+    Guard: _guard_size,
+    ByVersion: _by_version_size,
+    Count: _sub_size,
+    IntEnumField: _sub_size,
+    Record: _sub_size,
+    Struct: _struct_size,
+    Items: _items_size,
+    BulkArray: _bulk_size,
+    FormatField: lambda con, version: con.length,
+    Float32: lambda con, version: 4,
+    VersionField: lambda con, version: 4,
+    Magic: lambda con, version: con.length,
+    Bytes: lambda con, version: con.length if isinstance(con.length, int) else None,
+    Identifier: _varies,
+    type(GreedyBytes): _varies,
+    Switch: _varies,
+    Unknown: _varies,
+})
+
+
+class _SizeText(Walker):
+    """The size of a field in words: ``rule(con, record)``; a fixed size as its number."""
+
+    name = "docs size text"
 
 
 def size_text(con: Construct, record: RecordType | None = None) -> str:
     """The size: a number of bytes, or the expression it depends on (``12 × vertex_count``)."""
-    con, _ = unwrap(con)
-    if isinstance(con, Identifier):
-        return "2 + length"
-    if con is GreedyBytes:
-        return "the rest of the file"
-    if isinstance(con, BulkArray) and con.count is not None:
-        return f"{con.spec.item_size} × {expr_text(con.count, record)}"
-    if isinstance(con, Items):
-        item = fixed_size(con.subcon)
-        count = expr_text(con.count, record)
-        return f"{item} × {count}" if item is not None else f"sum of {count} records"
-    if isinstance(con, Switch):
-        return " or ".join(size_text(case, record) for case in con.cases.values())
+    rule = _SizeText.rules.get(type(con), _fixed_text)
+    return rule(con, record)
+
+
+def _fixed_text(con, record) -> str:
     size = fixed_size(con)
     return str(size) if size is not None else "varies"
+
+
+def _items_text(con: Items, record) -> str:
+    item = fixed_size(con.subcon)
+    count = expr_text(con.count, record)
+    return f"{item} × {count}" if item is not None else f"sum of {count} records"
+
+
+def _bulk_text(con: BulkArray, record) -> str:
+    if con.count is None:
+        return _fixed_text(con, record)
+    return f"{con.spec.item_size} × {expr_text(con.count, record)}"
+
+
+def _by_version_text(con: ByVersion, record) -> str:
+    texts = {size_text(alt, record) for alt in con.alternatives()}
+    if len(texts) == 1:
+        return texts.pop()
+    return _per_version(con, lambda alt: size_text(alt, record))
+
+
+def _through_text(con, record) -> str:
+    return size_text(con.subcon, record)
+
+
+_SizeText.rules.update({
+    Renamed: _through_text,
+    Hinted: _through_text,
+    Guard: _through_text,
+    Count: _through_text,
+    ByVersion: _by_version_text,
+    Identifier: lambda con, record: f"{con.length_field.sizeof()} + length",
+    type(GreedyBytes): lambda con, record: "the rest of the file",
+    BulkArray: _bulk_text,
+    Items: _items_text,
+    Switch: lambda con, record: " or ".join(size_text(case, record) for case in con.cases.values()),
+    **{cls: _fixed_text for cls in (Record, Struct, IntEnumField, FormatField, Float32, VersionField, Magic,
+                                    Bytes, Unknown)},
+})
 
 
 def field_versions(f: Field) -> list[str]:
     """The supported versions that have this field (node-type conditions aside)."""
     sets = f.versions
-    return list(SUPPORTED) if sets is None else sets.supported()
+    return list(version_table.SUPPORTED) if sets is None else sets.supported()
 
 
 def reference_offsets(rt: RecordType, version: str = REFERENCE_VERSION) -> dict[str, int | None]:
@@ -389,6 +428,11 @@ def reference_offsets(rt: RecordType, version: str = REFERENCE_VERSION) -> dict[
         size = None if f.other_conditions else fixed_size(f.con, version)
         at = None if size is None else at + size
     return offsets
+
+
+def type_in(f: Field, version: str, *, link=lambda name: name) -> str:
+    """The field's type in ``version`` (a ``ByVersion`` decided)."""
+    return type_text(resolve(f.con, version), f.record, link=link)
 
 
 # --------------------------------------------------------------------------------------------
@@ -414,15 +458,15 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
 
 
 def _version_label(name: str) -> str:
-    row = next(v for v in VERSIONS if v.name == name)
+    row = next(v for v in version_table.VERSIONS if v.name == name)
     return name if row.verified else f"{name} (unverified)"
 
 
-def markdown(diagram: str | None = "sod.svg", kaitai: str | None = "sod.ksy") -> str:
+def markdown(diagram: str | None = "sod.svg", kaitai: str | None = "sod.ksy", *, schema: Record = SOD) -> str:
     """The whole format reference for the reference version, with every other version's differences."""
-    records = layout()
+    records = layout(schema)
     ref = REFERENCE_VERSION
-    unverified = [v.name for v in VERSIONS if v.supported and not v.verified]
+    unverified = [v.name for v in version_table.VERSIONS if v.supported and not v.verified]
     out: list[str] = [
         "# The SOD file format (Storm3D Object Definition)",
         "",
@@ -454,7 +498,7 @@ def markdown(diagram: str | None = "sod.svg", kaitai: str | None = "sod.ksy") ->
         ["Version", "UINT32 bits", "Bytes on disk", "Magic of real files", "Decoded", "Verified against real files",
          "Note"],
         [[v.name, f"0x{v.bits:08X}", " ".join(f"{b:02X}" for b in v.raw), _magic_text(v),
-          "yes" if v.supported else "no", "yes" if v.verified else "**no**", v.note] for v in VERSIONS],
+          "yes" if v.supported else "no", "yes" if v.verified else "**no**", v.note] for v in version_table.VERSIONS],
     )
     out += ["", "A reader accepts either magic with any version: the layout after the magic does not depend on it.",
             ]
@@ -465,7 +509,7 @@ def markdown(diagram: str | None = "sod.svg", kaitai: str | None = "sod.ksy") ->
         ["UINT16", "2", "unsigned integer"],
         ["UINT32", "4", "unsigned integer"],
         ["FLOAT", "4", "IEEE-754 single precision"],
-        ["IDENTIFIER", "2 + length", _identifier_doc()],
+        ["IDENTIFIER", size_text(identifier_of(records)), _identifier_doc()],
     ]
     for spec in array_specs(records):
         if not spec.item_shape:
@@ -562,28 +606,32 @@ def _differences(records: list[RecordType]) -> list[str]:
            "is); – = absent. Versions marked unverified have no known real file.", "",
            "### Version matrix", ""]
     out += _table(
-        ["Field"] + [_version_label(v) for v in SUPPORTED],
-        [[f"`{f.path}`"] + ["✓" if v in field_versions(f) else "–" for v in SUPPORTED] for f in guarded],
+        ["Field"] + [_version_label(v) for v in version_table.SUPPORTED],
+        [[f"`{f.path}`"] + ["✓" if v in field_versions(f) else "–" for v in version_table.SUPPORTED] for f in guarded],
     )
     ref_fields = {f.path for f in guarded if ref in field_versions(f)}
-    for v in SUPPORTED:
+    for v in version_table.SUPPORTED:
         if v == ref:
             continue
-        row = next(r for r in VERSIONS if r.name == v)
+        row = next(r for r in version_table.VERSIONS if r.name == v)
         have = {f.path for f in guarded if v in field_versions(f)}
         added = [f for f in guarded if f.path in have - ref_fields]
         removed = [f for f in guarded if f.path in ref_fields - have]
+        changed = [f for rt in records for f in rt.fields
+                   if {v, ref} <= set(field_versions(f)) and type_in(f, v) != type_in(f, ref)]
         status = "verified against real files" if row.verified else "**unverified**"
         magic = f", magic {_magic_text(row)} in real files" if row.magic is not None else ""
         out += ["", f"### Version {v}", "",
                 f"Bits 0x{row.bits:08X}{magic}; {status}. {row.note[:1].upper()}{row.note[1:]}.", ""]
-        if not added and not removed:
+        if not added and not removed and not changed:
             out.append(f"The same layout as {ref}.")
             continue
         rows = [[f"`{f.path}`", f"adds (not in {ref})", type_text(f.con, f.record, link=_link),
                  size_text(f.con, f.record), f.doc] for f in added]
         rows += [[f"`{f.path}`", f"has no (in {ref})", type_text(f.con, f.record, link=_link),
                   size_text(f.con, f.record), f.doc] for f in removed]
+        rows += [[f"`{f.path}`", f"changes type (in {ref}: {type_in(f, ref, link=_link)})",
+                  type_in(f, v, link=_link), size_text(resolve(f.con, v), f.record), f.doc] for f in changed]
         out += [f"Against {ref}, in the order of the bytes:", ""]
         out += _table(["Field", "Difference", "Type", "Size", "Description"], _byte_order(rows, records))
     return out

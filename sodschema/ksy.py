@@ -17,8 +17,7 @@ import json
 import re
 from typing import Any
 
-from construct import Bytes, Construct, FormatField, Switch
-from construct.expr import BinExpr, Path
+from construct import Bytes, Construct, FormatField, GreedyBytes, Renamed, Struct, Switch
 
 from .docs import (
     Field,
@@ -26,17 +25,20 @@ from .docs import (
     array_specs,
     enum_member_docs,
     enumerations,
-    expr_text,
     first_sentence,
+    identifier_of,
     layout,
     plain,
-    unwrap,
 )
+from .hints import Hinted
 from .primitives import (
     ArraySpec,
     BulkArray,
+    ByVersion,
     Count,
     Float32,
+    Guard,
+    Identifier,
     IntEnumField,
     Items,
     Magic,
@@ -44,9 +46,11 @@ from .primitives import (
     Record,
     Unknown,
     VersionField,
-    Identifier,
 )
-from .versions import SUPPORTED, VERSIONS, VersionSet, version_named
+from .schema import SOD
+from . import versions as version_table
+from .versions import version_named
+from .walk import SchemaError, Walker, expr_kaitai, kaitai_name, unwrap
 
 __all__ = ["KsyError", "ksy_spec", "ksy_text", "kaitai_name", "version_enum_name", "VERSION_BITS"]
 
@@ -54,16 +58,11 @@ VERSION_BITS = "version_bits"
 """The Kaitai name of the version field: its raw UINT32 bits."""
 
 _KAITAI_INTS = {"<B": "u1", "<H": "u2", "<L": "u4", "<I": "u4"}
-_KAITAI_OPS = {"==": "==", "!=": "!=", "<": "<", "<=": "<=", ">": ">", ">=": ">=", "and": "and", "or": "or"}
+_KAITAI_ENCODINGS = {"latin-1": "ISO-8859-1", "ascii": "ASCII"}
 
 
 class KsyError(ValueError):
     """A schema construct that has no Kaitai translation."""
-
-
-def kaitai_name(name: str) -> str:
-    """``LIGHTING_MATERIAL`` / ``LightingModel`` -> ``lighting_material`` / ``lighting_model``."""
-    return re.sub(r"(?<=[a-z0-9])(?=[A-Z])", "_", name).lower()
 
 
 def version_enum_name(name: str) -> str:
@@ -82,54 +81,11 @@ def field_id(f: Field) -> str:
     return VERSION_BITS if isinstance(f.con, VersionField) else f.name
 
 
-# --------------------------------------------------------------------------------------------
-# expressions
-
-
-def _version_expr(versions: VersionSet) -> str:
-    """A version set as comparisons of ``_root.version_bits``, one range per run of versions."""
-    names = versions.supported()
-    if not names:
-        return "false"
-    runs: list[list[str]] = []
-    for name in SUPPORTED:
-        if name in names:
-            if runs and runs[-1][-1] == SUPPORTED[SUPPORTED.index(name) - 1]:
-                runs[-1].append(name)
-            else:
-                runs.append([name])
-    parts = []
-    for run in runs:
-        bounds = []
-        if run[0] != SUPPORTED[0]:
-            bounds.append(f"_root.{VERSION_BITS} >= 0x{version_named(run[0]).bits:08x}")
-        if run[-1] != SUPPORTED[-1]:
-            bounds.append(f"_root.{VERSION_BITS} <= 0x{version_named(run[-1]).bits:08x}")
-        parts.append(" and ".join(bounds) if bounds else "true")
-    return " or ".join(f"({p})" if len(parts) > 1 and " and " in p else p for p in parts)
-
-
 def _expr(expr: Any, record: RecordType) -> str:
-    if isinstance(expr, VersionSet):
-        return _version_expr(expr)
-    if isinstance(expr, Path):
-        text = expr_text(expr)
-        return ".".join("_parent" if part == "_" else part for part in text.split("."))
-    if isinstance(expr, BinExpr):
-        op = expr_text(expr, None).split(" ")[1]
-        if op not in _KAITAI_OPS:
-            raise KsyError(f"no Kaitai operator for {op!r} in {expr_text(expr, record)}")
-        lhs = _expr(expr.lhs, record)
-        rhs = _expr(expr.rhs, record)
-        enum_type = record.enum_of(lhs) if isinstance(expr.lhs, Path) else None
-        if enum_type is not None and isinstance(expr.rhs, int):
-            rhs = f"{kaitai_name(enum_type.__name__)}::{_member(enum_type(expr.rhs))}"
-        return f"{lhs} {_KAITAI_OPS[op]} {rhs}"
-    if isinstance(expr, bool):
-        return "true" if expr else "false"
-    if isinstance(expr, int):
-        return str(expr)
-    raise KsyError(f"no Kaitai expression for {expr!r}")
+    try:
+        return expr_kaitai(expr, record.enum_of, version_bits=f"_root.{VERSION_BITS}")
+    except SchemaError as exc:
+        raise KsyError(str(exc)) from None
 
 
 def _member(member: enum.Enum) -> str:
@@ -151,62 +107,104 @@ def _dtype(spec: ArraySpec) -> str:
     return f"{kind}{spec.dtype.itemsize}"
 
 
+def _int_type(con: FormatField) -> str:
+    if con.fmtstr not in _KAITAI_INTS:
+        raise KsyError(f"no Kaitai type for format {con.fmtstr!r}")
+    return _KAITAI_INTS[con.fmtstr]
+
+
+class _KsyType(Walker):
+    """The Kaitai keys (type, size, repeat, enum, valid ...) of a block: ``rule(con, record)``."""
+
+    name = "Kaitai"
+
+
 def _field_type(con: Construct, record: RecordType) -> dict[str, Any]:
     """The Kaitai keys (type, size, repeat, enum, valid ...) for one field's construct."""
-    con, _ = unwrap(con)
-    if isinstance(con, Count):
-        return _field_type(con.subcon, record)
-    if isinstance(con, FormatField):
-        if con.fmtstr not in _KAITAI_INTS:
-            raise KsyError(f"no Kaitai type for format {con.fmtstr!r}")
-        return {"type": _KAITAI_INTS[con.fmtstr]}
-    if isinstance(con, Float32):
-        return {"type": "f4"}
-    if isinstance(con, VersionField):
-        return {"type": "u4", "valid": {"any-of": [version_named(v).bits for v in SUPPORTED]}}
-    if isinstance(con, Magic):
-        return {"type": "str", "size": con.length, "encoding": "ASCII",
-                "valid": {"any-of": [json.dumps(v.decode("ascii")) for v in con.values]}}
-    if isinstance(con, Identifier):
-        return {"type": "identifier"}
-    if isinstance(con, IntEnumField):
-        return {**_field_type(con.subcon, record), "enum": kaitai_name(con.enum_type.__name__)}
-    if isinstance(con, Bytes):
-        return {"size": _expr(con.length, record)if not isinstance(con.length, int) else con.length}
-    if isinstance(con, BulkArray):
-        keys: dict[str, Any] = {"type": _spec_type(con.spec)}
-        if con.count is not None:
-            keys.update({"repeat": "expr", "repeat-expr": _expr(con.count, record)})
-        return keys
-    if isinstance(con, Record):
-        return {"type": kaitai_name(con.cls.__name__)}
-    if isinstance(con, Items):
-        return {**_field_type(con.subcon, record), "repeat": "expr", "repeat-expr": _expr(con.count, record)}
-    if isinstance(con, Switch):
-        return _switch(con, record)
-    raise KsyError(f"no Kaitai translation for {type(con).__name__} in {record.name}")
+    try:
+        rule = _KsyType.rules[type(con)]
+    except KeyError:
+        raise KsyError(str(_KsyType.missing(con))) from None
+    return rule(con, record)
+
+
+def _cases(record: RecordType, what: str, cases: list[tuple[str, Construct]]) -> dict[str, Any]:
+    """One type switched over ``cases`` (label, construct) that repeat alike: the repeat once."""
+    out: dict[str, Any] = {}
+    repeats = set()
+    for label, case in cases:
+        keys = _field_type(case, record)
+        repeats.add((keys.pop("repeat", None), keys.pop("repeat-expr", None)))
+        if set(keys) != {"type"}:
+            raise KsyError(f"{what} of {record.name}: case {label} is not a plain type")
+        out[label] = keys["type"]
+    if len(repeats) != 1:
+        raise KsyError(f"the cases of {what} in {record.name} have different counts")
+    repeat, repeat_expr = repeats.pop()
+    keys = {"cases": out}
+    if repeat:
+        keys.update({"repeat": repeat, "repeat-expr": repeat_expr})
+    return keys
 
 
 def _switch(con: Switch, record: RecordType) -> dict[str, Any]:
     """A switch whose cases are arrays of one count: one repeat, the element type switched."""
     key = _expr(con.keyfunc, record)
     enum_type = record.enum_of(key)
-    cases: dict[str, Any] = {}
-    repeats = set()
-    for value, case in con.cases.items():
-        keys = _field_type(case, record)
-        repeats.add((keys.pop("repeat", None), keys.pop("repeat-expr", None)))
-        if set(keys) != {"type"}:
-            raise KsyError(f"switch case {value} of {record.name} is not a plain type")
-        label = f"{kaitai_name(enum_type.__name__)}::{_member(enum_type(value))}" if enum_type else str(value)
-        cases[label] = keys["type"]
-    if len(repeats) != 1:
-        raise KsyError(f"the cases of a switch in {record.name} have different counts")
-    repeat, repeat_expr = repeats.pop()
-    out: dict[str, Any] = {"type": {"switch-on": key, "cases": cases}}
-    if repeat:
-        out.update({"repeat": repeat, "repeat-expr": repeat_expr})
-    return out
+    labelled = [(f"{kaitai_name(enum_type.__name__)}::{_member(enum_type(value))}" if enum_type else str(value), case)
+                for value, case in con.cases.items()]
+    keys = _cases(record, "a switch", labelled)
+    return {"type": {"switch-on": key, "cases": keys.pop("cases")}, **keys}
+
+
+def _by_version(con: ByVersion, record: RecordType) -> dict[str, Any]:
+    """A type that changes with the version: switched on the version, the default as ``_``."""
+    labelled = [(f"sod_version::{version_enum_name(name)}", alt)
+                for versions, alt in con.cases for name in versions.supported()]
+    keys = _cases(record, "a by-version type", [*labelled, ("_", con.default)])
+    return {"type": {"switch-on": "_root.version", "cases": keys.pop("cases")}, **keys}
+
+
+def _bulk(con: BulkArray, record: RecordType) -> dict[str, Any]:
+    keys: dict[str, Any] = {"type": _spec_type(con.spec)}
+    if con.count is not None:
+        keys.update({"repeat": "expr", "repeat-expr": _expr(con.count, record)})
+    return keys
+
+
+def _through(con, record: RecordType) -> dict[str, Any]:
+    return _field_type(con.subcon, record)
+
+
+def _no_type(con, record: RecordType) -> dict[str, Any]:
+    raise KsyError(f"no Kaitai translation for {type(con).__name__} in {record.name}")
+
+
+_KsyType.rules.update({
+    Renamed: _through,
+    Hinted: _through,
+    Guard: _through,
+    Count: _through,
+    ByVersion: _by_version,
+    FormatField: lambda con, record: {"type": _int_type(con)},
+    Float32: lambda con, record: {"type": "f4"},
+    VersionField: lambda con, record: {"type": "u4", "valid": {"any-of": [version_named(v).bits
+                                                                          for v in version_table.SUPPORTED]}},
+    Magic: lambda con, record: {"type": "str", "size": con.length, "encoding": "ASCII",
+                                "valid": {"any-of": [json.dumps(v.decode("ascii")) for v in con.values]}},
+    Identifier: lambda con, record: {"type": "identifier"},
+    IntEnumField: lambda con, record: {**_field_type(con.subcon, record),
+                                       "enum": kaitai_name(con.enum_type.__name__)},
+    Bytes: lambda con, record: {"size": con.length if isinstance(con.length, int) else _expr(con.length, record)},
+    BulkArray: _bulk,
+    Record: lambda con, record: {"type": kaitai_name(con.cls.__name__)},
+    Items: lambda con, record: {**_field_type(con.subcon, record), "repeat": "expr",
+                                "repeat-expr": _expr(con.count, record)},
+    Switch: _switch,
+    Struct: _no_type,
+    type(GreedyBytes): _no_type,
+    Unknown: _no_type,
+})
 
 
 def _seq_entry(f: Field) -> dict[str, Any]:
@@ -229,12 +227,12 @@ def _switch_of(con: Construct) -> Construct:
     return unwrap(con)[0]
 
 
-def ksy_spec() -> dict[str, Any]:
+def ksy_spec(*, schema: Record = SOD) -> dict[str, Any]:
     """The Kaitai spec as plain data (dicts, lists, str, int), in a stable order."""
-    records = layout()
+    records = layout(schema)
     root, rest = records[0], records[1:]
-    unverified = [v.name for v in VERSIONS if v.supported and not v.verified]
-    verified = [v.name for v in VERSIONS if v.supported and v.verified]
+    unverified = [v.name for v in version_table.VERSIONS if v.supported and not v.verified]
+    verified = [v.name for v in version_table.VERSIONS if v.supported and v.verified]
     spec: dict[str, Any] = {
         "meta": {
             "id": kaitai_name(root.name),
@@ -245,7 +243,7 @@ def ksy_spec() -> dict[str, Any]:
         },
         "doc": (
             "Generated by `sod doc --format ksy` from the sodschema schema (sodschema/schema.py); "
-            "do not edit by hand. Versions " + ", ".join(SUPPORTED) + " are described; "
+            "do not edit by hand. Versions " + ", ".join(version_table.SUPPORTED) + " are described; "
             + ", ".join(verified) + " are verified against real files, and "
             + ", ".join(unverified) + " have no known real file (unverified). Versions are compared "
             "by the raw bits of the version float. The file ends after the last field."
@@ -262,11 +260,12 @@ def ksy_spec() -> dict[str, Any]:
         "enums": {},
     }
     types = spec["types"]
+    identifier = identifier_of(records)
     types["identifier"] = {
         "doc": plain(_identifier_doc()),
         "seq": [
-            {"id": "length", "type": "u2"},
-            {"id": "text", "type": "str", "size": "length", "encoding": "ISO-8859-1"},
+            {"id": "length", "type": _int_type(identifier.length_field)},
+            {"id": "text", "type": "str", "size": "length", "encoding": _KAITAI_ENCODINGS[identifier.encoding]},
         ],
     }
     for arr in array_specs(records):
@@ -287,7 +286,7 @@ def ksy_spec() -> dict[str, Any]:
         types[kaitai_name(rt.name)] = entry
     enums = spec["enums"]
     enums["sod_version"] = {
-        version_named(v).bits: {"id": version_enum_name(v), "doc": version_named(v).note} for v in SUPPORTED
+        version_named(v).bits: {"id": version_enum_name(v), "doc": version_named(v).note} for v in version_table.SUPPORTED
     }
     for enum_type in enumerations(records):
         docs = enum_member_docs(enum_type)

@@ -23,6 +23,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from . import versions as _table
 from .versions import SUPPORTED, VersionSet, version_named, version_of_bits
 from construct.expr import ExprMixin
 from construct import (
@@ -542,6 +543,12 @@ class ByVersion(Construct):
     def alternatives(self) -> list:
         """Every construct this field can be, the default first."""
         return [self.default, *(con for _, con in self.cases)]
+
+    def by_versions(self) -> list[tuple[VersionSet, Any]]:
+        """Each alternative with the versions that have it, the default first."""
+        taken = set().union(*(versions.names for versions, _ in self.cases))
+        rest = VersionSet(v.name for v in _table.VERSIONS if v.name not in taken)
+        return [(rest, self.default), *self.cases]
 
     def choice(self, version: str):
         """The construct of this field in ``version``."""

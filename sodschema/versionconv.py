@@ -39,13 +39,29 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from construct import Construct, FormatField, Renamed, StringEncoded, Switch, evaluate
+from construct import Bytes, Construct, FormatField, GreedyBytes, Renamed, Struct, Switch, evaluate
 
 from .errors import SodError
+from .hints import Hinted
 from .model import Sod
-from .primitives import BulkArray, Float32, Guard, IntEnumField, Items, Record, _unwrap
+from .primitives import (
+    BulkArray,
+    ByVersion,
+    Count,
+    Float32,
+    Guard,
+    Identifier,
+    IntEnumField,
+    Items,
+    Magic,
+    Record,
+    Unknown,
+    VersionField,
+)
 from .schema import SOD
-from .versions import MAGICS, SUPPORTED, VersionSet, version_named
+from . import versions as version_table
+from .versions import MAGICS, VersionSet, version_named
+from .walk import Walker, fields_of, record_context, root_context, unwrap
 
 __all__ = ["convert_version", "DEFAULTS", "TEXTURE_LISTS"]
 
@@ -63,8 +79,13 @@ MAX_LISTED = 200
 """At most this many losses are spelled out in the error; the rest are counted."""
 
 
-class _Walk:
-    """One conversion: the two versions, the lossy switch and the losses found so far."""
+class _Walk(Walker):
+    """One conversion: the two versions, the lossy switch and the losses found so far.
+
+    A rule per block, ``rule(walk, con, obj, src, dst, path)``: ``obj`` (a value of ``con`` in
+    the source version) as the target version holds it."""
+
+    name = "version conversion"
 
     def __init__(self, source: str, target: str) -> None:
         self.source, self.target = source, target
@@ -74,16 +95,14 @@ class _Walk:
 
     def value(self, con: Construct, obj: Any, src: dict, dst: dict, path: str) -> Any:
         """``obj`` (a value of ``con`` in the source version) as the target version holds it."""
-        while isinstance(con, Renamed):
-            con = con.subcon
-        if isinstance(con, Record):
-            return self.record(con, obj, src, dst, path)
-        if isinstance(con, Guard):
-            return self.value(con.subcon, obj, src, dst, path) if obj is not None else None
-        if isinstance(con, Items):
-            if obj is None:
-                return None
-            return [self.value(con.subcon, item, src, dst, f"{path}[{i}]") for i, item in enumerate(obj)]
+        return self.visit(con, obj, src, dst, path)
+
+    def items(self, con: Items, obj: Any, src: dict, dst: dict, path: str) -> Any:
+        if obj is None:
+            return None
+        return [self.value(con.subcon, item, src, dst, f"{path}[{i}]") for i, item in enumerate(obj)]
+
+    def copy(self, con: Construct, obj: Any, src: dict, dst: dict, path: str) -> Any:
         if isinstance(obj, np.ndarray):
             return obj.copy()
         if isinstance(obj, list):
@@ -169,20 +188,31 @@ class _Walk:
                                f"it exists in {where})")
 
 
+def _through(walk: _Walk, con: Construct, obj: Any, src: Any, dst: Any, path: str) -> Any:
+    return walk.value(con.subcon, obj, src, dst, path)
+
+
+_Walk.rules.update({
+    Renamed: _through,
+    Hinted: _through,
+    Record: _Walk.record,
+    Guard: lambda walk, con, obj, src, dst, path: None if obj is None else _through(walk, con, obj, src, dst, path),
+    ByVersion: lambda walk, con, obj, src, dst, path: walk.value(con.chosen(dst), obj, src, dst, path),
+    Items: _Walk.items,
+    **{cls: _Walk.copy for cls in (Struct, Count, Switch, IntEnumField, FormatField, Float32, Identifier,
+                                   BulkArray, Bytes, type(GreedyBytes), Magic, VersionField, Unknown)},
+})
+
+
 # --------------------------------------------------------------------------------------------
 # schema helpers
 
 
-def _inner(context: dict | None, fields: dict, version: str) -> dict:
+def _inner(context: Any, fields: dict, version: str) -> Any:
     """A record's context for evaluating conditions: its fields and the root's version."""
-    inner = dict(fields)
-    inner["_"] = context
     if context is None:
-        inner["version"] = version
-        inner["_root"] = inner
-    else:
-        inner["_root"] = context["_root"]
-    return inner
+        return record_context(root_context(), {**fields, "version": version})
+    return record_context(context, fields)
 
 
 _PLANS: dict[int, list[tuple[str, Construct, Guard | None]]] = {}
@@ -197,15 +227,15 @@ def _plan(con: Record) -> list[tuple[str, Construct, Guard | None]]:
 
 
 def _guard(sc: Construct) -> Guard | None:
-    while isinstance(sc, Renamed):
+    while type(sc) in (Renamed, Hinted):
         sc = sc.subcon
     return sc if isinstance(sc, Guard) else None
 
 
 def _named(struct_record: Record):
-    for sc in struct_record.subcon.subcons:
-        if sc.name in struct_record.fields:
-            yield sc.name, sc
+    for f in fields_of(struct_record):
+        if f.name in struct_record.fields:
+            yield f.name, f.declared
 
 
 def _field_names(record: Record) -> list[str]:
@@ -220,15 +250,10 @@ def _guard_of(con: Record, name: str) -> Guard | None:
 
 
 def _items_record(guard: Guard | None) -> Record:
-    con = _unwrap(guard.subcon) if guard is not None else None
-    while isinstance(con, Renamed):
-        con = con.subcon
+    con = unwrap(guard.subcon)[0] if guard is not None else None
     if not isinstance(con, Items):
         raise TypeError("a texture list must be a counted list of records")
-    item = con.subcon
-    while isinstance(item, Renamed):
-        item = item.subcon
-    return item
+    return unwrap(con.subcon)[0]
 
 
 def _single_for(listed: str) -> str | None:
@@ -238,29 +263,48 @@ def _single_for(listed: str) -> str | None:
     return None
 
 
+class _Default(Walker):
+    """The zero of a block's type: ``rule(con, name)``."""
+
+    name = "version conversion default"
+
+
 def _default(con: Construct, name: str) -> Any:
     """The value a field the source lacks gets: :data:`DEFAULTS`, else its type's zero."""
     if name in DEFAULTS:
         return DEFAULTS[name]
-    inner = con
-    while isinstance(inner, (Renamed, Guard)):
-        inner = inner.subcon
-    if isinstance(inner, Items):
-        return []
-    if isinstance(inner, Float32):
-        return np.float32(0.0)
-    if isinstance(inner, StringEncoded):
-        return ""
-    if isinstance(inner, IntEnumField):
-        return inner._decode(0, None, "")
-    if isinstance(inner, FormatField):
-        return 0
-    if isinstance(inner, BulkArray):
-        shape = inner.spec.item_shape if inner.count is None else (0, *inner.spec.item_shape)
-        return np.zeros(shape, dtype=inner.spec.dtype)
-    if isinstance(inner, Switch):
-        raise TypeError(f"no default for the switch field {name}")
-    raise TypeError(f"no default for field {name} ({type(inner).__name__})")
+    inner = unwrap(con)[0]
+    try:
+        rule = _Default.rules[type(inner)]
+    except KeyError:
+        raise _Default.missing(inner) from None
+    return rule(inner, name)
+
+
+def _zero_array(con: BulkArray, name: str) -> np.ndarray:
+    shape = con.spec.item_shape if con.count is None else (0, *con.spec.item_shape)
+    return np.zeros(shape, dtype=con.spec.dtype)
+
+
+def _no_default(con: Construct, name: str) -> Any:
+    raise TypeError(f"no default for field {name} ({type(con).__name__})")
+
+
+def _no_switch_default(con: Construct, name: str) -> Any:
+    raise TypeError(f"no default for the switch field {name}")
+
+
+_Default.rules.update({
+    Items: lambda con, name: [],
+    Float32: lambda con, name: np.float32(0.0),
+    Identifier: lambda con, name: "",
+    IntEnumField: lambda con, name: con._decode(0, None, ""),
+    FormatField: lambda con, name: 0,
+    BulkArray: _zero_array,
+    Switch: _no_switch_default,
+    **{cls: _no_default for cls in (Record, Struct, Count, ByVersion, Bytes, type(GreedyBytes), Magic,
+                                    VersionField, Unknown, Renamed, Hinted, Guard)},
+})
 
 
 def _is_default(con: Construct, name: str, value: Any) -> bool:
@@ -315,10 +359,10 @@ def convert_version(sod: Sod, version: str, *, lossy: bool = False) -> tuple[Sod
     try:
         row = version_named(version)
     except (KeyError, TypeError):
-        raise SodError(f"unknown version {version!r}; versions: {', '.join(SUPPORTED)}") from None
+        raise SodError(f"unknown version {version!r}; versions: {', '.join(version_table.SUPPORTED)}") from None
     if not row.supported:
         raise SodError(f"version {row.name} cannot be written: {row.note}")
-    if sod.version not in SUPPORTED:
+    if sod.version not in version_table.SUPPORTED:
         raise SodError(f"the model's version {sod.version!r} is not a supported version", path="version")
     walk = _Walk(sod.version, row.name)
     try:

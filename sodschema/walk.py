@@ -459,11 +459,7 @@ def kaitai_name(name: str) -> str:
     return re.sub(r"(?<=[a-z0-9])(?=[A-Z])", "_", name).lower()
 
 
-KAITAI_VERSION = "_root.version_bits"
-"""Where a Kaitai expression reads the version: the raw UINT32 bits of the version field."""
-
-
-def _kaitai_versions(versions: VersionSet) -> str:
+def _kaitai_versions(versions: VersionSet, bits: str) -> str:
     """A version set as comparisons of the version bits, one range per run of versions
     (positive float32 bit patterns sort like the floats)."""
     names = versions.supported()
@@ -480,19 +476,19 @@ def _kaitai_versions(versions: VersionSet) -> str:
     for run in runs:
         bounds = []
         if run[0] != SUPPORTED[0]:
-            bounds.append(f"{KAITAI_VERSION} >= 0x{version_named(run[0]).bits:08x}")
+            bounds.append(f"{bits} >= 0x{version_named(run[0]).bits:08x}")
         if run[-1] != SUPPORTED[-1]:
-            bounds.append(f"{KAITAI_VERSION} <= 0x{version_named(run[-1]).bits:08x}")
+            bounds.append(f"{bits} <= 0x{version_named(run[-1]).bits:08x}")
         parts.append(" and ".join(bounds) if bounds else "true")
     return " or ".join(f"({p})" if len(parts) > 1 and " and " in p else p for p in parts)
 
 
-def expr_kaitai(expr: Any, enum_of: EnumOf | None = None) -> str:
+def expr_kaitai(expr: Any, enum_of: EnumOf | None = None, *, version_bits: str) -> str:
     """``expr`` as a Kaitai expression: ``_`` is ``_parent``, an enum value its ``enum::member``,
-    a version set comparisons of the version bits. A :class:`SchemaError` where Kaitai has
-    no translation."""
+    a version set comparisons of ``version_bits`` (where the spec reads the version's raw
+    bits). A :class:`SchemaError` where Kaitai has no translation."""
     if isinstance(expr, VersionSet):
-        return _kaitai_versions(expr)
+        return _kaitai_versions(expr, version_bits)
     parts = path_of(expr)
     if parts is not None:
         return ".".join("_parent" if part == "_" else part for part in parts)
@@ -500,7 +496,8 @@ def expr_kaitai(expr: Any, enum_of: EnumOf | None = None) -> str:
         op = _KAITAI_OPS.get(expr.op)
         if op is None:
             raise SchemaError(f"no Kaitai operator for {expr_words(expr)}")
-        lhs, rhs = expr_kaitai(expr.lhs, enum_of), expr_kaitai(expr.rhs, enum_of)
+        lhs = expr_kaitai(expr.lhs, enum_of, version_bits=version_bits)
+        rhs = expr_kaitai(expr.rhs, enum_of, version_bits=version_bits)
         enum_type = enum_of(lhs) if enum_of is not None and path_of(expr.lhs) is not None else None
         if enum_type is not None and isinstance(expr.rhs, int):
             rhs = f"{kaitai_name(enum_type.__name__)}::{enum_type(expr.rhs).name.lower()}"

@@ -25,7 +25,8 @@ from hypothesis import HealthCheck, given, settings
 import sodschema
 from construct import Switch
 
-from sodschema.docs import RecordType, expr_text, layout, record_named, unwrap
+from sodschema.docs import RecordType, expr_text, layout, record_named
+from sodschema.walk import unwrap
 from sodschema.ksy import field_id, kaitai_field, ksy_text, version_enum_name
 from sodschema.primitives import (
     BulkArray,
@@ -146,7 +147,7 @@ def compare(rt: RecordType, ours, theirs, path: str, diffs: list[str], seen: lis
             compare(record_named(RECORDS, con), ours_value, theirs_value, where, diffs, seen)
             continue
         elif isinstance(con, Items):
-            item, _ = unwrap(con.subcon)
+            item = unwrap(con.subcon)[0]
             if len(ours_value) != len(theirs_value):
                 diffs.append(f"{where}: {len(ours_value)} items in sodschema, {len(theirs_value)} in kaitai")
                 continue

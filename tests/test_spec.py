@@ -16,7 +16,8 @@ import pytest
 
 from sodschema.cli import main
 from sodschema.diagram import place, svg
-from sodschema.docs import enumerations, field_records, field_versions, layout, reference_offsets, unwrap
+from sodschema.docs import enumerations, field_records, field_versions, layout, reference_offsets
+from sodschema.walk import unwrap
 from sodschema.explain import explain
 from sodschema.primitives import Items
 from sodschema.spec import FILES, FORMATS, generate
