@@ -362,7 +362,10 @@ class _SizeText(Walker):
 
 def size_text(con: Construct, record: RecordType | None = None) -> str:
     """The size: a number of bytes, or the expression it depends on (``12 × vertex_count``)."""
-    rule = _SizeText.rules.get(type(con), _fixed_text)
+    try:
+        rule = _SizeText.rules[type(con)]
+    except KeyError:
+        raise _SizeText.missing(con) from None
     return rule(con, record)
 
 

@@ -329,7 +329,7 @@ class _ParseGen(Walker):
         size = struct.calcsize(fmt)
         for k, ((char, con), name) in enumerate(zip(atoms, names)):
             if isinstance(con, IntEnumField):
-                w.line(f"{name} = {w.const(con._members, 'ENUM')}.get({name}, {name})")
+                w.line(f"{name} = {w.const(con.members, 'ENUM')}.get({name}, {name})")
             elif char == "f":
                 # the double struct gives is the float32 exactly, except a NaN, whose payload
                 # the widening may change: that one is read again from its own bytes

@@ -302,10 +302,11 @@ class IntEnumField(Adapter):
     def __init__(self, subcon, enum_type: type[enum.IntEnum]) -> None:
         super().__init__(subcon)
         self.enum_type = enum_type
-        self._members = {int(m): m for m in enum_type}
+        self.members = {int(m): m for m in enum_type}
+        """The known values: int -> enum member."""
 
     def _decode(self, obj, context, path):
-        return self._members.get(obj, obj)
+        return self.members.get(obj, obj)
 
     def _encode(self, obj, context, path):
         if isinstance(obj, (bool, np.bool_)) or not isinstance(obj, (int, np.integer)):

@@ -100,7 +100,8 @@ def _sub(con) -> list:
 BLOCKS: dict[type, Block] = {
     b.cls: b
     for b in (
-        Block(Record, "Record", "a record: a struct whose value is a dataclass", _sub),
+        Block(Record, "Record", "a record: a struct whose value is a dataclass; its children are the fields",
+              lambda con: list(con.subcon.subcons)),
         Block(Struct, "Struct", "fields one after another", lambda con: list(con.subcons)),
         Block(Renamed, "Renamed", "a field's name and description", _sub),
         Block(Hinted, "Hinted", "a field's plausible values (sodschema.hints)", _sub),
@@ -184,10 +185,11 @@ class Walker:
     resolved: ClassVar[bool] = False
     rules: ClassVar[dict[type, Callable[..., Any]]] = {}
 
-    def __init_subclass__(cls, **kwargs: Any) -> None:
+    def __init_subclass__(cls, register: bool = True, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         cls.rules = dict(cls.rules)
-        WALKERS.append(cls)
+        if register:  # every tool's walker; a test's own walker passes register=False
+            WALKERS.append(cls)
 
     def visit(self, con: Any, *args: Any) -> Any:
         try:

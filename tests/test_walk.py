@@ -137,3 +137,196 @@ def test_by_version_cases_may_not_overlap():
         ByVersion(Int16ul, (since("1.8"), Int32ul), (until("1.9"), Int32ul))
     with pytest.raises(TypeError, match="version set"):
         ByVersion(Int16ul, (this.x == 1, Int32ul))
+
+
+def test_the_json_form_follows_a_widened_count(made_up_version):
+    from sodschema.jsonform import from_json, to_json
+
+    schema = widening_schema(made_up_version)
+    for version in ("1.93", made_up_version):
+        bag = _bag(version)
+        doc = to_json(bag, schema=schema)
+        assert list(doc) == ["magic", "version", "names", "points"]  # the count is derived
+        assert _same(from_json(doc, schema=schema), bag)
+
+
+def test_strategies_draw_values_of_a_widened_count(made_up_version):
+    from hypothesis import HealthCheck, given, settings
+
+    from sodschema.strategies import Sizes, from_schema
+
+    schema = widening_schema(made_up_version)
+    for version, fmt in (("1.93", "<H"), (made_up_version, "<I")):
+        drawn: list = []
+
+        @settings(max_examples=10, database=None, deadline=None, derandomize=True,
+                  suppress_health_check=list(HealthCheck))
+        @given(from_schema(schema, version=version, sizes=Sizes(knobs={"vertices": 3, "nodes": 2})))
+        def collect(value):
+            drawn.append(value)
+
+        collect()
+        assert drawn
+        for bag in drawn:
+            data = schema.build(bag)
+            at = 10 + 4 + 2 + sum(2 + len(n.text.encode("latin-1")) + 4 for n in bag.names)
+            assert struct.unpack_from(fmt, data, at)[0] == len(bag.points)
+            assert _same(schema.parse(data), bag)
+
+
+def test_explain_spans_a_widened_count(made_up_version):
+    from sodschema.explain import explain
+
+    schema = widening_schema(made_up_version)
+    for version, width in (("1.93", 2), (made_up_version, 4)):
+        data = _bytes(version, "<H" if width == 2 else "<I")
+        result = explain(data, schema=schema)
+        assert result.error is None
+        span = next(s for s in result.spans if s.path == "point_count")
+        assert span.end - span.start == width and span.value == 3
+        assert result.spans[-1].end == len(data)
+
+
+def test_docs_tell_a_widened_count_per_version(made_up_version):
+    from sodschema.docs import markdown
+
+    text = markdown(None, None, schema=widening_schema(made_up_version))
+    row = next(line for line in text.splitlines() if line.startswith("|  | `point_count`"))
+    assert "UINT16 in 1.4 to 1.93; UINT32 in 1.94" in row and "2 in 1.4 to 1.93; 4 in 1.94" in row
+    section = text.split(f"### Version {made_up_version}")[1]
+    assert "`BAG.point_count` | changes type (in 1.8: UINT16) | UINT32 | 4 |" in section
+    assert "The same layout as 1.8." in text.split("### Version 1.93")[1].split("###")[0]
+
+
+def test_kaitai_switches_a_widened_count_on_the_version(made_up_version, tmp_path):
+    import importlib.util
+    import sys
+
+    from sodschema.ksy import ksy_spec, ksy_text
+    from test_ksy import compile_ksy
+
+    schema = widening_schema(made_up_version)
+    entry = next(e for e in ksy_spec(schema=schema)["seq"] if e["id"] == "point_count")
+    assert entry["type"] == {"switch-on": "_root.version", "cases": {"sod_version::v1_94": "u4", "_": "u2"}}
+    # and the Kaitai compiler's own parser reads both widths
+    ksy = tmp_path / "bag.ksy"
+    ksy.write_text(ksy_text(schema=schema))
+    assert compile_ksy(ksy, "python", tmp_path)["files"] == ["bag.py"]
+    spec = importlib.util.spec_from_file_location("kaitai_generated_bag", tmp_path / "bag.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    for version, fmt in (("1.93", "<H"), (made_up_version, "<I")):
+        bag = module.Bag.from_bytes(_bytes(version, fmt))
+        assert bag.point_count == 3 and len(bag.points) == 3
+        assert [n.text.text for n in bag.names] == ["a", "bc"]
+
+
+# --------------------------------------------------------------------------------------------
+# the closed vocabulary
+
+
+def _walker_modules() -> None:
+    """Import every tool that walks the schema, so that its walkers are registered."""
+    import sodschema.codec  # noqa: F401
+    import sodschema.diagram  # noqa: F401
+    import sodschema.docs  # noqa: F401
+    import sodschema.explain  # noqa: F401
+    import sodschema.fastpath  # noqa: F401
+    import sodschema.jsonform  # noqa: F401
+    import sodschema.ksy  # noqa: F401
+    import sodschema.strategies  # noqa: F401
+    import sodschema.versionconv  # noqa: F401
+
+
+def test_every_walker_has_a_rule_for_every_block_of_the_schema():
+    _walker_modules()
+    names = {w.name for w in WALKERS}
+    assert {"sizeof", "fast parse", "fast build and sizeof", "JSON encode", "JSON decode", "strategies", "explain",
+            "docs type", "docs size", "Kaitai", "version conversion", "resolve"} <= names
+    assert set(reachable(SOD)) <= set(BLOCKS)
+    missing = []
+    for walker in WALKERS:
+        try:
+            walker.check(SOD)
+        except MissingRule as exc:
+            missing.append(str(exc))
+    assert not missing, "\n".join(missing)
+
+
+def test_every_walker_knows_by_version(made_up_version):
+    _walker_modules()
+    schema = widening_schema(made_up_version)
+    assert ByVersion in reachable(schema)
+    for walker in WALKERS:
+        walker.check(schema)  # raises naming the walker and the block
+
+
+def test_a_missing_rule_names_the_block_and_the_walker():
+    class Partial(Walker, register=False):
+        name = "partial"
+
+    Partial.rules.update({cls: (lambda w, con: None) for cls in BLOCKS if cls is not Float32})
+    with pytest.raises(MissingRule, match=r"the partial walker \(Partial\) has no rule for the block Float32"):
+        Partial.check(SOD)
+    with pytest.raises(MissingRule, match="no rule for the block Float32"):
+        Partial().visit(Float32())
+    assert Partial().visit(Int16ul) is None
+
+
+def test_a_construct_outside_the_vocabulary_is_named():
+    from construct import Pass
+
+    with pytest.raises(UnknownBlock, match="Pass.*not a building block"):
+        reachable(Struct("a" / Int16ul, "b" / Pass))
+    with pytest.raises(UnknownBlock, match="Pass"):
+        block_of(Pass)
+
+
+def test_identifier_facts_are_read_from_the_block():
+    from sodschema.docs import layout, size_text
+    from sodschema.ksy import ksy_spec
+    from sodschema.primitives import Identifier
+
+    ident = Identifier(Int32ul)
+    assert ident.max_length == 0xFFFFFFFF and ident.encoding == "latin-1"
+    assert size_text(ident) == "4 + length"
+    assert ident.build("ab") == b"\x02\x00\x00\x00ab"
+    plain = Identifier()
+    assert plain.max_length == 0xFFFF and size_text(plain) == "2 + length"
+    assert ksy_spec()["types"]["identifier"]["seq"][0] == {"id": "length", "type": "u2"}
+    assert layout()  # the schema's records
+
+
+# --------------------------------------------------------------------------------------------
+# expressions and fields
+
+
+def test_expressions_translate_to_words_kaitai_and_python():
+    from sodschema.model import NodeType
+    from sodschema.walk import Code, Scope, expr_python
+
+    enum_of = {"node_type": NodeType}.get
+    expr = this.node_type == int(NodeType.MESH)
+    assert path_of(this._.vertex_count) == ("_", "vertex_count")
+    assert path_of(3) is None
+    assert expr_words(expr, enum_of) == "node_type == 1 (MESH)"
+    assert expr_kaitai(expr, enum_of, version_bits="_root.v") == "node_type == node_type::mesh"
+    assert expr_kaitai(this._.count, version_bits="_root.v") == "_parent.count"
+    assert expr_kaitai(since("1.93"), version_bits="_root.v") == f"_root.v >= 0x{version_named('1.93').bits:08x}"
+    code = expr_python(expr, Scope(node_type=Code("t")))
+    assert isinstance(code, Code) and code.src == "(t == 1)"
+    assert expr_python(since("1.9"), Scope(_root={"version": "1.8"})) is False
+    assert expr_words(since("1.9")) == "version 1.9 and later"
+
+
+def test_a_field_view_has_name_versions_hint_description_and_what_it_counts():
+    fields = {f.name: f for f in fields_of(SOD)}
+    count = fields["animation_reference_count"]
+    assert count.counts == "animation_references" and count.derived and not count.public
+    assert count.versions is not None and count.versions.supported()[0] == "1.6"
+    assert count.doc.startswith("number of animation references")
+    nodes = fields["nodes"]
+    assert nodes.hint.size == "nodes" and nodes.public and nodes.versions is None
+    assert [f.name for f in fields_of(SOD) if f.public] == list(SOD.fields)
+    assert SUPPORTED  # the table the version sets are drawn from
