@@ -19,7 +19,7 @@ import os
 import re
 import struct
 from pathlib import Path
-from typing import Any, Callable, Union
+from typing import Any, Union
 
 from construct import (
     Bytes,

@@ -12,11 +12,10 @@ from __future__ import annotations
 import ast
 import enum
 import inspect
-import operator
 import re
 import textwrap
 from dataclasses import dataclass, field
-from typing import Any, Iterator
+from typing import Any
 
 from construct import Bytes, Construct, FormatField, GreedyBytes, Renamed, Struct, Switch
 
@@ -40,7 +39,7 @@ from .schema import SOD
 from . import versions as version_table
 from .versions import REFERENCE_VERSION, VersionSet
 from .walk import Field as SchemaField
-from .walk import Walker, block_of, expr_words, fields_of, records_in, resolve, unwrap
+from .walk import Walker, block_of, expr_words, fields_of, records_in, resolve
 
 __all__ = [
     "Field",
@@ -605,7 +604,7 @@ def _differences(records: list[RecordType]) -> list[str]:
     ref = REFERENCE_VERSION
     guarded = [f for rt in records for f in rt.fields if f.versions is not None]
     out = ["", "## Version differences", "",
-           f"Every field not listed here is in every version. ✓ = the field is present (where its record "
+           "Every field not listed here is in every version. ✓ = the field is present (where its record "
            "is); – = absent. Versions marked unverified have no known real file.", "",
            "### Version matrix", ""]
     out += _table(

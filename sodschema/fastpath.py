@@ -32,7 +32,6 @@ design would hold for any faster code: only the interpreted schema ever raises.
 
 from __future__ import annotations
 
-import operator
 import os
 import struct
 from typing import Any, Callable

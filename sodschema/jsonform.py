@@ -32,7 +32,7 @@ from __future__ import annotations
 import json
 import math
 import struct
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 from construct import (

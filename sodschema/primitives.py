@@ -19,7 +19,7 @@ import enum
 import io
 import struct
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -31,7 +31,6 @@ from construct import (
     Const,
     Construct,
     ConstructError,
-    Container,
     GreedyBytes,
     Int16ul,
     Int32ul,

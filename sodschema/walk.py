@@ -27,7 +27,7 @@ import re
 from dataclasses import dataclass
 from typing import Any, Callable, ClassVar, Iterator
 
-from construct import Bytes, Construct, Container, FormatField, GreedyBytes, Renamed, Struct, Switch
+from construct import Bytes, Container, FormatField, GreedyBytes, Renamed, Struct, Switch
 from construct.expr import BinExpr, Path, UniExpr
 
 from .hints import Hint, Hinted

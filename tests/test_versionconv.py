@@ -21,7 +21,8 @@ from sodschema import (
     Texture,
     VertexLightingGroup,
 )
-from sodschema.primitives import Guard, Record, _unwrap
+from sodschema.primitives import Guard, Record
+from sodschema.walk import unwrap
 from sodschema.schema import SOD
 from sodschema.versionconv import DEFAULTS, TEXTURE_LISTS, _default, convert_version
 from sodschema.versions import SUPPORTED, VersionSet
@@ -216,9 +217,9 @@ def test_every_version_conditioned_field_has_a_default():
     seen = []
 
     def walk(con):
-        con = _unwrap(con)
+        con = unwrap(con)[0]
         while hasattr(con, "subcon") and not isinstance(con, Record):
-            con = _unwrap(con.subcon)
+            con = unwrap(con.subcon)[0]
         if not isinstance(con, Record):
             return
         for sc in con.subcon.subcons:

@@ -16,9 +16,8 @@ import pytest
 from construct import Int16ul, Int32ul, Struct, this
 
 from sodschema import codec, fastpath
-from sodschema.errors import SodError
 from sodschema.hints import Hinted
-from sodschema.primitives import VEC3, BulkArray, ByVersion, Count, Float32, Guard, Items, Magic, Record, VersionField
+from sodschema.primitives import VEC3, BulkArray, ByVersion, Count, Float32, Items, Magic, Record, VersionField
 from sodschema.schema import IDENTIFIER, SOD
 from sodschema.versions import MAGICS, SUPPORTED, since, until, version_named
 from sodschema.walk import (
