@@ -176,7 +176,10 @@ class Walker:
     """The base of a schema walker: a rule per block, dispatched by the block's class.
 
     A subclass fills :attr:`rules` (``{block class: function(walker, con, *args)}``) and calls
-    :meth:`visit`. A walker whose :attr:`resolved` is true walks the output of
+    :meth:`visit`. A walker that keeps no state of its own (the size walk, the JSON form, the
+    docs' wordings) may hold plain functions ``rule(con, *args)`` and look them up itself,
+    raising :meth:`missing` for a class it has no rule for: the table, the check and the
+    error are the same. A walker whose :attr:`resolved` is true walks the output of
     :func:`resolve`, so it never meets a ``ByVersion``.
     """
 
