@@ -16,7 +16,7 @@ import pytest
 
 from sodschema.cli import main
 from sodschema.diagram import place, svg
-from sodschema.docs import enumerations, field_records, field_versions, layout, reference_offsets
+from sodschema.docs import enumerations, field_records, field_versions, layout, reference_offsets, type_in
 from sodschema.walk import unwrap
 from sodschema.explain import explain
 from sodschema.primitives import Items
@@ -135,7 +135,9 @@ def test_each_other_version_has_its_differences(version):
     for rt in RECORDS:
         for f in rt.fields:
             differs = (version in field_versions(f)) != (REFERENCE_VERSION in field_versions(f))
-            assert (f"`{f.path}`" in listed) == differs, f"{f.path} in version {version}"
+            both = {version, REFERENCE_VERSION} <= set(field_versions(f))
+            changes = both and type_in(f, version) != type_in(f, REFERENCE_VERSION)  # a ByVersion type
+            assert (f"`{f.path}`" in listed) == (differs or changes), f"{f.path} in version {version}"
 
 
 # --------------------------------------------------------------------------------------------
