@@ -255,7 +255,8 @@ def record_context(parent: Container | None, values: Any = None, *, io: Any = No
 class Field:
     """One field of a record as the schema declares it."""
 
-    name: str | None
+    name: str
+    """The field's name; empty for a nameless part of a struct."""
     con: Any
     """The field's construct under its ``Renamed``, ``Hinted`` and ``Guard`` wrappers."""
     declared: Any
@@ -329,7 +330,7 @@ def fields_of(con: Any) -> list[Field]:
         out = []
         for sc in struct.subcons:
             inner, conditions, hint = unwrap(sc)
-            out.append(Field(sc.name, inner, sc, conditions, hint, getattr(sc, "docs", "") or ""))
+            out.append(Field(sc.name or "", inner, sc, conditions, hint, getattr(sc, "docs", "") or ""))
         found = _FIELDS[id(struct)] = (struct, out)
     return found[1]
 
@@ -408,8 +409,8 @@ def expr_python(expr: Any, scope: Scope) -> Any:
     if isinstance(expr, OptIn):
         if scope["_parsing"]:
             return scope["_params"].get(expr.option) == expr.value
-        value = scope[expr.name]
-        return False if value is None else Code(f"({value.src} is not None)")
+        held = scope[expr.name]
+        return False if held is None else Code(f"({held.src} is not None)")
     parts = path_of(expr)
     if parts is not None:
         value: Any = scope
@@ -426,10 +427,10 @@ def expr_python(expr: Any, scope: Scope) -> Any:
             return expr.op(lhs, rhs)
         return Code(f"({source(lhs)} {_PYTHON_OPS[expr.op]} {source(rhs)})")
     if type(expr) is UniExpr and expr.op in _PYTHON_UNARY:
-        value = expr_python(expr.operand, scope)
-        if not isinstance(value, Code):
-            return expr.op(value)
-        return Code(f"({_PYTHON_UNARY[expr.op]}{value.src})")
+        operand = expr_python(expr.operand, scope)
+        if not isinstance(operand, Code):
+            return expr.op(operand)
+        return Code(f"({_PYTHON_UNARY[expr.op]}{operand.src})")
     raise SchemaError(f"no Python translation of the expression {expr!r}")
 
 
