@@ -25,7 +25,8 @@ from hypothesis import HealthCheck, given, settings
 import sodschema
 from construct import Switch
 
-from sodschema.docs import RecordType, expr_text, layout, record_named, unwrap
+from sodschema.docs import RecordType, expr_text, layout, record_named
+from sodschema.walk import unwrap
 from sodschema.ksy import field_id, kaitai_field, ksy_text, version_enum_name
 from sodschema.primitives import (
     BulkArray,
@@ -35,7 +36,7 @@ from sodschema.primitives import (
     Items,
     Record,
     VersionField,
-    _Latin1,
+    Identifier,
 )
 from sodschema.versions import SUPPORTED, version_named
 
@@ -146,7 +147,7 @@ def compare(rt: RecordType, ours, theirs, path: str, diffs: list[str], seen: lis
             compare(record_named(RECORDS, con), ours_value, theirs_value, where, diffs, seen)
             continue
         elif isinstance(con, Items):
-            item, _ = unwrap(con.subcon)
+            item = unwrap(con.subcon)[0]
             if len(ours_value) != len(theirs_value):
                 diffs.append(f"{where}: {len(ours_value)} items in sodschema, {len(theirs_value)} in kaitai")
                 continue
@@ -156,7 +157,7 @@ def compare(rt: RecordType, ours, theirs, path: str, diffs: list[str], seen: lis
         elif isinstance(con, (BulkArray, Switch)):
             spec_con = con if isinstance(con, BulkArray) else unwrap(con.cases[int(getattr(ours, expr_text(con.keyfunc)))])[0]
             ok = _floats_equal(ours_value, _flat(spec_con.spec, theirs_value), spec_con.spec.dtype)
-        elif isinstance(con, _Latin1):
+        elif isinstance(con, Identifier):
             ok = theirs_value.text == ours_value and theirs_value.length == len(ours_value.encode("latin-1"))
         elif isinstance(con, IntEnumField):
             ok = int(theirs_value) == int(ours_value)
