@@ -53,6 +53,12 @@ class Hint:
     """The size knob that bounds the length of this list or array (``nodes``, ``vertices``)."""
     items: tuple[int, int] | None = None
     """Plausible (fewest, most) items of a list or array, within the size knob."""
+    default: Any = None
+    """The value a record made without this field gets, and what version conversion gives a
+    field the source version lacks. Immutable: a tuple stands for an array of the field's
+    type or an empty list; a function stands for a value that depends on the version (it is
+    called with the version name). ``None``: the field has no default (it must be given, or
+    it is absent)."""
 
     def merged(self, other: "Hint") -> "Hint":
         """This hint with the parts ``other`` sets (the inner, more general hint is ``self``)."""

@@ -17,12 +17,14 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Union
 
 import numpy as np
 
-from .primitives import COLOUR, FACE, INDEX, MATRIX34, SCALAR, VEC2, VEC3, ArraySpec
+from .primitives import DEFAULT, same_value
+from .tree import TreeNode, node_tree
+from .versions import REFERENCE_VERSION
 
 __all__ = [
     "NodeType",
@@ -39,6 +41,8 @@ __all__ = [
     "AnimationReference",
     "Sod",
     "identity_matrix",
+    "IDENTITY",
+    "DEFAULT",
 ]
 
 
@@ -83,41 +87,39 @@ class ChannelType(enum.IntEnum):
     """A FLOAT uniform scale factor per key (Armada II)."""
 
 
-I = INDEX  # noqa: E741  (shorter names for the coercions below)
-
-
 def identity_matrix() -> np.ndarray:
     """A MATRIX34 (RIGHT, UP, FRONT, POSITION rows) with no rotation and no offset."""
-    return np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, 0]], dtype="<f4")
+    return np.array(IDENTITY, dtype="<f4")
 
 
-def _f32(value: Any) -> Any:
-    if value is None or isinstance(value, np.float32):
-        return value
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        return np.float32(value)
-    return value  # checked, with its field path, when built
+IDENTITY = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
+"""The rows of a MATRIX34 with no rotation and no offset (the default transform)."""
 
 
 class _Record:
-    """Value equality (bitwise for arrays and floats) and a short repr for every record."""
+    """What every record shares, most of it read from the record's schema (``__schema__``,
+    set by :class:`~sodschema.primitives.Record`): a value assigned to a field becomes the
+    format's type the same way in the constructor and afterwards (a list of numbers an array,
+    a number a FLOAT); a field left at :data:`DEFAULT` takes the default the schema declares
+    beside it; value equality (bitwise for arrays and floats) and a short repr."""
 
-    _COERCE: dict[str, ArraySpec] = {}
-    _FLOATS: tuple[str, ...] = ()
+    __schema__: Any = None
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        schema = type(self).__schema__
+        if schema is not None and value is not DEFAULT:
+            rule = schema.coercions.get(name)
+            if rule is not None:
+                value = rule(value, self)
+        object.__setattr__(self, name, value)
 
     def __post_init__(self) -> None:
-        for name, spec in self._COERCE.items():
-            value = getattr(self, name)
-            coerced = spec.coerce(value, count=1 if spec in (COLOUR, MATRIX34) else None)
-            if coerced is not value:
-                object.__setattr__(self, name, coerced)
-        for name in self._FLOATS:
-            object.__setattr__(self, name, _f32(getattr(self, name)))
+        type(self).__schema__.resolve(self, REFERENCE_VERSION)
 
     def __eq__(self, other: object) -> bool:
         if type(other) is not type(self):
             return NotImplemented
-        return all(_same(self.__dict__[f.name], other.__dict__[f.name]) for f in _fields(self))
+        return all(same_value(self.__dict__[f.name], other.__dict__[f.name]) for f in _fields(self))
 
     __hash__ = None  # type: ignore[assignment]  # mutable
 
@@ -125,7 +127,7 @@ class _Record:
         parts = []
         for f in _fields(self):
             value = self.__dict__[f.name]
-            if value is None and f.default is None:
+            if value is None:
                 continue
             parts.append(f"{f.name}={_short(value)}")
         return f"{type(self).__name__}({', '.join(parts)})"
@@ -133,24 +135,6 @@ class _Record:
 
 def _fields(record: Any) -> tuple[dataclasses.Field, ...]:
     return dataclasses.fields(record)
-
-
-def _same(a: Any, b: Any) -> bool:
-    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-        return (
-            isinstance(a, np.ndarray)
-            and isinstance(b, np.ndarray)
-            and a.dtype == b.dtype
-            and a.shape == b.shape
-            and a.tobytes() == b.tobytes()
-        )
-    if isinstance(a, np.floating) or isinstance(b, np.floating):
-        if isinstance(a, np.floating) and isinstance(b, np.floating):
-            return a.dtype == b.dtype and a.tobytes() == b.tobytes()
-        return bool(a == b)
-    if isinstance(a, list) and isinstance(b, list):
-        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
-    return bool(a == b)
 
 
 def _short(value: Any) -> str:
@@ -175,8 +159,8 @@ class LegacyEntry(_Record):
     """One entry of the legacy table of 1.4 to 1.6 files (meaning unknown)."""
 
     first: str
-    second: str = ""
-    data: bytes = b"\0" * 7
+    second: str = DEFAULT
+    data: bytes = DEFAULT
 
 
 @dataclass(eq=False, repr=False, kw_only=True)
@@ -184,15 +168,12 @@ class LightingMaterial(_Record):
     """A named lighting material, referenced by vertex-lighting groups."""
 
     name: str
-    ambient: np.ndarray = field(default_factory=lambda: np.zeros(3, "<f4"))
-    diffuse: np.ndarray = field(default_factory=lambda: np.ones(3, "<f4"))
-    specular: np.ndarray = field(default_factory=lambda: np.zeros(3, "<f4"))
-    specular_power: np.float32 = np.float32(0.0)
-    lighting_model: Union[LightingModel, int] = LightingModel.LAMBERT
-    extra: int | None = None
-
-    _COERCE = {"ambient": COLOUR, "diffuse": COLOUR, "specular": COLOUR}
-    _FLOATS = ("specular_power",)
+    ambient: np.ndarray = DEFAULT
+    diffuse: np.ndarray = DEFAULT
+    specular: np.ndarray = DEFAULT
+    specular_power: np.float32 = DEFAULT
+    lighting_model: Union[LightingModel, int] = DEFAULT
+    extra: int | None = DEFAULT
 
 
 @dataclass(eq=False, repr=False, kw_only=True)
@@ -200,7 +181,7 @@ class Texture(_Record):
     """One entry of a 1.93 mesh's texture list: the diffuse texture, then a bump map."""
 
     name: str
-    flags: int = 0
+    flags: int = DEFAULT
 
 
 @dataclass(eq=False, repr=False, kw_only=True)
@@ -210,43 +191,37 @@ class VertexLightingGroup(_Record):
     ``faces`` has shape ``(n, 3, 2)``: per triangle, per corner, (vertex index, texcoord index).
     """
 
-    lighting_material: str = ""
-    faces: np.ndarray = field(default_factory=lambda: np.zeros((0, 3, 2), "<u2"))
-
-    _COERCE = {"faces": FACE}
+    lighting_material: str = DEFAULT
+    faces: np.ndarray = DEFAULT
 
 
 @dataclass(eq=False, repr=False, kw_only=True)
 class Mesh(_Record):
     """The payload of a mesh node. Defaults make a 1.8 mesh."""
 
-    texture_material: str | None = "default"
-    texture: str | None = ""
-    mesh_flags: int | None = None
-    textures: list[Texture] | None = None
-    assimilation_texture: str | None = None
-    texture_trailer: int | None = None
-    vertices: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), "<f4"))
-    texcoords: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), "<f4"))
-    vertex_lighting_groups: list[VertexLightingGroup] = field(default_factory=list)
-    cull_type: Union[CullType, int] = CullType.NONE
-    end_indices: np.ndarray = field(default_factory=lambda: np.zeros(0, "<u2"))
-
-    _COERCE = {"vertices": VEC3, "texcoords": VEC2, "end_indices": I}
+    texture_material: str | None = DEFAULT
+    texture: str | None = DEFAULT
+    mesh_flags: int | None = DEFAULT
+    textures: list[Texture] | None = DEFAULT
+    assimilation_texture: str | None = DEFAULT
+    texture_trailer: int | None = DEFAULT
+    vertices: np.ndarray = DEFAULT
+    texcoords: np.ndarray = DEFAULT
+    vertex_lighting_groups: list[VertexLightingGroup] = DEFAULT
+    cull_type: Union[CullType, int] = DEFAULT
+    end_indices: np.ndarray = DEFAULT
 
 
 @dataclass(eq=False, repr=False, kw_only=True)
 class Node(_Record):
     """One node of the hierarchy. ``parent`` names the parent node ("" for a root)."""
 
-    node_type: Union[NodeType, int] = NodeType.NULL
+    node_type: Union[NodeType, int] = DEFAULT
     name: str
-    parent: str = ""
-    local_transform: np.ndarray = field(default_factory=identity_matrix)
+    parent: str = DEFAULT
+    local_transform: np.ndarray = DEFAULT
     mesh: Mesh | None = None
     emitter: str | None = None
-
-    _COERCE = {"local_transform": MATRIX34}
 
 
 @dataclass(eq=False, repr=False, kw_only=True)
@@ -257,28 +232,19 @@ class AnimationChannel(_Record):
     """
 
     node: str
-    period: np.float32 = np.float32(0.0)
-    channel_type: Union[ChannelType, int] = ChannelType.MATRIX
-    keys: np.ndarray = field(default_factory=lambda: np.zeros((0, 4, 3), "<f4"))
-
-    _FLOATS = ("period",)
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        spec = SCALAR if self.channel_type == ChannelType.SCALE else MATRIX34
-        self.keys = spec.coerce(self.keys)
+    period: np.float32 = DEFAULT
+    channel_type: Union[ChannelType, int] = DEFAULT
+    keys: np.ndarray = DEFAULT
 
 
 @dataclass(eq=False, repr=False, kw_only=True)
 class AnimationReference(_Record):
     """A texture (flipbook) animation from the .spr files, applied to a mesh node."""
 
-    reference_type: int = 4
+    reference_type: int = DEFAULT
     node: str
     anim: str
-    playback_offset: np.float32 | None = np.float32(0.0)
-
-    _FLOATS = ("playback_offset",)
+    playback_offset: np.float32 | None = DEFAULT
 
 
 @dataclass(eq=False, repr=False, kw_only=True)
@@ -289,18 +255,23 @@ class Sod(_Record):
     the hierarchy.
     """
 
-    magic: str = "Storm3D_SW"
-    version: str = "1.8"
-    legacy_table: list[LegacyEntry] | None = None
-    lighting_materials: list[LightingMaterial] = field(default_factory=list)
-    nodes: list[Node] = field(default_factory=list)
-    animation_channels: list[AnimationChannel] = field(default_factory=list)
-    animation_references: list[AnimationReference] | None = field(default_factory=list)
+    magic: str = DEFAULT
+    version: str = DEFAULT
+    legacy_table: list[LegacyEntry] | None = DEFAULT
+    lighting_materials: list[LightingMaterial] = DEFAULT
+    nodes: list[Node] = DEFAULT
+    animation_channels: list[AnimationChannel] = DEFAULT
+    animation_references: list[AnimationReference] | None = DEFAULT
     trailing: bytes | None = None
     """Bytes after the last section: ``None`` unless parsed with ``trailing="keep"``."""
 
-    def tree(self):
-        """The node hierarchy: see :func:`sodschema.tree.node_tree`."""
-        from .tree import node_tree
+    def __post_init__(self) -> None:
+        # the version first: every other default may depend on it
+        schema = type(self).__schema__
+        if self.version is DEFAULT:
+            schema.resolve(self, REFERENCE_VERSION)  # the version's own default
+        schema.fit(self, self.version if isinstance(self.version, str) else REFERENCE_VERSION)
 
+    def tree(self) -> list[TreeNode]:
+        """The node hierarchy: see :func:`sodschema.tree.node_tree`."""
         return node_tree(self.nodes)

@@ -42,6 +42,7 @@ from construct import (
     StringEncoded,
     Struct,
     Subconstruct,
+    Switch,
     evaluate,
     stream_read,
     stream_write,
@@ -72,6 +73,11 @@ __all__ = [
     "VersionError",
     "Record",
     "public_fields",
+    "DEFAULT",
+    "same_value",
+    "declared_default",
+    "make_default",
+    "version_offset",
 ]
 
 
@@ -531,12 +537,168 @@ def _unwrap(con):
     return con
 
 
+class _Default:
+    """The marker of a model field whose default the schema declares (see :data:`DEFAULT`)."""
+
+    _instance = None
+
+    def __new__(cls):
+        if cls._instance is None:
+            cls._instance = super().__new__(cls)
+        return cls._instance
+
+    def __repr__(self) -> str:
+        return "DEFAULT"
+
+    def __reduce__(self):
+        return (_Default, ())
+
+
+DEFAULT: Any = _Default()
+"""A dataclass field's default that says "the schema's default for this field": the record
+takes the value declared beside the field in the schema (``Hint.default``), for the version
+it is made for, when it is made."""
+
+
+def same_value(a: Any, b: Any) -> bool:
+    """Equality by value and by bits: arrays by dtype, shape and bytes, floats by their bits."""
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return (
+            isinstance(a, np.ndarray)
+            and isinstance(b, np.ndarray)
+            and a.dtype == b.dtype
+            and a.shape == b.shape
+            and a.tobytes() == b.tobytes()
+        )
+    if isinstance(a, np.floating) or isinstance(b, np.floating):
+        if isinstance(a, np.floating) and isinstance(b, np.floating):
+            return a.dtype == b.dtype and a.tobytes() == b.tobytes()
+        return bool(a == b)
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(same_value(x, y) for x, y in zip(a, b))
+    return bool(a == b)
+
+
+def _coerce_float(value: Any, record: Any) -> Any:
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and not isinstance(value, np.float32):
+        with np.errstate(over="raise"):
+            try:
+                return np.float32(value)
+            except (FloatingPointError, OverflowError):
+                pass
+    return value  # checked, with its field path, when built
+
+
+def _array_rule(spec: ArraySpec, single: bool) -> Callable[[Any, Any], Any]:
+    # A value that cannot be converted is kept as it is: build refuses it, naming its field.
+    def bulk(value: Any, record: Any) -> Any:
+        try:
+            with np.errstate(over="raise"):
+                return spec.coerce(value)
+        except (ValueError, FloatingPointError):
+            return value
+
+    def single_item(value: Any, record: Any) -> Any:
+        # one fixed-shape item (a COLOUR, a MATRIX34) is a value, as a float is: any numbers
+        # of its shape become a fresh array of the format's type
+        if value is None or (isinstance(value, np.ndarray) and value.dtype == spec.dtype):
+            return value
+        try:
+            with np.errstate(over="raise"):
+                return np.array(value, dtype=spec.dtype)
+        except (TypeError, ValueError, OverflowError, FloatingPointError):
+            return value
+
+    return single_item if single else bulk
+
+
+def _switch_rule(con: Any) -> Callable[[Any, Any], Any] | None:
+    cases = {key: _coercion(case) for key, case in con.cases.items()}
+    if not any(cases.values()):
+        return None
+
+    def by_key(value: Any, record: Any) -> Any:
+        try:
+            key = evaluate(con.keyfunc, record.__dict__)
+        except (KeyError, AttributeError, TypeError):
+            return value  # the key is not set yet
+        rule = cases.get(key)
+        return value if rule is None else rule(value, record)
+
+    return by_key
+
+
+def _coercion(con: Any) -> Callable[[Any, Any], Any] | None:
+    """How a value assigned to a field of construct ``con`` becomes the format's type: lists
+    of numbers become arrays, numbers FLOATs (``None`` where nothing is coerced)."""
+    while isinstance(con, (Renamed, Guard)):
+        con = con.subcon
+    if isinstance(con, BulkArray):
+        return _array_rule(con.spec, con.count is None)
+    if isinstance(con, Float32):
+        return _coerce_float
+    if isinstance(con, Switch):
+        return _switch_rule(con)
+    return None
+
+
+def declared_default(con: Any) -> Any:
+    """The default declared beside a field (``Hint.default``, outer hints first); ``None``."""
+    while isinstance(con, (Renamed, Guard)):
+        hint = con.__dict__.get("hint")
+        if hint is not None and hint.default is not None:
+            return hint.default
+        con = con.subcon
+    return None
+
+
+def make_default(con: Any, declared: Any, version: str) -> Any:
+    """A fresh value of the declared default ``declared`` of field ``con`` for ``version``."""
+    value = declared(version) if callable(declared) and not isinstance(declared, enum.Enum) else declared
+    inner = _unwrap_all(con)
+    if isinstance(inner, Items):
+        return list(value)
+    if isinstance(inner, BulkArray):
+        return _fresh_array(inner, value)
+    if isinstance(inner, Float32):
+        return np.float32(value)
+    return value
+
+
+def _fresh_array(con: BulkArray, value: tuple) -> np.ndarray:
+    arr = np.array(value, dtype=con.spec.dtype)
+    if arr.size == 0 and con.count is not None:
+        arr = arr.reshape((0, *con.spec.item_shape))
+    return arr
+
+
+def _unwrap_all(con: Any) -> Any:
+    while isinstance(con, (Renamed, Guard)):
+        con = con.subcon
+    return con
+
+
+@dataclass(frozen=True)
+class _Field:
+    """What a record knows of one of its fields."""
+
+    name: str
+    con: Any
+    guard: Guard | None
+    default: Any
+    coerce: Callable[[Any, Any], Any] | None
+    children: Any
+    """The record construct of a field that holds records (one, or a list of them), else None."""
+
+
 class Record(Adapter):
     """A struct whose parsed value is a dataclass: the edge where a Container becomes a model.
 
-    The dataclass must have exactly the struct's public fields (checked here, once), so the
-    model and the schema cannot drift apart. Derived counts are not in the dataclass: build
-    computes them.
+    The dataclass must have exactly the struct's public fields, in the same order (checked
+    here, once), so the model and the schema cannot drift apart. Derived counts are not in
+    the dataclass: build computes them. The record also gives its dataclass what the schema
+    says of each field: how an assigned value becomes the format's type (``coerce``) and
+    the default declared beside the field, per version (``defaults``, ``fit``).
     """
 
     def __init__(self, cls: type, struct: Struct) -> None:
@@ -544,11 +706,30 @@ class Record(Adapter):
         self.cls = cls
         self.fields = public_fields(struct)
         model = [f.name for f in dataclasses.fields(cls)]
-        if sorted(model) != sorted(self.fields):
+        if model != self.fields:
             raise TypeError(
-                f"{cls.__name__} fields {model} do not match its schema's fields {self.fields}"
+                f"{cls.__name__} fields {model} do not match its schema's fields {self.fields} (names and order)"
             )
         self._new = object.__new__
+        self.plan: tuple[_Field, ...] = tuple(self._field(sc) for sc in struct.subcons if sc.name in self.fields)
+        self.coercions = {f.name: f.coerce for f in self.plan if f.coerce is not None}
+        cls.__schema__ = self  # type: ignore[attr-defined]
+
+    @staticmethod
+    def _field(sc: Any) -> _Field:
+        guard = None
+        con = sc
+        while isinstance(con, (Renamed, Guard)):
+            if isinstance(con, Guard) and guard is None:
+                guard = con
+            con = con.subcon
+        children = None
+        if isinstance(con, Record):
+            children = con
+        elif isinstance(con, Items):
+            item = _unwrap_all(con.subcon)
+            children = item if isinstance(item, Record) else None
+        return _Field(sc.name, sc, guard, declared_default(sc), _coercion(sc), children)
 
     def _decode(self, obj, context, path):
         record = self._new(self.cls)
@@ -562,6 +743,67 @@ class Record(Adapter):
             raise FieldError(f"expected a {self.cls.__name__}, got {type(obj).__name__}", path=path)
         d = obj.__dict__
         return {name: d[name] for name in self.fields}
+
+    # -- the model's side ----------------------------------------------------------------------
+
+    def resolve(self, record: Any, version: str, parent: Any = None) -> None:
+        """Replace every :data:`DEFAULT` of ``record`` by the schema's default for ``version``:
+        the declared default where the version (or node type) has the field, else ``None``."""
+        d = record.__dict__
+        for f in self.plan:
+            if d.get(f.name) is DEFAULT:
+                present = f.guard is None or _holds(f.guard, d, version, parent)
+                d[f.name] = make_default(f.con, f.default, version) if present and f.default is not None else None
+                if f.coerce is not None and d[f.name] is not None:
+                    d[f.name] = f.coerce(d[f.name], record)
+
+    def fit(self, record: Any, version: str, parent: Any = None) -> None:
+        """Fit ``record`` and every record it holds to ``version``: a field the version has that
+        holds ``None`` gets its declared default, a field it lacks that holds its default
+        becomes ``None``. Any other value is left for build to accept or refuse."""
+        d = record.__dict__
+        self.resolve(record, version, parent)
+        for f in self.plan:
+            value = d.get(f.name)
+            if f.guard is not None and f.default is not None:
+                present = _holds(f.guard, d, version, parent)
+                if present and value is None:
+                    value = d[f.name] = make_default(f.con, f.default, version)
+                elif not present and value is not None and same_value(value, make_default(f.con, f.default, version)):
+                    value = d[f.name] = None
+            if f.children is not None and value is not None:
+                items = value if isinstance(value, (list, tuple)) else [value]
+                for item in items:
+                    if isinstance(item, f.children.cls):
+                        f.children.fit(item, version, d)
+
+
+def _holds(guard: Guard, fields: dict, version: str, parent: Any) -> bool:
+    """Whether ``guard`` holds for a record of these fields in a file of ``version``."""
+    context = Container(fields)
+    context._ = parent
+    context._root = {"version": version}
+    context._parsing = False
+    try:
+        return bool(evaluate(guard.condition, context))
+    except (KeyError, AttributeError, TypeError):
+        return True
+
+
+def version_offset(schema: Record) -> int:
+    """Where the version field starts: the fixed sizes of the fields before it (-1: unknown)."""
+    offset = 0
+    for sc in schema.subcon.subcons:
+        con = sc
+        while isinstance(con, Renamed):
+            con = con.subcon
+        if isinstance(con, VersionField):
+            return offset
+        if isinstance(con, Magic) and len({len(v) for v in con.values}) == 1:
+            offset += con.length
+            continue
+        return -1
+    return -1
 
 
 # --------------------------------------------------------------------------------------------

@@ -14,6 +14,7 @@ from __future__ import annotations
 from construct import Bytes, GreedyBytes, Int8ul, Int16ul, Int32ul, Struct, Switch, this
 
 from .model import (
+    IDENTITY,
     AnimationChannel,
     AnimationReference,
     ChannelType,
@@ -50,7 +51,7 @@ from .primitives import (
     Unknown,
     VersionField,
 )
-from .versions import MAGICS, since, until
+from .versions import MAGICS, REFERENCE_VERSION, since, until, version_named
 
 __all__ = [
     "IDENTIFIER",
@@ -76,9 +77,18 @@ TEXTURE_MATERIALS = ("default", "additive", "translucent", "alphathreshold", "al
 """The texture-material names the executable knows (6.6)."""
 
 
-def colour() -> Hinted:
+def colour(default: tuple[float, float, float]) -> Hinted:
     """A COLOUR, plausibly in 0.0 to 1.0."""
-    return Hinted(BulkArray(COLOUR), floats=(0.0, 1.0))
+    return Hinted(BulkArray(COLOUR), floats=(0.0, 1.0), default=default)
+
+
+def magic_of(version: str) -> str:
+    """The magic real files of ``version`` carry (the version table's), else the newer one."""
+    try:
+        magic = version_named(version).magic
+    except KeyError:
+        magic = None
+    return (magic or MAGICS[0]).decode("latin-1")
 
 
 def count(of: str, type=Int16ul) -> Count:
@@ -89,73 +99,73 @@ def count(of: str, type=Int16ul) -> Count:
 # [3.1] Legacy table of old files
 LEGACY_ENTRY = Record(LegacyEntry, Struct(
     "first" / IDENTIFIER * "a name (a texture or mesh name in stock files); meaning unknown",
-    "second" / IDENTIFIER * "a second name, often null; meaning unknown",
-    "data" / Bytes(7) * "7 bytes of unknown meaning, kept as they are",
+    "second" / Hinted(IDENTIFIER, default="") * "a second name, often null; meaning unknown",
+    "data" / Hinted(Bytes(7), default=bytes(7)) * "7 bytes of unknown meaning, kept as they are",
 ))
 
 # [4] Lighting materials
 LIGHTING_MATERIAL = Record(LightingMaterial, Struct(
     "name" / Hinted(IDENTIFIER, unique=True, min_length=1) * "material name, referenced by vertex-lighting groups (shared across files by name)",
-    "ambient" / colour() * "ambient colour, r g b",
-    "diffuse" / colour() * "diffuse colour, r g b",
-    "specular" / colour() * "specular colour, r g b (used by phong only)",
-    "specular_power" / Hinted(Float32(), floats=(0.0, 128.0)) * "phong exponent (shininess)",
-    "lighting_model" / IntEnumField(Int8ul, LightingModel) * "lighting model",
-    "extra" / Guard(since("1.9"), Hinted(Int8ul, values=(0, 1)), "before 1.9")
+    "ambient" / colour(default=(0.0, 0.0, 0.0)) * "ambient colour, r g b",
+    "diffuse" / colour(default=(1.0, 1.0, 1.0)) * "diffuse colour, r g b",
+    "specular" / colour(default=(0.0, 0.0, 0.0)) * "specular colour, r g b (used by phong only)",
+    "specular_power" / Hinted(Float32(), floats=(0.0, 128.0), default=0.0) * "phong exponent (shininess)",
+    "lighting_model" / Hinted(IntEnumField(Int8ul, LightingModel), default=LightingModel.LAMBERT) * "lighting model",
+    "extra" / Guard(since("1.9"), Hinted(Int8ul, values=(0, 1), default=0), "before 1.9")
     * "unknown flag of Armada II (possibly self-illumination); 1.9 and later",
 ))
 
 # [6.3] 1.93 texture list entry
 TEXTURE = Record(Texture, Struct(
     "name" / Hinted(IDENTIFIER, min_length=1) * "texture base name, no path and no extension",
-    "flags" / Hinted(Int32ul, values=(0, 0x200)) * "texture flags: 0 for the diffuse texture, 0x200 for a height-map bump texture",
+    "flags" / Hinted(Int32ul, values=(0, 0x200), default=0) * "texture flags: 0 for the diffuse texture, 0x200 for a height-map bump texture",
 ))
 
 # [6.2] Vertex-lighting group; the face count comes before the name
 VERTEX_LIGHTING_GROUP = Record(VertexLightingGroup, Struct(
     "face_count" / count("faces") * "number of triangles",
-    "lighting_material" / Hinted(IDENTIFIER, refers_to="lighting_materials.name", optional=True)
+    "lighting_material" / Hinted(IDENTIFIER, refers_to="lighting_materials.name", optional=True, default="")
     * "lighting material of these faces; null means default",
-    "faces" / Hinted(BulkArray(FACE, this.face_count), size="faces", indexes=("vertices", "texcoords"))
+    "faces" / Hinted(BulkArray(FACE, this.face_count), size="faces", indexes=("vertices", "texcoords"), default=())
     * "triangles: per corner a vertex index then a texcoord index (independent index spaces)",
 ))
 
 # [6.1, 6.3, 6.5] The mesh; only the part between texture_material and the counts varies
 MESH = Record(Mesh, Struct(
-    "texture_material" / Guard(since("1.7"), Hinted(IDENTIFIER, values=TEXTURE_MATERIALS), "before 1.7")
+    "texture_material" / Guard(since("1.7"), Hinted(IDENTIFIER, values=TEXTURE_MATERIALS, default="default"), "before 1.7")
     * "rasteriser and blend mode by name (default, additive, alpha, opaque ...); 1.7 and later",
-    "texture" / Guard(until("1.92"), IDENTIFIER, "in 1.93, which has a texture list")
+    "texture" / Guard(until("1.92"), Hinted(IDENTIFIER, default=""), "in 1.93, which has a texture list")
     * "texture base name, no path or extension; null means untextured; up to 1.92",
-    "mesh_flags" / Guard(since("1.93"), Hinted(Int32ul, values=(0, 2, 4, 6)), "before 1.93")
+    "mesh_flags" / Guard(since("1.93"), Hinted(Int32ul, values=(0, 2, 4, 6), default=0), "before 1.93")
     * "mesh flags: 2 bump map present, 4 diffuse alpha is self-illumination; 1.93",
     "texture_count" / Guard(since("1.93"), count("textures", Int32ul), "before 1.93")
     * "number of textures: 1, or 2 with a bump map; 1.93",
-    "textures" / Guard(since("1.93"), Hinted(Items(this.texture_count, TEXTURE), items=(1, 2)), "before 1.93")
+    "textures" / Guard(since("1.93"), Hinted(Items(this.texture_count, TEXTURE), items=(1, 2), default=()), "before 1.93")
     * "diffuse texture, then the bump map if any; 1.93",
-    "assimilation_texture" / Guard(since("1.92"), IDENTIFIER, "before 1.92")
+    "assimilation_texture" / Guard(since("1.92"), Hinted(IDENTIFIER, default=""), "before 1.92")
     * "texture used once the unit is assimilated, usually null; 1.92 and later",
-    "texture_trailer" / Guard(since("1.91"), Hinted(Int16ul, values=(0,)), "before 1.91")
+    "texture_trailer" / Guard(since("1.91"), Hinted(Int16ul, values=(0,), default=0), "before 1.91")
     * "unknown UINT16, 0 in every file seen; 1.91 and later",
     "vertex_count" / count("vertices") * "number of vertex positions",
     "texcoord_count" / count("texcoords") * "number of texture coordinates",
     "group_count" / count("vertex_lighting_groups") * "number of vertex-lighting groups",
-    "vertices" / Hinted(BulkArray(VEC3, this.vertex_count), size="vertices") * "vertex positions x y z",
-    "texcoords" / Hinted(BulkArray(VEC2, this.texcoord_count), size="vertices") * "texture coordinates u v",
-    "vertex_lighting_groups" / Hinted(Items(this.group_count, VERTEX_LIGHTING_GROUP), size="groups")
+    "vertices" / Hinted(BulkArray(VEC3, this.vertex_count), size="vertices", default=()) * "vertex positions x y z",
+    "texcoords" / Hinted(BulkArray(VEC2, this.texcoord_count), size="vertices", default=()) * "texture coordinates u v",
+    "vertex_lighting_groups" / Hinted(Items(this.group_count, VERTEX_LIGHTING_GROUP), size="groups", default=())
     * "faces grouped by lighting material",
-    "cull_type" / IntEnumField(Int8ul, CullType) * "face culling",
+    "cull_type" / Hinted(IntEnumField(Int8ul, CullType), default=CullType.NONE) * "face culling",
     "end_count" / count("end_indices")
     * "number of end indices (the spec's 'unused, must be 0' field; not 0 in some real files)",
-    "end_indices" / Hinted(BulkArray(INDEX, this.end_count), indexes=("vertices",))
+    "end_indices" / Hinted(BulkArray(INDEX, this.end_count), indexes=("vertices",), default=())
     * "vertex indices of unknown purpose",
 ))
 
 # [5] Nodes: a flat list, each naming its parent
 NODE = Record(Node, Struct(
-    "node_type" / IntEnumField(Int16ul, NodeType) * "node type; comes before the name",
+    "node_type" / Hinted(IntEnumField(Int16ul, NodeType), default=NodeType.NULL) * "node type; comes before the name",
     "name" / Hinted(IDENTIFIER, unique=True, min_length=1) * "node name; not unique (sprites share names)",
-    "parent" / Hinted(IDENTIFIER, refers_to="nodes.name", root=True) * "name of the parent node; null for the root",
-    "local_transform" / Hinted(BulkArray(MATRIX34), rotation=True) * "transform relative to the parent: right, up, front, position",
+    "parent" / Hinted(IDENTIFIER, refers_to="nodes.name", root=True, default="") * "name of the parent node; null for the root",
+    "local_transform" / Hinted(BulkArray(MATRIX34), rotation=True, default=IDENTITY) * "transform relative to the parent: right, up, front, position",
     "mesh" / Guard(this.node_type == int(NodeType.MESH), MESH, "in nodes that are not meshes")
     * "the mesh, for mesh nodes",
     "emitter" / Guard(this.node_type == int(NodeType.EMITTER), Hinted(IDENTIFIER, min_length=1),
@@ -167,47 +177,47 @@ NODE = Record(Node, Struct(
 ANIMATION_CHANNEL = Record(AnimationChannel, Struct(
     "node" / Hinted(IDENTIFIER, refers_to="nodes.name") * "name of the animated node",
     "key_count" / count("keys") * "number of keys",
-    "period" / Hinted(Float32(), floats=(0.0, 60.0)) * "seconds for one loop; keys are spaced evenly over it",
-    "channel_type" / IntEnumField(Int16ul, ChannelType) * "what one key holds",
-    "keys" / Switch(
+    "period" / Hinted(Float32(), floats=(0.0, 60.0), default=0.0) * "seconds for one loop; keys are spaced evenly over it",
+    "channel_type" / Hinted(IntEnumField(Int16ul, ChannelType), default=ChannelType.MATRIX) * "what one key holds",
+    "keys" / Hinted(Switch(
         this.channel_type,
         {
             int(ChannelType.MATRIX): Hinted(BulkArray(MATRIX34, this.key_count), rotation=True),
             int(ChannelType.SCALE): BulkArray(SCALAR, this.key_count),
         },
         default=Unknown("unknown animation channel type: the size of its keys is not known"),
-    ) * "the keys: a MATRIX34 local transform each, or a FLOAT scale each",
+    ), default=()) * "the keys: a MATRIX34 local transform each, or a FLOAT scale each",
 ))
 
 # [8] Animation references
 ANIMATION_REFERENCE = Record(AnimationReference, Struct(
-    "reference_type" / Hinted(Int8ul, values=(4,)) * "reference type; 4 in every file seen",
+    "reference_type" / Hinted(Int8ul, values=(4,), default=4) * "reference type; 4 in every file seen",
     "node" / Hinted(IDENTIFIER, refers_to="nodes.name") * "mesh node the animation is applied to",
     "anim" / Hinted(IDENTIFIER, min_length=1) * "animation name from the .spr files",
-    "playback_offset" / Guard(since("1.8"), Hinted(Float32(), floats=(0.0, 10.0)), "before 1.8")
+    "playback_offset" / Guard(since("1.8"), Hinted(Float32(), floats=(0.0, 10.0), default=0.0), "before 1.8")
     * "playback time offset in seconds; 1.8 and later",
 ))
 
 # [2, 3] The whole file
 SOD = Record(Sod, Struct(
-    "magic" / Magic(MAGICS) * "Storm3D_SW, or StarTrekDB in old files; no length, no NUL",
-    "version" / VersionField() * "format version: a FLOAT, looked up by its exact bits",
+    "magic" / Hinted(Magic(MAGICS), default=magic_of) * "Storm3D_SW, or StarTrekDB in old files; no length, no NUL",
+    "version" / Hinted(VersionField(), default=REFERENCE_VERSION) * "format version: a FLOAT, looked up by its exact bits",
     "legacy_count" / Guard(until("1.6"), count("legacy_table"), "after 1.6")
     * "number of legacy entries; 1.6 and earlier",
-    "legacy_table" / Guard(until("1.6"), Items(this.legacy_count, LEGACY_ENTRY), "after 1.6")
+    "legacy_table" / Guard(until("1.6"), Hinted(Items(this.legacy_count, LEGACY_ENTRY), default=()), "after 1.6")
     * "legacy table of unknown purpose; 1.6 and earlier",
     "lighting_material_count" / count("lighting_materials") * "number of lighting materials",
-    "lighting_materials" / Items(this.lighting_material_count, LIGHTING_MATERIAL)
+    "lighting_materials" / Hinted(Items(this.lighting_material_count, LIGHTING_MATERIAL), default=())
     * "lighting materials",
     "node_count" / count("nodes") * "number of nodes",
-    "nodes" / Hinted(Items(this.node_count, NODE), size="nodes", items=(1, 0xFFFF))
+    "nodes" / Hinted(Items(this.node_count, NODE), size="nodes", items=(1, 0xFFFF), default=())
     * "nodes, parents before children in a depth-first walk from the root",
     "animation_channel_count" / count("animation_channels") * "number of animation channels",
-    "animation_channels" / Items(this.animation_channel_count, ANIMATION_CHANNEL)
+    "animation_channels" / Hinted(Items(this.animation_channel_count, ANIMATION_CHANNEL), default=())
     * "transform animation channels",
     "animation_reference_count" / Guard(since("1.6"), count("animation_references"), "before 1.6")
     * "number of animation references; 1.6 and later",
-    "animation_references" / Guard(since("1.6"), Items(this.animation_reference_count, ANIMATION_REFERENCE), "before 1.6")
+    "animation_references" / Guard(since("1.6"), Hinted(Items(this.animation_reference_count, ANIMATION_REFERENCE), default=()), "before 1.6")
     * "texture animation references; 1.6 and later (1.4 and 1.5 files end before)",
     "trailing" / Guard(OptIn("trailing", "keep", "trailing"), GreedyBytes, 'unless parsed with trailing="keep"')
     * "bytes after the last section, in no real file: an error unless the caller keeps them",

@@ -15,9 +15,10 @@ cycle is cut, and the node becomes a root with ``cycle`` set.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Iterator, Sequence
+from typing import TYPE_CHECKING, Iterator, Sequence
 
-from .model import Node
+if TYPE_CHECKING:  # any objects with a name and a parent name do; the model's nodes are those
+    from .model import Node
 
 __all__ = ["TreeNode", "node_tree"]
 

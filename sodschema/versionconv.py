@@ -14,8 +14,8 @@ unless ``lossy=True``, which drops them and returns their list. Nothing about a 
 is written here: which fields exist in which version is read from the schema's ``Guard``
 conditions, so a version added to the schema converts without touching this module.
 
-Defaults of fields the source lacks: the type's zero (``0``, ``0.0``, the null identifier, an
-empty list), except those in :data:`DEFAULTS`. So a 1.6 mesh going to 1.8 gets
+Defaults of fields the source lacks are the ones the schema declares beside each field (the
+same the constructors use, :data:`DEFAULTS`). So a 1.6 mesh going to 1.8 gets
 ``texture_material = "default"``, a 1.8 material going to 1.93 ``extra = 0``, a 1.7 animation
 reference going to 1.8 ``playback_offset = 0.0``, a 1.93 mesh ``mesh_flags = 0`` (no bump map,
 the diffuse alpha is not self-illumination), a null ``assimilation_texture`` and
@@ -39,22 +39,27 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from construct import Construct, FormatField, Renamed, StringEncoded, Switch, evaluate
+from construct import Construct, Renamed, evaluate
 
 from .errors import SodError
 from .model import Sod
-from .primitives import BulkArray, Float32, Guard, IntEnumField, Items, Record, _unwrap
+from .primitives import Guard, Items, Record, _unwrap, declared_default, make_default
 from .schema import SOD
-from .versions import MAGICS, SUPPORTED, VersionSet, version_named
+from .versions import MAGICS, REFERENCE_VERSION, SUPPORTED, VersionSet, version_named
 
 __all__ = ["convert_version", "DEFAULTS", "TEXTURE_LISTS"]
 
-DEFAULTS: dict[str, Any] = {
-    "texture_material": "default",
-}
-"""Defaults, by field name, of fields the target version has and the source lacks, where the
-type's zero is not the right value. A null texture material means ``default`` too (6.1), but
-files written by the game's own tools spell it out."""
+def _declared_defaults(con: Construct, out: dict[str, Any]) -> dict[str, Any]:
+    while isinstance(con, (Renamed, Guard, Items)):
+        con = con.subcon
+    if isinstance(con, Record):
+        for name, sc in _named(con):
+            guard = _guard(sc)
+            if guard is not None and isinstance(guard.condition, VersionSet) and declared_default(sc) is not None:
+                out.setdefault(name, _default(sc, name))
+            _declared_defaults(sc, out)
+    return out
+
 
 TEXTURE_LISTS: dict[str, str] = {"texture": "textures"}
 """A single-texture field and the texture list that replaces it (1.93, 6.3)."""
@@ -126,7 +131,7 @@ class _Walk:
                 self.lose(here, value, guard)
         for name, sc, guard in plan:
             if out[name] is None and present[name]:
-                out[name] = _default(sc, name)
+                out[name] = _default(sc, name, self.target)
         record: Any = object.__new__(con.cls)
         record.__dict__.update(out)
         return record
@@ -238,29 +243,12 @@ def _single_for(listed: str) -> str | None:
     return None
 
 
-def _default(con: Construct, name: str) -> Any:
-    """The value a field the source lacks gets: :data:`DEFAULTS`, else its type's zero."""
-    if name in DEFAULTS:
-        return DEFAULTS[name]
-    inner = con
-    while isinstance(inner, (Renamed, Guard)):
-        inner = inner.subcon
-    if isinstance(inner, Items):
-        return []
-    if isinstance(inner, Float32):
-        return np.float32(0.0)
-    if isinstance(inner, StringEncoded):
-        return ""
-    if isinstance(inner, IntEnumField):
-        return inner._decode(0, None, "")
-    if isinstance(inner, FormatField):
-        return 0
-    if isinstance(inner, BulkArray):
-        shape = inner.spec.item_shape if inner.count is None else (0, *inner.spec.item_shape)
-        return np.zeros(shape, dtype=inner.spec.dtype)
-    if isinstance(inner, Switch):
-        raise TypeError(f"no default for the switch field {name}")
-    raise TypeError(f"no default for field {name} ({type(inner).__name__})")
+def _default(con: Construct, name: str, version: str = REFERENCE_VERSION) -> Any:
+    """The value a field the source lacks gets: the default the schema declares beside it."""
+    declared = declared_default(con)
+    if declared is None:
+        raise TypeError(f"no default declared for field {name}")
+    return make_default(con, declared, version)
 
 
 def _is_default(con: Construct, name: str, value: Any) -> bool:
@@ -346,3 +334,8 @@ def _record(con: Construct) -> Record:
         con = con.subcon
     assert isinstance(con, Record)
     return con
+
+
+DEFAULTS: dict[str, Any] = _declared_defaults(SOD, {})
+"""The defaults of the fields some versions lack, by field name, as the schema declares them
+beside each field (``texture_material`` ``"default"``, ``extra`` 0 ...)."""

@@ -79,3 +79,101 @@ def test_repr_is_short_and_readable():
     assert "[<12 Node>]" in text and len(text) < 400
     assert "vertices=<float32 array 3x3>" in repr(worked_example().nodes[1].mesh)
     assert "legacy_table" not in text  # absent fields are left out
+
+
+# --------------------------------------------------------------------------------------------
+# the model read from the schema: coercion, field order, defaults per version
+
+
+def test_a_file_of_every_version_is_made_from_scratch_without_version_fields():
+    from sodschema.versions import SUPPORTED
+
+    for version in SUPPORTED:
+        sod = Sod(version=version, lighting_materials=[LightingMaterial(name="m")], nodes=[
+            Node(name="root"),
+            Node(node_type=NodeType.MESH, name="hull", parent="root", mesh=Mesh(
+                vertices=[[0, 0, 0], [1, 0, 0], [0, 1, 0]], texcoords=[[0, 0], [1, 0], [0, 1]],
+                vertex_lighting_groups=[VertexLightingGroup(lighting_material="m", faces=[[[0, 0], [1, 1], [2, 2]]])])),
+        ])
+        data = sodschema.build(sod)
+        assert sodschema.parse(data) == sod, version
+        assert sodschema.sizeof(sod) == len(data)
+        assert sod.magic == (sodschema.versions.version_named(version).magic or b"Storm3D_SW").decode()
+
+
+def test_defaults_are_the_schemas_and_fit_the_version():
+    old, new = Sod(version="1.4"), Sod(version="1.93", lighting_materials=[LightingMaterial(name="m")],
+                                        nodes=[Node(node_type=NodeType.MESH, name="x", mesh=Mesh())])
+    assert old.legacy_table == [] and old.animation_references is None and old.magic == "StarTrekDB"
+    mesh = new.nodes[0].mesh
+    assert (mesh.texture, mesh.textures, mesh.mesh_flags, mesh.assimilation_texture, mesh.texture_trailer) == (
+        None, [], 0, "", 0)
+    assert new.lighting_materials[0].extra == 0
+    alone = Mesh()  # a record on its own has the reference version's defaults
+    assert alone.texture_material == "default" and alone.texture == "" and alone.mesh_flags is None
+    assert Mesh().vertices is not Mesh().vertices  # fresh arrays each time
+
+
+def test_assignment_coerces_as_the_constructor_does():
+    material = LightingMaterial(name="m")
+    material.diffuse = [0.5, 0.5, 0.5]
+    assert material.diffuse.dtype == np.dtype("<f4")
+    material.ambient = np.array([0.25, 0.5, 1.0])  # float64: one COLOUR is a value, like a float
+    assert material.ambient.dtype == np.dtype("<f4")
+    material.specular_power = 2
+    assert isinstance(material.specular_power, np.float32)
+    node = Node(name="n")
+    node.local_transform = np.eye(4, 3)
+    mesh = Mesh()
+    mesh.vertices = [[1, 2, 3]]
+    mesh.end_indices = [0]
+    channel = sodschema.AnimationChannel(node="n", channel_type=sodschema.ChannelType.SCALE, keys=[1, 2])
+    assert channel.keys.dtype == np.dtype("<f4") and channel.keys.shape == (2,)
+    channel.keys = [3, 4, 5]
+    assert channel.keys.shape == (3,)
+    sod = Sod(lighting_materials=[material], nodes=[node], animation_channels=[channel])
+    assert sodschema.parse(sodschema.build(sod)) == sod
+    mesh.vertices = mesh.vertices.astype(np.float64)  # bulk data is the caller's: checked at build
+    assert mesh.vertices.dtype == np.float64
+    material.diffuse = "not a colour"  # kept, and refused by build with its path
+    try:
+        sodschema.build(sod)
+    except sodschema.SodBuildError as exc:
+        assert exc.path == "lighting_materials[0].diffuse"
+    else:
+        raise AssertionError("built a colour of text")
+
+
+def test_model_fields_are_the_schemas_in_order():
+    import dataclasses
+
+    from construct import Struct
+
+    from sodschema.primitives import Record
+    from sodschema.schema import SOD
+
+    records, stack = [], [SOD]
+    while stack:
+        con = stack.pop()
+        if isinstance(con, Record):
+            records.append(con)
+        stack.extend(getattr(con, "subcons", []) or [])
+        if getattr(con, "subcon", None) is not None:
+            stack.append(con.subcon)
+        stack.extend(getattr(con, "cases", {}).values())
+    assert len({r.cls for r in records}) == 9
+    for record in records:
+        assert [f.name for f in dataclasses.fields(record.cls)] == record.fields
+
+    @dataclasses.dataclass
+    class Swapped:
+        second: int
+        first: int
+
+    from construct import Int8ul
+    try:
+        Record(Swapped, Struct("first" / Int8ul, "second" / Int8ul))
+    except TypeError as exc:
+        assert "order" in str(exc)
+    else:
+        raise AssertionError("a record whose fields are out of order was accepted")
