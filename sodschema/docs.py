@@ -510,6 +510,11 @@ def markdown(diagram: str | None = "sod.svg", kaitai: str | None = "sod.ksy") ->
                 plain(enum_type.__doc__ or "") + f" Used by {', '.join(users)}.", ""]
         out += _table(["Value", "Name", "Meaning"],
                       [[str(int(m)), m.name, docs.get(m.name, "")] for m in enum_type])
+        for f in (f for rt in records for f in rt.fields
+                  if isinstance(f.con, IntEnumField) and f.con.enum_type is enum_type):
+            for stored in f.con.stored:
+                out += ["", f"In {stored.versions.describe()}, `{f.path}` stores the value plus {stored.plus}"
+                        + (f" ({stored.evidence})" if stored.evidence else "") + "."]
 
     out += _differences(records)
     return "\n".join(out) + "\n"

@@ -16,7 +16,8 @@ What goes where:
   glTF material named after the lighting material: diffuse -> ``baseColorFactor``, the phong
   exponent -> ``roughnessFactor`` (``sqrt(2 / (power + 2))``), not metallic, the constant
   model -> ``KHR_materials_unlit``, blended texture materials -> ``alphaMode``, no culling ->
-  ``doubleSided``. The SOD values themselves are kept in ``extras.sod_lighting_material``.
+  ``doubleSided``. The SOD values themselves are kept in ``extras.sod_lighting_material``,
+  the lighting material as the JSON form writes it (:func:`sodschema.jsonform.record_to_json`).
 * textures are referenced by name (``extras.sod_texture`` of the material). With a texture
   folder, ``<name>.tga`` is looked up there (case-insensitively, in the folder and below; a
   name with a folder part or a ``.tga`` ending is also tried without them) and written as PNG: beside a ``.gltf`` under a :func:`~sodschema.outputs.safe_name`, inside a
@@ -59,7 +60,8 @@ import numpy as np
 from . import __version__
 from .model import ChannelType, CullType, LightingMaterial, LightingModel, Mesh, Sod
 from .outputs import atomic_write, path_inside, safe_name
-from .scene import Role, group_triangles, node_role
+from .jsonform import record_to_json
+from .scene import Role, blending, diffuse_texture, group_triangles, lighting_model, node_role
 
 try:
     import pygltflib as gl
@@ -73,8 +75,9 @@ PathLike = Union[str, "os.PathLike[str]"]
 _MIRROR = np.diag([-1.0, 1.0, 1.0, 1.0])
 _ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
 _FLOAT, _UNSIGNED_SHORT, _UNSIGNED_INT = 5126, 5123, 5125
-_BLENDED = {"additive", "translucent", "alpha", "wormhole"}
 _UNLIT = "KHR_materials_unlit"
+_ALPHA_MODES = {"opaque": "OPAQUE", "blended": "BLEND", "additive": "BLEND", "cutout": "MASK"}
+"""glTF's alpha mode for each way a texture material is drawn (:func:`sodschema.scene.blending`)."""
 
 
 @dataclass
@@ -198,12 +201,6 @@ class _Blob:
 
 def _number(value: Any) -> float | int:
     return int(value) if isinstance(value, np.integer) else float(value)
-
-
-def _diffuse_texture(mesh: Mesh) -> str:
-    if mesh.textures is not None:
-        return mesh.textures[0].name if mesh.textures else ""
-    return mesh.texture or ""
 
 
 def _texture_keys(name: str) -> list[str]:
@@ -349,8 +346,8 @@ class _Exporter:
     # -- materials and textures ------------------------------------------------------------
 
     def material(self, lighting_name: str, mesh: Mesh) -> int:
-        texture = _diffuse_texture(mesh)
-        blend = (mesh.texture_material or "default").lower()
+        texture = diffuse_texture(mesh)
+        blend = blending(mesh)
         double = mesh.cull_type == CullType.NONE
         key = (lighting_name, texture, blend, double)
         if key in self.materials:
@@ -361,14 +358,11 @@ class _Exporter:
         extensions: dict[str, Any] = {}
         if lm is not None:
             pbr.baseColorFactor = [_unit(c, 1.0) for c in lm.diffuse] + [1.0]
-            pbr.roughnessFactor = _roughness(lm)
-            if lm.lighting_model == LightingModel.CONSTANT:
+            model = lighting_model(lm, self.sod.version)  # what the stored byte means in this version
+            pbr.roughnessFactor = _roughness(lm, model)
+            if model == LightingModel.CONSTANT:
                 extensions[_UNLIT] = {}
-            extras["sod_lighting_material"] = _json_value({
-                "ambient": lm.ambient, "diffuse": lm.diffuse, "specular": lm.specular,
-                "specular_power": lm.specular_power, "lighting_model": _enum_word(lm.lighting_model),
-                "extra": lm.extra,
-            })
+            extras["sod_lighting_material"] = record_to_json(lm, self.sod.version)
         else:
             pbr.baseColorFactor = [1.0, 1.0, 1.0, 1.0]
             pbr.roughnessFactor = 1.0
@@ -384,12 +378,12 @@ class _Exporter:
         material = gl.Material(
             name=lighting_name or "default",
             pbrMetallicRoughness=pbr,
-            alphaMode="BLEND" if blend in _BLENDED else "MASK" if blend == "alphathreshold" else "OPAQUE",
+            alphaMode=_ALPHA_MODES[blend],
             doubleSided=double,
             extras=extras,
             extensions=extensions,
         )
-        if blend == "alphathreshold":
+        if blend == "cutout":
             material.alphaCutoff = 0.5
         self.doc.materials.append(material)
         self.materials[key] = len(self.doc.materials) - 1
@@ -534,8 +528,8 @@ def _unit(value: Any, default: float) -> float:
     return min(1.0, max(0.0, f)) if math.isfinite(f) else default
 
 
-def _roughness(lm: LightingMaterial) -> float:
-    if lm.lighting_model != LightingModel.PHONG:
+def _roughness(lm: LightingMaterial, model: LightingModel | None) -> float:
+    if model != LightingModel.PHONG:
         return 1.0
     power = float(lm.specular_power)
     if not math.isfinite(power) or power < 0:

@@ -67,7 +67,7 @@ from .primitives import (
 from .schema import SOD
 from .versions import SUPPORTED, version_named
 
-__all__ = ["to_json", "from_json", "dumps", "loads", "FLOAT_TAG"]
+__all__ = ["to_json", "from_json", "dumps", "loads", "record_to_json", "FLOAT_TAG"]
 
 FLOAT_TAG = "f32"
 """The key of the tagged form of a float that is not a plain JSON number."""
@@ -432,6 +432,20 @@ def to_json(sod: Sod) -> dict:
     try:
         return _to(SOD, sod, None)
     except (ConstructError, ValueError, TypeError, AttributeError) as exc:  # not a well-formed object
+        raise SodError(f"cannot encode as JSON: {exc}") from None
+
+
+def record_to_json(record: Any, version: str) -> dict:
+    """The JSON form of one record of a model of ``version`` (a lighting material, a node ...),
+    by the same rules as :func:`to_json`: the object that record is in the file's JSON form."""
+    con = getattr(type(record), "__schema__", None)
+    if not isinstance(con, Record):
+        raise SodError(f"record_to_json() takes a record of the model, not {type(record).__name__}")
+    root = Container(version=version)
+    root._root = root
+    try:
+        return _to(con, record, root)
+    except (ConstructError, ValueError, TypeError, AttributeError) as exc:
         raise SodError(f"cannot encode as JSON: {exc}") from None
 
 

@@ -62,7 +62,8 @@ class NodeType(enum.IntEnum):
 
 
 class LightingModel(enum.IntEnum):
-    """Lighting models of a lighting material (UINT8). 3 occurs in stock files, meaning unknown."""
+    """Lighting models of a lighting material (UINT8). Old files store them shifted: see the
+    schema's ``lighting_model`` and :func:`sodschema.scene.lighting_model`."""
 
     CONSTANT = 0
     LAMBERT = 1

@@ -62,6 +62,7 @@ __all__ = [
     "Float32",
     "Identifier",
     "IntEnumField",
+    "StoredAs",
     "Items",
     "Guard",
     "LenOf",
@@ -97,6 +98,8 @@ class ArraySpec:
     """The format's name for one item: VECTOR3, FACE, MATRIX34 ..."""
     dtype: np.dtype
     item_shape: tuple[int, ...]
+    parts: tuple[str, ...] = ()
+    """Words for the axes of one item, outermost first (a FACE's three corners)."""
 
     @property
     def item_size(self) -> int:
@@ -146,7 +149,7 @@ VEC2 = ArraySpec("VECTOR2", np.dtype("<f4"), (2,))
 VEC3 = ArraySpec("VECTOR3", np.dtype("<f4"), (3,))
 COLOUR = ArraySpec("COLOUR", np.dtype("<f4"), (3,))
 MATRIX34 = ArraySpec("MATRIX34", np.dtype("<f4"), (4, 3))
-FACE = ArraySpec("FACE", np.dtype("<u2"), (3, 2))
+FACE = ArraySpec("FACE", np.dtype("<u2"), (3, 2), ("corner",))
 INDEX = ArraySpec("UINT16", np.dtype("<u2"), ())
 SCALAR = ArraySpec("FLOAT", np.dtype("<f4"), ())
 
@@ -298,12 +301,30 @@ def Identifier() -> Construct:
 # enumerations
 
 
-class IntEnumField(Adapter):
-    """An integer field whose known values are an ``IntEnum``; unknown values stay plain ints."""
+@dataclass(frozen=True)
+class StoredAs:
+    """A meaning that depends on the version: in ``versions`` an enumeration field stores its
+    member's value plus ``plus`` (the stored value itself is what the model keeps)."""
 
-    def __init__(self, subcon, enum_type: type[enum.IntEnum]) -> None:
+    versions: Any
+    """The :class:`~sodschema.versions.VersionSet` where the stored value is shifted."""
+    plus: int
+    evidence: str = ""
+    """Why, and how sure (a reference section)."""
+
+
+class IntEnumField(Adapter):
+    """An integer field whose known values are an ``IntEnum``; unknown values stay plain ints.
+
+    ``stored`` says where the stored value means another member than its own number
+    (:class:`StoredAs`): :meth:`meaning` and :meth:`stored_values` read it, so every tool that
+    asks what a stored value means, per version, gets one answer.
+    """
+
+    def __init__(self, subcon, enum_type: type[enum.IntEnum], stored: tuple[StoredAs, ...] = ()) -> None:
         super().__init__(subcon)
         self.enum_type = enum_type
+        self.stored = stored
         self._members = {int(m): m for m in enum_type}
 
     def _decode(self, obj, context, path):
@@ -313,6 +334,19 @@ class IntEnumField(Adapter):
         if isinstance(obj, (bool, np.bool_)) or not isinstance(obj, (int, np.integer)):
             raise FieldError(f"expected an int or {self.enum_type.__name__}, got {type(obj).__name__}", path=path)
         return int(obj)
+
+    def shift(self, version: str) -> int:
+        """What the stored value adds to the member's value in ``version``."""
+        return sum(s.plus for s in self.stored if version in s.versions.names)
+
+    def meaning(self, stored: Any, version: str) -> enum.IntEnum | None:
+        """The member a stored value means in a file of ``version``; ``None`` if none."""
+        return self._members.get(int(stored) - self.shift(version))
+
+    def stored_values(self, version: str) -> tuple[int, ...]:
+        """The stored values that mean a member in ``version``, in the order of the members."""
+        shift = self.shift(version)
+        return tuple(int(m) + shift for m in self.enum_type)
 
 
 # --------------------------------------------------------------------------------------------
@@ -713,6 +747,7 @@ class Record(Adapter):
         self._new = object.__new__
         self.plan: tuple[_Field, ...] = tuple(self._field(sc) for sc in struct.subcons if sc.name in self.fields)
         self.coercions = {f.name: f.coerce for f in self.plan if f.coerce is not None}
+        self.field_of = {f.name: f for f in self.plan}
         cls.__schema__ = self  # type: ignore[attr-defined]
 
     @staticmethod

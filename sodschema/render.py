@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .model import Sod
-from .scene import Role, group_triangles, most_detailed, node_role, world_matrices
+from .scene import Role, blending, group_triangles, most_detailed, node_role, world_matrices
 
 try:
     from PIL import Image, ImageDraw
@@ -73,7 +73,6 @@ MARGIN = 0.06
 """Fraction of the picture's smaller side kept free around the model."""
 MAX_SIDE = 8192
 
-_GLOWS = {"additive"}
 _FRAGMENT_BUDGET = 1 << 20  # pixels tested per rasteriser batch (memory, not speed)
 _SMALL = 32  # bounding boxes up to this many pixels a side are rasterised in batches
 _ZBUFFER_WORK = 200
@@ -136,7 +135,7 @@ def collect(sod: Sod) -> Scene:
             if index not in kept:
                 continue
             m = world[index]
-            if node.mesh is not None and (node.mesh.texture_material or "default").lower() not in _GLOWS:
+            if node.mesh is not None and blending(node.mesh) != "additive":
                 drawn = False
                 for group in node.mesh.vertex_lighting_groups:
                     tris = group_triangles(node.mesh, group)

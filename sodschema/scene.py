@@ -17,7 +17,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .model import Mesh, NodeType, Sod, VertexLightingGroup
+from .hints import hinted_fields
+from .model import LightingMaterial, LightingModel, Mesh, NodeType, Sod, VertexLightingGroup
+from .primitives import Record
+from .schema import LIGHTING_MATERIAL, MESH, TEXTURE_LISTS, TEXTURE_MATERIALS
 from .tree import TreeNode
 
 __all__ = [
@@ -28,6 +31,12 @@ __all__ = [
     "most_detailed",
     "Triangles",
     "group_triangles",
+    "texture_names",
+    "diffuse_texture",
+    "blending",
+    "triangle_count",
+    "counts",
+    "lighting_model",
 ]
 
 _LOD = re.compile(r"lod[ _]?(-?\d+)", re.I)
@@ -224,3 +233,78 @@ def group_triangles(mesh: Mesh, group: VertexLightingGroup) -> Triangles:
         skipped=skipped,
         sanitised=sanitised,
     )
+
+
+# --------------------------------------------------------------------------------------------
+# textures and what a mesh holds
+
+
+def _record(con) -> Record:
+    while not isinstance(con, Record):
+        con = con.subcon
+    return con
+
+
+_MESH = _record(MESH)
+
+
+def texture_names(mesh: Mesh, path: str = "") -> list[tuple[str, str]]:
+    """``(field path, name)`` of every texture a mesh names, in the order of the bytes, null
+    names left out: the fields the schema marks as naming a texture (its texture or texture
+    list, its assimilation texture). ``path`` is the mesh's own path, put before each."""
+    return [(place.field_path(name), value) for place, name, value, hint in hinted_fields(_MESH, mesh, path)
+            if hint.texture and isinstance(value, str) and value]
+
+
+def diffuse_texture(mesh: Mesh) -> str:
+    """The name of a mesh's diffuse texture: its single texture, or the first entry of the
+    texture list that replaces it in 1.93; ``""`` for an untextured mesh."""
+    for single, listed in TEXTURE_LISTS.items():
+        value = mesh.__dict__.get(single)
+        if value is not None:
+            return value
+        entries = mesh.__dict__.get(listed)
+        if entries:
+            return entries[0].name
+    return ""
+
+
+def blending(mesh: Mesh) -> str:
+    """How a mesh is drawn, from its texture material (:data:`~sodschema.schema.TEXTURE_MATERIALS`,
+    by name in any case; a null or unknown name draws as ``default``): ``opaque``, ``blended``,
+    ``additive`` or ``cutout``."""
+    name = (mesh.texture_material or "default").lower()
+    return TEXTURE_MATERIALS.get(name, TEXTURE_MATERIALS["default"])
+
+
+def triangle_count(mesh: Mesh) -> int:
+    """The triangles of a mesh, over all its vertex-lighting groups."""
+    return sum(len(g.faces) for g in mesh.vertex_lighting_groups)
+
+
+def counts(sod: Sod) -> dict[str, int | None]:
+    """How many nodes, meshes, vertices, triangles, lighting materials, animation channels,
+    animation references and legacy entries a model holds (``None``: the version has none)."""
+    meshes = [node.mesh for node in sod.nodes if node.mesh is not None]
+    return {
+        "nodes": len(sod.nodes),
+        "meshes": len(meshes),
+        "vertices": sum(len(m.vertices) for m in meshes),
+        "triangles": sum(triangle_count(m) for m in meshes),
+        "lighting_materials": len(sod.lighting_materials),
+        "animation_channels": len(sod.animation_channels),
+        "animation_references": None if sod.animation_references is None else len(sod.animation_references),
+        "legacy_entries": None if sod.legacy_table is None else len(sod.legacy_table),
+    }
+
+
+_LIGHTING_MODEL = _record(LIGHTING_MATERIAL).field_of["lighting_model"].con
+while not hasattr(_LIGHTING_MODEL, "meaning"):
+    _LIGHTING_MODEL = _LIGHTING_MODEL.subcon
+
+
+def lighting_model(material: LightingMaterial, version: str) -> LightingModel | None:
+    """What a lighting material's stored lighting-model byte means in a file of ``version``
+    (the schema says where it is shifted); ``None`` for a byte that means no known model."""
+    meaning = _LIGHTING_MODEL.meaning(material.lighting_model, version)
+    return None if meaning is None else LightingModel(meaning)

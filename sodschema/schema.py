@@ -48,6 +48,7 @@ from .primitives import (
     Magic,
     OptIn,
     Record,
+    StoredAs,
     Unknown,
     VersionField,
 )
@@ -64,6 +65,9 @@ __all__ = [
     "ANIMATION_CHANNEL",
     "ANIMATION_REFERENCE",
     "SOD",
+    "TEXTURE_MATERIALS",
+    "TEXTURE_LISTS",
+    "NAME_CHARACTERS",
 ]
 
 NAME_CHARACTERS = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_"
@@ -72,9 +76,23 @@ NAME_CHARACTERS = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz012345678
 IDENTIFIER = Hinted(Identifier(), text=NAME_CHARACTERS)
 """UINT16 length + that many bytes, no NUL; ``00 00`` is the null identifier (1.2)."""
 
-TEXTURE_MATERIALS = ("default", "additive", "translucent", "alphathreshold", "alpha", "wireframe",
-                     "wormhole", "opaque")
-"""The texture-material names the executable knows (6.6)."""
+TEXTURE_MATERIALS: dict[str, str] = {
+    "default": "opaque",
+    "additive": "additive",
+    "translucent": "blended",
+    "alphathreshold": "cutout",
+    "alpha": "blended",
+    "wireframe": "opaque",
+    "wormhole": "blended",
+    "opaque": "opaque",
+}
+"""The texture-material names the executable knows (6.6), each with how it is drawn:
+``opaque``, ``blended`` (alpha blending), ``additive`` (added to what lies behind: a glow) or
+``cutout`` (alpha-tested, hard edges)."""
+
+TEXTURE_LISTS: dict[str, str] = {"texture": "textures"}
+"""A mesh's single-texture field and the texture list that replaces it in 1.93 (6.3): the
+list's first entry is the diffuse texture, as the single texture is."""
 
 
 def colour(default: tuple[float, float, float]) -> Hinted:
@@ -96,6 +114,11 @@ def count(of: str, type=Int16ul) -> Count:
     return Count(type, of)
 
 
+OLD_LIGHTING_MODEL = StoredAs(until("1.4"), 1, "probable (14.4): the same materials in older files have a "
+                              "byte one higher, the Default material 2 where newer files have 1")
+"""The lighting-model byte of 1.4 and older is the model plus one (1 constant, 2 lambert, 3 phong)."""
+
+
 # [3.1] Legacy table of old files
 LEGACY_ENTRY = Record(LegacyEntry, Struct(
     "first" / IDENTIFIER * "a name (a texture or mesh name in stock files); meaning unknown",
@@ -110,31 +133,33 @@ LIGHTING_MATERIAL = Record(LightingMaterial, Struct(
     "diffuse" / colour(default=(1.0, 1.0, 1.0)) * "diffuse colour, r g b",
     "specular" / colour(default=(0.0, 0.0, 0.0)) * "specular colour, r g b (used by phong only)",
     "specular_power" / Hinted(Float32(), floats=(0.0, 128.0), default=0.0) * "phong exponent (shininess)",
-    "lighting_model" / Hinted(IntEnumField(Int8ul, LightingModel), default=LightingModel.LAMBERT) * "lighting model",
+    "lighting_model" / Hinted(IntEnumField(Int8ul, LightingModel, stored=(OLD_LIGHTING_MODEL,)),
+                              default=LightingModel.LAMBERT, code="E502") * "lighting model",
     "extra" / Guard(since("1.9"), Hinted(Int8ul, values=(0, 1), default=0), "before 1.9")
     * "unknown flag of Armada II (possibly self-illumination); 1.9 and later",
 ))
 
 # [6.3] 1.93 texture list entry
 TEXTURE = Record(Texture, Struct(
-    "name" / Hinted(IDENTIFIER, min_length=1) * "texture base name, no path and no extension",
+    "name" / Hinted(IDENTIFIER, min_length=1, texture=True) * "texture base name, no path and no extension",
     "flags" / Hinted(Int32ul, values=(0, 0x200), default=0) * "texture flags: 0 for the diffuse texture, 0x200 for a height-map bump texture",
 ))
 
 # [6.2] Vertex-lighting group; the face count comes before the name
 VERTEX_LIGHTING_GROUP = Record(VertexLightingGroup, Struct(
     "face_count" / count("faces") * "number of triangles",
-    "lighting_material" / Hinted(IDENTIFIER, refers_to="lighting_materials.name", optional=True, default="")
+    "lighting_material" / Hinted(IDENTIFIER, refers_to="lighting_materials.name", optional=True, default="", code="L301")
     * "lighting material of these faces; null means default",
-    "faces" / Hinted(BulkArray(FACE, this.face_count), size="faces", indexes=("vertices", "texcoords"), default=())
+    "faces" / Hinted(BulkArray(FACE, this.face_count), size="faces", indexes=("vertices", "texcoords"), default=(),
+             code=("M201", "M202"))
     * "triangles: per corner a vertex index then a texcoord index (independent index spaces)",
 ))
 
 # [6.1, 6.3, 6.5] The mesh; only the part between texture_material and the counts varies
 MESH = Record(Mesh, Struct(
-    "texture_material" / Guard(since("1.7"), Hinted(IDENTIFIER, values=TEXTURE_MATERIALS, default="default"), "before 1.7")
+    "texture_material" / Guard(since("1.7"), Hinted(IDENTIFIER, values=tuple(TEXTURE_MATERIALS), optional=True, default="default", code="E504"), "before 1.7")
     * "rasteriser and blend mode by name (default, additive, alpha, opaque ...); 1.7 and later",
-    "texture" / Guard(until("1.92"), Hinted(IDENTIFIER, default=""), "in 1.93, which has a texture list")
+    "texture" / Guard(until("1.92"), Hinted(IDENTIFIER, default="", texture=True), "in 1.93, which has a texture list")
     * "texture base name, no path or extension; null means untextured; up to 1.92",
     "mesh_flags" / Guard(since("1.93"), Hinted(Int32ul, values=(0, 2, 4, 6), default=0), "before 1.93")
     * "mesh flags: 2 bump map present, 4 diffuse alpha is self-illumination; 1.93",
@@ -142,7 +167,7 @@ MESH = Record(Mesh, Struct(
     * "number of textures: 1, or 2 with a bump map; 1.93",
     "textures" / Guard(since("1.93"), Hinted(Items(this.texture_count, TEXTURE), items=(1, 2), default=()), "before 1.93")
     * "diffuse texture, then the bump map if any; 1.93",
-    "assimilation_texture" / Guard(since("1.92"), Hinted(IDENTIFIER, default=""), "before 1.92")
+    "assimilation_texture" / Guard(since("1.92"), Hinted(IDENTIFIER, default="", texture=True), "before 1.92")
     * "texture used once the unit is assimilated, usually null; 1.92 and later",
     "texture_trailer" / Guard(since("1.91"), Hinted(Int16ul, values=(0,), default=0), "before 1.91")
     * "unknown UINT16, 0 in every file seen; 1.91 and later",
@@ -153,18 +178,18 @@ MESH = Record(Mesh, Struct(
     "texcoords" / Hinted(BulkArray(VEC2, this.texcoord_count), size="vertices", default=()) * "texture coordinates u v",
     "vertex_lighting_groups" / Hinted(Items(this.group_count, VERTEX_LIGHTING_GROUP), size="groups", default=())
     * "faces grouped by lighting material",
-    "cull_type" / Hinted(IntEnumField(Int8ul, CullType), default=CullType.NONE) * "face culling",
+    "cull_type" / Hinted(IntEnumField(Int8ul, CullType), default=CullType.NONE, code="E503") * "face culling",
     "end_count" / count("end_indices")
     * "number of end indices (the spec's 'unused, must be 0' field; not 0 in some real files)",
-    "end_indices" / Hinted(BulkArray(INDEX, this.end_count), indexes=("vertices",), default=())
+    "end_indices" / Hinted(BulkArray(INDEX, this.end_count), indexes=("vertices",), default=(), code="M203")
     * "vertex indices of unknown purpose",
 ))
 
 # [5] Nodes: a flat list, each naming its parent
 NODE = Record(Node, Struct(
-    "node_type" / Hinted(IntEnumField(Int16ul, NodeType), default=NodeType.NULL) * "node type; comes before the name",
+    "node_type" / Hinted(IntEnumField(Int16ul, NodeType), default=NodeType.NULL, code="E501") * "node type; comes before the name",
     "name" / Hinted(IDENTIFIER, unique=True, min_length=1) * "node name; not unique (sprites share names)",
-    "parent" / Hinted(IDENTIFIER, refers_to="nodes.name", root=True, default="") * "name of the parent node; null for the root",
+    "parent" / Hinted(IDENTIFIER, refers_to="nodes.name", root=True, default="", code="H101") * "name of the parent node; null for the root",
     "local_transform" / Hinted(BulkArray(MATRIX34), rotation=True, default=IDENTITY) * "transform relative to the parent: right, up, front, position",
     "mesh" / Guard(this.node_type == int(NodeType.MESH), MESH, "in nodes that are not meshes")
     * "the mesh, for mesh nodes",
@@ -175,7 +200,7 @@ NODE = Record(Node, Struct(
 
 # [7] Animation channels
 ANIMATION_CHANNEL = Record(AnimationChannel, Struct(
-    "node" / Hinted(IDENTIFIER, refers_to="nodes.name") * "name of the animated node",
+    "node" / Hinted(IDENTIFIER, refers_to="nodes.name", code="A601") * "name of the animated node",
     "key_count" / count("keys") * "number of keys",
     "period" / Hinted(Float32(), floats=(0.0, 60.0), default=0.0) * "seconds for one loop; keys are spaced evenly over it",
     "channel_type" / Hinted(IntEnumField(Int16ul, ChannelType), default=ChannelType.MATRIX) * "what one key holds",
@@ -191,8 +216,8 @@ ANIMATION_CHANNEL = Record(AnimationChannel, Struct(
 
 # [8] Animation references
 ANIMATION_REFERENCE = Record(AnimationReference, Struct(
-    "reference_type" / Hinted(Int8ul, values=(4,), default=4) * "reference type; 4 in every file seen",
-    "node" / Hinted(IDENTIFIER, refers_to="nodes.name") * "mesh node the animation is applied to",
+    "reference_type" / Hinted(Int8ul, values=(4,), default=4, code="E505") * "reference type; 4 in every file seen",
+    "node" / Hinted(IDENTIFIER, refers_to="nodes.name", code="A602") * "mesh node the animation is applied to",
     "anim" / Hinted(IDENTIFIER, min_length=1) * "animation name from the .spr files",
     "playback_offset" / Guard(since("1.8"), Hinted(Float32(), floats=(0.0, 10.0), default=0.0), "before 1.8")
     * "playback time offset in seconds; 1.8 and later",

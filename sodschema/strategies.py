@@ -383,7 +383,7 @@ def _enum(walk, con: IntEnumField, ctx, hint, only, name):
     if only is not None:
         raw = _s(st.sampled_from, tuple(only))
     elif walk.plausible:
-        raw = _s(st.sampled_from, hint.values or tuple(int(m) for m in con.enum_type))
+        raw = _s(st.sampled_from, hint.values or con.stored_values(walk.version))  # what a member is stored as
     else:
         raw = _ints(con.subcon)
     return con._decode(walk.draw(raw), ctx, name)

@@ -48,24 +48,33 @@ Tolerances and choices, measured on the 207 corpus files (6,967 node matrices):
 - Mirrored (T402) is info: 109 matrices of 14 stock files are mirrored.
 - An extension (M205) is one of :data:`IMAGE_EXTENSIONS`: stock Armada backgrounds are named
   ``Mbg01.5`` and the like (54 meshes), whose dot is part of the name, not an extension.
-- Lighting model 3 (E502) occurs in 7 stock materials; it stays a warning (meaning unknown).
+- Lighting models (E502) are read with their version's meaning: the 7 stock materials of 1.4
+  files whose byte is 3 are phong there (the old byte is the model plus one, reference 14.4).
 - A null lighting material (``""``) means the default one and is not reported; a null
   texture material likewise. The corpus has no undefined lighting material (L301).
+- The reference, index and enumeration checks (H101, M201 to M203, L301, A601, A602, E501 to
+  E505) are not written here: they are the schema's hints that carry a code
+  (:func:`check_hints`), the same hints plausible generation keeps to.
 """
 
 from __future__ import annotations
 
+import re
 from collections import defaultdict
 from dataclasses import dataclass
-from typing import Iterable, Iterator
+from typing import Any, Iterable, Iterator
 
 import numpy as np
 
-from .model import ChannelType, CullType, LightingModel, Mesh, NodeType, Sod
-from .schema import TEXTURE_MATERIALS
+from .hints import Hint, Place, hinted_fields
+from .model import ChannelType, Mesh, Sod
+from .primitives import BulkArray, IntEnumField, Record
+from .scene import texture_names
+from .schema import SOD
 from .tree import node_tree
 
-__all__ = ["Finding", "validate", "counts", "CODES", "SEVERITIES", "ORTHONORMAL_TOLERANCE", "IMAGE_EXTENSIONS"]
+__all__ = ["Finding", "validate", "check_hints", "counts", "CODES", "SEVERITIES", "ORTHONORMAL_TOLERANCE",
+           "IMAGE_EXTENSIONS"]
 
 SEVERITIES = ("error", "warning", "info")
 """The severities, most serious first."""
@@ -104,8 +113,10 @@ ORTHONORMAL_TOLERANCE = 0.01
 IMAGE_EXTENSIONS = (".tga", ".bmp", ".png", ".jpg", ".jpeg", ".dds", ".tif", ".tiff", ".gif", ".pcx")
 """Endings that make a texture name a file name: the engine adds ``.tga`` itself."""
 
-REFERENCE_TYPE = 4
-"""The only animation reference type the spec allows."""
+NOTES: dict[str, str] = {
+    "L301": "the game shares lighting materials by name: it may come from another file",
+}
+"""Words added to the findings of a code, where its severity needs a reason."""
 
 _SHOW = 8  # at most this many indices named in one message
 
@@ -129,7 +140,9 @@ class Finding:
 
 
 def _finding(code: str, message: str, path: str) -> Finding:
-    return Finding(CODES[code][0], code, message, path)
+    severity = CODES[code][0] if code in CODES else "warning"  # a code of another schema's hint
+    note = NOTES.get(code)
+    return Finding(severity, code, f"{message} ({note})" if note else message, path)
 
 
 def validate(sod: Sod) -> list[Finding]:
@@ -141,12 +154,10 @@ def validate(sod: Sod) -> list[Finding]:
 def _validate(sod: Sod) -> list[Finding]:
     findings: list[Finding] = []
     findings.extend(_hierarchy(sod))
+    findings.extend(check_hints(_SOD, sod))
     findings.extend(_lighting_materials(sod))
     for i, node in enumerate(sod.nodes):
         path = f"nodes[{i}]"
-        if not isinstance(node.node_type, NodeType):
-            findings.append(_finding("E501", f"node {node.name!r} has node type {int(node.node_type)}, "
-                                             "which no version defines", f"{path}.node_type"))
         findings.extend(_matrices(node.local_transform[None], f"{path}.local_transform", single=True))
         if node.mesh is not None:
             findings.extend(_mesh(sod, node.mesh, f"{path}.mesh", node.name))
@@ -176,8 +187,7 @@ def _hierarchy(sod: Sod) -> Iterator[Finding]:
         path = f"nodes[{i}].parent"
         named = holders.get(node.parent, [])
         if not named:
-            yield _finding("H101", f"node {node.name!r} names parent {node.parent!r}, which no node has", path)
-            continue
+            continue  # H101, from the parent's hint
         if len(named) > 1:
             yield _finding("H102", f"node {node.name!r} names parent {node.parent!r}, the name of "
                                    f"{len(named)} nodes ({_list(named)})", path)
@@ -207,10 +217,6 @@ def _lighting_materials(sod: Sod) -> Iterator[Finding]:
                                    f"(first as lighting_materials[{seen[material.name]}])", f"{path}.name")
         else:
             seen[material.name] = i
-        if not isinstance(material.lighting_model, LightingModel):
-            yield _finding("E502", f"lighting material {material.name!r} has lighting model "
-                                   f"{int(material.lighting_model)} (known: 0 constant, 1 lambert, 2 phong)",
-                           f"{path}.lighting_model")
 
 
 def _mesh(sod: Sod, mesh: Mesh, path: str, name: str) -> Iterator[Finding]:
@@ -225,51 +231,11 @@ def _mesh(sod: Sod, mesh: Mesh, path: str, name: str) -> Iterator[Finding]:
         if len(bad):
             yield _finding("M206", f"{len(bad)} of the {len(values)} {field} of mesh {name!r} are not finite "
                                    f"(first: {field}[{bad[0]}] = {values[bad[0]].tolist()})", f"{path}.{field}[{bad[0]}]")
-    defined = {m.name for m in sod.lighting_materials}
-    for g, group in enumerate(mesh.vertex_lighting_groups):
-        gpath = f"{path}.vertex_lighting_groups[{g}]"
-        if group.lighting_material and group.lighting_material not in defined:
-            yield _finding("L301", f"lighting material {group.lighting_material!r} is not defined in this file "
-                                   "(the game shares lighting materials by name: it may come from another file)",
-                           f"{gpath}.lighting_material")
-        faces = group.faces
-        for column, code, what, count in ((0, "M201", "vertices", nvertices), (1, "M202", "texcoords", ntexcoords)):
-            if not faces.size:
-                continue
-            out = faces[:, :, column] >= count
-            if out.any():
-                f, c = (int(x) for x in np.argwhere(out)[0])
-                yield _finding(code, f"{int(out.any(axis=1).sum())} face(s) of mesh {name!r} index beyond "
-                                     f"its {count} {what} (first: face {f} corner {c}, index {int(faces[f, c, column])})",
-                               f"{gpath}.faces[{f}]")
-    if mesh.end_indices.size:
-        beyond = np.flatnonzero(mesh.end_indices >= nvertices)
-        if len(beyond):
-            yield _finding("M203", f"{len(beyond)} end index(es) of mesh {name!r} are not below its {nvertices} "
-                                   f"vertices (first: end_indices[{beyond[0]}] = {int(mesh.end_indices[beyond[0]])})",
-                           f"{path}.end_indices[{beyond[0]}]")
-    for tpath, texture in _texture_names(mesh, path):
+    for tpath, texture in texture_names(mesh, path):
         why = _file_like(texture)
         if why:
             yield _finding("M205", f"texture name {texture!r} of mesh {name!r} {why}: the engine looks up "
                                    "Textures/RGB/<name>.tga by base name", tpath)
-    material = mesh.texture_material
-    if material and material not in TEXTURE_MATERIALS:
-        yield _finding("E504", f"texture material {material!r} of mesh {name!r} is not one the executable knows "
-                               f"({', '.join(TEXTURE_MATERIALS)})", f"{path}.texture_material")
-    if not isinstance(mesh.cull_type, CullType):
-        yield _finding("E503", f"mesh {name!r} has cull type {int(mesh.cull_type)} (known: 0 none, 1 back faces)",
-                       f"{path}.cull_type")
-
-
-def _texture_names(mesh: Mesh, path: str) -> Iterator[tuple[str, str]]:
-    if mesh.texture:
-        yield f"{path}.texture", mesh.texture
-    for t, texture in enumerate(mesh.textures or []):
-        if texture.name:
-            yield f"{path}.textures[{t}].name", texture.name
-    if mesh.assimilation_texture:
-        yield f"{path}.assimilation_texture", mesh.assimilation_texture
 
 
 def _file_like(name: str) -> str:
@@ -320,22 +286,10 @@ def _count(mask: np.ndarray, single: bool) -> str:
 
 
 def _animation(sod: Sod) -> Iterator[Finding]:
-    names = {node.name for node in sod.nodes}
     for k, channel in enumerate(sod.animation_channels):
         path = f"animation_channels[{k}]"
-        if channel.node not in names:
-            yield _finding("A601", f"animation channel {k} animates node {channel.node!r}, which no node has",
-                           f"{path}.node")
         if channel.channel_type == ChannelType.MATRIX and isinstance(channel.keys, np.ndarray) and channel.keys.ndim == 3:
             yield from _matrices(channel.keys, f"{path}.keys", single=False)
-    for k, reference in enumerate(sod.animation_references or []):
-        path = f"animation_references[{k}]"
-        if reference.node not in names:
-            yield _finding("A602", f"animation reference {k} ({reference.anim!r}) names node {reference.node!r}, "
-                                   "which no node has", f"{path}.node")
-        if reference.reference_type != REFERENCE_TYPE:
-            yield _finding("E505", f"animation reference {k} has type {reference.reference_type} "
-                                   f"(the spec allows only {REFERENCE_TYPE})", f"{path}.reference_type")
 
 
 def counts(findings: Iterable[Finding]) -> dict[str, int]:
@@ -344,3 +298,128 @@ def counts(findings: Iterable[Finding]) -> dict[str, int]:
     for finding in findings:
         out[finding.severity] += 1
     return out
+
+
+# --------------------------------------------------------------------------------------------
+# the checks the schema's hints state
+
+
+_SOD: Record = SOD  # type: ignore[assignment]
+
+
+def check_hints(schema: Record, model: Any) -> list[Finding]:
+    """The findings of the hints of ``schema`` that carry a code, for ``model`` (a record of
+    it), in the order of the bytes: what plausible generation keeps to, checked.
+
+    - ``refers_to="list.field"``: the value names ``field`` of an item of the nearest
+      enclosing ``list`` (null passes where the hint says ``optional`` or ``root``);
+    - ``indexes``: every index below the length of the field it indexes (one code each);
+    - an enumeration: the stored value means a member in the file's version;
+    - ``values``: the value is one of them (null passes where the hint says ``optional``).
+    """
+    version = model.__dict__.get("version")
+    found: list[Finding] = []
+    for place, name, value, hint in hinted_fields(schema, model):
+        if hint.code is None or value is None:
+            continue
+        codes = (hint.code,) if isinstance(hint.code, str) else tuple(hint.code)
+        con = _inner(place.con.field_of[name].con)
+        path = place.field_path(name)
+        if hint.refers_to:
+            found.extend(_reference(place, name, value, hint, codes[0], path))
+        elif hint.indexes and isinstance(con, BulkArray) and isinstance(value, np.ndarray):
+            found.extend(_indexes(place, name, value, hint, codes, path, con))
+        elif isinstance(con, IntEnumField):
+            found.extend(_member(place, name, value, con, codes[0], path, version))
+        elif hint.values:
+            if not (hint.optional and value == "") and value not in hint.values:
+                found.append(_finding(codes[0], f"{_label(place)} has {_words(name)} {value!r}, not one of: "
+                                                f"{', '.join(str(v) for v in hint.values)}", path))
+    return found
+
+
+def _inner(con: Any) -> Any:
+    while hasattr(con, "subcon") and not isinstance(con, (BulkArray, IntEnumField, Record)):
+        con = con.subcon
+    return con
+
+
+def _reference(place: Place, name: str, value: Any, hint: Hint, code: str, path: str) -> Iterator[Finding]:
+    if value == "" and (hint.optional or hint.root):
+        return  # null: the default, or the root
+    assert hint.refers_to is not None
+    list_name, field_name = hint.refers_to.split(".", 1)
+    items = place.lookup(list_name)
+    if items is not None and any(getattr(item, field_name, None) == value for item in items):
+        return
+    yield _finding(code, f"{_label(place)} names {_words(name)} {value!r}, which no {_item_words(place, list_name)} "
+                         "has", path)
+
+
+def _indexes(place: Place, name: str, value: np.ndarray, hint: Hint, codes: tuple[str, ...], path: str,
+             con: BulkArray) -> Iterator[Finding]:
+    if not value.size or value.ndim == 0:
+        return
+    for column, (target, code) in enumerate(zip(hint.indexes, codes)):
+        indexed = place.lookup(target)
+        count = 0 if indexed is None else len(indexed)
+        indices = value[..., column] if len(hint.indexes) > 1 else value
+        out = indices >= count
+        if not out.any():
+            continue
+        first = tuple(int(x) for x in np.argwhere(out)[0])
+        item = _singular(name)
+        within = "".join(f" {part} {k}" for part, k in zip(con.spec.parts, first[1:]))
+        bad = int(out.reshape(len(out), -1).any(axis=1).sum())
+        plural = "(es)" if item.endswith("x") else "(s)"
+        yield _finding(code, f"{bad} {item}{plural} of {_label(place)} index beyond its {count} {_words(target)} "
+                             f"(first: {item} {first[0]}{within}, index {int(indices[first])})", f"{path}[{first[0]}]")
+
+
+def _member(place: Place, name: str, value: Any, con: IntEnumField, code: str, path: str,
+            version: Any) -> Iterator[Finding]:
+    shown = version if isinstance(version, str) else ""
+    if con.meaning(value, shown) is not None:
+        return
+    known = ", ".join(f"{stored} {m.name.lower().replace('_', ' ')}"
+                      for stored, m in zip(con.stored_values(shown), con.enum_type))
+    yield _finding(code, f"{_label(place)} has {_words(name)} {int(value)} (known: {known})", path)
+
+
+def _item_words(place: Place | None, list_name: str) -> str:
+    """The items of list field ``list_name`` in words: what their record is called."""
+    while place is not None:
+        if list_name in place.con.fields:
+            children = place.con.field_of[list_name].children
+            if children is not None:
+                return _class_words(children.cls)
+        place = place.outer
+    return _singular(list_name)
+
+
+def _class_words(cls: type) -> str:
+    return re.sub(r"(?<!^)(?=[A-Z])", " ", cls.__name__).lower()
+
+
+def _words(name: str) -> str:
+    return name.replace("_", " ")
+
+
+def _singular(name: str) -> str:
+    """``nodes`` -> ``node``, ``end_indices`` -> ``end index``, ``lighting_materials`` -> ..."""
+    words = _words(name)
+    if words.endswith("ices"):
+        return words[:-4] + "ex"
+    return words[:-1] if words.endswith("s") else words
+
+
+def _label(place: Place) -> str:
+    """A record in words: ``node 'hp01'``, ``animation channel 3``, ``mesh of node 'm_hull'``."""
+    words = _class_words(type(place.record))
+    name = place.record.__dict__.get("name") if "name" in place.con.fields else None
+    if isinstance(name, str) and name:
+        return f"{words} {name!r}"
+    own = words if place.index is None else f"{words} {place.index}"
+    if place.outer is None or place.outer.outer is None:  # held by the file itself
+        return own
+    return f"{own} of {_label(place.outer)}"

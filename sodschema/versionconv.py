@@ -44,7 +44,7 @@ from construct import Construct, Renamed, evaluate
 from .errors import SodError
 from .model import Sod
 from .primitives import Guard, Items, Record, _unwrap, declared_default, make_default
-from .schema import SOD
+from .schema import SOD, TEXTURE_LISTS
 from .versions import MAGICS, REFERENCE_VERSION, SUPPORTED, VersionSet, version_named
 
 __all__ = ["convert_version", "DEFAULTS", "TEXTURE_LISTS"]
@@ -61,8 +61,6 @@ def _declared_defaults(con: Construct, out: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-TEXTURE_LISTS: dict[str, str] = {"texture": "textures"}
-"""A single-texture field and the texture list that replaces it (1.93, 6.3)."""
 
 MAX_LISTED = 200
 """At most this many losses are spelled out in the error; the rest are counted."""

@@ -376,6 +376,11 @@ def test_plausible_files_pass_validation(version):
     def check(sod):
         errors = [f for f in validate(sod) if getattr(f, "severity", None) == "error"]
         assert errors == []
+        # what the hints state is what plausible generation keeps to: none of their checks fires
+        from sodschema.schema import SOD
+        from sodschema.validate import check_hints
+
+        assert check_hints(SOD, sod) == []
 
     check()
 

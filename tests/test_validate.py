@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 from pathlib import Path
@@ -296,3 +297,122 @@ def test_any_layout_validates_without_raising(sod):
 def test_plausible_files_have_sound_hierarchy_and_indices(sod, data):
     codes = {f.code for f in validate(sod)}
     assert not codes & {"H101", "H103", "H106", "M201", "M202", "M203"}, validate(sod)
+
+
+# --------------------------------------------------------------------------------------------
+# the checks the hints state: validate and plausible generation read the same hint
+
+
+def test_reference_index_and_enum_checks_are_the_schemas_hints():
+    from sodschema.hints import field_hint
+    from sodschema.schema import SOD
+
+    codes, stack, seen = set(), [SOD], set()
+    while stack:
+        con = stack.pop()
+        if id(con) in seen:
+            continue
+        seen.add(id(con))
+        for sc in getattr(con, "subcons", None) or []:
+            code = field_hint(sc).code
+            codes.update((code,) if isinstance(code, str) else code or ())
+            stack.append(sc)
+        if getattr(con, "subcon", None) is not None:
+            stack.append(con.subcon)
+        stack.extend(getattr(con, "cases", {}).values())
+    assert codes == {"H101", "M201", "M202", "M203", "L301", "A601", "A602",
+                     "E501", "E502", "E503", "E504", "E505"}
+    assert codes <= set(CODES)
+
+
+@dataclasses.dataclass
+class Shelf:
+    name: str
+
+
+@dataclasses.dataclass
+class Thing:
+    shelf: str
+    slot: np.ndarray
+
+
+@dataclasses.dataclass
+class Room:
+    version: str
+    shelves: list
+    things: list
+
+
+def _shelf_schema(*, hinted: bool):
+    """A schema of its own: shelves, and things that name a shelf and index the shelves
+    (with or without the hints that say so)."""
+    from construct import Int16ul, Struct, this
+
+    from sodschema.hints import Hinted
+    from sodschema.primitives import Count, Identifier, Items, Record, VersionField
+
+    shelf_ref = dict(refers_to="shelves.name", code="X901") if hinted else {}
+    slot = dict(indexes=("shelves",), code="X902") if hinted else {}
+    shelf = Record(Shelf, Struct("name" / Hinted(Identifier(), text="abc", min_length=1, unique=True)))
+    from sodschema.primitives import INDEX, BulkArray
+    thing = Record(Thing, Struct(
+        "shelf" / Hinted(Identifier(), text="abcd", min_length=1, **shelf_ref),
+        "slot_count" / Count(Int16ul, "slot"),
+        "slot" / Hinted(BulkArray(INDEX, this.slot_count), items=(1, 3), **slot),
+    ))
+    return Record(Room, Struct(
+        "version" / VersionField(),
+        "shelf_count" / Count(Int16ul, "shelves"),
+        "shelves" / Hinted(Items(this.shelf_count, shelf), items=(1, 3)),
+        "thing_count" / Count(Int16ul, "things"),
+        "things" / Hinted(Items(this.thing_count, thing), items=(1, 4)),
+    ))
+
+
+def test_a_hint_added_to_a_schema_is_both_a_check_and_a_constraint_of_generation():
+    from sodschema.strategies import Sizes, from_schema
+    from sodschema.validate import check_hints
+
+    sizes = Sizes(items=4)
+    examples = lambda schema: _collect(from_schema(schema, version="1.8", plausible=True, sizes=sizes))  # noqa: E731
+    plain, hinted = _shelf_schema(hinted=False), _shelf_schema(hinted=True)
+    # without the hint, generation names any shelf and validate checks nothing
+    unhinted = examples(plain)
+    assert all(check_hints(plain, room) == [] for room in unhinted)
+    assert any(check_hints(hinted, room) for room in unhinted)  # the same rooms break the hint
+    # with it, every plausible room keeps to it, and a room that does not is reported
+    rooms = examples(hinted)
+    assert rooms and all(check_hints(hinted, room) == [] for room in rooms)
+    room = rooms[0]
+    room.things[0].shelf = "nowhere"
+    room.things[0].slot = np.array([len(room.shelves)], "<u2")
+    findings = check_hints(hinted, room)
+    assert [(f.code, f.path) for f in findings] == [("X901", "things[0].shelf"), ("X902", "things[0].slot[0]")]
+    assert "names shelf 'nowhere', which no shelf has" in findings[0].message
+
+
+def _collect(strategy, n: int = 30) -> list:
+    out: list = []
+
+    @settings(max_examples=n, database=None, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
+    @given(strategy)
+    def run(value):
+        out.append(value)
+
+    run()
+    return out
+
+
+def test_old_lighting_byte_means_the_model_plus_one():
+    from sodschema.scene import lighting_model
+
+    sod = good()
+    sod.version, sod.legacy_table, sod.animation_references = "1.4", [], None
+    sod.nodes[3].mesh.texture_material = None
+    sod.lighting_materials[0].lighting_model = 3  # phong, stored as 3 in 1.4
+    assert validate(sod) == []
+    sod.lighting_materials[0].lighting_model = 2
+    assert lighting_model(sod.lighting_materials[0], "1.4") == sodschema.LightingModel.LAMBERT
+    sod.lighting_materials[0].lighting_model = 0  # means no model in 1.4
+    assert [f.code for f in validate(sod)] == ["E502"]
+    assert "known: 1 constant, 2 lambert, 3 phong" in validate(sod)[0].message

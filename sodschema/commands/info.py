@@ -18,19 +18,11 @@ from typing import Any
 
 from ..codec import parse
 from ..model import Mesh, NodeType, Sod
-from ..scene import Role, node_role
+from ..scene import Role, counts, node_role, texture_names, triangle_count
 from ..tree import TreeNode
 from ._batch import Task, add_batch_arguments, run_batch
 
 HELP = "print the version, counts, textures, materials and node tree (with node roles) of SOD files"
-
-_TYPE_WORDS: dict[int, str] = {
-    NodeType.NULL: "null",
-    NodeType.MESH: "mesh",
-    NodeType.SPRITE: "sprite",
-    NodeType.LOD_CONTROL: "lod-control",
-    NodeType.EMITTER: "emitter",
-}
 
 MAX_INDENT = 24
 """Deeper nodes are indented no further and say their depth (a hostile file can nest 65,535 deep)."""
@@ -85,53 +77,37 @@ def _meshes(sod: Sod) -> list[Mesh]:
     return [node.mesh for node in sod.nodes if node.mesh is not None]
 
 
-def _triangles(mesh: Mesh) -> int:
-    return sum(len(g.faces) for g in mesh.vertex_lighting_groups)
-
-
 def _textures(mesh: Mesh) -> list[str]:
-    names = [mesh.texture] if mesh.texture is not None else [t.name for t in (mesh.textures or [])]
-    if mesh.assimilation_texture:
-        names.append(mesh.assimilation_texture)
-    return [n for n in names if n]
+    return [name for _, name in texture_names(mesh)]
+
+
+def _type_word(node_type: NodeType | int) -> str | int:
+    """A node type's name as ``--json`` writes it (``lod-control``); an unknown type its number."""
+    return node_type.name.lower().replace("_", "-") if isinstance(node_type, NodeType) else int(node_type)
 
 
 def _walk(sod: Sod) -> list[tuple[int, TreeNode, str]]:
     return [(depth, t, node_role(t)) for root in sod.tree() for depth, t in root.walk()]
 
 
-def _counts(sod: Sod) -> dict[str, Any]:
-    meshes = _meshes(sod)
-    return {
-        "nodes": len(sod.nodes),
-        "meshes": len(meshes),
-        "vertices": sum(len(m.vertices) for m in meshes),
-        "triangles": sum(_triangles(m) for m in meshes),
-        "lighting_materials": len(sod.lighting_materials),
-        "animation_channels": len(sod.animation_channels),
-        "animation_references": None if sod.animation_references is None else len(sod.animation_references),
-        "legacy_entries": None if sod.legacy_table is None else len(sod.legacy_table),
-    }
-
-
 def describe(sod: Sod, title: str) -> list[str]:
     """The lines ``sod info`` prints for one file."""
-    counts = _counts(sod)
+    numbers = counts(sod)
     walk = _walk(sod)
     roles = Counter(role for _, _, role in walk)
     lines = [
         f"{title}: SOD {sod.version} ({sod.magic})",
-        f"  nodes {counts['nodes']}, meshes {counts['meshes']}, vertices {counts['vertices']}, "
-        f"triangles {counts['triangles']}",
-        f"  lighting materials {counts['lighting_materials']}, animation channels "
-        f"{counts['animation_channels']}, animation references "
-        + ("-" if counts["animation_references"] is None else str(counts["animation_references"])),
+        f"  nodes {numbers['nodes']}, meshes {numbers['meshes']}, vertices {numbers['vertices']}, "
+        f"triangles {numbers['triangles']}",
+        f"  lighting materials {numbers['lighting_materials']}, animation channels "
+        f"{numbers['animation_channels']}, animation references "
+        + ("-" if numbers["animation_references"] is None else str(numbers["animation_references"])),
     ]
     shown = [f"{words} {roles[role]}" for role, words in _ROLE_COUNTS if roles[role]]
     if shown:
         lines.append("  " + ", ".join(shown))
-    if counts["legacy_entries"] is not None:
-        lines.append(f"  legacy table entries {counts['legacy_entries']}")
+    if numbers["legacy_entries"] is not None:
+        lines.append(f"  legacy table entries {numbers['legacy_entries']}")
     textures = sorted({t for m in _meshes(sod) for t in _textures(m)})
     if textures:
         lines.append(f"  textures: {', '.join(textures)}")
@@ -150,7 +126,7 @@ def _node_line(tree_node: TreeNode, role: str) -> str:
     if node.mesh is not None:
         mesh = node.mesh
         textures = _textures(mesh)
-        extra = (f" ({len(mesh.vertices)} vertices, {_triangles(mesh)} triangles"
+        extra = (f" ({len(mesh.vertices)} vertices, {triangle_count(mesh)} triangles"
                  + (f", {' + '.join(textures)}" if textures else "") + ")")
     elif node.emitter is not None:
         extra = f" (@{node.emitter})"
@@ -172,13 +148,13 @@ def summary(sod: Sod, title: str) -> dict[str, Any]:
         item: dict[str, Any] = {
             "index": tree_node.index,
             "name": node.name,
-            "type": _TYPE_WORDS.get(node.node_type, int(node.node_type)),
+            "type": _type_word(node.node_type),
             "role": role,
             "depth": depth,
             "parent": None if tree_node.parent is None else tree_node.parent.index,
         }
         if node.mesh is not None:
-            item.update(vertices=len(node.mesh.vertices), triangles=_triangles(node.mesh),
+            item.update(vertices=len(node.mesh.vertices), triangles=triangle_count(node.mesh),
                         textures=_textures(node.mesh), texture_material=node.mesh.texture_material)
         if node.emitter is not None:
             item["emitter"] = node.emitter
@@ -192,7 +168,7 @@ def summary(sod: Sod, title: str) -> dict[str, Any]:
         "file": title,
         "version": sod.version,
         "magic": sod.magic,
-        "counts": _counts(sod),
+        "counts": counts(sod),
         "roles": dict(sorted(roles.items())),
         "textures": sorted({t for m in _meshes(sod) for t in _textures(m)}),
         "lighting_materials": [m.name for m in sod.lighting_materials],
