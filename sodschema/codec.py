@@ -45,7 +45,7 @@ from . import fastpath
 from .errors import SodBuildError, SodError, SodParseError, UnsupportedVersionError
 from .model import Sod
 from .outputs import atomic_write
-from .primitives import FieldError, VersionError
+from .primitives import FieldError, VersionError, version_offset
 from .schema import SOD
 from .versions import version_of_bits
 
@@ -128,7 +128,7 @@ def _locate_parse_error(data: bytes, first: Exception, trailing: str) -> SodErro
 
 def _version_in(data: bytes) -> str | None:
     """The version named by the bits where the schema puts the version field, for the error."""
-    offset = fastpath.version_offset(SOD)
+    offset = version_offset(SOD)
     if offset < 0 or len(data) < offset + 4:
         return None
     row = version_of_bits(struct.unpack_from("<I", data, offset)[0])

@@ -52,6 +52,7 @@ from .primitives import (
     Record,
     Unknown,
     VersionField,
+    version_offset,
     _Latin1,
 )
 
@@ -763,19 +764,6 @@ def compiled(version: Any, schema: Record | None = None, **params: Any) -> FastC
             codec = None
     _CACHE[key] = (schema, codec)
     return codec
-
-
-def version_offset(schema: Record) -> int:
-    """Where the version field starts: the fixed sizes of the fields before it (-1: unknown)."""
-    offset = 0
-    for name, con in _fields(schema.subcon):
-        if isinstance(con, VersionField):
-            return offset
-        if isinstance(con, Magic) and len({len(v) for v in con.values}) == 1:
-            offset += con.length
-            continue
-        return -1
-    return -1
 
 
 _BY_BITS: dict[int, str] = {}

@@ -36,6 +36,8 @@ __all__ = [
     "blending",
     "triangle_count",
     "counts",
+    "meshes",
+    "mesh_counts",
     "lighting_model",
 ]
 
@@ -282,15 +284,25 @@ def triangle_count(mesh: Mesh) -> int:
     return sum(len(g.faces) for g in mesh.vertex_lighting_groups)
 
 
+def meshes(sod: Sod) -> list[Mesh]:
+    """The meshes of a model, in node order."""
+    return [node.mesh for node in sod.nodes if node.mesh is not None]
+
+
+def mesh_counts(mesh: Mesh) -> dict[str, int]:
+    """How many vertices and triangles a mesh has."""
+    return {"vertices": len(mesh.vertices), "triangles": triangle_count(mesh)}
+
+
 def counts(sod: Sod) -> dict[str, int | None]:
     """How many nodes, meshes, vertices, triangles, lighting materials, animation channels,
     animation references and legacy entries a model holds (``None``: the version has none)."""
-    meshes = [node.mesh for node in sod.nodes if node.mesh is not None]
+    meshes_ = meshes(sod)
     return {
         "nodes": len(sod.nodes),
-        "meshes": len(meshes),
-        "vertices": sum(len(m.vertices) for m in meshes),
-        "triangles": sum(triangle_count(m) for m in meshes),
+        "meshes": len(meshes_),
+        "vertices": sum(len(m.vertices) for m in meshes_),
+        "triangles": sum(triangle_count(m) for m in meshes_),
         "lighting_materials": len(sod.lighting_materials),
         "animation_channels": len(sod.animation_channels),
         "animation_references": None if sod.animation_references is None else len(sod.animation_references),

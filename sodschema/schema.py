@@ -136,7 +136,7 @@ LIGHTING_MATERIAL = Record(LightingMaterial, Struct(
     "lighting_model" / Hinted(IntEnumField(Int8ul, LightingModel, stored=(OLD_LIGHTING_MODEL,)),
                               default=LightingModel.LAMBERT, code="E502") * "lighting model",
     "extra" / Guard(since("1.9"), Hinted(Int8ul, values=(0, 1), default=0), "before 1.9")
-    * "unknown flag of Armada II (possibly self-illumination); 1.9 and later",
+    * "unknown flag of Armada II (possibly self-illumination)",
 ))
 
 # [6.3] 1.93 texture list entry
@@ -158,19 +158,19 @@ VERTEX_LIGHTING_GROUP = Record(VertexLightingGroup, Struct(
 # [6.1, 6.3, 6.5] The mesh; only the part between texture_material and the counts varies
 MESH = Record(Mesh, Struct(
     "texture_material" / Guard(since("1.7"), Hinted(IDENTIFIER, values=tuple(TEXTURE_MATERIALS), optional=True, default="default", code="E504"), "before 1.7")
-    * "rasteriser and blend mode by name (default, additive, alpha, opaque ...); 1.7 and later",
+    * "rasteriser and blend mode by name (default, additive, alpha, opaque ...)",
     "texture" / Guard(until("1.92"), Hinted(IDENTIFIER, default="", texture=True), "in 1.93, which has a texture list")
-    * "texture base name, no path or extension; null means untextured; up to 1.92",
+    * "texture base name, no path or extension; null means untextured",
     "mesh_flags" / Guard(since("1.93"), Hinted(Int32ul, values=(0, 2, 4, 6), default=0), "before 1.93")
-    * "mesh flags: 2 bump map present, 4 diffuse alpha is self-illumination; 1.93",
+    * "mesh flags: 2 bump map present, 4 diffuse alpha is self-illumination",
     "texture_count" / Guard(since("1.93"), count("textures", Int32ul), "before 1.93")
-    * "number of textures: 1, or 2 with a bump map; 1.93",
+    * "number of textures: 1, or 2 with a bump map",
     "textures" / Guard(since("1.93"), Hinted(Items(this.texture_count, TEXTURE), items=(1, 2), default=()), "before 1.93")
-    * "diffuse texture, then the bump map if any; 1.93",
+    * "diffuse texture, then the bump map if any",
     "assimilation_texture" / Guard(since("1.92"), Hinted(IDENTIFIER, default="", texture=True), "before 1.92")
-    * "texture used once the unit is assimilated, usually null; 1.92 and later",
+    * "texture used once the unit is assimilated, usually null",
     "texture_trailer" / Guard(since("1.91"), Hinted(Int16ul, values=(0,), default=0), "before 1.91")
-    * "unknown UINT16, 0 in every file seen; 1.91 and later",
+    * "unknown UINT16, 0 in every file seen",
     "vertex_count" / count("vertices") * "number of vertex positions",
     "texcoord_count" / count("texcoords") * "number of texture coordinates",
     "group_count" / count("vertex_lighting_groups") * "number of vertex-lighting groups",
@@ -220,7 +220,7 @@ ANIMATION_REFERENCE = Record(AnimationReference, Struct(
     "node" / Hinted(IDENTIFIER, refers_to="nodes.name", code="A602") * "mesh node the animation is applied to",
     "anim" / Hinted(IDENTIFIER, min_length=1) * "animation name from the .spr files",
     "playback_offset" / Guard(since("1.8"), Hinted(Float32(), floats=(0.0, 10.0), default=0.0), "before 1.8")
-    * "playback time offset in seconds; 1.8 and later",
+    * "playback time offset in seconds",
 ))
 
 # [2, 3] The whole file
@@ -228,9 +228,9 @@ SOD = Record(Sod, Struct(
     "magic" / Hinted(Magic(MAGICS), default=magic_of) * "Storm3D_SW, or StarTrekDB in old files; no length, no NUL",
     "version" / Hinted(VersionField(), default=REFERENCE_VERSION) * "format version: a FLOAT, looked up by its exact bits",
     "legacy_count" / Guard(until("1.6"), count("legacy_table"), "after 1.6")
-    * "number of legacy entries; 1.6 and earlier",
+    * "number of legacy entries",
     "legacy_table" / Guard(until("1.6"), Hinted(Items(this.legacy_count, LEGACY_ENTRY), default=()), "after 1.6")
-    * "legacy table of unknown purpose; 1.6 and earlier",
+    * "legacy table of unknown purpose",
     "lighting_material_count" / count("lighting_materials") * "number of lighting materials",
     "lighting_materials" / Hinted(Items(this.lighting_material_count, LIGHTING_MATERIAL), default=())
     * "lighting materials",
@@ -241,9 +241,9 @@ SOD = Record(Sod, Struct(
     "animation_channels" / Hinted(Items(this.animation_channel_count, ANIMATION_CHANNEL), default=())
     * "transform animation channels",
     "animation_reference_count" / Guard(since("1.6"), count("animation_references"), "before 1.6")
-    * "number of animation references; 1.6 and later",
+    * "number of animation references",
     "animation_references" / Guard(since("1.6"), Hinted(Items(this.animation_reference_count, ANIMATION_REFERENCE), default=()), "before 1.6")
-    * "texture animation references; 1.6 and later (1.4 and 1.5 files end before)",
+    * "texture animation references (files of versions without them end before)",
     "trailing" / Guard(OptIn("trailing", "keep", "trailing"), GreedyBytes, 'unless parsed with trailing="keep"')
     * "bytes after the last section, in no real file: an error unless the caller keeps them",
 ))

@@ -34,13 +34,13 @@ seq:
   - id: legacy_count
     type: u2
     if: "_root.version_bits <= 0x3fcccccd"
-    doc: "number of legacy entries; 1.6 and earlier (the count of `legacy_table`)"
+    doc: "number of legacy entries (the count of `legacy_table`)"
   - id: legacy_table
     type: legacy_entry
     repeat: expr
     repeat-expr: legacy_count
     if: "_root.version_bits <= 0x3fcccccd"
-    doc: "legacy table of unknown purpose; 1.6 and earlier"
+    doc: "legacy table of unknown purpose"
   - id: lighting_material_count
     type: u2
     doc: "number of lighting materials (the count of `lighting_materials`)"
@@ -68,13 +68,13 @@ seq:
   - id: animation_reference_count
     type: u2
     if: "_root.version_bits >= 0x3fcccccd"
-    doc: "number of animation references; 1.6 and later (the count of `animation_references`)"
+    doc: "number of animation references (the count of `animation_references`)"
   - id: animation_references
     type: animation_reference
     repeat: expr
     repeat-expr: animation_reference_count
     if: "_root.version_bits >= 0x3fcccccd"
-    doc: "texture animation references; 1.6 and later (1.4 and 1.5 files end before)"
+    doc: "texture animation references (files of versions without them end before)"
 instances:
   version:
     value: version_bits
@@ -162,7 +162,7 @@ types:
       - id: extra
         type: u1
         if: "_root.version_bits >= 0x3ff33333"
-        doc: "unknown flag of Armada II (possibly self-illumination); 1.9 and later"
+        doc: "unknown flag of Armada II (possibly self-illumination)"
   node:
     doc: "One node of the hierarchy."
     seq:
@@ -193,33 +193,33 @@ types:
       - id: texture_material
         type: identifier
         if: "_root.version_bits >= 0x3fd9999a"
-        doc: "rasteriser and blend mode by name (default, additive, alpha, opaque ...); 1.7 and later"
+        doc: "rasteriser and blend mode by name (default, additive, alpha, opaque ...)"
       - id: texture
         type: identifier
         if: "_root.version_bits <= 0x3ff5c28f"
-        doc: "texture base name, no path or extension; null means untextured; up to 1.92"
+        doc: "texture base name, no path or extension; null means untextured"
       - id: mesh_flags
         type: u4
         if: "_root.version_bits >= 0x3ff70a3d"
-        doc: "mesh flags: 2 bump map present, 4 diffuse alpha is self-illumination; 1.93"
+        doc: "mesh flags: 2 bump map present, 4 diffuse alpha is self-illumination"
       - id: texture_count
         type: u4
         if: "_root.version_bits >= 0x3ff70a3d"
-        doc: "number of textures: 1, or 2 with a bump map; 1.93 (the count of `textures`)"
+        doc: "number of textures: 1, or 2 with a bump map (the count of `textures`)"
       - id: textures
         type: texture
         repeat: expr
         repeat-expr: texture_count
         if: "_root.version_bits >= 0x3ff70a3d"
-        doc: "diffuse texture, then the bump map if any; 1.93"
+        doc: "diffuse texture, then the bump map if any"
       - id: assimilation_texture
         type: identifier
         if: "_root.version_bits >= 0x3ff5c28f"
-        doc: "texture used once the unit is assimilated, usually null; 1.92 and later"
+        doc: "texture used once the unit is assimilated, usually null"
       - id: texture_trailer
         type: u2
         if: "_root.version_bits >= 0x3ff47ae1"
-        doc: "unknown UINT16, 0 in every file seen; 1.91 and later"
+        doc: "unknown UINT16, 0 in every file seen"
       - id: vertex_count
         type: u2
         doc: "number of vertex positions (the count of `vertices`)"
@@ -319,7 +319,7 @@ types:
       - id: playback_offset
         type: f4
         if: "_root.version_bits >= 0x3fe66666"
-        doc: "playback time offset in seconds; 1.8 and later"
+        doc: "playback time offset in seconds"
 enums:
   sod_version:
     0x3fb33333:

@@ -18,7 +18,7 @@ from typing import Any
 
 from ..codec import parse
 from ..model import Mesh, NodeType, Sod
-from ..scene import Role, counts, node_role, texture_names, triangle_count
+from ..scene import Role, counts, mesh_counts, meshes, node_role, texture_names
 from ..tree import TreeNode
 from ._batch import Task, add_batch_arguments, run_batch
 
@@ -73,10 +73,6 @@ def run(args: argparse.Namespace) -> int:
 # what is shown
 
 
-def _meshes(sod: Sod) -> list[Mesh]:
-    return [node.mesh for node in sod.nodes if node.mesh is not None]
-
-
 def _textures(mesh: Mesh) -> list[str]:
     return [name for _, name in texture_names(mesh)]
 
@@ -108,7 +104,7 @@ def describe(sod: Sod, title: str) -> list[str]:
         lines.append("  " + ", ".join(shown))
     if numbers["legacy_entries"] is not None:
         lines.append(f"  legacy table entries {numbers['legacy_entries']}")
-    textures = sorted({t for m in _meshes(sod) for t in _textures(m)})
+    textures = sorted({t for m in meshes(sod) for t in _textures(m)})
     if textures:
         lines.append(f"  textures: {', '.join(textures)}")
     if sod.lighting_materials:
@@ -126,7 +122,8 @@ def _node_line(tree_node: TreeNode, role: str) -> str:
     if node.mesh is not None:
         mesh = node.mesh
         textures = _textures(mesh)
-        extra = (f" ({len(mesh.vertices)} vertices, {triangle_count(mesh)} triangles"
+        numbers = mesh_counts(mesh)
+        extra = (f" ({numbers['vertices']} vertices, {numbers['triangles']} triangles"
                  + (f", {' + '.join(textures)}" if textures else "") + ")")
     elif node.emitter is not None:
         extra = f" (@{node.emitter})"
@@ -154,8 +151,8 @@ def summary(sod: Sod, title: str) -> dict[str, Any]:
             "parent": None if tree_node.parent is None else tree_node.parent.index,
         }
         if node.mesh is not None:
-            item.update(vertices=len(node.mesh.vertices), triangles=triangle_count(node.mesh),
-                        textures=_textures(node.mesh), texture_material=node.mesh.texture_material)
+            item.update(mesh_counts(node.mesh), textures=_textures(node.mesh),
+                        texture_material=node.mesh.texture_material)
         if node.emitter is not None:
             item["emitter"] = node.emitter
         if tree_node.orphan:
@@ -170,7 +167,7 @@ def summary(sod: Sod, title: str) -> dict[str, Any]:
         "magic": sod.magic,
         "counts": counts(sod),
         "roles": dict(sorted(roles.items())),
-        "textures": sorted({t for m in _meshes(sod) for t in _textures(m)}),
+        "textures": sorted({t for m in meshes(sod) for t in _textures(m)}),
         "lighting_materials": [m.name for m in sod.lighting_materials],
         "tree": tree,
     }
