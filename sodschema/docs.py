@@ -563,7 +563,7 @@ def _differences(records: list[RecordType]) -> list[str]:
     ref = REFERENCE_VERSION
     guarded = [f for rt in records for f in rt.fields if f.versions is not None]
     out = ["", "## Version differences", "",
-           f"Every field not listed here is in every version. ✓ = the field is present (where its record "
+           "Every field not listed here is in every version. ✓ = the field is present (where its record "
            "is); – = absent. Versions marked unverified have no known real file.", "",
            "### Version matrix", ""]
     out += _table(

@@ -61,7 +61,7 @@ from . import __version__
 from .model import ChannelType, CullType, LightingMaterial, LightingModel, Mesh, Sod
 from .outputs import atomic_write, path_inside, safe_name
 from .jsonform import record_to_json
-from .scene import Role, blending, diffuse_texture, group_triangles, lighting_model, node_role
+from .scene import blending, diffuse_texture, group_triangles, lighting_model, node_role
 
 try:
     import pygltflib as gl

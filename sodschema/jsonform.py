@@ -32,7 +32,7 @@ from __future__ import annotations
 import json
 import math
 import struct
-from typing import Any, Callable
+from typing import Any, Callable, cast
 
 import numpy as np
 from construct import (
@@ -94,7 +94,7 @@ def _encode_float(value: np.float32) -> Any:
 def _encode_floats(arr: np.ndarray) -> list:
     """Nested lists of encoded floats; each distinct bit pattern is formatted once."""
     if arr.size == 0:
-        return arr.tolist()
+        return cast(list, arr.tolist())
     bits = arr.view(np.uint32).ravel()
     unique, inverse = np.unique(bits, return_inverse=True)
     values = unique.view(np.float32)
@@ -102,7 +102,7 @@ def _encode_floats(arr: np.ndarray) -> list:
     with np.errstate(invalid="ignore", over="ignore"):
         exact = (numbers.astype(np.float32).view(np.uint32) == unique) & np.isfinite(values) & (unique != 0x80000000)
     if exact.all():
-        return numbers[inverse].reshape(arr.shape).tolist()
+        return cast(list, numbers[inverse].reshape(arr.shape).tolist())
     encoded = np.empty(len(unique), dtype=object)
     encoded[:] = numbers.tolist()
     for i in np.flatnonzero(~exact):

@@ -220,7 +220,7 @@ def _lighting_materials(sod: Sod) -> Iterator[Finding]:
 
 
 def _mesh(sod: Sod, mesh: Mesh, path: str, name: str) -> Iterator[Finding]:
-    nvertices, ntexcoords = len(mesh.vertices), len(mesh.texcoords)
+    nvertices = len(mesh.vertices)
     triangles = sum(len(g.faces) for g in mesh.vertex_lighting_groups)
     if nvertices == 0 or triangles == 0:
         yield _finding("M204", f"mesh {name!r} has {nvertices} vertices and {triangles} triangles", path)
@@ -304,7 +304,7 @@ def counts(findings: Iterable[Finding]) -> dict[str, int]:
 # the checks the schema's hints state
 
 
-_SOD: Record = SOD  # type: ignore[assignment]
+_SOD: Record = SOD
 
 
 def check_hints(schema: Record, model: Any) -> list[Finding]:

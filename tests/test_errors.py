@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import sodschema
-from sodschema import Mesh, Node, NodeType, SodBuildError, SodParseError, VertexLightingGroup
+from sodschema import Mesh, Node, NodeType, SodBuildError, SodParseError
 from test_versions import full_model
 from test_worked_example import REFERENCE_18, worked_example
 

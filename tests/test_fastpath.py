@@ -401,7 +401,7 @@ def test_any_wrong_value_in_any_field_gives_the_interpreted_outcome(version):
                 try:
                     for call in (sodschema.build, sodschema.sizeof):
                         fast = _outcome(call, model)
-                        slow = _outcome(lambda s: _interpreted(call, s), model)
+                        slow = _outcome(lambda s: _interpreted(call, s), model)  # noqa: B023  (called at once)
                         assert fast == slow, (path + f.name, bad, call.__name__)
                         compared += 1
                 finally:

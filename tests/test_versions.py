@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import struct
 
 import numpy as np
 import pytest
@@ -42,7 +41,6 @@ def test_version_sets_describe_themselves():
 
 def full_model(version: str) -> Sod:
     """A model using every field that ``version`` has, with distinctive values."""
-    v = version_named(version)
     has = lambda name: version in since(name).names  # noqa: E731
     mesh = Mesh(
         texture_material="alpha" if has("1.7") else None,

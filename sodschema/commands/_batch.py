@@ -125,6 +125,7 @@ def _plan(paths: list[Path], output: str | None, suffix: str | None, force: bool
         raise _PlanError(f"-o {output}: with several inputs -o must be a folder")
     to_folder = output is not None and (len(paths) > 1 or Path(output).is_dir() or output.endswith(("/", os.sep)))
     if to_folder:
+        assert output is not None  # to_folder says so
         Path(output).mkdir(parents=True, exist_ok=True)
     planned: list[Path | None | OSError] = []
     claimed: dict[Path, Path] = {}

@@ -133,7 +133,7 @@ def format_value(value: Any) -> str:
 
 
 def _text(value: Any) -> str:
-    if isinstance(value, enum.Enum):
+    if isinstance(value, enum.IntEnum):
         return f"{int(value)} ({value.name})"
     if isinstance(value, str):
         return f"{value!r} (null)" if value == "" else repr(value)
