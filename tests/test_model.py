@@ -89,6 +89,8 @@ def test_a_file_of_every_version_is_made_from_scratch_without_version_fields():
     from sodschema.versions import SUPPORTED
 
     for version in SUPPORTED:
+        bare = Sod(version=version, lighting_materials=[LightingMaterial(name="m")], nodes=[Node(name="root")])
+        assert sodschema.parse(sodschema.build(bare)) == bare, version
         sod = Sod(version=version, lighting_materials=[LightingMaterial(name="m")], nodes=[
             Node(name="root"),
             Node(node_type=NodeType.MESH, name="hull", parent="root", mesh=Mesh(
