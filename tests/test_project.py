@@ -68,3 +68,11 @@ def test_readme_python_examples_run(tmp_path, monkeypatch, capsys):
                 value()
     assert "1.8 14" in capsys.readouterr().out
     assert (tmp_path / "big_shuttle.sod").exists()
+
+
+def test_ci_runs_the_slow_tests_the_readme_command_leaves_out():
+    test_command = _readme_commands()[1].strip().splitlines()[-1]
+    assert '-m "not slow"' in test_command
+    ci = (TOP / ".ci" / "run").read_text().splitlines()
+    assert test_command.replace('-m "not slow"', "-m slow") in ci
+    assert any("ruff check" in line for line in ci) and any("mypy" in line for line in ci)

@@ -45,6 +45,8 @@ from sodschema.schema import SOD
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from fuzz.oracle import check_error  # noqa: E402  (the fuzzer's own rule for a located error)
 
+pytestmark = pytest.mark.slow  # every corpus file, field by field: .ci/run runs it, the README's command does not
+
 ALL_FIELDS_UP_TO = 2_500
 """Files up to this size are cut at every field."""
 SPREAD_FIELDS = 12
