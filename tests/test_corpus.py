@@ -36,6 +36,7 @@ def _cut_points(size: int, count: int = 97) -> list[int]:
     return sorted(set(range(0, size, step)) | {size - 1, size - 2, 13, 14, 15})
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("corpus_file", corpus_files())
 def test_truncation_gives_located_error(corpus_file):
     """Cut every file at ~100 spread offsets (the full sweep of small files is below)."""
@@ -54,6 +55,7 @@ def _check_truncated(data: bytes) -> None:
         assert sodschema.build(sod) == data
 
 
+@pytest.mark.slow
 def test_truncation_at_every_byte_of_the_smallest_files():
     """Every cut of the two smallest files of each version (up to 12 kB each)."""
     files = [f for f in (p.values[0] for p in corpus_files()) if f is not None and f.size <= 12_000]

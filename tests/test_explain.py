@@ -32,6 +32,7 @@ def assert_tiles(spans: list[Span], start: int, end: int) -> None:
 # every real file
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("corpus_file", corpus_files())
 def test_fields_tile_every_corpus_file_and_parse_as_the_codec_does(corpus_file):
     data = need(corpus_file).read()

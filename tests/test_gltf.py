@@ -154,7 +154,18 @@ def _animated_sod() -> Sod:
 
 @pytest.fixture(scope="session")
 def exported(tmp_path_factory) -> dict:
-    """Write every export of this module, validate them all in one node process.
+    """Every export of this module, the corpus's too, validated in one node process."""
+    return _export(tmp_path_factory, corpus=True)
+
+
+@pytest.fixture(scope="session")
+def made_exports(tmp_path_factory) -> dict:
+    """The exports of the made-up files alone (the tests that run without the slow ones)."""
+    return _export(tmp_path_factory, corpus=False)
+
+
+def _export(tmp_path_factory, *, corpus: bool) -> dict:
+    """Write the exports, validate them all in one node process.
 
     Returns ``{"files": {key: path}, "reports": {path: report}, "sods": {key: Sod}}``; the keys
     are corpus file names with ``.glb``/``.gltf`` appended, and the names of the made-up files.
@@ -163,7 +174,7 @@ def exported(tmp_path_factory) -> dict:
     files: dict[str, Path] = {}
     sods: dict[str, Sod] = {}
     sample = _sample(CORPUS)
-    for f in CORPUS:
+    for f in CORPUS if corpus else ():
         if f is None or not f.path.is_file():
             continue
         sod = sodschema.load(f.path)
@@ -221,6 +232,7 @@ def _report(exported: dict, key: str) -> dict:
 # every corpus file
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("corpus_file", corpus_files())
 def test_corpus_file_converts_validates_and_loads_with_the_same_counts(corpus_file, exported):
     f = need(corpus_file)
@@ -244,6 +256,7 @@ def test_corpus_file_converts_validates_and_loads_with_the_same_counts(corpus_fi
         assert (report["vertices"], report["triangles"]) == (vertices, triangles)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("corpus_file", corpus_files())
 def test_corpus_file_animations_and_node_roles(corpus_file, exported):
     f = need(corpus_file)
@@ -259,15 +272,15 @@ def test_corpus_file_animations_and_node_roles(corpus_file, exported):
         assert out.extras["sod_type"] != "mesh" or node.node_type == NodeType.MESH
 
 
-def test_validator_reports_a_broken_file(exported):
-    report = _report(exported, "broken")
+def test_validator_reports_a_broken_file(made_exports):
+    report = _report(made_exports, "broken")
     assert report["errors"] > 0
 
 
 @pytest.mark.parametrize("key", ["shuttle", "shuttle_193", "cruiser", "animated", "empty", "hostile"])
-def test_made_up_files_validate(exported, key):
+def test_made_up_files_validate(made_exports, key):
     for suffix in (".glb", ".gltf"):
-        report = _report(exported, key + suffix)
+        report = _report(made_exports, key + suffix)
         assert report["errors"] == 0, (key + suffix, report["messages"])
         assert report["warnings"] == 0, (key + suffix, report["messages"])
 
@@ -313,6 +326,7 @@ def _signed_volume(scene) -> float:
     return total
 
 
+@pytest.mark.slow
 def test_winding_fronts_face_outwards_in_the_corpus(exported):
     """SOD fronts are clockwise in a left-handed frame (reference 9.5): after the X mirror with
     the corner order kept, real ships are closed shells whose glTF fronts face outwards. The
@@ -326,14 +340,14 @@ def test_winding_fronts_face_outwards_in_the_corpus(exported):
     assert outward >= 0.95 * len(closed), (outward, len(closed))
 
 
-def test_cruiser_example_has_outward_fronts_and_its_counts(exported):
+def test_cruiser_example_has_outward_fronts_and_its_counts(made_exports):
     """The project's own ship is wound like the real files: every part's glTF fronts face out."""
-    path = exported["files"]["cruiser.glb"]
+    path = made_exports["files"]["cruiser.glb"]
     scene = trimesh.load(str(path), force="scene", process=False)
     for name, mesh in scene.geometry.items():
         v = mesh.triangles - mesh.triangles.reshape(-1, 3).mean(axis=0)
         assert np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2])).sum() > 0, name
-    sod = exported["sods"]["cruiser"]
+    sod = made_exports["sods"]["cruiser"]
     assert _trimesh_counts(path)[:2] == expected_counts(sod)
     uv_split = sum(len(n.mesh.texcoords) != len(n.mesh.vertices) for n in sod.nodes if n.mesh is not None)
     assert uv_split > 0  # the seams need vertices split by texture coordinate
@@ -391,7 +405,8 @@ def test_textures_found_case_insensitively_and_written_as_png(tmp_path):
     assert "\\" not in found.document.images[0].uri and "/" not in found.document.images[0].uri
 
 
-def test_hostile_texture_names_never_leave_the_output_folder(exported):
+def test_hostile_texture_names_never_leave_the_output_folder(made_exports):
+    exported = made_exports
     root = exported["root"]
     for suffix in ("glb", "gltf"):
         top = root / f"hostile{suffix}"

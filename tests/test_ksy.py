@@ -192,6 +192,7 @@ def both_parse(kaitai_sod, data: bytes) -> tuple[list[str], int]:
 # the tests
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("corpus_file", corpus_files())
 def test_kaitai_parser_agrees_with_sodschema_on_real_files(kaitai_sod, corpus_file):
     corpus_file = need(corpus_file)
