@@ -4,6 +4,13 @@ Their fields are exactly the schema's fields (``sodschema.schema`` checks this w
 built), in the order of the bytes; counts are not fields, since build derives them. A field
 that a version or node type does not have is ``None``.
 
+What a record does with its values is read from the schema, not written here: a field left
+out takes the default declared beside it in the schema (:data:`DEFAULT` marks those fields
+below; a record made on its own takes the reference version's, and a :class:`Sod` fits every
+record it holds to its own version when made), and a value assigned to a field, in the
+constructor or later, is converted the way the field's type says (a list of numbers becomes
+the field's array, a number a FLOAT).
+
 Bulk data are numpy arrays of the format's own little-endian types: ``<f4`` for positions,
 texture coordinates, colours, matrices and keys, ``<u2`` for indices. Scalars that are FLOATs
 are ``numpy.float32``, so that their exact bits survive. Identifiers are ``str`` whose
