@@ -379,11 +379,12 @@ def _indexes(place: Place, name: str, value: np.ndarray, hint: Hint, codes: tupl
 def _member(place: Place, name: str, value: Any, con: IntEnumField, code: str, path: str,
             version: Any) -> Iterator[Finding]:
     shown = version if isinstance(version, str) else ""
-    if con.meaning(value, shown) is not None:
+    if isinstance(value, (int, np.integer)) and not isinstance(value, bool) and con.meaning(value, shown) is not None:
         return
     known = ", ".join(f"{stored} {m.name.lower().replace('_', ' ')}"
                       for stored, m in zip(con.stored_values(shown), con.enum_type))
-    yield _finding(code, f"{_label(place)} has {_words(name)} {int(value)} (known: {known})", path)
+    number = int(value) if isinstance(value, (int, np.integer)) else repr(value)
+    yield _finding(code, f"{_label(place)} has {_words(name)} {number} (known: {known})", path)
 
 
 def _item_words(place: Place | None, list_name: str) -> str:
