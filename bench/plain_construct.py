@@ -26,7 +26,6 @@ from construct import (
     FormatField,
     GreedyBytes,
     If,
-    Int16ul,
     PascalString,
     Rebuild,
     Renamed,

@@ -31,7 +31,7 @@ X742    warning   a sprite table ``@include`` naming no sprite table given
 
 How names resolve:
 
-- Textures (X701): every name of :func:`~sodschema.validate.texture_fields` (the texture, or
+- Textures (X701): every name of :func:`~sodschema.scene.texture_names` (the texture, or
   each entry of a 1.93 texture list, bump maps too, and the assimilation texture) is looked
   up as ``NAME.tga`` by file name, case-insensitively (the game runs on Windows), in the
   texture folders and below; the first folder given that has it wins. The name is taken as
@@ -72,7 +72,8 @@ from .scene import Role, node_role
 from .spr import SpriteTables, load_tables
 from .textures import TextureFolder
 from .tga import check_tga
-from .validate import Finding, texture_fields, validate
+from .scene import texture_names
+from .validate import Finding, validate
 
 __all__ = [
     "CODES",
@@ -164,7 +165,7 @@ def file_facts(sod: Sod, *, validated: bool = True) -> FileFacts:
     for i, node in enumerate(sod.nodes):
         path = f"nodes[{i}]"
         if node.mesh is not None:
-            for tpath, name in texture_fields(node.mesh, f"{path}.mesh"):
+            for tpath, name in texture_names(node.mesh, f"{path}.mesh"):
                 facts.textures.setdefault(name.lower(), []).append((name, tpath, node.name))
         elif node.node_type == NodeType.SPRITE:
             facts.sprites.setdefault(sprite_key(node.name), []).append((f"{path}.name", node.name))

@@ -54,6 +54,7 @@ from .primitives import (
     Unknown,
     VersionError,
     VersionField,
+    version_offset,
 )
 from .schema import SOD
 from .walk import SchemaError, Walker, record_context, root_context
@@ -140,7 +141,7 @@ def _locate_parse_error(data: bytes, first: Exception, trailing: str) -> SodErro
 
 def _version_in(data: bytes) -> str | None:
     """The version named by the bits where the schema puts the version field, for the error."""
-    offset = fastpath.version_offset(SOD)
+    offset = version_offset(SOD)
     if offset < 0 or len(data) < offset + 4:
         return None
     row = version_of_bits(struct.unpack_from("<I", data, offset)[0])

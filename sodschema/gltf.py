@@ -20,7 +20,8 @@ What goes where:
   glTF material named after the lighting material: diffuse -> ``baseColorFactor``, the phong
   exponent -> ``roughnessFactor`` (``sqrt(2 / (power + 2))``), not metallic, the constant
   model -> ``KHR_materials_unlit``, blended texture materials -> ``alphaMode``, no culling ->
-  ``doubleSided``. The SOD values themselves are kept in ``extras.sod_lighting_material``.
+  ``doubleSided``. The SOD values themselves are kept in ``extras.sod_lighting_material``,
+  the lighting material as the JSON form writes it (:func:`sodschema.jsonform.record_to_json`).
 * textures are referenced by name (``extras.sod_texture`` of the material). With a texture
   folder, ``<name>.tga`` is looked up there (case-insensitively, in the folder and below; a
   name with a folder part or a ``.tga`` ending is also tried without them) and written as PNG: beside a ``.gltf`` under a :func:`~sodschema.outputs.safe_name`, inside a
@@ -404,7 +405,7 @@ class _Exporter:
             extras=extras,
             extensions=extensions,
         )
-        if blend == "alphathreshold":
+        if blend == "cutout":
             material.alphaCutoff = 0.5
         self.doc.materials.append(material)
         self.materials[key] = len(self.doc.materials) - 1
@@ -646,7 +647,7 @@ def save_gltf(sod: Sod, path: PathLike, *, textures: PathLike | None = None,
 
 
 
-from .gltf_import import (
+from .gltf_import import (  # noqa: E402  (the import builds on the export above)
     GltfImport,
     GltfImportError,
     from_gltf,

@@ -32,7 +32,7 @@ from __future__ import annotations
 import json
 import math
 import struct
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from construct import (
@@ -70,7 +70,7 @@ from . import versions
 from .versions import version_named
 from .walk import Walker, fields_of, record_context
 
-__all__ = ["to_json", "from_json", "dumps", "loads", "FLOAT_TAG"]
+__all__ = ["to_json", "from_json", "dumps", "loads", "record_to_json", "FLOAT_TAG"]
 
 FLOAT_TAG = "f32"
 """The key of the tagged form of a float that is not a plain JSON number."""
@@ -97,7 +97,7 @@ def _encode_float(value: np.float32) -> Any:
 def _encode_floats(arr: np.ndarray) -> list:
     """Nested lists of encoded floats; each distinct bit pattern is formatted once."""
     if arr.size == 0:
-        return arr.tolist()
+        return cast(list, arr.tolist())
     bits = arr.view(np.uint32).ravel()
     unique, inverse = np.unique(bits, return_inverse=True)
     values = unique.view(np.float32)
@@ -105,7 +105,7 @@ def _encode_floats(arr: np.ndarray) -> list:
     with np.errstate(invalid="ignore", over="ignore"):
         exact = (numbers.astype(np.float32).view(np.uint32) == unique) & np.isfinite(values) & (unique != 0x80000000)
     if exact.all():
-        return numbers[inverse].reshape(arr.shape).tolist()
+        return cast(list, numbers[inverse].reshape(arr.shape).tolist())
     encoded = np.empty(len(unique), dtype=object)
     encoded[:] = numbers.tolist()
     for i in np.flatnonzero(~exact):
@@ -453,6 +453,20 @@ def to_json(sod: Sod, *, schema: Record = SOD) -> dict:
     try:
         return _to(schema, sod, None)
     except (ConstructError, ValueError, TypeError, AttributeError) as exc:  # not a well-formed object
+        raise SodError(f"cannot encode as JSON: {exc}") from None
+
+
+def record_to_json(record: Any, version: str) -> dict:
+    """The JSON form of one record of a model of ``version`` (a lighting material, a node ...),
+    by the same rules as :func:`to_json`: the object that record is in the file's JSON form."""
+    con = getattr(type(record), "__schema__", None)
+    if not isinstance(con, Record):
+        raise SodError(f"record_to_json() takes a record of the model, not {type(record).__name__}")
+    root = Container(version=version)
+    root._root = root
+    try:
+        return _to(con, record, root)
+    except (ConstructError, ValueError, TypeError, AttributeError) as exc:
         raise SodError(f"cannot encode as JSON: {exc}") from None
 
 

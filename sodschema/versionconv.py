@@ -14,8 +14,8 @@ unless ``lossy=True``, which drops them and returns their list. Nothing about a 
 is written here: which fields exist in which version is read from the schema's ``Guard``
 conditions, so a version added to the schema converts without touching this module.
 
-Defaults of fields the source lacks: the type's zero (``0``, ``0.0``, the null identifier, an
-empty list), except those in :data:`DEFAULTS`. So a 1.6 mesh going to 1.8 gets
+Defaults of fields the source lacks are the ones the schema declares beside each field (the
+same the constructors use, :data:`DEFAULTS`). So a 1.6 mesh going to 1.8 gets
 ``texture_material = "default"``, a 1.8 material going to 1.93 ``extra = 0``, a 1.7 animation
 reference going to 1.8 ``playback_offset = 0.0``, a 1.93 mesh ``mesh_flags = 0`` (no bump map,
 the diffuse alpha is not self-illumination), a null ``assimilation_texture`` and
@@ -59,23 +59,28 @@ from .primitives import (
     Record,
     Unknown,
     VersionField,
+    declared_default,
+    make_default,
 )
-from .schema import SOD
+from .schema import SOD, TEXTURE_LISTS
 from . import versions as version_table
-from .versions import MAGICS, VersionSet, version_named
+from .versions import MAGICS, REFERENCE_VERSION, VersionSet, version_named
 from .walk import Walker, fields_of, record_context, root_context, unwrap
 
 __all__ = ["convert_version", "summarise_losses", "DEFAULTS", "TEXTURE_LISTS"]
 
-DEFAULTS: dict[str, Any] = {
-    "texture_material": "default",
-}
-"""Defaults, by field name, of fields the target version has and the source lacks, where the
-type's zero is not the right value. A null texture material means ``default`` too (6.1), but
-files written by the game's own tools spell it out."""
+def _declared_defaults(con: Construct, out: dict[str, Any]) -> dict[str, Any]:
+    while isinstance(con, (Renamed, Guard, Items)):
+        con = con.subcon
+    if isinstance(con, Record):
+        for name, sc in _named(con):
+            guard = _guard(sc)
+            if guard is not None and isinstance(guard.condition, VersionSet) and declared_default(sc) is not None:
+                out.setdefault(name, _default(sc, name))
+            _declared_defaults(sc, out)
+    return out
 
-TEXTURE_LISTS: dict[str, str] = {"texture": "textures"}
-"""A single-texture field and the texture list that replaces it (1.93, 6.3)."""
+
 
 MAX_LISTED = 8
 """At most this many kinds of loss (field path pattern and reason) are spelled out in the
@@ -155,7 +160,7 @@ class _Walk(Walker):
                 self.lose(here, value, guard)
         for name, sc, guard in plan:
             if out[name] is None and present[name]:
-                out[name] = _default(sc, name)
+                out[name] = _default(sc, name, self.target)
         record: Any = object.__new__(con.cls)
         record.__dict__.update(out)
         return record
@@ -270,48 +275,12 @@ def _single_for(listed: str) -> str | None:
     return None
 
 
-class _Default(Walker):
-    """The zero of a block's type: ``rule(con, name)``."""
-
-    name = "version conversion default"
-
-
-def _default(con: Construct, name: str) -> Any:
-    """The value a field the source lacks gets: :data:`DEFAULTS`, else its type's zero."""
-    if name in DEFAULTS:
-        return DEFAULTS[name]
-    inner = unwrap(con)[0]
-    try:
-        rule = _Default.rules[type(inner)]
-    except KeyError:
-        raise _Default.missing(inner) from None
-    return rule(inner, name)
-
-
-def _zero_array(con: BulkArray, name: str) -> np.ndarray:
-    shape = con.spec.item_shape if con.count is None else (0, *con.spec.item_shape)
-    return np.zeros(shape, dtype=con.spec.dtype)
-
-
-def _no_default(con: Construct, name: str) -> Any:
-    raise TypeError(f"no default for field {name} ({type(con).__name__})")
-
-
-def _no_switch_default(con: Construct, name: str) -> Any:
-    raise TypeError(f"no default for the switch field {name}")
-
-
-_Default.rules.update({
-    Items: lambda con, name: [],
-    Float32: lambda con, name: np.float32(0.0),
-    Identifier: lambda con, name: "",
-    IntEnumField: lambda con, name: con._decode(0, None, ""),
-    FormatField: lambda con, name: 0,
-    BulkArray: _zero_array,
-    Switch: _no_switch_default,
-    **{cls: _no_default for cls in (Record, Struct, Count, ByVersion, Bytes, type(GreedyBytes), Magic,
-                                    VersionField, Unknown, Renamed, Hinted, Guard)},
-})
+def _default(con: Construct, name: str, version: str = REFERENCE_VERSION) -> Any:
+    """The value a field the source lacks gets: the default the schema declares beside it."""
+    declared = declared_default(con)
+    if declared is None:
+        raise TypeError(f"no default declared for field {name}")
+    return make_default(con, declared, version)
 
 
 def _is_default(con: Construct, name: str, value: Any) -> bool:
@@ -426,3 +395,8 @@ def _record(con: Construct) -> Record:
         con = con.subcon
     assert isinstance(con, Record)
     return con
+
+
+DEFAULTS: dict[str, Any] = _declared_defaults(SOD, {})
+"""The defaults of the fields some versions lack, by field name, as the schema declares them
+beside each field (``texture_material`` ``"default"``, ``extra`` 0 ...)."""

@@ -88,3 +88,9 @@ def test_the_first_install_command_installs_what_render_and_gltf_need_and_hints_
     for module in ("render.py", "textures.py", "gltf.py", "commands/generate.py"):
         text = (TOP / "sodschema" / module).read_text(encoding="utf-8")
         assert "sodschema[" not in text, module  # no install command the README does not write
+def test_ci_runs_the_slow_tests_the_readme_command_leaves_out():
+    test_command = _readme_commands()[1].strip().splitlines()[-1]
+    assert '-m "not slow"' in test_command
+    ci = (TOP / ".ci" / "run").read_text().splitlines()
+    assert test_command.replace('-m "not slow"', "-m slow") in ci
+    assert any("ruff check" in line for line in ci) and any("mypy" in line for line in ci)

@@ -162,7 +162,7 @@ def test_strategies_draw_values_of_a_widened_count(made_up_version):
                   suppress_health_check=list(HealthCheck))
         @given(from_schema(schema, version=version, sizes=Sizes(knobs={"vertices": 3, "nodes": 2})))
         def collect(value):
-            drawn.append(value)
+            drawn.append(value)  # noqa: B023  (run at once, inside the loop)
 
         collect()
         assert drawn
