@@ -213,6 +213,7 @@ class _Exporter:
                           dtype="<f4").reshape(-1, 4, 3)
         m = stored.astype(np.float64)
         self.finite = np.all(np.isfinite(m), axis=(1, 2))
+        self.residual: np.ndarray
         m[~self.finite] = np.array([[1.0, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, 0]])
         t, r, s, self.residual = decompose(m) if len(m) else (np.zeros((0, 3)), np.zeros((0, 4)), np.zeros((0, 3)),
                                                                np.zeros(0))

@@ -75,7 +75,7 @@ import struct
 import urllib.parse
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Union
+from typing import Any, Union, cast, overload
 
 import numpy as np
 
@@ -261,6 +261,12 @@ class _Reader:
         if not isinstance(value, dict):
             raise _fail(f"{table}[{i}]", "expected an object")
         return value
+
+    @overload
+    def numbers(self, obj: dict, key: str, n: int, path: str) -> np.ndarray | None: ...
+
+    @overload
+    def numbers(self, obj: dict, key: str, n: int, path: str, default: np.ndarray) -> np.ndarray: ...
 
     def numbers(self, obj: dict, key: str, n: int, path: str, default: Any = None) -> np.ndarray | None:
         value = self.get(obj, key, list, path, _REQUIRED if default is _REQUIRED else None)
@@ -642,8 +648,9 @@ class _Importer:
             return out
         for a in range(len(r.items("animations"))):
             anim = r.item("animations", a)
-            samplers = anim.get("samplers") if isinstance(anim.get("samplers"), list) else []
-            for ch in anim.get("channels") if isinstance(anim.get("channels"), list) else []:
+            samplers: list = anim["samplers"] if isinstance(anim.get("samplers"), list) else []
+            channels: list = anim["channels"] if isinstance(anim.get("channels"), list) else []
+            for ch in channels:
                 target = ch.get("target") if isinstance(ch, dict) else None
                 s = ch.get("sampler") if isinstance(ch, dict) else None
                 if not isinstance(target, dict) or type(s) is not int or not 0 <= s < len(samplers):
@@ -820,7 +827,9 @@ class _Importer:
         ``matrix``), and the glTF-frame 3x3 and translation."""
         r = self.r
         if "matrix" in gn:
-            m = r.numbers(gn, "matrix", 16, where + ".matrix").reshape(4, 4).T  # column-major
+            matrix = r.numbers(gn, "matrix", 16, where + ".matrix")
+            assert matrix is not None  # "matrix" is in the node
+            m = matrix.reshape(4, 4).T  # column-major
             if not np.allclose(m[3], [0, 0, 0, 1]):
                 raise _fail(where + ".matrix", "not an affine transform (last row is not 0 0 0 1)")
             linear, translation = m[:3, :3], m[:3, 3]
@@ -1019,7 +1028,7 @@ class _Importer:
             return None
         if len({p["key"] for p in parts}) != 1:
             return None
-        nv, nt = counts
+        nv, nt = counts[0], counts[1]
         vertices = np.zeros((nv, 3), "<f4")
         texcoords = np.zeros((nt, 2), "<f4")
         have_v = np.zeros(nv, bool)
@@ -1052,11 +1061,12 @@ class _Importer:
         groups: list[VertexLightingGroup] = []
         used = 0
         for name in names:  # the primitives are the groups with faces, in order
-            part = None
+            group_part: dict | None = None
             if used < len(parts) and parts[used]["material"]["lighting"] == name:
-                part = parts[used]
+                group_part = parts[used]
                 used += 1
-            faces = np.zeros((0, 3, 2), "<u2") if part is None else part["sod_index"][part["triangles"]].astype("<u2")
+            faces = (np.zeros((0, 3, 2), "<u2") if group_part is None
+                     else group_part["sod_index"][group_part["triangles"]].astype("<u2"))
             groups.append(VertexLightingGroup(lighting_material=name, faces=faces))
         if used != len(parts):
             return None
@@ -1129,7 +1139,7 @@ class _Importer:
         textures = rows_of(Key.TEXTURES, extras.get(Key.TEXTURES))
         if textures is not None and all(_text(name or "") is not None and _u32(flags or 0) is not None
                                         for name, flags in textures):
-            listed = [Texture(name=name or "", flags=_u32(flags or 0)) for name, flags in textures]
+            listed = [Texture(name=name or "", flags=cast(int, _u32(flags or 0))) for name, flags in textures]
             if (listed[0].name if listed else "") == material["texture"]:
                 mesh.texture, mesh.textures = None, listed
                 if material["bump"] and (len(listed) < 2 or listed[1].name != material["bump"]):
@@ -1406,12 +1416,16 @@ class _Importer:
         base_t = self.r.numbers(gn, "translation", 3, f"nodes[{node}].translation", _ZERO3)
         base_q = self.r.numbers(gn, "rotation", 4, f"nodes[{node}].rotation", _UNIT_Q)
         base_s = self.r.numbers(gn, "scale", 3, f"nodes[{node}].scale", _ONE3)
+        def sampled(path: str, rotation: bool = False) -> np.ndarray:
+            times, values, interpolation = paths[path]
+            return _sample(times, values, interpolation, at, rotation)
+
         if scale_only:
-            keys = _sample(*paths["scale"], at)[:, 0].astype("<f4")
+            keys = sampled("scale")[:, 0].astype("<f4")
             return AnimationChannel(node=name, period=np.float32(period), channel_type=ChannelType.SCALE, keys=keys)
-        t = _sample(*paths["translation"], at) if "translation" in paths else np.tile(base_t, (n, 1))
-        q = _sample(*paths["rotation"], at, rotation=True) if "rotation" in paths else np.tile(base_q, (n, 1))
-        s = _sample(*paths["scale"], at) if "scale" in paths else np.tile(base_s, (n, 1))
+        t = sampled("translation") if "translation" in paths else np.tile(base_t, (n, 1))
+        q = sampled("rotation", rotation=True) if "rotation" in paths else np.tile(base_q, (n, 1))
+        s = sampled("scale") if "scale" in paths else np.tile(base_s, (n, 1))
         return AnimationChannel(node=name, period=np.float32(period), keys=compose(t, q, s).astype("<f4"))
 
     # -- file tables and the end
@@ -1438,7 +1452,7 @@ class _Importer:
                 node, anim = node or "", anim or ""
                 if (_u8(kind) is not None and _text(node) is not None and _text(anim) is not None
                         and (offset is None or _number(offset) is not None)):
-                    out.append(AnimationReference(reference_type=_u8(kind), node=node, anim=anim,
+                    out.append(AnimationReference(reference_type=cast(int, _u8(kind)), node=node, anim=anim,
                                                   playback_offset=None if offset is None else np.float32(_number(offset))))
             sod.animation_references = out
         elif Key.ANIMATION_REFERENCES not in hints and self.contract is not None and Key.LIGHTING_MATERIALS in hints:
@@ -1466,7 +1480,7 @@ class _Importer:
 # helpers of the import
 
 
-_IDENTITY = np.eye(3)
+_IDENTITY: np.ndarray = np.eye(3)
 _IDENTITY.flags.writeable = False
 _ZERO3, _ONE3, _UNIT_Q = np.zeros(3), np.ones(3), np.array([0.0, 0.0, 0.0, 1.0])
 _FLIP3 = np.diag([-1.0, 1.0, 1.0])
@@ -1564,7 +1578,8 @@ def _lighting_from(entry: Any, name: Any) -> LightingMaterial | None:
         return None
     if extra is not None and _u8(extra) is None:
         return None
-    return LightingMaterial(name=name, ambient=colours[0], diffuse=colours[1], specular=colours[2],
+    ambient, diffuse, specular = (cast(np.ndarray, c) for c in colours)  # none is None (checked above)
+    return LightingMaterial(name=name, ambient=ambient, diffuse=diffuse, specular=specular,
                             specular_power=np.float32(power), lighting_model=model,
                             extra=None if extra is None else _u8(extra))
 

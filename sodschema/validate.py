@@ -287,7 +287,7 @@ def _suspect_transforms(sod: Sod) -> np.ndarray:
         m = np.stack([node.local_transform for node in sod.nodes]).astype(np.float64).reshape(-1, 4, 3)
     except (ValueError, TypeError, AttributeError):  # a model holding something odd: check every node
         return np.ones(len(sod.nodes), dtype=bool)
-    finite = np.isfinite(m).all(axis=(1, 2))
+    finite = np.asarray(np.isfinite(m).all(axis=(1, 2)))
     r = np.where(finite[:, None, None], m[:, :3, :], np.eye(3))
     deviation = np.abs(r @ r.transpose(0, 2, 1) - np.eye(3)).max(axis=(1, 2))
     return ~finite | (deviation > ORTHONORMAL_TOLERANCE / 2) | (np.linalg.det(r) < 0.5)
