@@ -812,7 +812,8 @@ class Record(Adapter):
         self.plan: tuple[_Field, ...] = tuple(self._field(sc) for sc in struct.subcons if sc.name in self.fields)
         self.coercions = {f.name: f.coerce for f in self.plan if f.coerce is not None}
         self.field_of = {f.name: f for f in self.plan}
-        cls.__schema__ = self  # type: ignore[attr-defined]
+        if "__schema__" not in cls.__dict__:  # the schema's own record, not a version's resolved copy
+            cls.__schema__ = self  # type: ignore[attr-defined]
 
     @staticmethod
     def _field(sc: Any) -> _Field:

@@ -72,6 +72,7 @@ from .primitives import BulkArray, IntEnumField, Record
 from .scene import texture_names
 from .schema import SOD
 from .tree import node_tree
+from .words import count as counted
 
 __all__ = ["Finding", "validate", "check_hints", "counts", "CODES", "SEVERITIES", "ORTHONORMAL_TOLERANCE",
            "IMAGE_EXTENSIONS"]
@@ -387,8 +388,9 @@ def _indexes(place: Place, name: str, value: np.ndarray, hint: Hint, codes: tupl
         item = _singular(name)
         within = "".join(f" {part} {k}" for part, k in zip(con.spec.parts, first[1:]))
         bad = int(out.reshape(len(out), -1).any(axis=1).sum())
-        plural = "(es)" if item.endswith("x") else "(s)"
-        yield _finding(code, f"{bad} {item}{plural} of {_label(place)} index beyond its {count} {_words(target)} "
+        items = counted(bad, item, item + "es" if item.endswith("x") else None)
+        verb = "indexes" if bad == 1 else "index"
+        yield _finding(code, f"{items} of {_label(place)} {verb} beyond its {count} {_words(target)} "
                              f"(first: {item} {first[0]}{within}, index {int(indices[first])})", f"{path}[{first[0]}]")
 
 

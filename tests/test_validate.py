@@ -145,7 +145,7 @@ def test_index_findings_count_every_bad_face_and_name_the_first():
     sod = good()
     _faces(sod, [[[0, 0], [1, 1], [2, 2]], [[5, 0], [1, 1], [9, 2]], [[0, 0], [1, 1], [4, 2]]])
     (finding,) = [f for f in validate(sod) if f.code == "M201"]
-    assert finding.message.startswith("2 faces of mesh") and "face 1 corner 0, index 5" in finding.message
+    assert finding.message.startswith("2 faces of vertex lighting group 0 of mesh of node 'm_hull' index beyond") and "face 1 corner 0, index 5" in finding.message
 
 
 def test_matrix_keys_are_checked_too_one_finding_per_channel():
