@@ -313,4 +313,4 @@ def test_build_warns_with_validates_errors_and_still_writes(tmp_path, capsys):
     out, err = capsys.readouterr()
     assert (tmp_path / "bad.sod").is_file() and "bad.sod" in out
     assert f"sod build: {source}: warning: M201 nodes[13].mesh.vertex_lighting_groups[0].faces" in err
-    assert "1 face of mesh 'm_hull' indexes beyond its 24 vertices" in err
+    assert "1 face of vertex lighting group 0 of mesh of node 'm_hull' indexes beyond its 24 vertices" in err
