@@ -314,7 +314,7 @@ def test_shuttle_nodes_types_materials_and_mirror():
     assert material.pbrMetallicRoughness.baseColorFactor == pytest.approx([0.7, 0.7, 0.75, 1.0])
     assert material.pbrMetallicRoughness.roughnessFactor == pytest.approx((2 / 14) ** 0.5)
     assert material.doubleSided is False and material.extras["sod_texture"] == "shuttle"
-    assert material.extras["sod_lighting_material"]["lighting_model"] == int(LightingModel.PHONG)  # the JSON form
+    assert material.extras["sod_lighting_material"]["lighting_model"] == "phong"  # the contract writes the word
 
 
 def _signed_volume(scene) -> float:
