@@ -67,8 +67,8 @@ from .gltf_contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIB
 from .model import ChannelType, CullType, LightingMaterial, LightingModel, Mesh, Sod
 from .install import install_hint
 from .outputs import atomic_write, path_inside, safe_name
-from .scene import LodChoice, Role, game_view, group_triangles, node_role  # noqa: F401  (Role: documented)
-from .textures import TextureFolder, diffuse_texture
+from .scene import LodChoice, Role, diffuse_texture, game_view, group_triangles, node_role  # noqa: F401  (Role: documented)
+from .textures import TextureFolder
 from .words import count
 
 try:

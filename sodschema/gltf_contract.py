@@ -24,6 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from .schema import TEXTURE_MATERIALS
+
 __all__ = [
     "CONTRACT_VERSION",
     "INDEX_ATTRIBUTE",
@@ -150,14 +152,14 @@ def rows_of(key: str, value: Any) -> list[tuple] | None:
     return out
 
 
-BLENDED = ("additive", "translucent", "alpha", "wormhole")
-"""Texture materials drawn blended (``alphaMode`` BLEND)."""
+_ALPHA_MODES = {"opaque": "OPAQUE", "blended": "BLEND", "additive": "BLEND", "cutout": "MASK"}
+"""glTF's ``alphaMode`` for each way the schema says a texture material is drawn."""
 
 
 def alpha_mode(texture_material: str | None) -> str:
     """The glTF ``alphaMode`` of a SOD texture material."""
-    blend = (texture_material or "default").lower()
-    return "BLEND" if blend in BLENDED else "MASK" if blend == "alphathreshold" else "OPAQUE"
+    drawn = TEXTURE_MATERIALS.get((texture_material or "default").lower(), TEXTURE_MATERIALS["default"])
+    return _ALPHA_MODES[drawn]
 
 
 def texture_material_of(mode: str) -> str:

@@ -44,9 +44,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .model import LightingModel, NodeType, Sod
-from .scene import LodChoice, Role, game_view, group_triangles, node_role, world_matrices
+from .scene import LodChoice, Role, blending, diffuse_texture, game_view, group_triangles, node_role, world_matrices
 from .install import install_hint
-from .textures import TextureFolder, diffuse_texture
+from .textures import TextureFolder
 
 try:
     from PIL import Image, ImageDraw, ImageFont
@@ -100,7 +100,6 @@ PICTURE_FORMATS = {".png": "PNG", ".jpg": "JPEG", ".jpeg": "JPEG", ".bmp": "BMP"
 _OPAQUE, _CUTOUT, _BLEND, _GLOW = 0, 1, 2, 3
 _LAYERS = 32
 """Most blended layers composed in one pixel (the nearest; a made-up model may stack thousands)."""
-_BLENDED = {"alpha", "translucent"}
 _FRAGMENT_BUDGET = 1 << 20  # pixels per rasteriser batch (memory, not speed)
 _ZBUFFER_WORK = 200
 """Most bounding-box pixels, as a multiple of the picture's, the depth buffer tests; beyond
@@ -173,13 +172,11 @@ class Scene:
             self.unlit = np.zeros(n, bool)
 
 
-def _kind(texture_material: str | None, lighting_name: str) -> int:
-    blend = (texture_material or "default").lower()
-    if blend == "additive" or "glow" in lighting_name.lower():
+def _kind(drawn: str, lighting_name: str) -> int:
+    """How a group is composed, from how its texture material is drawn (:func:`scene.blending`)."""
+    if drawn == "additive" or "glow" in lighting_name.lower():
         return _GLOW
-    if blend == "alphathreshold":
-        return _CUTOUT
-    return _BLEND if blend in _BLENDED else _OPAQUE
+    return {"cutout": _CUTOUT, "blended": _BLEND}.get(drawn, _OPAQUE)
 
 
 class _Images:
@@ -244,7 +241,7 @@ def collect(sod: Sod, *, lod: LodChoice = "best", overlays: bool = False,
                     uv = tris.texcoords if tris.texcoords is not None else np.zeros((len(points), 2))
                     uvs.append(uv.astype(np.float64)[corners])
                     constant = models.get(group.lighting_material) == LightingModel.CONSTANT
-                    looks.append((_kind(node.mesh.texture_material, group.lighting_material), image, constant,
+                    looks.append((_kind(blending(node.mesh), group.lighting_material), image, constant,
                                   len(corners)))
                     drawn = True
                 meshes += drawn

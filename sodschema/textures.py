@@ -15,7 +15,7 @@ import re
 from pathlib import Path
 from typing import Union
 
-__all__ = ["TextureFolder", "texture_keys", "diffuse_texture"]
+__all__ = ["TextureFolder", "texture_keys"]
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -30,13 +30,6 @@ def texture_keys(name: str) -> list[str]:
             if key and key not in keys:
                 keys.append(key)
     return keys
-
-
-def diffuse_texture(mesh) -> str:
-    """The name of a mesh's colour texture (1.93: the first of its list), ``""`` for none."""
-    if mesh.textures is not None:
-        return mesh.textures[0].name if mesh.textures else ""
-    return mesh.texture or ""
 
 
 class TextureFolder:
