@@ -103,3 +103,10 @@ def made_up_version(monkeypatch):
     monkeypatch.setitem(versions._ORDER, name, len(versions._ORDER))
     monkeypatch.setattr(fastpath, "_BY_BITS", {})
     return name
+
+
+def missing_tool(why: str) -> None:
+    """Skip on a developer's machine; under CI (which installs everything) a missing tool fails."""
+    if os.environ.get("CI"):
+        pytest.fail(f"{why}; .ci/run should have installed it")
+    pytest.skip(why)

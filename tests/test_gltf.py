@@ -31,6 +31,7 @@ from sodschema import (
 )
 
 from conftest import corpus_files, need
+from conftest import missing_tool as _missing
 
 pytest.importorskip("pygltflib")
 trimesh = pytest.importorskip("trimesh")
@@ -47,11 +48,6 @@ CORPUS = [p.values[0] for p in corpus_files()]
 """Every corpus file of a supported version (or one placeholder when the corpus is absent)."""
 
 
-def _missing(why: str) -> None:
-    """Skip on a developer's machine; under CI (which installs everything) a missing tool fails."""
-    if os.environ.get("CI"):
-        pytest.fail(f"{why}; .ci/run should have installed it")
-    pytest.skip(why)
 
 
 def _sample(files: list) -> set[str]:

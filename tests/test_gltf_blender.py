@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import corpus_files, need
+from conftest import missing_tool as _missing
 from same_model import blender_to_sod, differences, match_triangles, summarise
 
 import sodschema
@@ -72,11 +73,6 @@ def _sample() -> list:
 SAMPLE = _sample()
 
 
-def _missing(why: str) -> None:
-    """Skip on a developer's machine; under CI (which installs everything) a missing tool fails."""
-    if os.environ.get("CI"):
-        pytest.fail(f"{why}; .ci/run should have installed it")
-    pytest.skip(why)
 
 
 def _blender() -> str:
@@ -213,8 +209,8 @@ def _moved(original: sodschema.Sod, back: sodschema.Sod, node_name: str, before,
 def test_an_edit_made_in_blender_arrives(round_trip, name):
     """A vertex moved in Blender is moved in the SOD; a base colour changed in Blender is the
     lighting material's diffuse colour (its other values kept)."""
-    if name not in round_trip:
-        pytest.skip(f"{name} is not in the corpus")
+    if name not in round_trip:  # the round trip ran over the corpus, so SOD_CORPUS is set
+        pytest.fail(f"{name} is not in the corpus at {os.environ.get('SOD_CORPUS')!r}")
     entry = round_trip[name]
     original = entry["sod"]
     back = _through_blender(round_trip, next(p.values[0] for p in SAMPLE if p.values[0].name == name), "edited")

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import corpus_files
+from conftest import missing_tool as _missing
 from glb import COMPONENTS, join, read_accessor, split
 from same_model import differences, summarise
 
@@ -48,10 +49,6 @@ QUANTISED = 1 / (2 ** 14 - 1)
 """glTF-Transform's default position quantisation: 14 bits over each mesh's extent."""
 
 
-def _missing(why: str) -> None:
-    if os.environ.get("CI"):
-        pytest.fail(f"{why}; .ci/run should have installed it")
-    pytest.skip(why)
 
 
 def _inputs() -> list:

@@ -40,6 +40,7 @@ from sodschema.primitives import (
 from sodschema.versions import SUPPORTED, version_named
 
 from conftest import corpus_files, need
+from conftest import missing_tool as _missing
 
 REPO = Path(__file__).resolve().parents[1]
 KSY = REPO / "spec" / "sod.ksy"
@@ -64,11 +65,6 @@ def test_committed_ksy_is_current():
     assert KSY.read_text() == ksy_text(), "spec/sod.ksy is stale: run `sod doc --format ksy`"
 
 
-def _missing(why: str) -> None:
-    """Skip on a developer's machine; under CI (which installs everything) a missing tool fails."""
-    if os.environ.get("CI"):
-        pytest.fail(f"{why}; .ci/run should have installed it")
-    pytest.skip(why)
 
 
 def compile_ksy(ksy: Path, language: str, out: Path) -> dict:
