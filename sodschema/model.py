@@ -42,6 +42,7 @@ __all__ = [
     "LightingMaterial",
     "Texture",
     "VertexLightingGroup",
+    "Polygon",
     "Mesh",
     "Node",
     "AnimationChannel",
@@ -49,6 +50,7 @@ __all__ = [
     "Sod",
     "identity_matrix",
     "IDENTITY",
+    "IDENTITY44",
     "DEFAULT",
 ]
 
@@ -102,6 +104,9 @@ def identity_matrix() -> np.ndarray:
 
 IDENTITY = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
 """The rows of a MATRIX34 with no rotation and no offset (the default transform)."""
+
+IDENTITY44 = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0), (0.0, 0.0, 0.0, 1.0))
+"""The 4x4 identity: the default transform of the oldest files, which store 16 FLOATs."""
 
 
 class _Record:
@@ -164,7 +169,9 @@ def _short(value: Any) -> str:
 
 @dataclass(eq=False, repr=False, kw_only=True)
 class LegacyEntry(_Record):
-    """One entry of the legacy table of 1.4 to 1.6 files (meaning unknown)."""
+    """One entry of the table of old files: in 1.0 and 1.2 the texture table (entry *i* is the
+    texture of the *i*-th mesh node in a post-order walk, see :mod:`sodschema.tables`); in 1.4
+    to 1.6 a legacy table of the same bytes whose meaning is unknown."""
 
     first: str
     second: str = DEFAULT
@@ -204,20 +211,36 @@ class VertexLightingGroup(_Record):
 
 
 @dataclass(eq=False, repr=False, kw_only=True)
-class Mesh(_Record):
-    """The payload of a mesh node. Defaults make a 1.8 mesh."""
+class Polygon(_Record):
+    """A polygon of the oldest meshes, which store polygons instead of vertex-lighting groups.
 
+    ``corners`` has shape ``(n, 2)``: per corner, in the stored order, (vertex index, texcoord
+    index). Real files hold triangles and quads; :func:`sodschema.scene.polygon_fans` gives the
+    triangles (a fan from the first corner, winding kept).
+    """
+
+    corners: np.ndarray = DEFAULT
+
+
+@dataclass(eq=False, repr=False, kw_only=True)
+class Mesh(_Record):
+    """The payload of a mesh node (or, in the oldest files, a record of the mesh list that
+    nodes name). Defaults make a 1.8 mesh."""
+
+    name: str | None = DEFAULT
     texture_material: str | None = DEFAULT
     texture: str | None = DEFAULT
+    lighting_material: str | None = DEFAULT
     mesh_flags: int | None = DEFAULT
     textures: list[Texture] | None = DEFAULT
     assimilation_texture: str | None = DEFAULT
     texture_trailer: int | None = DEFAULT
     vertices: np.ndarray = DEFAULT
     texcoords: np.ndarray = DEFAULT
-    vertex_lighting_groups: list[VertexLightingGroup] = DEFAULT
-    cull_type: Union[CullType, int] = DEFAULT
-    end_indices: np.ndarray = DEFAULT
+    polygons: list[Polygon] | None = DEFAULT
+    vertex_lighting_groups: list[VertexLightingGroup] | None = DEFAULT
+    cull_type: Union[CullType, int, None] = DEFAULT
+    end_indices: np.ndarray | None = DEFAULT
 
 
 @dataclass(eq=False, repr=False, kw_only=True)
@@ -230,6 +253,7 @@ class Node(_Record):
     local_transform: np.ndarray = DEFAULT
     mesh: Mesh | None = None
     emitter: str | None = None
+    mesh_name: str | None = DEFAULT
 
 
 @dataclass(eq=False, repr=False, kw_only=True)
@@ -267,8 +291,9 @@ class Sod(_Record):
     version: str = DEFAULT
     legacy_table: list[LegacyEntry] | None = DEFAULT
     lighting_materials: list[LightingMaterial] = DEFAULT
+    meshes: list[Mesh] | None = DEFAULT
     nodes: list[Node] = DEFAULT
-    animation_channels: list[AnimationChannel] = DEFAULT
+    animation_channels: list[AnimationChannel] | None = DEFAULT
     animation_references: list[AnimationReference] | None = DEFAULT
     trailing: bytes | None = None
     """Bytes after the last section: ``None`` unless parsed with ``trailing="keep"``."""

@@ -56,7 +56,9 @@ __all__ = [
     "VEC3",
     "COLOUR",
     "MATRIX34",
+    "MATRIX44",
     "FACE",
+    "CORNER",
     "INDEX",
     "SCALAR",
     "BulkArray",
@@ -151,7 +153,9 @@ VEC2 = ArraySpec("VECTOR2", np.dtype("<f4"), (2,))
 VEC3 = ArraySpec("VECTOR3", np.dtype("<f4"), (3,))
 COLOUR = ArraySpec("COLOUR", np.dtype("<f4"), (3,))
 MATRIX34 = ArraySpec("MATRIX34", np.dtype("<f4"), (4, 3))
+MATRIX44 = ArraySpec("MATRIX44", np.dtype("<f4"), (4, 4))
 FACE = ArraySpec("FACE", np.dtype("<u2"), (3, 2), ("corner",))
+CORNER = ArraySpec("CORNER", np.dtype("<u2"), (2,))
 INDEX = ArraySpec("UINT16", np.dtype("<u2"), ())
 SCALAR = ArraySpec("FLOAT", np.dtype("<f4"), ())
 

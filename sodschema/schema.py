@@ -15,6 +15,7 @@ from construct import Bytes, GreedyBytes, Int8ul, Int16ul, Int32ul, Struct, Swit
 
 from .model import (
     IDENTITY,
+    IDENTITY44,
     AnimationChannel,
     AnimationReference,
     ChannelType,
@@ -25,6 +26,7 @@ from .model import (
     Mesh,
     Node,
     NodeType,
+    Polygon,
     Sod,
     Texture,
     VertexLightingGroup,
@@ -32,13 +34,16 @@ from .model import (
 from .hints import Hinted
 from .primitives import (
     COLOUR,
+    CORNER,
     FACE,
     INDEX,
     MATRIX34,
+    MATRIX44,
     SCALAR,
     VEC2,
     VEC3,
     BulkArray,
+    ByVersion,
     Float32,
     Guard,
     Identifier,
@@ -52,7 +57,7 @@ from .primitives import (
     Unknown,
     VersionField,
 )
-from .versions import MAGICS, REFERENCE_VERSION, since, until, version_named
+from .versions import MAGICS, REFERENCE_VERSION, only, since, until, version_named
 
 __all__ = [
     "IDENTIFIER",
@@ -60,6 +65,7 @@ __all__ = [
     "LIGHTING_MATERIAL",
     "TEXTURE",
     "VERTEX_LIGHTING_GROUP",
+    "POLYGON",
     "MESH",
     "NODE",
     "ANIMATION_CHANNEL",
@@ -119,11 +125,20 @@ OLD_LIGHTING_MODEL = StoredAs(until("1.4"), 1, "probable (14.4): the same materi
 """The lighting-model byte of 1.4 and older is the model plus one (1 constant, 2 lambert, 3 phong)."""
 
 
-# [3.1] Legacy table of old files
+def transform_default(version: str) -> tuple:
+    """The identity transform in the shape ``version`` stores."""
+    return IDENTITY44 if version in OLDEST.names else IDENTITY
+
+
+OLDEST = only("1.0")
+"""The oldest layout (14.2): meshes in a list of their own that nodes name, 16-FLOAT transforms."""
+
+
+# [3.1, 14.1] The table of old files: the texture table of the oldest, a legacy table later
 LEGACY_ENTRY = Record(LegacyEntry, Struct(
-    "first" / IDENTIFIER * "a name (a texture or mesh name in stock files); meaning unknown",
-    "second" / Hinted(IDENTIFIER, default="") * "a second name, often null; meaning unknown",
-    "data" / Hinted(Bytes(7), default=bytes(7)) * "7 bytes of unknown meaning, kept as they are",
+    "first" / IDENTIFIER * "a name: the texture of its mesh where the table is the texture table; else meaning unknown",
+    "second" / Hinted(IDENTIFIER, default="") * "a second name, often null or equal to the first; meaning unknown",
+    "data" / Hinted(Bytes(7), default=bytes(7)) * "7 bytes kept as they are: probably a FLOAT then 3 UINT8 (unverified); meaning unknown",
 ))
 
 # [4] Lighting materials
@@ -155,12 +170,26 @@ VERTEX_LIGHTING_GROUP = Record(VertexLightingGroup, Struct(
     * "triangles: per corner a vertex index then a texcoord index (independent index spaces)",
 ))
 
-# [6.1, 6.3, 6.5] The mesh; only the part between texture_material and the counts varies
+# [14.1] A polygon of the oldest meshes
+POLYGON = Record(Polygon, Struct(
+    "corner_count" / count("corners") * "number of corners (3 or 4 in real files)",
+    "corners" / Hinted(BulkArray(CORNER, this.corner_count), items=(3, 4), indexes=("vertices", "texcoords"),
+                       default=((0, 0), (1, 1), (2, 2)), code=("M201", "M202"))
+    * "corners in order, per corner a vertex index then a texcoord index; probably drawn as a fan from the first corner",
+))
+
+# [6.1, 6.3, 6.5, 14.1, 14.2] The mesh; the part before the counts and the faces vary
 MESH = Record(Mesh, Struct(
+    "name" / Guard(OLDEST, Hinted(IDENTIFIER, unique=True, min_length=1), "where meshes belong to their nodes")
+    * "mesh name, by which nodes show the mesh",
     "texture_material" / Guard(since("1.7"), Hinted(IDENTIFIER, values=tuple(TEXTURE_MATERIALS), optional=True, default="default", code="E504"), "before 1.7")
     * "rasteriser and blend mode by name (default, additive, alpha, opaque ...)",
     "texture" / Guard(until("1.92"), Hinted(IDENTIFIER, default="", texture=True), "in 1.93, which has a texture list")
     * "texture base name, no path or extension; null means untextured",
+    "lighting_material" / Guard(only("1.2"), Hinted(IDENTIFIER, refers_to="lighting_materials.name", optional=True,
+                                                      default="", code="L301"),
+                                "where vertex-lighting groups name them, or none exist")
+    * "lighting material of the whole mesh",
     "mesh_flags" / Guard(since("1.93"), Hinted(Int32ul, values=(0, 2, 4, 6), default=0), "before 1.93")
     * "mesh flags: 2 bump map present, 4 diffuse alpha is self-illumination",
     "texture_count" / Guard(since("1.93"), count("textures", Int32ul), "before 1.93")
@@ -172,16 +201,26 @@ MESH = Record(Mesh, Struct(
     "texture_trailer" / Guard(since("1.91"), Hinted(Int16ul, values=(0,), default=0), "before 1.91")
     * "unknown UINT16, 0 in every file seen",
     "vertex_count" / count("vertices") * "number of vertex positions",
+    "polygon_count" / Guard(until("1.2"), count("polygons"), "where faces are vertex-lighting groups")
+    * "number of polygons",
     "texcoord_count" / count("texcoords") * "number of texture coordinates",
-    "group_count" / count("vertex_lighting_groups") * "number of vertex-lighting groups",
+    "group_count" / Guard(since("1.4"), count("vertex_lighting_groups"), "where faces are polygons")
+    * "number of vertex-lighting groups",
     "vertices" / Hinted(BulkArray(VEC3, this.vertex_count), size="vertices", default=()) * "vertex positions x y z",
     "texcoords" / Hinted(BulkArray(VEC2, this.texcoord_count), size="vertices", default=()) * "texture coordinates u v",
-    "vertex_lighting_groups" / Hinted(Items(this.group_count, VERTEX_LIGHTING_GROUP), size="groups", default=())
+    "polygons" / Guard(until("1.2"), Hinted(Items(this.polygon_count, POLYGON), size="faces", default=()),
+                       "where faces are vertex-lighting groups")
+    * "polygons of 3 or more corners, all lit with the mesh's lighting material",
+    "vertex_lighting_groups" / Guard(since("1.4"), Hinted(Items(this.group_count, VERTEX_LIGHTING_GROUP), size="groups",
+                                                          default=()), "where faces are polygons")
     * "faces grouped by lighting material",
-    "cull_type" / Hinted(IntEnumField(Int8ul, CullType), default=CullType.NONE, code="E503") * "face culling",
-    "end_count" / count("end_indices")
+    "cull_type" / Guard(since("1.4"), Hinted(IntEnumField(Int8ul, CullType), default=CullType.NONE, code="E503"),
+                        "where faces are polygons")
+    * "face culling",
+    "end_count" / Guard(since("1.4"), count("end_indices"), "where faces are polygons")
     * "number of end indices (the spec's 'unused, must be 0' field; not 0 in some real files)",
-    "end_indices" / Hinted(BulkArray(INDEX, this.end_count), indexes=("vertices",), default=(), code="M203")
+    "end_indices" / Guard(since("1.4"), Hinted(BulkArray(INDEX, this.end_count), indexes=("vertices",), default=(),
+                                               code="M203"), "where faces are polygons")
     * "vertex indices of unknown purpose",
 ))
 
@@ -190,12 +229,18 @@ NODE = Record(Node, Struct(
     "node_type" / Hinted(IntEnumField(Int16ul, NodeType), default=NodeType.NULL, code="E501") * "node type; comes before the name",
     "name" / Hinted(IDENTIFIER, unique=True, min_length=1) * "node name; not unique (sprites share names)",
     "parent" / Hinted(IDENTIFIER, refers_to="nodes.name", root=True, default="", code="H101") * "name of the parent node; null for the root",
-    "local_transform" / Hinted(BulkArray(MATRIX34), rotation=True, default=IDENTITY) * "transform relative to the parent: right, up, front, position",
-    "mesh" / Guard(this.node_type == int(NodeType.MESH), MESH, "in nodes that are not meshes")
+    "local_transform" / Hinted(ByVersion(Hinted(BulkArray(MATRIX34), rotation=True),
+                                         (OLDEST, BulkArray(MATRIX44))), default=transform_default)
+    * "transform relative to the parent: right, up, front, position (16 FLOATs of unverified element order where it is a 4x4 matrix)",
+    "mesh" / Guard(since("1.2"), Guard(this.node_type == int(NodeType.MESH), MESH, "in nodes that are not meshes"),
+                   "where meshes are listed apart")
     * "the mesh, for mesh nodes",
     "emitter" / Guard(this.node_type == int(NodeType.EMITTER), Hinted(IDENTIFIER, min_length=1),
                       "in nodes that are not emitters")
     * "@emitter name from the .spr files, for emitter nodes",
+    "mesh_name" / Guard(OLDEST, Hinted(IDENTIFIER, refers_to="meshes.name", optional=True, default="", code="H102"),
+                        "where meshes belong to their nodes")
+    * "name of the mesh record this node shows (the node type does not say; meaning unverified)",
 ))
 
 # [7] Animation channels
@@ -228,18 +273,23 @@ SOD = Record(Sod, Struct(
     "magic" / Hinted(Magic(MAGICS), default=magic_of) * "Storm3D_SW, or StarTrekDB in old files; no length, no NUL",
     "version" / Hinted(VersionField(), default=REFERENCE_VERSION) * "format version: a FLOAT, looked up by its exact bits",
     "legacy_count" / Guard(until("1.6"), count("legacy_table"), "after 1.6")
-    * "number of legacy entries",
+    * "number of entries of the table",
     "legacy_table" / Guard(until("1.6"), Hinted(Items(this.legacy_count, LEGACY_ENTRY), default=()), "after 1.6")
-    * "legacy table of unknown purpose",
+    * "the texture table where faces are polygons (one entry per mesh node, post-order), else a legacy table of unknown purpose",
     "lighting_material_count" / count("lighting_materials") * "number of lighting materials",
     "lighting_materials" / Hinted(Items(this.lighting_material_count, LIGHTING_MATERIAL), default=())
-    * "lighting materials",
+    * "lighting materials (where faces are polygons: one per mesh node, post-order, maybe one more)",
+    "mesh_count" / Guard(OLDEST, count("meshes"), "where meshes belong to their nodes") * "number of mesh records",
+    "meshes" / Guard(OLDEST, Hinted(Items(this.mesh_count, MESH), default=()), "where meshes belong to their nodes")
+    * "meshes, each named by the nodes that show it",
     "node_count" / count("nodes") * "number of nodes",
     "nodes" / Hinted(Items(this.node_count, NODE), size="nodes", items=(1, 0xFFFF), default=())
     * "nodes, parents before children in a depth-first walk from the root",
-    "animation_channel_count" / count("animation_channels") * "number of animation channels",
-    "animation_channels" / Hinted(Items(this.animation_channel_count, ANIMATION_CHANNEL), default=())
-    * "transform animation channels",
+    "animation_channel_count" / Guard(since("1.4"), count("animation_channels"), "before 1.4")
+    * "number of animation channels",
+    "animation_channels" / Guard(since("1.4"), Hinted(Items(this.animation_channel_count, ANIMATION_CHANNEL), default=()),
+                                 "before 1.4")
+    * "transform animation channels (files of versions without them end before)",
     "animation_reference_count" / Guard(since("1.6"), count("animation_references"), "before 1.6")
     * "number of animation references",
     "animation_references" / Guard(since("1.6"), Hinted(Items(this.animation_reference_count, ANIMATION_REFERENCE), default=()), "before 1.6")

@@ -24,7 +24,7 @@ settings.register_profile("fuzz", deadline=None, max_examples=2000,
                           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
-SUPPORTED_CORPUS_VERSIONS = {"1.4", "1.5", "1.6", "1.7", "1.8", "1.93"}
+SUPPORTED_CORPUS_VERSIONS = {"1.0", "1.2", "1.4", "1.5", "1.6", "1.7", "1.8", "1.93"}
 
 
 @dataclass(frozen=True)
