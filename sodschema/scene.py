@@ -20,7 +20,7 @@ from typing import Union
 import numpy as np
 
 from .hints import hinted_fields
-from .model import LightingMaterial, LightingModel, Mesh, NodeType, Sod, VertexLightingGroup
+from .model import LightingMaterial, LightingModel, Mesh, Node, NodeType, Polygon, Sod, VertexLightingGroup
 from .primitives import Record
 from .schema import LIGHTING_MATERIAL, MESH, TEXTURE_LISTS, TEXTURE_MATERIALS
 from .tree import TreeNode
@@ -30,7 +30,11 @@ __all__ = [
     "Role",
     "node_role",
     "matrix4",
+    "matrix34",
     "world_matrices",
+    "node_mesh",
+    "polygon_fans",
+    "mesh_groups",
     "most_detailed",
     "game_view",
     "is_overlay",
@@ -114,16 +118,71 @@ def _marked_by_ancestor(above: TreeNode | None) -> str:
     return mark
 
 
+def matrix34(local_transform: np.ndarray) -> np.ndarray:
+    """A node's transform as a MATRIX34 (rows right, up, front, position), float32.
+
+    The 16 FLOATs of the oldest files (14.2) are taken as the same four rows with a fourth
+    column: an assumption (the only real file holds identities, so the element order is not
+    known), under which the fourth column is dropped here. Version conversion keeps a
+    transform other than the identity only when asked to be lossy.
+    """
+    m = np.asarray(local_transform, dtype="<f4")
+    if m.size == 16:
+        return np.ascontiguousarray(m.reshape(4, 4)[:, :3])
+    return m.reshape(4, 3)
+
+
 def matrix4(local_transform: np.ndarray) -> np.ndarray:
-    """A MATRIX34 as a 4x4 float64 matrix for row vectors (``[x y z 1] @ M``).
+    """A node's transform as a 4x4 float64 matrix for row vectors (``[x y z 1] @ M``): a
+    MATRIX34 (or the rows of a 16-FLOAT transform, see :func:`matrix34`) with the column
+    ``(0, 0, 0, 1)``.
 
     Non-finite entries make the identity: a transform with a NaN places nothing anywhere.
     """
-    m = np.asarray(local_transform, dtype=np.float64).reshape(4, 3)
+    m = matrix34(local_transform).astype(np.float64)
     out = np.eye(4)
     if np.all(np.isfinite(m)):
         out[:, :3] = m
     return out
+
+
+def node_mesh(sod: Sod, node: Node) -> Mesh | None:
+    """The mesh a node shows: its own, or in the oldest files the first record of the mesh
+    list whose name the node's ``mesh_name`` gives (``None`` for a null or unknown name)."""
+    if node.mesh is not None:
+        return node.mesh
+    if node.mesh_name and sod.meshes:
+        for mesh in sod.meshes:
+            if mesh.name == node.mesh_name:
+                return mesh
+    return None
+
+
+def polygon_fans(polygons: list[Polygon]) -> np.ndarray:
+    """The triangles of polygons as FACEs ``(n, 3, 2)``: a fan from each polygon's first
+    corner, ``(c0, c1, c2), (c0, c2, c3), ...``, so the winding is the polygon's (14.1; that the
+    engine fans from the first corner is probable). A polygon of fewer than three corners gives
+    no triangle."""
+    fans = []
+    for polygon in polygons:
+        c = np.asarray(polygon.corners, dtype="<u2").reshape(-1, 2)
+        if len(c) < 3:
+            continue
+        rest = np.arange(1, len(c) - 1)
+        fans.append(np.stack([np.repeat(c[:1], len(rest), axis=0), c[rest], c[rest + 1]], axis=1))
+    if not fans:
+        return np.zeros((0, 3, 2), "<u2")
+    return np.concatenate(fans).astype("<u2")
+
+
+def mesh_groups(mesh: Mesh) -> list[VertexLightingGroup]:
+    """A mesh's faces as vertex-lighting groups: its own, or where it stores polygons one group
+    of their fans (:func:`polygon_fans`) lit with the mesh's lighting material (null for the
+    oldest meshes, which name none)."""
+    if mesh.vertex_lighting_groups is not None:
+        return mesh.vertex_lighting_groups
+    return [VertexLightingGroup(lighting_material=mesh.lighting_material or "",
+                                faces=polygon_fans(mesh.polygons or []))]
 
 
 def world_matrices(sod: Sod) -> list[np.ndarray]:
@@ -142,15 +201,14 @@ LodChoice = Union[str, int]
 or a level number ``N`` (the level named ``lodN``)."""
 
 
-def _triangle_count(t: TreeNode, memo: dict[int, int]) -> int:
+def _triangle_count(sod: Sod, t: TreeNode, memo: dict[int, int]) -> int:
     """Triangles of the meshes at and below ``t``."""
     if t.index not in memo:
-        memo[t.index] = sum(sum(len(g.faces) for g in n.node.mesh.vertex_lighting_groups)
-                            for _, n in t.walk() if n.node.mesh is not None)
+        memo[t.index] = sum(triangle_count(mesh) for _, n in t.walk() if (mesh := node_mesh(sod, n.node)) is not None)
     return memo[t.index]
 
 
-def _chosen_level(current: TreeNode, lod: LodChoice, memo: dict[int, int]) -> TreeNode | None:
+def _chosen_level(sod: Sod, current: TreeNode, lod: LodChoice, memo: dict[int, int]) -> TreeNode | None:
     """The child of ``current`` kept where its children are levels of detail, or ``None``
     when they are not (or ``lod`` is ``"all"``)."""
     if lod == "all":
@@ -166,7 +224,7 @@ def _chosen_level(current: TreeNode, lod: LodChoice, memo: dict[int, int]) -> Tr
         named = [c for number, c in levels if number == lod]
         if named:
             return named[0]
-    filled = [(_triangle_count(c, memo), -number, c) for number, c in levels]
+    filled = [(_triangle_count(sod, c, memo), -number, c) for number, c in levels]
     most = max(filled, key=lambda item: item[:2])
     return most[2] if most[0] > 0 else None
 
@@ -205,7 +263,7 @@ def game_view(sod: Sod, *, lod: LodChoice = "best", overlays: bool = False) -> l
             continue
         kept.append(current.index)
         below_damage = below_damage or current.node.name.lower() == "damage"
-        chosen = _chosen_level(current, lod, memo)
+        chosen = _chosen_level(sod, current, lod, memo)
         children = current.children
         if chosen is not None:
             control = current.node.node_type == NodeType.LOD_CONTROL
@@ -337,12 +395,16 @@ def blending(mesh: Mesh) -> str:
 
 
 def triangle_count(mesh: Mesh) -> int:
-    """The triangles of a mesh, over all its vertex-lighting groups."""
+    """The triangles of a mesh, over all its vertex-lighting groups (or its polygons' fans)."""
+    if mesh.vertex_lighting_groups is None:
+        return sum(max(len(p.corners) - 2, 0) for p in mesh.polygons or [])
     return sum(len(g.faces) for g in mesh.vertex_lighting_groups)
 
 
 def meshes(sod: Sod) -> list[Mesh]:
-    """The meshes of a model, in node order."""
+    """The meshes of a model: in node order, or the mesh list of the oldest files."""
+    if sod.meshes is not None:
+        return list(sod.meshes)
     return [node.mesh for node in sod.nodes if node.mesh is not None]
 
 
@@ -361,7 +423,7 @@ def counts(sod: Sod) -> dict[str, int | None]:
         "vertices": sum(len(m.vertices) for m in meshes_),
         "triangles": sum(triangle_count(m) for m in meshes_),
         "lighting_materials": len(sod.lighting_materials),
-        "animation_channels": len(sod.animation_channels),
+        "animation_channels": None if sod.animation_channels is None else len(sod.animation_channels),
         "animation_references": None if sod.animation_references is None else len(sod.animation_references),
         "legacy_entries": None if sod.legacy_table is None else len(sod.legacy_table),
     }
