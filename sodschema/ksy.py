@@ -4,7 +4,9 @@ Built from the same walk of the schema as the Markdown (:func:`sodschema.docs.la
 Kaitai type per record, one ``seq`` entry per field with the field's own doc, an ``if:`` for
 each guard and ``repeat-expr`` for each count. Version conditions become comparisons of the
 version's raw UINT32 bits (positive float32 bit patterns sort like the floats), which is exact
-because ``version_bits`` is validated against the supported versions.
+because ``version_bits`` is validated against the supported versions. The cases of a switch are
+of one kind (all types of the spec, or one number type), boxing a number beside types (``f4`` ->
+``f4_value``), so that every Kaitai target compiles the spec, C++ (``cpp_stl``) included.
 
 The spec claims the supported versions (``sodschema.versions.SUPPORTED``); 1.0 and 1.2 fail
 its validation, as they fail the codec.
@@ -128,9 +130,35 @@ def _field_type(con: Construct, record: RecordType) -> dict[str, Any]:
     return rule(con, record)
 
 
+_PRIMITIVE = re.compile(r"^(?:[us][1248]|f[48])$")
+"""A Kaitai built-in number type, as the rules above write them (anything else is a user type)."""
+
+
+class _Boxed(str):
+    """The name of a user type holding one ``primitive`` value (``f4`` -> ``f4_value``).
+
+    Kaitai's ``cpp_stl`` target needs the cases of a switch to be of one kind (a switch of a
+    user type and a number fails with ``MatchError: AnyType``), so such a number is boxed;
+    :func:`ksy_spec` defines every box that a switch names."""
+
+    primitive: str
+
+    def __new__(cls, primitive: str) -> _Boxed:
+        boxed = super().__new__(cls, f"{primitive}_value")
+        boxed.primitive = primitive
+        return boxed
+
+
+def _one_kind(types: dict[str, str]) -> dict[str, str]:
+    """Case types that are all user types or all one number type: numbers boxed otherwise."""
+    if len(set(types.values())) == 1 or not any(_PRIMITIVE.match(t) for t in types.values()):
+        return types
+    return {label: _Boxed(t) if _PRIMITIVE.match(t) else t for label, t in types.items()}
+
+
 def _cases(record: RecordType, what: str, cases: list[tuple[str, Construct]]) -> dict[str, Any]:
     """One type switched over ``cases`` (label, construct) that repeat alike: the repeat once."""
-    out: dict[str, Any] = {}
+    out: dict[str, str] = {}
     repeats = set()
     for label, case in cases:
         keys = _field_type(case, record)
@@ -141,10 +169,10 @@ def _cases(record: RecordType, what: str, cases: list[tuple[str, Construct]]) ->
     if len(repeats) != 1:
         raise KsyError(f"the cases of {what} in {record.name} have different counts")
     repeat, repeat_expr = repeats.pop()
-    keys = {"cases": out}
+    switched: dict[str, Any] = {"cases": _one_kind(out)}
     if repeat:
-        keys.update({"repeat": repeat, "repeat-expr": repeat_expr})
-    return keys
+        switched.update({"repeat": repeat, "repeat-expr": repeat_expr})
+    return switched
 
 
 def _switch(con: Switch, record: RecordType) -> dict[str, Any]:
@@ -284,6 +312,14 @@ def ksy_spec(*, schema: Record = SOD) -> dict[str, Any]:
             entry["doc"] = first_sentence(rt.doc)
         entry["seq"] = [_seq_entry(f) for f in rt.fields if kaitai_field(f)]
         types[kaitai_name(rt.name)] = entry
+    for box in sorted(_boxes(spec), key=str):
+        if box in types:
+            raise KsyError(f"the box for a switch's {box.primitive} is named {box}, as a type of the schema is")
+        types[box] = {
+            "doc": f"one {box.primitive}, boxed: a case of a switch whose other cases are types of their own "
+                   "(Kaitai's cpp_stl target needs the cases of a switch to be of one kind)",
+            "seq": [{"id": "value", "type": box.primitive}],
+        }
     enums = spec["enums"]
     enums["sod_version"] = {
         version_named(v).bits: {"id": version_enum_name(v), "doc": version_named(v).note} for v in version_table.SUPPORTED
@@ -294,6 +330,13 @@ def ksy_spec(*, schema: Record = SOD) -> dict[str, Any]:
             int(m): ({"id": _member(m), "doc": docs[m.name]} if m.name in docs else _member(m)) for m in enum_type
         }
     return spec
+
+
+def _boxes(spec: dict[str, Any]) -> set[_Boxed]:
+    """The boxed numbers that the switches of ``spec`` name."""
+    entries = [*spec["seq"], *(e for t in spec["types"].values() for e in t["seq"])]
+    return {t for e in entries if isinstance(e.get("type"), dict)
+            for t in e["type"]["cases"].values() if isinstance(t, _Boxed)}
 
 
 def _identifier_doc() -> str:

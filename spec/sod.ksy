@@ -300,7 +300,7 @@ types:
           switch-on: channel_type
           cases:
             "channel_type::matrix": matrix34
-            "channel_type::scale": f4
+            "channel_type::scale": f4_value
         repeat: expr
         repeat-expr: key_count
         doc: "the keys: a MATRIX34 local transform each, or a FLOAT scale each; other values: unknown animation channel type: the size of its keys is not known"
@@ -320,6 +320,11 @@ types:
         type: f4
         if: "_root.version_bits >= 0x3fe66666"
         doc: "playback time offset in seconds"
+  f4_value:
+    doc: "one f4, boxed: a case of a switch whose other cases are types of their own (Kaitai's cpp_stl target needs the cases of a switch to be of one kind)"
+    seq:
+      - id: value
+        type: f4
 enums:
   sod_version:
     0x3fb33333:

@@ -111,8 +111,8 @@ def _floats_equal(ours: np.ndarray, theirs: list, dtype) -> bool:
 def _flat(spec, theirs) -> list:
     if theirs is None:
         return []
-    if not spec.item_shape:
-        return list(theirs)
+    if not spec.item_shape:  # a number boxed for a switch (f4_value) holds it as .value
+        return [getattr(v, "value", v) for v in theirs]
     items = theirs if isinstance(theirs, list) else [theirs]
     return [v for item in items for v in item.values]
 
