@@ -26,7 +26,7 @@ from construct import Switch
 
 from sodschema.docs import RecordType, expr_text, layout, record_named
 from sodschema.walk import unwrap
-from sodschema.ksy import field_id, kaitai_field, ksy_text, version_enum_name
+from sodschema.ksy import field_id, kaitai_field, ksy_spec, ksy_text, version_enum_name
 from sodschema.primitives import (
     BulkArray,
     Count,
@@ -248,6 +248,41 @@ def test_kaitai_rejects_a_broken_spec(tmp_path):
     broken.write_text(ksy_text().replace("type: vector3", "type: no_such_type", 1))
     with pytest.raises(AssertionError, match="rejected"):
         compile_ksy(broken, "python", tmp_path)
+
+
+# Every target of kaitai-struct-compiler 0.11: engine re-implementations are written in C++, and
+# cpp_stl is the strictest (the cases of a switch must be of one kind).
+TARGETS = ["python", "javascript", "java", "cpp_stl", "csharp", "go", "rust", "ruby", "php", "lua", "nim", "perl"]
+
+
+@pytest.mark.parametrize("language", TARGETS)
+def test_kaitai_generates_sources_for_every_target(tmp_path, language):
+    ksy = tmp_path / "sod.ksy"
+    ksy.write_text(ksy_text())
+    out = tmp_path / language
+    out.mkdir()
+    result = compile_ksy(ksy, language, out)
+    assert result["files"] and all((out / name.lstrip("/")).stat().st_size for name in result["files"])
+
+
+def _switches(spec: dict):
+    for t in [spec, *spec["types"].values()]:
+        for entry in t["seq"]:
+            if isinstance(entry.get("type"), dict):
+                yield entry["id"], entry["type"]["cases"]
+
+
+def test_switch_cases_are_of_one_kind():
+    """What cpp_stl needs, checked without the compiler: a switch's cases are all types of the
+    spec, or all one number type; a number beside types is boxed in a type holding it as value."""
+    spec = ksy_spec()
+    switches = list(_switches(spec))
+    assert switches
+    for field, cases in switches:
+        kinds = set(cases.values())
+        assert len(kinds) == 1 or kinds <= set(spec["types"]), f"{field}: {cases}"
+    boxes = [name for _, cases in switches for name in cases.values() if name.endswith("_value")]
+    assert all(spec["types"][b]["seq"] == [{"id": "value", "type": b[:-len("_value")]}] for b in boxes)
 
 
 def test_version_conditions_are_bit_ranges():
