@@ -209,6 +209,8 @@ def _from_record(con: Record, value: Any, context: Container, path: str) -> Any:
 def _from_guard(con: Guard, value: Any, context: Container, path: str) -> Any:
     present = bool(evaluate(con.condition, context))
     if value is None:
+        if present and con.nested:
+            return _from(con.subcon, value, context, path)  # the inner guard decides
         if present:
             raise _JsonError(f"a value is required here ({_where(context)}), got null", path)
         return None

@@ -523,6 +523,12 @@ class Guard(Subconstruct):
         self.absent = absent
         """Words for where the field does not exist: ``"before 1.9"``, ``"in non-mesh nodes"``."""
         self.derived = isinstance(_unwrap(subcon), Rebuild)
+        inner = subcon
+        while isinstance(inner, Renamed):
+            inner = inner.subcon
+        self.nested = isinstance(inner, Guard)
+        """A guard around another guard: where this one holds, the inner one decides whether a
+        value is required."""
 
     def _parse(self, stream, context, path):
         if evaluate(self.condition, context):
@@ -533,7 +539,7 @@ class Guard(Subconstruct):
         present = bool(evaluate(self.condition, context))
         if self.derived:
             return present
-        if present and obj is None:
+        if present and obj is None and not self.nested:
             raise FieldError(f"a value is required here ({self._where(context)})", path=path)
         if not present and obj is not None:
             raise FieldError(
@@ -741,6 +747,11 @@ def _coercion(con: Any) -> Callable[[Any, Any], Any] | None:
         return _coerce_float
     if isinstance(con, Switch):
         return _switch_rule(con)
+    if isinstance(con, ByVersion):
+        # a record does not know its file's version: alternatives that coerce alike share a rule
+        arrays = [_unwrap_all(alt) for alt in con.alternatives()]
+        if all(isinstance(a, BulkArray) for a in arrays) and len({(a.spec.dtype, a.count is None) for a in arrays}) == 1:
+            return _coercion(arrays[0])
     return None
 
 
@@ -758,6 +769,8 @@ def make_default(con: Any, declared: Any, version: str) -> Any:
     """A fresh value of the declared default ``declared`` of field ``con`` for ``version``."""
     value = declared(version) if callable(declared) and not isinstance(declared, enum.Enum) else declared
     inner = _unwrap_all(con)
+    while isinstance(inner, ByVersion):
+        inner = _unwrap_all(inner.choice(version))
     if isinstance(inner, Items):
         return list(value)
     if isinstance(inner, BulkArray):
@@ -786,11 +799,14 @@ class _Field:
 
     name: str
     con: Any
-    guard: Guard | None
+    guards: tuple[Guard, ...]
+    """The guards around the field, outermost first; it exists where all of them hold."""
     default: Any
     coerce: Callable[[Any, Any], Any] | None
     children: Any
     """The record construct of a field that holds records (one, or a list of them), else None."""
+    by_version: bool = False
+    """Whether the field's type changes with the version (a ``ByVersion``) and it has a default."""
 
 
 class Record(Adapter):
@@ -821,11 +837,11 @@ class Record(Adapter):
 
     @staticmethod
     def _field(sc: Any) -> _Field:
-        guard = None
+        guards = []
         con = sc
         while isinstance(con, (Renamed, Guard)):
-            if isinstance(con, Guard) and guard is None:
-                guard = con
+            if isinstance(con, Guard):
+                guards.append(con)
             con = con.subcon
         children = None
         if isinstance(con, Record):
@@ -833,7 +849,9 @@ class Record(Adapter):
         elif isinstance(con, Items):
             item = _unwrap_all(con.subcon)
             children = item if isinstance(item, Record) else None
-        return _Field(sc.name, sc, guard, declared_default(sc), _coercion(sc), children)
+        default = declared_default(sc)
+        by_version = isinstance(_unwrap_all(sc), ByVersion) and default is not None
+        return _Field(sc.name, sc, tuple(guards), default, _coercion(sc), children, by_version)
 
     def _decode(self, obj, context, path):
         record = self._new(self.cls)
@@ -856,7 +874,7 @@ class Record(Adapter):
         d = record.__dict__
         for f in self.plan:
             if d.get(f.name) is DEFAULT:
-                present = f.guard is None or _holds(f.guard, d, version, parent)
+                present = _holds(f.guards, d, version, parent)
                 d[f.name] = make_default(f.con, f.default, version) if present and f.default is not None else None
                 if f.coerce is not None and d[f.name] is not None:
                     d[f.name] = f.coerce(d[f.name], record)
@@ -869,12 +887,19 @@ class Record(Adapter):
         self.resolve(record, version, parent)
         for f in self.plan:
             value = d.get(f.name)
-            if f.guard is not None and f.default is not None:
-                present = _holds(f.guard, d, version, parent)
+            if f.guards and f.default is not None:
+                present = _holds(f.guards, d, version, parent)
                 if present and value is None:
                     value = d[f.name] = make_default(f.con, f.default, version)
                 elif not present and value is not None and same_value(value, make_default(f.con, f.default, version)):
                     value = d[f.name] = None
+            if f.by_version and value is not None:
+                # a default of another version's type (a record made on its own takes the
+                # reference version's) becomes this version's default
+                mine = make_default(f.con, f.default, version)
+                if not same_value(value, mine) and any(
+                        same_value(value, make_default(f.con, f.default, other)) for other in SUPPORTED):
+                    value = d[f.name] = mine
             if f.children is not None and value is not None:
                 items = value if isinstance(value, (list, tuple)) else [value]
                 for item in items:
@@ -882,16 +907,19 @@ class Record(Adapter):
                         f.children.fit(item, version, d)
 
 
-def _holds(guard: Guard, fields: dict, version: str, parent: Any) -> bool:
-    """Whether ``guard`` holds for a record of these fields in a file of ``version``."""
+def _holds(guards: tuple[Guard, ...], fields: dict, version: str, parent: Any) -> bool:
+    """Whether every one of ``guards`` holds for a record of these fields in a file of ``version``."""
     context = Container(fields)
     context._ = parent
     context._root = {"version": version}
     context._parsing = False
-    try:
-        return bool(evaluate(guard.condition, context))
-    except (KeyError, AttributeError, TypeError):
-        return True
+    for guard in guards:
+        try:
+            if not evaluate(guard.condition, context):
+                return False
+        except (KeyError, AttributeError, TypeError):
+            pass
+    return True
 
 
 def version_offset(schema: Record) -> int:

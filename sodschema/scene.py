@@ -74,7 +74,7 @@ def node_role(tree_node: TreeNode) -> str:
     """The :class:`Role` of one node; an unknown node type gives ``"type N"``."""
     node = tree_node.node
     kind = node.node_type
-    if kind == NodeType.MESH:
+    if kind == NodeType.MESH or node.mesh_name:  # the oldest nodes name their mesh whatever their type
         return Role.MESH
     if kind == NodeType.SPRITE:
         return Role.SPRITE

@@ -138,8 +138,10 @@ class _Walk(Walker):
                 present[name] = True
                 out[name] = self.value(sc, value, src_inner, dst_inner, f"{path}.{name}" if path else name)
                 continue
-            in_source = bool(evaluate(guard.condition, src_inner))
-            in_target = present[name] = bool(evaluate(guard.condition, dst_inner))
+            guards = _guards(sc)
+            in_source = all(evaluate(g.condition, src_inner) for g in guards)
+            in_target = present[name] = all(evaluate(g.condition, dst_inner) for g in guards)
+            guard = next((g for g in guards if not evaluate(g.condition, dst_inner)), guard)
             here = f"{path}.{name}" if path else name
             if in_source and in_target:
                 out[name] = self.value(sc, value, src_inner, dst_inner, here)
@@ -236,6 +238,16 @@ def _plan(con: Record) -> list[tuple[str, Construct, Guard | None]]:
     if plan is None:
         plan = _PLANS[id(con)] = [(name, sc, _guard(sc)) for name, sc in _named(con)]
     return plan
+
+
+def _guards(sc: Construct) -> list[Guard]:
+    """The guards around a field, outermost first (a field exists where all of them hold)."""
+    found = []
+    while type(sc) in (Renamed, Hinted, Guard):
+        if type(sc) is Guard:
+            found.append(sc)
+        sc = sc.subcon
+    return found
 
 
 def _guard(sc: Construct) -> Guard | None:
