@@ -26,6 +26,7 @@ from .model import (
     NodeType,
     Sod,
     Texture,
+    Polygon,
     VertexLightingGroup,
     identity_matrix,
 )
@@ -53,6 +54,7 @@ __all__ = [
     "Mesh",
     "CullType",
     "Texture",
+    "Polygon",
     "VertexLightingGroup",
     "AnimationChannel",
     "ChannelType",

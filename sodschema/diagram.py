@@ -111,6 +111,15 @@ def place(records: list[RecordType] | None = None) -> list[Box]:
                 if id(child) not in boxes:
                     boxes[id(child)] = Box(next(r for r in records if r.con is child), box.depth + 1)
                     parent_row[id(child)] = (box, i)
+    changed = True
+    while changed:  # a record held at two depths (the mesh: in the mesh list and in nodes) stands right of both
+        changed = False
+        for box in order:
+            for f in box.record.fields:
+                for child in field_records(f):
+                    if boxes[id(child)].depth <= box.depth:
+                        boxes[id(child)].depth = box.depth + 1
+                        changed = True
     for box in order:
         cells = [_cells(f) for f in box.record.fields]
         widths = [max([len(c[k]) for c in cells] + [0]) for k in range(3)]

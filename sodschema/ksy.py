@@ -150,8 +150,10 @@ class _Boxed(str):
 
 
 def _one_kind(types: dict[str, str]) -> dict[str, str]:
-    """Case types that are all user types or all one number type: numbers boxed otherwise."""
-    if len(set(types.values())) == 1 or not any(_PRIMITIVE.match(t) for t in types.values()):
+    """Case types that are all user types, all integers or all one float type (Kaitai finds a
+    common type for these in every target): numbers boxed otherwise."""
+    kinds = {("int" if t[0] in "us" else t) if _PRIMITIVE.match(t) else "type" for t in types.values()}
+    if len(kinds) == 1:
         return types
     return {label: _Boxed(t) if _PRIMITIVE.match(t) else t for label, t in types.items()}
 

@@ -231,7 +231,7 @@ NODE = Record(Node, Struct(
     "parent" / Hinted(IDENTIFIER, refers_to="nodes.name", root=True, default="", code="H101") * "name of the parent node; null for the root",
     "local_transform" / Hinted(ByVersion(Hinted(BulkArray(MATRIX34), rotation=True),
                                          (OLDEST, BulkArray(MATRIX44))), default=transform_default)
-    * "transform relative to the parent: right, up, front, position (16 FLOATs of unverified element order where it is a 4x4 matrix)",
+    * "transform relative to the parent: right, up, front, position (where it is 16 FLOATs, a 4x4 matrix whose element order is unknown)",
     "mesh" / Guard(since("1.2"), Guard(this.node_type == int(NodeType.MESH), MESH, "in nodes that are not meshes"),
                    "where meshes are listed apart")
     * "the mesh, for mesh nodes",
@@ -240,7 +240,7 @@ NODE = Record(Node, Struct(
     * "@emitter name from the .spr files, for emitter nodes",
     "mesh_name" / Guard(OLDEST, Hinted(IDENTIFIER, refers_to="meshes.name", optional=True, default="", code="H102"),
                         "where meshes belong to their nodes")
-    * "name of the mesh record this node shows (the node type does not say; meaning unverified)",
+    * "name of the mesh record this node shows, whatever its node type (whose meaning is unknown here)",
 ))
 
 # [7] Animation channels

@@ -73,7 +73,7 @@ _OLD, _NEW = b"StarTrekDB", b"Storm3D_SW"  # the magics of real files: old ones 
 
 VERSIONS: tuple[Version, ...] = (
     _v("1.0", True, True, "StarTrekDB magic; decoded from a single stock Armada file (Wviracod): "
-       "its node type and matrix element order are unverified", _OLD),
+       "what its node type and the element order of its matrices mean is unknown", _OLD),
     _v("1.2", True, True, "StarTrekDB magic; stock Armada files (polygons, a texture table)", _OLD),
     _v("1.4", True, True, "StarTrekDB magic; stock Armada files", _OLD),
     _v("1.5", True, True, "StarTrekDB magic; stock Armada files", _OLD),

@@ -156,7 +156,7 @@ def test_trailing_bytes_are_the_error_after_complete_fields():
 
 
 def test_unknown_version_and_unknown_channel_type_stop_at_their_field():
-    bits = struct.pack("<f", 1.0)
+    bits = struct.pack("<f", 1.3)  # no such version
     result = explain(REFERENCE_18[:10] + bits + REFERENCE_18[14:])
     assert isinstance(result.error, UnsupportedVersionError)
     assert [s.path for s in result.spans] == ["magic"]

@@ -317,7 +317,7 @@ def test_an_unknown_construct_class_is_a_loud_error_not_a_silent_slow_path(monke
 
 
 def test_unsupported_versions_have_no_fast_path():
-    assert fastpath.compiled("1.2") is None and fastpath.compiled(1.8) is None
+    assert fastpath.compiled("1.3") is None and fastpath.compiled(1.8) is None
     assert fastpath.compiled("1.8") is fastpath.compiled("1.8")  # generated once, then kept
 
 

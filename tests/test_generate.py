@@ -110,7 +110,7 @@ def test_impossible_requests_are_usage_errors(tmp_path, capsys):
     assert main(["generate", "-n", "-1", str(tmp_path)]) == 2
     assert list(tmp_path.iterdir()) == []
     with pytest.raises(SystemExit):
-        main(["generate", "--version", "1.2", str(tmp_path)])
+        main(["generate", "--version", "1.3", str(tmp_path)])
 
 
 def test_without_hypothesis_the_command_says_what_to_install(tmp_path):

@@ -39,7 +39,8 @@ def test_examples_round_trip(name):
 def test_shape_comes_from_the_schema_counts_left_out_absent_fields_null():
     obj = to_json(_shuttle())
     assert list(obj) == public_fields(SOD.subcon)
-    assert list(obj)[:5] == ["magic", "version", "legacy_table", "lighting_materials", "nodes"]
+    assert list(obj)[:6] == ["magic", "version", "legacy_table", "lighting_materials", "meshes", "nodes"]
+    assert obj["meshes"] is None  # the mesh list of the oldest layout
     assert "node_count" not in obj and "lighting_material_count" not in obj
     assert obj["version"] == "1.8" and obj["legacy_table"] is None
     mesh_node = next(n for n in obj["nodes"] if n["mesh"] is not None)
@@ -130,7 +131,7 @@ BAD = [
     (lambda o: o["nodes"][3].__setitem__("mesh", {}), "$.nodes[3].mesh", "does not exist in nodes that are not meshes"),
     (lambda o: o["nodes"][13].__setitem__("mesh", None), "$.nodes[13].mesh", "a value is required here"),
     (lambda o: o.__setitem__("legacy_table", []), "$.legacy_table", "does not exist after 1.6"),
-    (lambda o: o.__setitem__("version", "1.2"), "$.version", "expected a version name"),
+    (lambda o: o.__setitem__("version", "1.3"), "$.version", "expected a version name"),
     (lambda o: o.__setitem__("magic", "Storm3D"), "$.magic", "expected one of"),
     (lambda o: o.__setitem__("nodes", "none"), "$.nodes", "expected an array"),
     (lambda o: o["lighting_materials"][0].__setitem__("specular_power", {"f32": "zz"}),

@@ -12,6 +12,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -29,6 +30,7 @@ from sodschema.walk import unwrap
 from sodschema.ksy import field_id, kaitai_field, ksy_spec, ksy_text, version_enum_name
 from sodschema.primitives import (
     BulkArray,
+    ByVersion,
     Count,
     Float32,
     IntEnumField,
@@ -117,6 +119,10 @@ def _flat(spec, theirs) -> list:
     return [v for item in items for v in item.values]
 
 
+_VERSION = ["1.8"]
+"""The version of the file being compared."""
+
+
 def compare(rt: RecordType, ours, theirs, path: str, diffs: list[str], seen: list[int]) -> None:
     """Append a line to ``diffs`` for every field where the two parses disagree."""
     for f in rt.fields:
@@ -126,6 +132,8 @@ def compare(rt: RecordType, ours, theirs, path: str, diffs: list[str], seen: lis
         kid = field_id(f)
         theirs_value = getattr(theirs, kid, None)
         con = f.con
+        while isinstance(con, ByVersion):  # the file's version decides which type was read
+            con = unwrap(con.choice(_VERSION[0]))[0]
         if isinstance(con, Count):
             counted = getattr(ours, con.of)
             ours_value = None if counted is None else len(counted)
@@ -173,6 +181,7 @@ def both_parse(kaitai_sod, data: bytes) -> tuple[list[str], int]:
     from kaitaistruct import KaitaiStream, BytesIO
 
     ours = sodschema.parse(data)
+    _VERSION[0] = ours.version
     stream = KaitaiStream(BytesIO(data))
     theirs = kaitai_sod(stream)
     diffs: list[str] = []
@@ -274,13 +283,15 @@ def _switches(spec: dict):
 
 def test_switch_cases_are_of_one_kind():
     """What cpp_stl needs, checked without the compiler: a switch's cases are all types of the
-    spec, or all one number type; a number beside types is boxed in a type holding it as value."""
+    spec, all integers, or all one float type; a number beside types is boxed in a type holding
+    it as value."""
     spec = ksy_spec()
     switches = list(_switches(spec))
     assert switches
     for field, cases in switches:
         kinds = set(cases.values())
-        assert len(kinds) == 1 or kinds <= set(spec["types"]), f"{field}: {cases}"
+        integers = all(re.fullmatch(r"[us][1248]", k) for k in kinds)
+        assert len(kinds) == 1 or integers or kinds <= set(spec["types"]), f"{field}: {cases}"
     boxes = [name for _, cases in switches for name in cases.values() if name.endswith("_value")]
     assert all(spec["types"][b]["seq"] == [{"id": "value", "type": b[:-len("_value")]}] for b in boxes)
 
@@ -289,4 +300,4 @@ def test_version_conditions_are_bit_ranges():
     text = ksy_text()
     assert f'if: "_root.version_bits >= 0x{version_named("1.9").bits:08x}"' in text
     assert f'if: "_root.version_bits <= 0x{version_named("1.6").bits:08x}"' in text
-    assert "if: \"node_type == node_type::mesh\"" in text
+    assert "(node_type == node_type::mesh)" in text

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 import sodschema
-from sodschema import LightingMaterial, Mesh, Node, NodeType, Sod, VertexLightingGroup
+from sodschema import LightingMaterial, Mesh, Node, NodeType, Polygon, Sod, VertexLightingGroup
 from test_worked_example import worked_example
 
 
@@ -91,12 +91,19 @@ def test_a_file_of_every_version_is_made_from_scratch_without_version_fields():
     for version in SUPPORTED:
         bare = Sod(version=version, lighting_materials=[LightingMaterial(name="m")], nodes=[Node(name="root")])
         assert sodschema.parse(sodschema.build(bare)) == bare, version
-        sod = Sod(version=version, lighting_materials=[LightingMaterial(name="m")], nodes=[
-            Node(name="root"),
-            Node(node_type=NodeType.MESH, name="hull", parent="root", mesh=Mesh(
-                vertices=[[0, 0, 0], [1, 0, 0], [0, 1, 0]], texcoords=[[0, 0], [1, 0], [0, 1]],
-                vertex_lighting_groups=[VertexLightingGroup(lighting_material="m", faces=[[[0, 0], [1, 1], [2, 2]]])])),
-        ])
+        polygons = version in ("1.0", "1.2")  # the oldest meshes hold polygons
+        mesh = Mesh(vertices=[[0, 0, 0], [1, 0, 0], [0, 1, 0]], texcoords=[[0, 0], [1, 0], [0, 1]])
+        if polygons:
+            mesh.polygons = [Polygon(corners=[[0, 0], [1, 1], [2, 2]])]
+        else:
+            mesh.vertex_lighting_groups = [VertexLightingGroup(lighting_material="m", faces=[[[0, 0], [1, 1], [2, 2]]])]
+        if version == "1.0":  # a list of meshes that nodes name
+            mesh.name = "hull"
+            sod = Sod(version=version, lighting_materials=[LightingMaterial(name="m")], meshes=[mesh], nodes=[
+                Node(name="root"), Node(name="hull", parent="root", mesh_name="hull")])
+        else:
+            sod = Sod(version=version, lighting_materials=[LightingMaterial(name="m")], nodes=[
+                Node(name="root"), Node(node_type=NodeType.MESH, name="hull", parent="root", mesh=mesh)])
         data = sodschema.build(sod)
         assert sodschema.parse(data) == sod, version
         assert sodschema.sizeof(sod) == len(data)
@@ -162,8 +169,10 @@ def test_model_fields_are_the_schemas_in_order():
         stack.extend(getattr(con, "subcons", []) or [])
         if getattr(con, "subcon", None) is not None:
             stack.append(con.subcon)
-        stack.extend(getattr(con, "cases", {}).values())
-    assert len({r.cls for r in records}) == 9
+        cases = getattr(con, "cases", {})
+        stack.extend(cases.values() if isinstance(cases, dict) else (alt for _, alt in cases))  # a Switch, a ByVersion
+        stack.extend([con.default] if isinstance(cases, tuple) else [])
+    assert len({r.cls for r in records}) == 10
     for record in records:
         assert [f.name for f in dataclasses.fields(record.cls)] == record.fields
 

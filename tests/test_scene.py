@@ -6,7 +6,7 @@ import pytest
 
 import sodschema
 from sodschema import Mesh, Node, NodeType, Sod, VertexLightingGroup
-from sodschema.scene import game_view, is_overlay, most_detailed
+from sodschema.scene import game_view, is_overlay, most_detailed, node_mesh, triangle_count
 
 from conftest import corpus_files, need
 
@@ -89,8 +89,7 @@ def test_in_stock_files_the_best_level_holds_the_most_triangles(corpus_file):
     shown = game_view(sod)
     every = game_view(sod, lod="all", overlays=True)
     assert set(shown) <= set(every) and len(every) == len(sod.nodes)  # all, with overlays: every node
-    triangles = {i: sum(len(g.faces) for g in sod.nodes[i].mesh.vertex_lighting_groups)
-                 for i in every if sod.nodes[i].mesh is not None}
+    triangles = {i: triangle_count(mesh) for i in every if (mesh := node_mesh(sod, sod.nodes[i])) is not None}
     roots = sod.tree()
     for root in roots:
         for _, t in root.walk():

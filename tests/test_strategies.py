@@ -426,7 +426,7 @@ def test_defaults_and_bad_knobs():
     with pytest.raises(ValueError, match="root node"):
         sods(plausible=True, max_nodes=0)
     with pytest.raises(ValueError, match="unsupported version"):
-        sods(version="1.2")
+        sods(version="1.3")
     assert _examples(sods(plausible=False, max_nodes=0), 5)[0].nodes == []
     versions = {s.version for s in _examples(sods(version=None, plausible=False, max_nodes=1), 60)}
     assert len(versions) > 1 and versions <= set(SUPPORTED)

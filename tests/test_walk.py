@@ -191,7 +191,7 @@ def test_docs_tell_a_widened_count_per_version(made_up_version):
 
     text = markdown(None, None, schema=widening_schema(made_up_version))
     row = next(line for line in text.splitlines() if line.startswith("|  | `point_count`"))
-    assert "UINT16 in 1.4 to 1.93; UINT32 in 1.94" in row and "2 in 1.4 to 1.93; 4 in 1.94" in row
+    assert "UINT16 in 1.0 to 1.93; UINT32 in 1.94" in row and "2 in 1.0 to 1.93; 4 in 1.94" in row
     section = text.split(f"### Version {made_up_version}")[1]
     assert "`BAG.point_count` | changes type (in 1.8: UINT16) | UINT32 | 4 |" in section
     assert "The same layout as 1.8." in text.split("### Version 1.93")[1].split("###")[0]
