@@ -238,7 +238,7 @@ NODE = Record(Node, Struct(
     "emitter" / Guard(this.node_type == int(NodeType.EMITTER), Hinted(IDENTIFIER, min_length=1),
                       "in nodes that are not emitters")
     * "@emitter name from the .spr files, for emitter nodes",
-    "mesh_name" / Guard(OLDEST, Hinted(IDENTIFIER, refers_to="meshes.name", optional=True, default="", code="H102"),
+    "mesh_name" / Guard(OLDEST, Hinted(IDENTIFIER, refers_to="meshes.name", optional=True, default="", code="H107"),
                         "where meshes belong to their nodes")
     * "name of the mesh record this node shows, whatever its node type (whose meaning is unknown here)",
 ))

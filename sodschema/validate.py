@@ -17,17 +17,22 @@ H103    error     parent links form a cycle (a node is its own ancestor)
 H104    warning   several root nodes (null parent)
 H105    warning   a child comes before its parent in the node list
 H106    error     no root node at all
+H107    error     a node names a mesh that the mesh list does not hold
 M201    error     a face's vertex index is not below the mesh's vertex count
 M202    error     a face's texcoord index is not below the mesh's texcoord count
 M203    error     an end index is not below the mesh's vertex count
 M204    warning   an empty mesh: no vertices or no triangles
 M205    warning   a texture name with a path separator or an image extension
 M206    error     vertex positions or texture coordinates that are not finite
+M207    warning   a polygon of fewer than three corners (it draws nothing)
+M208    warning   a texture-table entry that is not the texture of its mesh (post-order)
 L301    warning   a lighting material referenced but not defined in this file
 L302    warning   a lighting material name defined more than once
+L303    warning   a lighting material that is not the one of its mesh (post-order)
 T401    warning   a matrix that is not orthonormal (scale or shear beyond tolerance)
 T402    info      a mirrored matrix (its axes are left-handed: determinant below 0)
 T403    error     a matrix with a value that is not finite
+T404    info      a 16-FLOAT transform whose fourth column is not (0, 0, 0, 1)
 E501    warning   an unknown node type
 E502    warning   an unknown lighting model
 E503    warning   an unknown cull type
@@ -46,6 +51,14 @@ Tolerances and choices, measured on the 207 corpus files (6,967 node matrices):
   Operations file); every other matrix is within 3e-7. So 0.01 passes every stock file and
   catches a real scale or shear. Animation keys are matrices too and are checked the same way.
 - Mirrored (T402) is info: 109 matrices of 14 stock files are mirrored.
+- The 16 FLOATs of the oldest transforms are checked as a MATRIX34 (the rows right, up,
+  front, position: :func:`sodschema.scene.matrix34`), under an assumption about their element
+  order that the one real file (two identities) cannot settle; a fourth column other than
+  ``(0, 0, 0, 1)`` (T404) is where that assumption would not hold.
+- Where faces are polygons, the texture table and the lighting materials go with the mesh
+  nodes in post-order (reference 14.1, :mod:`sodschema.tables`): an entry that differs from
+  its mesh (M208, L303) is reported, and a table of the wrong length under the table's path.
+  Such a file still parses and builds back as stored.
 - An extension (M205) is one of :data:`IMAGE_EXTENSIONS`: stock Armada backgrounds are named
   ``Mbg01.5`` and the like (54 meshes), whose dot is part of the name, not an extension.
 - Lighting models (E502) are read with their version's meaning: the 7 stock materials of 1.4
@@ -69,8 +82,9 @@ import numpy as np
 from .hints import Hint, Place, hinted_fields
 from .model import ChannelType, Mesh, Sod
 from .primitives import BulkArray, IntEnumField, Record
-from .scene import texture_names
+from .scene import matrix34, texture_names, triangle_count
 from .schema import SOD
+from .tables import table_mismatches
 from .tree import node_tree
 from .words import count as counted
 
@@ -87,17 +101,22 @@ CODES: dict[str, tuple[str, str]] = {
     "H104": ("warning", "several roots"),
     "H105": ("warning", "child before parent"),
     "H106": ("error", "no root"),
+    "H107": ("error", "mesh name names no mesh"),
     "M201": ("error", "vertex index out of range"),
     "M202": ("error", "texcoord index out of range"),
     "M203": ("error", "end index out of range"),
     "M204": ("warning", "empty mesh"),
     "M205": ("warning", "texture name with path or extension"),
     "M206": ("error", "non-finite mesh data"),
+    "M207": ("warning", "polygon of fewer than three corners"),
+    "M208": ("warning", "texture table does not follow the meshes"),
     "L301": ("warning", "lighting material not defined"),
     "L302": ("warning", "lighting material defined twice"),
+    "L303": ("warning", "lighting materials do not follow the meshes"),
     "T401": ("warning", "matrix not orthonormal"),
     "T402": ("info", "mirrored matrix"),
     "T403": ("error", "non-finite matrix"),
+    "T404": ("info", "16-FLOAT transform of unknown meaning"),
     "E501": ("warning", "unknown node type"),
     "E502": ("warning", "unknown lighting model"),
     "E503": ("warning", "unknown cull type"),
@@ -157,15 +176,34 @@ def _validate(sod: Sod) -> list[Finding]:
     findings.extend(_hierarchy(sod))
     findings.extend(check_hints(_SOD, sod))
     findings.extend(_lighting_materials(sod))
+    findings.extend(_tables(sod))
     suspect = _suspect_transforms(sod)
     for i, node in enumerate(sod.nodes):
         path = f"nodes[{i}]"
         if suspect[i]:
-            findings.extend(_matrices(node.local_transform[None], f"{path}.local_transform", single=True))
+            findings.extend(_transform(node.local_transform, f"{path}.local_transform"))
         if node.mesh is not None:
             findings.extend(_mesh(sod, node.mesh, f"{path}.mesh", node.name))
+    for i, mesh in enumerate(sod.meshes or []):
+        findings.extend(_mesh(sod, mesh, f"meshes[{i}]", mesh.name or ""))
     findings.extend(_animation(sod))
     return findings
+
+
+def _transform(transform: Any, path: str) -> Iterator[Finding]:
+    m = np.asarray(transform)
+    if m.shape == (4, 4):
+        column = m[:, 3].astype(np.float64)
+        if not np.array_equal(column, [0.0, 0.0, 0.0, 1.0]):
+            yield _finding("T404", f"the fourth column is {column.tolist()}, not (0, 0, 0, 1): what the "
+                                   "transform means is not known", path)
+    yield from _matrices(matrix34(m)[None], path, single=True)
+
+
+def _tables(sod: Sod) -> Iterator[Finding]:
+    for mismatch in table_mismatches(sod):
+        code = "L303" if mismatch.path.startswith("lighting_materials") else "M208"
+        yield _finding(code, mismatch.message, mismatch.path)
 
 
 # --------------------------------------------------------------------------------------------
@@ -224,9 +262,15 @@ def _lighting_materials(sod: Sod) -> Iterator[Finding]:
 
 def _mesh(sod: Sod, mesh: Mesh, path: str, name: str) -> Iterator[Finding]:
     nvertices = len(mesh.vertices)
-    triangles = sum(len(g.faces) for g in mesh.vertex_lighting_groups)
+    triangles = triangle_count(mesh)
     if nvertices == 0 or triangles == 0:
         yield _finding("M204", f"mesh {name!r} has {nvertices} vertices and {triangles} triangles", path)
+    short = [k for k, p in enumerate(mesh.polygons or []) if len(p.corners) < 3]
+    if short:
+        k = short[0]
+        yield _finding("M207", f"{counted(len(short), 'polygon')} of mesh {name!r} {'has' if len(short) == 1 else 'have'} "
+                               f"fewer than three corners (first: polygons[{k}], "
+                               f"{counted(len(mesh.polygons[k].corners), 'corner')})", f"{path}.polygons[{k}]")
     for field, values in (("vertices", mesh.vertices), ("texcoords", mesh.texcoords)):
         if not values.size:
             continue
@@ -285,6 +329,8 @@ def _suspect_transforms(sod: Sod) -> np.ndarray:
     looser bounds (a per-node numpy call costs more than the whole screen); only those are
     checked one by one, so the findings are exactly those of checking every node."""
     try:
+        if any(np.shape(node.local_transform) != (4, 3) for node in sod.nodes):
+            return np.ones(len(sod.nodes), dtype=bool)  # 16-FLOAT transforms: each checked on its own
         m = np.stack([node.local_transform for node in sod.nodes]).astype(np.float64).reshape(-1, 4, 3)
     except (ValueError, TypeError, AttributeError):  # a model holding something odd: check every node
         return np.ones(len(sod.nodes), dtype=bool)
@@ -303,7 +349,7 @@ def _count(mask: np.ndarray, single: bool) -> str:
 
 
 def _animation(sod: Sod) -> Iterator[Finding]:
-    for k, channel in enumerate(sod.animation_channels):
+    for k, channel in enumerate(sod.animation_channels or []):
         path = f"animation_channels[{k}]"
         if channel.channel_type == ChannelType.MATRIX and isinstance(channel.keys, np.ndarray) and channel.keys.ndim == 3:
             yield from _matrices(channel.keys, f"{path}.keys", single=False)

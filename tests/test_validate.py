@@ -16,10 +16,12 @@ from conftest import corpus_files, need
 from sodschema import (
     AnimationChannel,
     AnimationReference,
+    LegacyEntry,
     LightingMaterial,
     Mesh,
     Node,
     NodeType,
+    Polygon,
     Sod,
     Texture,
     VertexLightingGroup,
@@ -114,18 +116,69 @@ BREAKERS: dict[str, tuple[Callable[[Sod], None], str]] = {
 }
 
 
+def good_12() -> Sod:
+    """A small valid 1.2 model: a polygon mesh whose tables follow it."""
+    return Sod(
+        magic="StarTrekDB", version="1.2",
+        legacy_table=[LegacyEntry(first="hulltex", second="hulltex", data=bytes([0, 0, 0, 0, 2, 1, 2]))],
+        lighting_materials=[LightingMaterial(name="hull", lighting_model=2)],
+        nodes=[
+            Node(name="root"),
+            Node(node_type=NodeType.MESH, name="m_hull", parent="root", mesh=Mesh(
+                texture="hulltex", lighting_material="hull", vertices=[[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]],
+                texcoords=[[0, 0], [1, 0], [0, 1], [1, 1]],
+                polygons=[Polygon(corners=[[0, 0], [1, 1], [3, 3], [2, 2]])])),
+        ],
+    )
+
+
+def good_10() -> Sod:
+    """A small valid 1.0 model: a mesh list and nodes that name its meshes."""
+    return Sod(
+        magic="StarTrekDB", version="1.0", legacy_table=[], lighting_materials=[],
+        meshes=[Mesh(name="hull", texture="hulltex", vertices=[[0, 0, 0], [1, 0, 0], [0, 1, 0]],
+                     texcoords=[[0, 0], [1, 0], [0, 1]], polygons=[Polygon(corners=[[0, 0], [1, 1], [2, 2]])])],
+        nodes=[Node(name="root", mesh_name="hull"), Node(name="copy", parent="root", mesh_name="hull")],
+    )
+
+
+def _polygon_mesh(sod: Sod) -> Mesh:
+    return _node(sod, "m_hull").mesh
+
+
+OLD_BREAKERS: dict[str, tuple[Callable[[], Sod], Callable[[Sod], None], str]] = {
+    "H107": (good_10, lambda s: _set(s.nodes[1], mesh_name="gone"), "nodes[1].mesh_name"),
+    "T404": (good_10, lambda s: s.nodes[1].local_transform.__setitem__((0, 3), 0.5), "nodes[1].local_transform"),
+    "M207": (good_12, lambda s: _polygon_mesh(s).polygons.append(Polygon(corners=[[0, 0], [1, 1]])),
+             "nodes[1].mesh.polygons[1]"),
+    "M208": (good_12, lambda s: _set(s.legacy_table[0], first="other"), "legacy_table[0].first"),
+    "L303": (good_12, lambda s: _set(_polygon_mesh(s), lighting_material=""), "lighting_materials[0].name"),
+}
+"""Codes of the oldest layouts, each broken from a good model of its version."""
+
+
 def test_every_code_has_a_breaker():
-    assert set(BREAKERS) == set(CODES)
+    assert set(BREAKERS) | set(OLD_BREAKERS) == set(CODES) and not set(BREAKERS) & set(OLD_BREAKERS)
 
 
-def test_good_model_has_no_findings():
-    sod = good()
-    sodschema.build(sod)
+@pytest.mark.parametrize("make", [good, good_12, good_10])
+def test_good_model_has_no_findings(make):
+    sod = make()
+    assert sodschema.parse(sodschema.build(sod)) == sod
     assert validate(sod) == []
 
 
 @pytest.mark.parametrize("code", sorted(CODES))
 def test_each_code_is_triggered_where_it_should_be(code):
+    if code in OLD_BREAKERS:
+        make, breaker, path = OLD_BREAKERS[code]
+        sod = make()
+        breaker(sod)
+        sod = sodschema.parse(sodschema.build(sod))
+        found = validate(sod)
+        assert [(f.code, f.path) for f in found] == [(code, path)]
+        assert found[0].severity == CODES[code][0]
+        return
     sod = good()
     breaker, path = BREAKERS[code]
     breaker(sod)
@@ -343,8 +396,11 @@ def test_reference_index_and_enum_checks_are_the_schemas_hints():
             stack.append(sc)
         if getattr(con, "subcon", None) is not None:
             stack.append(con.subcon)
-        stack.extend(getattr(con, "cases", {}).values())
-    assert codes == {"H101", "M201", "M202", "M203", "L301", "A601", "A602",
+        cases = getattr(con, "cases", {})
+        stack.extend(cases.values() if isinstance(cases, dict) else [alt for _, alt in cases])  # Switch, ByVersion
+        if isinstance(cases, tuple):
+            stack.append(con.default)
+    assert codes == {"H101", "H107", "M201", "M202", "M203", "L301", "A601", "A602",
                      "E501", "E502", "E503", "E504", "E505"}
     assert codes <= set(CODES)
 
