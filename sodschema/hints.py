@@ -53,7 +53,8 @@ class Hint:
     """Plausible range of a float field or of every float of a float array."""
     rotation: bool = False
     """Items of shape (4, 3) are transforms: the first three rows an orthonormal right-handed
-    basis (a rotation), the last a position (within ``floats`` when given)."""
+    basis (a rotation), the last a position (within ``floats`` when given); items of shape
+    (4, 4) are those rows with a fourth column (0, 0, 0, 1)."""
     size: str | None = None
     """The size knob that bounds the length of this list or array (``nodes``, ``vertices``)."""
     items: tuple[int, int] | None = None

@@ -230,7 +230,7 @@ NODE = Record(Node, Struct(
     "name" / Hinted(IDENTIFIER, unique=True, min_length=1) * "node name; not unique (sprites share names)",
     "parent" / Hinted(IDENTIFIER, refers_to="nodes.name", root=True, default="", code="H101") * "name of the parent node; null for the root",
     "local_transform" / Hinted(ByVersion(Hinted(BulkArray(MATRIX34), rotation=True),
-                                         (OLDEST, BulkArray(MATRIX44))), default=transform_default)
+                                         (OLDEST, Hinted(BulkArray(MATRIX44), rotation=True))), default=transform_default)
     * "transform relative to the parent: right, up, front, position (where it is 16 FLOATs, a 4x4 matrix whose element order is unknown)",
     "mesh" / Guard(since("1.2"), Guard(this.node_type == int(NodeType.MESH), MESH, "in nodes that are not meshes"),
                    "where meshes are listed apart")

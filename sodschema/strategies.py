@@ -73,9 +73,10 @@ from .primitives import (
     VersionField,
 )
 from .schema import SOD
+from .tables import derive_tables
 from . import versions as version_table
 from .versions import version_named
-from .walk import Walker, path_of, record_context, root_context, unwrap
+from .walk import Walker, fields_of, path_of, record_context, root_context, unwrap
 
 __all__ = ["sods", "sod_files", "from_schema", "seeded_examples", "Sizes", "DEFAULT_SIZES"]
 
@@ -143,7 +144,15 @@ def sods(
         raise ValueError("a plausible file has a root node: max_nodes must be at least 1")
     if plausible and max_name < 1:
         raise ValueError("plausible names are not empty: max_name must be at least 1")
-    return from_schema(SOD, version=version, plausible=plausible, sizes=sizes)
+    models = from_schema(SOD, version=version, plausible=plausible, sizes=sizes)
+    return models.map(_tables_follow_meshes) if plausible else models
+
+
+def _tables_follow_meshes(sod: Sod) -> Sod:
+    """A plausible file's tables go with its meshes where the version says they do (1.2): what
+    no hint can say, so it is derived after the walk (:func:`sodschema.tables.derive_tables`)."""
+    derive_tables(sod)
+    return sod
 
 
 def sod_files(
@@ -336,12 +345,24 @@ def _items(walk, con: Items, ctx, hint, only, name):
     if name:
         ctx[name] = items  # visible while it grows: later items refer to earlier ones
     n = walk.length(hint)
+    if walk.plausible and any(_length_of(_lookup(ctx, target)) == 0 for target in _indexed_by_items(con)):
+        n = 0  # an item needs something to index (a polygon's corners: vertices), and there is none
     outer_items, outer_index = ctx.get("_items"), ctx.get("_index")
     for i in range(n):
         ctx._items, ctx._index = items, i
         items.append(walk.draw(_item(walk, con.subcon, ctx, name)))
     ctx._items, ctx._index = outer_items, outer_index
     return items
+
+
+@functools.lru_cache(maxsize=None)
+def _indexed_by_items(con: Items) -> tuple[str, ...]:
+    """The fields that every plausible item of ``con`` indexes: those of an index array of
+    its record whose hint asks for at least one item."""
+    record = unwrap(con.subcon)[0]
+    if not isinstance(record, Record):
+        return ()
+    return tuple(t for f in fields_of(record) if f.hint.items and f.hint.items[0] > 0 for t in f.hint.indexes)
 
 
 @st.composite
@@ -545,9 +566,14 @@ def _in_range(bits: np.ndarray, low: float, high: float, dtype: np.dtype) -> np.
 
 def _transforms(walk, shape: tuple, low: float, high: float, dtype: np.dtype) -> np.ndarray:
     """Rotation + position transforms of ``shape`` ``(..., 4, 3)``: a rotation from a drawn
-    quaternion (zero bits: no rotation), a position in ``[low, high]`` (zero bits: the origin)."""
+    quaternion (zero bits: no rotation), a position in ``[low, high]`` (zero bits: the origin).
+    Items of shape ``(4, 4)`` are the same rows with the fourth column ``(0, 0, 0, 1)``."""
+    if shape[-2:] == (4, 4):
+        rows = _transforms(walk, (*shape[:-2], 4, 3), low, high, dtype)
+        column = np.broadcast_to(np.array([0, 0, 0, 1], dtype)[:, None], (*shape[:-2], 4, 1))
+        return np.concatenate([rows, column], axis=-1).astype(dtype)
     if shape[-2:] != (4, 3):
-        raise TypeError(f"rotation hint on items of shape {shape[-2:]}, not (4, 3)")
+        raise TypeError(f"rotation hint on items of shape {shape[-2:]}, not (4, 3) or (4, 4)")
     count = int(np.prod(shape[:-2], dtype=np.int64))
     q = _raw(walk, 4 * count, np.dtype("<i4")).astype(np.float64).reshape(count, 4)
     q[~q.any(axis=1), 0] = 1.0  # the simplest quaternion is the identity

@@ -24,7 +24,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .model import LegacyEntry, LightingMaterial, Mesh, Sod
+from .schema import MESH
 from .tree import TreeNode
+from .versions import VersionSet
 
 __all__ = ["has_mesh_tables", "table_meshes", "TableMismatch", "table_mismatches", "derived_tables",
            "derive_tables"]
@@ -41,14 +43,9 @@ def has_mesh_tables(sod: Sod) -> bool:
 
 
 def _polygon_version(version: str) -> bool:
-    from .schema import MESH  # the schema says which versions keep faces as polygons
-    from .walk import fields_of, unwrap
-
-    record = unwrap(MESH)[0]
-    for f in fields_of(record):
-        if f.name == "polygons":
-            return f.versions is None or version in f.versions.names
-    return False
+    """Whether meshes of ``version`` keep their faces as polygons (the schema's guard says)."""
+    return all(version in g.condition.names for g in MESH.field_of["polygons"].guards
+               if isinstance(g.condition, VersionSet))
 
 
 def table_meshes(sod: Sod) -> list[tuple[int, Mesh]]:
@@ -115,8 +112,9 @@ def derived_tables(sod: Sod) -> tuple[list[LegacyEntry], list[LightingMaterial]]
     names the same texture, else from the first stored entry of that texture (a second name
     equal to the first follows the new texture); a material is the stored one at its position
     where that has the mesh's name, else the first stored one of that name, else a new material
-    of that name with the schema's defaults. Stored materials beyond the meshes' (a trailing
-    ``Default``) are kept; so are stored materials no mesh names, after them.
+    of that name with the schema's defaults. The last stored material beyond the meshes' (a
+    trailing ``Default``) is kept when no mesh took it; other materials no mesh names are not
+    (the table has one per mesh, and at most one more).
     """
     ordered = [mesh for _, mesh in table_meshes(sod)]
     stored = list(sod.legacy_table or [])
@@ -144,10 +142,8 @@ def derived_tables(sod: Sod) -> tuple[list[LegacyEntry], list[LightingMaterial]]
         else:
             used.add(at)
             chosen.append(materials[at])
-    rest = [m for j, m in enumerate(materials) if j not in used and j >= len(ordered)]
-    rest += [m for j, m in enumerate(materials) if j not in used and j < len(ordered)
-             and all(m.name != c.name for c in chosen)]
-    return entries, chosen + rest
+    trailing = [m for j, m in enumerate(materials) if j not in used and j >= len(ordered)]
+    return entries, chosen + trailing[-1:]
 
 
 def derive_tables(sod: Sod) -> list[TableMismatch]:

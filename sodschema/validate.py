@@ -84,7 +84,7 @@ from .model import ChannelType, Mesh, Sod
 from .primitives import BulkArray, IntEnumField, Record
 from .scene import matrix34, texture_names, triangle_count
 from .schema import SOD
-from .tables import table_mismatches
+from .tables import has_mesh_tables, table_mismatches
 from .tree import node_tree
 from .words import count as counted
 
@@ -251,8 +251,11 @@ def _list(indices: list[int]) -> str:
 
 def _lighting_materials(sod: Sod) -> Iterator[Finding]:
     seen: dict[str, int] = {}
+    per_mesh = has_mesh_tables(sod)  # one material per mesh: the same one may be defined again, alike
     for i, material in enumerate(sod.lighting_materials):
         path = f"lighting_materials[{i}]"
+        if material.name in seen and per_mesh and material == sod.lighting_materials[seen[material.name]]:
+            continue
         if material.name in seen:
             yield _finding("L302", f"lighting material {material.name!r} is defined again "
                                    f"(first as lighting_materials[{seen[material.name]}])", f"{path}.name")

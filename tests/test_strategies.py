@@ -20,12 +20,15 @@ from hypothesis import HealthCheck, Phase, given, note, settings
 from hypothesis import find as hypothesis_find
 from hypothesis import strategies as st
 
+import sodschema
 from sodschema import SodError, build, parse, sizeof
 from sodschema.hints import Hinted
 from sodschema.model import NodeType, Sod, identity_matrix
 from sodschema.primitives import INDEX, VEC3, BulkArray, Count, Float32, Guard, Identifier, IntEnumField, Items, VersionField
+from sodschema.scene import matrix34, mesh_groups, node_mesh
 from sodschema.schema import NAME_CHARACTERS
 from sodschema.strategies import DEFAULT_SIZES, Sizes, from_schema, sod_files, sods
+from sodschema.tables import has_mesh_tables, table_mismatches
 from sodschema.versions import MAGICS, SUPPORTED, since, version_named
 from conftest import corpus_files, need
 
@@ -291,30 +294,45 @@ def plausibility_problems(sod: Sod) -> list[str]:
     if len(set(names)) != len(names):
         problems.append(f"node names repeat: {names}")
     materials = {m.name for m in sod.lighting_materials}
-    if len(materials) != len(sod.lighting_materials):
+    defined: list = []  # where tables follow the meshes a material may be defined again, alike
+    for m in sod.lighting_materials:
+        if m not in defined:
+            defined.append(m)
+    if len(materials) != (len(defined) if has_mesh_tables(sod) else len(sod.lighting_materials)):
         problems.append("lighting material names repeat")
     for node in nodes:
-        mesh = node.mesh
-        if (mesh is not None) != (node.node_type == NodeType.MESH):
+        mesh = node_mesh(sod, node)
+        if node.mesh_name is None and (mesh is not None) != (node.node_type == NodeType.MESH):
             problems.append(f"node {node.name!r}: mesh payload does not match its type")
+        if node.mesh_name and mesh is None:
+            problems.append(f"node {node.name!r}: names mesh {node.mesh_name!r}, which the mesh list does not hold")
         if mesh is None:
             continue
-        for group in mesh.vertex_lighting_groups:
+        for polygon in mesh.polygons or ():
+            if len(polygon.corners) < 3:
+                problems.append(f"{node.name!r}: a polygon of {len(polygon.corners)} corners")
+        for group in mesh_groups(mesh):
             if group.lighting_material not in materials | {""}:
                 problems.append(f"{node.name!r}: lighting material {group.lighting_material!r} is not defined")
             if group.faces.size and (group.faces[..., 0].max() >= len(mesh.vertices)
                                      or group.faces[..., 1].max() >= len(mesh.texcoords)):
                 problems.append(f"{node.name!r}: a face index is out of range")
-        if mesh.end_indices.size and mesh.end_indices.max() >= len(mesh.vertices):
+        if mesh.end_indices is not None and mesh.end_indices.size and mesh.end_indices.max() >= len(mesh.vertices):
             problems.append(f"{node.name!r}: an end index is out of range")
         if not np.all(np.isfinite(mesh.vertices)) or not np.all(np.isfinite(mesh.texcoords)):
             problems.append(f"{node.name!r}: vertices or texcoords not finite")
-    matrices = [n.local_transform for n in nodes] + [k for c in sod.animation_channels if c.keys.ndim == 3 for k in c.keys]
+    channels = sod.animation_channels or []
+    matrices = [matrix34(n.local_transform) for n in nodes] + [k for c in channels if c.keys.ndim == 3 for k in c.keys]
+    for n in nodes:
+        if n.local_transform.shape == (4, 4) and n.local_transform[:, 3].tolist() != [0, 0, 0, 1]:
+            problems.append(f"a 16-FLOAT transform's fourth column is {n.local_transform[:, 3].tolist()}")
+    if table_mismatches(sod):
+        problems.append(f"tables do not follow the meshes: {table_mismatches(sod)}")
     for m in matrices:
         r = m[:3].astype(np.float64)
         if not np.all(np.isfinite(m)) or np.abs(r @ r.T - np.eye(3)).max() > 1e-3:
             problems.append(f"a transform is not a rotation and a position: {m.tolist()}")
-    for channel in sod.animation_channels:
+    for channel in channels:
         if channel.node not in names:
             problems.append(f"animation channel for missing node {channel.node!r}")
     for reference in sod.animation_references or ():
