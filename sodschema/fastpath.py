@@ -20,8 +20,9 @@ The generated code checks less than construct does, so it is only allowed to *de
   interpreted path accepts with the same bytes; the rest goes to the interpreted path.
 
 A schema part with no rule here (a construct class added later) is a loud
-:class:`~sodschema.walk.SchemaError` from :func:`compiled`, not a silent slowdown; the
-vocabulary test checks that every block of the schema has a rule here.
+:class:`~sodschema.walk.SchemaError` from :func:`compiled` (or, for a rule only the build
+and sizeof generator lacks, from the first build or sizeof, which generates that code), not a
+silent slowdown; the vocabulary test checks that every block of the schema has a rule here.
 
 construct's own ``compile()`` is not used: compiled construct code skips checks (short reads,
 wrong lengths), and this fallback design is what keeps errors exactly as good. The same
@@ -32,6 +33,7 @@ design would hold for any faster code: only the interpreted schema ever raises.
 
 from __future__ import annotations
 
+import functools
 import os
 import struct
 from typing import Any, Callable
@@ -684,30 +686,37 @@ _GLOBALS = {
 
 class FastCodec:
     """Generated functions for one version: ``parse`` (for one set of parse options), ``build``
-    and ``size``. ``source`` keeps the generated text, for reading and for tests."""
+    and ``size``. ``parse`` is generated here; ``build`` and ``size`` on first use, so that a
+    command that only reads (``sod info``) does not pay for writing code it never runs.
+    ``source`` keeps the generated text of each function made so far, for reading and for tests."""
 
     def __init__(self, schema: Record, version: str, params: dict[str, Any] | None = None) -> None:
         self.version = version
         self.source: dict[str, str] = {}
-        schema = resolve(schema, version)
-        root = {"version": version}
+        self._schema = resolve(schema, version)
+        self._root = {"version": version}
         w = _Writer()
-        scope = Scope(_root=root, _parsing=True, _params=dict(params or {}))
+        scope = Scope(_root=self._root, _parsing=True, _params=dict(params or {}))
         w.line("p = 0")
-        result = _ParseGen(w).value(schema, scope)
+        result = _ParseGen(w).value(self._schema, scope)
         w.line(f"return {result}, p")
         self.parse: Callable[[bytes], tuple[Any, int]] = self._define("parse", "d", w)
-        for sizing in (False, True):
-            w = _Writer()
-            scope = Scope(_root=root, _parsing=False, _params={})
-            w.line("n = 0" if sizing else "o = bytearray()")
-            _BuildGen(w, sizing).value(schema, "obj", scope)
-            w.line("return n" if sizing else "return o")
-            fn = self._define("size" if sizing else "build", "obj", w)
-            if sizing:
-                self.size: Callable[[Any], int] = fn
-            else:
-                self.build: Callable[[Any], bytearray] = fn
+
+    @functools.cached_property
+    def build(self) -> Callable[[Any], bytearray]:
+        return self._writer(sizing=False)
+
+    @functools.cached_property
+    def size(self) -> Callable[[Any], int]:
+        return self._writer(sizing=True)
+
+    def _writer(self, sizing: bool):
+        w = _Writer()
+        scope = Scope(_root=self._root, _parsing=False, _params={})
+        w.line("n = 0" if sizing else "o = bytearray()")
+        _BuildGen(w, sizing).value(self._schema, "obj", scope)
+        w.line("return n" if sizing else "return o")
+        return self._define("size" if sizing else "build", "obj", w)
 
     def _define(self, name: str, arg: str, w: _Writer):
         source = f"def {name}({arg}):\n" + "\n".join(w.lines) + "\n"
@@ -736,7 +745,8 @@ def compiled(version: Any, schema: Record | None = None, **params: Any) -> FastC
     """The generated codec of ``schema`` (default: :data:`sodschema.schema.SOD`) for a
     supported version name and parse options, made on first use and then kept; ``None``
     when the version is not supported. A block the generator has no rule for is a
-    :class:`~sodschema.walk.SchemaError`, raised here, never a silent slow path."""
+    :class:`~sodschema.walk.SchemaError`, raised here (the parse code is generated here,
+    build and size on their first use), never a silent slow path."""
     if type(version) is not str:
         return None
     if schema is None:
