@@ -46,18 +46,21 @@ def test_bench_without_a_corpus_says_so():
 
 
 def test_sod_info_imports_only_what_it_needs():
-    # start-up of `sod info`: no test or export libraries, and no other command's module
+    # start-up of `sod info`: no test or export libraries, no other command's module, and of the
+    # fast path's generated code only the parse (build and sizeof code is made on first use)
     code = (
         "import sys, io, contextlib, sodschema.cli\n"
         "with contextlib.redirect_stdout(io.StringIO()):\n"
         "    status = sodschema.cli.main(['info', 'examples/shuttle.sod'])\n"
         "heavy = sorted(m for m in sys.modules if m.split('.')[0] in {'hypothesis', 'pygltflib', 'PIL', 'trimesh'})\n"
         "commands = sorted(m for m in sys.modules if m.startswith('sodschema.commands.') and not m.split('.')[-1].startswith('_'))\n"
-        "print(status, heavy, commands)\n"
+        "from sodschema import fastpath\n"
+        "generated = sorted(fastpath.compiled('1.8', trailing='error').source)\n"
+        "print(status, heavy, commands, generated)\n"
     )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert run.returncode == 0, run.stderr
-    assert run.stdout.split("\n")[0] == "0 [] ['sodschema.commands.info']"
+    assert run.stdout.split("\n")[0] == "0 [] ['sodschema.commands.info'] ['parse']"  # no build or sizeof code
 
 
 def test_preview_bench_quick_renders_and_reports():

@@ -316,6 +316,16 @@ def test_an_unknown_construct_class_is_a_loud_error_not_a_silent_slow_path(monke
     assert sodschema.build(sod) == data
 
 
+def test_reading_generates_the_parse_code_alone():
+    # what a command that only reads pays at start-up: build and sizeof code is made on first use
+    fast = fastpath.FastCodec(SOD, "1.8", {"trailing": "error"})
+    sod, end = fast.parse(REFERENCE_18)
+    assert end == len(REFERENCE_18) and set(fast.source) == {"parse"}
+    assert bytes(fast.build(sod)) == REFERENCE_18 and set(fast.source) == {"parse", "build"}
+    assert fast.size(sod) == len(REFERENCE_18) and set(fast.source) == {"parse", "build", "size"}
+    assert fast.build is fast.build and fast.size is fast.size  # generated once, then kept
+
+
 def test_unsupported_versions_have_no_fast_path():
     assert fastpath.compiled("1.2") is None and fastpath.compiled(1.8) is None
     assert fastpath.compiled("1.8") is fastpath.compiled("1.8")  # generated once, then kept
