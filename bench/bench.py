@@ -24,8 +24,9 @@ Each sample is one pass over the whole corpus with garbage collection paused, ti
 CPU time of the process (a shared machine's wall clock also counts waits for a core); samples
 of the approaches are interleaved round by round; the table shows the median and the spread
 (min to max). Ratios are medians of the same run. Also measured: import time of
-``sodschema`` and start-up of ``sod info`` (fresh processes, median), and the peak memory
-(tracemalloc) of parsing the largest corpus file.
+``sodschema`` and start-up of ``sod info`` (fresh processes, median, interleaved; as this
+environment runs them and with bytecode cached as from an installed package), and the peak
+memory (tracemalloc) of parsing the largest corpus file.
 
 glTF (when the ``gltf`` extra is installed): export (``to_gltf``, objects -> one GLB in
 memory) and import (``from_gltf``, GLB -> objects) over the same files, beside parse and
@@ -38,17 +39,20 @@ never enforced.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import gc
+import importlib.util
 import os
 import resource
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 import tracemalloc
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
@@ -217,22 +221,75 @@ def interleaved(approaches: dict[str, tuple[Callable, list]], repeats: int) -> d
     return times
 
 
-def fresh_process(args: list[str], repeats: int) -> tuple[list[float], list[float]]:
-    """Wall-clock and CPU (user + system) seconds of ``repeats`` runs of a fresh process.
+def fresh_processes(commands: dict[Any, tuple[list[str], dict[str, str | None]]],
+                    repeats: int) -> dict[Any, tuple[list[float], list[float]]]:
+    """Wall-clock and CPU (user + system) seconds of ``repeats`` runs of a fresh process for
+    each command ``label: (args, env)``, after one untimed round; the rounds are interleaved,
+    so that a change in the machine's load falls on every command alike.
 
-    The CPU time is what the process itself costs; on a busy machine the wall time also
+    ``env``: variables to set (``None``: to unset) beside ``PYTHONPATH``. The CPU time is what
+    the process itself costs, its threads included; on a busy machine the wall time also
     holds the time it waited for a core.
     """
-    walls, cpus = [], []
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    for _ in range(repeats):
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        start = time.perf_counter()
-        subprocess.run(args, check=True, stdout=subprocess.DEVNULL, env=env, cwd=ROOT)
-        walls.append(time.perf_counter() - start)
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
-        cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
-    return walls, cpus
+    envs = {}
+    for label, (_, env) in commands.items():
+        full = dict(os.environ, PYTHONPATH=str(ROOT))
+        for name, value in env.items():
+            if value is None:
+                full.pop(name, None)
+            else:
+                full[name] = value
+        envs[label] = full
+    times: dict[Any, tuple[list[float], list[float]]] = {label: ([], []) for label in commands}
+    for r in range(repeats + 1):
+        for label, (args, _) in commands.items():
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            start = time.perf_counter()
+            subprocess.run(args, check=True, stdout=subprocess.DEVNULL, env=envs[label], cwd=ROOT)
+            wall = time.perf_counter() - start
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            if r:  # the first round warms the caches (files, and the bytecode of cached_bytecode)
+                times[label][0].append(wall)
+                times[label][1].append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    return times
+
+
+@contextlib.contextmanager
+def cached_bytecode() -> Iterator[dict[str, str | None]]:
+    """The ``env`` of :func:`fresh_processes` under which Python reads compiled bytecode, as
+    it does from an installed package (pip compiles the modules when it installs them), even
+    where ``PYTHONDONTWRITEBYTECODE`` is set and the checkout has no ``__pycache__``: a
+    temporary ``PYTHONPYCACHEPREFIX`` that the untimed first round fills. Nothing is written
+    into the checkout or the installed packages."""
+    with tempfile.TemporaryDirectory(prefix="sod-bench-pycache-") as folder:
+        yield {"PYTHONDONTWRITEBYTECODE": None, "PYTHONPYCACHEPREFIX": folder}
+
+
+def bytecode_note() -> str:
+    """Whether this environment's processes compile sodschema from source at every start."""
+    cached = Path(importlib.util.cache_from_source(str(ROOT / "sodschema" / "__init__.py"))).is_file()
+    if os.environ.get("PYTHONDONTWRITEBYTECODE") and not cached:
+        return "PYTHONDONTWRITEBYTECODE is set and sodschema has no __pycache__: compiled from source at every start"
+    return "bytecode cached" if cached else "bytecode written on the first run"
+
+
+def startup_table(commands: dict[str, list[str]], repeats: int) -> dict[str, tuple[float, float, float, float]]:
+    """Time fresh processes of ``commands`` as this environment runs them and with bytecode
+    cached (:func:`cached_bytecode`), print the table, and return, for each label, the
+    medians ``(wall, CPU, wall cached, CPU cached)`` in seconds."""
+    med = statistics.median
+    with cached_bytecode() as env:
+        runs = fresh_processes({(label, cached): (args, env if cached else {})
+                                for label, args in commands.items() for cached in (False, True)}, repeats)
+    out = {label: (med(runs[label, False][0]), med(runs[label, False][1]),
+                   med(runs[label, True][0]), med(runs[label, True][1])) for label in commands}
+    print(f"\nstart-up (fresh processes, median of {repeats}, interleaved; wall clock, and CPU time of the process)")
+    print(f"  {'':<38} {'as run here':>25}   {'bytecode cached':>25}")
+    for label, (wall, cpu, cwall, ccpu) in out.items():
+        print(f"  {label:<38} {wall * 1000:6.0f} ms wall {cpu * 1000:5.0f} ms CPU"
+              f"   {cwall * 1000:6.0f} ms wall {ccpu * 1000:5.0f} ms CPU")
+    print(f"  (as run here: {bytecode_note()}; bytecode cached: as from an installed package)")
+    return out
 
 
 def peak_memory(data: bytes) -> tuple[int, int]:
@@ -385,15 +442,15 @@ def main(argv: list[str] | None = None) -> int:
     n = 3 if args.quick else 9
     script = Path(sys.executable).with_name("sod")  # the console script, as users start it
     sod_cmd = [str(script)] if script.is_file() else [sys.executable, "-m", "sodschema"]
-    bare = fresh_process([sys.executable, "-c", "pass"], n)
-    imp = fresh_process([sys.executable, "-c", "import sodschema"], n)
-    info = fresh_process([*sod_cmd, "info", "examples/shuttle.sod"], n)
-    med = statistics.median
-    print("\nstart-up (fresh processes, median of %d; wall clock, and CPU time of the process)" % n)
-    print(f"  python -c pass                      {med(bare[0]) * 1000:7.0f} ms wall {med(bare[1]) * 1000:7.0f} ms CPU")
-    print(f"  python -c 'import sodschema'        {med(imp[0]) * 1000:7.0f} ms wall {med(imp[1]) * 1000:7.0f} ms CPU"
-          f"  (the import itself ~{(med(imp[0]) - med(bare[0])) * 1000:.0f} ms wall)")
-    print(f"  sod info examples/shuttle.sod       {med(info[0]) * 1000:7.0f} ms wall {med(info[1]) * 1000:7.0f} ms CPU")
+    started = startup_table({
+        "python -c pass": [sys.executable, "-c", "pass"],
+        "python -c 'import sodschema'": [sys.executable, "-c", "import sodschema"],
+        "sod info examples/shuttle.sod": [*sod_cmd, "info", "examples/shuttle.sod"],
+    }, n)
+    info = started["sod info examples/shuttle.sod"]
+    bare, imp = started["python -c pass"], started["python -c 'import sodschema'"]
+    print(f"  the import itself: ~{(imp[0] - bare[0]) * 1000:.0f} ms wall as run here, "
+          f"~{(imp[2] - bare[2]) * 1000:.0f} ms with bytecode cached")
 
     name, largest = max(files, key=lambda f: len(f[1]))
     peak, kept = peak_memory(largest)
@@ -413,9 +470,9 @@ def main(argv: list[str] | None = None) -> int:
         largest_import = statistics.median(gltf_times)
         print(f"  {'glTF import of the largest file (CPU time)':<50} {largest_import:6.3f} s   target < 0.2 s: "
               f"{'met' if largest_import < 0.2 else 'NOT met'}")
-    info_ok = statistics.median(info[0]) < 0.3
-    print(f"  {'sod info start-up (wall clock)':<50} {statistics.median(info[0]):6.2f} s   target < 0.3 s: "
-          f"{'met' if info_ok else 'NOT met'} (CPU {statistics.median(info[1]):.2f} s)")
+    print(f"  {'sod info start-up (wall clock)':<50} {info[0]:6.2f} s   target < 0.3 s: "
+          f"{'met' if info[0] < 0.3 else 'NOT met'} (CPU {info[1]:.2f} s); with bytecode cached {info[2]:.2f} s: "
+          f"{'met' if info[2] < 0.3 else 'NOT met'} (CPU {info[3]:.2f} s)")
     return 0
 
 

@@ -14,7 +14,10 @@ of that size: a blank frame at the same supersampling, reduced and encoded as PN
 are interleaved and the ratios are medians of ratios within a round.
 
 Start-up: fresh processes of ``python -c pass``, ``import numpy``, ``import numpy, construct``,
-``import sodschema`` and ``sod info examples/shuttle.sod`` (wall clock and CPU time, median).
+``import sodschema`` and ``sod info examples/shuttle.sod`` (wall clock and CPU time, median,
+interleaved), as this environment runs them and with bytecode cached as from an installed
+package (:func:`bench.cached_bytecode`: where ``PYTHONDONTWRITEBYTECODE`` is set, a checkout
+compiles sodschema from source at every start).
 
 The targets (0.5 s CPU untextured, 1.5 s textured; ``sod info`` 0.25 s wall on a quiet
 machine) are reported, never enforced. The exit status is 0 when the pictures were made.
@@ -39,7 +42,7 @@ import sodschema  # noqa: E402
 from sodschema.render import Image, TextureFolder, encode, render  # noqa: E402
 from sodschema.scene import game_view  # noqa: E402
 
-from bench import fresh_process  # noqa: E402  (bench/bench.py)
+from bench import startup_table  # noqa: E402  (bench/bench.py)
 
 
 def largest_ship(root: Path) -> tuple[str, sodschema.Sod, int]:
@@ -125,21 +128,20 @@ def main(argv: list[str] | None = None) -> int:
         "python -c 'import sodschema'": [sys.executable, "-c", "import sodschema"],
         "sod info examples/shuttle.sod": [*sod_cmd, "info", "examples/shuttle.sod"],
     }
-    started = {label: fresh_process(command, n) for label, command in runs.items()}
-    print(f"\nstart-up (fresh processes, median of {n}; wall clock, and CPU time of the process)")
-    for label, (walls, cpus) in started.items():
-        print(f"  {label:<38} {med(walls) * 1000:6.0f} ms wall {med(cpus) * 1000:6.0f} ms CPU")
-    info_wall, info_cpu = (med(x) for x in started["sod info examples/shuttle.sod"])
-    bare_cpu = med(started["python -c pass"][1])
-    print(f"  sod info / python -c pass (CPU)        {info_cpu / bare_cpu:6.1f}x")
+    started = startup_table(runs, n)
+    info_wall, info_cpu, cached_wall, cached_cpu = started["sod info examples/shuttle.sod"]
+    bare = started["python -c pass"]
+    print(f"  sod info / python -c pass (CPU)        {info_cpu / bare[1]:6.1f}x as run here, "
+          f"{cached_cpu / bare[3]:.1f}x with bytecode cached")
 
     print("\ntargets (CPU time once the file is parsed; start-up wall clock on a quiet machine)")
     for label, want in (("untextured", 0.5), ("textured", 1.5)):
         got = med(times[label])
         print(f"  render {label:<12} {got:6.2f} s CPU   target <= {want} s: {'met' if got <= want else 'NOT met'}")
     print(f"  sod info start-up     {info_wall:6.2f} s wall  target <= 0.25 s: "
-          f"{'met' if info_wall <= 0.25 else 'NOT met'} (CPU {info_cpu:.2f} s; load average "
-          f"{os.getloadavg()[0]:.1f})")
+          f"{'met' if info_wall <= 0.25 else 'NOT met'} (CPU {info_cpu:.2f} s); with bytecode cached "
+          f"{cached_wall:.2f} s wall: {'met' if cached_wall <= 0.25 else 'NOT met'} (CPU {cached_cpu:.2f} s); "
+          f"load average {os.getloadavg()[0]:.1f}")
     return 0
 
 
