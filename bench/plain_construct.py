@@ -8,6 +8,7 @@ the layout is the same one and only the machinery differs.
   (one construct call per number),
 * ``Float32`` -> ``Float32l``, IDENTIFIER -> ``PascalString(Int16ul, "latin-1")``,
 * ``Items`` -> ``Array``, ``Count`` -> ``Rebuild(len_(this.x))``, ``Guard`` -> ``If``,
+  ``ByVersion`` -> ``IfThenElse`` on each case's version set,
   ``Unknown`` -> ``Error``, ``Magic`` -> ``Select`` of ``Const``,
 * records and enumerations stay plain ``Container`` and int (no dataclasses, no adapters);
   the version field keeps its table lookup, since the schema's conditions name versions.
@@ -26,6 +27,7 @@ from construct import (
     FormatField,
     GreedyBytes,
     If,
+    IfThenElse,
     PascalString,
     Rebuild,
     Renamed,
@@ -39,6 +41,7 @@ from construct import (
 from sodschema.hints import Hinted
 from sodschema.primitives import (
     BulkArray,
+    ByVersion,
     Count,
     Float32,
     Guard,
@@ -87,6 +90,11 @@ def plain(con):
         return Rebuild(plain(con.subcon), len_(this[con.of]))
     if isinstance(con, Guard):
         return If(con.condition, plain(con.subcon))
+    if isinstance(con, ByVersion):
+        chosen = plain(con.default)
+        for versions, case in reversed(con.cases):
+            chosen = IfThenElse(versions, plain(case), chosen)
+        return chosen
     if isinstance(con, Switch):
         return Switch(con.keyfunc, {k: plain(v) for k, v in con.cases.items()}, default=plain(con.default))
     if isinstance(con, Unknown):
