@@ -93,7 +93,7 @@ def test_what_the_target_cannot_hold_fails_unless_lossy(inputs, tmp_path, capsys
     ["convert", "x.sod"],                                      # no target
     ["convert", "x.sod", "--to", "glb", "--version", "1.8"],   # both
     ["convert", "x.sod", "--to", "glb", "-o", "y.gltf"],       # -o disagrees with --to
-    ["convert", "x.sod", "--version", "1.2"],                  # cannot be written
+    ["convert", "x.sod", "--version", "2.0"],                  # not a version
     ["convert", "x.sod", "--to", "glb", "--lossy"],            # --lossy without --version
     ["convert", "x.sod", "--version", "1.8", "--textures", "."],
 ])

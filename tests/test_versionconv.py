@@ -198,8 +198,6 @@ def test_magic_follows_the_versions_it_is_seen_with():
 def test_bad_requests_are_sod_errors():
     with pytest.raises(SodError, match="unknown version '2.0'"):
         convert_version(_model("1.8"), "2.0")
-    with pytest.raises(SodError, match="cannot be written"):
-        convert_version(_model("1.8"), "1.2")
     with pytest.raises(SodError, match="takes a Sod"):
         convert_version(b"Storm3D_SW", "1.8")  # type: ignore[arg-type]
 
@@ -230,12 +228,14 @@ def test_every_version_conditioned_field_has_a_default():
                 inner = inner.subcon
             if isinstance(inner, Guard) and isinstance(inner.condition, VersionSet):
                 seen.append(sc.name)
-                if sc.name not in TEXTURE_LISTS.values():
+                if sc.name not in TEXTURE_LISTS.values() and sc.name not in ("name", "mesh"):
                     _default(sc, sc.name)  # raises TypeError when no default is known
             walk(sc)
 
     walk(SOD)
-    assert {"texture_material", "extra", "playback_offset", "legacy_table", "textures", "mesh_flags"} <= set(seen)
+    # a mesh's name (1.0) is its node's, a node's mesh the one it names (else an empty one)
+    assert {"texture_material", "extra", "playback_offset", "legacy_table", "textures", "mesh_flags",
+            "polygons", "lighting_material", "meshes", "mesh_name", "name", "mesh"} <= set(seen)
 
 
 # --------------------------------------------------------------------------------------------
