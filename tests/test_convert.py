@@ -102,3 +102,24 @@ def test_bad_command_lines_exit_2(argv, capsys):
         raise SystemExit(main(argv))
     assert stop.value.code == 2
     assert capsys.readouterr().err
+
+
+def test_version_conversion_down_to_1_2_needs_lossy_and_back_up_keeps_the_meshes(inputs, tmp_path, capsys):
+    old = tmp_path / "old"
+    assert main(["convert", str(inputs / "shuttle.sod"), "--version", "1.2", "-o", str(old) + "/"]) == 1
+    err = capsys.readouterr().err
+    assert "version 1.2 cannot hold 1 value of this 1.8 model; --lossy drops them" in err
+    assert "nodes[*].mesh.cull_type: 1" in err
+    assert main(["convert", str(inputs / "shuttle.sod"), "--version", "1.2", "--lossy", "-o", str(old) + "/"]) == 0
+    assert "dropped nodes[13].mesh.cull_type: 1" in capsys.readouterr().out
+    twelve = sodschema.load(old / "shuttle.sod")
+    source = sodschema.load(inputs / "shuttle.sod")
+    assert twelve.version == "1.2" and twelve.magic == "StarTrekDB"
+    [mesh] = [n.mesh for n in twelve.nodes if n.mesh is not None]
+    [group] = next(n.mesh for n in source.nodes if n.mesh is not None).vertex_lighting_groups
+    assert mesh.lighting_material == group.lighting_material and len(mesh.polygons) == len(group.faces)
+    new = tmp_path / "new"
+    assert main(["convert", str(old / "shuttle.sod"), "--version", "1.8", "-o", str(new) + "/"]) == 0
+    back = sodschema.load(new / "shuttle.sod")
+    assert [n.mesh.vertex_lighting_groups for n in back.nodes if n.mesh is not None] == [[group]]
+    assert [m.lighting_model for m in back.lighting_materials] == [m.lighting_model for m in source.lighting_materials]
