@@ -826,8 +826,18 @@ def _record(con: Construct) -> Record:
 
 _MESH, _NODE = _record(MESH), _record(NODE)
 _LIGHTING_MATERIAL, _LEGACY_ENTRY = _record(LIGHTING_MATERIAL), _record(LEGACY_ENTRY)
-_GROUP_FACES = next((1 << (8 * c.subcon.sizeof())) - 1 for c in map(lambda sc: unwrap(sc)[0], _record(VERTEX_LIGHTING_GROUP).subcon.subcons)
-                    if isinstance(c, Count) and c.of == "faces")
+
+
+def _most(record: Record, counted: str) -> int:
+    """The largest count the count field of ``counted`` holds."""
+    for sc in record.subcon.subcons:
+        con = unwrap(sc)[0]
+        if isinstance(con, Count) and con.of == counted:
+            return (1 << (8 * con.subcon.sizeof())) - 1
+    raise TypeError(f"no count of {counted}")
+
+
+_GROUP_FACES = _most(_record(VERTEX_LIGHTING_GROUP), "faces")
 """The most triangles one vertex-lighting group counts."""
 
 DEFAULTS: dict[str, Any] = _declared_defaults(SOD, {})
