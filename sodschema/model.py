@@ -29,7 +29,7 @@ from typing import Any, Union
 
 import numpy as np
 
-from .primitives import DEFAULT, same_value
+from .primitives import DEFAULT, DEFAULTED, same_value
 from .tree import TreeNode, node_tree
 from .versions import REFERENCE_VERSION
 
@@ -124,6 +124,9 @@ class _Record:
             rule = schema.coercions.get(name)
             if rule is not None:
                 value = rule(value, self)
+        defaulted = self.__dict__.get(DEFAULTED)
+        if defaulted:
+            defaulted.pop(name, None)  # set by the user: no longer the default
         object.__setattr__(self, name, value)
 
     def __post_init__(self) -> None:

@@ -645,6 +645,12 @@ def _unwrap(con):
     return con
 
 
+DEFAULTED = "_defaulted"
+"""The key under which a record remembers the fields that took a version's default (and the
+value taken), so that a record made on its own and then put in a file of another version takes
+that version's default instead (a lighting model's byte, a 16-FLOAT transform)."""
+
+
 class _Default:
     """The marker of a model field whose default the schema declares (see :data:`DEFAULT`)."""
 
@@ -807,6 +813,8 @@ class _Field:
     """The record construct of a field that holds records (one, or a list of them), else None."""
     by_version: bool = False
     """Whether the field's type changes with the version (a ``ByVersion``) and it has a default."""
+    per_version: bool = False
+    """Whether the declared default depends on the version (a function of it)."""
 
 
 class Record(Adapter):
@@ -851,7 +859,8 @@ class Record(Adapter):
             children = item if isinstance(item, Record) else None
         default = declared_default(sc)
         by_version = isinstance(_unwrap_all(sc), ByVersion) and default is not None
-        return _Field(sc.name, sc, tuple(guards), default, _coercion(sc), children, by_version)
+        per_version = callable(default) and not isinstance(default, enum.Enum)
+        return _Field(sc.name, sc, tuple(guards), default, _coercion(sc), children, by_version, per_version)
 
     def _decode(self, obj, context, path):
         record = self._new(self.cls)
@@ -878,6 +887,9 @@ class Record(Adapter):
                 d[f.name] = make_default(f.con, f.default, version) if present and f.default is not None else None
                 if f.coerce is not None and d[f.name] is not None:
                     d[f.name] = f.coerce(d[f.name], record)
+                if f.per_version and d[f.name] is not None:
+                    # remembered, so that fitting the record to another version re-takes it
+                    d.setdefault(DEFAULTED, {})[f.name] = d[f.name]
 
     def fit(self, record: Any, version: str, parent: Any = None) -> None:
         """Fit ``record`` and every record it holds to ``version``: a field the version has that
@@ -893,7 +905,10 @@ class Record(Adapter):
                     value = d[f.name] = make_default(f.con, f.default, version)
                 elif not present and value is not None and same_value(value, make_default(f.con, f.default, version)):
                     value = d[f.name] = None
-            if f.by_version and value is not None:
+            taken = d.get(DEFAULTED, {})
+            if f.name in taken and value is not None and same_value(value, taken[f.name]):
+                value = d[f.name] = taken[f.name] = make_default(f.con, f.default, version)
+            elif f.by_version and value is not None:
                 # a default of another version's type (a record made on its own takes the
                 # reference version's) becomes this version's default
                 mine = make_default(f.con, f.default, version)

@@ -134,6 +134,13 @@ OLDEST = only("1.0")
 """The oldest layout (14.2): meshes in a list of their own that nodes name, 16-FLOAT transforms."""
 
 
+def stored_lambert(version: str) -> LightingModel | int:
+    """What a lighting material's lighting-model byte holds for lambert in ``version`` (the
+    default model), as the parsed field holds it: the stored value, by its own number."""
+    stored = int(LightingModel.LAMBERT) + sum(s.plus for s in (OLD_LIGHTING_MODEL,) if version in s.versions.names)
+    return LightingModel(stored) if stored in LightingModel._value2member_map_ else stored
+
+
 # [3.1, 14.1] The table of old files: the texture table of the oldest, a legacy table later
 LEGACY_ENTRY = Record(LegacyEntry, Struct(
     "first" / IDENTIFIER * "a name: the texture of its mesh where the table is the texture table; else meaning unknown",
@@ -149,7 +156,7 @@ LIGHTING_MATERIAL = Record(LightingMaterial, Struct(
     "specular" / colour(default=(0.0, 0.0, 0.0)) * "specular colour, r g b (used by phong only)",
     "specular_power" / Hinted(Float32(), floats=(0.0, 128.0), default=0.0) * "phong exponent (shininess)",
     "lighting_model" / Hinted(IntEnumField(Int8ul, LightingModel, stored=(OLD_LIGHTING_MODEL,)),
-                              default=LightingModel.LAMBERT, code="E502") * "lighting model",
+                              default=stored_lambert, code="E502") * "lighting model",
     "extra" / Guard(since("1.9"), Hinted(Int8ul, values=(0, 1), default=0), "before 1.9")
     * "unknown flag of Armada II (possibly self-illumination)",
 ))

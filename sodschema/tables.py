@@ -126,7 +126,9 @@ def derived_tables(sod: Sod) -> tuple[list[LegacyEntry], list[LightingMaterial]]
         if like is None and i < len(stored):
             like = stored[i]
         if like is None:
-            entries.append(LegacyEntry(first=texture, second=texture))
+            made_entry = LegacyEntry(first=texture, second=texture)
+            LegacyEntry.__schema__.fit(made_entry, sod.version)
+            entries.append(made_entry)
         else:
             second = texture if like.second == like.first else like.second
             entries.append(LegacyEntry(first=texture, second=second, data=like.data))
@@ -138,7 +140,9 @@ def derived_tables(sod: Sod) -> tuple[list[LegacyEntry], list[LightingMaterial]]
         at = i if i < len(materials) and materials[i].name == name else next(
             (j for j, m in enumerate(materials) if m.name == name), None)
         if at is None:
-            chosen.append(LightingMaterial(name=name))
+            made = LightingMaterial(name=name)
+            LightingMaterial.__schema__.fit(made, sod.version)  # the version's defaults (its lighting byte)
+            chosen.append(made)
         else:
             used.add(at)
             chosen.append(materials[at])
