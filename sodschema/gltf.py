@@ -16,12 +16,22 @@ What goes where:
 * a mesh node gets one glTF mesh with one primitive per vertex-lighting group. A SOD face
   corner has a position index and a separate texture-coordinate index, glTF one index per
   vertex, so every distinct (position, texcoord) pair used by the group becomes one vertex.
+  The polygons of 1.0 and 1.2 meshes are one primitive of their fans from the first corner
+  (:func:`~sodschema.scene.mesh_groups`), lit with the mesh's lighting material; their corner
+  counts travel in ``extras.sod_polygons``. In 1.0, where nodes name meshes of a list of
+  their own, each mesh of the list is one glTF mesh (named after it, ``extras.sod_name``),
+  shared by the nodes that name it; one that no node names is a glTF mesh no node shows, and
+  the root lists them all (``extras.sod_meshes``). A 1.0 transform's 16 FLOATs are taken as
+  a MATRIX34 with a fourth column (:func:`~sodschema.scene.matrix34`, an assumption: the one
+  real file holds identities); ``extras.sod_matrix`` keeps all 16 where that column is not
+  ``0 0 0 1``.
 * each (lighting material, texture, texture material, culling) combination used becomes one
   glTF material named after the lighting material: diffuse -> ``baseColorFactor``, the phong
   exponent -> ``roughnessFactor`` (``sqrt(2 / (power + 2))``), not metallic, the constant
   model -> ``KHR_materials_unlit``, blended texture materials -> ``alphaMode``, no culling ->
-  ``doubleSided``. The SOD values themselves are kept in ``extras.sod_lighting_material``,
-  the lighting material as the JSON form writes it (:func:`sodschema.jsonform.record_to_json`).
+  ``doubleSided`` (versions without a cull type are single-sided). The SOD values themselves
+  are kept in ``extras.sod_lighting_material``, the lighting material as the JSON form writes
+  it (:func:`sodschema.jsonform.record_to_json`).
 * textures are referenced by name (``extras.sod_texture`` of the material). With a texture
   folder, ``<name>.tga`` is looked up there (case-insensitively, in the folder and below; a
   name with a folder part or a ``.tga`` ending is also tried without them) and written as PNG: beside a ``.gltf`` under a :func:`~sodschema.outputs.safe_name`, inside a
@@ -62,12 +72,13 @@ from typing import Any, Union
 import numpy as np
 
 from . import __version__
-from .gltf_contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIBUTE, UNLIT, Key, alpha_mode,
-                            base_colour, compose, decompose, key_times, records, roughness)
+from .gltf_contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIBUTE, ROLE_TYPES, UNLIT, Key,
+                            alpha_mode, base_colour, compose, decompose, key_times, records, roughness)
 from .model import ChannelType, CullType, LightingMaterial, LightingModel, Mesh, Sod
 from .install import install_hint
 from .outputs import atomic_write, path_inside, safe_name
-from .scene import LodChoice, Role, diffuse_texture, game_view, group_triangles, node_role  # noqa: F401  (Role: documented)
+from .scene import (LodChoice, Role, diffuse_texture, game_view, group_triangles, matrix34,  # noqa: F401
+                    mesh_groups, node_mesh, node_role)  # (Role: documented)
 from .textures import TextureFolder
 from .words import count
 
@@ -121,7 +132,7 @@ def mirror_matrix(local_transform: np.ndarray) -> np.ndarray:
     read column-major, that 4x4 is the MATRIX34 with a fourth column ``0 0 0 1``.
     """
     m = np.eye(4)
-    m[:, :3] = np.asarray(local_transform, dtype=np.float64).reshape(4, 3)
+    m[:, :3] = matrix34(local_transform).astype(np.float64)
     return (_MIRROR @ m @ _MIRROR).reshape(16)
 
 
@@ -198,6 +209,7 @@ class _Exporter:
         self.materials: dict[tuple, int] = {}
         self.images: dict[str, int | None] = {}  # texture name (lowercase) -> glTF texture index
         self.lighting = {m.name: m for m in reversed(sod.lighting_materials)}  # first wins
+        self.mesh_of: dict[int, int | None] = {}  # id(mesh) -> glTF mesh (the oldest files' nodes share them)
         self.name_counts: dict[str, int] = {}
         for node in sod.nodes:
             self.name_counts[node.name] = self.name_counts.get(node.name, 0) + 1
@@ -209,8 +221,7 @@ class _Exporter:
         """Every node's TRS at once (decomposing one by one costs most of an export's time):
         which parts are written (the export leaves out one that is nearly its default), and
         whether the written TRS gives the exact MATRIX34 back (else ``sod_matrix`` holds it)."""
-        stored = np.array([np.asarray(n.local_transform, "<f4").reshape(4, 3) for n in self.sod.nodes],
-                          dtype="<f4").reshape(-1, 4, 3)
+        stored = np.array([matrix34(n.local_transform) for n in self.sod.nodes], dtype="<f4").reshape(-1, 4, 3)
         m = stored.astype(np.float64)
         self.finite = np.all(np.isfinite(m), axis=(1, 2))
         self.residual: np.ndarray
@@ -223,18 +234,22 @@ class _Exporter:
         kept = [np.where(w[:, None], v, d) for w, v, d in zip(self.written, self.trs, defaults)]
         back = compose(*kept).astype("<f4") if len(m) else stored
         self.exact = np.all(back.view("<u4") == stored.view("<u4"), axis=(1, 2)) & self.finite
+        for i, node in enumerate(self.sod.nodes):  # 16 FLOATs: the MATRIX34 says all only with a last column 0 0 0 1
+            m16 = np.asarray(node.local_transform, "<f4")
+            if m16.size == 16 and m16.reshape(4, 4)[:, 3].tobytes() != np.array([0, 0, 0, 1], "<f4").tobytes():
+                self.exact[i] = False
         # an animated node's TRS is what tools rewrite (Blender writes the first key there): its
         # matrix always travels as a hint, which the import also takes beside that first key;
         first_of: dict[str, int] = {}
         for i, node in enumerate(self.sod.nodes):
             first_of.setdefault(node.name, i)
-        for channel in self.sod.animation_channels:
+        for channel in self.sod.animation_channels or []:
             if len(channel.keys) and channel.node in first_of:
                 self.exact[first_of[channel.node]] = False
         # a mesh node's too: tools move a mesh's dequantisation into its node (glTF-Transform's
         # quantize), and the import tells that from an edit by the hint
         for i, node in enumerate(self.sod.nodes):
-            if node.mesh is not None:
+            if node_mesh(self.sod, node) is not None:
                 self.exact[i] = False
 
     def run(self) -> GltfExport:
@@ -245,6 +260,15 @@ class _Exporter:
         for root in roots:
             for _, tree_node in root.walk():
                 self.node(tree_node)
+        listed = None
+        if sod.meshes is not None:  # the oldest layout: a mesh no node names is a mesh no node shows
+            listed = []
+            for k, mesh in enumerate(sod.meshes):
+                if id(mesh) not in self.mesh_of:
+                    notes: list[str] = []
+                    self.mesh_of[id(mesh)] = self.mesh(mesh.name or f"mesh{k}", mesh, notes)
+                    self.notes.extend(f"mesh {k} {mesh.name!r} (no node shows it): {n}" for n in notes)
+                listed.append((mesh.name, self.mesh_of[id(mesh)]))
         everything = gl.Scene(name=self.name, nodes=[r.index for r in roots])
         if len(self.shown) < len(sod.nodes):
             view = gl.Scene(name=f"{self.name} (game view)", nodes=self.view_copies(roots),
@@ -266,6 +290,8 @@ class _Exporter:
             if sod.legacy_table is not None:
                 file_hints[Key.LEGACY_TABLE] = records(Key.LEGACY_TABLE, [
                     (e.first, e.second, bytes(e.data).hex()) for e in sod.legacy_table])
+            if listed is not None:
+                file_hints[Key.MESHES] = records(Key.MESHES, listed)
             file_hints[Key.ANIMATION_CHANNELS] = channels
             if sod.animation_references is not None:
                 file_hints[Key.ANIMATION_REFERENCES] = records(Key.ANIMATION_REFERENCES, [
@@ -309,6 +335,11 @@ class _Exporter:
         out.children = [c.index for c in tree_node.children]
         role = node_role(tree_node)
         out.extras = {Key.TYPE: role, Key.INDEX: tree_node.index}
+        if role in ROLE_TYPES and (int(ROLE_TYPES[role]) != int(node.node_type)
+                                   or (role == Role.MESH and self.sod.meshes is not None)):  # 1.0: 0 or 1
+            out.extras[Key.NODE_TYPE] = int(node.node_type)
+        if node.mesh_name:
+            out.extras[Key.MESH_NAME] = node.mesh_name
         if self.name_counts[node.name] > 1:
             out.extras[Key.NAME] = node.name
         if node.emitter is not None:
@@ -334,9 +365,12 @@ class _Exporter:
             if self.written[2][i]:
                 out.scale = s[i].tolist()
         if not self.exact[i]:
-            out.extras[Key.MATRIX] = _json_value(np.asarray(node.local_transform, "<f4").reshape(12))
-        if node.mesh is not None:
-            mesh_index = self.mesh(node.name, node.mesh, notes)
+            out.extras[Key.MATRIX] = _json_value(np.asarray(node.local_transform, "<f4").reshape(-1))
+        mesh = node_mesh(self.sod, node)
+        if mesh is not None:
+            if id(mesh) not in self.mesh_of:
+                self.mesh_of[id(mesh)] = self.mesh(mesh.name or node.name, mesh, notes)
+            mesh_index = self.mesh_of[id(mesh)]
             if mesh_index is not None:
                 out.mesh = mesh_index
         if notes:
@@ -345,9 +379,11 @@ class _Exporter:
 
     def mesh(self, name: str, mesh: Mesh, notes: list[str]) -> int | None:
         primitives = []
-        for g, group in enumerate(mesh.vertex_lighting_groups):
+        groups = mesh_groups(mesh)
+        for g, group in enumerate(groups):
             tris = group_triangles(mesh, group)
-            notes.extend(f"vertex-lighting group {g}: {n}" for n in tris.notes())
+            notes.extend((f"vertex-lighting group {g}: {n}" if mesh.polygons is None else f"polygons: {n}")
+                         for n in tris.notes())
             if not len(tris.indices):
                 continue
             attributes = gl.Attributes(POSITION=self.blob.accessor(
@@ -364,7 +400,7 @@ class _Exporter:
         if not primitives:
             notes.append("mesh has no triangles: exported as an empty node")
             return None
-        self.doc.meshes.append(gl.Mesh(name=name, primitives=primitives, extras=_json_value(_mesh_hints(mesh))))
+        self.doc.meshes.append(gl.Mesh(name=name, primitives=primitives, extras=_json_value(_mesh_hints(mesh, groups))))
         return len(self.doc.meshes) - 1
 
     # -- materials and textures ------------------------------------------------------------
@@ -372,7 +408,7 @@ class _Exporter:
     def material(self, lighting_name: str, mesh: Mesh) -> int:
         texture = diffuse_texture(mesh)
         blend = (mesh.texture_material or "default").lower()
-        double = mesh.cull_type == CullType.NONE
+        double = mesh.cull_type is not None and mesh.cull_type == CullType.NONE  # versions without one cull
         key = (lighting_name, texture, blend, double)
         if key in self.materials:
             return self.materials[key]
@@ -456,7 +492,7 @@ class _Exporter:
             first_of.setdefault(node.name, i)
         empty = 0
         entries: list[dict[str, Any]] = []
-        for c, channel in enumerate(self.sod.animation_channels):
+        for c, channel in enumerate(self.sod.animation_channels or []):
             keys = np.asarray(channel.keys, dtype=np.float64)
             exact = np.asarray(channel.keys)
             entry: dict[str, Any] = _json_value({"node": channel.node, "period": float(channel.period),
@@ -569,15 +605,27 @@ def _lighting_values(lm: LightingMaterial) -> dict[str, Any]:
             "specular_power": lm.specular_power, "lighting_model": _enum_word(lm.lighting_model), "extra": lm.extra}
 
 
-def _mesh_hints(mesh: Mesh) -> dict[str, Any]:
-    """The mesh's ``extras``: the SOD fields glTF has no place for, and the unused vertices."""
-    extras: dict[str, Any] = {Key.TEXTURE_MATERIAL: mesh.texture_material, Key.CULL_TYPE: _enum_word(mesh.cull_type),
-                              Key.GROUPS: [g.lighting_material for g in mesh.vertex_lighting_groups],
+def _mesh_hints(mesh: Mesh, groups: list) -> dict[str, Any]:
+    """The mesh's ``extras``: the SOD fields glTF has no place for, and the vertices no triangle
+    uses. ``groups`` are its faces as vertex-lighting groups (:func:`~sodschema.scene.mesh_groups`)."""
+    extras: dict[str, Any] = {Key.GROUPS: [g.lighting_material for g in groups],
                               Key.VERTEX_COUNT: len(mesh.vertices), Key.TEXCOORD_COUNT: len(mesh.texcoords)}
+    if mesh.texture_material is not None:
+        extras[Key.TEXTURE_MATERIAL] = mesh.texture_material
+    if mesh.cull_type is not None:
+        extras[Key.CULL_TYPE] = _enum_word(mesh.cull_type)
+    if mesh.name is not None:
+        extras[Key.NAME] = mesh.name
+    if mesh.polygons is not None:
+        corners = [np.asarray(p.corners).reshape(-1, 2) for p in mesh.polygons]
+        extras[Key.POLYGONS] = [len(c) for c in corners]
+        short = [(i, c.reshape(-1).tolist()) for i, c in enumerate(corners) if len(c) < 3]
+        if short:
+            extras[Key.SHORT_POLYGONS] = records(Key.SHORT_POLYGONS, short)
     for key, array in ((Key.UNUSED_VERTICES, mesh.vertices), (Key.UNUSED_TEXCOORDS, mesh.texcoords)):
         axis = 0 if key == Key.UNUSED_VERTICES else 1
         used = np.zeros(len(array), bool)
-        for group in mesh.vertex_lighting_groups:
+        for group in groups:
             index = np.asarray(group.faces, np.int64)[:, :, axis].reshape(-1)
             used[index[index < len(array)]] = True
         if not used.all():
@@ -591,7 +639,7 @@ def _mesh_hints(mesh: Mesh) -> dict[str, Any]:
         extras[Key.ASSIMILATION_TEXTURE] = mesh.assimilation_texture
     if mesh.texture_trailer is not None:
         extras[Key.TEXTURE_TRAILER] = mesh.texture_trailer
-    if len(mesh.end_indices):
+    if mesh.end_indices is not None and len(mesh.end_indices):
         extras[Key.END_INDICES] = np.asarray(mesh.end_indices).tolist()
     return extras
 
@@ -621,8 +669,12 @@ def _only(sod: Sod, kept: list[int]) -> Sod:
     """A shallow copy of ``sod`` holding only the nodes ``kept`` (and the channels of those)."""
     nodes = [sod.nodes[i] for i in kept]
     names = {node.name for node in nodes}
-    return dataclasses.replace(sod, nodes=nodes,
-                               animation_channels=[c for c in sod.animation_channels if c.node in names])
+    shown = {id(mesh) for node in nodes if (mesh := node_mesh(sod, node)) is not None}
+    return dataclasses.replace(
+        sod, nodes=nodes,
+        meshes=None if sod.meshes is None else [m for m in sod.meshes if id(m) in shown],
+        animation_channels=None if sod.animation_channels is None else [
+            c for c in sod.animation_channels if c.node in names])
 
 
 def save_gltf(sod: Sod, path: PathLike, *, textures: PathLike | None = None,

@@ -15,6 +15,13 @@ the glTF holds (within float32 rounding), so a value edited in another tool wins
 has no place for (end indices, the legacy table, texture flags) are taken as they are once they
 have the right type. An import reads every contract version up to its own
 (:data:`CONTRACT_VERSION` says what changed).
+
+What the oldest versions store that glTF cannot say is carried the same way: the polygons of
+1.0 and 1.2 meshes (:data:`Key.POLYGONS`, checked against the triangles, which must still be
+the polygons' fans), the 1.0 mesh list that nodes name (:data:`Key.MESHES`,
+:data:`Key.MESH_NAME`), the 16 numbers of a 1.0 transform (:data:`Key.MATRIX`) and the
+texture and lighting-material tables of 1.2 (kept while they still go with the imported
+meshes, else derived from them: :func:`sodschema.tables.derived_tables`).
 """
 
 from __future__ import annotations
@@ -24,6 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from .model import NodeType
+from .scene import Role
 from .schema import TEXTURE_MATERIALS
 
 __all__ = [
@@ -31,6 +40,7 @@ __all__ = [
     "INDEX_ATTRIBUTE",
     "UNLIT",
     "Key",
+    "ROLE_TYPES",
     "agrees",
     "alpha_mode",
     "compose",
@@ -39,13 +49,15 @@ __all__ = [
     "texture_material_of",
 ]
 
-CONTRACT_VERSION = 2
+CONTRACT_VERSION = 3
 """The version of the extras contract an export writes (``sod_contract``).
 
 1: tables as lists of lists (``[[name, flags], ...]``). 2: tables as lists of objects with the
 field names of :data:`RECORD_FIELDS`, since Blender keeps a list of objects but turns a list
-mixing strings and numbers into one string. Contract 0 is an export of before the contract
-(``asset.extras.sod_version``, node, mesh and material keys only)."""
+mixing strings and numbers into one string. 3: the keys of versions 1.0 and 1.2: :data:`Key.POLYGONS`, :data:`Key.SHORT_POLYGONS`, :data:`Key.MESHES`,
+:data:`Key.MESH_NAME`, :data:`Key.NODE_TYPE`, a mesh's :data:`Key.NAME` and a 16-number
+:data:`Key.MATRIX`. Contract 0 is an export of before the contract (``asset.extras.sod_version``,
+node, mesh and material keys only)."""
 
 INDEX_ATTRIBUTE = "_SOD_INDEX"
 """Vertex attribute, VEC2 UNSIGNED_SHORT: the SOD vertex index and texture-coordinate index
@@ -65,7 +77,12 @@ class Key:
     CONVERSION = "sod_conversion"
     NOTES = "sod_notes"
     LEGACY_TABLE = "sod_legacy_table"
-    """``[{first, second, data (as hex)}, ...]`` (1.4 to 1.6)."""
+    """``[{first, second, data (as hex)}, ...]`` (1.0 to 1.6; the texture table of 1.2)."""
+    MESHES = "sod_meshes"
+    """The mesh list of the oldest layout (1.0), in file order: ``[{name, mesh}, ...]``,
+    ``mesh`` the glTF mesh that holds it (or null: a mesh with no triangles, not exported).
+    An entry is taken while that glTF mesh still carries the name (its :data:`NAME`); a mesh
+    no node names is a glTF mesh no node shows."""
     LIGHTING_MATERIALS = "sod_lighting_materials"
     """Every lighting material in file order, each as :data:`LIGHTING_MATERIAL` holds one."""
     ANIMATION_CHANNELS = "sod_animation_channels"
@@ -85,11 +102,22 @@ class Key:
     INDEX = "sod_index"
     """The node's place in the SOD node list."""
     NAME = "sod_name"
-    """The SOD name, written only where several nodes share it (tools rename duplicates)."""
+    """On a node, the SOD name, written only where several nodes share it (tools rename
+    duplicates); on a mesh of the oldest layout's mesh list, that mesh's name."""
+    NODE_TYPE = "sod_node_type"
+    """The stored node type, written where the role (:data:`TYPE`) does not give it, and on
+    every mesh node of 1.0 (whose type does not say that it names a mesh: 0 in the real file,
+    and what the import gives a 1.0 node showing a mesh without this hint)."""
+    MESH_NAME = "sod_mesh_name"
+    """On a node of the oldest layout: the mesh name it stores. Which mesh a node shows is
+    what its glTF mesh says; the stored name is kept where it names no mesh of the list (a
+    name of no mesh, or of one with no triangles)."""
     PARENT = "sod_parent"
     """The stored parent name, written only where it names no node or closed a cycle."""
     MATRIX = "sod_matrix"
-    """The exact MATRIX34 (12 numbers), written only where the TRS does not give its bits."""
+    """The exact MATRIX34 (12 numbers), or the 16 FLOATs of a 1.0 transform, written only where
+    the TRS does not give its bits; taken while its MATRIX34 part (for 16 numbers: the rows'
+    first three, :func:`sodschema.scene.matrix34`) agrees with the TRS."""
     # meshes
     TEXTURE_MATERIAL = "sod_texture_material"
     CULL_TYPE = "sod_cull_type"
@@ -106,6 +134,13 @@ class Key:
     ASSIMILATION_TEXTURE = "sod_assimilation_texture"
     TEXTURE_TRAILER = "sod_texture_trailer"
     END_INDICES = "sod_end_indices"
+    POLYGONS = "sod_polygons"
+    """The corner count of every polygon of a 1.0 or 1.2 mesh, in order. The triangles are
+    their fans from the first corner, in order; they become these polygons again while they
+    still are such fans (each polygon on its own), else 3-corner polygons."""
+    SHORT_POLYGONS = "sod_short_polygons"
+    """``[{index, corners: [v0, t0, v1, t1, ...]}, ...]``: the polygons of fewer than three
+    corners (no triangle holds them), by their place in :data:`POLYGONS`."""
     # materials
     LIGHTING_MATERIAL = "sod_lighting_material"
     """``{ambient, diffuse, specular, specular_power, lighting_model, extra}`` (and ``name`` in
@@ -123,6 +158,8 @@ RECORD_FIELDS = {
     Key.TEXTURES: ("name", "flags"),
     Key.UNUSED_VERTICES: ("index", "value"),
     Key.UNUSED_TEXCOORDS: ("index", "value"),
+    Key.MESHES: ("name", "mesh"),
+    Key.SHORT_POLYGONS: ("index", "corners"),
 }
 """The fields of each table the extras hold, in order."""
 
@@ -150,6 +187,14 @@ def rows_of(key: str, value: Any) -> list[tuple] | None:
         else:
             return None
     return out
+
+
+ROLE_TYPES: dict[str, NodeType] = {
+    Role.NULL: NodeType.NULL, Role.MESH: NodeType.MESH, Role.SPRITE: NodeType.SPRITE, Role.EMITTER: NodeType.EMITTER,
+    Role.LOD_CONTROL: NodeType.LOD_CONTROL, Role.LOD: NodeType.NULL, Role.HARDPOINT: NodeType.NULL,
+    Role.DAMAGE_POINT: NodeType.NULL,
+}
+"""The node type each role word of ``sod_type`` (:class:`~sodschema.scene.Role`) gives on import."""
 
 
 _ALPHA_MODES = {"opaque": "OPAQUE", "blended": "BLEND", "additive": "BLEND", "cutout": "MASK"}

@@ -32,6 +32,7 @@ from sodschema import (
 
 from conftest import corpus_files, need
 from conftest import missing_tool as _missing
+from old_models import oldest_model, polygon_model
 
 pytest.importorskip("pygltflib")
 trimesh = pytest.importorskip("trimesh")
@@ -61,18 +62,39 @@ def _sample(files: list) -> set[str]:
     return chosen
 
 
+def shown_mesh(sod: Sod, node: Node) -> Mesh | None:
+    """The mesh a node shows: its own, or in 1.0 the first of the mesh list it names (14.2)."""
+    if node.mesh is not None:
+        return node.mesh
+    return next((m for m in sod.meshes or [] if node.mesh_name and m.name == node.mesh_name), None)
+
+
+def face_lists(mesh: Mesh) -> list[np.ndarray]:
+    """The triangles of each vertex-lighting group ``(n, 3, 2)``; for the polygons of 1.0 and 1.2
+    one list of their fans from the first corner (reference 14.1)."""
+    if mesh.polygons is None:
+        return [np.asarray(g.faces, np.int64).reshape(-1, 3, 2) for g in mesh.vertex_lighting_groups]
+    fans = [(c[0], c[k], c[k + 1]) for p in mesh.polygons for c in [np.asarray(p.corners, np.int64).reshape(-1, 2)]
+            for k in range(1, len(c) - 1)]
+    return [np.asarray(fans, np.int64).reshape(-1, 3, 2)]
+
+
+def exported_meshes(sod: Sod) -> list[Mesh]:
+    """Every mesh an export writes once: the mesh list of 1.0 (nodes share them), else each node's."""
+    if sod.meshes is not None:
+        return list(sod.meshes)
+    return [node.mesh for node in sod.nodes if node.mesh is not None]
+
+
 def expected_counts(sod: Sod) -> tuple[int, int]:
     """(vertices, triangles) a correct export has: per group, distinct (pos, uv) pairs and faces."""
     vertices = triangles = 0
-    for node in sod.nodes:
-        mesh = node.mesh
-        if mesh is None:
-            continue
+    for mesh in exported_meshes(sod):
         has_uv = len(mesh.texcoords) > 0
-        for group in mesh.vertex_lighting_groups:
-            corners = {(int(p), int(t) if has_uv else 0) for face in group.faces for p, t in face}
+        for faces in face_lists(mesh):
+            corners = {(int(p), int(t) if has_uv else 0) for face in faces for p, t in face}
             vertices += len(corners)
-            triangles += len(group.faces)
+            triangles += len(faces)
     return vertices, triangles
 
 
@@ -86,8 +108,8 @@ def expected_bounds(sod: Sod, shown: set[int] | None = None) -> tuple[np.ndarray
     by_name = {n.name: n for n in sod.nodes}
 
     def to_world(node: Node, points: np.ndarray) -> np.ndarray:
-        while True:
-            m = np.asarray(node.local_transform, dtype=np.float64)
+        while True:  # 16 FLOATs (1.0): the same rows with a fourth column, as the export assumes
+            m = np.asarray(node.local_transform, dtype=np.float64).reshape(4, -1)[:, :3]
             points = points @ m[:3] + m[3]
             if not node.parent:
                 return points
@@ -95,11 +117,12 @@ def expected_bounds(sod: Sod, shown: set[int] | None = None) -> tuple[np.ndarray
 
     used = []
     for i, node in enumerate(sod.nodes):
-        if node.mesh is not None and (shown is None or i in shown):
-            for group in node.mesh.vertex_lighting_groups:
-                index = np.asarray(group.faces, dtype=np.int64)[:, :, 0].reshape(-1)
+        mesh = shown_mesh(sod, node)
+        if mesh is not None and (shown is None or i in shown):
+            for faces in face_lists(mesh):
+                index = faces[:, :, 0].reshape(-1)
                 if len(index):
-                    used.append(to_world(node, np.asarray(node.mesh.vertices, np.float64)[index]))
+                    used.append(to_world(node, np.asarray(mesh.vertices, np.float64)[index]))
     if not used:
         return None
     points = np.concatenate(used) * [-1.0, 1.0, 1.0]
@@ -189,7 +212,8 @@ def _export(tmp_path_factory, *, corpus: bool) -> dict:
     made.mkdir()
     for key, sod in {"shuttle": sodschema.load(SHUTTLE), "shuttle_193": sodschema.load(REPO / "examples" / "shuttle_193.sod"),
                      "cruiser": sodschema.load(REPO / "examples" / "cruiser.sod"),
-                     "animated": _animated_sod(), "empty": Sod(nodes=[Node(name="root")])}.items():
+                     "animated": _animated_sod(), "empty": Sod(nodes=[Node(name="root")]),
+                     "polygons": polygon_model(), "oldest": oldest_model()}.items():
         sods[key] = sod
         for suffix in (".glb", ".gltf"):
             files[key + suffix] = made / (key + suffix)
@@ -267,11 +291,14 @@ def test_corpus_file_animations_and_node_roles(corpus_file, exported):
     assert [n.name for n in doc.nodes[:len(sod.nodes)]] == [n.name for n in sod.nodes]  # then the view's copies
     assert all(n.extras.get("sod_view_of") is not None for n in doc.nodes[len(sod.nodes):])
     names = {n.name for n in sod.nodes}
-    assert len(doc.animations) == sum(1 for c in sod.animation_channels if len(c.keys) and c.node in names)
+    assert len(doc.animations) == sum(1 for c in sod.animation_channels or [] if len(c.keys) and c.node in names)
     for node, out in zip(sod.nodes, doc.nodes):
-        if node.node_type in (NodeType.SPRITE, NodeType.EMITTER) or node.mesh is None:
+        if node.node_type in (NodeType.SPRITE, NodeType.EMITTER) or shown_mesh(sod, node) is None:
             assert out.mesh is None
-        assert out.extras["sod_type"] != "mesh" or node.node_type == NodeType.MESH
+        assert out.extras["sod_type"] != "mesh" or node.node_type == NodeType.MESH or node.mesh_name
+    if sod.meshes is not None:  # 1.0: one glTF mesh per mesh of the list, shared by the nodes naming it
+        assert len(doc.meshes) == len(sod.meshes)
+        assert [m.extras["sod_name"] for m in doc.meshes] == [m.name for m in sod.meshes]
 
 
 def test_validator_reports_a_broken_file(made_exports):
@@ -279,7 +306,8 @@ def test_validator_reports_a_broken_file(made_exports):
     assert report["errors"] > 0
 
 
-@pytest.mark.parametrize("key", ["shuttle", "shuttle_193", "cruiser", "animated", "empty", "hostile"])
+@pytest.mark.parametrize("key", ["shuttle", "shuttle_193", "cruiser", "animated", "empty", "hostile", "polygons",
+                                 "oldest"])
 def test_made_up_files_validate(made_exports, key):
     for suffix in (".glb", ".gltf"):
         report = _report(made_exports, key + suffix)
@@ -443,6 +471,25 @@ def test_bad_faces_and_values_are_left_out_and_noted():
     notes = "\n".join(result.notes)
     assert "index out of range" in notes and "non-finite vertex" in notes and "non-finite transform" in notes
     assert result.document.nodes[2].extras["sod_notes"]
+
+
+def test_made_up_old_files_export_their_polygons_fans_and_mesh_list(made_exports):
+    """1.2 polygons of 3 to 5 corners become their fans; a 1.0 mesh shown by two nodes is one
+    glTF mesh, one no node names a glTF mesh no node shows, a name of no mesh no mesh."""
+    for key in ("polygons", "oldest"):
+        sod = made_exports["sods"][key]
+        report = _report(made_exports, key + ".glb")
+        assert (report["vertices"], report["triangles"]) == expected_counts(sod), key
+    doc = to_gltf(made_exports["sods"]["oldest"]).document
+    assert [n.mesh for n in doc.nodes] == [0, 0, None, None]
+    assert [m.extras["sod_name"] for m in doc.meshes] == ["shared", "spare"]
+    assert doc.nodes[0].extras["sod_meshes"] == [{"name": "shared", "mesh": 0}, {"name": "spare", "mesh": 1}]
+    assert doc.nodes[2].extras["sod_mesh_name"] == "nothing" and doc.nodes[0].extras["sod_node_type"] == 0
+    assert len(doc.nodes[2].extras["sod_matrix"]) == 16  # a fourth column the TRS cannot hold
+    polygons = to_gltf(made_exports["sods"]["polygons"]).document.meshes[0].extras
+    assert polygons["sod_polygons"] == [4, 4, 4, 4, 4, 4, 3, 5, 2]
+    assert polygons["sod_short_polygons"] == [{"index": 8, "corners": [16, 4, 0, 4]}]
+    assert "sod_cull_type" not in polygons and "sod_end_indices" not in polygons
 
 
 def test_lighting_models_map_to_materials():

@@ -42,7 +42,9 @@ def test_the_exports_hold_no_copy_of_the_file():
     doc = _glb_json(glb)
     text = json.dumps(doc)
     assert data.hex()[:64] not in text and "vertices" not in text
-    assert from_gltf(glb).contract == 2
+    from sodschema.gltf_contract import CONTRACT_VERSION
+
+    assert from_gltf(glb).contract == CONTRACT_VERSION == 3
 
 
 # --------------------------------------------------------------------------------------------
