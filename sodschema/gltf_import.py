@@ -19,7 +19,9 @@ the SOD index behind each glTF vertex (attribute ``_SOD_INDEX``, checked against
 positions and texture coordinates), unused vertices, exact matrices and keys (checked against
 the TRS), lighting-material values (checked against the base colour, roughness and unlit),
 texture material (against ``alphaMode``), cull type (against ``doubleSided``), node order,
-names, empty groups and channels, end indices, the legacy table and texture flags.
+names, empty groups and channels, end indices, the legacy table and texture flags; for 1.0 and
+1.2 polygons (against the triangles), the mesh list (against the glTF meshes' names), 16-FLOAT
+transforms (against the TRS) and the tables (against the meshes).
 
 The game's conventions, for files from any tool (no extras needed):
 
@@ -49,6 +51,16 @@ The game's conventions, for files from any tool (no extras needed):
 * Animation: TRS animations of a node become a matrix channel sampled evenly over their
   duration (a closing key equal to the first is the loop's end); skins, morph targets and
   weight animations are dropped with a note.
+* Versions 1.0 and 1.2 (the contract's version): a mesh's triangles become its polygons again
+  where they are still the fans of the polygons the contract records (``sod_polygons``), else
+  3-corner polygons; a mesh lights all its faces with one material, so primitives of several
+  lighting materials are sibling mesh nodes. The texture table and lighting materials of 1.2
+  are the contract's while they go with the meshes in post-order, else derived from them
+  (:func:`~sodschema.tables.derived_tables`). In 1.0 the meshes form a list that nodes name
+  (``sod_meshes``, ``sod_mesh_name``): nodes showing one glTF mesh name one mesh of it, a
+  glTF mesh no node shows is a mesh no node names, a new mesh a new entry named after its
+  node; a transform is its MATRIX34 with a fourth column ``0 0 0 1`` unless the contract's
+  16 FLOATs still agree with the node.
 * Limits: a group over 65,535 vertices, texture coordinates or faces is split into sibling
   mesh nodes with a note; more than 65,535 nodes, or a name latin-1 cannot hold, is an error.
 
@@ -80,12 +92,14 @@ from typing import Any, Union, cast, overload
 import numpy as np
 
 from .errors import SodError
-from .gltf_contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIBUTE, UNLIT, Key, agrees, alpha_mode,
-                            base_colour, compose, decompose, from_gltf_matrix, key_times, roughness, rows_of,
-                            texture_material_of)
+from .gltf_contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIBUTE, ROLE_TYPES, UNLIT, Key, agrees,
+                            alpha_mode, base_colour, compose, decompose, from_gltf_matrix, key_times, roughness,
+                            rows_of, texture_material_of)
 from .model import (AnimationChannel, AnimationReference, ChannelType, CullType, LegacyEntry, LightingMaterial,
-                    LightingModel, Mesh, Node, NodeType, Sod, Texture, VertexLightingGroup)
+                    LightingModel, Mesh, Node, NodeType, Polygon, Sod, Texture, VertexLightingGroup)
 from .outputs import atomic_write, path_inside, safe_name
+from .scene import matrix34
+from .tables import derived_tables, table_meshes, table_mismatches
 from .versions import REFERENCE_VERSION, SUPPORTED
 
 __all__ = ["GltfImport", "GltfImportError", "from_gltf", "load_gltf", "save_textures"]
@@ -102,9 +116,7 @@ SUPPORTED_EXTENSIONS = frozenset({"KHR_mesh_quantization", UNLIT, "KHR_materials
 _COMPONENTS = {5120: ("<i1", 127.0), 5121: ("<u1", 255.0), 5122: ("<i2", 32767.0), 5123: ("<u2", 65535.0),
                5125: ("<u4", None), 5126: ("<f4", None)}
 _WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
-_ROLES = {"null": NodeType.NULL, "mesh": NodeType.MESH, "sprite": NodeType.SPRITE, "emitter": NodeType.EMITTER,
-          "lod control": NodeType.LOD_CONTROL, "lod": NodeType.NULL, "hardpoint": NodeType.NULL,
-          "damage point": NodeType.NULL}
+_ROLES = ROLE_TYPES
 _SUFFIX = re.compile(r"^(.*)\.\d{3,}$")
 _MODE_NAMES = {0: "points", 1: "lines", 2: "line loops", 3: "line strips"}
 _REQUIRED = object()
@@ -540,6 +552,14 @@ class _NodeOut:
     children: list[int] = field(default_factory=list)
     """Indexes into the output list."""
     order: Any = None
+    gltf_mesh: int | None = None
+    """The glTF mesh this node's mesh came from (not for the sibling nodes of a split mesh)."""
+    role: Any = None
+    """The node's ``sod_type`` word, as the glTF holds it."""
+    type_hint: int | None = None
+    """The stored node type of the contract (:data:`Key.NODE_TYPE`), where it holds one."""
+    mesh_name_hint: str | None = None
+    """The mesh name the node stored (:data:`Key.MESH_NAME`, the oldest layout)."""
 
 
 class _Importer:
@@ -605,6 +625,12 @@ class _Importer:
         if source_version not in SUPPORTED:
             source_version = None
         self.source_version = source_version or REFERENCE_VERSION
+        self.oldest = _version_has("name", self.source_version)
+        """Meshes in a list of their own that nodes name (1.0)."""
+        self.polygon_layout = _version_has("polygons", self.source_version)
+        """Faces stored as polygons, one lighting material per mesh (1.0, 1.2)."""
+        self.matrix16: dict[int, np.ndarray] = {}
+        """glTF node -> the 16 FLOATs of its transform, where the contract's hint agreed."""
 
         walk = self.preorder(tops)
         self.first_keys = self.animation_first_keys()
@@ -630,7 +656,8 @@ class _Importer:
         if len(order) > LIMIT:
             raise _fail("nodes", f"{len(order)} nodes after splitting meshes: a SOD file holds at most {LIMIT}")
         sod_nodes = [outs[i].node for i in order]
-        sod = Sod(version=self.source_version, nodes=sod_nodes)
+        listed = self.mesh_list([outs[i] for i in order]) if self.oldest else None
+        sod = Sod(version=self.source_version, nodes=sod_nodes, meshes=listed)
         magic = hints.get(Key.MAGIC)
         if isinstance(magic, str) and magic in ("Storm3D_SW", "StarTrekDB"):
             sod.magic = magic
@@ -753,7 +780,8 @@ class _Importer:
             mesh_at = self.fold_mesh_child(g)
             has_mesh = mesh_at != g
         if kind == NodeType.MESH and not has_mesh:
-            self.notes.append(f"{where} {raw_name!r}: a mesh node without a mesh: made a null node")
+            if not (self.oldest and _text(extras.get(Key.MESH_NAME))):  # there, a name of no mesh
+                self.notes.append(f"{where} {raw_name!r}: a mesh node without a mesh: made a null node")
             kind = NodeType.NULL
         _sod_name(name, where + ".name")
         if kind == NodeType.EMITTER and not emitter:
@@ -773,6 +801,9 @@ class _Importer:
                                emitter=emitter if kind == NodeType.EMITTER else None), carried)
         order = extras.get(Key.INDEX)
         out.order = _u16(order)
+        if self.contract is not None:
+            out.role, out.type_hint, out.mesh_name_hint = role, _u16(extras.get(Key.NODE_TYPE)), _text(
+                extras.get(Key.MESH_NAME))
         index_of[g] = len(outs)
         outs.append(out)
         if parent_out is not None:
@@ -780,6 +811,7 @@ class _Importer:
         if has_mesh and kind == NodeType.MESH:
             m = r.index(r.item("nodes", mesh_at), "mesh", "meshes", f"nodes[{mesh_at}].mesh")
             meshes = self.meshes(m, raw_name, carried, self.affine.get(g))
+            out.gltf_mesh = m
             if not meshes:
                 out.node.node_type = NodeType.NULL
                 self.notes.append(f"{where} {raw_name!r}: its mesh has no triangles: made a null node")
@@ -801,9 +833,14 @@ class _Importer:
         carried_above = parent.carried if parent is not None else _IDENTITY
         if self.contract is not None:
             exact = _f32s(extras.get(Key.MATRIX), 12)
+            exact16 = _f32s(extras.get(Key.MATRIX), 16) if exact is None else None
+            if exact16 is not None:  # the 16 FLOATs of the oldest files: their MATRIX34 is checked
+                exact = matrix34(exact16).reshape(12)
+                self.matrix16[g] = exact16.reshape(4, 4)
             if exact is not None and self.matrix_agrees(exact.reshape(4, 3), trs, linear, translation,
                                                         self.first_keys.get(g, {})):
                 return exact.reshape(4, 3), _IDENTITY
+            self.matrix16.pop(g, None)
             if (exact is not None and "mesh" in gn and not self.children_of.get(g) and g not in self.first_keys
                     and np.all(np.isfinite(exact))):
                 # a tool rescaled the mesh into its node (quantize: a uniform scale and a
@@ -815,6 +852,8 @@ class _Importer:
                 c = part[0, 0]
                 if abs(c - 1) > 1e-6 and np.allclose(part, c * np.eye(3), atol=1e-6 * max(1.0, abs(c))):
                     self.affine[g] = difference[:, :3]
+                    if exact16 is not None:
+                        self.matrix16[g] = exact16.reshape(4, 4)
                     return exact.reshape(4, 3), _IDENTITY
             if carried_above is _IDENTITY or np.array_equal(carried_above, _IDENTITY):
                 if not np.all(np.abs(sod) <= _FLOAT32_MAX):
@@ -921,21 +960,90 @@ class _Importer:
                 parts.append(part)
         if not parts:
             return []
+        if self.polygon_layout:  # one lighting material per mesh: a mesh holds one
+            for part in parts:
+                part["key"] = (*part["key"], part["material"]["lighting"])
         if self.contract is not None:
             exact = self.contract_mesh(parts, extras, where)
             if exact is not None:
-                return [exact]
+                return [self.as_polygons(exact, extras, where, True)] if self.polygon_layout else [exact]
         # group primitives by what one SOD mesh holds once
         by_key: dict[tuple, list[dict]] = {}
         for part in parts:
             by_key.setdefault(part["key"], []).append(part)
         if len(by_key) > 1:
-            self.notes.append(f"{where} ({node_name!r}): {len(by_key)} textures / texture materials / cull types: "
+            what = "lighting materials / textures" if self.polygon_layout else "textures / texture materials / cull types"
+            self.notes.append(f"{where} ({node_name!r}): {len(by_key)} {what}: "
                               f"split into {len(by_key)} sibling mesh nodes")
         meshes: list[Mesh] = []
         for key, group in by_key.items():
             meshes.extend(self.welded(group, key, extras, where))
+        if self.polygon_layout:
+            meshes = [self.as_polygons(mesh, extras, where, False) for mesh in meshes]
         return meshes
+
+    def as_polygons(self, mesh: Mesh, extras: dict, where: str, exact: bool) -> Mesh:
+        """A mesh of vertex-lighting groups (of one lighting material) as the polygons of the
+        oldest versions: the contract's polygons where the triangles are still their fans.
+        ``exact``: the mesh has the exported index spaces (else it was welded anew)."""
+        groups = mesh.vertex_lighting_groups or []
+        faces = [np.asarray(g.faces, np.int64).reshape(-1, 3, 2) for g in groups]
+        triangles = np.concatenate(faces) if faces else np.zeros((0, 3, 2), np.int64)
+        mesh.lighting_material = groups[0].lighting_material if groups else ""
+        mesh.polygons = self.polygons_of(triangles, extras, len(mesh.vertices) if exact else 0, len(mesh.texcoords),
+                                         where)
+        mesh.vertex_lighting_groups = mesh.cull_type = mesh.end_indices = None
+        return mesh
+
+    def polygons_of(self, triangles: np.ndarray, extras: dict, vertices: int, texcoords: int,
+                    where: str) -> list[Polygon]:
+        """Polygons of triangles ``(n, 3, 2)``: the contract's corner counts (:data:`Key.POLYGONS`)
+        taken where their fans from the first corner are still these triangles, in order (a
+        polygon whose triangles no longer are a fan becomes 3-corner polygons); else, or without
+        the hint, one 3-corner polygon per triangle. A polygon of fewer than three corners
+        (:data:`Key.SHORT_POLYGONS`) comes back where its corners are below ``vertices`` and
+        ``texcoords`` (``vertices`` 0: the index spaces are new, and it is left out)."""
+        counts = extras.get(Key.POLYGONS) if self.contract is not None else None
+        listed = [_u16(c) for c in counts] if isinstance(counts, list) else None
+        if listed is None or any(c is None for c in listed):
+            return [Polygon(corners=t) for t in triangles.astype("<u2")]
+        sizes = cast(list[int], listed)
+        short: dict[int, np.ndarray] = {}
+        rows = rows_of(Key.SHORT_POLYGONS, extras.get(Key.SHORT_POLYGONS, []))
+        for index, corners in rows or []:
+            at, flat = _u16(index), [_u16(c) for c in corners] if isinstance(corners, list) else [None]
+            if at is None or at >= len(sizes) or any(c is None for c in flat) or len(flat) != 2 * sizes[at]:
+                continue
+            pairs = np.asarray(flat, np.int64).reshape(-1, 2)
+            if np.all(pairs[:, 0] < vertices) and np.all(pairs[:, 1] < max(texcoords, 1)):
+                short[at] = pairs
+        if sum(max(n - 2, 0) for n in sizes) != len(triangles):
+            self.notes.append(f"{where}: the triangles are no longer the stored polygons' fans: "
+                              "each triangle made a polygon")
+            return [Polygon(corners=t) for t in triangles.astype("<u2")]
+        out: list[Polygon] = []
+        at = broken = lost = 0
+        for i, n in enumerate(sizes):
+            if n < 3:
+                if i in short:
+                    out.append(Polygon(corners=short[i].astype("<u2")))
+                else:
+                    lost += 1
+                continue
+            fan = triangles[at:at + n - 2]
+            at += n - 2
+            if n == 3 or (np.all(fan[:, 0] == fan[0, 0]) and np.all(fan[1:, 1] == fan[:-1, 2])):
+                out.append(Polygon(corners=np.concatenate([fan[0], fan[1:, 2]]).astype("<u2")))
+            else:
+                broken += 1
+                out.extend(Polygon(corners=t) for t in fan.astype("<u2"))
+        if broken:
+            self.notes.append(f"{where}: {broken} stored polygons whose triangles are no longer their fan: "
+                              "each of their triangles made a polygon")
+        if lost:
+            self.notes.append(f"{where}: {lost} stored polygons of fewer than three corners (in no triangle) "
+                              "left out")
+        return out
 
     def primitive(self, prim: dict, where: str, carried: np.ndarray, affine: np.ndarray | None) -> dict | None:
         r = self.r
@@ -1428,6 +1536,75 @@ class _Importer:
         s = sampled("scale") if "scale" in paths else np.tile(base_s, (n, 1))
         return AnimationChannel(node=name, period=np.float32(period), keys=compose(t, q, s).astype("<f4"))
 
+    # -- the mesh list of the oldest layout
+
+    def mesh_list(self, outs: list[_NodeOut]) -> list[Mesh]:
+        """The oldest layout (1.0): the meshes in a list of their own, and every node naming the
+        one it shows; ``outs`` are the nodes in file order, which this changes to that layout.
+
+        The list is the contract's (:data:`Key.MESHES`), an entry taken while its glTF mesh
+        still carries the entry's name (a mesh no node shows comes from a glTF mesh no node
+        shows); then the meshes of nodes that no entry holds, named after their node. Nodes
+        showing one glTF mesh name one mesh. A node showing no mesh keeps a stored name that
+        names no mesh of the list. A node that shows a mesh takes the stored type the contract
+        gives (:data:`Key.NODE_TYPE`), else 0, as the nodes of the one real file do.
+        """
+        r = self.r
+        shown: dict[int, Mesh] = {}  # glTF mesh -> its mesh as the first node showing it made it
+        for o in outs:
+            if o.gltf_mesh is not None and o.node.mesh is not None:
+                shown.setdefault(o.gltf_mesh, o.node.mesh)
+        listed: list[Mesh] = []
+        held: set[int] = set()
+        gltf_meshes = r.items("meshes")
+        rows = rows_of(Key.MESHES, self.hints.get(Key.MESHES)) if self.contract is not None else None
+        for k, (hinted_name, index) in enumerate(rows or []):
+            name = _text(hinted_name or "")
+            at = index if type(index) is int and 0 <= index < len(gltf_meshes) else None
+            if name is None or at is None or (_extras(gltf_meshes[at]).get(Key.NAME) or "") != name:
+                self.notes.append(f"mesh list entry {k} of the extras ({hinted_name!r}): no glTF mesh holds it "
+                                  "(it had no triangles, or was edited away): dropped")
+                continue
+            mesh: Mesh | None = shown.get(at)
+            if mesh is None:  # a mesh no node shows
+                made = self.meshes(at, name, _IDENTITY)
+                mesh = made[0] if made else None
+            if mesh is None or id(mesh) in held:
+                self.notes.append(f"mesh list entry {k} of the extras ({name!r}): its glTF mesh has no triangles, "
+                                  "or another entry holds it: dropped")
+                continue
+            mesh.name = name
+            listed.append(mesh)
+            held.add(id(mesh))
+        names = {m.name for m in listed}
+        for o in outs:
+            node, mesh = o.node, o.node.mesh
+            if mesh is not None:
+                first = shown.get(o.gltf_mesh) if o.gltf_mesh is not None else None
+                if first is not None and first is not mesh and id(first) in held:
+                    mesh.name = first.name
+                    if mesh == first:  # the same glTF mesh, made the same way: one mesh of the list
+                        mesh = first
+                if id(mesh) not in held:
+                    mesh.name = _fresh(node.name, names)
+                    names.add(mesh.name)
+                    listed.append(mesh)
+                    held.add(id(mesh))
+                node.mesh_name = mesh.name
+            else:
+                hinted = o.mesh_name_hint
+                node.mesh_name = hinted if hinted and hinted not in names else ""
+            if mesh is not None or o.role == "mesh":
+                hinted_type = o.type_hint if o.type_hint not in (None, NodeType.EMITTER) else None
+                node.node_type = hinted_type if hinted_type is not None else NodeType.NULL
+            node.mesh = None
+            exact = self.matrix16.get(o.gltf) if o.gltf is not None else None
+            if exact is None:  # the MATRIX34 with a fourth column 0 0 0 1 (the assumed element order)
+                exact = np.zeros((4, 4), "<f4")
+                exact[:, :3], exact[3, 3] = np.asarray(node.local_transform, "<f4").reshape(4, 3), 1.0
+            node.local_transform = exact
+        return listed
+
     # -- file tables and the end
 
     def file_tables(self, sod: Sod) -> None:
@@ -1458,11 +1635,29 @@ class _Importer:
         elif Key.ANIMATION_REFERENCES not in hints and self.contract is not None and Key.LIGHTING_MATERIALS in hints:
             sod.animation_references = None
 
+    def mesh_tables(self, sod: Sod) -> None:
+        """Where the tables go with the meshes (1.2): the contract's, while they still do; else
+        the ones the meshes imply (:func:`~sodschema.tables.derived_tables`), with at most one
+        material after the meshes' (a stored trailing one such as ``Default`` first): a
+        material no mesh names any longer (a tool merged two) is dropped."""
+        found = table_mismatches(sod)
+        if not found:
+            return
+        sod.legacy_table, materials = derived_tables(sod)
+        meshes = len(table_meshes(sod))
+        dropped = [m.name for m in materials[meshes + 1:]]
+        sod.lighting_materials = materials[:meshes + 1]
+        self.notes.append(f"texture and lighting-material tables derived from the meshes ({len(found)} "
+                          f"{'entry' if len(found) == 1 else 'entries'} no longer went with them)"
+                          + (f"; lighting materials no mesh names dropped: {', '.join(map(repr, dropped))}"
+                             if dropped else ""))
+
     def finish(self, sod: Sod) -> GltfImport:
         from .versionconv import convert_version
 
         bumps = [self.bumps.get(id(n.mesh)) if n.mesh is not None else None for n in sod.nodes]
         _fill_by_version(sod)
+        self.mesh_tables(sod)
         target = self.asked_version or self.source_version
         if target not in SUPPORTED:
             raise GltfImportError(f"version {target!r} cannot be written ({', '.join(SUPPORTED)})")
@@ -1527,11 +1722,29 @@ def _fill_by_version(sod: Sod) -> None:
     fill(SOD, sod)
     for lm in sod.lighting_materials:
         fill(LIGHTING_MATERIAL, lm)
-    for node in sod.nodes:
-        if node.mesh is not None:
-            fill(MESH, node.mesh)
+    for mesh in [n.mesh for n in sod.nodes if n.mesh is not None] + list(sod.meshes or []):
+        fill(MESH, mesh)
     for ref in sod.animation_references or []:
         fill(ANIMATION_REFERENCE, ref)
+
+
+def _version_has(name: str, version: str) -> bool:
+    """Whether the meshes of files of ``version`` hold the field ``name`` (the schema's guard)."""
+    from .schema import MESH
+    from .versionconv import _guard_of
+    from .versions import VersionSet
+
+    guard = _guard_of(MESH, name)
+    return guard is None or not isinstance(guard.condition, VersionSet) or version in guard.condition.names
+
+
+def _fresh(name: str, taken: set) -> str:
+    """``name``, or ``name_2``, ``name_3`` ... where it is taken."""
+    candidate, n = name, 1
+    while candidate in taken:
+        n += 1
+        candidate = f"{name}_{n}"
+    return candidate
 
 
 def _weld(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

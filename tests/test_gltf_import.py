@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import corpus_files, need
+from conftest import corpus_files, corpus_root, need
+from old_models import oldest_model, polygon_model
 
 import sodschema
 from sodschema.cli import main
@@ -641,3 +642,185 @@ def test_convert_to_sod_takes_folders_of_gltf_and_a_version(tmp_path, capsys):
     broken.write_bytes((folder / "shuttle.glb").read_bytes()[:-9])
     assert main(["convert", str(broken), "--to", "sod", "-o", str(tmp_path / "b.sod")]) == 1
     assert "glb.header.length" in capsys.readouterr().err and not (tmp_path / "b.sod").exists()
+
+
+# --------------------------------------------------------------------------------------------
+# versions 1.0 and 1.2: polygons, one lighting material per mesh, tables, the mesh list
+
+
+def _old_model(which: str):
+    """A model of an old version: made up here (polygons of 3 to 5 corners), or a real one."""
+    if which == "made up":
+        return polygon_model()
+    root = corpus_root()
+    if root is None:
+        pytest.skip("SOD_CORPUS is not set: real-file tests skipped")
+    if not (root / which).is_file():
+        pytest.fail(f"corpus file missing: {root / which}")
+    return sodschema.load(root / which)
+
+
+def _accessor(doc: dict, binary: bytearray, index: int, dtype: str, width: int) -> tuple[np.ndarray, int]:
+    """An accessor's values and the byte they start at in the GLB's binary chunk (packed views)."""
+    accessor = doc["accessors"][index]
+    at = doc["bufferViews"][accessor["bufferView"]].get("byteOffset", 0) + accessor.get("byteOffset", 0)
+    values = np.frombuffer(bytes(binary), dtype, accessor["count"] * width, at).reshape(-1, width).copy()
+    return values, at
+
+
+def _valid_12(sod) -> "sodschema.Sod":
+    """A 1.2 model that builds, parses back to the same bytes and whose tables go with its meshes."""
+    from sodschema.tables import table_mismatches
+
+    assert sod.version == "1.2"
+    data = sodschema.build(sod)
+    back = sodschema.parse(data)
+    assert sodschema.build(back) == data and table_mismatches(back) == []
+    assert all(n.mesh.vertex_lighting_groups is None and n.mesh.polygons for n in back.nodes if n.mesh is not None)
+    return back
+
+
+@pytest.mark.parametrize("suffix", ["glb", "gltf"])
+@pytest.mark.parametrize("make", [polygon_model, oldest_model], ids=["1.2 polygons", "1.0 mesh list"])
+def test_made_up_old_files_come_back_byte_for_byte(make, suffix, tmp_path):
+    """What the real files of 1.0 and 1.2 do not show comes back too: quads, a pentagon and a
+    polygon of two corners; a 1.0 mesh shown by two nodes, one no node names, a name of no
+    mesh, a transform whose fourth column is not 0 0 0 1."""
+    from sodschema.gltf import save_gltf
+
+    data = sodschema.build(make())
+    save_gltf(sodschema.parse(data), tmp_path / f"m.{suffix}")
+    result = load_gltf(tmp_path / f"m.{suffix}")
+    assert sodschema.build(result.sod) == data and result.notes == []
+
+
+@pytest.mark.parametrize("which", ["made up", "armada1/Mcomet.SOD"])
+def test_a_moved_vertex_of_a_1_2_export_arrives_moved_in_a_valid_1_2_file(which):
+    sod = _old_model(which)
+    node = next(i for i, n in enumerate(sod.nodes) if n.mesh is not None)
+    mesh = sod.nodes[node].mesh
+    glb = to_gltf(sod, binary=True).files["model.glb"]
+    doc = _glb_json(glb)
+    binary = _binary(glb)
+    prim = doc["meshes"][doc["nodes"][node]["mesh"]]["primitives"][0]
+    index, _ = _accessor(doc, binary, prim["attributes"]["_SOD_INDEX"], "<u2", 2)
+    positions, at = _accessor(doc, binary, prim["attributes"]["POSITION"], "<f4", 3)
+    moved = int(mesh.polygons[0].corners[1][0])
+    positions[index[:, 0] == moved] += np.float32([0.0, 0.25, 0.0])  # every glTF vertex of SOD vertex `moved`
+    binary[at:at + positions.nbytes] = positions.tobytes()
+    accessor = doc["accessors"][prim["attributes"]["POSITION"]]
+    accessor["min"], accessor["max"] = positions.min(axis=0).tolist(), positions.max(axis=0).tolist()
+    back = _valid_12(from_gltf(_glb_with(glb, doc, bytes(binary))).sod)
+    got = back.nodes[node].mesh
+    expected = mesh.vertices.copy()
+    expected[moved, 1] += np.float32(0.25)
+    assert np.array_equal(got.vertices, expected)
+    assert [p.corners.tolist() for p in got.polygons] == [p.corners.tolist() for p in mesh.polygons]
+    assert back.legacy_table == sod.legacy_table and back.lighting_materials == sod.lighting_materials
+
+    # one glTF vertex moved alone: its SOD vertex has two places, so the mesh is welded by value;
+    # the polygons keep their corner counts (one of two corners, in no triangle, is left out)
+    positions, at = _accessor(doc, _binary(glb), prim["attributes"]["POSITION"], "<f4", 3)
+    first = int(np.flatnonzero(index[:, 0] == moved)[0])
+    positions[first] += np.float32([0.0, 0.5, 0.0])
+    binary = _binary(glb)
+    binary[at:at + positions.nbytes] = positions.tobytes()
+    accessor["min"], accessor["max"] = positions.min(axis=0).tolist(), positions.max(axis=0).tolist()
+    back = _valid_12(from_gltf(_glb_with(glb, doc, bytes(binary))).sod)
+    got = back.nodes[node].mesh
+    assert any(np.allclose(v, mesh.vertices[moved] + [0, 0.5, 0]) for v in got.vertices)
+    corner_counts = [len(p.corners) for p in mesh.polygons if len(p.corners) >= 3]
+    assert [len(p.corners) for p in got.polygons] == corner_counts
+    assert back.legacy_table == sod.legacy_table
+
+
+@pytest.mark.parametrize("which", ["made up", "armada1/Mcomet.SOD"])
+def test_a_new_texture_in_a_1_2_export_arrives_with_tables_derived_from_the_meshes(which):
+    """The texture table of 1.2 is one entry per mesh node in post-order (14.1): a mesh given
+    another image in the glTF has that texture, and its entry follows (its 7 bytes kept)."""
+    from sodschema.tables import table_meshes
+
+    sod = _old_model(which)
+    ordered = [index for index, _ in table_meshes(sod)]
+    node = ordered[-1]  # the last in post-order: the root of the made-up file, a child of Mcomet's
+    glb = to_gltf(sod, binary=True).files["model.glb"]
+    doc = _glb_json(glb)
+    out = io.BytesIO()
+    Image.new("RGB", (4, 4), (200, 30, 30)).save(out, "PNG")
+    doc.setdefault("images", []).append({"name": "newtex", "mimeType": "image/png",
+                                         "uri": "data:image/png;base64," + base64.b64encode(out.getvalue()).decode()})
+    doc.setdefault("textures", []).append({"source": len(doc["images"]) - 1})
+    material = doc["materials"][doc["meshes"][doc["nodes"][node]["mesh"]]["primitives"][0]["material"]]
+    material["pbrMetallicRoughness"]["baseColorTexture"] = {"index": len(doc["textures"]) - 1}
+    result = from_gltf(_glb_with(glb, doc))
+    back = _valid_12(result.sod)
+    assert back.nodes[node].mesh.texture == "newtex"
+    at = ordered.index(node)
+    entry, stored = back.legacy_table[at], sod.legacy_table[at]
+    assert (entry.first, entry.second, entry.data) == ("newtex", "newtex", stored.data)
+    assert [e for i, e in enumerate(back.legacy_table) if i != at] == [
+        e for i, e in enumerate(sod.legacy_table) if i != at]
+    assert back.lighting_materials == sod.lighting_materials
+    assert any("tables derived" in n for n in result.notes) and "newtex" in result.images
+
+
+def test_triangles_that_are_no_longer_a_polygons_fan_become_triangles():
+    sod = polygon_model()
+    glb = to_gltf(sod, binary=True).files["model.glb"]
+    doc = _glb_json(glb)
+    binary = _binary(glb)
+    prim = doc["meshes"][doc["nodes"][0]["mesh"]]["primitives"][0]
+    indices, at = _accessor(doc, binary, prim["indices"], "<u2", 1)
+    triangles = indices.reshape(-1, 3)
+    triangles[1] = triangles[1][[1, 2, 0]]  # the first quad's second triangle, from another corner
+    binary[at:at + indices.nbytes] = indices.tobytes()
+    result = from_gltf(_glb_with(glb, doc, bytes(binary)))
+    got = _valid_12(result.sod).nodes[0].mesh.polygons
+    stored = sod.nodes[0].mesh.polygons
+    quad = stored[0].corners.tolist()
+    assert [p.corners.tolist() for p in got[:2]] == [quad[:3], [quad[2], quad[3], quad[0]]]
+    assert [p.corners.tolist() for p in got[2:]] == [p.corners.tolist() for p in stored[1:]]
+    assert any("no longer their fan" in n for n in result.notes)
+    for p in doc["meshes"][0]["extras"]["sod_polygons"][:1]:  # one more triangle than the polygons' fans
+        doc["meshes"][0]["extras"]["sod_polygons"][0] = p + 1
+    got = _valid_12(from_gltf(_glb_with(glb, doc, bytes(binary))).sod).nodes[0].mesh.polygons
+    assert all(len(p.corners) == 3 for p in got)
+
+
+def test_a_1_2_mesh_given_two_materials_becomes_sibling_mesh_nodes():
+    """1.2 lights a whole mesh with one material: primitives of two lighting materials are two
+    mesh nodes, and the tables follow the meshes."""
+    sod = polygon_model()
+    glb = to_gltf(sod, binary=True).files["model.glb"]
+    doc = _glb_json(glb)
+    hull = doc["meshes"][doc["nodes"][0]["mesh"]]
+    tower = doc["meshes"][doc["nodes"][1]["mesh"]]
+    hull["primitives"].append(dict(tower["primitives"][0]))  # the tower's faces, lit with glow_white, in the hull
+    result = from_gltf(_glb_with(glb, doc))
+    back = _valid_12(result.sod)
+    n = _nodes(back)
+    assert n["hull"].mesh.lighting_material == "hull_mat" and n["hull_1"].mesh.lighting_material == "glow_white"
+    assert [e.first for e in back.legacy_table] == ["tower", "hull", "tower"]
+
+
+def test_the_1_0_mesh_list_follows_the_gltf():
+    """A node whose mesh is taken away in the glTF names none (the mesh stays in the list); a
+    node given a mesh names it; a new mesh is a new entry of the list."""
+    sod = oldest_model()
+    glb = to_gltf(sod, binary=True).files["model.glb"]
+    doc = _glb_json(glb)
+    del doc["nodes"][1]["mesh"]  # "again" no longer shows "shared"
+    doc["nodes"][3]["mesh"] = 1  # "plain" shows "spare"
+    doc["nodes"][3]["extras"]["sod_type"] = "mesh"
+    back = from_gltf(_glb_with(glb, doc)).sod
+    assert [m.name for m in back.meshes] == ["shared", "spare"]
+    assert [(n.name, n.mesh_name, n.node_type) for n in back.nodes] == [
+        ("top", "shared", 0), ("again", "", 0), ("ghost", "nothing", 0), ("plain", "spare", 0)]
+    assert sodschema.build(sodschema.parse(sodschema.build(back))) == sodschema.build(back)
+    doc["meshes"][1]["extras"]["sod_name"] = "renamed"  # no longer the entry's mesh: a mesh of its node
+    back = from_gltf(_glb_with(glb, doc)).sod
+    assert [m.name for m in back.meshes] == ["shared", "plain"] and back.nodes[3].mesh_name == "plain"
+    assert np.array_equal(back.nodes[2].local_transform, sod.nodes[2].local_transform)  # the 16 FLOATs
+    doc["nodes"][2]["translation"] = [1.0, 0.0, 0.0]  # an edit: the MATRIX34 of the TRS, 0 0 0 1 beside it
+    moved = from_gltf(_glb_with(glb, doc)).sod.nodes[2].local_transform
+    assert moved[:, 3].tolist() == [0, 0, 0, 1] and moved[3, :3].tolist() == [-1, 0, 0]
