@@ -29,9 +29,11 @@ What goes where:
   glTF material named after the lighting material: diffuse -> ``baseColorFactor``, the phong
   exponent -> ``roughnessFactor`` (``sqrt(2 / (power + 2))``), not metallic, the constant
   model -> ``KHR_materials_unlit``, blended texture materials -> ``alphaMode``, no culling ->
-  ``doubleSided`` (versions without a cull type are single-sided). The SOD values themselves
-  are kept in ``extras.sod_lighting_material``, the lighting material as the JSON form writes
-  it (:func:`sodschema.jsonform.record_to_json`).
+  ``doubleSided`` (versions without a cull type are single-sided). The model is what the
+  stored byte means in the file's version (:func:`~sodschema.scene.lighting_model`: 1.2 and
+  1.4 store it plus one, so their byte 2 is lambert). The SOD values themselves are kept in
+  ``extras.sod_lighting_material``, the lighting model as that meaning's word (the byte itself
+  where it means none), which the import turns back into the stored byte.
 * textures are referenced by name (``extras.sod_texture`` of the material). With a texture
   folder, ``<name>.tga`` is looked up there (case-insensitively, in the folder and below; a
   name with a folder part or a ``.tga`` ending is also tried without them) and written as PNG: beside a ``.gltf`` under a :func:`~sodschema.outputs.safe_name`, inside a
@@ -73,12 +75,12 @@ import numpy as np
 
 from . import __version__
 from .gltf_contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIBUTE, ROLE_TYPES, UNLIT, Key,
-                            alpha_mode, base_colour, compose, decompose, key_times, records, roughness)
+                            alpha_mode, base_colour, compose, decompose, key_times, model_word, records, roughness)
 from .model import ChannelType, CullType, LightingMaterial, LightingModel, Mesh, Sod
 from .install import install_hint
 from .outputs import atomic_write, path_inside, safe_name
-from .scene import (LodChoice, Role, diffuse_texture, game_view, group_triangles, matrix34,  # noqa: F401
-                    mesh_groups, node_mesh, node_role)  # (Role: documented)
+from .scene import (LodChoice, Role, diffuse_texture, game_view, group_triangles, lighting_model,  # noqa: F401
+                    matrix34, mesh_groups, node_mesh, node_role)  # (Role: documented)
 from .textures import TextureFolder
 from .words import count
 
@@ -286,7 +288,7 @@ class _Exporter:
         }
         if roots:  # Blender keeps node extras but not asset.extras: the root carries the file's
             file_hints[Key.LIGHTING_MATERIALS] = [
-                _json_value({"name": m.name, **_lighting_values(m)}) for m in sod.lighting_materials]
+                _json_value({"name": m.name, **_lighting_values(m, sod.version)}) for m in sod.lighting_materials]
             if sod.legacy_table is not None:
                 file_hints[Key.LEGACY_TABLE] = records(Key.LEGACY_TABLE, [
                     (e.first, e.second, bytes(e.data).hex()) for e in sod.legacy_table])
@@ -417,11 +419,12 @@ class _Exporter:
         extras: dict[str, Any] = {Key.TEXTURE_MATERIAL: mesh.texture_material}
         extensions: dict[str, Any] = {}
         if lm is not None:
+            model = lighting_model(lm, self.sod.version)  # what the stored byte means in this version
             pbr.baseColorFactor = base_colour(lm.diffuse)
-            pbr.roughnessFactor = roughness(lm.lighting_model, lm.specular_power)
-            if lm.lighting_model == LightingModel.CONSTANT:
+            pbr.roughnessFactor = roughness(model, lm.specular_power)
+            if model == LightingModel.CONSTANT:
                 extensions[_UNLIT] = {}
-            extras[Key.LIGHTING_MATERIAL] = _json_value(_lighting_values(lm))
+            extras[Key.LIGHTING_MATERIAL] = _json_value(_lighting_values(lm, self.sod.version))
         else:
             pbr.baseColorFactor = [1.0, 1.0, 1.0, 1.0]
             pbr.roughnessFactor = 1.0
@@ -600,9 +603,11 @@ def _enum_word(value: Any) -> Any:
     return value.name.lower() if hasattr(value, "name") else int(value)
 
 
-def _lighting_values(lm: LightingMaterial) -> dict[str, Any]:
+def _lighting_values(lm: LightingMaterial, version: str) -> dict[str, Any]:
+    """A lighting material's values for the extras; its lighting model as what the byte means
+    in ``version`` (:func:`~sodschema.gltf_contract.model_word`)."""
     return {"ambient": lm.ambient, "diffuse": lm.diffuse, "specular": lm.specular,
-            "specular_power": lm.specular_power, "lighting_model": _enum_word(lm.lighting_model), "extra": lm.extra}
+            "specular_power": lm.specular_power, "lighting_model": model_word(lm, version), "extra": lm.extra}
 
 
 def _mesh_hints(mesh: Mesh, groups: list) -> dict[str, Any]:

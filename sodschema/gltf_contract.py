@@ -31,8 +31,8 @@ from typing import Any
 
 import numpy as np
 
-from .model import NodeType
-from .scene import Role
+from .model import LightingMaterial, LightingModel, NodeType
+from .scene import Role, lighting_byte, lighting_model
 from .schema import TEXTURE_MATERIALS
 
 __all__ = [
@@ -45,6 +45,8 @@ __all__ = [
     "alpha_mode",
     "compose",
     "decompose",
+    "model_word",
+    "model_byte",
     "roughness",
     "texture_material_of",
 ]
@@ -54,7 +56,10 @@ CONTRACT_VERSION = 3
 
 1: tables as lists of lists (``[[name, flags], ...]``). 2: tables as lists of objects with the
 field names of :data:`RECORD_FIELDS`, since Blender keeps a list of objects but turns a list
-mixing strings and numbers into one string. 3: the keys of versions 1.0 and 1.2: :data:`Key.POLYGONS`, :data:`Key.SHORT_POLYGONS`, :data:`Key.MESHES`,
+mixing strings and numbers into one string. 3: a lighting material's ``lighting_model`` word
+is what the byte means in the file's version (:func:`model_word`: 1.2 and 1.4 store the model
+plus one), where contracts 1 and 2 wrote the word of the byte's own number; and the keys of
+versions 1.0 and 1.2: :data:`Key.POLYGONS`, :data:`Key.SHORT_POLYGONS`, :data:`Key.MESHES`,
 :data:`Key.MESH_NAME`, :data:`Key.NODE_TYPE`, a mesh's :data:`Key.NAME` and a 16-number
 :data:`Key.MATRIX`. Contract 0 is an export of before the contract (``asset.extras.sod_version``,
 node, mesh and material keys only)."""
@@ -197,6 +202,27 @@ ROLE_TYPES: dict[str, NodeType] = {
 """The node type each role word of ``sod_type`` (:class:`~sodschema.scene.Role`) gives on import."""
 
 
+def model_word(material: LightingMaterial, version: str) -> str | int:
+    """The contract's ``lighting_model`` of a material of a file of ``version``: the word of
+    what its byte means there, or the byte itself where it means no known model."""
+    meaning = lighting_model(material, version)
+    return int(material.lighting_model) if meaning is None else meaning.name.lower()
+
+
+def model_byte(word: Any, version: str, contract: int) -> int | None:
+    """The lighting-model byte a contract's ``lighting_model`` stands for in a file of
+    ``version`` (:func:`model_word`; contracts before 3 wrote the word of the byte's own
+    number), or ``None`` when it is neither a model's word nor a byte."""
+    if isinstance(word, str):
+        member = next((m for m in LightingModel if m.name.lower() == word), None)
+        if member is None:
+            return None
+        return int(member) if contract < 3 else lighting_byte(member, version)
+    if type(word) is float and word.is_integer():
+        word = int(word)
+    return word if type(word) is int and 0 <= word <= 0xFF else None
+
+
 _ALPHA_MODES = {"opaque": "OPAQUE", "blended": "BLEND", "additive": "BLEND", "cutout": "MASK"}
 """glTF's ``alphaMode`` for each way the schema says a texture material is drawn."""
 
@@ -222,9 +248,10 @@ def base_colour(diffuse: Any) -> list[float]:
     return [_unit(c, 1.0) for c in diffuse] + [1.0]
 
 
-def roughness(lighting_model: Any, specular_power: Any) -> float:
-    """``roughnessFactor`` of a phong exponent (``sqrt(2 / (power + 2))``); 1 for other models."""
-    if int(lighting_model) != 2:
+def roughness(model: LightingModel | None, specular_power: Any) -> float:
+    """``roughnessFactor`` of a phong exponent (``sqrt(2 / (power + 2))``); 1 for other models
+    (``model`` is what the lighting-model byte means: :func:`sodschema.scene.lighting_model`)."""
+    if model != LightingModel.PHONG:
         return 1.0
     power = float(specular_power)
     if not math.isfinite(power) or power < 0:

@@ -93,12 +93,12 @@ import numpy as np
 
 from .errors import SodError
 from .gltf_contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIBUTE, ROLE_TYPES, UNLIT, Key, agrees,
-                            alpha_mode, base_colour, compose, decompose, from_gltf_matrix, key_times, roughness,
-                            rows_of, texture_material_of)
+                            alpha_mode, base_colour, compose, decompose, from_gltf_matrix, key_times, model_byte,
+                            roughness, rows_of, texture_material_of)
 from .model import (AnimationChannel, AnimationReference, ChannelType, CullType, LegacyEntry, LightingMaterial,
                     LightingModel, Mesh, Node, NodeType, Polygon, Sod, Texture, VertexLightingGroup)
 from .outputs import atomic_write, path_inside, safe_name
-from .scene import matrix34
+from .scene import lighting_byte, lighting_model, matrix34
 from .tables import derived_tables, table_meshes, table_mismatches
 from .versions import REFERENCE_VERSION, SUPPORTED
 
@@ -1364,27 +1364,36 @@ class _Importer:
     def lighting_materials(self) -> list[LightingMaterial]:
         out: list[LightingMaterial] = []
         listed = self.hints.get(Key.LIGHTING_MATERIALS)
-        done: set[str] = set()
+        done: dict[str, tuple[LightingMaterial, LightingMaterial]] = {}  # name -> (as listed, as taken)
+        version, contract = self.source_version, self.contract or 0
         if isinstance(listed, list):
             for k, entry in enumerate(listed):
-                lm = _lighting_from(entry, entry.get("name") if isinstance(entry, dict) else None)
+                lm = _lighting_from(entry, entry.get("name") if isinstance(entry, dict) else None, version, contract)
                 if lm is None:
                     self.notes.append(f"lighting material {k} of the extras is not readable: skipped")
                     continue
                 used = self.used_lighting.get(lm.name)
-                if used is not None and lm.name not in done and not _lighting_agrees(lm, used):
-                    lm = _lighting_edited(lm, used)
+                first = done.get(lm.name)
+                if first is not None and first[0] is not first[1] and lm == first[0]:
+                    taken = first[1]  # a copy of an edited material (1.2 lists one per mesh): edited alike
+                    lm = LightingMaterial(name=taken.name, ambient=taken.ambient.copy(), diffuse=taken.diffuse.copy(),
+                                          specular=taken.specular.copy(), specular_power=taken.specular_power,
+                                          lighting_model=taken.lighting_model, extra=taken.extra)
+                elif used is not None and first is None and not _lighting_agrees(lm, used, version):
+                    edited = _lighting_edited(lm, used, version)
                     self.notes.append(f"lighting material {lm.name!r}: edited in the glTF; taken from its material")
-                done.add(lm.name)
+                    done[lm.name] = (lm, edited)
+                    lm = edited
+                done.setdefault(lm.name, (lm, lm))
                 out.append(lm)
         for name, used in self.used_lighting.items():
             if name in done or name == "":
                 continue
-            hinted = _lighting_from(used["extras"].get(Key.LIGHTING_MATERIAL), name)
-            lm = hinted if hinted is not None and _lighting_agrees(hinted, used) else _lighting_edited(
-                LightingMaterial(name=name), used, fresh=True)
+            hinted = _lighting_from(used["extras"].get(Key.LIGHTING_MATERIAL), name, version, contract)
+            lm = hinted if hinted is not None and _lighting_agrees(hinted, used, version) else _lighting_edited(
+                LightingMaterial(name=name), used, version, fresh=True)
             out.append(lm)
-            done.add(name)
+            done[name] = (lm, lm)
         return out
 
     # -- animation
@@ -1780,14 +1789,16 @@ def _scatter(target: np.ndarray, have: np.ndarray, index: np.ndarray, values: np
     return True
 
 
-def _lighting_from(entry: Any, name: Any) -> LightingMaterial | None:
+def _lighting_from(entry: Any, name: Any, version: str, contract: int) -> LightingMaterial | None:
+    """A lighting material of the extras (its ``lighting_model`` as the contract writes it:
+    :func:`~sodschema.gltf_contract.model_byte`), or ``None`` where a value is not readable."""
     if not isinstance(entry, dict) or _text(name) is None:
         return None
     colours = [_f32s(entry.get(k), 3) for k in ("ambient", "diffuse", "specular")]
     power = _number(entry.get("specular_power"))
-    model = _enum_value(entry.get("lighting_model"), LightingModel)
+    model = model_byte(entry.get("lighting_model"), version, contract)
     extra = entry.get("extra")
-    if any(c is None for c in colours) or power is None or model is None or model > 0xFF:
+    if any(c is None for c in colours) or power is None or model is None:
         return None
     if extra is not None and _u8(extra) is None:
         return None
@@ -1797,22 +1808,25 @@ def _lighting_from(entry: Any, name: Any) -> LightingMaterial | None:
                             extra=None if extra is None else _u8(extra))
 
 
-def _lighting_agrees(lm: LightingMaterial, used: dict) -> bool:
-    """Whether exporting ``lm`` gives the glTF material ``used`` stands for."""
+def _lighting_agrees(lm: LightingMaterial, used: dict, version: str) -> bool:
+    """Whether exporting ``lm`` (of a file of ``version``) gives the glTF material ``used`` stands for."""
+    model = lighting_model(lm, version)
     return (agrees(base_colour(lm.diffuse)[:3], used["colour"][:3])
-            and agrees(roughness(lm.lighting_model, lm.specular_power), used["roughness"])
-            and (lm.lighting_model == LightingModel.CONSTANT) == used["unlit"])
+            and agrees(roughness(model, lm.specular_power), used["roughness"])
+            and (model == LightingModel.CONSTANT) == used["unlit"])
 
 
-def _lighting_edited(lm: LightingMaterial, used: dict, fresh: bool = False) -> LightingMaterial:
+def _lighting_edited(lm: LightingMaterial, used: dict, version: str, fresh: bool = False) -> LightingMaterial:
     """``lm`` with what the glTF material says: diffuse from the base colour, the model from
-    unlit / roughness (a roughness below 1 is phong with the exponent that gives it)."""
+    unlit / roughness (a roughness below 1 is phong with the exponent that gives it); a model
+    that changes is stored as ``version`` stores it (:func:`~sodschema.scene.lighting_byte`)."""
     diffuse = np.asarray(used["colour"][:3], "<f4")
-    model: Any = lm.lighting_model
+    was = lighting_model(lm, version)
+    model = was
     power = lm.specular_power
     if used["unlit"]:
         model = LightingModel.CONSTANT
-    elif fresh or not agrees(roughness(lm.lighting_model, lm.specular_power), used["roughness"]):
+    elif fresh or not agrees(roughness(was, lm.specular_power), used["roughness"]):
         rough = float(used["roughness"])
         if 0 < rough < 1:
             model, power = LightingModel.PHONG, np.float32(2.0 / (rough * rough) - 2.0)
@@ -1820,8 +1834,9 @@ def _lighting_edited(lm: LightingMaterial, used: dict, fresh: bool = False) -> L
             model = LightingModel.LAMBERT
     elif model == LightingModel.CONSTANT:
         model = LightingModel.LAMBERT
+    stored: Any = lm.lighting_model if model is None or (model == was and not fresh) else lighting_byte(model, version)
     return LightingMaterial(name=lm.name, ambient=lm.ambient if not fresh else diffuse.copy(), diffuse=diffuse,
-                            specular=lm.specular, specular_power=power, lighting_model=model, extra=lm.extra)
+                            specular=lm.specular, specular_power=power, lighting_model=stored, extra=lm.extra)
 
 
 def _keys_agree(hinted: np.ndarray, t: np.ndarray, q: np.ndarray, s: np.ndarray) -> bool:

@@ -49,6 +49,7 @@ __all__ = [
     "meshes",
     "mesh_counts",
     "lighting_model",
+    "lighting_byte",
 ]
 
 _LOD = re.compile(r"lod[ _]?(-?\d+)", re.I)
@@ -439,3 +440,9 @@ def lighting_model(material: LightingMaterial, version: str) -> LightingModel | 
     (the schema says where it is shifted); ``None`` for a byte that means no known model."""
     meaning = _LIGHTING_MODEL.meaning(material.lighting_model, version)
     return None if meaning is None else LightingModel(meaning)
+
+
+def lighting_byte(model: LightingModel, version: str) -> int:
+    """The lighting-model byte that means ``model`` in a file of ``version``: the inverse of
+    :func:`lighting_model` (the schema says where the byte is shifted)."""
+    return int(model) + _LIGHTING_MODEL.shift(version)

@@ -30,7 +30,7 @@ from sodschema import (
     identity_matrix,
 )
 
-from conftest import corpus_files, need
+from conftest import corpus_files, corpus_root, need
 from conftest import missing_tool as _missing
 from old_models import oldest_model, polygon_model
 
@@ -490,6 +490,42 @@ def test_made_up_old_files_export_their_polygons_fans_and_mesh_list(made_exports
     assert polygons["sod_polygons"] == [4, 4, 4, 4, 4, 4, 3, 5, 2]
     assert polygons["sod_short_polygons"] == [{"index": 8, "corners": [16, 4, 0, 4]}]
     assert "sod_cull_type" not in polygons and "sod_end_indices" not in polygons
+
+
+def _corpus_file(name: str) -> Path:
+    root = corpus_root()
+    if root is None:
+        pytest.skip("SOD_CORPUS is not set: real-file tests skipped")
+    if not (root / name).is_file():
+        pytest.fail(f"corpus file missing: {root / name}")
+    return root / name
+
+
+def test_a_1_4_default_material_is_lambert_and_its_byte_comes_back():
+    """1.4 stores the lighting model plus one (reference 14.4): the Default material's byte 2 is
+    lambert (not phong), 3 is phong, 1 constant; the glTF says the meaning, the import the byte."""
+    sod = sodschema.load(_corpus_file("armada1/Default.SOD"))
+    assert sod.version == "1.4"
+    default = next(m for m in sod.lighting_materials if m.name == "Default")
+    assert int(default.lighting_model) == 2
+    mesh = next(n.mesh for n in sod.nodes if n.mesh is not None)
+    phong = mesh.vertex_lighting_groups[0].lighting_material
+    assert int(next(m for m in sod.lighting_materials if m.name == phong).lighting_model) == 3
+    mesh.vertex_lighting_groups.append(VertexLightingGroup(  # a group lit with Default, to see its material
+        lighting_material="Default", faces=mesh.vertex_lighting_groups[0].faces[:1].copy()))
+    doc = to_gltf(sod).document
+    listed = {e["name"]: e["lighting_model"] for e in doc.nodes[0].extras["sod_lighting_materials"]}
+    assert listed == {phong: "phong", "Default": "lambert"}
+    materials = {m.name: m for m in doc.materials}
+    lambert = materials["Default"]
+    assert lambert.pbrMetallicRoughness.roughnessFactor == 1.0 and not lambert.extensions
+    assert lambert.extras["sod_lighting_material"]["lighting_model"] == "lambert"
+    assert materials[phong].pbrMetallicRoughness.roughnessFactor < 1.0
+    sod.lighting_materials[0].lighting_model = 1
+    doc = to_gltf(sod).document
+    assert "KHR_materials_unlit" in {m.name: m for m in doc.materials}[phong].extensions  # 1 is constant in 1.4
+    back = from_gltf(to_gltf(sod, binary=True).files["model.glb"]).sod
+    assert sodschema.build(back) == sodschema.build(sod)  # the bytes as stored
 
 
 def test_lighting_models_map_to_materials():

@@ -824,3 +824,29 @@ def test_the_1_0_mesh_list_follows_the_gltf():
     doc["nodes"][2]["translation"] = [1.0, 0.0, 0.0]  # an edit: the MATRIX34 of the TRS, 0 0 0 1 beside it
     moved = from_gltf(_glb_with(glb, doc)).sod.nodes[2].local_transform
     assert moved[:, 3].tolist() == [0, 0, 0, 1] and moved[3, :3].tolist() == [-1, 0, 0]
+
+
+def test_contract_2_lighting_words_are_the_bytes_own():
+    """Contract 2 wrote the word of the byte's own number (a 1.2 or 1.4 byte 2 as phong); 3
+    writes what the byte means in the file's version (lambert). Both come back as stored."""
+    from sodschema.model import LightingModel as Model
+
+    sod = polygon_model()
+    data = sodschema.build(sod)
+    glb = to_gltf(sod, binary=True).files["model.glb"]
+    doc = _glb_json(glb)
+    words = {e["name"]: e["lighting_model"] for e in doc["nodes"][0]["extras"]["sod_lighting_materials"]}
+    assert words == {"glow_white": "constant", "hull_mat": "phong", "Default": "lambert"}
+    bytes_of = {m.name: int(m.lighting_model) for m in sod.lighting_materials}
+
+    def old_word(name: str):
+        return Model(bytes_of[name]).name.lower() if bytes_of[name] in set(Model) else bytes_of[name]
+
+    for holder in [doc["asset"], doc["nodes"][0]]:
+        holder["extras"]["sod_contract"] = 2
+    for entry in doc["nodes"][0]["extras"]["sod_lighting_materials"]:
+        entry["lighting_model"] = old_word(entry["name"])
+    for material in doc["materials"]:
+        material["extras"]["sod_lighting_material"]["lighting_model"] = old_word(material["name"])
+    result = from_gltf(_glb_with(glb, doc))
+    assert result.contract == 2 and sodschema.build(result.sod) == data
