@@ -11,7 +11,8 @@ the image's top (as the glTF export), wrapping, nearest texel; the texture mater
 rest: ``alphathreshold`` is alpha-tested (texels under half alpha are holes), ``alpha`` and
 ``translucent`` are blended far to near, ``additive`` meshes and those whose lighting material
 is named ``*glow*`` (the game's naming convention) are glows, added to what lies behind them
-and hidden by what lies in front; a constant lighting model is unlit. A texture that is not
+and hidden by what lies in front; a constant lighting model (what the stored byte means in the
+file's version: :func:`~sodschema.scene.lighting_model`) is unlit. A texture that is not
 found is a note (:attr:`Scene.notes`) and its mesh is drawn untextured. Without textures the
 hull is one grey-blue and glows a dim light.
 
@@ -44,7 +45,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .model import LightingModel, NodeType, Sod
-from .scene import LodChoice, Role, blending, diffuse_texture, game_view, group_triangles, node_role, world_matrices
+from .scene import (LodChoice, Role, blending, diffuse_texture, game_view, group_triangles, lighting_model, mesh_groups,
+                    node_mesh, node_role, world_matrices)
 from .install import install_hint
 from .textures import TextureFolder
 
@@ -214,7 +216,9 @@ def collect(sod: Sod, *, lod: LodChoice = "best", overlays: bool = False,
     """
     kept = set(game_view(sod, lod=lod, overlays=overlays))
     world = world_matrices(sod)
-    models = {m.name: m.lighting_model for m in sod.lighting_materials}
+    models: dict[str, LightingModel | None] = {}
+    for lm in sod.lighting_materials:  # the first of a name wins; the byte's meaning depends on the version
+        models.setdefault(lm.name, lighting_model(lm, sod.version))
     mirror = np.array([-1.0, 1.0, 1.0])
     images = _Images(textures)
     parts: list[np.ndarray] = []
@@ -228,11 +232,12 @@ def collect(sod: Sod, *, lod: LodChoice = "best", overlays: bool = False,
             if index not in kept:
                 continue
             m = world[index]
-            if node.mesh is not None:
+            mesh = node_mesh(sod, node)  # its own, or the one of the list that it names (1.0)
+            if mesh is not None:
                 drawn = False
-                image = images(diffuse_texture(node.mesh))
-                for group in node.mesh.vertex_lighting_groups:
-                    tris = group_triangles(node.mesh, group)
+                image = images(diffuse_texture(mesh))
+                for group in mesh_groups(mesh):  # vertex-lighting groups, or the polygons' fans
+                    tris = group_triangles(mesh, group)
                     if not len(tris.indices):
                         continue
                     corners = tris.indices.astype(np.int64)
@@ -241,7 +246,7 @@ def collect(sod: Sod, *, lod: LodChoice = "best", overlays: bool = False,
                     uv = tris.texcoords if tris.texcoords is not None else np.zeros((len(points), 2))
                     uvs.append(uv.astype(np.float64)[corners])
                     constant = models.get(group.lighting_material) == LightingModel.CONSTANT
-                    looks.append((_kind(blending(node.mesh), group.lighting_material), image, constant,
+                    looks.append((_kind(blending(mesh), group.lighting_material), image, constant,
                                   len(corners)))
                     drawn = True
                 meshes += drawn

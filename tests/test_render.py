@@ -14,6 +14,7 @@ from sodschema import Mesh, Node, NodeType, Sod, VertexLightingGroup, identity_m
 from sodschema.cli import main
 
 from conftest import corpus_files, need
+from old_models import oldest_model, polygon_model
 
 Image = pytest.importorskip("PIL.Image")
 from sodschema.render import (  # noqa: E402
@@ -425,3 +426,37 @@ def test_thousands_of_blended_layers_in_one_pixel_are_bounded(tmp_path):
     sod = Sod(nodes=[Node(name="root"), Node(node_type=NodeType.MESH, name="m", parent="root", mesh=mesh)])
     pixels = _pixels(render_png(sod, size=(64, 48), view=VIEWS["back"]))
     assert _object(pixels).mean() > 0.1
+
+
+OLD_FILES = [p for p in corpus_files() if p.values[0] is None or p.values[0].version in ("1.0", "1.2")]
+
+
+@pytest.mark.parametrize("corpus_file", OLD_FILES)
+def test_files_of_1_0_and_1_2_render_their_polygons(corpus_file):
+    """1.2 meshes hold polygons, 1.0 nodes name meshes of a list of their own (reference 14):
+    every polygon is drawn as its fan, and the picture is not blank."""
+    sod = sodschema.load(need(corpus_file).path)
+    assert sod.version in ("1.0", "1.2")
+    listed = {m.name: m for m in reversed(sod.meshes or [])}
+    shown = [n.mesh if n.mesh is not None else listed.get(n.mesh_name) for n in sod.nodes]
+    fans = sum(len(p.corners) - 2 for mesh in shown if mesh is not None for p in mesh.polygons)
+    assert fans > 0 and len(collect(sod, lod="all", overlays=True).triangles) == fans
+    covered = _object(_pixels(render_png(sod, size=(200, 150), hardpoints=False)))
+    assert 0.01 < covered.mean() < 0.95  # not blank (Wuitrbm is a thin beam)
+
+
+def test_old_models_draw_shared_meshes_per_node_and_their_lighting_byte_per_version():
+    """A 1.0 mesh named by two nodes is drawn twice, one named by none not at all; a 1.2 byte 1
+    means constant (unlit), where a 1.8 byte 1 is lambert (reference 14.4)."""
+    scene = collect(oldest_model())
+    assert len(scene.triangles) == 2 * 12 and scene.meshes == 2
+    sod = polygon_model()
+    scene = collect(sod)
+    hull = sum(len(p.corners) - 2 for p in sod.nodes[0].mesh.polygons if len(p.corners) >= 3)
+    assert scene.unlit.tolist() == [False] * hull + [True] * 12  # the tower's glow_white: byte 1 in 1.2
+    assert _object(_pixels(render_png(sod, size=(120, 90)))).mean() > 0.05
+    shuttle = sodschema.load(EXAMPLES / "shuttle.sod")
+    shuttle.lighting_materials[0].lighting_model = 1
+    assert not collect(shuttle).unlit.any()  # 1 is lambert from 1.5 on
+    shuttle.lighting_materials[0].lighting_model = 0
+    assert collect(shuttle).unlit.all()
