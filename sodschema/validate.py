@@ -268,12 +268,13 @@ def _mesh(sod: Sod, mesh: Mesh, path: str, name: str) -> Iterator[Finding]:
     triangles = triangle_count(mesh)
     if nvertices == 0 or triangles == 0:
         yield _finding("M204", f"mesh {name!r} has {nvertices} vertices and {triangles} triangles", path)
-    short = [k for k, p in enumerate(mesh.polygons or []) if len(p.corners) < 3]
+    polygons = mesh.polygons or []
+    short = [k for k, p in enumerate(polygons) if len(p.corners) < 3]
     if short:
         k = short[0]
         yield _finding("M207", f"{counted(len(short), 'polygon')} of mesh {name!r} {'has' if len(short) == 1 else 'have'} "
                                f"fewer than three corners (first: polygons[{k}], "
-                               f"{counted(len(mesh.polygons[k].corners), 'corner')})", f"{path}.polygons[{k}]")
+                               f"{counted(len(polygons[k].corners), 'corner')})", f"{path}.polygons[{k}]")
     for field, values in (("vertices", mesh.vertices), ("texcoords", mesh.texcoords)):
         if not values.size:
             continue

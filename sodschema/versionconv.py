@@ -643,19 +643,12 @@ def _single_for(listed: str) -> str | None:
 
 
 def _default(con: Construct, name: str, version: str = REFERENCE_VERSION) -> Any:
-    """The value a field the source lacks gets: the default the schema declares beside it
-    (an enumeration's member stored as ``version`` stores it, see ``StoredAs``)."""
+    """The value a field the source lacks gets: the default the schema declares beside it, for
+    ``version`` (a lighting model's default is stored as that version stores it)."""
     declared = declared_default(con)
     if declared is None:
         raise TypeError(f"no default declared for field {name}")
-    value = make_default(con, declared, version)
-    inner = con
-    while isinstance(inner, (Renamed, Hinted, Guard)):
-        inner = inner.subcon
-    if isinstance(inner, IntEnumField) and isinstance(value, inner.enum_type) and inner.shift(version):
-        stored = int(value) + inner.shift(version)
-        value = inner.members.get(stored, stored)
-    return value
+    return make_default(con, declared, version)
 
 
 def _is_default(con: Construct, name: str, value: Any) -> bool:

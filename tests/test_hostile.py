@@ -20,7 +20,7 @@ from sodschema import Mesh, Node, NodeType, Sod, SodBuildError, SodError, SodPar
 from sodschema import outputs
 from sodschema.explain import explain
 from sodschema.outputs import OutputError, atomic_write, path_inside, safe_name
-from sodschema.versions import SUPPORTED
+from sodschema.versions import SUPPORTED, since
 from test_sweep import fields, is_count
 from test_versions import full_model
 from test_worked_example import REFERENCE_18, worked_example
@@ -70,7 +70,11 @@ def test_every_hostile_count_fails_fast_without_allocating(version):
     allocation bounded by the input size, not by the count."""
     data, counts = _every_count(version)
     names = {f.path.rsplit(".", 1)[-1] for f in counts}
-    assert {"node_count", "vertex_count", "face_count", "key_count", "lighting_material_count"} <= names
+    # the oldest layouts count polygons and their corners instead of faces, and have no keys
+    faces = {"face_count", "key_count"} if version in since("1.4").names else {"polygon_count", "corner_count"}
+    assert {"node_count", "vertex_count", "lighting_material_count", *faces} <= names
+    if version == "1.0":
+        assert "mesh_count" in names
     for f in counts:
         hostile = bytearray(data)
         hostile[f.start:f.end] = b"\xff" * (f.end - f.start)

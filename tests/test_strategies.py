@@ -20,7 +20,6 @@ from hypothesis import HealthCheck, Phase, given, note, settings
 from hypothesis import find as hypothesis_find
 from hypothesis import strategies as st
 
-import sodschema
 from sodschema import SodError, build, parse, sizeof
 from sodschema.hints import Hinted
 from sodschema.model import NodeType, Sod, identity_matrix
