@@ -51,7 +51,8 @@ How names resolve:
   conflict is reported to every file of the check that defines the name, with each set of
   values and the files holding it, and no claim of which wins. A file's first definition of
   a name counts (a second one in the same file is validate's L302). The values compared are
-  ambient, diffuse, specular (by their float32 bits), specular power and lighting model;
+  ambient, diffuse, specular (by their float32 bits), specular power and lighting model (what
+  its byte means in its file's version: old files store it one higher);
   ``extra`` (1.9 and later, meaning unknown) is not. Files given as base (``--base``) take
   part but get no findings.
 - Hardpoints (X731): nodes whose role (:func:`sodschema.scene.node_role`) is a hardpoint,
@@ -68,7 +69,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from .model import LightingMaterial, NodeType, Sod
-from .scene import Role, node_role
+from .scene import Role, lighting_model, node_role
 from .spr import SpriteTables, load_tables
 from .textures import TextureFolder
 from .tga import check_tga
@@ -144,11 +145,14 @@ class FileFacts:
     """``(name, index, values)`` of the first definition of each lighting material name."""
 
 
-def _material_values(material: LightingMaterial) -> MaterialValues:
+def _material_values(material: LightingMaterial, version: str) -> MaterialValues:
     colours = tuple(np.asarray(getattr(material, f), dtype="<f4").tobytes()
                     for f in ("ambient", "diffuse", "specular"))
     power = np.asarray(material.specular_power, dtype="<f4").tobytes()
-    return (*colours, power, int(material.lighting_model))
+    # the model the byte means in its file's version (old files store it one higher), so the
+    # same material in a 1.4 and a 1.5 file is no conflict; a byte of no model, as stored
+    model = lighting_model(material, version)
+    return (*colours, power, model.name.lower() if model is not None else f"byte {int(material.lighting_model)}")
 
 
 def file_facts(sod: Sod, *, validated: bool = True) -> FileFacts:
@@ -158,7 +162,7 @@ def file_facts(sod: Sod, *, validated: bool = True) -> FileFacts:
     for i, material in enumerate(sod.lighting_materials):
         if material.name not in seen:
             seen.add(material.name)
-            facts.materials.append((material.name, i, _material_values(material)))
+            facts.materials.append((material.name, i, _material_values(material, sod.version)))
     if not validated:
         return facts
     facts.findings.extend(validate(sod))
@@ -171,6 +175,9 @@ def file_facts(sod: Sod, *, validated: bool = True) -> FileFacts:
             facts.sprites.setdefault(sprite_key(node.name), []).append((f"{path}.name", node.name))
         elif node.node_type == NodeType.EMITTER and node.emitter is not None:
             facts.emitters.setdefault(node.emitter.lower(), []).append((node.emitter, f"{path}.emitter", node.name))
+    for i, mesh in enumerate(sod.meshes or []):  # the mesh list of the oldest files
+        for tpath, name in texture_names(mesh, f"meshes[{i}]"):
+            facts.textures.setdefault(name.lower(), []).append((name, tpath, mesh.name or ""))
     facts.findings.extend(_hardpoints(sod))
     return facts
 

@@ -56,6 +56,9 @@ class Span(NamedTuple):
     """The field path, as in errors: ``nodes[1].mesh.vertices[2]``."""
     value: Any
     """The parsed value: an int or enum member, a numpy.float32, a str, bytes, an array item."""
+    meaning: Any = None
+    """Where the version stores an enumeration shifted (the old lighting-model byte), the
+    member the stored value means there, or ``"unknown"``; else None."""
 
 
 @dataclass(frozen=True)
@@ -151,7 +154,13 @@ class _Walker(Walker):
         self.path = path
         start = self.stream.tell()
         value = con._parsereport(self.stream, context, path)
-        self.spans.append(Span(start, self.stream.tell(), path, value))
+        meaning = None
+        if isinstance(con, IntEnumField):
+            version = context._root.get("version")
+            if version is not None and con.shift(version):
+                meant = con.meaning(value, version)
+                meaning = "unknown" if meant is None else meant  # CONSTANT is 0: falsy
+        self.spans.append(Span(start, self.stream.tell(), path, value, meaning))
         return value
 
     def renamed(self, con: Renamed, context, path):

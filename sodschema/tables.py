@@ -28,7 +28,7 @@ from .schema import MESH
 from .tree import TreeNode
 from .versions import VersionSet
 
-__all__ = ["has_mesh_tables", "table_meshes", "TableMismatch", "table_mismatches", "derived_tables",
+__all__ = ["has_mesh_tables", "holds_texture_table", "table_meshes", "TableMismatch", "table_mismatches", "derived_tables",
            "derive_tables"]
 
 
@@ -39,11 +39,13 @@ def has_mesh_tables(sod: Sod) -> bool:
     if sod.meshes is not None or sod.legacy_table is None:
         return False
     return any(n.mesh is not None and n.mesh.polygons is not None for n in sod.nodes) or (
-        not any(n.mesh is not None for n in sod.nodes) and _polygon_version(sod.version))
+        not any(n.mesh is not None for n in sod.nodes) and holds_texture_table(sod.version))
 
 
-def _polygon_version(version: str) -> bool:
-    """Whether meshes of ``version`` keep their faces as polygons (the schema's guard says)."""
+def holds_texture_table(version: str) -> bool:
+    """Whether the table of ``version`` is the texture table: where meshes keep their faces as
+    polygons (the schema's guard says); later versions' table has the same bytes but no known
+    meaning."""
     return all(version in g.condition.names for g in MESH.field_of["polygons"].guards
                if isinstance(g.condition, VersionSet))
 
@@ -112,9 +114,9 @@ def derived_tables(sod: Sod) -> tuple[list[LegacyEntry], list[LightingMaterial]]
     names the same texture, else from the first stored entry of that texture (a second name
     equal to the first follows the new texture); a material is the stored one at its position
     where that has the mesh's name, else the first stored one of that name, else a new material
-    of that name with the schema's defaults. The last stored material beyond the meshes' (a
-    trailing ``Default``) is kept when no mesh took it; other materials no mesh names are not
-    (the table has one per mesh, and at most one more).
+    of that name with the schema's defaults. The last stored material that no mesh took is
+    kept after them (as the trailing ``Default`` of real files); other materials no mesh takes
+    are not (the table has one per mesh, and at most one more).
     """
     ordered = [mesh for _, mesh in table_meshes(sod)]
     stored = list(sod.legacy_table or [])
@@ -146,8 +148,8 @@ def derived_tables(sod: Sod) -> tuple[list[LegacyEntry], list[LightingMaterial]]
         else:
             used.add(at)
             chosen.append(materials[at])
-    trailing = [m for j, m in enumerate(materials) if j not in used and j >= len(ordered)]
-    return entries, chosen + trailing[-1:]
+    unused = [m for j, m in enumerate(materials) if j not in used]
+    return entries, chosen + unused[-1:]
 
 
 def derive_tables(sod: Sod) -> list[TableMismatch]:

@@ -21,6 +21,7 @@ from sodschema.cli import main
 from sodschema.spr import load_tables
 from sodschema.validate import CODES as VALIDATE_CODES
 from sodschema.validate import validate
+from sodschema.scene import lighting_model
 from sodschema.versions import SUPPORTED
 from sodschema.versionconv import convert_version
 
@@ -311,17 +312,23 @@ def stock() -> Path:
 
 
 # Worked out by hand from the files, not from the tool: the texture names of the stock files
-# readable here that no file of textures/armada1 has in any case (ls | grep -i), the 8 names of
-# the corpus README; and the sprite node names (lower-cased, cut at the first "_") that no
-# @sprite_node line of any stock table holds (grep -i -w over sprites/armada1 finds none of
-# them anywhere). They cover the files of LISTED_VERSIONS; the 7 files of 1.0 and 1.2 do not
-# parse yet (their names are not known here), and the independent look-ups below hold the
-# check to the folder and the table text for any file it can read.
-LISTED_VERSIONS = {"1.4", "1.5", "1.6", "1.7", "1.8", "1.93"}
+# that no file of textures/armada1 has in any case (ls | grep -i): the 8 names of the corpus
+# README, and the 8 names of the 1.0 and 1.2 files (whose tables the README did not count);
+# and the sprite node names (lower-cased, cut at the first "_") that no @sprite_node line of
+# any stock table holds (grep -i -w over sprites/armada1 finds none of them anywhere). They
+# cover the files of LISTED_VERSIONS, every version of the stock files; the independent
+# look-ups below hold the check to the folder and the table text for any file it can read.
+LISTED_VERSIONS = {"1.0", "1.2", "1.4", "1.5", "1.6", "1.7", "1.8", "1.93"}
 STOCK_MISSING_TEXTURES = {
     "Borpod9.SOD": ["noIcon"],
     "Mbg01.SOD": ["Mbg01.1", "Mbg01.2", "Mbg01.3", "Mbg01.4", "Mbg01.5", "Mbg01.6"],
+    "Mcomet.SOD": ["mcomet", "mdmooncor", "mdmoonglo"],
     "Mplanet.SOD": ["Mplanet"],
+    "Mplasma.SOD": ["Mplasma"],
+    "Mstars.SOD": ["Mstars"],
+    "Wshldinv.SOD": ["Wshldinv2"],
+    "Wtetrion.SOD": ["Wtetrion"],
+    "Wviracod.SOD": ["Wviralcode"],
 }
 STOCK_MISSING_SPRITES = {
     "Fturret.sod": ["assimbigftur1", "assimbigftur2", "assimmediumftur1", "assimsmallftur1", "assimsmallftur2"],
@@ -371,7 +378,7 @@ def test_stock_check_reports_exactly_the_textures_not_in_the_copy(stock_check):
     root = stock()
     assert status == 1
     assert _by_code(document, "X701", versions=LISTED_VERSIONS) == STOCK_MISSING_TEXTURES
-    assert sum(len(v) for v in STOCK_MISSING_TEXTURES.values()) == 8
+    assert sum(len(v) for v in STOCK_MISSING_TEXTURES.values()) == 16
     assert _by_code(document, "X702") == {}
     # any file: a name reported is truly absent from the folder, in any case
     files = {p.name.lower() for p in (root / "textures" / "armada1").iterdir()}
@@ -414,12 +421,16 @@ def test_stock_check_reports_the_shared_lighting_materials_and_the_tables_typos(
             if m.name not in seen:
                 seen.add(m.name)
                 key = (np.asarray([m.ambient, m.diffuse, m.specular], "<f4").tobytes(),
-                       np.float32(m.specular_power).tobytes(), int(m.lighting_model))
+                       np.float32(m.specular_power).tobytes(), lighting_model(m, sod.version))
                 values.setdefault(m.name, set()).add(key)
     assert names == {name for name, variants in values.items() if len(variants) > 1}
     if not (set(stock_versions().values()) - LISTED_VERSIONS) & set(SUPPORTED):
-        assert len(names) == 35  # the count for stock Armada, over the files read here
-    assert {"team_Bglow", "base_borg", "Default"} <= names
+        # the 35 for stock Armada counted the files of 1.4 and later by their bytes;
+        # compared by meaning (1.2 and 1.4 store the model one higher) Default, base_grey1 and
+        # mat1 are one material each there (32), and the 1.2 files differ from others in mat1
+        # and mat5 (worked out apart, over the manifest's files: 34)
+        assert len(names) == 34
+    assert {"team_Bglow", "base_borg", "mat1", "mat5"} <= names and not {"Default", "base_grey1"} & names
     tables = [e for e in document["files"] if "findings" in e and e["version"] is None]
     assert sorted((Path(e["file"]).name, f["code"], f["path"]) for e in tables for f in e["findings"]) == [
         ("asteroid.spr", "X741", "line 49"), ("damage.spr", "X741", "line 75"), ("lights.spr", "X741", "line 60")]
@@ -530,4 +541,4 @@ def test_the_benchmark_runs_and_reports_the_target():
     for line in ("sod check (all cores)", "sod validate -j 1", "check / validate", "files checked", "target:"):
         assert line in run.stdout
     checked = int(run.stdout.split("files checked", 1)[1].split()[0])
-    assert checked >= 200  # every readable corpus file (200 while 1.0 and 1.2 are not read)
+    assert checked == 207  # every corpus file: every version is read

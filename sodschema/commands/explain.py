@@ -110,7 +110,7 @@ def render(result: Explanation, title: str, *, first: int = 0, limit: int | None
     width = min(PATH_WIDTH, max([len(s.path) for s in shown] + [len("field")]))
     yield f"{'offset':<8}  {'bytes':<{BYTES_PER_LINE * 3 - 1}}  {'field':<{width}}  value"
     for span in shown:
-        yield from _rows(result.data, span.start, span.end, span.path, format_value(span.value), width,
+        yield from _rows(result.data, span.start, span.end, span.path, format_value(span.value, span.meaning), width,
                          _line_bytes(span.value))
     if stop < len(result.spans):
         yield f"... {count(len(result.spans) - stop, 'more field', 'more fields')} (see --offset, --path, --limit)"
@@ -142,9 +142,13 @@ def _rows(data: bytes, start: int, end: int, path: str, value: str, width: int,
         yield f"{head}  {path:<{width}}  {value}" if n == 0 else head.rstrip()
 
 
-def format_value(value: Any) -> str:
-    """A short one-line form of a parsed value."""
-    text = _text(value)
+def format_value(value: Any, meaning: Any = None) -> str:
+    """A short one-line form of a parsed value (with what it means in its version, where that
+    is not its own number's member)."""
+    if meaning is not None:
+        text = f"{int(value)} (means {getattr(meaning, 'name', meaning)} in this version)"
+    else:
+        text = _text(value)
     return text if len(text) <= VALUE_WIDTH else text[: VALUE_WIDTH - 3] + "..."
 
 

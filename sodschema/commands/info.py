@@ -18,7 +18,8 @@ from typing import Any
 
 from ..codec import parse
 from ..model import Mesh, NodeType, Sod
-from ..scene import Role, counts, mesh_counts, meshes, node_role, texture_names
+from ..scene import Role, counts, mesh_counts, meshes, node_mesh, node_role, texture_names
+from ..tables import holds_texture_table, table_mismatches
 from ..tree import TreeNode
 from ._batch import Task, add_batch_arguments, run_batch
 
@@ -102,14 +103,16 @@ def describe(sod: Sod, title: str) -> list[str]:
         f"  nodes {numbers['nodes']}, meshes {numbers['meshes']}, vertices {numbers['vertices']}, "
         f"triangles {numbers['triangles']}",
         f"  lighting materials {numbers['lighting_materials']}, animation channels "
-        f"{numbers['animation_channels']}, animation references "
-        + ("-" if numbers["animation_references"] is None else str(numbers["animation_references"])),
+        + _number(numbers["animation_channels"]) + ", animation references "
+        + _number(numbers["animation_references"]),
     ]
     shown = [f"{words} {roles[role]}" for role, words in _ROLE_COUNTS if roles[role]]
     if shown:
         lines.append("  " + ", ".join(shown))
     if numbers["legacy_entries"] is not None:
-        lines.append(f"  legacy table entries {numbers['legacy_entries']}")
+        table = "texture table" if holds_texture_table(sod.version) else "legacy table"
+        lines.append(f"  {table} entries {numbers['legacy_entries']}")
+        lines.extend(f"  {m.path}: {m.message}" for m in table_mismatches(sod))
     textures = sorted({t for m in meshes(sod) for t in _textures(m)})
     if textures:
         lines.append(f"  textures: {', '.join(textures)}")
@@ -118,19 +121,28 @@ def describe(sod: Sod, title: str) -> list[str]:
     lines.append("  node tree:")
     for depth, tree_node, role in walk:
         indent = "  " * min(depth, MAX_INDENT) + (f"(depth {depth}) " if depth > MAX_INDENT else "")
-        lines.append("    " + indent + _node_line(tree_node, role))
+        lines.append("    " + indent + _node_line(sod, tree_node, role))
     return lines
 
 
-def _node_line(tree_node: TreeNode, role: str) -> str:
+def _number(value: int | None) -> str:
+    """A count, or ``-`` where the version has no such list."""
+    return "-" if value is None else str(value)
+
+
+def _node_line(sod: Sod, tree_node: TreeNode, role: str) -> str:
     node = tree_node.node
     extra = ""
-    if node.mesh is not None:
-        mesh = node.mesh
+    mesh = node_mesh(sod, node)
+    if mesh is not None:
         textures = _textures(mesh)
         numbers = mesh_counts(mesh)
-        extra = (f" ({numbers['vertices']} vertices, {numbers['triangles']} triangles"
+        named = f"mesh {node.mesh_name!r}: " if node.mesh_name else ""
+        polygons = f"{len(mesh.polygons)} polygons, " if mesh.polygons is not None else ""
+        extra = (f" ({named}{numbers['vertices']} vertices, {polygons}{numbers['triangles']} triangles"
                  + (f", {' + '.join(textures)}" if textures else "") + ")")
+    elif node.mesh_name:
+        extra = f" (mesh {node.mesh_name!r}, which the mesh list does not hold)"
     elif node.emitter is not None:
         extra = f" (@{node.emitter})"
     flags = " [parent not found]" if tree_node.orphan else " [cycle cut]" if tree_node.cycle else ""
@@ -156,9 +168,13 @@ def summary(sod: Sod, title: str) -> dict[str, Any]:
             "depth": depth,
             "parent": None if tree_node.parent is None else tree_node.parent.index,
         }
-        if node.mesh is not None:
-            item.update(mesh_counts(node.mesh), textures=_textures(node.mesh),
-                        texture_material=node.mesh.texture_material)
+        mesh = node_mesh(sod, node)
+        if node.mesh_name is not None:
+            item["mesh_name"] = node.mesh_name
+        if mesh is not None:
+            item.update(mesh_counts(mesh), textures=_textures(mesh), texture_material=mesh.texture_material)
+            if mesh.polygons is not None:
+                item.update(polygons=len(mesh.polygons), lighting_material=mesh.lighting_material)
         if node.emitter is not None:
             item["emitter"] = node.emitter
         if tree_node.orphan:
@@ -175,5 +191,6 @@ def summary(sod: Sod, title: str) -> dict[str, Any]:
         "roles": dict(sorted(roles.items())),
         "textures": sorted({t for m in meshes(sod) for t in _textures(m)}),
         "lighting_materials": [m.name for m in sod.lighting_materials],
+        "table_mismatches": [{"path": m.path, "message": m.message} for m in table_mismatches(sod)],
         "tree": tree,
     }
