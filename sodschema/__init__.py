@@ -11,27 +11,65 @@ size are derived from it::
 
 from __future__ import annotations
 
-from .codec import build, load, parse, save, sizeof
-from .errors import SodBuildError, SodError, SodParseError, UnsupportedVersionError
-from .model import (
-    AnimationChannel,
-    AnimationReference,
-    ChannelType,
-    CullType,
-    LegacyEntry,
-    LightingMaterial,
-    LightingModel,
-    Mesh,
-    Node,
-    NodeType,
-    Sod,
-    Texture,
-    Polygon,
-    VertexLightingGroup,
-    identity_matrix,
-)
-from .tree import TreeNode, node_tree
-from .versions import SUPPORTED, VERSIONS, Version
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # the names, for type checkers; at run time they are imported on first use
+    from .codec import build, load, parse, save, sizeof
+    from .errors import SodBuildError, SodError, SodParseError, UnsupportedVersionError
+    from .model import (
+        AnimationChannel,
+        AnimationReference,
+        ChannelType,
+        CullType,
+        LegacyEntry,
+        LightingMaterial,
+        LightingModel,
+        Mesh,
+        Node,
+        NodeType,
+        Sod,
+        Texture,
+        Polygon,
+        VertexLightingGroup,
+        identity_matrix,
+    )
+    from .tree import TreeNode, node_tree
+    from .versions import SUPPORTED, VERSIONS, Version
+
+_FROM: dict[str, str] = {
+    **dict.fromkeys(("build", "load", "parse", "save", "sizeof"), "codec"),
+    **dict.fromkeys(("SodBuildError", "SodError", "SodParseError", "UnsupportedVersionError"), "errors"),
+    **dict.fromkeys(("AnimationChannel", "AnimationReference", "ChannelType", "CullType", "LegacyEntry",
+                     "LightingMaterial", "LightingModel", "Mesh", "Node", "NodeType", "Sod", "Texture", "Polygon",
+                     "VertexLightingGroup", "identity_matrix"), "model"),
+    **dict.fromkeys(("TreeNode", "node_tree"), "tree"),
+    **dict.fromkeys(("SUPPORTED", "VERSIONS", "Version"), "versions"),
+}
+"""Where each public name lives. ``import sodschema`` imports none of them (nor numpy): the
+``sod`` command's start-up pays only for what the command it runs needs."""
+
+
+def __getattr__(name: str) -> Any:
+    """A public name (``sodschema.Sod``) or a submodule (``sodschema.scene``), imported when
+    first asked for."""
+    module = _FROM.get(name)
+    if module is not None:
+        value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+        globals()[name] = value
+        return value
+    if not name.startswith("_"):
+        try:
+            return importlib.import_module(f"{__name__}.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"{__name__}.{name}":
+                raise  # a module the submodule needs is missing: say so, not "no attribute"
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
 
 __version__ = "0.1.0"
 
