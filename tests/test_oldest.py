@@ -237,3 +237,19 @@ def test_a_legacy_entry_round_trips_every_bit_of_its_seven_bytes():
         sod.legacy_table[k] = LegacyEntry(first=sod.legacy_table[k].first, second="x", data=bytes([0xFF, 0x7F, 0x80, 0x00, 0, 255, k]))
     back = sodschema.parse(sodschema.build(sod))
     assert [e.data for e in back.legacy_table] == [e.data for e in sod.legacy_table]
+
+
+def test_build_warns_of_tables_that_do_not_follow_and_derives_them_when_asked(tmp_path, capsys):
+    sod = _tree_model()
+    sod.nodes[1].mesh.texture = "edited"  # as a modder edits the JSON form
+    source = tmp_path / "model.json"
+    source.write_text(sodschema.jsonform.dumps(sod))
+    assert main(["build", str(source), "-o", str(tmp_path / "as_stored.sod")]) == 0
+    err = capsys.readouterr().err
+    assert "warning: M208 legacy_table[1].first" in err and "--derive-tables" in err
+    assert sodschema.load(tmp_path / "as_stored.sod") == sod  # written as the JSON holds it
+    assert main(["build", str(source), "-o", str(tmp_path / "derived.sod"), "--derive-tables"]) == 0
+    out, err = capsys.readouterr()
+    assert "tables derived from the meshes (1 entry mended)" in out and "M208" not in err
+    derived = sodschema.load(tmp_path / "derived.sod")
+    assert derived.legacy_table[1].first == "edited" and validate(derived) == []

@@ -6,6 +6,7 @@ import argparse
 
 from ..codec import build
 from ..jsonform import loads
+from ..tables import derive_tables
 from ..validate import validate
 from ._batch import Task, WithWarnings, add_batch_arguments, run_batch, write_output
 from ..words import count
@@ -18,8 +19,13 @@ INPUTS = (".json",)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """``IN.json... [-o PATH] [--force]`` and the batch options."""
+    """``IN.json... [-o PATH] [--force] [--derive-tables]`` and the batch options."""
     add_batch_arguments(parser, outputs=SUFFIX)
+    parser.add_argument(
+        "--derive-tables", action="store_true",
+        help="1.2 files: write the texture table and the lighting materials the meshes imply "
+             "(post-order), keeping what the meshes cannot say; without it they are written as "
+             "the JSON holds them, and where they do not follow the meshes that is a warning")
     for action in parser._actions:  # the inputs are JSON files, not SOD files
         if action.dest == "files":
             action.metavar = "IN.json"
@@ -30,11 +36,22 @@ def build_file(task: Task) -> WithWarnings:
     """Read one JSON form, build it and write the SOD file; the line to print, and the
     errors :func:`~sodschema.validate.validate` finds as warnings (the file is written as asked)."""
     sod = loads(task.path.read_bytes())  # a SodError names the JSON path
+    mended = derive_tables(sod) if task.options else []
     written = write_output(task, build(sod))
-    errors = [f"{f.code} {f.path or '(file)'}: {f.message}" for f in validate(sod) if f.severity == "error"]
-    return WithWarnings(f"{task.path} -> {task.output} ({count(written, 'byte')})", tuple(errors))
+    findings = validate(sod)
+    errors = [f"{f.code} {f.path or '(file)'}: {f.message}" for f in findings if f.severity == "error"]
+    tables = [f"{f.code} {f.path}: {f.message} (--derive-tables writes what the meshes imply)"
+              for f in findings if f.code in TABLE_CODES]
+    line = f"{task.path} -> {task.output} ({count(written, 'byte')})"
+    if mended:
+        line += f", tables derived from the meshes ({count(len(mended), 'entry', 'entries')} mended)"
+    return WithWarnings(line, tuple(errors + tables))
+
+
+TABLE_CODES = ("M208", "L303")
+"""validate's codes of tables that do not follow the meshes."""
 
 
 def run(args: argparse.Namespace) -> int:
     """Build every input; exit status 1 when any failed."""
-    return run_batch("build", args, build_file, suffix=SUFFIX, inputs=INPUTS)
+    return run_batch("build", args, build_file, options=args.derive_tables, suffix=SUFFIX, inputs=INPUTS)
