@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sodschema import Sod
-from sodschema.scene import world_matrices
+from sodschema.scene import mesh_groups, node_mesh, world_matrices
 
 SOD_FROM_BLENDER = np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 """Blender's axes (Z up, right-handed) to SOD's (Y up, left-handed), for column vectors:
@@ -82,7 +82,7 @@ def summarise(sod: Sod) -> Summary:
     triangles, textures, face_materials, repeated = [], [], [], []
     used: set[str] = set()
     for node, w in zip(sod.nodes, world):
-        mesh = node.mesh
+        mesh = node_mesh(sod, node)  # its own, or the one of the 1.0 mesh list it names
         if mesh is None:
             triangles.append(np.zeros((0, 3, 3)))
             textures.append(None)
@@ -92,7 +92,7 @@ def summarise(sod: Sod) -> Summary:
         textures.append(_textures(mesh))
         vertices = np.asarray(mesh.vertices, dtype=np.float64).reshape(-1, 3)
         corners, names, seen, again = [], [], set(), []
-        for g, group in enumerate(mesh.vertex_lighting_groups):
+        for g, group in enumerate(mesh_groups(mesh)):  # 1.2 and 1.0 polygons as their fans
             faces = np.asarray(group.faces, dtype=np.int64).reshape(-1, 3, 2)
             if len(mesh.texcoords) == 0:
                 faces[:, :, 1] = 0
@@ -114,7 +114,7 @@ def summarise(sod: Sod) -> Summary:
     for lm in sod.lighting_materials:
         if lm.name in used and lm.name not in materials:
             materials[lm.name] = (*map(float, lm.ambient), *map(float, lm.diffuse), *map(float, lm.specular),
-                                  float(lm.specular_power), float(int(lm.lighting_model)))
+                                  float(lm.specular_power), float(int(lm.lighting_model)))  # as stored
     points = [positions] + [t.reshape(-1, 3) for t in triangles if len(t)]
     everything = np.concatenate(points) if points else np.zeros((0, 3))
     size = float(np.linalg.norm(everything.max(axis=0) - everything.min(axis=0))) if len(everything) else 0.0

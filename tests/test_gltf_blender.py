@@ -37,7 +37,7 @@ SCRIPTS = HERE / "blender"
 TEXTURES = "textures/armada1"
 """Below SOD_CORPUS: the stock textures, embedded into a few of the exports."""
 
-QUOTA = {("armada1", "1.4"): 3, ("armada1", "1.5"): 1, ("armada1", "1.6"): 7, ("armada1", "1.7"): 6,
+QUOTA = {("armada1", "1.0"): 1, ("armada1", "1.2"): 2, ("armada1", "1.4"): 3, ("armada1", "1.5"): 1, ("armada1", "1.6"): 7, ("armada1", "1.7"): 6,
          ("armada1", "1.8"): 8, ("fleetops", "1.8"): 1, ("fleetops", "1.93"): 10}
 """Files per (folder, version) in the round trip, spread evenly over the names in order."""
 ALSO = ("armada1/Mborgpl.SOD", "armada1/Ryard.SOD", "armada1/Fbattle.sod")
@@ -166,7 +166,7 @@ def test_the_sample_covers_both_games_every_version_and_the_hard_cases():
         pytest.skip("SOD_CORPUS is not set: real-file tests skipped")
     assert len(files) >= 30
     assert {f.name.split("/")[0] for f in files} == {"armada1", "fleetops"}
-    assert {f.version for f in files} == {"1.4", "1.5", "1.6", "1.7", "1.8", "1.93"}
+    assert {f.version for f in files} == {"1.0", "1.2", "1.4", "1.5", "1.6", "1.7", "1.8", "1.93"}
     sods = {f.name: sodschema.load(f.path) for f in files}
     types = {int(n.node_type) for s in sods.values() for n in s.nodes}
     assert {0, 1, 3, 12} <= types  # null, mesh, sprite, emitter
