@@ -1,6 +1,8 @@
-"""Every real file of 1.4 to 1.93 parses, builds back byte for byte, and sizeof is its length."""
+"""Every real file (1.0 to 1.93) parses, builds back byte for byte, and sizeof is its length."""
 
 from __future__ import annotations
+
+import struct
 
 import pytest
 
@@ -20,15 +22,23 @@ def test_round_trip_and_size(corpus_file):
     assert sodschema.parse(sodschema.build(sod)) == sod
 
 
-@pytest.mark.parametrize("corpus_file", corpus_files(supported=False))
-def test_unsupported_versions_say_so(corpus_file):
-    f = need(corpus_file)
+def test_every_version_of_the_corpus_is_read():
+    params = corpus_files(supported=None)
+    if params[0].values[0] is None and params[0].marks:
+        pytest.skip("SOD_CORPUS is not set: real-file tests skipped")
+    versions = {need(p.values[0]).version for p in params}
+    assert versions == {"1.0", "1.2", "1.4", "1.5", "1.6", "1.7", "1.8", "1.93"}
+    assert versions <= set(sodschema.SUPPORTED)
+
+
+def test_an_unknown_version_says_so_at_its_field():
+    data = bytearray(sodschema.build(sodschema.Sod(nodes=[sodschema.Node(name="root")])))
+    data[10:14] = struct.pack("<f", 1.3)  # between 1.2 and 1.4: in no file, not in the table
     with pytest.raises(sodschema.UnsupportedVersionError) as info:
-        sodschema.parse(f.read())
+        sodschema.parse(bytes(data))
     assert info.value.path == "version"
     assert info.value.offset == 10
-    assert info.value.version == f.version
-    assert "not supported yet" in str(info.value)
+    assert "unknown SOD version 1.3" in str(info.value) and "1.0, 1.2, 1.4" in str(info.value)
 
 
 def _cut_points(size: int, count: int = 97) -> list[int]:

@@ -14,6 +14,7 @@ import dataclasses
 import inspect
 import os
 import shutil
+import struct
 import subprocess
 import sys
 from typing import Any
@@ -170,9 +171,14 @@ def test_every_error_case_gives_identical_errors(name, test, monkeypatch, tmp_pa
         assert any(call[1] != "ok" for call in fast), "the case raised no SodError through the codec"
 
 
-@pytest.mark.parametrize("corpus_file", corpus_files(supported=False))
-def test_unsupported_files_give_identical_errors(corpus_file):
-    data = need(corpus_file).read()
+def _unknown_version(value: float) -> bytes:
+    """The worked example with another version float: a version the table does not have."""
+    return REFERENCE_18[:10] + struct.pack("<f", value) + REFERENCE_18[14:]
+
+
+@pytest.mark.parametrize("value", [1.1, 1.3, 2.0], ids=str)  # every real version is supported now
+def test_unknown_versions_give_identical_errors(value):
+    data = _unknown_version(value)
     errors = []
     for enabled in (True, False):
         fastpath.ENABLED, saved = enabled, fastpath.ENABLED

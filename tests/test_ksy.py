@@ -14,6 +14,7 @@ import json
 import os
 import re
 import shutil
+import struct
 import subprocess
 import sys
 from pathlib import Path
@@ -207,15 +208,15 @@ def test_kaitai_parser_agrees_with_sodschema_on_real_files(kaitai_sod, corpus_fi
     assert seen > 10
 
 
-@pytest.mark.parametrize("corpus_file", corpus_files(supported=False))
-def test_kaitai_parser_refuses_unsupported_versions(kaitai_sod, corpus_file):
+def test_kaitai_parser_refuses_unknown_versions(kaitai_sod):
     from kaitaistruct import KaitaiStream, BytesIO, ValidationNotAnyOfError
 
-    corpus_file = need(corpus_file)
+    data = bytearray(sodschema.build(sodschema.Sod(nodes=[sodschema.Node(name="root")])))
+    data[10:14] = struct.pack("<f", 1.3)  # every real version is in the spec: this one is in none
     with pytest.raises(sodschema.SodError):
-        sodschema.parse(corpus_file.read())
+        sodschema.parse(bytes(data))
     with pytest.raises(ValidationNotAnyOfError):
-        kaitai_sod(KaitaiStream(BytesIO(corpus_file.read())))
+        kaitai_sod(KaitaiStream(BytesIO(bytes(data))))
 
 
 @pytest.mark.parametrize("version", SUPPORTED)
