@@ -72,7 +72,7 @@ class NodeType(enum.IntEnum):
 
 class LightingModel(enum.IntEnum):
     """Lighting models of a lighting material (UINT8). Old files store them shifted: see the
-    schema's ``lighting_model`` and :func:`sodschema.scene.lighting_model`."""
+    schema's ``lighting_model`` and ``sodschema.scene.lighting_model``."""
 
     CONSTANT = 0
     LAMBERT = 1
@@ -173,7 +173,7 @@ def _short(value: Any) -> str:
 @dataclass(eq=False, repr=False, kw_only=True)
 class LegacyEntry(_Record):
     """One entry of the table of old files: in 1.0 and 1.2 the texture table (entry *i* is the
-    texture of the *i*-th mesh node in a post-order walk, see :mod:`sodschema.tables`); in 1.4
+    texture of the *i*-th mesh node in a post-order walk, see ``sodschema.tables``); in 1.4
     to 1.6 a legacy table of the same bytes whose meaning is unknown."""
 
     first: str
