@@ -847,10 +847,13 @@ class _Importer:
                 # translation, the mesh's origin moved): keep the matrix, the vertices take the
                 # difference. A move alone is an edit of the node, and an animated node's keys
                 # would not follow vertices.
-                difference = _affine4(sod) @ np.linalg.inv(_affine4(exact.reshape(4, 3)))
+                base = _affine4(exact.reshape(4, 3))
+                singular = abs(np.linalg.det(base[:3, :3])) < 1e-12  # a hint no edit could leave (flat axes)
+                difference = _affine4(sod) @ np.linalg.inv(base) if not singular else np.full((4, 4), np.nan)
                 part = difference[:3, :3]
                 c = part[0, 0]
-                if abs(c - 1) > 1e-6 and np.allclose(part, c * np.eye(3), atol=1e-6 * max(1.0, abs(c))):
+                if (not singular and abs(c - 1) > 1e-6
+                        and np.allclose(part, c * np.eye(3), atol=1e-6 * max(1.0, abs(c)))):
                     self.affine[g] = difference[:, :3]
                     if exact16 is not None:
                         self.matrix16[g] = exact16.reshape(4, 4)

@@ -515,3 +515,27 @@ def test_import_regression_inputs(path):
     peak, error = _peak(data)
     assert error is not None and error.path, path.name
     assert peak < MEMORY_BOUND + 8 * len(data)
+
+
+def test_a_mesh_node_whose_matrix_hint_is_flat_imports_with_its_node_s_transform():
+    """Found by the glTF fuzz target (on an export of a real file, rebuilt here on the project's
+    own shuttle): a mesh node whose exact-matrix hint has no volume (all axes zero) and no longer
+    agrees with the node's transform. The check for glTF-Transform's quantize inverted that
+    matrix: numpy's ``LinAlgError``. A flat hint is no quantize: the node's own transform wins."""
+    def edit(doc):
+        node = doc["nodes"][HULL]
+        node.setdefault("extras", {})["sod_matrix"] = [0.0] * 9 + [1.0, 2.0, 3.0]
+        node["translation"] = [5.0, 0.0, 0.0]
+
+    data = _glb(edit)
+    result = from_gltf(data)
+    hull = next(n for n in result.sod.nodes if n.name == "m_hull")
+    assert np.allclose(hull.local_transform[3], [-5.0, 0.0, 0.0])  # the node's translation, X mirrored back
+    assert np.allclose(hull.local_transform[:3], np.eye(3))
+    import sys
+
+    if str(REPO) not in sys.path:
+        sys.path.insert(0, str(REPO))
+    from fuzz import oracle
+
+    oracle.check_gltf(data)
