@@ -352,6 +352,12 @@ class IntEnumField(Adapter):
         """The member a stored value means in a file of ``version``; ``None`` if none."""
         return self.members.get(int(stored) - self.shift(version))
 
+    def stored_value(self, member: enum.IntEnum, version: str) -> Any:
+        """What the field stores for ``member`` in ``version`` (the inverse of :meth:`meaning`),
+        as a parse gives it: the member of the stored number where there is one, else the int."""
+        stored = int(member) + self.shift(version)
+        return self.members.get(stored, stored)
+
     def stored_values(self, version: str) -> tuple[int, ...]:
         """The stored values that mean a member in ``version``, in the order of the members."""
         shift = self.shift(version)

@@ -22,7 +22,7 @@ import numpy as np
 from .hints import hinted_fields
 from .model import LightingMaterial, LightingModel, Mesh, Node, NodeType, Polygon, Sod, VertexLightingGroup
 from .primitives import Record
-from .schema import LIGHTING_MATERIAL, MESH, TEXTURE_LISTS, TEXTURE_MATERIALS
+from .schema import LIGHTING_MODEL, MESH, TEXTURE_LISTS, TEXTURE_MATERIALS
 from .tree import TreeNode
 from .words import count
 
@@ -430,9 +430,7 @@ def counts(sod: Sod) -> dict[str, int | None]:
     }
 
 
-_LIGHTING_MODEL = _record(LIGHTING_MATERIAL).field_of["lighting_model"].con
-while not hasattr(_LIGHTING_MODEL, "meaning"):
-    _LIGHTING_MODEL = _LIGHTING_MODEL.subcon
+_LIGHTING_MODEL = LIGHTING_MODEL  # the schema's field: where its byte is shifted, per version
 
 
 def lighting_model(material: LightingMaterial, version: str) -> LightingModel | None:
@@ -445,4 +443,4 @@ def lighting_model(material: LightingMaterial, version: str) -> LightingModel | 
 def lighting_byte(model: LightingModel, version: str) -> int:
     """The lighting-model byte that means ``model`` in a file of ``version``: the inverse of
     :func:`lighting_model` (the schema says where the byte is shifted)."""
-    return int(model) + _LIGHTING_MODEL.shift(version)
+    return int(_LIGHTING_MODEL.stored_value(model, version))

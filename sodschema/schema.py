@@ -63,6 +63,7 @@ __all__ = [
     "IDENTIFIER",
     "LEGACY_ENTRY",
     "LIGHTING_MATERIAL",
+    "LIGHTING_MODEL",
     "TEXTURE",
     "VERTEX_LIGHTING_GROUP",
     "POLYGON",
@@ -134,11 +135,14 @@ OLDEST = only("1.0")
 """The oldest layout (14.2): meshes in a list of their own that nodes name, 16-FLOAT transforms."""
 
 
+LIGHTING_MODEL = IntEnumField(Int8ul, LightingModel, stored=(OLD_LIGHTING_MODEL,))
+"""The lighting-model byte: its meaning per version is the field's own (``meaning``, ``stored_value``)."""
+
+
 def stored_lambert(version: str) -> LightingModel | int:
     """What a lighting material's lighting-model byte holds for lambert in ``version`` (the
-    default model), as the parsed field holds it: the stored value, by its own number."""
-    stored = int(LightingModel.LAMBERT) + sum(s.plus for s in (OLD_LIGHTING_MODEL,) if version in s.versions.names)
-    return LightingModel(stored) if stored in LightingModel._value2member_map_ else stored
+    default model), as the parsed field holds it."""
+    return LIGHTING_MODEL.stored_value(LightingModel.LAMBERT, version)
 
 
 # [3.1, 14.1] The table of old files: the texture table of the oldest, a legacy table later
@@ -155,8 +159,7 @@ LIGHTING_MATERIAL = Record(LightingMaterial, Struct(
     "diffuse" / colour(default=(1.0, 1.0, 1.0)) * "diffuse colour, r g b",
     "specular" / colour(default=(0.0, 0.0, 0.0)) * "specular colour, r g b (used by phong only)",
     "specular_power" / Hinted(Float32(), floats=(0.0, 128.0), default=0.0) * "phong exponent (shininess)",
-    "lighting_model" / Hinted(IntEnumField(Int8ul, LightingModel, stored=(OLD_LIGHTING_MODEL,)),
-                              default=stored_lambert, code="E502") * "lighting model",
+    "lighting_model" / Hinted(LIGHTING_MODEL, default=stored_lambert, code="E502") * "lighting model",
     "extra" / Guard(since("1.9"), Hinted(Int8ul, values=(0, 1), default=0), "before 1.9")
     * "unknown flag of Armada II (possibly self-illumination)",
 ))
