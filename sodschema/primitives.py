@@ -846,6 +846,7 @@ class Record(Adapter):
         self.plan: tuple[_Field, ...] = tuple(self._field(sc) for sc in struct.subcons if sc.name in self.fields)
         self.coercions = {f.name: f.coerce for f in self.plan if f.coerce is not None}
         self.field_of = {f.name: f for f in self.plan}
+        self._shapes: dict[tuple[str, str], tuple[int, ...]] = {}
         if "__schema__" not in cls.__dict__:  # the schema's own record, not a version's resolved copy
             cls.__schema__ = self  # type: ignore[attr-defined]
 
@@ -897,6 +898,14 @@ class Record(Adapter):
                     # remembered, so that fitting the record to another version re-takes it
                     d.setdefault(DEFAULTED, {})[f.name] = d[f.name]
 
+    def _default_shape(self, f: _Field, version: str) -> tuple[int, ...]:
+        """The shape of a field's default in ``version``, made once."""
+        key = (f.name, version)
+        shape = self._shapes.get(key)
+        if shape is None:
+            shape = self._shapes[key] = np.shape(make_default(f.con, f.default, version))
+        return shape
+
     def fit(self, record: Any, version: str, parent: Any = None) -> None:
         """Fit ``record`` and every record it holds to ``version``: a field the version has that
         holds ``None`` gets its declared default, a field it lacks that holds its default
@@ -914,13 +923,12 @@ class Record(Adapter):
             taken = d.get(DEFAULTED, {})
             if f.name in taken and value is not None and same_value(value, taken[f.name]):
                 value = d[f.name] = taken[f.name] = make_default(f.con, f.default, version)
-            elif f.by_version and value is not None:
-                # a default of another version's type (a record made on its own takes the
-                # reference version's) becomes this version's default
-                mine = make_default(f.con, f.default, version)
-                if not same_value(value, mine) and any(
-                        same_value(value, make_default(f.con, f.default, other)) for other in SUPPORTED):
-                    value = d[f.name] = mine
+            elif f.by_version and value is not None and np.shape(value) != self._default_shape(f, version):
+                # a value of another version's type that is that version's default (an
+                # identity given as 12 FLOATs in a 1.0 file) becomes this version's default;
+                # a value of this version's type is left alone, without building any default
+                if any(same_value(value, make_default(f.con, f.default, other)) for other in SUPPORTED):
+                    value = d[f.name] = make_default(f.con, f.default, version)
             if f.children is not None and value is not None:
                 items = value if isinstance(value, (list, tuple)) else [value]
                 for item in items:
