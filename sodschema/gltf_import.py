@@ -116,7 +116,6 @@ SUPPORTED_EXTENSIONS = frozenset({"KHR_mesh_quantization", UNLIT, "KHR_materials
 _COMPONENTS = {5120: ("<i1", 127.0), 5121: ("<u1", 255.0), 5122: ("<i2", 32767.0), 5123: ("<u2", 65535.0),
                5125: ("<u4", None), 5126: ("<f4", None)}
 _WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
-_ROLES = ROLE_TYPES
 _SUFFIX = re.compile(r"^(.*)\.\d{3,}$")
 _MODE_NAMES = {0: "points", 1: "lines", 2: "line loops", 3: "line strips"}
 _REQUIRED = object()
@@ -764,8 +763,8 @@ class _Importer:
         role = extras.get(Key.TYPE)
         emitter = _text(extras.get(Key.EMITTER))
         has_mesh = "mesh" in gn
-        if isinstance(role, str) and role in _ROLES:
-            kind: Any = _ROLES[role]
+        if isinstance(role, str) and role in ROLE_TYPES:
+            kind: Any = ROLE_TYPES[role]
         elif isinstance(role, str) and role.startswith("type ") and role[5:].isdigit() and int(role[5:]) <= LIMIT:
             kind = int(role[5:])
         elif raw_name.startswith("s_") and len(raw_name) > 2 and not has_mesh:
