@@ -104,3 +104,6 @@ __all__ = [
     "VERSIONS",
     "SUPPORTED",
 ]
+"""The public names, written out for the tools that read ``__all__`` (linters, type checkers,
+``from sodschema import *``); ``tests/test_project.py`` checks that it, :data:`_FROM` and the
+``TYPE_CHECKING`` imports name the same ones."""

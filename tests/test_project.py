@@ -94,3 +94,25 @@ def test_ci_runs_the_slow_tests_the_readme_command_leaves_out():
     ci = (TOP / ".ci" / "run").read_text().splitlines()
     assert test_command.replace('-m "not slow"', "-m slow") in ci
     assert any("ruff check" in line for line in ci) and any("mypy" in line for line in ci)
+
+
+def test_the_package_names_are_imported_on_first_use_from_where_type_checkers_see_them():
+    """``sodschema/__init__.py`` names each public name twice, once for type checkers (the
+    ``TYPE_CHECKING`` imports) and once for run time (``_FROM``): the two must agree, and
+    ``import sodschema`` alone must not import numpy (the start-up of ``sod``)."""
+    import ast
+    import subprocess
+
+    import sodschema
+
+    tree = ast.parse((TOP / "sodschema" / "__init__.py").read_text())
+    block = next(n for n in tree.body if isinstance(n, ast.If) and ast.unparse(n.test) == "TYPE_CHECKING")
+    imported = {alias.name: node.module for node in block.body if isinstance(node, ast.ImportFrom)
+                for alias in node.names}
+    assert imported == sodschema._FROM
+    assert sorted(sodschema.__all__) == sorted(imported)
+    for name in sodschema.__all__:
+        assert getattr(sodschema, name) is getattr(__import__(f"sodschema.{imported[name]}", fromlist=[name]), name)
+    run = subprocess.run([sys.executable, "-c", "import sys, sodschema; print('numpy' in sys.modules)"],
+                         capture_output=True, text=True, cwd=TOP, check=True)
+    assert run.stdout.strip() == "False"
