@@ -37,7 +37,8 @@ def _real(suffix: str):
 
 
 def test_the_corpus_has_the_oldest_files():
-    files = [need(_real(".SOD")) and p.values[0] for p in OLDEST]
+    _real(".SOD")  # skipped without the corpus
+    files = [need(p.values[0]) for p in OLDEST]
     assert sorted(f.version for f in files) == ["1.0"] + ["1.2"] * 6
 
 
