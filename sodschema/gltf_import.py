@@ -79,6 +79,7 @@ from __future__ import annotations
 
 import base64
 import binascii
+import copy
 import json
 import math
 import os
@@ -1378,9 +1379,7 @@ class _Importer:
                 first = done.get(lm.name)
                 if first is not None and first[0] is not first[1] and lm == first[0]:
                     taken = first[1]  # a copy of an edited material (1.2 lists one per mesh): edited alike
-                    lm = LightingMaterial(name=taken.name, ambient=taken.ambient.copy(), diffuse=taken.diffuse.copy(),
-                                          specular=taken.specular.copy(), specular_power=taken.specular_power,
-                                          lighting_model=taken.lighting_model, extra=taken.extra)
+                    lm = copy.deepcopy(taken)  # a record of its own, every field as the schema has it
                 elif used is not None and first is None and not _lighting_agrees(lm, used, version):
                     edited = _lighting_edited(lm, used, version)
                     self.notes.append(f"lighting material {lm.name!r}: edited in the glTF; taken from its material")
