@@ -1,7 +1,5 @@
-"""``python -m sodschema`` is the ``sod`` command."""
+"""``python -m sodschema`` is the ``sod`` program."""
 
-import sys
+from .cli import run
 
-from .cli import main
-
-sys.exit(main())
+run()

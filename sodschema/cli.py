@@ -7,10 +7,11 @@ A command module provides ``HELP`` (one line), ``add_arguments(parser)`` and
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import os
 import sys
-from typing import Sequence
+from typing import NoReturn, Sequence
 
 from . import __version__
 
@@ -40,12 +41,42 @@ def make_parser(only: str | None = None) -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``sod`` command line ``argv`` (default: ``sys.argv[1:]``) and return its exit
+    status. For programs that call it in their own process; the ``sod`` program is :func:`run`."""
+    return _execute(_prepare(argv))
+
+
+def run() -> NoReturn:
+    """The ``sod`` program (its console script, and ``python -m sodschema``): :func:`main` in a
+    process of its own, which ends when the command does.
+
+    Setting up a command (numpy, construct, the schema, the command's module) makes some tens of
+    thousands of objects that all live until the process ends. The garbage collector is paused
+    while they are made and then told to leave them out of every later collection
+    (:func:`gc.freeze`), so a short command does not spend its time scanning them again and again
+    (about 20 to 30 ms a command, bench/README.md). The command itself runs with the collector on,
+    as ever. :func:`main` leaves the collector alone: freezing a caller's objects would keep them
+    from ever being collected."""
+    gc.disable()
+    try:
+        args = _prepare(None)
+    finally:
+        gc.freeze()
+        gc.enable()
+    sys.exit(_execute(args))
+
+
+def _prepare(argv: Sequence[str] | None) -> argparse.Namespace:
+    """The parsed command line, with the command's module imported (argparse exits on a usage error)."""
     # numpy's OpenBLAS starts a thread per core at import, which a command's small matrices do
     # not use and which costs every start-up (bench/README.md); a value the user set is kept
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     argv = list(sys.argv[1:] if argv is None else argv)
     first = next((a for a in argv if not a.startswith("-")), None)
-    args = make_parser(first if first in COMMANDS else None).parse_args(argv)
+    return make_parser(first if first in COMMANDS else None).parse_args(argv)
+
+
+def _execute(args: argparse.Namespace) -> int:
     try:
         return int(args.run(args))
     except KeyboardInterrupt:
@@ -56,4 +87,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

@@ -36,3 +36,45 @@ def test_python_dash_m_runs_the_same_command():
     assert result.returncode == 0 and "m_hull [mesh]" in result.stdout
     usage = subprocess.run([sys.executable, "-m", "sodschema"], capture_output=True, text=True)
     assert usage.returncode == 2 and "usage: sod" in usage.stderr
+
+
+PROBE = """
+import gc, sys
+from sodschema import cli
+from sodschema.commands import info
+
+def probe(args):
+    # what the command sees: the collector on, the start-up's objects frozen out of collections
+    print("enabled", gc.isenabled(), "frozen", gc.get_freeze_count())
+    return 3
+
+info.run = probe
+sys.argv = ["sod", "info", sys.argv[1]]
+cli.run()
+"""
+
+
+def test_the_program_runs_its_command_with_the_collector_on_and_the_start_up_frozen():
+    result = subprocess.run([sys.executable, "-c", PROBE, str(EXAMPLES / "shuttle.sod")],
+                            capture_output=True, text=True)
+    assert result.returncode == 3, result.stderr  # run() exits with the command's status
+    words = result.stdout.split()
+    assert words[:2] == ["enabled", "True"]
+    assert int(words[3]) > 10_000  # numpy, construct and the schema: tens of thousands of objects
+
+
+def test_main_leaves_the_callers_collector_as_it_was(capsys):
+    import gc
+
+    frozen = gc.get_freeze_count()
+    was = gc.isenabled()
+    try:
+        gc.disable()
+        assert main(["info", str(EXAMPLES / "shuttle.sod")]) == 0
+        assert not gc.isenabled()
+        gc.enable()
+        assert main(["info", str(EXAMPLES / "shuttle.sod")]) == 0
+        assert gc.isenabled() and gc.get_freeze_count() == frozen
+    finally:
+        (gc.enable if was else gc.disable)()
+    capsys.readouterr()
