@@ -76,9 +76,12 @@ def test_startup_bench_installs_the_project_and_reports_every_line(tmp_path):
     dependencies, as the README's first command does): it runs and reports each command, the
     ratios and the target with the load average; the numbers themselves are not judged."""
     run = subprocess.run([sys.executable, str(ROOT / "bench" / "startup.py"), "--runs", "1", "--venv",
-                          str(tmp_path / "venv")], capture_output=True, text=True, cwd=ROOT, timeout=900)
+                          str(tmp_path / "venv"), "--against", "HEAD"], capture_output=True, text=True, cwd=ROOT,
+                         timeout=900)
     assert run.returncode == 0, run.stderr[-3000:]
     for line in ("python -c pass", "import numpy, construct", "sod info examples/shuttle.sod",
-                 "sod info / python -c pass", "sodschema's own share", "target: sod info start-up", "load average"):
+                 "sod info, as HEAD installs it", "sod info / python -c pass", "sodschema's own share",
+                 "this checkout / HEAD", "target: sod info start-up", "load average"):
         assert line in run.stdout
     assert (tmp_path / "venv" / "bin" / "sod").is_file()
+    assert (tmp_path / "venv-HEAD" / "bin" / "sod").is_file()
