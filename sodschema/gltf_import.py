@@ -1715,12 +1715,12 @@ def _fill_by_version(sod: Sod) -> None:
     """Give every field the model's version has and the extras left out its default, and
     clear the fields the version does not have (the schema's version conditions decide)."""
     from .schema import ANIMATION_REFERENCE, LIGHTING_MATERIAL, MESH, SOD
-    from .versionconv import _default, _guard_of
+    from .versionconv import _default
     from .versions import VersionSet
 
     def fill(record: Any, obj: Any) -> None:
         for name in record.fields:
-            guard = _guard_of(record, name)
+            guard = record.field_of[name].guard
             if guard is None or not isinstance(guard.condition, VersionSet):
                 continue
             if sod.version in guard.condition.names:
@@ -1741,10 +1741,9 @@ def _fill_by_version(sod: Sod) -> None:
 def _version_has(name: str, version: str) -> bool:
     """Whether the meshes of files of ``version`` hold the field ``name`` (the schema's guard)."""
     from .schema import MESH
-    from .versionconv import _guard_of
     from .versions import VersionSet
 
-    guard = _guard_of(MESH, name)
+    guard = MESH.field_of[name].guard
     return guard is None or not isinstance(guard.condition, VersionSet) or version in guard.condition.names
 
 

@@ -822,6 +822,11 @@ class _Field:
     per_version: bool = False
     """Whether the declared default depends on the version (a function of it)."""
 
+    @property
+    def guard(self) -> Guard | None:
+        """The outermost guard, or None for a field every record has."""
+        return self.guards[0] if self.guards else None
+
 
 class Record(Adapter):
     """A struct whose parsed value is a dataclass: the edge where a Container becomes a model.

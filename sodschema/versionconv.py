@@ -106,7 +106,7 @@ from .schema import LEGACY_ENTRY, LIGHTING_MATERIAL, MESH, NODE, SOD, TEXTURE_LI
 from .tables import derived_tables, has_mesh_tables
 from . import versions as version_table
 from .versions import MAGICS, REFERENCE_VERSION, VersionSet, version_named
-from .walk import Walker, fields_of, record_context, root_context, unwrap
+from .walk import Walker, record_context, root_context, unwrap
 
 __all__ = ["convert_version", "summarise_losses", "DEFAULTS", "TEXTURE_LISTS"]
 
@@ -114,11 +114,11 @@ def _declared_defaults(con: Construct, out: dict[str, Any]) -> dict[str, Any]:
     while isinstance(con, (Renamed, Guard, Items)):
         con = con.subcon
     if isinstance(con, Record):
-        for name, sc in _named(con):
-            guard = _guard(sc)
-            if guard is not None and isinstance(guard.condition, VersionSet) and declared_default(sc) is not None:
-                out.setdefault(name, _default(sc, name))
-            _declared_defaults(sc, out)
+        for f in con.plan:
+            guard = f.guard
+            if guard is not None and isinstance(guard.condition, VersionSet) and declared_default(f.con) is not None:
+                out.setdefault(f.name, _default(f.con, f.name))
+            _declared_defaults(f.con, out)
     return out
 
 
@@ -183,24 +183,23 @@ class _Walk(Walker):
         given = given or {}
         src_inner = _inner(src, fields, self.source)
         dst_inner = _inner(dst, {**fields, **given}, self.target)
-        plan = _plan(con)
         out: dict[str, Any] = {}
         present: dict[str, bool] = {}
         moved: list[tuple[str, Any, str, Guard]] = []
-        for name, sc, guard in plan:
+        for f in con.plan:
+            name, sc, guards = f.name, f.con, f.guards
             value = fields[name]
             if name in given:
                 present[name] = True
                 out[name] = given[name]
                 continue
-            if guard is None:
+            if not guards:
                 present[name] = True
                 out[name] = self.value(sc, value, src_inner, dst_inner, f"{path}.{name}" if path else name)
                 continue
-            guards = _guards(sc)
             in_source = all(evaluate(g.condition, src_inner) for g in guards)
             in_target = present[name] = all(evaluate(g.condition, dst_inner) for g in guards)
-            guard = next((g for g in guards if not evaluate(g.condition, dst_inner)), guard)
+            guard = next((g for g in guards if not evaluate(g.condition, dst_inner)), guards[0])
             here = f"{path}.{name}" if path else name
             if in_source and in_target:
                 out[name] = self.value(sc, value, src_inner, dst_inner, here)
@@ -219,9 +218,9 @@ class _Walk(Walker):
                 continue
             if not _is_default(guard.subcon, name, value):
                 self.lose(here, value, guard)
-        for name, sc, guard in plan:
-            if out[name] is None and present[name]:
-                out[name] = _default(sc, name, self.target)
+        for f in con.plan:
+            if out[f.name] is None and present[f.name]:
+                out[f.name] = _default(f.con, f.name, self.target)
         record: Any = object.__new__(con.cls)
         record.__dict__.update(out)
         return record
@@ -229,11 +228,11 @@ class _Walk(Walker):
     def empty(self, con: Record, **values: Any) -> Any:
         """A record of the target version made of the schema's defaults, and ``values``."""
         out: dict[str, Any] = {}
-        for name, sc, _ in _plan(con):
-            if name in values:
-                out[name] = values[name]
+        for f in con.plan:
+            if f.name in values:
+                out[f.name] = values[f.name]
             else:
-                out[name] = _default(sc, name, self.target) if _exists(con, name, self.target, out) else None
+                out[f.name] = _default(f.con, f.name, self.target) if _exists(con, f.name, self.target, out) else None
         record: Any = object.__new__(con.cls)
         record.__dict__.update(out)
         return record
@@ -319,7 +318,7 @@ class _Walk(Walker):
     def in_field_order(self, con: Record) -> None:
         """The losses in the order of the fields of the file they are in (the nodes, the
         tables and the rest are converted in the order each needs)."""
-        order = {name: i for i, (name, _, _) in enumerate(_plan(con))}
+        order = {name: i for i, name in enumerate(con.fields)}
         keys = [order.get(re.match(r"\w*", path).group(), len(order)) for path, _, _ in self.kinds]  # type: ignore[union-attr]
         ranked = sorted(range(len(keys)), key=keys.__getitem__)
         self.losses = [self.losses[i] for i in ranked]
@@ -414,7 +413,7 @@ class _Walk(Walker):
                        else f"it is not the texture of mesh node {i} in post-order, {implied[i].first!r}")
                 self.lost(here, _show(entry), f"version {target} has no texture table, which its meshes imply: {why}")
                 continue
-            for name, _, _ in _plan(_LEGACY_ENTRY):
+            for name in _LEGACY_ENTRY.fields:
                 value = entry.__dict__[name]
                 if not same_value(value, implied[i].__dict__[name]):
                     self.lost(f"{here}.{name}", _show(value), f"version {target} has no texture table: the meshes "
@@ -433,7 +432,7 @@ class _Walk(Walker):
                     self.lost(here, _show(entry), f"version {target}'s texture table has one entry per mesh node in "
                               f"post-order, {len(entries)}")
                     continue
-                for name, _, _ in _plan(_LEGACY_ENTRY):
+                for name in _LEGACY_ENTRY.fields:
                     value, kept = entry.__dict__[name], entries[i].__dict__[name]
                     if not same_value(value, kept):
                         self.lost(f"{here}.{name}", _show(value), f"version {target}'s texture table is the textures "
@@ -471,7 +470,7 @@ class _Walk(Walker):
             if _exists(con, "lighting_material", target):
                 groups = groups[:1]  # the others become sibling mesh nodes (nodes())
                 given["lighting_material"] = (groups[0].lighting_material if groups else
-                                              _default(_sc(con, "lighting_material"), "lighting_material", target))
+                                              _default(con.field_of["lighting_material"].con, "lighting_material", target))
             else:  # no lighting material at all: the groups' faces are the mesh's polygons
                 for j, group in enumerate(groups):
                     if group.lighting_material:
@@ -501,11 +500,11 @@ class _Walk(Walker):
     # 1.93's texture list -------------------------------------------------------------------
 
     def to_list(self, con: Record, listed: str, texture: str) -> list:
-        entry = _items_record(_guard_of(con, listed))
+        entry = _items_record(con.field_of[listed].guard)
         if not texture:
             return []
-        first = _field_names(entry)[0]  # the entry's name
-        values = {n: (texture if n == first else _default(sc, n)) for n, sc in _named(entry)}
+        first = entry.fields[0]  # the entry's name
+        values = {f.name: (texture if f.name == first else _default(f.con, f.name)) for f in entry.plan}
         item: Any = object.__new__(entry.cls)
         item.__dict__.update(values)
         return [item]
@@ -513,14 +512,15 @@ class _Walk(Walker):
     def from_list(self, con: Record, listed: str, textures: list, here: str) -> str:
         if not textures:
             return ""
-        entry = _items_record(_guard_of(con, listed))
-        first = _field_names(entry)[0]
+        entry = _items_record(con.field_of[listed].guard)
+        first = entry.fields[0]
         for i, item in enumerate(textures):
             if i:
                 self.lost(f"{here}[{i}]", _show(item), f"version {self.target} holds one texture per mesh")
                 continue
-            for n, sc in _named(entry):
-                if n != first and not _is_default(sc, n, item.__dict__[n]):
+            for f in entry.plan:
+                n = f.name
+                if n != first and not _is_default(f.con, n, item.__dict__[n]):
                     self.lost(f"{here}[0].{n}", _show(item.__dict__[n]), f"version {self.target} has no texture flags")
         return textures[0].__dict__[first]
 
@@ -573,59 +573,11 @@ def _inner(context: Any, fields: dict, version: str) -> Any:
     return record_context(context, fields)
 
 
-_PLANS: dict[int, list[tuple[str, Construct, Guard | None]]] = {}
-
-
-def _plan(con: Record) -> list[tuple[str, Construct, Guard | None]]:
-    """A record's public fields in schema order, each with its ``Guard`` (or ``None``)."""
-    plan = _PLANS.get(id(con))
-    if plan is None:
-        plan = _PLANS[id(con)] = [(name, sc, _guard(sc)) for name, sc in _named(con)]
-    return plan
-
-
 def _exists(con: Record, name: str, version: str, fields: dict | None = None) -> bool:
     """Whether field ``name`` of record ``con`` exists in ``version`` (for a record of these
     ``fields``, where a guard asks another field): every guard around it holds."""
     context = record_context(record_context(root_context(), {"version": version}), fields or {})
-    return all(evaluate(g.condition, context) for g in _guards(_sc(con, name)))
-
-
-def _sc(con: Record, name: str) -> Construct:
-    return con.field_of[name].con
-
-
-def _guards(sc: Construct) -> list[Guard]:
-    """The guards around a field, outermost first (a field exists where all of them hold)."""
-    found = []
-    while type(sc) in (Renamed, Hinted, Guard):
-        if type(sc) is Guard:
-            found.append(sc)
-        sc = sc.subcon
-    return found
-
-
-def _guard(sc: Construct) -> Guard | None:
-    while type(sc) in (Renamed, Hinted):
-        sc = sc.subcon
-    return sc if isinstance(sc, Guard) else None
-
-
-def _named(struct_record: Record):
-    for f in fields_of(struct_record):
-        if f.name in struct_record.fields:
-            yield f.name, f.declared
-
-
-def _field_names(record: Record) -> list[str]:
-    return list(record.fields)
-
-
-def _guard_of(con: Record, name: str) -> Guard | None:
-    for n, sc in _named(con):
-        if n == name:
-            return _guard(sc)
-    return None
+    return all(evaluate(g.condition, context) for g in con.field_of[name].guards)
 
 
 def _items_record(guard: Guard | None) -> Record:
