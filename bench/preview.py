@@ -19,8 +19,11 @@ interleaved), as this environment runs them and with bytecode cached as from an 
 package (:func:`bench.cached_bytecode`: where ``PYTHONDONTWRITEBYTECODE`` is set, a checkout
 compiles sodschema from source at every start).
 
-The targets (0.5 s CPU untextured, 1.5 s textured; ``sod info`` 0.25 s wall on a quiet
-machine) are reported, never enforced. The exit status is 0 when the pictures were made.
+The render targets (0.5 s CPU untextured, 1.5 s textured) are reported, never enforced. The
+start-up here is this checkout's, whose interpreter also runs whatever the environment adds to
+every process (an editable install's import hook, site ``.pth`` files); the ``sod info`` target
+(0.25 s wall on a quiet machine) is judged by ``bench/startup.py`` on an install as the README's
+first command makes it. The exit status is 0 when the pictures were made.
 """
 
 from __future__ import annotations
@@ -138,9 +141,11 @@ def main(argv: list[str] | None = None) -> int:
     for label, want in (("untextured", 0.5), ("textured", 1.5)):
         got = med(times[label])
         print(f"  render {label:<12} {got:6.2f} s CPU   target <= {want} s: {'met' if got <= want else 'NOT met'}")
-    print(f"  sod info start-up     {info_wall:6.2f} s wall  target <= 0.25 s: "
-          f"{'met' if info_wall <= 0.25 else 'NOT met'} (CPU {info_cpu:.2f} s); with bytecode cached "
-          f"{cached_wall:.2f} s wall: {'met' if cached_wall <= 0.25 else 'NOT met'} (CPU {cached_cpu:.2f} s); "
+    # this checkout's interpreter is not a user's: an editable install's import hook and whatever
+    # the machine's site adds are paid by every process here, so the start-up target is judged
+    # by bench/startup.py, on an install as the README's first command makes it
+    print(f"  sod info start-up     {info_wall:6.2f} s wall here, {cached_wall:.2f} s with bytecode cached "
+          f"(python -c pass: {bare[2]:.3f} s); target <= 0.25 s on a user's install: see bench/startup.py; "
           f"load average {os.getloadavg()[0]:.1f}")
     return 0
 
