@@ -80,7 +80,7 @@ from .model import ChannelType, CullType, LightingMaterial, LightingModel, Mesh,
 from .install import install_hint
 from .outputs import atomic_write, path_inside, safe_name
 from .scene import (LodChoice, Role, diffuse_texture, game_view, group_triangles, lighting_model,  # noqa: F401
-                    matrix34, mesh_groups, node_mesh, node_role)  # (Role: documented)
+                    drops_nothing, matrix34, mesh_groups, node_mesh, node_role)  # (Role: documented)
 from .textures import TextureFolder
 from .words import count
 
@@ -237,8 +237,7 @@ class _Exporter:
         back = compose(*kept).astype("<f4") if len(m) else stored
         self.exact = np.all(back.view("<u4") == stored.view("<u4"), axis=(1, 2)) & self.finite
         for i, node in enumerate(self.sod.nodes):  # 16 FLOATs: the MATRIX34 says all only with a last column 0 0 0 1
-            m16 = np.asarray(node.local_transform, "<f4")
-            if m16.size == 16 and m16.reshape(4, 4)[:, 3].tobytes() != np.array([0, 0, 0, 1], "<f4").tobytes():
+            if not drops_nothing(node.local_transform, bits=True):
                 self.exact[i] = False
         # an animated node's TRS is what tools rewrite (Blender writes the first key there): its
         # matrix always travels as a hint, which the import also takes beside that first key;

@@ -31,6 +31,7 @@ __all__ = [
     "node_role",
     "matrix4",
     "matrix34",
+    "drops_nothing",
     "world_matrices",
     "node_mesh",
     "polygon_fans",
@@ -131,6 +132,22 @@ def matrix34(local_transform: np.ndarray) -> np.ndarray:
     if m.size == 16:
         return np.ascontiguousarray(m.reshape(4, 4)[:, :3])
     return m.reshape(4, 3)
+
+
+_UNIT_COLUMN = np.array([0.0, 0.0, 0.0, 1.0], dtype="<f4")
+
+
+def drops_nothing(local_transform: np.ndarray, *, bits: bool = False) -> bool:
+    """Whether :func:`matrix34` keeps all a node's transform says: always for a MATRIX34; for
+    16 FLOATs, where the fourth column is ``(0, 0, 0, 1)``, by value (``-0.0`` is ``0.0``), or
+    with ``bits=True`` bit for bit, as an exact round trip needs."""
+    m = np.asarray(local_transform, dtype="<f4")
+    if m.size != 16:
+        return True
+    column = m.reshape(4, 4)[:, 3]
+    if bits:
+        return column.tobytes() == _UNIT_COLUMN.tobytes()
+    return bool(np.array_equal(column, _UNIT_COLUMN))
 
 
 def matrix4(local_transform: np.ndarray) -> np.ndarray:

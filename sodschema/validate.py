@@ -82,7 +82,7 @@ import numpy as np
 from .hints import Hint, Place, hinted_fields
 from .model import ChannelType, Mesh, Sod
 from .primitives import BulkArray, IntEnumField, Record
-from .scene import matrix34, texture_names, triangle_count
+from .scene import drops_nothing, matrix34, texture_names, triangle_count
 from .schema import SOD
 from .tables import has_mesh_tables, table_mismatches
 from .tree import node_tree
@@ -192,11 +192,9 @@ def _validate(sod: Sod) -> list[Finding]:
 
 def _transform(transform: Any, path: str) -> Iterator[Finding]:
     m = np.asarray(transform)
-    if m.shape == (4, 4):
-        column = m[:, 3].astype(np.float64)
-        if not np.array_equal(column, [0.0, 0.0, 0.0, 1.0]):
-            yield _finding("T404", f"the fourth column is {column.tolist()}, not (0, 0, 0, 1): what the "
-                                   "transform means is not known", path)
+    if m.shape == (4, 4) and not drops_nothing(m):
+        yield _finding("T404", f"the fourth column is {m[:, 3].astype(np.float64).tolist()}, not (0, 0, 0, 1): "
+                               "what the transform means is not known", path)
     yield from _matrices(matrix34(m)[None], path, single=True)
 
 

@@ -101,7 +101,7 @@ from .primitives import (
     make_default,
     same_value,
 )
-from .scene import matrix34, mesh_groups
+from .scene import drops_nothing, matrix34, mesh_groups
 from .schema import LEGACY_ENTRY, LIGHTING_MATERIAL, MESH, NODE, SOD, TEXTURE_LISTS, VERTEX_LIGHTING_GROUP
 from .tables import derived_tables, has_mesh_tables
 from . import versions as version_table
@@ -272,7 +272,7 @@ class _Walk(Walker):
         that assumption cannot matter: the 4th column is (0, 0, 0, 1) and the matrix equals
         its transpose (the identity, a pure scale), so either element order reads the same."""
         m = np.asarray(obj, dtype="<f4").reshape(4, 4)
-        if not np.array_equal(m[:, 3], _LAST_COLUMN):
+        if not drops_nothing(m):
             self.lost(path, _show(m), f"version {self.target} stores 12 FLOATs: the 4th column "
                       f"{tuple(float(v) for v in m[:, 3])} is not (0, 0, 0, 1) and is dropped, the rest read "
                       "as the rows right, up, front, position (scene.matrix34: an assumption)")
@@ -558,8 +558,6 @@ _RESHAPES: dict[tuple[str, str], Any] = {
     ("MATRIX34", "MATRIX44"): _Walk.to_matrix44,
 }
 """How a value of one alternative of a ``ByVersion`` field becomes another's, by array type."""
-
-_LAST_COLUMN = np.array([0.0, 0.0, 0.0, 1.0], dtype="<f4")
 
 
 # --------------------------------------------------------------------------------------------

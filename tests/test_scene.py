@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 import sodschema
 from sodschema import Mesh, Node, NodeType, Sod, VertexLightingGroup
-from sodschema.scene import game_view, is_overlay, most_detailed, node_mesh, triangle_count
+from sodschema.scene import drops_nothing, game_view, is_overlay, most_detailed, node_mesh, triangle_count
 
 from conftest import corpus_files, need
 
@@ -102,3 +103,17 @@ def test_in_stock_files_the_best_level_holds_the_most_triangles(corpus_file):
             if max(counts.values()):
                 assert len(kept) == 1 and counts[kept[0]] == max(counts.values())
     assert not any(is_overlay(t) for root in roots for _, t in root.walk() if t.index in shown)
+
+
+def test_drops_nothing_reads_the_fourth_column_by_value_or_by_bits():
+    identity = np.eye(4, dtype="<f4")
+    assert drops_nothing(np.zeros((4, 3), "<f4"))  # a MATRIX34 has no fourth column to drop
+    assert drops_nothing(identity) and drops_nothing(identity, bits=True)
+    negative_zero = identity.copy()
+    negative_zero[0, 3] = -0.0
+    assert drops_nothing(negative_zero)  # the same value ...
+    assert not drops_nothing(negative_zero, bits=True)  # ... but not the same bits
+    projective = identity.copy()
+    projective[2, 3] = 0.5
+    assert not drops_nothing(projective) and not drops_nothing(projective, bits=True)
+    assert not drops_nothing(identity * np.float32(2))  # (0, 0, 0, 2)
