@@ -54,9 +54,10 @@ def run() -> NoReturn:
     thousands of objects that all live until the process ends. The garbage collector is paused
     while they are made and then told to leave them out of every later collection
     (:func:`gc.freeze`), so a short command does not spend its time scanning them again and again
-    (about 20 to 40 ms a command, bench/README.md). The command itself runs with the collector on,
-    as ever. :func:`main` leaves the collector alone: freezing a caller's objects would keep them
-    from ever being collected."""
+    (about 20 to 40 ms a command, bench/README.md). The price is the set-up's own cyclic garbage,
+    frozen with the rest and never freed (about 0.25 MB, where a collection to free it would cost
+    15 to 20 ms). The command itself runs with the collector on, as ever. :func:`main` leaves the
+    collector alone: freezing a caller's objects would keep them from ever being collected."""
     gc.disable()
     try:
         args = _prepare(None)
