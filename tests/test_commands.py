@@ -238,6 +238,24 @@ def test_a_folder_with_no_sod_files_says_so(tmp_path, capsys):
     assert "folder holds no .json files" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("command", [["dump"], ["convert", "--to", "glb"], ["convert", "--version", "1.93"]])
+def test_o_dash_is_refused_rather_than_a_file_named_dash(tmp_path, monkeypatch, capsys, command):
+    monkeypatch.chdir(tmp_path)
+    assert main([command[0], str(SHUTTLE), *command[1:], "-o", "-"]) == 2
+    assert "-o -: the output is a file, not standard output" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+    assert main([command[0], str(SHUTTLE), *command[1:], "-o", "./-"]) == 0  # a file named - when asked plainly
+    assert [p.name for p in tmp_path.iterdir()] == ["-"]
+    capsys.readouterr()
+
+
+def test_render_o_dash_is_refused_by_its_suffix(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["render", str(SHUTTLE), "-o", "-"]) == 2
+    assert "cannot write suffix-less pictures" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_o_is_a_folder_only_when_it_exists_or_ends_with_a_separator(tmp_path, capsys):
     one = tmp_path / "one.json"
     two = [str(SHUTTLE), str(EXAMPLES / "shuttle_193.sod")]

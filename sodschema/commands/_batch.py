@@ -38,7 +38,8 @@ after it: the input's own name when the output has the input's suffix (compared 
 -> ``ship.json``). ``-o PATH`` is a folder when it is an existing folder or ends with a path
 separator (``/``; ``\\`` too on Windows), and every output goes into it under the same name
 (made safe with ``safe_name``, checked with ``path_inside``); otherwise ``-o`` names the one
-output of a single input, and several inputs with such an ``-o`` are a usage error (exit 2).
+output of a single input, and several inputs with such an ``-o`` are a usage error (exit 2), as is
+``-o -`` (outputs are files, never standard output; ``./-`` names a file ``-``).
 Unless ``--force``, an output is refused when it is one of the inputs or when a file of that
 name exists (names compared without case, as Windows and macOS file systems compare them); two
 inputs that would write the same output are refused even with ``--force`` (the second fails).
@@ -171,6 +172,9 @@ def _plan(paths: list[Path], output: str | None, suffix: str | None, force: bool
     """Each input's output path, or the error that refuses it."""
     if suffix is None:
         return [None] * len(paths)
+    if output == "-":  # the usual name of standard output, which a file command does not write to
+        raise _PlanError("-o -: the output is a file, not standard output; name a file (./- for one named -) "
+                         "or a folder")
     to_folder = output is not None and output_is_folder(output)
     if output is not None and len(paths) > 1 and not to_folder:
         raise _PlanError(f"-o {output}: {count(len(paths), 'input')} need a folder: an existing one, "
