@@ -12,9 +12,17 @@ import re
 from pathlib import Path
 from typing import Iterable, Union
 
-__all__ = ["OutputError", "safe_name", "path_inside", "atomic_write", "refuse_overwriting_inputs", "same_file_name"]
+__all__ = ["OutputError", "safe_name", "path_inside", "atomic_write", "refuse_overwriting_inputs", "same_file_name",
+           "PICTURE_FORMATS", "FILE_FORMATS"]
 
 PathLike = Union[str, "os.PathLike[str]"]
+
+PICTURE_FORMATS = {".png": "PNG", ".jpg": "JPEG", ".jpeg": "JPEG", ".bmp": "BMP", ".tif": "TIFF", ".tiff": "TIFF"}
+"""Picture suffixes (lower case) and the Pillow format each is written in (``sod render``)."""
+
+FILE_FORMATS = {".sod": "SOD", ".json": "JSON", ".gltf": "glTF", ".glb": "binary glTF",
+                **{suffix: f"{kind} picture" for suffix, kind in PICTURE_FORMATS.items()}}
+"""Every suffix (lower case) of a file some ``sod`` command writes, and what such a file holds."""
 
 _UNSAFE = re.compile(r"[\x00-\x1f\x7f/\\:*?\"<>|]")
 _RESERVED = {"CON", "PRN", "AUX", "NUL", *(f"COM{i}" for i in range(1, 10)), *(f"LPT{i}" for i in range(1, 10))}

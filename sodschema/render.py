@@ -48,6 +48,7 @@ from .model import LightingModel, NodeType, Sod
 from .scene import (LodChoice, Role, blending, diffuse_texture, game_view, group_triangles, lighting_model, mesh_groups,
                     node_mesh, node_role, world_matrices)
 from .install import install_hint
+from .outputs import PICTURE_FORMATS
 from .textures import TextureFolder
 
 try:
@@ -96,8 +97,6 @@ SPRITE = (235, 190, 20)
 EMITTER = (240, 120, 20)
 LABEL = (30, 30, 30)
 
-PICTURE_FORMATS = {".png": "PNG", ".jpg": "JPEG", ".jpeg": "JPEG", ".bmp": "BMP", ".tif": "TIFF", ".tiff": "TIFF"}
-"""Picture suffixes (lower case) and the Pillow format each is written in."""
 
 _OPAQUE, _CUTOUT, _BLEND, _GLOW = 0, 1, 2, 3
 _LAYERS = 32

@@ -88,11 +88,20 @@ def test_outputs_beside_inputs_into_a_folder_and_to_a_named_file(tmp_path, capsy
 
 def test_output_never_replaces_an_input_unless_forced(tmp_path, capsys):
     (a,) = _files(tmp_path, 1)
-    assert run_batch("t", _args([str(a), "-o", str(a)]), _copy_upper, suffix=".out") == 1
+    assert run_batch("t", _args([str(a), "-o", str(a)]), _copy_upper, suffix=".sod") == 1
     assert a.read_bytes() == b"good"
     assert "is an input; refusing to overwrite it (use --force)" in capsys.readouterr().err
-    assert run_batch("t", _args([str(a), "-o", str(a), "--force"]), _copy_upper, suffix=".out") == 0
+    assert run_batch("t", _args([str(a), "-o", str(a), "--force"]), _copy_upper, suffix=".sod") == 0
     assert a.read_bytes() == b"GOOD"
+
+
+def test_an_o_file_named_for_another_format_is_a_usage_error_even_with_force(tmp_path, capsys):
+    (a,) = _files(tmp_path, 1)
+    assert run_batch("t", _args([str(a), "-o", str(a), "--force"]), _copy_upper, suffix=".out") == 2
+    assert "a .sod name says SOD, but this writes .out files; name it .out" in capsys.readouterr().err
+    assert a.read_bytes() == b"good"
+    assert run_batch("t", _args([str(a), "-o", str(tmp_path / "x.png")]), _copy_upper, suffix=".out",
+                     writes=(".png",)) == 0  # a suffix the command says it writes
 
 
 def test_two_inputs_writing_one_output_the_second_fails(tmp_path, capsys):

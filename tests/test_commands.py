@@ -134,9 +134,11 @@ def test_dump_writes_beside_the_input_and_build_refuses_to_replace_an_input(tmp_
     assert sodschema.jsonform.loads(json_path.read_text()) == sodschema.load(SHUTTLE)
     assert f"{sod_path} -> {json_path}" in capsys.readouterr().out
     before = json_path.read_bytes()
-    assert main(["build", str(json_path), "-o", str(json_path)]) == 1
-    assert "is an input; refusing to overwrite it (use --force)" in capsys.readouterr().err
+    assert main(["build", str(json_path), "-o", str(json_path), "--force"]) == 2  # SOD bytes in a .json name
+    assert "a .json name says JSON, but this writes SOD" in capsys.readouterr().err
     assert json_path.read_bytes() == before
+    assert main(["convert", str(sod_path), "--version", "1.8", "-o", str(sod_path)]) == 1
+    assert "is an input; refusing to overwrite it (use --force)" in capsys.readouterr().err
     sod_path.write_bytes(b"a modder's original")
     assert main(["build", str(json_path)]) == 1  # beside the input: ship.sod exists, not an input
     assert f"{sod_path} exists; refusing to replace it (use --force)" in capsys.readouterr().err
@@ -246,6 +248,29 @@ def test_o_dash_is_refused_rather_than_a_file_named_dash(tmp_path, monkeypatch, 
     assert list(tmp_path.iterdir()) == []
     assert main([command[0], str(SHUTTLE), *command[1:], "-o", "./-"]) == 0  # a file named - when asked plainly
     assert [p.name for p in tmp_path.iterdir()] == ["-"]
+    capsys.readouterr()
+
+
+@pytest.mark.parametrize("command, named, says", [
+    (["dump"], "ship.SOD", "a .sod name says SOD, but this writes JSON (.json); name it .json"),
+    (["dump"], "ship.png", "a .png name says PNG picture, but this writes JSON"),
+    (["convert", "--version", "1.93"], "ship.json", "a .json name says JSON, but this writes SOD (.sod)"),
+    (["convert", "--to", "glb"], "ship.sod", "a .sod name says SOD, but this writes binary glTF (.glb)"),
+])
+def test_an_o_file_named_for_another_format_is_refused(tmp_path, capsys, command, named, says):
+    target = tmp_path / named
+    assert main([command[0], str(SHUTTLE), *command[1:], "-o", str(target), "--force"]) == 2
+    assert says in capsys.readouterr().err
+    assert not target.exists()
+
+
+def test_an_o_file_of_no_known_format_or_of_the_command_s_own_is_written(tmp_path, capsys):
+    assert main(["dump", str(SHUTTLE), "-o", str(tmp_path / "ship.txt")]) == 0  # the user's choice of name
+    assert json.loads((tmp_path / "ship.txt").read_text())["version"] == "1.8"
+    assert main(["dump", str(SHUTTLE), "-o", str(tmp_path / "ship.JSON")]) == 0  # any case
+    assert main(["convert", str(SHUTTLE), "--version", "1.93", "-o", str(tmp_path / "Ship.SOD")]) == 0
+    assert main(["render", str(SHUTTLE), "-o", str(tmp_path / "ship.JPG")]) == 0  # render writes every picture format
+    assert (tmp_path / "ship.JPG").read_bytes()[:2] == b"\xff\xd8"
     capsys.readouterr()
 
 

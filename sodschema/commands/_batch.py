@@ -12,7 +12,7 @@ API
     Adds ``--jobs N`` and ``--no-progress``; with ``outputs=".json"`` (the suffix of the
     files the command writes) also ``-o/--output PATH`` and ``--force``.
 
-``run_batch(command, args, work, *, options=None, suffix=None, report=None, failed=None, inputs=SOD_SUFFIXES) -> int``
+``run_batch(command, args, work, *, options=None, suffix=None, report=None, failed=None, inputs=SOD_SUFFIXES, writes=()) -> int``
     ``command`` is the name used in messages (``"dump"``); ``args`` the parsed namespace (its
     ``files``, and the options ``add_batch_arguments`` added); ``work`` a *module-level*
     function (it is pickled to worker processes) called as ``work(task)`` with a
@@ -21,8 +21,9 @@ API
     default prints a result that is a non-empty ``str``. Returns ``0`` when every file
     succeeded, ``1`` when any input failed or matched nothing, ``2`` for an output plan that
     cannot work (``-o FILE`` with several inputs). ``inputs`` are the suffixes of the files
-    taken from folders (``(".json",)`` for ``sod build``). ``failed(name, message)`` hears of
-    each input that failed.
+    taken from folders (``(".json",)`` for ``sod build``); ``writes`` the other suffixes an
+    ``-o`` file may have (``sod render``: every picture format). ``failed(name, message)`` hears
+    of each input that failed.
 
 ``write_output(task, data)``
     For ``work``: writes ``data`` to ``task.output`` atomically (the plan already refused
@@ -39,7 +40,9 @@ after it: the input's own name when the output has the input's suffix (compared 
 separator (``/``; ``\\`` too on Windows), and every output goes into it under the same name
 (made safe with ``safe_name``, checked with ``path_inside``); otherwise ``-o`` names the one
 output of a single input, and several inputs with such an ``-o`` are a usage error (exit 2), as is
-``-o -`` (outputs are files, never standard output; ``./-`` names a file ``-``).
+``-o -`` (outputs are files, never standard output; ``./-`` names a file ``-``) and an ``-o``
+file whose suffix names another format a ``sod`` command writes (``sod dump -o ship.sod``; see
+:data:`sodschema.outputs.FILE_FORMATS`); a suffix of no such format is the user's to choose.
 Unless ``--force``, an output is refused when it is one of the inputs or when a file of that
 name exists (names compared without case, as Windows and macOS file systems compare them); two
 inputs that would write the same output are refused even with ``--force`` (the second fails).
@@ -62,10 +65,10 @@ import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterator, TextIO
+from typing import Any, Callable, Collection, Iterator, TextIO
 
 from ..errors import SodError
-from ..outputs import atomic_write, path_inside, refuse_overwriting_inputs
+from ..outputs import FILE_FORMATS, atomic_write, path_inside, refuse_overwriting_inputs
 from ._files import SOD_SUFFIXES, expand_inputs, missing_reason
 from ..words import count
 
@@ -168,7 +171,8 @@ class _Existing:
         return self.listings[folder].get(target.name.casefold())
 
 
-def _plan(paths: list[Path], output: str | None, suffix: str | None, force: bool) -> list[Path | None | OSError]:
+def _plan(paths: list[Path], output: str | None, suffix: str | None, force: bool,
+          writes: Collection[str] = ()) -> list[Path | None | OSError]:
     """Each input's output path, or the error that refuses it."""
     if suffix is None:
         return [None] * len(paths)
@@ -176,6 +180,11 @@ def _plan(paths: list[Path], output: str | None, suffix: str | None, force: bool
         raise _PlanError("-o -: the output is a file, not standard output; name a file (./- for one named -) "
                          "or a folder")
     to_folder = output is not None and output_is_folder(output)
+    named = Path(output).suffix.lower() if output is not None and not to_folder else ""
+    if named in FILE_FORMATS and named not in {suffix.lower(), *writes}:  # `sod dump -o ship.sod`
+        kind = FILE_FORMATS.get(suffix.lower())
+        raise _PlanError(f"-o {output}: a {named} name says {FILE_FORMATS[named]}, but this writes "
+                         f"{f'{kind} ({suffix})' if kind else f'{suffix} files'}; name it {suffix}")
     if output is not None and len(paths) > 1 and not to_folder:
         raise _PlanError(f"-o {output}: {count(len(paths), 'input')} need a folder: an existing one, "
                          "or a name ending with /")
@@ -290,6 +299,7 @@ def run_batch(
     report: Callable[[Task, Any], None] | None = None,
     failed: Callable[[str, str], None] | None = None,
     inputs: tuple[str, ...] = SOD_SUFFIXES,
+    writes: Collection[str] = (),
 ) -> int:
     """Run ``work`` over every input of ``args.files``; see the module docstring."""
     err: TextIO = sys.stderr
@@ -302,7 +312,7 @@ def run_batch(
     paths = [slot for slot in slots if isinstance(slot, Path)]
     missing = [slot for slot in slots if isinstance(slot, str)]
     try:
-        plan = _plan(paths, getattr(args, "output", None), suffix, getattr(args, "force", False))
+        plan = _plan(paths, getattr(args, "output", None), suffix, getattr(args, "force", False), writes)
     except (_PlanError, OSError) as exc:
         print(f"sod {command}: {exc}", file=err)
         return 2

@@ -114,4 +114,4 @@ def run(args: argparse.Namespace) -> int:
     view = args.view or DEFAULT_VIEW
     options = RenderOptions(args.size, view.azimuth, view.elevation, args.wireframe, not args.no_hardpoints,
                             textures=args.textures, lod=args.lod, overlays=args.overlays, labels=args.labels)
-    return run_batch("render", args, render_file, options=options, suffix=SUFFIX)
+    return run_batch("render", args, render_file, options=options, suffix=SUFFIX, writes=PICTURE_FORMATS)
