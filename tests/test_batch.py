@@ -47,7 +47,7 @@ def test_failing_file_is_reported_and_the_batch_goes_on(tmp_path, capsys):
     assert status == 1
     assert [line.split()[0] for line in out.splitlines()] == ["f00.sod", "f02.sod", "f03.sod"]
     assert "sod t: " + str(tmp_path / "f01.sod") + ": bad content [at nodes[0]]" in err
-    assert "none*.sod: no such file" in err
+    assert "none*.sod: no file matches" in err
     assert "5 inputs, 3 ok, 2 failed" in err
 
 

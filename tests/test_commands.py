@@ -172,7 +172,7 @@ def test_dump_reports_unparsable_files_and_missing_inputs(tmp_path, capsys):
     assert status == 1
     err = capsys.readouterr().err
     assert f"{broken}: file ends inside" in err and "byte offset" in err
-    assert "none*.sod: no such file" in err
+    assert "none*.sod: no file matches" in err
     assert (tmp_path / "out" / "shuttle.json").is_file() and not (tmp_path / "out" / "broken.json").exists()
 
 

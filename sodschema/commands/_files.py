@@ -14,6 +14,8 @@ def missing_reason(item: str, suffixes: tuple[str, ...] = SOD_SUFFIXES) -> str:
     if Path(item).is_dir():
         kinds = "SOD" if suffixes == SOD_SUFFIXES else " or ".join(suffixes)
         return f"folder holds no {kinds} files"
+    if any(c in item for c in "*?[") and not Path(item).exists():  # a glob (the characters glob reads)
+        return "no file matches"
     return "no such file"
 
 
