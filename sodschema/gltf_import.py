@@ -101,7 +101,7 @@ from .model import (AnimationChannel, AnimationReference, ChannelType, CullType,
 from .outputs import atomic_write, path_inside, safe_name
 from .scene import lighting_byte, lighting_model, matrix34
 from .tables import derived_tables, table_meshes, table_mismatches
-from .versions import REFERENCE_VERSION, SUPPORTED
+from .versions import MAGICS, REFERENCE_VERSION, SUPPORTED
 
 __all__ = ["GltfImport", "GltfImportError", "from_gltf", "load_gltf", "save_textures"]
 
@@ -211,6 +211,9 @@ class _Reader:
         """Most bytes an accessor without a buffer view (all zeros, or sparse) may expand to."""
         if data[:4] == b"glTF":
             self.json, self.binary = _split_glb(data)
+        elif data.startswith(MAGICS):  # the other direction: a SOD given to the import
+            raise _fail("", f"a SOD file, not glTF (it starts with {data[:10]!r}); SOD becomes glTF with "
+                            "sod convert --to glb|gltf")
         else:
             self.json, self.binary = _parse_json(data, ""), None
         self.folder = folder

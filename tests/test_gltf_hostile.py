@@ -539,3 +539,16 @@ def test_a_mesh_node_whose_matrix_hint_is_flat_imports_with_its_node_s_transform
     from fuzz import oracle
 
     oracle.check_gltf(data)
+
+
+def test_a_sod_file_given_to_the_import_is_named_as_one(tmp_path, capsys):
+    with pytest.raises(SodError, match=r"a SOD file, not glTF \(it starts with b'Storm3D_SW'\); SOD becomes glTF "
+                                       r"with sod convert --to glb\|gltf"):
+        from_gltf(SHUTTLE.read_bytes())
+    from sodschema.cli import main
+
+    ship = tmp_path / "Ship.SOD"
+    ship.write_bytes(SHUTTLE.read_bytes())
+    assert main(["convert", str(ship), "--to", "sod", "--force"]) == 1
+    assert "a SOD file, not glTF" in capsys.readouterr().err
+    assert ship.read_bytes() == SHUTTLE.read_bytes()  # the model is untouched
