@@ -549,6 +549,11 @@ def test_a_sod_file_given_to_the_import_is_named_as_one(tmp_path, capsys):
 
     ship = tmp_path / "Ship.SOD"
     ship.write_bytes(SHUTTLE.read_bytes())
-    assert main(["convert", str(ship), "--to", "sod", "--force"]) == 1
+    assert main(["convert", str(ship), "--to", "sod"]) == 2  # named by its suffix, before any output plan
+    assert "Ship.SOD: --to sod imports glTF files (.glb, .gltf); a SOD file becomes glTF with --to glb|gltf" in (
+        capsys.readouterr().err)
+    disguised = tmp_path / "ship.glb"
+    disguised.write_bytes(SHUTTLE.read_bytes())
+    assert main(["convert", str(disguised), "--to", "sod", "--force"]) == 1  # by its bytes
     assert "a SOD file, not glTF" in capsys.readouterr().err
-    assert ship.read_bytes() == SHUTTLE.read_bytes()  # the model is untouched
+    assert ship.read_bytes() == SHUTTLE.read_bytes() == disguised.read_bytes()  # the models are untouched

@@ -174,6 +174,13 @@ def run(args: argparse.Namespace) -> int:
         if args.textures is not None and not Path(args.textures).is_dir():
             print(f"sod convert: --textures {args.textures}: not a folder", file=sys.stderr)
             return 2
+    if to == "sod":  # the other direction: said before an input's output plan speaks of overwriting it
+        sod_input = next((item for item in args.files
+                          if Path(item).suffix.lower() in SOD_SUFFIXES and Path(item).is_file()), None)
+        if sod_input is not None:
+            print(f"sod convert: {sod_input}: --to sod imports glTF files ({', '.join(GLTF_SUFFIXES)}); a SOD file "
+                  "becomes glTF with --to glb|gltf, or another SOD version with --version", file=sys.stderr)
+            return 2
     options = ConvertOptions(to=to, version=version, lossy=args.lossy, textures=args.textures, verbose=args.verbose,
                              textures_out=args.textures_out, lod=args.lod, overlays=args.overlays)
     suffix = FORMATS[to] if to is not None else ".sod"
