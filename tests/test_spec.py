@@ -269,6 +269,16 @@ def test_sod_doc_writes_each_format(tmp_path, capsys):
         assert (out / name).read_text(encoding="utf-8") == text
 
 
+def test_sod_doc_o_naming_a_documentation_file_is_a_usage_error(tmp_path, capsys):
+    assert main(["doc", "--format", "md", "-o", str(tmp_path / "x.md")]) == 2
+    assert "names a file, but -o is a folder: it gets sod.md (the files keep" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+    (tmp_path / "docs.svg").mkdir()  # an existing folder is a folder, whatever its name
+    assert main(["doc", "--format", "svg", "-o", str(tmp_path / "docs.svg")]) == 0
+    assert [p.name for p in (tmp_path / "docs.svg").iterdir()] == ["sod.svg"]
+    capsys.readouterr()
+
+
 def test_sod_doc_check(tmp_path, capsys):
     assert main(["doc", "--check", "-o", str(tmp_path)]) == 1
     assert list(tmp_path.iterdir()) == [], "--check writes nothing"

@@ -6,9 +6,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..cli import EXIT_FAILED, EXIT_OK
+from ..cli import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ..outputs import atomic_write
-from ..spec import FORMATS, generate
+from ..spec import FILES, FORMATS, generate
 
 HELP = "write the format documentation generated from the schema (spec/sod.md, sod.ksy, sod.svg)"
 
@@ -26,8 +26,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     formats = FORMATS if args.format == "all" else (args.format,)
-    files = generate(formats)
     folder = Path(args.output)
+    written = {Path(name).suffix.lower() for name, _ in FILES.values()}
+    if folder.suffix.lower() in written and not folder.is_dir():  # `sod doc --format md -o x.md`
+        names = ", ".join(FILES[f][0] for f in formats)
+        print(f"sod doc: -o {args.output}: names a file, but -o is a folder: it gets {names} (the files keep "
+              "these names, by which they link each other)", file=sys.stderr)
+        return EXIT_USAGE
+    files = generate(formats)
     if args.check:
         stale = [name for name, text in files.items() if _current(folder / name) != text]
         for name in stale:
