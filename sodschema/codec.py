@@ -59,6 +59,7 @@ from .primitives import (
 from .schema import SOD
 from .walk import SchemaError, Walker, record_context, root_context
 from .versions import version_of_bits
+from .words import count
 
 __all__ = ["parse", "build", "sizeof", "load", "save", "size_of"]
 
@@ -104,7 +105,7 @@ def parse(data: bytes | bytearray | memoryview, *, trailing: str = "error") -> S
     end = stream.tell()
     if end != len(data):
         raise SodParseError(
-            f"{len(data) - end} bytes after the end of the SOD data (file is {len(data)} bytes)",
+            f"{count(len(data) - end, 'byte')} after the end of the SOD data (file is {count(len(data), 'byte')})",
             path="",
             offset=end,
             version=sod.version,
@@ -253,7 +254,7 @@ def _size_adapter(con, obj, context, path):
 def _size_bytes(con, obj, context, path):
     length = evaluate(con.length, context)
     if not isinstance(obj, (bytes, bytearray)) or len(obj) != length:
-        raise FieldError(f"expected {length} bytes, got {obj!r}", path=path)
+        raise FieldError(f"expected {count(length, 'byte')}, got {obj!r}", path=path)
     return length
 
 
@@ -344,6 +345,6 @@ def _reason(exc: Exception) -> str:
         short = _SHORT_READ.match(text)
         if short:
             need, left = short.groups()
-            return f"file ends inside this field: {need} bytes needed, {left} left"
+            return f"file ends inside this field: {count(int(need), 'byte')} needed, {left} left"
         return text or type(exc).__name__
     return f"unexpected {type(exc).__name__}: {exc}"

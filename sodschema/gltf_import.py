@@ -102,6 +102,7 @@ from .outputs import atomic_write, path_inside, safe_name
 from .scene import lighting_byte, lighting_model, matrix34
 from .tables import derived_tables, table_meshes, table_mismatches
 from .versions import MAGICS, REFERENCE_VERSION, SUPPORTED
+from . import words
 
 __all__ = ["GltfImport", "GltfImportError", "from_gltf", "load_gltf", "save_textures"]
 
@@ -179,12 +180,12 @@ def _parse_json(data: bytes, path: str) -> dict:
 
 def _split_glb(data: bytes) -> tuple[dict, bytes | None]:
     if len(data) < 20:
-        raise _fail("glb", f"a GLB needs a 12-byte header and a chunk; the file has {len(data)} bytes")
+        raise _fail("glb", f"a GLB needs a 12-byte header and a chunk; the file has {words.count(len(data), 'byte')}")
     _, version, length = struct.unpack_from("<4sII", data)
     if version != 2:
         raise _fail("glb.header.version", f"GLB version {version}: only 2 is glTF 2.0")
     if length != len(data):
-        raise _fail("glb.header.length", f"the header says {length} bytes, the file has {len(data)}")
+        raise _fail("glb.header.length", f"the header says {words.count(length, 'byte')}, the file has {len(data)}")
     chunks: list[tuple[bytes, bytes]] = []
     at = 12
     while at < length:
@@ -193,7 +194,7 @@ def _split_glb(data: bytes) -> tuple[dict, bytes | None]:
         size, kind = struct.unpack_from("<I4s", data, at)
         if at + 8 + size > length:
             raise _fail(f"glb.chunks[{len(chunks)}].chunkLength",
-                        f"chunk of {size} bytes at byte {at} runs past the end ({length})")
+                        f"chunk of {words.count(size, 'byte')} at byte {at} runs past the end ({length})")
         chunks.append((kind, data[at + 8:at + 8 + size]))
         at += 8 + size + (-size % 4 if at + 8 + size + (-size % 4) <= length else 0)
     if not chunks or chunks[0][0] != b"JSON":
@@ -310,7 +311,7 @@ class _Reader:
         else:
             data = self.resource(uri, where + ".uri")
         if length < 0 or length > len(data):
-            raise _fail(where + ".byteLength", f"{length} bytes, but the data has {len(data)}")
+            raise _fail(where + ".byteLength", f"{words.count(length, 'byte')}, but the data has {len(data)}")
         self.buffers[i] = data[:length]
         return self.buffers[i]
 
@@ -352,7 +353,7 @@ class _Reader:
         length = self.get(bv, "byteLength", int, where + ".byteLength")
         stride = self.get(bv, "byteStride", int, where + ".byteStride", 0)
         if offset < 0 or length < 1 or offset + length > len(data):
-            raise _fail(where, f"bytes {offset} to {offset + length} are outside the buffer ({len(data)} bytes)")
+            raise _fail(where, f"bytes {offset} to {offset + length} are outside the buffer ({words.count(len(data), 'byte')})")
         if stride and not (4 <= stride <= 252 and stride % 4 == 0):
             raise _fail(where + ".byteStride", f"{stride}: must be a multiple of 4 from 4 to 252")
         return data[offset:offset + length], offset, stride
@@ -397,17 +398,17 @@ class _Reader:
                 size = item * width
                 step = stride or size
                 if step < size:
-                    raise _fail(where, f"elements of {size} bytes do not fit the byteStride {step} of its buffer view")
+                    raise _fail(where, f"elements of {words.count(size, 'byte')} do not fit the byteStride {step} of its buffer view")
                 if offset < 0 or offset % item:
                     raise _fail(where + ".byteOffset", f"{offset}: must be a non-negative multiple of {item}")
                 if offset + step * (count - 1) + size > len(data):
-                    raise _fail(where, f"{count} elements of {size} bytes (stride {step}) from byte {offset} "
-                                f"run past its buffer view ({len(data)} bytes)")
+                    raise _fail(where, f"{words.count(count, 'element')} of {words.count(size, 'byte')} (stride {step}) from "
+                                f"byte {offset} would run past its buffer view ({words.count(len(data), 'byte')})")
                 array = np.ndarray((count, width), dtype=dtype, buffer=data, offset=offset,
                                    strides=(step, item)).copy()
             else:
                 if count * width * item > self.budget:
-                    raise _fail(where + ".count", f"{count} elements with no buffer view: more than this "
+                    raise _fail(where + ".count", f"{words.count(count, 'element')} with no buffer view: more than this "
                                 f"input can stand for ({self.budget:,} bytes)")
                 array = np.zeros((count, width), dtype=dtype)
             if "sparse" in acc:
@@ -445,7 +446,8 @@ class _Reader:
         offset = self.get(obj, "byteOffset", int, where + ".byteOffset", 0)
         size = np.dtype(dtype).itemsize * width * count
         if offset < 0 or offset + size > len(data):
-            raise _fail(where, f"{count} elements from byte {offset} run past the buffer view ({len(data)} bytes)")
+            raise _fail(where, f"{words.count(count, 'element')} from byte {offset} would run past the buffer view "
+                        f"({words.count(len(data), 'byte')})")
         return np.frombuffer(data, dtype=dtype, count=count * width, offset=offset).reshape(count, width)
 
 
@@ -1081,7 +1083,7 @@ class _Importer:
             t_path = where + ".attributes.TEXCOORD_0"
             uv = r.accessor(r.index(attributes, "TEXCOORD_0", "accessors", t_path), t_path)
             if uv.shape != (n, 2):
-                raise _fail(t_path, f"TEXCOORD_0 must be VEC2 with the {n} elements of POSITION")
+                raise _fail(t_path, f"TEXCOORD_0 must be VEC2 with the {words.count(n, 'element')} of POSITION")
             if uv.dtype == np.dtype("<u4"):
                 raise _fail(t_path, "TEXCOORD_0 cannot be unsigned ints")
         sod_index = None
@@ -1098,7 +1100,7 @@ class _Importer:
                 raise _fail(x_path, "indices must be SCALAR unsigned bytes, shorts or ints")
             idx = idx.reshape(-1).astype(np.int64)
             if len(idx) and int(idx.max()) >= n:
-                raise _fail(x_path, f"index {int(idx.max())} is beyond the {n} vertices")
+                raise _fail(x_path, f"index {int(idx.max())} is beyond the {words.count(n, 'vertex', 'vertices')}")
         else:
             idx = np.arange(n, dtype=np.int64)
         if mode == 4:
@@ -1481,7 +1483,7 @@ class _Importer:
                 raise _fail(sw + ".output", f"a {path} output must have {width} components")
             per = 3 if interpolation == "CUBICSPLINE" else 1
             if len(values) != per * len(times):
-                raise _fail(sw + ".output", f"{len(values)} values for {len(times)} key times")
+                raise _fail(sw + ".output", f"{words.count(len(values), 'value')} for {words.count(len(times), 'key time')}")
             if per == 3:
                 values = values[1::3]
             if np.any(np.diff(times) <= 0):

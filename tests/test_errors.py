@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 
 import numpy as np
 import pytest
@@ -50,6 +51,19 @@ def test_trailing_bytes_are_an_error_that_says_how_many_and_where():
     with pytest.raises(SodParseError) as info:
         sodschema.parse(REFERENCE_18 + b"\0\0\0")
     assert info.value.offset == 294 and "3 bytes after the end" in info.value.reason
+
+
+def test_counts_of_one_are_singular_in_parse_errors():
+    with pytest.raises(SodParseError) as info:
+        sodschema.parse(REFERENCE_18 + b"\0")
+    assert "1 byte after the end of the SOD data (file is 295 bytes)" in info.value.reason
+    reasons = []
+    for cut in range(len(REFERENCE_18)):
+        with pytest.raises(SodParseError) as info:
+            sodschema.parse(REFERENCE_18[:cut])
+        reasons.append(info.value.reason)
+    assert not [r for r in reasons if re.search(r"\b1 bytes\b", r)]
+    assert any("1 byte needed, 0 left" in r for r in reasons)  # a one-byte field cut off
 
 
 def test_unknown_channel_type_is_located():

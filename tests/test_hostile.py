@@ -193,7 +193,7 @@ def test_trailing_bytes_say_how_many_and_where(version, extra):
         sodschema.parse(data + extra)
     err = info.value
     assert err.offset == len(data)
-    assert f"{len(extra)} bytes after the end" in err.reason
+    assert f"{len(extra)} {'byte' if len(extra) == 1 else 'bytes'} after the end" in err.reason
     assert str(len(data)) in str(err)
     kept = sodschema.parse(data + extra, trailing="keep")
     assert kept.trailing == extra
