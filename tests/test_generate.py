@@ -36,6 +36,15 @@ def test_seeded_examples_are_reproducible_and_distinct_with_a_key():
         seeded_examples(st.booleans(), 3, 1, key=bool)
 
 
+def test_generate_counts_one_file_as_one_and_refuses_a_file_name_for_the_folder(tmp_path, capsys):
+    assert main(["generate", "-n", "1", "--seed", "3", str(tmp_path / "one")]) == 0
+    out = capsys.readouterr().out
+    assert "wrote 1 plausible SOD 1.8 file (" in out and " 1 bytes" not in out
+    assert main(["generate", "-n", "1", "--seed", "3", str(tmp_path / "ship.sod")]) == 2
+    assert "ship.sod: names a file, but OUTDIR is the folder the generated files go into" in capsys.readouterr().err
+    assert not (tmp_path / "ship.sod").exists()
+
+
 def test_generate_writes_n_plausible_files_that_parse_and_pass_the_checks(tmp_path, capsys):
     out = tmp_path / "made" / "here"
     assert main(["generate", "-n", "12", "--seed", "7", "--version", "1.8", str(out)]) == 0

@@ -29,8 +29,9 @@ from ..cli import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ..codec import build, parse
 from ..errors import SodError
 from ..install import install_hint
-from ..outputs import atomic_write, path_inside
+from ..outputs import FILE_FORMATS, atomic_write, path_inside
 from ..versions import REFERENCE_VERSION, SUPPORTED
+from ..words import count
 
 HELP = "write reproducible generated SOD files (plausible or structural) for testing other tools"
 
@@ -94,6 +95,10 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_USAGE
 
     folder = Path(args.outdir)
+    if folder.suffix.lower() in FILE_FORMATS and not folder.is_dir():  # `sod generate -n 1 ship.sod`
+        print(f"sod generate: {args.outdir}: names a file, but OUTDIR is the folder the generated files go into "
+              f"({file_name(args.sod_version, args.plausible, args.seed, 0, args.count)} first)", file=sys.stderr)
+        return EXIT_USAGE
     try:
         folder.mkdir(parents=True, exist_ok=True)
         targets = [path_inside(folder, file_name(args.sod_version, args.plausible, args.seed, i, args.count))
@@ -128,5 +133,6 @@ def run(args: argparse.Namespace) -> int:
             print(f"sod generate: {exc}", file=sys.stderr)
             return EXIT_FAILED
     level = "plausible" if args.plausible else "structural"
-    print(f"{folder}: wrote {len(files)} {level} SOD {args.sod_version} files ({total} bytes), seed {args.seed}")
+    print(f"{folder}: wrote {count(len(files), f'{level} SOD {args.sod_version} file')} ({count(total, 'byte')}), "
+          f"seed {args.seed}")
     return EXIT_OK
