@@ -40,6 +40,8 @@ def test_generate_counts_one_file_as_one_and_refuses_a_file_name_for_the_folder(
     assert main(["generate", "-n", "1", "--seed", "3", str(tmp_path / "one")]) == 0
     out = capsys.readouterr().out
     assert "wrote 1 plausible SOD 1.8 file (" in out and " 1 bytes" not in out
+    assert main(["generate", "-n", "1", "--seed", "3", str(tmp_path / "one")]) == 1
+    assert "exists (1 of the 1 name); refusing to overwrite" in capsys.readouterr().err
     assert main(["generate", "-n", "1", "--seed", "3", str(tmp_path / "ship.sod")]) == 2
     assert "ship.sod: names a file, but OUTDIR is the folder the generated files go into" in capsys.readouterr().err
     assert not (tmp_path / "ship.sod").exists()

@@ -108,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_FAILED
     existing = [t for t in targets if t.exists()]
     if existing and not args.force:
-        print(f"sod generate: {existing[0]} exists ({len(existing)} of the {len(targets)} names); "
+        print(f"sod generate: {existing[0]} exists ({len(existing)} of the {count(len(targets), 'name')}); "
               "refusing to overwrite (use --force)", file=sys.stderr)
         return EXIT_FAILED
 
