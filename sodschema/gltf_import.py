@@ -213,7 +213,8 @@ class _Reader:
         if data[:4] == b"glTF":
             self.json, self.binary = _split_glb(data)
         elif data.startswith(MAGICS):  # the other direction: a SOD given to the import
-            raise _fail("", f"a SOD file, not glTF (it starts with {data[:10]!r}); SOD becomes glTF with "
+            magic = next(m for m in MAGICS if data.startswith(m))
+            raise _fail("", f"a SOD file, not glTF (it starts with {magic!r}); SOD becomes glTF with "
                             "sod convert --to glb|gltf")
         else:
             self.json, self.binary = _parse_json(data, ""), None
