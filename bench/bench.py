@@ -62,7 +62,8 @@ sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(ROOT))
 
 import sodschema  # noqa: E402
-from sodschema import explain, fastpath  # noqa: E402
+from sodschema.derived import explain  # noqa: E402
+from sodschema.codec import fastpath  # noqa: E402
 
 import handwritten  # noqa: E402
 from plain_construct import PLAIN_SOD  # noqa: E402
@@ -92,7 +93,7 @@ def interpreted(call: Callable, *args: Any) -> Any:
 
 
 # --------------------------------------------------------------------------------------------
-# the floor: where the arrays are, from the schema walk of sodschema.explain (untimed)
+# the floor: where the arrays are, from the schema walk of sodschema.derived.explain (untimed)
 
 
 def array_regions(data: bytes) -> list[tuple[int, np.dtype, int]]:

@@ -45,10 +45,10 @@ def _run(argv: list[str]) -> tuple[float, float, int]:
 
 
 def _in_process(inputs: list[Path], textures: Path, sprites: Path) -> dict[str, float]:
-    from sodschema.check import check, file_facts, load_resources
+    from sodschema.game.check import check, file_facts, load_resources
     from sodschema.codec import parse
-    from sodschema.commands._files import expand_inputs
-    from sodschema.errors import SodError
+    from sodschema.cli.commands._files import expand_inputs
+    from sodschema.base.errors import SodError
 
     parts: dict[str, float] = {}
     t = time.process_time()

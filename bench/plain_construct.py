@@ -1,6 +1,6 @@
 """Baseline (b): the schema as plain construct, with no bulk arrays and no compilation.
 
-Derived by walking :data:`sodschema.schema.SOD`, not written out again: every sodschema
+Derived by walking :data:`sodschema.format.schema.SOD`, not written out again: every sodschema
 building block becomes the stock construct class a first construct version would use, so
 the layout is the same one and only the machinery differs.
 
@@ -38,8 +38,8 @@ from construct import (
     this,
 )
 
-from sodschema.hints import Hinted
-from sodschema.primitives import (
+from sodschema.format.hints import Hinted
+from sodschema.format.primitives import (
     BulkArray,
     ByVersion,
     Count,
@@ -53,7 +53,7 @@ from sodschema.primitives import (
     VersionField,
     Identifier,
 )
-from sodschema.schema import SOD
+from sodschema.format.schema import SOD
 
 __all__ = ["plain", "PLAIN_SOD"]
 

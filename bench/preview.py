@@ -6,7 +6,7 @@ Usage (from the repository root)::
     SOD_CORPUS=../shared/corpus python3 bench/preview.py --quick    # 2 samples, a smoke run
 
 The ship: of the stock Armada files (``armada1/`` in the corpus) that have hardpoints, the one
-whose game view (:func:`sodschema.scene.game_view`) holds the most triangles. It is drawn at
+whose game view (:func:`sodschema.semantics.scene.game_view`) holds the most triangles. It is drawn at
 800x600 as ``sod render`` draws it (the picture encoded as PNG), untextured and with the stock
 textures (``textures/armada1/``), each timed as CPU time of this process once the file is
 parsed (start-up is measured apart). The baseline in the same run is the floor of any picture
@@ -42,8 +42,8 @@ ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
 
 import sodschema  # noqa: E402
-from sodschema.render import Image, TextureFolder, encode, render  # noqa: E402
-from sodschema.scene import game_view  # noqa: E402
+from sodschema.preview.render import Image, TextureFolder, encode, render  # noqa: E402
+from sodschema.semantics.scene import game_view  # noqa: E402
 
 from bench import startup_table  # noqa: E402  (bench/bench.py)
 

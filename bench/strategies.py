@@ -22,8 +22,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from hypothesis import HealthCheck, Phase, given, seed, settings  # noqa: E402
 
 from sodschema import build, parse  # noqa: E402
-from sodschema.strategies import DEFAULT_SIZES, sods  # noqa: E402
-from sodschema.versions import SUPPORTED  # noqa: E402
+from sodschema.derived.strategies import DEFAULT_SIZES, sods  # noqa: E402
+from sodschema.format.versions import SUPPORTED  # noqa: E402
 
 
 def draw(version: str, plausible: bool, n: int, start: int) -> tuple[list, float]:

@@ -8,7 +8,7 @@ the oracle included), an input that takes over 1 s, or memory over 512 MB.
 Seeds come from two places, both written to ``fuzz/work/seeds`` (git-ignored, never committed):
 
 * the real files named by ``SOD_CORPUS`` (copied, so libFuzzer never writes beside them);
-* files generated from the schema by :func:`sodschema.strategies.sod_files`, of every
+* files generated from the schema by :func:`sodschema.derived.strategies.sod_files`, of every
   supported version, both levels (plausible and structural), drawn deterministically.
 
 Run (one core, stops after the given number of executions)::
@@ -69,8 +69,8 @@ def generated_files(per_kind: int = GENERATED_PER_KIND) -> list[bytes]:
     """Files built from the schema's strategies: each version, plausible and structural."""
     from hypothesis import HealthCheck, given, settings
 
-    from sodschema.strategies import sod_files
-    from sodschema.versions import SUPPORTED
+    from sodschema.derived.strategies import sod_files
+    from sodschema.format.versions import SUPPORTED
 
     found: list[bytes] = []
     for version in SUPPORTED:
@@ -136,7 +136,7 @@ def _derived_seeds(name: str, derive) -> Path:
 
 def prepare_json_seeds(max_size: int = 8192) -> Path:
     """The JSON form of every seed that parses and is at most ``max_size`` bytes as JSON."""
-    from sodschema.jsonform import dumps
+    from sodschema.derived.jsonform import dumps
 
     def derive(sod):
         text = dumps(sod).encode()

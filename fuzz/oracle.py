@@ -13,7 +13,7 @@
 * where those modules exist: the JSON form round-trips, ``validate`` answers, and the glTF
   export either succeeds or raises ``SodError``.
 
-``check_json(data)`` does the same for JSON text (``sodschema.jsonform.loads``): it gives a
+``check_json(data)`` does the same for JSON text (``sodschema.derived.jsonform.loads``): it gives a
 ``Sod`` or raises ``SodError``; a ``Sod`` it gives builds (or ``build`` refuses it with a
 ``SodError`` naming a field), and what builds parses back to an equal object.
 
@@ -38,7 +38,7 @@ from construct import Renamed
 
 import sodschema
 from sodschema import SodError
-from sodschema.schema import SOD
+from sodschema.format.schema import SOD
 
 __all__ = ["OPTIONAL", "check", "check_error", "check_gltf", "check_json", "field_names", "glb_repaired"]
 

@@ -1,6 +1,6 @@
 """sodschema: the Storm3D Object Definition (SOD) format of Star Trek: Armada I and II.
 
-One construct schema (:mod:`sodschema.schema`) describes the whole layout; parse, build and
+One construct schema (:mod:`sodschema.format.schema`) describes the whole layout; parse, build and
 size are derived from it::
 
     import sodschema
@@ -16,8 +16,8 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # the names, for type checkers; at run time they are imported on first use
     from .codec import build, load, parse, save, sizeof
-    from .errors import SodBuildError, SodError, SodParseError, UnsupportedVersionError
-    from .model import (
+    from .base.errors import SodBuildError, SodError, SodParseError, UnsupportedVersionError
+    from .format.model import (
         AnimationChannel,
         AnimationReference,
         ChannelType,
@@ -34,24 +34,24 @@ if TYPE_CHECKING:  # the names, for type checkers; at run time they are imported
         VertexLightingGroup,
         identity_matrix,
     )
-    from .tree import TreeNode, node_tree
-    from .versions import SUPPORTED, VERSIONS, Version
+    from .format.tree import TreeNode, node_tree
+    from .format.versions import SUPPORTED, VERSIONS, Version
 
 _FROM: dict[str, str] = {
     **dict.fromkeys(("build", "load", "parse", "save", "sizeof"), "codec"),
-    **dict.fromkeys(("SodBuildError", "SodError", "SodParseError", "UnsupportedVersionError"), "errors"),
+    **dict.fromkeys(("SodBuildError", "SodError", "SodParseError", "UnsupportedVersionError"), "base.errors"),
     **dict.fromkeys(("AnimationChannel", "AnimationReference", "ChannelType", "CullType", "LegacyEntry",
                      "LightingMaterial", "LightingModel", "Mesh", "Node", "NodeType", "Sod", "Texture", "Polygon",
-                     "VertexLightingGroup", "identity_matrix"), "model"),
-    **dict.fromkeys(("TreeNode", "node_tree"), "tree"),
-    **dict.fromkeys(("SUPPORTED", "VERSIONS", "Version"), "versions"),
+                     "VertexLightingGroup", "identity_matrix"), "format.model"),
+    **dict.fromkeys(("TreeNode", "node_tree"), "format.tree"),
+    **dict.fromkeys(("SUPPORTED", "VERSIONS", "Version"), "format.versions"),
 }
 """Where each public name lives. ``import sodschema`` imports none of them (nor numpy): the
 ``sod`` command's start-up pays only for what the command it runs needs."""
 
 
 def __getattr__(name: str) -> Any:
-    """A public name (``sodschema.Sod``) or a submodule (``sodschema.scene``), imported when
+    """A public name (``sodschema.Sod``) or a submodule (``sodschema.semantics.scene``), imported when
     first asked for."""
     module = _FROM.get(name)
     if module is not None:

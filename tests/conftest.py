@@ -86,7 +86,9 @@ def made_up_version(monkeypatch):
     import struct
     import sys
 
-    from sodschema import fastpath, versions
+    from sodschema.codec import fastpath
+
+    from sodschema.format import versions
 
     name = "1.94"
     bits = struct.unpack("<I", struct.pack("<f", float(name)))[0]

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sodschema.model import LegacyEntry, LightingMaterial, LightingModel, Mesh, Node, NodeType, Polygon, Sod
+from sodschema.format.model import LegacyEntry, LightingMaterial, LightingModel, Mesh, Node, NodeType, Polygon, Sod
 
 BOX = np.array([[-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1],
                 [-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]], "<f4")

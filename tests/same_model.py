@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sodschema import Sod
-from sodschema.scene import mesh_groups, node_mesh, world_matrices
+from sodschema.semantics.scene import mesh_groups, node_mesh, world_matrices
 
 SOD_FROM_BLENDER = np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 """Blender's axes (Z up, right-handed) to SOD's (Y up, left-handed), for column vectors:

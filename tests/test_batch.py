@@ -7,8 +7,8 @@ import io
 import os
 
 from sodschema import SodError, load
-from sodschema.commands import _batch
-from sodschema.commands._batch import Task, add_batch_arguments, run_batch, write_output
+from sodschema.cli.commands import _batch
+from sodschema.cli.commands._batch import Task, add_batch_arguments, run_batch, write_output
 
 
 def _args(argv, *, outputs=".out"):

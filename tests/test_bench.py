@@ -53,14 +53,14 @@ def test_sod_info_imports_only_what_it_needs():
         "with contextlib.redirect_stdout(io.StringIO()):\n"
         "    status = sodschema.cli.main(['info', 'examples/shuttle.sod'])\n"
         "heavy = sorted(m for m in sys.modules if m.split('.')[0] in {'hypothesis', 'pygltflib', 'PIL', 'trimesh'})\n"
-        "commands = sorted(m for m in sys.modules if m.startswith('sodschema.commands.') and not m.split('.')[-1].startswith('_'))\n"
-        "from sodschema import fastpath\n"
+        "commands = sorted(m for m in sys.modules if m.startswith('sodschema.cli.commands.') and not m.split('.')[-1].startswith('_'))\n"
+        "from sodschema.codec import fastpath\n"
         "generated = sorted(fastpath.compiled('1.8', trailing='error').source)\n"
         "print(status, heavy, commands, generated)\n"
     )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert run.returncode == 0, run.stderr
-    assert run.stdout.split("\n")[0] == "0 [] ['sodschema.commands.info'] ['parse']"  # no build or sizeof code
+    assert run.stdout.split("\n")[0] == "0 [] ['sodschema.cli.commands.info'] ['parse']"  # no build or sizeof code
 
 
 def test_preview_bench_quick_renders_and_reports():

@@ -16,14 +16,14 @@ import pytest
 import sodschema
 from conftest import corpus_files, corpus_root, need
 from sodschema import LightingMaterial, Mesh, Node, NodeType, Sod, Texture, VertexLightingGroup
-from sodschema.check import CODES, FileFacts, Resources, check, file_facts, load_resources, sprite_key, table_findings
+from sodschema.game.check import CODES, FileFacts, Resources, check, file_facts, load_resources, sprite_key, table_findings
 from sodschema.cli import main
-from sodschema.spr import load_tables
-from sodschema.validate import CODES as VALIDATE_CODES
-from sodschema.validate import validate
-from sodschema.scene import lighting_model
-from sodschema.versions import SUPPORTED
-from sodschema.versionconv import convert_version
+from sodschema.game.spr import load_tables
+from sodschema.semantics.validate import CODES as VALIDATE_CODES
+from sodschema.semantics.validate import validate
+from sodschema.semantics.scene import lighting_model
+from sodschema.format.versions import SUPPORTED
+from sodschema.semantics.versionconv import convert_version
 
 TABLE = """sprite_table
 @sprite_node redstrobe s strobe (.5,.5) (1,0,0) billboard
@@ -512,9 +512,9 @@ def test_a_broken_copy_of_a_stock_texture_in_a_mod_folder_is_reported(tmp_path, 
     assert bad["path"] == f"nodes[{hull}].mesh.texture" and "fentd.TGA" in bad["message"] and "needs" in bad["message"]
 
 
-def test_the_readme_example_is_what_the_command_prints(capsys):
+def test_the_docs_example_is_what_the_command_prints(capsys):
     root = stock()
-    text = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+    text = (Path(__file__).resolve().parent.parent / "docs" / "check.md").read_text(encoding="utf-8")
     block = text.split("$ sod check examples/shuttle.sod", 1)[1].split("```", 1)[0]
     command, *printed = block.strip("\n").split("\n")
     printed = printed[:printed.index("$ echo $?")]

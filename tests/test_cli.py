@@ -41,7 +41,7 @@ def test_python_dash_m_runs_the_same_command():
 PROBE = """
 import gc, sys
 from sodschema import cli
-from sodschema.commands import info
+from sodschema.cli.commands import info
 
 def probe(args):
     # what the command sees: the collector on, the start-up's objects frozen out of collections

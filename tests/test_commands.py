@@ -131,7 +131,7 @@ def test_dump_writes_beside_the_input_and_build_refuses_to_replace_an_input(tmp_
     sod_path.write_bytes(SHUTTLE.read_bytes())
     assert main(["dump", str(sod_path)]) == 0
     json_path = tmp_path / "ship.json"
-    assert sodschema.jsonform.loads(json_path.read_text()) == sodschema.load(SHUTTLE)
+    assert sodschema.derived.jsonform.loads(json_path.read_text()) == sodschema.load(SHUTTLE)
     assert f"{sod_path} -> {json_path}" in capsys.readouterr().out
     before = json_path.read_bytes()
     assert main(["build", str(json_path), "-o", str(json_path), "--force"]) == 2  # SOD bytes in a .json name
@@ -149,7 +149,7 @@ def test_dump_writes_beside_the_input_and_build_refuses_to_replace_an_input(tmp_
 
 def test_build_reports_the_json_path_and_goes_on(tmp_path, capsys):
     good = tmp_path / "good.json"
-    good.write_text(sodschema.jsonform.dumps(sodschema.load(SHUTTLE)))
+    good.write_text(sodschema.derived.jsonform.dumps(sodschema.load(SHUTTLE)))
     doc = json.loads(good.read_text())
     doc["nodes"][3]["local_transform"][1] = [0.0, "up"]
     (tmp_path / "bad.json").write_text(json.dumps(doc))
@@ -332,7 +332,7 @@ def test_json_outputs_list_the_inputs_that_failed(tmp_path, capsys):
 
 
 def test_counted_nouns_are_singular_for_one(tmp_path, capsys):
-    from sodschema.words import count
+    from sodschema.base.words import count
 
     assert [count(n, "byte") for n in (0, 1, 2)] == ["0 bytes", "1 byte", "2 bytes"]
     assert count(1, "vertex", "vertices") == "1 vertex" and count(3, "vertex", "vertices") == "3 vertices"
@@ -345,7 +345,7 @@ def test_counted_nouns_are_singular_for_one(tmp_path, capsys):
 
 
 def test_build_warns_with_validates_errors_and_still_writes(tmp_path, capsys):
-    from sodschema.jsonform import dumps
+    from sodschema.derived.jsonform import dumps
 
     doc = json.loads(dumps(sodschema.load(SHUTTLE)))
     faces = doc["nodes"][13]["mesh"]["vertex_lighting_groups"][0]["faces"]

@@ -1,6 +1,6 @@
 """The generated fast paths: same results as the interpreted schema, same errors, derived.
 
-The codec tries :mod:`sodschema.fastpath` first and falls back to the interpreted schema on
+The codec tries :mod:`sodschema.codec.fastpath` first and falls back to the interpreted schema on
 anything the generated code declines. These tests hold the fast path to the interpreted one
 (every corpus file, generated objects of every version, every error case of
 ``test_errors.py``), show that it is generated from the schema (change the schema, the code
@@ -25,11 +25,12 @@ from construct import Construct, Int8ul, Int16ul, Struct, this
 from hypothesis import HealthCheck, given, settings
 
 import sodschema
-from sodschema import codec, fastpath
-from sodschema.primitives import VEC3, BulkArray, Count, Float32, Items, Record
-from sodschema.schema import IDENTIFIER, SOD
-from sodschema.strategies import sods
-from sodschema.walk import SchemaError
+from sodschema import codec
+from sodschema.codec import fastpath
+from sodschema.format.primitives import VEC3, BulkArray, Count, Float32, Items, Record
+from sodschema.format.schema import IDENTIFIER, SOD
+from sodschema.derived.strategies import sods
+from sodschema.format.walk import SchemaError
 from conftest import corpus_files, need
 import test_errors
 from test_versions import full_model
@@ -361,7 +362,7 @@ def test_the_environment_variable_sets_the_flag(value, enabled):
     env = {k: v for k, v in os.environ.items() if k != "SODSCHEMA_FASTPATH"}
     if value is not None:
         env["SODSCHEMA_FASTPATH"] = value
-    code = "import sodschema, sodschema.fastpath as f; print(f.ENABLED)"
+    code = "import sodschema, sodschema.codec.fastpath as f; print(f.ENABLED)"
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     assert out.stdout.strip() == str(enabled)
 

@@ -12,9 +12,9 @@ from hypothesis import strategies as st
 
 import sodschema
 from sodschema.cli import main
-from sodschema.commands.generate import file_name
-from sodschema.strategies import seeded_examples, sod_files
-from sodschema.versions import SUPPORTED
+from sodschema.cli.commands.generate import file_name
+from sodschema.derived.strategies import seeded_examples, sod_files
+from sodschema.format.versions import SUPPORTED
 from test_strategies import _validator, plausibility_problems
 
 REPO = Path(__file__).resolve().parents[1]

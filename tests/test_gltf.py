@@ -39,7 +39,7 @@ trimesh = pytest.importorskip("trimesh")
 from PIL import Image  # noqa: E402  (Pillow is part of the gltf and test extras)
 
 from sodschema.gltf import decompose, from_gltf, load_gltf, mirror_matrix, save_gltf, to_gltf  # noqa: E402
-from sodschema.scene import game_view  # noqa: E402
+from sodschema.semantics.scene import game_view  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 NODE_MODULES = Path(os.environ.get("GLTF_VALIDATOR_NODE_MODULES", REPO / ".ci" / "node" / "node_modules"))

@@ -29,7 +29,7 @@ import sodschema
 
 pytest.importorskip("pygltflib")
 
-from sodschema.errors import SodError  # noqa: E402
+from sodschema.base.errors import SodError  # noqa: E402
 from sodschema.gltf import from_gltf, load_gltf, to_gltf  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]

@@ -43,7 +43,7 @@ def test_the_exports_hold_no_copy_of_the_file():
     doc = _glb_json(glb)
     text = json.dumps(doc)
     assert data.hex()[:64] not in text and "vertices" not in text
-    from sodschema.gltf_contract import CONTRACT_VERSION
+    from sodschema.gltf.contract import CONTRACT_VERSION
 
     assert from_gltf(glb).contract == CONTRACT_VERSION == 3
 
@@ -116,7 +116,7 @@ def test_a_moved_node_and_an_edited_alpha_mode_win():
     back = from_gltf(_glb_with(glb, doc)).sod
     assert np.allclose(back.nodes[1].local_transform[3], [-1.0, 2.0, 3.0])
     assert back.nodes[mesh_node].mesh.texture_material == "alpha"
-    assert back.nodes[mesh_node].mesh.cull_type == sodschema.model.CullType.NONE
+    assert back.nodes[mesh_node].mesh.cull_type == sodschema.format.model.CullType.NONE
 
 
 def test_version_from_the_root_node_and_asked_for():
@@ -146,7 +146,7 @@ import io  # noqa: E402
 import pygltflib as gl  # noqa: E402
 from PIL import Image  # noqa: E402
 
-from sodschema.model import ChannelType, CullType, LightingModel, NodeType  # noqa: E402
+from sodschema.format.model import ChannelType, CullType, LightingModel, NodeType  # noqa: E402
 
 TRIANGLE = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "<f4")
 QUAD = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], "<f4")
@@ -578,7 +578,7 @@ def test_the_game_views_copies_are_skipped_after_blender_merges_the_scenes():
 @pytest.mark.parametrize("example", ["shuttle_193.sod", "cruiser.sod"])
 def test_contract_1_tables_as_lists_still_read(example):
     """Contract 1 wrote tables as lists of lists; 2 writes objects (Blender keeps those)."""
-    from sodschema.gltf_contract import RECORD_FIELDS
+    from sodschema.gltf.contract import RECORD_FIELDS
 
     data = (EXAMPLES / example).read_bytes()
     sod = sodschema.parse(data)
@@ -602,7 +602,7 @@ def test_contract_1_tables_as_lists_still_read(example):
 def test_an_animated_node_posed_at_its_first_key_keeps_its_matrix():
     """Blender writes an animated node's TRS as the animation's first key; that TRS says
     nothing of its own, so the exact matrix hint still holds."""
-    from sodschema.model import AnimationChannel, identity_matrix
+    from sodschema.format.model import AnimationChannel, identity_matrix
 
     sod = sodschema.load(EXAMPLES / "shuttle.sod")
     node = next(i for i, n in enumerate(sod.nodes) if n.mesh is not None)
@@ -670,7 +670,7 @@ def _accessor(doc: dict, binary: bytearray, index: int, dtype: str, width: int) 
 
 def _valid_12(sod) -> "sodschema.Sod":
     """A 1.2 model that builds, parses back to the same bytes and whose tables go with its meshes."""
-    from sodschema.tables import table_mismatches
+    from sodschema.format.tables import table_mismatches
 
     assert sod.version == "1.2"
     data = sodschema.build(sod)
@@ -738,7 +738,7 @@ def test_a_moved_vertex_of_a_1_2_export_arrives_moved_in_a_valid_1_2_file(which)
 def test_a_new_texture_in_a_1_2_export_arrives_with_tables_derived_from_the_meshes(which):
     """The texture table of 1.2 is one entry per mesh node in post-order (14.1): a mesh given
     another image in the glTF has that texture, and its entry follows (its 7 bytes kept)."""
-    from sodschema.tables import table_meshes
+    from sodschema.format.tables import table_meshes
 
     sod = _old_model(which)
     ordered = [index for index, _ in table_meshes(sod)]
@@ -829,7 +829,7 @@ def test_the_1_0_mesh_list_follows_the_gltf():
 def test_contract_2_lighting_words_are_the_bytes_own():
     """Contract 2 wrote the word of the byte's own number (a 1.2 or 1.4 byte 2 as phong); 3
     writes what the byte means in the file's version (lambert). Both come back as stored."""
-    from sodschema.model import LightingModel as Model
+    from sodschema.format.model import LightingModel as Model
 
     sod = polygon_model()
     data = sodschema.build(sod)

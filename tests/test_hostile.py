@@ -17,10 +17,10 @@ import pytest
 
 import sodschema
 from sodschema import Mesh, Node, NodeType, Sod, SodBuildError, SodError, SodParseError
-from sodschema import outputs
-from sodschema.explain import explain
-from sodschema.outputs import OutputError, atomic_write, path_inside, safe_name
-from sodschema.versions import SUPPORTED, since
+from sodschema.base import outputs
+from sodschema.derived.explain import explain
+from sodschema.base.outputs import OutputError, atomic_write, path_inside, safe_name
+from sodschema.format.versions import SUPPORTED, since
 from test_sweep import fields, is_count
 from test_versions import full_model
 from test_worked_example import REFERENCE_18, worked_example
@@ -132,7 +132,7 @@ def _chain(n: int, *, cycle: bool = False) -> Sod:
 
 def test_a_65535_deep_chain_terminates_everywhere():
     """Through the file, the tree view, world transforms, node roles and JSON: no RecursionError."""
-    from sodschema import scene
+    from sodschema.semantics import scene
 
     sod = sodschema.parse(sodschema.build(_chain(65_535)))
     roots = sod.tree()
@@ -146,7 +146,7 @@ def test_a_65535_deep_chain_terminates_everywhere():
 
 def test_node_roles_of_a_deep_chain_below_hardpoints():
     """The role lookup walks the ancestors; it must remember them (it once took minutes)."""
-    from sodschema import scene
+    from sodschema.semantics import scene
 
     nodes = [Node(name="hardpoints")] + [Node(name=f"n{i}", parent=f"n{i - 1}" if i else "hardpoints")
                                          for i in range(65_534)]
@@ -172,7 +172,7 @@ def test_self_parent_and_two_cycles():
 @pytest.mark.parametrize("cycle", [False, True])
 def test_validate_and_glTF_export_of_deep_and_cyclic_chains_terminate(cycle):
     """3,000 deep: enough for any recursion to fail (Python's limit is 1,000), cheap to export."""
-    from sodschema.validate import validate
+    from sodschema.semantics.validate import validate
 
     sod = _chain(3_000, cycle=cycle)
     validate(sod)

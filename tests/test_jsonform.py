@@ -11,9 +11,9 @@ import pytest
 import sodschema
 from conftest import corpus_files, need
 from sodschema import SodError
-from sodschema.jsonform import dumps, from_json, loads, to_json
-from sodschema.primitives import public_fields
-from sodschema.schema import SOD
+from sodschema.derived.jsonform import dumps, from_json, loads, to_json
+from sodschema.format.primitives import public_fields
+from sodschema.format.schema import SOD
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 

@@ -26,10 +26,10 @@ from hypothesis import HealthCheck, given, settings
 import sodschema
 from construct import Switch
 
-from sodschema.docs import RecordType, expr_text, layout, record_named
-from sodschema.walk import unwrap
-from sodschema.ksy import field_id, kaitai_field, ksy_spec, ksy_text, version_enum_name
-from sodschema.primitives import (
+from sodschema.derived.docs import RecordType, expr_text, layout, record_named
+from sodschema.format.walk import unwrap
+from sodschema.derived.ksy import field_id, kaitai_field, ksy_spec, ksy_text, version_enum_name
+from sodschema.format.primitives import (
     BulkArray,
     ByVersion,
     Count,
@@ -40,7 +40,7 @@ from sodschema.primitives import (
     VersionField,
     Identifier,
 )
-from sodschema.versions import SUPPORTED, version_named
+from sodschema.format.versions import SUPPORTED, version_named
 
 from conftest import corpus_files, need
 from conftest import missing_tool as _missing
@@ -222,7 +222,7 @@ def test_kaitai_parser_refuses_unknown_versions(kaitai_sod):
 @pytest.mark.parametrize("version", SUPPORTED)
 def test_kaitai_parser_agrees_on_generated_files(kaitai_sod, version):
     """Every version, the unverified 1.9 to 1.92 included: files sodschema writes."""
-    from sodschema.strategies import sods
+    from sodschema.derived.strategies import sods
 
     @settings(max_examples=15, deadline=None, database=None,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])

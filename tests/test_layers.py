@@ -1,5 +1,7 @@
-"""The architecture, checked like the spec: the layers the README lists, the imports between
-them, no printing below the command line, and descriptions whose version words are derived."""
+"""The architecture, read off the folders: each folder of ``sodschema/`` is one layer, a module
+imports only its own folder and the layers below, no two modules import each other round in a
+circle, no module reaches for another module's private name, nothing below the command line
+prints, and field descriptions carry no version words of their own."""
 
 from __future__ import annotations
 
@@ -10,97 +12,178 @@ from pathlib import Path
 TOP = Path(__file__).resolve().parent.parent
 PACKAGE = TOP / "sodschema"
 
+LAYERS: list[set[str]] = [
+    {"base"},                      # knows nothing of the format: errors, atomic outputs, words
+    {"format"},                    # the format: versions, building blocks, records, the schema, the walker
+    {"codec"},                     # parse, build, sizeof, load, save (and the generated fast path)
+    {"derived"},                   # derived from the schema by walking it: JSON, strategies, docs, hex view
+    {"semantics"},                 # what a model means: scene, validation, version conversion
+    {"game"},                      # the game's other files and the mod check
+    {"gltf", "preview"},           # glTF both ways; the preview picture
+    {"cli"},                       # the client: the sod command
+]
+"""The layers, bottom first: a folder of ``sodschema/`` per entry."""
 
-def readme_layers() -> list[list[str]]:
-    """The README's "Layout of the code": per layer, bottom first, the modules it names."""
-    text = (TOP / "README.md").read_text(encoding="utf-8")
-    section = text.split("## Layout of the code", 1)[1].split("\n## ", 1)[0]
-    layers = []
-    for item in re.split(r"\n- ", section)[1:]:
-        names = re.findall(r"`([a-z_]+\.py|[a-z_]+/)`", item)
-        layers.append([n for n in names if (PACKAGE / n).exists()])
-    return layers
 
-
-def _module_of(path: Path) -> str:
+def _folder(path: Path) -> str:
     rel = path.relative_to(PACKAGE)
-    return "commands/" if rel.parts[0] == "commands" else rel.name
+    return rel.parts[0] if len(rel.parts) > 1 else ""
 
 
-def _imports(path: Path) -> list[tuple[str, int]]:
-    """The package modules ``path`` imports (``name.py`` or ``commands/``), with line numbers;
+def _module(path: Path) -> str:
+    rel = path.relative_to(PACKAGE).with_suffix("")
+    parts = ["sodschema", *rel.parts]
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _imports(path: Path) -> list[tuple[str, list[str], int]]:
+    """The package modules ``path`` imports at run time: (module, names taken from it, line);
     imports only for type checkers are left out."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
     typing_only = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
             typing_only.update(id(n) for n in ast.walk(node))
-    inside_commands = path.parent.name == "commands"
+    here = _module(path).split(".")
+    package = here if path.name == "__init__.py" else here[:-1]
     found = []
     for node in ast.walk(tree):
         if id(node) in typing_only:
             continue
-        if isinstance(node, ast.ImportFrom) and node.level:
-            base = node.module or ""
-            up = node.level - (1 if inside_commands else 0)
-            if inside_commands and up == 0:
-                found.append(("commands/", node.lineno))
-                continue
-            if base:
-                found.append((base.split(".")[0] + ".py" if base.split(".")[0] != "commands" else "commands/",
-                              node.lineno))
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[: len(package) - (node.level - 1)]
+                target = ".".join(base + ([node.module] if node.module else []))
             else:
-                for alias in node.names:
-                    if (PACKAGE / f"{alias.name}.py").exists():
-                        found.append((f"{alias.name}.py", node.lineno))
-                    elif alias.name != "__version__":  # the package's own version string: any layer
-                        found.append(("__init__.py", node.lineno))
-        elif isinstance(node, ast.Call) and ast.unparse(node.func) == "importlib.import_module":
-            arg = node.args[0] if node.args else None
-            if isinstance(arg, ast.JoinedStr) and "sodschema.commands." in ast.unparse(arg):
-                found.append(("commands/", node.lineno))
+                target = node.module or ""
+            if not target.startswith("sodschema"):
+                continue
+            names = [a.name for a in node.names]
+            submodules = [n for n in names if _is_module(f"{target}.{n}")]
+            for n in submodules:
+                found.append((f"{target}.{n}", [], node.lineno))
+            rest = [n for n in names if n not in submodules]
+            if rest or not submodules:
+                found.append((target, rest, node.lineno))
         elif isinstance(node, ast.Import):
             for alias in node.names:
-                if alias.name.startswith("sodschema."):
-                    found.append((alias.name.split(".")[1] + ".py", node.lineno))
+                if alias.name.startswith("sodschema"):
+                    found.append((alias.name, [], node.lineno))
+        elif isinstance(node, ast.Call) and ast.unparse(node.func) == "importlib.import_module":
+            arg = node.args[0] if node.args else None
+            if isinstance(arg, ast.JoinedStr):
+                text = "".join(v.value for v in arg.values if isinstance(v, ast.Constant))
+                if text.startswith("sodschema.") and text.endswith("."):  # any module of that package
+                    folder = PACKAGE.joinpath(*text.split(".")[1:-1])
+                    found.extend((text + p.stem, [], node.lineno) for p in sorted(folder.glob("[!_]*.py")))
     return found
 
 
-def test_every_module_is_in_one_layer_of_the_readme():
-    layers = readme_layers()
-    assert len(layers) >= 5, layers
-    listed = [m for layer in layers for m in layer]
-    assert len(listed) == len(set(listed)), "a module listed twice"
-    on_disk = {_module_of(p) for p in PACKAGE.rglob("*.py") if p.name != "__init__.py"}
-    assert on_disk == set(listed), (sorted(on_disk - set(listed)), sorted(set(listed) - on_disk))
+def _is_module(dotted: str) -> bool:
+    rel = Path(*dotted.split(".")[1:])
+    return (PACKAGE / rel).with_suffix(".py").exists() or (PACKAGE / rel / "__init__.py").exists()
+
+
+def _rank(module: str) -> int:
+    parts = module.split(".")
+    if len(parts) < 2 or not (PACKAGE / parts[1]).is_dir():
+        return -1  # the package's own face (sodschema/__init__.py, __main__.py)
+    return next(i for i, layer in enumerate(LAYERS) if parts[1] in layer)
+
+
+def _sources() -> list[Path]:
+    return sorted(PACKAGE.rglob("*.py"))
+
+
+def test_every_folder_is_a_layer_and_every_module_is_in_a_folder():
+    folders = {p.name for p in PACKAGE.iterdir() if p.is_dir() and p.name != "__pycache__"}
+    declared = set().union(*LAYERS)
+    assert folders == declared, (sorted(folders - declared), sorted(declared - folders))
+    loose = sorted(p.name for p in PACKAGE.glob("*.py"))
+    assert loose == ["__init__.py", "__main__.py"], loose
 
 
 def test_each_layer_imports_only_its_own_and_those_below():
-    rank = {m: i for i, layer in enumerate(readme_layers()) for m in layer}
     wrong = []
-    for path in sorted(PACKAGE.rglob("*.py")):
-        if path.name == "__init__.py":
-            continue  # the package's face: re-exports the public names of every layer
-        here = _module_of(path)
-        for target, line in _imports(path):
-            if target == "__init__.py" or rank.get(target, -1) > rank[here]:
+    for path in _sources():
+        here = _module(path)
+        if _rank(here) < 0:
+            continue  # the package's face: names the public names of every layer
+        for target, _, line in _imports(path):
+            if _rank(target) < 0 and target == "sodschema" and not _takes_only_version(path, line):
+                wrong.append(f"{path.relative_to(TOP)}:{line} imports the package's face")
+            elif _rank(target) > _rank(here):
                 wrong.append(f"{path.relative_to(TOP)}:{line} imports {target}")
     assert wrong == []
 
 
-def test_the_layer_check_finds_an_upward_import(tmp_path):
-    probe = tmp_path / "model.py"
-    probe.write_text("from .tree import node_tree\nif TYPE_CHECKING:\n    from .scene import Role\n"
-                     "from .validate import validate\n", encoding="utf-8")
-    assert _imports(probe) == [("tree.py", 1), ("validate.py", 4)]
+def _takes_only_version(path: Path, line: int) -> bool:
+    return all(names == ["__version__"] for target, names, at in _imports(path) if at == line and target == "sodschema")
+
+
+def test_no_module_imports_a_private_name_of_another():
+    wrong = []
+    for path in _sources():
+        for target, names, line in _imports(path):
+            private = [n for n in names if n.startswith("_") and not n.startswith("__")]
+            if private and target != _module(path):
+                wrong.append(f"{path.relative_to(TOP)}:{line} takes {', '.join(private)} from {target}")
+            if target.rsplit(".", 1)[-1].startswith("_") and not _same_folder(target, _module(path)):
+                wrong.append(f"{path.relative_to(TOP)}:{line} imports the private module {target}")
+    assert wrong == []
+
+
+def _same_folder(a: str, b: str) -> bool:
+    return a.rsplit(".", 1)[0] == b.rsplit(".", 1)[0] or a.rsplit(".", 1)[0] == b
+
+
+def test_no_cycle_between_modules():
+    """Run-time imports, at module level or inside functions alike, form no cycle."""
+    graph: dict[str, set[str]] = {}
+    for path in _sources():
+        here = _module(path)
+        graph.setdefault(here, set())
+        for target, _, _ in _imports(path):
+            if target != here and target != "sodschema":
+                graph[here].add(target)
+    cycles = []
+    state: dict[str, int] = {}
+
+    def visit(node: str, trail: list[str]) -> None:
+        state[node] = 1
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == 1:
+                cycles.append(" -> ".join(trail[trail.index(nxt):] + [node, nxt]) if nxt in trail else f"{node} -> {nxt}")
+            elif nxt not in state:
+                visit(nxt, trail + [node])
+        state[node] = 2
+
+    for node in sorted(graph):
+        if node not in state:
+            visit(node, [])
+    assert cycles == []
+
+
+def test_the_import_reader_finds_what_a_module_takes(tmp_path):
+    probe = PACKAGE / "semantics" / "probe_for_test.py"
+    assert not probe.exists()
+    text = ("from ..format.tree import node_tree\nif TYPE_CHECKING:\n    from .scene import Role\n"
+            "from .validate import _hidden\nfrom ..game import check\n")
+    probe.write_text(text, encoding="utf-8")
+    try:
+        assert _imports(probe) == [("sodschema.format.tree", ["node_tree"], 1),
+                                   ("sodschema.semantics.validate", ["_hidden"], 4),
+                                   ("sodschema.game.check", [], 5)]
+        assert _rank("sodschema.game.check") > _rank(_module(probe))
+    finally:
+        probe.unlink()
 
 
 def test_nothing_below_the_command_line_prints():
-    layers = readme_layers()
-    cli = set(layers[-1])
+    clients = LAYERS[-1]
     printing = []
-    for path in sorted(PACKAGE.rglob("*.py")):
-        if _module_of(path) in cli or path.name == "__init__.py":
+    for path in _sources():
+        if _folder(path) in clients or _folder(path) == "":
             continue
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "print":
@@ -114,7 +197,7 @@ def test_commands_hold_no_domain_logic():
     reaching = re.compile(r"\b(sod|node|mesh|group|material|channel)\.(vertex_lighting_groups|faces|vertices|"
                           r"texcoords|textures|texture|assimilation_texture|lighting_model|local_transform|keys)\b")
     found = []
-    for path in sorted((PACKAGE / "commands").glob("*.py")):
+    for path in sorted((PACKAGE / "cli" / "commands").glob("*.py")):
         for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
             if reaching.search(line) and not line.lstrip().startswith("#"):
                 found.append(f"{path.relative_to(TOP)}:{number}: {line.strip()}")
@@ -124,8 +207,8 @@ def test_commands_hold_no_domain_logic():
 def test_no_field_description_names_a_version():
     """A field's version words come from its condition (docs derive them from the version
     set), so a description never names a version itself."""
-    from sodschema.docs import layout
-    from sodschema.versions import VERSIONS
+    from sodschema.derived.docs import layout
+    from sodschema.format.versions import VERSIONS
 
     names = "|".join(re.escape(v.name) for v in sorted(VERSIONS, key=lambda v: -len(v.name)))
     version_word = re.compile(rf"(?<![\d.])({names})(?![\d])")

@@ -86,7 +86,7 @@ def test_repr_is_short_and_readable():
 
 
 def test_a_file_of_every_version_is_made_from_scratch_without_version_fields():
-    from sodschema.versions import SUPPORTED
+    from sodschema.format.versions import SUPPORTED
 
     for version in SUPPORTED:
         bare = Sod(version=version, lighting_materials=[LightingMaterial(name="m")], nodes=[Node(name="root")])
@@ -107,7 +107,7 @@ def test_a_file_of_every_version_is_made_from_scratch_without_version_fields():
         data = sodschema.build(sod)
         assert sodschema.parse(data) == sod, version
         assert sodschema.sizeof(sod) == len(data)
-        assert sod.magic == (sodschema.versions.version_named(version).magic or b"Storm3D_SW").decode()
+        assert sod.magic == (sodschema.format.versions.version_named(version).magic or b"Storm3D_SW").decode()
 
 
 def test_defaults_are_the_schemas_and_fit_the_version():
@@ -158,8 +158,8 @@ def test_model_fields_are_the_schemas_in_order():
 
     from construct import Struct
 
-    from sodschema.primitives import Record
-    from sodschema.schema import SOD
+    from sodschema.format.primitives import Record
+    from sodschema.format.schema import SOD
 
     records, stack = [], [SOD]
     while stack:

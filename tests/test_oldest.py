@@ -14,11 +14,11 @@ from conftest import corpus_files, need
 from old_models import oldest_model, polygon_model
 from sodschema import LegacyEntry, LightingMaterial, LightingModel, Mesh, Node, NodeType, Polygon, Sod
 from sodschema.cli import main
-from sodschema.explain import explain
-from sodschema.scene import lighting_model, mesh_groups, node_mesh, polygon_fans, triangle_count
-from sodschema.tables import derive_tables, derived_tables, table_meshes, table_mismatches
-from sodschema.validate import validate
-from sodschema.versionconv import convert_version
+from sodschema.derived.explain import explain
+from sodschema.semantics.scene import lighting_model, mesh_groups, node_mesh, polygon_fans, triangle_count
+from sodschema.format.tables import derive_tables, derived_tables, table_meshes, table_mismatches
+from sodschema.semantics.validate import validate
+from sodschema.semantics.versionconv import convert_version
 
 OLDEST = [p for p in corpus_files() if p.values[0] is None or p.values[0].version in ("1.0", "1.2")]
 """The 1.0 and 1.2 corpus files as pytest params (one skipping or failing param without them)."""
@@ -244,7 +244,7 @@ def test_build_warns_of_tables_that_do_not_follow_and_derives_them_when_asked(tm
     sod = _tree_model()
     sod.nodes[1].mesh.texture = "edited"  # as a modder edits the JSON form
     source = tmp_path / "model.json"
-    source.write_text(sodschema.jsonform.dumps(sod))
+    source.write_text(sodschema.derived.jsonform.dumps(sod))
     assert main(["build", str(source), "-o", str(tmp_path / "as_stored.sod")]) == 0
     err = capsys.readouterr().err
     assert "warning: M208 legacy_table[1].first" in err and "--derive-tables" in err

@@ -7,7 +7,7 @@ import stat
 
 import pytest
 
-from sodschema.outputs import atomic_write
+from sodschema.base.outputs import atomic_write
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="file modes are POSIX")
 

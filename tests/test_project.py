@@ -34,7 +34,7 @@ def test_readme_starts_with_the_two_commands_and_ci_runs_the_test_command():
 
 
 def test_every_subpackage_is_installed_by_a_plain_install():
-    """`pip install .` (not editable) must ship sodschema.commands and any other subpackage."""
+    """`pip install .` (not editable) must ship sodschema.cli.commands and any other subpackage."""
     import pytest
     from setuptools import find_packages
 
@@ -49,7 +49,7 @@ def test_every_subpackage_is_installed_by_a_plain_install():
 
 
 def _readme_python_blocks() -> list[str]:
-    text = (TOP / "README.md").read_text(encoding="utf-8")
+    text = "".join(p.read_text(encoding="utf-8") for p in [TOP / "README.md", *sorted((TOP / "docs").glob("*.md"))])
     return re.findall(r"^```python\n(.*?)^```", text, flags=re.S | re.M)
 
 
@@ -75,7 +75,7 @@ def test_the_first_install_command_installs_what_render_and_gltf_need_and_hints_
     regular dependencies, and a hint for a missing package names the README's own command."""
     import pytest
 
-    from sodschema.install import INSTALL, install_hint
+    from sodschema.base.install import INSTALL, install_hint
 
     tomllib = pytest.importorskip("tomllib")  # Python 3.11+
     first = _readme_commands()[0]
@@ -83,9 +83,9 @@ def test_the_first_install_command_installs_what_render_and_gltf_need_and_hints_
     project = tomllib.loads((TOP / "pyproject.toml").read_text())["project"]
     needed = {re.split(r"[<>=]", d)[0].lower() for d in project["dependencies"]}
     assert {"construct", "numpy", "pillow", "pygltflib"} <= needed
-    readme = (TOP / "README.md").read_text(encoding="utf-8")
+    readme = (TOP / "docs" / "format.md").read_text(encoding="utf-8")
     assert install_hint("generate") in readme and "hypothesis" in " ".join(project["optional-dependencies"]["all"])
-    for module in ("render.py", "textures.py", "gltf.py", "commands/generate.py"):
+    for module in ("preview/render.py", "game/textures.py", "gltf/__init__.py", "cli/commands/generate.py"):
         text = (TOP / "sodschema" / module).read_text(encoding="utf-8")
         assert "sodschema[" not in text, module  # no install command the README does not write
 def test_ci_runs_the_slow_tests_the_readme_command_leaves_out():

@@ -7,7 +7,7 @@ import pytest
 
 import sodschema
 from sodschema import Mesh, Node, NodeType, Sod, VertexLightingGroup
-from sodschema.scene import drops_nothing, game_view, is_overlay, most_detailed, node_mesh, triangle_count
+from sodschema.semantics.scene import drops_nothing, game_view, is_overlay, most_detailed, node_mesh, triangle_count
 
 from conftest import corpus_files, need
 

@@ -15,13 +15,13 @@ from pathlib import Path
 import pytest
 
 from sodschema.cli import main
-from sodschema.diagram import place, svg
-from sodschema.docs import enumerations, field_records, field_versions, layout, reference_offsets, type_in
-from sodschema.walk import unwrap
-from sodschema.explain import explain
-from sodschema.primitives import Items
-from sodschema.spec import FILES, FORMATS, generate
-from sodschema.versions import REFERENCE_VERSION, SUPPORTED, VERSIONS, version_named
+from sodschema.derived.diagram import place, svg
+from sodschema.derived.docs import enumerations, field_records, field_versions, layout, reference_offsets, type_in
+from sodschema.format.walk import unwrap
+from sodschema.derived.explain import explain
+from sodschema.format.primitives import Items
+from sodschema.derived.spec import FILES, FORMATS, generate
+from sodschema.format.versions import REFERENCE_VERSION, SUPPORTED, VERSIONS, version_named
 
 from conftest import corpus_files, need
 
@@ -298,10 +298,10 @@ def test_sod_doc_reports_an_unwritable_folder(tmp_path, capsys):
     assert blocker.read_text() == "x"
 
 
-def test_readme_shows_real_sod_explain_output(monkeypatch, capsys):
+def test_docs_show_real_sod_explain_output(monkeypatch, capsys):
     """The README's pasted `sod explain` output is what the command prints today."""
     command = "$ sod explain examples/shuttle.sod --limit 12\n"
-    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    readme = (REPO / "docs" / "format.md").read_text(encoding="utf-8")
     assert command in readme and "spec/sod.md" in readme and "spec/sod.ksy" in readme and "spec/sod.svg" in readme
     pasted = readme.split(command, 1)[1].split("\n```", 1)[0] + "\n"
     monkeypatch.chdir(REPO)

@@ -7,7 +7,7 @@ import textwrap
 import pytest
 
 from conftest import corpus_root
-from sodschema.spr import load_tables, parse_spr
+from sodschema.game.spr import load_tables, parse_spr
 
 GOOD = textwrap.dedent("""\
     sprite_table

@@ -21,14 +21,14 @@ from hypothesis import find as hypothesis_find
 from hypothesis import strategies as st
 
 from sodschema import SodError, build, parse, sizeof
-from sodschema.hints import Hinted
-from sodschema.model import NodeType, Sod, identity_matrix
-from sodschema.primitives import INDEX, VEC3, BulkArray, Count, Float32, Guard, Identifier, IntEnumField, Items, VersionField
-from sodschema.scene import matrix34, mesh_groups, node_mesh
-from sodschema.schema import NAME_CHARACTERS
-from sodschema.strategies import DEFAULT_SIZES, Sizes, from_schema, sod_files, sods
-from sodschema.tables import has_mesh_tables, table_mismatches
-from sodschema.versions import MAGICS, SUPPORTED, since, version_named
+from sodschema.format.hints import Hinted
+from sodschema.format.model import NodeType, Sod, identity_matrix
+from sodschema.format.primitives import INDEX, VEC3, BulkArray, Count, Float32, Guard, Identifier, IntEnumField, Items, VersionField
+from sodschema.semantics.scene import matrix34, mesh_groups, node_mesh
+from sodschema.format.schema import NAME_CHARACTERS
+from sodschema.derived.strategies import DEFAULT_SIZES, Sizes, from_schema, sod_files, sods
+from sodschema.format.tables import has_mesh_tables, table_mismatches
+from sodschema.format.versions import MAGICS, SUPPORTED, since, version_named
 from conftest import corpus_files, need
 
 REPO = Path(__file__).resolve().parents[1]
@@ -266,9 +266,9 @@ def _strings(value, skip=("version",)):
 
 
 def _validator():
-    """``sodschema.validate.validate`` where another part of the project has landed it."""
+    """``sodschema.semantics.validate.validate`` where another part of the project has landed it."""
     try:
-        return importlib.import_module("sodschema.validate").validate
+        return importlib.import_module("sodschema.semantics.validate").validate
     except (ImportError, AttributeError):
         return None
 
@@ -386,7 +386,7 @@ def test_the_plausibility_check_itself_can_fail(breakage, words):
 def test_plausible_files_pass_validation(version):
     validate = _validator()
     if validate is None:
-        pytest.skip("sodschema.validate (semantic checks, issue 5) has not landed yet")
+        pytest.skip("sodschema.semantics.validate (semantic checks, issue 5) has not landed yet")
 
     @settings(max_examples=15)
     @given(sods(version, plausible=True))
@@ -394,8 +394,8 @@ def test_plausible_files_pass_validation(version):
         errors = [f for f in validate(sod) if getattr(f, "severity", None) == "error"]
         assert errors == []
         # what the hints state is what plausible generation keeps to: none of their checks fires
-        from sodschema.schema import SOD
-        from sodschema.validate import check_hints
+        from sodschema.format.schema import SOD
+        from sodschema.semantics.validate import check_hints
 
         assert check_hints(SOD, sod) == []
 

@@ -37,10 +37,10 @@ from construct import Rebuild, Renamed
 import sodschema
 from conftest import corpus_files, need
 from sodschema import SodError
-from sodschema.explain import explain
-from sodschema.hints import Hinted
-from sodschema.primitives import Guard, IntEnumField
-from sodschema.schema import SOD
+from sodschema.derived.explain import explain
+from sodschema.format.hints import Hinted
+from sodschema.format.primitives import Guard, IntEnumField
+from sodschema.format.schema import SOD
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from fuzz.oracle import check_error  # noqa: E402  (the fuzzer's own rule for a located error)

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from conftest import corpus_root
-from sodschema.tga import HEADER_SIZE, check_tga, read_header
+from sodschema.game.tga import HEADER_SIZE, check_tga, read_header
 
 
 def tga(*, image_type: int = 2, width: int = 4, height: int = 2, depth: int = 24, pixels: bytes | None = None,

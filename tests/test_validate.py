@@ -26,9 +26,9 @@ from sodschema import (
     Texture,
     VertexLightingGroup,
 )
-from sodschema import validate as validate_module
+from sodschema.semantics import validate as validate_module
 from sodschema.cli import main
-from sodschema.validate import CODES, SEVERITIES, Finding, validate
+from sodschema.semantics.validate import CODES, SEVERITIES, Finding, validate
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -249,8 +249,8 @@ def test_docstring_table_lists_every_code_with_its_severity():
     assert {severity for severity, _ in CODES.values()} == set(SEVERITIES)
 
 
-def test_readme_table_lists_every_code():
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+def test_docs_table_lists_every_code():
+    readme = (Path(__file__).resolve().parent.parent / "docs" / "commands.md").read_text()
     rows = dict(re.findall(r"^\| `([HMLTEA]\d{3})` \| (\w+) \|", readme, re.M))
     assert rows == {code: severity for code, (severity, _) in CODES.items()}
 
@@ -338,7 +338,7 @@ def test_cli_quiet_hides_info(tmp_path, capsys):
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from sodschema.strategies import sods  # noqa: E402
+from sodschema.derived.strategies import sods  # noqa: E402
 
 
 @settings(max_examples=40, deadline=None, database=None, suppress_health_check=list(HealthCheck))
@@ -381,8 +381,8 @@ def test_screening_node_matrices_at_once_finds_what_checking_each_finds(rows):
 
 
 def test_reference_index_and_enum_checks_are_the_schemas_hints():
-    from sodschema.hints import field_hint
-    from sodschema.schema import SOD
+    from sodschema.format.hints import field_hint
+    from sodschema.format.schema import SOD
 
     codes, stack, seen = set(), [SOD], set()
     while stack:
@@ -428,13 +428,13 @@ def _shelf_schema(*, hinted: bool):
     (with or without the hints that say so)."""
     from construct import Int16ul, Struct, this
 
-    from sodschema.hints import Hinted
-    from sodschema.primitives import Count, Identifier, Items, Record, VersionField
+    from sodschema.format.hints import Hinted
+    from sodschema.format.primitives import Count, Identifier, Items, Record, VersionField
 
     shelf_ref = dict(refers_to="shelves.name", code="X901") if hinted else {}
     slot = dict(indexes=("shelves",), code="X902") if hinted else {}
     shelf = Record(Shelf, Struct("name" / Hinted(Identifier(), text="abc", min_length=1, unique=True)))
-    from sodschema.primitives import INDEX, BulkArray
+    from sodschema.format.primitives import INDEX, BulkArray
     thing = Record(Thing, Struct(
         "shelf" / Hinted(Identifier(), text="abcd", min_length=1, **shelf_ref),
         "slot_count" / Count(Int16ul, "slot"),
@@ -450,8 +450,8 @@ def _shelf_schema(*, hinted: bool):
 
 
 def test_a_hint_added_to_a_schema_is_both_a_check_and_a_constraint_of_generation():
-    from sodschema.strategies import Sizes, from_schema
-    from sodschema.validate import check_hints
+    from sodschema.derived.strategies import Sizes, from_schema
+    from sodschema.semantics.validate import check_hints
 
     sizes = Sizes(items=4)
     examples = lambda schema: _collect(from_schema(schema, version="1.8", plausible=True, sizes=sizes))  # noqa: E731
@@ -484,7 +484,7 @@ def _collect(strategy, n: int = 30) -> list:
 
 
 def test_old_lighting_byte_means_the_model_plus_one():
-    from sodschema.scene import lighting_model
+    from sodschema.semantics.scene import lighting_model
 
     sod = good()
     sod.version, sod.legacy_table, sod.animation_references = "1.4", [], None

@@ -22,11 +22,11 @@ from sodschema import (
     Texture,
     VertexLightingGroup,
 )
-from sodschema.primitives import Guard, Record
-from sodschema.walk import unwrap
-from sodschema.schema import SOD
-from sodschema.versionconv import DEFAULTS, TEXTURE_LISTS, _default, convert_version
-from sodschema.versions import SUPPORTED, VersionSet
+from sodschema.format.primitives import Guard, Record
+from sodschema.format.walk import unwrap
+from sodschema.format.schema import SOD
+from sodschema.semantics.versionconv import DEFAULTS, TEXTURE_LISTS, default_for, convert_version
+from sodschema.format.versions import SUPPORTED, VersionSet
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -230,7 +230,7 @@ def test_every_version_conditioned_field_has_a_default():
             if isinstance(inner, Guard) and isinstance(inner.condition, VersionSet):
                 seen.append(sc.name)
                 if sc.name not in TEXTURE_LISTS.values() and sc.name not in ("name", "mesh"):
-                    _default(sc, sc.name)  # raises TypeError when no default is known
+                    default_for(sc, sc.name)  # raises TypeError when no default is known
             walk(sc)
 
     walk(SOD)
@@ -246,7 +246,7 @@ def test_every_version_conditioned_field_has_a_default():
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from sodschema.strategies import sods  # noqa: E402
+from sodschema.derived.strategies import sods  # noqa: E402
 
 
 @settings(max_examples=40, deadline=None, database=None, suppress_health_check=list(HealthCheck))
@@ -267,11 +267,11 @@ def test_any_layout_converts_to_any_version_and_builds(sod, version):
 # the oldest layouts: 1.2 polygons and tables, 1.0's mesh list and 4x4 transforms
 
 
-from sodschema.model import IDENTITY44, LightingModel, Polygon  # noqa: E402
-from sodschema.scene import diffuse_texture, lighting_model, polygon_fans  # noqa: E402
-from sodschema.primitives import same_value  # noqa: E402
-from sodschema.tables import table_mismatches  # noqa: E402
-from sodschema.versions import since  # noqa: E402
+from sodschema.format.model import IDENTITY44, LightingModel, Polygon  # noqa: E402
+from sodschema.semantics.scene import diffuse_texture, lighting_model, polygon_fans  # noqa: E402
+from sodschema.format.primitives import same_value  # noqa: E402
+from sodschema.format.tables import table_mismatches  # noqa: E402
+from sodschema.format.versions import since  # noqa: E402
 
 NEWER = [v for v in SUPPORTED if v in since("1.4").names]
 SHIFTED = since("1.5").names

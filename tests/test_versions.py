@@ -11,7 +11,7 @@ from sodschema import (
     AnimationChannel, AnimationReference, ChannelType, LegacyEntry, LightingMaterial, Mesh, Node,
     NodeType, Polygon, Sod, Texture, VertexLightingGroup,
 )
-from sodschema.versions import SUPPORTED, VERSIONS, only, since, until, version_named, version_of_bits
+from sodschema.format.versions import SUPPORTED, VERSIONS, only, since, until, version_named, version_of_bits
 
 
 def test_versions_are_decided_by_exact_bits():

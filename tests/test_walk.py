@@ -15,12 +15,14 @@ import numpy as np
 import pytest
 from construct import Int16ul, Int32ul, Struct, this
 
-from sodschema import codec, fastpath
-from sodschema.hints import Hinted
-from sodschema.primitives import VEC3, BulkArray, ByVersion, Count, Float32, Items, Magic, Record, VersionField
-from sodschema.schema import IDENTIFIER, SOD
-from sodschema.versions import MAGICS, SUPPORTED, since, until, version_named
-from sodschema.walk import (
+from sodschema import codec
+
+from sodschema.codec import fastpath
+from sodschema.format.hints import Hinted
+from sodschema.format.primitives import VEC3, BulkArray, ByVersion, Count, Float32, Items, Magic, Record, VersionField
+from sodschema.format.schema import IDENTIFIER, SOD
+from sodschema.format.versions import MAGICS, SUPPORTED, since, until, version_named
+from sodschema.format.walk import (
     BLOCKS,
     WALKERS,
     MissingRule,
@@ -139,7 +141,7 @@ def test_by_version_cases_may_not_overlap():
 
 
 def test_the_json_form_follows_a_widened_count(made_up_version):
-    from sodschema.jsonform import from_json, to_json
+    from sodschema.derived.jsonform import from_json, to_json
 
     schema = widening_schema(made_up_version)
     for version in ("1.93", made_up_version):
@@ -152,7 +154,7 @@ def test_the_json_form_follows_a_widened_count(made_up_version):
 def test_strategies_draw_values_of_a_widened_count(made_up_version):
     from hypothesis import HealthCheck, given, settings
 
-    from sodschema.strategies import Sizes, from_schema
+    from sodschema.derived.strategies import Sizes, from_schema
 
     schema = widening_schema(made_up_version)
     for version, fmt in (("1.93", "<H"), (made_up_version, "<I")):
@@ -174,7 +176,7 @@ def test_strategies_draw_values_of_a_widened_count(made_up_version):
 
 
 def test_explain_spans_a_widened_count(made_up_version):
-    from sodschema.explain import explain
+    from sodschema.derived.explain import explain
 
     schema = widening_schema(made_up_version)
     for version, width in (("1.93", 2), (made_up_version, 4)):
@@ -187,7 +189,7 @@ def test_explain_spans_a_widened_count(made_up_version):
 
 
 def test_docs_tell_a_widened_count_per_version(made_up_version):
-    from sodschema.docs import markdown
+    from sodschema.derived.docs import markdown
 
     text = markdown(None, None, schema=widening_schema(made_up_version))
     row = next(line for line in text.splitlines() if line.startswith("|  | `point_count`"))
@@ -201,7 +203,7 @@ def test_kaitai_switches_a_widened_count_on_the_version(made_up_version, tmp_pat
     import importlib.util
     import sys
 
-    from sodschema.ksy import ksy_spec, ksy_text
+    from sodschema.derived.ksy import ksy_spec, ksy_text
     from test_ksy import compile_ksy
 
     schema = widening_schema(made_up_version)
@@ -228,14 +230,14 @@ def test_kaitai_switches_a_widened_count_on_the_version(made_up_version, tmp_pat
 def _walker_modules() -> None:
     """Import every tool that walks the schema, so that its walkers are registered."""
     import sodschema.codec  # noqa: F401
-    import sodschema.diagram  # noqa: F401
-    import sodschema.docs  # noqa: F401
-    import sodschema.explain  # noqa: F401
-    import sodschema.fastpath  # noqa: F401
-    import sodschema.jsonform  # noqa: F401
-    import sodschema.ksy  # noqa: F401
-    import sodschema.strategies  # noqa: F401
-    import sodschema.versionconv  # noqa: F401
+    import sodschema.derived.diagram  # noqa: F401
+    import sodschema.derived.docs  # noqa: F401
+    import sodschema.derived.explain  # noqa: F401
+    import sodschema.codec.fastpath  # noqa: F401
+    import sodschema.derived.jsonform  # noqa: F401
+    import sodschema.derived.ksy  # noqa: F401
+    import sodschema.derived.strategies  # noqa: F401
+    import sodschema.semantics.versionconv  # noqa: F401
 
 
 def test_every_walker_has_a_rule_for_every_block_of_the_schema():
@@ -283,9 +285,9 @@ def test_a_construct_outside_the_vocabulary_is_named():
 
 
 def test_identifier_facts_are_read_from_the_block():
-    from sodschema.docs import layout, size_text
-    from sodschema.ksy import ksy_spec
-    from sodschema.primitives import Identifier
+    from sodschema.derived.docs import layout, size_text
+    from sodschema.derived.ksy import ksy_spec
+    from sodschema.format.primitives import Identifier
 
     ident = Identifier(Int32ul)
     assert ident.max_length == 0xFFFFFFFF and ident.encoding == "latin-1"
@@ -302,8 +304,8 @@ def test_identifier_facts_are_read_from_the_block():
 
 
 def test_expressions_translate_to_words_kaitai_and_python():
-    from sodschema.model import NodeType
-    from sodschema.walk import Code, Scope, expr_python
+    from sodschema.format.model import NodeType
+    from sodschema.format.walk import Code, Scope, expr_python
 
     enum_of = {"node_type": NodeType}.get
     expr = this.node_type == int(NodeType.MESH)

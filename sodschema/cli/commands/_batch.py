@@ -1,0 +1,376 @@
+"""The batch runner every ``sod`` command uses: many files, all cores, one failure at a time.
+
+A command hands it the inputs from its command line (files, folders, globs) and a per-file
+function; the runner expands the inputs, plans where outputs go, runs the function on every
+file (in a process pool when there are many), reports each failing file with its name and
+goes on, and ends with a summary and the exit status.
+
+API
+---
+
+``add_batch_arguments(parser, *, outputs=None)``
+    Adds ``--jobs N`` and ``--no-progress``; with ``outputs=".json"`` (the suffix of the
+    files the command writes) also ``-o/--output PATH`` and ``--force``.
+
+``run_batch(command, args, work, *, options=None, suffix=None, report=None, failed=None, inputs=SOD_SUFFIXES, writes=()) -> int``
+    ``command`` is the name used in messages (``"dump"``); ``args`` the parsed namespace (its
+    ``files``, and the options ``add_batch_arguments`` added); ``work`` a *module-level*
+    function (it is pickled to worker processes) called as ``work(task)`` with a
+    :class:`Task`; it returns a picklable result or raises. ``report(task, result)`` runs in
+    the main process, in input order, as each result arrives (it does the printing); the
+    default prints a result that is a non-empty ``str``. Returns ``0`` when every file
+    succeeded, ``1`` when any input failed or matched nothing, ``2`` for an output plan that
+    cannot work (``-o FILE`` with several inputs). ``inputs`` are the suffixes of the files
+    taken from folders (``(".json",)`` for ``sod build``); ``writes`` the other suffixes an
+    ``-o`` file may have (``sod render``: every picture format). ``failed(name, message)`` hears
+    of each input that failed.
+
+``write_output(task, data)``
+    For ``work``: writes ``data`` to ``task.output`` atomically (the plan already refused
+    outputs that are inputs unless ``--force``).
+
+Failures: a ``SodError`` or ``OSError`` from ``work`` is that file's failure, printed as
+``sod COMMAND: PATH: message``; any other exception is a bug, reported the same way as an
+internal error (with its type) so that one bad file never stops a batch of thousands.
+
+Outputs (commands that write files): with no ``-o`` each output goes beside its input, named
+after it: the input's own name when the output has the input's suffix (compared without case:
+``Ship.SOD`` converted stays ``Ship.SOD``), else its stem and the command's suffix (``ship.sod``
+-> ``ship.json``). ``-o PATH`` is a folder when it is an existing folder or ends with a path
+separator (``/``; ``\\`` too on Windows), and every output goes into it under the same name
+(made safe with ``safe_name``, checked with ``path_inside``); otherwise ``-o`` names the one
+output of a single input, and several inputs with such an ``-o`` are a usage error (exit 2), as is
+``-o -`` (outputs are files, never standard output; ``./-`` names a file ``-``) and an ``-o``
+file whose suffix names another format a ``sod`` command writes (``sod dump -o ship.sod``; see
+:data:`sodschema.base.outputs.FILE_FORMATS`); a suffix of no such format is the user's to choose.
+Unless ``--force``, an output is refused when it is one of the inputs or when a file of that
+name exists (names compared without case, as Windows and macOS file systems compare them); two
+inputs that would write the same output are refused even with ``--force`` (the second fails).
+
+Results: ``work`` may return :class:`WithWarnings` to add warnings about a file that succeeded;
+they are printed on stderr as ``sod COMMAND: PATH: warning: ...`` and the result goes on to
+``report``. ``failed(name, message)`` (optional) is told about every input that failed or
+matched nothing, in order, so a command writing one JSON document can list them too.
+
+Parallelism: ``--jobs N`` (default: all cores); the pool is used only when there are at
+least ``PARALLEL_FROM`` files (or ``--jobs`` is given and above 1), since starting workers
+costs more than parsing a few files. Progress: a one-line bar on stderr for batches of at
+least ``PROGRESS_FROM`` files when stderr is a terminal, unless ``--no-progress``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Collection, Iterator, TextIO
+
+from ...base.errors import SodError
+from ...base.outputs import FILE_FORMATS, atomic_write, path_inside, refuse_overwriting_inputs
+from ._files import SOD_SUFFIXES, expand_inputs, missing_reason
+from ...base.words import count
+
+__all__ = ["Task", "WithWarnings", "add_batch_arguments", "run_batch", "write_output", "output_is_folder",
+           "PARALLEL_FROM", "PROGRESS_FROM"]
+
+PARALLEL_FROM = 16
+"""Fewest files for which the process pool is used when ``--jobs`` is not given."""
+PROGRESS_FROM = 8
+"""Fewest files for which a progress bar is shown (on a terminal)."""
+
+
+@dataclass(frozen=True)
+class Task:
+    """One file of a batch, as the per-file function receives it."""
+
+    path: Path
+    """The input file."""
+    output: Path | None
+    """Where this file's output goes (planned and checked), or ``None`` for commands without."""
+    options: Any = None
+    """The command's own options (picklable), the same for every file."""
+
+
+@dataclass(frozen=True)
+class WithWarnings:
+    """A file's result with warnings about it (the file still succeeded)."""
+
+    result: Any
+    warnings: tuple[str, ...] = ()
+
+
+def add_batch_arguments(parser: argparse.ArgumentParser, *, outputs: str | None = None) -> None:
+    """The options every batch command shares; ``outputs`` is the suffix of written files."""
+    parser.add_argument("files", nargs="+", metavar="FILE", help="SOD files, folders (searched recursively) or globs")
+    if outputs is not None:
+        parser.add_argument(
+            "-o", "--output", metavar="PATH",
+            help=f"output file (one input), or a folder: an existing one or a name ending with /; "
+                 f"default: beside each input, as NAME{outputs}",
+        )
+        parser.add_argument("--force", action="store_true",
+                            help="allow an output to replace an existing file, an input too")
+    parser.add_argument("-j", "--jobs", type=_positive, metavar="N", help="worker processes (default: all cores)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError("must be at least 1")
+    return value
+
+
+def write_output(task: Task, data: bytes) -> int:
+    """Write one task's output atomically; returns the number of bytes written."""
+    if task.output is None:
+        raise ValueError("this task has no planned output")
+    return atomic_write(task.output, data)
+
+
+# --------------------------------------------------------------------------------------------
+# planning outputs
+
+
+class _PlanError(Exception):
+    """An output plan that cannot work for any file (exit status 2)."""
+
+
+def output_is_folder(output: str) -> bool:
+    """``-o`` names a folder: an existing one, or a name ending with a path separator."""
+    separators = tuple(sep for sep in ("/", os.sep, os.altsep) if sep)
+    return Path(output).is_dir() or output.endswith(separators)
+
+
+def _output_name(path: Path, suffix: str) -> str:
+    """The input's own name when only the content changes, else its stem and ``suffix``."""
+    return path.name if path.suffix.lower() == suffix.lower() else path.stem + suffix
+
+
+class _Existing:
+    """Whether a file of a name exists, the name compared without case (listings cached)."""
+
+    def __init__(self) -> None:
+        self.listings: dict[Path, dict[str, str]] = {}
+
+    def __call__(self, target: Path) -> str | None:
+        """The existing file's name, or ``None``."""
+        if target.exists():
+            return target.name
+        folder = target.parent
+        if folder not in self.listings:
+            try:
+                self.listings[folder] = {p.name.casefold(): p.name for p in folder.iterdir()}
+            except OSError:
+                self.listings[folder] = {}
+        return self.listings[folder].get(target.name.casefold())
+
+
+def _plan(paths: list[Path], output: str | None, suffix: str | None, force: bool,
+          writes: Collection[str] = ()) -> list[Path | None | OSError]:
+    """Each input's output path, or the error that refuses it."""
+    if suffix is None:
+        return [None] * len(paths)
+    if output == "-":  # the usual name of standard output, which a file command does not write to
+        raise _PlanError("-o -: the output is a file, not standard output; name a file (./- for one named -) "
+                         "or a folder")
+    to_folder = output is not None and output_is_folder(output)
+    named = Path(output).suffix.lower() if output is not None and not to_folder else ""
+    if named in FILE_FORMATS and named not in {suffix.lower(), *writes}:  # `sod dump -o ship.sod`
+        kind = FILE_FORMATS.get(suffix.lower())
+        raise _PlanError(f"-o {output}: a {named} name says {FILE_FORMATS[named]}, but this writes "
+                         f"{f'{kind} ({suffix})' if kind else f'{suffix} files'}; name it {suffix}")
+    if output is not None and len(paths) > 1 and not to_folder:
+        raise _PlanError(f"-o {output}: {count(len(paths), 'input')} need a folder: an existing one, "
+                         "or a name ending with /")
+    if to_folder:
+        assert output is not None
+        Path(output).mkdir(parents=True, exist_ok=True)
+    existing = _Existing()
+    planned: list[Path | None | OSError] = []
+    claimed: dict[str, Path] = {}
+    for path in paths:
+        try:
+            if output is None:
+                target = path.with_name(_output_name(path, suffix))
+            elif to_folder:
+                target = path_inside(output, _output_name(path, suffix))
+            else:
+                target = Path(output)
+            refuse_overwriting_inputs(target, paths, force=force)
+            key = str(target.resolve()).casefold()
+            if key in claimed:
+                raise OSError(f"output {target} is already written for {claimed[key]}")
+            if not force and (found := existing(target)) is not None:
+                shown = target if found == target.name else f"{target} (as {found})"
+                raise OSError(f"{shown} exists; refusing to replace it (use --force)")
+            claimed[key] = path
+            planned.append(target)
+        except OSError as exc:
+            planned.append(exc)
+    return planned
+
+
+# --------------------------------------------------------------------------------------------
+# running
+
+
+def _call(work: Callable[[Task], Any], task: Task) -> tuple[bool, Any]:
+    """Run one task; ``(True, result)`` or ``(False, message)``. Runs in a worker process."""
+    try:
+        return True, work(task)
+    except (SodError, OSError) as exc:
+        return False, str(exc)
+    except Exception as exc:  # a bug, but one file must not stop a batch
+        import traceback
+
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        return False, (f"internal error {type(exc).__name__}: {exc} "
+                       f"({Path(where.filename).name}:{where.lineno}; please report it)")
+
+
+def _named(name: str, message: str) -> str:
+    return message if name in message else f"{name}: {message}"
+
+
+def _results(work, tasks: list[Task], jobs: int) -> Iterator[tuple[bool, Any]]:
+    if jobs <= 1 or len(tasks) <= 1:
+        for task in tasks:
+            yield _call(work, task)
+        return
+    from concurrent.futures import ProcessPoolExecutor  # not imported by a run of a few files (start-up)
+
+    chunk = max(1, min(8, len(tasks) // (jobs * 4)))
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        try:
+            yield from pool.map(_call, [work] * len(tasks), tasks, chunksize=chunk)
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+class _Progress:
+    """``[#####.....] 45/207 name`` redrawn in place on a terminal; silent otherwise."""
+
+    def __init__(self, stream: TextIO, total: int, enabled: bool) -> None:
+        self.stream, self.total, self.enabled, self.shown = stream, total, enabled, False
+
+    def update(self, done: int, name: str) -> None:
+        if not self.enabled:
+            return
+        width = 30
+        filled = width * done // self.total
+        line = f"[{'#' * filled}{'.' * (width - filled)}] {done}/{self.total} {name}"
+        self.stream.write("\r\x1b[K" + line[:100])
+        self.stream.flush()
+        self.shown = True
+
+    def clear(self) -> None:
+        if self.shown:
+            self.stream.write("\r\x1b[K")
+            self.stream.flush()
+            self.shown = False
+
+
+def _print_result(task: Task, result: Any) -> None:
+    if isinstance(result, str) and result:
+        print(result)
+
+
+def run_batch(
+    command: str,
+    args: argparse.Namespace,
+    work: Callable[[Task], Any],
+    *,
+    options: Any = None,
+    suffix: str | None = None,
+    report: Callable[[Task, Any], None] | None = None,
+    failed: Callable[[str, str], None] | None = None,
+    inputs: tuple[str, ...] = SOD_SUFFIXES,
+    writes: Collection[str] = (),
+) -> int:
+    """Run ``work`` over every input of ``args.files``; see the module docstring."""
+    err: TextIO = sys.stderr
+    report = report or _print_result
+    # each input in its place: a path to run, or an input that matched nothing
+    slots: list[Path | str] = []
+    for item in args.files:
+        found, unmatched = expand_inputs([item], inputs)
+        slots.extend(found or unmatched)
+    paths = [slot for slot in slots if isinstance(slot, Path)]
+    missing = [slot for slot in slots if isinstance(slot, str)]
+    try:
+        plan = _plan(paths, getattr(args, "output", None), suffix, getattr(args, "force", False), writes)
+    except (_PlanError, OSError) as exc:
+        print(f"sod {command}: {exc}", file=err)
+        return 2
+    failures = 0
+
+    def fail(name: str, message: str) -> None:
+        nonlocal failures
+        failures += 1
+        print(f"sod {command}: {_named(name, message)}", file=err)
+        if failed is not None:
+            failed(name, message)
+
+    planned = dict(zip(map(id, paths), plan))
+    tasks: list[Task] = []
+    refused: dict[int, str] = {}  # slot index -> why (matched nothing, or its output is refused)
+    for n, slot in enumerate(slots):
+        if isinstance(slot, str):
+            refused[n] = missing_reason(slot, inputs)
+        elif isinstance(target := planned[id(slot)], OSError):
+            refused[n] = str(target)
+        else:
+            tasks.append(Task(slot, target, options))
+
+    jobs_given = getattr(args, "jobs", None)
+    jobs = jobs_given or _cores()
+    if jobs_given is None and len(tasks) < PARALLEL_FROM:
+        jobs = 1
+    jobs = min(jobs, max(1, len(tasks)))
+    show = (not getattr(args, "no_progress", False) and len(tasks) >= PROGRESS_FROM
+            and getattr(err, "isatty", lambda: False)())
+    progress = _Progress(err, len(tasks), bool(show))
+    # results first: the generator is then run to its end below, so the pool is shut down in
+    # the normal way, not as an abandoned generator (which cancels and can fail at exit)
+    results = zip(_results(work, tasks, jobs), tasks)
+    done = 0
+    for n, slot in enumerate(slots):
+        if n in refused:
+            progress.clear()
+            fail(str(slot), refused[n])
+            continue
+        (ok, value), task = next(results)
+        done += 1
+        progress.clear()
+        if ok:
+            if isinstance(value, WithWarnings):
+                sys.stdout.flush()
+                for warning in value.warnings:
+                    print(f"sod {command}: {task.path}: warning: {warning}", file=err)
+                value = value.result
+            report(task, value)
+        else:
+            sys.stdout.flush()
+            fail(str(task.path), value)
+        sys.stdout.flush()
+        progress.update(done, task.path.name)
+    next(results, None)  # every task had its result: let the pool close
+    progress.clear()
+    total = len(paths) + len(missing)
+    if total > 1 or failures:
+        print(f"sod {command}: {count(total, 'input')}, {total - failures} ok, {failures} failed", file=err)
+    return 1 if failures else 0

@@ -1,0 +1,196 @@
+"""``sod info``: version, counts, textures, lighting materials and the node tree of SOD files.
+
+Each node of the tree shows its role as the game's naming conventions give it (hardpoint,
+damage point, lod, sprite, emitter, mesh; :func:`sodschema.semantics.scene.node_role`), so the parts of
+a ship are recognisable at a glance. ``--json`` prints one JSON document instead:
+``{"files": [{"file", "version", "magic", "counts", "roles", "textures",
+"lighting_materials", "tree"}]}``, where ``tree`` lists the nodes, each
+``{"index", "name", "type", "role", "depth", "parent", ...}`` in depth-first order. An input
+that failed is listed in its place as ``{"file", "error"}``, so every input is there.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import Counter
+from typing import Any
+
+from ...codec import parse
+from ...format.model import Mesh, NodeType, Sod
+from ...semantics.scene import Role, counts, mesh_counts, meshes, node_mesh, node_role, texture_names
+from ...format.tables import holds_texture_table, table_mismatches
+from ...format.tree import TreeNode
+from ._batch import Task, add_batch_arguments, run_batch
+
+HELP = "print the version, counts, textures, materials and node tree (with node roles) of SOD files"
+
+MAX_INDENT = 24
+"""Deeper nodes are indented no further and say their depth (a hostile file can nest 65,535 deep)."""
+
+_ROLE_COUNTS = (
+    (Role.HARDPOINT, "hardpoints"),
+    (Role.DAMAGE_POINT, "damage points"),
+    (Role.SPRITE, "sprites"),
+    (Role.EMITTER, "emitters"),
+    (Role.LOD, "LODs"),
+    (Role.LOD_CONTROL, "LOD controls"),
+)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``FILE... [--json]`` and the batch options."""
+    add_batch_arguments(parser)
+    parser.add_argument("--json", action="store_true", help="print one JSON document for all files")
+
+
+def info_file(task: Task) -> Any:
+    """One file's description: its text lines, or (``task.options`` true) a JSON-ready dict."""
+    sod = parse(task.path.read_bytes())
+    return summary(sod, str(task.path)) if task.options else describe(sod, str(task.path))
+
+
+def run(args: argparse.Namespace) -> int:
+    """Describe every input; exit status 1 when any failed."""
+    described: list[Any] = []
+
+    def report(task: Task, result: Any) -> None:
+        if args.json:
+            described.append(result)
+            return
+        if described:
+            print()
+        described.append(task.path)
+        print("\n".join(result))
+
+    def failed(name: str, message: str) -> None:
+        if args.json:
+            described.append({"file": name, "error": message})
+
+    status = run_batch("info", args, info_file, options=bool(args.json), report=report, failed=failed)
+    if args.json:
+        import json
+
+        json.dump({"files": described}, sys.stdout, indent=1)
+        print()
+    return status
+
+
+# --------------------------------------------------------------------------------------------
+# what is shown
+
+
+def _textures(mesh: Mesh) -> list[str]:
+    return [name for _, name in texture_names(mesh)]
+
+
+def _type_word(node_type: NodeType | int) -> str | int:
+    """A node type's name as ``--json`` writes it (``lod-control``); an unknown type its number."""
+    return node_type.name.lower().replace("_", "-") if isinstance(node_type, NodeType) else int(node_type)
+
+
+def _walk(sod: Sod) -> list[tuple[int, TreeNode, str]]:
+    return [(depth, t, node_role(t)) for root in sod.tree() for depth, t in root.walk()]
+
+
+def describe(sod: Sod, title: str) -> list[str]:
+    """The lines ``sod info`` prints for one file."""
+    numbers = counts(sod)
+    walk = _walk(sod)
+    roles = Counter(role for _, _, role in walk)
+    lines = [
+        f"{title}: SOD {sod.version} ({sod.magic})",
+        f"  nodes {numbers['nodes']}, meshes {numbers['meshes']}, vertices {numbers['vertices']}, "
+        f"triangles {numbers['triangles']}",
+        f"  lighting materials {numbers['lighting_materials']}, animation channels "
+        + _number(numbers["animation_channels"]) + ", animation references "
+        + _number(numbers["animation_references"]),
+    ]
+    shown = [f"{words} {roles[role]}" for role, words in _ROLE_COUNTS if roles[role]]
+    if shown:
+        lines.append("  " + ", ".join(shown))
+    if numbers["legacy_entries"] is not None:
+        table = "texture table" if holds_texture_table(sod.version) else "legacy table"
+        lines.append(f"  {table} entries {numbers['legacy_entries']}")
+        lines.extend(f"  {m.path}: {m.message}" for m in table_mismatches(sod))
+    textures = sorted({t for m in meshes(sod) for t in _textures(m)})
+    if textures:
+        lines.append(f"  textures: {', '.join(textures)}")
+    if sod.lighting_materials:
+        lines.append(f"  lighting materials: {', '.join(m.name for m in sod.lighting_materials)}")
+    lines.append("  node tree:")
+    for depth, tree_node, role in walk:
+        indent = "  " * min(depth, MAX_INDENT) + (f"(depth {depth}) " if depth > MAX_INDENT else "")
+        lines.append("    " + indent + _node_line(sod, tree_node, role))
+    return lines
+
+
+def _number(value: int | None) -> str:
+    """A count, or ``-`` where the version has no such list."""
+    return "-" if value is None else str(value)
+
+
+def _node_line(sod: Sod, tree_node: TreeNode, role: str) -> str:
+    node = tree_node.node
+    extra = ""
+    mesh = node_mesh(sod, node)
+    if mesh is not None:
+        textures = _textures(mesh)
+        numbers = mesh_counts(mesh)
+        named = f"mesh {node.mesh_name!r}: " if node.mesh_name else ""
+        polygons = f"{len(mesh.polygons)} polygons, " if mesh.polygons is not None else ""
+        extra = (f" ({named}{numbers['vertices']} vertices, {polygons}{numbers['triangles']} triangles"
+                 + (f", {' + '.join(textures)}" if textures else "") + ")")
+    elif node.mesh_name:
+        extra = f" (mesh {node.mesh_name!r}, which the mesh list does not hold)"
+    elif node.emitter is not None:
+        extra = f" (@{node.emitter})"
+    flags = " [parent not found]" if tree_node.orphan else " [cycle cut]" if tree_node.cycle else ""
+    return f"{node.name or '(unnamed)'} [{role}]{extra}{flags}"
+
+
+def summary(sod: Sod, title: str) -> dict[str, Any]:
+    """What ``sod info --json`` prints for one file.
+
+    The tree is flat (a hostile file can nest 65,535 levels deep, beyond what JSON readers
+    recurse into): the nodes in depth-first order, each with its ``depth`` and the ``parent``
+    index it is attached to (``null`` for a root).
+    """
+    walk = _walk(sod)
+    tree: list[dict[str, Any]] = []
+    for depth, tree_node, role in walk:
+        node = tree_node.node
+        item: dict[str, Any] = {
+            "index": tree_node.index,
+            "name": node.name,
+            "type": _type_word(node.node_type),
+            "role": role,
+            "depth": depth,
+            "parent": None if tree_node.parent is None else tree_node.parent.index,
+        }
+        mesh = node_mesh(sod, node)
+        if node.mesh_name is not None:
+            item["mesh_name"] = node.mesh_name
+        if mesh is not None:
+            item.update(mesh_counts(mesh), textures=_textures(mesh), texture_material=mesh.texture_material)
+            if mesh.polygons is not None:
+                item.update(polygons=len(mesh.polygons), lighting_material=mesh.lighting_material)
+        if node.emitter is not None:
+            item["emitter"] = node.emitter
+        if tree_node.orphan:
+            item["parent_not_found"] = node.parent
+        if tree_node.cycle:
+            item["cycle_cut"] = True
+        tree.append(item)
+    roles = Counter(role for _, _, role in walk)
+    return {
+        "file": title,
+        "version": sod.version,
+        "magic": sod.magic,
+        "counts": counts(sod),
+        "roles": dict(sorted(roles.items())),
+        "textures": sorted({t for m in meshes(sod) for t in _textures(m)}),
+        "lighting_materials": [m.name for m in sod.lighting_materials],
+        "table_mismatches": [{"path": m.path, "message": m.message} for m in table_mismatches(sod)],
+        "tree": tree,
+    }

@@ -1,0 +1,117 @@
+"""``sod render``: a preview picture of each SOD file (see :mod:`sodschema.preview.render`).
+
+The picture's format is the one its file suffix names (``-o ship.jpg`` writes JPEG; PNG
+beside each input or into an ``-o`` folder); a suffix Pillow is not asked to write is a usage
+error. A texture not found in ``--textures DIR`` is a warning, and its mesh is drawn
+untextured; a model with nothing to draw is a warning too (the picture is still written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from ...codec import load
+from ._batch import Task, WithWarnings, add_batch_arguments, output_is_folder, run_batch, write_output
+from ._views import add_lod_arguments
+from ...base.words import count
+
+HELP = "draw a preview picture of SOD files (the game's view, shaded or textured, hardpoints marked)"
+
+SUFFIX = ".png"
+
+
+@dataclass(frozen=True)
+class RenderOptions:
+    """The picture every file of one ``sod render`` run gets (picklable for the workers)."""
+
+    size: tuple[int, int]
+    azimuth: float
+    elevation: float
+    wireframe: bool
+    hardpoints: bool
+    textures: str | None = None
+    lod: str | int = "best"
+    overlays: bool = False
+    labels: bool = False
+
+
+def _size(text: str) -> tuple[int, int]:
+    from ...preview.render import parse_size
+
+    try:
+        return parse_size(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _view(text: str):
+    from ...preview.render import parse_view
+
+    try:
+        return parse_view(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``FILE... [-o PATH] [--wireframe] [--size WxH] [--view VIEW] [--textures DIR] [--labels] ...``."""
+    parser.add_argument("--wireframe", action="store_true", help="draw every triangle edge instead of shading")
+    parser.add_argument("--size", type=_size, default=(800, 600), metavar="WxH",
+                        help="picture size in pixels (default: 800x600)")
+    parser.add_argument("--view", type=_view, default=None, metavar="VIEW",
+                        help="three-quarter (default), front, back, left, right, top, bottom, or "
+                             "AZIMUTH,ELEVATION in degrees (azimuth 0 = front, 90 = right side)")
+    parser.add_argument("--textures", metavar="DIR",
+                        help="draw textures: NAME.tga for each texture, found in DIR and its subfolders (any case)")
+    parser.add_argument("--labels", action="store_true",
+                        help="name the hardpoints, show their facing, mark sprites and emitters")
+    parser.add_argument("--no-hardpoints", action="store_true", help="do not mark the hardpoints")
+    add_lod_arguments(parser)
+    add_batch_arguments(parser, outputs=SUFFIX)
+
+
+def render_file(task: Task) -> WithWarnings:
+    """Render one file to the task's output; the line to print and the warnings. Runs in a
+    worker process."""
+    from ...preview.render import TextureFolder, View, collect, encode, render
+
+    options: RenderOptions = task.options
+    assert task.output is not None, "the runner plans an output for every file"
+    sod = load(task.path)
+    folder = TextureFolder(options.textures) if options.textures else None
+    scene = collect(sod, lod=options.lod, overlays=options.overlays, textures=folder)
+    picture = render(sod, size=options.size, view=View(options.azimuth, options.elevation),
+                     wireframe=options.wireframe, hardpoints=options.hardpoints, labels=options.labels, scene=scene)
+    write_output(task, encode(picture, task.output.suffix))
+    warnings = list(scene.notes)
+    if not len(scene.triangles):
+        warnings.append("nothing to draw: no mesh with triangles in the view"
+                        + (" (try --lod all or --overlays)" if options.lod != "all" or not options.overlays else ""))
+    width, height = options.size
+    return WithWarnings(f"{task.path} -> {task.output} ({width}x{height}, {count(len(scene.triangles), 'triangle')})",
+                        tuple(warnings))
+
+
+def run(args: argparse.Namespace) -> int:
+    """Render every input; exit status 1 when any failed, 2 for a bad command line."""
+    try:
+        from ...preview.render import DEFAULT_VIEW, PICTURE_FORMATS
+    except ImportError as exc:
+        print(f"sod render: {exc}", file=sys.stderr)
+        return 1
+    if args.output and not output_is_folder(args.output):
+        suffix = Path(args.output).suffix.lower()
+        if suffix not in PICTURE_FORMATS:
+            print(f"sod render: -o {args.output}: cannot write {suffix or 'suffix-less'} pictures; "
+                  f"name it {' or '.join(PICTURE_FORMATS)}", file=sys.stderr)
+            return 2
+    if args.textures is not None and not Path(args.textures).is_dir():
+        print(f"sod render: --textures {args.textures}: not a folder", file=sys.stderr)
+        return 2
+    view = args.view or DEFAULT_VIEW
+    options = RenderOptions(args.size, view.azimuth, view.elevation, args.wireframe, not args.no_hardpoints,
+                            textures=args.textures, lod=args.lod, overlays=args.overlays, labels=args.labels)
+    return run_batch("render", args, render_file, options=options, suffix=SUFFIX, writes=PICTURE_FORMATS)

@@ -1,0 +1,8 @@
+"""The exit statuses of every ``sod`` command, in one place."""
+
+EXIT_OK = 0
+"""Every input went well."""
+EXIT_FAILED = 1
+"""Some input failed: it does not parse, or (validate, check) it has an error finding."""
+EXIT_USAGE = 2
+"""A bad command line (argparse's own code)."""

@@ -1,0 +1,350 @@
+"""Parse, build and size SOD files through the one schema, with errors that say where.
+
+Every failure becomes a :class:`~sodschema.base.errors.SodError` naming the field path, the byte
+offset and the version. ``sizeof`` walks the schema with the object's values (it never
+builds), so it answers from the same field definitions that parse and build use.
+
+Speed: parse, build and sizeof first try the code :mod:`sodschema.codec.fastpath` generates from
+this same schema (per version, on first use). That code only ever *declines*: on any input
+it does not take, or any failure at all, the interpreted schema runs instead and raises the
+error, so errors (class, reason, path, offset) are exactly those of the interpreted path.
+``SODSCHEMA_FASTPATH=0`` (or ``sodschema.codec.fastpath.ENABLED = False``) forces the interpreted
+path.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import re
+import struct
+from pathlib import Path
+from typing import Any, Union
+
+from construct import (
+    Bytes,
+    Construct,
+    ConstructError,
+    Container,
+    FormatField,
+    GreedyBytes,
+    Renamed,
+    Struct,
+    Switch,
+    evaluate,
+)
+
+from . import fastpath
+from ..base.errors import SodBuildError, SodError, SodParseError, UnsupportedVersionError
+from ..format.model import Sod
+from ..base.outputs import atomic_write
+from ..format.hints import Hinted
+from ..format.primitives import (
+    BulkArray,
+    ByVersion,
+    Count,
+    FieldError,
+    Float32,
+    Guard,
+    Identifier,
+    IntEnumField,
+    Items,
+    Magic,
+    Record,
+    Unknown,
+    VersionError,
+    VersionField,
+    version_offset,
+)
+from ..format.schema import SOD
+from ..format.walk import SchemaError, Walker, record_context, root_context
+from ..format.versions import version_of_bits
+from ..base.words import count
+
+__all__ = ["parse", "build", "sizeof", "load", "save", "size_of"]
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+
+# --------------------------------------------------------------------------------------------
+# parse
+
+
+TRAILING = ("error", "keep")
+"""What ``parse`` does with bytes after the last section: refuse them, or keep them."""
+
+
+def parse(data: bytes | bytearray | memoryview, *, trailing: str = "error") -> Sod:
+    """Read a whole SOD file from its bytes.
+
+    ``trailing="keep"`` accepts bytes after the last section and keeps them in
+    ``Sod.trailing`` (``b""`` when there are none), so that build writes them back; by
+    default they are an error saying how many there are and where they start.
+
+    Raises:
+        SodParseError: truncated or corrupt data, or (by default) bytes after the end of the file.
+        UnsupportedVersionError: a version the codec does not decode (1.0, 1.2, unknown).
+    """
+    if not isinstance(data, (bytes, bytearray, memoryview)):
+        raise TypeError(f"parse() takes bytes, not {type(data).__name__}")
+    if trailing not in TRAILING:
+        raise ValueError(f"trailing must be one of {TRAILING}, not {trailing!r}")
+    data = bytes(data)
+    if fastpath.ENABLED:
+        try:
+            return fastpath.parse(data, SOD, trailing=trailing)
+        except SchemaError:  # a fault of the schema or the generator: never hidden
+            raise
+        except Exception:  # declined or failed: the interpreted parse decides, with its errors
+            pass
+    stream = io.BytesIO(data)
+    try:
+        sod = SOD.parse_stream(stream, trailing=trailing)
+    except Exception as exc:  # every failure becomes a SodError, located by a traced re-read
+        raise _locate_parse_error(data, exc, trailing) from None
+    end = stream.tell()
+    if end != len(data):
+        raise SodParseError(
+            f"{count(len(data) - end, 'byte')} after the end of the SOD data (file is {count(len(data), 'byte')})",
+            path="",
+            offset=end,
+            version=sod.version,
+        )
+    return sod
+
+
+class _TracedStream(io.BytesIO):
+    """Remembers where the last read started: the field that failed, when a parse fails."""
+
+    last_read = 0
+
+    def read(self, size=-1):
+        self.last_read = self.tell()
+        return super().read(size)
+
+    def readinto(self, buffer):
+        self.last_read = self.tell()
+        return super().readinto(buffer)
+
+
+def _locate_parse_error(data: bytes, first: Exception, trailing: str) -> SodError:
+    stream = _TracedStream(data)
+    exc: Exception = first
+    try:
+        SOD.parse_stream(stream, trailing=trailing)
+    except Exception as again:
+        exc = again
+    offset = min(stream.last_read, len(data))
+    version = _version_in(data)
+    cls = UnsupportedVersionError if isinstance(exc, VersionError) else SodParseError
+    return cls(_reason(exc), path=_field_path(exc), offset=offset, version=version)
+
+
+def _version_in(data: bytes) -> str | None:
+    """The version named by the bits where the schema puts the version field, for the error."""
+    offset = version_offset(SOD)
+    if offset < 0 or len(data) < offset + 4:
+        return None
+    row = version_of_bits(struct.unpack_from("<I", data, offset)[0])
+    return row.name if row else None
+
+
+# --------------------------------------------------------------------------------------------
+# build
+
+
+def build(sod: Sod) -> bytes:
+    """Encode a :class:`Sod` to bytes. Counts are derived; nothing is written on failure.
+
+    Raises:
+        SodBuildError: a value the format or the object's version cannot hold, with its path.
+    """
+    if not isinstance(sod, Sod):
+        raise SodBuildError(f"build() takes a Sod, not {type(sod).__name__}")
+    if fastpath.ENABLED:
+        try:
+            return fastpath.build(sod, SOD)
+        except SchemaError:
+            raise
+        except Exception:  # declined: the interpreted build decides, with its errors
+            pass
+    stream = io.BytesIO()
+    try:
+        SOD.build_stream(sod, stream)
+    except Exception as exc:
+        raise SodBuildError(
+            _reason(exc), path=_field_path(exc), offset=stream.tell(), version=_str_or_none(sod.version)
+        ) from None
+    return stream.getvalue()
+
+
+def _str_or_none(value: Any) -> str | None:
+    return value if isinstance(value, str) else None
+
+
+# --------------------------------------------------------------------------------------------
+# sizeof: a walk of the schema with the object's values
+
+
+def sizeof(sod: Sod) -> int:
+    """The number of bytes ``build(sod)`` produces, computed from the schema without building.
+
+    Raises:
+        SodBuildError: the same value errors that build would raise.
+    """
+    if not isinstance(sod, Sod):
+        raise SodBuildError(f"sizeof() takes a Sod, not {type(sod).__name__}")
+    if fastpath.ENABLED:
+        try:
+            return fastpath.sizeof(sod, SOD)
+        except SchemaError:
+            raise
+        except Exception:  # declined: the interpreted walk decides, with its errors
+            pass
+    context = root_context(sizing=True)
+    try:
+        return size_of(SOD, sod, context, "(sizeof)")
+    except Exception as exc:
+        raise SodBuildError(_reason(exc), path=_field_path(exc), version=_str_or_none(sod.version)) from None
+
+
+class _Size(Walker):
+    """The size walk: a rule per block, each answering the size of the value it would build.
+
+    A block that holds variable-size data answers for itself (``sizeof_value`` of
+    :mod:`sodschema.format.primitives`); the rules here are for construct's own blocks.
+    """
+
+    name = "sizeof"
+
+
+def size_of(con: Construct, obj: Any, context: Container, path: str) -> int:
+    """The size in bytes of ``obj`` built by ``con`` in ``context``."""
+    try:
+        rule = _Size.rules[type(con)]
+    except KeyError:
+        raise _Size.missing(con) from None
+    return rule(con, obj, context, path)
+
+
+def _size_renamed(con, obj, context, path):
+    return size_of(con.subcon, obj, context, f"{path} -> {con.name}" if con.name else path)
+
+
+def _size_struct(con, obj, context, path):
+    inner = record_context(context, obj)
+    total = 0
+    for sc in con.subcons:
+        total += size_of(sc, obj.get(sc.name) if sc.name else None, inner, path)
+    return total
+
+
+def _size_format(con, obj, context, path):
+    try:
+        struct.pack(con.fmtstr, obj)
+    except struct.error as exc:
+        raise FieldError(f"cannot store {obj!r} as {con.fmtstr}: {exc}", path=path) from None
+    return con.length
+
+
+def _size_adapter(con, obj, context, path):
+    return size_of(con.subcon, con._encode(obj, context, path), context, path)
+
+
+def _size_bytes(con, obj, context, path):
+    length = evaluate(con.length, context)
+    if not isinstance(obj, (bytes, bytearray)) or len(obj) != length:
+        raise FieldError(f"expected {count(length, 'byte')}, got {obj!r}", path=path)
+    return length
+
+
+def _size_magic(con, obj, context, path):
+    con._encode(obj, context, path)  # refuses what build refuses
+    return con.length
+
+
+def _size_switch(con, obj, context, path):
+    key = evaluate(con.keyfunc, context)
+    return size_of(con.cases.get(key, con.default), obj, context, path)
+
+
+def _own(con, obj, context, path):
+    return con.sizeof_value(obj, context, path, size_of)
+
+
+_Size.rules.update({
+    Renamed: _size_renamed,
+    Hinted: _size_renamed,
+    Struct: _size_struct,
+    FormatField: _size_format,
+    Bytes: _size_bytes,
+    type(GreedyBytes): lambda con, obj, context, path: len(obj),
+    Switch: _size_switch,
+    Magic: _size_magic,
+    VersionField: _size_adapter,
+    IntEnumField: _size_adapter,
+    Record: _size_adapter,
+    **{cls: _own for cls in (Count, Guard, ByVersion, Items, BulkArray, Float32, Identifier, Unknown)},
+})
+"""Rules with the signature of ``sizeof_value`` (no walker argument): the walk calls them directly."""
+
+
+# --------------------------------------------------------------------------------------------
+# files
+
+
+def load(path: PathLike, *, trailing: str = "error") -> Sod:
+    """Read and parse a SOD file (``trailing`` as in :func:`parse`). A ``SodError`` from it
+    names the file in its reason."""
+    data = Path(path).read_bytes()
+    try:
+        return parse(data, trailing=trailing)
+    except SodError as exc:
+        raise type(exc)(f"{os.fspath(path)}: {exc.reason}", path=exc.path, offset=exc.offset,
+                        version=exc.version) from None
+
+
+def save(sod: Sod, path: PathLike) -> int:
+    """Build ``sod`` and write it to ``path`` atomically; returns the number of bytes written.
+
+    The object is built in memory first, so a build error leaves the file system untouched,
+    and the bytes go to a temporary file in the same folder that replaces ``path`` only once
+    complete: a failed save never leaves a partial file.
+    """
+    return atomic_write(path, build(sod))
+
+
+# --------------------------------------------------------------------------------------------
+# error wording
+
+
+def _field_path(exc: Exception) -> str:
+    """``(parsing) -> nodes -> nodes[3] -> mesh -> mesh`` -> ``nodes[3].mesh``."""
+    raw = getattr(exc, "path", None)
+    if not raw:
+        return ""
+    parts: list[str] = []
+    for part in raw.split(" -> ")[1:]:
+        if not part or part == "None" or part == "(???)":
+            continue
+        if parts and (part == parts[-1] or part.startswith(parts[-1] + "[")):
+            parts[-1] = part
+            continue
+        parts.append(part)
+    return ".".join(parts)
+
+
+_SHORT_READ = re.compile(r"stream read less than specified amount, expected (\d+), found (\d+)")
+
+
+def _reason(exc: Exception) -> str:
+    if isinstance(exc, ConstructError):
+        text = str(exc)
+        if getattr(exc, "path", None) and text.startswith("Error in path"):
+            text = text.split("\n", 1)[1] if "\n" in text else ""
+        short = _SHORT_READ.match(text)
+        if short:
+            need, left = short.groups()
+            return f"file ends inside this field: {count(int(need), 'byte')} needed, {left} left"
+        return text or type(exc).__name__
+    return f"unexpected {type(exc).__name__}: {exc}"

@@ -1,0 +1,70 @@
+"""Texture files for a model: ``<name>.tga`` found by name in a folder and its subfolders.
+
+SOD files name their textures without a folder or an extension (``Fbattle``); the game looks
+them up in its texture folder, and Windows compares names without case. A :class:`TextureFolder`
+does the same: every ``.tga`` under the folder, keyed by its lower-case stem (the first one in
+sorted path order wins). A name with a folder part or a ``.tga`` ending (``ships\\hull.tga``
+occurs; ``sod validate`` warns about it) is also tried without them. Only files found under
+the folder are ever read, whatever a name from a file says.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from pathlib import Path
+from typing import Union
+
+__all__ = ["TextureFolder", "texture_keys"]
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+
+def texture_keys(name: str) -> list[str]:
+    """Lower-case stems to look a texture name up by: the name, then its last path component,
+    each also without a ``.tga`` ending."""
+    keys: list[str] = []
+    for candidate in (name, re.split(r"[\\/]", name)[-1]):
+        low = candidate.lower()
+        for key in (low, low[:-4] if low.endswith(".tga") else low):
+            if key and key not in keys:
+                keys.append(key)
+    return keys
+
+
+class TextureFolder:
+    """``<name>.tga`` files under a folder, found by name case-insensitively."""
+
+    def __init__(self, folder: PathLike | None) -> None:
+        self.files: dict[str, Path] = {}
+        self.given = folder is not None
+        if folder is not None:
+            root = Path(folder)
+            if not root.is_dir():
+                raise NotADirectoryError(f"texture folder {root} is not a folder")
+            for path in sorted(root.rglob("*")):
+                if path.suffix.lower() == ".tga" and path.is_file():
+                    self.files.setdefault(path.stem.lower(), path)
+
+    def find(self, name: str) -> Path | None:
+        """The file for a texture name, or ``None``."""
+        return next((self.files[k] for k in texture_keys(name) if k in self.files), None)
+
+    def image(self, name: str):
+        """The texture as a loaded Pillow image (RGB, or RGBA when the file has alpha), or why
+        not (a string)."""
+        path = self.find(name)
+        if path is None:
+            return f"texture {name!r}: no {name}.tga in the texture folder"
+        try:
+            from PIL import Image
+        except ImportError:  # pragma: no cover - Pillow comes with the render and gltf extras
+            from ..base.install import install_hint
+
+            return f"texture {name!r}: reading TGA needs Pillow, which {install_hint()} installs"
+        try:
+            with Image.open(path) as image:
+                image.load()
+                return image.convert("RGBA" if "A" in image.getbands() else "RGB")
+        except Exception as exc:  # noqa: BLE001  (Pillow raises many kinds for a broken file)
+            return f"texture {name!r}: {path.name} could not be read ({type(exc).__name__}: {exc})"
