@@ -72,7 +72,26 @@ def _prepare(argv: Sequence[str] | None) -> argparse.Namespace:
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     argv = list(sys.argv[1:] if argv is None else argv)
     first = next((a for a in argv if not a.startswith("-")), None)
-    return make_parser(first if first in COMMANDS else None).parse_args(argv)
+    parser = make_parser(first if first in COMMANDS else None)
+    args, extras = parser.parse_known_args(argv)
+    return _after_double_dash(parser, args, extras)
+
+
+def _after_double_dash(parser: argparse.ArgumentParser, args: argparse.Namespace,
+                       extras: list[str]) -> argparse.Namespace:
+    """``--`` ends the options wherever it stands: what follows it is files, also after the
+    files before it (``sod check A.sod --json -- -B.sod``), and a trailing one ends nothing
+    (``sod check A.sod --``), where argparse calls what it left over unrecognized."""
+    if "--" in extras:
+        at = extras.index("--")
+        extras, files = extras[:at], extras[at + 1:]
+        if files and isinstance(getattr(args, "files", None), list):
+            args.files.extend(files)
+        else:
+            extras += files
+    if extras:
+        parser.error(f"unrecognized arguments: {' '.join(extras)}")
+    return args
 
 
 def _execute(args: argparse.Namespace) -> int:

@@ -23,6 +23,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..base.words import count as plural
 from . import versions as _table
 from .versions import SUPPORTED, VersionSet, version_named, version_of_bits
 from construct.expr import ExprMixin
@@ -395,7 +396,7 @@ class Items(Subconstruct):
         if not isinstance(obj, (list, tuple)):
             raise FieldError(f"expected a list, got {type(obj).__name__}", path=path)
         if len(obj) != count:
-            raise FieldError(f"count {count} does not match {len(obj)} items", path=path)
+            raise FieldError(f"count {count} does not match {plural(len(obj), 'item')}", path=path)
         sub = self.subcon
         for i, item in enumerate(obj):
             context._index = i

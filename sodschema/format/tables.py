@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..base.words import count
 from .model import LegacyEntry, LightingMaterial, Mesh, Sod
 from .schema import MESH
 from .tree import TreeNode
@@ -90,11 +91,11 @@ def table_mismatches(sod: Sod) -> list[TableMismatch]:
     table = sod.legacy_table or []
     materials = sod.lighting_materials
     if len(table) != len(ordered):
-        found.append(TableMismatch("legacy_table", f"the texture table has {len(table)} entries for "
-                                   f"{len(ordered)} mesh nodes (one per mesh node, in post-order)"))
+        found.append(TableMismatch("legacy_table", f"the texture table has {count(len(table), 'entry', 'entries')} for "
+                                   f"{count(len(ordered), 'mesh node')} (one per mesh node, in post-order)"))
     if not len(ordered) <= len(materials) <= len(ordered) + 1:
-        found.append(TableMismatch("lighting_materials", f"{len(materials)} lighting materials for "
-                                   f"{len(ordered)} mesh nodes (one per mesh node in post-order, maybe one more)"))
+        found.append(TableMismatch("lighting_materials", f"{count(len(materials), 'lighting material')} for "
+                                   f"{count(len(ordered), 'mesh node')} (one per mesh node in post-order, maybe one more)"))
     for i, (index, mesh) in enumerate(ordered):
         where = f"nodes[{index}]"
         if i < len(table) and table[i].first != (mesh.texture or ""):

@@ -34,7 +34,8 @@ How names resolve:
 - Textures (X701): every name of :func:`~sodschema.semantics.scene.texture_names` (the texture, or
   each entry of a 1.93 texture list, bump maps too, and the assimilation texture) is looked
   up as ``NAME.tga`` by file name, case-insensitively (the game runs on Windows), in the
-  texture folders and below; the first folder given that has it wins. The name is taken as
+  texture folders and below; the first folder given that has it wins, and within a folder the
+  true-colour copy (the game's ``RGB/``, 24 or 32 bits) over a palette one (``Index8/``). The name is taken as
   written: one with a folder part or a ``.tga`` ending (validate's M205) is not stripped, as
   the game adds ``.tga`` itself (``sod render`` and the glTF export are more forgiving). A missing name is
   reported once per file, with the nodes that use it. A name found is checked once per run
@@ -68,6 +69,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from ..base.words import count
 from ..format.model import LightingMaterial, NodeType, Sod
 from ..semantics.scene import Role, lighting_model, node_role
 from .spr import SpriteTables, load_tables
@@ -210,22 +212,20 @@ def _hardpoints(sod: Sod) -> list[Finding]:
 class Resources:
     """What names resolve against; ``None`` means not given, so those names are not checked."""
 
-    textures: dict[str, Path] | None = None
-    """Lower-cased texture name (file name without ``.tga``) -> its file."""
+    textures: TextureFolder | None = None
+    """The texture folders: :attr:`TextureFolder.files` maps each lower-cased texture name (file
+    name without ``.tga``) to its file."""
     sprites: SpriteTables | None = None
 
 
 def find_textures(folders: Iterable[Path | str]) -> dict[str, Path]:
     """``NAME.tga`` files (any case) in the folders and below (:class:`~sodschema.game.textures.TextureFolder`),
-    keyed by lower-cased ``NAME``; where several folders have a name, the first folder's wins.
+    keyed by lower-cased ``NAME``; where several folders have a name, the first folder's wins,
+    and within a folder the true-colour copy (``RGB/``) over a palette one (``Index8/``).
 
     Raises ``NotADirectoryError`` for a folder that is not one.
     """
-    found: dict[str, Path] = {}
-    for folder in folders:
-        for key, path in TextureFolder(folder).files.items():
-            found.setdefault(key, path)
-    return found
+    return TextureFolder(list(folders)).files
 
 
 def load_resources(textures: Iterable[Path | str] | None = None,
@@ -233,7 +233,7 @@ def load_resources(textures: Iterable[Path | str] | None = None,
     """Index the texture folders and read the sprite tables (``None``: that check is off)."""
     resources = Resources()
     if textures is not None:
-        resources.textures = find_textures(textures)
+        resources.textures = TextureFolder(list(textures))
     if sprites is not None:
         for place in sprites:
             if not Path(place).exists():
@@ -265,7 +265,7 @@ def check(files: dict[Path, FileFacts], resources: Resources,
     for path, facts in files.items():
         findings = list(facts.findings)
         if resources.textures is not None:
-            findings.extend(_textures(facts, resources.textures, tga_problems))
+            findings.extend(_textures(facts, resources.textures.files, tga_problems))
         if resources.sprites is not None:
             findings.extend(_sprites(facts, resources.sprites))
         findings.extend(conflicts.get(path, []))
@@ -275,7 +275,7 @@ def check(files: dict[Path, FileFacts], resources: Resources,
 
 def _nodes(uses: Sequence[tuple[str, ...]]) -> str:
     names = list(dict.fromkeys(repr(u[-1]) for u in uses))
-    return f"{len(uses)} node(s): {_names(names)}" if len(uses) > 1 else f"node {names[0]}"
+    return f"{count(len(uses), 'node')}: {_names(names)}" if len(uses) > 1 else f"node {names[0]}"
 
 
 def _textures(facts: FileFacts, textures: dict[str, Path], tga_problems: dict[Path, str | None]) -> list[Finding]:

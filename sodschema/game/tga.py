@@ -22,6 +22,8 @@ import struct
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..base.words import count
+
 __all__ = ["HEADER_SIZE", "TgaHeader", "check_tga", "read_header"]
 
 HEADER_SIZE = 18
@@ -62,7 +64,7 @@ class TgaHeader:
 def read_header(head: bytes) -> TgaHeader | str:
     """The header of a file that begins with ``head``, or why it is not a TGA image (a string)."""
     if len(head) < HEADER_SIZE:
-        return f"{len(head)} bytes, shorter than the {HEADER_SIZE}-byte TGA header"
+        return f"{count(len(head), 'byte')}, shorter than the {HEADER_SIZE}-byte TGA header"
     (id_length, cmap_type, image_type, _first, cmap_length, cmap_depth,
      _x, _y, width, height, depth, _descriptor) = _HEADER.unpack_from(head)
     header = TgaHeader(id_length, cmap_type, image_type, cmap_length, cmap_depth, width, height, depth)

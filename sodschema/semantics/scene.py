@@ -38,6 +38,7 @@ __all__ = [
     "mesh_groups",
     "most_detailed",
     "game_view",
+    "lod_levels",
     "is_overlay",
     "LodChoice",
     "Triangles",
@@ -226,16 +227,29 @@ def _triangle_count(sod: Sod, t: TreeNode, memo: dict[int, int]) -> int:
     return memo[t.index]
 
 
-def _chosen_level(sod: Sod, current: TreeNode, lod: LodChoice, memo: dict[int, int]) -> TreeNode | None:
-    """The child of ``current`` kept where its children are levels of detail, or ``None``
-    when they are not (or ``lod`` is ``"all"``)."""
-    if lod == "all":
-        return None
+def _levels(current: TreeNode) -> list[tuple[int, TreeNode]]:
+    """The children of ``current`` that are levels of detail, with their numbers: null nodes
+    named ``lodN``, or every child of a LOD-control node (numbered in order) that has none."""
     children = current.children
     levels = [(int(m.group(1)), c) for c in children
               if c.node.node_type == NodeType.NULL and (m := _LOD.fullmatch(c.node.name))]
     if not levels and current.node.node_type == NodeType.LOD_CONTROL:
         levels = list(enumerate(children))
+    return levels
+
+
+def lod_levels(sod: Sod) -> list[int]:
+    """The level numbers a ``lod=N`` view can choose (:func:`game_view`), sorted; empty for a
+    model without levels of detail."""
+    return sorted({number for root in sod.tree() for _, t in root.walk() for number, _ in _levels(t)})
+
+
+def _chosen_level(sod: Sod, current: TreeNode, lod: LodChoice, memo: dict[int, int]) -> TreeNode | None:
+    """The child of ``current`` kept where its children are levels of detail, or ``None``
+    when they are not (or ``lod`` is ``"all"``)."""
+    if lod == "all":
+        return None
+    levels = _levels(current)
     if not levels:
         return None
     if not isinstance(lod, str):

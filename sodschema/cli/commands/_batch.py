@@ -44,8 +44,10 @@ output of a single input, and several inputs with such an ``-o`` are a usage err
 file whose suffix names another format a ``sod`` command writes (``sod dump -o ship.sod``; see
 :data:`sodschema.base.outputs.FILE_FORMATS`); a suffix of no such format is the user's to choose.
 Unless ``--force``, an output is refused when it is one of the inputs or when a file of that
-name exists (names compared without case, as Windows and macOS file systems compare them); two
-inputs that would write the same output are refused even with ``--force`` (the second fails).
+name exists (names compared without case, as Windows and macOS file systems compare them); with
+``--force`` such a file is replaced under its own name (``ship.sod`` beside ``Ship.SOD`` writes
+``Ship.SOD``, as on those systems, not a second file); two inputs that would write the same
+output are refused even with ``--force`` (the second fails).
 
 Results: ``work`` may return :class:`WithWarnings` to add warnings about a file that succeeded;
 they are printed on stderr as ``sod COMMAND: PATH: warning: ...`` and the result goes on to
@@ -206,9 +208,13 @@ def _plan(paths: list[Path], output: str | None, suffix: str | None, force: bool
             key = str(target.resolve()).casefold()
             if key in claimed:
                 raise OSError(f"output {target} is already written for {claimed[key]}")
-            if not force and (found := existing(target)) is not None:
-                shown = target if found == target.name else f"{target} (as {found})"
-                raise OSError(f"{shown} exists; refusing to replace it (use --force)")
+            if (found := existing(target)) is not None:
+                if not force:
+                    shown = target if found == target.name else f"{target} (as {found})"
+                    raise OSError(f"{shown} exists; refusing to replace it (use --force)")
+                # the existing file is replaced under its own name, as Windows and macOS would:
+                # writing `ship.sod` beside `Ship.SOD` on Linux would leave two files
+                target = target.with_name(found)
             claimed[key] = path
             planned.append(target)
         except OSError as exc:

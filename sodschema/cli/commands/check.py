@@ -1,14 +1,17 @@
 """``sod check``: a whole mod checked against the game's textures, sprite tables and base files.
 
-``sod check PATH... [--textures DIR...] [--sprites DIR...] [--base DIR...] [--json] [-q] [--strict]``
+``sod check PATH... [--textures DIR]... [--sprites DIR]... [--base DIR]... [--json] [-q] [-v] [--strict]``
 
 Every finding of ``sod validate`` for each file, then the checks of :mod:`sodschema.game.check`
 (codes ``X7xx``): texture names against the ``.tga`` files of the texture folders, sprite and
 emitter names against the sprite tables, lighting materials against the other files (those
 of the check and of ``--base``, which are read for their lighting materials but get no
 findings), duplicate hardpoint names. A check without ``--textures`` (``--sprites``) does not
-check texture (sprite and emitter) names, and says so. The option lists take several folders:
-give the PATHs first, or end a list with ``--``.
+check texture (sprite and emitter) names, and says so. Each of ``--textures``, ``--sprites`` and
+``--base`` takes one folder and is given once per folder (``--textures mod --textures game``:
+the first folder that has a name wins), so the PATHs may come before or after them. ``-v``
+says on stderr which file each texture name was found as (the true-colour copy of the
+game's ``RGB/`` folder is taken over an ``Index8/`` palette copy of the same name).
 
 Printed like ``sod validate``: ``FILE: SEVERITY CODE PATH: message``, the sprite tables' own
 findings first (their path is ``line N``), then each file in input order; ``--json`` prints one
@@ -37,17 +40,20 @@ HELP = "check SOD files against texture folders, sprite tables and each other (e
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """``PATH... [--textures DIR...] [--sprites DIR...] [--base DIR...] [--json] [-q] [--strict]``."""
+    """``PATH... [--textures DIR]... [--sprites DIR]... [--base DIR]... [--json] [-q] [-v] [--strict]``."""
     add_batch_arguments(parser)
-    parser.add_argument("--textures", nargs="+", action="extend", metavar="DIR",
-                        help="folders holding the .tga textures (the mod's, then the game's)")
-    parser.add_argument("--sprites", nargs="+", action="extend", metavar="DIR",
-                        help="folders holding the .spr sprite tables (or tables, with what they include)")
-    parser.add_argument("--base", nargs="+", action="extend", metavar="DIR", default=[],
-                        help="the base game's SOD files: their lighting materials are compared, they get no findings")
+    parser.add_argument("--textures", action="append", metavar="DIR",
+                        help="a folder holding .tga textures; repeat it for several (the mod's, then the game's)")
+    parser.add_argument("--sprites", action="append", metavar="DIR",
+                        help="a folder holding .spr sprite tables (or a table, with what it includes); repeatable")
+    parser.add_argument("--base", action="append", metavar="DIR", default=[],
+                        help="the base game's SOD files (a folder or file; repeatable): their lighting materials "
+                             "are compared, they get no findings")
     parser.add_argument("--json", action="store_true", help="print the findings as one JSON document")
     parser.add_argument("--strict", action="store_true", help="warnings count as errors for the exit status")
     parser.add_argument("-q", "--quiet", action="store_true", help="do not print info findings (still counted)")
+    parser.add_argument("-v", "--verbose", action="store_true",
+                        help="say on stderr which .tga file each texture name was found as")
 
 
 def check_facts(task: Task) -> FileFacts:
@@ -75,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"sod check: no {option}: {what} not checked", file=err)
         elif empty:
             kind = ".tga" if option == "--textures" else ".spr"
-            print(f"sod check: {option} {' '.join(given)}: no {kind} files there", file=err)
+            print(f"sod check: {' '.join(f'{option} {folder}' for folder in given)}: no {kind} files there", file=err)
             return 2
 
     facts: dict[Path, FileFacts] = {}
@@ -103,6 +109,14 @@ def run(args: argparse.Namespace) -> int:
         run_batch("check --base", base_args, base_facts, report=keep)
 
     found = check(facts, resources, base)
+    if args.verbose and resources.textures is not None:
+        used: dict[str, str] = {}  # lower-cased name -> the name as first written
+        for result in facts.values():
+            for key, uses in result.textures.items():
+                used.setdefault(key, uses[0][0])
+        for key, name in used.items():
+            if key in resources.textures.files:  # X701 speaks of the others
+                print(f"sod check: {resources.textures.describe(name)}", file=err)
     findings = FindingsReport("check", as_json=args.json, strict=args.strict, quiet=args.quiet)
     for path, table in table_findings(resources).items():
         findings.add(str(path), None, table)

@@ -26,7 +26,7 @@ from ...base.errors import SodError
 from ...format.versions import SUPPORTED
 from ._batch import Task, add_batch_arguments, run_batch, write_output
 from ._files import SOD_SUFFIXES
-from ._views import add_lod_arguments
+from ._views import add_lod_arguments, require_level
 from ...base.words import count
 
 GLTF_SUFFIXES = (".glb", ".gltf")
@@ -88,6 +88,7 @@ def convert_file(task: Task) -> str:
         return _import_file(task)
     sod = load(task.path)
     if options.to is not None:
+        require_level(sod, options.lod)
         from ...gltf import save_gltf
 
         view_only = options.lod is not None or options.overlays

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from ..exits import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ...base.outputs import atomic_write
+from ...base.words import count
 from ...derived.spec import FILES, FORMATS, generate
 
 HELP = "write the format documentation generated from the schema (spec/sod.md, sod.ksy, sod.svg)"
@@ -47,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
                 print(f"{path}: unchanged")
                 continue
             size = atomic_write(path, text.encode("utf-8"))
-            print(f"{path}: wrote {size} bytes")
+            print(f"{path}: wrote {count(size, 'byte')}")
     except OSError as exc:
         print(f"sod doc: {exc}", file=sys.stderr)
         return EXIT_FAILED

@@ -133,6 +133,9 @@ def run(args: argparse.Namespace) -> int:
             print(f"sod generate: {exc}", file=sys.stderr)
             return EXIT_FAILED
     level = "plausible" if args.plausible else "structural"
-    print(f"{folder}: wrote {count(len(files), f'{level} SOD {args.sod_version} file')} ({count(total, 'byte')}), "
-          f"seed {args.seed}")
+    if version is None:  # each file of a version drawn for it
+        kind = f"{count(len(files), f'{level} SOD file')} (any version, {count(total, 'byte')})"
+    else:
+        kind = f"{count(len(files), f'{level} SOD {args.sod_version} file')} ({count(total, 'byte')})"
+    print(f"{folder}: wrote {kind}, seed {args.seed}")
     return EXIT_OK

@@ -16,6 +16,7 @@ import sys
 from collections import Counter
 from typing import Any
 
+from ...base.words import count
 from ...codec import parse
 from ...format.model import Mesh, NodeType, Sod
 from ...semantics.scene import Role, counts, mesh_counts, meshes, node_mesh, node_role, texture_names
@@ -138,8 +139,9 @@ def _node_line(sod: Sod, tree_node: TreeNode, role: str) -> str:
         textures = _textures(mesh)
         numbers = mesh_counts(mesh)
         named = f"mesh {node.mesh_name!r}: " if node.mesh_name else ""
-        polygons = f"{len(mesh.polygons)} polygons, " if mesh.polygons is not None else ""
-        extra = (f" ({named}{numbers['vertices']} vertices, {polygons}{numbers['triangles']} triangles"
+        polygons = f"{count(len(mesh.polygons), 'polygon')}, " if mesh.polygons is not None else ""
+        extra = (f" ({named}{count(numbers['vertices'], 'vertex', 'vertices')}, {polygons}"
+                 f"{count(numbers['triangles'], 'triangle')}"
                  + (f", {' + '.join(textures)}" if textures else "") + ")")
     elif node.mesh_name:
         extra = f" (mesh {node.mesh_name!r}, which the mesh list does not hold)"

@@ -2,8 +2,11 @@
 
 The picture's format is the one its file suffix names (``-o ship.jpg`` writes JPEG; PNG
 beside each input or into an ``-o`` folder); a suffix Pillow is not asked to write is a usage
-error. A texture not found in ``--textures DIR`` is a warning, and its mesh is drawn
-untextured; a model with nothing to draw is a warning too (the picture is still written).
+error. ``--textures DIR`` is repeatable (the first folder that has a name wins; within a
+folder the true-colour copy of the game's ``RGB/`` over an ``Index8/`` palette copy), and
+``-v`` lists the file each texture was read from. A texture not found is a warning, and its
+mesh is drawn untextured; a model with nothing to draw is a warning too (the picture is still
+written). ``--lod N`` on a model without level ``N`` fails that file, naming the levels it has.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ from pathlib import Path
 
 from ...codec import load
 from ._batch import Task, WithWarnings, add_batch_arguments, output_is_folder, run_batch, write_output
-from ._views import add_lod_arguments
+from ._views import add_lod_arguments, require_level
 from ...base.words import count
 
 HELP = "draw a preview picture of SOD files (the game's view, shaded or textured, hardpoints marked)"
@@ -32,10 +35,11 @@ class RenderOptions:
     elevation: float
     wireframe: bool
     hardpoints: bool
-    textures: str | None = None
+    textures: tuple[str, ...] = ()
     lod: str | int = "best"
     overlays: bool = False
     labels: bool = False
+    verbose: bool = False
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -57,18 +61,20 @@ def _view(text: str):
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """``FILE... [-o PATH] [--wireframe] [--size WxH] [--view VIEW] [--textures DIR] [--labels] ...``."""
+    """``FILE... [-o PATH] [--wireframe] [--size WxH] [--view VIEW] [--textures DIR]... [--labels] [-v] ...``."""
     parser.add_argument("--wireframe", action="store_true", help="draw every triangle edge instead of shading")
     parser.add_argument("--size", type=_size, default=(800, 600), metavar="WxH",
                         help="picture size in pixels (default: 800x600)")
     parser.add_argument("--view", type=_view, default=None, metavar="VIEW",
                         help="three-quarter (default), front, back, left, right, top, bottom, or "
                              "AZIMUTH,ELEVATION in degrees (azimuth 0 = front, 90 = right side)")
-    parser.add_argument("--textures", metavar="DIR",
-                        help="draw textures: NAME.tga for each texture, found in DIR and its subfolders (any case)")
+    parser.add_argument("--textures", action="append", default=[], metavar="DIR",
+                        help="draw textures: NAME.tga for each texture, found in DIR and its subfolders (any case; "
+                             "the 24/32-bit copy over an 8-bit one); repeatable, the first folder that has it wins")
     parser.add_argument("--labels", action="store_true",
                         help="name the hardpoints, show their facing, mark sprites and emitters")
     parser.add_argument("--no-hardpoints", action="store_true", help="do not mark the hardpoints")
+    parser.add_argument("-v", "--verbose", action="store_true", help="say which .tga file each texture was read from")
     add_lod_arguments(parser)
     add_batch_arguments(parser, outputs=SUFFIX)
 
@@ -81,6 +87,7 @@ def render_file(task: Task) -> WithWarnings:
     options: RenderOptions = task.options
     assert task.output is not None, "the runner plans an output for every file"
     sod = load(task.path)
+    require_level(sod, options.lod)
     folder = TextureFolder(options.textures) if options.textures else None
     scene = collect(sod, lod=options.lod, overlays=options.overlays, textures=folder)
     picture = render(sod, size=options.size, view=View(options.azimuth, options.elevation),
@@ -91,8 +98,10 @@ def render_file(task: Task) -> WithWarnings:
         warnings.append("nothing to draw: no mesh with triangles in the view"
                         + (" (try --lod all or --overlays)" if options.lod != "all" or not options.overlays else ""))
     width, height = options.size
-    return WithWarnings(f"{task.path} -> {task.output} ({width}x{height}, {count(len(scene.triangles), 'triangle')})",
-                        tuple(warnings))
+    line = f"{task.path} -> {task.output} ({width}x{height}, {count(len(scene.triangles), 'triangle')})"
+    if options.verbose and folder is not None:
+        line += "".join(f"\n  {folder.describe(name)}" for name in folder.used)
+    return WithWarnings(line, tuple(warnings))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -108,10 +117,12 @@ def run(args: argparse.Namespace) -> int:
             print(f"sod render: -o {args.output}: cannot write {suffix or 'suffix-less'} pictures; "
                   f"name it {' or '.join(PICTURE_FORMATS)}", file=sys.stderr)
             return 2
-    if args.textures is not None and not Path(args.textures).is_dir():
-        print(f"sod render: --textures {args.textures}: not a folder", file=sys.stderr)
-        return 2
+    for folder in args.textures:
+        if not Path(folder).is_dir():
+            print(f"sod render: --textures {folder}: not a folder", file=sys.stderr)
+            return 2
     view = args.view or DEFAULT_VIEW
     options = RenderOptions(args.size, view.azimuth, view.elevation, args.wireframe, not args.no_hardpoints,
-                            textures=args.textures, lod=args.lod, overlays=args.overlays, labels=args.labels)
+                            textures=tuple(args.textures), lod=args.lod, overlays=args.overlays, labels=args.labels,
+                            verbose=args.verbose)
     return run_batch("render", args, render_file, options=options, suffix=SUFFIX, writes=PICTURE_FORMATS)
