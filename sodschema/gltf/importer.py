@@ -77,22 +77,19 @@ Blender keeps, or in ``asset.extras``), else 1.8.
 
 from __future__ import annotations
 
-import base64
-import binascii
 import copy
-import json
 import math
 import os
 import re
-import struct
 import urllib.parse
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Union, cast, overload
+from typing import Any, Union, cast
 
 import numpy as np
 
-from ..base.errors import SodError
+from .document import (FLOAT32_MAX, LINE_STRIP, MODE_NAMES, TRIANGLE_FAN, TRIANGLE_STRIP, TRIANGLES, Document,
+                       GltfImportError, fail, finite)
 from .contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIBUTE, ROLE_TYPES, UNLIT, Key, agrees,
                             alpha_mode, base_colour, compose, decompose, from_gltf_matrix, key_times, model_byte,
                             roughness, rows_of, texture_material_of)
@@ -101,7 +98,7 @@ from ..format.model import (AnimationChannel, AnimationReference, ChannelType, C
 from ..base.outputs import atomic_write, path_inside, safe_name
 from ..semantics.scene import lighting_byte, lighting_model, matrix34
 from ..format.tables import derived_tables, table_meshes, table_mismatches
-from ..format.versions import MAGICS, REFERENCE_VERSION, SUPPORTED
+from ..format.versions import REFERENCE_VERSION, SUPPORTED
 from ..base import words
 
 __all__ = ["GltfImport", "GltfImportError", "from_gltf", "load_gltf", "save_textures"]
@@ -111,21 +108,11 @@ PathLike = Union[str, "os.PathLike[str]"]
 LIMIT = 0xFFFF
 """Most vertices, texture coordinates, faces per group and nodes a SOD file can count."""
 
-SUPPORTED_EXTENSIONS = frozenset({"KHR_mesh_quantization", UNLIT, "KHR_materials_emissive_strength",
-                                  "KHR_texture_transform"})
-"""Extensions a file may require: read, or safe to ignore for a SOD model."""
-
-_COMPONENTS = {5120: ("<i1", 127.0), 5121: ("<u1", 255.0), 5122: ("<i2", 32767.0), 5123: ("<u2", 65535.0),
-               5125: ("<u4", None), 5126: ("<f4", None)}
-_WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 _SUFFIX = re.compile(r"^(.*)\.\d{3,}$")
-_MODE_NAMES = {0: "points", 1: "lines", 2: "line loops", 3: "line strips"}
-_REQUIRED = object()
-
-
-class GltfImportError(SodError):
-    """A glTF file that cannot be imported; ``path`` is the JSON path of the offending value."""
-
+_POSED = 1e-5
+"""How near a node's TRS must be to its animation's first key to count as Blender's posed copy
+of it: Blender evaluates its curves in float32 and changes axes, which moves a value by up to
+about 2e-6 (Zjemyard's ``cube2``: 1.7e-6 in a translation of 0.007)."""
 
 @dataclass
 class GltfImport:
@@ -141,318 +128,6 @@ class GltfImport:
 
 
 # --------------------------------------------------------------------------------------------
-# reading the container
-
-
-_FLOAT32_MAX = float(np.finfo(np.float32).max)
-_POSED = 1e-5
-"""How near a node's TRS must be to its animation's first key to count as Blender's posed copy
-of it: Blender evaluates its curves in float32 and changes axes, which moves a value by up to
-about 2e-6 (Zjemyard's ``cube2``: 1.7e-6 in a translation of 0.007)."""
-
-
-def _finite(value: Any) -> bool:
-    """A JSON number (not a bool) that float32 arithmetic can take: finite, and within the
-    float32 range (SOD stores float32; a larger number would become infinity there)."""
-    if type(value) is float:
-        return math.isfinite(value) and -_FLOAT32_MAX <= value <= _FLOAT32_MAX
-    return type(value) is int and -_FLOAT32_MAX <= value <= _FLOAT32_MAX
-
-
-def _fail(path: str, reason: str) -> GltfImportError:
-    return GltfImportError(reason, path=path)
-
-
-def _no_constant(name: str) -> Any:
-    raise ValueError(f"non-finite number {name} is not JSON")
-
-
-def _parse_json(data: bytes, path: str) -> dict:
-    try:
-        text = data.decode("utf-8-sig")
-        doc = json.loads(text, parse_constant=_no_constant)
-    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
-        raise _fail(path, f"not glTF JSON: {exc}") from None
-    if not isinstance(doc, dict):
-        raise _fail(path, "the glTF JSON is not an object")
-    return doc
-
-
-def _split_glb(data: bytes) -> tuple[dict, bytes | None]:
-    if len(data) < 20:
-        raise _fail("glb", f"a GLB needs a 12-byte header and a chunk; the file has {words.count(len(data), 'byte')}")
-    _, version, length = struct.unpack_from("<4sII", data)
-    if version != 2:
-        raise _fail("glb.header.version", f"GLB version {version}: only 2 is glTF 2.0")
-    if length != len(data):
-        raise _fail("glb.header.length", f"the header says {words.count(length, 'byte')}, the file has {len(data)}")
-    chunks: list[tuple[bytes, bytes]] = []
-    at = 12
-    while at < length:
-        if at + 8 > length:
-            raise _fail(f"glb.chunks[{len(chunks)}]", f"chunk header at byte {at} runs past the end")
-        size, kind = struct.unpack_from("<I4s", data, at)
-        if at + 8 + size > length:
-            raise _fail(f"glb.chunks[{len(chunks)}].chunkLength",
-                        f"chunk of {words.count(size, 'byte')} at byte {at} runs past the end ({length})")
-        chunks.append((kind, data[at + 8:at + 8 + size]))
-        at += 8 + size + (-size % 4 if at + 8 + size + (-size % 4) <= length else 0)
-    if not chunks or chunks[0][0] != b"JSON":
-        raise _fail("glb.chunks[0]", "the first GLB chunk is not JSON")
-    binary = chunks[1][1] if len(chunks) > 1 and chunks[1][0] == b"BIN\0" else None
-    return _parse_json(chunks[0][1], "glb.chunks[0]"), binary
-
-
-class _Reader:
-    """The glTF JSON with checked access to its objects, buffers and accessors."""
-
-    def __init__(self, data: bytes, folder: Path | None) -> None:
-        data = bytes(data)
-        self.budget = max(1 << 20, 16 * len(data))
-        """Most bytes an accessor without a buffer view (all zeros, or sparse) may expand to."""
-        if data[:4] == b"glTF":
-            self.json, self.binary = _split_glb(data)
-        elif data.startswith(MAGICS):  # the other direction: a SOD given to the import
-            magic = next(m for m in MAGICS if data.startswith(m))
-            raise _fail("", f"a SOD file, not glTF (it starts with {magic!r}); SOD becomes glTF with "
-                            "sod convert --to glb|gltf")
-        else:
-            self.json, self.binary = _parse_json(data, ""), None
-        self.folder = folder
-        self.buffers: dict[int, bytes] = {}
-        self.accessors: dict[int, np.ndarray] = {}
-        asset = self.get(self.json, "asset", dict, "asset")
-        version = self.get(asset, "version", str, "asset.version")
-        if not version.startswith("2."):
-            raise _fail("asset.version", f"glTF version {version!r}: only 2.x is read")
-        required = self.get(self.json, "extensionsRequired", list, "extensionsRequired", [])
-        for i, name in enumerate(required):
-            if not isinstance(name, str):
-                raise _fail(f"extensionsRequired[{i}]", f"expected an extension name, found {type(name).__name__}")
-            if name not in SUPPORTED_EXTENSIONS:
-                raise _fail(f"extensionsRequired[{i}]", f"the file requires the extension {name!r}, "
-                            "which this import does not decode" + (" (compressed geometry)" if name in (
-                                "KHR_draco_mesh_compression", "EXT_meshopt_compression",
-                                "KHR_meshopt_compression") else ""))
-
-    # -- plain values
-
-    def get(self, obj: dict, key: str, kind: Any, path: str, default: Any = _REQUIRED) -> Any:
-        if not isinstance(obj, dict):
-            raise _fail(path.rsplit(".", 1)[0], "expected an object")
-        if key not in obj:
-            if default is _REQUIRED:
-                raise _fail(path, "missing")
-            return default
-        value = obj[key]
-        if kind is int:
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise _fail(path, f"expected an integer, found {type(value).__name__}")
-        elif kind is float:
-            if not _finite(value):
-                raise _fail(path, f"expected a finite number, found {value!r:.40}")
-            value = float(value)
-        elif not isinstance(value, kind):
-            raise _fail(path, f"expected {getattr(kind, '__name__', kind)}, found {type(value).__name__}")
-        return value
-
-    def index(self, obj: dict, key: str, table: str, path: str, default: Any = _REQUIRED) -> Any:
-        value = self.get(obj, key, int, path, default)
-        if value is default and default is not _REQUIRED:
-            return value
-        if not 0 <= value < len(self.items(table)):
-            raise _fail(path, f"{table}[{value}] does not exist ({len(self.items(table))} {table})")
-        return value
-
-    def items(self, table: str) -> list:
-        value = self.json.get(table, [])
-        if not isinstance(value, list):
-            raise _fail(table, "expected an array")
-        return value
-
-    def item(self, table: str, i: int) -> dict:
-        items = self.items(table)
-        if not 0 <= i < len(items):  # callers check references first; this keeps a slip an error
-            raise _fail(f"{table}[{i}]", f"does not exist ({len(items)} {table})")
-        value = items[i]
-        if not isinstance(value, dict):
-            raise _fail(f"{table}[{i}]", "expected an object")
-        return value
-
-    @overload
-    def numbers(self, obj: dict, key: str, n: int, path: str) -> np.ndarray | None: ...
-
-    @overload
-    def numbers(self, obj: dict, key: str, n: int, path: str, default: np.ndarray) -> np.ndarray: ...
-
-    def numbers(self, obj: dict, key: str, n: int, path: str, default: Any = None) -> np.ndarray | None:
-        value = self.get(obj, key, list, path, _REQUIRED if default is _REQUIRED else None)
-        if value is None:
-            return default
-        if len(value) != n:
-            raise _fail(path, f"expected {n} numbers, found {len(value)}")
-        for i, v in enumerate(value):
-            if not _finite(v):
-                self.get({"v": v}, "v", float, f"{path}[{i}]")  # raises, naming the element
-        return np.array(value, dtype=np.float64)
-
-    # -- binary data
-
-    def buffer(self, i: int, path: str) -> bytes:
-        if i in self.buffers:
-            return self.buffers[i]
-        buf = self.item("buffers", i)
-        where = f"buffers[{i}]"
-        length = self.get(buf, "byteLength", int, where + ".byteLength")
-        uri = self.get(buf, "uri", str, where + ".uri", None)
-        if uri is None:
-            if self.binary is None or i != 0:
-                raise _fail(where, "no uri, and no GLB binary chunk for it")
-            data = self.binary
-        else:
-            data = self.resource(uri, where + ".uri")
-        if length < 0 or length > len(data):
-            raise _fail(where + ".byteLength", f"{words.count(length, 'byte')}, but the data has {len(data)}")
-        self.buffers[i] = data[:length]
-        return self.buffers[i]
-
-    def resource(self, uri: str, path: str) -> bytes:
-        """The bytes of a ``data:`` URI or of a file in the glTF's own folder."""
-        if uri.startswith("data:"):
-            head, comma, payload = uri.partition(",")
-            if not comma:
-                raise _fail(path, "data: URI without a comma")
-            try:
-                if head.endswith(";base64"):
-                    return base64.b64decode(payload, validate=True)
-                return urllib.parse.unquote_to_bytes(payload)
-            except (binascii.Error, ValueError) as exc:
-                raise _fail(path, f"data: URI does not decode: {exc}") from None
-        name = urllib.parse.unquote(uri)
-        if re.match(r"^[A-Za-z][A-Za-z0-9+.-]*:", name) or name.startswith(("/", "\\")) or "\0" in name:
-            raise _fail(path, f"resource {uri!r}: only data: URIs and files beside the glTF are read")
-        parts = re.split(r"[\\/]", name)
-        if any(p in ("..", "") for p in parts):
-            raise _fail(path, f"resource {uri!r} leaves the glTF's folder")
-        if self.folder is None:
-            raise _fail(path, f"resource {uri!r} is a file, and the glTF was given without its folder")
-        base = self.folder.resolve()
-        target = base.joinpath(*parts).resolve()
-        if base not in target.parents:
-            raise _fail(path, f"resource {uri!r} leaves the glTF's folder")
-        try:
-            return target.read_bytes()
-        except OSError as exc:
-            raise _fail(path, f"resource {uri!r} cannot be read: {exc.strerror or exc}") from None
-
-    def view(self, i: int, path: str) -> tuple[bytes, int, int]:
-        """Buffer bytes, byte offset and stride (0 = packed) of buffer view ``i``."""
-        bv = self.item("bufferViews", i)
-        where = f"bufferViews[{i}]"
-        data = self.buffer(self.index(bv, "buffer", "buffers", where + ".buffer"), where)
-        offset = self.get(bv, "byteOffset", int, where + ".byteOffset", 0)
-        length = self.get(bv, "byteLength", int, where + ".byteLength")
-        stride = self.get(bv, "byteStride", int, where + ".byteStride", 0)
-        if offset < 0 or length < 1 or offset + length > len(data):
-            raise _fail(where, f"bytes {offset} to {offset + length} are outside the buffer ({words.count(len(data), 'byte')})")
-        if stride and not (4 <= stride <= 252 and stride % 4 == 0):
-            raise _fail(where + ".byteStride", f"{stride}: must be a multiple of 4 from 4 to 252")
-        return data[offset:offset + length], offset, stride
-
-    def raw_view(self, i: Any, path: str) -> bytes | None:
-        """A buffer view's bytes for a hint, or ``None`` when it is no valid view."""
-        if isinstance(i, bool) or not isinstance(i, int) or not 0 <= i < len(self.items("bufferViews")):
-            return None
-        try:
-            data, _, stride = self.view(i, path)
-        except GltfImportError:
-            return None
-        return data if not stride else None
-
-    def accessor(self, i: int, path: str, *, normalised_ok: bool = True) -> np.ndarray:
-        """Accessor ``i`` as a ``(count, width)`` array (float64 for floats and normalised values)."""
-        if i in self.accessors:
-            return self.accessors[i]
-        acc = self.item("accessors", i)
-        where = f"accessors[{i}]"
-        try:
-            component = self.get(acc, "componentType", int, where + ".componentType")
-            if component not in _COMPONENTS:
-                raise _fail(where + ".componentType", f"{component} is not a glTF component type")
-            kind = self.get(acc, "type", str, where + ".type")
-            if kind not in _WIDTH:
-                raise _fail(where + ".type", f"{kind!r} is not a glTF accessor type")
-            count = self.get(acc, "count", int, where + ".count")
-            if count < 1:
-                raise _fail(where + ".count", f"{count}: an accessor holds at least one element")
-            normalised = self.get(acc, "normalized", bool, where + ".normalized", False)
-            dtype, scale = _COMPONENTS[component]
-            if normalised and scale is None:
-                raise _fail(where + ".normalized", "only integer components are normalised")
-            width = _WIDTH[kind]
-            item = np.dtype(dtype).itemsize
-            if kind.startswith("MAT") and item < 4:
-                raise _fail(where + ".type", "matrices of bytes and shorts have column padding; not read")
-            if "bufferView" in acc:
-                data, _, stride = self.view(self.index(acc, "bufferView", "bufferViews", where + ".bufferView"), where)
-                offset = self.get(acc, "byteOffset", int, where + ".byteOffset", 0)
-                size = item * width
-                step = stride or size
-                if step < size:
-                    raise _fail(where, f"elements of {words.count(size, 'byte')} do not fit the byteStride {step} of its buffer view")
-                if offset < 0 or offset % item:
-                    raise _fail(where + ".byteOffset", f"{offset}: must be a non-negative multiple of {item}")
-                if offset + step * (count - 1) + size > len(data):
-                    raise _fail(where, f"{words.count(count, 'element')} of {words.count(size, 'byte')} (stride {step}) from "
-                                f"byte {offset} would run past its buffer view ({words.count(len(data), 'byte')})")
-                array = np.ndarray((count, width), dtype=dtype, buffer=data, offset=offset,
-                                   strides=(step, item)).copy()
-            else:
-                if count * width * item > self.budget:
-                    raise _fail(where + ".count", f"{words.count(count, 'element')} with no buffer view: more than this "
-                                f"input can stand for ({self.budget:,} bytes)")
-                array = np.zeros((count, width), dtype=dtype)
-            if "sparse" in acc:
-                self.sparse(acc["sparse"], array, where + ".sparse", dtype)
-            if array.dtype.kind == "f" and not np.all(np.isfinite(array)):
-                raise _fail(where, "holds non-finite numbers")
-            if normalised:
-                if not normalised_ok:
-                    raise _fail(where + ".normalized", "not allowed here")
-                array = np.maximum(array.astype(np.float64) / scale, -1.0)
-        except GltfImportError as exc:
-            if path and path not in exc.path:
-                raise _fail(exc.path, f"{exc.reason} (used at {path})") from None
-            raise
-        self.accessors[i] = array
-        return array
-
-    def sparse(self, sparse: Any, array: np.ndarray, where: str, dtype: str) -> None:
-        count = self.get(sparse, "count", int, where + ".count")
-        if not 1 <= count <= len(array):
-            raise _fail(where + ".count", f"{count}: must be from 1 to the accessor's count {len(array)}")
-        indices = self.get(sparse, "indices", dict, where + ".indices")
-        values = self.get(sparse, "values", dict, where + ".values")
-        component = self.get(indices, "componentType", int, where + ".indices.componentType")
-        if component not in (5121, 5123, 5125):
-            raise _fail(where + ".indices.componentType", f"{component}: sparse indices are unsigned integers")
-        idx = self._packed(indices, count, _COMPONENTS[component][0], 1, where + ".indices").reshape(-1)
-        if np.any(idx >= len(array)) or np.any(np.diff(idx.astype(np.int64)) <= 0):
-            raise _fail(where + ".indices", "indices must increase and stay below the accessor's count")
-        vals = self._packed(values, count, dtype, array.shape[1], where + ".values")
-        array[idx.astype(np.int64)] = vals
-
-    def _packed(self, obj: dict, count: int, dtype: str, width: int, where: str) -> np.ndarray:
-        data, _, _ = self.view(self.index(obj, "bufferView", "bufferViews", where + ".bufferView"), where)
-        offset = self.get(obj, "byteOffset", int, where + ".byteOffset", 0)
-        size = np.dtype(dtype).itemsize * width * count
-        if offset < 0 or offset + size > len(data):
-            raise _fail(where, f"{words.count(count, 'element')} from byte {offset} would run past the buffer view "
-                        f"({words.count(len(data), 'byte')})")
-        return np.frombuffer(data, dtype=dtype, count=count * width, offset=offset).reshape(count, width)
-
-
-# --------------------------------------------------------------------------------------------
 # hints
 
 
@@ -461,7 +136,7 @@ def _number(value: Any) -> float | None:
     if isinstance(value, bool):
         return None
     if isinstance(value, (int, float)):
-        return float(value) if _finite(value) else None
+        return float(value) if finite(value) else None
     if isinstance(value, str) and value in ("nan", "inf", "-inf"):
         return float(value)
     return None
@@ -534,11 +209,11 @@ def _sod_name(name: str, path: str, what: str = "name") -> str:
         encoded = name.encode("latin-1")
     except UnicodeEncodeError:
         bad = next(c for c in name if ord(c) > 255)
-        raise _fail(path, f"{what} {name!r}: {bad!r} is not a latin-1 character, which a SOD name must be") from None
+        raise fail(path, f"{what} {name!r}: {bad!r} is not a latin-1 character, which a SOD name must be") from None
     if len(encoded) > LIMIT:
-        raise _fail(path, f"{what} of {len(encoded)} bytes: a SOD name holds at most {LIMIT}")
+        raise fail(path, f"{what} of {len(encoded)} bytes: a SOD name holds at most {LIMIT}")
     if "\0" in name:
-        raise _fail(path, f"{what} {name!r} holds a NUL character")
+        raise fail(path, f"{what} {name!r} holds a NUL character")
     return name
 
 
@@ -569,7 +244,7 @@ class _NodeOut:
 
 
 class _Importer:
-    def __init__(self, reader: _Reader, version: str | None) -> None:
+    def __init__(self, reader: Document, version: str | None) -> None:
         self.r = reader
         self.asked_version = version
         self.notes: list[str] = []
@@ -589,7 +264,7 @@ class _Importer:
         r = self.r
         nodes = r.items("nodes")
         if len(nodes) > 16 * LIMIT:
-            raise _fail("nodes", f"{len(nodes)} nodes: a SOD file holds at most {LIMIT}")
+            raise fail("nodes", f"{len(nodes)} nodes: a SOD file holds at most {LIMIT}")
         self.parent_of: dict[int, int] = {}
         self.children_of: dict[int, list[int]] = {}
         for i in range(len(nodes)):
@@ -598,9 +273,9 @@ class _Importer:
             out = []
             for k, c in enumerate(kids):
                 if isinstance(c, bool) or not isinstance(c, int) or not 0 <= c < len(nodes):
-                    raise _fail(f"nodes[{i}].children[{k}]", f"{c!r} is not a node index")
+                    raise fail(f"nodes[{i}].children[{k}]", f"{c!r} is not a node index")
                 if c in self.parent_of or c == i:
-                    raise _fail(f"nodes[{i}].children[{k}]", f"node {c} already has a parent (or is its own)")
+                    raise fail(f"nodes[{i}].children[{k}]", f"node {c} already has a parent (or is its own)")
                 self.parent_of[c] = i
                 out.append(c)
             self.children_of[i] = out
@@ -613,7 +288,7 @@ class _Importer:
                 walk.append(at)
                 at = self.parent_of.get(at)
             if at is not None and state[at] == 1:
-                raise _fail(f"nodes[{at}]", "the node hierarchy has a cycle through this node")
+                raise fail(f"nodes[{at}]", "the node hierarchy has a cycle through this node")
             for j in walk:
                 state[j] = 2
         tops = self.scene_tops()
@@ -641,7 +316,7 @@ class _Importer:
         walk = self.preorder(tops)
         self.first_keys = self.animation_first_keys()
         if len(walk) > LIMIT:
-            raise _fail("nodes", f"{len(walk)} nodes in the scenes: a SOD file holds at most {LIMIT}")
+            raise fail("nodes", f"{len(walk)} nodes in the scenes: a SOD file holds at most {LIMIT}")
         self.lighting_plan()
         outs: list[_NodeOut] = []
         index_of: dict[int, int] = {}
@@ -660,7 +335,7 @@ class _Importer:
                 outs.append(root)
                 order = [len(outs) - 1] + order
         if len(order) > LIMIT:
-            raise _fail("nodes", f"{len(order)} nodes after splitting meshes: a SOD file holds at most {LIMIT}")
+            raise fail("nodes", f"{len(order)} nodes after splitting meshes: a SOD file holds at most {LIMIT}")
         sod_nodes = [outs[i].node for i in order]
         listed = self.mesh_list([outs[i] for i in order]) if self.oldest else None
         sod = Sod(version=self.source_version, nodes=sod_nodes, meshes=listed)
@@ -714,9 +389,9 @@ class _Importer:
             listed = r.get(scene, "nodes", list, f"scenes[{s}].nodes", [])
             for k, n in enumerate(listed):
                 if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n < len(r.items("nodes")):
-                    raise _fail(f"scenes[{s}].nodes[{k}]", f"{n!r} is not a node index")
+                    raise fail(f"scenes[{s}].nodes[{k}]", f"{n!r} is not a node index")
                 if n in self.parent_of:
-                    raise _fail(f"scenes[{s}].nodes[{k}]", f"node {n} is a child, not a scene's top node")
+                    raise fail(f"scenes[{s}].nodes[{k}]", f"node {n} is a child, not a scene's top node")
                 if n not in seen:
                     seen.add(n)
                     tops.append(n)
@@ -865,8 +540,8 @@ class _Importer:
                         self.matrix16[g] = exact16.reshape(4, 4)
                     return exact.reshape(4, 3), _IDENTITY
             if carried_above is _IDENTITY or np.array_equal(carried_above, _IDENTITY):
-                if not np.all(np.abs(sod) <= _FLOAT32_MAX):
-                    raise _fail(where, "the transform is not finite (in float32)")
+                if not np.all(np.abs(sod) <= FLOAT32_MAX):
+                    raise fail(where, "the transform is not finite (in float32)")
                 return sod.astype("<f4"), _IDENTITY
         return self.baked(sod, trs, carried_above, where)
 
@@ -879,7 +554,7 @@ class _Importer:
             assert matrix is not None  # "matrix" is in the node
             m = matrix.reshape(4, 4).T  # column-major
             if not np.allclose(m[3], [0, 0, 0, 1]):
-                raise _fail(where + ".matrix", "not an affine transform (last row is not 0 0 0 1)")
+                raise fail(where + ".matrix", "not an affine transform (last row is not 0 0 0 1)")
             linear, translation = m[:3, :3], m[:3, 3]
             trs = None
         else:
@@ -909,8 +584,8 @@ class _Importer:
             options = [(np.eye(3) - 2 * np.outer(u[:, k], u[:, k])) @ rotation for k in range(3)]
             rotation = max(options, key=np.trace)
         carried = lin @ rotation.T
-        if not (np.all(np.isfinite(rotation)) and np.all(np.abs(pos) <= _FLOAT32_MAX)):
-            raise _fail(where, "the transform is not finite (in float32)")
+        if not (np.all(np.isfinite(rotation)) and np.all(np.abs(pos) <= FLOAT32_MAX)):
+            raise fail(where, "the transform is not finite (in float32)")
         if not np.allclose(carried, np.eye(3), atol=1e-6):
             self.notes.append(f"{where}: scale, shear or mirror of the transform baked into the vertices")
         else:
@@ -1057,36 +732,38 @@ class _Importer:
     def primitive(self, prim: dict, where: str, carried: np.ndarray, affine: np.ndarray | None) -> dict | None:
         r = self.r
         if not isinstance(prim, dict):
-            raise _fail(where, "expected an object")
-        mode = r.get(prim, "mode", int, where + ".mode", 4)
-        if mode in _MODE_NAMES:
-            self.notes.append(f"{where}: {_MODE_NAMES[mode]} dropped (SOD meshes are triangles)")
+            raise fail(where, "expected an object")
+        mode = r.get(prim, "mode", int, where + ".mode", TRIANGLES)
+        if mode not in MODE_NAMES:
+            raise fail(where + ".mode", f"{mode} is not a glTF primitive mode")
+        if mode <= LINE_STRIP:
+            self.notes.append(f"{where}: {MODE_NAMES[mode]} dropped (SOD meshes are triangles)")
             return None
-        if mode not in (4, 5, 6):
-            raise _fail(where + ".mode", f"{mode} is not a glTF primitive mode")
+        if mode not in (TRIANGLES, TRIANGLE_STRIP, TRIANGLE_FAN):
+            raise fail(where + ".mode", f"{mode} is not a glTF primitive mode")
         if "targets" in prim:
             self.notes.append(f"{where}: morph targets dropped")
         for ext in r.get(prim, "extensions", dict, where + ".extensions", {}):
             if ext in ("KHR_draco_mesh_compression",):
-                raise _fail(f"{where}.extensions.{ext}", f"compressed geometry ({ext}) is not decoded")
+                raise fail(f"{where}.extensions.{ext}", f"compressed geometry ({ext}) is not decoded")
         attributes = r.get(prim, "attributes", dict, where + ".attributes")
         a_path = where + ".attributes.POSITION"
         position = r.accessor(r.index(attributes, "POSITION", "accessors", a_path), a_path)
         if position.shape[1] != 3:
-            raise _fail(a_path, "POSITION must be VEC3")
+            raise fail(a_path, "POSITION must be VEC3")
         if position.dtype == np.dtype("<u4"):
-            raise _fail(a_path, "POSITION cannot be unsigned ints (floats, or bytes and shorts with KHR_mesh_quantization)")
+            raise fail(a_path, "POSITION cannot be unsigned ints (floats, or bytes and shorts with KHR_mesh_quantization)")
         n = len(position)
         if n > 16 * 1024 * 1024:
-            raise _fail(a_path, f"{n} vertices in one primitive is beyond what this import reads")
+            raise fail(a_path, f"{n} vertices in one primitive is beyond what this import reads")
         uv = None
         if "TEXCOORD_0" in attributes:
             t_path = where + ".attributes.TEXCOORD_0"
             uv = r.accessor(r.index(attributes, "TEXCOORD_0", "accessors", t_path), t_path)
             if uv.shape != (n, 2):
-                raise _fail(t_path, f"TEXCOORD_0 must be VEC2 with the {words.count(n, 'element')} of POSITION")
+                raise fail(t_path, f"TEXCOORD_0 must be VEC2 with the {words.count(n, 'element')} of POSITION")
             if uv.dtype == np.dtype("<u4"):
-                raise _fail(t_path, "TEXCOORD_0 cannot be unsigned ints")
+                raise fail(t_path, "TEXCOORD_0 cannot be unsigned ints")
         sod_index = None
         if INDEX_ATTRIBUTE in attributes:
             i_path = f"{where}.attributes.{INDEX_ATTRIBUTE}"
@@ -1098,15 +775,15 @@ class _Importer:
             acc = r.index(prim, "indices", "accessors", x_path)
             idx = r.accessor(acc, x_path, normalised_ok=False)
             if idx.shape[1] != 1 or idx.dtype.kind != "u" or r.item("accessors", acc).get("normalized"):
-                raise _fail(x_path, "indices must be SCALAR unsigned bytes, shorts or ints")
+                raise fail(x_path, "indices must be SCALAR unsigned bytes, shorts or ints")
             idx = idx.reshape(-1).astype(np.int64)
             if len(idx) and int(idx.max()) >= n:
-                raise _fail(x_path, f"index {int(idx.max())} is beyond the {words.count(n, 'vertex', 'vertices')}")
+                raise fail(x_path, f"index {int(idx.max())} is beyond the {words.count(n, 'vertex', 'vertices')}")
         else:
             idx = np.arange(n, dtype=np.int64)
-        if mode == 4:
+        if mode == TRIANGLES:
             tris = idx[: len(idx) - len(idx) % 3].reshape(-1, 3)
-        elif mode == 5:
+        elif mode == TRIANGLE_STRIP:
             k = np.arange(max(0, len(idx) - 2))
             tris = np.stack([idx[k], idx[k + 1], idx[k + 2]], axis=1)
             odd = (k % 2) == 1
@@ -1114,23 +791,23 @@ class _Importer:
         else:
             k = np.arange(1, max(1, len(idx) - 1))
             tris = np.stack([np.full(len(k), idx[0] if len(idx) else 0), idx[k], idx[k + 1]], axis=1)
-        if mode != 4:
+        if mode != TRIANGLES:
             keep = (tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])
             tris = tris[keep]
-            self.notes.append(f"{where}: triangle {'strip' if mode == 5 else 'fan'} made triangles")
+            self.notes.append(f"{where}: triangle {'strip' if mode == TRIANGLE_STRIP else 'fan'} made triangles")
         if not len(tris):
             return None
         sod_pos = position * np.array([-1.0, 1.0, 1.0])  # the export's mirror, undone
         if affine is not None:
             sod_pos = sod_pos @ affine[:3] + affine[3]
-            if not np.all(np.abs(sod_pos) <= _FLOAT32_MAX):
-                raise _fail(a_path, "the node's transform takes these positions beyond float32")
+            if not np.all(np.abs(sod_pos) <= FLOAT32_MAX):
+                raise fail(a_path, "the node's transform takes these positions beyond float32")
             if np.linalg.det(affine[:3]) < 0:
                 tris = tris[:, [0, 2, 1]]
         if carried is not _IDENTITY:
             sod_pos = sod_pos @ carried
-            if not np.all(np.abs(sod_pos) <= _FLOAT32_MAX):
-                raise _fail(a_path, "the node's scale takes these positions beyond float32")
+            if not np.all(np.abs(sod_pos) <= FLOAT32_MAX):
+                raise fail(a_path, "the node's scale takes these positions beyond float32")
             if np.linalg.det(carried) < 0:
                 tris = tris[:, [0, 2, 1]]
         material = self.material_of(prim, where)
@@ -1296,7 +973,7 @@ class _Importer:
         rough = r.get(pbr, "roughnessFactor", float, mw + ".pbrMetallicRoughness.roughnessFactor", 1.0)
         mode = r.get(mat, "alphaMode", str, mw + ".alphaMode", "OPAQUE")
         if mode not in ("OPAQUE", "MASK", "BLEND"):
-            raise _fail(mw + ".alphaMode", f"{mode!r} is not OPAQUE, MASK or BLEND")
+            raise fail(mw + ".alphaMode", f"{mode!r} is not OPAQUE, MASK or BLEND")
         double = r.get(mat, "doubleSided", bool, mw + ".doubleSided", False)
         unlit = UNLIT in (r.get(mat, "extensions", dict, mw + ".extensions", {}) or {})
         texture = self.texture_name(pbr.get("baseColorTexture"), mw + ".pbrMetallicRoughness.baseColorTexture")
@@ -1334,7 +1011,7 @@ class _Importer:
             return ""
         r = self.r
         if not isinstance(info, dict):
-            raise _fail(where, "expected an object")
+            raise fail(where, "expected an object")
         t = r.index(info, "index", "textures", where + ".index")
         tex = r.item("textures", t)
         source = r.index(tex, "source", "images", f"textures[{t}].source", None)
@@ -1462,7 +1139,7 @@ class _Importer:
         for c, ch in enumerate(r.get(anim, "channels", list, aw + ".channels")):
             cw = f"{aw}.channels[{c}]"
             if not isinstance(ch, dict):
-                raise _fail(cw, "expected an object")
+                raise fail(cw, "expected an object")
             target = r.get(ch, "target", dict, cw + ".target")
             path = r.get(target, "path", str, cw + ".target.path")
             if "node" not in target:
@@ -1470,7 +1147,7 @@ class _Importer:
             node = r.index(target, "node", "nodes", cw + ".target.node")
             s = self.r.get(ch, "sampler", int, cw + ".sampler")
             if not 0 <= s < len(samplers) or not isinstance(samplers[s], dict):
-                raise _fail(cw + ".sampler", f"samplers[{s}] does not exist")
+                raise fail(cw + ".sampler", f"samplers[{s}] does not exist")
             if path not in ("translation", "rotation", "scale"):
                 self.notes.append(f"{cw}: {path} animation dropped (SOD animates transforms only)")
                 continue
@@ -1481,14 +1158,14 @@ class _Importer:
             interpolation = r.get(sampler, "interpolation", str, sw + ".interpolation", "LINEAR")
             width = 4 if path == "rotation" else 3
             if values.shape[1] != width:
-                raise _fail(sw + ".output", f"a {path} output must have {width} components")
+                raise fail(sw + ".output", f"a {path} output must have {width} components")
             per = 3 if interpolation == "CUBICSPLINE" else 1
             if len(values) != per * len(times):
-                raise _fail(sw + ".output", f"{words.count(len(values), 'value')} for {words.count(len(times), 'key time')}")
+                raise fail(sw + ".output", f"{words.count(len(values), 'value')} for {words.count(len(times), 'key time')}")
             if per == 3:
                 values = values[1::3]
             if np.any(np.diff(times) <= 0):
-                raise _fail(sw + ".input", "key times must increase")
+                raise fail(sw + ".input", "key times must increase")
             by_node.setdefault(node, {})[path] = (times.astype(np.float64), values.astype(np.float64), interpolation)
         out: list[AnimationChannel] = []
         for node, paths in by_node.items():
@@ -1884,7 +1561,7 @@ def from_gltf(data: bytes, *, folder: PathLike | None = None, version: str | Non
     """
     if version is not None and version not in SUPPORTED:
         raise GltfImportError(f"version {version!r} cannot be written ({', '.join(SUPPORTED)})")
-    reader = _Reader(data, Path(folder) if folder is not None else None)
+    reader = Document(data, Path(folder) if folder is not None else None)
     try:
         return _Importer(reader, version).run()
     except RecursionError:  # pragma: no cover - every walk here is iterative
