@@ -157,3 +157,19 @@ def test_sod_errors_survive_the_trip_from_a_worker(tmp_path, capsys):
 
 def _load_version(task: Task) -> str:
     return load(task.path).version
+
+
+def test_an_output_named_like_an_existing_file_but_for_case_replaces_that_file(tmp_path, capsys):
+    """Windows and macOS compare names without case, so ``s.out`` beside ``S.OUT`` is that file:
+    refused without ``--force``, and with it written under the existing name, never as a second
+    file (which Linux would otherwise make)."""
+    (a,) = _files(tmp_path, 1)
+    existing = tmp_path / "F00.OUT"
+    existing.write_bytes(b"old")
+    assert run_batch("t", _args([str(a)]), _copy_upper, suffix=".out") == 1
+    assert f"{tmp_path / 'f00.out'} (as F00.OUT) exists; refusing to replace it (use --force)" in capsys.readouterr().err
+    assert run_batch("t", _args([str(a), "--force"]), _copy_upper, suffix=".out") == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["F00.OUT", "f00.sod"] and existing.read_bytes() == b"GOOD"
+    named = tmp_path / "f00.Out"  # an -o file, too
+    assert run_batch("t", _args([str(a), "-o", str(named), "--force"]), _copy_upper, suffix=".out") == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["F00.OUT", "f00.sod"]

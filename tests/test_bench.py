@@ -85,3 +85,32 @@ def test_startup_bench_installs_the_project_and_reports_every_line(tmp_path):
         assert line in run.stdout
     assert (tmp_path / "venv" / "bin" / "sod").is_file()
     assert (tmp_path / "venv-HEAD" / "bin" / "sod").is_file()
+
+
+def test_gltf_bench_quick_checks_the_round_trips_and_reports_both_revisions():
+    """``bench/gltf.py --quick --against HEAD``: a worker per revision (HEAD from git archive),
+    each checking the exact round trip of its files, then every stage, the ratios and the
+    targets; the numbers themselves are not judged."""
+    root = corpus_root()
+    if root is None:
+        pytest.skip("SOD_CORPUS is not set: the benchmark needs the corpus")
+    if subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True).returncode != 0:
+        pytest.skip("not a git checkout: --against needs git")
+    run = subprocess.run([sys.executable, str(ROOT / "bench" / "gltf.py"), "--quick", "--against", "HEAD"],
+                         capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert run.returncode == 0, run.stderr[-3000:]
+    out = run.stdout
+    assert "the glTF round trip of every file checked exact by each worker" in out
+    assert "\nthis checkout\n" in out and "\nHEAD\n" in out and "speed-up of this checkout over HEAD" in out
+    for stage in ("parse", "build", "glTF export", "glTF import"):
+        assert out.count(f"\n  {stage} ") == 3, stage  # each revision's table, and the ratio
+    assert "the largest file (" in out and "), glTF import: " in out
+    assert "target: glTF export >= 5 MB of SOD a second (CPU time)" in out
+    assert "target: glTF import >= 5 MB of SOD a second (CPU time)" in out
+
+
+def test_gltf_bench_without_a_corpus_says_so():
+    env = {k: v for k, v in os.environ.items() if k != "SOD_CORPUS"}
+    run = subprocess.run([sys.executable, str(ROOT / "bench" / "gltf.py"), "--quick"],
+                         capture_output=True, text=True, cwd=ROOT, env=env, timeout=120)
+    assert run.returncode == 2 and "SOD_CORPUS" in run.stderr

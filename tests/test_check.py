@@ -107,7 +107,7 @@ def test_a_missing_texture_is_reported_once_per_file_with_its_nodes(game):
     [findings] = run_check({"ship.sod": ship(hull="Hulltexx")}, game).values()
     [missing] = [f for f in findings if f.code == "X701"]
     assert missing.path == "nodes[1].mesh.texture" and missing.severity == "error"
-    assert "'Hulltexx'" in missing.message and "2 node(s): 'm_hull', 'm_saucer'" in missing.message
+    assert "'Hulltexx'" in missing.message and "2 nodes: 'm_hull', 'm_saucer'" in missing.message
 
 
 def test_a_name_is_looked_up_as_written_since_the_game_adds_the_extension(game):
@@ -129,7 +129,7 @@ def test_a_texture_file_that_is_not_a_tga_is_reported_once_per_file(game, tmp_pa
     result = run_check({"a.sod": ship(), "b.sod": ship()}, game)
     for findings in result.values():
         [bad] = [f for f in findings if f.code == "X702"]
-        assert bad.path == "nodes[1].mesh.texture" and "needs 30" in bad.message and "2 node(s)" in bad.message
+        assert bad.path == "nodes[1].mesh.texture" and "needs 30" in bad.message and "2 nodes" in bad.message
 
 
 def test_the_first_texture_folder_that_has_a_name_wins(game, tmp_path):
@@ -138,7 +138,7 @@ def test_the_first_texture_folder_that_has_a_name_wins(game, tmp_path):
     mod.mkdir()
     (mod / "hulltex.tga").write_bytes(b"broken")
     both = load_resources([mod, textures], [sprites])
-    assert both.textures["hulltex"] == mod / "hulltex.tga"
+    assert both.textures is not None and both.textures.files["hulltex"] == mod / "hulltex.tga"
     [findings] = check({Path("s.sod"): file_facts(ship())}, both).values()
     assert codes(findings) == [("X702", "nodes[1].mesh.texture")]
     with pytest.raises(NotADirectoryError):
@@ -492,7 +492,7 @@ def test_planted_faults_are_found_with_the_right_code_and_path(tmp_path, capsys)
     }
     messages = {f["code"]: f["message"] for e in document["files"] if Path(e["file"]).name == "Fgalaxy.SOD"
                 for f in e["findings"]}
-    assert "'FEntDx' (used by 2 node(s): 'obj11', 'fentd')" in messages["X701"]
+    assert "'FEntDx' (used by 2 nodes: 'obj11', 'fentd')" in messages["X701"]
     assert "'redstorbe'" in messages["X711"] and "'plasmamedium'" in messages["X712"]
     assert "diffuse (1, 0, 0.5) in Fgalaxy2.SOD" in messages["X721"]
 
@@ -505,7 +505,7 @@ def test_a_broken_copy_of_a_stock_texture_in_a_mod_folder_is_reported(tmp_path, 
     whole = (root / "textures" / "armada1" / "Fentd.tga").read_bytes()
     (textures / "fentd.TGA").write_bytes(whole[:len(whole) // 2])
     status = main(["check", str(root / "armada1" / "Fgalaxy.SOD"), "--textures", str(textures),
-                   str(root / "textures" / "armada1"), "--json"])
+                   "--textures", str(root / "textures" / "armada1"), "--json"])
     assert status == 1
     [entry] = json.loads(capsys.readouterr().out)["files"]
     [bad] = [f for f in entry["findings"] if f["code"] == "X702"]

@@ -123,3 +123,36 @@ def test_version_conversion_down_to_1_2_needs_lossy_and_back_up_keeps_the_meshes
     back = sodschema.load(new / "shuttle.sod")
     assert [n.mesh.vertex_lighting_groups for n in back.nodes if n.mesh is not None] == [[group]]
     assert [m.lighting_model for m in back.lighting_materials] == [m.lighting_model for m in source.lighting_materials]
+
+
+def test_a_level_the_model_does_not_have_fails_the_export(tmp_path, capsys):
+    out = tmp_path / "c.glb"
+    assert main(["convert", str(EXAMPLES / "cruiser.sod"), "--to", "glb", "--lod", "7", "-o", str(out)]) == 1
+    assert "--lod 7: this model has no level 7; it has 2 levels (0, 1)" in capsys.readouterr().err
+    assert not out.exists()
+    assert main(["convert", str(EXAMPLES / "cruiser.sod"), "--to", "glb", "--lod", "0", "-o", str(out)]) == 0
+
+
+def test_an_import_beside_a_file_of_the_same_name_in_other_case_replaces_it(tmp_path, capsys):
+    """``sod convert Rbattle.glb --to sod --force`` beside ``Rbattle.SOD`` writes ``Rbattle.SOD``
+    (one file on Windows and macOS, and now here too), not a second ``Rbattle.sod``."""
+    assert main(["convert", str(EXAMPLES / "shuttle.sod"), "--to", "glb", "-o", str(tmp_path / "Rbattle.glb")]) == 0
+    old = tmp_path / "Rbattle.SOD"
+    old.write_bytes(b"an older copy")
+    assert main(["convert", str(tmp_path / "Rbattle.glb"), "--to", "sod"]) == 1
+    assert "Rbattle.sod (as Rbattle.SOD) exists; refusing to replace it (use --force)" in capsys.readouterr().err
+    assert main(["convert", str(tmp_path / "Rbattle.glb"), "--to", "sod", "--force"]) == 0
+    assert f"-> {old} (SOD 1.8" in capsys.readouterr().out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["Rbattle.SOD", "Rbattle.glb"]
+    assert old.read_bytes() == (EXAMPLES / "shuttle.sod").read_bytes()
+
+
+def test_texture_folders_are_repeatable_and_do_not_take_the_files(inputs, tmp_path):
+    first, second = tmp_path / "mod", tmp_path / "game"
+    first.mkdir()
+    second.mkdir()
+    Image.new("RGB", (2, 2), (9, 9, 9)).save(second / "Shuttle.tga")
+    out = tmp_path / "t"
+    assert main(["convert", "--to", "gltf", "--textures", str(first), "--textures", str(second),
+                 str(inputs / "shuttle.sod"), "-o", str(out) + "/"]) == 0
+    assert (out / "shuttle.png").is_file()

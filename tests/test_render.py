@@ -413,6 +413,25 @@ def test_render_command_lod_and_overlays(tmp_path, capsys):
     assert stop.value.code == 2
 
 
+def test_a_level_the_model_does_not_have_fails_the_file_and_names_the_levels(tmp_path, capsys):
+    """``--lod 7`` on the cruiser (levels 0 and 1) used to draw ``best`` with exit 0 and no word."""
+    out = tmp_path / "c.png"
+    assert main(["render", str(EXAMPLES / "cruiser.sod"), "--lod", "7", "-o", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "--lod 7: this model has no level 7; it has 2 levels (0, 1), or use best or all" in err
+    assert not out.exists()
+    assert main(["render", str(EXAMPLES / "shuttle.sod"), "--lod", "3", "-o", str(out)]) == 1
+    assert "--lod 3: this model has no level 3; it has 1 level (0), or use best or all" in capsys.readouterr().err
+    flat = sodschema.load(EXAMPLES / "shuttle.sod")
+    for node in flat.nodes:
+        node.name = "group" if node.name == "Lod0" else node.name
+        node.parent = "group" if node.parent == "Lod0" else node.parent
+    sodschema.save(flat, tmp_path / "flat.sod")
+    assert main(["render", str(tmp_path / "flat.sod"), "--lod", "0", "-o", str(out)]) == 1
+    assert "--lod 0: this model has no levels of detail; use --lod best or all" in capsys.readouterr().err
+    assert main(["render", str(tmp_path / "flat.sod"), "--lod", "all", "-o", str(out)]) == 0
+
+
 def test_thousands_of_blended_layers_in_one_pixel_are_bounded(tmp_path):
     """A made-up model stacking 5,000 small blended triangles over one spot: the nearest layers
     are composed (the time is bounded), and the picture is still made."""

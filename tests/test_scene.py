@@ -7,7 +7,8 @@ import pytest
 
 import sodschema
 from sodschema import Mesh, Node, NodeType, Sod, VertexLightingGroup
-from sodschema.semantics.scene import drops_nothing, game_view, is_overlay, most_detailed, node_mesh, triangle_count
+from sodschema.semantics.scene import (drops_nothing, game_view, is_overlay, lod_levels, most_detailed, node_mesh,
+                                       triangle_count)
 
 from conftest import corpus_files, need
 
@@ -67,6 +68,14 @@ def test_a_lod_control_node_keeps_its_child_with_most_triangles():
                      _mesh("far", "ctl", 3), _mesh("near", "ctl", 30)])
     assert _meshes(sod, game_view(sod)) == ["near"]
     assert _meshes(sod, game_view(sod, lod=0)) == ["far"]
+
+
+def test_the_levels_a_view_can_choose_are_those_of_every_group():
+    assert lod_levels(_ship()) == [0, 1, 2]
+    control = Sod(nodes=[Node(name="root"), Node(node_type=NodeType.LOD_CONTROL, name="ctl", parent="root"),
+                         _mesh("far", "ctl", 3), _mesh("near", "ctl", 30), Node(name="lod_5", parent="root")])
+    assert lod_levels(control) == [0, 1, 5]  # a LOD-control node's children in order; lod_5 below the root
+    assert lod_levels(Sod(nodes=[Node(name="root"), _mesh("hull", "root", 1)])) == []
 
 
 def test_a_deep_chain_below_damage_costs_linear_time():

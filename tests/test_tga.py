@@ -40,6 +40,7 @@ def test_good_uncompressed_images_pass(tmp_path, data):
 @pytest.mark.parametrize("data, words", [
     (b"", "shorter than the 18-byte"),
     (tga()[:10], "10 bytes"),
+    (b"\0", "1 byte, shorter than"),
     (tga(image_type=0), "holds no image"),
     (tga(image_type=7), "image type 7"),
     (tga(image_type=32), "image type 32"),
@@ -50,7 +51,7 @@ def test_good_uncompressed_images_pass(tmp_path, data):
     (tga(width=0), "0 x 2"),
     (tga()[:-1], "but a 4 x 2 image of 24 bits needs 42"),
     (tga(image_id=b"x" * 200, pixels=b"")[:100], "image id and colour map take 218"),
-], ids=["empty", "cut-header", "type0", "type7", "type32", "cmap-type", "cmap-missing", "cmap-depth", "depth",
+], ids=["empty", "cut-header", "one-byte", "type0", "type7", "type32", "cmap-type", "cmap-missing", "cmap-depth", "depth",
         "no-width", "cut-pixels", "cut-id"])
 def test_broken_images_are_reported(tmp_path, data, words):
     problem = check_tga(write(tmp_path, data))

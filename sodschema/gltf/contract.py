@@ -293,22 +293,30 @@ def decompose(local_transforms: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.
 
 
 def quaternions(r: np.ndarray) -> np.ndarray:
-    """Unit quaternions (x, y, z, w) of proper rotation matrices ``(n, 3, 3)``."""
-    q = np.empty((len(r), 4))
-    for i, m in enumerate(r):
-        trace = m[0, 0] + m[1, 1] + m[2, 2]
-        if trace > 0:
-            s = 2.0 * math.sqrt(1.0 + trace)
-            q[i] = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, s / 4]
-        elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-            s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-            q[i] = [s / 4, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
-        elif m[1, 1] > m[2, 2]:
-            s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
-            q[i] = [(m[0, 1] + m[1, 0]) / s, s / 4, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
-        else:
-            s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
-            q[i] = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, s / 4, (m[1, 0] - m[0, 1]) / s]
+    """Unit quaternions (x, y, z, w) of proper rotation matrices ``(n, 3, 3)``.
+
+    Each matrix takes the formula of its largest of trace, ``m00``, ``m11`` and ``m22`` (in that
+    order of preference), the one whose divisor is far from 0; all four are computed for the
+    whole stack at once and each matrix keeps its own."""
+    r = np.asarray(r, dtype=np.float64).reshape(-1, 3, 3)
+    m00, m01, m02 = r[:, 0, 0], r[:, 0, 1], r[:, 0, 2]
+    m10, m11, m12 = r[:, 1, 0], r[:, 1, 1], r[:, 1, 2]
+    m20, m21, m22 = r[:, 2, 0], r[:, 2, 1], r[:, 2, 2]
+    trace = m00 + m11 + m22
+    by_trace = trace > 0
+    by_x = ~by_trace & (m00 > m11) & (m00 > m22)
+    by_y = ~by_trace & ~by_x & (m11 > m22)
+    by_z = ~(by_trace | by_x | by_y)
+    with np.errstate(invalid="ignore", divide="ignore"):  # the formulas a matrix does not take
+        s = 2.0 * np.sqrt(1.0 + trace)
+        w = np.stack([(m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s, s / 4], axis=1)
+        s = 2.0 * np.sqrt(1.0 + m00 - m11 - m22)
+        x = np.stack([s / 4, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s], axis=1)
+        s = 2.0 * np.sqrt(1.0 + m11 - m00 - m22)
+        y = np.stack([(m01 + m10) / s, s / 4, (m12 + m21) / s, (m02 - m20) / s], axis=1)
+        s = 2.0 * np.sqrt(1.0 + m22 - m00 - m11)
+        z = np.stack([(m02 + m20) / s, (m12 + m21) / s, s / 4, (m10 - m01) / s], axis=1)
+    q = np.select([by_trace[:, None], by_x[:, None], by_y[:, None], by_z[:, None]], [w, x, y, z])
     q /= np.linalg.norm(q, axis=1, keepdims=True)
     q[q[:, 3] < 0] *= -1
     return q

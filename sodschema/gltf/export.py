@@ -1,6 +1,9 @@
 """Export a SOD model to glTF 2.0 (``.gltf`` with a ``.bin`` beside it, or one ``.glb``).
 
-Needs pygltflib and Pillow, regular dependencies (the README's ``python3 -m pip install .``).
+The glTF JSON is made of plain dicts and lists and written with :func:`json.dumps` (and the
+GLB container of :func:`~sodschema.gltf.document.glb`); :attr:`GltfExport.document` offers it as
+a pygltflib document. Textures need Pillow. Both are regular dependencies (the README's
+``python3 -m pip install .``).
 
 What goes where:
 
@@ -62,18 +65,20 @@ the node, ``extras.sod_notes``) and returned in :attr:`GltfExport.notes`.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import io
+import json
 import math
 import os
 import urllib.parse
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Union
+from typing import Any, Sequence, Union
 
 import numpy as np
 
 from .. import __version__
-from .document import ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER, FLOAT, UNSIGNED_INT, UNSIGNED_SHORT, glb
+from .document import ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER, FLOAT, TRIANGLES, UNSIGNED_INT, UNSIGNED_SHORT, glb
 from .contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIBUTE, ROLE_TYPES, UNLIT, Key,
                             alpha_mode, base_colour, compose, decompose, key_times, model_word, records, roughness)
 from ..format.model import ChannelType, CullType, LightingMaterial, LightingModel, Mesh, Sod
@@ -84,10 +89,6 @@ from ..semantics.scene import (LodChoice, Role, diffuse_texture, game_view, grou
 from ..game.textures import TextureFolder
 from ..base.words import count
 
-try:
-    import pygltflib as gl
-except ImportError as exc:  # pragma: no cover - exercised only without the extra
-    raise ImportError(f"sodschema.gltf needs pygltflib, which {install_hint()} installs") from exc
 
 __all__ = ["GltfExport", "mirror_matrix", "save_gltf", "to_gltf"]
 
@@ -95,14 +96,17 @@ PathLike = Union[str, "os.PathLike[str]"]
 
 _MIRROR = np.diag([-1.0, 1.0, 1.0, 1.0])
 _UNLIT = UNLIT
+_LISTS = ("scenes", "nodes", "meshes", "materials", "textures", "images", "samplers", "animations",
+          "accessors", "bufferViews", "buffers")
+"""The glTF document's arrays, in the order the export writes them."""
 
 
 @dataclass
 class GltfExport:
-    """The result of an export: the glTF document, the files it consists of, what was changed."""
+    """The result of an export: the glTF JSON, the files it consists of, what was changed."""
 
-    document: Any
-    """The ``pygltflib.GLTF2`` document."""
+    json: dict[str, Any]
+    """The glTF JSON written, as :func:`json.loads` of the file gives it back."""
     files: dict[str, bytes]
     """File name -> bytes, the main file first (one ``.glb``; or ``.gltf``, ``.bin`` and PNGs)."""
     notes: list[str] = field(default_factory=list)
@@ -111,6 +115,18 @@ class GltfExport:
     """glTF vertices written (summed over primitives)."""
     triangles: int = 0
     """Triangles written."""
+    sources: list[str] = field(default_factory=list)
+    """Which ``.tga`` file each texture was read from, one line each
+    (:meth:`~sodschema.game.textures.TextureFolder.describe`)."""
+
+    @functools.cached_property
+    def document(self) -> Any:
+        """The JSON as a ``pygltflib.GLTF2`` document (made when first asked for)."""
+        try:
+            import pygltflib
+        except ImportError as exc:  # pragma: no cover - pygltflib is a regular dependency
+            raise ImportError(f"GltfExport.document needs pygltflib, which {install_hint()} installs") from exc
+        return pygltflib.GLTF2.from_json(json.dumps(self.json))
 
 
 def mirror_matrix(local_transform: np.ndarray) -> np.ndarray:
@@ -130,6 +146,8 @@ def _json_value(value: Any) -> Any:
     if isinstance(value, dict):
         return {k: _json_value(v) for k, v in value.items()}
     if isinstance(value, np.ndarray):
+        if value.dtype.kind != "f" or np.isfinite(value).all():
+            return value.tolist()  # Python numbers, with nothing to replace
         return [_json_value(v) for v in value.tolist()]
     if isinstance(value, (list, tuple)):
         return [_json_value(v) for v in value]
@@ -141,19 +159,37 @@ def _json_value(value: Any) -> Any:
     return value
 
 
-class _Blob:
-    """The one binary buffer and its buffer views and accessors."""
+def _pruned(value: Any) -> Any:
+    """``value`` without the members that are ``None`` or empty (``""``, ``[]``, ``{}``), in
+    every object and in every object of an array, as the export has always written its JSON
+    (a member of ``extensions`` is kept even when it is ``{}``: ``KHR_materials_unlit``)."""
+    if type(value) is dict:
+        return {k: v if k == "extensions" else _pruned(v) for k, v in value.items()
+                if v is not None and not (type(v) in _SIZED and not len(v))}
+    if type(value) is list:
+        return [_pruned(v) if type(v) is dict else v for v in value]
+    return value
 
-    def __init__(self, doc: Any) -> None:
-        self.doc = doc
+
+_SIZED = (str, list, dict, tuple, bytes)
+
+
+class _Blob:
+    """The one binary buffer and its buffer views and accessors (glTF JSON objects)."""
+
+    def __init__(self, doc: dict[str, Any]) -> None:
+        self.views: list[dict[str, Any]] = doc["bufferViews"]
+        self.accessors: list[dict[str, Any]] = doc["accessors"]
         self.data = bytearray()
 
     def view(self, payload: bytes, target: int | None = None) -> int:
         self.data.extend(b"\0" * (-len(self.data) % 4))
-        self.doc.bufferViews.append(gl.BufferView(buffer=0, byteOffset=len(self.data),
-                                                  byteLength=len(payload), target=target))
+        view: dict[str, Any] = {"buffer": 0, "byteOffset": len(self.data), "byteLength": len(payload)}
+        if target is not None:
+            view["target"] = target
+        self.views.append(view)
         self.data.extend(payload)
-        return len(self.doc.bufferViews) - 1
+        return len(self.views) - 1
 
     def accessor(self, array: np.ndarray, kind: str, *, target: int | None = None, bounds: bool = False) -> int:
         if array.dtype.kind == "f":
@@ -164,16 +200,13 @@ class _Blob:
             array, component = np.ascontiguousarray(array, dtype="<u4"), UNSIGNED_INT
         view = self.view(array.tobytes(), target)
         flat = array.reshape(len(array), -1)
-        accessor = gl.Accessor(bufferView=view, componentType=component, count=len(array), type=kind)
-        if bounds:
-            accessor.min = [_number(v) for v in flat.min(axis=0)]
-            accessor.max = [_number(v) for v in flat.max(axis=0)]
-        self.doc.accessors.append(accessor)
-        return len(self.doc.accessors) - 1
-
-
-def _number(value: Any) -> float | int:
-    return int(value) if isinstance(value, np.integer) else float(value)
+        accessor = {"bufferView": view, "byteOffset": 0, "componentType": component, "normalized": False,
+                    "count": len(array), "type": kind}
+        if bounds:  # tolist() gives Python numbers: ints for the integer types, floats for float32
+            accessor["max"] = flat.max(axis=0).tolist()
+            accessor["min"] = flat.min(axis=0).tolist()
+        self.accessors.append(accessor)
+        return len(self.accessors) - 1
 
 
 def _png(folder: TextureFolder, name: str) -> bytes | str:
@@ -190,8 +223,8 @@ class _Exporter:
     def __init__(self, sod: Sod, name: str, binary: bool, textures: TextureFolder, shown: list[int]) -> None:
         self.sod, self.name, self.binary, self.textures = sod, name, binary, textures
         self.shown = shown
-        self.doc = gl.GLTF2(scene=0)
-        self.doc.asset = gl.Asset(generator=f"sodschema {__version__} (pygltflib)", version="2.0")
+        self.doc: dict[str, Any] = {name: [] for name in _LISTS}
+        self.asset: dict[str, Any] = {"generator": f"sodschema {__version__}", "version": "2.0"}
         self.blob = _Blob(self.doc)
         self.notes: list[str] = []
         self.files: dict[str, bytes] = {}
@@ -243,7 +276,7 @@ class _Exporter:
     def run(self) -> GltfExport:
         sod, doc = self.sod, self.doc
         self.transforms()
-        doc.nodes = [gl.Node(name=node.name) for node in sod.nodes]
+        doc["nodes"] = [{"name": node.name} if node.name else {} for node in sod.nodes]
         roots = sod.tree()
         for root in roots:
             for _, tree_node in root.walk():
@@ -257,17 +290,16 @@ class _Exporter:
                     self.mesh_of[id(mesh)] = self.mesh(mesh.name or f"mesh{k}", mesh, notes)
                     self.notes.extend(f"mesh {k} {mesh.name!r} (no node shows it): {n}" for n in notes)
                 listed.append((mesh.name, self.mesh_of[id(mesh)]))
-        everything = gl.Scene(name=self.name, nodes=[r.index for r in roots])
+        everything = {"name": self.name, "nodes": [r.index for r in roots]}
         if len(self.shown) < len(sod.nodes):
-            view = gl.Scene(name=f"{self.name} (game view)", nodes=self.view_copies(roots),
-                            extras={Key.VIEW: "game"})
-            everything.name = f"{self.name} (every node)"
-            doc.scenes = [view, everything]
+            view = {"name": f"{self.name} (game view)", "nodes": self.view_copies(roots), "extras": {Key.VIEW: "game"}}
+            everything["name"] = f"{self.name} (every node)"
+            doc["scenes"] = [view, everything]
         else:
-            doc.scenes = [everything]
+            doc["scenes"] = [everything]
         channels = self.animations()
         file_hints = {Key.CONTRACT: CONTRACT_VERSION, Key.VERSION: sod.version, Key.MAGIC: sod.magic}
-        doc.asset.extras = {
+        self.asset["extras"] = {
             **file_hints,
             Key.CONVERSION: "X mirrored (SOD is left-handed), corner order kept (fronts become "
                             "counter-clockwise), texture coordinates as stored",
@@ -286,19 +318,20 @@ class _Exporter:
                     _json_value((r.reference_type, r.node, r.anim,
                                  None if r.playback_offset is None else float(r.playback_offset)))
                     for r in sod.animation_references])
-            doc.nodes[roots[0].index].extras.update(file_hints)
+            doc["nodes"][roots[0].index]["extras"].update(_pruned(file_hints))
         if self.notes:
-            doc.asset.extras[Key.NOTES] = self.notes
-        if any(_UNLIT in (m.extensions or {}) for m in doc.materials):
-            doc.extensionsUsed = [_UNLIT]
-        self.finish()
-        return GltfExport(doc, self.files, self.notes, self.vertices, self.triangles)
+            self.asset["extras"][Key.NOTES] = self.notes
+        if any(_UNLIT in m.get("extensions", {}) for m in doc["materials"]):
+            doc["extensionsUsed"] = [_UNLIT]
+        document = self.finish()
+        sources = [self.textures.describe(name) for name in self.textures.used]
+        return GltfExport(document, self.files, self.notes, self.vertices, self.triangles, sources)
 
     def view_copies(self, roots: list) -> list[int]:
         """Copies of the shown nodes, linked as the originals, after them in the node list:
         the roots of scene 0. A copy shares its original's mesh and transform."""
         shown = set(self.shown)
-        nodes = self.doc.nodes
+        nodes = self.doc["nodes"]
         copy_of: dict[int, int] = {}
         tops: list[int] = []
         for root in roots:
@@ -307,38 +340,42 @@ class _Exporter:
                 if index not in shown:
                     continue
                 original = nodes[index]
-                copy = gl.Node(name=original.name, mesh=original.mesh, translation=original.translation,
-                               rotation=original.rotation, scale=original.scale, extras={Key.VIEW_OF: index})
+                copy = {key: original[key] for key in ("name", "mesh", "translation", "rotation", "scale")
+                        if key in original}
+                copy["extras"] = {Key.VIEW_OF: index}
                 nodes.append(copy)
                 copy_of[index] = len(nodes) - 1
                 parent = tree_node.parent
                 if parent is None:
                     tops.append(copy_of[index])
                 else:  # parents come first in a walk, and a shown node's parent is shown
-                    nodes[copy_of[parent.index]].children.append(copy_of[index])
+                    nodes[copy_of[parent.index]].setdefault("children", []).append(copy_of[index])
         return tops
 
     def node(self, tree_node) -> None:
-        node, out = tree_node.node, self.doc.nodes[tree_node.index]
-        out.children = [c.index for c in tree_node.children]
+        # made without empty members (a JSON object of the export holds none: :func:`_pruned`)
+        node, out = tree_node.node, self.doc["nodes"][tree_node.index]
+        if tree_node.children:
+            out["children"] = [c.index for c in tree_node.children]
         role = node_role(tree_node)
-        out.extras = {Key.TYPE: role, Key.INDEX: tree_node.index}
+        extras: dict[str, Any] = {Key.TYPE: role, Key.INDEX: tree_node.index}
+        out["extras"] = extras
         if role in ROLE_TYPES and (int(ROLE_TYPES[role]) != int(node.node_type)
                                    or (role == Role.MESH and self.sod.meshes is not None)):  # 1.0: 0 or 1
-            out.extras[Key.NODE_TYPE] = int(node.node_type)
+            extras[Key.NODE_TYPE] = int(node.node_type)
         if node.mesh_name:
-            out.extras[Key.MESH_NAME] = node.mesh_name
-        if self.name_counts[node.name] > 1:
-            out.extras[Key.NAME] = node.name
-        if node.emitter is not None:
-            out.extras[Key.EMITTER] = node.emitter
+            extras[Key.MESH_NAME] = node.mesh_name
+        if node.name and self.name_counts[node.name] > 1:
+            extras[Key.NAME] = node.name
+        if node.emitter:
+            extras[Key.EMITTER] = node.emitter
         notes: list[str] = []
         if tree_node.orphan:
             notes.append(f"parent {node.parent!r} not found: made a root")
         if tree_node.cycle:
             notes.append(f"parent {node.parent!r} closes a cycle: made a root")
-        if tree_node.orphan or tree_node.cycle:
-            out.extras[Key.PARENT] = node.parent
+        if (tree_node.orphan or tree_node.cycle) and node.parent:
+            extras[Key.PARENT] = node.parent
         i = tree_node.index
         if not self.finite[i]:
             notes.append("non-finite transform: replaced by the identity")
@@ -347,22 +384,22 @@ class _Exporter:
             if self.residual[i] > 1e-4:
                 notes.append(f"transform is not rotation and scale (off by {self.residual[i]:.3g}): nearest one used")
             if self.written[0][i]:
-                out.translation = t[i].tolist()
+                out["translation"] = t[i].tolist()
             if self.written[1][i]:
-                out.rotation = r[i].tolist()
+                out["rotation"] = r[i].tolist()
             if self.written[2][i]:
-                out.scale = s[i].tolist()
+                out["scale"] = s[i].tolist()
         if not self.exact[i]:
-            out.extras[Key.MATRIX] = _json_value(np.asarray(node.local_transform, "<f4").reshape(-1))
+            extras[Key.MATRIX] = _json_value(np.asarray(node.local_transform, "<f4").reshape(-1))
         mesh = node_mesh(self.sod, node)
         if mesh is not None:
             if id(mesh) not in self.mesh_of:
                 self.mesh_of[id(mesh)] = self.mesh(mesh.name or node.name, mesh, notes)
             mesh_index = self.mesh_of[id(mesh)]
             if mesh_index is not None:
-                out.mesh = mesh_index
+                out["mesh"] = mesh_index
         if notes:
-            out.extras["sod_notes"] = notes
+            extras["sod_notes"] = notes
             self.notes.extend(f"node {tree_node.index} {node.name!r}: {n}" for n in notes)
 
     def mesh(self, name: str, mesh: Mesh, notes: list[str]) -> int | None:
@@ -374,22 +411,26 @@ class _Exporter:
                          for n in tris.notes())
             if not len(tris.indices):
                 continue
-            attributes = gl.Attributes(POSITION=self.blob.accessor(
-                tris.positions * np.array([-1, 1, 1], "<f4"), "VEC3", target=ARRAY_BUFFER, bounds=True))
+            attributes = {"POSITION": self.blob.accessor(
+                tris.positions * np.array([-1, 1, 1], "<f4"), "VEC3", target=ARRAY_BUFFER, bounds=True)}
             if tris.texcoords is not None:
-                attributes.TEXCOORD_0 = self.blob.accessor(tris.texcoords, "VEC2", target=ARRAY_BUFFER)
+                attributes["TEXCOORD_0"] = self.blob.accessor(tris.texcoords, "VEC2", target=ARRAY_BUFFER)
             sod_index = np.stack([tris.source_vertices, tris.source_texcoords], axis=1).astype("<u2")
-            setattr(attributes, INDEX_ATTRIBUTE, self.blob.accessor(sod_index, "VEC2", target=ARRAY_BUFFER))
+            attributes[INDEX_ATTRIBUTE] = self.blob.accessor(sod_index, "VEC2", target=ARRAY_BUFFER)
             indices = self.blob.accessor(tris.indices.reshape(-1), "SCALAR", target=ELEMENT_ARRAY_BUFFER)
             material = self.material(group.lighting_material, mesh)
-            primitives.append(gl.Primitive(attributes=attributes, indices=indices, material=material))
+            primitives.append({"attributes": attributes, "indices": indices, "mode": TRIANGLES, "material": material})
             self.vertices += len(tris.positions)
             self.triangles += len(tris.indices)
         if not primitives:
             notes.append("mesh has no triangles: exported as an empty node")
             return None
-        self.doc.meshes.append(gl.Mesh(name=name, primitives=primitives, extras=_json_value(_mesh_hints(mesh, groups))))
-        return len(self.doc.meshes) - 1
+        meshes = self.doc["meshes"]
+        out = {"primitives": primitives, "extras": _pruned(_json_value(_mesh_hints(mesh, groups)))}
+        if name:
+            out["name"] = name
+        meshes.append(out)
+        return len(meshes) - 1
 
     # -- materials and textures ------------------------------------------------------------
 
@@ -401,40 +442,39 @@ class _Exporter:
         if key in self.materials:
             return self.materials[key]
         lm = self.lighting.get(lighting_name)
-        pbr = gl.PbrMetallicRoughness(metallicFactor=0.0)
+        pbr: dict[str, Any] = {}
         extras: dict[str, Any] = {Key.TEXTURE_MATERIAL: mesh.texture_material}
         extensions: dict[str, Any] = {}
         if lm is not None:
             model = lighting_model(lm, self.sod.version)  # what the stored byte means in this version
-            pbr.baseColorFactor = base_colour(lm.diffuse)
-            pbr.roughnessFactor = roughness(model, lm.specular_power)
+            pbr["baseColorFactor"] = base_colour(lm.diffuse)
+            pbr["metallicFactor"] = 0.0
+            pbr["roughnessFactor"] = roughness(model, lm.specular_power)
             if model == LightingModel.CONSTANT:
                 extensions[_UNLIT] = {}
             extras[Key.LIGHTING_MATERIAL] = _json_value(_lighting_values(lm, self.sod.version))
         else:
-            pbr.baseColorFactor = [1.0, 1.0, 1.0, 1.0]
-            pbr.roughnessFactor = 1.0
+            pbr["baseColorFactor"] = [1.0, 1.0, 1.0, 1.0]
+            pbr["metallicFactor"] = 0.0
+            pbr["roughnessFactor"] = 1.0
             if lighting_name:
                 extras[Key.LIGHTING_MATERIAL_MISSING] = True  # shared by name across files
         if texture:
             extras[Key.TEXTURE] = texture
             index = self.texture(texture)
             if index is not None:
-                pbr.baseColorTexture = gl.TextureInfo(index=index)
+                pbr["baseColorTexture"] = {"index": index, "texCoord": 0}
         if mesh.textures is not None and len(mesh.textures) > 1:
             extras[Key.BUMP_TEXTURE] = mesh.textures[1].name
-        material = gl.Material(
-            name=lighting_name or "default",
-            pbrMetallicRoughness=pbr,
-            alphaMode=alpha_mode(blend),
-            doubleSided=double,
-            extras=extras,
-            extensions=extensions,
-        )
+        material = {"name": lighting_name or "default", "pbrMetallicRoughness": pbr, "emissiveFactor": [0.0, 0.0, 0.0],
+                    "alphaMode": alpha_mode(blend), "doubleSided": double, "extras": _pruned(extras)}
+        if extensions:
+            material["extensions"] = extensions
         if blend == "cutout":
-            material.alphaCutoff = 0.5
-        self.doc.materials.append(material)
-        self.materials[key] = len(self.doc.materials) - 1
+            material["alphaCutoff"] = 0.5
+        materials = self.doc["materials"]
+        materials.append(material)
+        self.materials[key] = len(materials) - 1
         return self.materials[key]
 
     def texture(self, name: str) -> int | None:
@@ -448,18 +488,19 @@ class _Exporter:
         if isinstance(png, str):
             self.notes.append(png)
             return None
-        image = gl.Image(name=name, mimeType="image/png")
+        image: dict[str, Any] = {"name": name, "mimeType": "image/png"}
         if self.binary:
-            image.bufferView = self.blob.view(png)
+            image["bufferView"] = self.blob.view(png)
         else:
             file_name = self.side_file(safe_name(name) + ".png")
             self.files[file_name] = png
-            image.uri = urllib.parse.quote(file_name)
-        if not self.doc.samplers:
-            self.doc.samplers.append(gl.Sampler(magFilter=9729, minFilter=9987, wrapS=10497, wrapT=10497))
-        self.doc.images.append(image)
-        self.doc.textures.append(gl.Texture(sampler=0, source=len(self.doc.images) - 1, name=name))
-        self.images[key] = len(self.doc.textures) - 1
+            image["uri"] = urllib.parse.quote(file_name)
+        doc = self.doc
+        if not doc["samplers"]:
+            doc["samplers"].append({"magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497})
+        doc["images"].append(image)
+        doc["textures"].append({"sampler": 0, "source": len(doc["images"]) - 1, "name": name})
+        self.images[key] = len(doc["textures"]) - 1
         return self.images[key]
 
     def side_file(self, wanted: str) -> str:
@@ -508,9 +549,7 @@ class _Exporter:
                     keys[bad] = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, 0]])
                 keys = np.concatenate([keys, keys[:1]])
                 t, r, s, _ = decompose(keys)
-                for q in range(1, len(r)):  # shortest path between neighbouring keys
-                    if np.dot(r[q - 1], r[q]) < 0:
-                        r[q] = -r[q]
+                r = _shortest_paths(r)
                 outputs = {"translation": (t, "VEC3"), "rotation": (r, "VEC4"), "scale": (s, "VEC3")}
                 kind = "matrix"
                 stored = [v.astype("<f4").astype(np.float64) for v in (t, r, s)]
@@ -530,17 +569,17 @@ class _Exporter:
                 self.notes.append(f"{where}: channel type {int(channel.channel_type)} is not known: skipped")
                 continue
             time_accessor = self.blob.accessor(times, "SCALAR", bounds=True)
-            animation = gl.Animation(name=f"{channel.node} {kind}")
+            samplers: list[dict[str, Any]] = []
+            targets: list[dict[str, Any]] = []
+            animation: dict[str, Any] = {"name": f"{channel.node} {kind}", "channels": targets, "samplers": samplers}
             for path, (values, kind_of) in outputs.items():
-                animation.samplers.append(gl.AnimationSampler(
-                    input=time_accessor, output=self.blob.accessor(values.astype("<f4"), kind_of),
-                    interpolation="LINEAR"))
-                animation.channels.append(gl.AnimationChannel(
-                    sampler=len(animation.samplers) - 1, target=gl.AnimationChannelTarget(node=target, path=path)))
+                samplers.append({"input": time_accessor, "interpolation": "LINEAR",
+                                 "output": self.blob.accessor(values.astype("<f4"), kind_of)})
+                targets.append({"sampler": len(samplers) - 1, "target": {"node": target, "path": path}})
             if entry["keys"] is not None:
-                animation.extras = {Key.KEYS: entry["keys"]}
-            entry["animation"] = len(self.doc.animations)
-            self.doc.animations.append(animation)
+                animation["extras"] = {Key.KEYS: entry["keys"]}
+            entry["animation"] = len(self.doc["animations"])
+            self.doc["animations"].append(animation)
         if empty:
             self.notes.append(f"{count(empty, 'animation channel')} with no keys: skipped")
         return entries
@@ -555,26 +594,48 @@ class _Exporter:
 
     # -- output ----------------------------------------------------------------------------
 
-    def finish(self) -> None:
+    def finish(self) -> dict[str, Any]:
+        """Write the main file (and the ``.bin``) into :attr:`files`; the glTF JSON written."""
         doc = self.doc
         data = bytes(self.blob.data) + b"\0" * (-len(self.blob.data) % 4)
         if not data:  # a model without geometry or keys: no buffer at all
-            doc.bufferViews, doc.accessors = [], []
-        if self.binary:
-            if data:
-                doc.buffers = [gl.Buffer(byteLength=len(data))]
-                doc.set_binary_blob(data)
-                main = b"".join(doc.save_to_bytes())
-            else:  # pygltflib always adds a BIN chunk, and an empty one is invalid
-                main = glb(doc.to_json(allow_nan=False, separators=(",", ":")).encode("utf-8"))
-            self.files = {self.name + ".glb": main}
-            return
-        if data:
+            doc["bufferViews"], doc["accessors"] = [], []
+        elif self.binary:
+            doc["buffers"] = [{"byteLength": len(data)}]
+        else:
             bin_name = self.name + ".bin"
-            doc.buffers = [gl.Buffer(uri=urllib.parse.quote(bin_name), byteLength=len(data))]
+            doc["buffers"] = [{"uri": urllib.parse.quote(bin_name), "byteLength": len(data)}]
             self.files[bin_name] = data
-        main = doc.to_json(allow_nan=False).encode("utf-8")
-        self.files = {self.name + ".gltf": main, **self.files}
+        # every object is made without empty members, the scenes' too (a model without nodes)
+        doc["scenes"] = _pruned(doc["scenes"])
+        document = {"asset": self.asset, "scene": 0, **{name: items for name, items in doc.items() if items}}
+        if self.binary:
+            text = json.dumps(document, allow_nan=False, separators=(",", ":"))
+            self.files = {self.name + ".glb": glb(text.encode("utf-8"), data or None)}
+        else:
+            text = json.dumps(document, allow_nan=False)
+            self.files = {self.name + ".gltf": text.encode("utf-8"), **self.files}
+        return document
+
+
+def _shortest_paths(r: np.ndarray) -> np.ndarray:
+    """Quaternion keys ``(n, 4)`` with each one's sign chosen so that it is on the shortest path
+    from the one before it (a non-negative dot product), the first kept as it is.
+
+    Key ``q`` is flipped when its dot product with key ``q - 1`` *as written* is negative, so
+    the flips multiply along runs of non-zero dot products; a dot product of 0 (or NaN) keeps
+    its key as it is and starts a new run."""
+    r = np.array(r, dtype=np.float64)
+    if len(r) < 2:
+        return r
+    dots = np.einsum("ij,ij->i", r[:-1], r[1:])
+    if not np.all(np.isfinite(dots) & (dots != 0)):  # zeros and NaN: the runs, one key at a time
+        for q in range(1, len(r)):
+            if np.dot(r[q - 1], r[q]) < 0:
+                r[q] = -r[q]
+        return r
+    signs = np.concatenate([[1.0], np.cumprod(np.sign(dots))])
+    return r * signs[:, None]
 
 
 def _enum_word(value: Any) -> Any:
@@ -627,11 +688,15 @@ def _mesh_hints(mesh: Mesh, groups: list) -> dict[str, Any]:
     return extras
 
 
-def to_gltf(sod: Sod, *, binary: bool = False, name: str = "model", textures: PathLike | None = None,
+def to_gltf(sod: Sod, *, binary: bool = False, name: str = "model",
+            textures: PathLike | Sequence[PathLike] | None = None,
             lod: LodChoice = "best", overlays: bool = False, view_only: bool = False) -> GltfExport:
     """Export ``sod`` in memory. ``name`` is the stem of the files (``model.gltf``, ``model.bin``).
 
-    ``textures`` is a folder to find ``<texture>.tga`` files in; found ones are written as PNG.
+    ``textures`` is a folder (or several, the first that has a name winning) to find
+    ``<texture>.tga`` files in (:class:`~sodschema.game.textures.TextureFolder`: the true-colour
+    copy of a name over a palette one); found ones are written as PNG, and
+    :attr:`GltfExport.sources` says which file each was.
     ``lod`` and ``overlays`` choose the view the default scene shows
     (:func:`~sodschema.semantics.scene.game_view`; by default the game's: the most detailed level, no
     overlays). Where that view leaves nodes out, scene 0 shows it through copies of its nodes
@@ -660,7 +725,7 @@ def _only(sod: Sod, kept: list[int]) -> Sod:
             c for c in sod.animation_channels if c.node in names])
 
 
-def save_gltf(sod: Sod, path: PathLike, *, textures: PathLike | None = None,
+def save_gltf(sod: Sod, path: PathLike, *, textures: PathLike | Sequence[PathLike] | None = None,
               binary: bool | None = None, lod: LodChoice = "best", overlays: bool = False,
               view_only: bool = False) -> GltfExport:
     """Export ``sod`` to ``path`` (``.glb`` is binary unless ``binary`` says otherwise).

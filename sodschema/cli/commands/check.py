@@ -74,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         print(f"sod check: {exc}", file=err)
         return 2
-    for option, given, empty in (("--textures", args.textures, not resources.textures),
+    for option, given, empty in (("--textures", args.textures, resources.textures is None or not resources.textures.files),
                                  ("--sprites", args.sprites, resources.sprites is None or not resources.sprites.tables)):
         if given is None:
             what = "texture names" if option == "--textures" else "sprite and emitter names"

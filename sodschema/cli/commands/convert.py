@@ -3,7 +3,10 @@
 
 glTF: see :mod:`sodschema.gltf` for what goes where and the coordinate conversion. A
 ``.gltf`` gets its ``.bin`` (and, with ``--textures DIR``, PNG textures) beside it; a ``.glb``
-holds everything. Versions: see :mod:`sodschema.semantics.versionconv`; what the target version cannot
+holds everything. ``--textures`` is repeatable (the first folder that has a name wins; within
+a folder the true-colour copy of the game's ``RGB/`` over an ``Index8/`` palette copy), and
+``-v`` lists the file each texture was read from. ``--lod N`` on a model without level ``N``
+fails that file, naming the levels it has. Versions: see :mod:`sodschema.semantics.versionconv`; what the target version cannot
 hold fails that file with the list of values, unless ``--lossy`` drops them (and says which).
 Import (:mod:`sodschema.gltf.importer`): ``.glb`` and ``.gltf`` inputs (folders are searched for
 both) become ``.sod`` of ``--version``, else of the version the file's extras record, else 1.8;
@@ -48,7 +51,7 @@ class ConvertOptions:
     version: str | None = None
     """The target SOD version, or ``None`` for a glTF export (and an import of the file's own)."""
     lossy: bool = False
-    textures: str | None = None
+    textures: tuple[str, ...] = ()
     verbose: bool = False
     textures_out: str | None = None
     lod: str | int | None = None
@@ -59,7 +62,7 @@ class ConvertOptions:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """``FILE... (--to gltf|glb | --version V | --to sod [--version V] [--textures-out DIR]) [--lossy]
-    [--textures DIR] [-o PATH] [--force]``."""
+    [--textures DIR]... [-o PATH] [--force]``."""
     parser.add_argument("--to", choices=sorted(FORMATS),
                         help="gltf, glb: write glTF 2.0 (.gltf + .bin, or one .glb); sod: import .glb/.gltf files")
     parser.add_argument("--version", dest="target_version", metavar="VERSION",
@@ -69,11 +72,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="with --to sod: write each image as DIR/NAME.tga, with half-size copies NAME.1 to NAME.4")
     parser.add_argument("--lossy", action="store_true",
                         help="with --version: drop what the target version cannot hold, and list it")
-    parser.add_argument("--textures", metavar="DIR",
-                        help="with --to: find NAME.tga for each texture in DIR (any case, subfolders too) "
-                             "and write it as PNG")
+    parser.add_argument("--textures", action="append", default=[], metavar="DIR",
+                        help="with --to: find NAME.tga for each texture in DIR (any case, subfolders too; the "
+                             "24/32-bit copy over an 8-bit one) and write it as PNG; repeatable, the first "
+                             "folder that has it wins")
     parser.add_argument("-v", "--verbose", action="store_true",
-                        help="print every note (what the glTF export skipped or replaced, what --lossy dropped)")
+                        help="print every note (what the glTF export skipped or replaced, which texture file it read, "
+                             "what --lossy dropped)")
     add_lod_arguments(parser, default=None,
                       note="with --to gltf|glb: write that view alone (for Blender, which shows every scene); "
                            "without either the default scene is the game view and the file holds every node")
@@ -92,14 +97,14 @@ def convert_file(task: Task) -> str:
         from ...gltf import save_gltf
 
         view_only = options.lod is not None or options.overlays
-        result = save_gltf(sod, task.output, textures=options.textures, binary=options.to == "glb",
+        result = save_gltf(sod, task.output, textures=options.textures or None, binary=options.to == "glb",
                            lod="best" if options.lod is None else options.lod, overlays=options.overlays,
                            view_only=view_only)
         lines = [f"{task.path} -> {task.output} ({'view only, ' if view_only else ''}"
                  f"{count(result.vertices, 'vertex', 'vertices')}, {count(result.triangles, 'triangle')}"
                  + (f", {count(len(result.files) - 1, 'file')} beside it" if len(result.files) > 1 else "")
                  + (f", {count(len(result.notes), 'note')}" if result.notes else "") + ")"]
-        notes = result.notes
+        notes = [*result.notes, *result.sources]  # with -v: which texture file each was, too
     else:
         from ...semantics.versionconv import convert_version, summarise_losses
 
@@ -160,7 +165,7 @@ def run(args: argparse.Namespace) -> int:
     if args.lossy and (version is None or to == "sod"):
         print("sod convert: --lossy only goes with --version", file=sys.stderr)
         return 2
-    if args.textures is not None and to in (None, "sod"):
+    if args.textures and to in (None, "sod"):
         print("sod convert: --textures only goes with --to", file=sys.stderr)
         return 2
     if (args.lod is not None or args.overlays) and to not in ("gltf", "glb"):
@@ -172,9 +177,10 @@ def run(args: argparse.Namespace) -> int:
         except ImportError as exc:
             print(f"sod convert: {exc}", file=sys.stderr)
             return 1
-        if args.textures is not None and not Path(args.textures).is_dir():
-            print(f"sod convert: --textures {args.textures}: not a folder", file=sys.stderr)
-            return 2
+        for folder in args.textures:
+            if not Path(folder).is_dir():
+                print(f"sod convert: --textures {folder}: not a folder", file=sys.stderr)
+                return 2
     if to == "sod":  # the other direction: said before an input's output plan speaks of overwriting it
         sod_input = next((item for item in args.files
                           if Path(item).suffix.lower() in SOD_SUFFIXES and Path(item).is_file()), None)
@@ -182,7 +188,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"sod convert: {sod_input}: --to sod imports glTF files ({', '.join(GLTF_SUFFIXES)}); a SOD file "
                   "becomes glTF with --to glb|gltf, or another SOD version with --version", file=sys.stderr)
             return 2
-    options = ConvertOptions(to=to, version=version, lossy=args.lossy, textures=args.textures, verbose=args.verbose,
+    options = ConvertOptions(to=to, version=version, lossy=args.lossy, textures=tuple(args.textures),
+                             verbose=args.verbose,
                              textures_out=args.textures_out, lod=args.lod, overlays=args.overlays)
     suffix = FORMATS[to] if to is not None else ".sod"
     inputs = GLTF_SUFFIXES if to == "sod" else SOD_SUFFIXES
