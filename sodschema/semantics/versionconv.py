@@ -82,6 +82,7 @@ import numpy as np
 from construct import Bytes, Construct, FormatField, GreedyBytes, Renamed, Struct, Switch, evaluate
 
 from ..base.errors import SodError
+from ..base.words import count as plural
 from ..format.hints import Hinted
 from ..format.model import Mesh, NodeType, Polygon, Sod, VertexLightingGroup
 from ..format.primitives import (
@@ -409,7 +410,7 @@ class _Walk(Walker):
         for i, entry in enumerate(sod.legacy_table or []):
             here = f"legacy_table[{i}]"
             if i >= len(implied) or entry.first != implied[i].first:
-                why = (f"the {len(implied)} mesh nodes imply no more" if i >= len(implied)
+                why = (f"no mesh node implies it (the file has {plural(len(implied), 'mesh node')})" if i >= len(implied)
                        else f"it is not the texture of mesh node {i} in post-order, {implied[i].first!r}")
                 self.lost(here, _show(entry), f"version {target} has no texture table, which its meshes imply: {why}")
                 continue
@@ -752,7 +753,7 @@ def _summary(kinds: list[tuple[str, str, str]]) -> list[str]:
         lines.append(f"{pattern}: {len(items)} ({why}; {first}{more})")
     if len(groups) > MAX_LISTED:
         rest = sum(len(items) for items in list(groups.values())[MAX_LISTED:])
-        lines.append(f"and {rest} more in {len(groups) - MAX_LISTED} other fields")
+        lines.append(f"and {rest} more in {plural(len(groups) - MAX_LISTED, 'other field')}")
     return lines
 
 
