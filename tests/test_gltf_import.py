@@ -438,13 +438,16 @@ def test_a_mesh_over_65535_vertices_is_split():
     sodschema.parse(sodschema.build(result.sod))
 
 
-def test_names_latin1_cannot_hold_and_too_many_nodes_are_errors():
+def test_names_latin1_cannot_hold_are_transliterated_with_a_note_and_too_many_nodes_are_an_error():
     d = Doc()
     d.node("ok", top=True)
     d.node("Schiff\u2013A", top=True)
-    with pytest.raises(GltfImportError) as caught:
-        d.load()
-    assert caught.value.path == "nodes[1].name"
+    d.node("\u0441\u0442\u0435\u043a\u043b\u043e", top=True)  # Russian for glass
+    result = d.load()
+    names = [n.name for n in result.sod.nodes]
+    assert "Schiff-A" in names and "steklo" in names
+    assert any("nodes[1].name" in note and "'Schiff-A'" in note for note in result.notes)
+    sodschema.parse(sodschema.build(result.sod))
     d = Doc()
     d.doc.nodes = [gl.Node(name=f"n{i}") for i in range(0x10000)]
     d.doc.scenes[0].nodes = list(range(0x10000))
@@ -455,9 +458,9 @@ def test_names_latin1_cannot_hold_and_too_many_nodes_are_errors():
 def test_required_extensions_it_cannot_decode_are_named():
     d = Doc()
     d.node("x", top=True)
-    d.doc.extensionsRequired = ["KHR_draco_mesh_compression"]
-    d.doc.extensionsUsed = ["KHR_draco_mesh_compression"]
-    with pytest.raises(GltfImportError, match="KHR_draco_mesh_compression") as caught:
+    d.doc.extensionsRequired = ["EXT_lights_image_based"]
+    d.doc.extensionsUsed = ["EXT_lights_image_based"]
+    with pytest.raises(GltfImportError, match="EXT_lights_image_based") as caught:
         d.load()
     assert caught.value.path == "extensionsRequired[0]"
 

@@ -5,8 +5,9 @@
 child nodes that undo them), ``unweld``, ``reorder`` and ``dedup``. The layouts it does not
 write are written here by hand from our exports: interleaved buffer views, sparse accessors,
 ``data:`` URIs, and a file stripped of every extra and ``_SOD_`` attribute (a file of a tool
-that knows nothing of SOD). Files that require Draco or meshopt compression are refused with
-an error that names the extension.
+that knows nothing of SOD). Its ``draco`` and ``meshopt`` compress the geometry, which the
+import decodes (DracoPy, meshoptimizer); a file that requires an extension the import does
+not read is refused with an error that names it.
 
 "The same model" is :func:`same_model.differences`: nodes, world positions, triangles,
 lighting materials, textures, version.
@@ -137,16 +138,18 @@ def test_quantize_really_wrote_integer_attributes(pipeline):
 
 @pytest.mark.parametrize("command, extension", [("draco", "KHR_draco_mesh_compression"),
                                                 ("meshopt", "EXT_meshopt_compression")])
-def test_compressed_geometry_is_refused_naming_the_extension(pipeline, command, extension):
-    with pytest.raises(SodError) as caught:
-        load_gltf(pipeline[("cruiser", command)])
-    assert extension in str(caught.value)
-    assert "extensionsRequired" in caught.value.path
+def test_compressed_geometry_decodes_as_the_same_model(pipeline, command, extension):
+    doc, _ = split(pipeline[("cruiser", command)].read_bytes())
+    assert extension in doc["extensionsRequired"]  # the tool really compressed it
+    original = _original("cruiser")
+    back = load_gltf(pipeline[("cruiser", command)]).sod
+    sodschema.parse(sodschema.build(back))
+    # both quantise positions (14 bits over each mesh by default, as quantize does)
+    assert differences(original, back, tolerance=_extent_tolerance(original)) == []
 
 
-@pytest.mark.parametrize("extension", ["KHR_draco_mesh_compression", "EXT_meshopt_compression",
-                                       "EXT_made_up_compression"])
-def test_a_required_extension_the_import_does_not_decode_is_refused(extension):
+def test_a_required_extension_the_import_does_not_decode_is_refused():
+    extension = "EXT_made_up_compression"
     doc, binary = split(to_gltf(sodschema.load(CRUISER), binary=True).files["model.glb"])
     doc["extensionsUsed"] = sorted(set(doc.get("extensionsUsed", [])) | {extension})
     doc["extensionsRequired"] = [extension]

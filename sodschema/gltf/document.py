@@ -52,9 +52,20 @@ CHUNK_JSON, CHUNK_BIN, CHUNK_HEADER = b"JSON", b"BIN\0", 8
 """GLB chunk types and the size of a chunk header."""
 
 SUPPORTED_EXTENSIONS = frozenset({"KHR_mesh_quantization", UNLIT, "KHR_materials_emissive_strength",
-                                  "KHR_texture_transform"})
+                                  "KHR_texture_transform", "KHR_draco_mesh_compression", "EXT_meshopt_compression",
+                                  "KHR_meshopt_compression", "EXT_texture_webp"})
 """Extensions a file may require: read, or safe to ignore for a SOD model."""
-COMPRESSION_EXTENSIONS = ("KHR_draco_mesh_compression", "EXT_meshopt_compression", "KHR_meshopt_compression")
+
+DRACO = "KHR_draco_mesh_compression"
+MESHOPT = ("EXT_meshopt_compression", "KHR_meshopt_compression")
+MESHOPT_MODES = ("ATTRIBUTES", "TRIANGLES", "INDICES")
+MESHOPT_FILTERS: dict[str, Any] = {
+    "NONE": None,
+    "OCTAHEDRAL": lambda m: m.decode_filter_oct,
+    "QUATERNION": lambda m: m.decode_filter_quat,
+    "EXPONENTIAL": lambda m: m.decode_filter_exp,
+}
+"""The filters of a meshopt buffer view, each the meshoptimizer function that undoes it."""
 
 REQUIRED = object()
 """The default of :meth:`Document.get` for a value that must be there."""
@@ -153,6 +164,8 @@ class Document:
         self.folder = folder
         self.buffers: dict[int, bytes] = {}
         self.accessors: dict[int, np.ndarray] = {}
+        self.decoded: dict[int, bytes] = {}
+        """Buffer view -> its meshopt-decoded bytes."""
         asset = self.get(self.json, "asset", dict, "asset")
         version = self.get(asset, "version", str, "asset.version")
         if not version.startswith("2."):
@@ -163,8 +176,7 @@ class Document:
                 raise fail(f"extensionsRequired[{i}]", f"expected an extension name, found {type(name).__name__}")
             if name not in SUPPORTED_EXTENSIONS:
                 raise fail(f"extensionsRequired[{i}]", f"the file requires the extension {name!r}, "
-                           "which this import does not decode"
-                           + (" (compressed geometry)" if name in COMPRESSION_EXTENSIONS else ""))
+                           "which this import does not decode")
 
     # -- plain values
 
@@ -277,9 +289,22 @@ class Document:
             raise fail(path, f"resource {uri!r} cannot be read: {exc.strerror or exc}") from None
 
     def view(self, i: int, path: str) -> tuple[bytes, int, int]:
-        """Buffer bytes, byte offset and stride (0 = packed) of buffer view ``i``."""
+        """Buffer bytes, byte offset and stride (0 = packed) of buffer view ``i`` (decoded where
+        it is meshopt-compressed: :meth:`meshopt`)."""
         bv = self.item("bufferViews", i)
         where = f"bufferViews[{i}]"
+        extensions = self.get(bv, "extensions", dict, where + ".extensions", {}) or {}
+        compressed = next((e for e in MESHOPT if e in extensions), None)
+        if compressed is not None:
+            if i not in self.decoded:
+                self.decoded[i] = self.meshopt(self.get(extensions, compressed, dict, f"{where}.extensions.{compressed}"),
+                                               f"{where}.extensions.{compressed}")
+            data = self.decoded[i]
+            stride = self.get(bv, "byteStride", int, where + ".byteStride", 0)
+            length = self.get(bv, "byteLength", int, where + ".byteLength")
+            if len(data) < length:
+                raise fail(where + ".byteLength", f"{words.count(length, 'byte')}, but the decoded data has {len(data)}")
+            return data[:length], 0, stride
         data = self.buffer(self.index(bv, "buffer", "buffers", where + ".buffer"), where)
         offset = self.get(bv, "byteOffset", int, where + ".byteOffset", 0)
         length = self.get(bv, "byteLength", int, where + ".byteLength")
@@ -289,6 +314,101 @@ class Document:
         if stride and not (4 <= stride <= 252 and stride % 4 == 0):
             raise fail(where + ".byteStride", f"{stride}: must be a multiple of 4 from 4 to 252")
         return data[offset:offset + length], offset, stride
+
+    def meshopt(self, ext: dict, where: str) -> bytes:
+        """The bytes of an ``EXT_meshopt_compression`` buffer view, decoded by meshoptimizer
+        (its vertex, index and index-sequence codecs and filters)."""
+        import meshoptimizer
+
+        source = self.buffer(self.index(ext, "buffer", "buffers", where + ".buffer"), where)
+        offset = self.get(ext, "byteOffset", int, where + ".byteOffset", 0)
+        length = self.get(ext, "byteLength", int, where + ".byteLength")
+        stride = self.get(ext, "byteStride", int, where + ".byteStride")
+        count = self.get(ext, "count", int, where + ".count")
+        mode = self.get(ext, "mode", str, where + ".mode")
+        filter_ = self.get(ext, "filter", str, where + ".filter", "NONE")
+        if offset < 0 or length < 1 or offset + length > len(source):
+            raise fail(where, f"bytes {offset} to {offset + length} are outside the buffer "
+                       f"({words.count(len(source), 'byte')})")
+        if count < 1 or stride < 1 or count * stride > self.budget:
+            raise fail(where + ".count", f"{words.count(count, 'element')} of {words.count(stride, 'byte')}: "
+                       f"more than this input can stand for ({self.budget:,} bytes)")
+        if mode not in MESHOPT_MODES:
+            raise fail(where + ".mode", f"{mode!r} is not one of {', '.join(MESHOPT_MODES)}")
+        if filter_ not in MESHOPT_FILTERS:
+            raise fail(where + ".filter", f"{filter_!r} is not one of {', '.join(MESHOPT_FILTERS)}")
+        if mode == "ATTRIBUTES" and stride % 4:
+            raise fail(where + ".byteStride", f"{stride}: meshopt attributes have a multiple of 4")
+        if mode != "ATTRIBUTES" and stride not in (2, 4):
+            raise fail(where + ".byteStride", f"{stride}: meshopt indices are 2 or 4 bytes")
+        payload = np.frombuffer(source, np.uint8, count=length, offset=offset)
+        try:
+            # each output array is allocated by meshoptimizer at count * stride bytes (its raw
+            # dtype= mode allocates count elements only, too few for the decoder's writes)
+            if mode == "ATTRIBUTES":
+                data = np.ascontiguousarray(meshoptimizer.decode_vertex_buffer(count, stride, payload)).view(np.uint8)
+                data = data.reshape(-1)
+                if filter_ != "NONE":
+                    data = MESHOPT_FILTERS[filter_](meshoptimizer)(data, count, stride)
+            else:
+                decode = meshoptimizer.decode_index_buffer if mode == "TRIANGLES" else meshoptimizer.decode_index_sequence
+                written = np.ascontiguousarray(decode(count, stride, payload)).view(np.uint8).reshape(-1)
+                data = written[:count * stride]  # the decoder writes stride-byte indices from the start
+        except (ValueError, RuntimeError) as exc:
+            raise fail(where, f"the meshopt data does not decode: {exc}") from None
+        out = bytes(data)
+        if len(out) != count * stride:
+            raise fail(where, f"decoded to {words.count(len(out), 'byte')}, not the {count * stride} it says")
+        return out
+
+    def draco_extension(self, prim: dict, where: str) -> dict | None:
+        """A primitive's ``KHR_draco_mesh_compression`` object, or ``None``."""
+        extensions = self.get(prim, "extensions", dict, where + ".extensions", {}) or {}
+        if DRACO not in extensions:
+            return None
+        return self.get(extensions, DRACO, dict, f"{where}.extensions.{DRACO}")
+
+    def draco(self, prim: dict, where: str) -> dict[str, np.ndarray]:
+        """The attributes (by glTF name) and ``indices`` of a Draco-compressed primitive,
+        decoded by DracoPy, each as its accessor says (normalised integers as fractions)."""
+        import DracoPy
+
+        ext = self.draco_extension(prim, where)
+        assert ext is not None  # the caller asked for a Draco primitive
+        ew = f"{where}.extensions.{DRACO}"
+        data, _, _ = self.view(self.index(ext, "bufferView", "bufferViews", ew + ".bufferView"), ew)
+        try:
+            mesh = DracoPy.decode(bytes(data))
+        except Exception as exc:  # noqa: BLE001  (DracoPy raises its own kinds and RuntimeError)
+            raise fail(ew + ".bufferView", f"the Draco data does not decode: {exc}") from None
+        out: dict[str, np.ndarray] = {}
+        attributes = self.get(prim, "attributes", dict, where + ".attributes")
+        for name, uid in self.get(ext, "attributes", dict, ew + ".attributes").items():
+            aw = f"{ew}.attributes.{name}"
+            if isinstance(uid, bool) or not isinstance(uid, int):
+                raise fail(aw, f"expected an attribute id, found {type(uid).__name__}")
+            found = mesh.get_attribute_by_unique_id(uid)
+            if found is None:
+                raise fail(aw, f"the Draco data has no attribute {uid}")
+            values = np.asarray(found["data"])
+            values = values.reshape(len(values), -1)
+            if name in attributes:
+                acc = self.item("accessors", self.index(attributes, name, "accessors", f"{where}.attributes.{name}"))
+                component = acc.get("componentType")
+                if acc.get("normalized") is True and component in COMPONENT_TYPES:
+                    scale = COMPONENT_TYPES[component][1]
+                    if scale is not None:
+                        values = np.maximum(values.astype(np.float64) / scale, -1.0)
+                count = acc.get("count")
+                if count != len(values):
+                    raise fail(aw, f"decoded {words.count(len(values), 'element')}, the accessor says {count}")
+            if values.dtype.kind == "f" and not np.all(np.isfinite(values)):
+                raise fail(aw, "decodes to non-finite numbers")
+            out[name] = values
+        faces = getattr(mesh, "faces", None)
+        if faces is not None:
+            out["indices"] = np.asarray(faces, dtype=np.int64).reshape(-1)
+        return out
 
     def raw_view(self, i: Any, path: str) -> bytes | None:
         """A buffer view's bytes for a hint, or ``None`` when it is no valid view."""
