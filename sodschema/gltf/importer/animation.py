@@ -23,23 +23,53 @@ def read(st: ImportState) -> None:
 
 
 def animations(st: ImportState) -> list[AnimationChannel]:
+    """The contract's channels, each from the glTF animation it names while that still drives
+    the channel's node (else from the one animation that drives that node alone: a tool such
+    as Blender sorts the animations by name), then the animations no channel took."""
     r = st.doc
     animations = r.items("animations")
     claimed: set[int] = set()
-    channels: list[AnimationChannel] = []
     listed = st.hints.get(Key.ANIMATION_CHANNELS)
-    if isinstance(listed, list):
-        for k, entry in enumerate(listed):
-            channel = listed_channel(st, entry, animations, claimed)
-            if channel is None:
-                st.notes.append(f"animation channel {k} of the extras is not readable: skipped")
-            else:
-                channels.append(channel)
+    entries = listed if isinstance(listed, list) else []
+    made: dict[int, AnimationChannel] = {}
+    for k, entry in enumerate(entries):
+        channel = listed_channel(st, entry, animations, claimed)
+        if channel is not None:
+            made[k] = channel
+    for k, entry in enumerate(entries):
+        if k in made or not isinstance(entry, dict) or entry.get("animation") is None:
+            continue
+        name = hint_text(entry.get("node"))
+        alone = [a for a in range(len(animations)) if a not in claimed and driven(st, a) == {name}]
+        if name is not None and len(alone) == 1:
+            channel = listed_channel(st, dict(entry, animation=alone[0]), animations, claimed)
+            if channel is not None:
+                made[k] = channel
+    channels: list[AnimationChannel] = []
+    for k in range(len(entries)):
+        if k in made:
+            channels.append(made[k])
+        else:
+            st.notes.append(f"animation channel {k} of the extras is not readable: skipped")
     for a in range(len(animations)):
         if a in claimed:
             continue
         channels.extend(sampled(st, a))
     return channels
+
+
+def driven(st: ImportState, a: int) -> set[str | None]:
+    """The names of the nodes animation ``a`` drives (``None`` for one in no scene), read
+    without checking (:func:`sampled` checks)."""
+    anim = st.doc.items("animations")[a]
+    channels = anim.get("channels") if isinstance(anim, dict) else None
+    out: set[str | None] = set()
+    for ch in channels if isinstance(channels, list) else []:
+        target = ch.get("target") if isinstance(ch, dict) else None
+        node = target.get("node") if isinstance(target, dict) else None
+        if type(node) is int:
+            out.add(st.gltf_to_name.get(node))
+    return out
 
 
 def listed_channel(st: ImportState, entry: Any, animations: list, claimed: set[int]) -> AnimationChannel | None:
@@ -63,6 +93,8 @@ def listed_channel(st: ImportState, entry: Any, animations: list, claimed: set[i
         return AnimationChannel(node=node, period=np.float32(period), channel_type=kind,
                                 keys=keys.reshape(-1, 4, 3) if width == 12 else keys)
     if isinstance(a, bool) or not isinstance(a, int) or not 0 <= a < len(animations) or a in claimed:
+        return None
+    if driven(st, a) != {node}:  # another node's animation now (a tool reordered them)
         return None
     made = sampled(st, a, exact_hint=(node, period, kind, exact))
     if len(made) != 1:

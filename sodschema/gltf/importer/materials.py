@@ -202,6 +202,8 @@ def lighting_agrees(lm: LightingMaterial, used: Material, version: str) -> bool:
     """Whether exporting ``lm`` (of a file of ``version``) gives the glTF material ``used`` stands for."""
     model = lighting_model(lm, version)
     colour = used.colour if used.colour is not None else np.ones(4)
+    if model == LightingModel.CONSTANT and used.unlit:  # unlit: the roughness says nothing (Blender writes 0.9)
+        return agrees(base_colour(lm.diffuse)[:3], colour[:3], AGREES)
     return (agrees(base_colour(lm.diffuse)[:3], colour[:3], AGREES)
             and agrees(roughness(model, lm.specular_power), used.roughness, AGREES)
             and (model == LightingModel.CONSTANT) == used.unlit)
