@@ -89,7 +89,6 @@ from ..semantics.scene import (LodChoice, Role, diffuse_texture, game_view, grou
 from ..game.textures import TextureFolder
 from ..base.words import count
 
-
 __all__ = ["GltfExport", "mirror_matrix", "save_gltf", "to_gltf"]
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -121,12 +120,16 @@ class GltfExport:
 
     @functools.cached_property
     def document(self) -> Any:
-        """The JSON as a ``pygltflib.GLTF2`` document (made when first asked for)."""
+        """The export as a ``pygltflib.GLTF2`` document, read from the files when first asked for
+        (a GLB's with its binary chunk)."""
         try:
             import pygltflib
         except ImportError as exc:  # pragma: no cover - pygltflib is a regular dependency
             raise ImportError(f"GltfExport.document needs pygltflib, which {install_hint()} installs") from exc
-        return pygltflib.GLTF2.from_json(json.dumps(self.json))
+        name, main = next(iter(self.files.items()))
+        if name.endswith(".glb"):
+            return pygltflib.GLTF2.load_from_bytes(main)
+        return pygltflib.GLTF2.from_json(main.decode("utf-8"))
 
 
 def mirror_matrix(local_transform: np.ndarray) -> np.ndarray:
@@ -159,19 +162,20 @@ def _json_value(value: Any) -> Any:
     return value
 
 
+_SIZED = (str, list, dict, tuple, bytes)
+
+
 def _pruned(value: Any) -> Any:
     """``value`` without the members that are ``None`` or empty (``""``, ``[]``, ``{}``), in
-    every object and in every object of an array, as the export has always written its JSON
-    (a member of ``extensions`` is kept even when it is ``{}``: ``KHR_materials_unlit``)."""
+    every object and every object of an array, as the export has always written its JSON: a
+    member is judged as it is, before its own members are pruned (so ``{"a": None}`` stays as
+    ``{}``), and the members of ``extensions`` are kept (``KHR_materials_unlit`` is ``{}``)."""
     if type(value) is dict:
         return {k: v if k == "extensions" else _pruned(v) for k, v in value.items()
                 if v is not None and not (type(v) in _SIZED and not len(v))}
     if type(value) is list:
         return [_pruned(v) if type(v) is dict else v for v in value]
     return value
-
-
-_SIZED = (str, list, dict, tuple, bytes)
 
 
 class _Blob:
