@@ -216,7 +216,7 @@ class Document:
     def item(self, table: str, i: int) -> dict:
         items = self.items(table)
         if not 0 <= i < len(items):  # callers check references first; this keeps a slip an error
-            raise fail(f"{table}[{i}]", f"does not exist ({len(items)} {table})")
+            raise fail(f"{table}[{i}]", f"does not exist ({table} holds {words.count(len(items), 'entry', 'entries')})")
         value = items[i]
         if not isinstance(value, dict):
             raise fail(f"{table}[{i}]", "expected an object")
