@@ -81,6 +81,7 @@ from .. import __version__
 from .document import ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER, FLOAT, TRIANGLES, UNSIGNED_INT, UNSIGNED_SHORT, glb
 from .contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIBUTE, ROLE_TYPES, UNLIT, Key,
                             alpha_mode, base_colour, compose, decompose, key_times, model_word, records, roughness)
+from ..format.tree import TreeNode
 from ..format.model import ChannelType, CullType, LightingMaterial, LightingModel, Mesh, Sod
 from ..base.install import install_hint
 from ..base.outputs import atomic_write, path_inside, safe_name
@@ -153,6 +154,8 @@ def _json_value(value: Any) -> Any:
             return value.tolist()  # Python numbers, with nothing to replace
         return [_json_value(v) for v in value.tolist()]
     if isinstance(value, (list, tuple)):
+        if all(type(v) is str or type(v) is int or (type(v) is float and math.isfinite(v)) for v in value):
+            return list(value)  # nothing to replace (lists of names and numbers, most of them)
         return [_json_value(v) for v in value]
     if isinstance(value, (float, np.floating)):
         f = float(value)
@@ -224,9 +227,10 @@ def _png(folder: TextureFolder, name: str) -> bytes | str:
 
 
 class _Exporter:
-    def __init__(self, sod: Sod, name: str, binary: bool, textures: TextureFolder, shown: list[int]) -> None:
+    def __init__(self, sod: Sod, name: str, binary: bool, textures: TextureFolder, shown: list[int],
+                 roots: list[TreeNode]) -> None:
         self.sod, self.name, self.binary, self.textures = sod, name, binary, textures
-        self.shown = shown
+        self.shown, self.roots = shown, roots  # roots: sod.tree()
         self.doc: dict[str, Any] = {name: [] for name in _LISTS}
         self.asset: dict[str, Any] = {"generator": f"sodschema {__version__}", "version": "2.0"}
         self.blob = _Blob(self.doc)
@@ -281,7 +285,7 @@ class _Exporter:
         sod, doc = self.sod, self.doc
         self.transforms()
         doc["nodes"] = [{"name": node.name} if node.name else {} for node in sod.nodes]
-        roots = sod.tree()
+        roots = self.roots
         for root in roots:
             for _, tree_node in root.walk():
                 self.node(tree_node)
@@ -710,11 +714,13 @@ def to_gltf(sod: Sod, *, binary: bool = False, name: str = "model",
     Raises ``NotADirectoryError`` when ``textures`` is not a folder.
     """
     stem = safe_name(name)
-    shown = game_view(sod, lod=lod, overlays=overlays)
+    roots = sod.tree()
+    shown = game_view(sod, lod=lod, overlays=overlays, tree=roots)
     if view_only and len(shown) < len(sod.nodes):
         sod = _only(sod, shown)
         shown = list(range(len(sod.nodes)))
-    return _Exporter(sod, stem, binary, TextureFolder(textures), shown).run()
+        roots = sod.tree()
+    return _Exporter(sod, stem, binary, TextureFolder(textures), shown, roots).run()
 
 
 def _only(sod: Sod, kept: list[int]) -> Sod:

@@ -274,7 +274,8 @@ def is_overlay(tree_node: TreeNode) -> bool:
     return False
 
 
-def game_view(sod: Sod, *, lod: LodChoice = "best", overlays: bool = False) -> list[int]:
+def game_view(sod: Sod, *, lod: LodChoice = "best", overlays: bool = False,
+              tree: list[TreeNode] | None = None) -> list[int]:
     """Indexes of the nodes the game shows in a ship's normal view, in file order.
 
     Where sibling null nodes are levels of detail (``Lod0``, ``lod1``, ...) or a LOD-control
@@ -284,11 +285,11 @@ def game_view(sod: Sod, *, lod: LodChoice = "best", overlays: bool = False) -> l
     ties to the lowest number; with a number ``N`` the level numbered ``N`` (the group's best
     where it has none); with ``"all"`` every level. Meshes below a ``damage`` node
     (:func:`is_overlay`) and what hangs below them are left out unless ``overlays``. All other
-    nodes are kept.
+    nodes are kept. ``tree`` is ``sod.tree()`` where the caller has made it already.
     """
     memo: dict[int, int] = {}
     kept: list[int] = []
-    stack = [(root, False) for root in reversed(sod.tree())]
+    stack = [(root, False) for root in reversed(sod.tree() if tree is None else tree)]
     while stack:  # top-down, carrying "below a damage node" (a chain may be 65,535 deep)
         current, below_damage = stack.pop()
         if below_damage and not overlays and current.node.node_type == NodeType.MESH:
@@ -349,17 +350,21 @@ def group_triangles(mesh: Mesh, group: VertexLightingGroup) -> Triangles:
     use_uv = len(texcoords) > 0
     skipped: dict[str, int] = {}
 
-    ok = np.all(faces[:, :, 0] < len(vertices), axis=1)
-    if use_uv:
-        ok &= np.all(faces[:, :, 1] < len(texcoords), axis=1)
-    if (bad := int(np.count_nonzero(~ok))):
-        skipped["index out of range"] = bad
-    faces = faces[ok]
-    finite = np.all(np.isfinite(vertices), axis=1)
-    ok = np.all(finite[faces[:, :, 0]], axis=1) if len(faces) else np.ones(0, bool)
-    if (bad := int(np.count_nonzero(~ok))):
-        skipped["non-finite vertex"] = bad
-    faces = faces[ok]
+    # each check first over the whole group at once: a well-formed group (nearly every one)
+    # costs no mask of its faces
+    positions, uvs = faces[:, :, 0], faces[:, :, 1]
+    if len(faces) and (positions.max() >= len(vertices) or (use_uv and uvs.max() >= len(texcoords))):
+        ok = (positions < len(vertices)).all(axis=1)
+        if use_uv:
+            ok &= (uvs < len(texcoords)).all(axis=1)
+        skipped["index out of range"] = int(np.count_nonzero(~ok))
+        faces = faces[ok]
+    finite = np.isfinite(vertices).all(axis=1)
+    if len(faces) and not finite.all():
+        ok = finite[faces[:, :, 0]].all(axis=1)
+        if (bad := int(np.count_nonzero(~ok))):
+            skipped["non-finite vertex"] = bad
+        faces = faces[ok]
 
     corners = faces.reshape(-1, 2)
     keys = corners[:, 0] * 65536 + corners[:, 1] if use_uv else corners[:, 0]
