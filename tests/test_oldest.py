@@ -14,6 +14,7 @@ from conftest import corpus_files, need
 from old_models import oldest_model, polygon_model
 from sodschema import LegacyEntry, LightingMaterial, LightingModel, Mesh, Node, NodeType, Polygon, Sod
 from sodschema.cli import main
+from sodschema.derived import jsonform
 from sodschema.derived.explain import explain
 from sodschema.semantics.scene import lighting_model, mesh_groups, node_mesh, polygon_fans, triangle_count
 from sodschema.format.tables import derive_tables, derived_tables, table_meshes, table_mismatches
@@ -102,6 +103,12 @@ def test_a_table_of_the_wrong_length_parses_builds_and_is_reported():
     assert back == sod
     codes = {(f.code, f.path) for f in validate(back)}
     assert ("M208", "legacy_table") in codes and ("L303", "lighting_materials") in codes
+    meshes = len(table_meshes(sod))
+    sod.legacy_table = sod.legacy_table[:1]
+    sod.lighting_materials = sod.lighting_materials[:1]
+    said = {m.path: m.message for m in table_mismatches(sod)}
+    assert said["legacy_table"].startswith(f"the texture table has 1 entry for {meshes} mesh nodes")
+    assert said["lighting_materials"].startswith(f"1 lighting material for {meshes} mesh nodes")
 
 
 @pytest.mark.parametrize("corpus_file", [p for p in OLDEST if p.values[0] is None or p.values[0].version == "1.2"])
@@ -244,7 +251,7 @@ def test_build_warns_of_tables_that_do_not_follow_and_derives_them_when_asked(tm
     sod = _tree_model()
     sod.nodes[1].mesh.texture = "edited"  # as a modder edits the JSON form
     source = tmp_path / "model.json"
-    source.write_text(sodschema.derived.jsonform.dumps(sod))
+    source.write_text(jsonform.dumps(sod))
     assert main(["build", str(source), "-o", str(tmp_path / "as_stored.sod")]) == 0
     err = capsys.readouterr().err
     assert "warning: M208 legacy_table[1].first" in err and "--derive-tables" in err
