@@ -48,11 +48,11 @@ from sodschema.format.primitives import (
     IntEnumField,
     Items,
     Magic,
-    Record,
     Unknown,
     VersionField,
     Identifier,
 )
+from sodschema.format.records import Record
 from sodschema.format.schema import SOD
 
 __all__ = ["plain", "PLAIN_SOD"]

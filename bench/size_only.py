@@ -18,8 +18,17 @@ from __future__ import annotations
 from typing import Any, Callable
 
 from sodschema.format.primitives import (
-    BulkArray, Count, Float32, Guard, Identifier, IntEnumField, Items, Magic, Record, VersionField,
+    BulkArray,
+    Count,
+    Float32,
+    Guard,
+    Identifier,
+    IntEnumField,
+    Items,
+    Magic,
+    VersionField,
 )
+from sodschema.format.records import Record
 from sodschema.format.schema import SOD
 from sodschema.format.walk import Code, SchemaError, Scope, expr_python, fields_of, resolve
 from construct import Bytes, FormatField, GreedyBytes, Renamed, Switch

@@ -81,29 +81,18 @@ def need(corpus_file: CorpusFile | None) -> CorpusFile:
 @pytest.fixture
 def made_up_version(monkeypatch):
     """Add a supported version of our own to the version table, after the last real one, for
-    this test only: what a new version of the format would be, with no real file. Every
-    module that holds the table's tuples sees the longer ones. Returns the version's name."""
+    this test only: what a new version of the format would be, with no real file. The package
+    reads the table through one name (``versions.TABLE``), so this is one patch. Returns the
+    version's name."""
     import struct
-    import sys
-
-    from sodschema.codec import fastpath
 
     from sodschema.format import versions
 
     name = "1.94"
     bits = struct.unpack("<I", struct.pack("<f", float(name)))[0]
     row = versions.Version(name, bits, True, False, "made up by a test; no real file")
-    assert bits > versions.VERSIONS[-1].bits and name not in versions.SUPPORTED
-    old = {"VERSIONS": versions.VERSIONS, "SUPPORTED": versions.SUPPORTED}
-    new = {"VERSIONS": (*versions.VERSIONS, row), "SUPPORTED": (*versions.SUPPORTED, name)}
-    for module in [m for n, m in sys.modules.items() if n == "sodschema" or n.startswith("sodschema.")]:
-        for attr, value in old.items():
-            if getattr(module, attr, None) is value:
-                monkeypatch.setattr(module, attr, new[attr])
-    monkeypatch.setitem(versions._BY_NAME, name, row)
-    monkeypatch.setitem(versions._BY_BITS, bits, row)
-    monkeypatch.setitem(versions._ORDER, name, len(versions._ORDER))
-    monkeypatch.setattr(fastpath, "_BY_BITS", {})
+    assert bits > versions.TABLE.rows[-1].bits and name not in versions.TABLE
+    monkeypatch.setattr(versions, "TABLE", versions.TABLE.with_row(row))
     return name
 
 

@@ -12,7 +12,7 @@ import sodschema
 from conftest import corpus_files, need
 from sodschema import SodError
 from sodschema.derived.jsonform import dumps, from_json, loads, to_json
-from sodschema.format.primitives import public_fields
+from sodschema.format.records import public_fields
 from sodschema.format.schema import SOD
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"

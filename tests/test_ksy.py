@@ -36,10 +36,10 @@ from sodschema.format.primitives import (
     Float32,
     IntEnumField,
     Items,
-    Record,
     VersionField,
     Identifier,
 )
+from sodschema.format.records import Record
 from sodschema.format.versions import SUPPORTED, version_named
 
 from conftest import corpus_files, need

@@ -158,7 +158,7 @@ def test_model_fields_are_the_schemas_in_order():
 
     from construct import Struct
 
-    from sodschema.format.primitives import Record
+    from sodschema.format.records import Record
     from sodschema.format.schema import SOD
 
     records, stack = [], [SOD]

@@ -429,7 +429,8 @@ def _shelf_schema(*, hinted: bool):
     from construct import Int16ul, Struct, this
 
     from sodschema.format.hints import Hinted
-    from sodschema.format.primitives import Count, Identifier, Items, Record, VersionField
+    from sodschema.format.primitives import Count, Identifier, Items, VersionField
+    from sodschema.format.records import Record
 
     shelf_ref = dict(refers_to="shelves.name", code="X901") if hinted else {}
     slot = dict(indexes=("shelves",), code="X902") if hinted else {}

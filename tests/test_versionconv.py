@@ -22,7 +22,8 @@ from sodschema import (
     Texture,
     VertexLightingGroup,
 )
-from sodschema.format.primitives import Guard, Record
+from sodschema.format.primitives import Guard
+from sodschema.format.records import Record
 from sodschema.format.walk import unwrap
 from sodschema.format.schema import SOD
 from sodschema.semantics.versionconv import DEFAULTS, TEXTURE_LISTS, default_for, convert_version
@@ -269,7 +270,7 @@ def test_any_layout_converts_to_any_version_and_builds(sod, version):
 
 from sodschema.format.model import IDENTITY44, LightingModel, Polygon  # noqa: E402
 from sodschema.semantics.scene import diffuse_texture, lighting_model, polygon_fans  # noqa: E402
-from sodschema.format.primitives import same_value  # noqa: E402
+from sodschema.format.records import same_value  # noqa: E402
 from sodschema.format.tables import table_mismatches  # noqa: E402
 from sodschema.format.versions import since  # noqa: E402
 

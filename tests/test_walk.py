@@ -19,7 +19,8 @@ from sodschema import codec
 
 from sodschema.codec import fastpath
 from sodschema.format.hints import Hinted
-from sodschema.format.primitives import VEC3, BulkArray, ByVersion, Count, Float32, Items, Magic, Record, VersionField
+from sodschema.format.primitives import VEC3, BulkArray, ByVersion, Count, Float32, Items, Magic, VersionField
+from sodschema.format.records import Record
 from sodschema.format.schema import IDENTIFIER, SOD
 from sodschema.format.versions import MAGICS, SUPPORTED, since, until, version_named
 from sodschema.format.walk import (

@@ -50,12 +50,11 @@ from ..format.primitives import (
     IntEnumField,
     Items,
     Magic,
-    Record,
     Unknown,
     VersionError,
     VersionField,
-    version_offset,
 )
+from ..format.records import Record, version_offset
 from ..format.schema import SOD
 from ..format.walk import SchemaError, Walker, record_context, root_context
 from ..format.versions import version_of_bits
@@ -220,10 +219,7 @@ class _Size(Walker):
 
 def size_of(con: Construct, obj: Any, context: Container, path: str) -> int:
     """The size in bytes of ``obj`` built by ``con`` in ``context``."""
-    try:
-        rule = _Size.rules[type(con)]
-    except KeyError:
-        raise _Size.missing(con) from None
+    con, rule = _Size.rule_for(con)
     return rule(con, obj, context, path)
 
 

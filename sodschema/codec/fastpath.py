@@ -39,9 +39,8 @@ import struct
 from typing import Any, Callable
 
 import numpy as np
-from construct import Bytes, Construct, FormatField, GreedyBytes, ListContainer, Renamed, Switch
+from construct import Bytes, Construct, FormatField, GreedyBytes, ListContainer, Switch
 
-from ..format.hints import Hinted
 from ..format.primitives import (
     BulkArray,
     Count,
@@ -51,11 +50,11 @@ from ..format.primitives import (
     IntEnumField,
     Items,
     Magic,
-    Record,
     Unknown,
     VersionField,
-    version_offset,
+    look_through,
 )
+from ..format.records import Record, version_in
 from ..format.walk import Code, SchemaError, Scope, Walker, expr_python, resolve, source
 
 __all__ = ["ENABLED", "Declined", "FastCodec", "compiled", "parse", "build", "sizeof"]
@@ -104,19 +103,11 @@ _LISTS = frozenset({list, ListContainer})
 
 def _fields(struct_con) -> list[tuple[str | None, Construct]]:
     """(name, construct without its Renamed wrappers) for each field of a Struct."""
-    out = []
-    for sc in struct_con.subcons:
-        name = sc.name
-        while isinstance(sc, Renamed):
-            sc = sc.subcon
-        out.append((name, sc))
-    return out
+    return [(sc.name, look_through(sc).unnamed) for sc in struct_con.subcons]
 
 
 def _unrenamed(con):
-    while isinstance(con, Renamed):
-        con = con.subcon
-    return con
+    return look_through(con).unnamed
 
 
 def _atom(con, scope: Scope, floats: bool = False):
@@ -382,13 +373,7 @@ class _ParseGen(Walker):
         return out
 
 
-def _through(gen, con, *args):
-    return gen.visit(con.subcon, *args)
-
-
 _ParseGen.rules.update({
-    Renamed: _through,
-    Hinted: _through,
     Record: lambda g, con, scope: g.record(con, scope),
     Guard: _ParseGen.guard,
     FormatField: _ParseGen.atom,
@@ -650,8 +635,6 @@ class _BuildGen(Walker):
 
 
 _BuildGen.rules.update({
-    Renamed: _through,
-    Hinted: _through,
     Record: lambda g, con, obj, scope: g.record(con, obj, scope),
     Guard: _BuildGen.guard,
     FormatField: _BuildGen.atom,
@@ -763,30 +746,13 @@ def compiled(version: Any, schema: Record | None = None, **params: Any) -> FastC
     return codec
 
 
-_BY_BITS: dict[int, str] = {}
-_OFFSETS: dict[int, tuple[Record, int]] = {}
-
-
-def _version_of(data: bytes, schema: Record) -> str | None:
-    if not _BY_BITS:
-        from ..format.versions import SUPPORTED, version_named
-
-        _BY_BITS.update({version_named(name).bits: name for name in SUPPORTED})
-    found = _OFFSETS.get(id(schema))
-    if found is None:
-        found = _OFFSETS[id(schema)] = (schema, version_offset(schema))
-    offset = found[1]
-    if offset < 0 or len(data) < offset + 4:
-        return None
-    return _BY_BITS.get(struct.unpack_from("<I", data, offset)[0])
-
-
 def parse(data: bytes, schema: Record | None = None, **params: Any):
     """The generated parse of ``data`` (bytes) with parse options ``params`` (``trailing=``);
     raises :class:`Declined` (or any other exception) where it does not take the input."""
     if schema is None:
         schema = _default_schema()
-    codec = compiled(_version_of(data, schema), schema, **params)
+    row = version_in(data, schema)
+    codec = compiled(row.name if row is not None else None, schema, **params)
     if codec is None:
         raise Declined
     sod, end = codec.parse(data)

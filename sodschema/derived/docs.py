@@ -17,9 +17,8 @@ import textwrap
 from dataclasses import dataclass, field
 from typing import Any
 
-from construct import Bytes, Construct, FormatField, GreedyBytes, Renamed, Struct, Switch
+from construct import Bytes, Construct, FormatField, GreedyBytes, Struct, Switch
 
-from ..format.hints import Hinted
 from ..format.primitives import (
     ArraySpec,
     BulkArray,
@@ -31,10 +30,10 @@ from ..format.primitives import (
     IntEnumField,
     Items,
     Magic,
-    Record,
     Unknown,
     VersionField,
 )
+from ..format.records import Record
 from ..format.schema import SOD
 from ..format import versions as version_table
 from ..format.versions import REFERENCE_VERSION, VersionSet
@@ -214,14 +213,12 @@ class _TypeText(Walker):
     """The type of a field in the format's words: a rule per block, ``rule(con, record, link)``."""
 
     name = "docs type"
+    through = Walker.through | {Guard, Count}  # a field's type, whatever its condition
 
 
 def type_text(con: Construct, record: RecordType | None = None, *, link=lambda name: name) -> str:
     """The field's type in the format's words: ``UINT16``, ``VECTOR3 × vertex_count`` ..."""
-    try:
-        rule = _TypeText.rules[type(con)]
-    except KeyError:
-        raise _TypeText.missing(con) from None
+    con, rule = _TypeText.rule_for(con)
     return rule(con, record, link)
 
 
@@ -243,15 +240,7 @@ def _bulk_type(con: BulkArray, record, link) -> str:
     return f"{con.spec.name} × {expr_text(con.count, record)}"
 
 
-def _through_type(con, record, link) -> str:
-    return type_text(con.subcon, record, link=link)
-
-
 _TypeText.rules.update({
-    Renamed: _through_type,
-    Hinted: _through_type,
-    Guard: _through_type,
-    Count: _through_type,
     ByVersion: lambda con, record, link: _per_version(con, lambda alt: type_text(alt, record, link=link)),
     FormatField: lambda con, record, link: _FORMATS.get(con.fmtstr, con.fmtstr),
     Float32: lambda con, record, link: "FLOAT",
@@ -274,6 +263,7 @@ class _FixedSize(Walker):
     """The size of a block when it does not depend on the data: ``rule(con, version)``."""
 
     name = "docs size"
+    through = Walker.through | {Count}
 
 
 def fixed_size(con: Construct, version: str | None = None) -> int | None:
@@ -281,10 +271,7 @@ def fixed_size(con: Construct, version: str | None = None) -> int | None:
 
     ``None`` for a variable size, and for a guard that is not a version condition.
     """
-    try:
-        rule = _FixedSize.rules[type(con)]
-    except KeyError:
-        raise _FixedSize.missing(con) from None
+    con, rule = _FixedSize.rule_for(con)
     return rule(con, version)
 
 
@@ -331,11 +318,8 @@ def _varies(con, version: str | None) -> None:
 
 
 _FixedSize.rules.update({
-    Renamed: _sub_size,
-    Hinted: _sub_size,
     Guard: _guard_size,
     ByVersion: _by_version_size,
-    Count: _sub_size,
     IntEnumField: _sub_size,
     Record: _sub_size,
     Struct: _struct_size,
@@ -357,14 +341,12 @@ class _SizeText(Walker):
     """The size of a field in words: ``rule(con, record)``; a fixed size as its number."""
 
     name = "docs size text"
+    through = Walker.through | {Guard, Count}  # a field's size where it is present
 
 
 def size_text(con: Construct, record: RecordType | None = None) -> str:
     """The size: a number of bytes, or the expression it depends on (``12 × vertex_count``)."""
-    try:
-        rule = _SizeText.rules[type(con)]
-    except KeyError:
-        raise _SizeText.missing(con) from None
+    con, rule = _SizeText.rule_for(con)
     return rule(con, record)
 
 
@@ -392,15 +374,7 @@ def _by_version_text(con: ByVersion, record) -> str:
     return _per_version(con, lambda alt: size_text(alt, record))
 
 
-def _through_text(con, record) -> str:
-    return size_text(con.subcon, record)
-
-
 _SizeText.rules.update({
-    Renamed: _through_text,
-    Hinted: _through_text,
-    Guard: _through_text,
-    Count: _through_text,
     ByVersion: _by_version_text,
     Identifier: lambda con, record: f"{con.length_field.sizeof()} + length",
     type(GreedyBytes): lambda con, record: "the rest of the file",

@@ -37,10 +37,10 @@ from ..format.primitives import (
     IntEnumField,
     Items,
     Magic,
-    Record,
     Unknown,
     VersionField,
 )
+from ..format.records import Record
 from ..format.schema import SOD
 from ..format.walk import Walker, record_context, root_context
 

@@ -42,14 +42,12 @@ from construct import (
     Container,
     FormatField,
     GreedyBytes,
-    Renamed,
     Struct,
     Switch,
     evaluate,
 )
 
 from ..base.errors import SodError
-from ..format.hints import Hinted
 from ..format.model import Sod
 from ..format.primitives import (
     BulkArray,
@@ -61,10 +59,10 @@ from ..format.primitives import (
     IntEnumField,
     Items,
     Magic,
-    Record,
     Unknown,
     VersionField,
 )
+from ..format.records import Record
 from ..format.schema import SOD
 from ..format import versions
 from ..format.versions import version_named
@@ -149,27 +147,23 @@ class _ToJson(Walker):
     """Objects to JSON values: a rule per block, ``rule(con, obj, context)``."""
 
     name = "JSON encode"
+    through = Walker.through | {Count}
 
 
 class _FromJson(Walker):
     """JSON values to objects, checking them: a rule per block, ``rule(con, value, context, path)``."""
 
     name = "JSON decode"
+    through = Walker.through | {Count}
 
 
 def _to(con: Construct, obj: Any, context: Container) -> Any:
-    try:
-        rule = _ToJson.rules[type(con)]
-    except KeyError:
-        raise _ToJson.missing(con) from None
+    con, rule = _ToJson.rule_for(con)
     return rule(con, obj, context)
 
 
 def _from(con: Construct, value: Any, context: Container, path: str) -> Any:
-    try:
-        rule = _FromJson.rules[type(con)]
-    except KeyError:
-        raise _FromJson.missing(con) from None
+    con, rule = _FromJson.rule_for(con)
     return rule(con, value, context, path)
 
 
@@ -392,21 +386,10 @@ def _to_unknown(con: Unknown, obj: Any, context: Container) -> Any:
     raise SodError(con.what)
 
 
-def _through(con: Any, obj: Any, ctx: Container) -> Any:
-    return _to(con.subcon, obj, ctx)
-
-
-def _from_through(con: Any, value: Any, ctx: Container, path: str) -> Any:
-    return _from(con.subcon, value, ctx, path)
-
-
 _ToJson.rules.update({
     Record: _to_record,
-    Renamed: _through,
-    Hinted: _through,
     Guard: lambda con, obj, ctx: None if obj is None else _to(con.subcon, obj, ctx),
     ByVersion: lambda con, obj, ctx: _to(con.chosen(ctx), obj, ctx),
-    Count: _through,
     Items: lambda con, obj, ctx: [_to(con.subcon, item, ctx) for item in obj],
     BulkArray: _to_bulk,
     Float32: lambda con, obj, ctx: _encode_float(obj),
@@ -423,11 +406,8 @@ _ToJson.rules.update({
 
 _FromJson.rules.update({
     Record: _from_record,
-    Renamed: _from_through,
-    Hinted: _from_through,
     Guard: _from_guard,
     ByVersion: lambda con, value, ctx, path: _from(con.chosen(ctx), value, ctx, path),
-    Count: _from_through,
     Items: _from_items,
     BulkArray: _from_bulk,
     Float32: lambda con, value, ctx, path: _decode_float(value, path),

@@ -19,7 +19,7 @@ import json
 import re
 from typing import Any
 
-from construct import Bytes, Construct, FormatField, GreedyBytes, Renamed, Struct, Switch
+from construct import Bytes, Construct, FormatField, GreedyBytes, Struct, Switch
 
 from .docs import (
     Field,
@@ -32,7 +32,6 @@ from .docs import (
     layout,
     plain,
 )
-from ..format.hints import Hinted
 from ..format.primitives import (
     ArraySpec,
     BulkArray,
@@ -45,10 +44,10 @@ from ..format.primitives import (
     Items,
     Magic,
     OptIn,
-    Record,
     Unknown,
     VersionField,
 )
+from ..format.records import Record
 from ..format.schema import SOD
 from ..format import versions as version_table
 from ..format.versions import version_named
@@ -119,14 +118,15 @@ class _KsyType(Walker):
     """The Kaitai keys (type, size, repeat, enum, valid ...) of a block: ``rule(con, record)``."""
 
     name = "Kaitai"
+    through = Walker.through | {Guard, Count}  # a field's conditions and counts are read where its record is made
 
 
 def _field_type(con: Construct, record: RecordType) -> dict[str, Any]:
     """The Kaitai keys (type, size, repeat, enum, valid ...) for one field's construct."""
     try:
-        rule = _KsyType.rules[type(con)]
-    except KeyError:
-        raise KsyError(str(_KsyType.missing(con))) from None
+        con, rule = _KsyType.rule_for(con)
+    except SchemaError as exc:
+        raise KsyError(str(exc)) from None
     return rule(con, record)
 
 
@@ -202,19 +202,11 @@ def _bulk(con: BulkArray, record: RecordType) -> dict[str, Any]:
     return keys
 
 
-def _through(con, record: RecordType) -> dict[str, Any]:
-    return _field_type(con.subcon, record)
-
-
 def _no_type(con, record: RecordType) -> dict[str, Any]:
     raise KsyError(f"no Kaitai translation for {type(con).__name__} in {record.name}")
 
 
 _KsyType.rules.update({
-    Renamed: _through,
-    Hinted: _through,
-    Guard: _through,
-    Count: _through,
     ByVersion: _by_version,
     FormatField: lambda con, record: {"type": _int_type(con)},
     Float32: lambda con, record: {"type": "f4"},

@@ -68,10 +68,10 @@ from ..format.primitives import (
     IntEnumField,
     Items,
     Magic,
-    Record,
     Unknown,
     VersionField,
 )
+from ..format.records import Record
 from ..format.schema import SOD
 from ..format.tables import derive_tables
 from ..format import versions as version_table

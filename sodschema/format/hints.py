@@ -22,7 +22,8 @@ from typing import Any, Iterator
 
 from construct import Renamed
 
-from .primitives import Guard, Record
+from .primitives import look_through
+from .records import Record
 
 __all__ = ["Hint", "Hinted", "hint_of", "field_hint", "Place", "hinted_fields"]
 
@@ -116,15 +117,8 @@ def field_hint(con) -> Hint:
     found = _FIELD_HINTS.get(id(con))
     if found is not None:
         return found[1]
-    hints = []
-    inner = con
-    while isinstance(inner, (Renamed, Guard)):
-        own = hint_of(inner)
-        if own is not None:
-            hints.append(own)
-        inner = inner.subcon
     hint = _NONE
-    for own in reversed(hints):
+    for own in reversed(look_through(con).hints):
         hint = hint.merged(own)
     _FIELD_HINTS[id(con)] = (con, hint)
     return hint

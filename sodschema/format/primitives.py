@@ -3,7 +3,9 @@
 Each class here is a construct ``Construct`` or ``Adapter`` that parses and builds one kind
 of value the format holds: the IDENTIFIER string, a float32 that keeps its exact bits, bulk
 numpy arrays of floats or indices, counted lists whose error paths carry the index, fields
-that exist only in some versions or node types, and records that become dataclasses.
+that exist only in some versions or node types or whose type changes with the version, and
+the header's magic and version. What a record does with its values (its dataclass, defaults,
+coercion, fitting to a version) is :mod:`sodschema.format.records`.
 
 They raise :class:`FieldError` (a construct error carrying the field path) and nothing else;
 the codec turns that into :class:`~sodschema.base.errors.SodError` with the byte offset.
@@ -14,20 +16,17 @@ size_of)``: its size given the value it would build, which the codec's size walk
 
 from __future__ import annotations
 
-import dataclasses
 import enum
 import io
 import struct
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
-from . import versions as _table
-from .versions import SUPPORTED, VersionSet, version_named, version_of_bits
+from .versions import VersionSet, every_version, supported, version_named, version_of_bits
 from construct.expr import ExprMixin
 from construct import (
-    Container,
     Adapter,
     Const,
     Construct,
@@ -41,9 +40,7 @@ from construct import (
     Renamed,
     Select,
     StringEncoded,
-    Struct,
     Subconstruct,
-    Switch,
     evaluate,
     stream_read,
     stream_write,
@@ -76,13 +73,8 @@ __all__ = [
     "Magic",
     "VersionField",
     "VersionError",
-    "Record",
-    "public_fields",
-    "DEFAULT",
-    "same_value",
-    "declared_default",
-    "make_default",
-    "version_offset",
+    "Wrapped",
+    "look_through",
 ]
 
 
@@ -528,11 +520,8 @@ class Guard(Subconstruct):
         self.condition = condition
         self.absent = absent
         """Words for where the field does not exist: ``"before 1.9"``, ``"in non-mesh nodes"``."""
-        self.derived = isinstance(_unwrap(subcon), Rebuild)
-        inner = subcon
-        while isinstance(inner, Renamed):
-            inner = inner.subcon
-        self.nested = isinstance(inner, Guard)
+        self.derived = isinstance(look_through(subcon).inner, Rebuild)
+        self.nested = bool(look_through(subcon).guards)
         """A guard around another guard: where this one holds, the inner one decides whether a
         value is required."""
 
@@ -604,7 +593,7 @@ class ByVersion(Construct):
     def by_versions(self) -> list[tuple[VersionSet, Any]]:
         """Each alternative with the versions that have it, the default first."""
         taken = set().union(*(versions.names for versions, _ in self.cases))
-        rest = VersionSet(v.name for v in _table.VERSIONS if v.name not in taken)
+        rest = VersionSet(v for v in every_version().names if v not in taken)
         return [(rest, self.default), *self.cases]
 
     def choice(self, version: str):
@@ -633,343 +622,48 @@ class ByVersion(Construct):
 
 
 # --------------------------------------------------------------------------------------------
-# records
-
-
-def public_fields(struct: Struct) -> list[str]:
-    """The fields of a struct that a user sets: named, and not derived by ``Rebuild``."""
-    names = []
-    for sc in struct.subcons:
-        if sc.name and not sc.name.startswith("_") and not isinstance(_unwrap(sc), Rebuild):
-            names.append(sc.name)
-    return names
-
-
-def _unwrap(con):
-    while isinstance(con, (Renamed, Guard)):
-        con = con.subcon
-    return con
-
-
-DEFAULTED = "_defaulted"
-"""The key under which a record remembers the fields that took a version's default (and the
-value taken), so that a record made on its own and then put in a file of another version takes
-that version's default instead (a lighting model's byte, a 16-FLOAT transform)."""
-
-
-class _Default:
-    """The marker of a model field whose default the schema declares (see :data:`DEFAULT`)."""
-
-    _instance = None
-
-    def __new__(cls):
-        if cls._instance is None:
-            cls._instance = super().__new__(cls)
-        return cls._instance
-
-    def __repr__(self) -> str:
-        return "DEFAULT"
-
-    def __reduce__(self):
-        return (_Default, ())
-
-
-DEFAULT: Any = _Default()
-"""A dataclass field's default that says "the schema's default for this field": the record
-takes the value declared beside the field in the schema (``Hint.default``), for the version
-it is made for, when it is made."""
-
-
-def same_value(a: Any, b: Any) -> bool:
-    """Equality by value and by bits: arrays by dtype, shape and bytes, floats by their bits."""
-    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-        return (
-            isinstance(a, np.ndarray)
-            and isinstance(b, np.ndarray)
-            and a.dtype == b.dtype
-            and a.shape == b.shape
-            and a.tobytes() == b.tobytes()
-        )
-    if isinstance(a, np.floating) or isinstance(b, np.floating):
-        if isinstance(a, np.floating) and isinstance(b, np.floating):
-            return a.dtype == b.dtype and a.tobytes() == b.tobytes()
-        return bool(a == b)
-    if isinstance(a, list) and isinstance(b, list):
-        return len(a) == len(b) and all(same_value(x, y) for x, y in zip(a, b))
-    return bool(a == b)
-
-
-def _coerce_float(value: Any, record: Any) -> Any:
-    if isinstance(value, (int, float)) and not isinstance(value, bool) and not isinstance(value, np.float32):
-        with np.errstate(over="raise"):
-            try:
-                return np.float32(value)
-            except (FloatingPointError, OverflowError):
-                pass
-    return value  # checked, with its field path, when built
-
-
-def _array_rule(spec: ArraySpec, single: bool) -> Callable[[Any, Any], Any]:
-    # A value that cannot be converted is kept as it is: build refuses it, naming its field.
-    def bulk(value: Any, record: Any) -> Any:
-        try:
-            with np.errstate(over="raise"):
-                return spec.coerce(value)
-        except (ValueError, FloatingPointError):
-            return value
-
-    def single_item(value: Any, record: Any) -> Any:
-        # one fixed-shape item (a COLOUR, a MATRIX34) is a value, as a float is: any numbers
-        # of its shape become a fresh array of the format's type
-        if value is None or (isinstance(value, np.ndarray) and value.dtype == spec.dtype):
-            return value
-        try:
-            with np.errstate(over="raise"):
-                return np.array(value, dtype=spec.dtype)
-        except (TypeError, ValueError, OverflowError, FloatingPointError):
-            return value
-
-    return single_item if single else bulk
-
-
-def _switch_rule(con: Any) -> Callable[[Any, Any], Any] | None:
-    cases = {key: _coercion(case) for key, case in con.cases.items()}
-    if not any(cases.values()):
-        return None
-
-    def by_key(value: Any, record: Any) -> Any:
-        try:
-            key = evaluate(con.keyfunc, record.__dict__)
-        except (KeyError, AttributeError, TypeError):
-            return value  # the key is not set yet
-        rule = cases.get(key)
-        return value if rule is None else rule(value, record)
-
-    return by_key
-
-
-def _coercion(con: Any) -> Callable[[Any, Any], Any] | None:
-    """How a value assigned to a field of construct ``con`` becomes the format's type: lists
-    of numbers become arrays, numbers FLOATs (``None`` where nothing is coerced)."""
-    while isinstance(con, (Renamed, Guard)):
-        con = con.subcon
-    if isinstance(con, BulkArray):
-        return _array_rule(con.spec, con.count is None)
-    if isinstance(con, Float32):
-        return _coerce_float
-    if isinstance(con, Switch):
-        return _switch_rule(con)
-    if isinstance(con, ByVersion):
-        # a record does not know its file's version: alternatives that coerce alike share a rule
-        arrays = [_unwrap_all(alt) for alt in con.alternatives()]
-        if all(isinstance(a, BulkArray) for a in arrays) and len({(a.spec.dtype, a.count is None) for a in arrays}) == 1:
-            return _coercion(arrays[0])
-    return None
-
-
-def declared_default(con: Any) -> Any:
-    """The default declared beside a field (``Hint.default``, outer hints first); ``None``."""
-    while isinstance(con, (Renamed, Guard)):
-        hint = con.__dict__.get("hint")
-        if hint is not None and hint.default is not None:
-            return hint.default
-        con = con.subcon
-    return None
-
-
-def make_default(con: Any, declared: Any, version: str) -> Any:
-    """A fresh value of the declared default ``declared`` of field ``con`` for ``version``."""
-    value = declared(version) if callable(declared) and not isinstance(declared, enum.Enum) else declared
-    inner = _unwrap_all(con)
-    while isinstance(inner, ByVersion):
-        inner = _unwrap_all(inner.choice(version))
-    if isinstance(inner, Items):
-        return list(value)
-    if isinstance(inner, BulkArray):
-        return _fresh_array(inner, value)
-    if isinstance(inner, Float32):
-        return np.float32(value)
-    return value
-
-
-def _fresh_array(con: BulkArray, value: tuple) -> np.ndarray:
-    arr = np.array(value, dtype=con.spec.dtype)
-    if arr.size == 0 and con.count is not None:
-        arr = arr.reshape((0, *con.spec.item_shape))
-    return arr
-
-
-def _unwrap_all(con: Any) -> Any:
-    while isinstance(con, (Renamed, Guard)):
-        con = con.subcon
-    return con
+# a field seen through its wrappers
 
 
 @dataclass(frozen=True)
-class _Field:
-    """What a record knows of one of its fields."""
+class Wrapped:
+    """A field's construct seen through its wrappers (see :func:`look_through`)."""
 
-    name: str
-    con: Any
+    inner: Any
+    """The construct under every ``Renamed`` (a ``Hinted`` is one) and ``Guard``."""
     guards: tuple[Guard, ...]
-    """The guards around the field, outermost first; it exists where all of them hold."""
-    default: Any
-    coerce: Callable[[Any, Any], Any] | None
-    children: Any
-    """The record construct of a field that holds records (one, or a list of them), else None."""
-    by_version: bool = False
-    """Whether the field's type changes with the version (a ``ByVersion``) and it has a default."""
-    per_version: bool = False
-    """Whether the declared default depends on the version (a function of it)."""
-
-    @property
-    def guard(self) -> Guard | None:
-        """The outermost guard, or None for a field every record has."""
-        return self.guards[0] if self.guards else None
+    """The guards on the way down, outermost first: the field exists where all of them hold."""
+    hints: tuple[Any, ...]
+    """The hints (:class:`~sodschema.format.hints.Hint`) on the way down, outermost first."""
+    unnamed: Any
+    """The construct under the names and hints only, above the first guard: what the field is
+    before its conditions are looked through (``inner`` where it has no guard)."""
 
 
-class Record(Adapter):
-    """A struct whose parsed value is a dataclass: the edge where a Container becomes a model.
+def look_through(con: Any) -> Wrapped:
+    """The one way to look through a field's wrappers: its name and description (``Renamed``),
+    its hints (``Hinted``, a nameless ``Renamed``) and its conditions (``Guard``).
 
-    The dataclass must have exactly the struct's public fields, in the same order (checked
-    here, once), so the model and the schema cannot drift apart. Derived counts are not in
-    the dataclass: build computes them. The record also gives its dataclass what the schema
-    says of each field: how an assigned value becomes the format's type (``coerce``) and
-    the default declared beside the field, per version (``defaults``, ``fit``).
+    >>> from construct import Int16ul
+    >>> from sodschema.format.versions import since
+    >>> seen = look_through("extra" / Guard(since("1.9"), Int16ul, "before 1.9"))
+    >>> seen.inner is Int16ul, len(seen.guards), seen.hints
+    (True, 1, ())
     """
-
-    def __init__(self, cls: type, struct: Struct) -> None:
-        super().__init__(struct)
-        self.cls = cls
-        self.fields = public_fields(struct)
-        model = [f.name for f in dataclasses.fields(cls)]
-        if model != self.fields:
-            raise TypeError(
-                f"{cls.__name__} fields {model} do not match its schema's fields {self.fields} (names and order)"
-            )
-        self._new = object.__new__
-        self.plan: tuple[_Field, ...] = tuple(self._field(sc) for sc in struct.subcons if sc.name in self.fields)
-        self.coercions = {f.name: f.coerce for f in self.plan if f.coerce is not None}
-        self.field_of = {f.name: f for f in self.plan}
-        self._shapes: dict[tuple[str, str], tuple[int, ...]] = {}
-        if "__schema__" not in cls.__dict__:  # the schema's own record, not a version's resolved copy
-            cls.__schema__ = self  # type: ignore[attr-defined]
-
-    @staticmethod
-    def _field(sc: Any) -> _Field:
-        guards = []
-        con = sc
-        while isinstance(con, (Renamed, Guard)):
-            if isinstance(con, Guard):
-                guards.append(con)
-            con = con.subcon
-        children = None
-        if isinstance(con, Record):
-            children = con
-        elif isinstance(con, Items):
-            item = _unwrap_all(con.subcon)
-            children = item if isinstance(item, Record) else None
-        default = declared_default(sc)
-        by_version = isinstance(_unwrap_all(sc), ByVersion) and default is not None
-        per_version = callable(default) and not isinstance(default, enum.Enum)
-        return _Field(sc.name, sc, tuple(guards), default, _coercion(sc), children, by_version, per_version)
-
-    def _decode(self, obj, context, path):
-        record = self._new(self.cls)
-        d = record.__dict__
-        for name in self.fields:
-            d[name] = obj[name]
-        return record
-
-    def _encode(self, obj, context, path):
-        if not isinstance(obj, self.cls):
-            raise FieldError(f"expected a {self.cls.__name__}, got {type(obj).__name__}", path=path)
-        d = obj.__dict__
-        return {name: d[name] for name in self.fields}
-
-    # -- the model's side ----------------------------------------------------------------------
-
-    def resolve(self, record: Any, version: str, parent: Any = None) -> None:
-        """Replace every :data:`DEFAULT` of ``record`` by the schema's default for ``version``:
-        the declared default where the version (or node type) has the field, else ``None``."""
-        d = record.__dict__
-        for f in self.plan:
-            if d.get(f.name) is DEFAULT:
-                present = _holds(f.guards, d, version, parent)
-                d[f.name] = make_default(f.con, f.default, version) if present and f.default is not None else None
-                if f.coerce is not None and d[f.name] is not None:
-                    d[f.name] = f.coerce(d[f.name], record)
-                if f.per_version and d[f.name] is not None:
-                    # remembered, so that fitting the record to another version re-takes it
-                    d.setdefault(DEFAULTED, {})[f.name] = d[f.name]
-
-    def _default_shape(self, f: _Field, version: str) -> tuple[int, ...]:
-        """The shape of a field's default in ``version``, made once."""
-        key = (f.name, version)
-        shape = self._shapes.get(key)
-        if shape is None:
-            shape = self._shapes[key] = np.shape(make_default(f.con, f.default, version))
-        return shape
-
-    def fit(self, record: Any, version: str, parent: Any = None) -> None:
-        """Fit ``record`` and every record it holds to ``version``: a field the version has that
-        holds ``None`` gets its declared default, a field it lacks that holds its default
-        becomes ``None``. Any other value is left for build to accept or refuse."""
-        d = record.__dict__
-        self.resolve(record, version, parent)
-        for f in self.plan:
-            value = d.get(f.name)
-            if f.guards and f.default is not None:
-                present = _holds(f.guards, d, version, parent)
-                if present and value is None:
-                    value = d[f.name] = make_default(f.con, f.default, version)
-                elif not present and value is not None and same_value(value, make_default(f.con, f.default, version)):
-                    value = d[f.name] = None
-            taken = d.get(DEFAULTED, {})
-            if f.name in taken and value is not None and same_value(value, taken[f.name]):
-                value = d[f.name] = taken[f.name] = make_default(f.con, f.default, version)
-            elif f.by_version and value is not None and np.shape(value) != self._default_shape(f, version):
-                # a value of another version's type that is that version's default (an
-                # identity given as 12 FLOATs in a 1.0 file) becomes this version's default;
-                # a value of this version's type is left alone, without building any default
-                if any(same_value(value, make_default(f.con, f.default, other)) for other in SUPPORTED):
-                    value = d[f.name] = make_default(f.con, f.default, version)
-            if f.children is not None and value is not None:
-                items = value if isinstance(value, (list, tuple)) else [value]
-                for item in items:
-                    if isinstance(item, f.children.cls):
-                        f.children.fit(item, version, d)
-
-
-def _holds(guards: tuple[Guard, ...], fields: dict, version: str, parent: Any) -> bool:
-    """Whether every one of ``guards`` holds for a record of these fields in a file of ``version``."""
-    context = Container(fields)
-    context._ = parent
-    context._root = {"version": version}
-    context._parsing = False
-    for guard in guards:
-        try:
-            if not evaluate(guard.condition, context):
-                return False
-        except (KeyError, AttributeError, TypeError):
-            pass
-    return True
-
-
-def version_offset(schema: Record) -> int:
-    """Where the version field starts: the fixed sizes of the fields before it (-1: unknown)."""
-    offset = 0
-    for sc in schema.subcon.subcons:
-        con = sc
-        while isinstance(con, Renamed):
-            con = con.subcon
-        if isinstance(con, VersionField):
-            return offset
-        if isinstance(con, Magic) and len({len(v) for v in con.values}) == 1:
-            offset += con.length
-            continue
-        return -1
-    return -1
+    guards: list[Guard] = []
+    hints: list[Any] = []
+    unnamed = None
+    while isinstance(con, (Renamed, Guard)):
+        if isinstance(con, Guard):
+            if unnamed is None:
+                unnamed = con
+            guards.append(con)
+        else:
+            hint = con.__dict__.get("hint")  # a Hinted's (sodschema.format.hints, a layer up)
+            if hint is not None:
+                hints.append(hint)
+        con = con.subcon
+    return Wrapped(con, tuple(guards), tuple(hints), con if unnamed is None else unnamed)
 
 
 # --------------------------------------------------------------------------------------------
@@ -1022,7 +716,7 @@ class VersionField(Adapter):
             value = struct.unpack("<f", struct.pack("<I", obj))[0]
             raise VersionError(
                 f"unknown SOD version {value:.6g} (float bits 0x{obj:08X}); known versions: "
-                + ", ".join(SUPPORTED),
+                + ", ".join(supported()),
                 path=path,
             )
         if not version.supported:
@@ -1033,7 +727,7 @@ class VersionField(Adapter):
         try:
             version = version_named(obj)
         except (KeyError, TypeError):
-            raise FieldError(f"unknown version {obj!r}; versions: {', '.join(SUPPORTED)}", path=path) from None
+            raise FieldError(f"unknown version {obj!r}; versions: {', '.join(supported())}", path=path) from None
         if not version.supported:
             raise FieldError(f"version {version.name} cannot be written: {version.note}", path=path)
         return version.bits

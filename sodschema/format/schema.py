@@ -11,26 +11,13 @@ The reference for every field is ``sod-format.md`` (sections in brackets below).
 
 from __future__ import annotations
 
+import enum
+from dataclasses import dataclass
+from typing import Union
+
+import numpy as np
 from construct import Bytes, GreedyBytes, Int8ul, Int16ul, Int32ul, Struct, Switch, this
 
-from .model import (
-    IDENTITY,
-    IDENTITY44,
-    AnimationChannel,
-    AnimationReference,
-    ChannelType,
-    CullType,
-    LegacyEntry,
-    LightingMaterial,
-    LightingModel,
-    Mesh,
-    Node,
-    NodeType,
-    Polygon,
-    Sod,
-    Texture,
-    VertexLightingGroup,
-)
 from .hints import Hinted
 from .primitives import (
     COLOUR,
@@ -52,14 +39,32 @@ from .primitives import (
     Count,
     Magic,
     OptIn,
-    Record,
     StoredAs,
     Unknown,
     VersionField,
 )
+from .records import DEFAULT, Model, Record
+from .tree import TreeNode, node_tree
 from .versions import MAGICS, REFERENCE_VERSION, only, since, until, version_named
 
 __all__ = [
+    "NodeType",
+    "LightingModel",
+    "CullType",
+    "ChannelType",
+    "identity_matrix",
+    "IDENTITY",
+    "IDENTITY44",
+    "LegacyEntry",
+    "LightingMaterial",
+    "Texture",
+    "VertexLightingGroup",
+    "Polygon",
+    "Mesh",
+    "Node",
+    "AnimationChannel",
+    "AnimationReference",
+    "Sod",
     "IDENTIFIER",
     "LEGACY_ENTRY",
     "LIGHTING_MATERIAL",
@@ -76,6 +81,60 @@ __all__ = [
     "TEXTURE_LISTS",
     "NAME_CHARACTERS",
 ]
+
+class NodeType(enum.IntEnum):
+    """Node types (UINT16). Values outside this list are kept as plain ints."""
+
+    NULL = 0
+    """Glue or locator: hardpoints, damage points, LOD groups; no payload."""
+    MESH = 1
+    """A polygon mesh."""
+    SPRITE = 3
+    """A sprite: the node name selects a sprite definition in the .spr files."""
+    LOD_CONTROL = 11
+    """LOD control: each child is one level of detail (seen in no real file)."""
+    EMITTER = 12
+    """A particle emitter, named by an @emitter of the .spr files."""
+
+
+class LightingModel(enum.IntEnum):
+    """Lighting models of a lighting material (UINT8). Old files store them shifted: see the
+    schema's ``lighting_model`` and ``sodschema.semantics.scene.lighting_model``."""
+
+    CONSTANT = 0
+    LAMBERT = 1
+    PHONG = 2
+
+
+class CullType(enum.IntEnum):
+    """Face culling of a mesh (UINT8)."""
+
+    NONE = 0
+    """Both sides drawn."""
+    BACKFACE = 1
+    """Back faces hidden."""
+
+
+class ChannelType(enum.IntEnum):
+    """Animation channel types (UINT16): what one key holds."""
+
+    MATRIX = 0
+    """A MATRIX34 local transform per key."""
+    SCALE = 5
+    """A FLOAT uniform scale factor per key (Armada II)."""
+
+
+def identity_matrix() -> np.ndarray:
+    """A MATRIX34 (RIGHT, UP, FRONT, POSITION rows) with no rotation and no offset."""
+    return np.array(IDENTITY, dtype="<f4")
+
+
+IDENTITY = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
+"""The rows of a MATRIX34 with no rotation and no offset (the default transform)."""
+
+IDENTITY44 = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0), (0.0, 0.0, 0.0, 1.0))
+"""The 4x4 identity: the default transform of the oldest files, which store 16 FLOATs."""
+
 
 NAME_CHARACTERS = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_"
 """The characters of names in stock files (9.2: printable, ``[A-Za-z0-9_]+`` in the game's own)."""
@@ -145,12 +204,36 @@ def stored_lambert(version: str) -> LightingModel | int:
     return LIGHTING_MODEL.stored_value(LightingModel.LAMBERT, version)
 
 
+@dataclass(eq=False, repr=False, kw_only=True)
+class LegacyEntry(Model):
+    """One entry of the table of old files: in 1.0 and 1.2 the texture table (entry *i* is the
+    texture of the *i*-th mesh node in a post-order walk, see ``sodschema.format.tables``); in 1.4
+    to 1.6 a legacy table of the same bytes whose meaning is unknown."""
+
+    first: str
+    second: str = DEFAULT
+    data: bytes = DEFAULT
+
+
 # [3.1, 14.1] The table of old files: the texture table of the oldest, a legacy table later
 LEGACY_ENTRY = Record(LegacyEntry, Struct(
     "first" / IDENTIFIER * "a name: the texture of its mesh where the table is the texture table; else meaning unknown",
     "second" / Hinted(IDENTIFIER, default="") * "a second name, often null or equal to the first; meaning unknown",
     "data" / Hinted(Bytes(7), default=bytes(7)) * "7 bytes kept as they are: probably a FLOAT then 3 UINT8 (unverified); meaning unknown",
 ))
+
+@dataclass(eq=False, repr=False, kw_only=True)
+class LightingMaterial(Model):
+    """A named lighting material, referenced by vertex-lighting groups."""
+
+    name: str
+    ambient: np.ndarray = DEFAULT
+    diffuse: np.ndarray = DEFAULT
+    specular: np.ndarray = DEFAULT
+    specular_power: np.float32 = DEFAULT
+    lighting_model: Union[LightingModel, int] = DEFAULT
+    extra: int | None = DEFAULT
+
 
 # [4] Lighting materials
 LIGHTING_MATERIAL = Record(LightingMaterial, Struct(
@@ -164,11 +247,30 @@ LIGHTING_MATERIAL = Record(LightingMaterial, Struct(
     * "unknown flag of Armada II (possibly self-illumination)",
 ))
 
+@dataclass(eq=False, repr=False, kw_only=True)
+class Texture(Model):
+    """One entry of a 1.93 mesh's texture list: the diffuse texture, then a bump map."""
+
+    name: str
+    flags: int = DEFAULT
+
+
 # [6.3] 1.93 texture list entry
 TEXTURE = Record(Texture, Struct(
     "name" / Hinted(IDENTIFIER, min_length=1, texture=True) * "texture base name, no path and no extension",
     "flags" / Hinted(Int32ul, values=(0, 0x200), default=0) * "texture flags: 0 for the diffuse texture, 0x200 for a height-map bump texture",
 ))
+
+@dataclass(eq=False, repr=False, kw_only=True)
+class VertexLightingGroup(Model):
+    """Faces lit with one lighting material.
+
+    ``faces`` has shape ``(n, 3, 2)``: per triangle, per corner, (vertex index, texcoord index).
+    """
+
+    lighting_material: str = DEFAULT
+    faces: np.ndarray = DEFAULT
+
 
 # [6.2] Vertex-lighting group; the face count comes before the name
 VERTEX_LIGHTING_GROUP = Record(VertexLightingGroup, Struct(
@@ -180,6 +282,18 @@ VERTEX_LIGHTING_GROUP = Record(VertexLightingGroup, Struct(
     * "triangles: per corner a vertex index then a texcoord index (independent index spaces)",
 ))
 
+@dataclass(eq=False, repr=False, kw_only=True)
+class Polygon(Model):
+    """A polygon of the oldest meshes, which store polygons instead of vertex-lighting groups.
+
+    ``corners`` has shape ``(n, 2)``: per corner, in the stored order, (vertex index, texcoord
+    index). Real files hold triangles and quads; :func:`sodschema.semantics.scene.polygon_fans` gives the
+    triangles (a fan from the first corner, winding kept).
+    """
+
+    corners: np.ndarray = DEFAULT
+
+
 # [14.1] A polygon of the oldest meshes
 POLYGON = Record(Polygon, Struct(
     "corner_count" / count("corners") * "number of corners (3 or 4 in real files)",
@@ -187,6 +301,27 @@ POLYGON = Record(Polygon, Struct(
                        default=((0, 0), (1, 1), (2, 2)), code=("M201", "M202"))
     * "corners in order, per corner a vertex index then a texcoord index; probably drawn as a fan from the first corner",
 ))
+
+@dataclass(eq=False, repr=False, kw_only=True)
+class Mesh(Model):
+    """The payload of a mesh node (or, in the oldest files, a record of the mesh list that
+    nodes name). Defaults make a 1.8 mesh."""
+
+    name: str | None = DEFAULT
+    texture_material: str | None = DEFAULT
+    texture: str | None = DEFAULT
+    lighting_material: str | None = DEFAULT
+    mesh_flags: int | None = DEFAULT
+    textures: list[Texture] | None = DEFAULT
+    assimilation_texture: str | None = DEFAULT
+    texture_trailer: int | None = DEFAULT
+    vertices: np.ndarray = DEFAULT
+    texcoords: np.ndarray = DEFAULT
+    polygons: list[Polygon] | None = DEFAULT
+    vertex_lighting_groups: list[VertexLightingGroup] | None = DEFAULT
+    cull_type: Union[CullType, int, None] = DEFAULT
+    end_indices: np.ndarray | None = DEFAULT
+
 
 # [6.1, 6.3, 6.5, 14.1, 14.2] The mesh; the part before the counts and the faces vary
 MESH = Record(Mesh, Struct(
@@ -234,6 +369,19 @@ MESH = Record(Mesh, Struct(
     * "vertex indices of unknown purpose",
 ))
 
+@dataclass(eq=False, repr=False, kw_only=True)
+class Node(Model):
+    """One node of the hierarchy. ``parent`` names the parent node ("" for a root)."""
+
+    node_type: Union[NodeType, int] = DEFAULT
+    name: str
+    parent: str = DEFAULT
+    local_transform: np.ndarray = DEFAULT
+    mesh: Mesh | None = None
+    emitter: str | None = None
+    mesh_name: str | None = DEFAULT
+
+
 # [5] Nodes: a flat list, each naming its parent
 NODE = Record(Node, Struct(
     "node_type" / Hinted(IntEnumField(Int16ul, NodeType), default=NodeType.NULL, code="E501") * "node type; comes before the name",
@@ -253,6 +401,19 @@ NODE = Record(Node, Struct(
     * "name of the mesh record this node shows, whatever its node type (whose meaning is unknown here)",
 ))
 
+@dataclass(eq=False, repr=False, kw_only=True)
+class AnimationChannel(Model):
+    """Keys for one node, spaced evenly over ``period`` seconds.
+
+    ``keys`` has shape ``(n, 4, 3)`` for matrix channels and ``(n,)`` for scale channels.
+    """
+
+    node: str
+    period: np.float32 = DEFAULT
+    channel_type: Union[ChannelType, int] = DEFAULT
+    keys: np.ndarray = DEFAULT
+
+
 # [7] Animation channels
 ANIMATION_CHANNEL = Record(AnimationChannel, Struct(
     "node" / Hinted(IDENTIFIER, refers_to="nodes.name", code="A601") * "name of the animated node",
@@ -269,6 +430,16 @@ ANIMATION_CHANNEL = Record(AnimationChannel, Struct(
     ), default=()) * "the keys: a MATRIX34 local transform each, or a FLOAT scale each",
 ))
 
+@dataclass(eq=False, repr=False, kw_only=True)
+class AnimationReference(Model):
+    """A texture (flipbook) animation from the .spr files, applied to a mesh node."""
+
+    reference_type: int = DEFAULT
+    node: str
+    anim: str
+    playback_offset: np.float32 | None = DEFAULT
+
+
 # [8] Animation references
 ANIMATION_REFERENCE = Record(AnimationReference, Struct(
     "reference_type" / Hinted(Int8ul, values=(4,), default=4, code="E505") * "reference type; 4 in every file seen",
@@ -277,6 +448,37 @@ ANIMATION_REFERENCE = Record(AnimationReference, Struct(
     "playback_offset" / Guard(since("1.8"), Hinted(Float32(), floats=(0.0, 10.0), default=0.0), "before 1.8")
     * "playback time offset in seconds",
 ))
+
+@dataclass(eq=False, repr=False, kw_only=True)
+class Sod(Model):
+    """A whole SOD file. Defaults make an empty version 1.8 file.
+
+    ``nodes`` is the flat node list in file order (the order build writes); ``tree()`` gives
+    the hierarchy.
+    """
+
+    magic: str = DEFAULT
+    version: str = DEFAULT
+    legacy_table: list[LegacyEntry] | None = DEFAULT
+    lighting_materials: list[LightingMaterial] = DEFAULT
+    meshes: list[Mesh] | None = DEFAULT
+    nodes: list[Node] = DEFAULT
+    animation_channels: list[AnimationChannel] | None = DEFAULT
+    animation_references: list[AnimationReference] | None = DEFAULT
+    trailing: bytes | None = None
+    """Bytes after the last section: ``None`` unless parsed with ``trailing="keep"``."""
+
+    def __post_init__(self) -> None:
+        # the version first: every other default may depend on it
+        schema = type(self).__schema__
+        if self.version is DEFAULT:
+            schema.resolve(self, REFERENCE_VERSION)  # the version's own default
+        schema.fit(self, self.version if isinstance(self.version, str) else REFERENCE_VERSION)
+
+    def tree(self) -> list[TreeNode]:
+        """The node hierarchy: see :func:`sodschema.format.tree.node_tree`."""
+        return node_tree(self.nodes)
+
 
 # [2, 3] The whole file
 SOD = Record(Sod, Struct(

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import struct
 from dataclasses import dataclass
-from typing import Iterable
+from typing import TYPE_CHECKING, Any, Iterable
 
 from construct.expr import ExprMixin
 
@@ -21,6 +21,9 @@ __all__ = [
     "Version",
     "VERSIONS",
     "SUPPORTED",
+    "VersionTable",
+    "TABLE",
+    "supported",
     "REFERENCE_VERSION",
     "MAGICS",
     "version_named",
@@ -71,7 +74,52 @@ def _v(name: str, supported: bool, verified: bool, note: str, magic: bytes | Non
 _OLD, _NEW = b"StarTrekDB", b"Storm3D_SW"  # the magics of real files: old ones up to 1.5, then the new
 
 
-VERSIONS: tuple[Version, ...] = (
+class VersionTable:
+    """The version table: its rows in float order, and every lookup of it (by name, by the
+    bits of the stored float, by order).
+
+    The package reads the table only through :data:`TABLE` (as ``versions.TABLE`` or the
+    functions below), never a copy of its tuples, so a new row, such as a test's made-up
+    version (:meth:`with_row`), is one replacement of :data:`TABLE`.
+
+    >>> TABLE.named("1.8").bits == 0x3FE66666, TABLE.of_bits(0x3FE66666).name
+    (True, '1.8')
+    >>> TABLE.supported[0], TABLE.supported[-1]
+    ('1.0', '1.93')
+    """
+
+    def __init__(self, rows: Iterable[Version]) -> None:
+        self.rows: tuple[Version, ...] = tuple(rows)
+        """Every version, in the order of its float value (and so of its bits)."""
+        self.supported: tuple[str, ...] = tuple(v.name for v in self.rows if v.supported)
+        """Names of the versions the codec reads and writes, oldest first."""
+        self._by_name = {v.name: v for v in self.rows}
+        self._by_bits = {v.bits: v for v in self.rows}
+        self._order = {v.name: i for i, v in enumerate(self.rows)}
+        if list(self._by_bits) != sorted(self._by_bits):
+            raise ValueError("the version table must be in float order")
+
+    def named(self, name: str) -> Version:
+        """The row for ``"1.8"`` and so on; ``KeyError`` for a name not in the table."""
+        return self._by_name[name]
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._by_name
+
+    def of_bits(self, bits: int) -> Version | None:
+        """The row whose stored float has exactly these bits, or ``None``."""
+        return self._by_bits.get(bits)
+
+    def order(self, name: str) -> int:
+        """Where ``name`` is in the table (0 for the oldest); ``KeyError`` if it is not."""
+        return self._order[name]
+
+    def with_row(self, row: Version) -> "VersionTable":
+        """This table with one more row (a version after the last, for a test)."""
+        return VersionTable((*self.rows, row))
+
+
+TABLE = VersionTable((
     _v("1.0", True, True, "StarTrekDB magic; decoded from a single stock Armada file (Wviracod): "
        "what its node type and the element order of its matrices mean is unknown", _OLD),
     _v("1.2", True, True, "StarTrekDB magic; stock Armada files (polygons, a texture table)", _OLD),
@@ -84,11 +132,24 @@ VERSIONS: tuple[Version, ...] = (
     _v("1.91", True, False, "no known real file; layout from other readers only"),
     _v("1.92", True, False, "no known real file; layout from other readers only (disputed)"),
     _v("1.93", True, True, "Armada II's main format (ship hulls)", _NEW),
-)
-"""Every version, in the order of its float value (and so of its bits)."""
+))
+"""The version table. Read it through this name (``versions.TABLE``), not a copy."""
 
-SUPPORTED: tuple[str, ...] = tuple(v.name for v in VERSIONS if v.supported)
-"""Names of the versions the codec reads and writes, oldest first."""
+if TYPE_CHECKING:
+    VERSIONS: tuple[Version, ...]
+    """Every version, in the order of its float value: ``TABLE.rows``."""
+    SUPPORTED: tuple[str, ...]
+    """Names of the versions the codec reads and writes, oldest first: ``TABLE.supported``."""
+
+
+def __getattr__(name: str) -> Any:
+    """``VERSIONS`` and ``SUPPORTED``, read from :data:`TABLE` each time (never a stale copy)."""
+    if name == "VERSIONS":
+        return TABLE.rows
+    if name == "SUPPORTED":
+        return TABLE.supported
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 REFERENCE_VERSION = "1.8"
 """The version the format documentation is written for; the others are told as differences."""
@@ -96,20 +157,20 @@ REFERENCE_VERSION = "1.8"
 MAGICS: tuple[bytes, ...] = (_NEW, _OLD)
 """The two 10-byte magics. The layout after the magic does not depend on it."""
 
-_BY_NAME = {v.name: v for v in VERSIONS}
-_BY_BITS = {v.bits: v for v in VERSIONS}
-_ORDER = {v.name: i for i, v in enumerate(VERSIONS)}
-assert list(_BY_BITS) == sorted(_BY_BITS), "table must be in float order"
+
+def supported() -> tuple[str, ...]:
+    """Names of the versions the codec reads and writes, oldest first (``TABLE.supported``)."""
+    return TABLE.supported
 
 
 def version_named(name: str) -> Version:
     """The table row for ``"1.8"`` and so on; ``KeyError`` for a name not in the table."""
-    return _BY_NAME[name]
+    return TABLE.named(name)
 
 
 def version_of_bits(bits: int) -> Version | None:
     """The table row whose stored float has exactly these bits, or ``None``."""
-    return _BY_BITS.get(bits)
+    return TABLE.of_bits(bits)
 
 
 class VersionSet(ExprMixin):
@@ -121,7 +182,7 @@ class VersionSet(ExprMixin):
 
     def __init__(self, names: Iterable[str]) -> None:
         self.names = frozenset(names)
-        unknown = self.names - set(_BY_NAME)
+        unknown = {n for n in self.names if n not in TABLE}
         if unknown:
             raise ValueError(f"not in the version table: {sorted(unknown)}")
 
@@ -133,25 +194,25 @@ class VersionSet(ExprMixin):
 
     def ordered(self) -> list[str]:
         """The names, oldest first."""
-        return sorted(self.names, key=_ORDER.__getitem__)
+        return sorted(self.names, key=TABLE.order)
 
     def supported(self) -> list[str]:
         """The supported names, oldest first."""
-        return [n for n in self.ordered() if _BY_NAME[n].supported]
+        return [n for n in self.ordered() if TABLE.named(n).supported]
 
     def describe(self) -> str:
         """Human wording: ``"1.9 and later"``, ``"1.4 to 1.6"``, ``"1.91"``."""
         names = self.supported()
         if not names:
             return "no version"
-        if names == list(SUPPORTED):
+        if names == list(TABLE.supported):
             return "all versions"
-        first, last = _ORDER[names[0]], _ORDER[names[-1]]
-        span = [v.name for v in VERSIONS[first : last + 1] if v.supported]
+        first, last = TABLE.order(names[0]), TABLE.order(names[-1])
+        span = [v.name for v in TABLE.rows[first : last + 1] if v.supported]
         if span == names:
             if len(names) == 1:
                 return names[0]
-            if names[-1] == SUPPORTED[-1]:
+            if names[-1] == TABLE.supported[-1]:
                 return f"{names[0]} and later"
             return f"{names[0]} to {names[-1]}"
         return ", ".join(names)
@@ -159,12 +220,12 @@ class VersionSet(ExprMixin):
 
 def since(name: str) -> VersionSet:
     """This version and every later one."""
-    return VersionSet(v.name for v in VERSIONS[_ORDER[name] :])
+    return VersionSet(v.name for v in TABLE.rows[TABLE.order(name) :])
 
 
 def until(name: str) -> VersionSet:
     """Every version up to and including this one."""
-    return VersionSet(v.name for v in VERSIONS[: _ORDER[name] + 1])
+    return VersionSet(v.name for v in TABLE.rows[: TABLE.order(name) + 1])
 
 
 def only(*names: str) -> VersionSet:
@@ -173,4 +234,4 @@ def only(*names: str) -> VersionSet:
 
 
 def every_version() -> VersionSet:
-    return VersionSet(_BY_NAME)
+    return VersionSet(v.name for v in TABLE.rows)

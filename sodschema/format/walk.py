@@ -42,11 +42,12 @@ from .primitives import (
     Items,
     Magic,
     OptIn,
-    Record,
     Unknown,
     VersionField,
+    look_through,
 )
-from .versions import SUPPORTED, VersionSet, version_named
+from .records import Record
+from .versions import VersionSet, supported, version_named
 
 __all__ = [
     "Block",
@@ -177,16 +178,22 @@ class Walker:
 
     A subclass fills :attr:`rules` (``{block class: function(walker, con, *args)}``) and calls
     :meth:`visit`. A walker that keeps no state of its own (the size walk, the JSON form, the
-    docs' wordings) may hold plain functions ``rule(con, *args)`` and look them up itself,
-    raising :meth:`missing` for a class it has no rule for: the table, the check and the
-    error are the same. A walker whose :attr:`resolved` is true walks the output of
-    :func:`resolve`, so it never meets a ``ByVersion``.
+    docs' wordings) may hold plain functions ``rule(con, *args)`` and find them with
+    :meth:`rule_for`: the table, the check and the error are the same. A block in
+    :attr:`through` that the walker has no rule for is looked through: the rule of the
+    construct inside it applies, with the same arguments (as construct's ``Subconstruct``
+    passes parse, build and sizeof to its inner construct). A walker whose :attr:`resolved`
+    is true walks the output of :func:`resolve`, so it never meets a ``ByVersion``.
     """
 
     name: ClassVar[str] = "walker"
     """What the walker makes, for error messages: ``"sizeof"``, ``"JSON"``, ``"Kaitai"`` ..."""
     resolved: ClassVar[bool] = False
     rules: ClassVar[dict[type, Callable[..., Any]]] = {}
+    through: ClassVar[frozenset[type]] = frozenset({Renamed, Hinted})
+    """The wrappers this walker looks through where it has no rule of its own: by default a
+    field's name and its hints, which change nothing of its value. A walker that also does
+    not care about a field's condition or its being a count adds ``Guard`` or ``Count``."""
 
     def __init_subclass__(cls, register: bool = True, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
@@ -194,11 +201,21 @@ class Walker:
         if register:  # every tool's walker; a test's own walker passes register=False
             WALKERS.append(cls)
 
+    @classmethod
+    def rule_for(cls, con: Any) -> tuple[Any, Callable[..., Any]]:
+        """The rule for ``con`` and the construct it applies to: ``con`` itself, or the
+        construct inside the wrappers of :attr:`through` that have no rule here."""
+        rules = cls.rules
+        while True:
+            rule = rules.get(type(con))
+            if rule is not None:
+                return con, rule
+            if type(con) not in cls.through:
+                raise cls.missing(con)
+            con = con.subcon
+
     def visit(self, con: Any, *args: Any) -> Any:
-        try:
-            rule = self.rules[type(con)]
-        except KeyError:
-            raise self.missing(con) from None
+        con, rule = self.rule_for(con)
         return rule(self, con, *args)
 
     @classmethod
@@ -212,11 +229,12 @@ class Walker:
 
     @classmethod
     def check(cls, schema: Any) -> None:
-        """Raise :class:`MissingRule` naming the first block of ``schema`` this walker lacks."""
-        schemas = [resolve(schema, v) for v in SUPPORTED] if cls.resolved else [schema]
+        """Raise :class:`MissingRule` naming the first block of ``schema`` this walker lacks
+        (a block it looks through counts as known)."""
+        schemas = [resolve(schema, v) for v in supported()] if cls.resolved else [schema]
         for s in schemas:
             for block in reachable(s):
-                if block not in cls.rules:
+                if block not in cls.rules and block not in cls.through:
                     raise MissingRule(f"the {cls.name} walker ({cls.__name__}) has no rule for the block "
                                       f"{BLOCKS[block].name}")
 
@@ -273,7 +291,7 @@ class Field:
         sets = [c for c in self.conditions if isinstance(c, VersionSet)]
         if not sets:
             return None
-        names = set(SUPPORTED)
+        names = set(supported())
         for s in sets:
             names &= s.names
         return VersionSet(names)
@@ -301,22 +319,12 @@ class Field:
 
 def unwrap(con: Any) -> tuple[Any, tuple[Any, ...], Hint]:
     """The construct under ``Renamed``/``Hinted``/``Guard`` wrappers, the guards' conditions
-    (outermost first) and the hints merged."""
-    conditions: list[Any] = []
-    hints: list[Hint] = []
-    while True:
-        kind = type(con)
-        if kind is Guard:
-            conditions.append(con.condition)
-        elif kind is Hinted:
-            hints.append(con.hint)
-        elif kind is not Renamed:
-            break
-        con = con.subcon
+    (outermost first) and the hints merged (:func:`~sodschema.format.primitives.look_through`)."""
+    seen = look_through(con)
     hint = Hint()
-    for h in reversed(hints):
+    for h in reversed(seen.hints):
         hint = hint.merged(h)
-    return con, tuple(conditions), hint
+    return seen.inner, tuple(g.condition for g in seen.guards), hint
 
 
 _FIELDS: dict[int, tuple[Any, list[Field]]] = {}
@@ -469,21 +477,22 @@ def _kaitai_versions(versions: VersionSet, bits: str) -> str:
     """A version set as comparisons of the version bits, one range per run of versions
     (positive float32 bit patterns sort like the floats)."""
     names = versions.supported()
+    order = supported()
     if not names:
         return "false"
     runs: list[list[str]] = []
-    for name in SUPPORTED:
+    for name in order:
         if name in names:
-            if runs and runs[-1][-1] == SUPPORTED[SUPPORTED.index(name) - 1]:
+            if runs and runs[-1][-1] == order[order.index(name) - 1]:
                 runs[-1].append(name)
             else:
                 runs.append([name])
     parts = []
     for run in runs:
         bounds = []
-        if run[0] != SUPPORTED[0]:
+        if run[0] != order[0]:
             bounds.append(f"{bits} >= 0x{version_named(run[0]).bits:08x}")
-        if run[-1] != SUPPORTED[-1]:
+        if run[-1] != order[-1]:
             bounds.append(f"{bits} <= 0x{version_named(run[-1]).bits:08x}")
         parts.append(" and ".join(bounds) if bounds else "true")
     return " or ".join(f"({p})" if len(parts) > 1 and " and " in p else p for p in parts)

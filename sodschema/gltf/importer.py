@@ -101,7 +101,7 @@ from ..format.model import (AnimationChannel, AnimationReference, ChannelType, C
 from ..base.outputs import atomic_write, path_inside, safe_name
 from ..semantics.scene import lighting_byte, lighting_model, matrix34
 from ..format.tables import derived_tables, table_meshes, table_mismatches
-from ..format.versions import MAGICS, REFERENCE_VERSION, SUPPORTED
+from ..format.versions import MAGICS, REFERENCE_VERSION, supported
 from ..base import words
 
 __all__ = ["GltfImport", "GltfImportError", "from_gltf", "load_gltf", "save_textures"]
@@ -628,7 +628,7 @@ class _Importer:
                               "read as far as known")
         self.hints = hints
         source_version = hints.get(Key.VERSION)
-        if source_version not in SUPPORTED:
+        if source_version not in supported():
             source_version = None
         self.source_version = source_version or REFERENCE_VERSION
         self.oldest = _version_has("name", self.source_version)
@@ -1675,8 +1675,8 @@ class _Importer:
         _fill_by_version(sod)
         self.mesh_tables(sod)
         target = self.asked_version or self.source_version
-        if target not in SUPPORTED:
-            raise GltfImportError(f"version {target!r} cannot be written ({', '.join(SUPPORTED)})")
+        if target not in supported():
+            raise GltfImportError(f"version {target!r} cannot be written ({', '.join(supported())})")
         if target != sod.version:
             sod, dropped = convert_version(sod, target, lossy=True)
             self.notes.extend(f"version {target}: dropped {d}" for d in dropped)
@@ -1882,8 +1882,8 @@ def from_gltf(data: bytes, *, folder: PathLike | None = None, version: str | Non
     Raises :class:`GltfImportError` (a :class:`~sodschema.base.errors.SodError`) for any malformed
     input, naming the JSON path.
     """
-    if version is not None and version not in SUPPORTED:
-        raise GltfImportError(f"version {version!r} cannot be written ({', '.join(SUPPORTED)})")
+    if version is not None and version not in supported():
+        raise GltfImportError(f"version {version!r} cannot be written ({', '.join(supported())})")
     reader = _Reader(data, Path(folder) if folder is not None else None)
     try:
         return _Importer(reader, version).run()

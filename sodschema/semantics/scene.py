@@ -21,7 +21,7 @@ import numpy as np
 
 from ..format.hints import hinted_fields
 from ..format.model import LightingMaterial, LightingModel, Mesh, Node, NodeType, Polygon, Sod, VertexLightingGroup
-from ..format.primitives import Record
+from ..format.records import Record
 from ..format.schema import LIGHTING_MODEL, MESH, TEXTURE_LISTS, TEXTURE_MATERIALS
 from ..format.tree import TreeNode
 from ..base.words import count

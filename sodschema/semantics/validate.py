@@ -81,7 +81,8 @@ import numpy as np
 
 from ..format.hints import Hint, Place, hinted_fields
 from ..format.model import ChannelType, Mesh, Sod
-from ..format.primitives import BulkArray, IntEnumField, Record
+from ..format.primitives import BulkArray, IntEnumField
+from ..format.records import Record
 from .scene import drops_nothing, matrix34, texture_names, triangle_count
 from ..format.schema import SOD
 from ..format.tables import has_mesh_tables, table_mismatches

@@ -79,10 +79,9 @@ import re
 from typing import Any
 
 import numpy as np
-from construct import Bytes, Construct, FormatField, GreedyBytes, Renamed, Struct, Switch, evaluate
+from construct import Bytes, Construct, FormatField, GreedyBytes, Struct, Switch, evaluate
 
 from ..base.errors import SodError
-from ..format.hints import Hinted
 from ..format.model import Mesh, NodeType, Polygon, Sod, VertexLightingGroup
 from ..format.primitives import (
     BulkArray,
@@ -94,13 +93,11 @@ from ..format.primitives import (
     IntEnumField,
     Items,
     Magic,
-    Record,
     Unknown,
     VersionField,
-    declared_default,
-    make_default,
-    same_value,
+    look_through,
 )
+from ..format.records import Record, declared_default, make_default, same_value
 from .scene import drops_nothing, matrix34, mesh_groups
 from ..format.schema import LEGACY_ENTRY, LIGHTING_MATERIAL, MESH, NODE, SOD, TEXTURE_LISTS, VERTEX_LIGHTING_GROUP
 from ..format.tables import derived_tables, has_mesh_tables
@@ -111,8 +108,9 @@ from ..format.walk import Walker, record_context, root_context, unwrap
 __all__ = ["convert_version", "summarise_losses", "DEFAULTS", "TEXTURE_LISTS"]
 
 def _declared_defaults(con: Construct, out: dict[str, Any]) -> dict[str, Any]:
-    while isinstance(con, (Renamed, Guard, Items)):
-        con = con.subcon
+    con = look_through(con).inner
+    while isinstance(con, Items):
+        con = look_through(con.subcon).inner
     if isinstance(con, Record):
         for f in con.plan:
             guard = f.guard
@@ -332,8 +330,8 @@ class _Walk(Walker):
         with one material and has no vertex-lighting groups, each group after the first
         becomes a sibling mesh node (after the node's subtree)."""
         target = self.target
-        split = (not dst_list and _exists(_MESH, "polygons", target) and _exists(_MESH, "lighting_material", target)
-                 and not _exists(_MESH, "vertex_lighting_groups", target))
+        split = (not dst_list and _exists(MESH, "polygons", target) and _exists(MESH, "lighting_material", target)
+                 and not _exists(MESH, "vertex_lighting_groups", target))
         taken = {n.name for n in sod.nodes}
         converted: dict[int, Any] = {}  # listed mesh index -> its conversion
         shown: set[int] = set()
@@ -361,17 +359,17 @@ class _Walk(Walker):
                     if k in converted:
                         given["mesh"] = copy.deepcopy(converted[k])
                     else:
-                        given["mesh"] = converted[k] = self.value(_MESH, (sod.meshes or [])[k], src, dst, f"meshes[{k}]")
+                        given["mesh"] = converted[k] = self.value(MESH, (sod.meshes or [])[k], src, dst, f"meshes[{k}]")
             elif dst_list and not src_list and node.mesh is not None:
                 name = _unique(node.name, mesh_names)
                 mesh_names.add(name)
                 consumed.add("mesh")
                 given["node_type"] = NodeType.NULL  # as in the only 1.0 file, whose nodes name their meshes
                 given["mesh_name"] = name
-                out_meshes.append(self.mesh(_MESH, node.mesh, src, dst, f"{here}.mesh", name=name))
-            if node.mesh is None and "mesh" not in given and _exists(_NODE, "mesh", target, {**node.__dict__, **given}):
-                given["mesh"] = self.empty(_MESH)  # a mesh node that names no mesh
-            out = self.record(_NODE, node, src, dst, here, given, frozenset(consumed))
+                out_meshes.append(self.mesh(MESH, node.mesh, src, dst, f"{here}.mesh", name=name))
+            if node.mesh is None and "mesh" not in given and _exists(NODE, "mesh", target, {**node.__dict__, **given}):
+                given["mesh"] = self.empty(MESH)  # a mesh node that names no mesh
+            out = self.record(NODE, node, src, dst, here, given, frozenset(consumed))
             out_nodes.append(out)
             groups = node.mesh.vertex_lighting_groups if node.mesh is not None else None
             if split and groups is not None and len(groups) > 1:
@@ -413,7 +411,7 @@ class _Walk(Walker):
                        else f"it is not the texture of mesh node {i} in post-order, {implied[i].first!r}")
                 self.lost(here, _show(entry), f"version {target} has no texture table, which its meshes imply: {why}")
                 continue
-            for name in _LEGACY_ENTRY.fields:
+            for name in LEGACY_ENTRY.fields:
                 value = entry.__dict__[name]
                 if not same_value(value, implied[i].__dict__[name]):
                     self.lost(f"{here}.{name}", _show(value), f"version {target} has no texture table: the meshes "
@@ -432,7 +430,7 @@ class _Walk(Walker):
                     self.lost(here, _show(entry), f"version {target}'s texture table has one entry per mesh node in "
                               f"post-order, {len(entries)}")
                     continue
-                for name in _LEGACY_ENTRY.fields:
+                for name in LEGACY_ENTRY.fields:
                     value, kept = entry.__dict__[name], entries[i].__dict__[name]
                     if not same_value(value, kept):
                         self.lost(f"{here}.{name}", _show(value), f"version {target}'s texture table is the textures "
@@ -445,7 +443,7 @@ class _Walk(Walker):
         seen: set[int] = set()
         for j, material in enumerate(materials):
             if all(material is not m for m in stored):
-                materials[j] = self.empty(_LIGHTING_MATERIAL, name=material.name)  # the target's defaults
+                materials[j] = self.empty(LIGHTING_MATERIAL, name=material.name)  # the target's defaults
             elif id(material) in seen:
                 materials[j] = copy.deepcopy(material)  # one record per entry
             seen.add(id(materials[j]))
@@ -533,15 +531,9 @@ class _Walk(Walker):
             self.lost(here, _show(value), f"version {self.target} has no such field; it exists in {where}")
 
 
-def _through(walk: _Walk, con: Construct, obj: Any, src: Any, dst: Any, path: str) -> Any:
-    return walk.value(con.subcon, obj, src, dst, path)
-
-
 _Walk.rules.update({
-    Renamed: _through,
-    Hinted: _through,
     Record: _Walk.shaped,
-    Guard: lambda walk, con, obj, src, dst, path: None if obj is None else _through(walk, con, obj, src, dst, path),
+    Guard: lambda walk, con, obj, src, dst, path: None if obj is None else walk.value(con.subcon, obj, src, dst, path),
     ByVersion: _Walk.by_version,
     IntEnumField: _Walk.enum,
     Items: _Walk.items,
@@ -712,7 +704,7 @@ def convert_version(sod: Sod, version: str, *, lossy: bool = False) -> tuple[Sod
         raise SodError(f"the model's version {sod.version!r} is not a supported version", path="version")
     walk = _Walk(sod.version, row.name)
     try:
-        converted = walk.shaped(_record(SOD), sod, None, None, "")
+        converted = walk.shaped(SOD, sod, None, None, "")
     except (AttributeError, KeyError, TypeError, ValueError) as exc:  # not a well-formed model
         raise SodError(f"cannot convert: the model is malformed ({type(exc).__name__}: {exc})",
                        version=sod.version) from None
@@ -760,15 +752,6 @@ def _short(text: str, width: int = 48) -> str:
     return text if len(text) <= width else text[: width - 3] + "..."
 
 
-def _record(con: Construct) -> Record:
-    while isinstance(con, Renamed):
-        con = con.subcon
-    assert isinstance(con, Record)
-    return con
-
-
-_MESH, _NODE = _record(MESH), _record(NODE)
-_LIGHTING_MATERIAL, _LEGACY_ENTRY = _record(LIGHTING_MATERIAL), _record(LEGACY_ENTRY)
 
 
 def _most(record: Record, counted: str) -> int:
@@ -780,7 +763,7 @@ def _most(record: Record, counted: str) -> int:
     raise TypeError(f"no count of {counted}")
 
 
-_GROUP_FACES = _most(_record(VERTEX_LIGHTING_GROUP), "faces")
+_GROUP_FACES = _most(VERTEX_LIGHTING_GROUP, "faces")
 """The most triangles one vertex-lighting group counts."""
 
 DEFAULTS: dict[str, Any] = _declared_defaults(SOD, {})

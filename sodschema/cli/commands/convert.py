@@ -23,7 +23,7 @@ from pathlib import Path
 
 from ...codec import build, load
 from ...base.errors import SodError
-from ...format.versions import SUPPORTED
+from ...format.versions import supported
 from ._batch import Task, add_batch_arguments, run_batch, write_output
 from ._files import SOD_SUFFIXES
 from ._views import add_lod_arguments
@@ -63,7 +63,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--to", choices=sorted(FORMATS),
                         help="gltf, glb: write glTF 2.0 (.gltf + .bin, or one .glb); sod: import .glb/.gltf files")
     parser.add_argument("--version", dest="target_version", metavar="VERSION",
-                        help=f"write SOD of this version ({', '.join(SUPPORTED)}); with --to sod the default is "
+                        help=f"write SOD of this version ({', '.join(supported())}); with --to sod the default is "
                              "the version the glTF's extras record, else 1.8")
     parser.add_argument("--textures-out", metavar="DIR",
                         help="with --to sod: write each image as DIR/NAME.tga, with half-size copies NAME.1 to NAME.4")
@@ -152,8 +152,8 @@ def run(args: argparse.Namespace) -> int:
     if to is None and version is None:
         print("sod convert: say what to convert to: --to gltf|glb|sod or --version VERSION", file=sys.stderr)
         return 2
-    if version is not None and version not in SUPPORTED:
-        print(f"sod convert: --version {version}: not a version that can be written ({', '.join(SUPPORTED)})",
+    if version is not None and version not in supported():
+        print(f"sod convert: --version {version}: not a version that can be written ({', '.join(supported())})",
               file=sys.stderr)
         return 2
     if args.lossy and (version is None or to == "sod"):

@@ -30,7 +30,7 @@ from ...codec import build, parse
 from ...base.errors import SodError
 from ...base.install import install_hint
 from ...base.outputs import FILE_FORMATS, atomic_write, path_inside
-from ...format.versions import REFERENCE_VERSION, SUPPORTED
+from ...format.versions import REFERENCE_VERSION, supported
 from ...base.words import count
 
 HELP = "write reproducible generated SOD files (plausible or structural) for testing other tools"
@@ -56,7 +56,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="number of files (default: 100)")
     parser.add_argument("--seed", type=int, default=0, help="seed; the same seed gives the same files (default: 0)")
     parser.add_argument("--version", dest="sod_version", default=REFERENCE_VERSION,
-                        choices=[*SUPPORTED, ANY_VERSION],
+                        choices=[*supported(), ANY_VERSION],
                         help=f"SOD version of the files, or '{ANY_VERSION}' (default: {REFERENCE_VERSION})")
     level = parser.add_mutually_exclusive_group()
     level.add_argument("--plausible", dest="plausible", action="store_true", default=True,
