@@ -10,12 +10,13 @@ from __future__ import annotations
 import os
 import re
 from pathlib import Path
-from typing import Iterable, Union
+from typing import Iterable
+
+from .paths import PathLike
 
 __all__ = ["OutputError", "safe_name", "path_inside", "atomic_write", "refuse_overwriting_inputs", "same_file_name",
            "PICTURE_FORMATS", "FILE_FORMATS"]
 
-PathLike = Union[str, "os.PathLike[str]"]
 
 PICTURE_FORMATS = {".png": "PNG", ".jpg": "JPEG", ".jpeg": "JPEG", ".bmp": "BMP", ".tif": "TIFF", ".tiff": "TIFF"}
 """Picture suffixes (lower case) and the Pillow format each is written in (``sod render``)."""

@@ -14,7 +14,7 @@ import sys
 from typing import NoReturn, Sequence
 
 from .. import __version__
-from .exits import EXIT_OK
+from .exits import EXIT_INTERRUPTED, EXIT_OK
 
 COMMANDS: tuple[str, ...] = ("info", "explain", "doc", "dump", "build", "convert", "render", "validate", "check", "generate")
 """Subcommand modules, in the order ``sod --help`` lists them."""
@@ -80,7 +80,7 @@ def _execute(args: argparse.Namespace) -> int:
         return int(args.run(args))
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except BrokenPipeError:  # `sod info x | head`
         return EXIT_OK
 

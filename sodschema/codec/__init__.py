@@ -19,7 +19,7 @@ import os
 import re
 import struct
 from pathlib import Path
-from typing import Any, Union
+from typing import Any, Callable
 
 from construct import (
     Bytes,
@@ -38,6 +38,7 @@ from . import fastpath
 from ..base.errors import SodBuildError, SodError, SodParseError, UnsupportedVersionError
 from ..format.model import Sod
 from ..base.outputs import atomic_write
+from ..base.paths import PathLike
 from ..format.hints import Hinted
 from ..format.primitives import (
     BulkArray,
@@ -54,15 +55,36 @@ from ..format.primitives import (
     VersionError,
     VersionField,
 )
-from ..format.records import Record, version_offset
+from ..format.records import Record, version_in
 from ..format.schema import SOD
 from ..format.walk import SchemaError, Walker, record_context, root_context
-from ..format.versions import version_of_bits
 from ..base.words import count
 
 __all__ = ["parse", "build", "sizeof", "load", "save", "size_of"]
 
-PathLike = Union[str, "os.PathLike[str]"]
+
+
+# --------------------------------------------------------------------------------------------
+# the fast path, else the interpreted schema
+
+
+_DECLINED: Any = object()
+"""What :func:`_fast` gives when the generated code did not take the input."""
+
+
+def _fast(operation: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+    """``operation`` of :mod:`fastpath` (its parse, build or sizeof) on the arguments, or
+    :data:`_DECLINED` where the fast path is off, declines or fails in any way: then the
+    interpreted schema decides, with its errors. A :class:`SchemaError` (a fault of the
+    schema or the generator) is never hidden."""
+    if not fastpath.ENABLED:
+        return _DECLINED
+    try:
+        return operation(*args, **kwargs)
+    except SchemaError:
+        raise
+    except Exception:  # declined or failed: the interpreted path decides
+        return _DECLINED
 
 
 # --------------------------------------------------------------------------------------------
@@ -89,13 +111,9 @@ def parse(data: bytes | bytearray | memoryview, *, trailing: str = "error") -> S
     if trailing not in TRAILING:
         raise ValueError(f"trailing must be one of {TRAILING}, not {trailing!r}")
     data = bytes(data)
-    if fastpath.ENABLED:
-        try:
-            return fastpath.parse(data, SOD, trailing=trailing)
-        except SchemaError:  # a fault of the schema or the generator: never hidden
-            raise
-        except Exception:  # declined or failed: the interpreted parse decides, with its errors
-            pass
+    fast = _fast(fastpath.parse, data, SOD, trailing=trailing)
+    if fast is not _DECLINED:
+        return fast
     stream = io.BytesIO(data)
     try:
         sod = SOD.parse_stream(stream, trailing=trailing)
@@ -134,18 +152,12 @@ def _locate_parse_error(data: bytes, first: Exception, trailing: str) -> SodErro
     except Exception as again:
         exc = again
     offset = min(stream.last_read, len(data))
-    version = _version_in(data)
+    row = version_in(data, SOD)
+    version = row.name if row is not None else None
     cls = UnsupportedVersionError if isinstance(exc, VersionError) else SodParseError
     return cls(_reason(exc), path=_field_path(exc), offset=offset, version=version)
 
 
-def _version_in(data: bytes) -> str | None:
-    """The version named by the bits where the schema puts the version field, for the error."""
-    offset = version_offset(SOD)
-    if offset < 0 or len(data) < offset + 4:
-        return None
-    row = version_of_bits(struct.unpack_from("<I", data, offset)[0])
-    return row.name if row else None
 
 
 # --------------------------------------------------------------------------------------------
@@ -160,13 +172,9 @@ def build(sod: Sod) -> bytes:
     """
     if not isinstance(sod, Sod):
         raise SodBuildError(f"build() takes a Sod, not {type(sod).__name__}")
-    if fastpath.ENABLED:
-        try:
-            return fastpath.build(sod, SOD)
-        except SchemaError:
-            raise
-        except Exception:  # declined: the interpreted build decides, with its errors
-            pass
+    fast = _fast(fastpath.build, sod, SOD)
+    if fast is not _DECLINED:
+        return fast
     stream = io.BytesIO()
     try:
         SOD.build_stream(sod, stream)
@@ -193,13 +201,9 @@ def sizeof(sod: Sod) -> int:
     """
     if not isinstance(sod, Sod):
         raise SodBuildError(f"sizeof() takes a Sod, not {type(sod).__name__}")
-    if fastpath.ENABLED:
-        try:
-            return fastpath.sizeof(sod, SOD)
-        except SchemaError:
-            raise
-        except Exception:  # declined: the interpreted walk decides, with its errors
-            pass
+    fast = _fast(fastpath.sizeof, sod, SOD)
+    if fast is not _DECLINED:
+        return fast
     context = root_context(sizing=True)
     try:
         return size_of(SOD, sod, context, "(sizeof)")

@@ -10,14 +10,13 @@ the folder are ever read, whatever a name from a file says.
 
 from __future__ import annotations
 
-import os
 import re
 from pathlib import Path
-from typing import Union
+
+from ..base.paths import PathLike
 
 __all__ = ["TextureFolder", "texture_keys"]
 
-PathLike = Union[str, "os.PathLike[str]"]
 
 
 def texture_keys(name: str) -> list[str]:
@@ -56,12 +55,7 @@ class TextureFolder:
         path = self.find(name)
         if path is None:
             return f"texture {name!r}: no {name}.tga in the texture folder"
-        try:
-            from PIL import Image
-        except ImportError:  # pragma: no cover - Pillow comes with the render and gltf extras
-            from ..base.install import install_hint
-
-            return f"texture {name!r}: reading TGA needs Pillow, which {install_hint()} installs"
+        from PIL import Image  # imported here: a command that reads no texture does not pay for it
         try:
             with Image.open(path) as image:
                 image.load()

@@ -64,30 +64,26 @@ from __future__ import annotations
 import dataclasses
 import io
 import math
-import os
 import struct
 import urllib.parse
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 
+from ..base.paths import PathLike
 from .. import __version__
 from .contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIBUTE, ROLE_TYPES, UNLIT, Key,
                             alpha_mode, base_colour, compose, decompose, key_times, model_word, records, roughness)
 from ..format.model import ChannelType, CullType, LightingMaterial, LightingModel, Mesh, Sod
-from ..base.install import install_hint
 from ..base.outputs import atomic_write, path_inside, safe_name
 from ..semantics.scene import (LodChoice, Role, diffuse_texture, game_view, group_triangles, lighting_model,  # noqa: F401
                     drops_nothing, matrix34, mesh_groups, node_mesh, node_role)  # (Role: documented)
 from ..game.textures import TextureFolder
 from ..base.words import count
 
-try:
-    import pygltflib as gl
-except ImportError as exc:  # pragma: no cover - exercised only without the extra
-    raise ImportError(f"sodschema.gltf needs pygltflib, which {install_hint()} installs") from exc
+import pygltflib as gl
 
 __all__ = [
     "GltfExport",
@@ -102,7 +98,6 @@ __all__ = [
     "to_gltf",
 ]
 
-PathLike = Union[str, "os.PathLike[str]"]
 
 _MIRROR = np.diag([-1.0, 1.0, 1.0, 1.0])
 _ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963

@@ -82,16 +82,16 @@ import binascii
 import copy
 import json
 import math
-import os
 import re
 import struct
 import urllib.parse
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Union, cast, overload
+from typing import Any, cast, overload
 
 import numpy as np
 
+from ..base.paths import PathLike
 from ..base.errors import SodError
 from .contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIBUTE, ROLE_TYPES, UNLIT, Key, agrees,
                             alpha_mode, base_colour, compose, decompose, from_gltf_matrix, key_times, model_byte,
@@ -106,7 +106,6 @@ from ..base import words
 
 __all__ = ["GltfImport", "GltfImportError", "from_gltf", "load_gltf", "save_textures"]
 
-PathLike = Union[str, "os.PathLike[str]"]
 
 LIMIT = 0xFFFF
 """Most vertices, texture coordinates, faces per group and nodes a SOD file can count."""

@@ -43,18 +43,14 @@ import re
 from dataclasses import dataclass, field
 
 import numpy as np
+from PIL import Image, ImageDraw, ImageFont
 
 from ..format.model import LightingModel, NodeType, Sod
 from ..semantics.scene import (LodChoice, Role, blending, diffuse_texture, game_view, group_triangles, lighting_model, mesh_groups,
                     node_mesh, node_role, world_matrices)
-from ..base.install import install_hint
 from ..base.outputs import PICTURE_FORMATS
 from ..game.textures import TextureFolder
 
-try:
-    from PIL import Image, ImageDraw, ImageFont
-except ImportError as exc:  # pragma: no cover - exercised only without Pillow
-    raise ImportError(f"sodschema.preview.render needs Pillow, which {install_hint()} installs") from exc
 
 __all__ = ["View", "VIEWS", "DEFAULT_VIEW", "PICTURE_FORMATS", "parse_view", "parse_size", "Scene", "collect",
            "render", "render_png", "encode", "TextureFolder"]

@@ -67,6 +67,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Collection, Iterator, TextIO
 
+from ..exits import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ...base.errors import SodError
 from ...base.outputs import FILE_FORMATS, atomic_write, path_inside, refuse_overwriting_inputs
 from ._files import SOD_SUFFIXES, expand_inputs, missing_reason
@@ -315,7 +316,7 @@ def run_batch(
         plan = _plan(paths, getattr(args, "output", None), suffix, getattr(args, "force", False), writes)
     except (_PlanError, OSError) as exc:
         print(f"sod {command}: {exc}", file=err)
-        return 2
+        return EXIT_USAGE
     failures = 0
 
     def fail(name: str, message: str) -> None:
@@ -373,4 +374,4 @@ def run_batch(
     total = len(paths) + len(missing)
     if total > 1 or failures:
         print(f"sod {command}: {count(total, 'input')}, {total - failures} ok, {failures} failed", file=err)
-    return 1 if failures else 0
+    return EXIT_FAILED if failures else EXIT_OK

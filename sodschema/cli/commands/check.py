@@ -28,6 +28,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..exits import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ...game.check import FileFacts, check, file_facts, load_resources, table_findings
 from ...codec import parse
 from ._batch import Task, add_batch_arguments, run_batch
@@ -67,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
         resources = load_resources(args.textures, args.sprites)
     except OSError as exc:
         print(f"sod check: {exc}", file=err)
-        return 2
+        return EXIT_USAGE
     for option, given, empty in (("--textures", args.textures, not resources.textures),
                                  ("--sprites", args.sprites, resources.sprites is None or not resources.sprites.tables)):
         if given is None:
@@ -76,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
         elif empty:
             kind = ".tga" if option == "--textures" else ".spr"
             print(f"sod check: {option} {' '.join(given)}: no {kind} files there", file=err)
-            return 2
+            return EXIT_USAGE
 
     facts: dict[Path, FileFacts] = {}
     order: list[Path | tuple[str, str]] = []  # each input in its place: a path, or (name, error)
@@ -90,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
 
     status = run_batch("check", args, check_facts, report=report, failed=failed)
     if status == 2:
-        return 2
+        return EXIT_USAGE
     base: dict[Path, FileFacts] = {}
     if args.base:
         checked = {path.resolve() for path in facts}
@@ -112,4 +113,4 @@ def run(args: argparse.Namespace) -> int:
         else:
             findings.add(str(item), facts[item].version, found[item])
     bad_files = findings.finish()
-    return 1 if status or bad_files else 0
+    return EXIT_FAILED if status or bad_files else EXIT_OK

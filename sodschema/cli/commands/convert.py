@@ -21,6 +21,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..exits import EXIT_USAGE
 from ...codec import build, load
 from ...base.errors import SodError
 from ...format.versions import supported
@@ -139,48 +140,42 @@ def run(args: argparse.Namespace) -> int:
     to, version = args.to, args.target_version
     if to in ("gltf", "glb") and version is not None:
         print("sod convert: --to and --version: say one (--version goes with --to sod)", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     if args.textures_out is not None and to != "sod":
         print("sod convert: --textures-out only goes with --to sod", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     if to is None and version is None and args.output:
         to = {".gltf": "gltf", ".glb": "glb"}.get(Path(args.output).suffix.lower())
     named = Path(args.output).suffix.lower() if args.output else ""
     if to is not None and named in (".gltf", ".glb") and named != FORMATS[to]:
         print(f"sod convert: -o {args.output} does not match --to {to}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     if to is None and version is None:
         print("sod convert: say what to convert to: --to gltf|glb|sod or --version VERSION", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     if version is not None and version not in supported():
         print(f"sod convert: --version {version}: not a version that can be written ({', '.join(supported())})",
               file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     if args.lossy and (version is None or to == "sod"):
         print("sod convert: --lossy only goes with --version", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     if args.textures is not None and to in (None, "sod"):
         print("sod convert: --textures only goes with --to", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     if (args.lod is not None or args.overlays) and to not in ("gltf", "glb"):
         print("sod convert: --lod and --overlays only go with --to gltf|glb", file=sys.stderr)
-        return 2
-    if to is not None and to != "sod":
-        try:
-            import sodschema.gltf  # noqa: F401  (fail once, here, not once per file)
-        except ImportError as exc:
-            print(f"sod convert: {exc}", file=sys.stderr)
-            return 1
-        if args.textures is not None and not Path(args.textures).is_dir():
-            print(f"sod convert: --textures {args.textures}: not a folder", file=sys.stderr)
-            return 2
+        return EXIT_USAGE
+    if to is not None and to != "sod" and args.textures is not None and not Path(args.textures).is_dir():
+        print(f"sod convert: --textures {args.textures}: not a folder", file=sys.stderr)
+        return EXIT_USAGE
     if to == "sod":  # the other direction: said before an input's output plan speaks of overwriting it
         sod_input = next((item for item in args.files
                           if Path(item).suffix.lower() in SOD_SUFFIXES and Path(item).is_file()), None)
         if sod_input is not None:
             print(f"sod convert: {sod_input}: --to sod imports glTF files ({', '.join(GLTF_SUFFIXES)}); a SOD file "
                   "becomes glTF with --to glb|gltf, or another SOD version with --version", file=sys.stderr)
-            return 2
+            return EXIT_USAGE
     options = ConvertOptions(to=to, version=version, lossy=args.lossy, textures=args.textures, verbose=args.verbose,
                              textures_out=args.textures_out, lod=args.lod, overlays=args.overlays)
     suffix = FORMATS[to] if to is not None else ".sod"

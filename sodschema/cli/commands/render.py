@@ -13,6 +13,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..exits import EXIT_USAGE
 from ...codec import load
 from ._batch import Task, WithWarnings, add_batch_arguments, output_is_folder, run_batch, write_output
 from ._views import add_lod_arguments
@@ -97,20 +98,16 @@ def render_file(task: Task) -> WithWarnings:
 
 def run(args: argparse.Namespace) -> int:
     """Render every input; exit status 1 when any failed, 2 for a bad command line."""
-    try:
-        from ...preview.render import DEFAULT_VIEW, PICTURE_FORMATS
-    except ImportError as exc:
-        print(f"sod render: {exc}", file=sys.stderr)
-        return 1
+    from ...preview.render import DEFAULT_VIEW, PICTURE_FORMATS
     if args.output and not output_is_folder(args.output):
         suffix = Path(args.output).suffix.lower()
         if suffix not in PICTURE_FORMATS:
             print(f"sod render: -o {args.output}: cannot write {suffix or 'suffix-less'} pictures; "
                   f"name it {' or '.join(PICTURE_FORMATS)}", file=sys.stderr)
-            return 2
+            return EXIT_USAGE
     if args.textures is not None and not Path(args.textures).is_dir():
         print(f"sod render: --textures {args.textures}: not a folder", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     view = args.view or DEFAULT_VIEW
     options = RenderOptions(args.size, view.azimuth, view.elevation, args.wireframe, not args.no_hardpoints,
                             textures=args.textures, lod=args.lod, overlays=args.overlays, labels=args.labels)

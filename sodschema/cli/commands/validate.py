@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 
+from ..exits import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ...codec import parse
 from ...semantics.validate import Finding, validate
 from ._batch import Task, add_batch_arguments, run_batch
@@ -48,5 +49,5 @@ def run(args: argparse.Namespace) -> int:
     status = run_batch("validate", args, validate_file, report=report, failed=findings.add_failure)
     bad_files = findings.finish()
     if status == 2:
-        return 2
-    return 1 if status or bad_files else 0
+        return EXIT_USAGE
+    return EXIT_FAILED if status or bad_files else EXIT_OK
