@@ -214,3 +214,46 @@ def test_no_field_description_names_a_version():
     version_word = re.compile(rf"(?<![\d.])({names})(?![\d])")
     naming = [f"{rt.name}.{f.name}: {f.doc}" for rt in layout() for f in rt.fields if version_word.search(f.doc or "")]
     assert naming == []
+
+
+def test_every_command_returns_a_named_exit_status():
+    """Exit statuses come from ``sodschema/cli/exits.py``: no command returns a bare number."""
+    bare = []
+    for path in sorted((PACKAGE / "cli").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.FunctionDef) and (node.name.startswith("run") or node.name == "_execute"):
+                for ret in ast.walk(node):
+                    if isinstance(ret, ast.Return) and ret.value is not None and any(
+                            isinstance(c, ast.Constant) and type(c.value) is int for c in ast.walk(ret.value)):
+                        bare.append(f"{path.relative_to(TOP)}:{ret.lineno}: {ast.unparse(ret)}")
+    assert bare == []
+
+
+def test_the_version_table_is_read_through_one_name():
+    """No module keeps a copy of the version table's tuples (``from .versions import SUPPORTED``):
+    each reads ``versions.TABLE`` (or a function of ``versions`` that does), so a new row, a test's
+    made-up version included, is one replacement of ``TABLE``."""
+    copies = []
+    for path in _sources():
+        for target, names, line in _imports(path):
+            if target == "sodschema.format.versions" and {"SUPPORTED", "VERSIONS", "TABLE"} & set(names):
+                copies.append(f"{path.relative_to(TOP)}:{line} takes {', '.join(names)}")
+    assert copies == []
+
+
+def test_one_type_of_path_argument():
+    """``PathLike`` is defined once (``sodschema/base/paths.py``) and imported everywhere else."""
+    defined = [f"{path.relative_to(TOP)}" for path in _sources()
+               if re.search(r"^PathLike\s*=", path.read_text(encoding="utf-8"), re.M)]
+    assert defined == ["sodschema/base/paths.py"]
+
+
+def test_walkers_look_through_wrappers_by_the_base_not_by_rules_of_their_own():
+    """A walker passes a wrapper it does not care about through ``Walker.through``; no module
+    writes a rule that only visits the construct inside."""
+    found = []
+    for path in _sources():
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.FunctionDef) and re.fullmatch(r"_\w*through\w*", node.name):
+                found.append(f"{path.relative_to(TOP)}:{node.lineno}: {node.name}")
+    assert found == []

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import re
+import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 TOP = Path(__file__).resolve().parent.parent
 
@@ -35,7 +38,6 @@ def test_readme_starts_with_the_two_commands_and_ci_runs_the_test_command():
 
 def test_every_subpackage_is_installed_by_a_plain_install():
     """`pip install .` (not editable) must ship sodschema.cli.commands and any other subpackage."""
-    import pytest
     from setuptools import find_packages
 
     tomllib = pytest.importorskip("tomllib")  # Python 3.11+
@@ -48,32 +50,47 @@ def test_every_subpackage_is_installed_by_a_plain_install():
     assert on_disk <= shipped, on_disk - shipped
 
 
-def _readme_python_blocks() -> list[str]:
-    text = "".join(p.read_text(encoding="utf-8") for p in [TOP / "README.md", *sorted((TOP / "docs").glob("*.md"))])
-    return re.findall(r"^```python\n(.*?)^```", text, flags=re.S | re.M)
+def _python_blocks() -> list[tuple[str, int, str]]:
+    """Every ```python block of README.md and docs/*.md: (file, block number in it, code)."""
+    found = []
+    for path in [TOP / "README.md", *sorted((TOP / "docs").glob("*.md"))]:
+        blocks = re.findall(r"^```python\n(.*?)^```", path.read_text(encoding="utf-8"), flags=re.S | re.M)
+        found.extend((path.relative_to(TOP).as_posix(), number, code) for number, code in enumerate(blocks, 1))
+    return found
 
 
-def test_readme_python_examples_run(tmp_path, monkeypatch, capsys):
-    """Every Python example of the README runs as printed (the save goes to a temporary folder),
-    and the ``@given`` tests it defines pass."""
-    blocks = _readme_python_blocks()
-    assert len(blocks) >= 2
-    monkeypatch.chdir(TOP)
-    for number, block in enumerate(blocks, 1):
-        code = block.replace("/tmp/", f"{tmp_path.as_posix()}/")
-        namespace: dict = {"__name__": f"readme_block_{number}"}
-        exec(compile(code, f"README.md python block {number}", "exec"), namespace)
-        for name, value in list(namespace.items()):
-            if name.startswith("test_") and callable(value):
-                value()
-    assert "1.8 14" in capsys.readouterr().out
-    assert (tmp_path / "big_shuttle.sod").exists()
+_RUN_TESTS = """
+for _name, _value in list(globals().items()):
+    if _name.startswith("test_") and callable(_value):
+        _value()
+"""
+"""Appended to a block: the ``@given`` tests a block defines run too."""
+
+
+def test_the_docs_hold_python_examples():
+    files = {name for name, _, _ in _python_blocks()}
+    assert "README.md" in files and len(files) >= 3, files
+
+
+@pytest.mark.parametrize(("name", "number", "code"), _python_blocks(),
+                         ids=[f"{name}-{number}" for name, number, _ in _python_blocks()])
+def test_python_example_runs_in_a_fresh_interpreter(name, number, code, tmp_path):
+    """Every Python example of the README and the docs runs as printed, on its own, in a new
+    interpreter started in the checkout (so it cannot lean on what another example or the
+    test session imported); what it saves goes to a temporary folder, and the ``@given``
+    tests it defines pass."""
+    program = code.replace("/tmp/", f"{tmp_path.as_posix()}/") + _RUN_TESTS
+    done = subprocess.run([sys.executable, "-c", program], cwd=TOP, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, f"{name} python block {number} failed:\n{done.stderr}"
+    if "print(sod.version, len(sod.nodes))" in code:
+        assert "1.8 14" in done.stdout
+    if "/tmp/big_shuttle.sod" in code:
+        assert (tmp_path / "big_shuttle.sod").exists()
 
 
 def test_the_first_install_command_installs_what_render_and_gltf_need_and_hints_name_it():
     """The README's first command is a plain install; Pillow and pygltflib (render, glTF) are
     regular dependencies, and a hint for a missing package names the README's own command."""
-    import pytest
 
     from sodschema.base.install import INSTALL, install_hint
 

@@ -55,6 +55,7 @@ from ..format.primitives import (
     look_through,
 )
 from ..format.records import Record, version_in
+from ..format.versions import supported
 from ..format.walk import Code, SchemaError, Scope, Walker, expr_python, resolve, source
 
 __all__ = ["ENABLED", "Declined", "FastCodec", "compiled", "parse", "build", "sizeof"]
@@ -739,9 +740,7 @@ def compiled(version: Any, schema: Record | None = None, **params: Any) -> FastC
         return _CACHE[key][1]
     except KeyError:
         pass
-    from ..format.versions import SUPPORTED
-
-    codec = FastCodec(schema, version, params) if version in SUPPORTED else None
+    codec = FastCodec(schema, version, params) if version in supported() else None
     _CACHE[key] = (schema, codec)
     return codec
 
