@@ -83,7 +83,13 @@ class Hint:
 
 
 class Hinted(Renamed):
-    """A field with a :class:`Hint`: a nameless ``Renamed``, so everything else looks through it."""
+    r"""A field with a :class:`Hint`: a nameless ``Renamed``, so everything else looks through it.
+
+    >>> from construct import Int8ul
+    >>> flags = "flags" / Hinted(Int8ul, values=(0, 2), default=0)
+    >>> flags.parse(b"\x02"), field_hint(flags).values, field_hint(flags).default
+    (2, (0, 2), 0)
+    """
 
     def __init__(self, subcon, hint: Hint | None = None, **parts: Any) -> None:
         super().__init__(subcon)

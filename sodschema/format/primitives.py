@@ -88,7 +88,13 @@ class FieldError(ConstructError):
 
 @dataclass(frozen=True)
 class ArraySpec:
-    """The element type of a bulk array: a little-endian dtype and the shape of one item."""
+    """The element type of a bulk array: a little-endian dtype and the shape of one item.
+
+    >>> VEC3.item_size, FACE.item_shape, FACE.dtype.str
+    (12, (3, 2), '<u2')
+    >>> VEC2.coerce([[0, 1], [1, 0]]).dtype.str
+    '<f4'
+    """
 
     name: str
     """The format's name for one item: VECTOR3, FACE, MATRIX34 ..."""
@@ -189,6 +195,14 @@ class BulkArray(Construct):
 
     With ``count=None`` the field is a single fixed-shape item (a MATRIX34, a COLOUR) with
     no leading axis. Float bits, NaN payloads included, pass through untouched.
+
+    >>> from construct import Int16ul, Struct, this
+    >>> points = Struct("count" / Int16ul, "xyz" / BulkArray(VEC3, this.count))
+    >>> got = points.parse(bytes.fromhex("0100") + bytes(12))
+    >>> got.xyz.shape, got.xyz.dtype.str
+    ((1, 3), '<f4')
+    >>> BulkArray(COLOUR).build(np.array([1.0, 0.5, 0.0], "<f4")).hex()
+    '0000803f0000003f00000000'
     """
 
     def __init__(self, spec: ArraySpec, count: Any = None) -> None:
@@ -228,6 +242,11 @@ class Float32(Construct):
 
     Building accepts any real number and rounds it to float32; a value outside the float32
     range is refused rather than turned into infinity.
+
+    >>> Float32().build(1.5).hex()
+    '0000c03f'
+    >>> Float32().parse(bytes.fromhex("0100c07f")).tobytes().hex()   # a NaN, payload and all
+    '0100c07f'
     """
 
     def _parse(self, stream, context, path):
@@ -262,10 +281,17 @@ def _float32(obj, path) -> np.float32:
 
 
 class Identifier(StringEncoded):
-    """IDENTIFIER: a UINT16 byte length and that many bytes, no terminating NUL.
+    r"""IDENTIFIER: a UINT16 byte length and that many bytes, no terminating NUL.
 
     The null identifier ``00 00`` is the empty string. Text is mapped byte for byte to
     characters U+0000 to U+00FF (latin-1), so names with any byte values round-trip.
+
+    >>> Identifier().build("hull").hex()
+    '040068756c6c'
+    >>> Identifier().parse(b"\x00\x00")                  # the null identifier
+    ''
+    >>> Identifier().max_length
+    65535
     """
 
     def __init__(self, length: Construct = Int16ul, encoding: str = "latin-1") -> None:
@@ -304,7 +330,18 @@ class Identifier(StringEncoded):
 @dataclass(frozen=True)
 class StoredAs:
     """A meaning that depends on the version: in ``versions`` an enumeration field stores its
-    member's value plus ``plus`` (the stored value itself is what the model keeps)."""
+    member's value plus ``plus`` (the stored value itself is what the model keeps).
+
+    >>> import enum
+    >>> from construct import Int8ul
+    >>> from sodschema.format.versions import until
+    >>> class Model(enum.IntEnum):
+    ...     CONSTANT = 0
+    ...     LAMBERT = 1
+    >>> byte = IntEnumField(Int8ul, Model, stored=(StoredAs(until("1.4"), 1),))
+    >>> byte.meaning(2, "1.4"), byte.meaning(1, "1.8"), byte.stored_value(Model.LAMBERT, "1.4")
+    (<Model.LAMBERT: 1>, <Model.LAMBERT: 1>, 2)
+    """
 
     versions: Any
     """The :class:`~sodschema.format.versions.VersionSet` where the stored value is shifted."""
@@ -314,11 +351,22 @@ class StoredAs:
 
 
 class IntEnumField(Adapter):
-    """An integer field whose known values are an ``IntEnum``; unknown values stay plain ints.
+    r"""An integer field whose known values are an ``IntEnum``; unknown values stay plain ints.
 
     ``stored`` says where the stored value means another member than its own number
     (:class:`StoredAs`): :meth:`meaning` and :meth:`stored_values` read it, so every tool that
     asks what a stored value means, per version, gets one answer.
+
+    >>> import enum
+    >>> from construct import Int16ul
+    >>> class Kind(enum.IntEnum):
+    ...     NULL = 0
+    ...     MESH = 1
+    >>> kind = IntEnumField(Int16ul, Kind)
+    >>> kind.parse(b"\x01\x00"), kind.parse(b"\x07\x00")      # an unknown value stays an int
+    (<Kind.MESH: 1>, 7)
+    >>> kind.build(Kind.MESH)
+    b'\x01\x00'
     """
 
     def __init__(self, subcon, enum_type: type[enum.IntEnum], stored: tuple[StoredAs, ...] = ()) -> None:
@@ -361,12 +409,17 @@ class IntEnumField(Adapter):
 
 
 class Items(Subconstruct):
-    """``count`` records one after another; a record's error path carries its index.
+    r"""``count`` records one after another; a record's error path carries its index.
 
     A hostile count cannot make it loop or allocate beyond the data: nothing is reserved up
     front, and every record of the schema reads at least one byte, so the loop meets the end
     of the data after at most as many records as there are bytes left (the hostile-input
     tests check this for every counted list).
+
+    >>> from construct import Int8ul, Struct, this
+    >>> listed = Struct("n" / Int8ul, "entries" / Items(this.n, Struct("a" / Int8ul)))
+    >>> [entry.a for entry in listed.parse(b"\x02\x05\x06").entries]
+    [5, 6]
     """
 
     def __init__(self, count: Any, subcon) -> None:
@@ -412,6 +465,9 @@ class LenOf(ExprMixin):
     """The number of items in field ``name`` of the record being built: what a count counts.
 
     A construct expression (so compilable); documentation reads ``name``.
+
+    >>> LenOf("names")({"names": ["a", "b"]}), LenOf("names")
+    (2, len(this['names']))
     """
 
     def __init__(self, name: str) -> None:
@@ -436,6 +492,11 @@ class OptIn(ExprMixin):
     Parsing: true when the parse was given the option ``option=value`` (passed to construct's
     ``parse_stream`` as a context keyword). Building and sizing: true when the record holds a
     value (not ``None``) for ``name``. A construct expression, like ``LenOf``.
+
+    >>> from construct import GreedyBytes, Struct
+    >>> tail = Struct("rest" / Guard(OptIn("trailing", "keep", "rest"), GreedyBytes, "unless asked for"))
+    >>> tail.parse(b"xy").rest is None, tail.parse(b"xy", trailing="keep").rest
+    (True, b'xy')
     """
 
     def __init__(self, option: str, value: Any, name: str) -> None:
@@ -457,6 +518,11 @@ class Count(Rebuild):
     """A count rebuilt from the length of the field it counts (``of``); never set by a user.
 
     An uncountable value is reported at the counted field's path, not the count's.
+
+    >>> from construct import Int16ul, Struct, this
+    >>> names = Struct("count" / Count(Int16ul, "names"), "names" / Items(this.count, Identifier()))
+    >>> names.build({"names": ["a", "bc"]}).hex()                  # the count is written for you
+    '020001006102006263'
     """
 
     def __init__(self, subcon, of: str) -> None:
@@ -489,7 +555,14 @@ def _parent_path(path: str) -> str:
 
 
 class Unknown(Construct):
-    """A case the format does not define (an unknown channel type): refused with a reason."""
+    """A case the format does not define (an unknown channel type): refused with a reason.
+
+    >>> try:
+    ...     Unknown("unknown animation channel type").parse(b"")
+    ... except FieldError as exc:
+    ...     print(str(exc).splitlines()[-1])
+    unknown animation channel type
+    """
 
     def __init__(self, what: str) -> None:
         super().__init__()
@@ -506,11 +579,21 @@ class Unknown(Construct):
 
 
 class Guard(Subconstruct):
-    """A field that exists only when ``condition`` holds (a version set, a node type).
+    r"""A field that exists only when ``condition`` holds (a version set, a node type).
 
     Parsing gives ``None`` where the field is absent. Building refuses a value where the field
     cannot exist and a missing value where it must, instead of silently dropping or inventing
     bytes. ``condition`` is a construct expression, so the schema stays compilable.
+
+    >>> from construct import Int8ul, Struct, this
+    >>> rec = Struct("kind" / Int8ul, "size" / Guard(this.kind == 1, Int8ul, "where kind is not 1"))
+    >>> rec.parse(b"\x01\x07").size, rec.parse(b"\x00").size
+    (7, None)
+    >>> try:
+    ...     rec.build({"kind": 0, "size": 7})
+    ... except FieldError as exc:
+    ...     print(str(exc).splitlines()[-1])
+    this field does not exist where kind is not 1 (this record); set it to None
     """
 
     flagbuildnone = True
@@ -563,7 +646,7 @@ class Guard(Subconstruct):
 
 
 class ByVersion(Construct):
-    """A field whose type (or record) changes with the version: ``default``, except in the
+    r"""A field whose type (or record) changes with the version: ``default``, except in the
     versions of a case ``(version_set, construct)``. ::
 
         "vertex_count" / Count(ByVersion(Int16ul, (since("1.94"), Int32ul)), "vertices")
@@ -571,6 +654,14 @@ class ByVersion(Construct):
     Each version has exactly one alternative (the case sets may not overlap). The version is
     the one the header put in the root context, as for a version ``Guard``; the schema's
     tools decide it per version (:func:`sodschema.format.walk.resolve`).
+
+    >>> from construct import Int16ul, Int32ul
+    >>> from sodschema.format.versions import since
+    >>> count = ByVersion(Int16ul, (since("1.93"), Int32ul))
+    >>> count.choice("1.8") is Int16ul, count.choice("1.93") is Int32ul
+    (True, True)
+    >>> count.parse(b"\x05\x00\x00\x00", version="1.93"), count.build(5, version="1.8")
+    (5, b'\x05\x00')
     """
 
     def __init__(self, default, *cases: tuple[Any, Any]) -> None:
@@ -671,7 +762,12 @@ def look_through(con: Any) -> Wrapped:
 
 
 class Magic(Adapter):
-    """One of several constant byte strings (``Select`` of ``Const``), as a str."""
+    """One of several constant byte strings (``Select`` of ``Const``), as a str.
+
+    >>> magic = Magic((b"Storm3D_SW", b"StarTrekDB"))
+    >>> magic.parse(b"StarTrekDB"), magic.build("Storm3D_SW")
+    ('StarTrekDB', b'Storm3D_SW')
+    """
 
     def __init__(self, values: tuple[bytes, ...]) -> None:
         super().__init__(Select(*(Const(v) for v in values)))
@@ -705,6 +801,11 @@ class VersionField(Adapter):
     """The version FLOAT, decided by its exact UINT32 bits through the version table.
 
     Parses to the version's name (``"1.8"``); build takes the name back to its bits.
+
+    >>> VersionField().parse(bytes.fromhex("6666e63f"))
+    '1.8'
+    >>> VersionField().build("1.93").hex()
+    '3d0af73f'
     """
 
     def __init__(self) -> None:

@@ -211,13 +211,25 @@ class _Field:
 
 
 class Record(Adapter):
-    """A struct whose parsed value is a dataclass: the edge where a Container becomes a model.
+    r"""A struct whose parsed value is a dataclass: the edge where a Container becomes a model.
 
     The dataclass must have exactly the struct's public fields, in the same order (checked
     here, once), so the model and the schema cannot drift apart. Derived counts are not in
     the dataclass: build computes them. The record also gives its dataclass what the schema
     says of each field: how an assigned value becomes the format's type (``coerce``) and
     the default declared beside the field, per version (``defaults``, ``fit``).
+
+    >>> from dataclasses import dataclass
+    >>> from construct import Int8ul, Struct
+    >>> @dataclass
+    ... class Pair:
+    ...     a: int
+    ...     b: int
+    >>> PAIR = Record(Pair, Struct("a" / Int8ul, "b" / Int8ul))
+    >>> PAIR.parse(b"\x01\x02")
+    Pair(a=1, b=2)
+    >>> PAIR.build(Pair(a=3, b=4))
+    b'\x03\x04'
     """
 
     def __init__(self, cls: type, struct: Struct) -> None:

@@ -7,6 +7,17 @@ never sets one. Every field carries its one-line description (``* "..."``): the 
 documentation is generated from these.
 
 The reference for every field is ``sod-format.md`` (sections in brackets below).
+
+Each record's dataclass (what users hold, :mod:`sodschema.format.model` gives them) is made
+right before the :class:`~sodschema.format.records.Record` of its layout, here, so a class
+never exists without its schema, whatever a program imports first.
+
+The parts read like the file; :data:`IDENTIFIER`, for instance, is every name in it:
+
+>>> IDENTIFIER.build("hull"), IDENTIFIER.parse(b"\\x00\\x00")
+(b'\\x04\\x00hull', '')
+>>> TEXTURE.parse(IDENTIFIER.build("hull") + bytes(4))           # a record parses to its dataclass
+Texture(name='hull', flags=0)
 """
 
 from __future__ import annotations

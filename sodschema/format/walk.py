@@ -17,6 +17,15 @@ Every tool that reads the schema (the size walk, the fast path, the JSON form, t
   (:func:`expr_words`, for the docs).
 * :func:`resolve`, a version's schema with its version guards decided and every ``ByVersion``
   replaced by the version's own construct.
+
+>>> from construct import Int16ul
+>>> block_of(Int16ul).name
+'FormatField'
+>>> from sodschema.format.schema import SOD
+>>> {"Record", "Guard", "ByVersion", "Count"} <= {BLOCKS[cls].name for cls in reachable(SOD)}
+True
+>>> resolve(SOD, "1.8") is resolve(SOD, "1.8")      # one resolved copy per version
+True
 """
 
 from __future__ import annotations
