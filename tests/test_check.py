@@ -436,7 +436,7 @@ def test_stock_check_reports_the_shared_lighting_materials_and_the_tables_typos(
         ("asteroid.spr", "X741", "line 49"), ("damage.spr", "X741", "line 75"), ("lights.spr", "X741", "line 60")]
 
 
-def test_stock_check_keeps_validates_findings_and_fails_only_the_unreadable_versions(stock_check):
+def test_stock_check_keeps_validates_findings_for_corpus_fgalaxy_and_fails_only_the_unreadable_versions(stock_check):
     _, document, errors = stock_check
     root = stock()
     versions = stock_versions()
@@ -460,7 +460,7 @@ def _node_index(sod: Sod, name: str) -> int:
     return next(i for i, n in enumerate(sod.nodes) if n.name == name)
 
 
-def test_planted_faults_are_found_with_the_right_code_and_path(tmp_path, capsys):
+def test_planted_faults_in_corpus_fgalaxy_are_found_with_the_right_code_and_path(tmp_path, capsys):
     root = stock()
     original = sodschema.load(root / "armada1" / "Fgalaxy.SOD")
     faulty = sodschema.load(root / "armada1" / "Fgalaxy.SOD")
@@ -497,7 +497,7 @@ def test_planted_faults_are_found_with_the_right_code_and_path(tmp_path, capsys)
     assert "diffuse (1, 0, 0.5) in Fgalaxy2.SOD" in messages["X721"]
 
 
-def test_a_broken_copy_of_a_stock_texture_in_a_mod_folder_is_reported(tmp_path, capsys):
+def test_a_broken_copy_of_a_texture_of_corpus_fgalaxy_in_a_mod_folder_is_reported(tmp_path, capsys):
     root = stock()
     hull = _node_index(sodschema.load(root / "armada1" / "Fgalaxy.SOD"), "obj11")
     textures = tmp_path / "modtextures"

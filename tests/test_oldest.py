@@ -140,7 +140,7 @@ def test_a_polygon_mesh_is_one_group_lit_with_its_lighting_material():
     assert len(groups[0].faces) == triangle_count(mesh) == sum(max(len(p.corners) - 2, 0) for p in mesh.polygons)
 
 
-def test_a_1_0_node_shows_the_mesh_it_names():
+def test_in_corpus_wviracod_a_1_0_node_shows_the_mesh_it_names():
     sod = sodschema.load(_real("Wviracod.SOD").path)
     assert all(n.mesh is None and n.node_type == NodeType.NULL for n in sod.nodes)
     shown = [node_mesh(sod, n) for n in sod.nodes]
@@ -193,7 +193,7 @@ def test_an_out_of_range_old_byte_is_an_unknown_model_kept_as_stored():
 # the commands
 
 
-def test_info_names_the_texture_table_and_the_polygons(capsys):
+def test_info_of_corpus_mcomet_names_the_texture_table_and_the_polygons(capsys):
     path = _real("Mcomet.SOD").path
     assert main(["info", str(path)]) == 0
     out = capsys.readouterr().out
@@ -205,14 +205,14 @@ def test_info_names_the_texture_table_and_the_polygons(capsys):
     assert item["table_mismatches"] == [] and all("polygons" in t for t in item["tree"] if t["role"] == "mesh")
 
 
-def test_info_of_the_1_0_file_shows_each_node_s_mesh(capsys):
+def test_info_of_corpus_wviracod_the_1_0_file_shows_each_node_s_mesh(capsys):
     path = _real("Wviracod.SOD").path
     assert main(["info", str(path)]) == 0
     out = capsys.readouterr().out
     assert "revol5 [mesh] (mesh 'revol5': 44 vertices, 74 polygons, 88 triangles, Wviralcode)" in out
 
 
-def test_explain_of_a_12_file_says_what_its_lighting_byte_means(capsys):
+def test_explain_of_corpus_wtetrion_a_1_2_file_says_what_its_lighting_byte_means(capsys):
     path = _real("Wtetrion.SOD").path
     assert main(["explain", str(path)]) == 0
     line = next(x for x in capsys.readouterr().out.splitlines() if x.rstrip().endswith("in this version)"))

@@ -328,13 +328,39 @@ def _old_files(version: str) -> list:
 
 @pytest.mark.parametrize("corpus_file", _old_files("1.2"))
 def test_an_upgraded_1_2_file_holds_the_fans_textures_materials_and_lighting_bytes_one_lower(corpus_file):
-    sod = sodschema.parse(need(corpus_file).read())
-    meshes = [n.mesh for n in sod.nodes]
+    _check_upgraded_1_2(sodschema.parse(need(corpus_file).read()))
+
+
+def _with_a_null_node() -> bytes:
+    """A 1.2 file with a null node (a hardpoint) beside its mesh nodes, which no corpus file
+    has and any real one may."""
+    sod = _model_12()
+    sod.nodes = [sod.nodes[0], Node(name="hp01", parent="m_hull"),
+                 Node(node_type=NodeType.MESH, name="m_fin", parent="m_hull",
+                      mesh=Mesh(texture="hulltex", lighting_material="hull", polygons=_polygons(), **_SQUARE))]
+    sod.legacy_table = sod.legacy_table * 2
+    sod.lighting_materials = [sod.lighting_materials[0], LightingMaterial(name="hull", lighting_model=3),
+                              sod.lighting_materials[1]]
+    sod = Sod(**{name: getattr(sod, name) for name in sod.__schema__.fields})  # fitted to 1.2 again
+    assert not table_mismatches(sod)
+    return sodschema.build(sod)
+
+
+def test_a_1_2_file_with_a_null_node_upgrades_and_comes_back():
+    data = _with_a_null_node()
+    _check_upgraded_1_2(sodschema.parse(data))
+    _check_1_2_round(data)
+
+
+def _check_upgraded_1_2(sod: Sod) -> None:
     for version in NEWER:
         out, losses = convert_version(sod, version, lossy=True)
         assert [n.name for n in out.nodes] == [n.name for n in sod.nodes]
-        for node, mesh in zip(out.nodes, meshes):
-            assert node.node_type == NodeType.MESH and mesh is not None
+        assert [n.node_type for n in out.nodes] == [n.node_type for n in sod.nodes]
+        for node, mesh in zip(out.nodes, (n.mesh for n in sod.nodes)):
+            if mesh is None:  # a null node (a locator beside the meshes) stays one
+                assert node.mesh is None
+                continue
             assert same_value(node.mesh.vertices, mesh.vertices) and same_value(node.mesh.texcoords, mesh.texcoords)
             [group] = node.mesh.vertex_lighting_groups
             assert same_value(group.faces, polygon_fans(mesh.polygons))
@@ -357,7 +383,10 @@ def test_an_upgraded_1_2_file_holds_the_fans_textures_materials_and_lighting_byt
 
 @pytest.mark.parametrize("corpus_file", _old_files("1.2"))
 def test_1_2_to_1_8_and_back_differs_only_in_what_1_8_cannot_hold(corpus_file):
-    data = need(corpus_file).read()
+    _check_1_2_round(need(corpus_file).read())
+
+
+def _check_1_2_round(data: bytes) -> None:
     sod = sodschema.parse(data)
     up, lost_up = convert_version(sod, "1.8", lossy=True)
     down, lost_down = convert_version(_round(up), "1.2")
@@ -366,7 +395,8 @@ def test_1_2_to_1_8_and_back_differs_only_in_what_1_8_cannot_hold(corpus_file):
     if not table_mismatches(sod):
         # what is not exact: quads come back as their two fans, and each texture entry's 7 bytes as zeros
         for node in expected.nodes:
-            node.mesh.polygons = [Polygon(corners=face) for face in polygon_fans(node.mesh.polygons)]
+            if node.mesh is not None:  # a 1.2 file may hold null nodes beside its mesh nodes
+                node.mesh.polygons = [Polygon(corners=face) for face in polygon_fans(node.mesh.polygons)]
         for entry in expected.legacy_table:
             entry.data = bytes(7)
         assert down == expected
