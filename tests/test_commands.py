@@ -14,6 +14,7 @@ import sodschema
 from conftest import corpus_files
 from sodschema import Node, Sod
 from sodschema.cli import COMMANDS, main
+from sodschema.derived import jsonform
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 SHUTTLE = EXAMPLES / "shuttle.sod"
@@ -131,7 +132,7 @@ def test_dump_writes_beside_the_input_and_build_refuses_to_replace_an_input(tmp_
     sod_path.write_bytes(SHUTTLE.read_bytes())
     assert main(["dump", str(sod_path)]) == 0
     json_path = tmp_path / "ship.json"
-    assert sodschema.derived.jsonform.loads(json_path.read_text()) == sodschema.load(SHUTTLE)
+    assert jsonform.loads(json_path.read_text()) == sodschema.load(SHUTTLE)
     assert f"{sod_path} -> {json_path}" in capsys.readouterr().out
     before = json_path.read_bytes()
     assert main(["build", str(json_path), "-o", str(json_path), "--force"]) == 2  # SOD bytes in a .json name
@@ -149,7 +150,7 @@ def test_dump_writes_beside_the_input_and_build_refuses_to_replace_an_input(tmp_
 
 def test_build_reports_the_json_path_and_goes_on(tmp_path, capsys):
     good = tmp_path / "good.json"
-    good.write_text(sodschema.derived.jsonform.dumps(sodschema.load(SHUTTLE)))
+    good.write_text(jsonform.dumps(sodschema.load(SHUTTLE)))
     doc = json.loads(good.read_text())
     doc["nodes"][3]["local_transform"][1] = [0.0, "up"]
     (tmp_path / "bad.json").write_text(json.dumps(doc))

@@ -14,6 +14,7 @@ from conftest import corpus_files, need
 from old_models import oldest_model, polygon_model
 from sodschema import LegacyEntry, LightingMaterial, LightingModel, Mesh, Node, NodeType, Polygon, Sod
 from sodschema.cli import main
+from sodschema.derived import jsonform
 from sodschema.derived.explain import explain
 from sodschema.semantics.scene import lighting_model, mesh_groups, node_mesh, polygon_fans, triangle_count
 from sodschema.format.tables import derive_tables, derived_tables, table_meshes, table_mismatches
@@ -244,7 +245,7 @@ def test_build_warns_of_tables_that_do_not_follow_and_derives_them_when_asked(tm
     sod = _tree_model()
     sod.nodes[1].mesh.texture = "edited"  # as a modder edits the JSON form
     source = tmp_path / "model.json"
-    source.write_text(sodschema.derived.jsonform.dumps(sod))
+    source.write_text(jsonform.dumps(sod))
     assert main(["build", str(source), "-o", str(tmp_path / "as_stored.sod")]) == 0
     err = capsys.readouterr().err
     assert "warning: M208 legacy_table[1].first" in err and "--derive-tables" in err
