@@ -8,7 +8,11 @@ absent one.
 from __future__ import annotations
 
 import csv
+import fcntl
+import json
 import os
+import shutil
+import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -94,6 +98,75 @@ def made_up_version(monkeypatch):
     assert bits > versions.TABLE.rows[-1].bits and name not in versions.TABLE
     monkeypatch.setattr(versions, "TABLE", versions.TABLE.with_row(row))
     return name
+
+
+REPO = Path(__file__).resolve().parent.parent
+
+NODE_PREFIX = REPO / ".ci" / "node"
+"""Where the node tools are installed (``node_modules`` below it); ignored by git."""
+
+NODE_TOOLS = ("kaitai-struct-compiler@0.11.0", "js-yaml@4.1.0", "gltf-validator@2.0.0-dev.3.10",
+              "@gltf-transform/cli@4.5.1")
+"""The pinned node tools of the cross-checks: the Kaitai Struct compiler (tests/test_ksy.py,
+with js-yaml to read the .ksy), the Khronos glTF Validator (tests/test_gltf.py) and
+glTF-Transform (tests/test_gltf_tools.py). ``.ci/run`` installs the same (tests/test_project.py
+checks)."""
+
+NPM_INSTALL = ("npm", "install", "--prefix", ".ci/node", "--no-audit", "--no-fund", "--loglevel=error",
+               "--save-exact", *NODE_TOOLS)
+"""The command that installs them, run in the checkout."""
+
+
+def _installed(tool: str) -> bool:
+    name, _, version = tool.rpartition("@")
+    manifest = NODE_PREFIX / "node_modules" / name / "package.json"
+    try:
+        return json.loads(manifest.read_text(encoding="utf-8")).get("version") == version
+    except (OSError, ValueError):
+        return False
+
+
+_NODE_TOOLS: dict[str, str] = {}
+"""What this process found: ``{"problem": why}`` once :func:`node_tools` failed, ``{}`` before."""
+
+
+def node_tools() -> Path:
+    """The ``node_modules`` folder of the pinned node tools, installed by this test session
+    on first use where node and npm exist, so the README's test command needs nothing more.
+    Installed once: the xdist workers take a lock, and the first installs while the others
+    wait and then find the tools there. Where node or npm is missing, or the install fails,
+    the tests skip (under CI they fail), saying which command to run; a failure is not retried."""
+    modules = NODE_PREFIX / "node_modules"
+    if "problem" not in _NODE_TOOLS and "ready" not in _NODE_TOOLS:
+        problem = _install_node_tools()
+        _NODE_TOOLS["problem" if problem else "ready"] = problem
+    if "problem" in _NODE_TOOLS:
+        missing_tool(_NODE_TOOLS["problem"])
+    return modules
+
+
+def _install_node_tools() -> str:
+    """Install the node tools unless they are there; the problem in words, or ``""``."""
+    command = " ".join(NPM_INSTALL)
+    for program in ("node", "npm"):
+        if shutil.which(program) is None:
+            return (f"{program} is not installed: the cross-checks with the Kaitai compiler, the glTF "
+                    f"validator and glTF-Transform need node and npm (with them, this test session runs "
+                    f"`{command}` itself)")
+    if all(map(_installed, NODE_TOOLS)):
+        return ""
+    NODE_PREFIX.mkdir(parents=True, exist_ok=True)
+    with open(NODE_PREFIX / ".install.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # one worker installs; the others wait for it, then find the tools
+        if all(map(_installed, NODE_TOOLS)):
+            return ""
+        try:
+            done = subprocess.run(NPM_INSTALL, cwd=REPO, capture_output=True, text=True, timeout=900)
+        except subprocess.TimeoutExpired:
+            return f"`{command}` took more than 15 minutes"
+        if done.returncode != 0 or not all(map(_installed, NODE_TOOLS)):
+            return f"`{command}` failed: {(done.stderr or done.stdout).strip()[-400:]}"
+    return ""
 
 
 def missing_tool(why: str) -> None:

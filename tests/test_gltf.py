@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -32,6 +31,7 @@ from sodschema import (
 
 from conftest import corpus_files, corpus_root, need
 from conftest import missing_tool as _missing
+from conftest import node_tools
 from old_models import oldest_model, polygon_model
 
 pytest.importorskip("pygltflib")
@@ -42,7 +42,12 @@ from sodschema.gltf import decompose, from_gltf, load_gltf, mirror_matrix, save_
 from sodschema.semantics.scene import game_view  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
-NODE_MODULES = Path(os.environ.get("GLTF_VALIDATOR_NODE_MODULES", REPO / ".ci" / "node" / "node_modules"))
+
+
+def _node_modules() -> Path:
+    """``GLTF_VALIDATOR_NODE_MODULES`` where set, else the node tools this test session installs."""
+    given = os.environ.get("GLTF_VALIDATOR_NODE_MODULES")
+    return Path(given) if given else node_tools()
 SHUTTLE = REPO / "examples" / "shuttle.sod"
 
 CORPUS = [p.values[0] for p in corpus_files()]
@@ -232,12 +237,14 @@ def _export(tmp_path_factory, *, corpus: bool) -> dict:
     broken.write_bytes(files["shuttle.glb"].read_bytes()[:-7])
     files["broken"] = broken
 
-    if shutil.which("node") is None:
-        reports = None
-    elif not (NODE_MODULES / "gltf-validator").is_dir():
+    try:
+        modules: Path | None = _node_modules()
+    except (pytest.skip.Exception, pytest.fail.Exception):  # said by the tests that read the reports
+        modules = None
+    if modules is None or not (modules / "gltf-validator").is_dir():
         reports = None
     else:
-        done = subprocess.run(["node", str(REPO / "tests" / "gltf_validate.js"), str(NODE_MODULES / "gltf-validator"),
+        done = subprocess.run(["node", str(REPO / "tests" / "gltf_validate.js"), str(modules / "gltf-validator"),
                                *map(str, files.values())], capture_output=True, text=True, timeout=600)
         assert done.returncode == 0, done.stderr
         reports = {Path(r["file"]): r for r in map(json.loads, done.stdout.splitlines())}
@@ -247,9 +254,8 @@ def _export(tmp_path_factory, *, corpus: bool) -> dict:
 
 def _report(exported: dict, key: str) -> dict:
     if exported["reports"] is None:
-        if shutil.which("node") is None:
-            _missing("node is not installed: the glTF validator is a JavaScript package")
-        _missing(f"gltf-validator is not installed in {NODE_MODULES} (see .ci/run)")
+        modules = _node_modules()  # skips (or, under CI, fails) saying why and what to run
+        _missing(f"gltf-validator is not installed in {modules}")
     return exported["reports"][exported["files"][key]]
 
 

@@ -25,6 +25,7 @@ import numpy as np
 import pytest
 from conftest import corpus_files
 from conftest import missing_tool as _missing
+from conftest import node_tools
 from glb import COMPONENTS, join, read_accessor, split
 from same_model import differences, summarise
 
@@ -36,8 +37,13 @@ from sodschema.base.errors import SodError  # noqa: E402
 from sodschema.gltf import from_gltf, load_gltf, save_gltf, to_gltf  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
-NODE_MODULES = Path(os.environ.get("GLTF_VALIDATOR_NODE_MODULES", REPO / ".ci" / "node" / "node_modules"))
-GLTF_TRANSFORM = NODE_MODULES / ".bin" / "gltf-transform"
+
+
+def _gltf_transform() -> Path:
+    """The glTF-Transform command: under ``GLTF_VALIDATOR_NODE_MODULES`` where set, else of
+    the node tools this test session installs."""
+    given = os.environ.get("GLTF_VALIDATOR_NODE_MODULES")
+    return (Path(given) if given else node_tools()) / ".bin" / "gltf-transform"
 CRUISER = REPO / "examples" / "cruiser.sod"
 
 PIPELINE_FILES = ("armada1/Fbattle.sod", "armada1/Kbase.SOD", "fleetops/fed_intrepidT.SOD")
@@ -75,8 +81,9 @@ def _textures(name: str) -> Path | None:
 @pytest.fixture(scope="module")
 def pipeline(tmp_path_factory):
     """Every input exported by us and rewritten by each command: ``{(name, command): path}``."""
-    if not GLTF_TRANSFORM.exists():
-        _missing(f"{GLTF_TRANSFORM} is missing (npm install @gltf-transform/cli)")
+    gltf_transform = _gltf_transform()
+    if not gltf_transform.exists():
+        _missing(f"{gltf_transform} is missing")
     root = tmp_path_factory.mktemp("gltf_transform")
     out = {}
     for param in _inputs():
@@ -88,7 +95,7 @@ def pipeline(tmp_path_factory):
         out[(name, "ours")] = ours
         for command in COMMANDS + (("draco", "meshopt") if name == "cruiser" else ()):
             target = ours.with_suffix(f".{command}.glb")
-            proc = subprocess.run([str(GLTF_TRANSFORM), command, str(ours), str(target)],
+            proc = subprocess.run([str(gltf_transform), command, str(ours), str(target)],
                                   capture_output=True, text=True, timeout=300)
             assert proc.returncode == 0, f"gltf-transform {command} {name}: {proc.stdout}{proc.stderr}"
             out[(name, command)] = target

@@ -13,7 +13,6 @@ import importlib.util
 import json
 import os
 import re
-import shutil
 import struct
 import subprocess
 import sys
@@ -44,10 +43,16 @@ from sodschema.format.versions import SUPPORTED, version_named
 
 from conftest import corpus_files, need
 from conftest import missing_tool as _missing
+from conftest import node_tools
 
 REPO = Path(__file__).resolve().parents[1]
 KSY = REPO / "spec" / "sod.ksy"
-NODE_MODULES = Path(os.environ.get("KAITAI_NODE_MODULES", REPO / ".ci" / "node" / "node_modules"))
+
+
+def _node_modules() -> Path:
+    """``KAITAI_NODE_MODULES`` where set, else the node tools this test session installs."""
+    given = os.environ.get("KAITAI_NODE_MODULES")
+    return Path(given) if given else node_tools()
 RECORDS = layout()
 
 # Compiles a .ksy with the Kaitai compiler's JavaScript build: it has no command line, only
@@ -71,11 +76,10 @@ def test_committed_ksy_is_current():
 
 
 def compile_ksy(ksy: Path, language: str, out: Path) -> dict:
-    if shutil.which("node") is None:
-        _missing("node is not installed: the Kaitai compiler is a JavaScript build")
-    if not (NODE_MODULES / "kaitai-struct-compiler").is_dir():
-        _missing(f"kaitai-struct-compiler is not installed in {NODE_MODULES} (see .ci/run)")
-    done = subprocess.run(["node", "-e", _COMPILE_JS, str(NODE_MODULES), str(ksy), language, str(out)],
+    modules = _node_modules()
+    if not (modules / "kaitai-struct-compiler").is_dir():
+        _missing(f"kaitai-struct-compiler is not installed in {modules}")
+    done = subprocess.run(["node", "-e", _COMPILE_JS, str(modules), str(ksy), language, str(out)],
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, f"kaitai-struct-compiler rejected {ksy.name}:\n{done.stderr}"
     return json.loads(done.stdout)

@@ -105,6 +105,17 @@ def test_the_first_install_command_installs_what_render_and_gltf_need_and_hints_
     for module in ("preview/render.py", "game/textures.py", "gltf/__init__.py", "cli/commands/generate.py"):
         text = (TOP / "sodschema" / module).read_text(encoding="utf-8")
         assert "sodschema[" not in text, module  # no install command the README does not write
+def test_ci_installs_the_node_tools_the_test_session_installs():
+    """.ci/run and the test session (tests/conftest.py) install the same pinned node tools with
+    the same command, so the README's test command runs the cross-checks CI runs."""
+    from conftest import NODE_TOOLS, NPM_INSTALL
+
+    ci = (TOP / ".ci" / "run").read_text().splitlines()
+    assert any(line.startswith(" ".join(NPM_INSTALL) + " ") or line == " ".join(NPM_INSTALL) for line in ci)
+    assert NPM_INSTALL[-len(NODE_TOOLS):] == NODE_TOOLS
+    assert all(re.fullmatch(r"@?[\w./-]+@\d[\w.-]*", tool) for tool in NODE_TOOLS)  # every tool pinned
+
+
 def test_ci_runs_the_slow_tests_the_readme_command_leaves_out():
     test_command = _readme_commands()[1].strip().splitlines()[-1]
     assert '-m "not slow"' in test_command

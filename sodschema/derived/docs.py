@@ -485,7 +485,7 @@ def markdown(diagram: str | None = "sod.svg", kaitai: str | None = "sod.ksy", *,
         ["UINT16", "2", "unsigned integer"],
         ["UINT32", "4", "unsigned integer"],
         ["FLOAT", "4", "IEEE-754 single precision"],
-        ["IDENTIFIER", size_text(identifier_of(records)), _identifier_doc()],
+        ["IDENTIFIER", size_text(identifier_of(records)), identifier_doc()],
     ]
     for spec in array_specs(records):
         if not spec.item_shape:
@@ -540,15 +540,18 @@ def markdown(diagram: str | None = "sod.svg", kaitai: str | None = "sod.ksy", *,
     return "\n".join(out) + "\n"
 
 
-def _identifier_doc() -> str:
+def identifier_doc() -> str:
+    """What an IDENTIFIER is, in words: the block's own docstring, its examples left out."""
     from ..format.primitives import Identifier
 
     return plain(Identifier.__doc__ or "")
 
 
 def plain(doc: str) -> str:
-    """A docstring as one line of Markdown: paragraphs joined, ``code`` as `code`."""
-    text = " ".join(inspect.cleandoc(doc).split())
+    """A docstring as one line of Markdown: paragraphs joined, ``code`` as `code`; the
+    paragraphs of examples (``>>>``, for doctest) are left out."""
+    paragraphs = re.split(r"\n\s*\n", inspect.cleandoc(doc))
+    text = " ".join(" ".join(p.split()) for p in paragraphs if not p.lstrip().startswith(">>>"))
     return text.replace("``", "`")
 
 

@@ -22,6 +22,7 @@ from typing import Any
 from construct import Bytes, Construct, FormatField, GreedyBytes, Struct, Switch
 
 from .docs import (
+    identifier_doc,
     Field,
     RecordType,
     array_specs,
@@ -30,7 +31,6 @@ from .docs import (
     first_sentence,
     identifier_of,
     layout,
-    plain,
 )
 from ..format.primitives import (
     ArraySpec,
@@ -284,7 +284,7 @@ def ksy_spec(*, schema: Record = SOD) -> dict[str, Any]:
     types = spec["types"]
     identifier = identifier_of(records)
     types["identifier"] = {
-        "doc": plain(_identifier_doc()),
+        "doc": identifier_doc(),
         "seq": [
             {"id": "length", "type": _int_type(identifier.length_field)},
             {"id": "text", "type": "str", "size": "length", "encoding": _KAITAI_ENCODINGS[identifier.encoding]},
@@ -331,12 +331,6 @@ def _boxes(spec: dict[str, Any]) -> set[_Boxed]:
     entries = [*spec["seq"], *(e for t in spec["types"].values() for e in t["seq"])]
     return {t for e in entries if isinstance(e.get("type"), dict)
             for t in e["type"]["cases"].values() if isinstance(t, _Boxed)}
-
-
-def _identifier_doc() -> str:
-    from ..format.primitives import Identifier
-
-    return Identifier.__doc__ or ""
 
 
 # --------------------------------------------------------------------------------------------
