@@ -39,7 +39,6 @@ from ..base.errors import SodBuildError, SodError, SodParseError, UnsupportedVer
 from ..format.model import Sod
 from ..base.outputs import atomic_write
 from ..base.paths import PathLike
-from ..format.hints import Hinted
 from ..format.primitives import (
     BulkArray,
     ByVersion,
@@ -274,7 +273,6 @@ def _own(con, obj, context, path):
 
 _Size.rules.update({
     Renamed: _size_renamed,
-    Hinted: _size_renamed,
     Struct: _size_struct,
     FormatField: _size_format,
     Bytes: _size_bytes,

@@ -25,7 +25,6 @@ from construct import Bytes, ConstructError, Container, FormatField, GreedyBytes
 
 from ..codec import parse
 from ..base.errors import SodError, SodParseError
-from ..format.hints import Hinted
 from ..format.model import Sod
 from ..format.primitives import (
     BulkArray,
@@ -231,7 +230,6 @@ class _Walker(Walker):
 
 _Walker.rules.update({
     Renamed: _Walker.renamed,
-    Hinted: _Walker.renamed,
     Struct: _Walker.struct,
     Record: _Walker.record,
     Items: _Walker.items,
