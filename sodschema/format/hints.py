@@ -22,7 +22,8 @@ from typing import Any, Iterator
 
 from construct import Renamed
 
-from .primitives import Guard, Record
+from .primitives import look_through
+from .records import Record
 
 __all__ = ["Hint", "Hinted", "hint_of", "field_hint", "Place", "hinted_fields"]
 
@@ -82,7 +83,13 @@ class Hint:
 
 
 class Hinted(Renamed):
-    """A field with a :class:`Hint`: a nameless ``Renamed``, so everything else looks through it."""
+    r"""A field with a :class:`Hint`: a nameless ``Renamed``, so everything else looks through it.
+
+    >>> from construct import Int8ul
+    >>> flags = "flags" / Hinted(Int8ul, values=(0, 2), default=0)
+    >>> flags.parse(b"\x02"), field_hint(flags).values, field_hint(flags).default
+    (2, (0, 2), 0)
+    """
 
     def __init__(self, subcon, hint: Hint | None = None, **parts: Any) -> None:
         super().__init__(subcon)
@@ -116,15 +123,8 @@ def field_hint(con) -> Hint:
     found = _FIELD_HINTS.get(id(con))
     if found is not None:
         return found[1]
-    hints = []
-    inner = con
-    while isinstance(inner, (Renamed, Guard)):
-        own = hint_of(inner)
-        if own is not None:
-            hints.append(own)
-        inner = inner.subcon
     hint = _NONE
-    for own in reversed(hints):
+    for own in reversed(look_through(con).hints):
         hint = hint.merged(own)
     _FIELD_HINTS[id(con)] = (con, hint)
     return hint

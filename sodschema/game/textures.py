@@ -18,13 +18,12 @@ from __future__ import annotations
 import os
 import re
 from pathlib import Path
-from typing import Sequence, Union
+from typing import Sequence
 
+from ..base.paths import PathLike
 from .tga import HEADER_SIZE, TgaHeader, read_header
 
 __all__ = ["TextureFolder", "texture_keys", "colour_kind"]
-
-PathLike = Union[str, "os.PathLike[str]"]
 
 
 def texture_keys(name: str) -> list[str]:
@@ -120,12 +119,7 @@ class TextureFolder:
         path = self.find(name)
         if path is None:
             return f"texture {name!r}: no {name}.tga in the texture folder"
-        try:
-            from PIL import Image
-        except ImportError:  # pragma: no cover - Pillow comes with the render and gltf extras
-            from ..base.install import install_hint
-
-            return f"texture {name!r}: reading TGA needs Pillow, which {install_hint()} installs"
+        from PIL import Image  # imported here: a command that reads no texture does not pay for it
         try:
             with Image.open(path) as image:
                 image.load()

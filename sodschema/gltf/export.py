@@ -69,21 +69,20 @@ import functools
 import io
 import json
 import math
-import os
 import urllib.parse
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence, Union
+from typing import Any, Sequence
 
 import numpy as np
 
 from .. import __version__
+from ..base.paths import PathLike
 from .document import ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER, FLOAT, TRIANGLES, UNSIGNED_INT, UNSIGNED_SHORT, glb
 from .contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIBUTE, ROLE_TYPES, UNLIT, Key,
                             alpha_mode, base_colour, compose, decompose, key_times, model_word, records, roughness)
 from ..format.tree import TreeNode
 from ..format.model import ChannelType, CullType, LightingMaterial, LightingModel, Mesh, Sod
-from ..base.install import install_hint
 from ..base.outputs import atomic_write, path_inside, safe_name
 from ..semantics.scene import (LodChoice, Role, diffuse_texture, game_view, group_triangles, lighting_model,  # noqa: F401
                     drops_nothing, matrix34, mesh_groups, node_mesh, node_role)  # (Role: documented)
@@ -92,7 +91,6 @@ from ..base.words import count
 
 __all__ = ["GltfExport", "mirror_matrix", "save_gltf", "to_gltf"]
 
-PathLike = Union[str, "os.PathLike[str]"]
 
 _MIRROR = np.diag([-1.0, 1.0, 1.0, 1.0])
 _UNLIT = UNLIT
@@ -123,10 +121,8 @@ class GltfExport:
     def document(self) -> Any:
         """The export as a ``pygltflib.GLTF2`` document, read from the files when first asked for
         (a GLB's with its binary chunk)."""
-        try:
-            import pygltflib
-        except ImportError as exc:  # pragma: no cover - pygltflib is a regular dependency
-            raise ImportError(f"GltfExport.document needs pygltflib, which {install_hint()} installs") from exc
+        import pygltflib  # here, not at import: the export itself does not need it
+
         name, main = next(iter(self.files.items()))
         if name.endswith(".glb"):
             return pygltflib.GLTF2.load_from_bytes(main)

@@ -7,7 +7,7 @@ from __future__ import annotations
 from typing import Any
 
 from ...format.model import Sod, Texture
-from ...format.versions import SUPPORTED
+from ...format.versions import supported
 from ..document import GltfImportError
 from .state import GltfImport, ImportState
 from .tables import mesh_tables
@@ -23,8 +23,8 @@ def read(st: ImportState) -> GltfImport:
     fill_by_version(sod)
     mesh_tables(st, sod)
     target = st.asked_version or st.source_version
-    if target not in SUPPORTED:
-        raise GltfImportError(f"version {target!r} cannot be written ({', '.join(SUPPORTED)})")
+    if target not in supported():
+        raise GltfImportError(f"version {target!r} cannot be written ({', '.join(supported())})")
     if target != sod.version:
         sod, dropped = convert_version(sod, target, lossy=True)
         st.notes.extend(f"version {target}: dropped {d}" for d in dropped)

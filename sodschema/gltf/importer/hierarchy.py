@@ -8,7 +8,7 @@ from __future__ import annotations
 from typing import Any
 
 from ...format.model import Node, NodeType
-from ...format.versions import REFERENCE_VERSION, SUPPORTED
+from ...format.versions import REFERENCE_VERSION, supported
 from ..contract import CONTRACT_VERSION, ROLE_TYPES, Key
 from ..document import fail
 from .names import node_name
@@ -76,7 +76,7 @@ def read_contract(st: ImportState) -> None:
                         "read as far as known")
     st.hints = hints
     source_version = hints.get(Key.VERSION)
-    st.source_version = source_version if source_version in SUPPORTED else REFERENCE_VERSION
+    st.source_version = source_version if source_version in supported() else REFERENCE_VERSION
     st.oldest = version_has("name", st.source_version)
     st.polygon_layout = version_has("polygons", st.source_version)
     listed = hints.get(Key.LIGHTING_MATERIALS)

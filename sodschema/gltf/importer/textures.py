@@ -6,21 +6,19 @@ than the game's stock textures. :func:`save_textures` writes them as the game's 
 from __future__ import annotations
 
 import io
-import os
 import urllib.parse
 from pathlib import Path
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 
 from ...base import words
+from ...base.paths import PathLike
 from ...base.outputs import atomic_write, path_inside, safe_name
 from ..document import GltfImportError, fail
 from .names import specific
 from .state import GltfImport, ImportState
 from .values import stem
-
-PathLike = Union[str, "os.PathLike[str]"]
 
 WEBP = "EXT_texture_webp"
 MIP_LEVELS = 4
