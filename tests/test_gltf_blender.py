@@ -188,6 +188,18 @@ def test_blender_round_trip_gives_the_same_model(round_trip, corpus_file):
     assert back.version == original.version and back.magic == original.magic
 
 
+@pytest.mark.parametrize("corpus_file", SAMPLE)
+def test_a_plain_blender_round_trip_says_nothing_was_changed(round_trip, corpus_file):
+    """What Blender keeps unchanged gets no note: an unlit material for which Blender writes a
+    roughness of 0.9 is not "edited", and a channel whose animation Blender renumbered (it sorts
+    them by name) is still read from the extras."""
+    corpus_file = need(corpus_file)
+    path = round_trip[corpus_file.name]["blender"]
+    if not path.is_file():
+        pytest.fail(f"Blender wrote no {path.name}")
+    assert load_gltf(path).notes == []
+
+
 def _moved(original: sodschema.Sod, back: sodschema.Sod, node_name: str, before, after) -> None:
     """``back`` is ``original`` with the corner at ``before`` (world, SOD frame) of some faces
     of ``node_name`` at ``after``; nothing else changed."""

@@ -93,7 +93,10 @@ def mesh_list(st: ImportState, outs: list[NodeOut]) -> list[Mesh]:
     for k, (hinted_name, index) in enumerate(rows or []):
         name = hint_text(hinted_name or "")
         at = index if type(index) is int and 0 <= index < len(gltf_meshes) else None
-        if name is None or at is None or (extras_of(gltf_meshes[at]).get(Key.NAME) or "") != name:
+        if name is not None and (at is None or (extras_of(gltf_meshes[at]).get(Key.NAME) or "") != name):
+            holding = [i for i, gm in enumerate(gltf_meshes) if (extras_of(gm).get(Key.NAME) or "") == name]
+            at = holding[0] if len(holding) == 1 else None  # a tool renumbered the meshes (Blender sorts them)
+        if name is None or at is None:
             st.notes.append(f"mesh list entry {k} of the extras ({hinted_name!r}): no glTF mesh holds it "
                               "(it had no triangles, or was edited away): dropped")
             continue
