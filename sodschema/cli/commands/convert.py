@@ -7,7 +7,9 @@ holds everything. Versions: see :mod:`sodschema.semantics.versionconv`; what the
 hold fails that file with the list of values, unless ``--lossy`` drops them (and says which).
 Import (:mod:`sodschema.gltf.importer`): ``.glb`` and ``.gltf`` inputs (folders are searched for
 both) become ``.sod`` of ``--version``, else of the version the file's extras record, else 1.8;
-``--textures-out DIR`` writes each base-colour image as ``NAME.tga`` with its half-size copies.
+``--textures-out DIR`` writes each base-colour image as ``NAME.tga`` with its half-size copies
+(``--texture-size N``: halved until its longest side is at most N), never replacing a
+``NAME.tga`` there that holds a different picture unless ``--force``.
 
 Outputs follow the batch runner (:mod:`sodschema.cli.commands._batch`): beside each input by
 default, ``-o FILE`` for one input, ``-o DIR`` for many. A version conversion keeps the file
@@ -51,6 +53,10 @@ class ConvertOptions:
     textures: str | None = None
     verbose: bool = False
     textures_out: str | None = None
+    texture_size: int | None = None
+    """With ``--textures-out``: the longest side of a written texture."""
+    force: bool = False
+    """Replace textures already in ``--textures-out`` that hold a different picture."""
     lod: str | int | None = None
     """With ``--to gltf|glb``: the view written alone (``--lod``/``--overlays`` given), or
     ``None`` for the whole model with the game view as the default scene."""
@@ -67,6 +73,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "the version the glTF's extras record, else 1.8")
     parser.add_argument("--textures-out", metavar="DIR",
                         help="with --to sod: write each image as DIR/NAME.tga, with half-size copies NAME.1 to NAME.4")
+    parser.add_argument("--texture-size", type=int, metavar="N",
+                        help="with --textures-out: halve each picture until its longest side is at most N pixels "
+                             "(the game's stock textures are at most 256)")
     parser.add_argument("--lossy", action="store_true",
                         help="with --version: drop what the target version cannot hold, and list it")
     parser.add_argument("--textures", metavar="DIR",
@@ -123,7 +132,7 @@ def _import_file(task: Task) -> str:
     result = load_gltf(task.path, version=options.version)
     notes = list(result.notes)
     if options.textures_out is not None:
-        notes.extend(save_textures(result, options.textures_out))
+        notes.extend(save_textures(result, options.textures_out, size=options.texture_size, force=options.force))
     written = write_output(task, build(result.sod))
     lines = [f"{task.path} -> {task.output} (SOD {result.sod.version}, {count(len(result.sod.nodes), 'node')}, "
              f"{count(written, 'byte')}"
@@ -142,6 +151,9 @@ def run(args: argparse.Namespace) -> int:
         return 2
     if args.textures_out is not None and to != "sod":
         print("sod convert: --textures-out only goes with --to sod", file=sys.stderr)
+        return 2
+    if args.texture_size is not None and (args.textures_out is None or args.texture_size < 1):
+        print("sod convert: --texture-size N goes with --textures-out, N at least 1", file=sys.stderr)
         return 2
     if to is None and version is None and args.output:
         to = {".gltf": "gltf", ".glb": "glb"}.get(Path(args.output).suffix.lower())
@@ -182,7 +194,8 @@ def run(args: argparse.Namespace) -> int:
                   "becomes glTF with --to glb|gltf, or another SOD version with --version", file=sys.stderr)
             return 2
     options = ConvertOptions(to=to, version=version, lossy=args.lossy, textures=args.textures, verbose=args.verbose,
-                             textures_out=args.textures_out, lod=args.lod, overlays=args.overlays)
+                             textures_out=args.textures_out, texture_size=args.texture_size,
+                             force=getattr(args, "force", False), lod=args.lod, overlays=args.overlays)
     suffix = FORMATS[to] if to is not None else ".sod"
     inputs = GLTF_SUFFIXES if to == "sod" else SOD_SUFFIXES
     return run_batch("convert", args, convert_file, options=options, suffix=suffix, inputs=inputs)

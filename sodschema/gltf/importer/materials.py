@@ -66,7 +66,7 @@ def material_of(st: ImportState, prim: dict, where: str) -> Material:
     info = pbr.get("baseColorTexture")
     texture = texture_name(st, info, info_path)
     texcoord, uv_transform = texture_coordinates(st, info, info_path)
-    bump = texture_name(st, mat.get("normalTexture"), mw + ".normalTexture")
+    bump = texture_name(st, mat.get("normalTexture"), mw + ".normalTexture", bump=True)
     hinted_texture = hint_text(extras.get(Key.TEXTURE))
     if hinted_texture is not None and (not texture or safe_name(stem(hinted_texture)).lower() == texture.lower()):
         texture = hinted_texture

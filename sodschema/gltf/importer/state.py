@@ -169,6 +169,10 @@ class ImportState:
     """id(mesh) -> the bump texture of a file without the contract, added once the mesh is 1.93."""
     image_names: dict[int, str] = field(default_factory=dict)
     """glTF image -> its texture name."""
+    bump_images: set[int] = field(default_factory=set)
+    """glTF images a material uses as its normal texture."""
+    colour_images: set[int] = field(default_factory=set)
+    """glTF images a material uses as its base colour."""
     texture_names: set[str] = field(default_factory=set)
     """Texture names given so far (lower case), so two images never share one."""
 

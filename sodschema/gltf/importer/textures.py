@@ -18,7 +18,7 @@ from ...base.outputs import atomic_write, path_inside, safe_name
 from ..document import GltfImportError, fail
 from .names import specific
 from .state import GltfImport, ImportState
-from .values import stem
+from .values import stem, version_has
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -31,9 +31,13 @@ files, none above 256 x 256; a test measures it again on the corpus)."""
 
 
 def read(st: ImportState) -> None:
-    """The bytes of every image named, and a note for each picture larger than the stock ones."""
+    """The bytes of every image named (normal textures only where the version made has a bump
+    entry), and a note for each picture larger than the stock ones."""
     r = st.doc
+    bumps = version_has("textures", st.asked_version or st.source_version)
     for source, name in st.image_names.items():
+        if source not in st.colour_images and not bumps:
+            continue
         img = r.item("images", source)
         iw = f"images[{source}]"
         uri = r.get(img, "uri", str, iw + ".uri", None)
@@ -68,9 +72,9 @@ def picture_size(data: bytes) -> tuple[int, int] | None:
         return None
 
 
-def texture_name(st: ImportState, info: Any, where: str) -> str:
+def texture_name(st: ImportState, info: Any, where: str, *, bump: bool = False) -> str:
     """The texture name of the image a texture info points at ('' for none), given once per
-    image (two images never share a name)."""
+    image (two images never share a name); ``bump``: a normal texture's."""
     if info is None:
         return ""
     r = st.doc
@@ -88,6 +92,7 @@ def texture_name(st: ImportState, info: Any, where: str) -> str:
         source = r.index(tex, "source", "images", tw + ".source", None)
     if source is None:
         return ""
+    (st.bump_images if bump else st.colour_images).add(source)
     if source in st.image_names:
         return st.image_names[source]
     img = r.item("images", source)
