@@ -32,7 +32,7 @@ class GltfImport:
     """The extras contract version the file carries, or ``None`` for a file of another tool."""
 
 
-@dataclass
+@dataclass(slots=True)
 class NodeOut:
     """One SOD node being made, with what its children need."""
 
@@ -94,7 +94,7 @@ class Material:
         return (self.texture, self.texture_material, self.double)
 
 
-@dataclass
+@dataclass(slots=True)
 class Part:
     """One primitive read: its triangles in the SOD frame and what its material gives."""
 
@@ -112,9 +112,9 @@ class Part:
     mesh holds one)."""
 
 
-@dataclass
+@dataclass(slots=True)
 class ImportState:
-    """Everything the stages of one import share."""
+    """Everything the stages of one import share (slots: a stage cannot add a field of its own)."""
 
     doc: Document
     """The glTF document (read first, by :class:`~sodschema.gltf.document.Document`)."""
