@@ -234,6 +234,8 @@ class Document:
             return default
         if len(value) != n:
             raise fail(path, f"expected {n} numbers, found {len(value)}")
+        if all((type(v) is float or type(v) is int) and -FLOAT32_MAX <= v <= FLOAT32_MAX for v in value):
+            return np.array(value, dtype=np.float64)  # (NaN compares false: the loop below names it)
         for i, v in enumerate(value):
             if not finite(v):
                 self.get({"v": v}, "v", float, f"{path}[{i}]")  # raises, naming the element

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from ...semantics.scene import matrix34
-from ..contract import agrees, decompose, from_gltf_matrix, Key
+from ..contract import agrees, decompose, Key
 from ..document import FLOAT32_MAX, GltfImportError, fail
 from .state import IDENTITY, ImportState, NodeOut
 from .values import ONE3, UNIT_Q, ZERO3, extras_of, hint_f32s
@@ -96,8 +96,7 @@ def transform(st: ImportState, g: int, gn: dict, where: str, extras: dict,
         if exact16 is not None:  # the 16 FLOATs of the oldest files: their MATRIX34 is checked
             exact = matrix34(exact16).reshape(12)
             st.matrix16[g] = exact16.reshape(4, 4)
-        if exact is not None and matrix_agrees(exact.reshape(4, 3), trs, linear, translation,
-                                                    st.first_keys.get(g, {})):
+        if exact is not None and matrix_agrees(exact.reshape(4, 3), trs, sod, st.first_keys.get(g, {})):
             return exact.reshape(4, 3), IDENTITY
         st.matrix16.pop(g, None)
         if (exact is not None and "mesh" in gn and not st.children_of.get(g) and g not in st.first_keys
@@ -144,7 +143,7 @@ def local(st: ImportState, gn: dict, where: str) -> tuple[np.ndarray, Any, np.nd
         translation = t
         trs = (t, q, s)
     sod = np.empty((4, 3))  # rows: right, up, front, position, in the SOD frame (X mirrored)
-    sod[:3] = (FLIP3 @ linear @ FLIP3).T
+    sod[:3] = (FLIP3 @ linear @ FLIP3).T  # (a product, not a change of signs: its zeros are +0.0)
     sod[3] = translation * FLIP_X
     return sod, trs, linear, translation
 
@@ -173,14 +172,13 @@ def baked(st: ImportState, sod: np.ndarray, trs: Any, carried_above: np.ndarray,
     return np.vstack([rotation, pos]).astype("<f4"), carried
 
 
-def matrix_agrees(exact: np.ndarray, trs: Any, linear: np.ndarray, translation: np.ndarray,
-                  first: dict[str, np.ndarray]) -> bool:
-    """Whether the exact matrix hint agrees with the node's TRS or matrix; a TRS part that an
-    animation drives may instead equal the animation's first key (Blender writes that)."""
+def matrix_agrees(exact: np.ndarray, trs: Any, sod: np.ndarray, first: dict[str, np.ndarray]) -> bool:
+    """Whether the exact matrix hint agrees with the node's TRS or matrix (``sod``: the node's
+    transform as a SOD-frame MATRIX34, :func:`local`); a TRS part that an animation drives may
+    instead equal the animation's first key (Blender writes that)."""
     if not np.all(np.isfinite(exact)):
         return trs is not None and agrees(trs[0], 0) and agrees(trs[1], [0, 0, 0, 1]) and agrees(trs[2], 1)
-    gl = from_gltf_matrix(linear, translation)[0]
-    if agrees(gl, exact):
+    if agrees(sod, exact):
         return True
     if trs is None:
         return False

@@ -10,7 +10,7 @@ import numpy as np
 
 from anyascii import anyascii
 
-from ..document import fail, finite
+from ..document import FLOAT32_MAX, fail, finite
 
 LIMIT = 0xFFFF
 """Most vertices, texture coordinates, faces per group and nodes a SOD file can count."""
@@ -32,8 +32,11 @@ def hint_number(value: Any) -> float | None:
 
 
 def hint_f32s(values: Any, n: int | None = None) -> np.ndarray | None:
+    """A list of numbers of the extras as float32, or ``None`` (:func:`hint_number` each)."""
     if not isinstance(values, list) or (n is not None and len(values) != n):
         return None
+    if all(type(v) is float and -FLOAT32_MAX <= v <= FLOAT32_MAX for v in values):  # NaN compares false
+        return np.array(values, dtype="<f4")
     out = [hint_number(v) for v in values]
     if any(v is None for v in out):
         return None
