@@ -40,7 +40,7 @@ from sodschema.gltf import from_gltf, load_gltf, save_gltf, to_gltf  # noqa: E40
 REPO = Path(__file__).resolve().parents[1]
 
 
-def _gltf_transform() -> Path:
+def gltf_transform_command() -> Path:
     """The glTF-Transform command: under ``GLTF_VALIDATOR_NODE_MODULES`` where set, else of
     the node tools this test session installs."""
     given = os.environ.get("GLTF_VALIDATOR_NODE_MODULES")
@@ -82,7 +82,7 @@ def _textures(name: str) -> Path | None:
 @pytest.fixture(scope="module")
 def pipeline(tmp_path_factory):
     """Every input exported by us and rewritten by each command: ``{(name, command): path}``."""
-    gltf_transform = _gltf_transform()
+    gltf_transform = gltf_transform_command()
     if not gltf_transform.exists():
         _missing(f"{gltf_transform} is missing")
     root = tmp_path_factory.mktemp("gltf_transform")
