@@ -166,6 +166,8 @@ class Document:
         self.accessors: dict[int, np.ndarray] = {}
         self.decoded: dict[int, bytes] = {}
         """Buffer view -> its meshopt-decoded bytes."""
+        self.views: dict[int, tuple[memoryview, int, int]] = {}
+        """Buffer view -> what :meth:`view` gives."""
         asset = self.get(self.json, "asset", dict, "asset")
         version = self.get(asset, "version", str, "asset.version")
         if not version.startswith("2."):
@@ -290,9 +292,16 @@ class Document:
         except OSError as exc:
             raise fail(path, f"resource {uri!r} cannot be read: {exc.strerror or exc}") from None
 
-    def view(self, i: int, path: str) -> tuple[bytes, int, int]:
-        """Buffer bytes, byte offset and stride (0 = packed) of buffer view ``i`` (decoded where
-        it is meshopt-compressed: :meth:`meshopt`)."""
+    def view(self, i: int, path: str) -> tuple[memoryview, int, int]:
+        """Buffer bytes (a view of the buffer, not a copy), byte offset and stride (0 = packed)
+        of buffer view ``i`` (decoded where it is meshopt-compressed: :meth:`meshopt`); read
+        once, then remembered."""
+        if i in self.views:
+            return self.views[i]
+        self.views[i] = found = self.read_view(i)
+        return found
+
+    def read_view(self, i: int) -> tuple[memoryview, int, int]:
         bv = self.item("bufferViews", i)
         where = f"bufferViews[{i}]"
         extensions = self.get(bv, "extensions", dict, where + ".extensions", {}) or {}
@@ -306,7 +315,7 @@ class Document:
             length = self.get(bv, "byteLength", int, where + ".byteLength")
             if len(data) < length:
                 raise fail(where + ".byteLength", f"{words.count(length, 'byte')}, but the decoded data has {len(data)}")
-            return data[:length], 0, stride
+            return memoryview(data)[:length], 0, stride
         data = self.buffer(self.index(bv, "buffer", "buffers", where + ".buffer"), where)
         offset = self.get(bv, "byteOffset", int, where + ".byteOffset", 0)
         length = self.get(bv, "byteLength", int, where + ".byteLength")
@@ -315,7 +324,7 @@ class Document:
             raise fail(where, f"bytes {offset} to {offset + length} are outside the buffer ({words.count(len(data), 'byte')})")
         if stride and not (4 <= stride <= 252 and stride % 4 == 0):
             raise fail(where + ".byteStride", f"{stride}: must be a multiple of 4 from 4 to 252")
-        return data[offset:offset + length], offset, stride
+        return memoryview(data)[offset:offset + length], offset, stride
 
     def meshopt(self, ext: dict, where: str) -> bytes:
         """The bytes of an ``EXT_meshopt_compression`` buffer view, decoded by meshoptimizer
@@ -420,7 +429,7 @@ class Document:
             data, _, stride = self.view(i, path)
         except GltfImportError:
             return None
-        return data if not stride else None
+        return bytes(data) if not stride else None
 
     def accessor(self, i: int, path: str, *, normalised_ok: bool = True) -> np.ndarray:
         """Accessor ``i`` as a ``(count, width)`` array (float64 for floats and normalised values)."""

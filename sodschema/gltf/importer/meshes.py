@@ -6,7 +6,7 @@ while it agrees with the glTF; 1.0 and 1.2 meshes get their polygons back."""
 
 from __future__ import annotations
 
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 
@@ -220,9 +220,8 @@ def contract_mesh(st: ImportState, parts: list[Part], extras: dict, where: str) 
         groups.append(VertexLightingGroup(lighting_material=name, faces=faces))
     if used != len(parts):
         return None
-    mesh = mesh_fields(st, parts[0].material, extras, where)
-    mesh.vertices, mesh.texcoords, mesh.vertex_lighting_groups = vertices, texcoords, groups
-    return mesh
+    return new_mesh(st, parts[0].material, mesh_fields(st, parts[0].material, extras, where),
+                    vertices=vertices, texcoords=texcoords, vertex_lighting_groups=groups)
 
 
 def welded(st: ImportState, parts: list[Part], key: tuple, extras: dict, where: str) -> list[Mesh]:
@@ -247,12 +246,12 @@ def welded(st: ImportState, parts: list[Part], key: tuple, extras: dict, where: 
                                  (words.count(max(len(f) for _, f in faces_per_part), "face") + " in one group",
                                   max(len(f) for _, f in faces_per_part)))
             if n > LIMIT]
+    fields = mesh_fields(st, parts[0].material, extras, where)
     if not over:
-        mesh = mesh_fields(st, parts[0].material, extras, where)
-        mesh.vertices, mesh.texcoords = vertices, texcoords
-        mesh.vertex_lighting_groups = [VertexLightingGroup(lighting_material=p.material.lighting,
-                                                           faces=f.astype("<u2")) for p, f in faces_per_part]
-        return [mesh]
+        groups = [VertexLightingGroup(lighting_material=p.material.lighting, faces=f.astype("<u2"))
+                  for p, f in faces_per_part]
+        return [new_mesh(st, parts[0].material, fields, vertices=vertices, texcoords=texcoords,
+                         vertex_lighting_groups=groups)]
     # too big for one SOD mesh: blocks of faces that cannot exceed the limits
     block = LIMIT // 3
     made = []
@@ -261,52 +260,58 @@ def welded(st: ImportState, parts: list[Part], key: tuple, extras: dict, where: 
             chunk = f[start:start + block]
             vs, vi = np.unique(chunk[:, :, 0], return_inverse=True)
             ts, ti = np.unique(chunk[:, :, 1], return_inverse=True)
-            mesh = mesh_fields(st, parts[0].material, extras, where)
-            mesh.vertices = vertices[vs]
-            mesh.texcoords = texcoords[ts]
             faces = np.stack([vi.reshape(-1, 3), ti.reshape(-1, 3)], -1)
-            mesh.vertex_lighting_groups = [VertexLightingGroup(lighting_material=p.material.lighting,
-                                                               faces=faces.astype("<u2"))]
-            made.append(mesh)
+            group = VertexLightingGroup(lighting_material=p.material.lighting, faces=faces.astype("<u2"))
+            made.append(new_mesh(st, parts[0].material, mesh_fields(st, parts[0].material, extras, where),
+                                 vertices=vertices[vs], texcoords=texcoords[ts], vertex_lighting_groups=[group]))
     st.notes.append(f"{where}: {' and '.join(over)}: more than a SOD mesh holds ({LIMIT:,}); "
                     f"split into {len(made)} mesh nodes")
     return made
 
 
-def mesh_fields(st: ImportState, material: Material, extras: dict, where: str) -> Mesh:
-    """A mesh with its texture, texture material, cull type and the contract's other fields."""
-    mesh = Mesh()
+def mesh_fields(st: ImportState, material: Material, extras: dict, where: str) -> dict[str, Any]:
+    """The fields of a mesh besides its geometry: texture, texture material, cull type and the
+    contract's other fields (:func:`new_mesh` makes the mesh of them)."""
+    fields: dict[str, Any] = {}
     hinted = extras.get(Key.TEXTURE_MATERIAL, "") if st.contract is not None else ""
     if (hinted is None or hint_text(hinted) is not None) and alpha_mode(hinted) == material.alpha_mode:
-        mesh.texture_material = hinted if Key.TEXTURE_MATERIAL in extras else material.texture_material
+        fields["texture_material"] = hinted if Key.TEXTURE_MATERIAL in extras else material.texture_material
     else:
-        mesh.texture_material = material.texture_material
+        fields["texture_material"] = material.texture_material
     cull = hint_enum(extras.get(Key.CULL_TYPE), CullType) if st.contract is not None else None
     if cull is not None and (cull == CullType.NONE) == material.double:
-        mesh.cull_type = cull
+        fields["cull_type"] = cull
     else:
-        mesh.cull_type = CullType.NONE if material.double else CullType.BACKFACE
-    mesh.texture = material.texture
+        fields["cull_type"] = CullType.NONE if material.double else CullType.BACKFACE
+    fields["texture"] = material.texture
     if st.contract is None:
-        if material.bump:
-            st.bumps[id(mesh)] = material.bump
-        return mesh
+        return fields
     textures = rows_of(Key.TEXTURES, extras.get(Key.TEXTURES))
     if textures is not None and all(hint_text(name or "") is not None and hint_u32(flags or 0) is not None
                                     for name, flags in textures):
         listed = [Texture(name=name or "", flags=cast(int, hint_u32(flags or 0))) for name, flags in textures]
         if (listed[0].name if listed else "") == material.texture:
-            mesh.texture, mesh.textures = None, listed
+            fields["texture"], fields["textures"] = None, listed
             if material.bump and (len(listed) < 2 or listed[1].name != material.bump):
-                mesh.textures = listed[:1] + [Texture(name=material.bump, flags=0x200)]
+                fields["textures"] = listed[:1] + [Texture(name=material.bump, flags=0x200)]
     for key, attr, check in ((Key.MESH_FLAGS, "mesh_flags", hint_u32),
                              (Key.ASSIMILATION_TEXTURE, "assimilation_texture", hint_text),
                              (Key.TEXTURE_TRAILER, "texture_trailer", hint_u16)):
         if key in extras and check(extras[key]) is not None:
-            setattr(mesh, attr, check(extras[key]))
+            fields[attr] = check(extras[key])
     ends = extras.get(Key.END_INDICES)
     if isinstance(ends, list) and all(hint_u16(e) is not None for e in ends):
-        mesh.end_indices = np.asarray(ends, "<u2")
+        fields["end_indices"] = np.asarray(ends, "<u2")
+    return fields
+
+
+def new_mesh(st: ImportState, material: Material, fields: dict[str, Any], **geometry: Any) -> Mesh:
+    """A mesh of ``fields`` and its geometry, made at once (a record is made faster with its
+    values than given them one by one); the bump texture of a file without the contract is
+    remembered for the finish."""
+    mesh = Mesh(**fields, **geometry)
+    if st.contract is None and material.bump:
+        st.bumps[id(mesh)] = material.bump
     return mesh
 
 

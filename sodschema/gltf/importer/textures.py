@@ -45,7 +45,7 @@ def read(st: ImportState) -> None:
             if uri is not None:
                 data = r.resource(uri, iw + ".uri")
             elif "bufferView" in img:
-                data, _, _ = r.view(r.index(img, "bufferView", "bufferViews", iw + ".bufferView"), iw)
+                data = bytes(r.view(r.index(img, "bufferView", "bufferViews", iw + ".bufferView"), iw)[0])
             else:
                 data = b""
         except GltfImportError as exc:
