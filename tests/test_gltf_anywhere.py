@@ -282,6 +282,23 @@ def test_a_mesh_two_nodes_show_is_baked_per_node():
     assert np.allclose(b, 1.5 * a, atol=1e-5)  # the second node's own scale baked into its copy
 
 
+def test_gpu_instances_are_baked_into_the_mesh():
+    d = Doc()
+    d.mesh({"positions": TRIANGLE})
+    moves = d.accessor(np.array([[0, 0, 0], [5, 0, 0]], "<f4"), "VEC3")
+    sizes = d.accessor(np.array([[1, 1, 1], [2, 2, 2]], "<f4"), "VEC3")
+    d.doc.extensionsUsed = d.doc.extensionsRequired = ["EXT_mesh_gpu_instancing"]
+    d.node("swarm", top=True, mesh=0,
+           extensions={"EXT_mesh_gpu_instancing": {"attributes": {"TRANSLATION": moves, "SCALE": sizes}}})
+    result = d.load()
+    sod = _accepted(result)
+    got = {tuple(np.round(v, 5)) for v in _world_vertices(sod)}
+    # the SOD frame mirrors X
+    want = {(0.0, 0.0, 0.0), (-1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (-5.0, 0.0, 0.0), (-7.0, 0.0, 0.0), (-5.0, 2.0, 0.0)}
+    assert got == want and len(_world_vertices(sod)) == 6
+    assert any("2 instances of EXT_mesh_gpu_instancing baked" in n for n in result.notes)
+
+
 def test_a_group_over_the_face_limit_is_split_naming_the_faces():
     d = Doc()
     n = 70000  # triangles on the same four vertices: few vertices, many faces

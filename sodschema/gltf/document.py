@@ -53,7 +53,7 @@ CHUNK_JSON, CHUNK_BIN, CHUNK_HEADER = b"JSON", b"BIN\0", 8
 
 SUPPORTED_EXTENSIONS = frozenset({"KHR_mesh_quantization", UNLIT, "KHR_materials_emissive_strength",
                                   "KHR_texture_transform", "KHR_draco_mesh_compression", "EXT_meshopt_compression",
-                                  "KHR_meshopt_compression", "EXT_texture_webp"})
+                                  "KHR_meshopt_compression", "EXT_texture_webp", "EXT_mesh_gpu_instancing"})
 """Extensions a file may require: read, or safe to ignore for a SOD model."""
 
 DRACO = "KHR_draco_mesh_compression"

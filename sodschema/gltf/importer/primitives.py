@@ -17,7 +17,8 @@ from .materials import material_of
 from .state import IDENTITY, ImportState, Material, Part
 
 MOST_VERTICES = 16 * 1024 * 1024
-"""Most vertices one primitive may have (a bound on what this import reads)."""
+"""Most vertices one primitive may have (a bound on what this import reads), instances included."""
+INSTANCING = "EXT_mesh_gpu_instancing"
 
 
 class Attributes:
@@ -87,14 +88,17 @@ def primitive(st: ImportState, prim: dict, where: str, carried: np.ndarray, affi
     uv = texcoords(st, attributes, material, n, where)
     if "COLOR_0" in attributes:
         material = coloured(st, attributes.get("COLOR_0"), material, where)
-    sod_index = None
-    if INDEX_ATTRIBUTE in attributes:
-        raw = attributes.get(INDEX_ATTRIBUTE)
-        if raw.shape == (n, 2) and raw.dtype == np.dtype("<u2"):
-            sod_index = raw.astype(np.int64)
     tris = triangles(st, attributes.indices(), n, mode, where)
     if not len(tris):
         return None
+    if node is not None and INSTANCING in (r.get(r.item("nodes", node), "extensions", dict,
+                                                 f"nodes[{node}].extensions", {}) or {}):
+        position, tris, uv = instanced(st, node, position, tris, uv, where)
+    sod_index = None
+    if INDEX_ATTRIBUTE in attributes and len(position) == n:
+        raw = attributes.get(INDEX_ATTRIBUTE)
+        if raw.shape == (n, 2) and raw.dtype == np.dtype("<u2"):
+            sod_index = raw.astype(np.int64)
     sod_pos = position * np.array([-1.0, 1.0, 1.0])  # the export's mirror, undone
     if affine is not None:
         sod_pos = sod_pos @ affine[:3] + affine[3]
@@ -278,3 +282,44 @@ def coloured(st: ImportState, colours: np.ndarray, material: Material, where: st
     made = dataclasses.replace(material, lighting=lighting, colour=colour)
     st.used_lighting.setdefault(lighting, made)
     return made
+
+
+def instanced(st: ImportState, node: int, position: np.ndarray, tris: np.ndarray, uv: np.ndarray | None,
+              where: str) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """The node's ``EXT_mesh_gpu_instancing`` copies baked into one mesh: each instance's
+    TRANSLATION, ROTATION and SCALE applied in the node's frame, as a viewer draws them."""
+    from .transforms import rotation_of
+
+    r = st.doc
+    ew = f"nodes[{node}].extensions.{INSTANCING}"
+    ext = r.get(r.get(r.item("nodes", node), "extensions", dict, f"nodes[{node}].extensions"), INSTANCING, dict, ew)
+    listed = r.get(ext, "attributes", dict, ew + ".attributes")
+    parts = {}
+    for name, width in (("TRANSLATION", 3), ("ROTATION", 4), ("SCALE", 3)):
+        if name in listed:
+            path = f"{ew}.attributes.{name}"
+            values = r.accessor(r.index(listed, name, "accessors", path), path).astype(np.float64)
+            if values.shape[1] != width:
+                raise fail(path, f"{name} must have {width} components")
+            parts[name] = values
+    counts = {len(v) for v in parts.values()}
+    if len(counts) != 1:
+        raise fail(ew + ".attributes", "the instance attributes must be there and have one count")
+    copies = counts.pop()
+    if copies * len(position) > MOST_VERTICES:
+        raise fail(ew, f"{copies} instances of {len(position)} vertices is beyond what this import reads")
+    out = []
+    for k in range(copies):
+        m = np.eye(3)
+        if "ROTATION" in parts:
+            m = rotation_of(parts["ROTATION"][k])
+        if "SCALE" in parts:
+            m = m * parts["SCALE"][k]
+        moved = position @ m.T
+        if "TRANSLATION" in parts:
+            moved = moved + parts["TRANSLATION"][k]
+        flipped = np.linalg.det(m) < 0
+        out.append((moved, (tris[:, [0, 2, 1]] if flipped else tris) + k * len(position)))
+    st.notes.append(f"{where}: {words.count(copies, 'instance')} of {INSTANCING} baked into the mesh")
+    return (np.concatenate([o[0] for o in out]), np.concatenate([o[1] for o in out]),
+            None if uv is None else np.tile(uv, (copies, 1)))
