@@ -69,30 +69,28 @@ import functools
 import io
 import json
 import math
-import os
 import urllib.parse
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence, Union
+from typing import Any, Sequence
 
 import numpy as np
 
 from .. import __version__
+from ..base.paths import PathLike
 from .document import ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER, FLOAT, TRIANGLES, UNSIGNED_INT, UNSIGNED_SHORT, glb
 from .contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIBUTE, ROLE_TYPES, UNLIT, Key,
                             alpha_mode, base_colour, compose, decompose, key_times, model_word, records, roughness)
+from ..format.tree import TreeNode
 from ..format.model import ChannelType, CullType, LightingMaterial, LightingModel, Mesh, Sod
-from ..base.install import install_hint
 from ..base.outputs import atomic_write, path_inside, safe_name
 from ..semantics.scene import (LodChoice, Role, diffuse_texture, game_view, group_triangles, lighting_model,  # noqa: F401
                     drops_nothing, matrix34, mesh_groups, node_mesh, node_role)  # (Role: documented)
 from ..game.textures import TextureFolder
 from ..base.words import count
 
-
 __all__ = ["GltfExport", "mirror_matrix", "save_gltf", "to_gltf"]
 
-PathLike = Union[str, "os.PathLike[str]"]
 
 _MIRROR = np.diag([-1.0, 1.0, 1.0, 1.0])
 _UNLIT = UNLIT
@@ -121,12 +119,14 @@ class GltfExport:
 
     @functools.cached_property
     def document(self) -> Any:
-        """The JSON as a ``pygltflib.GLTF2`` document (made when first asked for)."""
-        try:
-            import pygltflib
-        except ImportError as exc:  # pragma: no cover - pygltflib is a regular dependency
-            raise ImportError(f"GltfExport.document needs pygltflib, which {install_hint()} installs") from exc
-        return pygltflib.GLTF2.from_json(json.dumps(self.json))
+        """The export as a ``pygltflib.GLTF2`` document, read from the files when first asked for
+        (a GLB's with its binary chunk)."""
+        import pygltflib  # here, not at import: the export itself does not need it
+
+        name, main = next(iter(self.files.items()))
+        if name.endswith(".glb"):
+            return pygltflib.GLTF2.load_from_bytes(main)
+        return pygltflib.GLTF2.from_json(main.decode("utf-8"))
 
 
 def mirror_matrix(local_transform: np.ndarray) -> np.ndarray:
@@ -150,6 +150,8 @@ def _json_value(value: Any) -> Any:
             return value.tolist()  # Python numbers, with nothing to replace
         return [_json_value(v) for v in value.tolist()]
     if isinstance(value, (list, tuple)):
+        if all(type(v) is str or type(v) is int or (type(v) is float and math.isfinite(v)) for v in value):
+            return list(value)  # nothing to replace (lists of names and numbers, most of them)
         return [_json_value(v) for v in value]
     if isinstance(value, (float, np.floating)):
         f = float(value)
@@ -159,19 +161,20 @@ def _json_value(value: Any) -> Any:
     return value
 
 
+_SIZED = (str, list, dict, tuple, bytes)
+
+
 def _pruned(value: Any) -> Any:
     """``value`` without the members that are ``None`` or empty (``""``, ``[]``, ``{}``), in
-    every object and in every object of an array, as the export has always written its JSON
-    (a member of ``extensions`` is kept even when it is ``{}``: ``KHR_materials_unlit``)."""
+    every object and every object of an array, as the export has always written its JSON: a
+    member is judged as it is, before its own members are pruned (so ``{"a": None}`` stays as
+    ``{}``), and the members of ``extensions`` are kept (``KHR_materials_unlit`` is ``{}``)."""
     if type(value) is dict:
         return {k: v if k == "extensions" else _pruned(v) for k, v in value.items()
                 if v is not None and not (type(v) in _SIZED and not len(v))}
     if type(value) is list:
         return [_pruned(v) if type(v) is dict else v for v in value]
     return value
-
-
-_SIZED = (str, list, dict, tuple, bytes)
 
 
 class _Blob:
@@ -220,9 +223,10 @@ def _png(folder: TextureFolder, name: str) -> bytes | str:
 
 
 class _Exporter:
-    def __init__(self, sod: Sod, name: str, binary: bool, textures: TextureFolder, shown: list[int]) -> None:
+    def __init__(self, sod: Sod, name: str, binary: bool, textures: TextureFolder, shown: list[int],
+                 roots: list[TreeNode]) -> None:
         self.sod, self.name, self.binary, self.textures = sod, name, binary, textures
-        self.shown = shown
+        self.shown, self.roots = shown, roots  # roots: sod.tree()
         self.doc: dict[str, Any] = {name: [] for name in _LISTS}
         self.asset: dict[str, Any] = {"generator": f"sodschema {__version__}", "version": "2.0"}
         self.blob = _Blob(self.doc)
@@ -277,7 +281,7 @@ class _Exporter:
         sod, doc = self.sod, self.doc
         self.transforms()
         doc["nodes"] = [{"name": node.name} if node.name else {} for node in sod.nodes]
-        roots = sod.tree()
+        roots = self.roots
         for root in roots:
             for _, tree_node in root.walk():
                 self.node(tree_node)
@@ -706,11 +710,13 @@ def to_gltf(sod: Sod, *, binary: bool = False, name: str = "model",
     Raises ``NotADirectoryError`` when ``textures`` is not a folder.
     """
     stem = safe_name(name)
-    shown = game_view(sod, lod=lod, overlays=overlays)
+    roots = sod.tree()
+    shown = game_view(sod, lod=lod, overlays=overlays, tree=roots)
     if view_only and len(shown) < len(sod.nodes):
         sod = _only(sod, shown)
         shown = list(range(len(sod.nodes)))
-    return _Exporter(sod, stem, binary, TextureFolder(textures), shown).run()
+        roots = sod.tree()
+    return _Exporter(sod, stem, binary, TextureFolder(textures), shown, roots).run()
 
 
 def _only(sod: Sod, kept: list[int]) -> Sod:

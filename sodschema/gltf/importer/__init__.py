@@ -78,19 +78,16 @@ Blender keeps, or in ``asset.extras``), else 1.8.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
-from typing import Union
 
-from ...format.versions import SUPPORTED
+from ...base.paths import PathLike
+from ...format.versions import supported
 from ..document import Document, GltfImportError
 from . import animation, finish, hierarchy, materials, meshes, tables, textures, transforms
 from .state import GltfImport, ImportState
 from .textures import save_textures
 
 __all__ = ["GltfImport", "GltfImportError", "from_gltf", "load_gltf", "save_textures", "STAGES"]
-
-PathLike = Union[str, "os.PathLike[str]"]
 
 STAGES = (hierarchy.read, transforms.read, meshes.read, materials.read, textures.read, animation.read,
           tables.read)
@@ -108,8 +105,8 @@ def from_gltf(data: bytes, *, folder: PathLike | None = None, version: str | Non
     Raises :class:`GltfImportError` (a :class:`~sodschema.base.errors.SodError`) for any malformed
     input, naming the JSON path.
     """
-    if version is not None and version not in SUPPORTED:
-        raise GltfImportError(f"version {version!r} cannot be written ({', '.join(SUPPORTED)})")
+    if version is not None and version not in supported():
+        raise GltfImportError(f"version {version!r} cannot be written ({', '.join(supported())})")
     doc = Document(data, Path(folder) if folder is not None else None)
     st = ImportState(doc=doc, asked_version=version, model=name or "model")
     try:
