@@ -570,14 +570,15 @@ def test_texture_size_goes_with_textures_out(tmp_path, capsys):
 def test_compressed_geometry_of_a_third_party_model_decodes(command, extension, tmp_path):
     import subprocess
 
-    from conftest import missing_tool
-    from test_gltf_tools import GLTF_TRANSFORM
+    from conftest import missing_tool, node_tools
 
-    if not GLTF_TRANSFORM.exists():
-        missing_tool(f"{GLTF_TRANSFORM} is missing (npm install @gltf-transform/cli)")
+    given = os.environ.get("GLTF_VALIDATOR_NODE_MODULES")
+    gltf_transform = (Path(given) if given else node_tools()) / ".bin" / "gltf-transform"
+    if not gltf_transform.exists():
+        missing_tool(f"{gltf_transform} is missing")
     source = _model("Duck.glb")
     target = tmp_path / f"duck.{command}.glb"
-    proc = subprocess.run([str(GLTF_TRANSFORM), command, str(source), str(target)], capture_output=True, text=True,
+    proc = subprocess.run([str(gltf_transform), command, str(source), str(target)], capture_output=True, text=True,
                           timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert extension in json.loads(target.read_bytes()[20:20 + int.from_bytes(target.read_bytes()[12:16], "little")])[
