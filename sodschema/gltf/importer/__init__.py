@@ -9,9 +9,15 @@ scheme). Read: interleaved buffer views (``byteStride``), sparse accessors, norm
 attributes (``KHR_mesh_quantization``), ``matrix`` or TRS nodes, every node of every scene (a
 node in several scenes once), except the scenes marked ``extras.sod_view`` (the export's game
 view: copies of nodes another scene holds) when the file has another, and the copies
-themselves (``extras.sod_view_of``) wherever a tool that merges scenes (Blender) put them. Compressed geometry (``KHR_draco_mesh_compression``,
-``EXT_meshopt_compression``) is decoded; a file whose ``extensionsRequired`` names another
-extension this import does not read is refused with its name.
+themselves (``extras.sod_view_of``) wherever a tool that merges scenes (Blender) put them.
+Compressed geometry (``KHR_draco_mesh_compression``, ``EXT_meshopt_compression``) is decoded; a
+file whose ``extensionsRequired`` names another extension this import does not read is refused
+with its name.
+
+The import is stages over one :class:`~.state.ImportState` (:data:`STAGES`): the document
+(:mod:`sodschema.gltf.document`), :mod:`.hierarchy`, :mod:`.transforms`, :mod:`.meshes` (with
+:mod:`.primitives`), :mod:`.materials`, :mod:`.textures`, :mod:`.animation`, :mod:`.tables`,
+:mod:`.finish`.
 
 Our own export comes back exactly. Geometry is read from the accessors and nodes; the
 extras contract of :mod:`sodschema.gltf.contract` adds what glTF cannot hold, each value a
@@ -42,16 +48,28 @@ The game's conventions, for files from any tool (no extras needed):
   different texture, texture material or cull type become sibling mesh nodes (``NAME_1`` ...).
   Strips and fans become triangles, non-indexed primitives indexed; points and lines are
   dropped with a note. Vertices are welded by exact position and texture coordinates by exact
-  value, in two index spaces as real files have them.
+  value, in two index spaces as real files have them; a primitive without texture coordinates
+  gets (0, 0) at every corner. A skinned mesh is posed by its joints as the default scene shows
+  it and the skin dropped with a note; morph targets are applied at their default weights;
+  ``EXT_mesh_gpu_instancing`` copies are baked into the mesh; a mesh several nodes show is made
+  once per node.
 * Materials: the material name is the lighting material's name (``.NNN`` undone where the
   contract lists the name); diffuse comes from the base colour, a roughness below 1 makes a
   phong exponent, ``KHR_materials_unlit`` the constant model. ``alphaMode`` OPAQUE, MASK,
   BLEND give the texture material ``default``, ``alphathreshold``, ``alpha``; ``doubleSided``
   means no culling. The base-colour image's name (sanitised: no folder, no extension) is the
-  texture name; for 1.93 a normal texture, or ``extras.sod_bump_texture``, is the bump entry.
+  texture name; its ``texCoord`` set and ``KHR_texture_transform`` give the texture
+  coordinates. An emissive colour at least as bright as the base colour is the constant model;
+  vertex colours become the diffuse colour of a lighting material of their own (a note says
+  so); a primitive without a material gets the lighting material ``default``. For 1.93 a
+  normal texture, or ``extras.sod_bump_texture``, is the bump entry (and its image is kept only
+  there).
+* Names (:mod:`.names`): a name latin-1 cannot hold is transliterated with a note; in a file
+  without the contract, generic or missing names of images, materials and nodes are made
+  specific to the model (``MODEL_Image_0``).
 * Animation: TRS animations of a node become a matrix channel sampled evenly over their
-  duration (a closing key equal to the first is the loop's end); skins, morph targets and
-  weight animations are dropped with a note.
+  duration (a closing key equal to the first is the loop's end); weight animations are dropped
+  with a note.
 * Versions 1.0 and 1.2 (the contract's version): a mesh's triangles become its polygons again
   where they are still the fans of the polygons the contract records (``sod_polygons``), else
   3-corner polygons; a mesh lights all its faces with one material, so primitives of several
@@ -63,14 +81,17 @@ The game's conventions, for files from any tool (no extras needed):
   node; a transform is its MATRIX34 with a fourth column ``0 0 0 1`` unless the contract's
   16 FLOATs still agree with the node.
 * Limits: a group over 65,535 vertices, texture coordinates or faces is split into sibling
-  mesh nodes with a note; more than 65,535 nodes, or a name latin-1 cannot hold, is an error.
+  mesh nodes with a note naming the count that overflowed; more than 65,535 nodes is an error.
 
 What other tools do to our exports, undone where the contract shows it: Blender writes an
 animated node's first key as its transform (the exact matrix is still taken beside it) and
-renames duplicate names ``.NNN``; glTF-Transform's ``quantize`` puts a mesh's dequantisation
+renames duplicate names ``.NNN``, writes a roughness of 0.9 for an unlit material and sorts
+animations and meshes by name (the contract's channels and mesh list are found by the node
+and the name); glTF-Transform's ``quantize`` puts a mesh's dequantisation
 into its node, or moves the mesh into an unnamed child (the node keeps its exact matrix and the
 vertices take the difference). :func:`save_textures` writes the images as the game's ``.tga``
-files with their half-size copies.
+files with their half-size copies (``size``: halved to fit; never over a different picture
+unless ``force``).
 
 Version: ``version`` if given, else the one the contract records (on the root node, which
 Blender keeps, or in ``asset.extras``), else 1.8.
