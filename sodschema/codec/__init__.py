@@ -40,10 +40,15 @@ from ..format.model import Sod
 from ..base.outputs import atomic_write
 from ..format.hints import Hinted
 from ..format.primitives import (
+    At,
     BulkArray,
     ByVersion,
+    Ciphered,
     Count,
+    Directory,
     FieldError,
+    FixedText,
+    Placed,
     Float32,
     Guard,
     Identifier,
@@ -61,7 +66,7 @@ from ..format.walk import SchemaError, Walker, record_context, root_context
 from ..format.versions import version_of_bits
 from ..base.words import count
 
-__all__ = ["parse", "build", "sizeof", "load", "save", "size_of"]
+__all__ = ["parse", "build", "sizeof", "load", "save", "size_of", "parse_with", "build_with", "sizeof_with"]
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -284,9 +289,50 @@ _Size.rules.update({
     VersionField: _size_adapter,
     IntEnumField: _size_adapter,
     Record: _size_adapter,
-    **{cls: _own for cls in (Count, Guard, ByVersion, Items, BulkArray, Float32, Identifier, Unknown)},
+    **{cls: _own for cls in (Count, Guard, ByVersion, Items, BulkArray, Float32, Identifier, Unknown,
+                             FixedText, Ciphered, At, Placed, Directory)},
 })
 """Rules with the signature of ``sizeof_value`` (no walker argument): the walk calls them directly."""
+
+
+# --------------------------------------------------------------------------------------------
+# any other schema of the vocabulary (the game's archives)
+
+
+def parse_with(schema: Record, data: bytes | bytearray | memoryview) -> Any:
+    """Parse ``data`` through ``schema`` (a record of the vocabulary), with the errors of
+    :func:`parse`: a :class:`SodParseError` naming the field path and byte offset."""
+    if not isinstance(data, (bytes, bytearray, memoryview)):
+        raise TypeError(f"parse takes bytes, not {type(data).__name__}")
+    data = bytes(data)
+    stream = _TracedStream(data)
+    try:
+        return schema.parse_stream(stream)
+    except Exception as exc:  # every failure becomes a SodError, located where the read was
+        offset = min(stream.last_read, len(data))
+        raise SodParseError(_reason(exc), path=_field_path(exc), offset=offset) from None
+
+
+def build_with(schema: Record, obj: Any) -> bytes:
+    """Build ``obj`` through ``schema``, with the errors of :func:`build`."""
+    if not isinstance(obj, schema.cls):
+        raise SodBuildError(f"build takes a {schema.cls.__name__}, not {type(obj).__name__}")
+    stream = io.BytesIO()
+    try:
+        schema.build_stream(obj, stream)
+    except Exception as exc:
+        raise SodBuildError(_reason(exc), path=_field_path(exc), offset=stream.tell()) from None
+    return stream.getvalue()
+
+
+def sizeof_with(schema: Record, obj: Any) -> int:
+    """The bytes ``build_with(schema, obj)`` makes, from a walk of the schema (no build)."""
+    if not isinstance(obj, schema.cls):
+        raise SodBuildError(f"sizeof takes a {schema.cls.__name__}, not {type(obj).__name__}")
+    try:
+        return size_of(schema, obj, root_context(sizing=True), "(sizeof)")
+    except Exception as exc:
+        raise SodBuildError(_reason(exc), path=_field_path(exc)) from None
 
 
 # --------------------------------------------------------------------------------------------

@@ -32,9 +32,13 @@ from construct.expr import BinExpr, Path, UniExpr
 
 from .hints import Hint, Hinted
 from .primitives import (
+    At,
     BulkArray,
     ByVersion,
+    Ciphered,
     Count,
+    Directory,
+    FixedText,
     Float32,
     Guard,
     Identifier,
@@ -42,6 +46,7 @@ from .primitives import (
     Items,
     Magic,
     OptIn,
+    Placed,
     Record,
     Unknown,
     VersionField,
@@ -122,6 +127,12 @@ BLOCKS: dict[type, Block] = {
         Block(Magic, "Magic", "one of several constant byte strings", _none),
         Block(VersionField, "VersionField", "the version FLOAT, decided by its bits", _none),
         Block(Unknown, "Unknown", "a case the format does not define: refused", _none),
+        Block(FixedText, "FixedText", "a NUL-terminated name in a fixed number of bytes", _none),
+        Block(Ciphered, "Ciphered", "bytes stored ciphered: 32-bit words XORed with a key", _sub),
+        Block(At, "At", "a field stored at the offset an earlier field gives", _sub),
+        Block(Placed, "Placed", "an offset, written from where the layout places a field", _sub),
+        Block(Directory, "Directory", "records listed in a chain of directory blocks",
+              lambda con: [con.item, con.link]),
     )
 }
 """Every building block a schema may use, by construct class."""
@@ -289,9 +300,14 @@ class Field:
         return self.con.of if isinstance(self.con, Count) else None
 
     @property
+    def places(self) -> str | None:
+        """The name of the field this offset places; None for a field that is not an offset."""
+        return self.con.of if isinstance(self.con, Placed) else None
+
+    @property
     def derived(self) -> bool:
-        """Whether build derives the value (a count): the user never sets it."""
-        return isinstance(self.con, Count)
+        """Whether build derives the value (a count, an offset): the user never sets it."""
+        return isinstance(self.con, (Count, Placed))
 
     @property
     def public(self) -> bool:
@@ -596,6 +612,28 @@ def _leaf(w: Walker, con: Any) -> Any:
     return con
 
 
+def _resolve_ciphered(w: _Resolve, con: Ciphered) -> Any:
+    sub = w.visit(con.subcon)
+    return con if sub is con.subcon else Ciphered(con.key, sub)
+
+
+def _resolve_at(w: _Resolve, con: At) -> Any:
+    sub = w.visit(con.subcon)
+    return con if sub is con.subcon else At(con.offset, sub)
+
+
+def _resolve_placed(w: _Resolve, con: Placed) -> Any:
+    sub = w.visit(con.subcon)
+    return con if sub is con.subcon else Placed(sub, con.of, follows=con.follows)
+
+
+def _resolve_directory(w: _Resolve, con: Directory) -> Any:
+    item, link = w.visit(con.item), w.visit(con.link)
+    if item is con.item and link is con.link:
+        return con
+    return Directory(con.first, con.count, con.per_block, item, link)
+
+
 _Resolve.rules.update({
     Record: _resolve_record,
     Struct: _resolve_struct,
@@ -607,8 +645,12 @@ _Resolve.rules.update({
     Items: _resolve_items,
     Switch: _resolve_switch,
     IntEnumField: _resolve_enum,
+    Ciphered: _resolve_ciphered,
+    At: _resolve_at,
+    Placed: _resolve_placed,
+    Directory: _resolve_directory,
     **{cls: _leaf for cls in (FormatField, Float32, Identifier, BulkArray, Bytes, type(GreedyBytes), Magic,
-                              VersionField, Unknown)},
+                              VersionField, Unknown, FixedText)},
 })
 
 _RESOLVED: dict[tuple[int, str], tuple[Any, Any]] = {}
