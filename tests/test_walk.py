@@ -19,6 +19,7 @@ from sodschema import codec
 
 from sodschema.codec import fastpath
 from sodschema.format.hints import Hinted
+from sodschema.format.zfs import ARCHIVE
 from sodschema.format.primitives import VEC3, BulkArray, ByVersion, Count, Float32, Items, Magic, Record, VersionField
 from sodschema.format.schema import IDENTIFIER, SOD
 from sodschema.format.versions import MAGICS, SUPPORTED, since, until, version_named
@@ -246,12 +247,14 @@ def test_every_walker_has_a_rule_for_every_block_of_the_schema():
     assert {"sizeof", "fast parse", "fast build and sizeof", "JSON encode", "JSON decode", "strategies", "explain",
             "docs type", "docs size", "Kaitai", "version conversion", "resolve"} <= names
     assert set(reachable(SOD)) <= set(BLOCKS)
+    assert set(reachable(ARCHIVE)) <= set(BLOCKS)
     missing = []
     for walker in WALKERS:
-        try:
-            walker.check(SOD)
-        except MissingRule as exc:
-            missing.append(str(exc))
+        for schema in (SOD, ARCHIVE):
+            try:
+                walker.check(schema)
+            except MissingRule as exc:
+                missing.append(str(exc))
     assert not missing, "\n".join(missing)
 
 

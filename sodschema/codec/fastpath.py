@@ -43,7 +43,12 @@ from construct import Bytes, Construct, FormatField, GreedyBytes, ListContainer,
 
 from ..format.hints import Hinted
 from ..format.primitives import (
+    At,
     BulkArray,
+    Ciphered,
+    Directory,
+    FixedText,
+    Placed,
     Count,
     Float32,
     Guard,
@@ -404,6 +409,9 @@ _ParseGen.rules.update({
     Unknown: _ParseGen.unknown,
     Magic: _ParseGen.magic,
     VersionField: _ParseGen.version,
+    # the blocks of the archives: not compiled, the generated code declines them (as it does
+    # an undefined case) and the interpreted schema reads them
+    **{cls: _ParseGen.unknown for cls in (FixedText, Ciphered, At, Placed, Directory)},
 })
 
 
@@ -667,6 +675,7 @@ _BuildGen.rules.update({
     Unknown: _BuildGen.unknown,
     Magic: _BuildGen.magic,
     VersionField: _BuildGen.version,
+    **{cls: _BuildGen.unknown for cls in (FixedText, Ciphered, At, Placed, Directory)},  # declined, as above
 })
 
 

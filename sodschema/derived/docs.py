@@ -17,14 +17,19 @@ import textwrap
 from dataclasses import dataclass, field
 from typing import Any
 
-from construct import Bytes, Construct, FormatField, GreedyBytes, Renamed, Struct, Switch
+from construct import Bytes, Construct, Container, FormatField, GreedyBytes, Renamed, Struct, Switch
 
 from ..format.hints import Hinted
 from ..format.primitives import (
     ArraySpec,
+    At,
     BulkArray,
     ByVersion,
+    Ciphered,
     Count,
+    Directory,
+    FixedText,
+    Placed,
     Float32,
     Guard,
     Identifier,
@@ -36,6 +41,7 @@ from ..format.primitives import (
     VersionField,
 )
 from ..format.schema import SOD
+from ..format.zfs import ARCHIVE
 from ..format import versions as version_table
 from ..format.versions import REFERENCE_VERSION, VersionSet
 from ..format.walk import Field as SchemaField
@@ -56,6 +62,9 @@ __all__ = [
     "fixed_size",
     "field_versions",
     "markdown",
+    "archive_markdown",
+    "record_offsets",
+    "sum_text",
 ]
 
 _FORMATS = {"<B": "UINT8", "<H": "UINT16", "<L": "UINT32", "<I": "UINT32"}
@@ -192,8 +201,9 @@ def identifier_of(records: list[RecordType]) -> Identifier:
 
 
 def expr_text(expr: Any, record: RecordType | None = None) -> str:
-    """A construct expression in plain words: ``this.vertex_count`` -> ``vertex_count``."""
-    return expr_words(expr, record.enum_of if record is not None else None)
+    """A construct expression in plain words: ``this.vertex_count`` -> ``vertex_count``; a
+    field of the outermost record (``this._root.name_length``) by its name."""
+    return re.sub(r"\b_root\.", "", expr_words(expr, record.enum_of if record is not None else None))
 
 
 def condition_text(f: Field) -> str:
@@ -267,6 +277,13 @@ _TypeText.rules.update({
     Switch: _switch_type,
     Unknown: lambda con, record, link: "undefined",
     Struct: lambda con, record, link: "a struct",
+    FixedText: lambda con, record, link: f"CHAR[{expr_text(con.length, record)}]",
+    Ciphered: lambda con, record, link: f"{type_text(con.subcon, record, link=link)}, ciphered with "
+                                        f"{expr_text(con.key, record)}",
+    At: lambda con, record, link: f"{type_text(con.subcon, record, link=link)} at offset {expr_text(con.offset, record)}",
+    Placed: _through_type,
+    Directory: lambda con, record, link: (f"{type_text(con.item, record, link=link)} × {expr_text(con.count, record)}"
+                                          f", in blocks from offset {expr_text(con.first, record)}"),
 })
 
 
@@ -350,6 +367,11 @@ _FixedSize.rules.update({
     type(GreedyBytes): _varies,
     Switch: _varies,
     Unknown: _varies,
+    FixedText: lambda con, version: con.length if isinstance(con.length, int) else None,
+    Ciphered: _sub_size,
+    At: lambda con, version: 0,  # none where it is declared
+    Placed: _sub_size,
+    Directory: _varies,
 })
 
 
@@ -385,6 +407,31 @@ def _bulk_text(con: BulkArray, record) -> str:
     return f"{con.spec.item_size} × {expr_text(con.count, record)}"
 
 
+def _bytes_text(con: Bytes, record) -> str:
+    return str(con.length) if isinstance(con.length, int) else expr_text(con.length, record)
+
+
+def sum_text(con: Construct, record: RecordType | None = None) -> str:
+    """The size of a record as a sum: its fixed fields added up, the others in words
+    (``_root.name_length + 20``)."""
+    con = con.subcon if isinstance(con, Record) else con
+    fixed, words = 0, []
+    for f in fields_of(con):
+        size = fixed_size(f.con)
+        if size is None:
+            words.append(size_text(f.con, record))
+        else:
+            fixed += size
+    return " + ".join([*words, str(fixed)] if fixed or not words else words)
+
+
+def _directory_text(con: Directory, record) -> str:
+    slot_text = f"({sum_text(con.item, record)})"
+    return (f"blocks of {fixed_size(con.link)} + {slot_text} × {expr_text(con.per_block, record)} bytes, "
+            f"one for each {expr_text(con.per_block, record)} of the {expr_text(con.count, record)} records "
+            "(at least one)")
+
+
 def _by_version_text(con: ByVersion, record) -> str:
     texts = {size_text(alt, record) for alt in con.alternatives()}
     if len(texts) == 1:
@@ -407,8 +454,14 @@ _SizeText.rules.update({
     BulkArray: _bulk_text,
     Items: _items_text,
     Switch: lambda con, record: " or ".join(size_text(case, record) for case in con.cases.values()),
+    FixedText: lambda con, record: str(con.length) if isinstance(con.length, int) else expr_text(con.length, record),
+    Ciphered: _through_text,
+    At: lambda con, record: f"{size_text(con.subcon, record)}, at {expr_text(con.offset, record)}",
+    Placed: _through_text,
+    Directory: _directory_text,
+    Bytes: _bytes_text,
     **{cls: _fixed_text for cls in (Record, Struct, IntEnumField, FormatField, Float32, VersionField, Magic,
-                                    Bytes, Unknown)},
+                                    Unknown)},
 })
 
 
@@ -642,3 +695,98 @@ def _differences(records: list[RecordType]) -> list[str]:
         out += [f"Against {ref}, in the order of the bytes:", ""]
         out += _table(["Field", "Difference", "Type", "Size", "Description"], _byte_order(rows, records))
     return out
+
+
+# --------------------------------------------------------------------------------------------
+# the game's archives: spec/zfs.md
+
+
+def record_offsets(rt: RecordType, values: dict[str, Any]) -> dict[str, int | None]:
+    """Byte offset of each field from the start of its record, where the root's fields hold
+    ``values`` (an archive's name length decides where an entry's later fields are); ``None``
+    after a field whose size depends on more than those values."""
+    context = Container(_root=Container(values), _params=Container(), _parsing=False, _building=False,
+                        _sizing=True)
+    offsets: dict[str, int | None] = {}
+    at: int | None = 0
+    for f in rt.fields:
+        offsets[f.name] = at
+        if at is None:
+            continue
+        size = fixed_size(f.con)
+        if size is None:
+            try:
+                size = f.declared._sizeof(context, "")
+            except Exception:  # a size that depends on the data: later offsets vary
+                size = None
+        at = None if size is None else at + size
+    return offsets
+
+
+def _format_paragraphs(doc: str | None) -> list[str]:
+    """A block's docstring as Markdown paragraphs (blank lines between), leaving out the last,
+    which says how the block is declared in Python."""
+    paragraphs = [plain(p) for p in inspect.cleandoc(doc or "").split("\n\n") if p.strip()]
+    kept = paragraphs[:-1] if len(paragraphs) > 1 else paragraphs
+    out: list[str] = []
+    for p in kept:
+        out += [p, ""]
+    return out[:-1]
+
+
+def archive_markdown(kaitai: str | None = "zfs.ksy", *, schema: Record = ARCHIVE) -> str:
+    """The reference of the ``.zfs`` archives, from their schema."""
+    records = layout(schema)
+    root = records[0]
+    stock = {f.name: getattr(schema.cls(), f.name) for f in root.fields if f.public}
+    blocks = blocks_in(records)
+    directory = next(con for con in blocks if isinstance(con, Directory))
+    out: list[str] = [
+        "# The ZFS archive format (.zfs)",
+        "",
+        "<!-- generated by `sod doc` from sodschema/format/zfs.py; do not edit by hand -->",
+        "",
+        "The byte layout of the game's `.zfs` archives as `sodschema.game.zfs` reads and writes them, "
+        "generated from the same schema (`sodschema/format/zfs.py`) that parses every archive. What is known "
+        "comes from the two stock *Armada* archives (`assets.zfs`, `objtxt.zfs`), which this layout reads and "
+        "writes back byte for byte.",
+        "",
+        "All numbers are little-endian. *Offset* is in bytes from the start of the record, with the stock "
+        "header values (" + ", ".join(f"`{k}` {v}" for k, v in stock.items() if isinstance(v, int)) + "); "
+        "it is empty where it depends on the data.",
+    ]
+    if kaitai:
+        out += ["", f"A Kaitai Struct description of the same layout: [`{kaitai}`]({kaitai})."]
+    out += ["", "## Types", ""]
+    rows = [["UINT32", "4", "unsigned integer"]]
+    for con in blocks:
+        if isinstance(con, FixedText):
+            rows.append([f"CHAR[{expr_text(con.length)}]", expr_text(con.length),
+                         " ".join(_format_paragraphs(FixedText.__doc__)[::2])])
+            break
+    out += _table(["Type", "Size", "Layout"], rows)
+    out += ["", "## Where things are", "", *_format_paragraphs(Directory.__doc__), "",
+            f"Size of the directory: {_directory_text(directory, root)}."]
+    for con in blocks:
+        if isinstance(con, Ciphered):
+            out += ["", "## The cipher", "", *_format_paragraphs(Ciphered.__doc__)]
+            break
+    for rt in records:
+        out += ["", f"## {rt.name}", ""]
+        if rt.doc:
+            out += [first_sentence(rt.doc), ""]
+        offsets = record_offsets(rt, stock)
+        rows = []
+        for f in rt.fields:
+            desc = f.doc
+            if isinstance(f.con, Count):
+                desc += f" (written from the length of `{f.con.of}`)"
+            if isinstance(f.con, Placed):
+                desc += (f" (written: `{f.con.of}` follows this field)" if f.con.follows
+                         else f" (written: where the directory places `{f.con.of}`)")
+            at = offsets[f.name]
+            stored_elsewhere = isinstance(f.con, At)
+            rows.append(["" if at is None or stored_elsewhere else str(at), f"`{f.name}`",
+                         type_text(f.con, rt, link=_link), size_text(f.con, rt), desc])
+        out += _table(["Offset", "Field", "Type", "Size", "Description"], rows)
+    return "\n".join(out) + "\n"

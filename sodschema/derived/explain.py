@@ -28,9 +28,14 @@ from ..base.errors import SodError, SodParseError
 from ..format.hints import Hinted
 from ..format.model import Sod
 from ..format.primitives import (
+    At,
     BulkArray,
     ByVersion,
+    Ciphered,
     Count,
+    Directory,
+    FixedText,
+    Placed,
     Float32,
     Guard,
     Identifier,
@@ -117,6 +122,7 @@ def explain(data: bytes | bytearray | memoryview, *, schema: Record = SOD) -> Ex
         sod = walker.walk(schema, root_context(parsing=True), "")
     except Exception as exc:  # the codec says what went wrong, below
         failure = exc
+    walker.spans.sort(key=lambda span: span.start)  # fields stored at an offset (At) in file order
     if failure is None and walker.stream.tell() == len(data):
         return Explanation(data, walker.spans, None, sod)
     if schema is not SOD:
@@ -212,6 +218,34 @@ class _Walker(Walker):
         self._items(array, start, con.spec.item_size, path)
         return array
 
+    def at(self, con: At, context, path):
+        """A field stored elsewhere: its spans where its offset says (in file order at the end)."""
+        self.path = path
+        offset = con._offset(self.stream, context, path)
+        here = self.stream.tell()
+        if offset > len(self.data):
+            return con._parsereport(self.stream, context, path)  # the block's own refusal
+        self.stream.seek(offset)
+        value = self.walk(con.subcon, context, path)
+        self.stream.seek(here)
+        return value
+
+    def directory(self, con: Directory, context, path):
+        """A chain of directory blocks, followed with the block's own checks; a span for each
+        block's link and its empty slots, the records walked field by field."""
+        self.path = path
+
+        def empty(empty_path: str, size: int) -> bytes:
+            start = self.stream.tell()
+            rest = self.stream.read(size)
+            if size:
+                self.spans.append(Span(start, self.stream.tell(), _dotted(empty_path), rest))
+            return rest
+
+        return con.follow(self.stream, context, path,
+                          lambda link_path: self.leaf(con.link, context, _dotted(link_path)),
+                          lambda item_path: self.walk(con.item, context, item_path), empty)
+
     def _items(self, array, start: int, size: int, path: str) -> None:
         self.spans.extend(Span(start + i * size, start + (i + 1) * size, f"{path}[{i}]", item)
                           for i, item in enumerate(array))
@@ -229,6 +263,11 @@ class _Walker(Walker):
         return flat.reshape((whole, *spec.item_shape))
 
 
+def _dotted(path: str) -> str:
+    """``entries -> next_block[0]`` -> ``entries.next_block[0]``: a path as spans name it."""
+    return path.replace(" -> ", ".")
+
+
 _Walker.rules.update({
     Renamed: _Walker.renamed,
     Hinted: _Walker.renamed,
@@ -240,6 +279,8 @@ _Walker.rules.update({
     Switch: _Walker.switch,
     BulkArray: _Walker.bulk_array,
     # one field each, parsed by the block itself
+    At: _Walker.at,
+    Directory: _Walker.directory,
     **{cls: _Walker.leaf for cls in (Count, IntEnumField, FormatField, Float32, Identifier, Bytes,
-                                     type(GreedyBytes), Magic, VersionField, Unknown)},
+                                     type(GreedyBytes), Magic, VersionField, Unknown, FixedText, Ciphered, Placed)},
 })

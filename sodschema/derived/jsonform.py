@@ -52,9 +52,15 @@ from ..base.errors import SodError
 from ..format.hints import Hinted
 from ..format.model import Sod
 from ..format.primitives import (
+    At,
+    Ciphered,
+    Directory,
+    FixedText,
+    Placed,
     BulkArray,
     ByVersion,
     Count,
+    FieldError,
     Float32,
     Guard,
     Identifier,
@@ -392,6 +398,22 @@ def _to_unknown(con: Unknown, obj: Any, context: Container) -> Any:
     raise SodError(con.what)
 
 
+def _from_name(con: FixedText, value: Any, context: Container, path: str) -> str:
+    if not isinstance(value, str):
+        raise _JsonError(f"expected a string, got {_show(value)}", path)
+    try:
+        con.check(value, path)
+    except FieldError as exc:
+        raise _JsonError(str(exc).split("\n")[-1], path) from None
+    return value
+
+
+def _from_directory(con: Directory, value: Any, context: Container, path: str) -> list:
+    if not isinstance(value, list):
+        raise _JsonError(f"expected an array, got {_show(value)}", path)
+    return [_from(con.item, item, context, f"{path}[{i}]") for i, item in enumerate(value)]
+
+
 def _through(con: Any, obj: Any, ctx: Container) -> Any:
     return _to(con.subcon, obj, ctx)
 
@@ -419,6 +441,11 @@ _ToJson.rules.update({
     type(GreedyBytes): _to_bytes,
     Switch: lambda con, obj, ctx: _to(_switch_case(con, ctx), obj, ctx),
     Unknown: _to_unknown,
+    FixedText: lambda con, obj, ctx: obj,
+    Ciphered: _to_bytes,  # the plain bytes, in hex
+    At: _through,
+    Placed: _through,
+    Directory: lambda con, obj, ctx: [_to(con.item, item, ctx) for item in obj],
 })
 
 _FromJson.rules.update({
@@ -440,6 +467,11 @@ _FromJson.rules.update({
     type(GreedyBytes): _from_greedy,
     Switch: lambda con, value, ctx, path: _from(_switch_case(con, ctx), value, ctx, path),
     Unknown: _from_unknown,
+    FixedText: _from_name,
+    Ciphered: _from_greedy,  # any number of bytes: the count is derived from them
+    At: _from_through,
+    Placed: _from_through,
+    Directory: _from_directory,
 })
 
 

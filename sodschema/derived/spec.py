@@ -1,4 +1,5 @@
-"""The files of ``spec/``: the format documentation, all generated from the schema walk.
+"""The files of ``spec/``: the format documentation, all generated from the schema walk (the
+SOD files' and the ``.zfs`` archives').
 
 ``sod doc`` writes them and ``tests/test_spec.py`` checks that the committed ones are current;
 both take the names and texts from :func:`generate`, so the two cannot disagree.
@@ -9,8 +10,8 @@ from __future__ import annotations
 from typing import Callable, Iterable
 
 from .diagram import svg
-from .docs import markdown
-from .ksy import ksy_text
+from .docs import archive_markdown, markdown
+from .ksy import archive_ksy_text, ksy_text
 
 __all__ = ["FILES", "FORMATS", "generate"]
 
@@ -18,6 +19,8 @@ FILES: dict[str, tuple[str, Callable[[], str]]] = {
     "md": ("sod.md", lambda: markdown(diagram="sod.svg", kaitai="sod.ksy")),
     "ksy": ("sod.ksy", ksy_text),
     "svg": ("sod.svg", svg),
+    "zfs-md": ("zfs.md", lambda: archive_markdown(kaitai="zfs.ksy")),
+    "zfs-ksy": ("zfs.ksy", archive_ksy_text),
 }
 """Format name -> (file name in ``spec/``, the function making its text)."""
 

@@ -55,11 +55,16 @@ from construct import (
 from hypothesis import HealthCheck, Phase, Verbosity, given, seed as _seed, settings
 from hypothesis import strategies as st
 
-from ..codec import build
+from ..codec import build, build_with
 from ..format.hints import Hint, Hinted
 from ..format.model import Sod
 from ..format.primitives import (
+    At,
     BulkArray,
+    Ciphered,
+    Directory,
+    FixedText,
+    Placed,
     ByVersion,
     Count,
     Float32,
@@ -73,12 +78,13 @@ from ..format.primitives import (
     VersionField,
 )
 from ..format.schema import SOD
+from ..format.zfs import ARCHIVE
 from ..format.tables import derive_tables
 from ..format import versions as version_table
 from ..format.versions import version_named
 from ..format.walk import Walker, fields_of, path_of, record_context, root_context, unwrap
 
-__all__ = ["sods", "sod_files", "from_schema", "seeded_examples", "Sizes", "DEFAULT_SIZES"]
+__all__ = ["sods", "sod_files", "archives", "archive_files", "from_schema", "seeded_examples", "Sizes", "DEFAULT_SIZES"]
 
 T = TypeVar("T")
 
@@ -325,7 +331,7 @@ def _struct(walk, con: Struct, ctx, hint, only, name):
     keys = _switch_keys(con)
     result = Container()
     for sc in con.subcons:
-        if isinstance(unwrap(sc)[0], Count):
+        if isinstance(unwrap(sc)[0], (Count, Placed)):
             continue  # derived: build computes it
         value = walk.value(sc, inner, _NO_HINT, keys.get(sc.name), sc.name)
         if sc.name:
@@ -420,6 +426,10 @@ def _format(walk, con: FormatField, ctx, hint, only, name):
         return walk.draw(_s(st.sampled_from, tuple(only)))
     if con.fmtstr[-1] in "efd":
         raise TypeError(f"field {name!r}: a float FormatField; the schema uses Float32 for FLOATs")
+    if hint.size is not None and not (walk.plausible and hint.values):
+        # an integer that sets a size (bytes of a name, records of a block): at least 1, and
+        # bounded by its knob at both levels, so that what is drawn builds and stays small
+        return walk.draw(_s(st.integers, 1, max(1, walk.sizes.limit(hint.size))))
     values = walk.hinted(hint).values
     return walk.draw(_s(st.sampled_from, tuple(values)) if values else _ints(con))
 
@@ -518,8 +528,39 @@ def _alphabet(encoding: str) -> str:
 
 
 def _bytes(walk, con: Bytes, ctx, hint, only, name):
+    counted = path_of(con.length)
+    if counted is not None and len(counted) == 1 and counted[0] not in ctx:  # a derived count: drawn here
+        return walk.draw(_s(st.binary, max_size=walk.sizes.limit(hint.size)))
     n = evaluate(con.length, ctx)
     return walk.draw(_s(st.binary, min_size=n, max_size=n))
+
+
+def _fixed_text(walk, con: FixedText, ctx, hint, only, name):
+    size = evaluate(con.length, ctx)
+    plausible = walk.hinted(hint)
+    alphabet = plausible.text or "".join(c for c in _alphabet(con.encoding) if c not in con.UNSAFE and c != "\0")
+    low = max(1, min(plausible.min_length or 1, size))
+    value = walk.draw(_s(st.text, alphabet=alphabet, min_size=low, max_size=max(low, min(size, walk.sizes.name))))
+    taken = {".", ".."}
+    if plausible.unique and name:
+        # unique without case where the hint says so: the game looks entries up by name on Windows
+        taken |= {_field_of(item, name).lower() for item in (ctx.get("_siblings") or ())}
+    if value.lower() in taken:
+        value = _unique(value.lower(), taken, "".join(dict.fromkeys(alphabet.lower())), size)
+    return value
+
+
+def _directory(walk, con: Directory, ctx, hint, only, name):
+    items = ListContainer()
+    if name:
+        ctx[name] = items
+    n = walk.length(hint)
+    outer_items, outer_index = ctx.get("_items"), ctx.get("_index")
+    for i in range(n):
+        ctx._items, ctx._index = items, i
+        items.append(walk.draw(_item(walk, con.item, ctx, name)))
+    ctx._items, ctx._index = outer_items, outer_index
+    return items
 
 
 def _bulk(walk, con: BulkArray, ctx, hint, only, name):
@@ -625,4 +666,42 @@ _Walk.rules.update({
     type(GreedyBytes): lambda walk, con, ctx, hint, only, name: walk.draw(_s(st.binary, max_size=walk.sizes.name)),
     Bytes: _bytes,
     BulkArray: _bulk,
+    FixedText: _fixed_text,
+    Ciphered: lambda walk, con, ctx, hint, only, name: walk.value(con.subcon, ctx, hint, only, name),
+    At: lambda walk, con, ctx, hint, only, name: walk.value(con.subcon, ctx, hint, only, name),
+    Placed: _nothing,
+    Directory: _directory,
 })
+
+
+# --------------------------------------------------------------------------------------------
+# the game's archives
+
+
+ARCHIVE_SIZES = {"entries": 5, "data": 64, "name": 16, "block": 4}
+"""The default size knobs of :func:`archives`: entries, bytes of data per entry, bytes of a
+name field (structural level), entries per directory block (structural level)."""
+
+
+def archives(plausible: bool = True, *, max_entries: int = ARCHIVE_SIZES["entries"],
+             max_data: int = ARCHIVE_SIZES["data"], max_name: int = ARCHIVE_SIZES["name"],
+             max_per_block: int = ARCHIVE_SIZES["block"]) -> st.SearchStrategy[Any]:
+    """:class:`~sodschema.format.zfs.Archive` objects, drawn by walking
+    :data:`~sodschema.format.zfs.ARCHIVE` as :func:`sods` walks the SOD schema.
+
+    Plausible: the stock header (names of up to 16 bytes, 100 entries to a block), names of
+    the stock characters, unique without case. Structural: any key, stamp and id, header sizes
+    up to ``max_name`` and ``max_per_block`` (so that the directory of a few entries spans
+    several blocks), names of any bytes a file name may hold.
+    """
+    for knob, value in (("entries", max_entries), ("data", max_data), ("name", max_name), ("per_block", max_per_block)):
+        if not isinstance(value, int) or isinstance(value, bool) or value < (0 if knob in ("entries", "data") else 1):
+            raise ValueError(f"max_{knob} must be an int >= {0 if knob in ('entries', 'data') else 1}, got {value!r}")
+    sizes = Sizes(knobs={"entries": max_entries, "data": max_data, "name": max_name, "block": max_per_block},
+                  items=max_entries, name=max_name)
+    return from_schema(ARCHIVE, plausible=plausible, sizes=sizes)
+
+
+def archive_files(plausible: bool = True, **knobs: int) -> st.SearchStrategy[bytes]:
+    """The bytes of archives: :func:`archives` with the same arguments, built."""
+    return archives(plausible, **knobs).map(lambda archive: build_with(ARCHIVE, archive))

@@ -1055,13 +1055,14 @@ class VersionError(FieldError):
 
 
 class FixedText(Construct):
-    """A name in a fixed number of bytes (``length``, an expression): the text, then NUL
-    padding; a name that fills the field has no NUL. Text is latin-1, byte for byte.
+    r"""A name in a fixed number of bytes: the text, then NUL bytes to the end of the field (a
+    name that fills the field has no NUL). Text is latin-1, byte for byte.
 
     Refused, reading and writing alike: a NUL inside the name, padding that is not all NUL
-    (bytes a rewrite would lose) and, where ``file_name`` is true,
-    a name no file could safely take: empty, ``.`` or ``..``, holding a path separator (``/``,
-    ``\\``), a drive colon or a control character.
+    (bytes a rewrite would lose) and a name no file could safely take: empty, ``.`` or ``..``,
+    holding a path separator (``/``, ``\``), a drive colon or a control character.
+
+    ``length`` is an expression (an earlier field); ``file_name=False`` takes any name.
     """
 
     UNSAFE = frozenset("/\\:") | frozenset(chr(c) for c in range(32))
@@ -1136,9 +1137,12 @@ class FixedText(Construct):
 
 
 class Ciphered(Subconstruct):
-    """Bytes stored ciphered: every whole 32-bit little-endian word XORed with ``key`` (an
-    expression), the last ``size % 4`` bytes stored as they are. The value is the plain bytes;
-    a key of 0 stores them unchanged. The cipher is its own inverse."""
+    """Bytes stored ciphered: every whole 32-bit little-endian word XORed with the key, the
+    last ``size % 4`` bytes stored as they are. A key of 0 stores them unchanged; the cipher
+    is its own inverse.
+
+    The value is the plain bytes; ``key`` is an expression (an earlier field).
+    """
 
     WORD = 4
     """The bytes of one ciphered word."""
@@ -1271,18 +1275,25 @@ class Placed(Rebuild):
 
 
 class Directory(Construct):
-    """Records listed in a chain of directory blocks, as one list.
+    """Records listed in a chain of directory blocks. A block is the offset of the next block
+    (0 after the last), then a fixed number of record slots; the records fill the slots in
+    order, block after block, and the slots after the last record are zero bytes. There are
+    as many blocks as the records take, and one even for no record.
 
-    A block is a link (``link``: the offset of the next block, 0 after the last) and
-    ``per_block`` slots of the record ``item``; the first block is at offset ``first``,
-    ``count`` records in all fill the slots in order, and the slots after the last record
-    are all zero bytes. There are as many blocks as it takes, and one even for no record.
+    Reading follows the offsets wherever they point, and refuses a chain that loops, a block
+    past the end of the data, fewer or more blocks than the records take, slots after the
+    last record that are not empty, and more records than the data could hold (before
+    reading any). Building places each block, then the data its records hold at an offset,
+    in order, then the next block: the layout of both stock archives.
 
-    Reading refuses a chain that loops, a block past the end of the data, fewer (or more)
-    blocks than the count needs, slots after the last record that are not empty, and a count
-    the data cannot hold (before reading any). Building places each block, then the placed
-    data (:class:`At`) of its records in order, then the next block.
+    ``first`` (the first block's offset), ``count`` and ``per_block`` are expressions; the
+    value is the records as one list, ``item`` their record, ``link`` the link's integer.
     """
+
+    LINK = "next_block"
+    """The name of a block's link in field paths (``entries -> next_block[2]``)."""
+    EMPTY = "empty_slots"
+    """The name of a block's slots after the last record in field paths."""
 
     def __init__(self, first: Any, count: Any, per_block: Any, item, link=Int32ul) -> None:
         super().__init__()
@@ -1307,6 +1318,17 @@ class Directory(Construct):
         return self.link.sizeof() + per_block * slot
 
     def _parse(self, stream, context, path):
+        return self.follow(stream, context, path,
+                           lambda link_path: self.link._parsereport(stream, context, link_path),
+                           lambda item_path: self.item._parsereport(stream, context, item_path),
+                           lambda empty_path, size: stream_read(stream, size, empty_path))
+
+    def follow(self, stream, context, path: str, read_link: Callable[[str], int], read_item: Callable[[str], Any],
+               read_empty: Callable[[str, int], bytes]) -> ListContainer:
+        """Read the directory by following its chain, with every check: ``read_link(path)``
+        reads a block's link, ``read_item(path)`` one record, ``read_empty(path, size)`` the
+        empty slots after the last record, each where the stream is. The parse reads with the
+        blocks themselves; a tool that records what it reads passes its own readers."""
         count = evaluate(self.count, context)
         per, slot = self._shape(context, path)
         here = stream.tell()
@@ -1331,13 +1353,13 @@ class Directory(Construct):
             seen.add(at)
             stream.seek(at)
             link_at = at
-            following = self.link._parsereport(stream, context, path)
+            following = read_link(f"{path} -> {self.LINK}[{block}]")
             used = min(per, count - len(items))
             for _ in range(used):
                 index = context._index = len(items)
-                items.append(self.item._parsereport(stream, context, f"{path}[{index}]"))
+                items.append(read_item(f"{path}[{index}]"))
             empty_at = stream.tell()
-            rest = stream_read(stream, (per - used) * slot, path)
+            rest = read_empty(f"{path} -> {self.EMPTY}[{block}]", (per - used) * slot)
             if rest.strip(b"\0"):
                 _fail_at(stream, empty_at + len(rest) - len(rest.lstrip(b"\0")),
                          f"a slot of directory block {block} after the last record is not empty", path)

@@ -98,11 +98,11 @@ def from_files(files: Iterable[PathLike], *, key: int = 0, stamp: int | None = N
     for i, file in enumerate(files):
         path = Path(file)
         name = path.name
-        other = seen.get(name.casefold())
+        other = seen.get(name.lower())
         if other is not None:
             raise SodBuildError(f"{path}: the name {name!r} is taken by {other} already (names are compared "
                                 "without case)", path=f"entries[{i}].name")
-        seen[name.casefold()] = os.fspath(path)
+        seen[name.lower()] = os.fspath(path)
         when = stamp if stamp is not None else min(max(int(path.stat().st_mtime), 0), UINT32_END - 1)
         archive.entries.append(Entry(name=name, id=i, stamp=when, data=path.read_bytes()))
     sizeof(archive)  # refuses here what build would refuse, with the entry's path

@@ -85,7 +85,12 @@ from ..base.errors import SodError
 from ..format.hints import Hinted
 from ..format.model import Mesh, NodeType, Polygon, Sod, VertexLightingGroup
 from ..format.primitives import (
+    At,
     BulkArray,
+    Ciphered,
+    Directory,
+    FixedText,
+    Placed,
     ByVersion,
     Count,
     Float32,
@@ -546,7 +551,8 @@ _Walk.rules.update({
     IntEnumField: _Walk.enum,
     Items: _Walk.items,
     **{cls: _Walk.copy for cls in (Struct, Count, Switch, FormatField, Float32, Identifier,
-                                   BulkArray, Bytes, type(GreedyBytes), Magic, VersionField, Unknown)},
+                                   BulkArray, Bytes, type(GreedyBytes), Magic, VersionField, Unknown,
+                                   FixedText, Ciphered, At, Placed, Directory)},  # the same in every version
 })
 
 _SHAPES: dict[type, Any] = {Sod: _Walk.sod, Mesh: _Walk.mesh}

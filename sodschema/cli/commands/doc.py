@@ -10,7 +10,7 @@ from ..exits import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ...base.outputs import atomic_write
 from ...derived.spec import FILES, FORMATS, generate
 
-HELP = "write the format documentation generated from the schema (spec/sod.md, sod.ksy, sod.svg)"
+HELP = "write the format documentation generated from the schemas (spec/sod.md, sod.ksy, sod.svg, zfs.md, zfs.ksy)"
 
 DEFAULT_DIR = "spec"
 
