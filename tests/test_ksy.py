@@ -302,3 +302,74 @@ def test_version_conditions_are_bit_ranges():
     assert f'if: "_root.version_bits >= 0x{version_named("1.9").bits:08x}"' in text
     assert f'if: "_root.version_bits <= 0x{version_named("1.6").bits:08x}"' in text
     assert "(node_type == node_type::mesh)" in text
+
+
+# --------------------------------------------------------------------------------------------
+# the archives: spec/zfs.ksy
+
+
+ZFS_KSY = REPO / "spec" / "zfs.ksy"
+
+
+@pytest.fixture(scope="module")
+def kaitai_zfs(tmp_path_factory):
+    """The parser class the Kaitai compiler generates from spec/zfs.ksy."""
+    if importlib.util.find_spec("kaitaistruct") is None:
+        _missing("the kaitaistruct runtime is not installed (it is in the test extra)")
+    out = tmp_path_factory.mktemp("kaitai-zfs")
+    result = compile_ksy(ZFS_KSY, "python", out)
+    assert result["files"] == ["zfs.py"]
+    spec = importlib.util.spec_from_file_location("kaitai_generated_zfs", out / "zfs.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module.Zfs
+
+
+def kaitai_entries(kaitai_zfs, data: bytes) -> list[tuple]:
+    """(name, id, stamp, reserved, data) of every entry, as the Kaitai parser reads them,
+    block after block through each block's ``next``."""
+    from kaitaistruct import BytesIO, KaitaiStream
+
+    parsed = kaitai_zfs(KaitaiStream(BytesIO(data)))
+    out, block = [], parsed.entries
+    while True:
+        out += [(r.name, r.id, r.stamp, r.reserved, r.data + r.data_tail) for r in block.records]
+        assert block.empty_slots == bytes(len(block.empty_slots))
+        if block.next_block == 0:
+            return out
+        block = block.next
+
+
+def test_kaitai_reads_the_stock_archives_as_sodschema_does(kaitai_zfs):
+    from test_zfs import STOCK, stock
+
+    from sodschema.game import zfs
+
+    for name in STOCK:
+        data = stock(name).read_bytes()
+        ours = [(e.name, e.id, e.stamp, e.reserved, e.data) for e in zfs.parse(data).entries]
+        assert kaitai_entries(kaitai_zfs, data) == ours and len(ours) > 80
+
+
+def test_kaitai_reads_generated_archives_as_sodschema_does(kaitai_zfs):
+    """Keys, block sizes and name lengths of every kind: archives drawn from the schema."""
+    from sodschema.derived.strategies import archives
+    from sodschema.game import zfs
+
+    @settings(max_examples=40, deadline=None, database=None,
+              suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+    @given(archives(plausible=False, max_entries=7, max_per_block=3))
+    def check(archive):
+        ours = [(e.name, e.id, e.stamp, e.reserved, e.data) for e in archive.entries]
+        assert kaitai_entries(kaitai_zfs, zfs.build(archive)) == ours
+
+    check()
+
+
+@pytest.mark.parametrize("language", TARGETS)
+def test_kaitai_generates_archive_sources_for_every_target(tmp_path, language):
+    out = tmp_path / language
+    out.mkdir()
+    result = compile_ksy(ZFS_KSY, language, out)
+    assert result["files"] and all((out / name.lstrip("/")).stat().st_size for name in result["files"])

@@ -1364,6 +1364,8 @@ class Directory(Construct):
                 _fail_at(stream, empty_at + len(rest) - len(rest.lstrip(b"\0")),
                          f"a slot of directory block {block} after the last record is not empty", path)
             at = following
+        if at in seen:
+            _fail_at(stream, link_at, f"the directory block chain loops back to offset {at:,}", path)
         if at != 0:
             _fail_at(stream, link_at, f"the directory goes on past the last record (next block at offset {at:,}): "
                      f"{count:,} records take {want} blocks", path)
