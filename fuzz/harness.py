@@ -31,6 +31,11 @@ keys, in ``fuzz/work/json-*``::
 
     SOD_CORPUS=../shared/corpus python3 fuzz/harness.py --campaign 200000 --target=json -max_len=8192
 
+``--target=zfs`` fuzzes the game's archives (:func:`fuzz.oracle.check_zfs`), seeded with the
+archives under ``SOD_CORPUS`` and archives drawn from the archive schema, in ``fuzz/work/zfs-*``::
+
+    SOD_CORPUS=../shared/corpus python3 fuzz/harness.py --campaign 200000 --target=zfs -max_len=4096
+
 ``--target=gltf`` fuzzes the glTF import (:func:`fuzz.oracle.check_gltf`), seeded with our
 GLB exports of the seeds (and each as ``.gltf`` JSON with ``data:`` URIs), up to 16 kB each,
 with a dictionary of the glTF keys they use, in ``fuzz/work/gltf-*``::
@@ -217,9 +222,51 @@ def json_dictionary() -> Path:
     return path
 
 
-TARGETS = ("sod", "json", "gltf")
-_SEEDS = {"sod": prepare_seeds, "json": prepare_json_seeds, "gltf": prepare_gltf_seeds}
-_DICTIONARIES = {"json": json_dictionary, "gltf": gltf_dictionary}
+ZFS_PER_KIND = 60
+"""Generated archive seeds per level (plausible, structural)."""
+
+
+def prepare_zfs_seeds() -> Path:
+    """``fuzz/work/zfs-seeds``, filled once: the archives under ``SOD_CORPUS`` (copied) and
+    archives drawn from the archive schema (:func:`sodschema.derived.strategies.archive_files`,
+    both levels, a few entries to a block so that the chain has several blocks)."""
+    folder = WORK / "zfs-seeds"
+    marker = folder / ".complete"
+    if marker.exists():
+        return folder
+    if folder.exists():
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True)
+    corpus = os.environ.get("SOD_CORPUS")
+    if corpus:
+        for path in sorted(Path(corpus).rglob("*.zfs")):
+            _store(folder, path.read_bytes(), "real")
+    from sodschema.derived.strategies import archive_files, seeded_examples
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for plausible in (True, False):
+            drawn = archive_files(plausible, max_entries=6, max_data=40, max_per_block=3)
+            for data in seeded_examples(drawn, ZFS_PER_KIND, f"zfs-{plausible}", key=lambda b: b):
+                _store(folder, data, "gen")
+    marker.write_text("")
+    return folder
+
+
+def zfs_dictionary() -> Path:
+    """A libFuzzer dictionary for the archive target: the magic, the stock header values and
+    the names a hostile archive would try (libFuzzer's escapes: ``\x01`` a byte, ``\\`` a
+    backslash)."""
+    tokens = ["ZFSF", r"\x01\x00\x00\x00", r"\x10\x00\x00\x00", r"d\x00\x00\x00", r"\x1c\x00\x00\x00",
+              r"\x00\x00\x00\x00", r"\xff\xff\xff\xff", "..", "/", r"\\", "c:", ".odf", ".tt"]
+    path = WORK / "zfs.dict"
+    path.write_text("".join(f'"{t}"\n' for t in tokens))
+    return path
+
+
+TARGETS = ("sod", "json", "gltf", "zfs")
+_SEEDS = {"sod": prepare_seeds, "json": prepare_json_seeds, "gltf": prepare_gltf_seeds, "zfs": prepare_zfs_seeds}
+_DICTIONARIES = {"json": json_dictionary, "gltf": gltf_dictionary, "zfs": zfs_dictionary}
 
 
 SLOW_CPU = 1.0
@@ -234,6 +281,8 @@ def test_one_input(data: bytes) -> None:
     """The libFuzzer entry point: the oracle, on bytes libFuzzer chose."""
     if _TARGET == "json":
         _ORACLE.check_json(data)
+    elif _TARGET == "zfs":
+        _ORACLE.check_zfs(data)
     elif _TARGET == "gltf":
         started = time.process_time()
         _ORACLE.check_gltf(data)
@@ -296,7 +345,12 @@ def main(argv: list[str]) -> None:
 
         for name in argv[2:]:
             data = Path(name).read_bytes()
-            oracle.check_gltf(data) if name.lower().endswith((".glb", ".gltf")) else oracle.check(data)
+            if name.lower().endswith((".glb", ".gltf")):
+                oracle.check_gltf(data)
+            elif name.lower().endswith(".zfs"):
+                oracle.check_zfs(data)
+            else:
+                oracle.check(data)
         return
 
     import atheris

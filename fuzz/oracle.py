@@ -40,7 +40,7 @@ import sodschema
 from sodschema import SodError
 from sodschema.format.schema import SOD
 
-__all__ = ["OPTIONAL", "check", "check_error", "check_gltf", "check_json", "field_names", "glb_repaired"]
+__all__ = ["OPTIONAL", "check", "check_error", "check_gltf", "check_json", "check_zfs", "field_names", "glb_repaired"]
 
 
 def field_names(con=SOD) -> frozenset[str]:
@@ -219,3 +219,83 @@ def check_gltf(data: bytes) -> None:
         validate = OPTIONAL["validate"]
         if validate is not None:
             validate(sod)
+
+
+# --------------------------------------------------------------------------------------------
+# the game's archives (sodschema.game.zfs)
+
+
+def _archive_fields() -> frozenset[str]:
+    """Every field name of the archive schema, found through the blocks' own children, and
+    the names a directory gives its blocks' links and empty slots in paths."""
+    from sodschema.format.primitives import Directory
+    from sodschema.format.walk import block_of
+    from sodschema.format.zfs import ARCHIVE
+
+    names = {Directory.LINK, Directory.EMPTY}
+    stack, seen = [ARCHIVE], set()
+    while stack:
+        con = stack.pop()
+        if id(con) in seen:
+            continue
+        seen.add(id(con))
+        if isinstance(con, Renamed) and con.name:
+            names.add(con.name)
+        stack.extend(block_of(con).children(con))
+    return frozenset(names)
+
+
+_ARCHIVE_FIELDS = _archive_fields()
+
+
+def _span_paths(data: bytes) -> list[str] | None:
+    """The field paths of ``data``'s spans in file order, when they tile it exactly."""
+    from sodschema.derived.explain import explain
+    from sodschema.format.zfs import ARCHIVE
+
+    found = explain(data, schema=ARCHIVE)
+    assert found.error is None, f"explain refuses what parse reads: {found.error}"
+    at = 0
+    for span in found.spans:
+        if span.start != at:
+            return None
+        at = span.end
+    return [span.path for span in found.spans] if at == len(data) else None
+
+
+def check_zfs(data: bytes) -> None:
+    """Raise when archive bytes ``data`` expose a defect of the archive reader or writer:
+
+    * ``parse`` gives an archive or a ``SodError`` whose offset lies within the input and
+      whose path is made of the archive schema's fields;
+    * an archive builds, ``sizeof`` is the built length, the built bytes parse back equal and
+      build again to themselves; ``data`` laid out as build lays archives out (the same spans
+      in the same order, tiling it) builds back to exactly ``data``;
+    * every entry's name is one plain file name (what extraction relies on), and the JSON form
+      round-trips.
+    """
+    from sodschema.derived.jsonform import from_json, to_json
+    from sodschema.format.zfs import ARCHIVE
+    from sodschema.game import zfs
+
+    try:
+        archive = zfs.parse(data)
+    except SodError as exc:
+        assert isinstance(exc.offset, int) and 0 <= exc.offset <= len(data), f"offset outside the input: {exc}"
+        assert exc.reason and exc.path, f"no reason or no field path: {exc}"
+        for part in exc.path.split("."):
+            match = _PART.match(part)
+            assert match and match.group(1) in _ARCHIVE_FIELDS, f"path part {part!r} is not a schema field: {exc}"
+        return
+    built = zfs.build(archive)
+    assert zfs.sizeof(archive) == len(built), "sizeof differs from the built length"
+    again = zfs.parse(built)
+    assert again == archive, "parse(build(archive)) differs from the archive"
+    assert zfs.build(again) == built, "a built archive does not build back to itself"
+    tiled = _span_paths(data)
+    if tiled is not None and tiled == _span_paths(built):
+        assert built == data, "an archive in the stock layout does not build back to its bytes"
+    for entry in archive.entries:
+        assert entry.name not in ("", ".", "..") and not set(entry.name) & set("/\\:\0"), \
+            f"the name {entry.name!r} is not one plain file name"
+    assert from_json(to_json(archive, schema=ARCHIVE), schema=ARCHIVE) == archive, "JSON form does not round-trip"
