@@ -490,3 +490,43 @@ def test_list_reports_a_bad_archive_in_its_place(tmp_path, capsys):
     listed = json.loads(out)["archives"]
     assert status == 1 and listed[0]["file"] == str(bad) and "loops back" in listed[0]["error"]
     assert listed[1]["entries"] == [{"name": "a", "id": 0, "size": 0, "stamp": 0}]
+
+
+def test_the_offsets_spec_zfs_md_states_are_where_the_fields_are():
+    """spec/zfs.md is true: each offset its tables give (with the stock header) is where
+    explain finds that field, in a stock archive and in one built here."""
+    from sodschema.derived.docs import archive_markdown, layout, record_offsets
+
+    records = {rt.name: rt for rt in layout(ARCHIVE)}
+    stock_values = {"name_length": 16}
+    built = zfs.build(Archive(key=5, entries=[Entry(name="a.odf", data=b"12345")]))
+    datas = [built]
+    if corpus_root() is not None:
+        datas.append(stock("objtxt.zfs").read_bytes())
+    markdown = archive_markdown()
+    for data in datas:
+        spans = {s.path: s.start for s in explain(data, schema=ARCHIVE).spans}
+        for field, at in record_offsets(records["ARCHIVE"], stock_values).items():
+            if field in spans:
+                assert spans[field] == at, field
+                assert f"| {at} | `{field}` |" in markdown
+        entry_start = spans["entries[0].name"]
+        for field, at in record_offsets(records["ENTRY"], stock_values).items():
+            if field != "data":
+                assert spans[f"entries[0].{field}"] - entry_start == at, field
+                assert f"| {at} | `{field}` |" in markdown
+
+
+def test_sod_explain_shows_an_archive_field_by_field(tmp_path, capsys):
+    path = tmp_path / "a.zfs"
+    zfs.save(Archive(key=0x01010101, entries=[Entry(name="a.odf", data=b"hello")]), path)
+    status, out, _ = run_sod(capsys, "explain", str(path), "--path", "entries[0].data")
+    assert status == 0
+    lines = out.splitlines()
+    assert lines[0] == f"{path}: ZFS archive version 1, {path.stat().st_size} bytes, 16 fields"  # 7 of the header, a link, 7 of the entry, the empty slots
+    assert lines[2].split()[:6] == [f"{28 + 4 + 100 * 36:08x}", "69", "64", "6d", "6d", "6f"]  # 'hell' ciphered, 'o' plain
+    assert lines[2].split()[-3:] == ["entries[0].data", "(5", "bytes)"]
+    bad = tmp_path / "bad.zfs"
+    bad.write_bytes(patched(28, 28))
+    status, out, err = run_sod(capsys, "explain", str(bad))
+    assert status == 1 and "loops back to offset 28" in err and "entries" in err

@@ -1,4 +1,5 @@
-"""``sod explain``: an annotated hex view of a SOD file, field by field, from the schema."""
+"""``sod explain``: an annotated hex view of a SOD file, field by field, from the schema; a
+``.zfs`` archive (told by its magic) through the archive schema the same way."""
 
 from __future__ import annotations
 
@@ -11,11 +12,17 @@ from typing import Any, Iterator
 import numpy as np
 
 from ..exits import EXIT_FAILED, EXIT_OK, EXIT_USAGE
+from ...base.errors import SodError
 from ...derived.explain import Explanation, explain
-from ._files import expand_inputs, missing_reason
+from ...format.zfs import ARCHIVE
+from ...game import zfs
+from ._files import SOD_SUFFIXES, expand_inputs, missing_reason
 from ...base.words import count
 
-HELP = "show a SOD file field by field: offset, raw bytes, field path and decoded value"
+HELP = "show a SOD file (or a .zfs archive) field by field: offset, raw bytes, field path and decoded value"
+
+SUFFIXES = (*SOD_SUFFIXES, zfs.SUFFIX)
+"""The files taken from folders: SOD files and archives."""
 
 BYTES_PER_LINE = 16
 MAX_LINES_PER_FIELD = 8  # a longer field shows its first bytes and how many more there are
@@ -25,7 +32,8 @@ PATH_WIDTH = 56  # the path column grows to the longest shown path, up to this
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("files", nargs="+", metavar="FILE", help="SOD files, folders (searched recursively) or globs")
+    parser.add_argument("files", nargs="+", metavar="FILE",
+                        help="SOD files or .zfs archives, folders (searched recursively) or globs")
     start = parser.add_mutually_exclusive_group()
     start.add_argument("--offset", type=_offset, metavar="N",
                        help="start at the field holding byte N (decimal, or hex as 0x...)")
@@ -56,10 +64,10 @@ def _count(text: str) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Explain every input in turn (a blank line between files); the worst exit status."""
-    paths, missing = expand_inputs(args.files)
+    paths, missing = expand_inputs(args.files, SUFFIXES)
     status = EXIT_OK
     for item in missing:
-        print(f"sod explain: {item}: {missing_reason(item)}", file=sys.stderr)
+        print(f"sod explain: {item}: {missing_reason(item, SUFFIXES)}", file=sys.stderr)
         status = EXIT_FAILED
     for n, path in enumerate(paths):
         if n:
@@ -75,7 +83,13 @@ def _explain_file(path: Path, args: argparse.Namespace) -> int:
     except OSError as exc:
         print(f"sod explain: {path}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_FAILED
-    result = explain(data)
+    archive = zfs.is_archive(data)
+    result = explain(data, schema=ARCHIVE) if archive else explain(data)
+    if archive and result.error is not None:
+        try:  # the reader's own error, so that explain and parse word a failure the same way
+            zfs.parse(data)
+        except SodError as exc:
+            result = Explanation(result.data, result.spans, exc, None)
     first = 0
     if args.offset is not None:
         if args.offset >= len(data):
@@ -90,7 +104,7 @@ def _explain_file(path: Path, args: argparse.Namespace) -> int:
             print(f"sod explain: {path}: no field at {args.path}{where}", file=sys.stderr)
             return EXIT_FAILED if result.error else EXIT_USAGE
         first = found
-    for line in render(result, str(path), first=first, limit=args.limit):
+    for line in render(result, str(path), first=first, limit=args.limit, kind="ZFS archive version" if archive else "SOD"):
         print(line)
     if result.error is not None:
         sys.stdout.flush()
@@ -99,11 +113,12 @@ def _explain_file(path: Path, args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def render(result: Explanation, title: str, *, first: int = 0, limit: int | None = None) -> Iterator[str]:
+def render(result: Explanation, title: str, *, first: int = 0, limit: int | None = None,
+           kind: str = "SOD") -> Iterator[str]:
     """The lines ``sod explain`` prints: a title, the fields from index ``first``, and where
-    parsing stopped on a broken file."""
+    parsing stopped on a broken file. ``kind`` names the format (``SOD``, ``ZFS archive``)."""
     version = result.sod.version if result.sod is not None else (result.error.version if result.error else None)
-    yield (f"{title}: SOD {version or '(version unknown)'}, {count(len(result.data), 'byte')}, "
+    yield (f"{title}: {kind} {version or '(version unknown)'}, {count(len(result.data), 'byte')}, "
            f"{count(len(result.spans), 'field')}" + ("" if result.error is None else ", does not parse"))
     stop = len(result.spans) if limit is None else min(len(result.spans), first + limit)
     shown = result.spans[first:stop]
