@@ -24,6 +24,10 @@ contract (which carries a SOD's exact values, NaN included). A mutated GLB whose
 fit is also tried with its header and chunk lengths made to fit (:func:`glb_repaired`), so
 that mutations reach the JSON and the accessors instead of stopping at the header check.
 
+``check_zfs(data)`` does it for the game's archives (``sodschema.game.zfs``): an archive or a
+located ``SodError``; an archive builds, sizes and parses back equal, one in the stock layout
+builds back to exactly its bytes, and every entry's name is one plain file name.
+
 Nothing here knows the layout: field names come from walking the schema.
 """
 
@@ -38,7 +42,13 @@ from construct import Renamed
 
 import sodschema
 from sodschema import SodError
+from sodschema.derived.explain import explain
+from sodschema.derived.jsonform import from_json, to_json
+from sodschema.format.primitives import Directory
 from sodschema.format.schema import SOD
+from sodschema.format.walk import block_of
+from sodschema.format.zfs import ARCHIVE
+from sodschema.game import zfs
 
 __all__ = ["OPTIONAL", "check", "check_error", "check_gltf", "check_json", "check_zfs", "field_names", "glb_repaired"]
 
@@ -228,10 +238,6 @@ def check_gltf(data: bytes) -> None:
 def _archive_fields() -> frozenset[str]:
     """Every field name of the archive schema, found through the blocks' own children, and
     the names a directory gives its blocks' links and empty slots in paths."""
-    from sodschema.format.primitives import Directory
-    from sodschema.format.walk import block_of
-    from sodschema.format.zfs import ARCHIVE
-
     names = {Directory.LINK, Directory.EMPTY}
     stack, seen = [ARCHIVE], set()
     while stack:
@@ -250,9 +256,6 @@ _ARCHIVE_FIELDS = _archive_fields()
 
 def _span_paths(data: bytes) -> list[str] | None:
     """The field paths of ``data``'s spans in file order, when they tile it exactly."""
-    from sodschema.derived.explain import explain
-    from sodschema.format.zfs import ARCHIVE
-
     found = explain(data, schema=ARCHIVE)
     assert found.error is None, f"explain refuses what parse reads: {found.error}"
     at = 0
@@ -274,10 +277,6 @@ def check_zfs(data: bytes) -> None:
     * every entry's name is one plain file name (what extraction relies on), and the JSON form
       round-trips.
     """
-    from sodschema.derived.jsonform import from_json, to_json
-    from sodschema.format.zfs import ARCHIVE
-    from sodschema.game import zfs
-
     try:
         archive = zfs.parse(data)
     except SodError as exc:

@@ -94,7 +94,7 @@ def test_stock_counts_key_and_blocks():
 def test_every_stock_entry_is_plain_text_once_deciphered():
     for name in STOCK:
         for entry in zfs.load(stock(name)).entries:
-            text = entry.data.decode("cp1252")  # two stock ODFs hold curly quotes (0x91, 0x92)
+            text = entry.data.decode("cp1252")  # 28 stock ODFs hold curly quotes (0x91, 0x92)
             assert all(c in "\r\n\t" or c >= " " for c in text), entry.name
             assert text.count("\r\n") == text.count("\n") or "\n" not in text, entry.name
 
@@ -312,6 +312,7 @@ HOSTILE = [
     ("a count larger than the file", patched(16, 1 << 24), "cannot fit", "entries", 24),
     ("a count near the UINT32 limit", patched(16, 0xFFFFFFFF), "cannot fit", "entries", 24),
     ("no entries per block", patched(12, 0), "at least 1", "entries", 24),
+    ("a huge block", patched(12, 0xFFFFFFFF), "ends past the end of the data", "entries", 24),
     ("a huge name length", patched(8, 0xFFFFFFFF), "cannot fit", "entries", 24),
     ("no name length", patched(8, 0), "cannot hold a name", "entries.name", 24),
     ("a data offset past the end", patched(32 + 16, 1 << 20), "past the end of the data", "entries[0].data", 64),
