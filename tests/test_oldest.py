@@ -14,6 +14,7 @@ from conftest import corpus_files, need
 from old_models import oldest_model, polygon_model
 from sodschema import LegacyEntry, LightingMaterial, LightingModel, Mesh, Node, NodeType, Polygon, Sod
 from sodschema.cli import main
+from sodschema.derived import jsonform
 from sodschema.derived.explain import explain
 from sodschema.semantics.scene import lighting_model, mesh_groups, node_mesh, polygon_fans, triangle_count
 from sodschema.format.tables import derive_tables, derived_tables, table_meshes, table_mismatches
@@ -140,7 +141,7 @@ def test_a_polygon_mesh_is_one_group_lit_with_its_lighting_material():
     assert len(groups[0].faces) == triangle_count(mesh) == sum(max(len(p.corners) - 2, 0) for p in mesh.polygons)
 
 
-def test_a_1_0_node_shows_the_mesh_it_names():
+def test_in_corpus_wviracod_a_1_0_node_shows_the_mesh_it_names():
     sod = sodschema.load(_real("Wviracod.SOD").path)
     assert all(n.mesh is None and n.node_type == NodeType.NULL for n in sod.nodes)
     shown = [node_mesh(sod, n) for n in sod.nodes]
@@ -193,7 +194,7 @@ def test_an_out_of_range_old_byte_is_an_unknown_model_kept_as_stored():
 # the commands
 
 
-def test_info_names_the_texture_table_and_the_polygons(capsys):
+def test_info_of_corpus_mcomet_names_the_texture_table_and_the_polygons(capsys):
     path = _real("Mcomet.SOD").path
     assert main(["info", str(path)]) == 0
     out = capsys.readouterr().out
@@ -205,14 +206,14 @@ def test_info_names_the_texture_table_and_the_polygons(capsys):
     assert item["table_mismatches"] == [] and all("polygons" in t for t in item["tree"] if t["role"] == "mesh")
 
 
-def test_info_of_the_1_0_file_shows_each_node_s_mesh(capsys):
+def test_info_of_corpus_wviracod_the_1_0_file_shows_each_node_s_mesh(capsys):
     path = _real("Wviracod.SOD").path
     assert main(["info", str(path)]) == 0
     out = capsys.readouterr().out
     assert "revol5 [mesh] (mesh 'revol5': 44 vertices, 74 polygons, 88 triangles, Wviralcode)" in out
 
 
-def test_explain_of_a_12_file_says_what_its_lighting_byte_means(capsys):
+def test_explain_of_corpus_wtetrion_a_1_2_file_says_what_its_lighting_byte_means(capsys):
     path = _real("Wtetrion.SOD").path
     assert main(["explain", str(path)]) == 0
     line = next(x for x in capsys.readouterr().out.splitlines() if x.rstrip().endswith("in this version)"))
@@ -244,7 +245,7 @@ def test_build_warns_of_tables_that_do_not_follow_and_derives_them_when_asked(tm
     sod = _tree_model()
     sod.nodes[1].mesh.texture = "edited"  # as a modder edits the JSON form
     source = tmp_path / "model.json"
-    source.write_text(sodschema.derived.jsonform.dumps(sod))
+    source.write_text(jsonform.dumps(sod))
     assert main(["build", str(source), "-o", str(tmp_path / "as_stored.sod")]) == 0
     err = capsys.readouterr().err
     assert "warning: M208 legacy_table[1].first" in err and "--derive-tables" in err

@@ -25,7 +25,6 @@ from construct import Bytes, ConstructError, Container, FormatField, GreedyBytes
 
 from ..codec import parse
 from ..base.errors import SodError, SodParseError
-from ..format.hints import Hinted
 from ..format.model import Sod
 from ..format.primitives import (
     At,
@@ -42,10 +41,10 @@ from ..format.primitives import (
     IntEnumField,
     Items,
     Magic,
-    Record,
     Unknown,
     VersionField,
 )
+from ..format.records import Record
 from ..format.schema import SOD
 from ..format.walk import Walker, record_context, root_context
 
@@ -270,7 +269,6 @@ def _dotted(path: str) -> str:
 
 _Walker.rules.update({
     Renamed: _Walker.renamed,
-    Hinted: _Walker.renamed,
     Struct: _Walker.struct,
     Record: _Walker.record,
     Items: _Walker.items,

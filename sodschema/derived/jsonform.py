@@ -42,14 +42,12 @@ from construct import (
     Container,
     FormatField,
     GreedyBytes,
-    Renamed,
     Struct,
     Switch,
     evaluate,
 )
 
 from ..base.errors import SodError
-from ..format.hints import Hinted
 from ..format.model import Sod
 from ..format.primitives import (
     At,
@@ -67,10 +65,10 @@ from ..format.primitives import (
     IntEnumField,
     Items,
     Magic,
-    Record,
     Unknown,
     VersionField,
 )
+from ..format.records import Record
 from ..format.schema import SOD
 from ..format import versions
 from ..format.versions import version_named
@@ -155,27 +153,23 @@ class _ToJson(Walker):
     """Objects to JSON values: a rule per block, ``rule(con, obj, context)``."""
 
     name = "JSON encode"
+    through = Walker.through | {Count, At, Placed}  # data stored at an offset is the data
 
 
 class _FromJson(Walker):
     """JSON values to objects, checking them: a rule per block, ``rule(con, value, context, path)``."""
 
     name = "JSON decode"
+    through = Walker.through | {Count, At, Placed}
 
 
 def _to(con: Construct, obj: Any, context: Container) -> Any:
-    try:
-        rule = _ToJson.rules[type(con)]
-    except KeyError:
-        raise _ToJson.missing(con) from None
+    con, rule = _ToJson.rule_for(con)
     return rule(con, obj, context)
 
 
 def _from(con: Construct, value: Any, context: Container, path: str) -> Any:
-    try:
-        rule = _FromJson.rules[type(con)]
-    except KeyError:
-        raise _FromJson.missing(con) from None
+    con, rule = _FromJson.rule_for(con)
     return rule(con, value, context, path)
 
 
@@ -414,21 +408,10 @@ def _from_directory(con: Directory, value: Any, context: Container, path: str) -
     return [_from(con.item, item, context, f"{path}[{i}]") for i, item in enumerate(value)]
 
 
-def _through(con: Any, obj: Any, ctx: Container) -> Any:
-    return _to(con.subcon, obj, ctx)
-
-
-def _from_through(con: Any, value: Any, ctx: Container, path: str) -> Any:
-    return _from(con.subcon, value, ctx, path)
-
-
 _ToJson.rules.update({
     Record: _to_record,
-    Renamed: _through,
-    Hinted: _through,
     Guard: lambda con, obj, ctx: None if obj is None else _to(con.subcon, obj, ctx),
     ByVersion: lambda con, obj, ctx: _to(con.chosen(ctx), obj, ctx),
-    Count: _through,
     Items: lambda con, obj, ctx: [_to(con.subcon, item, ctx) for item in obj],
     BulkArray: _to_bulk,
     Float32: lambda con, obj, ctx: _encode_float(obj),
@@ -443,18 +426,13 @@ _ToJson.rules.update({
     Unknown: _to_unknown,
     FixedText: lambda con, obj, ctx: obj,
     Ciphered: _to_bytes,  # the plain bytes, in hex
-    At: _through,
-    Placed: _through,
     Directory: lambda con, obj, ctx: [_to(con.item, item, ctx) for item in obj],
 })
 
 _FromJson.rules.update({
     Record: _from_record,
-    Renamed: _from_through,
-    Hinted: _from_through,
     Guard: _from_guard,
     ByVersion: lambda con, value, ctx, path: _from(con.chosen(ctx), value, ctx, path),
-    Count: _from_through,
     Items: _from_items,
     BulkArray: _from_bulk,
     Float32: lambda con, value, ctx, path: _decode_float(value, path),
@@ -469,8 +447,6 @@ _FromJson.rules.update({
     Unknown: _from_unknown,
     FixedText: _from_name,
     Ciphered: _from_greedy,  # any number of bytes: the count is derived from them
-    At: _from_through,
-    Placed: _from_through,
     Directory: _from_directory,
 })
 

@@ -19,9 +19,10 @@ import json
 import re
 from typing import Any
 
-from construct import Bytes, Construct, FormatField, GreedyBytes, Renamed, Struct, Switch
+from construct import Bytes, Construct, FormatField, GreedyBytes, Struct, Switch
 
 from .docs import (
+    identifier_doc,
     Field,
     RecordType,
     array_specs,
@@ -32,10 +33,8 @@ from .docs import (
     fixed_size,
     identifier_of,
     layout,
-    plain,
     reference_offsets,
 )
-from ..format.hints import Hinted
 from ..format.primitives import (
     ArraySpec,
     At,
@@ -53,10 +52,10 @@ from ..format.primitives import (
     Items,
     Magic,
     OptIn,
-    Record,
     Unknown,
     VersionField,
 )
+from ..format.records import Record
 from ..format.schema import SOD
 from ..format.zfs import ARCHIVE
 from ..format import versions as version_table
@@ -129,14 +128,15 @@ class _KsyType(Walker):
     """The Kaitai keys (type, size, repeat, enum, valid ...) of a block: ``rule(con, record)``."""
 
     name = "Kaitai"
+    through = Walker.through | {Guard, Count, Placed}  # a field's conditions, counts and offsets are read where its record is made
 
 
 def _field_type(con: Construct, record: RecordType) -> dict[str, Any]:
     """The Kaitai keys (type, size, repeat, enum, valid ...) for one field's construct."""
     try:
-        rule = _KsyType.rules[type(con)]
-    except KeyError:
-        raise KsyError(str(_KsyType.missing(con))) from None
+        con, rule = _KsyType.rule_for(con)
+    except SchemaError as exc:
+        raise KsyError(str(exc)) from None
     return rule(con, record)
 
 
@@ -212,10 +212,6 @@ def _bulk(con: BulkArray, record: RecordType) -> dict[str, Any]:
     return keys
 
 
-def _through(con, record: RecordType) -> dict[str, Any]:
-    return _field_type(con.subcon, record)
-
-
 KEY_BYTES = "_bytes"
 """The suffix of the instance that reads a cipher's key field as bytes (``key_bytes``): Kaitai's
 ``xor`` process takes a key of bytes and XORs them in turn, which is the word cipher."""
@@ -259,10 +255,6 @@ def _no_type(con, record: RecordType) -> dict[str, Any]:
 
 
 _KsyType.rules.update({
-    Renamed: _through,
-    Hinted: _through,
-    Guard: _through,
-    Count: _through,
     ByVersion: _by_version,
     FormatField: lambda con, record: {"type": _int_type(con)},
     Float32: lambda con, record: {"type": "f4"},
@@ -286,7 +278,6 @@ _KsyType.rules.update({
                                     "encoding": _KAITAI_ENCODINGS[con.encoding]},
     Ciphered: _ciphered,
     At: _at,
-    Placed: _through,
     Directory: _directory,
 })
 
@@ -348,7 +339,7 @@ def ksy_spec(*, schema: Record = SOD) -> dict[str, Any]:
     types = spec["types"]
     identifier = identifier_of(records)
     types["identifier"] = {
-        "doc": plain(_identifier_doc()),
+        "doc": identifier_doc(),
         "seq": [
             {"id": "length", "type": _int_type(identifier.length_field)},
             {"id": "text", "type": "str", "size": "length", "encoding": _KAITAI_ENCODINGS[identifier.encoding]},
@@ -395,12 +386,6 @@ def _boxes(spec: dict[str, Any]) -> set[_Boxed]:
     entries = [*spec["seq"], *(e for t in spec["types"].values() for e in t["seq"])]
     return {t for e in entries if isinstance(e.get("type"), dict)
             for t in e["type"]["cases"].values() if isinstance(t, _Boxed)}
-
-
-def _identifier_doc() -> str:
-    from ..format.primitives import Identifier
-
-    return Identifier.__doc__ or ""
 
 
 # --------------------------------------------------------------------------------------------

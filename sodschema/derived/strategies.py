@@ -73,10 +73,10 @@ from ..format.primitives import (
     IntEnumField,
     Items,
     Magic,
-    Record,
     Unknown,
     VersionField,
 )
+from ..format.records import Record
 from ..format.schema import SOD
 from ..format.zfs import ARCHIVE
 from ..format.tables import derive_tables
@@ -264,6 +264,7 @@ class _Walk(Walker):
     """Draws a value of the schema: a rule per block, ``rule(walk, con, ctx, hint, only, name)``."""
 
     name = "strategies"
+    through = Walker.through | {Ciphered, At}  # the plain data, wherever it is stored
 
     def __init__(self, draw: Callable, plausible: bool, sizes: Sizes, version: str) -> None:
         self.draw = draw
@@ -667,8 +668,6 @@ _Walk.rules.update({
     Bytes: _bytes,
     BulkArray: _bulk,
     FixedText: _fixed_text,
-    Ciphered: lambda walk, con, ctx, hint, only, name: walk.value(con.subcon, ctx, hint, only, name),
-    At: lambda walk, con, ctx, hint, only, name: walk.value(con.subcon, ctx, hint, only, name),
     Placed: _nothing,
     Directory: _directory,
 })

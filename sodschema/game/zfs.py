@@ -17,17 +17,17 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Iterable, Union
+from typing import Iterable
 
 from ..base.errors import SodBuildError, SodError
 from ..base.outputs import atomic_write
+from ..base.paths import PathLike
 from ..codec import build_with, parse_with, sizeof_with
 from ..format.zfs import ARCHIVE, MAGIC, Archive, Entry
 
 __all__ = ["Archive", "Entry", "ARCHIVE", "MAGIC", "SUFFIX", "parse", "build", "sizeof", "load", "save",
            "from_files", "is_archive"]
 
-PathLike = Union[str, "os.PathLike[str]"]
 
 SUFFIX = ".zfs"
 """The suffix of archive files."""
