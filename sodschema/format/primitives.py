@@ -1061,6 +1061,8 @@ class At(Subconstruct):
 class Placed(Rebuild):
     r"""An offset, written from where the layout places the field ``of``; never set by a user.
 
+    Reading, an offset past the end of the data is refused, at this field.
+
     ``follows``: the field ``of`` starts right after this one. Otherwise it is placed data
     (an :class:`At` field) of a record in a :class:`Directory`, which goes where the
     directory's cursor is: after its directory block and the data placed before it.
@@ -1075,6 +1077,14 @@ class Placed(Rebuild):
         super().__init__(subcon, 0)
         self.of = of
         self.follows = follows
+
+    def _parse(self, stream, context, path):
+        offset = self.subcon._parsereport(stream, context, path)
+        end = stream.tell() + (_bytes_left(stream) or 0)
+        if isinstance(offset, int) and offset > end:  # refused here, where the offset is read
+            raise FieldError(f"the offset of {self.of} ({offset:,}) is past the end of the data ({end:,} bytes)",
+                             path=path)
+        return offset
 
     def _value(self, stream, context, path) -> int:
         if self.follows:
