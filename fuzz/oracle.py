@@ -33,24 +33,23 @@ Nothing here knows the layout: field names come from walking the schema.
 
 from __future__ import annotations
 
-import importlib
 import re
-from collections.abc import Callable
-from typing import Any
 
 from construct import Renamed
 
 import sodschema
 from sodschema import SodError
 from sodschema.derived.explain import explain
-from sodschema.derived.jsonform import from_json, to_json
+from sodschema.derived.jsonform import dumps, from_json, loads, to_json
 from sodschema.format.primitives import Directory
 from sodschema.format.schema import SOD
 from sodschema.format.walk import block_of
 from sodschema.format.zfs import ARCHIVE
 from sodschema.game import zfs
+from sodschema.gltf import from_gltf, to_gltf
+from sodschema.semantics.validate import validate
 
-__all__ = ["OPTIONAL", "check", "check_error", "check_gltf", "check_json", "check_zfs", "field_names", "glb_repaired"]
+__all__ = ["check", "check_error", "check_gltf", "check_json", "check_zfs", "field_names", "glb_repaired"]
 
 
 def field_names(con=SOD) -> frozenset[str]:
@@ -94,22 +93,6 @@ def check_error(exc: SodError, size: int) -> None:
         assert match and match.group(1) in _FIELDS, f"path part {part!r} is not a schema field: {exc}"
 
 
-def _optional(module: str, name: str) -> Callable[..., Any] | None:
-    try:
-        return getattr(importlib.import_module(f"sodschema.{module}"), name)
-    except (ImportError, AttributeError):
-        return None
-
-
-OPTIONAL = {
-    "to_json": _optional("jsonform", "to_json"),
-    "from_json": _optional("jsonform", "from_json"),
-    "dumps": _optional("jsonform", "dumps"),
-    "loads": _optional("jsonform", "loads"),
-    "validate": _optional("validate", "validate"),
-    "to_gltf": _optional("gltf", "to_gltf"),
-    "from_gltf": _optional("gltf", "from_gltf"),
-}
 """The conversions checked when present (other parts of the project, landing over time)."""
 
 
@@ -140,31 +123,20 @@ def _check_parsed(sod, data: bytes) -> None:
     reached = [item.index for root in sod.tree() for _, item in root.walk()]
     assert sorted(reached) == list(range(len(sod.nodes))), "tree view does not reach every node once"
 
-    to_json, from_json = OPTIONAL["to_json"], OPTIONAL["from_json"]
-    if to_json is not None and from_json is not None:
-        assert from_json(to_json(sod)) == sod, "JSON form does not round-trip"
-    dumps, loads = OPTIONAL["dumps"], OPTIONAL["loads"]
-    if dumps is not None and loads is not None:
-        assert loads(dumps(sod)) == sod, "JSON text does not round-trip"
-    validate = OPTIONAL["validate"]
-    if validate is not None:
-        validate(sod)
-    to_gltf = OPTIONAL["to_gltf"]
-    if to_gltf is not None:
-        try:
-            export = to_gltf(sod, binary=True)
-        except SodError as exc:  # a file the export cannot show may say so, and where
-            assert exc.reason, exc
-        else:
-            assert export.files and all(isinstance(b, bytes) and b for b in export.files.values()), \
-                "glTF export gave no file"
+    assert from_json(to_json(sod)) == sod, "JSON form does not round-trip"
+    assert loads(dumps(sod)) == sod, "JSON text does not round-trip"
+    validate(sod)
+    try:
+        export = to_gltf(sod, binary=True)
+    except SodError as exc:  # a file the export cannot show may say so, and where
+        assert exc.reason, exc
+    else:
+        assert export.files and all(isinstance(b, bytes) and b for b in export.files.values()), \
+            "glTF export gave no file"
 
 
 def check_json(data: bytes) -> None:
     """Raise when JSON text ``data`` exposes a defect of ``loads`` or of building what it gives."""
-    loads = OPTIONAL["loads"]
-    if loads is None:
-        return
     try:
         sod = loads(data)
     except SodError as exc:
@@ -209,9 +181,6 @@ def _finite(sod) -> bool:
 
 def check_gltf(data: bytes) -> None:
     """Raise when glTF bytes expose a defect of the import (see the module's description)."""
-    from_gltf = OPTIONAL["from_gltf"]
-    if from_gltf is None:
-        return
     for candidate in (data, glb_repaired(data)):
         if candidate is None:
             continue
@@ -226,9 +195,7 @@ def check_gltf(data: bytes) -> None:
         assert result.contract is not None or _finite(sod), "the import made a non-finite number"
         built = sodschema.build(sod)  # the import gives what the codec writes, or it is a defect
         assert sodschema.parse(built) == sod, "an imported model does not survive build and parse"
-        validate = OPTIONAL["validate"]
-        if validate is not None:
-            validate(sod)
+        validate(sod)
 
 
 # --------------------------------------------------------------------------------------------

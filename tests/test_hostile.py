@@ -478,6 +478,21 @@ def _oracle():
     return oracle
 
 
+def test_the_fuzz_oracle_runs_every_stage_of_the_pipeline(monkeypatch):
+    """The oracle's stages are the package's own functions, imported by their paths: a move of
+    a module is an import error, never a stage quietly left out of every fuzzing run."""
+    oracle = _oracle()
+    ran = []
+    for name in ("to_json", "from_json", "dumps", "loads", "validate", "to_gltf"):
+        real = getattr(oracle, name)
+        monkeypatch.setattr(oracle, name, lambda *a, _real=real, _name=name, **k: (ran.append(_name), _real(*a, **k))[1])
+    oracle.check(REFERENCE_18)
+    assert sorted(set(ran)) == ["dumps", "from_json", "loads", "to_gltf", "to_json", "validate"]
+    ran.clear()
+    oracle.check_json(oracle.dumps(worked_example()).encode())
+    assert ran == ["loads"]
+
+
 def test_regression_folder_is_not_empty():
     assert _REGRESSION_FILES
 
