@@ -488,8 +488,9 @@ def test_the_fuzz_oracle_runs_every_stage_of_the_pipeline(monkeypatch):
         monkeypatch.setattr(oracle, name, lambda *a, _real=real, _name=name, **k: (ran.append(_name), _real(*a, **k))[1])
     oracle.check(REFERENCE_18)
     assert sorted(set(ran)) == ["dumps", "from_json", "loads", "to_gltf", "to_json", "validate"]
+    text = oracle.dumps(worked_example()).encode()
     ran.clear()
-    oracle.check_json(oracle.dumps(worked_example()).encode())
+    oracle.check_json(text)
     assert ran == ["loads"]
 
 
