@@ -24,23 +24,32 @@ contract (which carries a SOD's exact values, NaN included). A mutated GLB whose
 fit is also tried with its header and chunk lengths made to fit (:func:`glb_repaired`), so
 that mutations reach the JSON and the accessors instead of stopping at the header check.
 
+``check_zfs(data)`` does it for the game's archives (``sodschema.game.zfs``): an archive or a
+located ``SodError``; an archive builds, sizes and parses back equal, one in the stock layout
+builds back to exactly its bytes, and every entry's name is one plain file name.
+
 Nothing here knows the layout: field names come from walking the schema.
 """
 
 from __future__ import annotations
 
-import importlib
 import re
-from collections.abc import Callable
-from typing import Any
 
 from construct import Renamed
 
 import sodschema
 from sodschema import SodError
+from sodschema.derived.explain import explain
+from sodschema.derived.jsonform import dumps, from_json, loads, to_json
+from sodschema.format.primitives import Directory
 from sodschema.format.schema import SOD
+from sodschema.format.walk import block_of
+from sodschema.format.zfs import ARCHIVE
+from sodschema.game import zfs
+from sodschema.gltf import from_gltf, to_gltf
+from sodschema.semantics.validate import validate
 
-__all__ = ["OPTIONAL", "check", "check_error", "check_gltf", "check_json", "field_names", "glb_repaired"]
+__all__ = ["check", "check_error", "check_gltf", "check_json", "check_zfs", "field_names", "glb_repaired"]
 
 
 def field_names(con=SOD) -> frozenset[str]:
@@ -84,22 +93,6 @@ def check_error(exc: SodError, size: int) -> None:
         assert match and match.group(1) in _FIELDS, f"path part {part!r} is not a schema field: {exc}"
 
 
-def _optional(module: str, name: str) -> Callable[..., Any] | None:
-    try:
-        return getattr(importlib.import_module(f"sodschema.{module}"), name)
-    except (ImportError, AttributeError):
-        return None
-
-
-OPTIONAL = {
-    "to_json": _optional("jsonform", "to_json"),
-    "from_json": _optional("jsonform", "from_json"),
-    "dumps": _optional("jsonform", "dumps"),
-    "loads": _optional("jsonform", "loads"),
-    "validate": _optional("validate", "validate"),
-    "to_gltf": _optional("gltf", "to_gltf"),
-    "from_gltf": _optional("gltf", "from_gltf"),
-}
 """The conversions checked when present (other parts of the project, landing over time)."""
 
 
@@ -130,31 +123,20 @@ def _check_parsed(sod, data: bytes) -> None:
     reached = [item.index for root in sod.tree() for _, item in root.walk()]
     assert sorted(reached) == list(range(len(sod.nodes))), "tree view does not reach every node once"
 
-    to_json, from_json = OPTIONAL["to_json"], OPTIONAL["from_json"]
-    if to_json is not None and from_json is not None:
-        assert from_json(to_json(sod)) == sod, "JSON form does not round-trip"
-    dumps, loads = OPTIONAL["dumps"], OPTIONAL["loads"]
-    if dumps is not None and loads is not None:
-        assert loads(dumps(sod)) == sod, "JSON text does not round-trip"
-    validate = OPTIONAL["validate"]
-    if validate is not None:
-        validate(sod)
-    to_gltf = OPTIONAL["to_gltf"]
-    if to_gltf is not None:
-        try:
-            export = to_gltf(sod, binary=True)
-        except SodError as exc:  # a file the export cannot show may say so, and where
-            assert exc.reason, exc
-        else:
-            assert export.files and all(isinstance(b, bytes) and b for b in export.files.values()), \
-                "glTF export gave no file"
+    assert from_json(to_json(sod)) == sod, "JSON form does not round-trip"
+    assert loads(dumps(sod)) == sod, "JSON text does not round-trip"
+    validate(sod)
+    try:
+        export = to_gltf(sod, binary=True)
+    except SodError as exc:  # a file the export cannot show may say so, and where
+        assert exc.reason, exc
+    else:
+        assert export.files and all(isinstance(b, bytes) and b for b in export.files.values()), \
+            "glTF export gave no file"
 
 
 def check_json(data: bytes) -> None:
     """Raise when JSON text ``data`` exposes a defect of ``loads`` or of building what it gives."""
-    loads = OPTIONAL["loads"]
-    if loads is None:
-        return
     try:
         sod = loads(data)
     except SodError as exc:
@@ -199,9 +181,6 @@ def _finite(sod) -> bool:
 
 def check_gltf(data: bytes) -> None:
     """Raise when glTF bytes expose a defect of the import (see the module's description)."""
-    from_gltf = OPTIONAL["from_gltf"]
-    if from_gltf is None:
-        return
     for candidate in (data, glb_repaired(data)):
         if candidate is None:
             continue
@@ -216,6 +195,73 @@ def check_gltf(data: bytes) -> None:
         assert result.contract is not None or _finite(sod), "the import made a non-finite number"
         built = sodschema.build(sod)  # the import gives what the codec writes, or it is a defect
         assert sodschema.parse(built) == sod, "an imported model does not survive build and parse"
-        validate = OPTIONAL["validate"]
-        if validate is not None:
-            validate(sod)
+        validate(sod)
+
+
+# --------------------------------------------------------------------------------------------
+# the game's archives (sodschema.game.zfs)
+
+
+def _archive_fields() -> frozenset[str]:
+    """Every field name of the archive schema, found through the blocks' own children, and
+    the names a directory gives its blocks' links and empty slots in paths."""
+    names = {Directory.LINK, Directory.EMPTY}
+    stack, seen = [ARCHIVE], set()
+    while stack:
+        con = stack.pop()
+        if id(con) in seen:
+            continue
+        seen.add(id(con))
+        if isinstance(con, Renamed) and con.name:
+            names.add(con.name)
+        stack.extend(block_of(con).children(con))
+    return frozenset(names)
+
+
+_ARCHIVE_FIELDS = _archive_fields()
+
+
+def _span_paths(data: bytes) -> list[str] | None:
+    """The field paths of ``data``'s spans in file order, when they tile it exactly."""
+    found = explain(data, schema=ARCHIVE)
+    assert found.error is None, f"explain refuses what parse reads: {found.error}"
+    at = 0
+    for span in found.spans:
+        if span.start != at:
+            return None
+        at = span.end
+    return [span.path for span in found.spans] if at == len(data) else None
+
+
+def check_zfs(data: bytes) -> None:
+    """Raise when archive bytes ``data`` expose a defect of the archive reader or writer:
+
+    * ``parse`` gives an archive or a ``SodError`` whose offset lies within the input and
+      whose path is made of the archive schema's fields;
+    * an archive builds, ``sizeof`` is the built length, the built bytes parse back equal and
+      build again to themselves; ``data`` laid out as build lays archives out (the same spans
+      in the same order, tiling it) builds back to exactly ``data``;
+    * every entry's name is one plain file name (what extraction relies on), and the JSON form
+      round-trips.
+    """
+    try:
+        archive = zfs.parse(data)
+    except SodError as exc:
+        assert isinstance(exc.offset, int) and 0 <= exc.offset <= len(data), f"offset outside the input: {exc}"
+        assert exc.reason and exc.path, f"no reason or no field path: {exc}"
+        for part in exc.path.split("."):
+            match = _PART.match(part)
+            assert match and match.group(1) in _ARCHIVE_FIELDS, f"path part {part!r} is not a schema field: {exc}"
+        return
+    built = zfs.build(archive)
+    assert zfs.sizeof(archive) == len(built), "sizeof differs from the built length"
+    again = zfs.parse(built)
+    assert again == archive, "parse(build(archive)) differs from the archive"
+    assert zfs.build(again) == built, "a built archive does not build back to itself"
+    tiled = _span_paths(data)
+    if tiled is not None and tiled == _span_paths(built):
+        assert built == data, "an archive in the stock layout does not build back to its bytes"
+    for entry in archive.entries:
+        assert entry.name not in ("", ".", "..") and not set(entry.name) & set("/\\:\0"), \
+            f"the name {entry.name!r} is not one plain file name"
+    assert from_json(to_json(archive, schema=ARCHIVE), schema=ARCHIVE) == archive, "JSON form does not round-trip"

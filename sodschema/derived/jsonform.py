@@ -50,9 +50,15 @@ from construct import (
 from ..base.errors import SodError
 from ..format.model import Sod
 from ..format.primitives import (
+    At,
+    Ciphered,
+    Directory,
+    FixedText,
+    Placed,
     BulkArray,
     ByVersion,
     Count,
+    FieldError,
     Float32,
     Guard,
     Identifier,
@@ -147,14 +153,14 @@ class _ToJson(Walker):
     """Objects to JSON values: a rule per block, ``rule(con, obj, context)``."""
 
     name = "JSON encode"
-    through = Walker.through | {Count}
+    through = Walker.through | {Count, At, Placed}  # data stored at an offset is the data
 
 
 class _FromJson(Walker):
     """JSON values to objects, checking them: a rule per block, ``rule(con, value, context, path)``."""
 
     name = "JSON decode"
-    through = Walker.through | {Count}
+    through = Walker.through | {Count, At, Placed}
 
 
 def _to(con: Construct, obj: Any, context: Container) -> Any:
@@ -386,6 +392,22 @@ def _to_unknown(con: Unknown, obj: Any, context: Container) -> Any:
     raise SodError(con.what)
 
 
+def _from_name(con: FixedText, value: Any, context: Container, path: str) -> str:
+    if not isinstance(value, str):
+        raise _JsonError(f"expected a string, got {_show(value)}", path)
+    try:
+        con.check(value, path)
+    except FieldError as exc:
+        raise _JsonError(str(exc).split("\n")[-1], path) from None
+    return value
+
+
+def _from_directory(con: Directory, value: Any, context: Container, path: str) -> list:
+    if not isinstance(value, list):
+        raise _JsonError(f"expected an array, got {_show(value)}", path)
+    return [_from(con.item, item, context, f"{path}[{i}]") for i, item in enumerate(value)]
+
+
 _ToJson.rules.update({
     Record: _to_record,
     Guard: lambda con, obj, ctx: None if obj is None else _to(con.subcon, obj, ctx),
@@ -402,6 +424,9 @@ _ToJson.rules.update({
     type(GreedyBytes): _to_bytes,
     Switch: lambda con, obj, ctx: _to(_switch_case(con, ctx), obj, ctx),
     Unknown: _to_unknown,
+    FixedText: lambda con, obj, ctx: obj,
+    Ciphered: _to_bytes,  # the plain bytes, in hex
+    Directory: lambda con, obj, ctx: [_to(con.item, item, ctx) for item in obj],
 })
 
 _FromJson.rules.update({
@@ -420,6 +445,9 @@ _FromJson.rules.update({
     type(GreedyBytes): _from_greedy,
     Switch: lambda con, value, ctx, path: _from(_switch_case(con, ctx), value, ctx, path),
     Unknown: _from_unknown,
+    FixedText: _from_name,
+    Ciphered: _from_greedy,  # any number of bytes: the count is derived from them
+    Directory: _from_directory,
 })
 
 

@@ -11,7 +11,7 @@ from ...base.outputs import atomic_write
 from ...base.words import count
 from ...derived.spec import FILES, FORMATS, generate
 
-HELP = "write the format documentation generated from the schema (spec/sod.md, sod.ksy, sod.svg)"
+HELP = "write the format documentation generated from the schemas (spec/sod.md, sod.ksy, sod.svg, zfs.md, zfs.ksy)"
 
 DEFAULT_DIR = "spec"
 
