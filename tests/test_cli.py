@@ -142,3 +142,14 @@ def test_counted_nouns_take_the_number_they_follow(tmp_path, capsys):
     assert "wrote 1 plausible SOD file (any version, " in out and "SOD any" not in out
     assert main(["generate", "-n", "2", "--version", "any", "--structural", str(tmp_path / "many")]) == 0
     assert "wrote 2 structural SOD files (any version, " in capsys.readouterr().out
+
+
+def test_a_double_dash_before_the_files_of_zfs_pack(tmp_path):
+    plain, dashed = tmp_path / "plain.odf", tmp_path / "-dashed.odf"
+    plain.write_text("a = 1\n")
+    dashed.write_text("b = 2\n")
+    archive = tmp_path / "mod.zfs"
+    assert main(["zfs", "pack", str(plain), "-o", str(archive), "--", str(dashed)]) == 0
+    from sodschema.game import zfs
+
+    assert [e.name for e in zfs.load(archive).entries] == ["plain.odf", "-dashed.odf"]

@@ -78,6 +78,10 @@ def _prepare(argv: Sequence[str] | None) -> argparse.Namespace:
     return _after_double_dash(parser, args, extras)
 
 
+_FILE_LISTS = ("files", "inputs")
+"""The names commands give their many positional files (``sod zfs pack`` takes ``inputs``)."""
+
+
 def _after_double_dash(parser: argparse.ArgumentParser, args: argparse.Namespace,
                        extras: list[str]) -> argparse.Namespace:
     """``--`` ends the options wherever it stands: what follows it is files, also after the
@@ -86,8 +90,9 @@ def _after_double_dash(parser: argparse.ArgumentParser, args: argparse.Namespace
     if "--" in extras:
         at = extras.index("--")
         extras, files = extras[:at], extras[at + 1:]
-        if files and isinstance(getattr(args, "files", None), list):
-            args.files.extend(files)
+        positional = next((value for name in _FILE_LISTS if isinstance(value := getattr(args, name, None), list)), None)
+        if files and positional is not None:
+            positional.extend(files)
         else:
             extras += files
     if extras:
