@@ -265,7 +265,7 @@ def agrees(a: Any, b: Any, tolerance: float = 1e-6) -> bool:
     y = np.asarray(b, dtype=np.float64)
     if x.shape != y.shape:
         return False
-    return bool(np.all(np.abs(x - y) <= tolerance * np.maximum(1.0, np.abs(y))))
+    return bool((np.abs(x - y) <= tolerance * np.maximum(1.0, np.abs(y))).all())
 
 
 _FLIP3 = np.diag([-1.0, 1.0, 1.0])
@@ -356,7 +356,7 @@ def key_times(n: int, period: float) -> np.ndarray | None:
     if n <= 0 or not math.isfinite(period) or period <= 0:
         return None
     times = (np.arange(n + 1) * (period / n)).astype("<f4")
-    return times if np.all(np.diff(times) > 0) else None
+    return times if (np.diff(times) > 0).all() else None
 
 
 FALLBACK_KEY_SPACING = 1.0 / 30.0

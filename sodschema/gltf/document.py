@@ -166,6 +166,8 @@ class Document:
         self.accessors: dict[int, np.ndarray] = {}
         self.decoded: dict[int, bytes] = {}
         """Buffer view -> its meshopt-decoded bytes."""
+        self.tables: dict[str, list] = {}
+        """Top-level array name -> the array, once checked to be one."""
         self.views: dict[int, tuple[memoryview, int, int]] = {}
         """Buffer view -> what :meth:`view` gives."""
         asset = self.get(self.json, "asset", dict, "asset")
@@ -210,9 +212,14 @@ class Document:
         return value
 
     def items(self, table: str) -> list:
+        """The array ``table`` of the document (``nodes``, ``accessors`` ...), empty where absent."""
+        found = self.tables.get(table)
+        if found is not None:
+            return found
         value = self.json.get(table, [])
         if not isinstance(value, list):
             raise fail(table, "expected an array")
+        self.tables[table] = value
         return value
 
     def item(self, table: str, i: int) -> dict:
@@ -413,7 +420,7 @@ class Document:
                 count = acc.get("count")
                 if count != len(values):
                     raise fail(aw, f"decoded {words.count(len(values), 'element')}, the accessor says {count}")
-            if values.dtype.kind == "f" and not np.all(np.isfinite(values)):
+            if values.dtype.kind == "f" and not np.isfinite(values).all():
                 raise fail(aw, "decodes to non-finite numbers")
             out[name] = values
         faces = getattr(mesh, "faces", None)
@@ -476,7 +483,7 @@ class Document:
                 array = np.zeros((count, width), dtype=dtype)
             if "sparse" in acc:
                 self.sparse(acc["sparse"], array, where + ".sparse", dtype)
-            if array.dtype.kind == "f" and not np.all(np.isfinite(array)):
+            if array.dtype.kind == "f" and not np.isfinite(array).all():
                 raise fail(where, "holds non-finite numbers")
             if normalised:
                 if not normalised_ok:
@@ -499,7 +506,7 @@ class Document:
         if component not in INDEX_TYPES:
             raise fail(where + ".indices.componentType", f"{component}: sparse indices are unsigned integers")
         idx = self._packed(indices, count, COMPONENT_TYPES[component][0], 1, where + ".indices").reshape(-1)
-        if np.any(idx >= len(array)) or np.any(np.diff(idx.astype(np.int64)) <= 0):
+        if (idx >= len(array)).any() or (np.diff(idx.astype(np.int64)) <= 0).any():
             raise fail(where + ".indices", "indices must increase and stay below the accessor's count")
         vals = self._packed(values, count, dtype, array.shape[1], where + ".values")
         array[idx.astype(np.int64)] = vals

@@ -140,7 +140,7 @@ def polygons_of(st: ImportState, triangles: np.ndarray, extras: dict, vertices: 
         if at is None or at >= len(sizes) or any(c is None for c in flat) or len(flat) != 2 * sizes[at]:
             continue
         pairs = np.asarray(flat, np.int64).reshape(-1, 2)
-        if np.all(pairs[:, 0] < vertices) and np.all(pairs[:, 1] < max(texcoords, 1)):
+        if (pairs[:, 0] < vertices).all() and (pairs[:, 1] < max(texcoords, 1)).all():
             short[at] = pairs
     if sum(max(n - 2, 0) for n in sizes) != len(triangles):
         st.notes.append(f"{where}: the triangles are no longer the stored polygons' fans: "
@@ -157,7 +157,7 @@ def polygons_of(st: ImportState, triangles: np.ndarray, extras: dict, vertices: 
             continue
         fan = triangles[at:at + n - 2]
         at += n - 2
-        if n == 3 or (np.all(fan[:, 0] == fan[0, 0]) and np.all(fan[1:, 1] == fan[:-1, 2])):
+        if n == 3 or ((fan[:, 0] == fan[0, 0]).all() and (fan[1:, 1] == fan[:-1, 2]).all()):
             out.append(Polygon(corners=np.concatenate([fan[0], fan[1:, 2]]).astype("<u2")))
         else:
             broken += 1
@@ -332,10 +332,10 @@ def scatter(target: np.ndarray, have: np.ndarray, index: np.ndarray, values: np.
     bits_t = target.view("<u4")
     bits_v = np.ascontiguousarray(values).view("<u4")
     seen = have[index]
-    if np.any(bits_t[index[seen]] != bits_v[seen]):
+    if (bits_t[index[seen]] != bits_v[seen]).any():
         return False
     target[index] = values
-    if np.any(target.view("<u4")[index] != bits_v):  # one index given two values within this part
+    if (target.view("<u4")[index] != bits_v).any():  # one index given two values within this part
         return False
     have[index] = True
     return True

@@ -102,17 +102,17 @@ def primitive(st: ImportState, prim: dict, where: str, carried: np.ndarray, affi
     sod_pos = position * np.array([-1.0, 1.0, 1.0])  # the export's mirror, undone
     if affine is not None:
         sod_pos = sod_pos @ affine[:3] + affine[3]
-        if not np.all(np.abs(sod_pos) <= FLOAT32_MAX):
+        if not (np.abs(sod_pos) <= FLOAT32_MAX).all():
             raise fail(a_path, "the node's transform takes these positions beyond float32")
         if np.linalg.det(affine[:3]) < 0:
             tris = tris[:, [0, 2, 1]]
     if carried is not IDENTITY:
         sod_pos = sod_pos @ carried
-        if not np.all(np.abs(sod_pos) <= FLOAT32_MAX):
+        if not (np.abs(sod_pos) <= FLOAT32_MAX).all():
             raise fail(a_path, "the node's scale takes these positions beyond float32")
         if np.linalg.det(carried) < 0:
             tris = tris[:, [0, 2, 1]]
-    if not np.all(np.abs(sod_pos) <= FLOAT32_MAX):
+    if not (np.abs(sod_pos) <= FLOAT32_MAX).all():
         raise fail(a_path, "positions beyond float32")
     return Part(where=where, positions=sod_pos.astype("<f4"), texcoords=uv, triangles=tris, sod_index=sod_index,
                 material=material, key=material.key)
@@ -160,7 +160,7 @@ def texcoords(st: ImportState, attributes: Attributes, material: Material, n: in
     if material.uv_transform is not None:
         m = material.uv_transform
         uv = uv.astype(np.float64) @ m[:2, :2].T + m[:2, 2]
-        if not np.all(np.abs(uv) <= FLOAT32_MAX):
+        if not (np.abs(uv) <= FLOAT32_MAX).all():
             raise fail(t_path, "KHR_texture_transform takes these texture coordinates beyond float32")
     return uv.astype("<f4")
 
@@ -175,7 +175,7 @@ def morphed(st: ImportState, prim: dict, position: np.ndarray, where: str, node:
     for owner, table, at in ((node, "nodes", "nodes"), (mesh, "meshes", "meshes")):
         if weights is None and owner is not None:
             weights = r.numbers(r.item(table, owner), "weights", len(targets), f"{at}[{owner}].weights")
-    if weights is None or not np.any(weights):
+    if weights is None or not weights.any():
         st.notes.append(f"{where}: {words.count(len(targets), 'morph target')} at weight 0: the base shape kept")
         return position
     out = position.copy()
@@ -239,7 +239,7 @@ def skinned(st: ImportState, attributes: Attributes, position: np.ndarray, node:
         for c in range(4):
             w = weight[:, c]
             used = w != 0
-            if np.any(used):
+            if used.any():
                 m = joint_matrices[index[used, c].astype(np.int64)]
                 posed[used] += w[used, None] * np.einsum("nij,nj->ni", m, homogeneous[used])
                 total[used] += w[used]

@@ -100,7 +100,7 @@ def transform(st: ImportState, g: int, gn: dict, where: str, extras: dict,
             return exact.reshape(4, 3), IDENTITY
         st.matrix16.pop(g, None)
         if (exact is not None and "mesh" in gn and not st.children_of.get(g) and g not in st.first_keys
-                and np.all(np.isfinite(exact))):
+                and np.isfinite(exact).all()):
             # a tool rescaled the mesh into its node (quantize: a uniform scale and a
             # translation, the mesh's origin moved): keep the matrix, the vertices take the
             # difference. A move alone is an edit of the node, and an animated node's keys
@@ -117,7 +117,7 @@ def transform(st: ImportState, g: int, gn: dict, where: str, extras: dict,
                     st.matrix16[g] = exact16.reshape(4, 4)
                 return exact.reshape(4, 3), IDENTITY
         if carried_above is IDENTITY or np.array_equal(carried_above, IDENTITY):
-            if not np.all(np.abs(sod) <= FLOAT32_MAX):
+            if not (np.abs(sod) <= FLOAT32_MAX).all():
                 raise fail(where, "the transform is not finite (in float32)")
             return sod.astype("<f4"), IDENTITY
     return baked(st, sod, trs, carried_above, where)
@@ -151,7 +151,7 @@ def local(st: ImportState, gn: dict, where: str) -> tuple[np.ndarray, Any, np.nd
 def baked(st: ImportState, sod: np.ndarray, trs: Any, carried_above: np.ndarray, where: str) -> tuple[np.ndarray, np.ndarray]:
     """The rotation and position of ``sod`` after what is carried from above, and what this
     node carries down (scale, shear, mirror)."""
-    if carried_above is IDENTITY and trs is not None and (trs[2] is ONE3 or bool(np.all(trs[2] == 1))):
+    if carried_above is IDENTITY and trs is not None and (trs[2] is ONE3 or bool((trs[2] == 1).all())):
         return sod.astype("<f4"), IDENTITY  # no scale here or above: nothing to bake
     # bake: for row vectors a point maps to its parent as p @ L + t, and the parent's carried
     # part K follows, (p @ L + t) @ K; keep the rotation of L @ K, carry the rest down
@@ -163,7 +163,7 @@ def baked(st: ImportState, sod: np.ndarray, trs: Any, carried_above: np.ndarray,
         options = [(np.eye(3) - 2 * np.outer(u[:, k], u[:, k])) @ rotation for k in range(3)]
         rotation = max(options, key=np.trace)
     carried = lin @ rotation.T
-    if not (np.all(np.isfinite(rotation)) and np.all(np.abs(pos) <= FLOAT32_MAX)):
+    if not (np.isfinite(rotation).all() and (np.abs(pos) <= FLOAT32_MAX).all()):
         raise fail(where, "the transform is not finite (in float32)")
     if not np.allclose(carried, np.eye(3), atol=1e-6):
         st.notes.append(f"{where}: scale, shear or mirror of the transform baked into the vertices")
@@ -176,7 +176,7 @@ def matrix_agrees(exact: np.ndarray, trs: Any, sod: np.ndarray, first: dict[str,
     """Whether the exact matrix hint agrees with the node's TRS or matrix (``sod``: the node's
     transform as a SOD-frame MATRIX34, :func:`local`); a TRS part that an animation drives may
     instead equal the animation's first key (Blender writes that)."""
-    if not np.all(np.isfinite(exact)):
+    if not np.isfinite(exact).all():
         return trs is not None and agrees(trs[0], 0) and agrees(trs[1], [0, 0, 0, 1]) and agrees(trs[2], 1)
     if agrees(sod, exact):
         return True
