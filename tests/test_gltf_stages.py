@@ -181,3 +181,13 @@ def test_our_export_comes_back_through_the_stages_exactly():
     assert st.contract is not None
     assert sodschema.build(finish.read(st).sod) == CRUISER.read_bytes()
     assert st.notes == []
+
+
+@pytest.mark.parametrize("name, generic", [("Material.001", True), ("Image_0", True), ("texture0", True),
+                                           ("Material", True), ("12", True), ("defaultMaterial", True),
+                                           ("hull_paint", False), ("Duck", False), ("Cube_BaseColor", False),
+                                           ("team_hull", False)])
+def test_names_tells_a_tool_given_name_from_an_authors(name, generic):
+    from sodschema.gltf.importer.names import generic as is_generic
+
+    assert is_generic(name) is generic

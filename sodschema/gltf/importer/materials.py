@@ -51,7 +51,7 @@ def material_of(st: ImportState, prim: dict, where: str) -> Material:
     mat = r.item("materials", i)
     mw = f"materials[{i}]"
     extras = extras_of(mat)
-    name = specific(st, r.get(mat, "name", str, mw + ".name", ""), "material", i)
+    name = specific(st, r.get(mat, "name", str, mw + ".name", None), "material", i)
     pbr = r.get(mat, "pbrMetallicRoughness", dict, mw + ".pbrMetallicRoughness", {})
     colour = r.numbers(pbr, "baseColorFactor", 4, mw + ".pbrMetallicRoughness.baseColorFactor",
                        np.ones(4))

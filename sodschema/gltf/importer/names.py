@@ -22,12 +22,13 @@ def generic(name: str) -> bool:
     return GENERIC.match(name.strip()) is not None
 
 
-def specific(st: ImportState, name: str, kind: str, index: int) -> str:
+def specific(st: ImportState, name: str | None, kind: str, index: int) -> str:
     """``name`` where it is specific, else one made from the model's name: ``MODEL_NAME`` for a
-    generic name, ``MODEL_KINDi`` for none (``''`` or ``None``)."""
+    generic name, ``MODEL_KINDi`` for none (``None``, or blank). A file with the contract keeps
+    its names (``KINDi`` for none, as the import always named those)."""
     if st.contract is not None:
-        return name if name else f"{kind}{index}"
-    if not name or not name.strip():
+        return name if name is not None else f"{kind}{index}"
+    if name is None or not name.strip():
         return f"{st.model}_{kind}{index}"
     if generic(name):
         return f"{st.model}_{name.strip()}"
@@ -36,4 +37,4 @@ def specific(st: ImportState, name: str, kind: str, index: int) -> str:
 
 def node_name(st: ImportState, g: int) -> str:
     """The name of a glTF node that has none."""
-    return specific(st, "", "node", g)
+    return specific(st, None, "node", g)

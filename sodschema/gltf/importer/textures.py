@@ -99,7 +99,7 @@ def texture_name(st: ImportState, info: Any, where: str, *, bump: bool = False) 
     uri = r.get(img, "uri", str, iw + ".uri", None)
     if raw is None and uri is not None and not uri.startswith("data:"):
         raw = urllib.parse.unquote(uri)
-    name = safe_name(stem(specific(st, stem(raw or ""), "texture", source)))
+    name = safe_name(stem(specific(st, stem(raw) if raw else None, "texture", source)))
     if st.contract is None:
         taken, base, n = st.texture_names, name, 1
         while name.lower() in taken:
