@@ -600,3 +600,67 @@ def test_the_readme_command_installs_the_decoders():
     assert {"dracopy", "meshoptimizer", "anyascii"} <= needed
     assert os.path.isdir(Path(__import__("DracoPy").__file__).parent)
     assert from_gltf is not None
+
+
+# --------------------------------------------------------------------------------------------
+# hostile values in what this import newly reads
+
+
+def _everything_doc() -> Doc:
+    """One file of every new reading: a skin, morph targets, instances, a texture transform on
+    a second UV set, an emissive strength, vertex colours, a WebP texture, a normal map."""
+    d = _skinned_doc()
+    colour, normal = d.image("paint"), d.image("paint_normal")
+    d.doc.images.append(gl.Image(mimeType="image/webp", bufferView=d.view(
+        _encoded(Image.new("RGB", (4, 4), (1, 2, 3)), "WEBP", lossless=True))))
+    d.doc.textures[colour].extensions = {"EXT_texture_webp": {"source": len(d.doc.images) - 1}}
+    info = gl.TextureInfo(index=colour, texCoord=1, extensions={"KHR_texture_transform": {
+        "offset": [0.5, 0.0], "rotation": 0.3, "scale": [2.0, 2.0], "texCoord": 1}})
+    d.material("glow", emissiveFactor=[1.0, 1.0, 0.0], pbrMetallicRoughness=gl.PbrMetallicRoughness(
+        baseColorTexture=info), normalTexture=gl.NormalMaterialTexture(index=normal),
+        extensions={"KHR_materials_emissive_strength": {"emissiveStrength": 2.0}})
+    uv = TRIANGLE[:, :2]
+    m = d.mesh({"positions": TRIANGLE, "uv": uv, "material": 0,
+                "attributes": {"TEXCOORD_1": uv * 0.5, "COLOR_0": np.array([[255, 0, 0, 255]] * 3, np.uint8)},
+                "targets": [{"POSITION": [[0, 0, 1]] * 3}]}, name="all")
+    d.doc.meshes[m].weights = [0.25]
+    moves = d.accessor(np.array([[0, 0, 0], [3, 0, 0]], "<f4"), "VEC3")
+    turns = d.accessor(np.array([[0, 0, 0, 1], [0, 0.7071068, 0, 0.7071068]], "<f4"), "VEC4")
+    d.node("all", top=True, mesh=m, extensions={"EXT_mesh_gpu_instancing": {"attributes": {
+        "TRANSLATION": moves, "ROTATION": turns}}})
+    return d
+
+
+def test_the_file_of_every_new_reading_imports_and_validates():
+    result = _everything_doc().load(version="1.93")
+    sod = _accepted(result)
+    assert len(sod.nodes) >= 5
+    for word in ("posed by its skin", "morph target applied", "instances of EXT_mesh_gpu_instancing",
+                 "KHR_texture_transform applied", "emissive", "COLOR_0"):
+        assert any(word in n for n in result.notes), word
+
+
+def test_every_value_of_the_new_readings_replaced_by_the_wrong_kind_is_imported_or_a_sod_error():
+    """As the hostile sweep of ``tests/test_gltf_hostile.py``, over a file that has a skin,
+    morph targets, instances, texture transforms, emissive strength, vertex colours and WebP."""
+    from test_gltf_hostile import WRONG_VALUES, _finite, _leaves, _walk
+
+    from sodschema.base.errors import SodError
+
+    base = json.loads(_everything_doc().gltf())
+    cases = 0
+    for k, (path, _) in enumerate(_leaves(base)):
+        if not path or path.startswith(("asset", "buffers[0].uri")):
+            continue
+        for wrong in (WRONG_VALUES[k % len(WRONG_VALUES)], WRONG_VALUES[(k + 5) % len(WRONG_VALUES)]):
+            doc = json.loads(json.dumps(base))
+            target, last = _walk(doc, path)
+            target[last] = json.loads(json.dumps(wrong))
+            try:
+                result = from_gltf(json.dumps(doc).encode())
+            except SodError as exc:
+                assert exc.reason, (path, wrong)
+            else:
+                assert _finite(result.sod), (path, wrong)
+            cases += 1
+    assert cases > 300
