@@ -114,9 +114,10 @@ def prepare_seeds() -> Path:
     return SEEDS
 
 
-def _derived_seeds(name: str, derive) -> Path:
+def _derived_seeds(name: str, derive, extra=None) -> Path:
     """``fuzz/work/<name>``, filled once (a marker file says it is done) with what
-    ``derive(sod)`` makes of every seed that parses: ``(prefix, bytes)`` pairs."""
+    ``derive(sod)`` makes of every seed that parses: ``(prefix, bytes)`` pairs (and the pairs
+    ``extra()`` yields, if given)."""
     folder = WORK / name
     marker = folder / ".complete"
     if marker.exists():
@@ -135,6 +136,8 @@ def _derived_seeds(name: str, derive) -> Path:
             continue
         for prefix, data in derive(sod):
             _store(folder, data, prefix)
+    for prefix, data in (extra() if extra is not None else ()):
+        _store(folder, data, prefix)
     marker.write_text("")
     return folder
 
@@ -152,22 +155,44 @@ def prepare_json_seeds(max_size: int = 8192) -> Path:
 
 def prepare_gltf_seeds(max_size: int = 16384) -> Path:
     """Our GLB export of every seed that parses (and the same as glTF JSON with ``data:``
-    URIs), each at most ``max_size`` bytes."""
+    URIs), each at most ``max_size`` bytes; then the files of :mod:`fuzz.gltf_features`
+    (skins, morph targets, vertex colours, texture transforms, Draco, meshopt..., which our
+    export never writes) and the third-party models under ``$SOD_CORPUS/gltf`` (copied whole:
+    libFuzzer cuts what is over ``-max_len``)."""
+    return _derived_seeds("gltf-seeds", lambda sod: _exports(sod, max_size), _gltf_extra_seeds)
+
+
+def _gltf_extra_seeds():
+    """The glTF seeds made from no SOD file: feature files, the glTF regression inputs, then
+    the third-party models."""
+    from fuzz.gltf_features import feature_files
+
+    for name, data in feature_files():
+        yield "feature-" + name.replace(".", "-"), data
+    for path in sorted((ROOT / "tests" / "regressions").iterdir()):
+        if path.suffix.lower() in (".glb", ".gltf"):
+            yield "regression", path.read_bytes()
+    corpus = os.environ.get("SOD_CORPUS")
+    if corpus:
+        for path in sorted((Path(corpus) / "gltf").rglob("*")):
+            if path.is_file() and path.suffix.lower() in (".glb", ".gltf"):
+                yield "real", path.read_bytes()
+
+
+def _exports(sod, max_size: int) -> list[tuple[str, bytes]]:
+    """Our export of ``sod`` as GLB and as glTF JSON with a ``data:`` URI, those that fit."""
     import base64
     import json
 
     from sodschema.gltf import to_gltf
 
-    def derive(sod):
-        glb = to_gltf(sod, binary=True).files["model.glb"]
-        gltf = to_gltf(sod, binary=False).files
-        doc = json.loads(gltf["model.gltf"])
-        for buffer in doc.get("buffers", []):
-            buffer["uri"] = "data:application/octet-stream;base64," + base64.b64encode(gltf["model.bin"]).decode()
-        text = json.dumps(doc, separators=(",", ":")).encode()
-        return [(prefix, data) for prefix, data in (("glb", glb), ("gltf", text)) if len(data) <= max_size]
-
-    return _derived_seeds("gltf-seeds", derive)
+    glb = to_gltf(sod, binary=True).files["model.glb"]
+    gltf = to_gltf(sod, binary=False).files
+    doc = json.loads(gltf["model.gltf"])
+    for buffer in doc.get("buffers", []):
+        buffer["uri"] = "data:application/octet-stream;base64," + base64.b64encode(gltf["model.bin"]).decode()
+    text = json.dumps(doc, separators=(",", ":")).encode()
+    return [(prefix, data) for prefix, data in (("glb", glb), ("gltf", text)) if len(data) <= max_size]
 
 
 def gltf_dictionary() -> Path:
@@ -198,7 +223,9 @@ def gltf_dictionary() -> Path:
     tokens = [f'"{k}":' for k in sorted(keys)] + list(_JSON_TOKENS) + [
         "5120", "5121", "5122", "5123", "5125", "5126", "34962", "34963", "4294967295", "2147483648",
         '"SCALAR"', '"VEC2"', '"VEC3"', '"VEC4"', '"MAT4"', '"KHR_mesh_quantization"', '"data:"', '"../"',
-        '"byteStride":', '"sparse":', '"normalized":true', '"matrix":', "glTF", "JSON"]
+        '"byteStride":', '"sparse":', '"normalized":true', '"matrix":', "glTF", "JSON",
+        '"ATTRIBUTES"', '"TRIANGLES"', '"INDICES"', '"OCTAHEDRAL"', '"QUATERNION"', '"EXPONENTIAL"', '"LINEAR"',
+        '"STEP"', '"CUBICSPLINE"', '"translation"', '"rotation"', '"weights"', '"BLEND"', '"MASK"', '"image/webp"']
     path = WORK / "gltf.dict"
     path.write_text("".join(f"{json.dumps(t)}\n" for t in tokens))
     return path

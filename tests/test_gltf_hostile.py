@@ -557,3 +557,37 @@ def test_a_sod_file_given_to_the_import_is_named_as_one(tmp_path, capsys):
     assert main(["convert", str(disguised), "--to", "sod", "--force"]) == 1  # by its bytes
     assert "a SOD file, not glTF" in capsys.readouterr().err
     assert ship.read_bytes() == SHUTTLE.read_bytes() == disguised.read_bytes()  # the models are untouched
+
+
+_FEATURE_NOTES = {"skin": "posed by its skin", "morph": "morph targets applied", "colours": "COLOR_0",
+                  "textured": "KHR_texture_transform applied", "quantised": "baked into the vertices",
+                  "instanced": "instances of EXT_mesh_gpu_instancing", "names": "spelled 'Omega'"}
+"""What the import notes on each feature seed of the glTF fuzz target (``fuzz/gltf_features.py``)."""
+
+
+def test_the_fuzz_target_s_feature_seeds_reach_what_they_are_for():
+    """The seeds the glTF fuzz target adds to our exports each reach the reading they stand for
+    (a note of it, or for compressed geometry the vertices decoded from it) and pass the oracle."""
+    import sys
+
+    if str(REPO) not in sys.path:
+        sys.path.insert(0, str(REPO))
+    from fuzz import oracle
+    from fuzz.gltf_features import feature_files
+
+    seen = set()
+    for name, data in feature_files():
+        feature = name.split(".")[0]
+        seen.add(feature)
+        oracle.check_gltf(data)
+        result = from_gltf(data)
+        if feature in ("draco", "meshopt"):
+            doc = json.loads(data) if name.endswith(".gltf") else split(data)[0]
+            extension = "KHR_draco_mesh_compression" if feature == "draco" else "EXT_meshopt_compression"
+            assert extension in doc["extensionsRequired"]
+            (vertices,) = [n.mesh.vertices for n in result.sod.nodes if n.mesh is not None]
+            # the unit quad, X mirrored into the game's handedness: only the compressed data holds it
+            assert np.asarray(vertices).tolist() == [[0, 0, 0], [-1, 0, 0], [-1, 1, 0], [0, 1, 0]], (name, vertices)
+        elif feature != "all":
+            assert any(_FEATURE_NOTES[feature] in note for note in result.notes), (name, result.notes)
+    assert seen == {*_FEATURE_NOTES, "draco", "meshopt", "all"}
