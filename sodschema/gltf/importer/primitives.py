@@ -87,7 +87,7 @@ def primitive(st: ImportState, prim: dict, where: str, carried: np.ndarray, affi
     material = material_of(st, prim, where)
     uv = texcoords(st, attributes, material, n, where)
     if "COLOR_0" in attributes:
-        material = coloured(st, attributes.get("COLOR_0"), material, where)
+        material = coloured(st, vertex_colours(attributes, n, where), material, where)
     tris = triangles(st, attributes.indices(), n, mode, where)
     if not len(tris):
         return None
@@ -257,6 +257,18 @@ def skinned(st: ImportState, attributes: Attributes, position: np.ndarray, node:
     st.notes.append(f"{where}: posed by its skin's {words.count(len(joints), 'joint')} as the default scene "
                     "shows it, then the skin dropped (SOD has no skinning)")
     return local
+
+
+def vertex_colours(attributes: Attributes, n: int, where: str) -> np.ndarray:
+    """``COLOR_0`` as the specification allows it: VEC3 or VEC4 with the count of POSITION,
+    floats or normalised unsigned bytes or shorts (read as fractions)."""
+    c_path = f"{where}.attributes.COLOR_0"
+    colours = attributes.get("COLOR_0")
+    if colours.shape[0] != n or colours.shape[1] not in (3, 4):
+        raise fail(c_path, f"COLOR_0 must be VEC3 or VEC4 with the {words.count(n, 'element')} of POSITION")
+    if colours.dtype.kind != "f":
+        raise fail(c_path, "COLOR_0 must be floats or normalised unsigned bytes or shorts")
+    return colours
 
 
 def coloured(st: ImportState, colours: np.ndarray, material: Material, where: str) -> Material:
