@@ -23,7 +23,9 @@ number of executions is reached, and prints the sum::
     SOD_CORPUS=../shared/corpus python3 fuzz/harness.py --campaign 1000000 -max_len=2048
  Inputs libFuzzer finds interesting go to ``fuzz/work/corpus``, findings to
 ``fuzz/work/artifacts``. ``python3 fuzz/harness.py --replay FILE...`` runs the oracle on files
-without libFuzzer (what the regression test does).
+without libFuzzer (what the regression test does); ``python3 fuzz/harness.py --sweep`` replaces
+every JSON value of the glTF feature seeds by each of a list of edge values, through the glTF
+oracle, without libFuzzer.
 
 ``--target=json`` fuzzes the JSON reader instead (:func:`fuzz.oracle.check_json` on JSON text),
 seeded with the JSON form of the same seeds, with a dictionary of the schema's field names as
@@ -320,6 +322,55 @@ def test_one_input(data: bytes) -> None:
         _ORACLE.check(data)
 
 
+SWEEP_VALUES = (*range(48), 64, 255, 256, 65535, 65536, -1, 2 ** 31, 2 ** 32, 0.5, None, True, [], {},
+                "NONE", "OCTAHEDRAL", "QUATERNION", "EXPONENTIAL", "ATTRIBUTES", "TRIANGLES", "INDICES")
+"""What ``--sweep`` puts in place of each JSON value: indices into every table of the feature
+files (so that a reference names an object of another kind, which byte mutations rarely
+reach), the edges of counts, and values of the wrong kind."""
+
+
+def sweep_features() -> tuple[int, list[str]]:
+    """Every JSON value of every glTF feature file (:mod:`fuzz.gltf_features`, glTF form)
+    replaced in turn by each of :data:`SWEEP_VALUES`, through :func:`fuzz.oracle.check_gltf`;
+    returns the number of cases and one line per failing case."""
+    import json
+
+    from fuzz import oracle
+    from fuzz.gltf_features import feature_files
+
+    def leaves(value, path=()):
+        if isinstance(value, dict):
+            for k, v in value.items():
+                yield from leaves(v, (*path, k))
+        elif isinstance(value, list):
+            for i, v in enumerate(value):
+                yield from leaves(v, (*path, i))
+        else:
+            yield path
+
+    cases, failures = 0, []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for name, data in feature_files():
+            if not name.endswith(".gltf"):
+                continue
+            for path in leaves(json.loads(data)):
+                if not path or path[0] == "asset" or path[0] == "buffers" and path[-1] == "uri":
+                    continue
+                for value in SWEEP_VALUES:
+                    doc = json.loads(data)
+                    target = doc
+                    for part in path[:-1]:
+                        target = target[part]
+                    target[path[-1]] = value
+                    cases += 1
+                    try:
+                        oracle.check_gltf(json.dumps(doc).encode())
+                    except Exception as exc:  # noqa: BLE001  (any failure is reported, none stops the sweep)
+                        failures.append(f"{name} {'.'.join(map(str, path))} = {value!r}: {type(exc).__name__}: {exc}")
+    return cases, failures
+
+
 CHUNK = 100_000
 """Executions per libFuzzer run of a campaign."""
 
@@ -367,6 +418,12 @@ def main(argv: list[str]) -> None:
     if len(argv) > 2 and argv[1] == "--campaign":
         campaign(int(argv[2]), argv[3:])
         return
+    if len(argv) > 1 and argv[1] == "--sweep":
+        cases, failures = sweep_features()
+        for failure in failures:
+            print(failure)
+        print(f"{cases} cases, {len(failures)} failing")
+        raise SystemExit(1 if failures else 0)
     if len(argv) > 1 and argv[1] == "--replay":
         from fuzz import oracle
 
