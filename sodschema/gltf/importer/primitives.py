@@ -263,7 +263,7 @@ def coloured(st: ImportState, colours: np.ndarray, material: Material, where: st
     """What the game can hold of ``COLOR_0``: SOD has no vertex colours, so their mean (RGB)
     multiplies the material's diffuse colour, as a lighting material of its own; a note says
     so, and whether the colours varied (which the game cannot show)."""
-    rgb = colours[:, :3].astype(np.float64)
+    rgb = np.clip(colours[:, :3].astype(np.float64), 0.0, 1.0)  # colours are from 0 to 1 (integers normalised)
     mean = rgb.mean(axis=0)
     varied = float(np.max(np.abs(rgb - mean))) > 1 / 255
     base = material.colour if material.colour is not None else np.ones(4)
