@@ -16,7 +16,7 @@ from typing import NoReturn, Sequence
 from .. import __version__
 from .exits import EXIT_OK
 
-COMMANDS: tuple[str, ...] = ("info", "explain", "doc", "dump", "build", "convert", "render", "validate", "check", "generate")
+COMMANDS: tuple[str, ...] = ("info", "explain", "doc", "dump", "build", "convert", "render", "validate", "check", "generate", "blender")
 """Subcommand modules, in the order ``sod --help`` lists them."""
 
 

@@ -1,0 +1,642 @@
+"""The Blender scene as a SOD model, fitted over the file it was imported from.
+
+The scene keeps the JSON form of the file it came from (:mod:`sodschema.blender.importer`);
+each object keeps its place in the node list and fingerprints of what the import put into
+Blender. A piece whose fingerprint still matches is written with the file's exact values; a
+piece that changed is written from Blender (an edit wins). Objects without a place (made in
+Blender) become new nodes after the file's own, parents first; objects deleted in Blender
+leave the file with their animation. The result is checked for what a SOD file cannot hold
+(:class:`~sodschema.base.errors.SodError` naming the object) before anything is written.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import bpy
+import numpy as np
+from mathutils import Matrix, Quaternion, Vector
+
+from sodschema.base.errors import SodError
+from sodschema.derived.jsonform import from_json
+from sodschema.format.model import (
+    DEFAULT,
+    AnimationChannel,
+    ChannelType,
+    LightingMaterial,
+    Mesh,
+    Node,
+    NodeType,
+    Polygon,
+    Sod,
+    Texture,
+    VertexLightingGroup,
+)
+from sodschema.format.versions import version_named
+from sodschema.semantics.scene import diffuse_texture, matrix4, node_mesh
+from sodschema.semantics.versionconv import convert_version
+from sodschema.blender.fingerprint import (
+    TEXCOORD_ATTRIBUTE,
+    action_print,
+    base_colour,
+    basis_print,
+    material_print,
+    mesh_arrays,
+    mesh_print,
+)
+from sodschema.blender.frame import to_blender_matrix, to_blender_uv, to_sod_matrix, to_sod_points, to_sod_uv
+
+__all__ = ["scene_to_sod", "DEFAULT_VERSION", "LIMIT"]
+
+DEFAULT_VERSION = "1.8"
+"""The version a scene that was not imported is written as, unless another is asked for."""
+LIMIT = 0xFFFF
+"""The most of anything a SOD count (UINT16) can hold."""
+
+
+def scene_to_sod(context: Any, version: str | None = None) -> tuple[Sod, list[str]]:
+    """The scene of ``context`` as a :class:`Sod` of ``version`` (default: the version it was
+    imported from, else :data:`DEFAULT_VERSION`), and notes on what changed on the way (what a
+    version conversion dropped, meshes not written).
+
+    Raises:
+        SodError: the scene cannot be a SOD file; the message names the object.
+    """
+    return _Export(context).run(version)
+
+
+class _Export:
+    def __init__(self, context: Any) -> None:
+        self.context = context
+        self.scene = context.scene
+        self.notes: list[str] = []
+        state = self.scene.sod
+        self.stored: Sod | None = None
+        if state.file_json:
+            self.stored = from_json(json.loads(state.file_json))
+        self.file_id = state.file_id if self.stored is not None else ""
+        self._transforms: dict[int, np.ndarray | None] = {}
+
+    # ---------------------------------------------------------------- objects and their order
+
+    def _known(self, thing: Any, size: int) -> bool:
+        p = thing.sod
+        return bool(self.file_id) and p.file_id == self.file_id and 0 <= p.index < size
+
+    def _objects(self) -> list[Any]:
+        objs = [o for o in self.scene.objects if o.type in ("MESH", "EMPTY")]
+        size = len(self.stored.nodes) if self.stored is not None else 0
+        claimed: dict[int, Any] = {}
+        for o in sorted(objs, key=lambda o: (o.name != o.sod.blender_name, o.name)):
+            if self._known(o, size) and o.sod.index not in claimed:
+                claimed[o.sod.index] = o
+        self.known = {id(o): i for i, o in claimed.items()}
+        known = [claimed[i] for i in sorted(claimed)]
+        fresh = [o for o in objs if id(o) not in self.known]
+        fresh.sort(key=lambda o: (_depth(o), o.name))
+        return known + fresh
+
+    def _name(self, o: Any) -> str:
+        if id(o) in self.known and o.name == o.sod.blender_name:
+            return o.sod.name
+        if id(o) not in self.known and o.sod.name and o.sod.blender_name == o.name:
+            return o.sod.name
+        return o.name
+
+    # ---------------------------------------------------------------- the run
+
+    def run(self, version: str | None) -> tuple[Sod, list[str]]:
+        stored = self.stored
+        target = version or (stored.version if stored is not None else DEFAULT_VERSION)
+        version_named(target)  # an unknown version is a SodError here
+        base = stored.version if stored is not None else (target if _at_least(target, "1.4") else DEFAULT_VERSION)
+        self.version = base
+        self.context.view_layer.update()
+        objects = self._objects()
+        self.exported = {id(o) for o in objects}
+        self.names = {id(o): self._name(o) for o in objects}
+        self.world: dict[int, np.ndarray] = {}
+        self.exact: dict[int, bool] = {}
+        self.materials = _MaterialTable(self, objects)
+        stored_meshes = list(stored.meshes) if stored is not None and stored.meshes is not None else None
+        self.mesh_list = stored_meshes
+        nodes = []
+        for o in objects:
+            nodes.append(self._node(o))
+        channels, references = self._animation(objects)
+        fields: dict[str, Any] = {"version": base, "nodes": nodes,
+                                  "lighting_materials": self.materials.records(),
+                                  "animation_channels": channels, "animation_references": references}
+        if stored is not None:
+            fields.update(magic=stored.magic, legacy_table=stored.legacy_table, meshes=self.mesh_list)
+        sod = Sod(**fields)
+        for node in sod.nodes:  # a new mesh names its texture in the field its version has
+            mesh = node.mesh
+            wanted = getattr(mesh, "_wanted_texture", None)
+            if mesh is not None and wanted is not None:
+                _set_texture(mesh, wanted)
+        _check(sod, objects)
+        if target != base:
+            sod, losses = convert_version(sod, target)
+            self.notes += losses
+        return sod, self.notes
+
+    # ---------------------------------------------------------------- one node
+
+    def _node(self, o: Any) -> Node:
+        p = o.sod
+        known = id(o) in self.known
+        stored_node = self.stored.nodes[p.index] if known and self.stored is not None else None
+        kind = int(p.node_type) if (known or p.node_type >= 0) else (int(NodeType.MESH) if o.type == "MESH" else int(NodeType.NULL))
+        node = stored_node if stored_node is not None else Node(name=self.names[id(o)])
+        name = self.names[id(o)]
+        if node.name != name:
+            node.name = name
+        if int(node.node_type) != kind:
+            node.node_type = _node_type(kind)
+        node.parent = self._parent(o, stored_node)
+        transform = self._transform(o, stored_node)
+        if transform is not None:
+            node.local_transform = transform
+        is_mesh = kind == int(NodeType.MESH) or bool(node.mesh_name)
+        if o.type == "MESH" and is_mesh:
+            mesh = self._mesh(o, node)
+            if node.mesh_name and self.mesh_list is not None:
+                where = next((k for k, m in enumerate(self.mesh_list) if m.name == node.mesh_name), None)
+                if where is not None:
+                    self.mesh_list[where] = mesh
+            else:
+                node.mesh = mesh
+        else:
+            if o.type == "MESH" and len(o.data.polygons):
+                self.notes.append(f"object {o.name!r}: its mesh is not written, its node type is {kind}, not a mesh")
+            if node.mesh is not None and kind != int(NodeType.MESH):
+                node.mesh = None
+            if kind == int(NodeType.MESH) and node.mesh is None and not node.mesh_name:
+                node.mesh = Mesh()
+        if kind == int(NodeType.EMITTER):
+            if node.emitter != p.emitter:
+                node.emitter = p.emitter
+        elif node.emitter is not None:
+            node.emitter = None
+        return node
+
+    def _parent(self, o: Any, stored_node: Node | None) -> str:
+        parent = o.parent if o.parent is not None and id(o.parent) in self.exported else None
+        p = o.sod
+        if stored_node is not None:
+            if parent is None and p.parent_was == -1 and o.parent is None:
+                return stored_node.parent
+            if parent is not None and self.known.get(id(parent)) == p.parent_was >= 0:
+                assert self.stored is not None
+                if self.names[id(parent)] == self.stored.nodes[p.parent_was].name:
+                    return stored_node.parent
+        return self.names[id(parent)] if parent is not None else ""
+
+    def _parent_world(self, o: Any) -> np.ndarray:
+        parent = o.parent if o.parent is not None and id(o.parent) in self.exported else None
+        if parent is None:
+            return np.eye(4)
+        if id(parent) not in self.world:
+            self._transform(parent, self.stored.nodes[parent.sod.index] if id(parent) in self.known and self.stored else None)
+        return self.world[id(parent)]
+
+    def _transform(self, o: Any, stored_node: Node | None) -> np.ndarray | None:
+        """The node's local transform where Blender's differs from the file's (else ``None``);
+        records the node's world in Blender's frame."""
+        if id(o) in self.world:
+            return self._transforms.get(id(o))
+        parent_world = self._parent_world(o)
+        parent = o.parent if o.parent is not None and id(o.parent) in self.exported else None
+        parent_exact = parent is None or self.exact.get(id(parent), False)
+        p = o.sod
+        same_parent = stored_node is not None and (
+            (parent is None and p.parent_was == -1) or (parent is not None and self.known.get(id(parent)) == p.parent_was))
+        untouched = stored_node is not None and same_parent and (
+            basis_print(o) == p.basis_print or (p.channels and action_print(o) == p.action_print))
+        result = None
+        if untouched:
+            assert stored_node is not None
+            local = to_blender_matrix(matrix4(stored_node.local_transform))
+            self.exact[id(o)] = parent_exact
+        else:
+            world = _rigid(np.array(o.matrix_world, dtype=np.float64))
+            local = np.linalg.inv(parent_world) @ world
+            rows = to_sod_matrix(local).astype("<f4")
+            if stored_node is not None and np.asarray(stored_node.local_transform).size == 16:
+                full = np.zeros((4, 4), "<f4")
+                full[:, :3] = rows
+                full[3, 3] = 1.0
+                rows = full
+            result = rows
+            self.exact[id(o)] = False
+        self.world[id(o)] = parent_world @ local
+        self._transforms[id(o)] = result
+        return result
+
+    # ---------------------------------------------------------------- meshes
+
+    def _mesh(self, o: Any, node: Node) -> Mesh:
+        p = o.sod
+        known = id(o) in self.known
+        stored = node_mesh(self.stored, node) if known and self.stored is not None else None
+        modifiers = any(m.show_viewport for m in o.modifiers)
+        bake = None
+        if not self.exact.get(id(o), False):
+            bake = np.linalg.inv(self.world[id(o)]) @ np.array(o.matrix_world, dtype=np.float64)
+            if np.allclose(bake, np.eye(4), atol=1e-6 * max(1.0, float(np.abs(bake[:3, 3]).max()))):
+                bake = None
+        if stored is not None and not modifiers and bake is None and mesh_print(o.data) == p.mesh_print:
+            mesh = stored
+            self._fit_slots(o, mesh)
+        else:
+            mesh = self._rebuilt(o, stored, bake, modifiers)
+        self._fit_panel(o, mesh, known)
+        return mesh
+
+    def _fit_slots(self, o: Any, mesh: Mesh) -> None:
+        names = [self.materials.name_of(s.material) for s in o.material_slots]
+        if mesh.vertex_lighting_groups is not None:
+            for g, group in enumerate(mesh.vertex_lighting_groups):
+                if g < len(names) and names[g] is not None and group.lighting_material != names[g]:
+                    group.lighting_material = names[g]
+        elif mesh.lighting_material is not None and names and names[0] is not None and mesh.lighting_material != names[0]:
+            mesh.lighting_material = names[0]
+
+    def _fit_panel(self, o: Any, mesh: Mesh, known: bool) -> None:
+        p = o.sod
+        texture = p.texture if known or p.texture else _image_texture(o)
+        if known or texture:
+            if getattr(mesh, "_wanted_texture", None) is not None or diffuse_texture(mesh) != texture:
+                if mesh.texture is None and mesh.textures is None:
+                    mesh._wanted_texture = texture  # type: ignore[attr-defined]  # set once the version is fitted
+                else:
+                    _set_texture(mesh, texture)
+        if (known or p.texture_material) and mesh.texture_material is not None and p.texture_material != mesh.texture_material:
+            mesh.texture_material = p.texture_material
+        if known and mesh.cull_type is not None and int(p.cull_type) != int(mesh.cull_type):
+            mesh.cull_type = int(p.cull_type)
+
+    def _rebuilt(self, o: Any, stored: Mesh | None, bake: np.ndarray | None, modifiers: bool) -> Mesh:
+        evaluated = None
+        if modifiers:
+            depsgraph = self.context.evaluated_depsgraph_get()
+            evaluated = o.evaluated_get(depsgraph)
+            data = evaluated.to_mesh()
+        else:
+            data = o.data
+        try:
+            a = mesh_arrays(data, TEXCOORD_ATTRIBUTE)
+            triangles = _triangles(data, a) if stored is None or stored.vertex_lighting_groups is not None else None
+        finally:
+            if evaluated is not None:
+                evaluated.to_mesh_clear()
+        co = a["co"].astype(np.float64)
+        mirrored = False
+        if bake is not None:
+            co = (np.c_[co, np.ones(len(co))] @ bake.T)[:, :3]
+            mirrored = bool(np.linalg.det(bake[:3, :3]) < 0)
+        vertices = to_sod_points(co.astype(np.float32))
+        old = np.asarray(stored.texcoords, dtype="<f4").reshape(-1, 2) if stored is not None else np.zeros((0, 2), "<f4")
+        tc = a["texcoord"].astype(np.int64)
+        uv = a["uv"]
+        valid = (tc >= 0) & (tc < len(old))
+        expected = np.zeros_like(uv)
+        expected[valid] = to_blender_uv(old)[tc[valid]]
+        keep = valid & np.all(expected.view(np.uint32) == uv.view(np.uint32), axis=1)
+        index = tc.copy()
+        added = np.zeros((0, 2), "<f4")
+        if not keep.all():
+            fresh = to_sod_uv(uv[~keep])
+            added, inverse = np.unique(fresh.view(np.uint64).ravel(), return_inverse=True)
+            added = added.view("<f4").reshape(-1, 2)
+            index[~keep] = len(old) + inverse.ravel()
+        texcoords = np.concatenate([old, added]).astype("<f4")
+        mesh = stored if stored is not None else Mesh()
+        mesh.vertices = vertices
+        mesh.texcoords = texcoords
+        names = [self.materials.name_of(s.material) for s in o.material_slots] or [None]
+        names = [n if n is not None else "" for n in names]
+        if triangles is None:  # the oldest meshes: polygons as Blender holds them
+            corners = np.stack([a["vertex"], index], axis=1)
+            mesh.polygons = [Polygon(corners=corners[s:s + t][::-1] if mirrored else corners[s:s + t])
+                             for s, t in zip(a["start"], a["total"]) if t >= 3]
+            if mesh.lighting_material is not None:
+                mesh.lighting_material = names[0]
+            return mesh
+        loops, slots = triangles
+        if mirrored:
+            loops = loops[:, [0, 2, 1]]
+        faces = np.stack([a["vertex"][loops], index[loops]], axis=2)
+        slots = np.clip(slots, 0, len(names) - 1)
+        count = len(names)
+        if stored is not None and stored.vertex_lighting_groups is not None:
+            count = max(count, len(stored.vertex_lighting_groups))
+        groups = []
+        for g in range(count):
+            chosen = faces[slots == g]
+            if stored is None and not len(chosen) and count > 1:
+                continue
+            old_group = stored.vertex_lighting_groups[g] if stored is not None and g < len(stored.vertex_lighting_groups or []) else None
+            name = names[g] if g < len(names) else (old_group.lighting_material if old_group is not None else "")
+            group = old_group if old_group is not None else VertexLightingGroup()
+            group.lighting_material = name
+            group.faces = chosen.astype("<u2") if _fits(chosen) else chosen
+            groups.append(group)
+        mesh.vertex_lighting_groups = groups
+        mesh._source_object = o.name  # type: ignore[attr-defined]  # for the messages of _check
+        return mesh
+
+    # ---------------------------------------------------------------- animation
+
+    def _animation(self, objects: list[Any]) -> tuple[list | None, list | None]:
+        stored = self.stored
+        if stored is None:
+            return DEFAULT, DEFAULT
+        owner: dict[int, Any] = {}
+        for o in objects:
+            if id(o) in self.known and o.sod.channels:
+                for c in o.sod.channels.split(","):
+                    owner.setdefault(int(c), o)
+        kept_names = {self.names[id(o)] for o in objects}
+        renamed = {}
+        gone = set()
+        for o_index, node in enumerate(stored.nodes):
+            gone.add(node.name)
+        for o in objects:
+            if id(o) in self.known:
+                old = stored.nodes[self.known[id(o)]].name
+                gone.discard(old)
+                if self.names[id(o)] != old:
+                    renamed.setdefault(old, self.names[id(o)])
+        gone -= kept_names
+        channels = None
+        if stored.animation_channels is not None:
+            channels = []
+            for c, channel in enumerate(stored.animation_channels):
+                o = owner.get(c)
+                if o is None:
+                    if channel.node in gone:
+                        continue
+                    channels.append(channel)
+                    continue
+                if channel.node != self.names[id(o)]:
+                    channel.node = self.names[id(o)]
+                if action_print(o) != o.sod.action_print:
+                    self._resample(o, channel)
+                channels.append(channel)
+        references = None
+        if stored.animation_references is not None:
+            references = []
+            for ref in stored.animation_references:
+                if ref.node in gone:
+                    continue
+                if ref.node in renamed and ref.node not in kept_names:
+                    ref.node = renamed[ref.node]
+                references.append(ref)
+        return channels, references
+
+    def _resample(self, o: Any, channel: AnimationChannel) -> None:
+        action = o.animation_data.action if o.animation_data is not None else None
+        curves = {(fc.data_path, fc.array_index): fc for fc in (action.fcurves if action is not None else [])}
+        frames = sorted({float(k.co[0]) for fc in curves.values() for k in fc.keyframe_points})
+        if not frames:
+            return
+        old = len(channel.keys)
+        if old and len(frames) != old:
+            channel.period = np.float32(float(channel.period) * len(frames) / old)
+
+        def value(path: str, axis: int, frame: float, default: float) -> float:
+            fc = curves.get((path, axis))
+            return float(fc.evaluate(frame)) if fc is not None else default
+
+        if int(channel.channel_type) == ChannelType.SCALE:
+            channel.keys = np.array([value("scale", 0, f, 1.0) for f in frames], dtype="<f4")
+            return
+        keys = []
+        for f in frames:
+            loc = Vector([value("location", i, f, o.location[i]) for i in range(3)])
+            rot = Quaternion([value("rotation_quaternion", i, f, o.rotation_quaternion[i]) for i in range(4)]).normalized()
+            scale = Vector([value("scale", i, f, o.scale[i]) for i in range(3)])
+            m = Matrix.Translation(loc) @ rot.to_matrix().to_4x4() @ Matrix.Diagonal(scale.to_4d())
+            keys.append(to_sod_matrix(np.array(m, dtype=np.float64)))
+        channel.keys = np.array(keys, dtype="<f4")
+
+
+class _MaterialTable:
+    """The lighting materials: the file's, in its order (each from Blender where a Blender
+    material made from it changed), then those of materials made in Blender, in order of use."""
+
+    def __init__(self, export: _Export, objects: list[Any]) -> None:
+        self.export = export
+        stored = export.stored
+        self.stored = list(stored.lighting_materials) if stored is not None else []
+        size = len(self.stored)
+        self.by_index: dict[int, list[Any]] = {}
+        for m in bpy.data.materials:
+            if export._known(m, size):
+                self.by_index.setdefault(m.sod.index, []).append(m)
+        self.fresh: dict[str, LightingMaterial] = {}
+        self.record_names = {self._chosen_name(i): i for i in range(size)}
+
+    def _chosen(self, i: int) -> Any:
+        found = self.by_index.get(i, [])
+        return next((m for m in found if material_print(m) != m.sod.material_print), found[0] if found else None)
+
+    def _chosen_name(self, i: int) -> str:
+        m = self._chosen(i)
+        return self.stored[i].name if m is None else self._export_name(m)
+
+    @staticmethod
+    def _export_name(m: Any) -> str:
+        return m.sod.name if m.name == m.sod.blender_name else m.name
+
+    def name_of(self, m: Any) -> str | None:
+        """The lighting material a material slot's material stands for (None: an empty slot)."""
+        if m is None:
+            return None
+        if self.export._known(m, len(self.stored)):
+            return self._export_name(m) if m.sod.index >= 0 or m.name != m.sod.blender_name else m.sod.name
+        name = m.name
+        if name not in self.record_names and name not in self.fresh:
+            self.fresh[name] = self._new_record(m, name)
+        return name
+
+    def _new_record(self, m: Any, name: str) -> LightingMaterial:
+        p = m.sod
+        colour = base_colour(m)[:3]
+        record = LightingMaterial(name=name, diffuse=colour, ambient=[float(x) for x in p.ambient],
+                                  specular=[float(x) for x in p.specular], specular_power=np.float32(p.specular_power))
+        if p.lighting_model >= 0:
+            record.lighting_model = int(p.lighting_model)
+        return record
+
+    def records(self) -> list[LightingMaterial]:
+        out = []
+        for i, record in enumerate(self.stored):
+            m = self._chosen(i)
+            if m is not None and material_print(m) != m.sod.material_print:
+                _fit_material(record, m)
+                name = self._export_name(m)
+                if record.name != name:
+                    record.name = name
+            out.append(record)
+        return out + list(self.fresh.values())
+
+
+def _fit_material(record: LightingMaterial, m: Any) -> None:
+    p = m.sod
+    for field in ("ambient", "diffuse", "specular"):
+        value = np.array(getattr(p, field)[:], dtype="<f4")
+        if value.tobytes() != np.asarray(getattr(record, field), dtype="<f4").tobytes():
+            setattr(record, field, value)
+    shown = np.clip(np.nan_to_num(np.array(p.diffuse[:], dtype=np.float32)), 0.0, 1.0)
+    colour = base_colour(m)[:3]
+    if not np.array_equal(colour, shown):  # the node setup's colour was edited
+        record.diffuse = colour
+    power = np.float32(p.specular_power)
+    if power.tobytes() != np.float32(record.specular_power).tobytes():
+        record.specular_power = power
+    if int(p.lighting_model) >= 0 and int(p.lighting_model) != int(record.lighting_model):
+        record.lighting_model = int(p.lighting_model)
+    if record.extra is not None and int(p.extra) != int(record.extra):
+        record.extra = int(p.extra)
+
+
+# -------------------------------------------------------------------- helpers
+
+
+def _depth(o: Any) -> int:
+    d = 0
+    while o.parent is not None:
+        o = o.parent
+        d += 1
+    return d
+
+
+def _at_least(version: str, other: str) -> bool:
+    from sodschema.format.versions import VERSIONS
+
+    order = [v.name for v in VERSIONS]
+    return order.index(version) >= order.index(other)
+
+
+def _node_type(kind: int) -> Any:
+    try:
+        return NodeType(kind)
+    except ValueError:
+        return kind
+
+
+def _rigid(world: np.ndarray) -> np.ndarray:
+    """``world`` without scale or shear: its rotation (the nearest, by the polar decomposition)
+    and translation. What it leaves out is baked into the mesh."""
+    u, _, vt = np.linalg.svd(world[:3, :3])
+    r = u @ vt
+    if np.linalg.det(r) < 0:
+        u[:, -1] = -u[:, -1]
+        r = u @ vt
+    out = np.eye(4)
+    out[:3, :3] = r
+    out[:3, 3] = world[:3, 3]
+    return out
+
+
+def _triangles(data: Any, a: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Corner (loop) indices of each triangle, faces in order (a triangle as Blender holds it,
+    a quad or n-gon as Blender's triangulation of it), and each one's material slot."""
+    start, total, slot = a["start"], a["total"], a["slot"]
+    tris = total == 3
+    direct = start[tris][:, None] + np.arange(3)[None, :]
+    order = [np.flatnonzero(tris)]
+    pieces = [direct]
+    if np.any(total > 3):
+        data.calc_loop_triangles()
+        n = len(data.loop_triangles)
+        loops = np.zeros(n * 3, dtype=np.int32)
+        polygon = np.zeros(n, dtype=np.int32)
+        data.loop_triangles.foreach_get("loops", loops)
+        data.loop_triangles.foreach_get("polygon_index", polygon)
+        big = total[polygon] > 3
+        pieces.append(loops.reshape(-1, 3)[big])
+        order.append(polygon[big])
+    which = np.concatenate(order)
+    loops_all = np.concatenate(pieces).astype(np.int64)
+    sort = np.argsort(which, kind="stable")
+    return loops_all[sort], slot[which[sort]]
+
+
+def _fits(faces: np.ndarray) -> bool:
+    return not len(faces) or (faces.min() >= 0 and faces.max() <= LIMIT)
+
+
+def _image_texture(o: Any) -> str:
+    """The texture a mesh made in Blender names: the first image of its materials' node setups."""
+    for slot in o.material_slots:
+        m = slot.material
+        if m is None or not m.use_nodes or m.node_tree is None:
+            continue
+        for n in m.node_tree.nodes:
+            if n.type == "TEX_IMAGE" and n.image is not None:
+                return Path(bpy.path.abspath(n.image.filepath) or n.image.name).stem or n.image.name
+    return ""
+
+
+def _set_texture(mesh: Mesh, texture: str) -> None:
+    if mesh.textures is not None:
+        if mesh.textures:
+            if mesh.textures[0].name != texture:
+                mesh.textures[0].name = texture
+        elif texture:
+            mesh.textures = [Texture(name=texture)]
+            if mesh.mesh_flags is None:
+                mesh.mesh_flags = 0
+    elif mesh.texture is not None:
+        mesh.texture = texture
+
+
+def _check(sod: Sod, objects: list[Any]) -> None:
+    """What a SOD file cannot hold, named by the object: a name latin-1 cannot write, a count
+    or index over 65,535."""
+    by_node = {id(n): o for n, o in zip(sod.nodes, objects)}
+    if len(sod.nodes) > LIMIT:
+        raise SodError(f"the scene has {len(sod.nodes):,} objects to write; a SOD file holds at most {LIMIT:,} nodes")
+    for node in sod.nodes:
+        o = by_node.get(id(node))
+        label = f"object {o.name!r}" if o is not None else f"node {node.name!r}"
+        for what, text in (("name", node.name), ("parent name", node.parent), ("emitter name", node.emitter or "")):
+            _latin1(text, f"{label}: its {what}")
+        if not node.name:
+            raise SodError(f"{label}: a node needs a name")
+        mesh = node.mesh
+        if mesh is None:
+            continue
+        for what, text in (("texture", diffuse_texture(mesh)), ("texture material", mesh.texture_material or "")):
+            _latin1(text, f"{label}: its {what}")
+        for what, arr in (("vertices", mesh.vertices), ("texture coordinates", mesh.texcoords)):
+            if len(arr) > LIMIT:
+                raise SodError(f"{label}: {len(arr):,} {what}; a SOD mesh holds at most {LIMIT:,}")
+        for g in mesh.vertex_lighting_groups or []:
+            _latin1(g.lighting_material, f"{label}: its material name")
+            if len(g.faces) > LIMIT:
+                raise SodError(f"{label}: {len(g.faces):,} triangles of material {g.lighting_material!r}; "
+                               f"a SOD group holds at most {LIMIT:,}")
+            if not _fits(np.asarray(g.faces)):
+                raise SodError(f"{label}: a face indexes past {LIMIT:,}")
+        if mesh.vertex_lighting_groups is not None and len(mesh.vertex_lighting_groups) > LIMIT:
+            raise SodError(f"{label}: {len(mesh.vertex_lighting_groups):,} materials; a SOD mesh holds at most {LIMIT:,}")
+    for m in sod.lighting_materials:
+        _latin1(m.name, f"material {m.name!r}: its name")
+    if len(sod.lighting_materials) > LIMIT:
+        raise SodError(f"{len(sod.lighting_materials):,} materials; a SOD file holds at most {LIMIT:,}")
+
+
+def _latin1(text: str, where: str) -> None:
+    try:
+        text.encode("latin-1")
+    except UnicodeEncodeError as exc:
+        bad = text[exc.start]
+        raise SodError(f"{where} {text!r} has {bad!r} (U+{ord(bad):04X}), which a SOD name (one byte a character, "
+                       "latin-1) cannot hold") from None

@@ -1,0 +1,88 @@
+"""Blender side of the add-on tests: import SOD files, optionally edit the scene, export them.
+
+Runs in Blender 3.4 (``blender -b --factory-startup --python sod_addon.py -- JOBS.json``) and
+in Blender 4.5 as a module (``python sod_addon.py -- JOBS.json`` with ``bpy`` installed). The
+add-on is registered from the folder in ``SOD_ADDON_PATH`` (a checkout, or the ``vendor``
+folder of an installed add-on) unless ``SOD_ADDON_ENABLED`` names an add-on already
+installed in Blender's user folder, which is then enabled as a user would.
+
+``JOBS.json`` is a list of jobs, each ``{"in": SOD or null, "out": SOD, "version": V or null,
+"edit": [...], "report": PATH or null}``; ``edit`` steps are in ``edits.py`` beside this file.
+Each job prints ``SODJOB ok OUT SECONDS`` (the import's time) or ``SODJOB error OUT: WHY``, so one
+broken file does not stop the others; the export's reports are printed as ``SODREPORT``.
+"""
+
+import json
+import os
+import sys
+import time
+import traceback
+
+import bpy
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import edits  # noqa: E402
+
+
+def enable():
+    module = os.environ.get("SOD_ADDON_ENABLED")
+    if module:
+        import addon_utils
+
+        addon_utils.enable(module, default_set=True)
+        return
+    sys.path.insert(0, os.environ["SOD_ADDON_PATH"])
+    import sodschema.blender
+
+    sodschema.blender.register()
+
+
+def clear():
+    for objects in (bpy.data.objects, bpy.data.meshes, bpy.data.materials, bpy.data.actions,
+                    bpy.data.collections, bpy.data.images):
+        bpy.data.batch_remove(list(objects))
+    scene = bpy.context.scene
+    scene.sod.file_json = ""
+    scene.sod.file_id = ""
+    scene.sod.version = ""
+
+
+def run(job):
+    clear()
+    seconds = 0.0
+    if job.get("in"):
+        started = time.perf_counter()
+        result = bpy.ops.import_scene.sod(filepath=job["in"], **job.get("import", {}))
+        seconds = time.perf_counter() - started
+        if result != {"FINISHED"}:
+            raise RuntimeError(f"import gave {result}")
+    done = edits.apply(job.get("edit") or [])
+    options = {"version": job["version"]} if job.get("version") else {}
+    result = bpy.ops.export_scene.sod(filepath=job["out"], **options)
+    if job.get("report"):
+        with open(job["report"], "w") as f:
+            json.dump({"done": done, "result": sorted(result), "objects": edits.describe()}, f)
+    return seconds
+
+
+def main():
+    enable()
+    jobs_file = sys.argv[sys.argv.index("--") + 1]
+    with open(jobs_file) as f:
+        jobs = json.load(f)
+    for job in jobs:
+        try:
+            seconds = run(job)
+        except Exception as exc:  # report and go on with the next file
+            traceback.print_exc()
+            print(f"SODJOB error {job['out']}: {type(exc).__name__}: {exc}", flush=True)
+        else:
+            print(f"SODJOB ok {job['out']} {seconds:.4f}", flush=True)
+
+
+main()
+if os.environ.get("SOD_HARD_EXIT"):  # Blender as a Python module can hang on its way out
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
