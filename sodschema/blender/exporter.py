@@ -78,6 +78,9 @@ class _Export:
             self.stored = from_json(json.loads(state.file_json))
         self.file_id = state.file_id if self.stored is not None else ""
         self._transforms: dict[int, np.ndarray | None] = {}
+        self.wanted_textures: dict[int, str] = {}
+        self.stored_names = [n.name for n in self.stored.nodes] if self.stored is not None else []
+        """The file's node names (the export renames its nodes in place)."""
 
     # ---------------------------------------------------------------- objects and their order
 
@@ -92,16 +95,16 @@ class _Export:
         for o in sorted(objs, key=lambda o: (o.name != o.sod.blender_name, o.name)):
             if self._known(o, size) and o.sod.index not in claimed:
                 claimed[o.sod.index] = o
-        self.known = {id(o): i for i, o in claimed.items()}
+        self.known = {_key(o): i for i, o in claimed.items()}
         known = [claimed[i] for i in sorted(claimed)]
-        fresh = [o for o in objs if id(o) not in self.known]
+        fresh = [o for o in objs if _key(o) not in self.known]
         fresh.sort(key=lambda o: (_depth(o), o.name))
         return known + fresh
 
     def _name(self, o: Any) -> str:
-        if id(o) in self.known and o.name == o.sod.blender_name:
+        if _key(o) in self.known and o.name == o.sod.blender_name:
             return o.sod.name
-        if id(o) not in self.known and o.sod.name and o.sod.blender_name == o.name:
+        if _key(o) not in self.known and o.sod.name and o.sod.blender_name == o.name:
             return o.sod.name
         return o.name
 
@@ -115,8 +118,8 @@ class _Export:
         self.version = base
         self.context.view_layer.update()
         objects = self._objects()
-        self.exported = {id(o) for o in objects}
-        self.names = {id(o): self._name(o) for o in objects}
+        self.exported = {_key(o) for o in objects}
+        self.names = {_key(o): self._name(o) for o in objects}
         self.world: dict[int, np.ndarray] = {}
         self.exact: dict[int, bool] = {}
         self.materials = _MaterialTable(self, objects)
@@ -134,9 +137,8 @@ class _Export:
         sod = Sod(**fields)
         for node in sod.nodes:  # a new mesh names its texture in the field its version has
             mesh = node.mesh
-            wanted = getattr(mesh, "_wanted_texture", None)
-            if mesh is not None and wanted is not None:
-                _set_texture(mesh, wanted)
+            if mesh is not None and self.wanted_textures.get(id(mesh)):
+                _set_texture(mesh, self.wanted_textures[id(mesh)])
         _check(sod, objects)
         if target != base:
             sod, losses = convert_version(sod, target)
@@ -147,11 +149,11 @@ class _Export:
 
     def _node(self, o: Any) -> Node:
         p = o.sod
-        known = id(o) in self.known
+        known = _key(o) in self.known
         stored_node = self.stored.nodes[p.index] if known and self.stored is not None else None
         kind = int(p.node_type) if (known or p.node_type >= 0) else (int(NodeType.MESH) if o.type == "MESH" else int(NodeType.NULL))
-        node = stored_node if stored_node is not None else Node(name=self.names[id(o)])
-        name = self.names[id(o)]
+        node = stored_node if stored_node is not None else Node(name=self.names[_key(o)])
+        name = self.names[_key(o)]
         if node.name != name:
             node.name = name
         if int(node.node_type) != kind:
@@ -184,43 +186,43 @@ class _Export:
         return node
 
     def _parent(self, o: Any, stored_node: Node | None) -> str:
-        parent = o.parent if o.parent is not None and id(o.parent) in self.exported else None
+        parent = o.parent if o.parent is not None and _key(o.parent) in self.exported else None
         p = o.sod
         if stored_node is not None:
             if parent is None and p.parent_was == -1 and o.parent is None:
                 return stored_node.parent
-            if parent is not None and self.known.get(id(parent)) == p.parent_was >= 0:
+            if parent is not None and self.known.get(_key(parent)) == p.parent_was >= 0:
                 assert self.stored is not None
-                if self.names[id(parent)] == self.stored.nodes[p.parent_was].name:
+                if self.names[_key(parent)] == self.stored_names[p.parent_was]:
                     return stored_node.parent
-        return self.names[id(parent)] if parent is not None else ""
+        return self.names[_key(parent)] if parent is not None else ""
 
     def _parent_world(self, o: Any) -> np.ndarray:
-        parent = o.parent if o.parent is not None and id(o.parent) in self.exported else None
+        parent = o.parent if o.parent is not None and _key(o.parent) in self.exported else None
         if parent is None:
             return np.eye(4)
-        if id(parent) not in self.world:
-            self._transform(parent, self.stored.nodes[parent.sod.index] if id(parent) in self.known and self.stored else None)
-        return self.world[id(parent)]
+        if _key(parent) not in self.world:
+            self._transform(parent, self.stored.nodes[parent.sod.index] if _key(parent) in self.known and self.stored else None)
+        return self.world[_key(parent)]
 
     def _transform(self, o: Any, stored_node: Node | None) -> np.ndarray | None:
         """The node's local transform where Blender's differs from the file's (else ``None``);
         records the node's world in Blender's frame."""
-        if id(o) in self.world:
-            return self._transforms.get(id(o))
+        if _key(o) in self.world:
+            return self._transforms.get(_key(o))
         parent_world = self._parent_world(o)
-        parent = o.parent if o.parent is not None and id(o.parent) in self.exported else None
-        parent_exact = parent is None or self.exact.get(id(parent), False)
+        parent = o.parent if o.parent is not None and _key(o.parent) in self.exported else None
+        parent_exact = parent is None or self.exact.get(_key(parent), False)
         p = o.sod
         same_parent = stored_node is not None and (
-            (parent is None and p.parent_was == -1) or (parent is not None and self.known.get(id(parent)) == p.parent_was))
+            (parent is None and p.parent_was == -1) or (parent is not None and self.known.get(_key(parent)) == p.parent_was))
         untouched = stored_node is not None and same_parent and (
             basis_print(o) == p.basis_print or (p.channels and action_print(o) == p.action_print))
         result = None
         if untouched:
             assert stored_node is not None
             local = to_blender_matrix(matrix4(stored_node.local_transform))
-            self.exact[id(o)] = parent_exact
+            self.exact[_key(o)] = parent_exact
         else:
             world = _rigid(np.array(o.matrix_world, dtype=np.float64))
             local = np.linalg.inv(parent_world) @ world
@@ -231,21 +233,21 @@ class _Export:
                 full[3, 3] = 1.0
                 rows = full
             result = rows
-            self.exact[id(o)] = False
-        self.world[id(o)] = parent_world @ local
-        self._transforms[id(o)] = result
+            self.exact[_key(o)] = False
+        self.world[_key(o)] = parent_world @ local
+        self._transforms[_key(o)] = result
         return result
 
     # ---------------------------------------------------------------- meshes
 
     def _mesh(self, o: Any, node: Node) -> Mesh:
         p = o.sod
-        known = id(o) in self.known
+        known = _key(o) in self.known
         stored = node_mesh(self.stored, node) if known and self.stored is not None else None
         modifiers = any(m.show_viewport for m in o.modifiers)
         bake = None
-        if not self.exact.get(id(o), False):
-            bake = np.linalg.inv(self.world[id(o)]) @ np.array(o.matrix_world, dtype=np.float64)
+        if not self.exact.get(_key(o), False):
+            bake = np.linalg.inv(self.world[_key(o)]) @ np.array(o.matrix_world, dtype=np.float64)
             if np.allclose(bake, np.eye(4), atol=1e-6 * max(1.0, float(np.abs(bake[:3, 3]).max()))):
                 bake = None
         if stored is not None and not modifiers and bake is None and mesh_print(o.data) == p.mesh_print:
@@ -268,12 +270,10 @@ class _Export:
     def _fit_panel(self, o: Any, mesh: Mesh, known: bool) -> None:
         p = o.sod
         texture = p.texture if known or p.texture else _image_texture(o)
-        if known or texture:
-            if getattr(mesh, "_wanted_texture", None) is not None or diffuse_texture(mesh) != texture:
-                if mesh.texture is None and mesh.textures is None:
-                    mesh._wanted_texture = texture  # type: ignore[attr-defined]  # set once the version is fitted
-                else:
-                    _set_texture(mesh, texture)
+        if not known:
+            self.wanted_textures[id(mesh)] = texture  # set once the Sod has fitted the mesh to its version
+        elif diffuse_texture(mesh) != texture:
+            _set_texture(mesh, texture)
         if (known or p.texture_material) and mesh.texture_material is not None and p.texture_material != mesh.texture_material:
             mesh.texture_material = p.texture_material
         if known and mesh.cull_type is not None and int(p.cull_type) != int(mesh.cull_type):
@@ -346,7 +346,6 @@ class _Export:
             group.faces = chosen.astype("<u2") if _fits(chosen) else chosen
             groups.append(group)
         mesh.vertex_lighting_groups = groups
-        mesh._source_object = o.name  # type: ignore[attr-defined]  # for the messages of _check
         return mesh
 
     # ---------------------------------------------------------------- animation
@@ -357,20 +356,19 @@ class _Export:
             return DEFAULT, DEFAULT
         owner: dict[int, Any] = {}
         for o in objects:
-            if id(o) in self.known and o.sod.channels:
+            if _key(o) in self.known and o.sod.channels:
                 for c in o.sod.channels.split(","):
                     owner.setdefault(int(c), o)
-        kept_names = {self.names[id(o)] for o in objects}
+        kept_names = {self.names[_key(o)] for o in objects}
         renamed = {}
         gone = set()
-        for o_index, node in enumerate(stored.nodes):
-            gone.add(node.name)
+        gone.update(self.stored_names)
         for o in objects:
-            if id(o) in self.known:
-                old = stored.nodes[self.known[id(o)]].name
+            if _key(o) in self.known:
+                old = self.stored_names[self.known[_key(o)]]
                 gone.discard(old)
-                if self.names[id(o)] != old:
-                    renamed.setdefault(old, self.names[id(o)])
+                if self.names[_key(o)] != old:
+                    renamed.setdefault(old, self.names[_key(o)])
         gone -= kept_names
         channels = None
         if stored.animation_channels is not None:
@@ -382,8 +380,8 @@ class _Export:
                         continue
                     channels.append(channel)
                     continue
-                if channel.node != self.names[id(o)]:
-                    channel.node = self.names[id(o)]
+                if channel.node != self.names[_key(o)]:
+                    channel.node = self.names[_key(o)]
                 if action_print(o) != o.sod.action_print:
                     self._resample(o, channel)
                 channels.append(channel)
@@ -457,8 +455,8 @@ class _MaterialTable:
         """The lighting material a material slot's material stands for (None: an empty slot)."""
         if m is None:
             return None
-        if self.export._known(m, len(self.stored)):
-            return self._export_name(m) if m.sod.index >= 0 or m.name != m.sod.blender_name else m.sod.name
+        if self.export.file_id and m.sod.file_id == self.export.file_id:
+            return self._export_name(m)
         name = m.name
         if name not in self.record_names and name not in self.fresh:
             self.fresh[name] = self._new_record(m, name)
@@ -506,6 +504,12 @@ def _fit_material(record: LightingMaterial, m: Any) -> None:
 
 
 # -------------------------------------------------------------------- helpers
+
+
+def _key(o: Any) -> int:
+    """A Blender object's identity for the export's tables (its Python wrappers are made
+    anew on each access, so ``id`` would not do)."""
+    return int(o.as_pointer())
 
 
 def _depth(o: Any) -> int:

@@ -208,7 +208,8 @@ class EXPORT_SCENE_OT_sod(bpy.types.Operator, ExportHelper):
             self.report({"WARNING"}, note)
         findings = validate(sod)
         for f in findings:
-            level = {"error": "ERROR", "warning": "WARNING"}.get(f.severity, "INFO")
+            # an error finding is a warning to Blender: an ERROR report makes the operator fail
+            level = "WARNING" if f.severity in ("error", "warning") else "INFO"
             self.report({level}, f"{f.code} {f.path}: {f.message}" if f.path else f"{f.code}: {f.message}")
         if self.check_only:
             return {"FINISHED"}

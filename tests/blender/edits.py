@@ -1,6 +1,11 @@
-"""Edits the add-on tests make in Blender, by name (run inside Blender; see sod_addon.py)."""
+"""Edits the add-on tests make in Blender, one function per step (run inside Blender by
+sod_addon.py): ``{"do": "move_vertex", "object": NAME, ...}`` calls ``_move_vertex(object=NAME, ...)``.
+Objects are found by their SOD name and place in the file (``index``) where given, since
+Blender's names may differ from the file's."""
 
+import bmesh
 import bpy
+from mathutils import Matrix
 
 
 def apply(steps):
@@ -11,4 +16,177 @@ def apply(steps):
 
 
 def describe():
-    return {o.name: {"type": o.type, "parent": o.parent.name if o.parent else None} for o in bpy.data.objects}
+    out = {}
+    for o in bpy.data.objects:
+        entry = {"type": o.type, "parent": o.parent.name if o.parent else None, "sod_name": o.sod.name,
+                 "world_position": list(o.matrix_world.translation),
+                 "collections": [c.name for c in o.users_collection],
+                 "hidden": any(c.hide_viewport for c in o.users_collection),
+                 "display": o.empty_display_type if o.type == "EMPTY" else None,
+                 "materials": sorted({s.material.name for s in o.material_slots if s.material})}
+        if o.type == "MESH":
+            depsgraph = bpy.context.evaluated_depsgraph_get()
+            mesh = o.evaluated_get(depsgraph).to_mesh()
+            mesh.calc_loop_triangles()
+            entry["triangles"] = len(mesh.loop_triangles)
+            corners = [o.matrix_world @ v.co for v in mesh.vertices]
+            entry["bounds"] = [[min(c[i] for c in corners) for i in range(3)], [max(c[i] for c in corners) for i in range(3)]] if corners else None
+            o.evaluated_get(depsgraph).to_mesh_clear()
+        out[o.name] = entry
+    return out
+
+
+def _object(index):
+    return next(o for o in bpy.data.objects if o.sod.index == index)
+
+
+def _move_vertex(index, vertex, by):
+    o = _object(index)
+    v = o.data.vertices[vertex]
+    for axis in range(3):
+        v.co[axis] += by[axis]
+    return {"moved": o.name}
+
+
+def _base_colour(material_index, rgb):
+    m = next(m for m in bpy.data.materials if m.sod.index == material_index)
+    node = next(n for n in m.node_tree.nodes if n.type == "BSDF_PRINCIPLED")
+    node.inputs["Base Color"].default_value = [*rgb, 1.0]
+    return {"coloured": m.name}
+
+
+def _rename(index, to):
+    o = _object(index)
+    o.name = to
+    return {"renamed": o.name}
+
+
+def _set_node(index, **values):
+    o = _object(index)
+    for key, value in values.items():
+        setattr(o.sod, key, value)
+    return {"set": o.name}
+
+
+def _set_material(material_index, **values):
+    m = next(m for m in bpy.data.materials if m.sod.index == material_index)
+    for key, value in values.items():
+        setattr(m.sod, key, value)
+    return {"set": m.name}
+
+
+def _add_hardpoint(parent, name, location):
+    o = bpy.data.objects.new(name, None)
+    o.empty_display_type = "SINGLE_ARROW"
+    bpy.context.scene.collection.objects.link(o)
+    o.parent = _object(parent)
+    o.location = location
+    return {"added": o.name}
+
+
+def _add_mesh(parent, name, size):
+    mesh = bpy.data.meshes.new(name)
+    bm = bmesh.new()
+    bmesh.ops.create_cube(bm, size=size)
+    bm.to_mesh(mesh)
+    bm.free()
+    o = bpy.data.objects.new(name, mesh)
+    bpy.context.scene.collection.objects.link(o)
+    o.parent = _object(parent)
+    return {"added": o.name}
+
+
+def _delete_tree(index):
+    top = _object(index)
+    gone = [top, *top.children_recursive] if hasattr(top, "children_recursive") else [top]
+    names = [o.sod.index for o in gone]
+    for o in gone:
+        bpy.data.objects.remove(o)
+    return {"deleted": names}
+
+
+def _name_object(index, to):
+    o = _object(index)
+    o.name = to
+    return {"named": o.name}
+
+
+def _new_object(name, kind="EMPTY"):
+    data = bpy.data.meshes.new(name) if kind == "MESH" else None
+    o = bpy.data.objects.new(name, data)
+    bpy.context.scene.collection.objects.link(o)
+    return {"added": o.name}
+
+
+def _new_ship(image):
+    """A small ship made from nothing: a subdivided, non-uniformly scaled saucer with quads and
+    an n-gon, a mirrored nacelle pair by a modifier, three materials (one with an image
+    texture), hardpoint empties and a parent hierarchy."""
+    scene = bpy.context.scene
+
+    def material(name, rgb, texture=None):
+        m = bpy.data.materials.new(name)
+        m.use_nodes = True
+        bsdf = next(n for n in m.node_tree.nodes if n.type == "BSDF_PRINCIPLED")
+        bsdf.inputs["Base Color"].default_value = [*rgb, 1.0]
+        if texture:
+            img = bpy.data.images.new(texture, 8, 8)
+            img.filepath_raw = image
+            img.file_format = "PNG"
+            img.pixels = [0.5, 0.5, 0.8, 1.0] * 64
+            img.save()
+            node = m.node_tree.nodes.new("ShaderNodeTexImage")
+            node.image = img
+            m.node_tree.links.new(node.outputs["Color"], bsdf.inputs["Base Color"])
+        return m
+
+    hull = material("fed_hull", (0.7, 0.7, 0.75), texture="ship_hull")
+    stripe = material("team_stripe", (0.8, 0.1, 0.1))
+    glow = material("engine_glow", (0.9, 0.5, 0.1))
+
+    root = bpy.data.objects.new("ship", None)
+    scene.collection.objects.link(root)
+
+    mesh = bpy.data.meshes.new("saucer")
+    bm = bmesh.new()
+    bmesh.ops.create_circle(bm, cap_ends=True, radius=1.0, segments=12)  # one n-gon
+    bmesh.ops.create_cube(bm, size=0.5)  # quads
+    bm.to_mesh(mesh)
+    bm.free()
+    mesh.materials.append(hull)
+    mesh.materials.append(stripe)
+    for poly in mesh.polygons:
+        poly.material_index = 1 if poly.loop_total == 4 and poly.index % 2 else 0
+    mesh.uv_layers.new(name="UVMap")
+    saucer = bpy.data.objects.new("saucer", mesh)
+    scene.collection.objects.link(saucer)
+    saucer.parent = root
+    saucer.location = (0.0, 0.5, 0.2)
+    saucer.scale = (2.0, 1.5, 0.5)
+    saucer.modifiers.new("subdivide", "SUBSURF").levels = 1
+
+    nmesh = bpy.data.meshes.new("nacelle")
+    bm = bmesh.new()
+    bmesh.ops.create_cube(bm, size=1.0, matrix=Matrix.Translation((0.8, 0.0, 0.0)))
+    bm.to_mesh(nmesh)
+    bm.free()
+    nmesh.materials.append(glow)
+    nacelle = bpy.data.objects.new("nacelles", nmesh)
+    scene.collection.objects.link(nacelle)
+    nacelle.parent = root
+    nacelle.location = (0.0, -1.0, 0.0)
+    nacelle.scale = (0.2, 1.0, 0.2)
+    mirror = nacelle.modifiers.new("mirror", "MIRROR")
+    mirror.use_axis = (True, False, False)
+    nacelle.modifiers.new("offset", "DISPLACE").strength = 0.0  # a modifier that changes nothing
+
+    hardpoints = bpy.data.objects.new("hardpoints", None)
+    scene.collection.objects.link(hardpoints)
+    hardpoints.parent = root
+    for i, where in enumerate([(0.5, 1.5, 0.3), (-0.5, 1.5, 0.3), (0.0, -1.8, 0.1)]):
+        hp = bpy.data.objects.new(f"hp{i + 1:02d}", None)
+        hp.empty_display_type = "SINGLE_ARROW"
+        scene.collection.objects.link(hp)
+        hp.parent = hardpoints
+        hp.location = where
+    return {"built": "ship"}

@@ -3,8 +3,9 @@
 Runs in Blender 3.4 (``blender -b --factory-startup --python sod_addon.py -- JOBS.json``) and
 in Blender 4.5 as a module (``python sod_addon.py -- JOBS.json`` with ``bpy`` installed). The
 add-on is registered from the folder in ``SOD_ADDON_PATH`` (a checkout, or the ``vendor``
-folder of an installed add-on) unless ``SOD_ADDON_ENABLED`` names an add-on already
-installed in Blender's user folder, which is then enabled as a user would.
+folder of an installed add-on) unless ``SOD_ADDON_ENABLED`` names an add-on that must already
+be installed and enabled in Blender's preferences (by ``sod blender install`` or Install from
+disk), which is then only checked.
 
 ``JOBS.json`` is a list of jobs, each ``{"in": SOD or null, "out": SOD, "version": V or null,
 "edit": [...], "report": PATH or null}``; ``edit`` steps are in ``edits.py`` beside this file.
@@ -27,10 +28,9 @@ import edits  # noqa: E402
 
 def enable():
     module = os.environ.get("SOD_ADDON_ENABLED")
-    if module:
-        import addon_utils
-
-        addon_utils.enable(module, default_set=True)
+    if module:  # installed and enabled before this Blender started: check, do not enable it here
+        if module not in bpy.context.preferences.addons:
+            raise SystemExit(f"the add-on {module} is not enabled in this Blender's preferences")
         return
     sys.path.insert(0, os.environ["SOD_ADDON_PATH"])
     import sodschema.blender

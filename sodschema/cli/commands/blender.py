@@ -122,6 +122,9 @@ try:
     if os.path.isdir(where):
         shutil.rmtree(where)
     shutil.copytree({staged!r}, where)
+    bpy.utils.refresh_script_paths()  # a folder made just now is not on the path yet
+    if target not in sys.path:
+        sys.path.append(target)
     addon_utils.modules_refresh()
     module = addon_utils.enable({addon!r}, default_set=True, handle_error=None)
     if module is None or not hasattr(bpy.ops.import_scene, "sod"):
