@@ -27,7 +27,7 @@ from conftest import missing_tool as _missing
 import sodschema
 from sodschema.cli.commands.blender import blender_environment, stage
 from sodschema.format.model import Node, NodeType
-from sodschema.semantics.scene import world_matrices
+from sodschema.semantics.scene import Role, game_view, node_role, world_matrices
 
 HERE = Path(__file__).resolve().parent
 SCRIPT = HERE / "blender" / "sod_addon.py"
@@ -125,6 +125,19 @@ def edit_jobs(root: Path) -> dict[str, dict]:
     return jobs
 
 
+VIEW = "armada1/Fbattle.sod"
+"""Imported with the stock textures; its game view, levels of detail and hardpoints checked."""
+
+
+def names_model() -> sodschema.Sod:
+    """Names Blender cannot hold as they are: longer than its 63 bytes (in characters, and in
+    UTF-8 bytes only), repeated (as sprites are in real files), with a NUL."""
+    nodes = [Node(name="ship"), Node(name="x" * 100, parent="ship"), Node(name="\xe9" * 40, parent="ship"),
+             Node(name="redstrobe_03", parent="ship", node_type=NodeType.SPRITE),
+             Node(name="redstrobe_03", parent="ship", node_type=NodeType.SPRITE), Node(name="a\x00b", parent="ship")]
+    return sodschema.Sod(version="1.8", nodes=nodes)
+
+
 @pytest.fixture(scope="module", params=BLENDERS)
 def blender_run(request, tmp_path_factory):
     """Every corpus file, the edits and the new ship through one Blender; per job what it wrote."""
@@ -141,6 +154,13 @@ def blender_run(request, tmp_path_factory):
         jobs.append({"in": None, "out": str(root / f"ship-{version}.sod"), "version": version,
                      "edit": [{"do": "new_ship", "image": str(root / "ship_hull.png")}], "report": str(root / f"ship-{version}.json")})
     jobs.append({"in": None, "out": str(root / "snowman.sod"), "edit": [{"do": "new_object", "name": "Ship \u2603"}]})
+    names = root / "names.sod"
+    sodschema.save(names_model(), names)
+    jobs.append({"in": str(names), "out": str(root / "names-again.sod")})
+    jobs.append({"in": str(names), "out": str(root / "names-renamed.sod"), "edit": [{"do": "rename", "index": 1, "to": "short"}]})
+    textures = corpus_root() / "textures" / "armada1"
+    jobs.append({"in": str(corpus_root() / VIEW), "out": str(root / "view.sod"), "import": {"textures": str(textures)},
+                 "report": str(root / "view.json")})
     log = run_blender(which, jobs, root)
     status = {}
     for line in log.splitlines():
@@ -314,3 +334,31 @@ def test_a_name_latin1_cannot_hold_writes_nothing_and_says_which_object(blender_
     assert not out.exists()
     log = blender_run["log"]
     assert re.search(r"not written: object 'Ship \u2603'.*U\+2603", log), log[-2000:]
+
+
+def test_names_blender_cannot_hold_are_kept_and_a_rename_wins(blender_run):
+    original = sodschema.build(names_model())
+    assert _written(blender_run, str(blender_run["root"] / "names-again.sod")) == original
+    expected = names_model()
+    expected.nodes[1].name = "short"
+    assert _written(blender_run, str(blender_run["root"] / "names-renamed.sod")) == sodschema.build(expected)
+
+
+def test_the_game_view_shows_the_most_detailed_level_and_hides_the_rest(blender_run):
+    sod = sodschema.load(corpus_root() / VIEW)
+    assert _written(blender_run, str(blender_run["root"] / "view.sod")) == (corpus_root() / VIEW).read_bytes()
+    report = json.loads((blender_run["root"] / "view.json").read_text())
+    by_index = {e["index"]: e for e in report["objects"].values()}
+    shown = set(game_view(sod))
+    roles = {t.index: node_role(t) for root in sod.tree() for _, t in root.walk()}
+    assert len(by_index) == len(sod.nodes)
+    for i, node in enumerate(sod.nodes):
+        entry = by_index[i]
+        assert entry["sod_name"] == node.name
+        assert entry["hidden"] == (i not in shown), (i, node.name, entry["collections"])
+        if roles[i] == Role.HARDPOINT:
+            assert entry["display"] == "SINGLE_ARROW" and entry["show_name"], node.name
+    assert any("other LODs" in c for e in by_index.values() for c in e["collections"])
+    images = {name.lower() for e in by_index.values() for name in e["images"]}
+    textures = {n.mesh.texture.lower() for n in sod.nodes if n.mesh is not None and n.mesh.texture}
+    assert images and {Path(i).stem for i in images} <= textures

@@ -103,7 +103,7 @@ class _Export:
 
     def _name(self, o: Any) -> str:
         if _key(o) in self.known and o.name == o.sod.blender_name:
-            return o.sod.name
+            return _kept(o.sod.name, self.stored_names[self.known[_key(o)]])
         if _key(o) not in self.known and o.sod.name and o.sod.blender_name == o.name:
             return o.sod.name
         return o.name
@@ -179,8 +179,9 @@ class _Export:
             if kind == int(NodeType.MESH) and node.mesh is None and not node.mesh_name:
                 node.mesh = Mesh()
         if kind == int(NodeType.EMITTER):
-            if node.emitter != p.emitter:
-                node.emitter = p.emitter
+            emitter = _kept(p.emitter, node.emitter or "")
+            if node.emitter != emitter:
+                node.emitter = emitter
         elif node.emitter is not None:
             node.emitter = None
         return node
@@ -262,20 +263,23 @@ class _Export:
         names = [self.materials.name_of(s.material) for s in o.material_slots]
         if mesh.vertex_lighting_groups is not None:
             for g, group in enumerate(mesh.vertex_lighting_groups):
-                if g < len(names) and names[g] is not None and group.lighting_material != names[g]:
-                    group.lighting_material = names[g]
+                name = names[g] if g < len(names) else None
+                if name is not None and group.lighting_material != name:
+                    group.lighting_material = name
         elif mesh.lighting_material is not None and names and names[0] is not None and mesh.lighting_material != names[0]:
             mesh.lighting_material = names[0]
 
     def _fit_panel(self, o: Any, mesh: Mesh, known: bool) -> None:
         p = o.sod
-        texture = p.texture if known or p.texture else _image_texture(o)
+        texture = _kept(p.texture, diffuse_texture(mesh)) if known or p.texture else _image_texture(o)
         if not known:
             self.wanted_textures[id(mesh)] = texture  # set once the Sod has fitted the mesh to its version
         elif diffuse_texture(mesh) != texture:
             _set_texture(mesh, texture)
-        if (known or p.texture_material) and mesh.texture_material is not None and p.texture_material != mesh.texture_material:
-            mesh.texture_material = p.texture_material
+        if (known or p.texture_material) and mesh.texture_material is not None:
+            texture_material = _kept(p.texture_material, mesh.texture_material)
+            if texture_material != mesh.texture_material:
+                mesh.texture_material = texture_material
         if known and mesh.cull_type is not None and int(p.cull_type) != int(mesh.cull_type):
             mesh.cull_type = int(p.cull_type)
 
@@ -317,8 +321,8 @@ class _Export:
         mesh = stored if stored is not None else Mesh()
         mesh.vertices = vertices
         mesh.texcoords = texcoords
-        names = [self.materials.name_of(s.material) for s in o.material_slots] or [None]
-        names = [n if n is not None else "" for n in names]
+        names = [name if name is not None else "" for name in
+                 ([self.materials.name_of(s.material) for s in o.material_slots] or [None])]
         if triangles is None:  # the oldest meshes: polygons as Blender holds them
             corners = np.stack([a["vertex"], index], axis=1)
             mesh.polygons = [Polygon(corners=corners[s:s + t][::-1] if mirrored else corners[s:s + t])
@@ -332,14 +336,14 @@ class _Export:
         faces = np.stack([a["vertex"][loops], index[loops]], axis=2)
         slots = np.clip(slots, 0, len(names) - 1)
         count = len(names)
-        if stored is not None and stored.vertex_lighting_groups is not None:
-            count = max(count, len(stored.vertex_lighting_groups))
+        old_groups = (stored.vertex_lighting_groups if stored is not None else None) or []
+        count = max(count, len(old_groups))
         groups = []
         for g in range(count):
             chosen = faces[slots == g]
             if stored is None and not len(chosen) and count > 1:
                 continue
-            old_group = stored.vertex_lighting_groups[g] if stored is not None and g < len(stored.vertex_lighting_groups or []) else None
+            old_group = old_groups[g] if g < len(old_groups) else None
             name = names[g] if g < len(names) else (old_group.lighting_material if old_group is not None else "")
             group = old_group if old_group is not None else VertexLightingGroup()
             group.lighting_material = name
@@ -360,7 +364,7 @@ class _Export:
                 for c in o.sod.channels.split(","):
                     owner.setdefault(int(c), o)
         kept_names = {self.names[_key(o)] for o in objects}
-        renamed = {}
+        renamed: dict[str, str] = {}
         gone = set()
         gone.update(self.stored_names)
         for o in objects:
@@ -437,6 +441,7 @@ class _MaterialTable:
             if export._known(m, size):
                 self.by_index.setdefault(m.sod.index, []).append(m)
         self.fresh: dict[str, LightingMaterial] = {}
+        self.stored_names = [m.name for m in self.stored]
         self.record_names = {self._chosen_name(i): i for i in range(size)}
 
     def _chosen(self, i: int) -> Any:
@@ -447,9 +452,11 @@ class _MaterialTable:
         m = self._chosen(i)
         return self.stored[i].name if m is None else self._export_name(m)
 
-    @staticmethod
-    def _export_name(m: Any) -> str:
-        return m.sod.name if m.name == m.sod.blender_name else m.name
+    def _export_name(self, m: Any) -> str:
+        if m.name != m.sod.blender_name:
+            return m.name
+        i = m.sod.index
+        return _kept(m.sod.name, self.stored_names[i]) if 0 <= i < len(self.stored_names) else m.sod.name
 
     def name_of(self, m: Any) -> str | None:
         """The lighting material a material slot's material stands for (None: an empty slot)."""
@@ -465,8 +472,8 @@ class _MaterialTable:
     def _new_record(self, m: Any, name: str) -> LightingMaterial:
         p = m.sod
         colour = base_colour(m)[:3]
-        record = LightingMaterial(name=name, diffuse=colour, ambient=[float(x) for x in p.ambient],
-                                  specular=[float(x) for x in p.specular], specular_power=np.float32(p.specular_power))
+        record = LightingMaterial(name=name, diffuse=colour, ambient=np.array(p.ambient[:], dtype="<f4"),
+                                  specular=np.array(p.specular[:], dtype="<f4"), specular_power=np.float32(p.specular_power))
         if p.lighting_model >= 0:
             record.lighting_model = int(p.lighting_model)
         return record
@@ -504,6 +511,12 @@ def _fit_material(record: LightingMaterial, m: Any) -> None:
 
 
 # -------------------------------------------------------------------- helpers
+
+
+def _kept(shown: str, stored: str) -> str:
+    """The file's text where a Blender text property still shows it (Blender's strings end at
+    a NUL, which SOD names may hold), else the property's: an edit."""
+    return stored if shown == stored.split("\x00", 1)[0] else shown
 
 
 def _key(o: Any) -> int:

@@ -18,7 +18,7 @@ import numpy as np
 from mathutils import Matrix
 
 from sodschema.derived.jsonform import to_json
-from sodschema.format.model import ChannelType, NodeType, Sod
+from sodschema.format.model import ChannelType, Sod
 from sodschema.format.tree import TreeNode
 from sodschema.game.textures import TextureFolder
 from sodschema.semantics.scene import (
@@ -271,9 +271,9 @@ def _animation(sod: Sod, scene: Any, objects: list[Any]) -> None:
     fps = scene.render.fps / scene.render.fps_base
     by_object: dict[int, list[int]] = {}
     for c, channel in enumerate(channels):
-        i = first.get(channel.node)
-        if i is not None:
-            by_object.setdefault(i, []).append(c)
+        target = first.get(channel.node)
+        if target is not None:
+            by_object.setdefault(target, []).append(c)
     for i, found in by_object.items():
         obj = objects[i]
         obj.rotation_mode = "QUATERNION"
@@ -295,11 +295,11 @@ def _animation(sod: Sod, scene: Any, objects: list[Any]) -> None:
                 taken.add("matrix")
                 loc, rot, scale = [], [], []
                 for k in keys:
-                    l, r, s = _blender_matrix(k).decompose()
-                    loc.append(l[:])
-                    rot.append(r[:])
-                    scale.append(s[:])
-                curves = (("location", np.array(loc)), ("rotation_quaternion", np.array(rot)), ("scale", np.array(scale)))
+                    position, rotation, size = _blender_matrix(k).decompose()
+                    loc.append(position[:])
+                    rot.append(rotation[:])
+                    scale.append(size[:])
+                curves: tuple[tuple[str, np.ndarray], ...] = (("location", np.array(loc)), ("rotation_quaternion", np.array(rot)), ("scale", np.array(scale)))
             elif int(channel.channel_type) == ChannelType.SCALE and "scale" not in taken:
                 taken.add("scale")
                 values = keys.astype(np.float64).reshape(-1, 1).repeat(3, axis=1)

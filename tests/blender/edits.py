@@ -18,7 +18,10 @@ def apply(steps):
 def describe():
     out = {}
     for o in bpy.data.objects:
+        images = sorted({n.image.name for s in o.material_slots if s.material and s.material.node_tree
+                         for n in s.material.node_tree.nodes if n.type == "TEX_IMAGE" and n.image})
         entry = {"type": o.type, "parent": o.parent.name if o.parent else None, "sod_name": o.sod.name,
+                 "index": o.sod.index, "images": images, "show_name": o.show_name,
                  "world_position": list(o.matrix_world.translation),
                  "collections": [c.name for c in o.users_collection],
                  "hidden": any(c.hide_viewport for c in o.users_collection),

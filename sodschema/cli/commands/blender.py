@@ -80,7 +80,7 @@ def stage(folder: str | os.PathLike[str]) -> Path:
         except ImportError:
             raise AddonError(f"{name} is not installed in this Python ({sys.executable}), so it cannot go into "
                              "the add-on: pip install sodschema first") from None
-        shutil.copytree(Path(module.__file__).parent, vendor / name, ignore=_SKIP)
+        shutil.copytree(Path(str(module.__file__)).parent, vendor / name, ignore=_SKIP)
         licence = _licence(name)
         if licence is not None:
             (vendor / f"{name}-LICENSE").write_text(licence, encoding="utf-8")
