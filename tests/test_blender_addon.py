@@ -37,6 +37,8 @@ MOVE = ("armada1/Fbase.sod", "fleetops/fed_intrepidT.SOD")
 """Files edited in Blender: a vertex moved and a material's colour changed."""
 RETYPE = "armada1/Fbattle.sod"
 """Renamed and retyped nodes; a hidden level of detail deleted (a file with animation)."""
+KEYED = "armada1/Fmining.sod"
+"""A keyframe moved in Blender (a file whose matrix channels hold many keys)."""
 ADD = "fleetops/fed_intrepidT.SOD"
 """A hardpoint and a mesh added; node and material properties set as the panels do."""
 
@@ -111,6 +113,11 @@ def edit_jobs(root: Path) -> dict[str, dict]:
     retyped = next(i for i, n in enumerate(sod.nodes) if n.node_type == NodeType.NULL and n.name.lower().startswith("hp"))
     add("rename", RETYPE, [{"do": "rename", "index": renamed, "to": "renamed_node"},
                            {"do": "set_node", "index": retyped, "node_type": int(NodeType.SPRITE)}])
+    keyed = sodschema.load(base / KEYED)
+    channel = next(c for c in keyed.animation_channels if c.channel_type == 0 and len(c.keys) >= 3)
+    animated = next(i for i, n in enumerate(keyed.nodes) if n.name == channel.node)
+    add("keyframe", KEYED, [{"do": "move_key", "index": animated, "path": "location", "axis": 0, "key": 1, "by": 0.5}])
+    add("version", MOVE[0], [], version="1.8")
     lod = next(i for i, n in enumerate(sod.nodes) if n.name == "lod0")
     add("delete-lod", RETYPE, [{"do": "delete_tree", "index": lod}])
     add("add", ADD, [{"do": "add_hardpoint", "parent": _hardpoint_parent(sodschema.load(base / ADD)), "name": "hp_added",
@@ -150,6 +157,7 @@ def blender_run(request, tmp_path_factory):
     jobs = [{"in": str(f.path), "out": str(root / f"{_stem(f.name)}.sod")} for f in files]
     edits = edit_jobs(root)
     jobs += [e["job"] for e in edits.values()]
+    jobs.append({"in": None, "out": str(root / "ship-default.sod"), "edit": [{"do": "new_ship", "image": str(root / "ship_hull.png")}]})
     for version in ("1.8", "1.93"):
         jobs.append({"in": None, "out": str(root / f"ship-{version}.sod"), "version": version,
                      "edit": [{"do": "new_ship", "image": str(root / "ship_hull.png")}], "report": str(root / f"ship-{version}.json")})
@@ -362,3 +370,32 @@ def test_the_game_view_shows_the_most_detailed_level_and_hides_the_rest(blender_
     images = {name.lower() for e in by_index.values() for name in e["images"]}
     textures = {n.mesh.texture.lower() for n in sod.nodes if n.mesh is not None and n.mesh.texture}
     assert images and {Path(i).stem for i in images} <= textures
+
+
+def test_a_moved_keyframe_changes_that_key_alone(blender_run):
+    original, data, _ = _edit(blender_run, "keyframe")
+    back = sodschema.parse(data)
+    step = blender_run["edits"]["keyframe"]["job"]["edit"][0]
+    name = original.nodes[step["index"]].name
+    c = next(k for k, ch in enumerate(original.animation_channels) if ch.node == name)
+    old, new = np.asarray(original.animation_channels[c].keys), np.asarray(back.animation_channels[c].keys)
+    assert old.shape == new.shape
+    changed = [k for k in range(len(old)) if old[k].tobytes() != new[k].tobytes()]
+    assert changed == [step["key"]]
+    moved = new[step["key"]] - old[step["key"]]
+    assert np.allclose(moved[3], (-step["by"], 0.0, 0.0), atol=1e-5)  # Blender's +x is the game's -x
+    assert np.allclose(moved[:3], 0.0, atol=1e-5)
+    back.animation_channels[c].keys = old
+    assert sodschema.build(back) == sodschema.build(original)
+
+
+def test_an_export_in_another_version_is_the_version_conversion(blender_run):
+    from sodschema.semantics.versionconv import convert_version
+
+    original, data, _ = _edit(blender_run, "version")
+    assert original.version != "1.8"
+    assert data == sodschema.build(convert_version(original, "1.8")[0])
+
+
+def test_a_ship_made_in_blender_is_written_as_1_8_unless_asked(blender_run):
+    assert sodschema.parse(_written(blender_run, str(blender_run["root"] / "ship-default.sod"))).version == "1.8"

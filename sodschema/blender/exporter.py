@@ -46,6 +46,7 @@ from sodschema.blender.fingerprint import (
     mesh_arrays,
     mesh_print,
 )
+from sodschema.blender.importer import key_values
 from sodschema.blender.frame import to_blender_matrix, to_blender_uv, to_sod_matrix, to_sod_points, to_sod_uv
 
 __all__ = ["scene_to_sod", "DEFAULT_VERSION", "LIMIT"]
@@ -414,16 +415,27 @@ class _Export:
             fc = curves.get((path, axis))
             return float(fc.evaluate(frame)) if fc is not None else default
 
+        # a key whose values Blender still holds as the import made them is kept exactly
+        stored = np.asarray(channel.keys)
+        hinted = len(stored) == len(frames)
         if int(channel.channel_type) == ChannelType.SCALE:
-            channel.keys = np.array([value("scale", 0, f, 1.0) for f in frames], dtype="<f4")
+            scales = np.array([value("scale", 0, f, 1.0) for f in frames], dtype="<f4")
+            if hinted:
+                same = scales.view(np.uint32) == stored.astype("<f4").view(np.uint32)
+                scales[same] = stored[same]
+            channel.keys = scales
             return
         keys = []
-        for f in frames:
-            loc = Vector([value("location", i, f, o.location[i]) for i in range(3)])
-            rot = Quaternion([value("rotation_quaternion", i, f, o.rotation_quaternion[i]) for i in range(4)]).normalized()
-            scale = Vector([value("scale", i, f, o.scale[i]) for i in range(3)])
+        for k, f in enumerate(frames):
+            values = [value("location", i, f, o.location[i]) for i in range(3)]
+            values += [value("rotation_quaternion", i, f, o.rotation_quaternion[i]) for i in range(4)]
+            values += [value("scale", i, f, o.scale[i]) for i in range(3)]
+            if hinted and np.array_equal(np.array(values, dtype=np.float32), key_values(stored[k])):
+                keys.append(np.asarray(stored[k], dtype="<f4"))
+                continue
+            loc, rot, scale = Vector(values[:3]), Quaternion(values[3:7]).normalized(), Vector(values[7:])
             m = Matrix.Translation(loc) @ rot.to_matrix().to_4x4() @ Matrix.Diagonal(scale.to_4d())
-            keys.append(to_sod_matrix(np.array(m, dtype=np.float64)))
+            keys.append(to_sod_matrix(np.array(m, dtype=np.float64)).astype("<f4"))
         channel.keys = np.array(keys, dtype="<f4")
 
 

@@ -34,7 +34,7 @@ from sodschema.semantics.scene import (
 from sodschema.blender.fingerprint import TEXCOORD_ATTRIBUTE, action_print, basis_print, material_print, mesh_print
 from sodschema.blender.frame import to_blender_matrix, to_blender_points, to_blender_uv
 
-__all__ = ["import_sod", "TEXCOORD_ATTRIBUTE", "UV_NAME"]
+__all__ = ["import_sod", "key_values", "TEXCOORD_ATTRIBUTE", "UV_NAME"]
 
 UV_NAME = "UVMap"
 
@@ -44,6 +44,13 @@ _EMPTY_SHAPES = {Role.HARDPOINT: "SINGLE_ARROW", Role.SPRITE: "SPHERE", Role.EMI
 
 def _blender_matrix(local_transform: np.ndarray) -> Matrix:
     return Matrix(to_blender_matrix(matrix4(local_transform)).tolist())
+
+
+def key_values(key: np.ndarray) -> np.ndarray:
+    """A matrix key as Blender's keyframe values: location, quaternion rotation, scale (float32,
+    as keyframes hold them)."""
+    position, rotation, size = _blender_matrix(key).decompose()
+    return np.array([*position, *rotation, *size], dtype=np.float32)
 
 
 def import_sod(sod: Sod, context: Any, *, name: str, textures: str | Path | None = None,
@@ -293,13 +300,9 @@ def _animation(sod: Sod, scene: Any, objects: list[Any]) -> None:
             frames = 1.0 + np.arange(n) * step * fps
             if int(channel.channel_type) == ChannelType.MATRIX and "matrix" not in taken:
                 taken.add("matrix")
-                loc, rot, scale = [], [], []
-                for k in keys:
-                    position, rotation, size = _blender_matrix(k).decompose()
-                    loc.append(position[:])
-                    rot.append(rotation[:])
-                    scale.append(size[:])
-                curves: tuple[tuple[str, np.ndarray], ...] = (("location", np.array(loc)), ("rotation_quaternion", np.array(rot)), ("scale", np.array(scale)))
+                values = np.array([key_values(k) for k in keys])
+                curves: tuple[tuple[str, np.ndarray], ...] = (
+                    ("location", values[:, :3]), ("rotation_quaternion", values[:, 3:7]), ("scale", values[:, 7:]))
             elif int(channel.channel_type) == ChannelType.SCALE and "scale" not in taken:
                 taken.add("scale")
                 values = keys.astype(np.float64).reshape(-1, 1).repeat(3, axis=1)

@@ -193,3 +193,14 @@ def _new_ship(image):
         hp.parent = hardpoints
         hp.location = where
     return {"built": "ship"}
+
+
+def _move_key(index, path, axis, key, by):
+    o = _object(index)
+    fc = o.animation_data.action.fcurves.find(path, index=axis)
+    point = fc.keyframe_points[key]
+    point.co[1] += by
+    point.handle_left[1] += by
+    point.handle_right[1] += by
+    fc.update()
+    return {"keyed": o.name}
