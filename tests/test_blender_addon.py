@@ -145,6 +145,17 @@ def names_model() -> sodschema.Sod:
     return sodschema.Sod(version="1.8", nodes=nodes)
 
 
+def broken_model() -> sodschema.Sod:
+    """A face that indexes past the vertices and the texture coordinates (``sod validate``'s
+    M201, M202): no Blender face can hold it."""
+    from sodschema.format.model import Mesh, VertexLightingGroup
+
+    faces = [[[0, 0], [1, 0], [2, 0]], [[0, 0], [1, 0], [9, 5]]]
+    mesh = Mesh(vertices=np.eye(3, dtype="<f4"), texcoords=np.zeros((1, 2), "<f4"),
+                vertex_lighting_groups=[VertexLightingGroup(lighting_material="", faces=faces)])
+    return sodschema.Sod(version="1.8", nodes=[Node(name="n", node_type=NodeType.MESH, mesh=mesh)])
+
+
 @pytest.fixture(scope="module", params=BLENDERS)
 def blender_run(request, tmp_path_factory):
     """Every corpus file, the edits and the new ship through one Blender; per job what it wrote."""
@@ -166,6 +177,9 @@ def blender_run(request, tmp_path_factory):
     sodschema.save(names_model(), names)
     jobs.append({"in": str(names), "out": str(root / "names-again.sod")})
     jobs.append({"in": str(names), "out": str(root / "names-renamed.sod"), "edit": [{"do": "rename", "index": 1, "to": "short"}]})
+    broken = root / "broken.sod"
+    sodschema.save(broken_model(), broken)
+    jobs.append({"in": str(broken), "out": str(root / "broken-again.sod")})
     textures = corpus_root() / "textures" / "armada1"
     jobs.append({"in": str(corpus_root() / VIEW), "out": str(root / "view.sod"), "import": {"textures": str(textures)},
                  "report": str(root / "view.json")})
@@ -399,3 +413,7 @@ def test_an_export_in_another_version_is_the_version_conversion(blender_run):
 
 def test_a_ship_made_in_blender_is_written_as_1_8_unless_asked(blender_run):
     assert sodschema.parse(_written(blender_run, str(blender_run["root"] / "ship-default.sod"))).version == "1.8"
+
+
+def test_a_face_blender_cannot_hold_is_left_out_of_blender_and_kept_in_the_file(blender_run):
+    assert _written(blender_run, str(blender_run["root"] / "broken-again.sod")) == sodschema.build(broken_model())

@@ -230,14 +230,17 @@ def _mesh(record: Any, name: str, materials: _Materials) -> Any:
     texture = diffuse_texture(record)
     if record.polygons is not None and record.vertex_lighting_groups is None:
         corners = [np.asarray(p.corners, dtype=np.int64).reshape(-1, 2) for p in record.polygons]
-        corners = [c for c in corners if len(c) >= 3]
+        corners = [c for c in corners if len(c) >= 3 and c[:, 0].max() < len(vertices)]
         totals = np.array([len(c) for c in corners], dtype=np.int64)
         flat = np.concatenate(corners) if corners else np.zeros((0, 2), np.int64)
         slots = np.zeros(len(corners), dtype=np.int64)
         mesh.materials.append(materials.get(record.lighting_material or "", texture))
     else:
         groups = mesh_groups(record)
-        faces = [np.asarray(g.faces, dtype=np.int64).reshape(-1, 3, 2) for g in groups]
+        # a face that indexes past the vertices cannot be a Blender face: left out of Blender's
+        # mesh (sod validate reports it; the export writes the file's faces while the mesh is untouched)
+        faces = [f[f[:, :, 0].max(axis=1) < len(vertices)] if len(f) else f
+                 for f in (np.asarray(g.faces, dtype=np.int64).reshape(-1, 3, 2) for g in groups)]
         flat = np.concatenate(faces).reshape(-1, 2) if faces else np.zeros((0, 2), np.int64)
         totals = np.full(len(flat) // 3, 3, dtype=np.int64)
         slots = np.concatenate([np.full(len(f), k) for k, f in enumerate(faces)]) if faces else np.zeros(0, np.int64)
