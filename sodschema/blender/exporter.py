@@ -34,6 +34,7 @@ from sodschema.format.model import (
     Texture,
     VertexLightingGroup,
 )
+from sodschema.format import versions
 from sodschema.format.versions import version_named
 from sodschema.semantics.scene import diffuse_texture, matrix4, node_mesh
 from sodschema.semantics.versionconv import convert_version
@@ -546,10 +547,7 @@ def _depth(o: Any) -> int:
 
 
 def _at_least(version: str, other: str) -> bool:
-    from sodschema.format.versions import VERSIONS
-
-    order = [v.name for v in VERSIONS]
-    return order.index(version) >= order.index(other)
+    return versions.TABLE.order(version) >= versions.TABLE.order(other)
 
 
 def _node_type(kind: int) -> Any:

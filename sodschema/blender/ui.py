@@ -29,7 +29,7 @@ from sodschema.base.outputs import atomic_write
 from sodschema.codec import build, load
 from sodschema.format.model import NodeType
 from sodschema.format.schema import TEXTURE_MATERIALS
-from sodschema.format.versions import SUPPORTED
+from sodschema.format.versions import supported
 from sodschema.semantics.validate import validate
 from sodschema.blender.exporter import DEFAULT_VERSION, scene_to_sod
 from sodschema.blender.importer import import_sod
@@ -182,7 +182,7 @@ class IMPORT_SCENE_OT_sod(bpy.types.Operator, ImportHelper):
 
 def _versions(self: Any, context: Any) -> list[tuple[str, str, str]]:
     return [("DEFAULT", "As imported", "The version the scene was imported from, else " + DEFAULT_VERSION)] + [
-        (v, v, f"SOD {v}") for v in SUPPORTED]
+        (v, v, f"SOD {v}") for v in supported()]
 
 
 class EXPORT_SCENE_OT_sod(bpy.types.Operator, ExportHelper):
