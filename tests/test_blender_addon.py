@@ -111,8 +111,10 @@ def edit_jobs(root: Path) -> dict[str, dict]:
         counts[n.name] = counts.get(n.name, 0) + 1
     renamed = next(i for i, n in enumerate(sod.nodes) if counts[n.name] == 1 and any(m.parent == n.name for m in sod.nodes))
     retyped = next(i for i, n in enumerate(sod.nodes) if n.node_type == NodeType.NULL and n.name.lower().startswith("hp"))
+    emitter = next(i for i, n in enumerate(sod.nodes) if n.node_type == NodeType.EMITTER)
     add("rename", RETYPE, [{"do": "rename", "index": renamed, "to": "renamed_node"},
-                           {"do": "set_node", "index": retyped, "node_type": int(NodeType.SPRITE)}])
+                           {"do": "set_node", "index": retyped, "node_type": int(NodeType.SPRITE)},
+                           {"do": "set_node", "index": emitter, "emitter": "other_emitter"}])
     keyed = sodschema.load(base / KEYED)
     channel = next(c for c in keyed.animation_channels if c.channel_type == 0 and len(c.keys) >= 3)
     animated = next(i for i, n in enumerate(keyed.nodes) if n.name == channel.node)
@@ -240,7 +242,7 @@ def test_a_moved_vertex_and_a_changed_colour_arrive_and_nothing_else_changes(ble
 def test_a_renamed_and_a_retyped_node_arrive_and_nothing_else_changes(blender_run):
     _, data, _ = _edit(blender_run, "rename")
     job = blender_run["edits"]["rename"]["job"]
-    rename, retype = job["edit"]
+    rename, retype, emitter = job["edit"]
     expected = sodschema.load(job["in"])
     old = expected.nodes[rename["index"]].name
     expected.nodes[rename["index"]].name = rename["to"]
@@ -251,6 +253,7 @@ def test_a_renamed_and_a_retyped_node_arrive_and_nothing_else_changes(blender_ru
         if c.node == old:
             c.node = rename["to"]
     expected.nodes[retype["index"]].node_type = NodeType(retype["node_type"])
+    expected.nodes[emitter["index"]].emitter = emitter["emitter"]
     assert data == sodschema.build(expected)
 
 
