@@ -120,6 +120,7 @@ def edit_jobs(root: Path) -> dict[str, dict]:
     animated = next(i for i, n in enumerate(keyed.nodes) if n.name == channel.node)
     add("keyframe", KEYED, [{"do": "move_key", "index": animated, "path": "location", "axis": 0, "key": 1, "by": 0.5}])
     add("version", MOVE[0], [], version="1.8")
+    add("stray", ADD, [{"do": "new_object", "name": "stray"}, {"do": "new_object", "name": "stray cube", "kind": "MESH"}])
     lod = next(i for i, n in enumerate(sod.nodes) if n.name == "lod0")
     add("delete-lod", RETYPE, [{"do": "delete_tree", "index": lod}])
     add("add", ADD, [{"do": "add_hardpoint", "parent": _hardpoint_parent(sodschema.load(base / ADD)), "name": "hp_added",
@@ -420,3 +421,11 @@ def test_a_ship_made_in_blender_is_written_as_1_8_unless_asked(blender_run):
 
 def test_a_face_blender_cannot_hold_is_left_out_of_blender_and_kept_in_the_file(blender_run):
     assert _written(blender_run, str(blender_run["root"] / "broken-again.sod")) == sodschema.build(broken_model())
+
+
+def test_objects_that_are_not_part_of_the_ship_are_left_out(blender_run):
+    """An object elsewhere in the scene (Blender's default cube, a camera rig) is not written:
+    only what is in the ship's collection or below its objects."""
+    original, data, _ = _edit(blender_run, "stray")
+    assert data == sodschema.build(original)
+    assert re.search(r"objects 'stray', 'stray cube' left out|objects 'stray cube', 'stray' left out", blender_run["log"])

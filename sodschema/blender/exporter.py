@@ -100,8 +100,25 @@ class _Export:
         self.known = {_key(o): i for i, o in claimed.items()}
         known = [claimed[i] for i in sorted(claimed)]
         fresh = [o for o in objs if _key(o) not in self.known]
+        if self.stored is not None:  # what a user adds to the ship, not what else the scene holds
+            fresh, left = [o for o in fresh if self._belongs(o)], [o for o in fresh if not self._belongs(o)]
+            if left:
+                self.notes.append(f"{_listed([o.name for o in left])} left out: neither in the collection "
+                                  f"{self.scene.sod.collection!r} nor below an object of the file")
         fresh.sort(key=lambda o: (_depth(o), o.name))
         return known + fresh
+
+    def _belongs(self, o: Any) -> bool:
+        """Whether an object made in Blender is part of the imported ship: below one of its
+        objects, or in its collection (or one inside it)."""
+        top = bpy.data.collections.get(self.scene.sod.collection) if self.scene.sod.collection else None
+        inside = {c.name for c in ([top, *top.children_recursive] if top is not None else [])}
+        above = o.parent
+        while above is not None:
+            if _key(above) in self.known:
+                return True
+            above = above.parent
+        return any(c.name in inside for c in o.users_collection)
 
     def _name(self, o: Any) -> str:
         if _key(o) in self.known and o.name == o.sod.blender_name:
@@ -524,6 +541,12 @@ def _fit_material(record: LightingMaterial, m: Any) -> None:
 
 
 # -------------------------------------------------------------------- helpers
+
+
+def _listed(names: list[str]) -> str:
+    shown = ", ".join(repr(n) for n in names[:5])
+    more = len(names) - 5
+    return f"objects {shown}" + (f" and {more} more" if more > 0 else "") if len(names) > 1 else f"object {shown}"
 
 
 def _kept(shown: str, stored: str) -> str:

@@ -69,6 +69,7 @@ def import_sod(sod: Sod, context: Any, *, name: str, textures: str | Path | None
 
     top = bpy.data.collections.new(name)
     scene.collection.children.link(top)
+    scene.sod.collection = top.name
     hidden: dict[str, Any] = {}
 
     def side_collection(kind: str) -> Any:
@@ -133,6 +134,9 @@ def import_sod(sod: Sod, context: Any, *, name: str, textures: str | Path | None
         if t.parent is not None and t.parent.index > i:
             objects[i].parent = objects[t.parent.index]
     _animation(sod, scene, objects)
+    layer = context.view_layer.layer_collection.children.get(top.name)
+    if layer is not None:  # what the user adds next goes into the ship's collection
+        context.view_layer.active_layer_collection = layer
     return objects
 
 

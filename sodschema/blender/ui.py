@@ -90,6 +90,8 @@ class SodSceneProperties(bpy.types.PropertyGroup):
     file_id: StringProperty(**_HIDDEN)
     version: StringProperty(name="Imported version", **_HIDDEN)
     source: StringProperty(**_HIDDEN)
+    collection: StringProperty(name="Collection", description="The collection the import made: objects made in "
+                               "Blender are exported when they are in it or below an imported object")
 
 
 class SodPreferences(bpy.types.AddonPreferences):
