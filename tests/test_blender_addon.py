@@ -93,9 +93,10 @@ def edit_jobs(root: Path) -> dict[str, dict]:
     assert base is not None
     jobs: dict[str, dict] = {}
 
-    def add(key: str, name: str, steps: list[dict], version: str | None = None) -> None:
+    def add(key: str, name: str, steps: list[dict], version: str | None = None, export: dict | None = None) -> None:
         jobs[key] = {"file": name, "job": {"in": str(base / name), "out": str(root / f"{key}.sod"), "edit": steps,
-                                           "version": version, "report": str(root / f"{key}.json")}}
+                                           "version": version, "report": str(root / f"{key}.json"),
+                                           "export": export or {}}}
 
     for name in MOVE:
         sod = sodschema.load(base / name)
@@ -131,7 +132,8 @@ def edit_jobs(root: Path) -> dict[str, dict]:
     add("panel", ADD, [{"do": "set_node", "index": mesh_node, "texture_material": "additive", "cull_type": 1 - int(sod.nodes[mesh_node].mesh.cull_type),
                         "texture": "other_texture"},
                        {"do": "set_material", "material_index": 0, "specular_power": 7.5, "ambient": [0.25, 0.5, 0.125],
-                        "extra": 1 - int(sod.lighting_materials[0].extra)}])
+                        "extra": 1 - int(sod.lighting_materials[0].extra)}],
+        export={"textures": str(base / "textures" / "armada1")})
     return jobs
 
 
@@ -429,3 +431,9 @@ def test_objects_that_are_not_part_of_the_ship_are_left_out(blender_run):
     original, data, _ = _edit(blender_run, "stray")
     assert data == sodschema.build(original)
     assert re.search(r"objects 'stray', 'stray cube' left out|objects 'stray cube', 'stray' left out", blender_run["log"])
+
+
+def test_with_a_texture_folder_the_export_runs_the_mod_check(blender_run):
+    """The panel job exports with the stock texture folder, in which the texture it names does not exist."""
+    _edit(blender_run, "panel")
+    assert re.search(r"X701 .*other_texture", blender_run["log"]), blender_run["log"][-3000:]

@@ -30,6 +30,7 @@ from sodschema.codec import build, load
 from sodschema.format.model import NodeType
 from sodschema.format.schema import TEXTURE_MATERIALS
 from sodschema.format.versions import supported
+from sodschema.game.check import check, file_facts, load_resources
 from sodschema.semantics.validate import validate
 from sodschema.blender.exporter import DEFAULT_VERSION, scene_to_sod
 from sodschema.blender.importer import import_sod
@@ -197,6 +198,9 @@ class EXPORT_SCENE_OT_sod(bpy.types.Operator, ExportHelper):
     filter_glob: StringProperty(default="*.sod;*.SOD", options={"HIDDEN"})
     version: EnumProperty(name="Version", items=_versions, description="SOD version to write")
     check_only: BoolProperty(name="Check only", default=False, description="Report the findings, write nothing")
+    textures: StringProperty(name="Texture folder", subtype="DIR_PATH",
+                             description="Folder of the game's .tga textures: the mod check looks up every texture "
+                             "the meshes name there (empty: the add-on preference; neither: validate's checks only)")
 
     def execute(self, context: Any) -> set[str]:
         version = None if self.version in ("", "DEFAULT") else self.version
@@ -208,7 +212,16 @@ class EXPORT_SCENE_OT_sod(bpy.types.Operator, ExportHelper):
             return {"CANCELLED"}
         for note in notes:
             self.report({"WARNING"}, note)
-        findings = validate(sod)
+        folder = self.textures
+        if not folder:
+            prefs = _preferences(context)
+            folder = prefs.textures if prefs is not None else ""
+        folder = bpy.path.abspath(folder) if folder else ""
+        if folder and os.path.isdir(folder):  # the mod check: validate's findings and the textures'
+            target = Path(self.filepath)
+            findings = check({target: file_facts(sod)}, load_resources(textures=[folder]))[target]
+        else:
+            findings = validate(sod)
         for f in findings:
             # an error finding is a warning to Blender: an ERROR report makes the operator fail
             level = "WARNING" if f.severity in ("error", "warning") else "INFO"

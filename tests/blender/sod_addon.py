@@ -58,7 +58,9 @@ def run(job):
         if result != {"FINISHED"}:
             raise RuntimeError(f"import gave {result}")
     done = edits.apply(job.get("edit") or [])
-    options = {"version": job["version"]} if job.get("version") else {}
+    options = dict(job.get("export", {}))
+    if job.get("version"):
+        options["version"] = job["version"]
     result = bpy.ops.export_scene.sod(filepath=job["out"], **options)
     if job.get("report"):
         with open(job["report"], "w") as f:
