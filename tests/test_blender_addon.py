@@ -83,6 +83,11 @@ def _stem(name: str) -> str:
     return name.replace("/", "__")
 
 
+def mesh_node_of(name: str) -> int:
+    sod = sodschema.load(corpus_root() / name)
+    return next(i for i, n in enumerate(sod.nodes) if n.mesh is not None and len(n.mesh.vertices))
+
+
 def _hardpoint_parent(sod: sodschema.Sod) -> int:
     return next(i for i, n in enumerate(sod.nodes) if n.parent == "")
 
@@ -121,6 +126,8 @@ def edit_jobs(root: Path) -> dict[str, dict]:
     animated = next(i for i, n in enumerate(keyed.nodes) if n.name == channel.node)
     add("keyframe", KEYED, [{"do": "move_key", "index": animated, "path": "location", "axis": 0, "key": 1, "by": 0.5}])
     add("version", MOVE[0], [], version="1.8")
+    add("reopened", KEYED, [{"do": "save_and_open", "path": str(root / "reopened.blend")}])
+    add("edit-mode", ADD, [{"do": "edit_mode", "index": mesh_node_of(ADD)}])
     add("stray", ADD, [{"do": "new_object", "name": "stray"}, {"do": "new_object", "name": "stray cube", "kind": "MESH"}])
     lod = next(i for i, n in enumerate(sod.nodes) if n.name == "lod0")
     add("delete-lod", RETYPE, [{"do": "delete_tree", "index": lod}])
@@ -437,3 +444,15 @@ def test_with_a_texture_folder_the_export_runs_the_mod_check(blender_run):
     """The panel job exports with the stock texture folder, in which the texture it names does not exist."""
     _edit(blender_run, "panel")
     assert re.search(r"X701 .*other_texture", blender_run["log"]), blender_run["log"][-3000:]
+
+
+@pytest.mark.parametrize("key", ["reopened", "edit-mode"])
+def test_saving_the_blend_file_or_entering_edit_mode_changes_nothing(blender_run, key):
+    """The hints live in the .blend file (saved and opened again, keyframes too), and a trip
+    through edit mode that edits nothing leaves the mesh as the file has it."""
+    original, data, _ = _edit(blender_run, key)
+    assert data == sodschema.build(original)
+
+
+def test_unregister_takes_everything_away(blender_run):
+    assert "SODUNREGISTER ok" in blender_run["log"], [x for x in blender_run["log"].splitlines() if "SODUNREGISTER" in x]

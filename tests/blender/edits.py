@@ -204,3 +204,19 @@ def _move_key(index, path, axis, key, by):
     point.handle_right[1] += by
     fc.update()
     return {"keyed": o.name}
+
+
+def _save_and_open(path):
+    """Save the scene as a .blend file and open it again, as a user's session would."""
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    return {"reopened": path}
+
+
+def _edit_mode(index):
+    """Enter edit mode on an object and leave it, changing nothing."""
+    o = _object(index)
+    bpy.context.view_layer.objects.active = o
+    bpy.ops.object.mode_set(mode="EDIT")
+    bpy.ops.object.mode_set(mode="OBJECT")
+    return {"toggled": o.name}

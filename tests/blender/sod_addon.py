@@ -81,6 +81,13 @@ def main():
             print(f"SODJOB error {job['out']}: {type(exc).__name__}: {exc}", flush=True)
         else:
             print(f"SODJOB ok {job['out']} {seconds:.4f}", flush=True)
+    if not os.environ.get("SOD_ADDON_ENABLED"):  # unregister leaves nothing behind
+        import sodschema.blender
+
+        sodschema.blender.unregister()
+        left = [name for name in ("IMPORT_SCENE_OT_sod", "EXPORT_SCENE_OT_sod", "SOD_PT_node") if hasattr(bpy.types, name)]
+        left += ["Object.sod"] if hasattr(bpy.types.Object, "sod") else []
+        print(f"SODUNREGISTER {'ok' if not left else 'left ' + ', '.join(left)}", flush=True)
 
 
 main()
