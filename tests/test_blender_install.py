@@ -6,6 +6,7 @@ byte for byte. Without Blender on PATH the Blender parts skip (under ``CI`` they
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 import zipfile
@@ -78,6 +79,33 @@ def test_the_zip_installs_into_a_clean_blender_and_its_operators_run(clean_blend
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     assert (tmp_path / "scripts" / "addons" / ADDON / "vendor" / "construct").is_dir()
     _operators_run(clean_blender, tmp_path)
+
+
+def test_the_zip_installs_from_disk_in_blender_4_5_and_its_operators_run(tmp_path):
+    """Blender 4.5's Install from Disk (``extensions.package_install_files``) takes the zip into
+    a clean user folder as an add-on and enables it; the example ship comes back byte for byte,
+    and the default scene's cube, not part of the ship, is left out of the export."""
+    from test_blender_addon import _bpy_python
+
+    python = _bpy_python()
+    archive = tmp_path / "sod-addon.zip"
+    assert main(["blender", "package", "-o", str(archive)]) == 0
+    out = tmp_path / "cruiser-again.sod"
+    script = ("import os, sys, bpy\n"
+              f"bpy.ops.extensions.package_install_files(filepath={str(archive)!r}, repo='user_default', enable_on_install=True)\n"
+              f"print('ENABLED', {ADDON!r} in bpy.context.preferences.addons, flush=True)\n"
+              f"bpy.ops.import_scene.sod(filepath={str(EXAMPLE)!r})\n"
+              f"bpy.ops.export_scene.sod(filepath={str(out)!r})\n"
+              "sys.stdout.flush(); os._exit(0)\n")
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV")}
+    for what in ("SCRIPTS", "CONFIG", "RESOURCES", "EXTENSIONS"):
+        env[f"BLENDER_USER_{what}"] = str(tmp_path / what.lower())
+    proc = subprocess.run([python, "-c", script], capture_output=True, text=True, env=env, timeout=600,
+                          stdin=subprocess.DEVNULL)
+    assert "ENABLED True" in proc.stdout, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert (tmp_path / "scripts" / "addons" / ADDON / "vendor" / "sodschema").is_dir()
+    assert out.read_bytes() == EXAMPLE.read_bytes()
+    assert "object 'Cube' left out" in proc.stdout
 
 
 def test_install_puts_the_addon_into_blenders_user_folder_enabled(clean_blender, tmp_path, capsys):
