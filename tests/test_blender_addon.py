@@ -185,6 +185,8 @@ def blender_run(request, tmp_path_factory):
         jobs.append({"in": None, "out": str(root / f"ship-{version}.sod"), "version": version,
                      "edit": [{"do": "new_ship", "image": str(root / "ship_hull.png")}], "report": str(root / f"ship-{version}.json")})
     jobs.append({"in": None, "out": str(root / "snowman.sod"), "edit": [{"do": "new_object", "name": "Ship \u2603"}]})
+    (root / "big.sod").write_bytes(b"kept")  # a file the refused export must leave as it is
+    jobs.append({"in": None, "out": str(root / "big.sod"), "edit": [{"do": "new_grid", "name": "big", "segments": 256}]})
     names = root / "names.sod"
     sodschema.save(names_model(), names)
     jobs.append({"in": str(names), "out": str(root / "names-again.sod")})
@@ -456,3 +458,8 @@ def test_saving_the_blend_file_or_entering_edit_mode_changes_nothing(blender_run
 
 def test_unregister_takes_everything_away(blender_run):
     assert "SODUNREGISTER ok" in blender_run["log"], [x for x in blender_run["log"].splitlines() if "SODUNREGISTER" in x]
+
+
+def test_a_count_over_65535_writes_nothing_and_says_which_object(blender_run):
+    assert (blender_run["root"] / "big.sod").read_bytes() == b"kept"
+    assert "not written: object 'big': 66,049 vertices; a SOD mesh holds at most 65,535" in blender_run["log"]

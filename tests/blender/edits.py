@@ -220,3 +220,15 @@ def _edit_mode(index):
     bpy.ops.object.mode_set(mode="EDIT")
     bpy.ops.object.mode_set(mode="OBJECT")
     return {"toggled": o.name}
+
+
+def _new_grid(name, segments):
+    """A mesh object of ``(segments + 1) ** 2`` vertices (more than a SOD mesh holds, from 256)."""
+    mesh = bpy.data.meshes.new(name)
+    bm = bmesh.new()
+    bmesh.ops.create_grid(bm, x_segments=segments, y_segments=segments, size=1.0)
+    bm.to_mesh(mesh)
+    bm.free()
+    o = bpy.data.objects.new(name, mesh)
+    bpy.context.scene.collection.objects.link(o)
+    return {"added": o.name, "vertices": len(mesh.vertices)}
