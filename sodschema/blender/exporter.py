@@ -177,7 +177,9 @@ class _Export:
             node.name = name
         if int(node.node_type) != kind:
             node.node_type = _node_type(kind)
-        node.parent = self._parent(o, stored_node)
+        parent = self._parent(o, stored_node)
+        if node.parent != parent:
+            node.parent = parent
         transform = self._transform(o, stored_node)
         if transform is not None:
             node.local_transform = transform
