@@ -103,6 +103,12 @@ def test_a_table_of_the_wrong_length_parses_builds_and_is_reported():
     assert back == sod
     codes = {(f.code, f.path) for f in validate(back)}
     assert ("M208", "legacy_table") in codes and ("L303", "lighting_materials") in codes
+    meshes = len(table_meshes(sod))
+    sod.legacy_table = sod.legacy_table[:1]
+    sod.lighting_materials = sod.lighting_materials[:1]
+    said = {m.path: m.message for m in table_mismatches(sod)}
+    assert said["legacy_table"].startswith(f"the texture table has 1 entry for {meshes} mesh nodes")
+    assert said["lighting_materials"].startswith(f"1 lighting material for {meshes} mesh nodes")
 
 
 @pytest.mark.parametrize("corpus_file", [p for p in OLDEST if p.values[0] is None or p.values[0].version == "1.2"])

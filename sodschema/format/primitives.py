@@ -24,6 +24,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..base.words import count as plural
 from .versions import VersionSet, every_version, supported, version_named, version_of_bits
 from construct.expr import ExprMixin
 from construct import (
@@ -445,7 +446,7 @@ class Items(Subconstruct):
         if not isinstance(obj, (list, tuple)):
             raise FieldError(f"expected a list, got {type(obj).__name__}", path=path)
         if len(obj) != count:
-            raise FieldError(f"count {count} does not match {len(obj)} items", path=path)
+            raise FieldError(f"count {count} does not match {plural(len(obj), 'item')}", path=path)
         sub = self.subcon
         for i, item in enumerate(obj):
             context._index = i
