@@ -17,10 +17,10 @@ from dataclasses import dataclass
 from typing import Any, Callable, ClassVar
 
 import numpy as np
-from construct import Adapter, Container, Rebuild, Struct, Switch, evaluate
+from construct import Adapter, Rebuild, Struct, Switch, evaluate
 
 from .primitives import ArraySpec, BulkArray, ByVersion, FieldError, Float32, Guard, Items, Magic, VersionField, look_through
-from .versions import REFERENCE_VERSION, Version, supported, version_of_bits
+from .versions import REFERENCE_VERSION, Version, VersionSet, supported, version_of_bits
 
 __all__ = [
     "Record",
@@ -106,6 +106,8 @@ def _coerce_float(value: Any, record: Any) -> Any:
 def _array_rule(spec: ArraySpec, single: bool) -> Callable[[Any, Any], Any]:
     # A value that cannot be converted is kept as it is: build refuses it, naming its field.
     def bulk(value: Any, record: Any) -> Any:
+        if isinstance(value, np.ndarray) or value is None:
+            return value  # what spec.coerce keeps as it is
         try:
             with np.errstate(over="raise"):
                 return spec.coerce(value)
@@ -203,6 +205,9 @@ class _Field:
     """Whether the field's type changes with the version (a ``ByVersion``) and it has a default."""
     per_version: bool = False
     """Whether the declared default depends on the version (a function of it)."""
+    versions: frozenset[str] | None = None
+    """The versions in which the field exists, where its guards are all version conditions
+    (decided without the record's values), else None."""
 
     @property
     def guard(self) -> Guard | None:
@@ -246,6 +251,7 @@ class Record(Adapter):
         self.coercions = {f.name: f.coerce for f in self.plan if f.coerce is not None}
         self.field_of = {f.name: f for f in self.plan}
         self._shapes: dict[tuple[str, str], tuple[int, ...]] = {}
+        self._defaults: dict[tuple[str, str], Any] = {}
         if "__schema__" not in cls.__dict__:  # the schema's own record, not a version's resolved copy
             cls.__schema__ = self  # type: ignore[attr-defined]  # the class is made in the module of its record
 
@@ -262,7 +268,17 @@ class Record(Adapter):
         default = declared_default(sc)
         by_version = isinstance(look_through(sc).inner, ByVersion) and default is not None
         per_version = callable(default) and not isinstance(default, enum.Enum)
-        return _Field(sc.name, sc, seen.guards, default, _coercion(sc), children, by_version, per_version)
+        versions = None
+        if seen.guards and all(isinstance(g.condition, VersionSet) for g in seen.guards):
+            versions = frozenset.intersection(*(g.condition.names for g in seen.guards))
+        return _Field(sc.name, sc, seen.guards, default, _coercion(sc), children, by_version, per_version, versions)
+
+    @staticmethod
+    def _present(f: _Field, fields: dict, version: str, parent: Any) -> bool:
+        """Whether field ``f`` exists in a record of these fields in a file of ``version``."""
+        if f.versions is not None:
+            return version in f.versions  # what each guard's VersionSet evaluates to
+        return _holds(f.guards, fields, version, parent)
 
     def _decode(self, obj, context, path):
         record = self._new(self.cls)
@@ -279,14 +295,29 @@ class Record(Adapter):
 
     # -- the model's side ----------------------------------------------------------------------
 
+    def default(self, f: _Field, version: str) -> Any:
+        """A fresh value of field ``f``'s declared default for ``version``, as
+        :func:`make_default` makes it: made once per version, then copied (arrays and lists;
+        the other defaults are immutable values)."""
+        key = (f.name, version)
+        try:
+            made = self._defaults[key]
+        except KeyError:
+            made = self._defaults[key] = make_default(f.con, f.default, version)
+        if isinstance(made, np.ndarray):
+            return made.copy()
+        if isinstance(made, list):
+            return list(made)
+        return made
+
     def resolve(self, record: Any, version: str, parent: Any = None) -> None:
         """Replace every :data:`DEFAULT` of ``record`` by the schema's default for ``version``:
         the declared default where the version (or node type) has the field, else ``None``."""
         d = record.__dict__
         for f in self.plan:
             if d.get(f.name) is DEFAULT:
-                present = _holds(f.guards, d, version, parent)
-                d[f.name] = make_default(f.con, f.default, version) if present and f.default is not None else None
+                present = self._present(f, d, version, parent)
+                d[f.name] = self.default(f, version) if present and f.default is not None else None
                 if f.coerce is not None and d[f.name] is not None:
                     d[f.name] = f.coerce(d[f.name], record)
                 if f.per_version and d[f.name] is not None:
@@ -298,7 +329,7 @@ class Record(Adapter):
         key = (f.name, version)
         shape = self._shapes.get(key)
         if shape is None:
-            shape = self._shapes[key] = np.shape(make_default(f.con, f.default, version))
+            shape = self._shapes[key] = np.shape(self.default(f, version))
         return shape
 
     def fit(self, record: Any, version: str, parent: Any = None) -> None:
@@ -310,20 +341,20 @@ class Record(Adapter):
         for f in self.plan:
             value = d.get(f.name)
             if f.guards and f.default is not None:
-                present = _holds(f.guards, d, version, parent)
+                present = self._present(f, d, version, parent)
                 if present and value is None:
-                    value = d[f.name] = make_default(f.con, f.default, version)
-                elif not present and value is not None and same_value(value, make_default(f.con, f.default, version)):
+                    value = d[f.name] = self.default(f, version)
+                elif not present and value is not None and same_value(value, self.default(f, version)):
                     value = d[f.name] = None
             taken = d.get(DEFAULTED, {})
             if f.name in taken and value is not None and same_value(value, taken[f.name]):
-                value = d[f.name] = taken[f.name] = make_default(f.con, f.default, version)
+                value = d[f.name] = taken[f.name] = self.default(f, version)
             elif f.by_version and value is not None and np.shape(value) != self._default_shape(f, version):
                 # a value of another version's type that is that version's default (an
                 # identity given as 12 FLOATs in a 1.0 file) becomes this version's default;
                 # a value of this version's type is left alone, without building any default
-                if any(same_value(value, make_default(f.con, f.default, other)) for other in supported()):
-                    value = d[f.name] = make_default(f.con, f.default, version)
+                if any(same_value(value, self.default(f, other)) for other in supported()):
+                    value = d[f.name] = self.default(f, version)
             if f.children is not None and value is not None:
                 items = value if isinstance(value, (list, tuple)) else [value]
                 for item in items:
@@ -333,10 +364,10 @@ class Record(Adapter):
 
 def _holds(guards: tuple[Guard, ...], fields: dict, version: str, parent: Any) -> bool:
     """Whether every one of ``guards`` holds for a record of these fields in a file of ``version``."""
-    context = Container(fields)
-    context._ = parent
-    context._root = {"version": version}
-    context._parsing = False
+    context = _Context(fields)
+    context["_"] = parent
+    context["_root"] = {"version": version}
+    context["_parsing"] = False
     for guard in guards:
         try:
             if not evaluate(guard.condition, context):
@@ -344,6 +375,19 @@ def _holds(guards: tuple[Guard, ...], fields: dict, version: str, parent: Any) -
         except (KeyError, AttributeError, TypeError):
             pass
     return True
+
+
+class _Context(dict):
+    """What a guard's condition is evaluated in: the record's fields by key or by attribute,
+    as a construct ``Container`` gives them (a plain dict is far cheaper to copy)."""
+
+    __slots__ = ()
+
+    def __getattr__(self, name: str) -> Any:
+        try:
+            return self[name]
+        except KeyError:
+            raise AttributeError(name) from None
 
 
 def version_offset(schema: Record) -> int:
