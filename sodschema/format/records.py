@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import operator
 import struct
 from dataclasses import dataclass
+from itertools import repeat
 from typing import Any, Callable, ClassVar
 
 import numpy as np
@@ -314,6 +316,8 @@ class Record(Adapter):
         """Replace every :data:`DEFAULT` of ``record`` by the schema's default for ``version``:
         the declared default where the version (or node type) has the field, else ``None``."""
         d = record.__dict__
+        if not any(map(operator.is_, map(d.get, self.fields), repeat(DEFAULT))):
+            return  # nothing left at DEFAULT (the common case), found without a Python loop
         for f in self.plan:
             if d.get(f.name) is DEFAULT:
                 present = self._present(f, d, version, parent)
@@ -338,6 +342,7 @@ class Record(Adapter):
         becomes ``None``. Any other value is left for build to accept or refuse."""
         d = record.__dict__
         self.resolve(record, version, parent)
+        taken = d.get(DEFAULTED) or {}  # fitting changes its values, never its keys
         for f in self.plan:
             value = d.get(f.name)
             if f.guards and f.default is not None:
@@ -346,10 +351,9 @@ class Record(Adapter):
                     value = d[f.name] = self.default(f, version)
                 elif not present and value is not None and same_value(value, self.default(f, version)):
                     value = d[f.name] = None
-            taken = d.get(DEFAULTED, {})
             if f.name in taken and value is not None and same_value(value, taken[f.name]):
                 value = d[f.name] = taken[f.name] = self.default(f, version)
-            elif f.by_version and value is not None and np.shape(value) != self._default_shape(f, version):
+            elif f.by_version and value is not None and _shape(value) != self._default_shape(f, version):
                 # a value of another version's type that is that version's default (an
                 # identity given as 12 FLOATs in a 1.0 file) becomes this version's default;
                 # a value of this version's type is left alone, without building any default
@@ -360,6 +364,10 @@ class Record(Adapter):
                 for item in items:
                     if isinstance(item, f.children.cls):
                         f.children.fit(item, version, d)
+
+
+def _shape(value: Any) -> tuple[int, ...]:
+    return value.shape if isinstance(value, np.ndarray) else np.shape(value)
 
 
 def _holds(guards: tuple[Guard, ...], fields: dict, version: str, parent: Any) -> bool:
@@ -439,7 +447,7 @@ class Model:
 
     def __setattr__(self, name: str, value: Any) -> None:
         if value is not DEFAULT:
-            rule = type(self).__schema__.coercions.get(name)
+            rule = self.__schema__.coercions.get(name)
             if rule is not None:
                 value = rule(value, self)
         defaulted = self.__dict__.get(DEFAULTED)
