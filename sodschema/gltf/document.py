@@ -69,6 +69,7 @@ MESHOPT_FILTERS: dict[str, Any] = {
 
 REQUIRED = object()
 """The default of :meth:`Document.get` for a value that must be there."""
+_ABSENT = object()
 
 
 class GltfImportError(SodError):
@@ -187,11 +188,11 @@ class Document:
     def get(self, obj: dict, key: str, kind: Any, path: str, default: Any = REQUIRED) -> Any:
         if not isinstance(obj, dict):
             raise fail(path.rsplit(".", 1)[0], "expected an object")
-        if key not in obj:
+        value = obj.get(key, _ABSENT)
+        if value is _ABSENT:
             if default is REQUIRED:
                 raise fail(path, "missing")
             return default
-        value = obj[key]
         if kind is int:
             if isinstance(value, bool) or not isinstance(value, int):
                 raise fail(path, f"expected an integer, found {type(value).__name__}")
@@ -223,6 +224,11 @@ class Document:
         return value
 
     def item(self, table: str, i: int) -> dict:
+        items = self.tables.get(table)
+        if items is not None and 0 <= i < len(items):  # the common case, as below
+            value = items[i]
+            if type(value) is dict:
+                return value
         items = self.items(table)
         if not 0 <= i < len(items):  # callers check references first; this keeps a slip an error
             raise fail(f"{table}[{i}]", f"does not exist ({table} holds {words.count(len(items), 'entry', 'entries')})")

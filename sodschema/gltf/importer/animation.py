@@ -211,10 +211,29 @@ def keys_agree(hinted: np.ndarray, t: np.ndarray, q: np.ndarray, s: np.ndarray) 
         return False
     keys = np.concatenate([hinted, hinted[:1]]).astype(np.float64)
     ht, hq, hs, _ = decompose(keys)
-    for k in range(1, len(hq)):
-        if np.dot(hq[k - 1], hq[k]) < 0:
-            hq[k] = -hq[k]
+    continuous(hq)
     return agrees(ht.astype("<f4"), t) and agrees(hq.astype("<f4"), q) and agrees(hs.astype("<f4"), s)
+
+
+def continuous(q: np.ndarray) -> None:
+    """Negate, in place, each quaternion of ``q`` that is on the other side of the one before it
+    (as negated so far): a key ``k`` is negated where ``dot(q[k-1], q[k]) < 0``, in order.
+
+    The dot products are taken all at once; one whose sign the rounding of the sum could
+    change is taken again with ``np.dot``, one by one, so the signs are those of that loop.
+    Negating a quaternion negates its dot products exactly, so each key's sign follows from
+    the sign of its product with the original key before it."""
+    if len(q) < 2:
+        return
+    products = q[:-1] * q[1:]
+    dots = products.sum(axis=1)
+    for k in np.flatnonzero(~(np.abs(dots) > 1e-9 * np.abs(products).sum(axis=1))):
+        dots[k] = np.dot(q[k], q[k + 1])
+    negated = np.zeros(len(q), bool)
+    before = False
+    for k, d in enumerate(dots.tolist(), 1):
+        before = negated[k] = d > 0 if before else d < 0
+    q[negated] = -q[negated]
 
 
 def sample(times: np.ndarray, values: np.ndarray, interpolation: str, at: np.ndarray,

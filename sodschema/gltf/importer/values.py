@@ -65,7 +65,7 @@ def hint_u32(value: Any) -> int | None:
 
 def hint_text(value: Any) -> str | None:
     """A hint naming something: a str that a SOD identifier can hold."""
-    if isinstance(value, str) and len(value) <= LIMIT and all(ord(c) < 256 for c in value) and "\0" not in value:
+    if isinstance(value, str) and len(value) <= LIMIT and (value.isascii() or max(value) <= "\xff") and "\0" not in value:
         return value
     return None
 
