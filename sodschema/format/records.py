@@ -256,6 +256,10 @@ class Record(Adapter):
         self._defaults: dict[tuple[str, str], Any] = {}
         if "__schema__" not in cls.__dict__:  # the schema's own record, not a version's resolved copy
             cls.__schema__ = self  # type: ignore[attr-defined]  # the class is made in the module of its record
+            if issubclass(cls, Model):
+                made = _direct_init(cls, self.coercions)
+                if made is not None:
+                    cls.__init__ = made  # type: ignore[misc]  # the dataclass's, without a __setattr__ per field
 
     @staticmethod
     def _field(sc: Any) -> _Field:
@@ -368,6 +372,40 @@ class Record(Adapter):
 
 def _shape(value: Any) -> tuple[int, ...]:
     return value.shape if isinstance(value, np.ndarray) else np.shape(value)
+
+
+def _direct_init(cls: type, coercions: dict[str, Callable[[Any, Any], Any]]) -> Callable[..., None] | None:
+    """An ``__init__`` for the dataclass ``cls`` that does what its own does (the same keyword
+    parameters and defaults; each value through ``Model.__setattr__``, that is coerced unless it
+    is DEFAULT, in field order; then ``__post_init__``) but writes the record's dict directly.
+    ``None`` where the dataclass is of a form it does not make (positional or non-init fields,
+    default factories)."""
+    fields = dataclasses.fields(cls)
+    reserved = {"self", "d", "DEFAULT"}
+    if any(f.default_factory is not dataclasses.MISSING or not f.init or not f.kw_only  # type: ignore[misc]
+           or f.name in reserved or f.name.startswith("_") for f in fields):
+        return None
+    namespace: dict[str, Any] = {"DEFAULT": DEFAULT}
+    params, body = [], ["    d = self.__dict__"]
+    for i, f in enumerate(fields):
+        if f.default is dataclasses.MISSING:
+            params.append(f.name)
+        else:
+            namespace[f"_default{i}"] = f.default
+            params.append(f"{f.name}=_default{i}")
+        rule = coercions.get(f.name)
+        if rule is None:
+            body.append(f"    d[{f.name!r}] = {f.name}")
+        else:
+            namespace[f"_coerce{i}"] = rule
+            body.append(f"    d[{f.name!r}] = {f.name} if {f.name} is DEFAULT else _coerce{i}({f.name}, self)")
+    body.append("    self.__post_init__()")
+    exec(f"def __init__(self, *, {', '.join(params)}) -> None:\n" + "\n".join(body), namespace)
+    init = namespace["__init__"]
+    init.__qualname__ = f"{cls.__qualname__}.__init__"
+    init.__module__ = cls.__module__
+    init.__annotations__ = dict(getattr(cls.__init__, "__annotations__", {}))
+    return init
 
 
 def _holds(guards: tuple[Guard, ...], fields: dict, version: str, parent: Any) -> bool:
