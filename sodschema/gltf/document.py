@@ -186,6 +186,10 @@ class Document:
     # -- plain values
 
     def get(self, obj: dict, key: str, kind: Any, path: str, default: Any = REQUIRED) -> Any:
+        if type(obj) is dict:  # the common case first: a value of exactly the kind asked for
+            value = obj.get(key, _ABSENT)
+            if type(value) is kind and kind is not float:
+                return value
         if not isinstance(obj, dict):
             raise fail(path.rsplit(".", 1)[0], "expected an object")
         value = obj.get(key, _ABSENT)
@@ -205,6 +209,11 @@ class Document:
         return value
 
     def index(self, obj: dict, key: str, table: str, path: str, default: Any = REQUIRED) -> Any:
+        if type(obj) is dict:  # the common case first: an int within a table already read
+            value = obj.get(key)
+            items = self.tables.get(table)
+            if type(value) is int and items is not None and 0 <= value < len(items):
+                return value
         value = self.get(obj, key, int, path, default)
         if value is default and default is not REQUIRED:
             return value
