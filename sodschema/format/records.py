@@ -209,7 +209,8 @@ class _Field:
     """Whether the declared default depends on the version (a function of it)."""
     versions: frozenset[str] | None = None
     """The versions in which the field exists, where its guards are all version conditions
-    (decided without the record's values), else None."""
+    (decided without the record's values: ``version in versions`` is what each guard's
+    VersionSet evaluates to), else None."""
 
     @property
     def guard(self) -> Guard | None:
@@ -279,13 +280,6 @@ class Record(Adapter):
             versions = frozenset.intersection(*(g.condition.names for g in seen.guards))
         return _Field(sc.name, sc, seen.guards, default, _coercion(sc), children, by_version, per_version, versions)
 
-    @staticmethod
-    def _present(f: _Field, fields: dict, version: str, parent: Any) -> bool:
-        """Whether field ``f`` exists in a record of these fields in a file of ``version``."""
-        if f.versions is not None:
-            return version in f.versions  # what each guard's VersionSet evaluates to
-        return _holds(f.guards, fields, version, parent)
-
     def _decode(self, obj, context, path):
         record = self._new(self.cls)
         d = record.__dict__
@@ -322,15 +316,15 @@ class Record(Adapter):
         d = record.__dict__
         if not any(map(operator.is_, map(d.get, self.fields), repeat(DEFAULT))):
             return  # nothing left at DEFAULT (the common case), found without a Python loop
-        for f in self.plan:
-            if d.get(f.name) is DEFAULT:
-                present = self._present(f, d, version, parent)
-                d[f.name] = self.default(f, version) if present and f.default is not None else None
-                if f.coerce is not None and d[f.name] is not None:
-                    d[f.name] = f.coerce(d[f.name], record)
-                if f.per_version and d[f.name] is not None:
+        for f, value in zip(self.plan, map(d.get, self.fields)):
+            if value is DEFAULT:
+                present = version in f.versions if f.versions is not None else _holds(f.guards, d, version, parent)
+                value = d[f.name] = self.default(f, version) if present and f.default is not None else None
+                if f.coerce is not None and value is not None:
+                    value = d[f.name] = f.coerce(value, record)
+                if f.per_version and value is not None:
                     # remembered, so that fitting the record to another version re-takes it
-                    d.setdefault(DEFAULTED, {})[f.name] = d[f.name]
+                    d.setdefault(DEFAULTED, {})[f.name] = value
 
     def _default_shape(self, f: _Field, version: str) -> tuple[int, ...]:
         """The shape of a field's default in ``version``, made once."""
@@ -350,7 +344,7 @@ class Record(Adapter):
         for f in self.plan:
             value = d.get(f.name)
             if f.guards and f.default is not None:
-                present = self._present(f, d, version, parent)
+                present = version in f.versions if f.versions is not None else _holds(f.guards, d, version, parent)
                 if present and value is None:
                     value = d[f.name] = self.default(f, version)
                 elif not present and value is not None and same_value(value, self.default(f, version)):
