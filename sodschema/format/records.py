@@ -252,6 +252,9 @@ class Record(Adapter):
         self._new = object.__new__
         self.plan: tuple[_Field, ...] = tuple(self._field(sc) for sc in struct.subcons if sc.name in self.fields)
         self.coercions = {f.name: f.coerce for f in self.plan if f.coerce is not None}
+        self._fitted = tuple(f for f in self.plan if (f.guards and f.default is not None) or f.per_version
+                             or f.by_version or f.children is not None)
+        """The fields :meth:`fit` can change or must go into: the others are left as they are."""
         self.field_of = {f.name: f for f in self.plan}
         self._shapes: dict[tuple[str, str], tuple[int, ...]] = {}
         self._defaults: dict[tuple[str, str], Any] = {}
@@ -340,8 +343,8 @@ class Record(Adapter):
         becomes ``None``. Any other value is left for build to accept or refuse."""
         d = record.__dict__
         self.resolve(record, version, parent)
-        taken = d.get(DEFAULTED) or {}  # fitting changes its values, never its keys
-        for f in self.plan:
+        taken = d.get(DEFAULTED) or {}  # fitting changes its values, never its keys (per_version fields)
+        for f in self._fitted:
             value = d.get(f.name)
             if f.guards and f.default is not None:
                 present = version in f.versions if f.versions is not None else _holds(f.guards, d, version, parent)

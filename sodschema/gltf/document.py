@@ -253,6 +253,8 @@ class Document:
     def numbers(self, obj: dict, key: str, n: int, path: str, default: np.ndarray) -> np.ndarray: ...
 
     def numbers(self, obj: dict, key: str, n: int, path: str, default: Any = None) -> np.ndarray | None:
+        if type(obj) is dict and key not in obj and default is not REQUIRED:
+            return default  # as below, without the look-up's checks
         value = self.get(obj, key, list, path, REQUIRED if default is REQUIRED else None)
         if value is None:
             return default

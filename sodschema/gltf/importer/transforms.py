@@ -201,7 +201,7 @@ def affine4(m: np.ndarray) -> np.ndarray:
 
 def rotation_of(q: np.ndarray) -> np.ndarray:
     """The 3x3 rotation of one quaternion (x y z w), normalised; plain floats, for speed."""
-    x, y, z, w = (float(v) for v in q)
+    x, y, z, w = map(float, q.tolist())  # the same floats, without a numpy scalar each
     norm = math.sqrt(x * x + y * y + z * z + w * w)
     if norm == 0:
         return np.eye(3)
