@@ -263,7 +263,7 @@ class Record(Adapter):
             if issubclass(cls, Model):
                 made = _direct_init(cls, self.coercions)
                 if made is not None:
-                    cls.__init__ = made  # type: ignore[misc]  # the dataclass's, without a __setattr__ per field
+                    cls.__init__ = made  # type: ignore[method-assign]  # the dataclass's, without a __setattr__ per field
 
     @staticmethod
     def _field(sc: Any) -> _Field:
@@ -377,6 +377,8 @@ def _direct_init(cls: type, coercions: dict[str, Callable[[Any, Any], Any]]) -> 
     is DEFAULT, in field order; then ``__post_init__``) but writes the record's dict directly.
     ``None`` where the dataclass is of a form it does not make (positional or non-init fields,
     default factories)."""
+    if not dataclasses.is_dataclass(cls) or "__init__" not in cls.__dict__:
+        return None  # a class whose __init__ is not its dataclass's own
     fields = dataclasses.fields(cls)
     reserved = {"self", "d", "DEFAULT"}
     if any(f.default_factory is not dataclasses.MISSING or not f.init or not f.kw_only  # type: ignore[misc]
@@ -401,7 +403,7 @@ def _direct_init(cls: type, coercions: dict[str, Callable[[Any, Any], Any]]) -> 
     init = namespace["__init__"]
     init.__qualname__ = f"{cls.__qualname__}.__init__"
     init.__module__ = cls.__module__
-    init.__annotations__ = dict(getattr(cls.__init__, "__annotations__", {}))
+    init.__annotations__ = dict(getattr(cls.__dict__["__init__"], "__annotations__", {}))
     return init
 
 

@@ -227,8 +227,8 @@ def continuous(q: np.ndarray) -> None:
         return
     products = q[:-1] * q[1:]
     dots = products.sum(axis=1)
-    for k in np.flatnonzero(~(np.abs(dots) > 1e-9 * np.abs(products).sum(axis=1))):
-        dots[k] = np.dot(q[k], q[k + 1])
+    for unsure in np.flatnonzero(~(np.abs(dots) > 1e-9 * np.abs(products).sum(axis=1))).tolist():
+        dots[unsure] = np.dot(q[unsure], q[unsure + 1])
     negated = np.zeros(len(q), bool)
     before = False
     for k, d in enumerate(dots.tolist(), 1):
