@@ -190,6 +190,8 @@ class Document:
             value = obj.get(key, _ABSENT)
             if type(value) is kind and kind is not float:
                 return value
+            if value is _ABSENT and default is not REQUIRED:
+                return default
         if not isinstance(obj, dict):
             raise fail(path.rsplit(".", 1)[0], "expected an object")
         value = obj.get(key, _ABSENT)
@@ -328,8 +330,10 @@ class Document:
     def read_view(self, i: int) -> tuple[memoryview, int, int]:
         bv = self.item("bufferViews", i)
         where = f"bufferViews[{i}]"
-        extensions = self.get(bv, "extensions", dict, where + ".extensions", {}) or {}
-        compressed = next((e for e in MESHOPT if e in extensions), None)
+        compressed = None
+        if "extensions" in bv:
+            extensions = self.get(bv, "extensions", dict, where + ".extensions", {}) or {}
+            compressed = next((e for e in MESHOPT if e in extensions), None)
         if compressed is not None:
             if i not in self.decoded:
                 self.decoded[i] = self.meshopt(self.get(extensions, compressed, dict, f"{where}.extensions.{compressed}"),
