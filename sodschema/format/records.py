@@ -12,15 +12,17 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import operator
 import struct
 from dataclasses import dataclass
+from itertools import repeat
 from typing import Any, Callable, ClassVar
 
 import numpy as np
-from construct import Adapter, Container, Rebuild, Struct, Switch, evaluate
+from construct import Adapter, Rebuild, Struct, Switch, evaluate
 
 from .primitives import ArraySpec, BulkArray, ByVersion, FieldError, Float32, Guard, Items, Magic, VersionField, look_through
-from .versions import REFERENCE_VERSION, Version, supported, version_of_bits
+from .versions import REFERENCE_VERSION, Version, VersionSet, supported, version_of_bits
 
 __all__ = [
     "Record",
@@ -106,6 +108,8 @@ def _coerce_float(value: Any, record: Any) -> Any:
 def _array_rule(spec: ArraySpec, single: bool) -> Callable[[Any, Any], Any]:
     # A value that cannot be converted is kept as it is: build refuses it, naming its field.
     def bulk(value: Any, record: Any) -> Any:
+        if isinstance(value, np.ndarray) or value is None:
+            return value  # what spec.coerce keeps as it is
         try:
             with np.errstate(over="raise"):
                 return spec.coerce(value)
@@ -203,6 +207,10 @@ class _Field:
     """Whether the field's type changes with the version (a ``ByVersion``) and it has a default."""
     per_version: bool = False
     """Whether the declared default depends on the version (a function of it)."""
+    versions: frozenset[str] | None = None
+    """The versions in which the field exists, where its guards are all version conditions
+    (decided without the record's values: ``version in versions`` is what each guard's
+    VersionSet evaluates to), else None."""
 
     @property
     def guard(self) -> Guard | None:
@@ -244,10 +252,18 @@ class Record(Adapter):
         self._new = object.__new__
         self.plan: tuple[_Field, ...] = tuple(self._field(sc) for sc in struct.subcons if sc.name in self.fields)
         self.coercions = {f.name: f.coerce for f in self.plan if f.coerce is not None}
+        self._fitted = tuple(f for f in self.plan if (f.guards and f.default is not None) or f.per_version
+                             or f.by_version or f.children is not None)
+        """The fields :meth:`fit` can change or must go into: the others are left as they are."""
         self.field_of = {f.name: f for f in self.plan}
         self._shapes: dict[tuple[str, str], tuple[int, ...]] = {}
+        self._defaults: dict[tuple[str, str], Any] = {}
         if "__schema__" not in cls.__dict__:  # the schema's own record, not a version's resolved copy
             cls.__schema__ = self  # type: ignore[attr-defined]  # the class is made in the module of its record
+            if issubclass(cls, Model):
+                made = _direct_init(cls, self.coercions)
+                if made is not None:
+                    cls.__init__ = made  # type: ignore[method-assign]  # the dataclass's, without a __setattr__ per field
 
     @staticmethod
     def _field(sc: Any) -> _Field:
@@ -262,7 +278,10 @@ class Record(Adapter):
         default = declared_default(sc)
         by_version = isinstance(look_through(sc).inner, ByVersion) and default is not None
         per_version = callable(default) and not isinstance(default, enum.Enum)
-        return _Field(sc.name, sc, seen.guards, default, _coercion(sc), children, by_version, per_version)
+        versions = None
+        if seen.guards and all(isinstance(g.condition, VersionSet) for g in seen.guards):
+            versions = frozenset.intersection(*(g.condition.names for g in seen.guards))
+        return _Field(sc.name, sc, seen.guards, default, _coercion(sc), children, by_version, per_version, versions)
 
     def _decode(self, obj, context, path):
         record = self._new(self.cls)
@@ -279,26 +298,43 @@ class Record(Adapter):
 
     # -- the model's side ----------------------------------------------------------------------
 
+    def default(self, f: _Field, version: str) -> Any:
+        """A fresh value of field ``f``'s declared default for ``version``, as
+        :func:`make_default` makes it: made once per version, then copied (arrays and lists;
+        the other defaults are immutable values)."""
+        key = (f.name, version)
+        try:
+            made = self._defaults[key]
+        except KeyError:
+            made = self._defaults[key] = make_default(f.con, f.default, version)
+        if isinstance(made, np.ndarray):
+            return made.copy()
+        if isinstance(made, list):
+            return list(made)
+        return made
+
     def resolve(self, record: Any, version: str, parent: Any = None) -> None:
         """Replace every :data:`DEFAULT` of ``record`` by the schema's default for ``version``:
         the declared default where the version (or node type) has the field, else ``None``."""
         d = record.__dict__
-        for f in self.plan:
-            if d.get(f.name) is DEFAULT:
-                present = _holds(f.guards, d, version, parent)
-                d[f.name] = make_default(f.con, f.default, version) if present and f.default is not None else None
-                if f.coerce is not None and d[f.name] is not None:
-                    d[f.name] = f.coerce(d[f.name], record)
-                if f.per_version and d[f.name] is not None:
+        if not any(map(operator.is_, map(d.get, self.fields), repeat(DEFAULT))):
+            return  # nothing left at DEFAULT (the common case), found without a Python loop
+        for f, value in zip(self.plan, map(d.get, self.fields)):
+            if value is DEFAULT:
+                present = version in f.versions if f.versions is not None else _holds(f.guards, d, version, parent)
+                value = d[f.name] = self.default(f, version) if present and f.default is not None else None
+                if f.coerce is not None and value is not None:
+                    value = d[f.name] = f.coerce(value, record)
+                if f.per_version and value is not None:
                     # remembered, so that fitting the record to another version re-takes it
-                    d.setdefault(DEFAULTED, {})[f.name] = d[f.name]
+                    d.setdefault(DEFAULTED, {})[f.name] = value
 
     def _default_shape(self, f: _Field, version: str) -> tuple[int, ...]:
         """The shape of a field's default in ``version``, made once."""
         key = (f.name, version)
         shape = self._shapes.get(key)
         if shape is None:
-            shape = self._shapes[key] = np.shape(make_default(f.con, f.default, version))
+            shape = self._shapes[key] = np.shape(self.default(f, version))
         return shape
 
     def fit(self, record: Any, version: str, parent: Any = None) -> None:
@@ -307,23 +343,23 @@ class Record(Adapter):
         becomes ``None``. Any other value is left for build to accept or refuse."""
         d = record.__dict__
         self.resolve(record, version, parent)
-        for f in self.plan:
+        taken = d.get(DEFAULTED) or {}  # fitting changes its values, never its keys (per_version fields)
+        for f in self._fitted:
             value = d.get(f.name)
             if f.guards and f.default is not None:
-                present = _holds(f.guards, d, version, parent)
+                present = version in f.versions if f.versions is not None else _holds(f.guards, d, version, parent)
                 if present and value is None:
-                    value = d[f.name] = make_default(f.con, f.default, version)
-                elif not present and value is not None and same_value(value, make_default(f.con, f.default, version)):
+                    value = d[f.name] = self.default(f, version)
+                elif not present and value is not None and same_value(value, self.default(f, version)):
                     value = d[f.name] = None
-            taken = d.get(DEFAULTED, {})
             if f.name in taken and value is not None and same_value(value, taken[f.name]):
-                value = d[f.name] = taken[f.name] = make_default(f.con, f.default, version)
-            elif f.by_version and value is not None and np.shape(value) != self._default_shape(f, version):
+                value = d[f.name] = taken[f.name] = self.default(f, version)
+            elif f.by_version and value is not None and _shape(value) != self._default_shape(f, version):
                 # a value of another version's type that is that version's default (an
                 # identity given as 12 FLOATs in a 1.0 file) becomes this version's default;
                 # a value of this version's type is left alone, without building any default
-                if any(same_value(value, make_default(f.con, f.default, other)) for other in supported()):
-                    value = d[f.name] = make_default(f.con, f.default, version)
+                if any(same_value(value, self.default(f, other)) for other in supported()):
+                    value = d[f.name] = self.default(f, version)
             if f.children is not None and value is not None:
                 items = value if isinstance(value, (list, tuple)) else [value]
                 for item in items:
@@ -331,12 +367,52 @@ class Record(Adapter):
                         f.children.fit(item, version, d)
 
 
+def _shape(value: Any) -> tuple[int, ...]:
+    return value.shape if isinstance(value, np.ndarray) else np.shape(value)
+
+
+def _direct_init(cls: type, coercions: dict[str, Callable[[Any, Any], Any]]) -> Callable[..., None] | None:
+    """An ``__init__`` for the dataclass ``cls`` that does what its own does (the same keyword
+    parameters and defaults; each value through ``Model.__setattr__``, that is coerced unless it
+    is DEFAULT, in field order; then ``__post_init__``) but writes the record's dict directly.
+    ``None`` where the dataclass is of a form it does not make (positional or non-init fields,
+    default factories)."""
+    if not dataclasses.is_dataclass(cls) or "__init__" not in cls.__dict__:
+        return None  # a class whose __init__ is not its dataclass's own
+    fields = dataclasses.fields(cls)
+    reserved = {"self", "d", "DEFAULT"}
+    if any(f.default_factory is not dataclasses.MISSING or not f.init or not f.kw_only  # type: ignore[misc]
+           or f.name in reserved or f.name.startswith("_") for f in fields):
+        return None
+    namespace: dict[str, Any] = {"DEFAULT": DEFAULT}
+    params, body = [], ["    d = self.__dict__"]
+    for i, f in enumerate(fields):
+        if f.default is dataclasses.MISSING:
+            params.append(f.name)
+        else:
+            namespace[f"_default{i}"] = f.default
+            params.append(f"{f.name}=_default{i}")
+        rule = coercions.get(f.name)
+        if rule is None:
+            body.append(f"    d[{f.name!r}] = {f.name}")
+        else:
+            namespace[f"_coerce{i}"] = rule
+            body.append(f"    d[{f.name!r}] = {f.name} if {f.name} is DEFAULT else _coerce{i}({f.name}, self)")
+    body.append("    self.__post_init__()")
+    exec(f"def __init__(self, *, {', '.join(params)}) -> None:\n" + "\n".join(body), namespace)
+    init = namespace["__init__"]
+    init.__qualname__ = f"{cls.__qualname__}.__init__"
+    init.__module__ = cls.__module__
+    init.__annotations__ = dict(getattr(cls.__dict__["__init__"], "__annotations__", {}))
+    return init
+
+
 def _holds(guards: tuple[Guard, ...], fields: dict, version: str, parent: Any) -> bool:
     """Whether every one of ``guards`` holds for a record of these fields in a file of ``version``."""
-    context = Container(fields)
-    context._ = parent
-    context._root = {"version": version}
-    context._parsing = False
+    context = _Context(fields)
+    context["_"] = parent
+    context["_root"] = {"version": version}
+    context["_parsing"] = False
     for guard in guards:
         try:
             if not evaluate(guard.condition, context):
@@ -344,6 +420,19 @@ def _holds(guards: tuple[Guard, ...], fields: dict, version: str, parent: Any) -
         except (KeyError, AttributeError, TypeError):
             pass
     return True
+
+
+class _Context(dict):
+    """What a guard's condition is evaluated in: the record's fields by key or by attribute,
+    as a construct ``Container`` gives them (a plain dict is far cheaper to copy)."""
+
+    __slots__ = ()
+
+    def __getattr__(self, name: str) -> Any:
+        try:
+            return self[name]
+        except KeyError:
+            raise AttributeError(name) from None
 
 
 def version_offset(schema: Record) -> int:
@@ -395,7 +484,7 @@ class Model:
 
     def __setattr__(self, name: str, value: Any) -> None:
         if value is not DEFAULT:
-            rule = type(self).__schema__.coercions.get(name)
+            rule = self.__schema__.coercions.get(name)
             if rule is not None:
                 value = rule(value, self)
         defaulted = self.__dict__.get(DEFAULTED)

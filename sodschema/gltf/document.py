@@ -69,6 +69,7 @@ MESHOPT_FILTERS: dict[str, Any] = {
 
 REQUIRED = object()
 """The default of :meth:`Document.get` for a value that must be there."""
+_ABSENT = object()
 
 
 class GltfImportError(SodError):
@@ -185,13 +186,19 @@ class Document:
     # -- plain values
 
     def get(self, obj: dict, key: str, kind: Any, path: str, default: Any = REQUIRED) -> Any:
+        if type(obj) is dict:  # the common case first: a value of exactly the kind asked for
+            value = obj.get(key, _ABSENT)
+            if type(value) is kind and kind is not float:
+                return value
+            if value is _ABSENT and default is not REQUIRED:
+                return default
         if not isinstance(obj, dict):
             raise fail(path.rsplit(".", 1)[0], "expected an object")
-        if key not in obj:
+        value = obj.get(key, _ABSENT)
+        if value is _ABSENT:
             if default is REQUIRED:
                 raise fail(path, "missing")
             return default
-        value = obj[key]
         if kind is int:
             if isinstance(value, bool) or not isinstance(value, int):
                 raise fail(path, f"expected an integer, found {type(value).__name__}")
@@ -204,6 +211,11 @@ class Document:
         return value
 
     def index(self, obj: dict, key: str, table: str, path: str, default: Any = REQUIRED) -> Any:
+        if type(obj) is dict:  # the common case first: an int within a table already read
+            value = obj.get(key)
+            items = self.tables.get(table)
+            if type(value) is int and items is not None and 0 <= value < len(items):
+                return value
         value = self.get(obj, key, int, path, default)
         if value is default and default is not REQUIRED:
             return value
@@ -223,6 +235,11 @@ class Document:
         return value
 
     def item(self, table: str, i: int) -> dict:
+        items = self.tables.get(table)
+        if items is not None and 0 <= i < len(items):  # the common case, as below
+            value = items[i]
+            if type(value) is dict:
+                return value
         items = self.items(table)
         if not 0 <= i < len(items):  # callers check references first; this keeps a slip an error
             raise fail(f"{table}[{i}]", f"does not exist ({table} holds {words.count(len(items), 'entry', 'entries')})")
@@ -238,6 +255,8 @@ class Document:
     def numbers(self, obj: dict, key: str, n: int, path: str, default: np.ndarray) -> np.ndarray: ...
 
     def numbers(self, obj: dict, key: str, n: int, path: str, default: Any = None) -> np.ndarray | None:
+        if type(obj) is dict and key not in obj and default is not REQUIRED:
+            return default  # as below, without the look-up's checks
         value = self.get(obj, key, list, path, REQUIRED if default is REQUIRED else None)
         if value is None:
             return default
@@ -311,8 +330,10 @@ class Document:
     def read_view(self, i: int) -> tuple[memoryview, int, int]:
         bv = self.item("bufferViews", i)
         where = f"bufferViews[{i}]"
-        extensions = self.get(bv, "extensions", dict, where + ".extensions", {}) or {}
-        compressed = next((e for e in MESHOPT if e in extensions), None)
+        compressed = None
+        if "extensions" in bv:
+            extensions = self.get(bv, "extensions", dict, where + ".extensions", {}) or {}
+            compressed = next((e for e in MESHOPT if e in extensions), None)
         if compressed is not None:
             if i not in self.decoded:
                 self.decoded[i] = self.meshopt(self.get(extensions, compressed, dict, f"{where}.extensions.{compressed}"),
