@@ -192,6 +192,8 @@ class SpriteTables:
     """Lower-cased ``@sprite_node`` name -> the first table defining it."""
     emitters: dict[str, Path] = field(default_factory=dict)
     """Lower-cased ``@emitter`` name -> the first table defining it."""
+    sprites: dict[str, Path] = field(default_factory=dict)
+    """Lower-cased sprite name (``NAME TEXTURE U V W H``) -> the first table defining it."""
 
 
 def _spr_in(folder: Path) -> list[Path]:
@@ -250,4 +252,6 @@ def load_tables(places: Iterable[Path | str]) -> SpriteTables:
             out.sprite_nodes.setdefault(name, path)
         for name in table.emitters:
             out.emitters.setdefault(name, path)
+        for name in table.sprites:
+            out.sprites.setdefault(name, path)
     return out

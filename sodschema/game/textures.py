@@ -6,6 +6,12 @@ does the same: every ``.tga`` under the folder, keyed by its lower-case stem (th
 sorted path order wins). A name with a folder part or a ``.tga`` ending (``ships\\hull.tga``
 occurs; ``sod validate`` warns about it) is also tried without them. Only files found under
 the folder are ever read, whatever a name from a file says.
+
+The game's smaller copies of a texture for distant levels of detail are files ``NAME.1`` to
+``NAME.4`` beside ``NAME.tga`` (no ``.tga`` ending: the stock ``Textures/RGB`` has
+``Bbee.1``, ``Bbee.2`` ...); :attr:`TextureFolder.lods` lists them. ``NAME.1.tga`` is not one:
+it is a texture of its own, named ``NAME.1`` by a model (the stock background tiles
+``MbgBorg.1`` to ``MbgBorg.6``).
 """
 
 from __future__ import annotations
@@ -15,7 +21,10 @@ import re
 from pathlib import Path
 from typing import Union
 
-__all__ = ["TextureFolder", "texture_keys"]
+__all__ = ["LOD_LEVELS", "TextureFolder", "texture_keys"]
+
+LOD_LEVELS = range(1, 5)
+"""The level-of-detail copies a texture may have: ``NAME.1`` to ``NAME.4``."""
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -37,14 +46,19 @@ class TextureFolder:
 
     def __init__(self, folder: PathLike | None) -> None:
         self.files: dict[str, Path] = {}
+        self.lods: dict[str, dict[int, Path]] = {}
+        """Lower-cased ``NAME`` -> level -> its ``NAME.N`` copy (the first in sorted path order)."""
         self.given = folder is not None
         if folder is not None:
             root = Path(folder)
             if not root.is_dir():
                 raise NotADirectoryError(f"texture folder {root} is not a folder")
             for path in sorted(root.rglob("*")):
-                if path.suffix.lower() == ".tga" and path.is_file():
+                suffix = path.suffix.lower()
+                if suffix == ".tga" and path.is_file():
                     self.files.setdefault(path.stem.lower(), path)
+                elif suffix[1:].isdigit() and int(suffix[1:]) in LOD_LEVELS and path.stem and path.is_file():
+                    self.lods.setdefault(path.stem.lower(), {}).setdefault(int(suffix[1:]), path)
 
     def find(self, name: str) -> Path | None:
         """The file for a texture name, or ``None``."""
