@@ -1,6 +1,6 @@
 """``sod check``: a whole mod checked against the game's textures, sprite tables and base files.
 
-``sod check PATH... [--textures DIR...] [--sprites DIR...] [--base DIR...] [--json] [-q] [--strict]``
+``sod check PATH... [--textures DIR...] [--sprites DIR...] [--base DIR...] [--odf PLACE]... [--json] [-q] [--strict]``
 
 Every finding of ``sod validate`` for each file, then the checks of :mod:`sodschema.game.check`
 (codes ``X7xx``): texture names against the ``.tga`` files of the texture folders, sprite and
@@ -28,8 +28,13 @@ import argparse
 import sys
 from pathlib import Path
 
-from ...game.check import FileFacts, check, file_facts, load_resources, table_findings
+from ...base.errors import SodError
+from ...game.check import (FileFacts, check, file_facts, load_resources, lod_findings, model_index, odf_findings,
+                           table_findings)
+from ...game.odf import ARCHIVE_SUFFIX, ODF_SUFFIX, Places
 from ...codec import parse
+from ..exits import EXIT_FAILED, EXIT_USAGE
+from ._files import expand_inputs
 from ._batch import Task, add_batch_arguments, run_batch
 from ._findings import FindingsReport
 
@@ -44,7 +49,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sprites", nargs="+", action="extend", metavar="DIR",
                         help="folders holding the .spr sprite tables (or tables, with what they include)")
     parser.add_argument("--base", nargs="+", action="extend", metavar="DIR", default=[],
-                        help="the base game's SOD files: their lighting materials are compared, they get no findings")
+                        help="the base game's SOD files: their lighting materials are compared, they get no findings; "
+                             ".zfs archives and the ODFs of these folders are looked up for --odf")
+    parser.add_argument("--odf", action="append", metavar="PLACE",
+                        help="ODF files to check: a folder, an .odf file or a .zfs archive (repeatable; the mod's "
+                             "first, then the game's)")
     parser.add_argument("--json", action="store_true", help="print the findings as one JSON document")
     parser.add_argument("--strict", action="store_true", help="warnings count as errors for the exit status")
     parser.add_argument("-q", "--quiet", action="store_true", help="do not print info findings (still counted)")
@@ -92,9 +101,10 @@ def run(args: argparse.Namespace) -> int:
     if status == 2:
         return 2
     base: dict[Path, FileFacts] = {}
-    if args.base:
+    base_sods = [item for item in args.base if _holds_sods(item)]
+    if base_sods:
         checked = {path.resolve() for path in facts}
-        base_args = argparse.Namespace(files=args.base, jobs=args.jobs, no_progress=args.no_progress)
+        base_args = argparse.Namespace(files=base_sods, jobs=args.jobs, no_progress=args.no_progress)
 
         def keep(task: Task, result: FileFacts) -> None:
             if task.path.resolve() not in checked:
@@ -102,14 +112,53 @@ def run(args: argparse.Namespace) -> int:
 
         run_batch("check --base", base_args, base_facts, report=keep)
 
+    odfs = None
+    if args.odf:
+        odfs = _odf_findings(args, facts, base, resources)
+        if isinstance(odfs, int):
+            return odfs
     found = check(facts, resources, base)
     findings = FindingsReport("check", as_json=args.json, strict=args.strict, quiet=args.quiet)
     for path, table in table_findings(resources).items():
         findings.add(str(path), None, table)
+    for path, lods in lod_findings(resources).items():
+        findings.add(str(path), None, lods)
     for item in order:
         if isinstance(item, tuple):
             findings.add_failure(*item)
         else:
             findings.add(str(item), facts[item].version, found[item])
+    for source, odf_found in (odfs or {}).items():
+        findings.add(str(source), None, odf_found)
     bad_files = findings.finish()
     return 1 if status or bad_files else 0
+
+
+def _holds_sods(item: str) -> bool:
+    """Whether a ``--base`` input is for the SOD batch: not an archive or ODF file, and not a
+    folder without SOD files (one of ODFs only)."""
+    path = Path(item)
+    if path.suffix.lower() in (ARCHIVE_SUFFIX, ODF_SUFFIX) and path.is_file():
+        return False
+    return not path.is_dir() or bool(expand_inputs([item])[0])
+
+
+def _odf_findings(args: argparse.Namespace, facts: dict[Path, FileFacts], base: dict[Path, FileFacts],
+                  resources) -> dict | int:
+    """The ODF findings, or an exit status when a place cannot be used."""
+    err = sys.stderr
+    base_places = [item for item in args.base
+                   if Path(item).is_dir() or Path(item).suffix.lower() in (ARCHIVE_SUFFIX, ODF_SUFFIX)]
+    try:
+        places = Places([*args.odf, *base_places])
+    except (OSError, ValueError) as exc:
+        print(f"sod check: {exc}", file=err)
+        return EXIT_USAGE
+    except SodError as exc:
+        print(f"sod check: {exc}", file=err)
+        return EXIT_FAILED
+    checked = places.names(range(len(args.odf)))
+    if not checked:
+        print(f"sod check: --odf {' '.join(args.odf)}: no {ODF_SUFFIX} files there", file=err)
+        return EXIT_USAGE
+    return odf_findings(places, checked, model_index(facts, base), resources.sprites)
