@@ -342,11 +342,12 @@ class Places:
             raise ValueError(f"{place} is not a folder, an {ODF_SUFFIX} file or a {ARCHIVE_SUFFIX} archive")
 
     def names(self, places: Iterable[int] | None = None) -> list[str]:
-        """Every ODF's lower-cased name (the ``.odf`` ones), in the order found; only those
+        """Every ODF's lower-cased name (the ``.odf`` ones), by place, then by name; only those
         found first in the places of the given indices, if given."""
         wanted = None if places is None else set(places)
-        return [name for name, index in self.origin.items()
-                if name.endswith(ODF_SUFFIX) and (wanted is None or index in wanted)]
+        return sorted((name for name, index in self.origin.items()
+                       if name.endswith(ODF_SUFFIX) and (wanted is None or index in wanted)),
+                      key=lambda name: (self.origin[name], name))
 
     def __contains__(self, name: str) -> bool:
         return name.lower() in self._found

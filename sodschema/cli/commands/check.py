@@ -151,12 +151,12 @@ def _odf_findings(args: argparse.Namespace, facts: dict[Path, FileFacts], base: 
                    if Path(item).is_dir() or Path(item).suffix.lower() in (ARCHIVE_SUFFIX, ODF_SUFFIX)]
     try:
         places = Places([*args.odf, *base_places])
+    except SodError as exc:  # an archive that does not read (a ValueError too, so first)
+        print(f"sod check: {exc}", file=err)
+        return EXIT_FAILED
     except (OSError, ValueError) as exc:
         print(f"sod check: {exc}", file=err)
         return EXIT_USAGE
-    except SodError as exc:
-        print(f"sod check: {exc}", file=err)
-        return EXIT_FAILED
     checked = places.names(range(len(args.odf)))
     if not checked:
         print(f"sod check: --odf {' '.join(args.odf)}: no {ODF_SUFFIX} files there", file=err)
