@@ -100,7 +100,11 @@ def test_codes_are_stable_and_distinct_from_validates():
     assert not set(CODES) & set(VALIDATE_CODES)
     assert {code: severity for code, (severity, _) in CODES.items()} == {
         "X701": "error", "X702": "error", "X711": "warning", "X712": "error",
-        "X721": "warning", "X731": "warning", "X741": "warning", "X742": "warning"}
+        "X721": "warning", "X731": "warning", "X741": "warning", "X742": "warning",
+        "X703": "warning", "X704": "warning", "X705": "warning", "X706": "error",
+        "X751": "warning", "X752": "error", "X753": "error", "X754": "warning",
+        "X761": "error", "X762": "error", "X763": "error", "X764": "warning", "X765": "info", "X766": "warning",
+        "X771": "error", "X772": "warning", "X773": "warning"}
 
 
 def test_a_missing_texture_is_reported_once_per_file_with_its_nodes(game):
@@ -542,3 +546,66 @@ def test_the_benchmark_runs_and_reports_the_target():
         assert line in run.stdout
     checked = int(run.stdout.split("files checked", 1)[1].split()[0])
     assert checked == 207  # every corpus file: every version is read
+
+
+# --------------------------------------------------------------------------------------------
+# texture LOD chains
+
+
+def test_lod_chains_half_the_size_each_no_gap_no_copy_without_its_base(tmp_path):
+    from sodschema.game.check import lod_findings
+
+    textures = tmp_path / "textures"
+    textures.mkdir()
+    files = {"Hull.tga": (64, 32), "Hull.1": (32, 16), "HULL.2": (16, 8), "hull.3": (8, 8), "hull.4": (4, 4),
+             "Glow.tga": (16, 16), "glow.2": (4, 4), "glow.3": (2, 2),           # no glow.1: a gap
+             "Lost.1": (8, 8),                                                    # no Lost.tga
+             "Tiny.tga": (1, 2), "tiny.1": (1, 1),                                # halves round down, at least 1
+             "Tile.tga": (8, 8), "Tile.1.tga": (8, 8), "Tile.5": (1, 1)}          # a texture of its own; no level 5
+    for name, (width, height) in files.items():
+        (textures / name).write_bytes(tga_bytes(width, height))
+    (textures / "Broken.tga").write_bytes(tga_bytes(4, 4))
+    (textures / "Broken.1").write_bytes(tga_bytes(2, 2)[:20])
+    found = lod_findings(load_resources([textures]))
+    assert {path.name: [(f.code, f.severity) for f in fs] for path, fs in found.items()} == {
+        "Broken.1": [("X706", "error")],
+        "glow.2": [("X704", "warning")],
+        "hull.3": [("X703", "warning")],   # hull.4 is half of hull.3 as it is: fine
+        "Lost.1": [("X705", "warning")],
+    }
+    [size] = found[textures / "hull.3"]
+    assert size.message == "hull.3 is 8x8; half of HULL.2 (16x8) is 8x4" and size.path == ""
+    assert "no glow.1" in found[textures / "glow.2"][0].message
+    assert "no Lost.tga" in found[textures / "Lost.1"][0].message
+
+
+def test_lod_copies_in_a_mod_folder_are_compared_with_the_texture_the_game_takes(tmp_path, capsys):
+    from sodschema.game.check import lod_findings
+
+    mod, game = tmp_path / "mod", tmp_path / "game"
+    mod.mkdir()
+    game.mkdir()
+    (mod / "hulltex.tga").write_bytes(tga_bytes(64, 64))     # the mod's bigger texture ...
+    (game / "Hulltex.tga").write_bytes(tga_bytes(32, 32))
+    (game / "Hulltex.1").write_bytes(tga_bytes(16, 16))      # ... and the game's copy, half of the old one
+    (game / "glowtex.tga").write_bytes(tga_bytes())
+    found = lod_findings(load_resources([mod, game]))
+    assert [(p.name, [f.code for f in fs]) for p, fs in found.items()] == [("Hulltex.1", ["X703"])]
+    assert "half of hulltex.tga (64x64) is 32x32" in found[game / "Hulltex.1"][0].message
+    sprites = tmp_path / "sprites"
+    sprites.mkdir()
+    (sprites / "lights.spr").write_text(TABLE)
+    sod = write_mod(tmp_path, {"ship.sod": ship()})
+    assert main(["check", str(sod), "--textures", str(mod), "--textures", str(game), "--sprites", str(sprites)]) == 0
+    assert f"{game / 'Hulltex.1'}: warning X703 (file): Hulltex.1 is 16x16" in capsys.readouterr().out
+
+
+def test_the_corpus_textures_hold_no_lod_copies_and_its_tiles_are_none():
+    from sodschema.game.check import lod_findings
+
+    root = stock()
+    resources = load_resources([root / "textures" / "armada1"])
+    tiles = sorted(p.name for p in (root / "textures" / "armada1").iterdir() if p.name.count(".") > 1)
+    assert len(tiles) == 48 and tiles[0] == "MbgBorg.1.tga"   # the background tiles, 6 of each of 8 backgrounds
+    assert resources.lods == {} and lod_findings(resources) == {}
+    assert "mbgborg.1" in resources.textures
