@@ -426,7 +426,7 @@ def test_planted_faults_in_a_mod_over_the_stock_archive(tmp_path, capsys):
     mod = tmp_path / "mod"
     mod.mkdir()
     (mod / "FGalaxy.odf").write_bytes(planted.encode("latin-1"))
-    line = {needle: next(n for n, l in enumerate(planted.splitlines(), 1) if needle in l)
+    line = {needle: next(n for n, text in enumerate(planted.splitlines(), 1) if needle in text)
             for needle in ("hp99", "weaponHardpints2", "fbphotx", "batle.odf")}
     status = main(["check", str(root / "armada1" / "Fgalaxy.SOD"), "--odf", str(mod), "--base", str(archive), "--json"])
     document = json.loads(capsys.readouterr().out)
