@@ -29,9 +29,10 @@ import sys
 from pathlib import Path
 
 from ...base.errors import SodError
-from ...game.check import (FileFacts, check, file_facts, load_resources, lod_findings, model_index, odf_findings,
+from ...game.check import (FileFacts, Resources, check, file_facts, load_resources, lod_findings, model_index, odf_findings,
                            table_findings)
-from ...game.odf import ARCHIVE_SUFFIX, ODF_SUFFIX, Places
+from ...game.odf import ARCHIVE_SUFFIX, ODF_SUFFIX, Places, Source
+from ...semantics.validate import Finding
 from ...codec import parse
 from ..exits import EXIT_FAILED, EXIT_USAGE
 from ._files import expand_inputs
@@ -112,11 +113,12 @@ def run(args: argparse.Namespace) -> int:
 
         run_batch("check --base", base_args, base_facts, report=keep)
 
-    odfs = None
+    odfs: dict[Source, list[Finding]] = {}
     if args.odf:
-        odfs = _odf_findings(args, facts, base, resources)
-        if isinstance(odfs, int):
-            return odfs
+        result = _odf_findings(args, facts, base, resources)
+        if isinstance(result, int):
+            return result
+        odfs = result
     found = check(facts, resources, base)
     findings = FindingsReport("check", as_json=args.json, strict=args.strict, quiet=args.quiet)
     for path, table in table_findings(resources).items():
@@ -128,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
             findings.add_failure(*item)
         else:
             findings.add(str(item), facts[item].version, found[item])
-    for source, odf_found in (odfs or {}).items():
+    for source, odf_found in odfs.items():
         findings.add(str(source), None, odf_found)
     bad_files = findings.finish()
     return 1 if status or bad_files else 0
@@ -144,7 +146,7 @@ def _holds_sods(item: str) -> bool:
 
 
 def _odf_findings(args: argparse.Namespace, facts: dict[Path, FileFacts], base: dict[Path, FileFacts],
-                  resources) -> dict | int:
+                  resources: Resources) -> dict[Source, list[Finding]] | int:
     """The ODF findings, or an exit status when a place cannot be used."""
     err = sys.stderr
     base_places = [item for item in args.base
