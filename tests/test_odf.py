@@ -463,3 +463,20 @@ def test_the_command_refuses_places_it_cannot_use(tmp_path, capsys):
     assert main(["check", str(sod), "--odf", str(tmp_path / "odf"), "--odf", str(tmp_path / "empty")]) == 1
     out = capsys.readouterr().out
     assert f"{tmp_path / 'odf' / 'ship.odf'}: error X761 line 1: weaponHardpoints1 names 'hp02'" in out
+
+
+def test_the_benchmark_runs_and_reports_the_target():
+    """bench/odf.py --quick as a smoke test: it runs and reports; no time is asserted."""
+    import os
+    import subprocess
+    import sys
+
+    stock_archive()
+    top = Path(__file__).resolve().parent.parent
+    run = subprocess.run([sys.executable, str(top / "bench" / "odf.py"), "--quick"], capture_output=True,
+                         text=True, cwd=top, timeout=600, env=dict(os.environ))
+    assert run.returncode == 0, run.stderr[-3000:]
+    for line in ("sod check --odf (-j 1)", "sod check, no --odf (-j 1)", "with / without --odf", "target:"):
+        assert line in run.stdout
+    assert int(run.stdout.split("ODFs checked", 1)[1].split()[0]) == 489
+    assert int(run.stdout.split("their findings", 1)[1].split()[0]) == 66
