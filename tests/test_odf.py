@@ -192,6 +192,13 @@ def test_the_stock_odfs_as_the_issue_counts_them(stock_places):
     ]
     for name in names:
         assert not [p for p in resolve(stock_places, name).problems if p.kind in ("include", "cycle")]
+    # what docs/game-data.md says of the order: every include stands before any setting of its
+    # file, and 565 keys of a file are set with another value in the file it includes
+    assert not [f for f in files for _, line, _ in f.includes if any(s.line < line for s in f.settings)]
+    overriding = [(f.source.name, key) for f in files for included, _, _ in f.includes
+                  for key, setting in f.own.items()
+                  if key in (parent := stock_places.read(odf_name(included))).own and parent.own[key].value != setting.value]
+    assert len(overriding) == 565 and ("fgalaxy.odf", "eventselect") in overriding
 
 
 def test_a_stock_ship_read_as_the_game_reads_it(stock_places):

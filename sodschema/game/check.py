@@ -27,7 +27,28 @@ X721    warning   a lighting material name defined with different values in diff
 X731    warning   a hardpoint name carried by several nodes of one file
 X741    warning   a sprite table line the reader does not understand
 X742    warning   a sprite table ``@include`` naming no sprite table given
+X703    warning   a texture LOD copy ``NAME.N`` not half the size of the level before
+X704    warning   a texture LOD chain with a gap (``NAME.3`` and no ``NAME.2``)
+X705    warning   a texture LOD copy with no ``NAME.tga``
+X706    error     a texture LOD copy that is not a readable TGA
+X751    warning   an ODF line the reader does not understand
+X752    error     an ODF ``#include`` naming no ODF of the places given
+X753    error     an ODF include cycle
+X754    warning   an ODF key set twice in one file with different values
+X761    error     a hardpoint name an ODF gives is no node of its model
+X762    error     a hardpoint name with spaces inside its quotes
+X763    error     ``weaponN`` without ``weaponHardpointsN`` (includes resolved)
+X764    warning   an ODF key one edit away from a key of :data:`KNOWN_KEYS`
+X765    info      an ODF's model is not among the SOD files given
+X766    warning   a hardpoint name matching a node only in another case
+X771    error     an ODF reference (``ordName``, ``weaponN`` ...) naming no ODF
+X772    warning   a sprite an ODF names is no sprite of the sprite tables
+X773    warning   a sprite table an ODF names (``interfaceSprites``) is not given
 ======  ========  =================================================================
+
+:func:`lod_findings` checks the level-of-detail copies of the texture folders, and
+:func:`odf_findings` ODF files (:mod:`sodschema.game.odf`) against the models' node names
+(:func:`model_index`) and the sprite tables; ``docs/check.md`` says how each resolves.
 
 How names resolve:
 
@@ -81,6 +102,18 @@ from ..semantics.validate import Finding, validate
 __all__ = [
     "CODES",
     "FileFacts",
+    "HARDPOINT_KEYS",
+    "KNOWN_KEYS",
+    "ODF_REFERENCE_KEYS",
+    "OdfFinding",
+    "SPRITE_KEYS",
+    "SPRITE_TABLE_KEYS",
+    "find_lods",
+    "key_pattern",
+    "known_spelling",
+    "lod_findings",
+    "model_index",
+    "odf_findings",
     "Resources",
     "check",
     "file_facts",

@@ -27,7 +27,7 @@ Which copy of a key counts (the game's rule is not written down anywhere known h
 - A key of the file itself counts before the same key of a file it includes, wherever the
   ``#include`` line stands: the stock includes stand at the top, and ``station.odf`` says its
   values are "default values for ALL stations (can be overriden in successive ODF files)";
-  562 stock keys are set both in a file and in what it directly includes, with different
+  565 stock keys are set both in a file and in what it directly includes, with different
   values (a ship's own ``eventSelect`` over its class's). Read as plain text inclusion, the first-copy
   rule would let the class win, so the game must look keys up file by file: the file, then
   each include in the order written, each depth first. :func:`resolve` does that.
