@@ -487,3 +487,32 @@ def test_the_benchmark_runs_and_reports_the_target():
         assert line in run.stdout
     assert int(run.stdout.split("ODFs checked", 1)[1].split()[0]) == 489
     assert int(run.stdout.split("their findings", 1)[1].split()[0]) == 66
+
+
+# --------------------------------------------------------------------------------------------
+# hostile input
+
+
+from hypothesis import given  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_PIECES = st.sampled_from(['#include "a.odf"', '#include "b"', "#include", '"x" "y', "[S]", "[", "k = 1",
+                           'weaponHardpoints1 = "hp01 "', "= 2", "//c", "\t\"c\"", "a = \"//\"", "\x00", "\x92"])
+
+
+@given(st.lists(st.one_of(_PIECES, st.text(max_size=12)), max_size=12), st.binary(max_size=64))
+def test_any_text_reads_without_an_exception(pieces, junk):
+    text = "\r\n".join(pieces)
+    for data in (text.encode("latin-1", "replace"), junk, text.encode("utf-8")):
+        odf = parse_odf(data, "a.odf")
+        assert all(p.line >= 0 and p.reason for p in odf.problems)
+
+
+def test_a_long_chain_of_includes_and_files_including_each_other(tmp_path):
+    files = {f"f{n}.odf": f'#include "f{n + 1}.odf"\nk{n} = {n}\n' for n in range(3000)}
+    files["f3000.odf"] = '#include "f0.odf"\n'
+    folder = write(tmp_path / "odf", files)
+    odf = resolve(Places([folder]), "f0")
+    assert len(odf.chain) == 3001 and odf.get("k2999").value.first == "2999"
+    [cycle] = odf.problems
+    assert cycle.kind == "cycle" and cycle.source.name == "f3000.odf" and cycle.reason.endswith("f0.odf; not followed")

@@ -417,29 +417,38 @@ def resolve(places: Places, name: str) -> Odf | None:
     odf = Odf(top)
     seen: set[str] = set()
 
-    def visit(file: OdfFile, stack: tuple[str, ...]) -> None:
-        key = file.source.name.lower()
-        seen.add(key)
+    def enter(file: OdfFile) -> None:
+        seen.add(file.source.name.lower())
         odf.chain.append(file)
         odf.problems.extend(file.problems)
         for setting_key, setting in file.own.items():
             odf.values.setdefault(setting_key, setting)
-        for included, number, line in file.includes:
-            target = odf_name(included)
-            if target in stack or target == key:
-                path = [*stack, key]
-                cycle = " -> ".join([*path[path.index(target):], target])
-                odf.problems.append(OdfProblem(file.source, number, line, f"include cycle: {cycle}; not followed",
-                                               "cycle", included))
-                continue
-            if target in seen:
-                continue  # reached already through another include: looked up there first
-            child = places.read(target)
-            if child is None:
-                odf.problems.append(OdfProblem(file.source, number, line,
-                                               f"includes {included!r}, which no ODF place given has", "include", included))
-                continue
-            visit(child, (*stack, key))
 
-    visit(top, ())
+    # depth first, without recursion (a chain of includes may be as long as a mod makes it):
+    # each entry is a file, the names from the top down to it, and its includes still to follow
+    enter(top)
+    stack: list[tuple[OdfFile, tuple[str, ...], Iterator[tuple[str, int, str]]]] = [
+        (top, (top.source.name.lower(),), iter(top.includes))]
+    while stack:
+        file, path, includes = stack[-1]
+        item = next(includes, None)
+        if item is None:
+            stack.pop()
+            continue
+        included, number, line = item
+        target = odf_name(included)
+        if target in path:
+            cycle = " -> ".join([*path[path.index(target):], target])
+            odf.problems.append(OdfProblem(file.source, number, line, f"include cycle: {cycle}; not followed",
+                                           "cycle", included))
+            continue
+        if target in seen:
+            continue  # reached already through another include: looked up there first
+        child = places.read(target)
+        if child is None:
+            odf.problems.append(OdfProblem(file.source, number, line,
+                                           f"includes {included!r}, which no ODF place given has", "include", included))
+            continue
+        enter(child)
+        stack.append((child, (*path, target), iter(child.includes)))
     return odf
