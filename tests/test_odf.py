@@ -516,3 +516,19 @@ def test_a_long_chain_of_includes_and_files_including_each_other(tmp_path):
     assert len(odf.chain) == 3001 and odf.get("k2999").value.first == "2999"
     [cycle] = odf.problems
     assert cycle.kind == "cycle" and cycle.source.name == "f3000.odf" and cycle.reason.endswith("f0.odf; not followed")
+
+
+def test_a_base_folder_lends_its_odfs_and_models_and_gets_no_findings(tmp_path, capsys):
+    game = write(tmp_path / "game", {"battle.odf": 'buildHardpoint = "build"\n\nbad line\n'})  # X751, unreported
+    sodschema.save(model("hp01"), game / "Stock.sod")
+    mod = write(tmp_path / "mod", {"ship.odf": '#include "BATTLE.odf"\nbaseName = "stock"\n'
+                                                'weaponHardpoints1 = "hp01"\n'})
+    sod = tmp_path / "own.sod"
+    sodschema.save(model(), sod)
+    assert main(["check", str(sod), "--odf", str(mod), "--base", str(game), "--json"]) == 1
+    document = json.loads(capsys.readouterr().out)
+    odfs = [e for e in document["files"] if e["file"].endswith(".odf")]
+    assert [(e["file"], [(f["code"], f["file"], f["path"], f["value"]) for f in e["findings"]]) for e in odfs] == [
+        (str(mod / "ship.odf"), [("X761", str(game / "battle.odf"), "line 1", "build")])]
+    assert "inherit" not in odfs[0]["findings"][0]["message"]
+    assert "(set in battle.odf line 1, which ship.odf includes)" in odfs[0]["findings"][0]["message"]
