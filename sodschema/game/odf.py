@@ -9,7 +9,7 @@ statement a line:
   (``buildItem2 = "borgoff" //the actual upgrade ...``).
 - ``#include "x.odf"``: another ODF this one builds on (284 stock files; chains such as ship ->
   class -> ``craft.odf``).
-- ``[Section]``: a section header (48 stock files, one or two sections each). Settings after it
+- ``[Section]``: a section header (48 stock files, one to three sections each). Settings after it
   belong to it; a key is looked up in every section (:meth:`Odf.get`).
 - ``key = value``: a value is zero or more words, each a quoted string (``"hp01"``, quotes not
   part of the word) or a bare word (``1.0f``, ``0.0``, ``10;``), separated by white space. A
