@@ -21,16 +21,16 @@ code    severity  check
 ======  ========  =================================================================
 X701    error     a texture a mesh names has no ``NAME.tga`` in the texture folders
 X702    error     the texture's ``.tga`` is not a readable TGA image (header, size, packets)
+X703    warning   a texture LOD copy ``NAME.N`` not half the size of the level before
+X704    warning   a texture LOD chain with a gap (``NAME.3`` and no ``NAME.2``)
+X705    warning   a texture LOD copy with no ``NAME.tga``
+X706    error     a texture LOD copy that is not a readable TGA
 X711    warning   a sprite node's name matches no ``@sprite_node`` of the sprite tables
 X712    error     an emitter node's emitter name matches no ``@emitter`` of the sprite tables
 X721    warning   a lighting material name defined with different values in different files
 X731    warning   a hardpoint name carried by several nodes of one file
 X741    warning   a sprite table line the reader does not understand
 X742    warning   a sprite table ``@include`` naming no sprite table given
-X703    warning   a texture LOD copy ``NAME.N`` not half the size of the level before
-X704    warning   a texture LOD chain with a gap (``NAME.3`` and no ``NAME.2``)
-X705    warning   a texture LOD copy with no ``NAME.tga``
-X706    error     a texture LOD copy that is not a readable TGA
 X751    warning   an ODF line the reader does not understand
 X752    error     an ODF ``#include`` naming no ODF of the places given
 X753    error     an ODF include cycle
@@ -95,7 +95,7 @@ from ..semantics.scene import Role, lighting_model, node_role
 from .odf import Odf, OdfProblem, Places, Setting, Source, odf_name, resolve
 from .spr import SpriteTables, load_tables
 from .textures import LOD_LEVELS, TextureFolder
-from .tga import check_tga, read_header, HEADER_SIZE
+from .tga import HEADER_SIZE, check_tga, read_header
 from ..semantics.scene import texture_names
 from ..semantics.validate import Finding, validate
 
