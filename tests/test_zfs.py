@@ -94,7 +94,7 @@ def test_stock_counts_key_and_blocks():
 def test_every_stock_entry_is_plain_text_once_deciphered():
     for name in STOCK:
         for entry in zfs.load(stock(name)).entries:
-            text = entry.data.decode("cp1252")  # two stock ODFs hold curly quotes (0x91, 0x92)
+            text = entry.data.decode("cp1252")  # 28 stock ODFs hold curly quotes (0x91, 0x92)
             assert all(c in "\r\n\t" or c >= " " for c in text), entry.name
             assert text.count("\r\n") == text.count("\n") or "\n" not in text, entry.name
 
@@ -312,6 +312,7 @@ HOSTILE = [
     ("a count larger than the file", patched(16, 1 << 24), "cannot fit", "entries", 24),
     ("a count near the UINT32 limit", patched(16, 0xFFFFFFFF), "cannot fit", "entries", 24),
     ("no entries per block", patched(12, 0), "at least 1", "entries", 24),
+    ("a huge block", patched(12, 0xFFFFFFFF), "ends past the end of the data", "entries", 24),
     ("a huge name length", patched(8, 0xFFFFFFFF), "cannot fit", "entries", 24),
     ("no name length", patched(8, 0), "cannot hold a name", "entries.name", 24),
     ("a data offset past the end", patched(32 + 16, 1 << 20), "past the end of the data", "entries[0].data", 64),
@@ -490,3 +491,43 @@ def test_list_reports_a_bad_archive_in_its_place(tmp_path, capsys):
     listed = json.loads(out)["archives"]
     assert status == 1 and listed[0]["file"] == str(bad) and "loops back" in listed[0]["error"]
     assert listed[1]["entries"] == [{"name": "a", "id": 0, "size": 0, "stamp": 0}]
+
+
+def test_the_offsets_spec_zfs_md_states_are_where_the_fields_are():
+    """spec/zfs.md is true: each offset its tables give (with the stock header) is where
+    explain finds that field, in a stock archive and in one built here."""
+    from sodschema.derived.docs import archive_markdown, layout, record_offsets
+
+    records = {rt.name: rt for rt in layout(ARCHIVE)}
+    stock_values = {"name_length": 16}
+    built = zfs.build(Archive(key=5, entries=[Entry(name="a.odf", data=b"12345")]))
+    datas = [built]
+    if corpus_root() is not None:
+        datas.append(stock("objtxt.zfs").read_bytes())
+    markdown = archive_markdown()
+    for data in datas:
+        spans = {s.path: s.start for s in explain(data, schema=ARCHIVE).spans}
+        for field, at in record_offsets(records["ARCHIVE"], stock_values).items():
+            if field in spans:
+                assert spans[field] == at, field
+                assert f"| {at} | `{field}` |" in markdown
+        entry_start = spans["entries[0].name"]
+        for field, at in record_offsets(records["ENTRY"], stock_values).items():
+            if field != "data":
+                assert spans[f"entries[0].{field}"] - entry_start == at, field
+                assert f"| {at} | `{field}` |" in markdown
+
+
+def test_sod_explain_shows_an_archive_field_by_field(tmp_path, capsys):
+    path = tmp_path / "a.zfs"
+    zfs.save(Archive(key=0x01010101, entries=[Entry(name="a.odf", data=b"hello")]), path)
+    status, out, _ = run_sod(capsys, "explain", str(path), "--path", "entries[0].data")
+    assert status == 0
+    lines = out.splitlines()
+    assert lines[0] == f"{path}: ZFS archive version 1, {path.stat().st_size} bytes, 16 fields"  # 7 of the header, a link, 7 of the entry, the empty slots
+    assert lines[2].split()[:6] == [f"{28 + 4 + 100 * 36:08x}", "69", "64", "6d", "6d", "6f"]  # 'hell' ciphered, 'o' plain
+    assert lines[2].split()[-3:] == ["entries[0].data", "(5", "bytes)"]
+    bad = tmp_path / "bad.zfs"
+    bad.write_bytes(patched(28, 28))
+    status, out, err = run_sod(capsys, "explain", str(bad))
+    assert status == 1 and "loops back to offset 28" in err and "entries" in err
