@@ -28,13 +28,13 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..exits import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ...base.errors import SodError
 from ...game.check import (FileFacts, Resources, check, file_facts, load_resources, lod_findings, model_index, odf_findings,
                            table_findings)
 from ...game.odf import ARCHIVE_SUFFIX, ODF_SUFFIX, Places, Source
 from ...semantics.validate import Finding
 from ...codec import parse
-from ..exits import EXIT_FAILED, EXIT_USAGE
 from ._files import expand_inputs
 from ._batch import Task, add_batch_arguments, run_batch
 from ._findings import FindingsReport
@@ -77,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
         resources = load_resources(args.textures, args.sprites)
     except OSError as exc:
         print(f"sod check: {exc}", file=err)
-        return 2
+        return EXIT_USAGE
     for option, given, empty in (("--textures", args.textures, not resources.textures),
                                  ("--sprites", args.sprites, resources.sprites is None or not resources.sprites.tables)):
         if given is None:
@@ -86,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
         elif empty:
             kind = ".tga" if option == "--textures" else ".spr"
             print(f"sod check: {option} {' '.join(given)}: no {kind} files there", file=err)
-            return 2
+            return EXIT_USAGE
 
     facts: dict[Path, FileFacts] = {}
     order: list[Path | tuple[str, str]] = []  # each input in its place: a path, or (name, error)
@@ -100,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
 
     status = run_batch("check", args, check_facts, report=report, failed=failed)
     if status == 2:
-        return 2
+        return EXIT_USAGE
     base: dict[Path, FileFacts] = {}
     base_sods = [item for item in args.base if _holds_sods(item)]
     if base_sods:
@@ -133,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
     for source, odf_found in odfs.items():
         findings.add(str(source), None, odf_found)
     bad_files = findings.finish()
-    return 1 if status or bad_files else 0
+    return EXIT_FAILED if status or bad_files else EXIT_OK
 
 
 def _holds_sods(item: str) -> bool:
