@@ -111,7 +111,7 @@ def test_a_missing_texture_is_reported_once_per_file_with_its_nodes(game):
     [findings] = run_check({"ship.sod": ship(hull="Hulltexx")}, game).values()
     [missing] = [f for f in findings if f.code == "X701"]
     assert missing.path == "nodes[1].mesh.texture" and missing.severity == "error"
-    assert "'Hulltexx'" in missing.message and "2 node(s): 'm_hull', 'm_saucer'" in missing.message
+    assert "'Hulltexx'" in missing.message and "2 nodes: 'm_hull', 'm_saucer'" in missing.message
 
 
 def test_a_name_is_looked_up_as_written_since_the_game_adds_the_extension(game):
@@ -133,7 +133,7 @@ def test_a_texture_file_that_is_not_a_tga_is_reported_once_per_file(game, tmp_pa
     result = run_check({"a.sod": ship(), "b.sod": ship()}, game)
     for findings in result.values():
         [bad] = [f for f in findings if f.code == "X702"]
-        assert bad.path == "nodes[1].mesh.texture" and "needs 30" in bad.message and "2 node(s)" in bad.message
+        assert bad.path == "nodes[1].mesh.texture" and "needs 30" in bad.message and "2 nodes" in bad.message
 
 
 def test_the_first_texture_folder_that_has_a_name_wins(game, tmp_path):
@@ -142,7 +142,7 @@ def test_the_first_texture_folder_that_has_a_name_wins(game, tmp_path):
     mod.mkdir()
     (mod / "hulltex.tga").write_bytes(b"broken")
     both = load_resources([mod, textures], [sprites])
-    assert both.textures["hulltex"] == mod / "hulltex.tga"
+    assert both.textures is not None and both.textures.files["hulltex"] == mod / "hulltex.tga"
     [findings] = check({Path("s.sod"): file_facts(ship())}, both).values()
     assert codes(findings) == [("X702", "nodes[1].mesh.texture")]
     with pytest.raises(NotADirectoryError):
@@ -496,7 +496,7 @@ def test_planted_faults_in_corpus_fgalaxy_are_found_with_the_right_code_and_path
     }
     messages = {f["code"]: f["message"] for e in document["files"] if Path(e["file"]).name == "Fgalaxy.SOD"
                 for f in e["findings"]}
-    assert "'FEntDx' (used by 2 node(s): 'obj11', 'fentd')" in messages["X701"]
+    assert "'FEntDx' (used by 2 nodes: 'obj11', 'fentd')" in messages["X701"]
     assert "'redstorbe'" in messages["X711"] and "'plasmamedium'" in messages["X712"]
     assert "diffuse (1, 0, 0.5) in Fgalaxy2.SOD" in messages["X721"]
 
@@ -509,7 +509,7 @@ def test_a_broken_copy_of_a_texture_of_corpus_fgalaxy_in_a_mod_folder_is_reporte
     whole = (root / "textures" / "armada1" / "Fentd.tga").read_bytes()
     (textures / "fentd.TGA").write_bytes(whole[:len(whole) // 2])
     status = main(["check", str(root / "armada1" / "Fgalaxy.SOD"), "--textures", str(textures),
-                   str(root / "textures" / "armada1"), "--json"])
+                   "--textures", str(root / "textures" / "armada1"), "--json"])
     assert status == 1
     [entry] = json.loads(capsys.readouterr().out)["files"]
     [bad] = [f for f in entry["findings"] if f["code"] == "X702"]
@@ -607,5 +607,5 @@ def test_the_corpus_textures_hold_no_lod_copies_and_its_tiles_are_none():
     resources = load_resources([root / "textures" / "armada1"])
     tiles = sorted(p.name for p in (root / "textures" / "armada1").iterdir() if p.name.count(".") > 1)
     assert len(tiles) == 48 and tiles[0] == "MbgBorg.1.tga"   # the background tiles, 6 of each of 8 backgrounds
-    assert resources.lods == {} and lod_findings(resources) == {}
-    assert "mbgborg.1" in resources.textures
+    assert resources.textures.lods == {} and lod_findings(resources) == {}
+    assert "mbgborg.1" in resources.textures.files

@@ -55,7 +55,8 @@ How names resolve:
 - Textures (X701): every name of :func:`~sodschema.semantics.scene.texture_names` (the texture, or
   each entry of a 1.93 texture list, bump maps too, and the assimilation texture) is looked
   up as ``NAME.tga`` by file name, case-insensitively (the game runs on Windows), in the
-  texture folders and below; the first folder given that has it wins. The name is taken as
+  texture folders and below; the first folder given that has it wins, and within a folder the
+  true-colour copy (the game's ``RGB/``, 24 or 32 bits) over a palette one (``Index8/``). The name is taken as
   written: one with a folder part or a ``.tga`` ending (validate's M205) is not stripped, as
   the game adds ``.tga`` itself (``sod render`` and the glTF export are more forgiving). A missing name is
   reported once per file, with the nodes that use it. A name found is checked once per run
@@ -90,6 +91,7 @@ from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 
+from ..base.words import count
 from ..format.model import LightingMaterial, NodeType, Sod
 from ..semantics.scene import Role, lighting_model, node_role
 from .odf import Odf, OdfProblem, Places, Setting, Source, odf_name, resolve
@@ -108,7 +110,6 @@ __all__ = [
     "OdfFinding",
     "SPRITE_KEYS",
     "SPRITE_TABLE_KEYS",
-    "find_lods",
     "key_pattern",
     "known_spelling",
     "lod_findings",
@@ -264,35 +265,20 @@ def _hardpoints(sod: Sod) -> list[Finding]:
 class Resources:
     """What names resolve against; ``None`` means not given, so those names are not checked."""
 
-    textures: dict[str, Path] | None = None
-    """Lower-cased texture name (file name without ``.tga``) -> its file."""
+    textures: TextureFolder | None = None
+    """The texture folders: :attr:`TextureFolder.files` maps each lower-cased texture name (file
+    name without ``.tga``) to its file."""
     sprites: SpriteTables | None = None
-    lods: dict[str, dict[int, Path]] | None = None
-    """Lower-cased texture name -> level -> its ``NAME.N`` copy (:func:`find_lods`)."""
 
 
 def find_textures(folders: Iterable[Path | str]) -> dict[str, Path]:
     """``NAME.tga`` files (any case) in the folders and below (:class:`~sodschema.game.textures.TextureFolder`),
-    keyed by lower-cased ``NAME``; where several folders have a name, the first folder's wins.
+    keyed by lower-cased ``NAME``; where several folders have a name, the first folder's wins,
+    and within a folder the true-colour copy (``RGB/``) over a palette one (``Index8/``).
 
     Raises ``NotADirectoryError`` for a folder that is not one.
     """
-    found: dict[str, Path] = {}
-    for folder in folders:
-        for key, path in TextureFolder(folder).files.items():
-            found.setdefault(key, path)
-    return found
-
-
-def find_lods(folders: Iterable[Path | str]) -> dict[str, dict[int, Path]]:
-    """The level-of-detail copies ``NAME.1`` to ``NAME.4`` in the folders and below, keyed by
-    lower-cased ``NAME`` and level; where several folders have one, the first folder's wins."""
-    found: dict[str, dict[int, Path]] = {}
-    for folder in folders:
-        for key, levels in TextureFolder(folder).lods.items():
-            for level, path in levels.items():
-                found.setdefault(key, {}).setdefault(level, path)
-    return found
+    return TextureFolder(list(folders)).files
 
 
 def load_resources(textures: Iterable[Path | str] | None = None,
@@ -300,9 +286,7 @@ def load_resources(textures: Iterable[Path | str] | None = None,
     """Index the texture folders and read the sprite tables (``None``: that check is off)."""
     resources = Resources()
     if textures is not None:
-        textures = list(textures)
-        resources.textures = find_textures(textures)
-        resources.lods = find_lods(textures)
+        resources.textures = TextureFolder(list(textures))
     if sprites is not None:
         for place in sprites:
             if not Path(place).exists():
@@ -334,7 +318,7 @@ def check(files: dict[Path, FileFacts], resources: Resources,
     for path, facts in files.items():
         findings = list(facts.findings)
         if resources.textures is not None:
-            findings.extend(_textures(facts, resources.textures, tga_problems))
+            findings.extend(_textures(facts, resources.textures.files, tga_problems))
         if resources.sprites is not None:
             findings.extend(_sprites(facts, resources.sprites))
         findings.extend(conflicts.get(path, []))
@@ -344,7 +328,7 @@ def check(files: dict[Path, FileFacts], resources: Resources,
 
 def _nodes(uses: Sequence[tuple[str, ...]]) -> str:
     names = list(dict.fromkeys(repr(u[-1]) for u in uses))
-    return f"{len(uses)} node(s): {_names(names)}" if len(uses) > 1 else f"node {names[0]}"
+    return f"{count(len(uses), 'node')}: {_names(names)}" if len(uses) > 1 else f"node {names[0]}"
 
 
 def _textures(facts: FileFacts, textures: dict[str, Path], tga_problems: dict[Path, str | None]) -> list[Finding]:
@@ -448,12 +432,13 @@ def _dimensions(path: Path) -> tuple[int, int] | str:
 
 
 def lod_findings(resources: Resources) -> dict[Path, list[Finding]]:
-    """The texture folders' level-of-detail chains checked (X703 to X706), by copy; paths are
-    ``""`` (the whole file). Each ``NAME.N`` is compared with the level before it (``NAME.tga``
+    """The texture folders' level-of-detail chains (:attr:`TextureFolder.lods`) checked (X703 to
+    X706), by copy; paths are ``""`` (the whole file). Each ``NAME.N`` is compared with the level before it (``NAME.tga``
     for ``NAME.1``): half its width and half its height, rounded down, at least 1."""
     out: dict[Path, list[Finding]] = {}
-    if resources.lods is None or resources.textures is None:
+    if resources.textures is None:
         return out
+    lods, textures = resources.textures.lods, resources.textures.files
     sizes: dict[Path, tuple[int, int] | str] = {}
 
     def size(path: Path) -> tuple[int, int] | str:
@@ -461,9 +446,9 @@ def lod_findings(resources: Resources) -> dict[Path, list[Finding]]:
             sizes[path] = _dimensions(path)
         return sizes[path]
 
-    for key in sorted(resources.lods):
-        levels = resources.lods[key]
-        base = resources.textures.get(key)
+    for key in sorted(lods):
+        levels = lods[key]
+        base = textures.get(key)
         for level in sorted(levels):
             path = levels[level]
             name = path.name

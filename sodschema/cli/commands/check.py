@@ -1,14 +1,26 @@
 """``sod check``: a whole mod checked against the game's textures, sprite tables and base files.
 
-``sod check PATH... [--textures DIR...] [--sprites DIR...] [--base DIR...] [--odf PLACE]... [--json] [-q] [--strict]``
+``sod check PATH... [--textures DIR]... [--sprites DIR]... [--base DIR]... [--odf PLACE]... [--json] [-q] [-v] [--strict]``
 
 Every finding of ``sod validate`` for each file, then the checks of :mod:`sodschema.game.check`
 (codes ``X7xx``): texture names against the ``.tga`` files of the texture folders, sprite and
 emitter names against the sprite tables, lighting materials against the other files (those
 of the check and of ``--base``, which are read for their lighting materials but get no
 findings), duplicate hardpoint names. A check without ``--textures`` (``--sprites``) does not
-check texture (sprite and emitter) names, and says so. The option lists take several folders:
-give the PATHs first, or end a list with ``--``.
+check texture (sprite and emitter) names, and says so. Each of ``--textures``, ``--sprites`` and
+``--base`` takes one folder and is given once per folder (``--textures mod --textures game``:
+the first folder that has a name wins), so the PATHs may come before or after them. ``-v``
+says on stderr which file each texture name was found as (the true-colour copy of the
+game's ``RGB/`` folder is taken over an ``Index8/`` palette copy of the same name). With
+``--textures``, the level-of-detail copies ``NAME.1`` to ``NAME.4`` of the texture folders are
+checked too (X703 to X706).
+
+``--odf PLACE`` (repeatable: a folder of ODF files, an ``.odf`` file or a ``.zfs`` archive)
+checks those ODFs (X751 to X773) against the SOD files of the check and of ``--base``, whose
+``.zfs`` archives (and the ODFs of its folders) are looked up too, after the ``--odf`` places,
+but get no findings. An ODF's findings are listed after the SOD files', under its name
+(``ARCHIVE(NAME)`` for an archive's entry), each with the ``file`` and ``archive`` its line is
+in, the ``key`` and the ``value`` in the JSON document.
 
 Printed like ``sod validate``: ``FILE: SEVERITY CODE PATH: message``, the sprite tables' own
 findings first (their path is ``line N``), then each file in input order; ``--json`` prints one
@@ -18,8 +30,9 @@ and fails the check, as in every command, and is listed in its place in the JSON
 ``{"file", "error"}``; a base file that cannot be read is reported and left out.
 
 Exit status: 1 when any finding is an error (with ``--strict``, a warning too) or an input
-cannot be read, 0 otherwise; 2 for a bad command line, or texture (sprite) folders that are
-not there or hold no ``.tga`` (``.spr``) file at all.
+cannot be read (an ``--odf`` archive too), 0 otherwise; 2 for a bad command line, or texture
+(sprite) folders that are not there or hold no ``.tga`` (``.spr``) file at all, or ``--odf``
+places that are not there or hold no ``.odf`` file.
 """
 
 from __future__ import annotations
@@ -43,21 +56,24 @@ HELP = "check SOD files against texture folders, sprite tables and each other (e
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """``PATH... [--textures DIR...] [--sprites DIR...] [--base DIR...] [--json] [-q] [--strict]``."""
+    """``PATH... [--textures DIR]... [--sprites DIR]... [--base DIR]... [--odf PLACE]... [--json] [-q] [-v] [--strict]``."""
     add_batch_arguments(parser)
-    parser.add_argument("--textures", nargs="+", action="extend", metavar="DIR",
-                        help="folders holding the .tga textures (the mod's, then the game's)")
-    parser.add_argument("--sprites", nargs="+", action="extend", metavar="DIR",
-                        help="folders holding the .spr sprite tables (or tables, with what they include)")
-    parser.add_argument("--base", nargs="+", action="extend", metavar="DIR", default=[],
-                        help="the base game's SOD files: their lighting materials are compared, they get no findings; "
-                             ".zfs archives and the ODFs of these folders are looked up for --odf")
+    parser.add_argument("--textures", action="append", metavar="DIR",
+                        help="a folder holding .tga textures; repeat it for several (the mod's, then the game's)")
+    parser.add_argument("--sprites", action="append", metavar="DIR",
+                        help="a folder holding .spr sprite tables (or a table, with what it includes); repeatable")
+    parser.add_argument("--base", action="append", metavar="DIR", default=[],
+                        help="the base game's SOD files (a folder or file; repeatable): their lighting materials "
+                             "are compared, they get no findings; its .zfs archives, and the ODFs of its folders, "
+                             "are looked up for --odf")
     parser.add_argument("--odf", action="append", metavar="PLACE",
                         help="ODF files to check: a folder, an .odf file or a .zfs archive (repeatable; the mod's "
                              "first, then the game's)")
     parser.add_argument("--json", action="store_true", help="print the findings as one JSON document")
     parser.add_argument("--strict", action="store_true", help="warnings count as errors for the exit status")
     parser.add_argument("-q", "--quiet", action="store_true", help="do not print info findings (still counted)")
+    parser.add_argument("-v", "--verbose", action="store_true",
+                        help="say on stderr which .tga file each texture name was found as")
 
 
 def check_facts(task: Task) -> FileFacts:
@@ -78,14 +94,14 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         print(f"sod check: {exc}", file=err)
         return EXIT_USAGE
-    for option, given, empty in (("--textures", args.textures, not resources.textures),
+    for option, given, empty in (("--textures", args.textures, resources.textures is None or not resources.textures.files),
                                  ("--sprites", args.sprites, resources.sprites is None or not resources.sprites.tables)):
         if given is None:
             what = "texture names" if option == "--textures" else "sprite and emitter names"
             print(f"sod check: no {option}: {what} not checked", file=err)
         elif empty:
             kind = ".tga" if option == "--textures" else ".spr"
-            print(f"sod check: {option} {' '.join(given)}: no {kind} files there", file=err)
+            print(f"sod check: {' '.join(f'{option} {folder}' for folder in given)}: no {kind} files there", file=err)
             return EXIT_USAGE
 
     facts: dict[Path, FileFacts] = {}
@@ -115,11 +131,19 @@ def run(args: argparse.Namespace) -> int:
 
     odfs: dict[Source, list[Finding]] = {}
     if args.odf:
-        result = _odf_findings(args, facts, base, resources)
-        if isinstance(result, int):
-            return result
-        odfs = result
+        outcome = _odf_findings(args, facts, base, resources)
+        if isinstance(outcome, int):
+            return outcome
+        odfs = outcome
     found = check(facts, resources, base)
+    if args.verbose and resources.textures is not None:
+        used: dict[str, str] = {}  # lower-cased name -> the name as first written
+        for result in facts.values():
+            for key, uses in result.textures.items():
+                used.setdefault(key, uses[0][0])
+        for key, name in used.items():
+            if key in resources.textures.files:  # X701 speaks of the others
+                print(f"sod check: {resources.textures.describe(name)}", file=err)
     findings = FindingsReport("check", as_json=args.json, strict=args.strict, quiet=args.quiet)
     for path, table in table_findings(resources).items():
         findings.add(str(path), None, table)
