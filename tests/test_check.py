@@ -609,3 +609,17 @@ def test_the_corpus_textures_hold_no_lod_copies_and_its_tiles_are_none():
     assert len(tiles) == 48 and tiles[0] == "MbgBorg.1.tga"   # the background tiles, 6 of each of 8 backgrounds
     assert resources.textures.lods == {} and lod_findings(resources) == {}
     assert "mbgborg.1" in resources.textures.files
+
+
+def test_of_two_copies_of_a_level_in_one_folder_the_one_beside_the_texture_taken_counts(tmp_path):
+    from sodschema.game.check import lod_findings
+
+    textures = tmp_path / "Textures"
+    for sub in ("Index8", "RGB"):
+        (textures / sub).mkdir(parents=True)
+    (textures / "RGB" / "Hull.tga").write_bytes(tga_bytes(8, 8))
+    (textures / "RGB" / "Hull.1").write_bytes(tga_bytes(4, 4))
+    (textures / "Index8" / "Hull.1").write_bytes(tga_bytes(2, 2))   # first in path order, not beside Hull.tga
+    resources = load_resources([textures])
+    assert resources.textures.lods == {"hull": {1: textures / "RGB" / "Hull.1"}}
+    assert lod_findings(resources) == {}
