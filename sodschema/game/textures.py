@@ -11,6 +11,14 @@ Where several folders are given, the first folder that has a name wins (a mod's 
 before the game's). A name with a folder part or a ``.tga`` ending (``ships\\hull.tga``
 occurs; ``sod validate`` warns about it) is also tried without them. Only files found under
 the folders are ever read, whatever a name from a file says.
+
+The game's smaller copies of a texture for distant levels of detail are files ``NAME.1`` to
+``NAME.4`` beside ``NAME.tga`` (no ``.tga`` ending: the stock ``Textures/RGB`` has
+``Bbee.1``, ``Bbee.2`` ...); :attr:`TextureFolder.lods` lists them. ``NAME.1.tga`` is not one:
+it is a texture of its own, named ``NAME.1`` by a model (the stock background tiles
+``MbgBorg.1`` to ``MbgBorg.6``). Where a folder holds several copies of a level, the one
+beside the ``NAME.tga`` taken wins, else the first in sorted path order; where several folders
+do, the first folder's.
 """
 
 from __future__ import annotations
@@ -23,7 +31,10 @@ from typing import Sequence
 from ..base.paths import PathLike
 from .tga import HEADER_SIZE, TgaHeader, read_header
 
-__all__ = ["TextureFolder", "texture_keys", "colour_kind"]
+__all__ = ["LOD_LEVELS", "TextureFolder", "texture_keys", "colour_kind"]
+
+LOD_LEVELS = range(1, 5)
+"""The level-of-detail copies a texture may have: ``NAME.1`` to ``NAME.4``."""
 
 
 def texture_keys(name: str) -> list[str]:
@@ -76,6 +87,8 @@ class TextureFolder:
         """Lower-case stem -> the other files of that name in the folder it was taken from."""
         self.used: dict[str, Path] = {}
         """Texture name as looked up -> the file :meth:`find` gave for it, in look-up order."""
+        self.lods: dict[str, dict[int, Path]] = {}
+        """Lower-case ``NAME`` -> level -> its ``NAME.N`` copy (see the module docstring)."""
         if folders is None:
             roots: list[Path] = []
         elif isinstance(folders, (str, os.PathLike)):
@@ -87,14 +100,23 @@ class TextureFolder:
             if not root.is_dir():
                 raise NotADirectoryError(f"texture folder {root} is not a folder")
             copies: dict[str, list[Path]] = {}
+            levels: dict[tuple[str, int], list[Path]] = {}
             for path in sorted(root.rglob("*")):
-                if path.suffix.lower() == ".tga" and path.stem.lower() not in self.files and path.is_file():
+                suffix = path.suffix.lower()
+                if suffix == ".tga" and path.stem.lower() not in self.files and path.is_file():
                     copies.setdefault(path.stem.lower(), []).append(path)
+                elif suffix[1:].isdigit() and int(suffix[1:]) in LOD_LEVELS and path.stem and path.is_file():
+                    levels.setdefault((path.stem.lower(), int(suffix[1:])), []).append(path)
             for key, paths in copies.items():
                 if len(paths) > 1:  # only names held twice cost a header read
                     paths = sorted(paths, key=lambda p: _rank(_header(p)))  # stable: path order within a kind
                     self.passed_over[key] = paths[1:]
                 self.files[key] = paths[0]
+            for (key, level), paths in levels.items():
+                taken = self.lods.setdefault(key, {})
+                if level not in taken:
+                    base = self.files.get(key)
+                    taken[level] = next((p for p in paths if base is not None and p.parent == base.parent), paths[0])
 
     def find(self, name: str) -> Path | None:
         """The file for a texture name, or ``None``."""
