@@ -113,6 +113,22 @@ def test_transforms_keep_the_rotation_and_carry_the_scale_down():
     assert any("baked into the vertices" in n for n in st.notes)
 
 
+def test_a_scale_carried_down_a_chain_is_noted_once_where_it_starts():
+    d = Doc()
+    m = d.mesh({"positions": QUAD, "uv": QUAD[:, :2], "indices": [0, 1, 2, 0, 2, 3]})
+    top = d.node("rig", top=True, scale=[0.01, 0.01, 0.01])
+    parent = top
+    for k in range(5):  # joints below it, each turned a little but none scaled itself
+        parent = d.node(f"joint{k}", parent=parent, rotation=[0.0, math.sin(0.1), 0.0, math.cos(0.1)])
+    d.node("body", parent=parent, mesh=m)
+    st = _state(d)
+    hierarchy.read(st)
+    transforms.read(st)
+    assert all(np.allclose(o.carried, 0.01 * np.eye(3)) for o in st.outs[1:])  # carried to every node below
+    baked = [n for n in st.notes if "baked into the vertices" in n]
+    assert len(baked) == 1 and baked[0].startswith("nodes[0]"), st.notes
+
+
 def test_meshes_bake_the_carried_scale_and_each_node_gets_its_own_copy():
     st = _through(_state(_scene()), meshes.read)
     hull, copy = st.outs[1].node.mesh, st.outs[2].node.mesh

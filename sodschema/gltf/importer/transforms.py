@@ -166,7 +166,9 @@ def baked(st: ImportState, sod: np.ndarray, trs: Any, carried_above: np.ndarray,
     if not (np.isfinite(rotation).all() and (np.abs(pos) <= FLOAT32_MAX).all()):
         raise fail(where, "the transform is not finite (in float32)")
     if not np.allclose(carried, np.eye(3), atol=1e-6):
-        st.notes.append(f"{where}: scale, shear or mirror of the transform baked into the vertices")
+        own = sod[:3]
+        if not np.allclose(own @ own.T, np.eye(3), atol=1e-6):  # said once, where it starts, not at every node below
+            st.notes.append(f"{where}: scale, shear or mirror of the transform baked into the vertices of it and the nodes below")
     else:
         carried = IDENTITY
     return np.vstack([rotation, pos]).astype("<f4"), carried
