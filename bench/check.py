@@ -44,6 +44,20 @@ def _run(argv: list[str]) -> tuple[float, float, int]:
     return time.perf_counter() - wall0, _children_cpu() - cpu0, done.returncode
 
 
+def interleaved(commands: dict[str, list[str]], samples: int) -> tuple[dict[str, list[tuple[float, float]]], dict[str, int]]:
+    """Each ``sod`` command line run ``samples`` times in fresh processes, the commands taking
+    turns so that load changes hit them alike: per command its (wall, CPU) seconds, and its
+    last exit status."""
+    results: dict[str, list[tuple[float, float]]] = {name: [] for name in commands}
+    statuses: dict[str, int] = {}
+    for _ in range(samples):
+        for name, argv in commands.items():
+            wall, cpu, status = _run(argv)
+            results[name].append((wall, cpu))
+            statuses[name] = status
+    return results, statuses
+
+
 def _in_process(inputs: list[Path], textures: Path, sprites: Path) -> dict[str, float]:
     from sodschema.game.check import check, file_facts, load_resources
     from sodschema.codec import parse
@@ -101,13 +115,7 @@ def main() -> int:
         "sod validate (all cores)": ["validate", *files, "-q"],
         "sod validate -j 1": ["validate", *files, "-q", "-j", "1"],
     }
-    results: dict[str, list[tuple[float, float]]] = {name: [] for name in commands}
-    statuses = {}
-    for _ in range(samples):
-        for name, argv in commands.items():
-            wall, cpu, status = _run(argv)
-            results[name].append((wall, cpu))
-            statuses[name] = status
+    results, statuses = interleaved(commands, samples)
     load = os.getloadavg()[0]
     print(f"corpus: {', '.join(p.name for p in inputs)} against {textures.parent.name}/{textures.name} and "
           f"{sprites.parent.name}/{sprites.name}")

@@ -17,9 +17,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import resource
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -27,20 +25,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from check import interleaved  # noqa: E402  (bench/check.py: the same fresh-process runs)
+
 TARGET_CPU_S = 3.0
-
-
-def _children_cpu() -> float:
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return usage.ru_utime + usage.ru_stime
-
-
-def _run(argv: list[str]) -> tuple[float, float, int]:
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    cpu0, wall0 = _children_cpu(), time.perf_counter()
-    done = subprocess.run([sys.executable, "-m", "sodschema", *argv], cwd=ROOT, env=env,
-                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - wall0, _children_cpu() - cpu0, done.returncode
 
 
 def _in_process(inputs: list[Path], archive: Path, sprites: Path) -> dict[str, float | int]:
@@ -90,13 +77,7 @@ def main() -> int:
     samples = 1 if args.quick else args.samples
     common = ["check", *map(str, inputs), "--sprites", str(sprites), "-q", "-j", "1"]
     commands = {"sod check --odf (-j 1)": [*common, "--odf", str(archive)], "sod check, no --odf (-j 1)": common}
-    results: dict[str, list[tuple[float, float]]] = {name: [] for name in commands}
-    statuses = {}
-    for _ in range(samples):
-        for name, argv in commands.items():
-            wall, cpu, status = _run(argv)
-            results[name].append((wall, cpu))
-            statuses[name] = status
+    results, statuses = interleaved(commands, samples)
     print(f"corpus: {', '.join(p.name for p in inputs)}; ODFs: {archive.parent.name}/{archive.name}")
     print(f"python {platform.python_version()}, {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}; "
           f"{samples} interleaved sample(s) per command, fresh processes")
