@@ -600,15 +600,27 @@ def test_lod_copies_in_a_mod_folder_are_compared_with_the_texture_the_game_takes
     assert f"{game / 'Hulltex.1'}: warning X703 (file): Hulltex.1 is 16x16" in capsys.readouterr().out
 
 
-def test_the_corpus_textures_hold_no_lod_copies_and_its_tiles_are_none():
+def test_the_corpus_textures_hold_the_games_complete_lod_chains_and_its_tiles_are_none():
+    """The stock folder holds the game's own distant copies: 243 files ``NAME.1`` to ``NAME.4``,
+    every chain complete and halving, so they give no finding, and one stray ``Fpod.6`` (92
+    bytes), outside the levels the game reads, which is not taken for a copy. The background
+    tiles (``NAME.1.tga``) are textures, not copies."""
     from sodschema.game.check import lod_findings
 
     root = stock()
-    resources = load_resources([root / "textures" / "armada1"])
-    tiles = sorted(p.name for p in (root / "textures" / "armada1").iterdir() if p.name.count(".") > 1)
+    folder = root / "textures" / "armada1"
+    resources = load_resources([folder])
+    tiles = sorted(p.name for p in folder.iterdir() if p.name.count(".") > 1)
     assert len(tiles) == 48 and tiles[0] == "MbgBorg.1.tga"   # the background tiles, 6 of each of 8 backgrounds
-    assert resources.textures.lods == {} and lod_findings(resources) == {}
-    assert "mbgborg.1" in resources.textures.files
+    copies = sorted(p for p in folder.iterdir() if p.suffix[1:].isdigit())
+    lods = resources.textures.lods
+    assert len(copies) == 244 and sum(map(len, lods.values())) == 243
+    assert set(copies) - {path for levels in lods.values() for path in levels.values()} == {folder / "Fpod.6"}
+    for key, levels in lods.items():
+        assert key in resources.textures.files                       # each chain has its texture
+        assert sorted(levels) == list(range(1, max(levels) + 1))     # and no gap
+    assert all(v == [] for v in lod_findings(resources).values())
+    assert "mbgborg.1" in resources.textures.files and "mbgborg" not in lods
 
 
 def test_of_two_copies_of_a_level_in_one_folder_the_one_beside_the_texture_taken_counts(tmp_path):
