@@ -368,11 +368,12 @@ def _check_upgraded_1_2(sod: Sod) -> None:
             assert diffuse_texture(node.mesh) == mesh.texture
             assert node.mesh.cull_type == 0 and len(node.mesh.end_indices) == 0
         shift = 1 if version in SHIFTED else 0
-        assert [m.name for m in out.lighting_materials] == [m.name for m in sod.lighting_materials]
-        assert [int(m.lighting_model) for m in out.lighting_materials] == [
-            int(m.lighting_model) - shift for m in sod.lighting_materials]
+        # 1.2 holds a material once per mesh node; a repeat with the same values is kept once
+        once = [m for i, m in enumerate(sod.lighting_materials) if m not in sod.lighting_materials[:i]]
+        assert [m.name for m in out.lighting_materials] == [m.name for m in once]
+        assert [int(m.lighting_model) for m in out.lighting_materials] == [int(m.lighting_model) - shift for m in once]
         assert ([lighting_model(m, version) for m in out.lighting_materials]
-                == [lighting_model(m, "1.2") for m in sod.lighting_materials])
+                == [lighting_model(m, "1.2") for m in once])
         if out.legacy_table is not None:  # 1.4 to 1.6: the same table, nothing lost
             assert out.legacy_table == sod.legacy_table and losses == []
         else:  # the meshes imply the texture names, not the 7 bytes of each entry
@@ -617,3 +618,70 @@ def test_a_1_0_transform_converts_without_loss_only_where_its_element_order_cann
     out, losses = convert_version(_model_10(transform=projective), "1.8", lossy=True)
     assert "the 4th column (5.0, 6.0, 7.0, 1.0) is not (0, 0, 0, 1) and is dropped" in losses[0]
     assert out.nodes[0].local_transform.tolist() == [[1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, 0]]
+
+
+# --------------------------------------------------------------------------------------------
+# lighting materials a 1.2 file holds again alike (one per mesh node) are kept once going up
+
+from sodschema.semantics.validate import validate  # noqa: E402
+
+
+def _l302(sod: Sod) -> list[str]:
+    """validate's L302 findings on the file ``sod`` builds (read back from its bytes)."""
+    return [f.message for f in validate(sodschema.parse(sodschema.build(sod))) if f.code == "L302"]
+
+
+def _shared_12(second: LightingMaterial) -> Sod:
+    """A 1.2 file of two mesh nodes, the second lit with ``second`` (named as the first's)."""
+    sod = _model_12()
+    fin = Node(node_type=NodeType.MESH, name="m_fin", parent="m_hull",
+               mesh=Mesh(texture="hulltex", lighting_material="hull", polygons=_polygons(), **_SQUARE))
+    sod.nodes = [sod.nodes[0], fin]
+    sod.legacy_table = sod.legacy_table * 2
+    # post-order: the child's material first, then its parent's
+    sod.lighting_materials = [second, sod.lighting_materials[0], sod.lighting_materials[1]]
+    sod = Sod(**{name: getattr(sod, name) for name in sod.__schema__.fields})
+    assert not table_mismatches(sod)
+    return sod
+
+
+@pytest.mark.parametrize("version", NEWER)
+def test_a_material_two_1_2_meshes_share_is_kept_once_going_up_with_a_note(version):
+    sod = _shared_12(LightingMaterial(name="hull", lighting_model=3))
+    notes: list[str] = []
+    out, losses = convert_version(sod, version, lossy=True, notes=notes)
+    assert [m.name for m in out.lighting_materials] == ["hull", "Default"]
+    assert out.lighting_materials[0] == convert_version(sod, version, lossy=True)[0].lighting_materials[0]
+    assert _l302(out) == []
+    [note] = notes
+    assert note.startswith("lighting_materials: kept once each 1 material defined again alike ('hull' 2 times")
+    assert not any(loss.startswith("lighting_materials") for loss in losses)
+
+
+def test_materials_of_one_name_and_different_values_stay_without_a_note():
+    sod = _shared_12(LightingMaterial(name="hull", lighting_model=3, specular_power=np.float32(8.0)))
+    notes: list[str] = []
+    out, _ = convert_version(sod, "1.8", lossy=True, notes=notes)
+    assert [m.name for m in out.lighting_materials] == ["hull", "hull", "Default"]
+    assert notes == [] and len(_l302(out)) == 1  # which one a mesh meant is not known: reported, not chosen
+
+
+@pytest.mark.parametrize("corpus_file", _old_files("1.2"))
+def test_a_real_1_2_file_upgraded_to_every_version_has_no_l302(corpus_file):
+    sod = sodschema.parse(need(corpus_file).read())
+    for version in NEWER:
+        assert _l302(convert_version(sod, version, lossy=True)[0]) == [], version
+
+
+@pytest.mark.parametrize("corpus_file", [p for p in corpus_files() if p.values[0] is None
+                                         or p.values[0].version not in ("1.0", "1.2")])
+def test_a_real_file_taken_to_1_2_and_back_has_no_l302_of_its_own_making(corpus_file):
+    """1.2 holds a material once per mesh node that uses it; coming back each is named once."""
+    sod = sodschema.parse(need(corpus_file).read())
+    down, _ = convert_version(sod, "1.2", lossy=True)
+    notes: list[str] = []
+    back, _ = convert_version(down, sod.version, lossy=True, notes=notes)
+    assert len(_l302(back)) <= len(_l302(sod))
+    names = [m.name for m in down.lighting_materials]
+    if len(set(names)) < len(names):
+        assert notes and "defined again alike" in notes[0]

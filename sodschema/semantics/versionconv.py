@@ -54,7 +54,10 @@ schema still says where each field exists, and these rules say how a value moves
   than the first, an entry that is not its mesh's texture) is a loss. Going to 1.2 from any
   other layout the tables become the ones the meshes imply
   (:func:`sodschema.format.tables.derived_tables`, new materials with the schema's defaults), and a
-  stored entry or material they do not keep is a loss.
+  stored entry or material they do not keep is a loss. Going up from 1.2, a lighting material
+  defined again with the same values (1.2 holds one per mesh node, so meshes sharing one hold
+  it twice) is kept once, at its first place, with a note (``notes``); materials of one name
+  and different values are kept as they are (validate reports them, L302).
 
 **Stored meanings.** An enumeration whose stored value means another member in some versions
 (``StoredAs`` in the schema: the lighting-model byte is the model plus one in 1.4 and older) is
@@ -149,6 +152,7 @@ class _Walk(Walker):
         self.source, self.target = source, target
         self.losses: list[str] = []
         self.kinds: list[tuple[str, str, str]] = []  # (path, value shown, why) of each loss
+        self.notes: list[str] = []  # what changed without losing anything
 
     def lost(self, path: str, shown: str, why: str) -> None:
         self.losses.append(f"{path}: {shown} ({why})")
@@ -316,6 +320,8 @@ class _Walk(Walker):
         out.version = target
         if not tables and has_mesh_tables(out):
             self.mesh_tables(out, had_table=_exists(con, "legacy_table", self.source))
+        if tables and not has_mesh_tables(out):
+            self.merge_alike(out)
         self.in_field_order(con)
         return out
 
@@ -454,6 +460,30 @@ class _Walk(Walker):
                 materials[j] = copy.deepcopy(material)  # one record per entry
             seen.add(id(materials[j]))
         out.legacy_table, out.lighting_materials = entries, materials
+
+    def merge_alike(self, out: Sod) -> None:
+        """Going up from tables that go with the meshes (1.2: one lighting material per mesh
+        node, so a material two meshes share is there twice): a material defined again with the
+        same values is kept once, at its first place, since the later versions name each
+        material once and validate's L302 reports a second definition. Materials of one name
+        and different values stay (nothing says which one a mesh meant); a note says what was
+        merged."""
+        kept: list = []
+        first: dict[str, Any] = {}
+        merged: dict[str, int] = {}
+        for material in out.lighting_materials:
+            earlier = first.setdefault(material.name, material)
+            if earlier is not material and earlier == material:
+                merged[material.name] = merged.get(material.name, 0) + 1
+                continue
+            kept.append(material)
+        if merged:
+            out.lighting_materials = kept
+            shown = ", ".join(f"{name!r} {n + 1} times" for name, n in list(merged.items())[:MAX_VALUES])
+            more = f", ... {len(merged) - MAX_VALUES} more" if len(merged) > MAX_VALUES else ""
+            self.notes.append(f"lighting_materials: kept once each {plural(len(merged), 'material')} defined again "
+                              f"alike ({shown}{more}; version {self.source} holds one per mesh node, version "
+                              f"{self.target} names each once)")
 
     # meshes: polygons or vertex-lighting groups --------------------------------------------
 
@@ -688,11 +718,13 @@ def _show(value: Any) -> str:
 # public API
 
 
-def convert_version(sod: Sod, version: str, *, lossy: bool = False) -> tuple[Sod, list[str]]:
+def convert_version(sod: Sod, version: str, *, lossy: bool = False,
+                    notes: list[str] | None = None) -> tuple[Sod, list[str]]:
     """``sod`` as a new :class:`Sod` of format ``version``, and the list of what was dropped.
 
     The input is not changed, and the result shares no arrays with it. Converting to the
-    model's own version gives an equal copy.
+    model's own version gives an equal copy. ``notes``, when given, gets what changed
+    without a loss (lighting materials of 1.2 defined again alike, merged going up).
 
     Raises:
         SodError: ``version`` is not a supported version; or the target cannot hold some
@@ -726,6 +758,8 @@ def convert_version(sod: Sod, version: str, *, lossy: bool = False) -> tuple[Sod
             path=walk.kinds[0][0],
             version=sod.version,
         )
+    if notes is not None:
+        notes.extend(walk.notes)
     return converted, walk.losses
 
 
