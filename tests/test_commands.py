@@ -241,14 +241,19 @@ def test_a_folder_with_no_sod_files_says_so(tmp_path, capsys):
     assert "folder holds no .json files" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("command", [["dump"], ["convert", "--to", "glb"], ["convert", "--version", "1.93"]])
-def test_o_dash_is_refused_rather_than_a_file_named_dash(tmp_path, monkeypatch, capsys, command):
+@pytest.mark.parametrize("command, why", [
+    (["convert", "--to", "glb"], "this writes binary glTF files (.glb), not text"),
+    (["convert", "--version", "1.93"], "this writes SOD files (.sod), not text"),
+    (["convert", "--to", "gltf"], "a .gltf has its .bin beside it, two files"),
+])
+def test_o_dash_is_refused_where_the_output_is_binary_or_several_files(tmp_path, monkeypatch, capsys, command, why):
     monkeypatch.chdir(tmp_path)
     assert main([command[0], str(SHUTTLE), *command[1:], "-o", "-"]) == 2
-    assert "-o -: the output is a file, not standard output" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "-o -: the output is a file, not standard output" in err and why in err
     assert list(tmp_path.iterdir()) == []
     assert main([command[0], str(SHUTTLE), *command[1:], "-o", "./-"]) == 0  # a file named - when asked plainly
-    assert [p.name for p in tmp_path.iterdir()] == ["-"]
+    assert "-" in [p.name for p in tmp_path.iterdir()]  # (with its -.bin for --to gltf)
     capsys.readouterr()
 
 
@@ -275,10 +280,10 @@ def test_an_o_file_of_no_known_format_or_of_the_command_s_own_is_written(tmp_pat
     capsys.readouterr()
 
 
-def test_render_o_dash_is_refused_by_its_suffix(tmp_path, monkeypatch, capsys):
+def test_render_o_dash_is_refused_as_binary(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     assert main(["render", str(SHUTTLE), "-o", "-"]) == 2
-    assert "cannot write suffix-less pictures" in capsys.readouterr().err
+    assert "-o -: the output is a file, not standard output: this writes PNG picture files (.png)" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
 
 
@@ -358,3 +363,53 @@ def test_build_warns_with_validates_errors_and_still_writes(tmp_path, capsys):
     assert (tmp_path / "bad.sod").is_file() and "bad.sod" in out
     assert f"sod build: {source}: warning: M201 nodes[13].mesh.vertex_lighting_groups[0].faces" in err
     assert "1 face of vertex lighting group 0 of mesh of node 'm_hull' indexes beyond its 24 vertices" in err
+
+
+# --------------------------------------------------------------------------------------------
+# -o -: standard output, where the output is one file of text or JSON
+
+
+def test_dump_o_dash_prints_the_json_and_says_so_on_stderr(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["dump", str(SHUTTLE), "-o", str(tmp_path / "file.json")]) == 0
+    capsys.readouterr()
+    assert main(["dump", str(SHUTTLE), "-o", "-"]) == 0
+    out, err = capsys.readouterr()
+    assert out == (tmp_path / "file.json").read_text(encoding="utf-8")  # the file's bytes, nothing else
+    assert json.loads(out)["version"] == "1.8" and f"{SHUTTLE} -> -" in err
+    assert [p.name for p in tmp_path.iterdir()] == ["file.json"]  # nothing written beside the input or here
+
+
+def test_dump_o_dash_takes_one_input(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["dump", str(SHUTTLE), str(EXAMPLES / "shuttle_193.sod"), "-o", "-"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and "standard output takes the output of one input, not of 2 inputs" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_doc_o_dash_prints_one_format(tmp_path, monkeypatch, capsys):
+    from sodschema.derived.spec import generate
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["doc", "--format", "zfs-ksy", "-o", "-"]) == 0
+    assert capsys.readouterr().out == generate(["zfs-ksy"])["zfs.ksy"]
+    assert main(["doc", "-o", "-"]) == 2
+    assert "--format all writes 5 files; say which" in capsys.readouterr().err
+    assert main(["doc", "--format", "md", "--check", "-o", "-"]) == 2
+    assert "--check compares the files of a folder" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["generate", "-", "-n", "1"], "several, and binary"),
+    (["blender", "package", "-o", "-"], "a zip is binary"),
+    (["build", "x.json", "-o", "-"], "this writes SOD files (.sod), not text"),
+])
+def test_o_dash_is_refused_by_the_other_writers(tmp_path, monkeypatch, capsys, argv, says):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "x.json").write_text("{}")
+    assert main(argv) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and says in err
+    assert [p.name for p in tmp_path.iterdir()] == ["x.json"]

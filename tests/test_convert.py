@@ -156,3 +156,61 @@ def test_texture_folders_are_repeatable_and_do_not_take_the_files(inputs, tmp_pa
     assert main(["convert", "--to", "gltf", "--textures", str(first), "--textures", str(second),
                  str(inputs / "shuttle.sod"), "-o", str(out) + "/"]) == 0
     assert (out / "shuttle.png").is_file()
+
+
+@pytest.mark.parametrize("many", [False, True])
+def test_a_few_notes_are_listed_and_more_are_counted_with_the_way_to_see_them(many, tmp_path, capsys, monkeypatch):
+    """Up to NOTES_SHOWN notes are listed under the file's line; more are counted, and the
+    line says that -v lists them (which it then does)."""
+    from sodschema.cli.commands.convert import NOTES_SHOWN
+    import sodschema.gltf as gltf
+
+    glb = tmp_path / "shuttle.glb"
+    assert main(["convert", str(EXAMPLES / "shuttle.sod"), "--to", "glb", "-o", str(glb)]) == 0
+    real = gltf.load_gltf
+    made = [f"note number {i}" for i in range(NOTES_SHOWN + 1 if many else NOTES_SHOWN)]
+
+    def noted(*args, **kwargs):
+        result = real(*args, **kwargs)
+        result.notes = made + result.notes
+        return result
+
+    monkeypatch.setattr(gltf, "load_gltf", noted)
+    capsys.readouterr()
+    out = tmp_path / "back.sod"
+    assert main(["convert", str(glb), "--to", "sod", "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    if many:
+        assert f"{len(made)} notes: -v lists them)" in printed and "note number 0" not in printed
+        assert main(["convert", str(glb), "--to", "sod", "-o", str(out), "--force", "-v"]) == 0
+        printed = capsys.readouterr().out
+    assert all(f"\n  {note}" in printed for note in made)
+    assert "-v lists them" not in printed
+
+
+def test_a_version_conversion_says_when_it_kept_a_material_once(tmp_path, capsys):
+    """A material two 1.2 meshes share is held twice in 1.2; going up it is kept once, and
+    the file's line says so (a note, listed: there is one)."""
+    from sodschema import LegacyEntry, LightingMaterial, Mesh, Node, NodeType, Polygon, Sod
+
+    square = dict(vertices=[[0, 0, 0], [1, 0, 0], [1, 1, 0]], texcoords=[[0, 0], [1, 0], [1, 1]])
+
+    def mesh():
+        return Mesh(texture="hulltex", lighting_material="hull", polygons=[Polygon(corners=[[0, 0], [1, 1], [2, 2]])],
+                    **square)
+
+    entry = LegacyEntry(first="hulltex", second="hulltex", data=bytes(7))
+    sod = Sod(magic="StarTrekDB", version="1.2", legacy_table=[entry, entry],
+              lighting_materials=[LightingMaterial(name="hull", lighting_model=3),
+                                  LightingMaterial(name="hull", lighting_model=3)],
+              nodes=[Node(node_type=NodeType.MESH, name="m_hull", mesh=mesh()),
+                     Node(node_type=NodeType.MESH, name="m_fin", parent="m_hull", mesh=mesh())])
+    old = tmp_path / "old.sod"
+    old.write_bytes(sodschema.build(sod))
+    out = tmp_path / "new.sod"
+    assert main(["convert", str(old), "--version", "1.8", "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "SOD 1.2 -> 1.8" in printed and ", 1 note)" in printed
+    assert "\n  lighting_materials: kept once each 1 material defined again alike ('hull' 2 times" in printed
+    assert [m.name for m in sodschema.load(out).lighting_materials] == ["hull"]
+    assert main(["validate", str(out)]) == 0 and "L302" not in capsys.readouterr().out

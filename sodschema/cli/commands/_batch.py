@@ -8,11 +8,12 @@ goes on, and ends with a summary and the exit status.
 API
 ---
 
-``add_batch_arguments(parser, *, outputs=None)``
+``add_batch_arguments(parser, *, outputs=None, stdout=False)``
     Adds ``--jobs N`` and ``--no-progress``; with ``outputs=".json"`` (the suffix of the
-    files the command writes) also ``-o/--output PATH`` and ``--force``.
+    files the command writes) also ``-o/--output PATH`` and ``--force`` (``stdout``: its help
+    says ``-o -`` is standard output).
 
-``run_batch(command, args, work, *, options=None, suffix=None, report=None, failed=None, inputs=SOD_SUFFIXES, writes=()) -> int``
+``run_batch(command, args, work, *, options=None, suffix=None, report=None, failed=None, inputs=SOD_SUFFIXES, writes=(), stdout=False) -> int``
     ``command`` is the name used in messages (``"dump"``); ``args`` the parsed namespace (its
     ``files``, and the options ``add_batch_arguments`` added); ``work`` a *module-level*
     function (it is pickled to worker processes) called as ``work(task)`` with a
@@ -23,7 +24,10 @@ API
     cannot work (``-o FILE`` with several inputs). ``inputs`` are the suffixes of the files
     taken from folders (``(".json",)`` for ``sod build``); ``writes`` the other suffixes an
     ``-o`` file may have (``sod render``: every picture format). ``failed(name, message)`` hears
-    of each input that failed.
+    of each input that failed. ``stdout``: ``True`` where the output is one file of text or
+    JSON, which ``-o -`` sends to standard output (``write_output`` writes it there, and what
+    ``report`` prints goes to stderr); else, a string, why ``-o -`` is refused (by default:
+    the output is binary).
 
 ``write_output(task, data)``
     For ``work``: writes ``data`` to ``task.output`` atomically (the plan already refused
@@ -40,7 +44,8 @@ after it: the input's own name when the output has the input's suffix (compared 
 separator (``/``; ``\\`` too on Windows), and every output goes into it under the same name
 (made safe with ``safe_name``, checked with ``path_inside``); otherwise ``-o`` names the one
 output of a single input, and several inputs with such an ``-o`` are a usage error (exit 2), as is
-``-o -`` (outputs are files, never standard output; ``./-`` names a file ``-``) and an ``-o``
+``-o -`` (standard output; ``./-`` names a file ``-``) unless the command writes text or JSON
+(``stdout=True``: ``sod dump``) and there is one input, and an ``-o``
 file whose suffix names another format a ``sod`` command writes (``sod dump -o ship.sod``; see
 :data:`sodschema.base.outputs.FILE_FORMATS`); a suffix of no such format is the user's to choose.
 Unless ``--force``, an output is refused when it is one of the inputs or when a file of that
@@ -63,6 +68,7 @@ least ``PROGRESS_FROM`` files when stderr is a terminal, unless ``--no-progress`
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 from dataclasses import dataclass
@@ -94,6 +100,9 @@ class Task:
     """Where this file's output goes (planned and checked), or ``None`` for commands without."""
     options: Any = None
     """The command's own options (picklable), the same for every file."""
+    to_stdout: bool = False
+    """The output goes to standard output (``-o -``; ``output`` is then ``-``), which
+    :func:`write_output` writes to."""
 
 
 @dataclass(frozen=True)
@@ -104,14 +113,16 @@ class WithWarnings:
     warnings: tuple[str, ...] = ()
 
 
-def add_batch_arguments(parser: argparse.ArgumentParser, *, outputs: str | None = None) -> None:
-    """The options every batch command shares; ``outputs`` is the suffix of written files."""
+def add_batch_arguments(parser: argparse.ArgumentParser, *, outputs: str | None = None, stdout: bool = False) -> None:
+    """The options every batch command shares; ``outputs`` is the suffix of written files,
+    ``stdout`` whether ``-o -`` may send one to standard output."""
     parser.add_argument("files", nargs="+", metavar="FILE", help="SOD files, folders (searched recursively) or globs")
     if outputs is not None:
         parser.add_argument(
             "-o", "--output", metavar="PATH",
-            help=f"output file (one input), or a folder: an existing one or a name ending with /; "
-                 f"default: beside each input, as NAME{outputs}",
+            help="output file (one input), or a folder: an existing one or a name ending with /; "
+                 + ("- for standard output (one input); " if stdout else "")
+                 + f"default: beside each input, as NAME{outputs}",
         )
         parser.add_argument("--force", action="store_true",
                             help="allow an output to replace an existing file, an input too")
@@ -130,10 +141,20 @@ def _positive(text: str) -> int:
 
 
 def write_output(task: Task, data: bytes) -> int:
-    """Write one task's output atomically; returns the number of bytes written."""
+    """Write one task's output atomically, or to standard output for ``-o -`` (a plan of one
+    input, run in this process); returns the number of bytes written."""
     if task.output is None:
         raise ValueError("this task has no planned output")
+    if task.to_stdout:
+        sys.stdout.flush()
+        sys.stdout.buffer.write(data)
+        sys.stdout.buffer.flush()
+        return len(data)
     return atomic_write(task.output, data)
+
+
+STDOUT = "-"
+"""The ``-o`` value that names standard output."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -175,13 +196,20 @@ class _Existing:
 
 
 def _plan(paths: list[Path], output: str | None, suffix: str | None, force: bool,
-          writes: Collection[str] = ()) -> list[Path | None | OSError]:
+          writes: Collection[str] = (), stdout: bool | str = False) -> list[Path | None | OSError]:
     """Each input's output path, or the error that refuses it."""
     if suffix is None:
         return [None] * len(paths)
-    if output == "-":  # the usual name of standard output, which a file command does not write to
-        raise _PlanError("-o -: the output is a file, not standard output; name a file (./- for one named -) "
-                         "or a folder")
+    if output == STDOUT:  # the usual name of standard output
+        if stdout is not True:
+            kind = FILE_FORMATS.get(suffix.lower())
+            why = stdout or f"this writes {kind or suffix} files ({suffix}), not text"
+            raise _PlanError(f"-o -: the output is a file, not standard output: {why}; name a file (./- for one "
+                             "named -) or a folder")
+        if len(paths) != 1:
+            raise _PlanError(f"-o -: standard output takes the output of one input, not of "
+                             f"{count(len(paths), 'input')}; name a folder for several")
+        return [Path(STDOUT)]
     to_folder = output is not None and output_is_folder(output)
     named = Path(output).suffix.lower() if output is not None and not to_folder else ""
     if named in FILE_FORMATS and named not in {suffix.lower(), *writes}:  # `sod dump -o ship.sod`
@@ -307,6 +335,7 @@ def run_batch(
     failed: Callable[[str, str], None] | None = None,
     inputs: tuple[str, ...] = SOD_SUFFIXES,
     writes: Collection[str] = (),
+    stdout: bool | str = False,
 ) -> int:
     """Run ``work`` over every input of ``args.files``; see the module docstring."""
     err: TextIO = sys.stderr
@@ -319,7 +348,7 @@ def run_batch(
     paths = [slot for slot in slots if isinstance(slot, Path)]
     missing = [slot for slot in slots if isinstance(slot, str)]
     try:
-        plan = _plan(paths, getattr(args, "output", None), suffix, getattr(args, "force", False), writes)
+        plan = _plan(paths, getattr(args, "output", None), suffix, getattr(args, "force", False), writes, stdout)
     except (_PlanError, OSError) as exc:
         print(f"sod {command}: {exc}", file=err)
         return EXIT_USAGE
@@ -332,6 +361,7 @@ def run_batch(
         if failed is not None:
             failed(name, message)
 
+    to_stdout = getattr(args, "output", None) == STDOUT and suffix is not None
     planned = dict(zip(map(id, paths), plan))
     tasks: list[Task] = []
     refused: dict[int, str] = {}  # slot index -> why (matched nothing, or its output is refused)
@@ -341,7 +371,7 @@ def run_batch(
         elif isinstance(target := planned[id(slot)], OSError):
             refused[n] = str(target)
         else:
-            tasks.append(Task(slot, target, options))
+            tasks.append(Task(slot, target, options, to_stdout=to_stdout))
 
     jobs_given = getattr(args, "jobs", None)
     jobs = jobs_given or _cores()
@@ -369,7 +399,11 @@ def run_batch(
                 for warning in value.warnings:
                     print(f"sod {command}: {task.path}: warning: {warning}", file=err)
                 value = value.result
-            report(task, value)
+            if task.to_stdout:  # standard output holds the file: what the command says goes to stderr
+                with contextlib.redirect_stdout(err):
+                    report(task, value)
+            else:
+                report(task, value)
         else:
             sys.stdout.flush()
             fail(str(task.path), value)

@@ -20,7 +20,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from ..exits import EXIT_FAILED, EXIT_OK
+from ..exits import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ...base.outputs import atomic_write
 
 HELP = "install the Blender add-on into a Blender, or write it as a zip for Blender's Install-from-disk"
@@ -48,6 +48,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     try:
         if args.action == "package":
+            if args.output == "-":
+                print("sod blender package: -o -: a zip is binary, not for standard output; name a file (./- for "
+                      "one named -)", file=sys.stderr)
+                return EXIT_USAGE
             size = atomic_write(args.output, package_bytes())
             print(f"{args.output}: wrote the add-on {ADDON} ({size:,} bytes)")
             return EXIT_OK

@@ -44,6 +44,10 @@ HELP = ("convert SOD files to glTF 2.0 (--to gltf|glb) or to another SOD version
 FORMATS = {"gltf": ".gltf", "glb": ".glb", "sod": ".sod"}
 """``--to`` choices and the suffix of the file each writes."""
 
+NOTES_SHOWN = 5
+"""The most notes a file's line lists without ``-v``; with more, the line counts them and
+says that ``-v`` lists them."""
+
 
 @dataclass(frozen=True)
 class ConvertOptions:
@@ -87,8 +91,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "24/32-bit copy over an 8-bit one) and write it as PNG; repeatable, the first "
                              "folder that has it wins")
     parser.add_argument("-v", "--verbose", action="store_true",
-                        help="print every note (what the glTF export skipped or replaced, which texture file it read, "
-                             "what --lossy dropped)")
+                        help="print every note (what the glTF export or import changed or skipped, which texture "
+                             "file it read); without it a file's notes are listed when there are at most "
+                             f"{NOTES_SHOWN}, else counted (what --lossy dropped is always listed)")
     add_lod_arguments(parser, default=None,
                       note="with --to gltf|glb: write that view alone (for Blender, which shows every scene); "
                            "without either the default scene is the game view and the file holds every node")
@@ -113,23 +118,39 @@ def convert_file(task: Task) -> str:
         lines = [f"{task.path} -> {task.output} ({'view only, ' if view_only else ''}"
                  f"{count(result.vertices, 'vertex', 'vertices')}, {count(result.triangles, 'triangle')}"
                  + (f", {count(len(result.files) - 1, 'file')} beside it" if len(result.files) > 1 else "")
-                 + (f", {count(len(result.notes), 'note')}" if result.notes else "") + ")"]
-        notes = [*result.notes, *result.sources]  # with -v: which texture file each was, too
+                 + _notes_counted(result.notes, options.verbose) + ")"]
+        lines.extend(_notes_listed(result.notes, options.verbose))
+        if options.verbose:  # which texture file each was
+            lines.extend(f"  {source}" for source in result.sources)
     else:
         from ...semantics.versionconv import convert_version, summarise_losses
 
         assert options.version is not None, "run() sets --to or --version"
-        converted, dropped = convert_version(sod, options.version, lossy=True)
+        merged: list[str] = []
+        converted, dropped = convert_version(sod, options.version, lossy=True, notes=merged)
         if dropped and not options.lossy:
             raise SodError(f"version {options.version} cannot hold {count(len(dropped), 'value')} of this "
                            f"{sod.version} model; --lossy drops them:\n  " + "\n  ".join(summarise_losses(dropped)))
         written = write_output(task, build(converted))
         lines = [f"{task.path} -> {task.output} (SOD {sod.version} -> {converted.version}, {count(written, 'byte')}"
-                 + (f", dropped {count(len(dropped), 'value')}" if dropped else "") + ")"]
-        notes = [f"dropped {d}" for d in dropped]
-    if options.verbose or options.version is not None:  # what --lossy dropped is always listed
-        lines.extend(f"  {note}" for note in notes)
+                 + (f", dropped {count(len(dropped), 'value')}" if dropped else "")
+                 + _notes_counted(merged, options.verbose) + ")"]
+        lines.extend(f"  dropped {d}" for d in dropped)  # what --lossy dropped is always listed
+        lines.extend(_notes_listed(merged, options.verbose))
     return "\n".join(lines)
+
+
+def _notes_counted(notes: list[str], verbose: bool) -> str:
+    """The count of a file's notes for its line, saying how to see them when they are not listed."""
+    if not notes:
+        return ""
+    shown = verbose or len(notes) <= NOTES_SHOWN
+    return f", {count(len(notes), 'note')}" + ("" if shown else ": -v lists them")
+
+
+def _notes_listed(notes: list[str], verbose: bool) -> list[str]:
+    """The notes listed under a file's line: all with ``-v``, else up to :data:`NOTES_SHOWN`."""
+    return [f"  {note}" for note in notes] if verbose or len(notes) <= NOTES_SHOWN else []
 
 
 def _import_file(task: Task) -> str:
@@ -144,9 +165,8 @@ def _import_file(task: Task) -> str:
     lines = [f"{task.path} -> {task.output} (SOD {result.sod.version}, {count(len(result.sod.nodes), 'node')}, "
              f"{count(written, 'byte')}"
              + (f", {count(len(result.images), 'texture')}" if options.textures_out is not None and result.images else "")
-             + (f", {count(len(notes), 'note')}" if notes else "") + ")"]
-    if options.verbose:
-        lines.extend(f"  {note}" for note in notes)
+             + _notes_counted(notes, options.verbose) + ")"]
+    lines.extend(_notes_listed(notes, options.verbose))
     return "\n".join(lines)
 
 
@@ -201,4 +221,5 @@ def run(args: argparse.Namespace) -> int:
                              force=getattr(args, "force", False), lod=args.lod, overlays=args.overlays)
     suffix = FORMATS[to] if to is not None else ".sod"
     inputs = GLTF_SUFFIXES if to == "sod" else SOD_SUFFIXES
-    return run_batch("convert", args, convert_file, options=options, suffix=suffix, inputs=inputs)
+    stdout = ("a .gltf has its .bin beside it, two files (--to glb writes one, binary)" if to == "gltf" else False)
+    return run_batch("convert", args, convert_file, options=options, suffix=suffix, inputs=inputs, stdout=stdout)

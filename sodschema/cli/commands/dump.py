@@ -1,4 +1,7 @@
-"""``sod dump``: SOD files to their JSON form (lossless; ``sod build`` turns it back)."""
+"""``sod dump``: SOD files to their JSON form (lossless; ``sod build`` turns it back).
+
+``-o -`` writes the JSON of one input to standard output (the same bytes as the file), and
+the line saying so to stderr."""
 
 from __future__ import annotations
 
@@ -16,7 +19,7 @@ SUFFIX = ".json"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """``FILE... [-o PATH] [--force]`` and the batch options."""
-    add_batch_arguments(parser, outputs=SUFFIX)
+    add_batch_arguments(parser, outputs=SUFFIX, stdout=True)
 
 
 def dump_file(task: Task) -> str:
@@ -28,4 +31,4 @@ def dump_file(task: Task) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Dump every input; exit status 1 when any failed."""
-    return run_batch("dump", args, dump_file, suffix=SUFFIX)
+    return run_batch("dump", args, dump_file, suffix=SUFFIX, stdout=True)

@@ -95,6 +95,10 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_USAGE
 
     folder = Path(args.outdir)
+    if args.outdir == "-":
+        print("sod generate: -: OUTDIR is a folder: the generated files are several, and binary, not for standard "
+              "output; name a folder (./- for one named -)", file=sys.stderr)
+        return EXIT_USAGE
     if folder.suffix.lower() in FILE_FORMATS and not folder.is_dir():  # `sod generate -n 1 ship.sod`
         print(f"sod generate: {args.outdir}: names a file, but OUTDIR is the folder the generated files go into "
               f"({file_name(args.sod_version, args.plausible, args.seed, 0, args.count)} first)", file=sys.stderr)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from ..exits import EXIT_USAGE
 from ...codec import load
-from ._batch import Task, WithWarnings, add_batch_arguments, output_is_folder, run_batch, write_output
+from ._batch import STDOUT, Task, WithWarnings, add_batch_arguments, output_is_folder, run_batch, write_output
 from ._views import add_lod_arguments, require_level
 from ...base.words import count
 
@@ -108,7 +108,7 @@ def render_file(task: Task) -> WithWarnings:
 def run(args: argparse.Namespace) -> int:
     """Render every input; exit status 1 when any failed, 2 for a bad command line."""
     from ...preview.render import DEFAULT_VIEW, PICTURE_FORMATS
-    if args.output and not output_is_folder(args.output):
+    if args.output and args.output != STDOUT and not output_is_folder(args.output):  # the runner refuses -o -
         suffix = Path(args.output).suffix.lower()
         if suffix not in PICTURE_FORMATS:
             print(f"sod render: -o {args.output}: cannot write {suffix or 'suffix-less'} pictures; "
