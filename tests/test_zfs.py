@@ -4,6 +4,7 @@ the schema, and on hostile ones."""
 
 from __future__ import annotations
 
+import json
 import os
 import struct
 from pathlib import Path
@@ -388,7 +389,7 @@ def run_sod(capsys, *argv: str) -> tuple[int, str, str]:
 def test_extract_writes_every_stock_entry_deciphered(tmp_path, capsys):
     status, out, err = run_sod(capsys, "zfs", "extract", *(str(stock(n)) for n in STOCK), "-o", str(tmp_path / "out"))
     assert status == 0, err
-    written = {p.name: p.read_bytes() for p in (tmp_path / "out").iterdir()}
+    written = {p.name: p.read_bytes() for p in (tmp_path / "out").iterdir() if not p.name.endswith(".zfs.json")}
     expected = {e.name: e.data for n in STOCK for e in zfs.load(stock(n)).entries}
     assert written == expected and len(written) == 597
     assert "extracted 516 of 516 entries" in out
@@ -459,7 +460,7 @@ def test_pack_then_list_round_trips(tmp_path, capsys):
     assert out.splitlines()[2].split() == ["1", "7", "952551972", "2000-03-08", "21:46:12", "B.odf"]
     back = tmp_path / "back"
     assert run_sod(capsys, "zfs", "extract", str(archive), "-o", str(back))[0] == 0
-    assert {p.name: p.read_bytes() for p in back.iterdir()} == {
+    assert {p.name: p.read_bytes() for p in back.iterdir() if p.name != "new.zfs.json"} == {
         "a.tt": b"tree\r\n", "B.odf": b"b" * 7, "c.txt": b"", "z.odf": b"zz"}
 
 
@@ -534,3 +535,226 @@ def test_sod_explain_shows_an_archive_field_by_field(tmp_path, capsys):
     bad.write_bytes(patched(28, 28))
     status, out, err = run_sod(capsys, "explain", str(bad))
     assert status == 1 and "loops back to offset 28" in err and "entries" in err
+
+
+# --------------------------------------------------------------------------------------------
+# an extraction packs back to the archive; entries changed in place
+
+
+def slot_at(data: bytes, index: int) -> int:
+    """The byte offset of directory slot ``index``, found by walking the blocks by hand."""
+    _, _, _, per_block, _, _, at = HEADER.unpack_from(data)
+    for _ in range(index // per_block):
+        at, = struct.unpack_from("<I", data, at)
+    return at + 4 + ENTRY.size * (index % per_block)
+
+
+def differing(a: bytes, b: bytes) -> list[int]:
+    """The offsets where two byte strings of one length differ."""
+    assert len(a) == len(b)
+    return [i for i, (x, y) in enumerate(zip(a, b)) if x != y]
+
+
+@pytest.mark.parametrize("name", STOCK)
+def test_extract_keeps_each_stamp_and_the_extraction_packs_to_the_archive_byte_for_byte(name, tmp_path, capsys):
+    data = stock(name).read_bytes()
+    out = tmp_path / "out"
+    status, said, err = run_sod(capsys, "zfs", "extract", str(stock(name)), "-o", str(out))
+    assert status == 0, err
+    described = out / (Path(name).stem + ".zfs.json")
+    assert f"the archive's order and header in {described.name}" in said
+    for entry in zfs.parse(data).entries:
+        assert int((out / entry.name).stat().st_mtime) == entry.stamp
+    status, said, err = run_sod(capsys, "zfs", "pack", str(out), "-o", str(tmp_path / "back.zfs"))
+    assert status == 0, err
+    assert (tmp_path / "back.zfs").read_bytes() == data
+    # a copy that lost the modification times, packed through its description: the same bytes
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    for file in out.iterdir():
+        (copy / file.name).write_bytes(file.read_bytes())
+    status, said, err = run_sod(capsys, "zfs", "pack", str(copy / described.name), "-o", str(tmp_path / "again.zfs"))
+    assert status == 0, err
+    assert (tmp_path / "again.zfs").read_bytes() == data and "changed since extraction" not in said
+
+
+def test_an_edited_file_of_an_extraction_gets_its_time_and_the_rest_stays(tmp_path, capsys):
+    data = stock("objtxt.zfs").read_bytes()
+    out = tmp_path / "out"
+    assert run_sod(capsys, "zfs", "extract", str(stock("objtxt.zfs")), "-o", str(out))[0] == 0
+    (out / "b3ob2.txt").write_bytes(b"new objective\r\n")
+    os.utime(out / "b3ob2.txt", (1_000_000_000, 1_000_000_000))
+    (out / "stray.txt").write_bytes(b"not listed")
+    status, said, err = run_sod(capsys, "zfs", "pack", str(out), "-o", str(tmp_path / "new.zfs"))
+    assert status == 0, err
+    assert "1 file changed since extraction, stamped with their modification times: b3ob2.txt" in said
+    assert "left out 1 file" in said and "stray.txt" in said
+    before, after = by_hand(data), by_hand((tmp_path / "new.zfs").read_bytes())
+    k = [e[0] for e in before].index("b3ob2.txt")
+    assert after[k] == ("b3ob2.txt", before[k][1], 1_000_000_000, 0, b"new objective\r\n")
+    assert after[:k] + after[k + 1:] == before[:k] + before[k + 1:]
+
+
+def test_pack_refuses_an_extraction_it_cannot_give_back(tmp_path, capsys):
+    out = tmp_path / "out"
+    zfs.save(Archive(entries=[Entry(name="a.odf", data=b"1"), Entry(name="b.odf", data=b"2")]), tmp_path / "x.zfs")
+    zfs.save(Archive(entries=[Entry(name="c.odf", data=b"3")]), tmp_path / "y.zfs")
+    assert run_sod(capsys, "zfs", "extract", str(tmp_path / "x.zfs"), str(tmp_path / "y.zfs"), "-o", str(out))[0] == 0
+    target = str(tmp_path / "new.zfs")
+    status, _, err = run_sod(capsys, "zfs", "pack", str(out), "-o", target)
+    assert status == 1 and "holds the extractions of 2 archives (x.zfs.json, y.zfs.json); name the one to pack" in err
+    status, _, err = run_sod(capsys, "zfs", "pack", str(out / "x.zfs.json"), str(out / "c.odf"), "-o", target)
+    assert status == 1 and "give it alone" in err
+    status, said, err = run_sod(capsys, "zfs", "pack", str(out / "y.zfs.json"), "-o", target)
+    assert status == 0 and "left out" not in said  # the other extraction's files are its own
+    (out / "b.odf").unlink()
+    status, _, err = run_sod(capsys, "zfs", "pack", str(out / "x.zfs.json"), "-o", target, "--force")
+    assert status == 1 and "no file 'b.odf'" in err and "entries[1]" in err
+    described = json.loads((out / "y.zfs.json").read_text())
+    described["header"]["key"] = "0x1"
+    (out / "y.zfs.json").write_text(json.dumps(described))
+    status, _, err = run_sod(capsys, "zfs", "pack", str(out / "y.zfs.json"), "-o", target, "--force")
+    assert status == 1 and "expected int, got str" in err and "header.key" in err
+    (out / "y.zfs.json").write_text("{")
+    status, _, err = run_sod(capsys, "zfs", "pack", str(out / "y.zfs.json"), "-o", target, "--force")
+    assert status == 1 and "not JSON" in err
+
+
+def test_no_description_is_written_for_an_extraction_that_is_not_whole(tmp_path, capsys):
+    archive = tmp_path / "a.zfs"
+    zfs.save(Archive(entries=[Entry(name="con.odf", data=b"device"), Entry(name="b.odf", data=b"b")]), archive)
+    status, said, _ = run_sod(capsys, "zfs", "extract", str(archive), "-o", str(tmp_path / "out"))
+    assert status == 1 and "a.zfs.json not written, since not every entry was" in said
+    assert [p.name for p in (tmp_path / "out").iterdir()] == ["b.odf"]
+
+
+@pytest.mark.parametrize("name", STOCK)
+def test_add_of_a_file_of_the_same_size_changes_only_its_stamp_and_data(name, tmp_path, capsys):
+    data = stock(name).read_bytes()
+    archive = tmp_path / name
+    archive.write_bytes(data)
+    entries = by_hand(data, where=True)
+    k = len(entries) // 2
+    entry_name, offset, size = entries[k][0], entries[k][5], entries[k][6]
+    new = tmp_path / entry_name.upper()  # names compared without case, as the game compares them
+    new.write_bytes(bytes(reversed(entries[k][4])))
+    os.utime(new, (1_200_000_000, 1_200_000_000))
+    status, said, err = run_sod(capsys, "zfs", "add", str(archive), str(new))
+    assert status == 0, err
+    assert f"replaced 1 entry ({entry_name})" in said
+    after = archive.read_bytes()
+    stamp_at = slot_at(data, k) + 16 + 12  # name, offset, id, size, then the stamp
+    assert set(differing(data, after)) <= {*range(stamp_at, stamp_at + 4), *range(offset, offset + size)}
+    assert by_hand(after)[k] == (entry_name, k, 1_200_000_000, 0, new.read_bytes())
+
+
+@pytest.mark.parametrize("name", STOCK)
+def test_add_of_a_new_file_touches_only_the_count_its_slot_and_the_end(name, tmp_path, capsys):
+    data = stock(name).read_bytes()
+    archive = tmp_path / name
+    archive.write_bytes(data)
+    new = tmp_path / "mymod.odf"
+    new.write_bytes(b'classLabel = "craft"\r\nbuildTime = 1\r\n')
+    status, said, err = run_sod(capsys, "zfs", "add", str(archive), str(new), "--stamp", "952551972")
+    assert status == 0, err
+    after = archive.read_bytes()
+    n = HEADER.unpack_from(data)[4]
+    slot = slot_at(data, n)  # the first free slot of the last block (both stock archives have one)
+    count_at = struct.calcsize("<4s3I")  # magic, version, name length, entries per block, then the count
+    assert set(differing(data, after[:len(data)])) <= {*range(count_at, count_at + 4), *range(slot, slot + ENTRY.size)}
+    assert by_hand(after)[:n] == by_hand(data) and by_hand(after)[n] == ("mymod.odf", n, 952551972, 0, new.read_bytes())
+    assert after[len(data):] == Ciphered.apply(new.read_bytes(), zfs.parse(data).key)
+
+
+def test_add_of_a_file_of_another_size_keeps_every_other_entry(tmp_path, capsys):
+    data = stock("assets.zfs").read_bytes()
+    archive = tmp_path / "assets.zfs"
+    archive.write_bytes(data)
+    new = tmp_path / "fed1.tt"
+    new.write_bytes(b"fbase.odf    0\r\n")
+    assert run_sod(capsys, "zfs", "add", str(archive), str(new))[0] == 0
+    before, after = by_hand(data), by_hand(archive.read_bytes())
+    k = [e[0] for e in before].index("fed1.tt")
+    assert after[k][4] == new.read_bytes() and after[:k] + after[k + 1:] == before[:k] + before[k + 1:]
+    # before the slot: only the link to the next block moves (the blocks after it moved)
+    changed = differing(data[:slot_at(data, k)], archive.read_bytes()[:slot_at(data, k)])
+    assert changed and set(changed) <= set(range(HEADER.size, HEADER.size + 4))
+
+
+def test_add_refuses_what_it_cannot_write_and_leaves_the_archive_as_it_was(tmp_path, capsys):
+    archive = tmp_path / "a.zfs"
+    zfs.save(Archive(entries=[Entry(name="a.odf", data=b"1")]), archive)
+    data = archive.read_bytes()
+    long = tmp_path / "a_name_of_17_byte"
+    long.write_bytes(b"x")
+    status, _, err = run_sod(capsys, "zfs", "add", str(archive), str(long))
+    assert status == 1 and "entries[1].name" in err
+    (tmp_path / "A.odf").write_bytes(b"2")
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "a.ODF").write_bytes(b"3")
+    status, _, err = run_sod(capsys, "zfs", "add", str(archive), str(tmp_path / "A.odf"), str(tmp_path / "sub" / "a.ODF"))
+    assert status == 1 and "is taken by" in err
+    status, _, err = run_sod(capsys, "zfs", "add", str(archive), str(archive))
+    assert status == 1 and "is one of the files to add to it" in err
+    status, _, err = run_sod(capsys, "zfs", "add", str(archive), str(tmp_path / "missing"))
+    assert status == 1 and "no such file" in err
+    assert archive.read_bytes() == data
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["A.odf", "a.zfs", "a_name_of_17_byte", "sub"]  # no temporary file
+
+
+def test_add_to_an_archive_laid_out_otherwise_says_it_is_rewritten_in_the_stock_layout(tmp_path, capsys):
+    archive = tmp_path / "a.zfs"
+    zfs.save(Archive(entries=[Entry(name="a.odf", data=b"1"), Entry(name="b.odf", data=b"22")]), archive)
+    data = bytearray(archive.read_bytes())
+    first, second = by_hand(bytes(data), where=True)
+    # swap the two entries' data and offsets: a layout build does not make
+    data[first[5]:first[5] + 3] = b"22" + b"1"
+    struct.pack_into("<I", data, slot_at(bytes(data), 0) + 16, first[5] + 2)
+    struct.pack_into("<I", data, slot_at(bytes(data), 1) + 16, first[5])
+    archive.write_bytes(bytes(data))
+    assert zfs.parse(bytes(data)).entries[0].data == b"1"
+    (tmp_path / "c.odf").write_bytes(b"3")
+    status, _, err = run_sod(capsys, "zfs", "add", str(archive), str(tmp_path / "c.odf"))
+    assert status == 0 and "warning: it was not laid out as the stock archives are" in err
+    assert [e.data for e in zfs.load(archive).entries] == [b"1", b"22", b"3"]
+
+
+@pytest.mark.parametrize("argv", [["extract", "x.zfs", "-o", "-"], ["pack", "x.odf", "-o", "-"]])
+def test_zfs_refuses_standard_output(argv, capsys):
+    status, out, err = run_sod(capsys, "zfs", *argv)
+    assert status == 2 and out == "" and "-o -:" in err
+
+
+def test_add_to_a_full_last_block_links_a_new_block_at_the_end(tmp_path, capsys):
+    archive = tmp_path / "a.zfs"
+    zfs.save(Archive(entries_per_block=2, entries=[Entry(name="a.odf", data=b"1"), Entry(name="b.odf", id=1, data=b"2")]),
+             archive)
+    data = archive.read_bytes()
+    (tmp_path / "c.odf").write_bytes(b"3")
+    assert run_sod(capsys, "zfs", "add", str(archive), str(tmp_path / "c.odf"), "--stamp", "7")[0] == 0
+    after = archive.read_bytes()
+    count_at = struct.calcsize("<4s3I")
+    assert set(differing(data, after[:len(data)])) <= {*range(count_at, count_at + 4),
+                                                        *range(HEADER.size, HEADER.size + 4)}
+    assert slot_at(after, 2) == len(data) + 4  # the new block starts where the archive ended
+    assert by_hand(after)[2] == ("c.odf", 2, 7, 0, b"3")
+
+
+@given(archives(plausible=False, max_entries=6))
+def test_any_archive_described_and_written_as_files_comes_back_the_same(archive):
+    """describe() and the entries' files give back every archive the schema draws, any header
+    (key, block size, name field) and any stamp, id and reserved word: what is described is
+    all that the files do not hold. Names a file may not take are skipped (extract refuses them)."""
+    import tempfile
+
+    from sodschema.base.outputs import safe_name
+
+    archive.entries = [e for e in archive.entries if safe_name(e.name) == e.name and not e.name.startswith(".")]
+    seen: set[str] = set()
+    archive.entries = [e for e in archive.entries if not (e.name.lower() in seen or seen.add(e.name.lower()))]
+    described = json.loads(json.dumps(zfs.describe(archive)))
+    with tempfile.TemporaryDirectory() as folder:
+        for entry in archive.entries:
+            (Path(folder) / entry.name).write_bytes(entry.data)
+        back, changed = zfs.from_extraction(described, folder)
+    assert changed == [] and zfs.build(back) == zfs.build(archive)

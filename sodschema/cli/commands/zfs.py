@@ -1,28 +1,37 @@
-"""``sod zfs``: the game's ``.zfs`` archives: list, extract and pack them.
+"""``sod zfs``: the game's ``.zfs`` archives: list, extract, pack and change them.
 
 ``sod zfs list ARCHIVE... [--json]`` prints each archive's header and entries (id, size, time
 stamp, name); ``--json`` one document ``{"archives": [{"file", "version", "key", "entries":
 [{"name", "id", "size", "stamp"}]}]}``, an input that failed listed as ``{"file", "error"}``.
 
 ``sod zfs extract ARCHIVE... -o DIR [--force]`` writes every entry's data (deciphered) into
-``DIR`` under the entry's name. Nothing is written outside ``DIR``: a name that is not one
-plain file name there is refused (the archive reader already refuses separators and ``..``).
-Names are compared without case, as the game's Windows file system compares them: a file in
-``DIR`` whose name differs only in case is not replaced without ``--force``, and a second
-entry of the same name (in one archive or another of the same run) is refused even with
-``--force``, since the game reads the first. Each file is written atomically.
+``DIR`` under the entry's name, its modification time the entry's stamp, and beside them
+``STEM.zfs.json``, the archive's description (:func:`sodschema.game.zfs.describe`: header
+values and the entries in directory order). Nothing is written outside ``DIR``: a name that
+is not one plain file name there is refused (the archive reader already refuses separators
+and ``..``). Names are compared without case, as the game's Windows file system compares
+them: a file in ``DIR`` whose name differs only in case is not replaced without ``--force``,
+and a second entry of the same name (in one archive or another of the same run) is refused
+even with ``--force``, since the game reads the first. Each file is written atomically.
 
 ``sod zfs pack FILE_OR_DIR... -o ARCHIVE [--key K] [--stamp T] [--force]`` makes an archive of
 files (a folder: the files directly in it, by name), in the order given, with the stock
 header; entries' ids are their positions, their stamps the files' modification times unless
 ``--stamp`` gives one for all (see :func:`sodschema.game.zfs.from_files`). ``--key`` ciphers
-the data (0, the default, stores it plain).
+the data (0, the default, stores it plain). An extraction (its ``STEM.zfs.json`` named alone,
+or a folder holding one, named alone) is packed as its description says
+(:func:`sodschema.game.zfs.from_extraction`): the same bytes for files left as they were.
+
+``sod zfs add ARCHIVE FILE... [--stamp T]`` replaces the entries of the files' names
+(compared without case) and adds the others after the last entry
+(:func:`sodschema.game.zfs.add_files`), rewriting the archive atomically.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -30,12 +39,12 @@ from typing import Any
 
 from ..exits import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ...base.errors import SodError
-from ...base.outputs import atomic_write, path_inside, refuse_overwriting_inputs, safe_name
+from ...base.outputs import atomic_write, path_inside, refuse_overwriting_inputs, safe_name, same_file_name
 from ...base.words import count
 from ...game import zfs
 from ._batch import Task, run_batch
 
-HELP = "list, extract and pack the game's .zfs archives"
+HELP = "list, extract, pack and change the game's .zfs archives"
 
 INPUTS = (zfs.SUFFIX,)
 """The suffix of archives taken from folders."""
@@ -61,14 +70,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     pack = actions.add_parser("pack", help="make an archive of files", description="make an archive of files")
     pack.add_argument("inputs", nargs="+", metavar="FILE_OR_DIR",
-                      help="files, or folders (the files directly in each, by name), in archive order")
+                      help="files, or folders (the files directly in each, by name), in archive order; or an "
+                           "extraction (its folder, or its STEM.zfs.json), packed as the archive was")
     pack.add_argument("-o", "--output", metavar="ARCHIVE", required=True, help="the archive to write")
-    pack.add_argument("--key", type=_uint32, default=0, metavar="K",
-                      help="cipher key, a UINT32 (decimal or 0x hex); 0, the default, stores the data plain")
+    pack.add_argument("--key", type=_uint32, metavar="K",
+                      help="cipher key, a UINT32 (decimal or 0x hex); 0 stores the data plain; default: an "
+                           "extraction's own key, else 0")
     pack.add_argument("--stamp", type=_uint32, metavar="T",
                       help="every entry's time stamp (Unix time); default: each file's modification time")
     pack.add_argument("--force", action="store_true", help="replace ARCHIVE if it exists")
     pack.set_defaults(run_action=run_pack)
+
+    add = actions.add_parser("add", help="replace or add entries of an archive, in place",
+                             description="replace entries of an archive by files of the same names (compared without "
+                                         "case), and add the others after the last entry; the archive is rewritten "
+                                         "atomically, the rest of it as it was")
+    add.add_argument("archive", metavar="ARCHIVE", help="the archive to change")
+    add.add_argument("files", nargs="+", metavar="FILE", help="files, each under its file name")
+    add.add_argument("--stamp", type=_uint32, metavar="T",
+                     help="the time stamp of every entry written (Unix time); default: each file's modification time")
+    add.set_defaults(run_action=run_add)
 
 
 def _archives(parser: argparse.ArgumentParser) -> None:
@@ -144,9 +165,9 @@ def run_list(args: argparse.Namespace) -> int:
 # extract
 
 
-def read_archive(task: Task) -> list[tuple[str, bytes]]:
-    """An archive's entries as (name, data), in directory order."""
-    return [(e.name, e.data) for e in zfs.load(task.path).entries]
+def read_archive(task: Task) -> zfs.Archive:
+    """An archive, its entries in directory order."""
+    return zfs.load(task.path)
 
 
 class _Extraction:
@@ -165,7 +186,8 @@ class _Extraction:
         self.failures += 1
         print(f"sod zfs extract: {archive}: {name!r}: {why}", file=sys.stderr)
 
-    def write(self, archive: Path, name: str, data: bytes) -> bool:
+    def write(self, archive: Path, name: str, data: bytes, stamp: int | None = None) -> bool:
+        """Write one file (its modification time ``stamp``, when given); whether it was written."""
         key = name.lower()
         if safe_name(name) != name:
             self.fail(archive, name, "not a plain file name here; not extracted")
@@ -185,6 +207,8 @@ class _Extraction:
             return False
         try:
             atomic_write(target, data)
+            if stamp is not None:
+                os.utime(target, (stamp, stamp))
         except OSError as exc:
             self.fail(archive, name, str(exc))
             return False
@@ -192,7 +216,18 @@ class _Extraction:
         return True
 
 
+def _description_text(description: dict[str, Any]) -> str:
+    """A description as JSON a person can read and edit: one line for the header, one per entry."""
+    lines = [f"{json.dumps(k)}: {json.dumps(v)}" for k, v in description.items() if k != "entries"]
+    entries = ",\n".join(f"  {json.dumps(e)}" for e in description["entries"])
+    return "{\n " + ",\n ".join(lines) + ',\n "entries": [\n' + entries + ("\n" if entries else "") + " ]\n}\n"
+
+
 def run_extract(args: argparse.Namespace) -> int:
+    if args.output == "-":
+        print("sod zfs extract: -o -: the entries are several files, not for standard output; name a folder",
+              file=sys.stderr)
+        return EXIT_USAGE
     folder = Path(args.output)
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -204,9 +239,21 @@ def run_extract(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     out = _Extraction(folder.resolve(), args.force)
 
-    def report(task: Task, entries: list[tuple[str, bytes]]) -> None:
-        done = sum(out.write(task.path, name, data) for name, data in entries)
-        print(f"{task.path}: extracted {done} of {count(len(entries), 'entry', 'entries')} into {folder}")
+    def report(task: Task, archive: zfs.Archive) -> None:
+        entries = archive.entries
+        done = sum(out.write(task.path, e.name, e.data, e.stamp) for e in entries)
+        described = zfs.extraction_name(task.path)
+        said = f"{task.path}: extracted {done} of {count(len(entries), 'entry', 'entries')} into {folder}"
+        if done < len(entries):  # a description packs the files it lists: all of them, or none
+            print(f"{said}; {described} not written, since not every entry was")
+            return
+        if described.lower() in {e.name.lower() for e in entries}:  # the entry's file is there: not replaced
+            out.fail(task.path, described, "an entry of this name holds the name of the archive's description; "
+                     "not written (pack the files by name, or rename the archive)")
+            print(said)
+            return
+        wrote = out.write(task.path, described, _description_text(zfs.describe(archive)).encode("utf-8"))
+        print(said + (f", the archive's order and header in {described}" if wrote else ""))
 
     status = run_batch("zfs extract", args, read_archive, report=report, inputs=INPUTS)
     return EXIT_FAILED if status or out.failures else EXIT_OK
@@ -236,21 +283,141 @@ def pack_inputs(inputs: list[str]) -> tuple[list[Path], list[str]]:
 
 
 def run_pack(args: argparse.Namespace) -> int:
+    if args.output == "-":
+        print("sod zfs pack: -o -: an archive is binary, not for standard output; name a file (./- for one "
+              "named -)", file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        described = find_extraction(args.inputs)
+    except OSError as exc:
+        print(f"sod zfs pack: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    if described is not None:
+        return _pack_extraction(args, described)
     files, problems = pack_inputs(args.inputs)
     for problem in problems:
         print(f"sod zfs pack: {problem}", file=sys.stderr)
     if problems:
         return EXIT_FAILED
     output = Path(args.output)
+    key = args.key if args.key is not None else 0
     try:
         refuse_overwriting_inputs(output, files)
         if output.exists() and not args.force:
             raise OSError(f"{output} exists; refusing to replace it (use --force)")
-        archive = zfs.from_files(files, key=args.key, stamp=args.stamp)
+        archive = zfs.from_files(files, key=key, stamp=args.stamp)
         size = zfs.save(archive, output)
     except (SodError, OSError) as exc:
         print(f"sod zfs pack: {exc}", file=sys.stderr)
         return EXIT_FAILED
     print(f"{output}: {count(len(archive.entries), 'entry', 'entries')}, {size:,} bytes"
-          + (f", ciphered (key 0x{args.key:08X})" if args.key else ""))
+          + (f", ciphered (key 0x{key:08X})" if key else ""))
+    return EXIT_OK
+
+
+def _described(path: Path) -> bool:
+    return path.name.lower().endswith(zfs.EXTRACTION_SUFFIX)
+
+
+def find_extraction(inputs: list[str]) -> Path | None:
+    """The description to pack (``STEM.zfs.json``, as extract writes it): one named alone, or
+    the one in the folder named alone; ``None`` for inputs that are files to pack.
+
+    Raises:
+        OSError: a description beside other inputs, or a folder of several descriptions (say
+            which), or of one beside other inputs (the description would be packed as a file).
+    """
+    paths = [Path(item) for item in inputs]
+    named = [p for p in paths if p.is_file() and _described(p)]
+    if named and len(paths) > 1:
+        raise OSError(f"{named[0]}: an extraction's description packs its own files; give it alone")
+    if named:
+        return named[0]
+    for folder in (p for p in paths if p.is_dir()):
+        found = sorted((p for p in folder.iterdir() if p.is_file() and _described(p)), key=lambda p: p.name.lower())
+        if not found:
+            continue
+        if len(found) > 1:
+            raise OSError(f"{folder}: holds the extractions of {count(len(found), 'archive')} "
+                          f"({', '.join(p.name for p in found)}); name the one to pack")
+        if len(paths) > 1:
+            raise OSError(f"{folder}: holds an extraction ({found[0].name}); pack it alone, or name the files")
+        return found[0]
+    return None
+
+
+def _pack_extraction(args: argparse.Namespace, described: Path) -> int:
+    """Pack the files an extraction's description lists, as it lists them."""
+    output = Path(args.output)
+    folder = described.parent
+    try:
+        try:
+            description = json.loads(described.read_text(encoding="utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise SodError(f"{described}: not JSON: {exc}") from None
+        try:
+            archive, changed = zfs.from_extraction(description, folder, key=args.key, stamp=args.stamp)
+        except SodError as exc:
+            raise type(exc)(f"{described}: {exc.reason}", path=exc.path, offset=exc.offset) from None
+        listed = {e.name.lower() for e in archive.entries}
+        inputs = [described, *(p for p in folder.iterdir() if p.is_file() and p.name.lower() in listed)]
+        refuse_overwriting_inputs(output, inputs)
+        if output.exists() and not args.force:
+            raise OSError(f"{output} exists; refusing to replace it (use --force)")
+        size = zfs.save(archive, output)
+    except (SodError, OSError) as exc:
+        print(f"sod zfs pack: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    others: set[str] = set()  # the files of other extractions into the same folder are theirs, not left out
+    for other in (p for p in folder.iterdir() if p.is_file() and _described(p) and p != described):
+        try:
+            others.update(str(e.get("name", "")).lower() for e in json.loads(other.read_text("utf-8"))["entries"])
+        except (OSError, ValueError, KeyError, TypeError, AttributeError):
+            pass
+    left = sorted(p.name for p in folder.iterdir() if p.is_file() and p.name.lower() not in listed | others
+                  and not _described(p))
+    key = archive.key
+    print(f"{output}: {count(len(archive.entries), 'entry', 'entries')}, {size:,} bytes"
+          + (f", ciphered (key 0x{key:08X})" if key else "") + f", as {described} lists them"
+          + (f"; {count(len(changed), 'file')} changed since extraction, stamped with their modification times: "
+             + ", ".join(changed[:5]) + (" ..." if len(changed) > 5 else "") if changed else ""))
+    if left:
+        print(f"  left out {count(len(left), 'file')} of {folder} that the extraction does not list: "
+              + ", ".join(left[:5]) + (" ..." if len(left) > 5 else "") + " (sod zfs add puts them in)")
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------------------------
+# add
+
+
+def run_add(args: argparse.Namespace) -> int:
+    target = Path(args.archive)
+    files = [Path(f) for f in args.files]
+    problems = [f"{f}: {'a folder; name the files' if f.is_dir() else 'no such file'}" for f in files if not f.is_file()]
+    for problem in problems:
+        print(f"sod zfs add: {problem}", file=sys.stderr)
+    if problems:
+        return EXIT_FAILED
+    try:
+        if any(same_file_name(f.resolve(), target.resolve()) for f in files):
+            raise OSError(f"{target} is one of the files to add to it")
+        data = target.read_bytes()
+        try:
+            archive = zfs.parse(data)
+        except SodError as exc:
+            raise type(exc)(f"{target}: {exc.reason}", path=exc.path, offset=exc.offset) from None
+        stock = zfs.build(archive) == data
+        replaced, added = zfs.add_files(archive, files, stamp=args.stamp)
+        size = zfs.save(archive, target)
+    except (SodError, OSError) as exc:
+        print(f"sod zfs add: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    if not stock:
+        print(f"sod zfs add: {target}: warning: it was not laid out as the stock archives are; written in their "
+              "layout (each directory block, then its entries' data), so its offsets changed", file=sys.stderr)
+    done = [f"replaced {count(len(replaced), 'entry', 'entries')} ({', '.join(replaced)})" if replaced else "",
+            f"added {count(len(added), 'entry', 'entries')} ({', '.join(added)})" if added else ""]
+    print(f"{target}: {'; '.join(part for part in done if part)}; "
+          f"{count(len(archive.entries), 'entry', 'entries')}, {size:,} bytes")
     return EXIT_OK
