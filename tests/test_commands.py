@@ -413,3 +413,14 @@ def test_o_dash_is_refused_by_the_other_writers(tmp_path, monkeypatch, capsys, a
     out, err = capsys.readouterr()
     assert out == "" and says in err
     assert [p.name for p in tmp_path.iterdir()] == ["x.json"]
+
+
+def test_an_import_o_dash_is_refused_as_binary(tmp_path, capsys):
+    pytest.importorskip("pygltflib")
+    glb = tmp_path / "ship.glb"
+    assert main(["convert", str(SHUTTLE), "--to", "glb", "-o", str(glb)]) == 0
+    capsys.readouterr()
+    assert main(["convert", str(glb), "--to", "sod", "-o", "-"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and "this writes SOD files (.sod), not text" in err
+    assert [p.name for p in tmp_path.iterdir()] == ["ship.glb"]
