@@ -17,7 +17,7 @@ from typing import Any
 
 import bpy
 import numpy as np
-from mathutils import Matrix, Quaternion, Vector
+from mathutils import Euler, Matrix, Quaternion, Vector
 
 from sodschema.base.errors import SodError
 from sodschema.derived.jsonform import from_json
@@ -36,16 +36,20 @@ from sodschema.format.model import (
 )
 from sodschema.format import versions
 from sodschema.format.versions import version_named
-from sodschema.semantics.scene import diffuse_texture, matrix4, node_mesh
+from sodschema.semantics.names import NAME_LIMIT, unique_names
+from sodschema.semantics.scene import diffuse_texture, game_view, matrix4, node_mesh
 from sodschema.semantics.versionconv import convert_version
 from sodschema.blender.fingerprint import (
+    POSE,
     TEXCOORD_ATTRIBUTE,
     action_print,
     base_colour,
     basis_print,
+    keyed_curves,
     material_print,
     mesh_arrays,
     mesh_print,
+    pose_record,
 )
 from sodschema.blender.importer import key_values
 from sodschema.blender.frame import to_blender_matrix, to_blender_uv, to_sod_matrix, to_sod_points, to_sod_uv
@@ -80,6 +84,7 @@ class _Export:
             self.stored = from_json(json.loads(state.file_json))
         self.file_id = state.file_id if self.stored is not None else ""
         self._transforms: dict[int, np.ndarray | None] = {}
+        self._rests: dict[int, np.ndarray] = {}
         self.wanted_textures: dict[int, str] = {}
         self.stored_names = [n.name for n in self.stored.nodes] if self.stored is not None else []
         """The file's node names (the export renames its nodes in place)."""
@@ -139,15 +144,19 @@ class _Export:
         objects = self._objects()
         self.exported = {_key(o) for o in objects}
         self.names = {_key(o): self._name(o) for o in objects}
+        self._unique_names(objects)
+        self.late: list[tuple[int, str, Any, str]] = []
         self.world: dict[int, np.ndarray] = {}
         self.exact: dict[int, bool] = {}
         self.materials = _MaterialTable(self, objects)
         stored_meshes = list(stored.meshes) if stored is not None and stored.meshes is not None else None
         self.mesh_list = stored_meshes
-        nodes = []
+        nodes: list[Node] = []
         for o in objects:
+            self.position = len(nodes)
             nodes.append(self._node(o))
         channels, references = self._animation(objects)
+        self._visibility(objects)
         fields: dict[str, Any] = {"version": base, "nodes": nodes,
                                   "lighting_materials": self.materials.records(),
                                   "animation_channels": channels, "animation_references": references}
@@ -156,13 +165,66 @@ class _Export:
         sod = Sod(**fields)
         for node in sod.nodes:  # a new mesh names its texture in the field its version has
             mesh = node.mesh
-            if mesh is not None and self.wanted_textures.get(id(mesh)):
+            if mesh is not None and id(mesh) in self.wanted_textures:
                 _set_texture(mesh, self.wanted_textures[id(mesh)])
         _check(sod, objects)
         if target != base:
             sod, losses = convert_version(sod, target)
             self.notes += losses
+        self._late(sod, objects)
+        for node in sod.nodes:  # a 1.93 mesh has 1 or 2 texture entries; untextured is one with no name
+            mesh = node_mesh(sod, node)
+            if mesh is not None and mesh.textures is not None and not mesh.textures:
+                _set_texture(mesh, "")
         return sod, self.notes
+
+    def _visibility(self, objects: list[Any]) -> None:
+        """A note on objects of the file shown or hidden in Blender otherwise than the import
+        showed them (the game's view): a SOD file holds no visibility."""
+        if self.stored is None:
+            return
+        shown = set(game_view(self.stored))
+        differ = [o.name for o in objects if _key(o) in self.known and (self.known[_key(o)] in shown) == _hidden(o)]
+        if differ:
+            self.notes.append(f"{_listed(differ)} shown or hidden otherwise than the game shows them: a SOD file holds "
+                              "no visibility (the game shows what its level-of-detail nodes choose); written as they are")
+
+    def _unique_names(self, objects: list[Any]) -> None:
+        """Names of nodes made in Blender, unique among all (:func:`~sodschema.semantics.names.
+        unique_names`: Blender tells ``Hull`` from ``hull``, the game does not; the game's tools
+        hold 29 bytes); the file's own names are kept as they are, repeated or not."""
+        fresh = [o for o in objects if _key(o) not in self.known]
+        if not fresh:
+            return
+        for o in fresh:
+            _latin1(self.names[_key(o)], f"object {o.name!r}: its name")
+        fixed = [self.names[_key(o)] for o in objects if _key(o) in self.known]
+        made = unique_names(fixed + [self.names[_key(o)] for o in fresh])[len(fixed):]
+        changed = [(self.names[_key(o)], name) for o, name in zip(fresh, made) if name != self.names[_key(o)]]
+        for o, name in zip(fresh, made):
+            self.names[_key(o)] = name
+        if changed:
+            shown = ", ".join(f"{a!r} as {b!r}" for a, b in changed[:5]) + (f" and {len(changed) - 5} more" if len(changed) > 5 else "")
+            self.notes.append(f"{len(changed)} node name{'s' if len(changed) > 1 else ''} made unique (a name no other "
+                              f"node has, at most {NAME_LIMIT} bytes): {shown}")
+
+    def _late(self, sod: Sod, objects: list[Any]) -> None:
+        """What the version of the file lacks but the written one may hold: keyframes and the
+        panel's values of a file too old to hold them, set after the conversion, or a SodError."""
+        for i, field, value, label in self.late:
+            mesh = node_mesh(sod, sod.nodes[i])
+            if mesh is None or getattr(mesh, field) is None:
+                since = {"texture_material": "1.7", "cull_type": "1.4"}[field]
+                raise SodError(f"object {label!r}: its {field.replace('_', ' ')} {value!r} cannot be written: SOD "
+                               f"{sod.version} meshes have none ({since} and later have); export as {since} or "
+                               "later, or clear it in the Storm3D SOD node panel")
+            setattr(mesh, field, value)
+        if self.new_channels:
+            if sod.animation_channels is None:
+                keyed = [o.name for o in objects if keyed_curves(o)]
+                raise SodError(f"{_listed(keyed)}: keyframes cannot be written: SOD {sod.version} has no animation "
+                               "channels (1.4 and later have); export as 1.4 or later, or delete the keyframes")
+            sod.animation_channels = [*sod.animation_channels, *self.new_channels]
 
     # ---------------------------------------------------------------- one node
 
@@ -238,27 +300,117 @@ class _Export:
         p = o.sod
         same_parent = stored_node is not None and (
             (parent is None and p.parent_was == -1) or (parent is not None and self.known.get(_key(parent)) == p.parent_was))
-        untouched = stored_node is not None and same_parent and (
-            basis_print(o) == p.basis_print or (p.channels and action_print(o) == p.action_print))
+        untouched = stored_node is not None and same_parent and self._pose_kept(o)
         result = None
         if untouched:
             assert stored_node is not None
             local = to_blender_matrix(matrix4(stored_node.local_transform))
             self.exact[_key(o)] = parent_exact
         else:
-            world = _rigid(np.array(o.matrix_world, dtype=np.float64))
-            local = np.linalg.inv(parent_world) @ world
+            blender = self._rest_world(o)
+            local = np.linalg.inv(parent_world) @ _rigid(blender)
+            if stored_node is not None:
+                # a scale, shear or mirror of the file's matrix stays in it (it is the file's); a
+                # change of it goes into the vertices, as a scale made in Blender does
+                file_local = to_blender_matrix(matrix4(stored_node.local_transform))
+                kept = _inverse(_rigid(file_local)) @ file_local
+                if not np.allclose(kept, np.eye(4), atol=1e-6):
+                    full = _inverse(parent_world) @ blender
+                    rigid = _rigid(full)
+                    local = full if np.allclose(_inverse(rigid) @ full, kept, atol=1e-5) else rigid @ kept
             rows = to_sod_matrix(local).astype("<f4")
-            if stored_node is not None and np.asarray(stored_node.local_transform).size == 16:
-                full = np.zeros((4, 4), "<f4")
-                full[:, :3] = rows
-                full[3, 3] = 1.0
-                rows = full
+            if stored_node is not None:
+                # a row the edit left as it was (a move leaves the rotation) keeps the file's bits
+                old = np.asarray(stored_node.local_transform, dtype="<f4")
+                for r in range(4):
+                    near = np.abs(rows[r].astype(np.float64) - old[r, :3]) <= 1e-6 * max(1.0, float(np.abs(old[r, :3]).max()))
+                    if np.all(near):
+                        rows[r] = old[r, :3]
+                if old.size == 16:
+                    full = old.copy()
+                    full[:, :3] = rows
+                    rows = full
             result = rows
             self.exact[_key(o)] = False
         self.world[_key(o)] = parent_world @ local
         self._transforms[_key(o)] = result
         return result
+
+    def _pose_kept(self, o: Any) -> bool:
+        """Whether the object's transform is as the import made it: every property it is made of
+        (:data:`~sodschema.blender.fingerprint.POSE`) holds the import's value, or is driven by
+        keyframes (then the animation channel holds it). An empty action drives nothing, so it
+        proves nothing; a keyed property that holds neither the import's value nor its keyframes'
+        was changed without a key, which the file cannot hold (its channel would undo it)."""
+        p = o.sod
+        if not p.pose:  # kept by an older add-on: the whole basis as the import made it
+            return basis_print(o) == p.basis_print or bool(keyed_curves(o)) and action_print(o) == p.action_print
+        was = json.loads(p.pose)
+        now = pose_record(o)
+        if any(now[k] != was[k] for k in ("rotation_mode", "parent_type", "parent_inverse")):
+            return False
+        keyed = keyed_curves(o)
+        frame = float(self.scene.frame_current)
+        kept = True
+        for path, size in POSE:
+            for axis in range(size):
+                value, old = now["values"][path][axis], was["values"][path][axis]
+                if value == old:
+                    continue
+                fc = keyed.get((path, axis))
+                if fc is None:
+                    kept = False
+                    continue
+                given = float(fc.evaluate(frame))
+                if abs(given - value) > 1e-5 * max(1.0, abs(given)) and action_print(o) == p.action_print:
+                    raise SodError(f"object {o.name!r}: its {path}[{axis}] is {value:g} at frame {frame:g}, not "
+                                   f"{given:g} as its keyframes give: a change to an animated property without a "
+                                   "keyframe cannot be written (the node's animation channel sets it); insert a "
+                                   "keyframe or undo the change")
+        return kept
+
+    def _rest_world(self, o: Any) -> np.ndarray:
+        """The object's world matrix with its keyframed properties (and its parents') at the
+        values the import gave them: the node's transform is its rest, the animation channel
+        holds the animation. Without keyframes, Blender's world matrix."""
+        if _key(o) not in self._rests:
+            keyed = keyed_curves(o)
+            values = None
+            if keyed and o.sod.pose:
+                was = json.loads(o.sod.pose)["values"]
+                now = pose_record(o)["values"]
+                values = {path: [was[path][a] if (path, a) in keyed else now[path][a] for a in range(size)]
+                          for path, size in POSE}
+            self._rests[_key(o)] = self._world_with(o, values)
+        return self._rests[_key(o)]
+
+    def _world_with(self, o: Any, values: dict[str, list[float]] | None) -> np.ndarray:
+        """The object's world matrix were its :data:`~sodschema.blender.fingerprint.POSE`
+        properties ``values`` (``None``: as they are), its parents at rest. Made from the
+        parent chain's bases, which Blender keeps up to date even where it does not evaluate
+        the object (in a hidden collection, as the import puts the other levels of detail);
+        an object with constraints, or parented to a bone or vertices, as Blender evaluated it."""
+        now = pose_record(o)["values"] if values is not None else None
+        changed = values is not None and values != now
+        if o.constraints or o.parent_type != "OBJECT":
+            world = np.array(o.matrix_world, dtype=np.float64)
+            parent = o.parent
+            if parent is not None:
+                above = self._rest_world(parent)
+                blender = np.array(parent.matrix_world, dtype=np.float64)
+                if not np.array_equal(above, blender):
+                    world = above @ _inverse(blender) @ world
+            if changed:
+                assert values is not None and now is not None
+                world = world @ _inverse(_basis(now, o.rotation_mode)) @ _basis(values, o.rotation_mode)
+            return world
+        above = self._rest_world(o.parent) if o.parent is not None else np.eye(4)
+        if changed:
+            assert values is not None
+            basis = _basis(values, o.rotation_mode)
+        else:
+            basis = np.array(o.matrix_basis, dtype=np.float64)
+        return above @ np.array(o.matrix_parent_inverse, dtype=np.float64) @ basis
 
     # ---------------------------------------------------------------- meshes
 
@@ -269,9 +421,15 @@ class _Export:
         modifiers = any(m.show_viewport for m in o.modifiers)
         bake = None
         if not self.exact.get(_key(o), False):
-            bake = np.linalg.inv(self.world[_key(o)]) @ np.array(o.matrix_world, dtype=np.float64)
+            bake = _inverse(self.world[_key(o)]) @ self._rest_world(o)
             if np.allclose(bake, np.eye(4), atol=1e-6 * max(1.0, float(np.abs(bake[:3, 3]).max()))):
                 bake = None
+        if node.mesh_name and stored is not None and stored.lighting_material is None:  # the oldest meshes
+            for slot in o.material_slots:
+                m = slot.material
+                if m is not None and (m.sod.file_id != self.file_id or m.sod.index >= 0 or self.materials.edited_default(m)):
+                    raise SodError(f"object {o.name!r}: its material {m.name!r} cannot be written: SOD {self.version} "
+                                   "meshes name no lighting material (the game's default lights them)")
         if stored is not None and not modifiers and bake is None and mesh_print(o.data) == p.mesh_print:
             mesh = stored
             self._fit_slots(o, mesh)
@@ -301,8 +459,12 @@ class _Export:
             texture_material = _kept(p.texture_material, mesh.texture_material)
             if texture_material != mesh.texture_material:
                 mesh.texture_material = texture_material
-        if known and mesh.cull_type is not None and int(p.cull_type) != int(mesh.cull_type):
+        elif p.texture_material:  # set in the panel; the file's version has none: after the conversion
+            self.late.append((self.position, "texture_material", p.texture_material, o.name))
+        if (known or int(p.cull_type)) and mesh.cull_type is not None and int(p.cull_type) != int(mesh.cull_type):
             mesh.cull_type = int(p.cull_type)
+        elif mesh.cull_type is None and int(p.cull_type):
+            self.late.append((self.position, "cull_type", int(p.cull_type), o.name))
 
     def _rebuilt(self, o: Any, stored: Mesh | None, bake: np.ndarray | None, modifiers: bool) -> Mesh:
         evaluated = None
@@ -346,6 +508,8 @@ class _Export:
                  ([self.materials.name_of(s.material) for s in o.material_slots] or [None])]
         if triangles is None:  # the oldest meshes: polygons as Blender holds them
             corners = np.stack([a["vertex"], index], axis=1)
+            if _fits(corners):
+                corners = corners.astype("<u2")
             mesh.polygons = [Polygon(corners=corners[s:s + t][::-1] if mirrored else corners[s:s + t])
                              for s, t in zip(a["start"], a["total"]) if t >= 3]
             if mesh.lighting_material is not None:
@@ -376,14 +540,38 @@ class _Export:
     # ---------------------------------------------------------------- animation
 
     def _animation(self, objects: list[Any]) -> tuple[list | None, list | None]:
+        """The file's animation channels (each resampled from Blender where its keyframes
+        changed), then a matrix channel for every object keyed in Blender that has none (kept
+        in :attr:`new_channels` where the version has no channels)."""
         stored = self.stored
+        owned: dict[int, list[int]] = {}
+        if stored is not None:
+            for o in objects:
+                if _key(o) in self.known and o.sod.channels:
+                    owned[_key(o)] = [int(c) for c in o.sod.channels.split(",")]
+        self.new_channels: list[AnimationChannel] = []
+        for o in objects:
+            keyed = keyed_curves(o)
+            if not keyed:
+                continue
+            kinds = {int(stored.animation_channels[c].channel_type) for c in owned.get(_key(o), [])
+                     if stored is not None and stored.animation_channels is not None and c < len(stored.animation_channels)}
+            moving = {path for path, _ in keyed} - {"scale"}
+            if ChannelType.MATRIX in kinds or (not moving and ChannelType.SCALE in kinds):
+                continue
+            channel = AnimationChannel(node=self.names[_key(o)], channel_type=ChannelType.MATRIX, period=np.float32(0),
+                                       keys=np.zeros((0, 4, 3), "<f4"))
+            self._resample(o, channel)
+            self.new_channels.append(channel)
         if stored is None:
-            return DEFAULT, DEFAULT
+            channels = self.new_channels if self.new_channels and _at_least(self.version, "1.4") else DEFAULT
+            if channels is not DEFAULT:
+                self.new_channels = []
+            return channels, DEFAULT
         owner: dict[int, Any] = {}
         for o in objects:
-            if _key(o) in self.known and o.sod.channels:
-                for c in o.sod.channels.split(","):
-                    owner.setdefault(int(c), o)
+            for c in owned.get(_key(o), []):
+                owner.setdefault(c, o)
         kept_names = {self.names[_key(o)] for o in objects}
         renamed: dict[str, str] = {}
         gone = set()
@@ -410,6 +598,8 @@ class _Export:
                 if action_print(o) != o.sod.action_print:
                     self._resample(o, channel)
                 channels.append(channel)
+            channels += self.new_channels
+            self.new_channels = []
         references = None
         if stored.animation_references is not None:
             references = []
@@ -421,42 +611,72 @@ class _Export:
                 references.append(ref)
         return channels, references
 
+    def _frames(self, o: Any, channel: AnimationChannel) -> list[float]:
+        """The frames to sample ``o``'s keyframes at, as the import spaces a channel's keys (the
+        first at the first key, evenly over ``period``); sets ``period``. Keys on the channel's
+        own frames keep its period; evenly spaced keys give their spacing; others are sampled at
+        every frame from the first key to the last."""
+        keyed = keyed_curves(o)
+        frames = sorted({float(k.co[0]) for fc in keyed.values() for k in fc.keyframe_points})
+        if not frames:
+            return []
+        fps = self.scene.render.fps / self.scene.render.fps_base
+        period = float(channel.period)
+        old = len(channel.keys)
+        if old and np.isfinite(period) and period > 0:
+            own = 1.0 + np.arange(old) * period / old * fps
+            if len(frames) == old and np.allclose(frames, own, atol=1e-3):
+                return frames
+        if len(frames) == 1:
+            if not (np.isfinite(period) and period > 0):
+                channel.period = np.float32(1.0 / fps)
+            return frames
+        steps = np.diff(frames)
+        if not np.allclose(steps, steps[0], rtol=1e-4, atol=1e-4):
+            frames = list(np.arange(frames[0], frames[-1] + 0.5))
+            steps = np.ones(1)
+        channel.period = np.float32(len(frames) * float(steps[0]) / fps)
+        return frames
+
     def _resample(self, o: Any, channel: AnimationChannel) -> None:
+        frames = self._frames(o, channel)
+        scale = int(channel.channel_type) == ChannelType.SCALE
+        if not frames:  # the keyframes deleted: a channel with no keys, as files have them
+            channel.keys = np.zeros(0, "<f4") if scale else np.zeros((0, 4, 3), "<f4")
+            return
         action = o.animation_data.action if o.animation_data is not None else None
         curves = {(fc.data_path, fc.array_index): fc for fc in (action.fcurves if action is not None else [])}
-        frames = sorted({float(k.co[0]) for fc in curves.values() for k in fc.keyframe_points})
-        if not frames:
-            return
-        old = len(channel.keys)
-        if old and len(frames) != old:
-            channel.period = np.float32(float(channel.period) * len(frames) / old)
+        now = pose_record(o)["values"]
 
-        def value(path: str, axis: int, frame: float, default: float) -> float:
-            fc = curves.get((path, axis))
-            return float(fc.evaluate(frame)) if fc is not None else default
+        def values_at(frame: float) -> dict[str, list[float]]:
+            return {path: [float(curves[(path, a)].evaluate(frame)) if (path, a) in curves else now[path][a]
+                           for a in range(size)] for path, size in POSE}
 
         # a key whose values Blender still holds as the import made them is kept exactly
         stored = np.asarray(channel.keys)
         hinted = len(stored) == len(frames)
-        if int(channel.channel_type) == ChannelType.SCALE:
-            scales = np.array([value("scale", 0, f, 1.0) for f in frames], dtype="<f4")
+        if scale:
+            scales = np.array([values_at(f)["scale"][0] for f in frames], dtype="<f4")
             if hinted:
                 same = scales.view(np.uint32) == stored.astype("<f4").view(np.uint32)
                 scales[same] = stored[same]
             channel.keys = scales
             return
+        parent = o.parent if o.parent is not None and _key(o.parent) in self.exported else None
+        above = self.world[_key(parent)] if parent is not None else np.eye(4)
+        # a key is the node's local transform at that frame; what the node's rest leaves out
+        # (a scale baked into its mesh) is left out of the key as well
+        after = _inverse(self._rest_world(o)) @ self.world[_key(o)]
         keys = []
         for k, f in enumerate(frames):
-            values = [value("location", i, f, o.location[i]) for i in range(3)]
-            values += [value("rotation_quaternion", i, f, o.rotation_quaternion[i]) for i in range(4)]
-            values += [value("scale", i, f, o.scale[i]) for i in range(3)]
-            if hinted and np.array_equal(np.array(values, dtype=np.float32), key_values(stored[k])):
+            v = values_at(f)
+            if hinted and o.rotation_mode == "QUATERNION" and np.array_equal(
+                    np.array(v["location"] + v["rotation_quaternion"] + v["scale"], dtype=np.float32), key_values(stored[k])):
                 keys.append(np.asarray(stored[k], dtype="<f4"))
                 continue
-            loc, rot, scale = Vector(values[:3]), Quaternion(values[3:7]).normalized(), Vector(values[7:])
-            m = Matrix.Translation(loc) @ rot.to_matrix().to_4x4() @ Matrix.Diagonal(scale.to_4d())
-            keys.append(to_sod_matrix(np.array(m, dtype=np.float64)).astype("<f4"))
-        channel.keys = np.array(keys, dtype="<f4")
+            local = _inverse(above) @ self._world_with(o, v) @ after
+            keys.append(to_sod_matrix(local).astype("<f4"))
+        channel.keys = np.array(keys, dtype="<f4").reshape(-1, 4, 3)
 
 
 class _MaterialTable:
@@ -494,12 +714,18 @@ class _MaterialTable:
         """The lighting material a material slot's material stands for (None: an empty slot)."""
         if m is None:
             return None
-        if self.export.file_id and m.sod.file_id == self.export.file_id:
+        if self.export.file_id and m.sod.file_id == self.export.file_id and not self.edited_default(m):
             return self._export_name(m)
         name = m.name
         if name not in self.record_names and name not in self.fresh:
             self.fresh[name] = self._new_record(m, name)
         return name
+
+    @staticmethod
+    def edited_default(m: Any) -> bool:
+        """Whether ``m`` is the import's stand-in for the game's default lighting (a mesh that
+        names no lighting material) with its values edited: then a lighting material of its own."""
+        return m.sod.index < 0 and material_print(m) != m.sod.material_print
 
     def _new_record(self, m: Any, name: str) -> LightingMaterial:
         p = m.sod
@@ -563,6 +789,13 @@ def _key(o: Any) -> int:
     return int(o.as_pointer())
 
 
+def _hidden(o: Any) -> bool:
+    """Whether Blender hides the object: itself, or every collection it is in."""
+    if o.hide_viewport or o.hide_get():
+        return True
+    return bool(o.users_collection) and all(c.hide_viewport for c in o.users_collection)
+
+
 def _depth(o: Any) -> int:
     d = 0
     while o.parent is not None:
@@ -580,6 +813,30 @@ def _node_type(kind: int) -> Any:
         return NodeType(kind)
     except ValueError:
         return kind
+
+
+def _basis(values: dict[str, list[float]], mode: str) -> np.ndarray:
+    """The ``matrix_basis`` Blender makes of these :data:`~sodschema.blender.fingerprint.POSE`
+    values in rotation ``mode``."""
+    v = values
+    loc = Vector(v["location"]) + Vector(v["delta_location"])
+    if mode == "QUATERNION":
+        rot = (Quaternion(v["rotation_quaternion"]).normalized() @ Quaternion(v["delta_rotation_quaternion"]).normalized()).to_matrix()
+    elif mode == "AXIS_ANGLE":
+        angle, *axis = v["rotation_axis_angle"]
+        rot = Matrix.Rotation(angle, 3, Vector(axis)) if any(axis) else Matrix.Identity(3)
+    else:
+        rot = Euler(v["rotation_euler"], mode).to_matrix() @ Euler(v["delta_rotation_euler"], mode).to_matrix()
+    scale = [a * b for a, b in zip(v["scale"], v["delta_scale"])]
+    return np.array(Matrix.LocRotScale(loc, rot, scale), dtype=np.float64)
+
+
+def _inverse(m: np.ndarray) -> np.ndarray:
+    """``m``'s inverse; the pseudo-inverse where a zero scale makes it singular."""
+    try:
+        return np.linalg.inv(m)
+    except np.linalg.LinAlgError:
+        return np.linalg.pinv(m)
 
 
 def _rigid(world: np.ndarray) -> np.ndarray:
@@ -637,12 +894,15 @@ def _image_texture(o: Any) -> str:
 
 
 def _set_texture(mesh: Mesh, texture: str) -> None:
+    """Name ``texture`` as the mesh's diffuse texture, in the field its version has. A 1.93
+    mesh always gets its entry, an untextured one an entry with no name and flags 0 (as an
+    untextured mesh of the older versions names none): its readers read at least one."""
     if mesh.textures is not None:
         if mesh.textures:
             if mesh.textures[0].name != texture:
                 mesh.textures[0].name = texture
-        elif texture:
-            mesh.textures = [Texture(name=texture)]
+        else:
+            mesh.textures = [Texture(name=texture, flags=0)]
             if mesh.mesh_flags is None:
                 mesh.mesh_flags = 0
     elif mesh.texture is not None:

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["mesh_print", "basis_print", "material_print", "action_print", "mesh_arrays", "base_colour",
-           "TEXCOORD_ATTRIBUTE"]
+           "TEXCOORD_ATTRIBUTE", "POSE", "TRANSFORM_PATHS", "pose_record", "keyed_curves"]
 
 TEXCOORD_ATTRIBUTE = "sod_texcoord"
 """Integer face-corner attribute: the SOD texture-coordinate index of each corner."""
@@ -102,3 +102,31 @@ def action_print(obj: Any) -> str:
 
 def _fcurves(action: Any) -> list[Any]:
     return sorted(action.fcurves, key=lambda fc: (fc.data_path, fc.array_index))
+
+
+POSE = (("location", 3), ("rotation_quaternion", 4), ("rotation_euler", 3), ("rotation_axis_angle", 4), ("scale", 3),
+        ("delta_location", 3), ("delta_rotation_quaternion", 4), ("delta_rotation_euler", 3), ("delta_scale", 3))
+"""The properties an object's transform (``matrix_basis``) is made of, each with its size."""
+TRANSFORM_PATHS = frozenset(path for path, _ in POSE)
+
+
+def pose_record(obj: Any) -> dict[str, Any]:
+    """What an object's transform is made of: the :data:`POSE` properties (float32 as Blender
+    holds them, as Python floats, so that JSON keeps them exactly), the rotation mode, the parent
+    inverse and the parent type. The import keeps it; the export compares it, property by
+    property, to tell an edit from what animation drives."""
+    values = {path: [float(x) for x in np.array(getattr(obj, path)[:], dtype=np.float32)] for path, _ in POSE}
+    inverse = np.array([list(r) for r in obj.matrix_parent_inverse], dtype=np.float32).ravel()
+    return {"values": values, "rotation_mode": obj.rotation_mode, "parent_type": obj.parent_type,
+            "parent_inverse": [float(x) for x in inverse]}
+
+
+def keyed_curves(obj: Any) -> dict[tuple[str, int], Any]:
+    """The F-curves of the object's action that drive its transform: of a :data:`POSE`
+    property, with at least one key, not muted. An action with no keys drives nothing."""
+    ad = obj.animation_data
+    action = ad.action if ad is not None else None
+    if action is None:
+        return {}
+    return {(fc.data_path, fc.array_index): fc for fc in action.fcurves
+            if fc.data_path in TRANSFORM_PATHS and len(fc.keyframe_points) and not fc.mute}

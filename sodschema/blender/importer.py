@@ -31,7 +31,14 @@ from sodschema.semantics.scene import (
     node_role,
     world_matrices,
 )
-from sodschema.blender.fingerprint import TEXCOORD_ATTRIBUTE, action_print, basis_print, material_print, mesh_print
+from sodschema.blender.fingerprint import (
+    TEXCOORD_ATTRIBUTE,
+    action_print,
+    basis_print,
+    material_print,
+    mesh_print,
+    pose_record,
+)
 from sodschema.blender.frame import to_blender_matrix, to_blender_points, to_blender_uv
 
 __all__ = ["import_sod", "key_values", "TEXCOORD_ATTRIBUTE", "UV_NAME"]
@@ -134,6 +141,8 @@ def import_sod(sod: Sod, context: Any, *, name: str, textures: str | Path | None
         if t.parent is not None and t.parent.index > i:
             objects[i].parent = objects[t.parent.index]
     _animation(sod, scene, objects)
+    for obj in objects:  # what each transform is made of, for the export to tell an edit by
+        obj.sod.pose = json.dumps(pose_record(obj))
     layer = context.view_layer.layer_collection.children.get(top.name)
     if layer is not None:  # what the user adds next goes into the ship's collection
         context.view_layer.active_layer_collection = layer

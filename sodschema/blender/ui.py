@@ -66,6 +66,7 @@ class SodNodeProperties(bpy.types.PropertyGroup):
     blender_name: StringProperty(**_HIDDEN)
     parent_was: IntProperty(default=-1, **_HIDDEN)
     basis_print: StringProperty(**_HIDDEN)
+    pose: StringProperty(**_HIDDEN)
     mesh_print: StringProperty(**_HIDDEN)
     action_print: StringProperty(**_HIDDEN)
     channels: StringProperty(**_HIDDEN)
