@@ -177,9 +177,22 @@ def blender_run(request, tmp_path_factory):
     root = tmp_path_factory.mktemp(f"blender{which}")
     files = _files()
     assert files, f"no corpus files at {corpus_root()}"
-    jobs = [{"in": str(f.path), "out": str(root / f"{_stem(f.name)}.sod")} for f in files]
+    jobs = []
+    hardpoints = []
+    for f in files:  # each file exported untouched, then with its first hardpoint moved
+        job = {"in": str(f.path), "out": str(root / f"{_stem(f.name)}.sod")}
+        h = hardpoint_of(sodschema.load(f.path))
+        if h is not None:
+            hardpoints.append((f, h))
+            job["then"] = [{"edit": [{"do": "move", "index": h, "by": HARDPOINT_MOVE}],
+                            "out": str(root / f"{_stem(f.name)}-hardpoint.sod")}]
+        jobs.append(job)
     edits = edit_jobs(root)
     jobs += [e["job"] for e in edits.values()]
+    properties = property_jobs(root, files)
+    jobs += [e["job"] for e in properties.values()]
+    new = new_scene_jobs(root, properties)
+    jobs += list(new.values())
     jobs.append({"in": None, "out": str(root / "ship-default.sod"), "edit": [{"do": "new_ship", "image": str(root / "ship_hull.png")}]})
     for version in ("1.8", "1.93"):
         jobs.append({"in": None, "out": str(root / f"ship-{version}.sod"), "version": version,
@@ -203,7 +216,8 @@ def blender_run(request, tmp_path_factory):
         m = re.match(r"SODJOB (ok|error) (.*?)(?: ([0-9.]+)|: .*)$", line)
         if m:
             status[m.group(2)] = (m.group(1), float(m.group(3) or 0), line)
-    return {"which": which, "root": root, "files": files, "edits": edits, "status": status, "log": log}
+    return {"which": which, "root": root, "files": files, "edits": edits, "status": status, "log": log,
+            "properties": properties, "hardpoints": hardpoints, "new": new}
 
 
 def _written(run, out: str) -> bytes:
@@ -463,3 +477,380 @@ def test_unregister_takes_everything_away(blender_run):
 def test_a_count_over_65535_writes_nothing_and_says_which_object(blender_run):
     assert (blender_run["root"] / "big.sod").read_bytes() == b"kept"
     assert "not written: object 'big': 66,049 vertices; a SOD mesh holds at most 65,535" in blender_run["log"]
+
+
+# ------------------------------------------------------------------ every edit, every version
+
+PROPERTIES = ("location", "rotation", "scale", "parent", "name", "node_type", "visibility", "vertices", "faces",
+              "uvs", "material_slot", "material_values", "texture", "texture_material", "cull_type", "keyframes")
+"""What the import shows or Blender lets a user change, one edit each."""
+VERSIONS = ("1.0", "1.2", "1.4", "1.5", "1.6", "1.7", "1.8", "1.93")
+CANNOT = {**{("texture_material", v): "texture material" for v in ("1.0", "1.2", "1.4", "1.5", "1.6")},
+          **{("cull_type", v): "cull type" for v in ("1.0", "1.2")},
+          **{("keyframes", v): "keyframes cannot be written" for v in ("1.0", "1.2")},
+          ("material_slot", "1.0"): "name no lighting material", ("material_values", "1.0"): "name no lighting material"}
+"""Edits a version cannot hold: the export refuses them, naming the object and why, and writes nothing."""
+HARDPOINT_MOVE = [0.5, -0.25, 1.0]
+"""Blender's axes; the game's are (-x, z, -y)."""
+FPS = 24.0
+"""The frame rate of Blender's factory settings, which the tests run with."""
+
+
+def _game(d) -> np.ndarray:
+    x, y, z = d
+    return np.array([-x, z, -y], dtype=np.float64)
+
+
+def _leaf_mesh(sod: sodschema.Sod) -> int | None:
+    """The first node that shows a mesh of two faces or more and has no children."""
+    from sodschema.semantics.scene import mesh_groups, node_mesh
+
+    parents = {n.parent for n in sod.nodes}
+    for i, n in enumerate(sod.nodes):
+        m = node_mesh(sod, n)
+        if m is not None and n.name not in parents and sum(len(g.faces) for g in mesh_groups(m)) >= 2:
+            return i
+    return None
+
+
+def property_files(files) -> dict[str, tuple]:
+    """Per version, the smallest corpus file of two nodes or more with a leaf mesh: (file, mesh node)."""
+    chosen: dict[str, tuple] = {}
+    for f in sorted(files, key=lambda f: (f.size, f.name)):
+        if f.version in chosen:
+            continue
+        sod = sodschema.load(f.path)
+        m = _leaf_mesh(sod) if len(sod.nodes) >= 2 else None
+        if m is not None:
+            chosen[f.version] = (f, m)
+    return chosen
+
+
+def _ancestors(sod: sodschema.Sod, i: int) -> set[int]:
+    by_name = {n.name: k for k, n in reversed(list(enumerate(sod.nodes)))}
+    out: set[int] = set()
+    k = by_name.get(sod.nodes[i].parent)
+    while k is not None and k not in out:
+        out.add(k)
+        k = by_name.get(sod.nodes[k].parent)
+    return out
+
+
+def _new_parent(sod: sodschema.Sod, m: int) -> int | None:
+    """Another node to move the mesh below (a sibling or a cousin), else none (the mesh a root)."""
+    up = _ancestors(sod, m)
+    direct = next((k for k, n in enumerate(sod.nodes) if n.name == sod.nodes[m].parent), None)
+    return next((k for k in range(len(sod.nodes)) if k != m and k != direct and k not in up
+                 and sod.nodes[k].name not in {n.name for i, n in enumerate(sod.nodes) if i != k}), None)
+
+
+def _retyped(sod: sodschema.Sod, m: int) -> int:
+    return next((k for k, n in enumerate(sod.nodes) if int(n.node_type) == int(NodeType.NULL) and not n.mesh_name), m)
+
+
+def property_steps(prop: str, sod: sodschema.Sod, m: int) -> list[dict]:
+    from sodschema.semantics.scene import node_mesh
+
+    mesh = node_mesh(sod, sod.nodes[m])
+    steps = {
+        "location": {"do": "move", "index": m, "by": HARDPOINT_MOVE},
+        "rotation": {"do": "turn", "index": m, "degrees": 90.0, "axis": "Z"},
+        "scale": {"do": "scale", "index": m, "by": [2.0, 2.0, 2.0]},
+        "parent": {"do": "reparent", "index": m, "to": _new_parent(sod, m)},
+        "name": {"do": "rename", "index": m, "to": "renamed_node"},
+        "node_type": {"do": "set_node", "index": _retyped(sod, m),
+                      "node_type": int(NodeType.SPRITE) if int(sod.nodes[_retyped(sod, m)].node_type) == 0 else 0},
+        "visibility": {"do": "hide", "index": m, "hidden": m in set(game_view(sod))},
+        "vertices": {"do": "move_vertex", "index": m, "vertex": 0, "by": [0.25, -0.5, 0.75]},
+        "faces": {"do": "delete_face", "index": m, "face": -1},
+        "uvs": {"do": "move_uv", "index": m, "corner": 0, "to": [0.25, 0.75]},
+        "material_slot": {"do": "assign_material", "index": m, "slot": 0, "name": "slot_test", "rgb": [0.125, 0.625, 0.25]},
+        "material_values": {"do": "material_of", "index": m, "specular_power": 7.5, "ambient": [0.25, 0.5, 0.125]},
+        "texture": {"do": "set_node", "index": m, "texture": "other_texture"},
+        "texture_material": {"do": "set_node", "index": m,
+                             "texture_material": "alpha" if (mesh.texture_material or "") == "additive" else "additive"},
+        "cull_type": {"do": "set_node", "index": m, "cull_type": 1 - int(mesh.cull_type or 0)},
+        "keyframes": {"do": "insert_keys", "index": m, "keys": [[1, [0.0, 0.0, 0.0]], [11, [1.0, 0.0, 0.0]]]},
+    }
+    return [steps[prop]]
+
+
+def property_jobs(root: Path, files) -> dict[tuple[str, str], dict]:
+    jobs = {}
+    for version, (f, m) in property_files(files).items():
+        sod = sodschema.load(f.path)
+        for prop in PROPERTIES:
+            key = f"prop-{version}-{prop}"
+            jobs[(version, prop)] = {"file": f, "mesh": m, "job": {
+                "in": str(f.path), "out": str(root / f"{key}.sod"), "edit": property_steps(prop, sod, m),
+                "report": str(root / f"{key}.json")}}
+    return jobs
+
+
+def hardpoint_of(sod: sodschema.Sod) -> int | None:
+    return next((t.index for r in sod.tree() for _, t in r.walk() if node_role(t) == Role.HARDPOINT), None)
+
+
+def _copy_rows(node, written_node, rows) -> None:
+    lt = np.array(node.local_transform, dtype="<f4")
+    for r in rows:
+        lt[r] = np.asarray(written_node.local_transform, dtype="<f4")[r]
+    node.local_transform = lt
+
+
+def expected_edit(prop: str, original: sodschema.Sod, written: sodschema.Sod, step: dict, m: int,
+                  report: dict) -> sodschema.Sod:
+    """``original`` with the edit made in Python; what Blender's floats give (a matrix, a key) is
+    checked here against the exact answer and then taken from ``written``."""
+    from sodschema.blender.frame import to_blender_matrix, to_sod_matrix
+    from sodschema.format.model import AnimationChannel, ChannelType
+    from sodschema.semantics.scene import matrix4, node_mesh
+
+    e = original
+    node, wnode = e.nodes[m], written.nodes[m]
+    mesh, wmesh = node_mesh(e, node), node_mesh(written, wnode)
+    lt = np.asarray(node.local_transform, dtype=np.float64)
+    wlt = np.asarray(wnode.local_transform, dtype=np.float64)
+    if prop == "location":
+        assert np.allclose(wlt[3, :3], lt[3, :3] + _game(step["by"]), atol=1e-5), (wlt, lt)
+        _copy_rows(node, wnode, [3])
+    elif prop == "rotation":
+        turn = np.array([[0.0, -1.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+        want = to_sod_matrix(turn @ to_blender_matrix(matrix4(lt)))
+        assert np.allclose(wlt[:, :3], want, atol=1e-5), (wlt, want)
+        node.local_transform = wnode.local_transform
+    elif prop == "scale":
+        scale = float(np.abs(np.asarray(mesh.vertices)).max()) or 1.0
+        assert np.allclose(wmesh.vertices, np.asarray(mesh.vertices, dtype=np.float64) * 2.0, atol=1e-6 * scale)
+        mesh.vertices = wmesh.vertices
+    elif prop == "parent":
+        node.parent = e.nodes[step["to"]].name if step["to"] is not None else ""
+        assert np.allclose(wlt, lt, atol=1e-5)
+        node.local_transform = wnode.local_transform
+    elif prop == "name":
+        old = node.name
+        for n in e.nodes:
+            if n.parent == old:
+                n.parent = step["to"]
+        for c in [*(e.animation_channels or []), *(e.animation_references or [])]:
+            if c.node == old:
+                c.node = step["to"]
+        node.name = step["to"]
+    elif prop == "node_type":
+        t = e.nodes[step["index"]]
+        t.node_type = NodeType(step["node_type"])
+        if t.node_type != NodeType.MESH and not t.mesh_name:
+            t.mesh = None
+    elif prop == "visibility":
+        assert any("holds no visibility" in note for note in report["notes"]), report["notes"]
+    elif prop == "vertices":
+        v = np.array(mesh.vertices, dtype="<f4")
+        v[0] = v[0] + _game(step["by"]).astype("<f4")
+        mesh.vertices = v
+    elif prop == "faces":
+        if mesh.vertex_lighting_groups is not None:
+            g = next(g for g in reversed(mesh.vertex_lighting_groups) if len(g.faces))
+            g.faces = np.asarray(g.faces)[:-1]
+        else:
+            mesh.polygons = mesh.polygons[:-1]
+    elif prop == "uvs":
+        tc = np.asarray(mesh.texcoords, dtype="<f4").reshape(-1, 2)
+        mesh.texcoords = np.concatenate([tc, np.array([[0.25, 0.25]], "<f4")])
+        if mesh.vertex_lighting_groups is not None:
+            g = next(g for g in mesh.vertex_lighting_groups if len(g.faces))
+            faces = np.array(g.faces)
+            faces[0, 0, 1] = len(tc)
+            g.faces = faces
+        else:
+            corners = np.array(mesh.polygons[0].corners)
+            corners[0, 1] = len(tc)
+            mesh.polygons[0].corners = corners
+    elif prop in ("material_slot", "material_values"):
+        first = mesh.vertex_lighting_groups[0].lighting_material if mesh.vertex_lighting_groups else mesh.lighting_material
+        record = next((r for r in e.lighting_materials if r.name == first), None)
+        if prop == "material_values" and record is not None:
+            record.specular_power = np.float32(step["specular_power"])
+            record.ambient = np.array(step["ambient"], dtype="<f4")
+        else:
+            new = written.lighting_materials[-1]
+            assert len(written.lighting_materials) == len(e.lighting_materials) + 1
+            if prop == "material_slot":
+                assert new.name == step["name"] and np.allclose(new.diffuse, step["rgb"], atol=1e-6)
+            else:
+                assert np.float32(new.specular_power) == np.float32(step["specular_power"])
+                assert np.allclose(new.ambient, step["ambient"], atol=1e-6)
+            e.lighting_materials = [*e.lighting_materials, new]
+            if mesh.vertex_lighting_groups:
+                mesh.vertex_lighting_groups[0].lighting_material = new.name
+            else:
+                mesh.lighting_material = new.name
+    elif prop == "texture":
+        if mesh.textures is not None:
+            mesh.textures[0].name = step["texture"]
+        else:
+            mesh.texture = step["texture"]
+    elif prop == "texture_material":
+        mesh.texture_material = step["texture_material"]
+    elif prop == "cull_type":
+        mesh.cull_type = step["cull_type"]
+    elif prop == "keyframes":
+        ch = next((c for c in written.animation_channels if c.node == node.name and len(c.keys)), None)
+        assert ch is not None and int(ch.channel_type) == int(ChannelType.MATRIX) and len(ch.keys) == 2
+        keys = np.asarray(ch.keys, dtype=np.float64)
+        assert np.allclose(keys[0], lt[:, :3], atol=1e-5), (keys[0], lt)
+        moved = lt[:, :3].copy()
+        moved[3] += _game(step["keys"][1][1])
+        assert np.allclose(keys[1], moved, atol=1e-5), (keys[1], moved)
+        assert np.isclose(float(ch.period), 2 * 10 / FPS, rtol=1e-6), ch.period
+        own = next((c for c in e.animation_channels if c.node == node.name and int(c.channel_type) == 0), None)
+        if own is not None:  # the node's channel without keys (1.4 to 1.6 files) gets them
+            own.keys, own.period = ch.keys, ch.period
+        else:
+            e.animation_channels = [*e.animation_channels,
+                                    AnimationChannel(node=ch.node, period=ch.period, channel_type=ch.channel_type, keys=ch.keys)]
+    else:
+        raise AssertionError(prop)
+    return e
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+@pytest.mark.parametrize("prop", PROPERTIES)
+def test_an_edit_of_each_property_arrives_and_nothing_else_changes(blender_run, prop, version):
+    """For one corpus file of each version: the edit in Blender, exported, is the original with
+    that edit made in Python (compared through the JSON form); where the version cannot hold it,
+    the export says which object and why, and writes nothing."""
+    from sodschema.derived.jsonform import to_json
+
+    entry = blender_run["properties"].get((version, prop))
+    assert entry is not None, f"no corpus file of version {version} with a leaf mesh"
+    job = entry["job"]
+    out = Path(job["out"])
+    if (prop, version) in CANNOT:
+        report = json.loads(Path(job["report"]).read_text())
+        assert not out.exists(), f"{out.name} written"
+        assert report["error"] and CANNOT[(prop, version)] in report["error"] and "object '" in report["error"], report
+        assert report["result"] == ["CANCELLED"] and f"not written: {report['error']}" in blender_run["log"]
+        return
+    written = sodschema.parse(_written(blender_run, job["out"]))
+    report = json.loads(Path(job["report"]).read_text())
+    original = sodschema.load(Path(job["in"]))
+    expected = expected_edit(prop, sodschema.load(Path(job["in"])), written, job["edit"][0], entry["mesh"], report)
+    assert to_json(expected) != to_json(original) or prop == "visibility"
+    assert to_json(written) == to_json(expected)
+    if prop == "visibility":
+        assert written.version == original.version and sodschema.build(written) == (Path(job["in"])).read_bytes()
+
+
+def test_a_moved_hardpoint_arrives_in_every_corpus_file_that_has_one(blender_run):
+    """Every corpus file with a hardpoint: moved in Blender after the untouched export, the node's
+    position is moved and nothing else in the file changed."""
+    from sodschema.derived.jsonform import to_json
+
+    passed, failed = [], []
+    for f, h in blender_run["hardpoints"]:
+        out = str(blender_run["root"] / f"{_stem(f.name)}-hardpoint.sod")
+        state = blender_run["status"].get(out)
+        if state is None or state[0] != "ok":
+            failed.append((f.name, state[2] if state else "no job line"))
+            continue
+        written = sodschema.parse(Path(out).read_bytes())
+        e = sodschema.load(f.path)
+        lt = np.asarray(e.nodes[h].local_transform, dtype=np.float64)
+        wlt = np.asarray(written.nodes[h].local_transform, dtype=np.float64)
+        if not np.allclose(wlt[3, :3], lt[3, :3] + _game(HARDPOINT_MOVE), atol=1e-5):
+            failed.append((f.name, f"node {h} at {wlt[3, :3]}, not {lt[3, :3] + _game(HARDPOINT_MOVE)}"))
+            continue
+        _copy_rows(e.nodes[h], written.nodes[h], [3])
+        if to_json(e) != to_json(written):
+            failed.append((f.name, "other values changed"))
+            continue
+        passed.append(f.name)
+    print(f"Blender {blender_run['which']}: a moved hardpoint arrives in {len(passed)} of {len(blender_run['hardpoints'])} files")
+    assert failed == [] and len(passed) == len(blender_run["hardpoints"]) and passed, failed[:10]
+
+
+# ------------------------------------------------------------------ names, new keyframes, texture lists
+
+LONG = "x" * 40
+NEW_SCENE = [{"do": "new_cube", "name": "Hull"}, {"do": "new_empty", "name": "hull", "parent": "Hull"},
+             {"do": "new_empty", "name": LONG + "a", "parent": "hull"}, {"do": "new_empty", "name": LONG + "b", "parent": "hull"},
+             {"do": "new_empty", "name": "hp01", "parent": LONG + "a", "location": [0.0, 1.0, 0.0]},
+             {"do": "insert_keys", "index": "hull", "keys": [[1, [0.0, 0.0, 0.0]], [5, [0.0, 1.0, 0.0]], [9, [0.0, 2.0, 0.0]]]}]
+"""A scene made in Blender whose names the game would take as repeats: ``Hull`` and ``hull``
+(one name to the game), two names alike in their first 29 bytes; new keyframes on one node."""
+
+
+def new_scene_jobs(root: Path, properties: dict) -> dict[str, dict]:
+    base = corpus_root()
+    assert base is not None
+    names = root / "names.sod"
+    sodschema.save(names_model(), names)
+    return dict(zip(("new", "names", "untextured"), [
+        {"in": None, "out": str(root / "new-names.sod"), "version": "1.93", "edit": NEW_SCENE,
+         "report": str(root / "new-names.json")},
+        {"in": str(names), "out": str(root / "names-added.sod"), "report": str(root / "names-added.json"),
+         "edit": [{"do": "new_empty", "name": "REDSTROBE_03", "parent": "ship"}]},
+        {"in": str(properties[("1.93", "location")]["file"].path), "out": str(root / "untextured-193.sod"),
+         "report": str(root / "untextured-193.json"), "edit": [{"do": "new_cube", "name": "plain"}]},
+    ]))
+
+
+def test_a_new_scene_gets_unique_names_its_parents_follow_and_one_note_counts_them(blender_run):
+    root = blender_run["root"]
+    sod = sodschema.parse(_written(blender_run, str(root / "new-names.sod")))
+    report = json.loads((root / "new-names.json").read_text())
+    short = "x" * 29
+    assert [(n.name, n.parent) for n in sod.nodes] == [
+        ("Hull", ""), ("hull.1", "Hull"), ("hp01", short), (short, "hull.1"), ("x" * 27 + ".1", "hull.1")] or [
+        (n.name, n.parent) for n in sod.nodes] == [
+        ("Hull", ""), ("hull.1", "Hull"), (short, "hull.1"), ("x" * 27 + ".1", "hull.1"), ("hp01", short)], \
+        [(n.name, n.parent) for n in sod.nodes]
+    notes = [n for n in report["notes"] if "made unique" in n]
+    assert len(notes) == 1 and notes[0].startswith("3 node names made unique"), report["notes"]
+    assert len({n.name.lower() for n in sod.nodes}) == len(sod.nodes)
+
+
+def test_new_keyframes_on_a_new_node_are_its_animation_channel(blender_run):
+    """Keys at frames 1, 5 and 9 (the node moved up 1 and 2): a matrix channel of three keys
+    spaced as the import spaces them, over 12 frames."""
+    sod = sodschema.parse(_written(blender_run, str(blender_run["root"] / "new-names.sod")))
+    (channel,) = sod.animation_channels
+    assert channel.node == "hull.1" and int(channel.channel_type) == 0
+    keys = np.asarray(channel.keys, dtype=np.float64)
+    assert keys.shape == (3, 4, 3)
+    assert np.allclose(keys[:, 3], [[0, 0, 0], [0, 0, -1], [0, 0, -2]], atol=1e-6)  # Blender's +y is the game's -z
+    assert np.allclose(keys[:, :3], np.eye(3), atol=1e-6)
+    assert np.isclose(float(channel.period), 3 * 4 / FPS, rtol=1e-6)
+
+
+def test_an_untextured_mesh_at_1_93_gets_one_texture_entry_with_no_name(blender_run):
+    """A mesh with no texture, made in a new scene or added to a 1.93 file: one entry, an empty
+    name, flags 0, as the format's readers expect (they read at least one)."""
+    from sodschema.format.model import Texture
+
+    root = blender_run["root"]
+    new = sodschema.parse(_written(blender_run, str(root / "new-names.sod")))
+    added = sodschema.parse(_written(blender_run, str(root / "untextured-193.sod")))
+    for sod, name in ((new, "Hull"), (added, "plain")):
+        mesh = next(n.mesh for n in sod.nodes if n.name == name)
+        assert sod.version == "1.93"
+        assert [(t.name, t.flags) for t in mesh.textures] == [("", 0)], mesh.textures
+        assert all(1 <= len(n.mesh.textures) <= 2 for n in sod.nodes if n.mesh is not None)
+    assert Texture(name="").flags == 0
+    job = blender_run["new"]["untextured"]
+    original = sodschema.load(job["in"])
+    back = sodschema.parse(_written(blender_run, job["out"]))
+    back.nodes = back.nodes[:len(original.nodes)]
+    assert sodschema.build(back) == sodschema.build(original)
+
+
+def test_names_of_the_file_are_kept_and_a_new_one_does_not_repeat_them(blender_run):
+    root = blender_run["root"]
+    sod = sodschema.parse(_written(blender_run, str(root / "names-added.sod")))
+    original = names_model()
+    assert [n.name for n in sod.nodes[:len(original.nodes)]] == [n.name for n in original.nodes]
+    (added,) = sod.nodes[len(original.nodes):]
+    assert added.name.lower() not in {n.name.lower() for n in original.nodes}
+    assert added.name.startswith("REDSTROBE_03.") and added.parent == "ship"
+    report = json.loads((root / "names-added.json").read_text())
+    assert any(n.startswith("1 node name made unique") for n in report["notes"]), report["notes"]

@@ -232,3 +232,123 @@ def _new_grid(name, segments):
     o = bpy.data.objects.new(name, mesh)
     bpy.context.scene.collection.objects.link(o)
     return {"added": o.name, "vertices": len(mesh.vertices)}
+
+
+# ------------------------------------------------------------------ one property at a time
+# (the edits of the per-property tests: each on a fresh import, checked against the original
+# through the JSON form)
+
+
+def _move(index, by):
+    """Move an object by ``by`` in its parent's frame (Blender's axes), as grabbing it does."""
+    o = _object(index)
+    o.location = [a + b for a, b in zip(o.location, by)]
+    return {"moved": o.name}
+
+
+def _turn(index, degrees, axis="Z"):
+    """Turn an object about its parent's ``axis`` (its basis turned on the left)."""
+    import math
+
+    o = _object(index)
+    o.matrix_basis = Matrix.Rotation(math.radians(degrees), 4, axis) @ o.matrix_basis
+    return {"turned": o.name}
+
+
+def _scale(index, by):
+    o = _object(index)
+    o.scale = [a * b for a, b in zip(o.scale, by)]
+    return {"scaled": o.name}
+
+
+def _reparent(index, to):
+    """Give an object another parent (Blender's Object > Parent without keeping the world)."""
+    o = _object(index)
+    o.parent = _object(to) if to is not None else None
+    return {"reparented": o.name}
+
+
+def _hide(index, hidden=True):
+    """Move an object out of its collections into a new one outside the ship, hidden or shown."""
+    o = _object(index)
+    target = bpy.data.collections.new("hidden elsewhere" if hidden else "shown elsewhere")
+    bpy.context.scene.collection.children.link(target)
+    target.hide_viewport = hidden
+    for c in list(o.users_collection):
+        c.objects.unlink(o)
+    target.objects.link(o)
+    return {"moved": o.name, "into": target.name}
+
+
+def _delete_face(index, face):
+    """Delete one face (its vertices kept), as Delete > Only Faces does."""
+    o = _object(index)
+    bm = bmesh.new()
+    bm.from_mesh(o.data)
+    bm.faces.ensure_lookup_table()
+    bmesh.ops.delete(bm, geom=[bm.faces[face if face >= 0 else len(bm.faces) + face]], context="FACES_ONLY")
+    bm.to_mesh(o.data)
+    bm.free()
+    o.data.update()
+    return {"deleted face": face}
+
+
+def _move_uv(index, corner, to):
+    o = _object(index)
+    o.data.uv_layers.active.data[corner].uv = to
+    return {"uv": o.name}
+
+
+def _assign_material(index, slot, name, rgb):
+    """Put a new material (a Principled BSDF of colour ``rgb``) into a slot."""
+    o = _object(index)
+    m = bpy.data.materials.new(name)
+    m.use_nodes = True
+    bsdf = next(n for n in m.node_tree.nodes if n.type == "BSDF_PRINCIPLED")
+    bsdf.inputs["Base Color"].default_value = [*rgb, 1.0]
+    o.material_slots[slot].link = "DATA"
+    o.data.materials[slot] = m
+    return {"material": m.name}
+
+
+def _material_of(index, **values):
+    """Set panel values of the lighting material of an object's first slot."""
+    m = _object(index).material_slots[0].material
+    for key, value in values.items():
+        setattr(m.sod, key, value)
+    return {"set": m.name}
+
+
+def _insert_keys(index, keys):
+    """Location keyframes as Insert Keyframe makes them: ``keys`` is ``[[frame, [dx, dy, dz]], ...]``,
+    each the object's location moved by that offset (Blender's axes); then the scene at frame 1."""
+    o = _object(index) if isinstance(index, int) else bpy.data.objects[index]
+    start = list(o.location)
+    for frame, by in keys:
+        o.location = [a + b for a, b in zip(start, by)]
+        o.keyframe_insert(data_path="location", frame=frame)
+    bpy.context.scene.frame_set(1)
+    return {"keyed": o.name}
+
+
+def _new_cube(name, parent=None, size=1.0):
+    """A cube mesh object with no material and no texture, below the object named ``parent``."""
+    mesh = bpy.data.meshes.new(name)
+    bm = bmesh.new()
+    bmesh.ops.create_cube(bm, size=size)
+    bm.to_mesh(mesh)
+    bm.free()
+    o = bpy.data.objects.new(name, mesh)
+    bpy.context.view_layer.active_layer_collection.collection.objects.link(o)  # as Add > Mesh does
+    if parent is not None:
+        o.parent = bpy.data.objects[parent]
+    return {"added": o.name}
+
+
+def _new_empty(name, parent=None, location=(0.0, 0.0, 0.0)):
+    o = bpy.data.objects.new(name, None)
+    bpy.context.view_layer.active_layer_collection.collection.objects.link(o)
+    if parent is not None:
+        o.parent = bpy.data.objects[parent]
+    o.location = location
+    return {"added": o.name}

@@ -8,9 +8,12 @@ be installed and enabled in Blender's preferences (by ``sod blender install`` or
 disk), which is then only checked.
 
 ``JOBS.json`` is a list of jobs, each ``{"in": SOD or null, "out": SOD, "version": V or null,
-"edit": [...], "report": PATH or null}``; ``edit`` steps are in ``edits.py`` beside this file.
-Each job prints ``SODJOB ok OUT SECONDS`` (the import's time) or ``SODJOB error OUT: WHY``, so one
-broken file does not stop the others; the export's reports are printed as ``SODREPORT``.
+"edit": [...], "report": PATH or null, "then": [...]}``; ``edit`` steps are in ``edits.py``
+beside this file. ``then`` is a list of further ``{"edit": [...], "out": SOD, "report": ...}``
+stages, each edited and exported after the one before, without importing again (starting
+Blender and importing are the slow parts). Each job and stage prints ``SODJOB ok OUT SECONDS``
+(the import's time) or ``SODJOB error OUT: WHY``, so one broken file does not stop the others;
+where a job names a ``report``, the export's notes (or its error) are written there.
 """
 
 import json
@@ -57,15 +60,32 @@ def run(job):
         seconds = time.perf_counter() - started
         if result != {"FINISHED"}:
             raise RuntimeError(f"import gave {result}")
+    export(job)
+    return seconds
+
+
+def export(job):
     done = edits.apply(job.get("edit") or [])
     options = dict(job.get("export", {}))
     if job.get("version"):
         options["version"] = job["version"]
-    result = bpy.ops.export_scene.sod(filepath=job["out"], **options)
+    try:
+        result = bpy.ops.export_scene.sod(filepath=job["out"], **options)
+    except RuntimeError:  # an error report (the export refused): its report still says why
+        result = {"CANCELLED"}
+        if not job.get("report"):
+            raise
     if job.get("report"):
+        from sodschema.base.errors import SodError
+        from sodschema.blender.exporter import scene_to_sod
+
+        try:  # the export's notes (Blender prints its reports, but not in order with Python's output)
+            notes, error = scene_to_sod(bpy.context, options.get("version"))[1], None
+        except SodError as exc:
+            notes, error = [], str(exc)
         with open(job["report"], "w") as f:
-            json.dump({"done": done, "result": sorted(result), "objects": edits.describe()}, f)
-    return seconds
+            json.dump({"done": done, "result": sorted(result), "objects": edits.describe(), "notes": notes,
+                       "error": error}, f)
 
 
 def main():
@@ -79,8 +99,16 @@ def main():
         except Exception as exc:  # report and go on with the next file
             traceback.print_exc()
             print(f"SODJOB error {job['out']}: {type(exc).__name__}: {exc}", flush=True)
-        else:
-            print(f"SODJOB ok {job['out']} {seconds:.4f}", flush=True)
+            continue
+        print(f"SODJOB ok {job['out']} {seconds:.4f}", flush=True)
+        for stage in job.get("then", []):
+            try:
+                export(stage)
+            except Exception as exc:
+                traceback.print_exc()
+                print(f"SODJOB error {stage['out']}: {type(exc).__name__}: {exc}", flush=True)
+            else:
+                print(f"SODJOB ok {stage['out']} 0", flush=True)
     if not os.environ.get("SOD_ADDON_ENABLED"):  # unregister leaves nothing behind
         import sodschema.blender
 
