@@ -125,6 +125,8 @@ def edit_jobs(root: Path) -> dict[str, dict]:
     channel = next(c for c in keyed.animation_channels if c.channel_type == 0 and len(c.keys) >= 3)
     animated = next(i for i, n in enumerate(keyed.nodes) if n.name == channel.node)
     add("keyframe", KEYED, [{"do": "move_key", "index": animated, "path": "location", "axis": 0, "key": 1, "by": 0.5}])
+    add("cleared", KEYED, [{"do": "clear_keys", "index": animated}])
+    add("unkeyed", KEYED, [{"do": "move", "index": animated, "by": [1.0, 0.0, 0.0]}])
     add("version", MOVE[0], [], version="1.8")
     add("reopened", KEYED, [{"do": "save_and_open", "path": str(root / "reopened.blend")}])
     add("edit-mode", ADD, [{"do": "edit_mode", "index": mesh_node_of(ADD)}])
@@ -743,9 +745,8 @@ def test_an_edit_of_each_property_arrives_and_nothing_else_changes(blender_run, 
 
 def test_a_moved_hardpoint_arrives_in_every_corpus_file_that_has_one(blender_run):
     """Every corpus file with a hardpoint: moved in Blender after the untouched export, the node's
-    position is moved and nothing else in the file changed."""
-    from sodschema.derived.jsonform import to_json
-
+    position is moved and nothing else in the file changed (the original with that position, byte
+    for byte)."""
     passed, failed = [], []
     for f, h in blender_run["hardpoints"]:
         out = str(blender_run["root"] / f"{_stem(f.name)}-hardpoint.sod")
@@ -753,7 +754,8 @@ def test_a_moved_hardpoint_arrives_in_every_corpus_file_that_has_one(blender_run
         if state is None or state[0] != "ok":
             failed.append((f.name, state[2] if state else "no job line"))
             continue
-        written = sodschema.parse(Path(out).read_bytes())
+        data = Path(out).read_bytes()
+        written = sodschema.parse(data)
         e = sodschema.load(f.path)
         lt = np.asarray(e.nodes[h].local_transform, dtype=np.float64)
         wlt = np.asarray(written.nodes[h].local_transform, dtype=np.float64)
@@ -761,7 +763,7 @@ def test_a_moved_hardpoint_arrives_in_every_corpus_file_that_has_one(blender_run
             failed.append((f.name, f"node {h} at {wlt[3, :3]}, not {lt[3, :3] + _game(HARDPOINT_MOVE)}"))
             continue
         _copy_rows(e.nodes[h], written.nodes[h], [3])
-        if to_json(e) != to_json(written):
+        if sodschema.build(e) != data:
             failed.append((f.name, "other values changed"))
             continue
         passed.append(f.name)
@@ -785,7 +787,11 @@ def new_scene_jobs(root: Path, properties: dict) -> dict[str, dict]:
     assert base is not None
     names = root / "names.sod"
     sodschema.save(names_model(), names)
-    return dict(zip(("new", "names", "untextured"), [
+    old, m = properties[("1.2", "location")]["file"], properties[("1.2", "location")]["mesh"]
+    late = [{"in": str(old.path), "out": str(root / f"late-{what}.sod"), "version": "1.4", "edit": steps}
+            for what, steps in (("keys", [{"do": "insert_keys", "index": m, "keys": [[1, [0.0, 0.0, 0.0]], [11, [1.0, 0.0, 0.0]]]}]),
+                                ("cull", [{"do": "set_node", "index": m, "cull_type": 1}]))]
+    return dict(zip(("late-keys", "late-cull", "new", "names", "untextured"), late + [
         {"in": None, "out": str(root / "new-names.sod"), "version": "1.93", "edit": NEW_SCENE,
          "report": str(root / "new-names.json")},
         {"in": str(names), "out": str(root / "names-added.sod"), "report": str(root / "names-added.json"),
@@ -854,3 +860,53 @@ def test_names_of_the_file_are_kept_and_a_new_one_does_not_repeat_them(blender_r
     assert added.name.startswith("REDSTROBE_03.") and added.parent == "ship"
     report = json.loads((root / "names-added.json").read_text())
     assert any(n.startswith("1 node name made unique") for n in report["notes"]), report["notes"]
+
+
+def test_what_the_files_version_cannot_hold_arrives_in_a_version_that_can(blender_run):
+    """Keyframes and a cull type on a 1.2 file (which has neither) exported as 1.4: the version
+    conversion of the file, with the node's new channel and the mesh's cull type."""
+    from sodschema.semantics.versionconv import convert_version
+
+    keys, cull = blender_run["new"]["late-keys"], blender_run["new"]["late-cull"]
+    m = keys["edit"][0]["index"]
+    converted = convert_version(sodschema.load(keys["in"]), "1.4")[0]
+    written = sodschema.parse(_written(blender_run, keys["out"]))
+    (channel,) = [c for c in written.animation_channels if len(c.keys)]
+    assert channel.node == converted.nodes[m].name and len(channel.keys) == 2
+    assert np.isclose(float(channel.period), 20 / FPS, rtol=1e-6)
+    written.animation_channels = [c for c in written.animation_channels if c is not channel]
+    assert sodschema.build(written) == sodschema.build(converted)
+    converted.nodes[m].mesh.cull_type = 1
+    assert _written(blender_run, cull["out"]) == sodschema.build(converted)
+
+
+def test_keyframes_taken_away_leave_the_channel_without_keys(blender_run):
+    """The node's keyframes cleared in Blender: its matrix channel is written with no keys (as
+    the channels of 1.4 to 1.6 files are); the rest of the file is as it was, the node's own
+    transform the file's or the pose Blender left it in (the channel's first key)."""
+    original, data, _ = _edit(blender_run, "cleared")
+    back = sodschema.parse(data)
+    i = blender_run["edits"]["cleared"]["job"]["edit"][0]["index"]
+    name = original.nodes[i].name
+    owned = [k for k, c in enumerate(original.animation_channels) if c.node == name]
+    assert owned and all(len(original.animation_channels[k].keys) for k in owned)
+    for k in owned:
+        assert len(back.animation_channels[k].keys) == 0
+        back.animation_channels[k].keys = original.animation_channels[k].keys
+        back.animation_channels[k].period = original.animation_channels[k].period
+    first = np.asarray(original.animation_channels[owned[0]].keys[0], dtype=np.float64)
+    written = np.asarray(back.nodes[i].local_transform, dtype=np.float64)
+    file_own = np.asarray(original.nodes[i].local_transform, dtype=np.float64)
+    assert np.array_equal(written, file_own) or np.allclose(written, first, atol=1e-5), (written, file_own, first)
+    back.nodes[i].local_transform = original.nodes[i].local_transform
+    assert sodschema.build(back) == sodschema.build(original)
+
+
+def test_an_animated_node_moved_without_a_keyframe_is_refused(blender_run):
+    """Its channel would undo the move in the game: the export names the object and the
+    property, and writes nothing."""
+    job = blender_run["edits"]["unkeyed"]["job"]
+    report = json.loads(Path(job["report"]).read_text())
+    assert not Path(job["out"]).exists()
+    assert report["result"] == ["CANCELLED"]
+    assert re.match(r"object '.+': its location\[0\] is .* without a keyframe", report["error"] or ""), report["error"]

@@ -352,3 +352,10 @@ def _new_empty(name, parent=None, location=(0.0, 0.0, 0.0)):
         o.parent = bpy.data.objects[parent]
     o.location = location
     return {"added": o.name}
+
+
+def _clear_keys(index):
+    """Take the object's keyframes away (its action unassigned), as Clear Keyframes does."""
+    o = _object(index)
+    o.animation_data.action = None
+    return {"cleared": o.name}
