@@ -583,9 +583,10 @@ def property_jobs(root: Path, files) -> dict[tuple[str, str], dict]:
         sod = sodschema.load(f.path)
         for prop in PROPERTIES:
             key = f"prop-{version}-{prop}"
-            jobs[(version, prop)] = {"file": f, "mesh": m, "job": {
-                "in": str(f.path), "out": str(root / f"{key}.sod"), "edit": property_steps(prop, sod, m),
-                "report": str(root / f"{key}.json")}}
+            job = {"in": str(f.path), "out": str(root / f"{key}.sod"), "edit": property_steps(prop, sod, m)}
+            if prop == "visibility" or (prop, version) in CANNOT:  # the export's notes or its refusal
+                job["report"] = str(root / f"{key}.json")
+            jobs[(version, prop)] = {"file": f, "mesh": m, "job": job}
     return jobs
 
 
@@ -734,7 +735,7 @@ def test_an_edit_of_each_property_arrives_and_nothing_else_changes(blender_run, 
         assert report["result"] == ["CANCELLED"] and f"not written: {report['error']}" in blender_run["log"]
         return
     written = sodschema.parse(_written(blender_run, job["out"]))
-    report = json.loads(Path(job["report"]).read_text())
+    report = json.loads(Path(job["report"]).read_text()) if job.get("report") else {}
     original = sodschema.load(Path(job["in"]))
     expected = expected_edit(prop, sodschema.load(Path(job["in"])), written, job["edit"][0], entry["mesh"], report)
     assert to_json(expected) != to_json(original) or prop == "visibility"
