@@ -20,6 +20,7 @@ LAYERS: list[set[str]] = [
     {"semantics"},                 # what a model means: scene, validation, version conversion
     {"game"},                      # the game's other files and the mod check
     {"gltf", "preview"},           # glTF both ways; the preview picture
+    {"ready"},                     # a detailed model made game-ready: levels, textures, hardpoints
     {"cli", "blender"},            # the clients: the sod command; the Blender add-on
 ]
 """The layers, bottom first: a folder of ``sodschema/`` per entry."""

@@ -17,7 +17,7 @@ from .. import __version__
 from .exits import EXIT_INTERRUPTED, EXIT_OK
 
 COMMANDS: tuple[str, ...] = ("info", "explain", "doc", "dump", "build", "convert", "render", "validate", "check", "generate",
-                             "zfs", "blender")
+                             "zfs", "blender", "ready")
 """Subcommand modules, in the order ``sod --help`` lists them."""
 
 

@@ -1,0 +1,159 @@
+"""The geometric error of a level of detail against its source: distances sampled on the
+surfaces, both ways.
+
+:func:`surface_error` samples points evenly by area on each surface (a fixed seed, so a run
+is reproducible) and measures each point's distance to the nearest point of the other
+surface (exactly, point to triangle, with a uniform grid of the triangles to search near
+the point first). The mean of both directions and the largest distance of either (the
+Hausdorff distance, as far as the samples see it) are the figures ``bench/ready.py`` reports.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..format.model import Sod
+from ..semantics.scene import LodChoice, game_view, mesh_groups, node_mesh, world_matrices
+
+__all__ = ["SurfaceError", "closest_distances", "surface_error", "surface_samples", "world_triangles"]
+
+
+@dataclass(frozen=True)
+class SurfaceError:
+    """Two-sided distances between two surfaces, in their units."""
+
+    mean: float
+    """The mean distance of the samples of both surfaces to the other surface."""
+    hausdorff: float
+    """The largest distance of a sample of either surface to the other."""
+
+
+def world_triangles(sod: Sod, *, lod: LodChoice = "best") -> tuple[np.ndarray, np.ndarray]:
+    """The triangles of a model's view (:func:`~sodschema.semantics.scene.game_view`) in the
+    world: corner positions ``(n, 3)`` and triangles ``(m, 3)`` into them."""
+    world = world_matrices(sod)
+    positions, triangles, at = [], [], 0
+    for i in game_view(sod, lod=lod):
+        mesh = node_mesh(sod, sod.nodes[i])
+        if mesh is None:
+            continue
+        v = np.asarray(mesh.vertices, np.float64).reshape(-1, 3)
+        w = v @ world[i][:3, :3] + world[i][3, :3]
+        for group in mesh_groups(mesh):
+            f = np.asarray(group.faces, np.int64).reshape(-1, 3, 2)[:, :, 0]
+            if len(f) and f.max() < len(v):
+                triangles.append(f + at)
+        positions.append(w)
+        at += len(w)
+    if not positions or not triangles:
+        return np.zeros((0, 3)), np.zeros((0, 3), np.int64)
+    return np.concatenate(positions), np.concatenate(triangles)
+
+
+def surface_samples(positions: np.ndarray, triangles: np.ndarray, count: int, seed: int = 0) -> np.ndarray:
+    """``count`` points spread over the triangles by area (uniform within each)."""
+    if not len(triangles):
+        return np.zeros((0, 3))
+    a, b, c = (positions[triangles[:, k]] for k in range(3))
+    areas = np.linalg.norm(np.cross(b - a, c - a), axis=1) / 2
+    rng = np.random.default_rng(seed)
+    total = areas.sum()
+    chosen = rng.choice(len(triangles), size=count, p=areas / total) if total > 0 else rng.integers(0, len(triangles), count)
+    u, v = rng.random(count), rng.random(count)
+    flip = u + v > 1
+    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+    return a[chosen] + u[:, None] * (b[chosen] - a[chosen]) + v[:, None] * (c[chosen] - a[chosen])
+
+
+def _point_triangle(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Distance from each point ``p`` to its triangle ``(a, b, c)`` (rows paired), by the
+    regions of the triangle's plane (Ericson, *Real-Time Collision Detection*, 5.1.5)."""
+    ab, ac, ap = b - a, c - a, p - a
+    d1, d2 = np.einsum("ij,ij->i", ab, ap), np.einsum("ij,ij->i", ac, ap)
+    bp = p - b
+    d3, d4 = np.einsum("ij,ij->i", ab, bp), np.einsum("ij,ij->i", ac, bp)
+    cp = p - c
+    d5, d6 = np.einsum("ij,ij->i", ab, cp), np.einsum("ij,ij->i", ac, cp)
+    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        denom = va + vb + vc
+        v = np.where(denom != 0, vb / denom, 0.0)
+        w = np.where(denom != 0, vc / denom, 0.0)
+        closest = a + ab * v[:, None] + ac * w[:, None]  # inside the face
+        t_ab = np.clip(np.where(d1 - d3 != 0, d1 / (d1 - d3), 0.0), 0, 1)
+        t_ac = np.clip(np.where(d2 - d6 != 0, d2 / (d2 - d6), 0.0), 0, 1)
+        t_bc = np.clip(np.where((d4 - d3) + (d5 - d6) != 0, (d4 - d3) / ((d4 - d3) + (d5 - d6)), 0.0), 0, 1)
+    on_ab = (vc <= 0) & (d1 >= 0) & (d3 <= 0)
+    on_ac = (vb <= 0) & (d2 >= 0) & (d6 <= 0)
+    on_bc = (va <= 0) & ((d4 - d3) >= 0) & ((d5 - d6) >= 0)
+    closest = np.where(on_bc[:, None], b + (c - b) * t_bc[:, None], closest)
+    closest = np.where(on_ac[:, None], a + ac * t_ac[:, None], closest)
+    closest = np.where(on_ab[:, None], a + ab * t_ab[:, None], closest)
+    closest = np.where(((d6 >= 0) & (d5 <= d6))[:, None], c, closest)
+    closest = np.where(((d3 >= 0) & (d4 <= d3))[:, None], b, closest)
+    closest = np.where(((d1 <= 0) & (d2 <= 0))[:, None], a, closest)
+    return np.linalg.norm(p - closest, axis=1)
+
+
+def closest_distances(points: np.ndarray, positions: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """Each point's distance to the nearest point of the triangles: the triangles binned in a
+    uniform grid (about 4 a cell), each point searching rings of cells around its own until
+    no cell further out can hold anything nearer."""
+    if not len(triangles) or not len(points):
+        return np.full(len(points), np.inf)
+    corners = positions[triangles]
+    low, high = corners.min(axis=1), corners.max(axis=1)
+    lo = np.minimum(low.min(axis=0), points.min(axis=0))
+    span = np.maximum(np.maximum(high.max(axis=0), points.max(axis=0)) - lo, 1e-12)
+    cells_wanted = max(1.0, len(triangles) / 4)
+    size = max(float(np.prod(span) / cells_wanted) ** (1 / 3), float(span.max()) / 256, 1e-12)
+    shape = np.maximum(1, np.ceil(span / size).astype(np.int64))
+    first = np.clip(((low - lo) / size).astype(np.int64), 0, shape - 1)
+    last = np.clip(((high - lo) / size).astype(np.int64), 0, shape - 1)
+    bins: dict[tuple[int, int, int], list[int]] = {}
+    for t in range(len(triangles)):
+        f, e = first[t], last[t]
+        for x in range(f[0], e[0] + 1):
+            for y in range(f[1], e[1] + 1):
+                for z in range(f[2], e[2] + 1):
+                    bins.setdefault((x, y, z), []).append(t)
+    grid = {key: np.array(value) for key, value in bins.items()}
+    a, b, c = (np.ascontiguousarray(corners[:, k]) for k in range(3))
+    out = np.full(len(points), np.inf)
+    cell_of = np.clip(((points - lo) / size).astype(np.int64), 0, shape - 1)
+    keys, members = np.unique(cell_of, axis=0, return_inverse=True)
+    members = members.reshape(-1)
+    for k, cell in enumerate(keys):  # the points of one cell search the same rings
+        chosen = np.flatnonzero(members == k)
+        ring = 0
+        while len(chosen):
+            found = [grid[(x, y, z)]
+                     for x in range(cell[0] - ring, cell[0] + ring + 1)
+                     for y in range(cell[1] - ring, cell[1] + ring + 1)
+                     for z in range(cell[2] - ring, cell[2] + ring + 1)
+                     if max(abs(x - cell[0]), abs(y - cell[1]), abs(z - cell[2])) == ring and (x, y, z) in grid]
+            if found:
+                candidates = np.unique(np.concatenate(found))
+                for start in range(0, len(chosen), max(1, 200_000 // len(candidates))):
+                    some = chosen[start:start + max(1, 200_000 // len(candidates))]
+                    p = np.repeat(points[some], len(candidates), axis=0)
+                    tri = np.tile(candidates, len(some))
+                    d = _point_triangle(p, a[tri], b[tri], c[tri]).reshape(len(some), len(candidates)).min(axis=1)
+                    out[some] = np.minimum(out[some], d)
+            if ring > int(shape.max()):
+                break
+            chosen = chosen[out[chosen] > ring * size]
+            ring += 1
+    return out
+
+
+def surface_error(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray], samples: int = 2000,
+                  seed: int = 0) -> SurfaceError:
+    """The two-sided distances between surfaces ``a`` and ``b`` (each ``(positions,
+    triangles)``, as :func:`world_triangles` gives): ``samples`` points on each."""
+    there = closest_distances(surface_samples(*a, samples, seed), *b)
+    back = closest_distances(surface_samples(*b, samples, seed + 1), *a)
+    both = np.concatenate([there, back])
+    return SurfaceError(float(both.mean()), float(both.max()))

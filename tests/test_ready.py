@@ -1,0 +1,371 @@
+"""``sod ready`` and :mod:`sodschema.ready`: a detailed model made game-ready.
+
+Over every model of ``$SOD_CORPUS/gltf`` and a generated 184,000-triangle ship (a bumpy torus,
+two materials, one texture with a UV seam): budgets held per level, levels nested and named
+as stock files, texture sizes and distant copies as the stock folder holds them, and
+``sod check`` with the stock textures finding no error in the mod folder.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import shutil
+import struct
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import corpus_root
+from glb import join
+
+import sodschema
+import sodschema.gltf
+from sodschema.base.errors import SodError
+from sodschema.cli import main
+from sodschema.format.model import NodeType
+from sodschema.game.tga import read_header
+from sodschema.ready import levels as levels_module
+from sodschema.ready.levels import level_targets, make_levels, shares
+from sodschema.ready.pictures import distant_copies, game_size, tga_bytes
+from sodschema.ready.pipeline import GAMES, check_folder, make_ready
+from sodschema.ready.quality import closest_distances, surface_error, world_triangles
+from sodschema.semantics.scene import game_view, lod_levels, node_mesh, texture_names, triangle_count
+
+FOOTER = b"TRUEVISION-XFILE.\x00"
+
+
+def _corpus() -> Path:
+    root = corpus_root()
+    if root is None:
+        pytest.skip("SOD_CORPUS is not set: real-file tests skipped")
+    if not (root / "gltf").is_dir():
+        pytest.fail(f"SOD_CORPUS={root} has no gltf folder")
+    return root
+
+
+def _shared_models() -> list:
+    root = corpus_root()
+    if root is None:
+        return [pytest.param(None, marks=pytest.mark.skip(reason="SOD_CORPUS is not set: real-file tests skipped"),
+                             id="no-corpus")]
+    found = sorted(p.relative_to(root / "gltf").as_posix() for p in (root / "gltf").rglob("*")
+                   if p.suffix.lower() in (".gltf", ".glb"))
+    return [pytest.param(name, id=name) for name in found] or [pytest.param(None, id="gltf-missing")]
+
+
+def _stock_textures(root: Path) -> Path:
+    folder = root / "textures" / "armada1"
+    if not folder.is_dir():
+        pytest.fail(f"SOD_CORPUS={root} has no textures/armada1")
+    return folder
+
+
+def _level_triangles(sod, number: int) -> int:
+    return sum(triangle_count(node_mesh(sod, sod.nodes[i])) for i in game_view(sod, lod=number)
+               if sod.nodes[i].node_type == NodeType.MESH)
+
+
+def _errors(found: dict) -> list[str]:
+    return [f"{name}: {f.code} {f.path}: {f.message}" for name, findings in found.items()
+            for f in findings if f.severity == "error"]
+
+
+def _assert_textures(folder: Path, limit: int) -> None:
+    """Every NAME.tga of the mod a power of two at most ``limit``, 24-bit or 32-bit with alpha
+    bits, and its copies NAME.1 ... each half the one before down to 16, same depth, footer."""
+    for base in folder.glob("*.tga"):
+        header = read_header(base.read_bytes()[:18])
+        assert not isinstance(header, str)
+        for side in (header.width, header.height):
+            assert side <= limit and side & (side - 1) == 0, (base.name, header.width, header.height)
+        assert (header.pixel_depth, header.image_type) in ((24, 2), (32, 2))
+        size, level = (header.width, header.height), 1
+        while min(size) // 2 >= 16 and level <= 4:
+            copy = folder / f"{base.stem}.{level}"
+            data = copy.read_bytes()
+            there = read_header(data[:18])
+            assert not isinstance(there, str)
+            size = (size[0] // 2, size[1] // 2)
+            assert (there.width, there.height) == size and there.pixel_depth == header.pixel_depth
+            assert data.endswith(FOOTER)
+            level += 1
+        assert not (folder / f"{base.stem}.{level}").exists()
+
+
+# --------------------------------------------------------------------------------------------
+# every shared glTF model
+
+
+@pytest.mark.parametrize("game", sorted(GAMES))
+@pytest.mark.parametrize("name", _shared_models())
+def test_every_shared_model_becomes_a_mod_folder_the_check_finds_no_error_in(name, game, tmp_path):
+    root = _corpus()
+    if name is None:
+        pytest.fail(f"SOD_CORPUS={root}: no glTF models in gltf/")
+    rules = GAMES[game]
+    ready = make_ready(root / "gltf" / name, tmp_path / "mod", game=game)
+    assert ready.sod_path == tmp_path / "mod" / "SOD" / f"{ready.name}.sod"
+    back = sodschema.load(ready.sod_path)
+    assert back.version == rules.version
+    numbers = lod_levels(back)
+    source_triangles = sum(p.triangles for p in levels_module.parts_of(sodschema.gltf.load_gltf(root / "gltf" / name).sod))
+    if source_triangles <= rules.triangles:
+        assert numbers == [] and ready.levels.summary[0].endswith("left alone")
+    elif rules.levels == 1:
+        assert numbers == []
+        assert _level_triangles(back, 0) <= rules.triangles
+    else:
+        assert numbers == list(range(rules.levels))
+        geometry = [n for n in back.nodes if n.name == "geometry"]
+        assert len(geometry) == 1 and geometry[0].parent == back.nodes[0].name
+        lods = [n for n in back.nodes if n.parent == "geometry"]
+        assert [n.name for n in lods] == [f"lod{k}" for k in range(rules.levels)]
+        counts = [_level_triangles(back, k) for k in range(rules.levels)]
+        assert counts[-1] <= rules.triangles  # the most detailed, the highest number, within the budget
+        assert counts == sorted(counts) and counts[0] < counts[-1]
+        for level in ready.levels.levels:
+            assert _level_triangles(back, level.number) == level.triangles
+    _assert_textures(tmp_path / "mod" / "Textures" / "RGB", rules.texture_size)
+    for node in back.nodes:
+        for _, texture in texture_names(node.mesh) if node.mesh is not None else []:
+            assert (tmp_path / "mod" / "Textures" / "RGB" / f"{texture}.tga").is_file()
+    found = check_folder(ready, textures=[_stock_textures(root)])
+    assert _errors(found) == []
+    assert not [f for path, fs in found.items() if "Textures" in path for f in fs]  # chains complete (X703-X706)
+
+
+def test_the_command_writes_the_folder_and_prints_the_levels_and_the_check(tmp_path, capsys):
+    root = _corpus()
+    status = main(["ready", str(root / "gltf" / "Duck.glb"), "--game", "armada1", "-o", str(tmp_path / "mod"),
+                   "--textures", str(_stock_textures(root)), "--name", "duckship"])
+    out, err = capsys.readouterr()
+    assert status == 0, out + err
+    assert (tmp_path / "mod" / "SOD" / "duckship.sod").is_file()
+    assert "lod2: 999 triangles" in out or "lod2: 1,000 triangles" in out or "lod2: 1000 triangles" in out
+    assert "sod ready: 0 errors" in err
+
+
+def test_the_command_refuses_a_bad_option_value(tmp_path, capsys):
+    root = _corpus()
+    status = main(["ready", str(root / "gltf" / "Duck.glb"), "--game", "armada1", "-o", str(tmp_path), "--levels", "0"])
+    assert status == 2 and "--levels 0" in capsys.readouterr().err
+    with pytest.raises(SodError, match="not a plain file name"):
+        make_ready(root / "gltf" / "Duck.glb", tmp_path, name="a/b")
+
+
+def test_a_picture_the_model_names_and_lacks_becomes_its_material_colour(tmp_path):
+    root = _corpus()
+    cube = root / "gltf" / "tinygltf" / "Cube"
+    if not cube.is_dir():
+        pytest.fail(f"SOD_CORPUS={root} has no gltf/tinygltf/Cube")
+    copy = tmp_path / "Cube"
+    shutil.copytree(cube, copy)
+    doc = json.loads((copy / "Cube.gltf").read_text())
+    for image in doc["images"]:
+        (copy / image["uri"]).unlink(missing_ok=True)
+    ready = make_ready(copy / "Cube.gltf", tmp_path / "mod", game="armada1")
+    named = {t for n in ready.sod.nodes if n.mesh is not None for _, t in texture_names(n.mesh)}
+    assert named
+    for texture in named:
+        written = tmp_path / "mod" / "Textures" / "RGB" / f"{texture}.tga"
+        from PIL import Image
+
+        with Image.open(written) as picture:
+            assert len(np.unique(np.asarray(picture).reshape(-1, len(picture.getbands())), axis=0)) == 1  # one colour
+        assert any(texture in note and "material's colour" in note for note in ready.notes)
+    assert _errors(check_folder(ready, textures=[_stock_textures(root)])) == []
+
+
+# --------------------------------------------------------------------------------------------
+# the levels
+
+
+def test_a_stock_ship_with_levels_gets_new_ones_and_keeps_its_hardpoints(tmp_path):
+    root = _corpus()
+    source = sodschema.load(root / "armada1" / "Fbattle.sod")
+    made = make_levels(source, budget=600, levels=3)
+    sod = made.sod
+    assert lod_levels(sod) == [0, 1, 2]
+    assert [n.name for n in sod.nodes if n.name.lower().startswith("lod")] == ["lod0", "lod1", "lod2"]
+    assert _level_triangles(sod, 2) <= 600
+    hardpoints = sorted(n.name for n in source.nodes if n.name.lower().startswith("hp"))
+    assert sorted(n.name for n in sod.nodes if n.name.lower().startswith("hp")) == hardpoints
+    assert sodschema.parse(sodschema.build(sod)).nodes[0].name == "root"
+
+
+def test_a_model_within_its_budget_is_left_alone():
+    root = _corpus()
+    sod = sodschema.gltf.load_gltf(root / "gltf" / "BoxEmbedded.gltf").sod
+    made = make_levels(sod, budget=1000, levels=3)
+    assert made.sod is sod and lod_levels(made.sod) == [] and "left alone" in made.summary[0]
+
+
+def test_budget_shares_follow_area_with_a_floor():
+    assert shares([1.0, 1.0, 8.0], [100, 100, 100], 120) == [12, 12, 96]
+    assert shares([1.0, 0.0], [10, 500], 100) == [10, 90]
+    assert shares([1.0] * 20, [50] * 20, 100) == [12] * 20  # the floors over the budget: the floors
+    assert level_targets(3000, 1) == [3000]
+
+
+# --------------------------------------------------------------------------------------------
+# a generated 184,000-triangle ship
+
+
+def ship_glb(rows: int = 230, columns: int = 400) -> bytes:
+    """A bumpy torus of ``2 * rows * columns`` triangles as a GLB: one mesh, two materials
+    (the halves of the ring), one 1024 x 512 texture wrapped once round (a UV seam)."""
+    from PIL import Image
+
+    i, j = np.meshgrid(np.arange(rows + 1), np.arange(columns + 1), indexing="ij")
+    theta, phi = 2 * np.pi * i / rows, 2 * np.pi * j / columns
+    tube = 1.0 + 0.08 * np.sin(7 * theta) * np.sin(5 * phi)
+    x = (4 + tube * np.cos(theta)) * np.cos(phi)
+    z = (4 + tube * np.cos(theta)) * np.sin(phi)
+    y = tube * np.sin(theta)
+    positions = np.stack([x, y, z], axis=-1).reshape(-1, 3).astype(np.float32)
+    uv = np.stack([j / columns, i / rows], axis=-1).reshape(-1, 2).astype(np.float32)
+    at = (i[:-1, :-1] * (columns + 1) + j[:-1, :-1]).reshape(-1)
+    quads = np.stack([at, at + columns + 1, at + 1, at + 1, at + columns + 1, at + columns + 2], axis=1)
+    column = j[:-1, :-1].reshape(-1)
+    halves = [quads[column < columns // 2].reshape(-1).astype(np.uint32),
+              quads[column >= columns // 2].reshape(-1).astype(np.uint32)]
+    picture = io.BytesIO()
+    grid = np.zeros((512, 1024, 3), np.uint8)
+    grid[:, :, 0] = np.linspace(0, 255, 1024)[None, :]
+    grid[:, :, 1] = np.linspace(0, 255, 512)[:, None]
+    Image.fromarray(grid, "RGB").save(picture, format="PNG")
+    chunks = [positions.tobytes(), uv.tobytes(), halves[0].tobytes(), halves[1].tobytes(), picture.getvalue()]
+    views, binary = [], b""
+    for chunk in chunks:
+        views.append({"buffer": 0, "byteOffset": len(binary), "byteLength": len(chunk)})
+        binary += chunk + b"\0" * (-len(chunk) % 4)
+    accessors = [
+        {"bufferView": 0, "componentType": 5126, "count": len(positions), "type": "VEC3",
+         "min": positions.min(axis=0).tolist(), "max": positions.max(axis=0).tolist()},
+        {"bufferView": 1, "componentType": 5126, "count": len(uv), "type": "VEC2"},
+        {"bufferView": 2, "componentType": 5125, "count": len(halves[0]), "type": "SCALAR"},
+        {"bufferView": 3, "componentType": 5125, "count": len(halves[1]), "type": "SCALAR"},
+    ]
+    texture = {"baseColorTexture": {"index": 0}, "metallicFactor": 0.0}
+    doc = {
+        "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0, "name": "hull"}],
+        "meshes": [{"name": "hull", "primitives": [
+            {"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2, "material": 0},
+            {"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 3, "material": 1}]}],
+        "materials": [{"name": "hullpaint", "pbrMetallicRoughness": texture},
+                      {"name": "hullplate", "pbrMetallicRoughness": dict(texture, baseColorFactor=[0.8, 0.8, 0.9, 1])}],
+        "textures": [{"source": 0}], "images": [{"bufferView": 4, "mimeType": "image/png", "name": "hullskin"}],
+        "buffers": [{"byteLength": len(binary)}], "bufferViews": views, "accessors": accessors,
+    }
+    return join(doc, binary)
+
+
+@pytest.fixture(scope="module")
+def ship(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("ship") / "torus.glb"
+    path.write_bytes(ship_glb())
+    return path
+
+
+@pytest.fixture(scope="module")
+def ready_ship(ship, tmp_path_factory):
+    return make_ready(ship, tmp_path_factory.mktemp("mod"), game="armada1")
+
+
+def test_the_generated_ship_is_brought_within_the_budget_level_by_level(ship, ready_ship):
+    source = sodschema.gltf.load_gltf(ship, version="1.8").sod
+    assert sum(triangle_count(n.mesh) for n in source.nodes if n.mesh is not None) == 184_000
+    sod = sodschema.load(ready_ship.sod_path)
+    assert lod_levels(sod) == [0, 1, 2]
+    counts = [_level_triangles(sod, k) for k in range(3)]
+    assert counts[2] <= 1000 and counts[1] <= 500 and counts[0] <= 250
+    assert counts[0] >= 0.8 * 250 and counts[1] >= 0.8 * 500 and counts[2] >= 0.8 * 1000
+    _assert_textures(ready_ship.folder / "Textures" / "RGB", 256)
+    assert (ready_ship.folder / "Textures" / "RGB" / "hullskin.4").is_file()  # 256 -> 128, 64, 32, 16
+    assert _errors(check_folder(ready_ship)) == []
+
+
+def _outward(positions: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """Whether each face of the torus looks away from the tube's centre circle (radius 4)."""
+    a, b, c = (positions[triangles[:, k]] for k in range(3))
+    centres = (a + b + c) / 3
+    ring = centres.copy()
+    ring[:, 1] = 0
+    ring = ring / np.linalg.norm(ring, axis=1, keepdims=True) * 4
+    return np.einsum("ij,ij->i", np.cross(b - a, c - a), centres - ring) > 0
+
+
+def test_the_levels_keep_the_uv_seam_the_material_border_and_every_face_turned_out(ship, ready_ship):
+    sod = sodschema.load(ready_ship.sod_path)
+    source = world_triangles(sodschema.gltf.load_gltf(ship, version="1.8").sod)
+    looks = _outward(*source)
+    assert looks.all() or not looks.any()  # the source's faces all look one way (the frame says which)
+    expected = bool(looks[0])
+    for number in (0, 1, 2):
+        for i in game_view(sod, lod=number):
+            mesh = sod.nodes[i].mesh
+            if mesh is None:
+                continue
+            uv = np.asarray(mesh.texcoords)
+            groups = mesh.vertex_lighting_groups
+            assert [g.lighting_material for g in groups] == ["hullpaint", "hullplate"]
+            for group in groups:
+                faces = np.asarray(group.faces).reshape(-1, 3, 2)
+                u = uv[faces[:, :, 1], 0]
+                assert (u.max(axis=1) - u.min(axis=1)).max() < 0.5  # no face across the seam
+            # the border between the materials: the two halves still meet along it
+            first, second = (set(np.asarray(g.faces).reshape(-1, 3, 2)[:, :, 0].reshape(-1)) for g in groups)
+            assert len(first & second) >= 4
+        facing = _outward(*world_triangles(sod, lod=number))
+        # every face looks as the source's faces do, but for a few edge-on folds over the bumps
+        # (their corners' source normals summed say they look the right way)
+        assert np.count_nonzero(facing != expected) <= 0.01 * len(facing)
+        positions, triangles = world_triangles(sod, lod=number)
+        centres = positions[triangles].mean(axis=1)
+        assert np.median(closest_distances(centres[:200], *source)) < 0.1
+
+
+def test_the_level_error_is_measured_on_both_surfaces(ship, ready_ship):
+    sod = sodschema.load(ready_ship.sod_path)
+    source = world_triangles(sodschema.gltf.load_gltf(ship, version="1.8").sod)
+    errors = [surface_error(source, world_triangles(sod, lod=k), samples=300) for k in (2, 0)]
+    assert 0 < errors[0].mean <= errors[0].hausdorff
+    assert errors[0].mean < errors[1].mean  # fewer triangles, further from the source
+    same = surface_error(source, source, samples=300)
+    assert same.hausdorff < 1e-6
+
+
+# --------------------------------------------------------------------------------------------
+# pictures
+
+
+def test_picture_sizes_and_distant_copies_follow_the_stock_folder():
+    from PIL import Image
+
+    root = _corpus()
+    stock = _stock_textures(root)
+    assert game_size(400, 400, 256) == (256, 256) and game_size(2048, 300, 512) == (512, 256)
+    agree = chains = 0
+    for base in sorted(stock.glob("*.tga")):
+        copies = [stock / f"{base.stem}.{n}" for n in range(1, 5) if (stock / f"{base.stem}.{n}").is_file()]
+        if not copies:
+            continue
+        chains += 1
+        with Image.open(base) as image:
+            ours = distant_copies(image.convert("RGBA" if image.mode == "RGBA" else "RGB"))
+        theirs = [read_header(p.read_bytes()[:18]) for p in copies]
+        if [(c.width, c.height) for c in ours] != [(h.width, h.height) for h in theirs]:
+            continue  # a chain stopping above 16 or going on to 8 (a few stock ones)
+        for copy, header, path in zip(ours, theirs, copies):
+            data = tga_bytes(copy)
+            mine = read_header(data[:18])
+            assert (mine.pixel_depth, mine.image_type, data[17]) == (header.pixel_depth, header.image_type,
+                                                                      path.read_bytes()[17])
+            assert data.endswith(FOOTER)
+        agree += 1
+    assert chains >= 40 and agree >= 0.8 * chains, (agree, chains)  # 40 of 49 when measured
+    rgba = tga_bytes(Image.new("RGBA", (16, 16), (1, 2, 3, 4)))
+    assert struct.unpack_from("<B", rgba, 16)[0] == 32 and rgba[17] == 8
