@@ -369,3 +369,57 @@ def test_picture_sizes_and_distant_copies_follow_the_stock_folder():
     assert chains >= 40 and agree >= 0.8 * chains, (agree, chains)  # 40 of 49 when measured
     rgba = tga_bytes(Image.new("RGBA", (16, 16), (1, 2, 3, 4)))
     assert struct.unpack_from("<B", rgba, 16)[0] == 32 and rgba[17] == 8
+
+
+# --------------------------------------------------------------------------------------------
+# hardpoints from a stock ship
+
+
+def test_like_a_stock_ship_takes_its_hardpoints_onto_the_new_hull_and_includes_its_odf(tmp_path):
+    root = _corpus()
+    stock_path = root / "armada1" / "Fbattle.sod"
+    archive = root / "archives" / "armada1" / "assets.zfs"
+    if not archive.is_file():
+        pytest.fail(f"SOD_CORPUS={root} has no archives/armada1/assets.zfs")
+    ready = make_ready(root / "gltf" / "CesiumMan.glb", tmp_path / "mod", game="armada1", like=stock_path,
+                       odf=[archive], name="cesium")
+    stock = sodschema.load(stock_path)
+    sod = sodschema.load(ready.sod_path)
+    roles = {"hardpoint", "damage point", "emitter"}
+    from sodschema.semantics.scene import node_role
+
+    def named(model) -> dict[str, str]:
+        return {t.node.name: node_role(t) for r in model.tree() for _, t in r.walk() if node_role(t) in roles}
+
+    assert named(sod) == named(stock)  # the same names, the same roles
+    hull = world_triangles(sod)
+    size = float(np.ptp(hull[0][np.unique(hull[1])], axis=0).max())
+    from sodschema.semantics.scene import world_matrices
+
+    world = world_matrices(sod)
+    points = np.array([world[i][3, :3] for i, n in enumerate(sod.nodes) if n.name in named(stock)])
+    assert closest_distances(points, *hull).max() < 1e-4 * size  # each on the new hull's surface
+    text = ready.odf_path.read_text()
+    assert ready.odf_path == tmp_path / "mod" / "ODF" / "cesium.odf"
+    assert '#include "fbattle.odf"' in text and 'unitName = "cesium"' in text and len(text.splitlines()) <= 6
+    assert ready.builders and all(b.lower().endswith(".odf") for b in ready.builders)
+    found = check_folder(ready, textures=[_stock_textures(root)], odf=[archive], base=[root / "armada1"])
+    assert _errors(found) == []
+    odf_findings = [f for name, fs in found.items() if "cesium.odf" in name for f in fs]
+    assert not [f for f in odf_findings if f.code in ("X761", "X765", "X766")]
+    assert any("cesium.odf" in name for name in found)  # the ODF was checked
+
+
+def test_the_stock_odf_is_found_and_its_builders_named():
+    root = _corpus()
+    from sodschema.game.odf import Places
+    from sodschema.ready.hardpoints import builders, stock_odf
+
+    places = Places([root / "archives" / "armada1" / "assets.zfs"])
+    odf = stock_odf(places, "Fbattle")
+    assert odf is not None and odf.source.name.lower() == "fbattle.odf"
+    built_by = builders(places, "fbattle.odf")
+    for name in built_by:
+        file = places.read(name)
+        assert any(s.key.lower().startswith("builditem") and "fbattle" in s.value.text.lower() for s in file.settings)
+    assert built_by

@@ -567,7 +567,7 @@ def _arranged(sod: Sod, parts: list[Part], made: list[Level], notes: list[str]) 
                      + ", ".join(lost[:6]))
     kept_names = [n.name for n in kept]
     wanted = ["geometry", *[f"lod{level.number}" for level in sorted(made, key=lambda lv: lv.number)]]
-    copies = [f"{p.name}_{level.number}" for level in sorted(made, key=lambda lv: lv.number) for p in parts]
+    copies = [f"{p.name}_lod{level.number}" for level in sorted(made, key=lambda lv: lv.number) for p in parts]
     names = unique_names([*kept_names, *wanted, *copies])[len(kept_names):]
     geometry, lod_names, copy_names = names[0], names[1:1 + len(made)], names[1 + len(made):]
     root_name = root.node.name

@@ -236,7 +236,11 @@ def make_ready(model: PathLike, folder: PathLike, *, game: str = "armada1", tria
     builders: list[str] = []
     odf_text: str | None = None
     if like is not None:
-        raise SodError("--like: the stock ship's hardpoints are not taken yet")
+        from .hardpoints import like_stock
+
+        placed = timed("hardpoints", lambda: like_stock(ready_sod, like, odf, stem))
+        ready_sod, odf_text, builders = placed.sod, placed.odf, placed.builders
+        notes.extend(placed.notes)
     if ready_sod is sod:
         ready_sod = copy.deepcopy(sod)
     notes.extend(_safe_texture_names(ready_sod))

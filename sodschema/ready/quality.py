@@ -17,7 +17,8 @@ import numpy as np
 from ..format.model import Sod
 from ..semantics.scene import LodChoice, game_view, mesh_groups, node_mesh, world_matrices
 
-__all__ = ["SurfaceError", "closest_distances", "surface_error", "surface_samples", "world_triangles"]
+__all__ = ["SurfaceError", "closest_distances", "nearest_on_surface", "surface_error", "surface_samples",
+           "world_triangles"]
 
 
 @dataclass(frozen=True)
@@ -68,7 +69,12 @@ def surface_samples(positions: np.ndarray, triangles: np.ndarray, count: int, se
 
 
 def _point_triangle(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Distance from each point ``p`` to its triangle ``(a, b, c)`` (rows paired), by the
+    """Distance from each point ``p`` to its triangle ``(a, b, c)`` (rows paired)."""
+    return np.linalg.norm(p - _closest_on_triangle(p, a, b, c), axis=1)
+
+
+def _closest_on_triangle(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """The point of each triangle ``(a, b, c)`` nearest its point ``p`` (rows paired), by the
     regions of the triangle's plane (Ericson, *Real-Time Collision Detection*, 5.1.5)."""
     ab, ac, ap = b - a, c - a, p - a
     d1, d2 = np.einsum("ij,ij->i", ab, ap), np.einsum("ij,ij->i", ac, ap)
@@ -94,15 +100,34 @@ def _point_triangle(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) 
     closest = np.where(((d6 >= 0) & (d5 <= d6))[:, None], c, closest)
     closest = np.where(((d3 >= 0) & (d4 <= d3))[:, None], b, closest)
     closest = np.where(((d1 <= 0) & (d2 <= 0))[:, None], a, closest)
-    return np.linalg.norm(p - closest, axis=1)
+    return closest
 
 
 def closest_distances(points: np.ndarray, positions: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     """Each point's distance to the nearest point of the triangles: the triangles binned in a
     uniform grid (about 4 a cell), each point searching rings of cells around its own until
     no cell further out can hold anything nearer."""
+    return _nearest(points, positions, triangles)[0]
+
+
+def nearest_on_surface(points: np.ndarray, positions: np.ndarray,
+                       triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each point's nearest point on the triangles, and the unit normal of the triangle it is
+    on (by the triangle's winding; zero for a degenerate one)."""
+    if not len(triangles):
+        raise ValueError("no surface to find the nearest point of")
+    _, nearest = _nearest(points, positions, triangles)
+    a, b, c = (positions[triangles[nearest, k]] for k in range(3))
+    on = _closest_on_triangle(np.asarray(points, np.float64), a, b, c)
+    n = np.cross(b - a, c - a)
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return on, np.where(length > 0, n / np.maximum(length, 1e-300), 0.0)
+
+
+def _nearest(points: np.ndarray, positions: np.ndarray, triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each point's distance to the triangles and the index of the nearest triangle."""
     if not len(triangles) or not len(points):
-        return np.full(len(points), np.inf)
+        return np.full(len(points), np.inf), np.zeros(len(points), np.int64)
     corners = positions[triangles]
     low, high = corners.min(axis=1), corners.max(axis=1)
     lo = np.minimum(low.min(axis=0), points.min(axis=0))
@@ -122,6 +147,7 @@ def closest_distances(points: np.ndarray, positions: np.ndarray, triangles: np.n
     grid = {key: np.array(value) for key, value in bins.items()}
     a, b, c = (np.ascontiguousarray(corners[:, k]) for k in range(3))
     out = np.full(len(points), np.inf)
+    which = np.zeros(len(points), np.int64)
     cell_of = np.clip(((points - lo) / size).astype(np.int64), 0, shape - 1)
     keys, members = np.unique(cell_of, axis=0, return_inverse=True)
     members = members.reshape(-1)
@@ -140,13 +166,17 @@ def closest_distances(points: np.ndarray, positions: np.ndarray, triangles: np.n
                     some = chosen[start:start + max(1, 200_000 // len(candidates))]
                     p = np.repeat(points[some], len(candidates), axis=0)
                     tri = np.tile(candidates, len(some))
-                    d = _point_triangle(p, a[tri], b[tri], c[tri]).reshape(len(some), len(candidates)).min(axis=1)
-                    out[some] = np.minimum(out[some], d)
+                    d = _point_triangle(p, a[tri], b[tri], c[tri]).reshape(len(some), len(candidates))
+                    at = d.argmin(axis=1)
+                    best = d[np.arange(len(some)), at]
+                    better = best < out[some]
+                    out[some[better]] = best[better]
+                    which[some[better]] = candidates[at[better]]
             if ring > int(shape.max()):
                 break
             chosen = chosen[out[chosen] > ring * size]
             ring += 1
-    return out
+    return out, which
 
 
 def surface_error(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray], samples: int = 2000,
