@@ -423,3 +423,20 @@ def test_the_stock_odf_is_found_and_its_builders_named():
         file = places.read(name)
         assert any(s.key.lower().startswith("builditem") and "fbattle" in s.value.text.lower() for s in file.settings)
     assert built_by
+
+
+def test_the_levels_sheet_draws_the_source_and_each_level_side_by_side(ready_ship, ship, tmp_path):
+    out = tmp_path / "sheet.png"
+    status = main(["render", str(ready_ship.sod_path), "--levels-sheet", "--source", str(ship), "--size", "200x150",
+                   "-o", str(out), "--textures", str(ready_ship.folder / "Textures")])
+    assert status == 0
+    from PIL import Image
+
+    with Image.open(out) as sheet:
+        assert sheet.size == (4 * 200, 150)  # the source, lod2, lod1, lod0
+        pixels = np.asarray(sheet.convert("RGB")).astype(int)
+    panels = [pixels[:, k * 200:(k + 1) * 200] for k in range(4)]
+    assert all(np.abs(p - p[0, -1]).sum(axis=2).max() > 60 for p in panels)  # something drawn in each
+    assert np.abs(panels[0] - panels[3]).sum() > 0  # the coarsest level is not the source
+    status = main(["render", str(ready_ship.sod_path), "--source", str(ship), "-o", str(tmp_path / "x.png")])
+    assert status == 2

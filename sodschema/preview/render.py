@@ -53,7 +53,7 @@ from ..game.textures import TextureFolder
 
 
 __all__ = ["View", "VIEWS", "DEFAULT_VIEW", "PICTURE_FORMATS", "parse_view", "parse_size", "Scene", "collect",
-           "render", "render_png", "encode", "TextureFolder"]
+           "render", "render_png", "encode", "TextureFolder", "levels_sheet"]
 
 
 @dataclass(frozen=True)
@@ -613,3 +613,30 @@ def encode(image: "Image.Image", suffix: str = ".png") -> bytes:
 def render_png(sod: Sod, **options) -> bytes:
     """:func:`render` as PNG bytes (the same model and options give the same bytes)."""
     return encode(render(sod, **options), ".png")
+
+
+LABEL = (40, 40, 40)
+"""The colour of a level sheet's labels."""
+
+
+def levels_sheet(sod: Sod, *, source: Sod | None = None, size: tuple[int, int] = (400, 300),
+                 view: View = DEFAULT_VIEW, textures: TextureFolder | None = None,
+                 hardpoints: bool = False) -> "Image.Image":
+    """One picture of a model's levels of detail side by side, most detailed first, each
+    ``size`` and labelled with its name and triangles; ``source`` (the model they were made
+    from) first, where given. A model without levels is one panel."""
+    from ..semantics.scene import lod_levels
+
+    numbers = sorted(lod_levels(sod), reverse=True)
+    panels: list[tuple[str, Sod, LodChoice]] = [("source", source, "best")] if source is not None else []
+    panels += [(f"lod{n}", sod, n) for n in numbers] or [("model", sod, "best")]
+    pictures = []
+    for label, model, lod in panels:
+        scene = collect(model, lod=lod, textures=textures)
+        picture = render(model, size=size, view=view, hardpoints=hardpoints, scene=scene)
+        ImageDraw.Draw(picture).text((8, 6), f"{label}: {len(scene.triangles)} triangles", fill=LABEL, font=_font())
+        pictures.append(picture)
+    sheet = Image.new("RGB", (size[0] * len(pictures), size[1]), BACKGROUND)
+    for k, picture in enumerate(pictures):
+        sheet.paste(picture, (k * size[0], 0))
+    return sheet

@@ -7,6 +7,9 @@ folder the true-colour copy of the game's ``RGB/`` over an ``Index8/`` palette c
 ``-v`` lists the file each texture was read from. A texture not found is a warning, and its
 mesh is drawn untextured; a model with nothing to draw is a warning too (the picture is still
 written). ``--lod N`` on a model without level ``N`` fails that file, naming the levels it has.
+``--levels-sheet`` draws every level of detail side by side in one picture (each ``--size``,
+most detailed first, labelled with its triangles), after the model they were made from where
+``--source MODEL`` (SOD or glTF) names it.
 """
 
 from __future__ import annotations
@@ -41,6 +44,9 @@ class RenderOptions:
     overlays: bool = False
     labels: bool = False
     verbose: bool = False
+    levels_sheet: bool = False
+    source: str | None = None
+    """With ``levels_sheet``: the model (SOD or glTF) the levels were made from, drawn first."""
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -76,6 +82,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="name the hardpoints, show their facing, mark sprites and emitters")
     parser.add_argument("--no-hardpoints", action="store_true", help="do not mark the hardpoints")
     parser.add_argument("-v", "--verbose", action="store_true", help="say which .tga file each texture was read from")
+    parser.add_argument("--levels-sheet", action="store_true",
+                        help="one picture of every level of detail side by side, most detailed first, each --size")
+    parser.add_argument("--source", metavar="MODEL",
+                        help="with --levels-sheet: the model (SOD, .glb or .gltf) the levels were made from, drawn first")
     add_lod_arguments(parser)
     add_batch_arguments(parser, outputs=SUFFIX)
 
@@ -90,6 +100,8 @@ def render_file(task: Task) -> WithWarnings:
     sod = load(task.path)
     require_level(sod, options.lod)
     folder = TextureFolder(options.textures) if options.textures else None
+    if options.levels_sheet:
+        return _sheet(task, sod, folder)
     scene = collect(sod, lod=options.lod, overlays=options.overlays, textures=folder)
     picture = render(sod, size=options.size, view=View(options.azimuth, options.elevation),
                      wireframe=options.wireframe, hardpoints=options.hardpoints, labels=options.labels, scene=scene)
@@ -105,6 +117,30 @@ def render_file(task: Task) -> WithWarnings:
     return WithWarnings(line, tuple(warnings))
 
 
+def _sheet(task: Task, sod, folder) -> WithWarnings:
+    """The levels sheet of one file (``--levels-sheet``)."""
+    from ...preview.render import View, encode, levels_sheet
+    from ...semantics.scene import lod_levels
+
+    options: RenderOptions = task.options
+    assert task.output is not None, "the runner plans an output for every file"
+    source = None
+    if options.source is not None:
+        if Path(options.source).suffix.lower() in (".glb", ".gltf"):
+            from ...gltf import load_gltf
+
+            source = load_gltf(options.source).sod
+        else:
+            source = load(options.source)
+    width, height = options.size
+    picture = levels_sheet(sod, source=source, size=options.size, view=View(options.azimuth, options.elevation),
+                           textures=folder, hardpoints=options.hardpoints)
+    write_output(task, encode(picture, task.output.suffix))
+    panels = len(lod_levels(sod)) or 1
+    return WithWarnings(f"{task.path} -> {task.output} ({picture.width}x{picture.height}, "
+                        f"{count(panels + (source is not None), 'panel')})", ())
+
+
 def run(args: argparse.Namespace) -> int:
     """Render every input; exit status 1 when any failed, 2 for a bad command line."""
     from ...preview.render import DEFAULT_VIEW, PICTURE_FORMATS
@@ -118,8 +154,14 @@ def run(args: argparse.Namespace) -> int:
         if not Path(folder).is_dir():
             print(f"sod render: --textures {folder}: not a folder", file=sys.stderr)
             return EXIT_USAGE
+    if args.source is not None and not args.levels_sheet:
+        print("sod render: --source goes with --levels-sheet", file=sys.stderr)
+        return EXIT_USAGE
+    if args.source is not None and not Path(args.source).is_file():
+        print(f"sod render: --source {args.source}: no such file", file=sys.stderr)
+        return EXIT_USAGE
     view = args.view or DEFAULT_VIEW
     options = RenderOptions(args.size, view.azimuth, view.elevation, args.wireframe, not args.no_hardpoints,
                             textures=tuple(args.textures), lod=args.lod, overlays=args.overlays, labels=args.labels,
-                            verbose=args.verbose)
+                            verbose=args.verbose, levels_sheet=args.levels_sheet, source=args.source)
     return run_batch("render", args, render_file, options=options, suffix=SUFFIX, writes=PICTURE_FORMATS)
