@@ -261,9 +261,91 @@ def simplify_mesh(mesh: Mesh, target: int, *, locked: np.ndarray | None = None) 
         loose, loose_error = _sloppy_group(positions, triangles, target)
         if 0 < len(loose) < len(result):
             result, error, sloppy = loose, loose_error, True
-    result = _turned_back(positions, result, surface, keys)
+    vertices = np.asarray(mesh.vertices, np.float64).reshape(-1, 3)
+    frozen = np.zeros(len(vertices), bool) if locked is None else locked.copy()
+    placed = _placed(vertices, keys[triangles], keys[result], frozen)
+    moved = placed[keys].astype(np.float32)
+    result = _turned_back(moved, result, surface, keys)
     split = [result[owner[result[:, 0]] == k] for k in range(len(groups))]
-    return _compacted(mesh, pairs, split), error * scale, sloppy
+    return _compacted(mesh, pairs, split, placed.astype(np.float32)), error * scale, sloppy
+
+
+PLACEMENT_REACH = 0.25
+"""How far a kept vertex may move: this share of the distance to the farthest source vertex it
+stands for."""
+PLACEMENT_ALIKE = 0.9
+"""The least cosine between the normals of a source vertex and the kept vertex it stands with."""
+PLACEMENT_DAMPING = 1e-3
+"""How strongly a kept vertex is held at its place against the quadric's optimum (a share of
+the quadric's mean eigenvalue): enough to keep a flat region's vertices where they are."""
+
+
+def _placed(vertices: np.ndarray, source: np.ndarray, result: np.ndarray, frozen: np.ndarray) -> np.ndarray:
+    """The SOD vertices with each kept vertex of ``result`` moved to where the planes of the
+    source faces it stands for meet best (the quadric error metric's optimum, as Garland and
+    Heckbert place a collapsed vertex). The faces it stands for are those around the source
+    vertices nearest to it. The simplifier keeps vertices where they were; this moves them
+    back onto the surface they replace. Vertices ``frozen`` (shared with another mesh), on an
+    open border of the result, or of a seam (keyed by position, so every copy moves alike)
+    where the system is singular stay."""
+    from .quality import nearest_vertices
+
+    kept = np.unique(result)
+    if not len(kept) or not len(source):
+        return vertices
+    a, b, c = (vertices[source[:, k]] for k in range(3))
+    n = np.cross(b - a, c - a)
+    area = np.linalg.norm(n, axis=1)
+    good = area > 0
+    unit = np.zeros_like(n)
+    unit[good] = n[good] / area[good, None]
+    d = -np.einsum("ij,ij->i", unit, a)
+    # the plane quadric of each face, weighted by area, summed at its corners
+    q_a = np.einsum("i,ij,ik->ijk", area, unit, unit)
+    q_b = (area * d)[:, None] * unit
+    per_a = np.zeros((len(vertices), 3, 3))
+    per_b = np.zeros((len(vertices), 3))
+    for k in range(3):
+        np.add.at(per_a, source[:, k], q_a)
+        np.add.at(per_b, source[:, k], q_b)
+    used = np.unique(source)
+    # each source vertex stands with its nearest kept vertex (points as degenerate triangles)
+    owner = kept[nearest_vertices(vertices[used], vertices[kept])]
+    # ... and of its side of the surface: a source vertex whose normal turns from the kept
+    # vertex's (the other side of a thin part, nearer than its own side) stands for nothing
+    normal = np.zeros((len(vertices), 3))
+    for k in range(3):
+        np.add.at(normal, source[:, k], n)
+    normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
+    alike = np.einsum("ij,ij->i", normal[used], normal[owner]) > PLACEMENT_ALIKE
+    used, owner = used[alike], owner[alike]
+    total_a = np.zeros((len(vertices), 3, 3))
+    total_b = np.zeros((len(vertices), 3))
+    np.add.at(total_a, owner, per_a[used])
+    np.add.at(total_b, owner, per_b[used])
+    edges = np.sort(np.concatenate([result[:, [0, 1]], result[:, [1, 2]], result[:, [2, 0]]]), axis=1)
+    pairs, uses = np.unique(edges, axis=0, return_counts=True)
+    border = np.zeros(len(vertices), bool)
+    border[pairs[uses == 1].reshape(-1)] = True
+    movable = kept[~frozen[kept] & ~border[kept]]
+    out = vertices.copy()
+    if not len(movable):
+        return out
+    A, B, x0 = total_a[movable], total_b[movable], vertices[movable]
+    damping = PLACEMENT_DAMPING * np.trace(A, axis1=1, axis2=2) / 3
+    system = A + damping[:, None, None] * np.eye(3)
+    ok = np.abs(np.linalg.det(system)) > 1e-18
+    solved = np.linalg.solve(system[ok], (-B[ok] + damping[ok, None] * x0[ok])[:, :, None])[:, :, 0]
+    # never further than the farthest source vertex it stands for: the optimum of a quadric
+    # of nearly parallel planes lies anywhere along them
+    reach = np.zeros(len(vertices))
+    np.maximum.at(reach, owner, np.linalg.norm(vertices[used] - vertices[owner], axis=1))
+    step = solved - x0[ok]
+    length = np.linalg.norm(step, axis=1)
+    limit = PLACEMENT_REACH * reach[movable[ok]]
+    step *= np.minimum(1.0, limit / np.maximum(length, 1e-300))[:, None]
+    out[movable[ok]] = x0[ok] + step
+    return out
 
 
 SLACK = 1.1
@@ -294,15 +376,17 @@ def _turned_back(positions: np.ndarray, result: np.ndarray, surface: np.ndarray,
     return out
 
 
-def _compacted(mesh: Mesh, pairs: np.ndarray, groups: list[np.ndarray]) -> Mesh:
-    """A copy of ``mesh`` holding only the vertices and texcoords ``groups`` use."""
+def _compacted(mesh: Mesh, pairs: np.ndarray, groups: list[np.ndarray], vertices: np.ndarray | None = None) -> Mesh:
+    """A copy of ``mesh`` holding only the vertices and texcoords ``groups`` use (the
+    positions of ``vertices`` where given, by SOD vertex)."""
     used = np.unique(np.concatenate([g.reshape(-1) for g in groups])) if groups else np.zeros(0, np.int64)
     positions, pos_back = np.unique(pairs[used, 0], return_inverse=True)
     texcoords, uv_back = np.unique(pairs[used, 1], return_inverse=True)
     remap = np.zeros(len(pairs), np.int64)
     remap[used] = np.arange(len(used))
     out = copy.copy(mesh)
-    out.vertices = np.asarray(mesh.vertices, np.float32).reshape(-1, 3)[positions].copy()
+    source = np.asarray(mesh.vertices if vertices is None else vertices, np.float32).reshape(-1, 3)
+    out.vertices = source[positions].copy()
     texcoords_in = np.asarray(mesh.texcoords, np.float32).reshape(-1, 2)
     out.texcoords = texcoords_in[texcoords].copy() if len(texcoords_in) else np.zeros((0, 2), np.float32)
     new_groups = []

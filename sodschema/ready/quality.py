@@ -17,7 +17,7 @@ import numpy as np
 from ..format.model import Sod
 from ..semantics.scene import LodChoice, game_view, mesh_groups, node_mesh, world_matrices
 
-__all__ = ["SurfaceError", "closest_distances", "nearest_on_surface", "surface_error", "surface_samples",
+__all__ = ["SurfaceError", "closest_distances", "nearest_on_surface", "nearest_vertices", "surface_error", "surface_samples",
            "world_triangles"]
 
 
@@ -122,6 +122,13 @@ def nearest_on_surface(points: np.ndarray, positions: np.ndarray,
     n = np.cross(b - a, c - a)
     length = np.linalg.norm(n, axis=1, keepdims=True)
     return on, np.where(length > 0, n / np.maximum(length, 1e-300), 0.0)
+
+
+def nearest_vertices(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """The index of each point's nearest vertex (the grid search of :func:`closest_distances`,
+    each vertex a triangle of one point)."""
+    index = np.arange(len(vertices))
+    return _nearest(points, vertices, np.stack([index, index, index], axis=1))[1]
 
 
 def _nearest(points: np.ndarray, positions: np.ndarray, triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
