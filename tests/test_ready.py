@@ -147,6 +147,18 @@ def test_the_command_writes_the_folder_and_prints_the_levels_and_the_check(tmp_p
     assert "sod ready: 0 errors" in err
 
 
+def test_files_already_in_the_folder_are_replaced_only_with_force(tmp_path):
+    root = _corpus()
+    model = root / "gltf" / "CesiumMan.glb"
+    make_ready(model, tmp_path, game="armada2")
+    before = (tmp_path / "SOD" / "CesiumMan.sod").read_bytes()
+    with pytest.raises(SodError, match="already in"):
+        make_ready(model, tmp_path, game="armada1")
+    assert (tmp_path / "SOD" / "CesiumMan.sod").read_bytes() == before  # nothing written
+    make_ready(model, tmp_path, game="armada1", force=True)
+    assert sodschema.load(tmp_path / "SOD" / "CesiumMan.sod").version == "1.8"
+
+
 def test_the_command_refuses_a_bad_option_value(tmp_path, capsys):
     root = _corpus()
     status = main(["ready", str(root / "gltf" / "Duck.glb"), "--game", "armada1", "-o", str(tmp_path), "--levels", "0"])

@@ -32,6 +32,7 @@ __all__ = [
     "distant_copies",
     "game_size",
     "open_picture",
+    "planned_textures",
     "tga_bytes",
     "write_textures",
 ]
@@ -130,6 +131,19 @@ def tga_bytes(image: Any) -> bytes:
     return buffer.getvalue()
 
 
+def planned_textures(folder: PathLike, pictures: list[Picture]) -> list[Path]:
+    """The files :func:`write_textures` writes for ``pictures`` in ``folder``."""
+    out = []
+    for picture in pictures:
+        out.append(Path(folder) / f"{picture.name}.tga")
+        size, level = picture.image.size, 1
+        while level <= DISTANT_COPIES and min(size) // 2 >= SMALLEST_COPY:
+            size = (size[0] // 2, size[1] // 2)
+            out.append(Path(folder) / f"{picture.name}.{level}")
+            level += 1
+    return out
+
+
 def write_textures(folder: PathLike, pictures: list[Picture]) -> list[Path]:
     """Write each picture as ``NAME.tga`` with its distant copies ``NAME.1`` ... in ``folder``
     (made if missing; each file written whole or not at all); the paths written.
@@ -142,7 +156,7 @@ def write_textures(folder: PathLike, pictures: list[Picture]) -> list[Path]:
     for picture in pictures:
         try:
             base = path_inside(out, f"{picture.name}.tga")
-        except ValueError as exc:
+        except OSError as exc:
             raise SodError(f"texture {picture.name!r}: not a file name the texture folder can hold ({exc})") from exc
         planned.append((base, tga_bytes(picture.image)))
         for level, copy in enumerate(distant_copies(picture.image), start=1):

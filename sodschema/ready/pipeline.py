@@ -33,7 +33,7 @@ from ..game.textures import TextureFolder
 from ..semantics.scene import mesh_groups, texture_names
 from ..semantics.validate import Finding
 from .levels import Levels, make_levels
-from .pictures import Picture, colour_picture, open_picture, resized, write_textures
+from .pictures import Picture, colour_picture, open_picture, planned_textures, resized, write_textures
 
 __all__ = [
     "GAMES",
@@ -199,15 +199,17 @@ def _safe_texture_names(sod: Sod) -> list[str]:
 def make_ready(model: PathLike, folder: PathLike, *, game: str = "armada1", triangles: int | None = None,
                levels: int | None = None, texture_size: int | None = None, name: str | None = None,
                textures: Sequence[PathLike] = (), like: PathLike | None = None, odf: Sequence[PathLike] = (),
-               atlas: bool = False, progress: Progress | None = None) -> Ready:
+               progress: Progress | None = None, force: bool = False) -> Ready:
     """Make ``model`` game-ready in the mod folder ``folder``: the game's version, levels of
     detail within its budget (``triangles`` in the most detailed of ``levels``), its textures
     at most ``texture_size``, and with ``like`` (a stock SOD, its ODF read from the ``odf``
     places) the stock ship's hardpoints and an ODF including the stock one. Every file is
-    written whole (atomically) after all stages have run.
+    written whole (atomically) after all stages have run; a file already in the folder is
+    replaced only with ``force`` (else nothing is written).
 
     Raises:
-        SodError: an unknown game, a bad option value, or a model that does not read.
+        SodError: an unknown game, a bad option value, a model that does not read, or files
+            already in the folder (without ``force``).
     """
     if game not in GAMES:
         raise SodError(f"--game {game!r}: one of {', '.join(GAMES)}")
@@ -244,13 +246,18 @@ def make_ready(model: PathLike, folder: PathLike, *, game: str = "armada1", tria
     if ready_sod is sod:
         ready_sod = copy.deepcopy(sod)
     notes.extend(_safe_texture_names(ready_sod))
-    if atlas:
-        raise SodError("--atlas: the texture atlas is not made yet")
     pictures, texture_notes = timed("textures", lambda: game_textures(ready_sod, images, limit))
     notes.extend(texture_notes)
     data = timed("build", lambda: build(ready_sod))
     out = Path(folder)
     sod_path = out / "SOD" / f"{stem}.sod"
+
+    odf_target = out / "ODF" / f"{stem}.odf" if odf_text is not None else None
+    planned = [sod_path, *planned_textures(out / "Textures" / "RGB", pictures), *([odf_target] if odf_target else [])]
+    there = [str(p) for p in planned if p.exists()]
+    if there and not force:
+        raise SodError(f"{count(len(there), 'file')} already in {out} (--force replaces them): "
+                       + ", ".join(there[:4]) + (" ..." if len(there) > 4 else ""))
 
     def write() -> tuple[list[Path], Path | None]:
         sod_path.parent.mkdir(parents=True, exist_ok=True)

@@ -1,7 +1,7 @@
 """``sod ready``: a detailed model (glTF or SOD) made game-ready in one command.
 
 ``sod ready MODEL --game armada1|armada2 -o MODDIR [--triangles N] [--levels N] [--texture-size N]
-[--atlas] [--like STOCK.sod] [--odf PLACE]... [--name NAME] [--textures DIR]... [--base DIR]... [-v]``
+[--like STOCK.sod] [--odf PLACE]... [--name NAME] [--textures DIR]... [--base DIR]... [--force] [-v]``
 
 Writes the mod folder (``SOD/NAME.sod``, ``Textures/RGB/NAME.tga`` with its distant copies,
 ``ODF/NAME.odf`` with ``--like``) as :func:`sodschema.ready.pipeline.make_ready` makes it, prints
@@ -9,7 +9,8 @@ what it made (each level's triangles and geometric error, the textures, with ``-
 note, the CPU time of each stage), then checks the folder as ``sod check`` would
 (:func:`sodschema.ready.pipeline.check_folder`: ``--textures`` and ``--base`` as there, the ODF
 against ``--odf``) and prints the findings. On a terminal, a stage still running after a
-second is said on stderr. ``docs/ready.md`` describes each stage.
+second is said on stderr. Files already in the folder are replaced only with ``--force``.
+``docs/ready.md`` describes each stage.
 
 Exit status: 1 when a finding is an error or the model cannot be made ready, 0 otherwise; 2
 for a bad command line.
@@ -45,8 +46,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--levels", type=int, metavar="N", help="levels of detail, each about half the one above")
     parser.add_argument("--texture-size", type=int, metavar="N",
                         help="the longest side of a texture (a power of two at most N)")
-    parser.add_argument("--atlas", action="store_true",
-                        help="pack the textures into one (where the model has more than 4)")
     parser.add_argument("--like", metavar="STOCK.sod",
                         help="take the hardpoints, damage points and emitters of this stock ship; its ODF is "
                              "read from the --odf places")
@@ -57,6 +56,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="texture folders: a SOD model's pictures, and the check's (repeatable)")
     parser.add_argument("--base", action="append", default=[], metavar="DIR",
                         help="the base game's SOD files for the check (lighting materials; repeatable)")
+    parser.add_argument("--force", action="store_true", help="replace files already in the mod folder")
     parser.add_argument("-v", "--verbose", action="store_true", help="print every note")
 
 
@@ -101,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         ready = make_ready(args.model, args.output, game=args.game, triangles=args.triangles, levels=args.levels,
                            texture_size=args.texture_size, name=args.name, textures=args.textures, like=args.like,
-                           odf=args.odf, atlas=args.atlas, progress=progress)
+                           odf=args.odf, progress=progress, force=args.force)
         progress("check")
         found = check_folder(ready, textures=args.textures, base=args.base, odf=args.odf)
     except (SodError, OSError) as exc:
