@@ -123,7 +123,10 @@ def _unified(mesh: Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
     faces = [np.asarray(g.faces, np.int64).reshape(-1, 3, 2) for g in groups]
     corners = (np.concatenate([np.concatenate([f.reshape(-1, 2), np.full((3 * len(f), 1), k)], axis=1)
                                for k, f in enumerate(faces)]) if faces else np.zeros((0, 3), np.int64))
-    triples, inverse = np.unique(corners, axis=0, return_inverse=True)
+    span = corners.max(axis=0) + 1 if len(corners) else np.ones(3, np.int64)
+    packed = (corners[:, 0] * span[1] + corners[:, 1]) * span[2] + corners[:, 2]  # one number per triple
+    _, first, inverse = np.unique(packed, return_index=True, return_inverse=True)
+    triples = corners[first]
     inverse = inverse.reshape(-1)
     pairs = triples[:, :2]
     vertices = np.asarray(mesh.vertices, np.float32).reshape(-1, 3)

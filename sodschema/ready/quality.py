@@ -125,10 +125,50 @@ def nearest_on_surface(points: np.ndarray, positions: np.ndarray,
 
 
 def nearest_vertices(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
-    """The index of each point's nearest vertex (the grid search of :func:`closest_distances`,
-    each vertex a triangle of one point)."""
-    index = np.arange(len(vertices))
-    return _nearest(points, vertices, np.stack([index, index, index], axis=1))[1]
+    """The index of each point's nearest vertex: the vertices binned in a uniform grid (about
+    2 a cell), each cell's points searching rings of cells around it until no cell further out
+    can hold a nearer vertex."""
+    points, vertices = np.asarray(points, np.float64), np.asarray(vertices, np.float64)
+    if not len(vertices) or not len(points):
+        return np.zeros(len(points), np.int64)
+    lo = np.minimum(vertices.min(axis=0), points.min(axis=0))
+    span = np.maximum(np.maximum(vertices.max(axis=0), points.max(axis=0)) - lo, 1e-12)
+    size = max(float(np.prod(span) / max(1.0, len(vertices) / 2)) ** (1 / 3), float(span.max()) / 256, 1e-12)
+    shape = np.maximum(1, np.ceil(span / size).astype(np.int64))
+    home = np.clip(((vertices - lo) / size).astype(np.int64), 0, shape - 1)
+    grid: dict[tuple[int, int, int], list[int]] = {}
+    for i, cell in enumerate(map(tuple, home)):
+        grid.setdefault(cell, []).append(i)
+    bins = {key: np.array(value) for key, value in grid.items()}
+    best = np.full(len(points), np.inf)
+    which = np.zeros(len(points), np.int64)
+    cell_of = np.clip(((points - lo) / size).astype(np.int64), 0, shape - 1)
+    keys, members = np.unique(cell_of, axis=0, return_inverse=True)
+    members = members.reshape(-1)
+    order = np.argsort(members, kind="stable")
+    starts = np.searchsorted(members[order], np.arange(len(keys) + 1))
+    for k, cell in enumerate(keys):
+        chosen = order[starts[k]:starts[k + 1]]
+        ring = 0
+        while len(chosen):
+            found = [bins[(x, y, z)]
+                     for x in range(cell[0] - ring, cell[0] + ring + 1)
+                     for y in range(cell[1] - ring, cell[1] + ring + 1)
+                     for z in range(cell[2] - ring, cell[2] + ring + 1)
+                     if max(abs(x - cell[0]), abs(y - cell[1]), abs(z - cell[2])) == ring and (x, y, z) in bins]
+            if found:
+                candidates = np.concatenate(found)
+                d = np.linalg.norm(points[chosen][:, None, :] - vertices[candidates][None, :, :], axis=2)
+                at = d.argmin(axis=1)
+                near = d[np.arange(len(chosen)), at]
+                better = near < best[chosen]
+                best[chosen[better]] = near[better]
+                which[chosen[better]] = candidates[at[better]]
+            if ring > int(shape.max()):
+                break
+            chosen = chosen[best[chosen] > ring * size]
+            ring += 1
+    return which
 
 
 def _nearest(points: np.ndarray, positions: np.ndarray, triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
