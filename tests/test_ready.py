@@ -287,6 +287,7 @@ def ready_ship(ship, tmp_path_factory):
     return make_ready(ship, tmp_path_factory.mktemp("mod"), game="armada1")
 
 
+@pytest.mark.slow  # the 184,000-triangle ship: about a minute of CPU
 def test_the_generated_ship_is_brought_within_the_budget_level_by_level(ship, ready_ship):
     source = sodschema.gltf.load_gltf(ship, version="1.8").sod
     assert sum(triangle_count(n.mesh) for n in source.nodes if n.mesh is not None) == 184_000
@@ -310,6 +311,7 @@ def _outward(positions: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     return np.einsum("ij,ij->i", np.cross(b - a, c - a), centres - ring) > 0
 
 
+@pytest.mark.slow  # the 184,000-triangle ship: about a minute of CPU
 def test_the_levels_keep_the_uv_seam_the_material_border_and_every_face_turned_out(ship, ready_ship):
     sod = sodschema.load(ready_ship.sod_path)
     source = world_triangles(sodschema.gltf.load_gltf(ship, version="1.8").sod)
@@ -340,6 +342,7 @@ def test_the_levels_keep_the_uv_seam_the_material_border_and_every_face_turned_o
         assert np.median(closest_distances(centres[:200], *source)) < 0.1
 
 
+@pytest.mark.slow  # the 184,000-triangle ship: about a minute of CPU
 def test_the_level_error_is_measured_on_both_surfaces(ship, ready_ship):
     sod = sodschema.load(ready_ship.sod_path)
     source = world_triangles(sodschema.gltf.load_gltf(ship, version="1.8").sod)
@@ -437,6 +440,7 @@ def test_the_stock_odf_is_found_and_its_builders_named():
     assert built_by
 
 
+@pytest.mark.slow  # the 184,000-triangle ship: about a minute of CPU
 def test_the_levels_sheet_draws_the_source_and_each_level_side_by_side(ready_ship, ship, tmp_path):
     out = tmp_path / "sheet.png"
     status = main(["render", str(ready_ship.sod_path), "--levels-sheet", "--source", str(ship), "--size", "200x150",
@@ -452,3 +456,84 @@ def test_the_levels_sheet_draws_the_source_and_each_level_side_by_side(ready_shi
     assert np.abs(panels[0] - panels[3]).sum() > 0  # the coarsest level is not the source
     status = main(["render", str(ready_ship.sod_path), "--source", str(ship), "-o", str(tmp_path / "x.png")])
     assert status == 2
+
+
+# --------------------------------------------------------------------------------------------
+# the atlas
+
+
+COLOURS = [(200, 30, 30), (30, 200, 30), (30, 30, 200), (200, 200, 30), (200, 30, 200), (30, 200, 200)]
+
+
+def boxes_glb() -> bytes:
+    """Six boxes side by side as a GLB, each with a texture of its own of one colour."""
+    from PIL import Image
+
+    corners = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], np.float32)
+    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    positions, uvs, indices = [], [], []
+    for a, b, c, d in quads:  # each face its own four corners, UVs over the whole picture
+        base = len(positions)
+        positions += [corners[a], corners[b], corners[c], corners[d]]
+        uvs += [(0, 0), (1, 0), (1, 1), (0, 1)]
+        indices += [base, base + 1, base + 2, base, base + 2, base + 3]
+    positions = np.array(positions, np.float32)
+    uvs = np.array(uvs, np.float32)
+    indices = np.array(indices, np.uint32)
+    binary, views, accessors, meshes, nodes, materials, textures, images = b"", [], [], [], [], [], [], []
+
+    def add(data: bytes) -> int:
+        nonlocal binary
+        views.append({"buffer": 0, "byteOffset": len(binary), "byteLength": len(data)})
+        binary += data + b"\0" * (-len(data) % 4)
+        return len(views) - 1
+
+    for k, colour in enumerate(COLOURS):
+        moved = positions + np.array([2.0 * k, 0, 0], np.float32)
+        accessors.append({"bufferView": add(moved.tobytes()), "componentType": 5126, "count": len(moved),
+                          "type": "VEC3", "min": moved.min(axis=0).tolist(), "max": moved.max(axis=0).tolist()})
+        accessors.append({"bufferView": add(uvs.tobytes()), "componentType": 5126, "count": len(uvs), "type": "VEC2"})
+        accessors.append({"bufferView": add(indices.tobytes()), "componentType": 5125, "count": len(indices),
+                          "type": "SCALAR"})
+        picture = io.BytesIO()
+        Image.new("RGB", (64, 64), colour).save(picture, format="PNG")
+        images.append({"bufferView": add(picture.getvalue()), "mimeType": "image/png", "name": f"paint{k}"})
+        textures.append({"source": k})
+        materials.append({"name": f"coat{k}", "pbrMetallicRoughness": {"baseColorTexture": {"index": k}}})
+        meshes.append({"primitives": [{"attributes": {"POSITION": 3 * k, "TEXCOORD_0": 3 * k + 1},
+                                       "indices": 3 * k + 2, "material": k}]})
+        nodes.append({"mesh": k, "name": f"box{k}"})
+    doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": list(range(len(nodes)))}], "nodes": nodes,
+           "meshes": meshes, "materials": materials, "textures": textures, "images": images,
+           "buffers": [{"byteLength": len(binary)}], "bufferViews": views, "accessors": accessors}
+    return join(doc, binary)
+
+
+def test_the_atlas_bakes_many_textures_into_one(tmp_path):
+    from PIL import Image
+
+    model = tmp_path / "boxes.glb"
+    model.write_bytes(boxes_glb())
+    ready = make_ready(model, tmp_path / "mod", game="armada1", atlas=True)
+    sod = sodschema.load(ready.sod_path)
+    named = {t for n in sod.nodes if n.mesh is not None for _, t in texture_names(n.mesh)}
+    assert named == {"boxes_atlas"}
+    folder = tmp_path / "mod" / "Textures" / "RGB"
+    assert sorted(p.name for p in folder.iterdir()) == ["boxes_atlas.1", "boxes_atlas.2", "boxes_atlas.3",
+                                                         "boxes_atlas.4", "boxes_atlas.tga"]
+    _assert_textures(folder, 256)
+    with Image.open(folder / "boxes_atlas.tga") as picture:
+        atlas = np.asarray(picture.convert("RGB")).astype(int)
+    for node in sod.nodes:
+        if node.mesh is None:
+            continue
+        k = int(node.name[len("box"):].split("_")[0])
+        uv = np.asarray(node.mesh.texcoords)
+        for group in node.mesh.vertex_lighting_groups:
+            for face in np.asarray(group.faces).reshape(-1, 3, 2):
+                centre = uv[face[:, 1]].mean(axis=0)
+                texel = atlas[int(centre[1] * 256), int(centre[0] * 256)]
+                assert np.abs(texel - COLOURS[k]).max() <= 2, (node.name, texel)  # each face its own picture
+    assert _errors(check_folder(ready)) == []
+    single = make_ready(model, tmp_path / "plain", game="armada1")
+    assert len({t for n in single.sod.nodes if n.mesh is not None for _, t in texture_names(n.mesh)}) == 6

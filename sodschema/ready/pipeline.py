@@ -199,11 +199,12 @@ def _safe_texture_names(sod: Sod) -> list[str]:
 def make_ready(model: PathLike, folder: PathLike, *, game: str = "armada1", triangles: int | None = None,
                levels: int | None = None, texture_size: int | None = None, name: str | None = None,
                textures: Sequence[PathLike] = (), like: PathLike | None = None, odf: Sequence[PathLike] = (),
-               progress: Progress | None = None, force: bool = False) -> Ready:
+               atlas: bool = False, progress: Progress | None = None, force: bool = False) -> Ready:
     """Make ``model`` game-ready in the mod folder ``folder``: the game's version, levels of
     detail within its budget (``triangles`` in the most detailed of ``levels``), its textures
     at most ``texture_size``, and with ``like`` (a stock SOD, its ODF read from the ``odf``
-    places) the stock ship's hardpoints and an ODF including the stock one. Every file is
+    places) the stock ship's hardpoints and an ODF including the stock one; with ``atlas``, the
+    textures of a model of more than 4 baked into one (:mod:`sodschema.ready.atlas`). Every file is
     written whole (atomically) after all stages have run; a file already in the folder is
     replaced only with ``force`` (else nothing is written).
 
@@ -246,6 +247,11 @@ def make_ready(model: PathLike, folder: PathLike, *, game: str = "armada1", tria
     if ready_sod is sod:
         ready_sod = copy.deepcopy(sod)
     notes.extend(_safe_texture_names(ready_sod))
+    if atlas:
+        from .atlas import pack_atlas
+
+        ready_sod, images, atlas_notes = timed("atlas", lambda: pack_atlas(ready_sod, images, limit, stem))
+        notes.extend(atlas_notes)
     pictures, texture_notes = timed("textures", lambda: game_textures(ready_sod, images, limit))
     notes.extend(texture_notes)
     data = timed("build", lambda: build(ready_sod))

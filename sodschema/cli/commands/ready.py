@@ -1,7 +1,7 @@
 """``sod ready``: a detailed model (glTF or SOD) made game-ready in one command.
 
 ``sod ready MODEL --game armada1|armada2 -o MODDIR [--triangles N] [--levels N] [--texture-size N]
-[--like STOCK.sod] [--odf PLACE]... [--name NAME] [--textures DIR]... [--base DIR]... [--force] [-v]``
+[--atlas] [--like STOCK.sod] [--odf PLACE]... [--name NAME] [--textures DIR]... [--base DIR]... [--force] [-v]``
 
 Writes the mod folder (``SOD/NAME.sod``, ``Textures/RGB/NAME.tga`` with its distant copies,
 ``ODF/NAME.odf`` with ``--like``) as :func:`sodschema.ready.pipeline.make_ready` makes it, prints
@@ -46,6 +46,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--levels", type=int, metavar="N", help="levels of detail, each about half the one above")
     parser.add_argument("--texture-size", type=int, metavar="N",
                         help="the longest side of a texture (a power of two at most N)")
+    parser.add_argument("--atlas", action="store_true",
+                        help="bake the textures of a model of more than 4 into one (xatlas lays out the charts)")
     parser.add_argument("--like", metavar="STOCK.sod",
                         help="take the hardpoints, damage points and emitters of this stock ship; its ODF is "
                              "read from the --odf places")
@@ -101,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         ready = make_ready(args.model, args.output, game=args.game, triangles=args.triangles, levels=args.levels,
                            texture_size=args.texture_size, name=args.name, textures=args.textures, like=args.like,
-                           odf=args.odf, progress=progress, force=args.force)
+                           odf=args.odf, atlas=args.atlas, progress=progress, force=args.force)
         progress("check")
         found = check_folder(ready, textures=args.textures, base=args.base, odf=args.odf)
     except (SodError, OSError) as exc:
