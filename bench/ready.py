@@ -122,8 +122,9 @@ def main() -> int:
     parser.add_argument("--quick", action="store_true", help="the shared models only, 500 samples a surface")
     args = parser.parse_args()
     root = Path(os.environ.get("SOD_CORPUS", ""))
-    if not (root / "gltf").is_dir():
-        raise SystemExit("bench/ready.py: set SOD_CORPUS to the corpus folder")
+    if not os.environ.get("SOD_CORPUS") or not (root / "gltf").is_dir():
+        print("bench/ready.py: set SOD_CORPUS to the corpus folder (its gltf/ models are measured)", file=sys.stderr)
+        return 2
     samples = 500 if args.quick else 3000
     models = []
     for path in sorted((root / "gltf").rglob("*")):

@@ -45,6 +45,13 @@ def test_bench_without_a_corpus_says_so():
     assert run.returncode == 2 and "SOD_CORPUS" in run.stderr
 
 
+def test_ready_bench_without_a_corpus_says_so():
+    env = {k: v for k, v in os.environ.items() if k != "SOD_CORPUS"}
+    run = subprocess.run([sys.executable, str(ROOT / "bench" / "ready.py"), "--quick"],
+                         capture_output=True, text=True, cwd=ROOT, env=env, timeout=120)
+    assert run.returncode == 2 and "SOD_CORPUS" in run.stderr
+
+
 def test_sod_info_imports_only_what_it_needs():
     # start-up of `sod info`: no test or export libraries, no other command's module, and of the
     # fast path's generated code only the parse (build and sizeof code is made on first use)
