@@ -10,14 +10,16 @@ from __future__ import annotations
 
 import io
 import json
+import os
 import shutil
 import struct
+import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import corpus_root
+from conftest import corpus_root, missing_tool
 from glb import join
 
 import sodschema
@@ -537,3 +539,77 @@ def test_the_atlas_bakes_many_textures_into_one(tmp_path):
     assert _errors(check_folder(ready)) == []
     single = make_ready(model, tmp_path / "plain", game="armada1")
     assert len({t for n in single.sod.nodes if n.mesh is not None for _, t in texture_names(n.mesh)}) == 6
+
+
+# --------------------------------------------------------------------------------------------
+# a ship made in Blender
+
+
+BLENDER_SHIP = r"""
+import sys
+import bpy
+
+out = sys.argv[sys.argv.index("--") + 1]
+bpy.ops.wm.read_factory_settings(use_empty=True)
+
+
+def painted(name, colour):
+    image = bpy.data.images.new(name, 128, 128)
+    image.pixels = [c for _ in range(128 * 128) for c in colour]
+    image.pack()
+    material = bpy.data.materials.new(name)
+    material.use_nodes = True
+    texture = material.node_tree.nodes.new("ShaderNodeTexImage")
+    texture.image = image
+    shader = material.node_tree.nodes["Principled BSDF"]
+    material.node_tree.links.new(texture.outputs["Color"], shader.inputs["Base Color"])
+    return material
+
+
+bpy.ops.mesh.primitive_uv_sphere_add(segments=96, ring_count=48, location=(0, 0, 0))
+hull = bpy.context.active_object
+hull.name = "hull"
+hull.scale = (1.0, 3.0, 0.6)
+hull.data.materials.append(painted("hullpaint", (0.6, 0.6, 0.7, 1.0)))
+bpy.ops.mesh.primitive_cylinder_add(vertices=128, radius=2.5, depth=0.2, location=(0, 2.0, 0.7))
+saucer = bpy.context.active_object
+saucer.name = "saucer"
+saucer.data.materials.append(painted("saucerpaint", (0.8, 0.8, 0.8, 1.0)))
+bpy.ops.object.modifier_add(type="SUBSURF")
+saucer.modifiers[0].levels = 2
+for side in (-1, 1):
+    bpy.ops.mesh.primitive_cylinder_add(vertices=48, radius=0.25, depth=3.0, location=(side * 1.6, -1.5, 0.9),
+                                        rotation=(1.5708, 0, 0))
+    nacelle = bpy.context.active_object
+    nacelle.name = f"nacelle{side + 1}"
+    nacelle.data.materials.append(painted(f"glow{side + 1}", (0.2, 0.4, 1.0, 1.0)))
+bpy.ops.export_scene.gltf(filepath=out, export_format="GLB", export_apply=True)
+"""
+
+
+def test_a_ship_made_in_blender_becomes_a_checked_mod(tmp_path):
+    python = os.environ.get("SOD_BPY_PYTHON") or str(Path(__file__).resolve().parent.parent / ".ci" / "bpy45" / "bin" / "python")
+    if not Path(python).is_file():
+        missing_tool(f"no Blender 4.5 module at {python} (or set SOD_BPY_PYTHON): the Blender ship is not made")
+    root = _corpus()
+    script, model = tmp_path / "ship.py", tmp_path / "blendership.glb"
+    script.write_text(BLENDER_SHIP)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV")}
+    done = subprocess.run([python, str(script), "--", str(model)], capture_output=True, text=True, env=env,
+                          timeout=600, stdin=subprocess.DEVNULL)
+    assert done.returncode == 0 and model.is_file(), done.stderr[-2000:]
+    source = sodschema.gltf.load_gltf(model, version="1.8").sod
+    assert sum(triangle_count(n.mesh) for n in source.nodes if n.mesh is not None) > 10_000
+    archive = root / "archives" / "armada1" / "assets.zfs"
+    ready = make_ready(model, tmp_path / "mod", game="armada1", like=root / "armada1" / "Fbattle.sod", odf=[archive])
+    sod = sodschema.load(ready.sod_path)
+    assert lod_levels(sod) == [0, 1, 2] and _level_triangles(sod, 2) <= 1000
+    materials = {g.lighting_material for n in sod.nodes if n.mesh is not None for g in n.mesh.vertex_lighting_groups}
+    assert {"hullpaint", "saucerpaint"} <= materials  # every part keeps its material at every level
+    for number in (0, 1, 2):
+        shown = {g.lighting_material for i in game_view(sod, lod=number) if sod.nodes[i].mesh is not None
+                 for g in sod.nodes[i].mesh.vertex_lighting_groups if len(g.faces)}
+        assert {"hullpaint", "saucerpaint", "glow0", "glow2"} <= shown, (number, shown)  # no part vanishes
+    _assert_textures(tmp_path / "mod" / "Textures" / "RGB", 256)
+    found = check_folder(ready, textures=[_stock_textures(root)], odf=[archive], base=[root / "armada1"])
+    assert _errors(found) == []
