@@ -87,7 +87,7 @@ def pack_atlas(sod: Sod, images: dict[str, bytes], size: int, name: str) -> tupl
     names = {diffuse_texture(m).lower() for _, m in textured}
     if len(names) <= ATLAS_ABOVE:
         return sod, images, [f"--atlas: {count(len(names), 'texture')}, at most {ATLAS_ABOVE}: no atlas made"]
-    from .levels import _unified  # the (position, texcoord, group) vertices the levels use
+    from .levels import unified_vertices  # the (position, texcoord, group) vertices the levels use
 
     pictures: dict[str, np.ndarray] = {}
     atlas = xatlas.Atlas()
@@ -98,7 +98,7 @@ def pack_atlas(sod: Sod, images: dict[str, bytes], size: int, name: str) -> tupl
             data = images.get(texture)
             picture = open_picture(data) if data is not None else colour_picture(_colour(sod, mesh))
             pictures[texture.lower()] = np.asarray(picture.convert("RGBA"))
-        positions, uv, pairs, owner, groups = _unified(mesh)
+        positions, uv, pairs, owner, groups = unified_vertices(mesh)
         triangles = np.concatenate(groups).astype(np.uint32)
         faces_group = np.concatenate([np.full(len(g), k) for k, g in enumerate(groups)])
         atlas.add_mesh(np.ascontiguousarray(positions, np.float32), triangles)

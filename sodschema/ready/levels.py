@@ -51,6 +51,7 @@ __all__ = [
     "parts_of",
     "shares",
     "simplify_mesh",
+    "unified_vertices",
 ]
 
 FLOOR = 12
@@ -113,7 +114,7 @@ class Levels:
 # geometry of one mesh
 
 
-def _unified(mesh: Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]]:
+def unified_vertices(mesh: Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]]:
     """A mesh's corners as one vertex list over its distinct (position, texcoord, group)
     triples: positions ``(n, 3)``, texcoords ``(n, 2)``, the (position, texcoord) pairs
     ``(n, 2)``, each vertex's group, and each group's triangles ``(k, 3)`` into them. A vertex
@@ -240,7 +241,7 @@ def simplify_mesh(mesh: Mesh, target: int, *, locked: np.ndarray | None = None) 
     ``locked``: a flag per SOD vertex that must stay (shared with another mesh). A mesh at or
     under ``target`` comes back as it is.
 
-    The mesh is simplified as one, its material borders kept as seams (:func:`_unified`), so
+    The mesh is simplified as one, its material borders kept as seams (:func:`unified_vertices`), so
     every triangle stays in its lighting material's group. A mesh whose seams and borders stop
     the simplifier above its share (one where nearly every vertex is on a seam or a border) is
     simplified again by position alone (meshoptimizer's ``simplify_sloppy``, which merges
@@ -252,7 +253,7 @@ def simplify_mesh(mesh: Mesh, target: int, *, locked: np.ndarray | None = None) 
     total = triangle_count(mesh)
     if target >= total or mesh.vertex_lighting_groups is None:
         return mesh, 0.0, False
-    positions, uv, pairs, owner, groups = _unified(mesh)
+    positions, uv, pairs, owner, groups = unified_vertices(mesh)
     keys = pairs[:, 0]
     lock = np.zeros(len(pairs), np.uint8) if locked is None else locked[keys].astype(np.uint8)
     triangles = np.concatenate(groups) if groups else np.zeros((0, 3), np.uint32)
