@@ -223,7 +223,7 @@ types:
         repeat: expr
         repeat-expr: texture_count
         if: "_root.version_bits >= 0x3ff70a3d"
-        doc: "diffuse texture, then the bump map if any"
+        doc: "diffuse texture, then the bump map if any; an untextured mesh has one entry with a null name"
       - id: assimilation_texture
         type: identifier
         if: "_root.version_bits >= 0x3ff5c28f"
@@ -288,7 +288,7 @@ types:
     seq:
       - id: name
         type: identifier
-        doc: "texture base name, no path and no extension"
+        doc: "texture base name, no path and no extension; null means untextured (as the only entry)"
       - id: flags
         type: u4
         doc: "texture flags: 0 for the diffuse texture, 0x200 for a height-map bump texture"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 import sodschema
-from sodschema import LightingMaterial, Mesh, Node, NodeType, Polygon, Sod, VertexLightingGroup
+from sodschema import LightingMaterial, Mesh, Node, NodeType, Polygon, Sod, Texture, VertexLightingGroup
 from test_worked_example import worked_example
 
 
@@ -116,7 +116,9 @@ def test_defaults_are_the_schemas_and_fit_the_version():
     assert old.legacy_table == [] and old.animation_references is None and old.magic == "StarTrekDB"
     mesh = new.nodes[0].mesh
     assert (mesh.texture, mesh.textures, mesh.mesh_flags, mesh.assimilation_texture, mesh.texture_trailer) == (
-        None, [], 0, "", 0)
+        None, [Texture(name="", flags=0)], 0, "", 0)  # untextured at 1.93: one entry, a null name
+    other = Sod(version="1.93", nodes=[Node(node_type=NodeType.MESH, name="y", mesh=Mesh())]).nodes[0].mesh
+    assert other.textures == mesh.textures and other.textures[0] is not mesh.textures[0]  # fresh records
     assert new.lighting_materials[0].extra == 0
     alone = Mesh()  # a record on its own has the reference version's defaults
     assert alone.texture_material == "default" and alone.texture == "" and alone.mesh_flags is None

@@ -100,6 +100,8 @@ BREAKERS: dict[str, tuple[Callable[[Sod], None], str]] = {
     "M204": (lambda s: _faces(s, np.zeros((0, 3, 2))), "nodes[3].mesh"),
     "M205": (lambda s: _set(_node(s, "m_hull").mesh, texture="textures\\hull.tga"), "nodes[3].mesh.texture"),
     "M206": (lambda s: _node(s, "m_hull").mesh.texcoords.__setitem__((1, 0), np.inf), "nodes[3].mesh.texcoords[1]"),
+    "M210": (lambda s: _faces(s, [[[0, 0], [1, 1], [2, 2]], [[2, 0], [1, 1], [2, 2]]]),
+             "nodes[3].mesh.vertex_lighting_groups[0].faces[1]"),
     "L301": (lambda s: _set(_node(s, "m_hull").mesh.vertex_lighting_groups[0], lighting_material="elsewhere"),
              "nodes[3].mesh.vertex_lighting_groups[0].lighting_material"),
     "L302": (lambda s: s.lighting_materials.append(LightingMaterial(name="hull")), "lighting_materials[1].name"),
@@ -142,6 +144,25 @@ def good_10() -> Sod:
     )
 
 
+def good_193() -> Sod:
+    """A small valid 1.93 model: a textured mesh and an untextured one (one entry, a null name)."""
+    def mesh(texture: str) -> Mesh:
+        made = _mesh(textures=[Texture(name=texture, flags=0)])
+        made.texture = None
+        return made
+
+    return Sod(
+        version="1.93", lighting_materials=[LightingMaterial(name="hull")],
+        nodes=[
+            Node(name="root"),
+            Node(name="hardpoints", parent="root"),
+            Node(name="hp01", parent="hardpoints"),
+            Node(node_type=NodeType.MESH, name="m_hull", parent="root", mesh=mesh("hulltex")),
+            Node(node_type=NodeType.MESH, name="m_plain", parent="root", mesh=mesh("")),
+        ],
+    )
+
+
 def _polygon_mesh(sod: Sod) -> Mesh:
     return _node(sod, "m_hull").mesh
 
@@ -153,15 +174,16 @@ OLD_BREAKERS: dict[str, tuple[Callable[[], Sod], Callable[[Sod], None], str]] = 
              "nodes[1].mesh.polygons[1]"),
     "M208": (good_12, lambda s: _set(s.legacy_table[0], first="other"), "legacy_table[0].first"),
     "L303": (good_12, lambda s: _set(_polygon_mesh(s), lighting_material=""), "lighting_materials[0].name"),
+    "M209": (good_193, lambda s: _set(_node(s, "m_plain").mesh, textures=[]), "nodes[4].mesh.textures"),
 }
-"""Codes of the oldest layouts, each broken from a good model of its version."""
+"""Codes of the layouts other than 1.8 (the oldest, 1.93), each broken from a good model of its version."""
 
 
 def test_every_code_has_a_breaker():
     assert set(BREAKERS) | set(OLD_BREAKERS) == set(CODES) and not set(BREAKERS) & set(OLD_BREAKERS)
 
 
-@pytest.mark.parametrize("make", [good, good_12, good_10])
+@pytest.mark.parametrize("make", [good, good_12, good_10, good_193])
 def test_good_model_has_no_findings(make):
     sod = make()
     assert sodschema.parse(sodschema.build(sod)) == sod
@@ -380,7 +402,7 @@ def test_screening_node_matrices_at_once_finds_what_checking_each_finds(rows):
 # the checks the hints state: validate and plausible generation read the same hint
 
 
-def test_reference_index_and_enum_checks_are_the_schemas_hints():
+def test_reference_index_enum_and_length_checks_are_the_schemas_hints():
     from sodschema.format.hints import field_hint
     from sodschema.format.schema import SOD
 
@@ -400,7 +422,7 @@ def test_reference_index_and_enum_checks_are_the_schemas_hints():
         stack.extend(cases.values() if isinstance(cases, dict) else [alt for _, alt in cases])  # Switch, ByVersion
         if isinstance(cases, tuple):
             stack.append(con.default)
-    assert codes == {"H101", "H107", "M201", "M202", "M203", "L301", "A601", "A602",
+    assert codes == {"H101", "H107", "M201", "M202", "M203", "M209", "L301", "A601", "A602",
                      "E501", "E502", "E503", "E504", "E505"}
     assert codes <= set(CODES)
 

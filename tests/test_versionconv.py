@@ -146,9 +146,22 @@ def test_upgrading_to_1_93_makes_a_one_texture_list_and_defaults():
     assert out.lighting_materials[0].extra == 0
     _round(out)
     untextured, _ = convert_version(_model("1.8", mesh=dict(texture="")), "1.93")
-    assert untextured.nodes[1].mesh.textures == []
+    # every 1.93 reader reads at least one entry: an untextured mesh has one, with a null name
+    assert untextured.nodes[1].mesh.textures == [Texture(name="", flags=0)]
+    assert sodschema.parse(sodschema.build(untextured)).nodes[1].mesh.textures == [Texture(name="", flags=0)]
     back, _ = convert_version(untextured, "1.8")
     assert back.nodes[1].mesh.texture == ""
+
+
+def test_a_stored_list_of_no_textures_is_kept_as_stored_and_goes_back_untextured():
+    sod = sodschema.parse(sodschema.build(_model("1.93", mesh=dict(textures=[]))))
+    assert sod.nodes[1].mesh.textures == []  # what the bytes hold (count 0) builds back as it is
+    data = sodschema.build(sod)
+    assert sodschema.build(sodschema.parse(data)) == data
+    same, losses = convert_version(sod, "1.93")
+    assert losses == [] and sodschema.build(same) == data  # a same-version conversion copies it
+    back, losses = convert_version(sod, "1.8")
+    assert losses == [] and back.nodes[1].mesh.texture == ""
 
 
 def test_old_files_get_texture_material_default_and_playback_offset():

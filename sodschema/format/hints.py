@@ -71,7 +71,8 @@ class Hint:
     default: Any = None
     """The value a record made without this field gets, and what version conversion gives a
     field the source version lacks. Immutable: a tuple stands for an array of the field's
-    type or an empty list; a function stands for a value that depends on the version (it is
+    type or a list (an entry of a list of records given as ``(field, value)`` pairs, such as
+    ``(("name", ""),)``: a fresh record of them each time); a function stands for a value that depends on the version (it is
     called with the version name). ``None``: the field has no default (it must be given, or
     it is absent)."""
 

@@ -10,6 +10,7 @@ becomes the format's type (coercion), the default declared beside the field for 
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import enum
 import operator
@@ -176,6 +177,9 @@ def make_default(con: Any, declared: Any, version: str) -> Any:
     while isinstance(inner, ByVersion):
         inner = look_through(inner.choice(version)).inner
     if isinstance(inner, Items):
+        item = look_through(inner.subcon).inner
+        if isinstance(item, Record):  # each entry given as (field, value) pairs: a fresh record of them
+            return [item.cls(**dict(entry)) if isinstance(entry, tuple) else entry for entry in value]
         return list(value)
     if isinstance(inner, BulkArray):
         return _fresh_array(inner, value)
@@ -310,7 +314,7 @@ class Record(Adapter):
         if isinstance(made, np.ndarray):
             return made.copy()
         if isinstance(made, list):
-            return list(made)
+            return [copy.copy(item) if isinstance(item, Model) else item for item in made]  # records are mutable
         return made
 
     def resolve(self, record: Any, version: str, parent: Any = None) -> None:

@@ -268,7 +268,7 @@ class Texture(Model):
 
 # [6.3] 1.93 texture list entry
 TEXTURE = Record(Texture, Struct(
-    "name" / Hinted(IDENTIFIER, min_length=1, texture=True) * "texture base name, no path and no extension",
+    "name" / Hinted(IDENTIFIER, texture=True) * "texture base name, no path and no extension; null means untextured (as the only entry)",
     "flags" / Hinted(Int32ul, values=(0, 0x200), default=0) * "texture flags: 0 for the diffuse texture, 0x200 for a height-map bump texture",
 ))
 
@@ -350,8 +350,9 @@ MESH = Record(Mesh, Struct(
     * "mesh flags: 2 bump map present, 4 diffuse alpha is self-illumination",
     "texture_count" / Guard(since("1.93"), count("textures", Int32ul), "before 1.93")
     * "number of textures: 1, or 2 with a bump map",
-    "textures" / Guard(since("1.93"), Hinted(Items(this.texture_count, TEXTURE), items=(1, 2), default=()), "before 1.93")
-    * "diffuse texture, then the bump map if any",
+    "textures" / Guard(since("1.93"), Hinted(Items(this.texture_count, TEXTURE), items=(1, 2), code="M209",
+                                             default=((("name", ""),),)), "before 1.93")
+    * "diffuse texture, then the bump map if any; an untextured mesh has one entry with a null name",
     "assimilation_texture" / Guard(since("1.92"), Hinted(IDENTIFIER, default="", texture=True), "before 1.92")
     * "texture used once the unit is assimilated, usually null",
     "texture_trailer" / Guard(since("1.91"), Hinted(Int16ul, values=(0,), default=0), "before 1.91")

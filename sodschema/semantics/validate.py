@@ -26,6 +26,8 @@ M205    warning   a texture name with a path separator or an image extension
 M206    error     vertex positions or texture coordinates that are not finite
 M207    warning   a polygon of fewer than three corners (it draws nothing)
 M208    warning   a texture-table entry that is not the texture of its mesh (post-order)
+M209    error     a 1.93 texture list of no entry or of more than two (readers read 1 or 2)
+M210    warning   a degenerate face: a triangle or polygon that repeats a vertex
 L301    warning   a lighting material referenced but not defined in this file
 L302    warning   a lighting material name defined more than once
 L303    warning   a lighting material that is not the one of its mesh (post-order)
@@ -65,9 +67,15 @@ Tolerances and choices, measured on the 207 corpus files (6,967 node matrices):
   files whose byte is 3 are phong there (the old byte is the model plus one, reference 14.4).
 - A null lighting material (``""``) means the default one and is not reported; a null
   texture material likewise. The corpus has no undefined lighting material (L301).
-- The reference, index and enumeration checks (H101, M201 to M203, L301, A601, A602, E501 to
-  E505) are not written here: they are the schema's hints that carry a code
+- The reference, index, enumeration and list-length checks (H101, M201 to M203, M209, L301,
+  A601, A602, E501 to E505) are not written here: they are the schema's hints that carry a code
   (:func:`check_hints`), the same hints plausible generation keeps to.
+- A 1.93 texture list (M209) holds 1 or 2 entries in every real file (71 meshes of the corpus),
+  and the community's readers read the first entry whatever the count says, so a count of 0
+  puts them out of step with the bytes: an error. An untextured mesh has one entry with a null
+  name.
+- A degenerate face (M210) repeats a vertex index, so it draws nothing (no corpus file has
+  one; Blender drops them on import): a warning, one per mesh, naming the first.
 """
 
 from __future__ import annotations
@@ -81,7 +89,7 @@ import numpy as np
 
 from ..format.hints import Hint, Place, hinted_fields
 from ..format.model import ChannelType, Mesh, Sod
-from ..format.primitives import BulkArray, IntEnumField
+from ..format.primitives import BulkArray, IntEnumField, Items, look_through
 from ..format.records import Record
 from .scene import drops_nothing, matrix34, texture_names, triangle_count
 from ..format.schema import SOD
@@ -111,6 +119,8 @@ CODES: dict[str, tuple[str, str]] = {
     "M206": ("error", "non-finite mesh data"),
     "M207": ("warning", "polygon of fewer than three corners"),
     "M208": ("warning", "texture table does not follow the meshes"),
+    "M209": ("error", "texture list of no entry or more than two"),
+    "M210": ("warning", "degenerate face"),
     "L301": ("warning", "lighting material not defined"),
     "L302": ("warning", "lighting material defined twice"),
     "L303": ("warning", "lighting materials do not follow the meshes"),
@@ -274,6 +284,7 @@ def _mesh(sod: Sod, mesh: Mesh, path: str, name: str) -> Iterator[Finding]:
         yield _finding("M207", f"{counted(len(short), 'polygon')} of mesh {name!r} {'has' if len(short) == 1 else 'have'} "
                                f"fewer than three corners (first: polygons[{k}], "
                                f"{counted(len(polygons[k].corners), 'corner')})", f"{path}.polygons[{k}]")
+    yield from _degenerate(mesh, path, name)
     for field, values in (("vertices", mesh.vertices), ("texcoords", mesh.texcoords)):
         if not values.size:
             continue
@@ -286,6 +297,28 @@ def _mesh(sod: Sod, mesh: Mesh, path: str, name: str) -> Iterator[Finding]:
         if why:
             yield _finding("M205", f"texture name {texture!r} of mesh {name!r} {why}: the engine looks up "
                                    "Textures/RGB/<name>.tga by base name", tpath)
+
+
+def _degenerate(mesh: Mesh, path: str, name: str) -> Iterator[Finding]:
+    """M210: faces that repeat a vertex index (corner 0 of each corner pair is the vertex)."""
+    bad: list[tuple[str, int]] = []
+    for g, group in enumerate(mesh.vertex_lighting_groups or []):
+        faces = group.faces
+        if not isinstance(faces, np.ndarray) or faces.ndim != 3 or not len(faces):
+            continue
+        v = faces[:, :, 0]
+        repeat = np.flatnonzero((v[:, 0] == v[:, 1]) | (v[:, 1] == v[:, 2]) | (v[:, 0] == v[:, 2]))
+        bad.extend((f"{path}.vertex_lighting_groups[{g}].faces[{k}]", int(k)) for k in repeat.tolist())
+    for k, polygon in enumerate(mesh.polygons or []):
+        corners = polygon.corners
+        if isinstance(corners, np.ndarray) and corners.ndim == 2 and len(corners) >= 3 \
+                and len(np.unique(corners[:, 0])) < len(corners):
+            bad.append((f"{path}.polygons[{k}]", k))
+    if bad:
+        where = bad[0][0]
+        yield _finding("M210", f"{counted(len(bad), 'face')} of mesh {name!r} {'repeats' if len(bad) == 1 else 'repeat'} "
+                               f"a vertex, so {'it draws' if len(bad) == 1 else 'they draw'} nothing "
+                               f"(first: {where[len(path) + 1:]})", where)
 
 
 def _file_like(name: str) -> str:
@@ -381,7 +414,8 @@ def check_hints(schema: Record, model: Any) -> list[Finding]:
       enclosing ``list`` (null passes where the hint says ``optional`` or ``root``);
     - ``indexes``: every index below the length of the field it indexes (one code each);
     - an enumeration: the stored value means a member in the file's version;
-    - ``values``: the value is one of them (null passes where the hint says ``optional``).
+    - ``values``: the value is one of them (null passes where the hint says ``optional``);
+    - ``items`` on a list of records: it holds that many (fewest, most).
     """
     version = model.__dict__.get("version")
     found: list[Finding] = []
@@ -397,6 +431,12 @@ def check_hints(schema: Record, model: Any) -> list[Finding]:
             found.extend(_indexes(place, name, value, hint, codes, path, con))
         elif isinstance(con, IntEnumField):
             found.extend(_member(place, name, value, con, codes[0], path, version))
+        elif hint.items is not None and isinstance(value, list) \
+                and isinstance(look_through(place.con.field_of[name].con).inner, Items):
+            fewest, most = hint.items
+            if not fewest <= len(value) <= most:
+                found.append(_finding(codes[0], f"{_label(place)} has {counted(len(value), _singular(name))} in its "
+                                                f"{_words(name)}, not {fewest} to {most}", path))
         elif hint.values:
             if not (hint.optional and value == "") and value not in hint.values:
                 found.append(_finding(codes[0], f"{_label(place)} has {_words(name)} {value!r}, not one of: "

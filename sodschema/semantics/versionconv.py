@@ -22,9 +22,11 @@ the diffuse alpha is not self-illumination), a null ``assimilation_texture`` and
 ``texture_trailer = 0``, and a file going to 1.6 or older an empty legacy table.
 
 One change is not a field appearing or vanishing: 1.93 replaced the mesh's ``texture`` with a
-texture list (:data:`TEXTURE_LISTS`). Going to 1.93 the texture becomes a one-entry list (no
-entry for an untextured mesh); going back the first entry's name becomes the texture, and the
-bump map (the second entry) and any non-zero texture flags are losses.
+texture list (:data:`TEXTURE_LISTS`). Going to 1.93 the texture becomes a one-entry list, an
+untextured mesh's entry a null name with flags 0 (the list's declared default: every reader of
+1.93 reads at least one entry, and every real 1.93 mesh has one or two); going back the first
+entry's name becomes the texture, and the bump map (the second entry) and any non-zero texture
+flags are losses. A stored list of no entries goes back as the null texture.
 
 The oldest layouts (1.0 and 1.2, reference section 14) differ in shape, not only in fields; the
 schema still says where each field exists, and these rules say how a value moves:
@@ -111,7 +113,7 @@ from ..format import versions as version_table
 from ..format.versions import MAGICS, REFERENCE_VERSION, VersionSet, version_named
 from ..format.walk import Walker, record_context, root_context, unwrap
 
-__all__ = ["convert_version", "summarise_losses", "DEFAULTS", "TEXTURE_LISTS"]
+__all__ = ["convert_version", "summarise_losses", "texture_list", "DEFAULTS", "TEXTURE_LISTS"]
 
 def _declared_defaults(con: Construct, out: dict[str, Any]) -> dict[str, Any]:
     con = look_through(con).inner
@@ -504,14 +506,7 @@ class _Walk(Walker):
     # 1.93's texture list -------------------------------------------------------------------
 
     def to_list(self, con: Record, listed: str, texture: str) -> list:
-        entry = _items_record(con.field_of[listed].guard)
-        if not texture:
-            return []
-        first = entry.fields[0]  # the entry's name
-        values = {f.name: (texture if f.name == first else default_for(f.con, f.name)) for f in entry.plan}
-        item: Any = object.__new__(entry.cls)
-        item.__dict__.update(values)
-        return [item]
+        return texture_list(con, listed, texture, self.target)
 
     def from_list(self, con: Record, listed: str, textures: list, here: str) -> str:
         if not textures:
@@ -575,6 +570,21 @@ def _exists(con: Record, name: str, version: str, fields: dict | None = None) ->
     ``fields``, where a guard asks another field): every guard around it holds."""
     context = record_context(record_context(root_context(), {"version": version}), fields or {})
     return all(evaluate(g.condition, context) for g in con.field_of[name].guards)
+
+
+def texture_list(con: Record, listed: str, texture: str, version: str) -> list:
+    """The texture list ``listed`` of record ``con`` (:data:`TEXTURE_LISTS`) that holds the
+    single ``texture``: one entry of that name, the others of its fields at their defaults; for
+    an untextured record (a null ``texture``) the list's declared default, one entry with a null
+    name (every reader of 1.93 reads at least one entry)."""
+    if not texture:
+        return default_for(con.field_of[listed].con, listed, version)
+    entry = _items_record(con.field_of[listed].guard)
+    first = entry.fields[0]  # the entry's name
+    values = {f.name: (texture if f.name == first else default_for(f.con, f.name)) for f in entry.plan}
+    item: Any = object.__new__(entry.cls)
+    item.__dict__.update(values)
+    return [item]
 
 
 def _items_record(guard: Guard | None) -> Record:
