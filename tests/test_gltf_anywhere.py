@@ -246,7 +246,9 @@ def test_the_posed_size_and_triangles_are_blenders(measured, name):
     result = load_gltf(path)
     sod = _accepted(result)
     points = _world_vertices(sod)
-    assert len(points) // 3 == triangles
+    # the faces that repeat a vertex (1056 of FoxClassic's, as stored) draw nothing: dropped, with a note
+    dropped = [int(n.split()[0]) for n in result.notes if "that repeat a vertex (they draw nothing) dropped" in n]
+    assert len(points) // 3 == triangles - sum(dropped)
     size = float(np.linalg.norm(high - low))
     assert np.abs(points.min(axis=0) - low).max() <= 1e-4 * size
     assert np.abs(points.max(axis=0) - high).max() <= 1e-4 * size
@@ -399,7 +401,7 @@ def test_a_normal_map_only_where_the_version_has_a_bump_entry(version, bump):
                normalTexture=gl.NormalMaterialTexture(index=normal))
     d.mesh({"positions": TRIANGLE, "uv": TRIANGLE[:, :2], "material": 0})
     d.node("hull", top=True, mesh=0)
-    result = d.load(version=version)
+    result = d.load(version=version, name="plating")
     mesh = _accepted(result).nodes[0].mesh
     assert ("plating_normal" in result.images) == bump
     names = [t.name for t in mesh.textures] if mesh.textures is not None else [mesh.texture]
@@ -512,7 +514,7 @@ def _rgba(opaque: bool) -> bytes:
     (lambda: _encoded(Image.new("RGB", (4, 4), (200, 100, 50)), "WEBP", lossless=True), True, "RGB", (200, 100, 50)),
 ], ids=["png16", "palette", "palette-transparent", "rgba-opaque", "rgba-transparent", "jpeg", "webp"])
 def test_every_image_format_becomes_a_tga_with_alpha_only_where_a_pixel_is_not_opaque(make, webp, bands, pixel, tmp_path):
-    result = _one_image(make(), webp=webp).load()
+    result = _one_image(make(), webp=webp).load(name="pic")
     _accepted(result)
     save_textures(result, tmp_path)
     with Image.open(tmp_path / "pic.tga") as image:
@@ -525,7 +527,7 @@ def test_every_image_format_becomes_a_tga_with_alpha_only_where_a_pixel_is_not_o
 
 
 def test_texture_size_halves_the_picture_until_its_longest_side_fits(tmp_path):
-    result = _one_image(_encoded(Image.new("RGB", (1024, 512), (1, 2, 3)), "PNG")).load()
+    result = _one_image(_encoded(Image.new("RGB", (1024, 512), (1, 2, 3)), "PNG")).load(name="pic")
     assert any("1024 x 512, larger than the game's stock textures" in n for n in result.notes)
     notes = save_textures(result, tmp_path, size=256)
     with Image.open(tmp_path / "pic.tga") as image:
@@ -537,15 +539,15 @@ def test_texture_size_halves_the_picture_until_its_longest_side_fits(tmp_path):
 
 def test_textures_out_never_replaces_a_different_picture_without_force(tmp_path):
     folder = tmp_path / "textures"
-    first = _one_image(_encoded(Image.new("RGB", (4, 4), (1, 2, 3)), "PNG")).load()
+    first = _one_image(_encoded(Image.new("RGB", (4, 4), (1, 2, 3)), "PNG")).load(name="pic")
     save_textures(first, folder)
     save_textures(first, folder)  # the same picture again: nothing to refuse
-    other = _one_image(_encoded(Image.new("RGB", (4, 4), (9, 9, 9)), "PNG")).load()
+    other = _one_image(_encoded(Image.new("RGB", (4, 4), (9, 9, 9)), "PNG")).load(name="pic")
     with pytest.raises(GltfImportError, match="different picture"):
         save_textures(other, folder)
     with Image.open(folder / "pic.tga") as image:
         assert image.getpixel((0, 0)) == (1, 2, 3)
-    source = tmp_path / "other.gltf"
+    source = tmp_path / "pic.gltf"  # the model's name begins its texture's: the same name, "pic"
     source.write_bytes(_one_image(_encoded(Image.new("RGB", (4, 4), (9, 9, 9)), "PNG")).gltf())
     out = tmp_path / "other.sod"
     assert main(["convert", str(source), "--to", "sod", "--textures-out", str(folder), "-o", str(out)]) == 1

@@ -17,6 +17,9 @@ from sodschema.cli import main
 
 pytest.importorskip("pygltflib")
 from sodschema.gltf import GltfImportError, from_gltf, load_gltf, to_gltf
+from sodschema.format.model import Node, Texture
+from sodschema.semantics.validate import validate
+from sodschema.semantics.versionconv import convert_version
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -71,6 +74,24 @@ def _glb_with(glb: bytes, doc: dict, binary: bytes | None = None) -> bytes:
 def _binary(glb: bytes) -> bytearray:
     size = struct.unpack_from("<I", glb, 12)[0]
     return bytearray(glb[20 + size + 8:])
+
+
+def test_a_193_export_without_its_texture_lists_keeps_the_textures():
+    """The material's texture (and bump map) is the list where the contract's list is gone,
+    and an untextured mesh gets the one entry with a null name, never a count of 0."""
+    sod, _ = convert_version(sodschema.load(EXAMPLES / "cruiser.sod"), "1.93", lossy=True)
+    meshes = [n.mesh for n in sod.nodes if n.mesh is not None]
+    meshes[0].textures = [Texture(name="hulltex", flags=0), Texture(name="hullbump", flags=0x200)]
+    meshes[0].mesh_flags = 6
+    meshes[1].textures = [Texture(name="", flags=0)]
+    data = sodschema.build(sod)
+    glb = to_gltf(sodschema.parse(data), binary=True).files["model.glb"]
+    doc = _glb_json(glb)
+    for item in doc["nodes"] + doc["meshes"]:
+        item.get("extras", {}).pop("sod_textures", None)
+    back = from_gltf(_glb_with(glb, doc)).sod
+    assert sodschema.build(back) == data
+    assert [len(n.mesh.textures) for n in back.nodes if n.mesh is not None] == [len(m.textures) for m in meshes]
 
 
 def test_a_moved_vertex_arrives_moved():
@@ -246,7 +267,7 @@ def test_primitives_are_groups_and_textures_split_meshes():
     result = d.load()
     n = _nodes(result.sod)
     assert [g.lighting_material for g in n["hull"].mesh.vertex_lighting_groups] == ["hull", "team_stripe"]
-    assert n["hull"].mesh.texture == "fhull" and n["hull_1"].mesh.texture == "window"
+    assert n["hull"].mesh.texture == "model_fhull" and n["hull_1"].mesh.texture == "model_window"
     assert n["hull_1"].parent == n["hull"].parent
     assert {m.name for m in result.sod.lighting_materials} == {"hull", "team_stripe", "glass"}
 
@@ -306,15 +327,15 @@ def test_textures_out_writes_tga_and_half_size_copies(tmp_path):
     source.write_bytes(d.gltf())
     out = tmp_path / "ship.sod"
     assert main(["convert", str(source), "--to", "sod", "--textures-out", str(tmp_path / "tex"), "-o", str(out)]) == 0
-    assert _nodes(sodschema.load(out))["m"].mesh.texture == "Fhull"
+    assert _nodes(sodschema.load(out))["m"].mesh.texture == "ship_Fhull"
     sizes = []
-    for name in ["Fhull.tga", "Fhull.1", "Fhull.2", "Fhull.3", "Fhull.4"]:
+    for name in ["ship_Fhull.tga", "ship_Fhull.1", "ship_Fhull.2", "ship_Fhull.3", "ship_Fhull.4"]:
         with Image.open(tmp_path / "tex" / name) as image:
             assert image.format == "TGA" and image.mode == "RGB"
             sizes.append(image.size[0])
         assert (tmp_path / "tex" / name).read_bytes()[2] == 2  # uncompressed true-colour
     assert sizes == [256, 128, 64, 32, 16]
-    with Image.open(tmp_path / "tex" / "glass.tga") as image:
+    with Image.open(tmp_path / "tex" / "ship_glass.tga") as image:
         assert image.mode == "RGBA"
 
 
@@ -323,10 +344,10 @@ def test_normal_texture_gives_the_193_bump_entry():
     mat = d.material("hull", pbrMetallicRoughness=gl.PbrMetallicRoughness(baseColorTexture=gl.TextureInfo(index=d.image("hull"))),
                      normalTexture=gl.NormalMaterialTexture(index=d.image("hull_bump")))
     d.node("m", top=True, mesh=d.mesh({"positions": TRIANGLE, "uv": TRIANGLE[:, :2], "material": mat}))
-    mesh = d.load(version="1.93").sod.nodes[0].mesh
+    mesh = d.load(version="1.93", name="hull").sod.nodes[0].mesh
     assert [(t.name, t.flags) for t in mesh.textures] == [("hull", 0), ("hull_bump", 0x200)]
     assert mesh.mesh_flags & 2
-    assert d.load().sod.nodes[0].mesh.texture == "hull"  # 1.8 by default
+    assert d.load(name="hull").sod.nodes[0].mesh.texture == "hull"  # 1.8 by default
 
 
 def test_trs_animation_becomes_an_evenly_sampled_matrix_channel():
@@ -782,3 +803,114 @@ def test_contract_2_lighting_words_are_the_bytes_own():
         material["extras"]["sod_lighting_material"]["lighting_model"] = old_word(material["name"])
     result = from_gltf(_glb_with(glb, doc))
     assert result.contract == 2 and sodschema.build(result.sod) == data
+
+
+# --------------------------------------------------------------------------------------------
+# what every reader expects of a file from another tool: unique names, one animation, faces
+# that draw, textures named after their model
+
+
+def test_repeated_names_are_made_unique_parents_and_channels_follow_with_one_note():
+    d = Doc()
+    m = d.mesh({"positions": TRIANGLE})
+    root = d.node("Sphere16-FACES", top=True)
+    inner = d.node("Sphere16-FACES", parent=root, mesh=m)
+    d.node("Sphere16-FACES", parent=inner)
+    d.node("s_redstrobe", parent=root)
+    d.node("s_redstrobe", parent=root)
+    times = d.accessor(np.array([0.0, 1.0], "<f4"), "SCALAR")
+    moves = d.accessor(np.array([[0, 0, 0], [1, 0, 0]], "<f4"), "VEC3")
+    d.doc.animations = [gl.Animation(samplers=[gl.AnimationSampler(input=times, output=moves)], channels=[
+        gl.AnimationChannel(sampler=0, target=gl.AnimationChannelTarget(node=2, path="translation"))])]
+    result = d.load()
+    sod = sodschema.parse(sodschema.build(result.sod))  # from the bytes
+    assert [(n.name, n.parent) for n in sod.nodes] == [
+        ("Sphere16-FACES", ""), ("Sphere16-FACES.1", "Sphere16-FACES"), ("Sphere16-FACES.2", "Sphere16-FACES.1"),
+        ("redstrobe", "Sphere16-FACES"), ("redstrobe_1", "Sphere16-FACES")]  # a sprite keeps its key before "_"
+    assert [c.node for c in sod.animation_channels] == ["Sphere16-FACES.2"]
+    renamed = [note for note in result.notes if "renamed" in note]
+    assert len(renamed) == 1 and renamed[0].startswith("3 nodes renamed")
+    assert not [f for f in validate(sod) if f.code == "H102"]
+
+
+def test_real_files_that_repeat_names_keep_them_through_our_export():
+    sod = sodschema.load(EXAMPLES / "shuttle.sod")
+    sod.nodes.append(Node(node_type=NodeType.SPRITE, name="strobe", parent=sod.nodes[0].name))
+    sod.nodes.append(Node(node_type=NodeType.SPRITE, name="strobe", parent=sod.nodes[0].name))
+    data = sodschema.build(sod)
+    back = from_gltf(to_gltf(sodschema.parse(data), binary=True).files["model.glb"])
+    assert sodschema.build(back.sod) == data and not [n for n in back.notes if "renamed" in n]
+
+
+def test_a_face_repeating_a_vertex_is_dropped_with_one_note():
+    d = Doc()
+    positions = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 0, 0]], "<f4")  # vertex 3 welds onto 1
+    d.node("hull", top=True, mesh=d.mesh({"positions": positions, "indices": [0, 1, 2, 0, 1, 3, 2, 2, 0]}))
+    result = d.load()
+    sod = sodschema.parse(sodschema.build(result.sod))
+    (group,) = sod.nodes[0].mesh.vertex_lighting_groups
+    assert group.faces[:, :, 0].tolist() == [[0, 1, 2]]
+    notes = [n for n in result.notes if "repeat a vertex" in n]
+    assert notes == ["2 faces that repeat a vertex (they draw nothing) dropped, in 1 mesh (first: meshes[0])"]
+    assert not [f for f in validate(sod) if f.code == "M210"]
+
+
+def _two_animations(d: Doc) -> None:
+    d.node("turret", top=True)
+    times = d.accessor(np.array([0.0, 1.0, 2.0], "<f4"), "SCALAR")
+    out = [d.accessor(np.array([[0, 0, 0], [x, 0, 0], [0, 0, 0]], "<f4"), "VEC3") for x in (1.0, 2.0, 3.0)]
+    d.doc.animations = [
+        gl.Animation(name=name, samplers=[gl.AnimationSampler(input=times, output=o)], channels=[
+            gl.AnimationChannel(sampler=0, target=gl.AnimationChannelTarget(node=0, path="translation"))])
+        for name, o in zip(("Walk", "Run", "Idle"), out)]
+
+
+def test_of_several_animations_the_first_is_taken_and_the_others_named():
+    d = Doc()
+    _two_animations(d)
+    result = d.load()
+    (channel,) = result.sod.animation_channels
+    assert np.isclose(channel.keys[1, 3, 0], -1.0)  # Walk: x 1, mirrored back
+    (note,) = [n for n in result.notes if "animations" in n]
+    assert "'Walk' imported" in note and "'Run', 'Idle'" in note and "--animation" in note
+
+
+def test_an_animation_asked_for_by_name_or_index_is_taken(tmp_path, capsys):
+    d = Doc()
+    _two_animations(d)
+    (channel,) = d.load(animation="Run").sod.animation_channels
+    assert np.isclose(channel.keys[1, 3, 0], -2.0)
+    (channel,) = d.load(animation="2").sod.animation_channels
+    assert np.isclose(channel.keys[1, 3, 0], -3.0)
+    with pytest.raises(GltfImportError, match=r"no animation 'Fly' in the file \(its animations: 'Walk', 'Run', 'Idle'\)"):
+        d.load(animation="Fly")
+    source = tmp_path / "walker.gltf"
+    source.write_bytes(d.gltf())
+    out = tmp_path / "walker.sod"
+    assert main(["convert", str(source), "--to", "sod", "--animation", "Idle", "-o", str(out)]) == 0
+    assert np.isclose(sodschema.load(out).animation_channels[0].keys[1, 3, 0], -3.0)
+    assert main(["convert", str(EXAMPLES / "shuttle.sod"), "--to", "glb", "--animation", "Idle"]) == 2
+    assert "--animation only goes with --to sod" in capsys.readouterr().err
+
+
+def test_a_scene_file_takes_its_folders_name_and_every_texture_the_models_name(tmp_path):
+    d = Doc()
+    named = d.material("hull", pbrMetallicRoughness=gl.PbrMetallicRoughness(
+        baseColorTexture=gl.TextureInfo(index=d.image("Material_baseColor"))))
+    generic = d.material("Material", pbrMetallicRoughness=gl.PbrMetallicRoughness(
+        baseColorTexture=gl.TextureInfo(index=d.image("Image_0"))))
+    d.node("a", top=True, mesh=d.mesh({"positions": TRIANGLE, "uv": TRIANGLE[:, :2], "material": named}))
+    d.node("b", top=True, mesh=d.mesh({"positions": TRIANGLE, "uv": TRIANGLE[:, :2], "material": generic}))
+    textures = set()
+    for model in ("ncc-1701", "akira"):
+        folder = tmp_path / model
+        folder.mkdir()
+        (folder / "scene.gltf").write_bytes(d.gltf())
+        result = load_gltf(folder / "scene.gltf")
+        names = {n.mesh.texture for n in result.sod.nodes if n.mesh is not None}
+        assert names == {f"{model}_Material_baseColor", f"{model}_Image_0"}, names
+        assert f"{model}_Material" in {m.name for m in result.sod.lighting_materials}
+        assert set(result.images) == names
+        textures |= names
+    assert len(textures) == 4  # two downloads never collide in one texture folder
+    assert from_gltf(d.gltf(), name="Duck").sod.nodes[1].mesh.texture == "Duck_Material_baseColor"

@@ -135,7 +135,7 @@ def test_meshes_bake_the_carried_scale_and_each_node_gets_its_own_copy():
     assert hull is not copy
     assert np.allclose(np.ptp(hull.vertices, axis=0)[:2].max(), 2 * np.ptp(copy.vertices, axis=0)[:2].max(), atol=1e-5)
     assert [len(g.faces) for g in hull.vertex_lighting_groups] == [2]
-    assert hull.texture == "plating" and hull.vertex_lighting_groups[0].lighting_material == "hull"
+    assert hull.texture == "model_plating" and hull.vertex_lighting_groups[0].lighting_material == "hull"
 
 
 def test_meshes_put_a_split_mesh_beside_its_node():
@@ -154,7 +154,8 @@ def test_meshes_put_a_split_mesh_beside_its_node():
 def test_materials_make_the_lighting_materials_the_meshes_name():
     st = _through(_state(_scene()), materials.read)
     assert [m.name for m in st.lighting_materials] == ["hull"]
-    assert st.materials[0].texture == "plating" and st.materials[0].key == ("plating", "default", False)
+    # a texture of a file from another tool begins with the model's name ("model" where none is given)
+    assert st.materials[0].texture == "model_plating" and st.materials[0].key == ("model_plating", "default", False)
 
 
 def test_textures_read_the_bytes_of_the_images_named():
@@ -162,7 +163,7 @@ def test_textures_read_the_bytes_of_the_images_named():
     assert st.images == {}  # named by the meshes, read by the textures stage
     materials.read(st)
     textures.read(st)
-    assert list(st.images) == ["plating"] and st.images["plating"].startswith(b"\x89PNG")
+    assert list(st.images) == ["model_plating"] and st.images["model_plating"].startswith(b"\x89PNG")
 
 
 def test_animation_samples_a_node_animation_as_a_matrix_channel():

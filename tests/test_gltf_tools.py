@@ -339,7 +339,7 @@ def test_a_gltf_of_another_tool_imports_its_geometry(tmp_path):
     # one scene of every node (without its extras the game view's copies would be nodes too)
     doc, binary = split(to_gltf(sod, binary=True, textures=tmp_path, lod="all", overlays=True).files["model.glb"])
     doc, binary = _stripped(doc, binary)
-    back = from_gltf(join(doc, binary)).sod
+    back = from_gltf(join(doc, binary), name="cruiser").sod  # the model's name, which its texture's begins with
     assert back.version == "1.8"
     expected = copy.deepcopy(sod)
     for node in expected.nodes:

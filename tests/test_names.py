@@ -28,6 +28,16 @@ def test_long_names_are_cut_so_the_suffix_fits():
     assert out == ["n" * NAME_LIMIT, "n" * (NAME_LIMIT - 2) + ".1"]
 
 
+def test_a_separator_per_name_goes_before_its_number():
+    out = unique_names(["redstrobe", "redstrobe", "hull", "hull"], separators=["_", "_", ".", "."])
+    assert out == ["redstrobe", "redstrobe_1", "hull", "hull.1"]
+
+
+def test_kept_names_stay_repeats_too_and_no_other_takes_one():
+    out = unique_names(["strobe", "hull", "strobe", "strobe"], kept=[False, False, True, True])
+    assert out == ["strobe.1", "hull", "strobe", "strobe"]
+
+
 def test_empty_names_stay_empty():
     assert unique_names(["", ""]) == ["", ""]
 

@@ -31,29 +31,41 @@ def fit_name(name: str, limit: int = NAME_LIMIT) -> str:
     return data[:limit].decode("latin-1") if len(data) > limit else name
 
 
-def unique_names(names: Sequence[str], limit: int = NAME_LIMIT) -> list[str]:
+def unique_names(names: Sequence[str], limit: int = NAME_LIMIT, *,
+                 separators: Sequence[str] | None = None, kept: Sequence[bool] | None = None) -> list[str]:
     """``names`` made unique and at most ``limit`` bytes each, in order: the first holder of a
     name keeps it; each later one takes the first ``NAME.N`` (N from 1) that no other name
     holds or will hold, ``NAME`` cut so that the suffix fits. Names compare as the game's Windows file system and its look-ups do,
     ignoring case (``Hull`` and ``hull`` are one name). Unique names within the limit come back
     unchanged; an empty name stays empty (it means no name, as a root's null parent does).
+    ``separators`` gives each name the text before its number (``.`` for all by default): a
+    sprite node's name selects its sprite by the part before its first ``_``, so a writer
+    numbers sprites ``redstrobe_1`` to keep that part. ``kept`` marks names the writer did
+    not make (a real file's, restored): they stay as they are, repeats among them too, and
+    no other name takes one of them.
 
     >>> unique_names(["hull", "Hull", "hull", "hull.1", "engine"])
     ['hull', 'Hull.2', 'hull.3', 'hull.1', 'engine']
     >>> unique_names(["x" * 40, "x" * 40])[1]
     'xxxxxxxxxxxxxxxxxxxxxxxxxxx.1'
+    >>> unique_names(["redstrobe", "redstrobe"], separators=["_", "_"])
+    ['redstrobe', 'redstrobe_1']
+    >>> unique_names(["hull", "strobe", "strobe", "strobe"], kept=[False, True, True, False])
+    ['hull', 'strobe', 'strobe', 'strobe.1']
     """
-    out = [fit_name(n, limit) if n else n for n in names]
+    out = [n if kept is not None and kept[i] else fit_name(n, limit) if n else n for i, n in enumerate(names)]
     taken = {n.lower() for n in out if n}
-    seen: set[str] = set()
+    seen: set[str] = {n.lower() for i, n in enumerate(out) if kept is not None and kept[i]}
     for i, name in enumerate(out):
         key = name.lower()
+        if kept is not None and kept[i]:
+            continue
         if not name or key not in seen:
             seen.add(key)
             continue
         n = 1
         while True:
-            suffix = f".{n}"
+            suffix = f"{separators[i] if separators is not None else '.'}{n}"
             candidate = fit_name(name, limit - len(suffix)) + suffix
             if candidate.lower() not in taken and candidate.lower() not in seen:
                 break

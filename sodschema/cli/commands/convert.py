@@ -10,6 +10,7 @@ fails that file, naming the levels it has. Versions: see :mod:`sodschema.semanti
 hold fails that file with the list of values, unless ``--lossy`` drops them (and says which).
 Import (:mod:`sodschema.gltf.importer`): ``.glb`` and ``.gltf`` inputs (folders are searched for
 both) become ``.sod`` of ``--version``, else of the version the file's extras record, else 1.8;
+``--animation NAME`` takes that glTF animation where a file has several (default: the first);
 ``--textures-out DIR`` writes each base-colour image as ``NAME.tga`` with its half-size copies
 (``--texture-size N``: halved until its longest side is at most N), never replacing a
 ``NAME.tga`` there that holds a different picture unless ``--force``.
@@ -59,6 +60,8 @@ class ConvertOptions:
     textures_out: str | None = None
     texture_size: int | None = None
     """With ``--textures-out``: the longest side of a written texture."""
+    animation: str | None = None
+    """With ``--to sod``: the glTF animation to import (by name or index) where a file has several."""
     force: bool = False
     """Replace textures already in ``--textures-out`` that hold a different picture."""
     lod: str | int | None = None
@@ -80,6 +83,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--texture-size", type=int, metavar="N",
                         help="with --textures-out: halve each picture until its longest side is at most N pixels "
                              "(the game's stock textures are at most 256)")
+    parser.add_argument("--animation", metavar="NAME",
+                        help="with --to sod: import the glTF animation of this name (or index) where a file has "
+                             "several (a SOD file plays one; default: the first, and a note lists the others)")
     parser.add_argument("--lossy", action="store_true",
                         help="with --version: drop what the target version cannot hold, and list it")
     parser.add_argument("--textures", action="append", default=[], metavar="DIR",
@@ -136,7 +142,7 @@ def _import_file(task: Task) -> str:
     from ...gltf import load_gltf, save_textures
 
     options: ConvertOptions = task.options
-    result = load_gltf(task.path, version=options.version)
+    result = load_gltf(task.path, version=options.version, animation=options.animation)
     notes = list(result.notes)
     if options.textures_out is not None:
         notes.extend(save_textures(result, options.textures_out, size=options.texture_size, force=options.force))
@@ -158,6 +164,9 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     if args.textures_out is not None and to != "sod":
         print("sod convert: --textures-out only goes with --to sod", file=sys.stderr)
+        return EXIT_USAGE
+    if args.animation is not None and to != "sod":
+        print("sod convert: --animation only goes with --to sod", file=sys.stderr)
         return EXIT_USAGE
     if args.texture_size is not None and (args.textures_out is None or args.texture_size < 1):
         print("sod convert: --texture-size N goes with --textures-out, N at least 1", file=sys.stderr)
@@ -198,7 +207,8 @@ def run(args: argparse.Namespace) -> int:
             return EXIT_USAGE
     options = ConvertOptions(to=to, version=version, lossy=args.lossy, textures=tuple(args.textures),
                              verbose=args.verbose, textures_out=args.textures_out, texture_size=args.texture_size,
-                             force=getattr(args, "force", False), lod=args.lod, overlays=args.overlays)
+                             force=getattr(args, "force", False), lod=args.lod, overlays=args.overlays,
+                             animation=args.animation)
     suffix = FORMATS[to] if to is not None else ".sod"
     inputs = GLTF_SUFFIXES if to == "sod" else SOD_SUFFIXES
     return run_batch("convert", args, convert_file, options=options, suffix=suffix, inputs=inputs)

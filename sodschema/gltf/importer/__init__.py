@@ -108,7 +108,7 @@ from . import animation, finish, hierarchy, materials, meshes, tables, textures,
 from .state import GltfImport, ImportState
 from .textures import save_textures
 
-__all__ = ["GltfImport", "GltfImportError", "from_gltf", "load_gltf", "save_textures", "STAGES"]
+__all__ = ["GltfImport", "GltfImportError", "from_gltf", "load_gltf", "model_name", "save_textures", "STAGES"]
 
 STAGES = (hierarchy.read, transforms.read, meshes.read, materials.read, textures.read, animation.read,
           tables.read)
@@ -117,11 +117,13 @@ STAGES = (hierarchy.read, transforms.read, meshes.read, materials.read, textures
 
 
 def from_gltf(data: bytes, *, folder: PathLike | None = None, version: str | None = None,
-              name: str = "model") -> GltfImport:
+              name: str = "model", animation: str | None = None) -> GltfImport:
     """Import glTF JSON or GLB bytes. ``folder`` is where a ``.gltf``'s files are (none are read
     without it); ``version`` the SOD version to make (default: the file's own, else 1.8);
     ``name`` the model's name, which generic names of a file from another tool are made
-    specific with (:mod:`.names`).
+    specific with and every texture name of such a file begins with (:mod:`.names`);
+    ``animation`` the name (or index) of the glTF animation to import where a file has several
+    (default: the first; :func:`.animation.chosen`).
 
     Raises :class:`GltfImportError` (a :class:`~sodschema.base.errors.SodError`) for any malformed
     input, naming the JSON path.
@@ -129,7 +131,7 @@ def from_gltf(data: bytes, *, folder: PathLike | None = None, version: str | Non
     if version is not None and version not in supported():
         raise GltfImportError(f"version {version!r} cannot be written ({', '.join(supported())})")
     doc = Document(data, Path(folder) if folder is not None else None)
-    st = ImportState(doc=doc, asked_version=version, model=name or "model")
+    st = ImportState(doc=doc, asked_version=version, model=name or "model", asked_animation=animation)
     try:
         for stage in STAGES:
             stage(st)
@@ -138,8 +140,29 @@ def from_gltf(data: bytes, *, folder: PathLike | None = None, version: str | Non
         raise GltfImportError("the glTF nests too deeply") from None
 
 
-def load_gltf(path: PathLike, version: str | None = None) -> GltfImport:
-    """Import the ``.gltf`` or ``.glb`` at ``path`` (its resources from its own folder; the
-    file's stem is the model's name)."""
+def load_gltf(path: PathLike, version: str | None = None, *, animation: str | None = None) -> GltfImport:
+    """Import the ``.gltf`` or ``.glb`` at ``path`` (its resources from its own folder); the
+    model's name is :func:`model_name` of it, ``animation`` as :func:`from_gltf` takes it."""
     p = Path(path)
-    return from_gltf(p.read_bytes(), folder=p.parent, version=version, name=p.stem)
+    return from_gltf(p.read_bytes(), folder=p.parent, version=version, name=model_name(p), animation=animation)
+
+
+GENERIC_STEMS = ("scene",)
+"""File names that say nothing of the model: every Sketchfab download is ``scene.gltf`` (or
+``scene.glb``) in a folder named after the model."""
+
+
+def model_name(path: PathLike) -> str:
+    """The name of the model in the file at ``path``: its stem, or its folder's name where the
+    stem is a generic one (:data:`GENERIC_STEMS`, any case), so ``ncc-1701/scene.gltf`` is
+    ``ncc-1701``.
+
+    >>> model_name("downloads/ncc-1701/scene.gltf"), model_name("ships/akira.glb")
+    ('ncc-1701', 'akira')
+    """
+    p = Path(path)
+    if p.stem.lower() in GENERIC_STEMS:
+        folder = p.resolve().parent.name if not p.parent.name else p.parent.name
+        if folder:
+            return folder
+    return p.stem

@@ -11,7 +11,7 @@ import numpy as np
 from ...base import words
 from ...format.model import AnimationChannel, ChannelType
 from ..contract import FALLBACK_KEY_SPACING, Key, agrees, compose, decompose, key_times
-from ..document import fail
+from ..document import GltfImportError, fail
 from .state import ImportState
 from .values import ONE3, UNIT_Q, ZERO3, hint_enum, hint_number, hint_text
 
@@ -51,11 +51,42 @@ def animations(st: ImportState) -> list[AnimationChannel]:
             channels.append(made[k])
         else:
             st.notes.append(f"animation channel {k} of the extras is not readable: skipped")
-    for a in range(len(animations)):
-        if a in claimed:
-            continue
+    for a in chosen(st, [a for a in range(len(animations)) if a not in claimed]):
         channels.extend(sampled(st, a))
     return channels
+
+
+def chosen(st: ImportState, left: list[int]) -> list[int]:
+    """The animations no contract channel took that the import makes channels of. A SOD file
+    holds one animation (each node's channel plays at once), so of a file from another tool
+    with several (a character's walk, run, idle ...) one is taken: the one asked for by name
+    (:attr:`~.state.ImportState.asked_animation`), else the first; a note says which and lists
+    the others. Our own export keeps all of its (one per channel); an animation asked for by
+    name in such a file is taken alone too."""
+    asked = st.asked_animation
+    if asked is None and (st.contract is not None or len(left) < 2):
+        return left
+    names = {a: animation_name(st, a) for a in left}
+    if asked is None:
+        pick = left[0]
+    else:
+        found = [a for a in left if names[a] == repr(asked)] or [a for a in left if asked.isdigit() and a == int(asked)]
+        if not found:
+            listed = ", ".join(names.values()) or "none"
+            raise GltfImportError(f"no animation {asked!r} in the file (its animations: {listed})")
+        pick = found[0]
+    others = [names[a] for a in left if a != pick]
+    if others:
+        st.notes.append(f"{words.count(len(left), 'animation')}: {names[pick]} imported (a SOD file plays one); "
+                        f"not imported: {', '.join(others)} (choose with --animation NAME)")
+    return [pick]
+
+
+def animation_name(st: ImportState, a: int) -> str:
+    """An animation in words: its name, else its glTF path."""
+    anim = st.doc.items("animations")[a]
+    name = anim.get("name") if isinstance(anim, dict) else None
+    return repr(name) if isinstance(name, str) and name else f"animations[{a}]"
 
 
 def driven(st: ImportState, a: int) -> set[str | None]:
@@ -149,6 +180,7 @@ def sampled(st: ImportState, a: int, exact_hint: tuple | None = None) -> list[An
             continue
         channel = channel_of(st, node, name, paths, exact_hint, aw)
         if channel is not None:
+            st.channel_nodes[id(channel)] = node
             out.append(channel)
     return out
 

@@ -15,7 +15,7 @@ from ...format.model import CullType, Mesh, Node, NodeType, Polygon, Texture, Ve
 from ..contract import Key, alpha_mode, rows_of
 from .primitives import primitive
 from .state import ImportState, Material, NodeOut, Part
-from .values import LIMIT, extras_of, hint_enum, hint_f32s, hint_text, hint_u16, hint_u32, sod_name
+from .values import LIMIT, extras_of, hint_enum, hint_f32s, hint_text, hint_u16, hint_u32, sod_name, version_has
 
 
 def read(st: ImportState) -> None:
@@ -36,6 +36,10 @@ def read(st: ImportState) -> None:
         else:
             out.node.mesh = made[0]
             out.split = made[1:]
+    if st.degenerate:
+        first = next(iter(st.degenerate))
+        st.notes.append(f"{words.count(sum(st.degenerate.values()), 'face')} that repeat a vertex (they draw nothing) "
+                        f"dropped, in {words.count(len(st.degenerate), 'mesh', 'meshes')} (first: {first})")
     place_splits(st)
 
 
@@ -238,8 +242,11 @@ def welded(st: ImportState, parts: list[Part], key: tuple, extras: dict, where: 
     faces_per_part = []
     base = 0
     for p in parts:
-        tri = p.triangles + base
-        faces_per_part.append((p, np.stack([vertex_of[tri], texcoord_of[tri]], axis=-1)))
+        tri = vertex_of[p.triangles + base]
+        kept = (tri[:, 0] != tri[:, 1]) & (tri[:, 1] != tri[:, 2]) & (tri[:, 0] != tri[:, 2])
+        if not kept.all():  # a face repeating a vertex (once welded) draws nothing
+            st.degenerate[where] = st.degenerate.get(where, 0) + int((~kept).sum())
+        faces_per_part.append((p, np.stack([tri, texcoord_of[p.triangles + base]], axis=-1)[kept]))
         base += len(p.positions)
     over = [what for what, n in ((words.count(len(vertices), "vertex", "vertices"), len(vertices)),
                                  (words.count(len(texcoords), "texture coordinate"), len(texcoords)),
@@ -286,6 +293,17 @@ def mesh_fields(st: ImportState, material: Material, extras: dict, where: str) -
     fields["texture"] = material.texture
     if st.contract is None:
         return fields
+    contract_fields(st, material, fields, extras)
+    return fields
+
+
+def contract_fields(st: ImportState, material: Material, fields: dict[str, Any], extras: dict) -> None:
+    """The contract's fields of a mesh beside its texture: its 1.93 texture list (the
+    contract's while its first name is the material's texture, else the material's texture and
+    bump map), mesh flags, assimilation texture, texture trailer and end indices."""
+    from ...format.schema import MESH
+    from ...semantics.versionconv import texture_list
+
     textures = rows_of(Key.TEXTURES, extras.get(Key.TEXTURES))
     if textures is not None and all(hint_text(name or "") is not None and hint_u32(flags or 0) is not None
                                     for name, flags in textures):
@@ -299,10 +317,15 @@ def mesh_fields(st: ImportState, material: Material, extras: dict, where: str) -
                              (Key.TEXTURE_TRAILER, "texture_trailer", hint_u16)):
         if key in extras and check(extras[key]) is not None:
             fields[attr] = check(extras[key])
+    if "textures" not in fields and version_has("textures", st.source_version):
+        # the list edited away: the material's texture as the list (the untextured one where none)
+        listed = texture_list(MESH, "textures", material.texture, st.source_version)
+        if material.bump:
+            listed = listed[:1] + [Texture(name=material.bump, flags=0x200)]
+        fields["texture"], fields["textures"] = None, listed
     ends = extras.get(Key.END_INDICES)
     if isinstance(ends, list) and all(hint_u16(e) is not None for e in ends):
         fields["end_indices"] = np.asarray(ends, "<u2")
-    return fields
 
 
 def new_mesh(st: ImportState, material: Material, fields: dict[str, Any], **geometry: Any) -> Mesh:

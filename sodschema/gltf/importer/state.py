@@ -121,7 +121,10 @@ class ImportState:
     asked_version: str | None = None
     """The SOD version the caller asked for, if any."""
     model: str = "model"
-    """The model's name (the file's stem): made part of generic names so models do not collide."""
+    """The model's name (the file's stem, or its folder's name for a ``scene.*``): made part of
+    generic names and the prefix of every texture name, so models do not collide."""
+    asked_animation: str | None = None
+    """The glTF animation asked for by name (or index), where a file has several."""
 
     # hierarchy
     parent_of: dict[int, int] = field(default_factory=dict)
@@ -165,6 +168,8 @@ class ImportState:
     """Lighting material name -> the first glTF material that names it, in order of use."""
     listed_lighting: set[str] = field(default_factory=set)
     """The names of the contract's lighting materials."""
+    degenerate: dict[str, int] = field(default_factory=dict)
+    """glTF mesh (its JSON path) -> the faces dropped from it for repeating a vertex once welded."""
     bumps: dict[int, str] = field(default_factory=dict)
     """id(mesh) -> the bump texture of a file without the contract, added once the mesh is 1.93."""
     image_names: dict[int, str] = field(default_factory=dict)
@@ -186,6 +191,8 @@ class ImportState:
     # animation
     gltf_to_name: dict[int, str] = field(default_factory=dict)
     channels: list[AnimationChannel] = field(default_factory=list)
+    channel_nodes: dict[int, int] = field(default_factory=dict)
+    """id(channel) -> the glTF node it drives (its name follows the node's when names are made unique)."""
 
     # tables
     sod: Sod | None = None

@@ -9,8 +9,10 @@ from typing import cast
 
 import numpy as np
 
+from ...base import words
 from ...format.model import AnimationReference, LegacyEntry, Mesh, Node, NodeType, Sod
 from ...format.tables import derived_tables, table_meshes, table_mismatches
+from ...semantics.names import NAME_LIMIT, unique_names
 from ..contract import Key, rows_of
 from ..document import fail
 from .meshes import meshes_of
@@ -27,13 +29,15 @@ def read(st: ImportState) -> None:
         order = pre_order_of(outs)
         if len(roots) > 1:
             st.notes.append(f"{len(roots)} top nodes: put under a new root node 'root'")
-            root = NodeOut(None, Node(name="root"))
+            root = NodeOut(None, Node(name="root"), children=list(roots))
             for i in roots:
                 outs[i].node.parent = "root"
             outs.append(root)
             order = [len(outs) - 1] + order
     if len(order) > LIMIT:
         raise fail("nodes", f"{len(order)} nodes after splitting meshes: a SOD file holds at most {LIMIT}")
+    if st.contract is None:
+        unique_node_names(st, outs, order)
     listed = mesh_list(st, [outs[i] for i in order]) if st.oldest else None
     sod = Sod(version=st.source_version, nodes=[outs[i].node for i in order], meshes=listed)
     magic = st.hints.get(Key.MAGIC)
@@ -43,6 +47,40 @@ def read(st: ImportState) -> None:
     sod.animation_channels = st.channels
     file_tables(st, sod)
     st.sod = sod
+
+
+def unique_node_names(st: ImportState, outs: list[NodeOut], order: list[int]) -> None:
+    """Every node of a file from another tool named as no other node is
+    (:func:`~sodschema.semantics.names.unique_names`, in file order: the first holder keeps a
+    name), parent links and animation channels following; one note says how many were renamed.
+    A SOD file links a node to its parent by name, and the game and the community's readers
+    find nodes by name. A sprite's number goes after ``_``: the part before the first ``_``
+    selects its sprite. A name ``extras.sod_name`` gives is a real file's and is kept, and a
+    file with the contract keeps all its names: a real file's repeated sprite names come back
+    as they were."""
+    nodes = [outs[i].node for i in order]
+    gltf = [outs[i].gltf for i in order]
+    restored = [g is not None and extras_of(st.doc.item("nodes", g)).get(Key.NAME) == n.name
+                for g, n in zip(gltf, nodes)]  # a real file's name, restored from the extras
+    made = unique_names([n.name for n in nodes], kept=restored,
+                        separators=["_" if n.node_type == NodeType.SPRITE else "." for n in nodes])
+    renamed = [(n.name, new) for n, new in zip(nodes, made) if n.name != new]
+    if not renamed:
+        return
+    for node, new in zip(nodes, made):
+        node.name = new
+    for out in outs:
+        for c in out.children:
+            outs[c].node.parent = out.node.name
+    names = {o.gltf: o.node.name for o in outs if o.gltf is not None}
+    for channel in st.channels:
+        g = st.channel_nodes.get(id(channel))
+        if g in names:
+            channel.node = names[g]
+    shown = ", ".join(f"{old!r} -> {new!r}" for old, new in renamed[:3])
+    st.notes.append(f"{words.count(len(renamed), 'node')} renamed so that no two nodes share a name and none is "
+                    f"over {NAME_LIMIT} bytes (a SOD file links parents by name): {shown}"
+                    f"{', ...' if len(renamed) > 3 else ''}")
 
 
 def node_order(st: ImportState, outs: list[NodeOut]) -> list[int] | None:

@@ -1,5 +1,6 @@
 """Stage 6 of the import, the textures: the name of each image a material uses (its file's
-base name, made specific to the model where it is generic: :mod:`.names`), its bytes
+base name, made specific to the model where it is generic: :mod:`.names`; in a file from
+another tool always beginning with the model's name), its bytes
 (``EXT_texture_webp`` preferred where a texture has it) and a note where a picture is larger
 than the game's stock textures. :func:`save_textures` writes them as the game's TGA files."""
 
@@ -101,6 +102,9 @@ def texture_name(st: ImportState, info: Any, where: str, *, bump: bool = False) 
         raw = urllib.parse.unquote(uri)
     name = safe_name(stem(specific(st, stem(raw) if raw else None, "texture", source)))
     if st.contract is None:
+        prefix = safe_name(st.model)
+        if not name.lower().startswith(prefix.lower()):  # two models' textures never collide in one folder
+            name = f"{prefix}_{name}"
         taken, base, n = st.texture_names, name, 1
         while name.lower() in taken:
             n += 1
