@@ -38,8 +38,11 @@ The game's conventions, for files from any tool (no extras needed):
   a mesh node and an empty a null node, except that ``s_NAME`` is a sprite node ``NAME`` and
   ``e_NAME`` an emitter node ``NAME`` whose block is ``NAME`` up to its first ``_``.
 * Hierarchy: one root; several top nodes go under a new null node ``root``. Nodes come
-  parents first (depth-first pre-order), siblings in glTF order. Names are kept; a Blender
-  ``.NNN`` suffix is undone where ``extras.sod_name`` says the original had that name.
+  parents first (depth-first pre-order), siblings in glTF order. A Blender ``.NNN`` suffix is
+  undone where ``extras.sod_name`` says the original had that name. In a file without the
+  contract every node gets a name no other node has (:func:`.tables.unique_node_names`: the
+  first holder keeps it, a repeat becomes ``NAME.1``, a sprite ``NAME_1``), parents and
+  channels following, with one note; the names ``extras.sod_name`` gives are kept.
 * Transforms: a SOD node matrix is a rotation and a position. In a file without the contract,
   scale, shear and mirroring are baked into the node's vertices and its children's positions,
   with the winding flipped under a mirror. The frame change is the inverse of the export's
@@ -48,7 +51,8 @@ The game's conventions, for files from any tool (no extras needed):
   different texture, texture material or cull type become sibling mesh nodes (``NAME_1`` ...).
   Strips and fans become triangles, non-indexed primitives indexed; points and lines are
   dropped with a note. Vertices are welded by exact position and texture coordinates by exact
-  value, in two index spaces as real files have them; a primitive without texture coordinates
+  value, in two index spaces as real files have them (a face repeating a vertex once welded
+  draws nothing: dropped, one note counting them); a primitive without texture coordinates
   gets (0, 0) at every corner. A skinned mesh is posed by its joints as the default scene shows
   it and the skin dropped with a note; morph targets are applied at their default weights;
   ``EXT_mesh_gpu_instancing`` copies are baked into the mesh; a mesh several nodes show is made
@@ -66,10 +70,12 @@ The game's conventions, for files from any tool (no extras needed):
   there).
 * Names (:mod:`.names`): a name latin-1 cannot hold is transliterated with a note; in a file
   without the contract, generic or missing names of images, materials and nodes are made
-  specific to the model (``MODEL_Image_0``).
+  specific to the model (``MODEL_Image_0``), and every texture name begins with the model's
+  name (its file's stem, or its folder's for a ``scene.*``: :func:`model_name`).
 * Animation: TRS animations of a node become a matrix channel sampled evenly over their
   duration (a closing key equal to the first is the loop's end); weight animations are dropped
-  with a note.
+  with a note. Of several animations of a file without the contract one is taken, the first or
+  the one asked for (:func:`.animation.chosen`), with a note listing the others.
 * Versions 1.0 and 1.2 (the contract's version): a mesh's triangles become its polygons again
   where they are still the fans of the polygons the contract records (``sod_polygons``), else
   3-corner polygons; a mesh lights all its faces with one material, so primitives of several
