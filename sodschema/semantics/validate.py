@@ -146,6 +146,7 @@ IMAGE_EXTENSIONS = (".tga", ".bmp", ".png", ".jpg", ".jpeg", ".dds", ".tif", ".t
 
 NOTES: dict[str, str] = {
     "L301": "the game shares lighting materials by name: it may come from another file",
+    "M209": "readers of 1.93 read 1 or 2 entries; an untextured mesh has one, with a null name",
 }
 """Words added to the findings of a code, where its severity needs a reason."""
 
@@ -435,8 +436,8 @@ def check_hints(schema: Record, model: Any) -> list[Finding]:
                 and isinstance(look_through(place.con.field_of[name].con).inner, Items):
             fewest, most = hint.items
             if not fewest <= len(value) <= most:
-                found.append(_finding(codes[0], f"{_label(place)} has {counted(len(value), _singular(name))} in its "
-                                                f"{_words(name)}, not {fewest} to {most}", path))
+                found.append(_finding(codes[0], f"{_label(place)} has {counted(len(value), _singular(name))}, "
+                                                f"not {fewest} to {most}", path))
         elif hint.values:
             if not (hint.optional and value == "") and value not in hint.values:
                 found.append(_finding(codes[0], f"{_label(place)} has {_words(name)} {value!r}, not one of: "
