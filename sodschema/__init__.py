@@ -16,7 +16,21 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # the names, for type checkers; at run time they are imported on first use
     from .codec import build, load, parse, save, sizeof
-    from .base.errors import SodBuildError, SodError, SodParseError, UnsupportedVersionError
+    from .base.errors import (
+        ArchiveError,
+        BadMagicError,
+        BuildOutOfRangeError,
+        DirectoryError,
+        EntryNameError,
+        OutOfRangeError,
+        ParseOutOfRangeError,
+        SodBuildError,
+        SodError,
+        SodParseError,
+        TrailingBytesError,
+        TruncatedError,
+        UnsupportedVersionError,
+    )
     from .format.model import (
         AnimationChannel,
         AnimationReference,
@@ -39,7 +53,9 @@ if TYPE_CHECKING:  # the names, for type checkers; at run time they are imported
 
 _FROM: dict[str, str] = {
     **dict.fromkeys(("build", "load", "parse", "save", "sizeof"), "codec"),
-    **dict.fromkeys(("SodBuildError", "SodError", "SodParseError", "UnsupportedVersionError"), "base.errors"),
+    **dict.fromkeys(("SodBuildError", "SodError", "SodParseError", "TruncatedError", "BadMagicError",
+                     "TrailingBytesError", "OutOfRangeError", "ParseOutOfRangeError", "BuildOutOfRangeError",
+                     "UnsupportedVersionError", "ArchiveError", "DirectoryError", "EntryNameError"), "base.errors"),
     **dict.fromkeys(("AnimationChannel", "AnimationReference", "ChannelType", "CullType", "LegacyEntry",
                      "LightingMaterial", "LightingModel", "Mesh", "Node", "NodeType", "Sod", "Texture", "Polygon",
                      "VertexLightingGroup", "identity_matrix"), "format.model"),
@@ -50,13 +66,19 @@ _FROM: dict[str, str] = {
 ``sod`` command's start-up pays only for what the command it runs needs."""
 
 
+_LIVE = frozenset(("SUPPORTED", "VERSIONS"))
+"""Names read from ``versions.TABLE`` each time they are asked for, never kept here: a copy
+would go stale when the table changes (a new row is one replacement of ``versions.TABLE``)."""
+
+
 def __getattr__(name: str) -> Any:
     """A public name (``sodschema.Sod``) or a submodule (``sodschema.semantics.scene``), imported when
     first asked for."""
     module = _FROM.get(name)
     if module is not None:
         value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-        globals()[name] = value
+        if name not in _LIVE:
+            globals()[name] = value
         return value
     if not name.startswith("_"):
         try:
@@ -82,7 +104,16 @@ __all__ = [
     "SodError",
     "SodParseError",
     "SodBuildError",
+    "TruncatedError",
+    "BadMagicError",
+    "TrailingBytesError",
+    "OutOfRangeError",
+    "ParseOutOfRangeError",
+    "BuildOutOfRangeError",
     "UnsupportedVersionError",
+    "ArchiveError",
+    "DirectoryError",
+    "EntryNameError",
     "Sod",
     "LegacyEntry",
     "LightingMaterial",

@@ -77,7 +77,8 @@ def test_unknown_channel_type_is_located():
     with pytest.raises(SodParseError) as info:
         sodschema.parse(bytes(data))
     assert info.value.path == "animation_channels[0].keys"
-    assert "unknown animation channel type" in info.value.reason
+    assert isinstance(info.value, sodschema.OutOfRangeError) and info.value.value == 9
+    assert "animation channel type 9 is out of range (0 (MATRIX) or 5 (SCALE)" in info.value.reason
 
 
 def test_parse_never_raises_anything_but_sod_error_on_corruption():
@@ -115,7 +116,8 @@ def test_name_too_long_or_not_8_bit():
     sod = worked_example()
     sod.nodes[0].name = "x" * 65_536
     err = _build_error(sod)
-    assert err.path == "nodes[0].name" and "longer than 65,535" in err.reason
+    assert err.path == "nodes[0].name" and isinstance(err, sodschema.BuildOutOfRangeError)
+    assert (err.what, err.value, err.allowed) == ("identifier length", 65_536, "at most 65,535 bytes")
     sod.nodes[0].name = "Ωmega"
     err = _build_error(sod)
     assert err.path == "nodes[0].name" and "cannot be stored" in err.reason

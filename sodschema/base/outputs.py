@@ -12,6 +12,7 @@ import re
 from pathlib import Path
 from typing import Iterable
 
+from .errors import SodError
 from .paths import PathLike
 
 __all__ = ["OutputError", "safe_name", "path_inside", "atomic_write", "refuse_overwriting_inputs", "same_file_name",
@@ -29,8 +30,11 @@ _UNSAFE = re.compile(r"[\x00-\x1f\x7f/\\:*?\"<>|]")
 _RESERVED = {"CON", "PRN", "AUX", "NUL", *(f"COM{i}" for i in range(1, 10)), *(f"LPT{i}" for i in range(1, 10))}
 
 
-class OutputError(OSError):
-    """An output that would escape its folder or replace an input."""
+class OutputError(SodError, OSError):
+    """An output that would escape its folder, replace an input or an existing file unasked.
+
+    One of the :class:`~sodschema.base.errors.SodError` family, and an ``OSError`` as well, so
+    that a caller catching either gets it."""
 
 
 def safe_name(name: str, *, default: str = "unnamed", max_length: int = 120) -> str:

@@ -15,7 +15,6 @@ path.
 from __future__ import annotations
 
 import io
-import os
 import re
 import struct
 from pathlib import Path
@@ -35,7 +34,16 @@ from construct import (
 )
 
 from . import fastpath
-from ..base.errors import SodBuildError, SodError, SodParseError, UnsupportedVersionError
+from ..base.errors import (
+    BuildOutOfRangeError,
+    OutOfRangeError,
+    ParseOutOfRangeError,
+    SodBuildError,
+    SodError,
+    SodParseError,
+    TrailingBytesError,
+    TruncatedError,
+)
 from ..format.model import Sod
 from ..base.outputs import atomic_write
 from ..base.paths import PathLike
@@ -56,7 +64,6 @@ from ..format.primitives import (
     Items,
     Magic,
     Unknown,
-    VersionError,
     VersionField,
 )
 from ..format.records import Record, version_in
@@ -125,12 +132,7 @@ def parse(data: bytes | bytearray | memoryview, *, trailing: str = "error") -> S
         raise _locate_parse_error(data, exc, trailing) from None
     end = stream.tell()
     if end != len(data):
-        raise SodParseError(
-            f"{count(len(data) - end, 'byte')} after the end of the SOD data (file is {count(len(data), 'byte')})",
-            path="",
-            offset=end,
-            version=sod.version,
-        )
+        raise TrailingBytesError(len(data) - end, len(data), path="", offset=end, version=sod.version)
     return sod
 
 
@@ -158,8 +160,7 @@ def _locate_parse_error(data: bytes, first: Exception, trailing: str) -> SodErro
     offset = min(stream.last_read, len(data))
     row = version_in(data, SOD)
     version = row.name if row is not None else None
-    cls = UnsupportedVersionError if isinstance(exc, VersionError) else SodParseError
-    return cls(_reason(exc), path=_field_path(exc), offset=offset, version=version)
+    return _error(exc, parsing=True, path=_field_path(exc), offset=offset, version=version)
 
 
 
@@ -183,10 +184,25 @@ def build(sod: Sod) -> bytes:
     try:
         SOD.build_stream(sod, stream)
     except Exception as exc:
-        raise SodBuildError(
-            _reason(exc), path=_field_path(exc), offset=stream.tell(), version=_str_or_none(sod.version)
-        ) from None
+        raise _error(_typed(SOD, sod, exc), parsing=False, path=_field_path(exc), offset=stream.tell(),
+                     version=_str_or_none(sod.version)) from None
     return stream.getvalue()
+
+
+def _typed(schema: Construct, obj: Any, exc: Exception) -> Exception:
+    """The build failure ``exc``, of its kind: construct's own blocks (an integer field) raise
+    untyped errors, and the size walk, which checks the same values in the same order with
+    typed errors, names the kind where it fails at the same field."""
+    if getattr(exc, "kind", None) is not None or not isinstance(exc, ConstructError):
+        return exc
+    try:
+        size_of(schema, obj, root_context(sizing=True), "(sizeof)")
+    except FieldError as again:
+        if again.kind is not None and _field_path(again) == _field_path(exc):
+            return again
+    except Exception:  # the walk fails otherwise: the build's own error stands
+        pass
+    return exc
 
 
 def _str_or_none(value: Any) -> str | None:
@@ -212,7 +228,7 @@ def sizeof(sod: Sod) -> int:
     try:
         return size_of(SOD, sod, context, "(sizeof)")
     except Exception as exc:
-        raise SodBuildError(_reason(exc), path=_field_path(exc), version=_str_or_none(sod.version)) from None
+        raise _error(exc, parsing=False, path=_field_path(exc), version=_str_or_none(sod.version)) from None
 
 
 class _Size(Walker):
@@ -247,8 +263,21 @@ def _size_format(con, obj, context, path):
     try:
         struct.pack(con.fmtstr, obj)
     except struct.error as exc:
-        raise FieldError(f"cannot store {obj!r} as {con.fmtstr}: {exc}", path=path) from None
+        span = _int_range(con.fmtstr)
+        if span is None or isinstance(obj, bool) or not isinstance(obj, int):
+            raise FieldError(f"cannot store {obj!r} as {con.fmtstr}: {exc}", path=path) from None
+        raise FieldError(kind=OutOfRangeError, what="value", value=obj, path=path,
+                         allowed=f"{span[0]:,} to {span[1]:,}, what {con.length} bytes hold") from None
     return con.length
+
+
+def _int_range(fmtstr: str) -> tuple[int, int] | None:
+    """The values an integer ``struct`` format holds (``"<H"``: 0 to 65,535); ``None`` for others."""
+    code = fmtstr[-1]
+    if code not in "bhilqBHILQ":
+        return None
+    bits = 8 * struct.calcsize(fmtstr)
+    return (-(1 << (bits - 1)), (1 << (bits - 1)) - 1) if code.islower() else (0, (1 << bits) - 1)
 
 
 def _size_adapter(con, obj, context, path):
@@ -308,7 +337,7 @@ def parse_with(schema: Record, data: bytes | bytearray | memoryview) -> Any:
         return schema.parse_stream(stream)
     except Exception as exc:  # every failure becomes a SodError, located where the read was
         offset = min(stream.last_read, len(data))
-        raise SodParseError(_reason(exc), path=_field_path(exc), offset=offset) from None
+        raise _error(exc, parsing=True, path=_field_path(exc), offset=offset) from None
 
 
 def build_with(schema: Record, obj: Any) -> bytes:
@@ -319,7 +348,7 @@ def build_with(schema: Record, obj: Any) -> bytes:
     try:
         schema.build_stream(obj, stream)
     except Exception as exc:
-        raise SodBuildError(_reason(exc), path=_field_path(exc), offset=stream.tell()) from None
+        raise _error(_typed(schema, obj, exc), parsing=False, path=_field_path(exc), offset=stream.tell()) from None
     return stream.getvalue()
 
 
@@ -330,7 +359,7 @@ def sizeof_with(schema: Record, obj: Any) -> int:
     try:
         return size_of(schema, obj, root_context(sizing=True), "(sizeof)")
     except Exception as exc:
-        raise SodBuildError(_reason(exc), path=_field_path(exc)) from None
+        raise _error(exc, parsing=False, path=_field_path(exc)) from None
 
 
 # --------------------------------------------------------------------------------------------
@@ -339,13 +368,12 @@ def sizeof_with(schema: Record, obj: Any) -> int:
 
 def load(path: PathLike, *, trailing: str = "error") -> Sod:
     """Read and parse a SOD file (``trailing`` as in :func:`parse`). A ``SodError`` from it
-    names the file in its reason."""
+    names the file in its ``file`` (and its message)."""
     data = Path(path).read_bytes()
     try:
         return parse(data, trailing=trailing)
     except SodError as exc:
-        raise type(exc)(f"{os.fspath(path)}: {exc.reason}", path=exc.path, offset=exc.offset,
-                        version=exc.version) from None
+        raise exc.in_file(path) from None
 
 
 def save(sod: Sod, path: PathLike) -> int:
@@ -378,17 +406,40 @@ def _field_path(exc: Exception) -> str:
     return ".".join(parts)
 
 
+def _error(exc: Exception, *, parsing: bool, **where: Any) -> SodError:
+    """The :class:`SodError` for a failure of the schema: of the kind the block named (with its
+    fields), a short read of construct's own blocks as a :class:`TruncatedError`, else the
+    plain parse or build error; ``where`` is its path, offset and version."""
+    plain = SodParseError if parsing else SodBuildError
+    kind = getattr(exc, "kind", None)
+    if kind is None:
+        short = _SHORT_READ.match(_text(exc)) if parsing and isinstance(exc, ConstructError) else None
+        if short:
+            return TruncatedError(int(short.group(1)), int(short.group(2)), **where)
+        return plain(_reason(exc), **where)
+    if kind is OutOfRangeError:  # the block does not know which way the value went; the codec does
+        kind = ParseOutOfRangeError if parsing else BuildOutOfRangeError
+    if issubclass(kind, plain):
+        return kind(**getattr(exc, "fields", {}), **where)
+    return plain(_reason(exc), **where)  # a parse kind met while building (a bad name): a build error
+
+
 _SHORT_READ = re.compile(r"stream read less than specified amount, expected (\d+), found (\d+)")
+
+
+def _text(exc: ConstructError) -> str:
+    """A construct error's message without the path construct puts before it."""
+    text = str(exc)
+    if getattr(exc, "path", None) and text.startswith("Error in path"):
+        text = text.split("\n", 1)[1] if "\n" in text else ""
+    return text
 
 
 def _reason(exc: Exception) -> str:
     if isinstance(exc, ConstructError):
-        text = str(exc)
-        if getattr(exc, "path", None) and text.startswith("Error in path"):
-            text = text.split("\n", 1)[1] if "\n" in text else ""
+        text = _text(exc)
         short = _SHORT_READ.match(text)
         if short:
-            need, left = short.groups()
-            return f"file ends inside this field: {count(int(need), 'byte')} needed, {left} left"
+            return TruncatedError.reason_of(needed=int(short.group(1)), available=int(short.group(2)))
         return text or type(exc).__name__
     return f"unexpected {type(exc).__name__}: {exc}"

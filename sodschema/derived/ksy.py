@@ -21,6 +21,7 @@ from typing import Any
 
 from construct import Bytes, Construct, FormatField, GreedyBytes, Struct, Switch
 
+from ..base.errors import SodError
 from .docs import (
     identifier_doc,
     Field,
@@ -72,7 +73,7 @@ _KAITAI_INTS = {"<B": "u1", "<H": "u2", "<L": "u4", "<I": "u4"}
 _KAITAI_ENCODINGS = {"latin-1": "ISO-8859-1", "ascii": "ASCII"}
 
 
-class KsyError(ValueError):
+class KsyError(SodError):
     """A schema construct that has no Kaitai translation."""
 
 

@@ -8,7 +8,8 @@ the header's magic and version. What a record does with its values (its dataclas
 coercion, fitting to a version) is :mod:`sodschema.format.records`.
 
 They raise :class:`FieldError` (a construct error carrying the field path) and nothing else;
-the codec turns that into :class:`~sodschema.base.errors.SodError` with the byte offset.
+the codec turns that into :class:`~sodschema.base.errors.SodError` with the byte offset: into
+the error's own kind (``TruncatedError``, ``BadMagicError`` ...) where the block names one.
 
 Every class that holds variable-size data also answers ``sizeof_value(obj, context, path,
 size_of)``: its size given the value it would build, which the codec's size walker calls.
@@ -24,6 +25,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..base import errors
 from ..base.words import count as plural
 from .versions import VersionSet, every_version, supported, version_named, version_of_bits
 from construct.expr import ExprMixin
@@ -85,7 +87,29 @@ __all__ = [
 
 
 class FieldError(ConstructError):
-    """A value that cannot be parsed or built, raised with the construct path of its field."""
+    """A value that cannot be parsed or built, raised with the construct path of its field.
+
+    ``kind`` is the :class:`~sodschema.base.errors.SodError` class the codec raises for it and
+    ``fields`` that class's fields (the message is made from them, by the kind); without a
+    kind, the codec raises the plain parse or build error with ``message``.
+
+    >>> error = FieldError(kind=errors.TruncatedError, needed=4, available=1, path="(parsing) -> x")
+    >>> error.kind.__name__, error.fields["needed"], error.message
+    ('TruncatedError', 4, 'file ends inside this field: 4 bytes needed, 1 left')
+    """
+
+    def __init__(self, message: str = "", path: str | None = None, *,
+                 kind: type[errors.SodError] | None = None, **fields: Any) -> None:
+        if kind is not None and not message:
+            message = kind.reason_of(**fields)  # type: ignore[attr-defined]
+        super().__init__(message, path=path)
+        self.message = message
+        self.kind = kind
+        self.fields = fields
+
+    def at(self, path: str) -> "FieldError":
+        """The same error, of the same kind, at ``path``."""
+        return type(self)(self.message, path=path, kind=self.kind, **self.fields)
 
 
 # --------------------------------------------------------------------------------------------
@@ -173,13 +197,14 @@ def _read_array(stream, spec: ArraySpec, shape: tuple[int, ...], path: str) -> n
         # a count says more than the rest of the data holds: refuse before allocating. Reading
         # what is left puts the failure at this array's first byte, where the codec reports it.
         stream.read(left)
-        raise FieldError(f"file ends inside {spec.name} data: {want} bytes needed, {left} left", path=path)
+        raise FieldError(kind=errors.TruncatedError, needed=want, available=left, what=f"{spec.name} data", path=path)
     arr = np.empty(shape, dtype=spec.dtype)
     readinto = getattr(stream, "readinto", None)
     if readinto is not None:
         got = readinto(arr.reshape(-1).view(np.uint8).data)
         if got != want:
-            raise FieldError(f"file ends inside {spec.name} data: {want} bytes needed, {got} left", path=path)
+            raise FieldError(kind=errors.TruncatedError, needed=want, available=got, what=f"{spec.name} data",
+                             path=path)
         return arr
     data = stream_read(stream, want, path)
     return np.frombuffer(data, dtype=spec.dtype).reshape(shape).copy()
@@ -270,6 +295,9 @@ class Float32(Construct):
         return 4
 
 
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
 def _float32(obj, path) -> np.float32:
     if isinstance(obj, np.float32):
         return obj
@@ -279,7 +307,8 @@ def _float32(obj, path) -> np.float32:
         try:
             return np.float32(obj)
         except (FloatingPointError, OverflowError):
-            raise FieldError(f"{obj!r} is outside the float32 range", path=path) from None
+            raise FieldError(kind=errors.OutOfRangeError, what="float", value=obj,
+                             allowed=f"the float32 range is ±{FLOAT32_MAX:.8g}", path=path) from None
 
 
 # --------------------------------------------------------------------------------------------
@@ -319,7 +348,8 @@ class Identifier(StringEncoded):
                 path=path,
             ) from None
         if len(data) > self.max_length:
-            raise FieldError(f"identifier of {len(data)} bytes is longer than {self.max_length:,} bytes", path=path)
+            raise FieldError(kind=errors.OutOfRangeError, what="identifier length", value=len(data),
+                             allowed=f"at most {self.max_length:,} bytes", path=path)
         return data
 
     def _decode(self, obj, context, path):
@@ -539,7 +569,7 @@ class Count(Rebuild):
         try:
             return evaluate(self.func, context)
         except FieldError as exc:
-            raise FieldError(str(exc), path=f"{_parent_path(path)} -> {self.of}") from None
+            raise exc.at(f"{_parent_path(path)} -> {self.of}") from None
 
     def _build(self, obj, stream, context, path):
         return self.subcon._build(self._value(context, path), stream, context, path)
@@ -570,18 +600,30 @@ class Unknown(Construct):
     unknown animation channel type
     """
 
-    def __init__(self, what: str) -> None:
+    def __init__(self, what: str, *, value: Any = None, named: str = "", allowed: str = "") -> None:
         super().__init__()
         self.what = what
+        self.value = value
+        """An expression of the value that chose this case (the channel type), if any: the
+        error is then a value out of range, of the field ``named``, with that value and
+        ``allowed`` (the values the format defines, in words)."""
+        self.named = named
+        self.allowed = allowed
+
+    def _refuse(self, context, path):
+        if self.value is None:
+            raise FieldError(self.what, path=path)
+        raise FieldError(kind=errors.OutOfRangeError, what=self.named, value=int(evaluate(self.value, context)),
+                         allowed=self.allowed, path=path)
 
     def _parse(self, stream, context, path):
-        raise FieldError(self.what, path=path)
+        self._refuse(context, path)
 
     def _build(self, obj, stream, context, path):
-        raise FieldError(self.what, path=path)
+        self._refuse(context, path)
 
     def sizeof_value(self, obj, context, path, size_of):
-        raise FieldError(self.what, path=path)
+        self._refuse(context, path)
 
 
 class Guard(Subconstruct):
@@ -789,11 +831,8 @@ class Magic(Adapter):
         except ConstructError:
             stream.seek(start)
             head = stream.read(self.length)
-            raise FieldError(
-                f"not {self.what}: it starts with {head!r}, expected "
-                + " or ".join(repr(v) for v in self.values),
-                path=path,
-            ) from None
+            raise FieldError(kind=errors.BadMagicError, expected=self.values, actual=head, what=self.what,
+                             path=path) from None
 
     def _decode(self, obj, context, path):
         return obj.decode("latin-1")
@@ -823,13 +862,11 @@ class VersionField(Adapter):
         version = version_of_bits(obj)
         if version is None:
             value = struct.unpack("<f", struct.pack("<I", obj))[0]
-            raise VersionError(
-                f"unknown SOD version {value:.6g} (float bits 0x{obj:08X}); known versions: "
-                + ", ".join(supported()),
-                path=path,
-            )
+            raise VersionError(kind=errors.UnsupportedVersionError, value=value, bits=obj,
+                               allowed=", ".join(supported()), path=path)
         if not version.supported:
-            raise VersionError(f"SOD version {version.name} is not supported yet: {version.note}", path=path)
+            raise VersionError(kind=errors.UnsupportedVersionError, value=version.name, bits=obj,
+                               allowed=", ".join(supported()), note=version.note, path=path)
         return version.name
 
     def _encode(self, obj, context, path):
@@ -888,25 +925,26 @@ class FixedText(Construct):
         if not self.file_name:
             return
         if text in ("", ".", ".."):
-            raise FieldError(f"name {text!r} is not a file name", path=path)
+            raise FieldError(kind=errors.EntryNameError, name=text, problem="is not a file name", path=path)
         bad = sorted(set(text) & self.UNSAFE)
         if bad:
-            raise FieldError(f"name {text!r} holds {', '.join(repr(c) for c in bad)}: a name is one file name, "
-                             "with no path separator, drive colon or control character", path=path)
+            raise FieldError(kind=errors.EntryNameError, name=text, path=path,
+                             problem=f"holds {', '.join(repr(c) for c in bad)}: a name is one file name, "
+                             "with no path separator, drive colon or control character")
 
     def _parse(self, stream, context, path):
         size = self._size(context, path)
         left = _bytes_left(stream)
         if left is not None and left < size:
             stream.read(left)
-            raise FieldError(f"file ends inside a name: {size} bytes needed, {left} left", path=path)
+            raise FieldError(kind=errors.TruncatedError, needed=size, available=left, what="a name", path=path)
         raw = stream_read(stream, size, path)
         end = raw.find(b"\0")
         if end < 0:
             end = size  # a name that fills the field has no NUL (one stock name does)
         if raw[end:].strip(b"\0"):
-            raise FieldError(f"name {raw[:end]!r} is followed by bytes other than NUL padding: {raw[end:]!r}",
-                             path=path)
+            raise FieldError(kind=errors.EntryNameError, name=raw[:end].decode(self.encoding), path=path,
+                             problem=f"is followed by bytes other than NUL padding: {raw[end:]!r}")
         text = raw[:end].decode(self.encoding)
         self.check(text, path)
         return text
@@ -972,7 +1010,8 @@ class Ciphered(Subconstruct):
     def _key(self, context, path) -> int:
         key = evaluate(self.key, context)
         if isinstance(key, bool) or not isinstance(key, int) or not 0 <= key < 1 << 32:
-            raise FieldError(f"the key must be a UINT32, got {key!r}", path=path)
+            raise FieldError(kind=errors.OutOfRangeError, what="key", value=key,
+                             allowed="a UINT32, 0 to 4,294,967,295", path=path)
         return key
 
     def _parse(self, stream, context, path):
@@ -1035,7 +1074,8 @@ class At(Subconstruct):
         here = stream.tell()
         end = here + (_bytes_left(stream) or 0)
         if offset > end:
-            raise FieldError(f"offset {offset:,} is past the end of the data ({end:,} bytes)", path=path)
+            raise FieldError(kind=errors.OutOfRangeError, what="offset", value=offset,
+                             allowed=f"at most {end:,}, the end of the data", path=path)
         stream.seek(offset)
         value = self.subcon._parsereport(stream, context, path)
         stream.seek(here)
@@ -1083,8 +1123,8 @@ class Placed(Rebuild):
         offset = self.subcon._parsereport(stream, context, path)
         end = stream.tell() + (_bytes_left(stream) or 0)
         if isinstance(offset, int) and offset > end:  # refused here, where the offset is read
-            raise FieldError(f"the offset of {self.of} ({offset:,}) is past the end of the data ({end:,} bytes)",
-                             path=path)
+            raise FieldError(kind=errors.OutOfRangeError, what=f"the offset of {self.of}", value=offset,
+                             allowed=f"at most {end:,}, the end of the data", path=path)
         return offset
 
     def _value(self, stream, context, path) -> int:
@@ -1147,7 +1187,7 @@ class Directory(Construct):
         """(records per block, bytes of one slot)."""
         per = evaluate(self.per_block, context)
         if isinstance(per, bool) or not isinstance(per, int) or per < 1:
-            raise FieldError(f"{per!r} records per directory block: there must be at least 1", path=path)
+            raise FieldError(kind=errors.DirectoryError, problem="no_slots", at=per, path=path)
         return per, self.item._sizeof(context, path)
 
     def block_size(self, per_block: int, slot: int) -> int:
@@ -1170,7 +1210,8 @@ class Directory(Construct):
         here = stream.tell()
         end = here + (_bytes_left(stream) or 0)
         if count * slot > end:
-            raise FieldError(f"{count:,} records of {slot} bytes cannot fit in {end:,} bytes of data", path=path)
+            raise FieldError(kind=errors.OutOfRangeError, what="record count", value=count,
+                             allowed=f"{slot}-byte records cannot fit in {end:,} bytes of data", path=path)
         size = self.block_size(per, slot)
         want = self.blocks(count, per)
         items = ListContainer()
@@ -1179,13 +1220,11 @@ class Directory(Construct):
         link_at = None
         for block in range(want):
             if at == 0:
-                _fail_at(stream, link_at, f"the directory ends after {block} blocks ({len(items):,} records): "
-                         f"{count:,} records take {want}", path)
+                _fail_at(stream, link_at, path, problem="short", block=block, records=count, blocks=want)
             if at in seen:
-                _fail_at(stream, link_at, f"the directory block chain loops back to offset {at:,}", path)
+                _fail_at(stream, link_at, path, problem="loop", block=block, at=at)
             if at + size > end:
-                _fail_at(stream, link_at, f"directory block {block} at offset {at:,} ends past the end of the data "
-                         f"({size:,} bytes from there, {end:,} in all)", path)
+                _fail_at(stream, link_at, path, problem="past_end", block=block, at=at, size=size, end=end)
             seen.add(at)
             stream.seek(at)
             link_at = at
@@ -1197,14 +1236,13 @@ class Directory(Construct):
             empty_at = stream.tell()
             rest = read_empty(f"{path} -> {self.EMPTY}[{block}]", (per - used) * slot)
             if rest.strip(b"\0"):
-                _fail_at(stream, empty_at + len(rest) - len(rest.lstrip(b"\0")),
-                         f"a slot of directory block {block} after the last record is not empty", path)
+                _fail_at(stream, empty_at + len(rest) - len(rest.lstrip(b"\0")), path, problem="not_empty",
+                         block=block)
             at = following
         if at in seen:
-            _fail_at(stream, link_at, f"the directory block chain loops back to offset {at:,}", path)
+            _fail_at(stream, link_at, path, problem="loop", at=at)
         if at != 0:
-            _fail_at(stream, link_at, f"the directory goes on past the last record (next block at offset {at:,}): "
-                     f"{count:,} records take {want} blocks", path)
+            _fail_at(stream, link_at, path, problem="long", at=at, records=count, blocks=want)
         stream.seek(end)
         return items
 
@@ -1250,9 +1288,10 @@ class Directory(Construct):
         return total
 
 
-def _fail_at(stream, offset: int | None, reason: str, path: str) -> None:
-    """Raise ``reason`` for the bytes at ``offset`` (a read there, so the codec reports it)."""
+def _fail_at(stream, offset: int | None, path: str, **fields: Any) -> None:
+    """Raise a :class:`~sodschema.base.errors.DirectoryError` of ``fields`` for the bytes at
+    ``offset`` (a read there, so the codec reports it)."""
     if offset is not None:
         stream.seek(offset)
         stream.read(0)
-    raise FieldError(reason, path=path)
+    raise FieldError(kind=errors.DirectoryError, path=path, **fields)

@@ -437,7 +437,10 @@ ANIMATION_CHANNEL = Record(AnimationChannel, Struct(
             int(ChannelType.MATRIX): Hinted(BulkArray(MATRIX34, this.key_count), rotation=True),
             int(ChannelType.SCALE): BulkArray(SCALAR, this.key_count),
         },
-        default=Unknown("unknown animation channel type: the size of its keys is not known"),
+        default=Unknown("unknown animation channel type: the size of its keys is not known",
+                        value=this.channel_type, named="animation channel type",
+                        allowed=" or ".join(f"{int(t)} ({t.name})" for t in ChannelType)
+                        + "; the size of other types' keys is not known"),
     ), default=()) * "the keys: a MATRIX34 local transform each, or a FLOAT scale each",
 ))
 

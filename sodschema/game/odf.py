@@ -52,6 +52,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Iterator
 
+from ..base.errors import SodError
+
 __all__ = [
     "ODF_SUFFIX",
     "ARCHIVE_SUFFIX",
@@ -305,7 +307,7 @@ class Places:
     """ODF files by name (case-insensitively) in folders, single ``.odf`` files and ``.zfs``
     archives, in the order given: the first place that has a name wins.
 
-    Raises ``FileNotFoundError`` for a place that does not exist, ``ValueError`` for a file
+    Raises ``FileNotFoundError`` for a place that does not exist, ``SodError`` for a file
     that is neither an ODF nor an archive, and the archive reader's ``SodError`` for an archive
     it cannot read.
     """
@@ -339,7 +341,7 @@ class Places:
         elif not place.exists():
             raise FileNotFoundError(f"ODF place {place} does not exist")
         else:
-            raise ValueError(f"{place} is not a folder, an {ODF_SUFFIX} file or a {ARCHIVE_SUFFIX} archive")
+            raise SodError(f"{place} is not a folder, an {ODF_SUFFIX} file or a {ARCHIVE_SUFFIX} archive")
 
     def names(self, places: Iterable[int] | None = None) -> list[str]:
         """Every ODF's lower-cased name (the ``.odf`` ones), by place, then by name; only those

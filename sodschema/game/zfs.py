@@ -62,12 +62,12 @@ def sizeof(archive: Archive) -> int:
 
 
 def load(path: PathLike) -> Archive:
-    """Read and parse an archive file; an error names the file in its reason."""
+    """Read and parse an archive file; an error names the file in its ``file`` (and message)."""
     data = Path(path).read_bytes()
     try:
         return parse(data)
     except SodError as exc:
-        raise type(exc)(f"{os.fspath(path)}: {exc.reason}", path=exc.path, offset=exc.offset) from None
+        raise exc.in_file(path) from None
 
 
 def save(archive: Archive, path: PathLike) -> int:

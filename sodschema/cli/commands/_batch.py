@@ -71,7 +71,7 @@ from typing import Any, Callable, Collection, Iterator, TextIO
 
 from ..exits import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ...base.errors import SodError
-from ...base.outputs import FILE_FORMATS, atomic_write, path_inside, refuse_overwriting_inputs
+from ...base.outputs import FILE_FORMATS, OutputError, atomic_write, path_inside, refuse_overwriting_inputs
 from ._files import SOD_SUFFIXES, expand_inputs, missing_reason
 from ...base.words import count
 
@@ -208,11 +208,11 @@ def _plan(paths: list[Path], output: str | None, suffix: str | None, force: bool
             refuse_overwriting_inputs(target, paths, force=force)
             key = str(target.resolve()).casefold()
             if key in claimed:
-                raise OSError(f"output {target} is already written for {claimed[key]}")
+                raise OutputError(f"output {target} is already written for {claimed[key]}")
             if (found := existing(target)) is not None:
                 if not force:
                     shown = target if found == target.name else f"{target} (as {found})"
-                    raise OSError(f"{shown} exists; refusing to replace it (use --force)")
+                    raise OutputError(f"{shown} exists; refusing to replace it (use --force)")
                 # the existing file is replaced under its own name, as Windows and macOS would:
                 # writing `ship.sod` beside `Ship.SOD` on Linux would leave two files
                 target = target.with_name(found)

@@ -21,6 +21,7 @@ import zipfile
 from pathlib import Path
 
 from ..exits import EXIT_FAILED, EXIT_OK
+from ...base.errors import SodError
 from ...base.outputs import atomic_write
 
 HELP = "install the Blender add-on into a Blender, or write it as a zip for Blender's Install-from-disk"
@@ -57,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_FAILED
 
 
-class AddonError(Exception):
+class AddonError(SodError):
     """The add-on cannot be staged or installed (a library is missing, Blender failed)."""
 
 

@@ -30,7 +30,7 @@ from typing import Any
 
 from ..exits import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ...base.errors import SodError
-from ...base.outputs import atomic_write, path_inside, refuse_overwriting_inputs, safe_name
+from ...base.outputs import OutputError, atomic_write, path_inside, refuse_overwriting_inputs, safe_name
 from ...base.words import count
 from ...game import zfs
 from ._batch import Task, run_batch
@@ -245,7 +245,7 @@ def run_pack(args: argparse.Namespace) -> int:
     try:
         refuse_overwriting_inputs(output, files)
         if output.exists() and not args.force:
-            raise OSError(f"{output} exists; refusing to replace it (use --force)")
+            raise OutputError(f"{output} exists; refusing to replace it (use --force)")
         archive = zfs.from_files(files, key=args.key, stamp=args.stamp)
         size = zfs.save(archive, output)
     except (SodError, OSError) as exc:
