@@ -13,15 +13,14 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections import Counter
 from typing import Any
 
 from ...base.words import count
 from ...codec import parse
-from ...format.model import Mesh, NodeType, Sod
-from ...semantics.scene import Role, counts, mesh_counts, meshes, node_mesh, node_role, texture_names
+from ...format.model import NodeType, Sod
+from ...semantics.outline import NodeOutline, model_textures, outline, role_counts
+from ...semantics.scene import Role, counts
 from ...format.tables import holds_texture_table, table_mismatches
-from ...format.tree import TreeNode
 from ._batch import Task, add_batch_arguments, run_batch
 
 HELP = "print the version, counts, textures, materials and node tree (with node roles) of SOD files"
@@ -81,24 +80,16 @@ def run(args: argparse.Namespace) -> int:
 # what is shown
 
 
-def _textures(mesh: Mesh) -> list[str]:
-    return [name for _, name in texture_names(mesh)]
-
-
 def _type_word(node_type: NodeType | int) -> str | int:
     """A node type's name as ``--json`` writes it (``lod-control``); an unknown type its number."""
     return node_type.name.lower().replace("_", "-") if isinstance(node_type, NodeType) else int(node_type)
 
 
-def _walk(sod: Sod) -> list[tuple[int, TreeNode, str]]:
-    return [(depth, t, node_role(t)) for root in sod.tree() for depth, t in root.walk()]
-
-
 def describe(sod: Sod, title: str) -> list[str]:
     """The lines ``sod info`` prints for one file."""
     numbers = counts(sod)
-    walk = _walk(sod)
-    roles = Counter(role for _, _, role in walk)
+    walk = outline(sod)
+    roles = role_counts(walk)
     lines = [
         f"{title}: SOD {sod.version} ({sod.magic})",
         f"  nodes {numbers['nodes']}, meshes {numbers['meshes']}, vertices {numbers['vertices']}, "
@@ -114,15 +105,16 @@ def describe(sod: Sod, title: str) -> list[str]:
         table = "texture table" if holds_texture_table(sod.version) else "legacy table"
         lines.append(f"  {table} entries {numbers['legacy_entries']}")
         lines.extend(f"  {m.path}: {m.message}" for m in table_mismatches(sod))
-    textures = sorted({t for m in meshes(sod) for t in _textures(m)})
+    textures = model_textures(sod)
     if textures:
         lines.append(f"  textures: {', '.join(textures)}")
     if sod.lighting_materials:
         lines.append(f"  lighting materials: {', '.join(m.name for m in sod.lighting_materials)}")
     lines.append("  node tree:")
-    for depth, tree_node, role in walk:
+    for entry in walk:
+        depth = entry.depth
         indent = "  " * min(depth, MAX_INDENT) + (f"(depth {depth}) " if depth > MAX_INDENT else "")
-        lines.append("    " + indent + _node_line(sod, tree_node, role))
+        lines.append("    " + indent + _node_line(entry))
     return lines
 
 
@@ -131,19 +123,19 @@ def _number(value: int | None) -> str:
     return "-" if value is None else str(value)
 
 
-def _node_line(sod: Sod, tree_node: TreeNode, role: str) -> str:
+def _node_line(entry: NodeOutline) -> str:
+    tree_node, role = entry.tree_node, entry.role
     node = tree_node.node
     extra = ""
-    mesh = node_mesh(sod, node)
-    if mesh is not None:
-        textures = _textures(mesh)
-        numbers = mesh_counts(mesh)
+    if entry.mesh_counts is not None:
+        textures = entry.textures
+        numbers = entry.mesh_counts
         named = f"mesh {node.mesh_name!r}: " if node.mesh_name else ""
-        polygons = f"{count(len(mesh.polygons), 'polygon')}, " if mesh.polygons is not None else ""
+        polygons = f"{count(entry.polygons, 'polygon')}, " if entry.polygons is not None else ""
         extra = (f" ({named}{count(numbers['vertices'], 'vertex', 'vertices')}, {polygons}"
                  f"{count(numbers['triangles'], 'triangle')}"
                  + (f", {' + '.join(textures)}" if textures else "") + ")")
-    elif node.mesh_name:
+    elif entry.mesh_missing:
         extra = f" (mesh {node.mesh_name!r}, which the mesh list does not hold)"
     elif node.emitter is not None:
         extra = f" (@{node.emitter})"
@@ -158,25 +150,26 @@ def summary(sod: Sod, title: str) -> dict[str, Any]:
     recurse into): the nodes in depth-first order, each with its ``depth`` and the ``parent``
     index it is attached to (``null`` for a root).
     """
-    walk = _walk(sod)
+    walk = outline(sod)
     tree: list[dict[str, Any]] = []
-    for depth, tree_node, role in walk:
+    for entry in walk:
+        tree_node = entry.tree_node
         node = tree_node.node
         item: dict[str, Any] = {
             "index": tree_node.index,
             "name": node.name,
             "type": _type_word(node.node_type),
-            "role": role,
-            "depth": depth,
+            "role": entry.role,
+            "depth": entry.depth,
             "parent": None if tree_node.parent is None else tree_node.parent.index,
         }
-        mesh = node_mesh(sod, node)
+        mesh = entry.mesh
         if node.mesh_name is not None:
             item["mesh_name"] = node.mesh_name
         if mesh is not None:
-            item.update(mesh_counts(mesh), textures=_textures(mesh), texture_material=mesh.texture_material)
-            if mesh.polygons is not None:
-                item.update(polygons=len(mesh.polygons), lighting_material=mesh.lighting_material)
+            item.update(entry.mesh_counts or {}, textures=entry.textures, texture_material=mesh.texture_material)
+            if entry.polygons is not None:
+                item.update(polygons=entry.polygons, lighting_material=mesh.lighting_material)
         if node.emitter is not None:
             item["emitter"] = node.emitter
         if tree_node.orphan:
@@ -184,14 +177,14 @@ def summary(sod: Sod, title: str) -> dict[str, Any]:
         if tree_node.cycle:
             item["cycle_cut"] = True
         tree.append(item)
-    roles = Counter(role for _, _, role in walk)
+    roles = role_counts(walk)
     return {
         "file": title,
         "version": sod.version,
         "magic": sod.magic,
         "counts": counts(sod),
         "roles": dict(sorted(roles.items())),
-        "textures": sorted({t for m in meshes(sod) for t in _textures(m)}),
+        "textures": model_textures(sod),
         "lighting_materials": [m.name for m in sod.lighting_materials],
         "table_mismatches": [{"path": m.path, "message": m.message} for m in table_mismatches(sod)],
         "tree": tree,
