@@ -12,7 +12,11 @@ size are derived from it::
 from __future__ import annotations
 
 import importlib
-from typing import TYPE_CHECKING, Any
+import importlib.abc
+import importlib.machinery
+import sys
+from types import ModuleType
+from typing import TYPE_CHECKING, Any, Sequence
 
 if TYPE_CHECKING:  # the names, for type checkers; at run time they are imported on first use
     from .codec import build, load, parse, save, sizeof
@@ -64,6 +68,48 @@ _FROM: dict[str, str] = {
 }
 """Where each public name lives. ``import sodschema`` imports none of them (nor numpy): the
 ``sod`` command's start-up pays only for what the command it runs needs."""
+
+
+MODULES: dict[str, str] = {
+    "strategies": "derived.strategies",
+    "jsonform": "derived.jsonform",
+    "explain": "derived.explain",
+    "scene": "semantics.scene",
+    "validate": "semantics.validate",
+    "versionconv": "semantics.versionconv",
+    "zfs": "game.zfs",
+    "odf": "game.odf",
+    "check": "game.check",
+    "render": "preview.render",
+}
+"""The modules users import by a short public name (``import sodschema.strategies``,
+``from sodschema.zfs import load``), and the module of the folders that holds each. The name
+is the module itself (``sodschema.zfs is sodschema.game.zfs``), imported when first asked
+for; ``sodschema.gltf`` and ``sodschema.blender`` are folders of their own."""
+
+
+class _PublicNames(importlib.abc.MetaPathFinder, importlib.abc.Loader):
+    """Finds ``sodschema.<name>`` of :data:`MODULES`: the module behind it, under both names."""
+
+    def find_spec(self, fullname: str, path: Sequence[str] | None, target: ModuleType | None = None):
+        if fullname.startswith(f"{__name__}.") and fullname[len(__name__) + 1:] in MODULES:
+            return importlib.machinery.ModuleSpec(fullname, self)
+        return None
+
+    def __init__(self) -> None:
+        self.specs: dict[str, Any] = {}
+
+    def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType:
+        module = importlib.import_module(f"{__name__}.{MODULES[spec.name[len(__name__) + 1:]]}")
+        self.specs[module.__name__] = module.__spec__  # the import system puts the alias's spec on it next
+        return module
+
+    def exec_module(self, module: ModuleType) -> None:
+        module.__spec__ = self.specs.pop(module.__name__, module.__spec__)  # its own spec back
+
+
+if not any(isinstance(finder, _PublicNames) for finder in sys.meta_path):
+    sys.meta_path.append(_PublicNames())
 
 
 _LIVE = frozenset(("SUPPORTED", "VERSIONS"))

@@ -570,7 +570,7 @@ def test_commands_hold_no_domain_logic():
     """A command parses its arguments, calls the library and words the result: it walks no
     mesh, group or face of the model itself (that belongs to a layer below)."""
     reaching = re.compile(r"\b(sod|node|mesh|group|material|channel)\.(vertex_lighting_groups|faces|vertices|"
-                          r"texcoords|textures|texture|assimilation_texture|lighting_model|local_transform|keys)\b")
+                          r"texcoords|textures|texture|assimilation_texture|lighting_model|local_transform|keys|polygons)\b")
     found = []
     for path in sorted((PACKAGE / "cli" / "commands").glob("*.py")):
         for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
