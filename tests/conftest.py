@@ -11,6 +11,7 @@ import csv
 import fcntl
 import json
 import os
+import shlex
 import shutil
 import subprocess
 from dataclasses import dataclass
@@ -167,6 +168,91 @@ def _install_node_tools() -> str:
         if done.returncode != 0 or not all(map(_installed, NODE_TOOLS)):
             return f"`{command}` failed: {(done.stderr or done.stdout).strip()[-400:]}"
     return ""
+
+
+BPY_PREFIX = REPO / ".ci" / "bpy45"
+"""The virtual environment of the Blender 4.5 module (``bpy``, about 370 MB); ignored by git."""
+
+BPY_REQUIREMENT = "bpy==4.5.*"
+"""Blender 4.5 LTS as a Python module, for Python 3.11 (tests/test_blender_addon.py)."""
+
+BPY_VENV = ("python3", "-m", "venv", ".ci/bpy45")
+BPY_INSTALL = (".ci/bpy45/bin/python", "-m", "pip", "install", "--quiet", BPY_REQUIREMENT)
+"""The commands that make it, run in the checkout (``.ci/run`` runs the same: tests/test_project.py
+checks)."""
+
+BLENDER_APT = "apt-get install -y blender python3-numpy"
+"""What installs Blender 3.4 (Debian's, with the Python it is built for): as root, so never by a test."""
+
+
+def _bpy_ready(prefix: Path) -> bool:
+    """Whether ``prefix`` holds a python with the Blender 4.5 module installed."""
+    return (prefix / "bin" / "python").is_file() and any(prefix.glob("lib/python*/site-packages/bpy-4.5.*.dist-info"))
+
+
+_BPY: dict[str, str] = {}
+"""What this process found: ``{"problem": why}`` once :func:`bpy_python` failed, ``{}`` before."""
+
+
+def bpy_python() -> str:
+    """The python of the Blender 4.5 module: ``SOD_BPY_PYTHON`` where set, else
+    ``.ci/bpy45/bin/python``, which this test session makes on first use (a virtual
+    environment and ``pip install 'bpy==4.5.*'``, about 370 MB downloaded once), as it installs
+    the node tools: once, the xdist workers waiting on a lock for the first. Where it cannot be
+    made, the tests skip (under CI they fail), saying which commands to run; not retried."""
+    given = os.environ.get("SOD_BPY_PYTHON")
+    if given:
+        if not Path(given).is_file():
+            missing_tool(f"SOD_BPY_PYTHON={given!r} is not a file: Blender 4.5 tests skipped")
+        return given
+    if not _BPY:
+        problem = install_bpy(BPY_PREFIX)
+        _BPY["problem" if problem else "ready"] = problem
+    if "problem" in _BPY:
+        missing_tool(_BPY["problem"])
+    return str(BPY_PREFIX / "bin" / "python")
+
+
+def install_bpy(prefix: Path, run=subprocess.run) -> str:
+    """Make the Blender 4.5 module's environment at ``prefix`` unless it is there; the problem in
+    words, or ``""``. ``run`` runs a command (``subprocess.run``'s signature)."""
+    commands = [_in(BPY_VENV, prefix), _in(BPY_INSTALL, prefix)]
+    shown = " && ".join(map(shlex.join, (BPY_VENV, BPY_INSTALL)))
+    if _bpy_ready(prefix):
+        return ""
+    if shutil.which(commands[0][0]) is None:
+        return f"{commands[0][0]} is not installed: the Blender 4.5 tests need it to make the bpy module (`{shown}`)"
+    prefix.parent.mkdir(parents=True, exist_ok=True)
+    with open(prefix.parent / f".{prefix.name}.install.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # one worker installs; the others wait for it, then find it there
+        if _bpy_ready(prefix):
+            return ""
+        for command in commands[0 if not (prefix / "bin" / "python").is_file() else 1:]:
+            try:
+                done = run(command, cwd=REPO, capture_output=True, text=True, timeout=1800)
+            except subprocess.TimeoutExpired:
+                return f"`{' '.join(command)}` took more than 30 minutes"
+            if done.returncode != 0:
+                return f"`{' '.join(command)}` failed: {(done.stderr or done.stdout).strip()[-400:]}"
+        if not _bpy_ready(prefix):
+            return f"`{shown}` ran, but {prefix} holds no Blender 4.5 module"
+    return ""
+
+
+def _in(command: tuple[str, ...], prefix: Path) -> list[str]:
+    """``command`` (written for ``.ci/bpy45``) for the environment at ``prefix``."""
+    return [str(prefix / part[len(".ci/bpy45/"):]) if part.startswith(".ci/bpy45/") else
+            str(prefix) if part == ".ci/bpy45" else part for part in command]
+
+
+def blender_program() -> str:
+    """The ``blender`` program (Debian's Blender 3.4). A test cannot install it (that needs
+    root): where it is missing the tests skip, saying the command (under CI they fail)."""
+    found = shutil.which("blender")
+    if found is None:
+        missing_tool(f"Blender 3.4 is not on PATH, and a test cannot install it (that needs root): run "
+                     f"`sudo {BLENDER_APT}`; Blender 3.4 tests skipped")
+    return str(found)
 
 
 def missing_tool(why: str) -> None:

@@ -44,11 +44,9 @@ ADD = "fleetops/fed_intrepidT.SOD"
 
 
 def _bpy_python() -> str:
-    given = os.environ.get("SOD_BPY_PYTHON") or str(HERE.parent / ".ci" / "bpy45" / "bin" / "python")
-    if not Path(given).is_file():
-        _missing(f"no Blender 4.5 module at {given} (python3 -m venv .ci/bpy45 && .ci/bpy45/bin/pip install "
-                 "'bpy==4.5.*', or set SOD_BPY_PYTHON): Blender 4.5 tests skipped")
-    return given
+    from conftest import bpy_python
+
+    return bpy_python()  # SOD_BPY_PYTHON, else .ci/bpy45 (made by the test session on first use)
 
 
 def run_blender(which: str, jobs: list[dict], root: Path) -> str:

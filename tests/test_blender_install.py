@@ -7,13 +7,11 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import zipfile
 from pathlib import Path
 
 import pytest
-from conftest import missing_tool as _missing
 
 from sodschema.cli import main
 from sodschema.cli.commands.blender import ADDON, blender_environment
@@ -23,10 +21,9 @@ EXAMPLE = HERE.parent / "examples" / "cruiser.sod"
 
 
 def _blender() -> str:
-    found = shutil.which("blender")
-    if found is None:
-        _missing("Blender is not on PATH (apt-get install blender python3-numpy): Blender tests skipped")
-    return found
+    from conftest import blender_program
+
+    return blender_program()
 
 
 @pytest.fixture

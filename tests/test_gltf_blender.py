@@ -16,14 +16,12 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 from conftest import corpus_files, need
-from conftest import missing_tool as _missing
 from same_model import blender_to_sod, differences, match_triangles, summarise
 
 import sodschema
@@ -76,10 +74,9 @@ SAMPLE = _sample()
 
 
 def _blender() -> str:
-    found = shutil.which("blender")
-    if found is None:
-        _missing("Blender is not on PATH (apt-get install blender python3-numpy): Blender tests skipped")
-    return found
+    from conftest import blender_program
+
+    return blender_program()
 
 
 def run_blender(script: str, *args: str, timeout: float = 900) -> str:
