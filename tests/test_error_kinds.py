@@ -174,6 +174,10 @@ def test_the_kinds_keep_their_fields_through_pickling():
     err = info.value.in_file("ship.sod")
     back = pickle.loads(pickle.dumps(err))
     assert type(back) is TruncatedError and vars(back) == vars(err) and str(back) == str(err)
+    from sodschema.base.outputs import OutputError
+
+    refused = pickle.loads(pickle.dumps(OutputError("ship.sod exists; refusing to replace it")))
+    assert type(refused) is OutputError and isinstance(refused, OSError) and refused.reason.startswith("ship.sod")
 
 
 def test_a_float_beyond_float32_is_a_build_value_out_of_range():
@@ -267,3 +271,16 @@ def test_a_key_beyond_uint32_is_a_build_value_out_of_range():
     assert (info.value.value, info.value.path, info.value.allowed) == (1 << 32, "key", "0 to 4,294,967,295, what 4 bytes hold")
     archive.key = (1 << 32) - 1  # the largest UINT32 is a key
     assert zfs.parse(zfs.build(archive)).key == (1 << 32) - 1
+
+
+def test_explain_of_a_corrupted_archive_gives_the_codec_s_kind():
+    from sodschema.derived.explain import explain
+    from sodschema.format.zfs import ARCHIVE
+
+    data = bytearray(_archive())
+    first = _header(data)[6]
+    struct.pack_into("<I", data, first, first)
+    error = explain(bytes(data), schema=ARCHIVE).error
+    with pytest.raises(DirectoryError) as info:
+        zfs.parse(bytes(data))
+    assert isinstance(error, DirectoryError) and _fields(error) == _fields(info.value)

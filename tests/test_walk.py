@@ -114,7 +114,7 @@ def test_a_widened_count_parses_builds_and_sizes_in_each_version(made_up_version
     assert len(schema.build(_bag(made_up_version, many))) == len(_bytes(made_up_version, "<I", many))
     with pytest.raises(Exception, match="'<H' error"):
         schema.build(_bag("1.93", many))
-    with pytest.raises(Exception, match="cannot store 65536 as <H"):
+    with pytest.raises(Exception, match=r"value 65536 is out of range \(0 to 65,535"):
         codec.size_of(schema, _bag("1.93", many), root_context(sizing=True), "(sizeof)")
 
 

@@ -111,7 +111,8 @@ class SodError(ValueError):
 
 
 def _rebuild(cls: type[SodError], state: dict[str, Any]) -> SodError:
-    error = cls.__new__(cls)
+    # a class that is an OSError too (OutputError) takes OSError's allocation, as Python requires
+    error = (OSError if issubclass(cls, OSError) else cls).__new__(cls)
     error.__dict__.update(state)
     Exception.__init__(error, error._message())
     return error
@@ -155,17 +156,18 @@ class BadMagicError(SodParseError):
 
 
 class TrailingBytesError(SodParseError):
-    """``count`` bytes after the end of the data, in a file of ``size`` bytes (``offset`` is
-    where they start)."""
+    """``count`` bytes after the end of the data (``what``), in a file of ``size`` bytes
+    (``offset`` is where they start)."""
 
-    def __init__(self, count: int, size: int, **where: Any) -> None:
+    def __init__(self, count: int, size: int, *, what: str = "the SOD data", **where: Any) -> None:
         self.count = count
         self.size = size
-        super().__init__(self.reason_of(count=count, size=size), **where)
+        self.what = what
+        super().__init__(self.reason_of(count=count, size=size, what=what), **where)
 
     @staticmethod
-    def reason_of(*, count: int, size: int) -> str:
-        return f"{_count(count, 'byte')} after the end of the SOD data (file is {_count(size, 'byte')})"
+    def reason_of(*, count: int, size: int, what: str = "the SOD data") -> str:
+        return f"{_count(count, 'byte')} after the end of {what} (file is {_count(size, 'byte')})"
 
 
 class OutOfRangeError(SodError):

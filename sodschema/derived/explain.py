@@ -23,8 +23,8 @@ import numpy as np
 
 from construct import Bytes, ConstructError, Container, FormatField, GreedyBytes, ListContainer, Renamed, Struct, Switch, evaluate
 
-from ..codec import parse
-from ..base.errors import SodError, SodParseError
+from ..codec import parse, parse_with
+from ..base.errors import SodError, SodParseError, TrailingBytesError
 from ..format.model import Sod
 from ..format.primitives import (
     At,
@@ -124,18 +124,18 @@ def explain(data: bytes | bytearray | memoryview, *, schema: Record = SOD) -> Ex
     walker.spans.sort(key=lambda span: span.start)  # fields stored at an offset (At) in file order
     if failure is None and walker.stream.tell() == len(data):
         return Explanation(data, walker.spans, None, sod)
-    if schema is not SOD:
-        error = SodParseError(f"{type(failure).__name__}: {failure}" if failure else "bytes after the end",
-                              path=walker.path, offset=walker.stream.tell())
+    end = walker.stream.tell()
+    if schema is not SOD and failure is None:  # the codec of other schemas keeps no trailing bytes
+        error: SodError = TrailingBytesError(len(data) - end, len(data), what="the data", offset=end)
         return Explanation(data, walker.spans, error, None)
-    try:  # the codec's own error, so that explain and parse word a failure the same way
-        checked = parse(data)
+    try:  # the codec's own error, of its kind, so that explain and parse word a failure the same way
+        checked = parse(data) if schema is SOD else parse_with(schema, data)
     except SodError as exc:
         return Explanation(data, walker.spans, exc, None)
     # the walker stopped where the codec did not: a bug of this module, reported as such
     error = SodParseError(
         f"explain could not follow the schema here: {type(failure).__name__}: {failure}",
-        path=walker.path, offset=walker.stream.tell(), version=checked.version,
+        path=walker.path, offset=end, version=getattr(checked, "version", None) if schema is SOD else None,
     )
     return Explanation(data, walker.spans, error, None)
 

@@ -48,6 +48,7 @@ from PIL import Image, ImageDraw, ImageFont
 from ..format.model import LightingModel, NodeType, Sod
 from ..semantics.scene import (LodChoice, Role, blending, diffuse_texture, game_view, group_triangles, lighting_model, mesh_groups,
                     node_mesh, node_role, world_matrices)
+from ..base.errors import SodError
 from ..base.outputs import PICTURE_FORMATS
 from ..game.textures import TextureFolder
 
@@ -110,10 +111,10 @@ def parse_view(text: str) -> View:
         return VIEWS[key]
     match = re.fullmatch(r"\s*(-?\d+(?:\.\d*)?)\s*,\s*(-?\d+(?:\.\d*)?)\s*", text)
     if not match:
-        raise ValueError(f"view {text!r}: use one of {', '.join(VIEWS)} or AZIMUTH,ELEVATION in degrees")
+        raise SodError(f"view {text!r}: use one of {', '.join(VIEWS)} or AZIMUTH,ELEVATION in degrees")
     azimuth, elevation = float(match.group(1)), float(match.group(2))
     if not -90.0 <= elevation <= 90.0:
-        raise ValueError(f"view {text!r}: the elevation must be between -90 and 90 degrees")
+        raise SodError(f"view {text!r}: the elevation must be between -90 and 90 degrees")
     return View(azimuth, elevation)
 
 
@@ -121,10 +122,10 @@ def parse_size(text: str) -> tuple[int, int]:
     """``(width, height)`` from ``WxH`` (each 16 to :data:`MAX_SIDE` pixels)."""
     match = re.fullmatch(r"\s*(\d+)\s*[xX×]\s*(\d+)\s*", text)
     if not match:
-        raise ValueError(f"size {text!r}: use WIDTHxHEIGHT, for example 800x600")
+        raise SodError(f"size {text!r}: use WIDTHxHEIGHT, for example 800x600")
     width, height = int(match.group(1)), int(match.group(2))
     if not (16 <= width <= MAX_SIDE and 16 <= height <= MAX_SIDE):
-        raise ValueError(f"size {text!r}: each side must be 16 to {MAX_SIDE} pixels")
+        raise SodError(f"size {text!r}: each side must be 16 to {MAX_SIDE} pixels")
     return width, height
 
 
@@ -470,7 +471,7 @@ def render(sod: Sod, *, size: tuple[int, int] = (800, 600), view: View = DEFAULT
     """
     width, height = size
     if not (1 <= width <= MAX_SIDE and 1 <= height <= MAX_SIDE):
-        raise ValueError(f"size {width}x{height}: each side must be 1 to {MAX_SIDE} pixels")
+        raise SodError(f"size {width}x{height}: each side must be 1 to {MAX_SIDE} pixels")
     ss = max(1, int(supersample))
     big_w, big_h = width * ss, height * ss
     if scene is None:
@@ -602,7 +603,7 @@ def encode(image: "Image.Image", suffix: str = ".png") -> bytes:
     try:
         kind = PICTURE_FORMATS[suffix.lower()]
     except KeyError:
-        raise ValueError(f"cannot write {suffix or 'suffix-less'} pictures: use one of "
+        raise SodError(f"cannot write {suffix or 'suffix-less'} pictures: use one of "
                          f"{', '.join(PICTURE_FORMATS)}") from None
     out = io.BytesIO()
     options = {"optimize": False} if kind == "PNG" else {"quality": 92} if kind == "JPEG" else {}
