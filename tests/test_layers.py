@@ -43,7 +43,8 @@ UNREAD = "(an import whose module cannot be read from the source)"
 """The target of a dynamic import whose module name the reader cannot work out: always wrong
 below the package's face, since the layer rules cannot be checked for it."""
 
-_IMPORTERS = {"importlib.import_module", "importlib.__import__", "__import__", "builtins.__import__"}
+_IMPORTERS = {"importlib.import_module", "importlib.__import__", "__import__", "builtins.__import__",
+              "runpy.run_module"}
 """Every function that imports a module by its name, under its full name."""
 
 _WILD = "\0"
@@ -212,7 +213,7 @@ class _Reader:
             return []
         keywords = {k.arg: k.value for k in node.keywords}
         names = self._strings(node.args[0] if node.args else keywords.get("name"))
-        if function.endswith("import_module"):
+        if function.endswith("import_module") or function == "runpy.run_module":
             package = node.args[1] if len(node.args) > 1 else keywords.get("package")
             packages = self._strings(package) if package is not None else [""]
             levels = [0]
@@ -497,6 +498,7 @@ PLANTED = [
      "imports sodschema.game.check"),
     ("layers", "semantics/probe.py", "import importlib\ndef f(n):\n    return importlib.import_module(n)\n",
      f"imports {UNREAD}"),
+    ("layers", "semantics/probe.py", "import runpy\nrunpy.run_module('sodschema.cli')\n", "imports sodschema.cli"),
     ("layers", "semantics/probe.py", "from sodschema import Sod\n", "imports the package's face"),
     ("layers", "cli/commands/probe.py", "from ...blender import ui\n", "imports its peer sodschema.blender.ui"),
     ("layers", "blender/probe.py", "import importlib\nimportlib.import_module('sodschema.cli')\n",
