@@ -12,11 +12,29 @@ size are derived from it::
 from __future__ import annotations
 
 import importlib
-from typing import TYPE_CHECKING, Any
+import importlib.abc
+import importlib.machinery
+import sys
+from types import ModuleType
+from typing import TYPE_CHECKING, Any, Sequence
 
 if TYPE_CHECKING:  # the names, for type checkers; at run time they are imported on first use
     from .codec import build, load, parse, save, sizeof
-    from .base.errors import SodBuildError, SodError, SodParseError, UnsupportedVersionError
+    from .base.errors import (
+        ArchiveError,
+        BadMagicError,
+        BuildOutOfRangeError,
+        DirectoryError,
+        EntryNameError,
+        OutOfRangeError,
+        ParseOutOfRangeError,
+        SodBuildError,
+        SodError,
+        SodParseError,
+        TrailingBytesError,
+        TruncatedError,
+        UnsupportedVersionError,
+    )
     from .format.model import (
         AnimationChannel,
         AnimationReference,
@@ -39,7 +57,9 @@ if TYPE_CHECKING:  # the names, for type checkers; at run time they are imported
 
 _FROM: dict[str, str] = {
     **dict.fromkeys(("build", "load", "parse", "save", "sizeof"), "codec"),
-    **dict.fromkeys(("SodBuildError", "SodError", "SodParseError", "UnsupportedVersionError"), "base.errors"),
+    **dict.fromkeys(("SodBuildError", "SodError", "SodParseError", "TruncatedError", "BadMagicError",
+                     "TrailingBytesError", "OutOfRangeError", "ParseOutOfRangeError", "BuildOutOfRangeError",
+                     "UnsupportedVersionError", "ArchiveError", "DirectoryError", "EntryNameError"), "base.errors"),
     **dict.fromkeys(("AnimationChannel", "AnimationReference", "ChannelType", "CullType", "LegacyEntry",
                      "LightingMaterial", "LightingModel", "Mesh", "Node", "NodeType", "Sod", "Texture", "Polygon",
                      "VertexLightingGroup", "identity_matrix"), "format.model"),
@@ -50,13 +70,61 @@ _FROM: dict[str, str] = {
 ``sod`` command's start-up pays only for what the command it runs needs."""
 
 
+MODULES: dict[str, str] = {
+    "strategies": "derived.strategies",
+    "jsonform": "derived.jsonform",
+    "explain": "derived.explain",
+    "scene": "semantics.scene",
+    "validate": "semantics.validate",
+    "versionconv": "semantics.versionconv",
+    "zfs": "game.zfs",
+    "odf": "game.odf",
+    "check": "game.check",
+    "render": "preview.render",
+}
+"""The modules users import by a short public name (``import sodschema.strategies``,
+``from sodschema.zfs import load``), and the module of the folders that holds each. The name
+is the module itself (``sodschema.zfs is sodschema.game.zfs``), imported when first asked
+for; ``sodschema.gltf`` and ``sodschema.blender`` are folders of their own."""
+
+
+class _PublicNames(importlib.abc.MetaPathFinder, importlib.abc.Loader):
+    """Finds ``sodschema.<name>`` of :data:`MODULES`: the module behind it, under both names."""
+
+    def find_spec(self, fullname: str, path: Sequence[str] | None, target: ModuleType | None = None):
+        if fullname.startswith(f"{__name__}.") and fullname[len(__name__) + 1:] in MODULES:
+            return importlib.machinery.ModuleSpec(fullname, self)
+        return None
+
+    def __init__(self) -> None:
+        self.specs: dict[str, Any] = {}
+
+    def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType:
+        module = importlib.import_module(f"{__name__}.{MODULES[spec.name[len(__name__) + 1:]]}")
+        self.specs[module.__name__] = module.__spec__  # the import system puts the alias's spec on it next
+        return module
+
+    def exec_module(self, module: ModuleType) -> None:
+        module.__spec__ = self.specs.pop(module.__name__, module.__spec__)  # its own spec back
+
+
+if not any(isinstance(finder, _PublicNames) for finder in sys.meta_path):
+    sys.meta_path.append(_PublicNames())
+
+
+_LIVE = frozenset(("SUPPORTED", "VERSIONS"))
+"""Names read from ``versions.TABLE`` each time they are asked for, never kept here: a copy
+would go stale when the table changes (a new row is one replacement of ``versions.TABLE``)."""
+
+
 def __getattr__(name: str) -> Any:
     """A public name (``sodschema.Sod``) or a submodule (``sodschema.semantics.scene``), imported when
     first asked for."""
     module = _FROM.get(name)
     if module is not None:
         value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-        globals()[name] = value
+        if name not in _LIVE:
+            globals()[name] = value
         return value
     if not name.startswith("_"):
         try:
@@ -82,7 +150,16 @@ __all__ = [
     "SodError",
     "SodParseError",
     "SodBuildError",
+    "TruncatedError",
+    "BadMagicError",
+    "TrailingBytesError",
+    "OutOfRangeError",
+    "ParseOutOfRangeError",
+    "BuildOutOfRangeError",
     "UnsupportedVersionError",
+    "ArchiveError",
+    "DirectoryError",
+    "EntryNameError",
     "Sod",
     "LegacyEntry",
     "LightingMaterial",

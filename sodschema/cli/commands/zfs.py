@@ -39,7 +39,7 @@ from typing import Any
 
 from ..exits import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ...base.errors import SodError
-from ...base.outputs import atomic_write, path_inside, refuse_overwriting_inputs, safe_name, same_file_name
+from ...base.outputs import OutputError, atomic_write, path_inside, refuse_overwriting_inputs, safe_name, same_file_name
 from ...base.words import count
 from ...game import zfs
 from ._batch import Task, run_batch
@@ -304,7 +304,7 @@ def run_pack(args: argparse.Namespace) -> int:
     try:
         refuse_overwriting_inputs(output, files)
         if output.exists() and not args.force:
-            raise OSError(f"{output} exists; refusing to replace it (use --force)")
+            raise OutputError(f"{output} exists; refusing to replace it (use --force)")
         archive = zfs.from_files(files, key=key, stamp=args.stamp)
         size = zfs.save(archive, output)
     except (SodError, OSError) as exc:
@@ -324,13 +324,13 @@ def find_extraction(inputs: list[str]) -> Path | None:
     the one in the folder named alone; ``None`` for inputs that are files to pack.
 
     Raises:
-        OSError: a description beside other inputs, or a folder of several descriptions (say
+        SodError: a description beside other inputs, or a folder of several descriptions (say
             which), or of one beside other inputs (the description would be packed as a file).
     """
     paths = [Path(item) for item in inputs]
     named = [p for p in paths if p.is_file() and _described(p)]
     if named and len(paths) > 1:
-        raise OSError(f"{named[0]}: an extraction's description packs its own files; give it alone")
+        raise SodError(f"{named[0]}: an extraction's description packs its own files; give it alone")
     if named:
         return named[0]
     for folder in (p for p in paths if p.is_dir()):
@@ -338,10 +338,10 @@ def find_extraction(inputs: list[str]) -> Path | None:
         if not found:
             continue
         if len(found) > 1:
-            raise OSError(f"{folder}: holds the extractions of {count(len(found), 'archive')} "
+            raise SodError(f"{folder}: holds the extractions of {count(len(found), 'archive')} "
                           f"({', '.join(p.name for p in found)}); name the one to pack")
         if len(paths) > 1:
-            raise OSError(f"{folder}: holds an extraction ({found[0].name}); pack it alone, or name the files")
+            raise SodError(f"{folder}: holds an extraction ({found[0].name}); pack it alone, or name the files")
         return found[0]
     return None
 
@@ -363,7 +363,7 @@ def _pack_extraction(args: argparse.Namespace, described: Path) -> int:
         inputs = [described, *(p for p in folder.iterdir() if p.is_file() and p.name.lower() in listed)]
         refuse_overwriting_inputs(output, inputs)
         if output.exists() and not args.force:
-            raise OSError(f"{output} exists; refusing to replace it (use --force)")
+            raise OutputError(f"{output} exists; refusing to replace it (use --force)")
         size = zfs.save(archive, output)
     except (SodError, OSError) as exc:
         print(f"sod zfs pack: {exc}", file=sys.stderr)
@@ -401,7 +401,7 @@ def run_add(args: argparse.Namespace) -> int:
         return EXIT_FAILED
     try:
         if any(same_file_name(f.resolve(), target.resolve()) for f in files):
-            raise OSError(f"{target} is one of the files to add to it")
+            raise OutputError(f"{target} is one of the files to add to it")
         data = target.read_bytes()
         try:
             archive = zfs.parse(data)
