@@ -299,7 +299,7 @@ def test_the_generated_ship_is_brought_within_the_budget_level_by_level(ship, re
     assert counts[2] <= 1000 and counts[1] <= 500 and counts[0] <= 250
     assert counts[0] >= 0.8 * 250 and counts[1] >= 0.8 * 500 and counts[2] >= 0.8 * 1000
     _assert_textures(ready_ship.folder / "Textures" / "RGB", 256)
-    assert (ready_ship.folder / "Textures" / "RGB" / "hullskin.4").is_file()  # 256 -> 128, 64, 32, 16
+    assert (ready_ship.folder / "Textures" / "RGB" / "torus_hullskin.4").is_file()  # named for the model; 256 -> 128, 64, 32, 16
     assert _errors(check_folder(ready_ship)) == []
 
 

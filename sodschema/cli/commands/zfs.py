@@ -289,7 +289,7 @@ def run_pack(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     try:
         described = find_extraction(args.inputs)
-    except OSError as exc:
+    except (SodError, OSError) as exc:
         print(f"sod zfs pack: {exc}", file=sys.stderr)
         return EXIT_FAILED
     if described is not None:
