@@ -28,7 +28,7 @@ import sodschema
 from sodschema import codec
 from sodschema.codec import fastpath
 from sodschema.format.primitives import VEC3, BulkArray, Count, Float32, Items
-from sodschema.format.records import Record
+from sodschema.format.records import Record, same_value
 from sodschema.format.schema import IDENTIFIER, SOD
 from sodschema.derived.strategies import sods
 from sodschema.format.walk import SchemaError
@@ -384,6 +384,29 @@ def test_float_payloads_survive_the_packed_build():
     assert data == _interpreted(sodschema.build, sod)
     assert data[58:62] == bytes.fromhex("0100807f")  # offset 58: the worked example's specular power
     assert fastpath.parse(data) == _interpreted(sodschema.parse, data)
+
+
+def test_parsed_arrays_are_the_callers_to_write():
+    # the fast parse's arrays are views of one copy of the data: each writable, and a write
+    # changes that array alone, never another array, the caller's bytes or the next parse
+    data = bytes(REFERENCE_18)
+    sod = fastpath.parse(data)
+    mesh = sod.nodes[1].mesh
+    arrays = [m.ambient for m in sod.lighting_materials] + [n.local_transform for n in sod.nodes]
+    arrays += [mesh.vertices, mesh.texcoords, mesh.end_indices] + [g.faces for g in mesh.vertex_lighting_groups]
+    before = [a.copy() for a in arrays]
+    for i, array in enumerate(arrays):
+        assert array.flags.writeable, i
+        array[...] = 7
+        assert (array == 7).all()
+        for j, other in enumerate(arrays):
+            if j != i:
+                assert same_value(other, before[j]), (i, j)
+        array[...] = before[i]
+    assert data == REFERENCE_18
+    mesh.vertices += 1
+    assert fastpath.parse(data) == _interpreted(sodschema.parse, data) != sod
+    assert sodschema.build(sod) == _interpreted(sodschema.build, sod) != data
 
 
 _BAD_VALUES = [None, "x", "Ω", b"xy", 1.5, np.float64(2.0), 1e39, -1, 70_000, 2**40, True, [], [1],

@@ -6,7 +6,9 @@ building block) and writes straight-line Python source for each supported versio
 from the version's resolved schema (:func:`~sodschema.format.walk.resolve`: version guards decided,
 ``ByVersion`` chosen), runs of fixed-size integer and float fields (with the
 length of an IDENTIFIER that follows them) become one ``struct`` call, bulk arrays one numpy
-call, and the size of fixed parts is summed ahead of time. No field name, count or byte size
+call (parse: a view of the parse's one writable copy of the data, so no array is copied on
+its own), records are made without their constructor (their dict filled in field order), and
+the size of fixed parts is summed ahead of time. No field name, count or byte size
 is written here: all come from the schema.
 
 The generated code checks less than construct does, so it is only allowed to *decline*:
@@ -197,13 +199,29 @@ def _switch(w: "_Writer", con: Switch, scope: "Scope", case: Callable[[Construct
 
 
 class _ParseGen(Walker):
-    """Source of ``parse(d) -> (record, end)`` for one version. ``d`` is bytes; ``p`` the position."""
+    """Source of ``parse(d) -> (record, end)`` for one version. ``d`` is bytes; ``p`` the position.
+
+    Reads of known size in a row advance ``p`` once: each reads at ``p + k``, ``k`` the sizes
+    before it (:meth:`at`), and :meth:`flush` adds them up before anything of a size known only
+    at run time, a branch or a loop, and at the end of each branch and loop body.
+    """
 
     name = "fast parse"
     resolved = True
 
     def __init__(self, w: _Writer) -> None:
         self.w = w
+        self.k = 0
+
+    def at(self) -> str:
+        """Where the next read starts: ``p`` and the known sizes read since ``p`` last moved."""
+        return f"p + {self.k}" if self.k else "p"
+
+    def flush(self) -> None:
+        """Move ``p`` over the reads of known size since it last moved."""
+        if self.k:
+            self.w.line(f"p += {self.k}")
+            self.k = 0
 
     def value(self, con, scope: Scope) -> str:
         """Emit code reading one value of ``con`` at ``p``; returns the local that holds it."""
@@ -218,9 +236,12 @@ class _ParseGen(Walker):
         if present is False:
             w.line(f"{out} = None")
             return out
+        self.flush()
         w.line(f"if {present.src}:")
         w.depth += 1
-        w.line(f"{out} = {self.value(con.subcon, scope)}")
+        got = self.value(con.subcon, scope)
+        self.flush()
+        w.line(f"{out} = {got}")
         w.depth -= 1
         w.line("else:")
         w.line(f"    {out} = None")
@@ -236,8 +257,8 @@ class _ParseGen(Walker):
         w = self.w
         char = _length_char(con)
         n = w.fresh("n")
-        w.line(f"{n} = {w.packer('<' + char)}.unpack_from(d, p)[0]")
-        w.line(f"p += {con.length_field.sizeof()}")
+        w.line(f"{n} = {w.packer('<' + char)}.unpack_from(d, {self.at()})[0]")
+        self.k += con.length_field.sizeof()
         return self.text(n)
 
     def bulk(self, con: BulkArray, scope: Scope) -> str:
@@ -245,18 +266,23 @@ class _ParseGen(Walker):
         out = w.fresh("v")
         spec = con.spec
         dt = w.const(spec.dtype, "DT")
+        # a view of ``b``, the parse's own writable copy of the data (one copy for all the
+        # arrays of a file): no array shares bytes with another, nor with the caller's data
         if con.count is None:
-            w.line(f"{out} = ndarray({spec.item_shape!r}, {dt}, d, p).copy()")
-            w.line(f"p += {spec.item_size}")
+            w.line(f"{out} = ndarray({spec.item_shape!r}, {dt}, b, {self.at()})")
+            self.k += spec.item_size
         else:
+            self.flush()
             count = source(expr_python(con.count, scope))
             shape = "(" + ", ".join([count, *map(str, spec.item_shape)]) + ",)"
-            w.line(f"{out} = ndarray({shape}, {dt}, d, p).copy()")
+            w.line(f"{out} = ndarray({shape}, {dt}, b, p)")
             w.line(f"p += {count} * {spec.item_size}")
         return out
 
     def greedy(self, con, scope: Scope) -> str:
         out = self.w.fresh("v")
+        self.flush()
+        self.w.line("if p > len(d): raise Declined")  # a text cut short before: see text()
         self.w.line(f"{out} = d[p:]")
         self.w.line("p = len(d)")
         return out
@@ -265,16 +291,28 @@ class _ParseGen(Walker):
         w = self.w
         out = w.fresh("v")
         count = source(expr_python(con.count, scope))
+        add = w.fresh("a")
+        self.flush()
         w.line(f"{out} = ListContainer()")
+        w.line(f"{add} = {out}.append")
         w.line(f"for _ in range({count}):")
         w.depth += 1
-        w.line(f"{out}.append({self.value(con.subcon, scope)})")
+        got = self.value(con.subcon, scope)
+        self.flush()
+        w.line(f"{add}({got})")
         w.depth -= 1
         return out
 
     def switch(self, con: Switch, scope: Scope) -> str:
         out = self.w.fresh("v")
-        _switch(self.w, con, scope, lambda sub: self.w.line(f"{out} = {self.value(sub, scope)}"))
+
+        def case(sub):
+            got = self.value(sub, scope)
+            self.flush()
+            self.w.line(f"{out} = {got}")
+
+        self.flush()
+        _switch(self.w, con, scope, case)
         return out
 
     def unknown(self, con: Unknown, scope: Scope) -> str:
@@ -289,9 +327,10 @@ class _ParseGen(Walker):
         if len({len(v) for v in con.values}) != 1:
             raise SchemaError("magics of different lengths")
         values = w.const(con.values, "MAGICS")
-        w.line(f"{out} = d[p:p + {con.length}]")
+        at = self.k
+        w.line(f"{out} = d[p + {at}:p + {at + con.length}]" if at else f"{out} = d[p:p + {con.length}]")
         w.line(f"if {out} not in {values}: raise Declined")
-        w.line(f"p += {con.length}")
+        self.k += con.length
         w.line(f"{out} = {out}.decode('latin-1')")
         return out
 
@@ -300,17 +339,23 @@ class _ParseGen(Walker):
         out = w.fresh("v")
         name = scope["_root"]["version"]
         bits = con._encode(name, None, "")
-        w.line(f"if {w.packer('<I')}.unpack_from(d, p)[0] != {bits}: raise Declined")
-        w.line("p += 4")
+        w.line(f"if {w.packer('<I')}.unpack_from(d, {self.at()})[0] != {bits}: raise Declined")
+        self.k += 4
         w.line(f"{out} = {name!r}")
         return out
 
     def text(self, length: str) -> str:
-        """Emit code reading ``length`` bytes at ``p`` as an IDENTIFIER's text (latin-1)."""
+        """Emit code reading ``length`` bytes at ``p`` as an IDENTIFIER's text (latin-1).
+
+        A text the data ends inside comes out short, unchecked: ``p`` then passes the end of
+        the data, from where every later read fails and ``p`` only grows (the greedy rest
+        checks it), so the parse declines at the latest where its end is compared with the
+        data's length.
+        """
         w = self.w
         out = w.fresh("v")
-        w.line(f"{out} = d[p:p + {length}].decode('latin-1')")  # latin-1: a character per byte
-        w.line(f"if len({out}) != {length}: raise Declined")
+        self.flush()
+        w.line(f"{out} = d[p:p + {length}].decode('latin-1')")  # a character per byte
         w.line(f"p += {length}")
         return out
 
@@ -322,17 +367,17 @@ class _ParseGen(Walker):
         for char, con in atoms:
             names.append(w.fresh("i") if char else "None")
         real = [n for n in names if n != "None"]
+        start = self.k
         if real:
-            w.line(f"{', '.join(real)}, = {w.packer(fmt)}.unpack_from(d, p)")
-            w.line(f"p += {struct.calcsize(fmt)}")
-        size = struct.calcsize(fmt)
+            w.line(f"{', '.join(real)}, = {w.packer(fmt)}.unpack_from(d, {self.at()})")
+            self.k += struct.calcsize(fmt)
         for k, ((char, con), name) in enumerate(zip(atoms, names)):
             if isinstance(con, IntEnumField):
                 w.line(f"{name} = {w.const(con.members, 'ENUM')}.get({name}, {name})")
             elif char == "f":
                 # the double struct gives is the float32 exactly, except a NaN, whose payload
                 # the widening may change: that one is read again from its own bytes
-                at = struct.calcsize("<" + "".join(a[0] for a in atoms[:k])) - size
+                at = start + struct.calcsize("<" + "".join(a[0] for a in atoms[:k]))
                 v = w.fresh("v")
                 w.line(f"{v} = float32({name}) if {name} == {name} else ndarray((), F32, d, p + {at})[()]")
                 names[k] = v
@@ -372,10 +417,13 @@ class _ParseGen(Walker):
                 values[name] = var
                 scope[name] = Code(var)
             i += 1
-        out = w.fresh("r")
+        # the record made without its constructor, nor its class's __setattr__: its dict
+        # filled in field order, as the constructor fills it (the class's shared keys)
+        out, fill = w.fresh("r"), w.fresh("rd")
         w.line(f"{out} = new({w.const(con.cls, 'CLS')})")
-        items = ", ".join(f"{name!r}: {values[name]}" for name in con.fields)
-        w.line(f"{out}.__dict__ = {{{items}}}")
+        w.line(f"{fill} = {out}.__dict__")
+        for name in con.fields:
+            w.line(f"{fill}[{name!r}] = {values[name]}")
         return out
 
 
@@ -691,7 +739,10 @@ class FastCodec:
         w = _Writer()
         scope = Scope(_root=self._root, _parsing=True, _params=dict(params or {}))
         w.line("p = 0")
-        result = _ParseGen(w).value(self._schema, scope)
+        w.line("b = bytearray(d)")
+        gen = _ParseGen(w)
+        result = gen.value(self._schema, scope)
+        gen.flush()
         w.line(f"return {result}, p")
         self.parse: Callable[[bytes], tuple[Any, int]] = self._define("parse", "d", w)
 
