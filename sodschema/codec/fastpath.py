@@ -36,6 +36,7 @@ design would hold for any faster code: only the interpreted schema ever raises.
 from __future__ import annotations
 
 import functools
+import operator
 import os
 import struct
 from typing import Any, Callable
@@ -454,9 +455,12 @@ _ParseGen.rules.update({
 
 
 class _BuildGen(Walker):
-    """Source of ``build(obj) -> bytearray`` (``sizing=False``) or ``size(obj) -> int``.
+    """Source of ``build(obj) -> bytes`` (``sizing=False``) or ``size(obj) -> int``.
 
-    Build appends to the bytearray ``o``; sizeof adds to ``n``. Both check the same things:
+    Build appends the pieces of the output to the list ``o`` (through ``a``, its append),
+    arrays as they are (their buffers), and joins them once at the end; sizeof adds to ``n``
+    the sizes it gathers (:meth:`flush`): one sum per record part, and the sizes a list's
+    items always have multiplied by its length, outside the loop. Both check the same things:
     exact types, the exact dtype object, shapes, ``None`` exactly where a field is absent.
     """
 
@@ -468,9 +472,39 @@ class _BuildGen(Walker):
         self.sizing = sizing
         self.lengths: dict[str, str] = {}
         """Count locals made as ``len(x)``: count -> x."""
+        self.sizes: list[int | str] = []
+        """sizeof: the sizes since ``n`` last grew, numbers and Python expressions."""
 
-    def emit(self, data: str, size: str) -> None:
-        self.w.line(f"n += {size}" if self.sizing else f"o += {data}")
+    def emit(self, data: str, size: int | str) -> None:
+        if self.sizing:
+            self.sizes.append(size)
+        else:
+            self.w.line(f"a({data})")
+
+    def flush(self) -> int:
+        """sizeof: add the gathered sizes to ``n``, in one statement (the numbers summed here);
+        returns the sum of the numbers."""
+        fixed = sum(s for s in self.sizes if isinstance(s, int))
+        terms = [s for s in self.sizes if isinstance(s, str)] + ([str(fixed)] if fixed else [])
+        if terms:
+            self.w.line(f"n += {' + '.join(terms)}")
+        self.sizes = []
+        return fixed
+
+    def body(self, emit: Callable[[], None], times: str | None = None) -> None:
+        """Emit a branch's or a loop's body (``emit``) with sizes of its own, added up inside it;
+        for a loop run ``times`` times, the numbers are multiplied by that outside it instead."""
+        outer, self.sizes = self.sizes, []
+        emit()
+        if times is None or not self.sizing:
+            self.flush()
+        else:
+            fixed = sum(s for s in self.sizes if isinstance(s, int))
+            self.sizes = [s for s in self.sizes if isinstance(s, str)]
+            self.flush()
+            if fixed:
+                outer.append(f"{fixed} * {times}")
+        self.sizes = outer
 
     def value(self, con, obj: str, scope: Scope) -> None:
         """Emit code building (or sizing) ``obj``, the local holding a value of ``con``."""
@@ -487,7 +521,7 @@ class _BuildGen(Walker):
             return None
         w.line(f"if {present.src}:")
         w.depth += 1
-        self.value(con.subcon, obj, scope)
+        self.body(lambda: self.value(con.subcon, obj, scope))
         w.line("pass")
         w.depth -= 1
         if not con.derived:
@@ -506,22 +540,26 @@ class _BuildGen(Walker):
         b = self.encode(obj)
         if self.sizing:
             w.line(f"if len({b}) > {con.max_length}: raise Declined")
-            w.line(f"n += {con.length_field.sizeof()} + len({b})")
+            self.sizes += [con.length_field.sizeof(), f"len({b})"]
         else:  # struct refuses a length the field cannot hold
-            w.line(f"o += {w.packer('<' + char)}.pack(len({b}))")
-            w.line(f"o += {b}")
+            w.line(f"a({w.packer('<' + char)}.pack(len({b})))")
+            w.line(f"a({b})")
 
     def bulk(self, con: BulkArray, obj: str, scope: Scope) -> None:
         w = self.w
         spec = con.spec
         dt = w.const(spec.dtype, "DT")
+        size: int | str = spec.item_size  # of an array of exactly this dtype and shape
         if con.count is None:
             shape = repr(spec.item_shape)
         else:
             count = source(expr_python(con.count, scope))
             shape = "(" + ", ".join([count, *map(str, spec.item_shape)]) + ",)"
+            size = f"{count} * {spec.item_size}" if count.isidentifier() else f"({count}) * {spec.item_size}"
         w.line(f"if type({obj}) is not ndarray or {obj}.dtype is not {dt} or {obj}.shape != {shape}: raise Declined")
-        self.emit(f"{obj}.tobytes()", f"{obj}.nbytes")
+        # the array itself: join takes its buffer (one that is not C-contiguous is refused,
+        # and declined, where tobytes would have copied it in C order)
+        self.emit(obj, size)
 
     def greedy(self, con, obj: str, scope: Scope) -> None:
         self.w.line(f"if type({obj}) is not bytes: raise Declined")
@@ -529,7 +567,7 @@ class _BuildGen(Walker):
 
     def float32(self, con: Float32, obj: str, scope: Scope) -> None:
         self.w.line(f"if type({obj}) is not float32: raise Declined")
-        self.emit(f"{obj}.tobytes()", "4")
+        self.emit(f"{obj}.tobytes()", 4)
 
     def items(self, con: Items, obj: str, scope: Scope) -> None:
         w = self.w
@@ -540,12 +578,12 @@ class _BuildGen(Walker):
         item = w.fresh("e")
         w.line(f"for {item} in {obj}:")
         w.depth += 1
-        self.value(con.subcon, item, scope)
+        self.body(lambda: self.value(con.subcon, item, scope), f"len({obj})")
         w.depth -= 1
 
     def switch(self, con: Switch, obj: str, scope: Scope) -> None:
         def case(sub):
-            self.value(sub, obj, scope)
+            self.body(lambda: self.value(sub, obj, scope))
             self.w.line("pass")
 
         _switch(self.w, con, scope, case)
@@ -560,12 +598,12 @@ class _BuildGen(Walker):
         w.line(f"if type({obj}) is not str: raise Declined")
         w.line(f"{m} = {obj}.encode('latin-1')")
         w.line(f"if {m} not in {values}: raise Declined")
-        self.emit(m, str(con.length))
+        self.emit(m, con.length)
 
     def version(self, con: VersionField, obj: str, scope: Scope) -> None:
         name = scope["_root"]["version"]
         self.w.line(f"if {obj} != {name!r}: raise Declined")
-        self.emit(repr(struct.pack("<I", con._encode(name, None, ""))), "4")
+        self.emit(repr(struct.pack("<I", con._encode(name, None, ""))), 4)
 
     def run(self, items, conds: list[str] | None = None, before: list[str] | None = None) -> None:
         """Consecutive integer and float fields: checked in one test (with the record's
@@ -618,28 +656,27 @@ class _BuildGen(Walker):
         if not args:
             return
         if self.sizing:
-            w.line(f"n += {struct.calcsize(fmt)}")
+            self.sizes.append(struct.calcsize(fmt))
             return
-        w.line(f"o += {w.packer(fmt)}.pack({', '.join(args)})")
-        size = struct.calcsize(fmt)
+        w.line(f"a({w.packer(fmt)}.pack({', '.join(args)}))")
         for x, obj, head in nans:
-            start = struct.calcsize(head) - size
-            end = f"{start + 4}" if start + 4 else ""
-            w.line(f"if {x} != {x}: o[{start}:{end}] = {obj}.tobytes()")
+            w.line(f"if {x} != {x}: o[-1] = nan_bits(o[-1], {struct.calcsize(head)}, {obj})")
 
     def record(self, con: Record, obj: str, parent: Scope) -> None:
         w = self.w
         scope = Scope(_=parent, _root=parent["_root"], _parsing=parent["_parsing"], _params=parent["_params"])
         cls = w.const(con.cls, "CLS")
-        od = w.fresh("od")
         w.line(f"if type({obj}) is not {cls}: raise Declined")
-        w.line(f"{od} = {obj}.__dict__")
         fields = _fields(con.subcon)
         local: dict[str | None, str] = {}
         for name, sub in fields:
             if name and name in con.fields:
                 local[name] = w.fresh("f")
-                w.line(f"{local[name]} = {od}[{name!r}]")
+        if len(local) > 1:  # the record's values in one call
+            getter = w.const(operator.itemgetter(*local), "GET")
+            w.line(f"{', '.join(local.values())}, = {getter}({obj}.__dict__)")
+        for name, var in local.items() if len(local) == 1 else ():
+            w.line(f"{var} = {obj}.__dict__[{name!r}]")
         for name, sub in fields:  # derived counts: the length of what they count
             inner = _unrenamed(sub.subcon) if isinstance(sub, Guard) else sub
             if isinstance(inner, Count):
@@ -676,7 +713,7 @@ class _BuildGen(Walker):
             if run:
                 self.run(run, conds, before)
                 if text is not None:
-                    w.line(f"o += {text}")  # the text's bytes follow its length
+                    w.line(f"a({text})")  # the text's bytes follow its length
                 i += len(run)
                 continue
             name, sub = fields[i]
@@ -684,10 +721,14 @@ class _BuildGen(Walker):
             i += 1
 
     def encode(self, obj: str) -> str:
-        """Check and encode an IDENTIFIER's text; returns the local holding its bytes."""
+        """Check and encode an IDENTIFIER's text; returns the local holding its bytes (sizeof:
+        an ASCII text itself, of the same length, with no bytes made)."""
         b = self.w.fresh("b")
         self.w.line(f"if type({obj}) is not str: raise Declined")
-        self.w.line(f"{b} = {obj}.encode('latin-1')")
+        if self.sizing:
+            self.w.line(f"{b} = {obj} if {obj}.isascii() else {obj}.encode('latin-1')")
+        else:
+            self.w.line(f"{b} = {obj}.encode('latin-1')")
         return b
 
 
@@ -715,8 +756,16 @@ _BuildGen.rules.update({
 # the generated module
 
 
+def _nan_bits(packed: bytes, at: int, value: np.float32) -> bytes:
+    """``packed`` with a NaN's own four bytes at ``at``: ``struct`` packs a FLOAT through a
+    double, which may change a NaN's payload."""
+    return packed[:at] + value.tobytes() + packed[at + 4:]
+
+
 _GLOBALS = {
     "Declined": Declined,
+    "join": b"".join,
+    "nan_bits": _nan_bits,
     "ndarray": np.ndarray,
     "float32": np.float32,
     "F32": np.dtype("<f4"),
@@ -747,7 +796,7 @@ class FastCodec:
         self.parse: Callable[[bytes], tuple[Any, int]] = self._define("parse", "d", w)
 
     @functools.cached_property
-    def build(self) -> Callable[[Any], bytearray]:
+    def build(self) -> Callable[[Any], bytes]:
         return self._writer(sizing=False)
 
     @functools.cached_property
@@ -757,9 +806,13 @@ class FastCodec:
     def _writer(self, sizing: bool):
         w = _Writer()
         scope = Scope(_root=self._root, _parsing=False, _params={})
-        w.line("n = 0" if sizing else "o = bytearray()")
-        _BuildGen(w, sizing).value(self._schema, "obj", scope)
-        w.line("return n" if sizing else "return o")
+        w.line("n = 0" if sizing else "o = []")
+        if not sizing:
+            w.line("a = o.append")
+        gen = _BuildGen(w, sizing)
+        gen.value(self._schema, "obj", scope)
+        gen.flush()
+        w.line("return n" if sizing else "return join(o)")
         return self._define("size" if sizing else "build", "obj", w)
 
     def _define(self, name: str, arg: str, w: _Writer):
@@ -825,7 +878,7 @@ def build(sod, schema: Record | None = None) -> bytes:
     codec = compiled(getattr(sod, "version", None), schema, trailing="error")
     if codec is None:
         raise Declined
-    return bytes(codec.build(sod))
+    return codec.build(sod)
 
 
 def sizeof(sod, schema: Record | None = None) -> int:
