@@ -330,16 +330,24 @@ def round_ratio(slow: list[float], fast: list[float]) -> float:
     return statistics.median(s / f for s, f in zip(slow, fast))
 
 
-def target(label: str, slow: list[float], fast: list[float], want: float) -> bool:
+def target(label: str, slow: list[float], fast: list[float], want: float, at_most: bool = False) -> bool:
+    """Print ``slow / fast`` (the median over rounds of the ratio within a round) beside its
+    target: at least ``want``, or with ``at_most`` at most ``want``."""
     ratio = round_ratio(slow, fast)
-    ok = ratio >= want
-    print(f"  {label:<50} {ratio:7.1f}x  (of medians {statistics.median(slow) / statistics.median(fast):5.1f}x)"
-          f"  target >= {want:g}x: {'met' if ok else 'NOT met'}")
+    ok = ratio <= want if at_most else ratio >= want
+    print(f"  {label:<50} {ratio:7.2f}x  (of medians {statistics.median(slow) / statistics.median(fast):5.2f}x)"
+          f"  target {'<=' if at_most else '>='} {want:g}x: {'met' if ok else 'NOT met'}")
     return ok
 
 
-def gltf_section(files: list, sods: list, mbytes: float, repeats: int, quick: bool) -> list[float] | None:
-    """Export and import throughput beside parse and build; the largest file's import CPU times."""
+def met(ok: bool) -> str:
+    return "met" if ok else "NOT met"
+
+
+def gltf_section(files: list, sods: list, mbytes: float, repeats: int,
+                 quick: bool) -> tuple[list[float], dict[str, list[float]]] | None:
+    """Export and import throughput beside parse and build: the largest file's import CPU
+    times, and the samples of each stage."""
     try:
         from sodschema.gltf import from_gltf, to_gltf
     except ImportError:
@@ -367,7 +375,7 @@ def gltf_section(files: list, sods: list, mbytes: float, repeats: int, quick: bo
         largest.append(sample(from_gltf, [glbs[k]]))
     print(f"  import of the largest file ({files[k][0]}, {len(files[k][1]):,} bytes of SOD, {len(glbs[k]):,} of GLB): "
           f"median {statistics.median(largest) * 1000:.1f} ms CPU ({min(largest) * 1000:.1f} to {max(largest) * 1000:.1f})")
-    return largest
+    return largest, times
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -389,8 +397,9 @@ def main(argv: list[str] | None = None) -> int:
         sods = [check_sod(name, data) for name, data in files]
         print(f"corpus: {len(files)} files, {total:,} bytes; python {sys.version.split()[0]}, {os.cpu_count()} CPUs; "
               f"{repeats} interleaved samples each; times are CPU time of the process")
-        largest = gltf_section(files, sods, mbytes, repeats, quick=args.quick)
-        if largest is not None:
+        gltf = gltf_section(files, sods, mbytes, repeats, quick=args.quick)
+        if gltf is not None:
+            largest = gltf[0]
             print(f"  {'glTF import of the largest file (CPU time)':<50} {statistics.median(largest):6.3f} s   "
                   f"target < 0.2 s: {'met' if statistics.median(largest) < 0.2 else 'NOT met'}")
         return 0
@@ -438,7 +447,7 @@ def main(argv: list[str] | None = None) -> int:
     table("build (objects -> bytes)", build, mbytes, len(files), "sodschema")
     table("sizeof (objects -> size)", size, mbytes, len(files), "sodschema")
 
-    gltf_times = gltf_section(files, sods, mbytes, repeats, quick=args.quick)
+    gltf = gltf_section(files, sods, mbytes, repeats, quick=args.quick)
 
     n = 3 if args.quick else 9
     script = Path(sys.executable).with_name("sod")  # the console script, as users start it
@@ -459,7 +468,22 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  peak traced {peak:,} bytes = {peak / len(largest):.2f}x the file; result holds {kept:,} bytes;"
           f" peak beyond the result {(peak - kept) / len(largest):.2f}x the file")
 
-    print("\ntargets (median over rounds of the ratio within a round; ratio of the medians in brackets)")
+    print(f"\ntargets of issue 28 (median over rounds of the ratio within a round; ratio of the medians in brackets;"
+          f" load average {os.getloadavg()[0]:.1f} at the end of the run)")
+    target("parse: sodschema / floor (c)", parse["sodschema"], parse["(c) floor"], 2, at_most=True)
+    target("build: sodschema / floor (c)", build["sodschema"], build["(c) floor"], 3, at_most=True)
+    target("sizeof: sodschema sizeof / sodschema build", size["sodschema"], size["sodschema build"], 0.5, at_most=True)
+    beyond = (peak - kept) / len(largest)
+    print(f"  {'memory: parse peak beyond the result / the file':<50} {beyond:7.2f}x"
+          f"{'':27}target < 2x: {met(beyond < 2)}")
+    if gltf is not None:
+        for stage in ("glTF export", "glTF import"):
+            rate = mbytes / statistics.median(gltf[1][stage])
+            print(f"  {stage + ' (MB of SOD per CPU second)':<50} {rate:7.2f}{'':28}target >= 10: {met(rate >= 10)}")
+    print(f"  {'sod info start-up (wall clock)':<50} {info[0]:7.2f} s{'':26}target < 0.2 s: {met(info[0] < 0.2)}"
+          f" (CPU {info[1]:.2f} s); with bytecode cached {info[2]:.2f} s: {met(info[2] < 0.2)} (CPU {info[3]:.2f} s)")
+
+    print("\nearlier targets (issue 7; the same ratios)")
     target("parse: handwritten (a) / sodschema", parse["(a) handwritten"], parse["sodschema"], 3)
     target("build: handwritten (a) / sodschema", build["(a) handwritten"], build["sodschema"], 3)
     target("sizeof: sodschema build / sodschema sizeof", size["sodschema build"], size["sodschema"], 10)
@@ -467,8 +491,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  {'  (experiment: build / unchecked size-only program)':<50} {ratio:7.1f}x  (not what sizeof runs: bench/size_only.py)")
     target("parse: plain construct (b) / sodschema", parse["(b) plain construct"], parse["sodschema"], 20)
     target("build: plain construct (b) / sodschema", build["(b) plain construct"], build["sodschema"], 20)
-    if gltf_times is not None:
-        largest_import = statistics.median(gltf_times)
+    if gltf is not None:
+        largest_import = statistics.median(gltf[0])
         print(f"  {'glTF import of the largest file (CPU time)':<50} {largest_import:6.3f} s   target < 0.2 s: "
               f"{'met' if largest_import < 0.2 else 'NOT met'}")
     print(f"  {'sod info start-up (wall clock)':<50} {info[0]:6.2f} s   target < 0.3 s: "
