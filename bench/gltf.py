@@ -19,7 +19,8 @@ of the worker (``time.process_time``, garbage collection paused during the pass)
 machine the wall clock of the same pass varies far more. The table gives the median over the
 rounds, MB of SOD per second and the spread; the ratio is the median over rounds of the ratio
 within a round (``REV`` time / this checkout's time: above 1 is faster now). Then the import
-of the largest file (CPU time) and the targets of issue 20 (5 MB of SOD a second each way).
+of the largest file (CPU time) and the targets of issue 28 (10 MB of SOD a second each way;
+issue 20's were 5), with the load average at the end of the run.
 ``--quick`` (every 10th file, one round) is the smoke test of ``tests/test_bench.py``.
 """
 
@@ -40,8 +41,8 @@ from typing import Any, Callable
 
 TOP = Path(__file__).resolve().parent.parent
 STAGES = ("parse", "build", "glTF export", "glTF import")
-TARGET = 5.0
-"""MB of SOD a second each way (issue 20)."""
+TARGET = 10.0
+"""MB of SOD a second each way (issue 28; issue 20 asked for 5)."""
 
 
 def load_corpus(root: Path, every: int = 1) -> list[tuple[str, bytes]]:
@@ -206,7 +207,7 @@ def main(argv: list[str] | None = None) -> int:
         for stage in STAGES:
             ratios = [old[stage] / new[stage] for new, old in zip(samples[ours], samples[args.against])]
             print(f"  {stage:<14} {statistics.median(ratios):6.2f}x")
-    print()
+    print(f"\nload average at the end of the run: {os.getloadavg()[0]:.1f}")
     for stage in ("glTF export", "glTF import"):
         speed = mbytes / medians[ours][stage]
         print(f"target: {stage} >= {TARGET:g} MB of SOD a second (CPU time): {speed:.2f}, "

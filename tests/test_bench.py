@@ -105,8 +105,8 @@ def test_gltf_bench_quick_checks_the_round_trips_and_reports_both_revisions():
     for stage in ("parse", "build", "glTF export", "glTF import"):
         assert out.count(f"\n  {stage} ") == 3, stage  # each revision's table, and the ratio
     assert "the largest file (" in out and "), glTF import: " in out
-    assert "target: glTF export >= 5 MB of SOD a second (CPU time)" in out
-    assert "target: glTF import >= 5 MB of SOD a second (CPU time)" in out
+    assert "target: glTF export >= 10 MB of SOD a second (CPU time)" in out
+    assert "target: glTF import >= 10 MB of SOD a second (CPU time)" in out
 
 
 def test_gltf_bench_without_a_corpus_says_so():

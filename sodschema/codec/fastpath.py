@@ -273,11 +273,11 @@ class _ParseGen(Walker):
             w.line(f"{out} = ndarray({spec.item_shape!r}, {dt}, b, {self.at()})")
             self.k += spec.item_size
         else:
-            self.flush()
             count = source(expr_python(con.count, scope))
             shape = "(" + ", ".join([count, *map(str, spec.item_shape)]) + ",)"
-            w.line(f"{out} = ndarray({shape}, {dt}, b, p)")
-            w.line(f"p += {count} * {spec.item_size}")
+            w.line(f"{out} = ndarray({shape}, {dt}, b, {self.at()})")
+            w.line(f"p += {self.k} + {count} * {spec.item_size}" if self.k else f"p += {count} * {spec.item_size}")
+            self.k = 0
         return out
 
     def greedy(self, con, scope: Scope) -> str:
@@ -355,9 +355,10 @@ class _ParseGen(Walker):
         """
         w = self.w
         out = w.fresh("v")
-        self.flush()
-        w.line(f"{out} = d[p:p + {length}].decode('latin-1')")  # a character per byte
-        w.line(f"p += {length}")
+        at = self.at()
+        w.line(f"{out} = d[{at}:{at} + {length}].decode('latin-1')")  # a character per byte
+        w.line(f"p += {self.k} + {length}" if self.k else f"p += {length}")
+        self.k = 0
         return out
 
     def run(self, atoms, scope) -> list[str]:
