@@ -387,8 +387,8 @@ def test_float_payloads_survive_the_packed_build():
 
 
 def test_parsed_arrays_are_the_callers_to_write():
-    # the fast parse's arrays are views of one copy of the data: each writable, and a write
-    # changes that array alone, never another array, the caller's bytes or the next parse
+    # each array the fast parse gives is writable, and a write changes that array alone,
+    # never another array, the caller's bytes or the next parse
     data = bytes(REFERENCE_18)
     sod = fastpath.parse(data)
     mesh = sod.nodes[1].mesh

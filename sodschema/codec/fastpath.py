@@ -6,8 +6,7 @@ building block) and writes straight-line Python source for each supported versio
 from the version's resolved schema (:func:`~sodschema.format.walk.resolve`: version guards decided,
 ``ByVersion`` chosen), runs of fixed-size integer and float fields (with the
 length of an IDENTIFIER that follows them) become one ``struct`` call, bulk arrays one numpy
-call (parse: a view of the parse's one writable copy of the data, so no array is copied on
-its own), records are made without their constructor (their dict filled in field order), and
+call, records are made without their constructor (their dict filled in field order), and
 the size of fixed parts is summed ahead of time. No field name, count or byte size
 is written here: all come from the schema.
 
@@ -267,15 +266,15 @@ class _ParseGen(Walker):
         out = w.fresh("v")
         spec = con.spec
         dt = w.const(spec.dtype, "DT")
-        # a view of ``b``, the parse's own writable copy of the data (one copy for all the
-        # arrays of a file): no array shares bytes with another, nor with the caller's data
+        # a copy of its own, aligned: views of one copy of the data parse faster, but numpy
+        # works on unaligned arrays slower after (the glTF export of the corpus, 4%)
         if con.count is None:
-            w.line(f"{out} = ndarray({spec.item_shape!r}, {dt}, b, {self.at()})")
+            w.line(f"{out} = ndarray({spec.item_shape!r}, {dt}, d, {self.at()}).copy()")
             self.k += spec.item_size
         else:
             count = source(expr_python(con.count, scope))
             shape = "(" + ", ".join([count, *map(str, spec.item_shape)]) + ",)"
-            w.line(f"{out} = ndarray({shape}, {dt}, b, {self.at()})")
+            w.line(f"{out} = ndarray({shape}, {dt}, d, {self.at()}).copy()")
             w.line(f"p += {self.k} + {count} * {spec.item_size}" if self.k else f"p += {count} * {spec.item_size}")
             self.k = 0
         return out
@@ -789,7 +788,6 @@ class FastCodec:
         w = _Writer()
         scope = Scope(_root=self._root, _parsing=True, _params=dict(params or {}))
         w.line("p = 0")
-        w.line("b = bytearray(d)")
         gen = _ParseGen(w)
         result = gen.value(self._schema, scope)
         gen.flush()
