@@ -114,3 +114,18 @@ def test_gltf_bench_without_a_corpus_says_so():
     run = subprocess.run([sys.executable, str(ROOT / "bench" / "gltf.py"), "--quick"],
                          capture_output=True, text=True, cwd=ROOT, env=env, timeout=120)
     assert run.returncode == 2 and "SOD_CORPUS" in run.stderr
+
+
+def test_fastpath_against_a_revision_checks_both_generators_and_reports():
+    """``bench/fastpath_against.py --against HEAD``: both generators give the same objects and
+    bytes on every file, and each ratio is reported; the numbers themselves are not judged."""
+    root = corpus_root()
+    if root is None:
+        pytest.skip("SOD_CORPUS is not set: the benchmark needs the corpus")
+    run = subprocess.run([sys.executable, str(ROOT / "bench" / "fastpath_against.py"), "--against", "HEAD",
+                          "--rounds", "1", "--every", "10"], capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert run.returncode == 0, run.stderr[-3000:]
+    out = run.stdout
+    assert "both generators checked equal on every file" in out and "load average" in out
+    for line in ("\n  parse ", "\n  build ", "\n  sizeof ", "parse floor", "build floor", "HEAD / floor"):
+        assert line in out, line
