@@ -37,7 +37,7 @@ from sodschema.format.model import (
 from sodschema.format import versions
 from sodschema.format.versions import version_named
 from sodschema.semantics.names import NAME_LIMIT, unique_names
-from sodschema.semantics.scene import diffuse_texture, game_view, matrix4, node_mesh
+from sodschema.semantics.scene import diffuse_texture, game_view, node_mesh
 from sodschema.semantics.versionconv import convert_version
 from sodschema.blender.fingerprint import (
     POSE,
@@ -51,8 +51,7 @@ from sodschema.blender.fingerprint import (
     mesh_print,
     pose_record,
 )
-from sodschema.blender.importer import key_values
-from sodschema.blender.frame import to_blender_matrix, to_blender_uv, to_sod_matrix, to_sod_points, to_sod_uv
+from sodschema.blender.frame import blender_matrix, key_values, to_blender_uv, to_sod_matrix, to_sod_points, to_sod_uv
 
 __all__ = ["scene_to_sod", "DEFAULT_VERSION", "LIMIT"]
 
@@ -304,7 +303,7 @@ class _Export:
         result = None
         if untouched:
             assert stored_node is not None
-            local = to_blender_matrix(matrix4(stored_node.local_transform))
+            local = blender_matrix(stored_node.local_transform)
             self.exact[_key(o)] = parent_exact
         else:
             blender = self._rest_world(o)
@@ -312,7 +311,7 @@ class _Export:
             if stored_node is not None:
                 # a scale, shear or mirror of the file's matrix stays in it (it is the file's); a
                 # change of it goes into the vertices, as a scale made in Blender does
-                file_local = to_blender_matrix(matrix4(stored_node.local_transform))
+                file_local = blender_matrix(stored_node.local_transform)
                 kept = _inverse(_rigid(file_local)) @ file_local
                 if not np.allclose(kept, np.eye(4), atol=1e-6):
                     full = _inverse(parent_world) @ blender

@@ -33,7 +33,8 @@ from sodschema.format.versions import supported
 from sodschema.game.check import check, file_facts, load_resources
 from sodschema.semantics.validate import validate
 from sodschema.blender.exporter import DEFAULT_VERSION, scene_to_sod
-from sodschema.blender.importer import import_sod
+from sodschema.blender.importer import build_plan
+from sodschema.blender.plan import plan_import
 
 __all__ = ["CLASSES", "register", "unregister", "ADDON_PACKAGE"]
 
@@ -174,11 +175,15 @@ class IMPORT_SCENE_OT_sod(bpy.types.Operator, ImportHelper):
         try:
             started = time.perf_counter()
             sod = load(self.filepath)
-            objects = import_sod(sod, context, name=Path(self.filepath).stem, textures=folder or None,
-                                 source=self.filepath)
+            render = context.scene.render
+            plan = plan_import(sod, name=Path(self.filepath).stem, textures=folder or None,
+                               fps=render.fps / render.fps_base)
+            objects = build_plan(plan, sod, context, source=self.filepath)
         except (SodError, OSError) as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
+        for note in plan.notes:
+            self.report({"INFO"}, note)
         self.report({"INFO"}, f"{Path(self.filepath).name}: SOD {sod.version}, {len(objects)} nodes "
                               f"({time.perf_counter() - started:.2f} s)")
         return {"FINISHED"}

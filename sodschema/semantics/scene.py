@@ -33,6 +33,7 @@ __all__ = [
     "matrix34",
     "drops_nothing",
     "world_matrices",
+    "model_extent",
     "node_mesh",
     "polygon_fans",
     "mesh_groups",
@@ -216,6 +217,33 @@ def world_matrices(sod: Sod) -> list[np.ndarray]:
             parent = tree_node.parent
             world[tree_node.index] = local if parent is None else local @ world[parent.index]
     return world
+
+
+def model_extent(sod: Sod) -> float:
+    """The largest side of the box around the model's vertices in the world: every mesh of
+    every node (all levels of detail and overlays), finite vertices only; 0.0 without any.
+
+    >>> from sodschema.format.model import Mesh, Node, NodeType, Sod
+    >>> mesh = Mesh(vertices=np.array([[0, 0, 0], [2, 1, 0]], dtype="<f4"))
+    >>> model_extent(Sod(version="1.8", nodes=[Node(name="m", node_type=NodeType.MESH, mesh=mesh)]))
+    2.0
+    """
+    lows, highs = [], []
+    for node, world in zip(sod.nodes, world_matrices(sod)):
+        mesh = node_mesh(sod, node)
+        if mesh is None or not len(mesh.vertices):
+            continue
+        v = np.asarray(mesh.vertices, dtype=np.float64).reshape(-1, 3)
+        v = v[np.all(np.isfinite(v), axis=1)]
+        if not len(v):
+            continue
+        w = np.c_[v, np.ones(len(v))] @ world
+        lows.append(w[:, :3].min(axis=0))
+        highs.append(w[:, :3].max(axis=0))
+    if not lows:
+        return 0.0
+    extent = float(np.max(np.max(highs, axis=0) - np.min(lows, axis=0)))
+    return extent if np.isfinite(extent) else 0.0
 
 
 LodChoice = Union[str, int]
