@@ -143,8 +143,23 @@ def edit_jobs(root: Path) -> dict[str, dict]:
                        {"do": "set_material", "material_index": 0, "specular_power": 7.5, "ambient": [0.25, 0.5, 0.125],
                         "extra": 1 - int(sod.lighting_materials[0].extra)}],
         export={"textures": str(base / "textures" / "armada1")})
+    scaled = sodschema.load(base / SCALED)
+    leaf = hardpoint_of(scaled)
+    group = next(i for i, n in enumerate(scaled.nodes) if n.name.lower() == "hardpoints")
+    add("scale-empty", SCALED, [{"do": "scale", "index": leaf, "by": [2.0, 2.0, 2.0]}])
+    add("scale-group", SCALED, [{"do": "scale", "index": group, "by": [2.0, 2.0, 2.0]}])
+    names = root / "names.sod"
+    sodschema.save(names_model(), names)
+    jobs["rename-taken"] = {"file": None, "job": {
+        "in": str(names), "out": str(root / "rename-taken.sod"), "report": str(root / "rename-taken.json"),
+        "edit": [{"do": "rename", "index": 1, "to": "REDSTROBE_03"}, {"do": "copy", "index": 3, "rename": 2}],
+        "version": None, "export": {}}}
     return jobs
 
+
+SCALED = "armada1/Kturret.SOD"
+"""A 1.6 file (channels without keys) whose ``hardpoints`` node holds empties alone: one of
+them scaled, then the ``hardpoints`` node scaled."""
 
 VIEW = "armada1/Fbattle.sod"
 """Imported with the stock textures; its game view, levels of detail and hardpoints checked."""
@@ -911,3 +926,61 @@ def test_an_animated_node_moved_without_a_keyframe_is_refused(blender_run):
     assert not Path(job["out"]).exists()
     assert report["result"] == ["CANCELLED"]
     assert re.match(r"object '.+': its location\[0\] is .* without a keyframe", report["error"] or ""), report["error"]
+
+
+# ------------------------------------------------------------------ a scaled empty; a rename to a name taken
+
+
+def test_a_scaled_empty_writes_no_scale_and_says_which_object(blender_run):
+    """A node's matrix holds no scale (the format's 3x3 part is orthogonal) and a node without a
+    mesh has no vertices to take it: the file is written as it was, and a note names the object."""
+    original, data, report = _edit(blender_run, "scale-empty")
+    assert data == sodschema.build(original)
+    name = report["done"][0]["scaled"]
+    notes = [n for n in report["notes"] if "scale (the object's own or its parent's) not written" in n]
+    assert len(notes) == 1 and notes[0].startswith(f"object {name!r}:"), report["notes"]
+
+
+def test_a_scaled_group_of_empties_moves_the_nodes_below_it(blender_run):
+    """The ``hardpoints`` node scaled by 2: the positions of the nodes below it are twice as far
+    from it, nothing else in the file changes, and the note names the scaled objects."""
+    original, data, report = _edit(blender_run, "scale-group")
+    back = sodschema.parse(data)
+    top = blender_run["edits"]["scale-group"]["job"]["edit"][0]["index"]
+    tree = {t.index: t for root in original.tree() for _, t in root.walk()}
+    below = [t.index for _, t in tree[top].walk()][1:]
+    assert below
+    for i in below:
+        old = np.asarray(original.nodes[i].local_transform, dtype=np.float64)
+        new = np.asarray(back.nodes[i].local_transform, dtype=np.float64)
+        assert np.allclose(new[3], old[3] * 2.0, atol=1e-5), (i, new[3], old[3])
+        assert np.allclose(new[:3], old[:3], atol=1e-6), i
+        _copy_rows(original.nodes[i], back.nodes[i], [0, 1, 2, 3])
+    assert data == sodschema.build(original)
+    notes = [n for n in report["notes"] if "not written" in n and "scale" in n]
+    assert len(notes) == 1 and repr(report["done"][0]["scaled"]) in notes[0], report["notes"]
+
+
+def test_a_file_node_renamed_to_a_name_taken_is_made_unique(blender_run):
+    """Renamed in Blender to ``REDSTROBE_03`` (the file's sprites are ``redstrobe_03``, one name
+    to the game) and to a copy's name in capitals: the rename keeps the first holder's name
+    apart, the copy (a new node) yields to the renamed file node, the file's own repeated names
+    stay, and one note counts the renames."""
+    job = blender_run["edits"]["rename-taken"]["job"]
+    data = _written(blender_run, job["out"])
+    report = json.loads(Path(job["report"]).read_text())
+    back = sodschema.parse(data)
+    original = names_model()
+    copy = report["done"][1]["copy"]
+    names = [n.name for n in back.nodes]
+    assert names[1] == "REDSTROBE_03.1" and names[2] == copy.upper(), names
+    assert names[3] == names[4] == "redstrobe_03"  # the file's own repeats
+    assert len(back.nodes) == len(original.nodes) + 1 and names[-1] == copy + ".1", names
+    assert (back.nodes[-1].parent, back.nodes[-1].node_type) == ("ship", NodeType.SPRITE)
+    user_made = [names[1], names[2], names[-1]]
+    assert len({n.lower() for n in user_made} | {n.lower() for n in names[:1] + names[3:6]}) == len(user_made) + 3
+    notes = [n for n in report["notes"] if "made unique" in n]
+    assert len(notes) == 1 and notes[0].startswith("2 node names made unique"), report["notes"]
+    back.nodes = back.nodes[:len(original.nodes)]
+    back.nodes[1].name, back.nodes[2].name = original.nodes[1].name, original.nodes[2].name
+    assert sodschema.build(back) == sodschema.build(original)

@@ -148,12 +148,18 @@ class _Export:
         self.world: dict[int, np.ndarray] = {}
         self.exact: dict[int, bool] = {}
         self.materials = _MaterialTable(self, objects)
+        self.scales_dropped: list[str] = []
         stored_meshes = list(stored.meshes) if stored is not None and stored.meshes is not None else None
         self.mesh_list = stored_meshes
         nodes: list[Node] = []
         for o in objects:
             self.position = len(nodes)
             nodes.append(self._node(o))
+        if self.scales_dropped:
+            self.notes.append(f"{_listed(self.scales_dropped)}: a scale (the object's own or its parent's) not written: a "
+                              "SOD node's matrix is a rotation and a position (the format's 3x3 part is orthogonal), a "
+                              "scale goes into the vertices of the meshes at and below the node, and a node without a "
+                              "mesh has none to take it; the positions of the nodes below it are written scaled")
         channels, references = self._animation(objects)
         self._visibility(objects)
         fields: dict[str, Any] = {"version": base, "nodes": nodes,
@@ -189,23 +195,30 @@ class _Export:
                               "no visibility (the game shows what its level-of-detail nodes choose); written as they are")
 
     def _unique_names(self, objects: list[Any]) -> None:
-        """Names of nodes made in Blender, unique among all (:func:`~sodschema.semantics.names.
-        unique_names`: Blender tells ``Hull`` from ``hull``, the game does not; the game's tools
-        hold 29 bytes); the file's own names are kept as they are, repeated or not."""
-        fresh = [o for o in objects if _key(o) not in self.known]
-        if not fresh:
+        """Names the user made unique among all (:func:`~sodschema.semantics.names.unique_names`:
+        Blender tells ``Hull`` from ``hull``, the game does not; the game's tools hold 29 bytes):
+        of nodes made in Blender, and of the file's nodes renamed in Blender. The file's own
+        names are kept as they are, repeated or not, and come first."""
+        made = [o for o in objects if self._user_named(o)]
+        if not made:
             return
-        for o in fresh:
+        for o in made:
             _latin1(self.names[_key(o)], f"object {o.name!r}: its name")
-        fixed = [self.names[_key(o)] for o in objects if _key(o) in self.known]
-        made = unique_names(fixed + [self.names[_key(o)] for o in fresh])[len(fixed):]
-        changed = [(self.names[_key(o)], name) for o, name in zip(fresh, made) if name != self.names[_key(o)]]
-        for o, name in zip(fresh, made):
+        fixed = [self.names[_key(o)] for o in objects if not self._user_named(o)]
+        unique = unique_names(fixed + [self.names[_key(o)] for o in made])[len(fixed):]
+        changed = [(self.names[_key(o)], name) for o, name in zip(made, unique) if name != self.names[_key(o)]]
+        for o, name in zip(made, unique):
             self.names[_key(o)] = name
         if changed:
             shown = ", ".join(f"{a!r} as {b!r}" for a, b in changed[:5]) + (f" and {len(changed) - 5} more" if len(changed) > 5 else "")
             self.notes.append(f"{len(changed)} node name{'s' if len(changed) > 1 else ''} made unique (a name no other "
                               f"node has, at most {NAME_LIMIT} bytes): {shown}")
+
+    def _user_named(self, o: Any) -> bool:
+        """Whether the object's node name is the user's: a node made in Blender, or one of the
+        file's renamed in Blender (its object or its panel's SOD name)."""
+        i = self.known.get(_key(o))
+        return i is None or self.names[_key(o)] != self.stored_names[i]
 
     def _late(self, sod: Sod, objects: list[Any]) -> None:
         """What the version of the file lacks but the written one may hold: keyframes and the
@@ -231,7 +244,7 @@ class _Export:
         p = o.sod
         known = _key(o) in self.known
         stored_node = self.stored.nodes[p.index] if known and self.stored is not None else None
-        kind = int(p.node_type) if (known or p.node_type >= 0) else (int(NodeType.MESH) if o.type == "MESH" else int(NodeType.NULL))
+        kind = self._kind(o)
         node = stored_node if stored_node is not None else Node(name=self.names[_key(o)])
         name = self.names[_key(o)]
         if node.name != name:
@@ -254,6 +267,7 @@ class _Export:
             else:
                 node.mesh = mesh
         else:
+            self._unscaled(o)
             if o.type == "MESH" and len(o.data.polygons):
                 self.notes.append(f"object {o.name!r}: its mesh is not written, its node type is {kind}, not a mesh")
             if node.mesh is not None and kind != int(NodeType.MESH):
@@ -267,6 +281,28 @@ class _Export:
         elif node.emitter is not None:
             node.emitter = None
         return node
+
+    def _kind(self, o: Any) -> int:
+        """The node type: the panel's, else a mesh for a mesh object and a null for others."""
+        p = o.sod
+        if _key(o) in self.known or p.node_type >= 0:
+            return int(p.node_type)
+        return int(NodeType.MESH) if o.type == "MESH" else int(NodeType.NULL)
+
+    def _carries_mesh(self, o: Any, stored_node: Node | None) -> bool:
+        """Whether the node is written with a mesh from the object (whose vertices then take
+        what its transform cannot hold)."""
+        return o.type == "MESH" and (self._kind(o) == int(NodeType.MESH) or bool(stored_node is not None and stored_node.mesh_name))
+
+    def _unscaled(self, o: Any) -> None:
+        """Record an object without a mesh whose world in Blender holds a scale or shear its
+        node's matrix does not: the format's matrix is a rotation and a position, and a writer
+        puts a scale into vertices, of which this node has none."""
+        if self.exact.get(_key(o), False):
+            return
+        residual = _inverse(self.world[_key(o)]) @ self._rest_world(o)
+        if not np.allclose(residual[:3, :3], np.eye(3), atol=1e-5):
+            self.scales_dropped.append(o.name)
 
     def _parent(self, o: Any, stored_node: Node | None) -> str:
         parent = o.parent if o.parent is not None and _key(o.parent) in self.exported else None
@@ -300,6 +336,13 @@ class _Export:
         same_parent = stored_node is not None and (
             (parent is None and p.parent_was == -1) or (parent is not None and self.known.get(_key(parent)) == p.parent_was))
         untouched = stored_node is not None and same_parent and self._pose_kept(o)
+        if untouched and not parent_exact and not self._carries_mesh(o, stored_node):
+            # the parent changed: a node without a mesh (no vertices to take what a scale of the
+            # parent does to it) keeps the file's matrix only while Blender's world is the file's
+            assert stored_node is not None
+            world = parent_world @ blender_matrix(stored_node.local_transform)
+            rest = self._rest_world(o)
+            untouched = bool(np.allclose(world, rest, atol=1e-6 * max(1.0, float(np.abs(rest[:3, 3]).max()))))
         result = None
         if untouched:
             assert stored_node is not None

@@ -1,4 +1,5 @@
-"""The frame change between the game and Blender, both directions, in numpy alone.
+"""The frame change between the game and Blender, both directions, without Blender (numpy,
+and the scene layer's reading of a transform).
 
 SOD is Y up and left-handed (rows right, up, front, position, for row vectors); Blender is Z up
 and right-handed (4x4 matrices for column vectors). A SOD point ``(x, y, z)`` is the Blender
@@ -6,7 +7,9 @@ point ``(-x, -z, y)``: the mirror the glTF export makes, then glTF's Y up turned
 Z up, so a ship imported here stands as it does through the glTF path. The change only
 permutes and negates, so positions go both ways bit for bit (a float32 negated twice is
 itself, NaN payloads and ``-0.0`` included); corner order is kept, which turns the game's
-clockwise fronts into Blender's counter-clockwise ones.
+clockwise fronts into Blender's counter-clockwise ones. A node's transform and a matrix key
+as Blender holds them (:func:`blender_matrix`, :func:`key_values`) are here because the import
+makes them and the export checks them.
 """
 
 from __future__ import annotations

@@ -359,3 +359,18 @@ def _clear_keys(index):
     o = _object(index)
     o.animation_data.action = None
     return {"cleared": o.name}
+
+
+def _copy(index, rename=None):
+    """Duplicate an object (as Shift+D does, into the same collections); with ``rename``, give
+    that other object the copy's name in capitals (Blender tells the cases apart, the game not)."""
+    o = _object(index)
+    c = o.copy()
+    for collection in o.users_collection:
+        collection.objects.link(c)
+    done = {"copy": c.name}
+    if rename is not None:
+        other = _object(rename)
+        other.name = c.name.upper()
+        done["renamed"] = other.name
+    return done
