@@ -963,8 +963,7 @@ def test_a_scaled_group_of_empties_moves_the_nodes_below_it(blender_run):
 
 def test_a_file_node_renamed_to_a_name_taken_is_made_unique(blender_run):
     """Renamed in Blender to ``REDSTROBE_03`` (the file's sprites are ``redstrobe_03``, one name
-    to the game) and to a copy's name in capitals: the rename keeps the first holder's name
-    apart, the copy (a new node) yields to the renamed file node, the file's own repeated names
+    to the game) and to a copy's name in capitals: the rename is numbered, the copy (a new node) yields to the renamed file node, the file's own repeated names
     stay, and one note counts the renames."""
     job = blender_run["edits"]["rename-taken"]["job"]
     data = _written(blender_run, job["out"])
@@ -973,7 +972,8 @@ def test_a_file_node_renamed_to_a_name_taken_is_made_unique(blender_run):
     original = names_model()
     copy = report["done"][1]["copy"]
     names = [n.name for n in back.nodes]
-    assert names[1] == "REDSTROBE_03.1" and names[2] == copy.upper(), names
+    # numbered past the file's two redstrobe_03 (the numbering counts them, though they stay)
+    assert names[1] == "REDSTROBE_03.2" and names[2] == copy.upper(), names
     assert names[3] == names[4] == "redstrobe_03"  # the file's own repeats
     assert len(back.nodes) == len(original.nodes) + 1 and names[-1] == copy + ".1", names
     assert (back.nodes[-1].parent, back.nodes[-1].node_type) == ("ship", NodeType.SPRITE)

@@ -36,6 +36,15 @@ def test_the_blender_free_modules_import_where_blender_cannot():
     assert build.returncode != 0 and "blender/importer.py" in build.stderr and "import of bpy halted" in build.stderr
 
 
+@pytest.mark.parametrize("name", ["sodschema.blender.plan", "sodschema.blender.frame"])
+def test_the_examples_of_the_blender_free_modules_run(name):
+    import doctest
+    import importlib
+
+    result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
+    assert result.attempted and result.failed == 0, result
+
+
 def _mesh(faces, n=3, material="hull") -> Mesh:
     return Mesh(vertices=np.arange(n * 3, dtype="<f4").reshape(n, 3), texcoords=np.zeros((1, 2), "<f4"),
                 vertex_lighting_groups=[VertexLightingGroup(lighting_material=material, faces=faces)])
