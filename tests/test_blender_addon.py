@@ -125,6 +125,8 @@ def edit_jobs(root: Path) -> dict[str, dict]:
     channel = next(c for c in keyed.animation_channels if c.channel_type == 0 and len(c.keys) >= 3)
     animated = next(i for i, n in enumerate(keyed.nodes) if n.name == channel.node)
     add("keyframe", KEYED, [{"do": "move_key", "index": animated, "path": "location", "axis": 0, "key": 1, "by": 0.5}])
+    add("earlier-keys", KEYED, [{"do": "earlier_keys", "index": animated},
+                                {"do": "move_key", "index": animated, "path": "location", "axis": 0, "key": 1, "by": 0.5}])
     add("cleared", KEYED, [{"do": "clear_keys", "index": animated}])
     add("unkeyed", KEYED, [{"do": "move", "index": animated, "by": [1.0, 0.0, 0.0]}])
     add("version", MOVE[0], [], version="1.8")
@@ -432,10 +434,13 @@ def test_the_game_view_shows_the_most_detailed_level_and_hides_the_rest(blender_
     assert images and {Path(i).stem for i in images} <= textures
 
 
-def test_a_moved_keyframe_changes_that_key_alone(blender_run):
-    original, data, _ = _edit(blender_run, "keyframe")
+@pytest.mark.parametrize("key", ["keyframe", "earlier-keys"])
+def test_a_moved_keyframe_changes_that_key_alone(blender_run, key):
+    """Also in a scene keyed as the add-on's earlier imports keyed it (Blender's float32 split
+    of each matrix, which differs in the last bits from the float64 one for most keys)."""
+    original, data, _ = _edit(blender_run, key)
     back = sodschema.parse(data)
-    step = blender_run["edits"]["keyframe"]["job"]["edit"][0]
+    step = blender_run["edits"][key]["job"]["edit"][-1]
     name = original.nodes[step["index"]].name
     c = next(k for k, ch in enumerate(original.animation_channels) if ch.node == name)
     old, new = np.asarray(original.animation_channels[c].keys), np.asarray(back.animation_channels[c].keys)

@@ -712,8 +712,9 @@ class _Export:
         keys = []
         for k, f in enumerate(frames):
             v = values_at(f)
-            if hinted and o.rotation_mode == "QUATERNION" and np.array_equal(
-                    np.array(v["location"] + v["rotation_quaternion"] + v["scale"], dtype=np.float32), key_values(stored[k])):
+            held = np.array(v["location"] + v["rotation_quaternion"] + v["scale"], dtype=np.float32)
+            if hinted and o.rotation_mode == "QUATERNION" and (
+                    np.array_equal(held, key_values(stored[k])) or np.array_equal(held, _earlier_key_values(stored[k]))):
                 keys.append(np.asarray(stored[k], dtype="<f4"))
                 continue
             local = _inverse(above) @ self._world_with(o, v) @ after
@@ -871,6 +872,15 @@ def _basis(values: dict[str, list[float]], mode: str) -> np.ndarray:
         rot = Euler(v["rotation_euler"], mode).to_matrix() @ Euler(v["delta_rotation_euler"], mode).to_matrix()
     scale = [a * b for a, b in zip(v["scale"], v["delta_scale"])]
     return np.array(Matrix.LocRotScale(loc, rot, scale), dtype=np.float64)
+
+
+def _earlier_key_values(key: np.ndarray) -> np.ndarray:
+    """A matrix key as the add-on's earlier imports keyed it (Blender's own split of the
+    matrix, in float32; :func:`~sodschema.blender.frame.key_values` splits it in float64, which
+    differs in the last bits for two keys of three of the real files): a scene imported then and
+    saved still keeps its keys exactly."""
+    position, rotation, size = Matrix(blender_matrix(key).tolist()).decompose()
+    return np.array([*position, *rotation, *size], dtype=np.float32)
 
 
 def _inverse(m: np.ndarray) -> np.ndarray:

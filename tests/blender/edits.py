@@ -374,3 +374,30 @@ def _copy(index, rename=None):
         other.name = c.name.upper()
         done["renamed"] = other.name
     return done
+
+
+def _earlier_keys(index):
+    """Key the object's matrix channel as the add-on's earlier imports did (Blender's own split
+    of each key's matrix, in float32), recorded as imported: a scene imported then and saved."""
+    import json
+
+    from mathutils import Matrix
+
+    from sodschema.blender.fingerprint import action_print
+    from sodschema.blender.frame import blender_matrix
+    from sodschema.derived.jsonform import from_json
+
+    o = _object(index)
+    sod = from_json(json.loads(bpy.context.scene.sod.file_json))
+    channel = next(sod.animation_channels[int(c)] for c in o.sod.channels.split(",")
+                   if int(sod.animation_channels[int(c)].channel_type) == 0)
+    action = o.animation_data.action
+    for k, key in enumerate(channel.keys):
+        parts = Matrix(blender_matrix(key).tolist()).decompose()
+        for path, values in zip(("location", "rotation_quaternion", "scale"), parts):
+            for axis, value in enumerate(values):
+                action.fcurves.find(path, index=axis).keyframe_points[k].co[1] = value
+    for fc in action.fcurves:
+        fc.update()
+    o.sod.action_print = action_print(o)
+    return {"rekeyed": o.name}
