@@ -13,7 +13,7 @@ import pytest
 from conftest import corpus_files, need
 
 import sodschema
-from sodschema.blender.frame import decompose, key_values, to_sod_matrix
+from sodschema.blender.frame import blender_matrix, decompose, key_values, to_sod_matrix
 from sodschema.blender.plan import DAMAGE, OTHER_LODS, SHOWN, plan_import
 from sodschema.format.model import AnimationChannel, ChannelType, Mesh, Node, NodeType, Sod, VertexLightingGroup
 from sodschema.semantics.scene import channel_targets, game_view, matrix34, overlay_meshes
@@ -187,9 +187,27 @@ def test_the_plan_of_every_corpus_file_holds_its_nodes_exactly(corpus_file):
             assert np.array_equal(rows, matrix34(node.local_transform)), node.name
     targets = channel_targets(sod)
     assert sorted(c for o in plan.objects for c in o.channels) == [c for c, t in enumerate(targets) if t is not None]
-    for o in plan.objects:
-        for c in o.channels:
-            keys = np.asarray(sod.animation_channels[c].keys)
-            matrix = next((cv for cv in o.curves if cv.data_path == "location"), None)
-            if int(sod.animation_channels[c].channel_type) == ChannelType.MATRIX and len(keys) and matrix is not None:
-                assert len(matrix.frames) >= len(keys)
+    for o in plan.objects:  # the first matrix channel with keys: its keys, recomposed, are the channel's
+        first = next((sod.animation_channels[c] for c in o.channels
+                      if int(sod.animation_channels[c].channel_type) == ChannelType.MATRIX
+                      and len(sod.animation_channels[c].keys)), None)
+        if first is None:
+            continue
+        location, rotation, scale = o.curves[:3]
+        assert [location.data_path, rotation.data_path, scale.data_path] == ["location", "rotation_quaternion", "scale"]
+        assert len(location.frames) == len(first.keys)
+        for k, key in enumerate(np.asarray(first.keys)):
+            want = blender_matrix(key)
+            assert np.allclose(_compose(location.values[k], rotation.values[k], scale.values[k]), want,
+                               atol=1e-5 * max(1.0, float(np.abs(want).max()))), (o.name, k)
+
+
+def _compose(location, rotation, scale) -> np.ndarray:
+    w, x, y, z = np.asarray(rotation, dtype=np.float64) / np.linalg.norm(rotation)
+    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    m = np.eye(4)
+    m[:3, :3] = r * np.asarray(scale, dtype=np.float64)
+    m[:3, 3] = location
+    return m
