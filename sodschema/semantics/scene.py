@@ -33,11 +33,15 @@ __all__ = [
     "matrix34",
     "drops_nothing",
     "world_matrices",
+    "model_extent",
     "node_mesh",
     "polygon_fans",
     "mesh_groups",
     "most_detailed",
     "game_view",
+    "overlay_meshes",
+    "channel_targets",
+    "DAMAGE",
     "lod_levels",
     "is_overlay",
     "LodChoice",
@@ -112,7 +116,7 @@ def _marked_by_ancestor(above: TreeNode | None) -> str:
         if name == "hardpoints":
             mark = Role.HARDPOINT
             break
-        if name == "damage":
+        if name == DAMAGE:
             mark = Role.DAMAGE_POINT
             break
         above = above.parent
@@ -215,6 +219,33 @@ def world_matrices(sod: Sod) -> list[np.ndarray]:
     return world
 
 
+def model_extent(sod: Sod) -> float:
+    """The largest side of the box around the model's vertices in the world: every mesh of
+    every node (all levels of detail and overlays), finite vertices only; 0.0 without any.
+
+    >>> from sodschema.format.model import Mesh, Node, NodeType, Sod
+    >>> mesh = Mesh(vertices=np.array([[0, 0, 0], [2, 1, 0]], dtype="<f4"))
+    >>> model_extent(Sod(version="1.8", nodes=[Node(name="m", node_type=NodeType.MESH, mesh=mesh)]))
+    2.0
+    """
+    lows, highs = [], []
+    for node, world in zip(sod.nodes, world_matrices(sod)):
+        mesh = node_mesh(sod, node)
+        if mesh is None or not len(mesh.vertices):
+            continue
+        v = np.asarray(mesh.vertices, dtype=np.float64).reshape(-1, 3)
+        v = v[np.all(np.isfinite(v), axis=1)]
+        if not len(v):
+            continue
+        w = np.c_[v, np.ones(len(v))] @ world
+        lows.append(w[:, :3].min(axis=0))
+        highs.append(w[:, :3].max(axis=0))
+    if not lows:
+        return 0.0
+    extent = float(np.max(np.max(highs, axis=0) - np.min(lows, axis=0)))
+    return extent if np.isfinite(extent) else 0.0
+
+
 LodChoice = Union[str, int]
 """Which level of detail a view shows: ``"best"`` (the one with the most triangles), ``"all"``,
 or a level number ``N`` (the level named ``lodN``)."""
@@ -261,6 +292,14 @@ def _chosen_level(sod: Sod, current: TreeNode, lod: LodChoice, memo: dict[int, i
     return most[2] if most[0] > 0 else None
 
 
+DAMAGE = "damage"
+"""The name (without case) of the node whose meshes are overlays and whose nulls are damage points."""
+
+
+def _is_damage(node: Node) -> bool:
+    return node.name.lower() == DAMAGE
+
+
 def is_overlay(tree_node: TreeNode) -> bool:
     """A mesh below a node named ``damage``: Borg-assimilation plating and damage meshes, which
     the game shows only when a ship is assimilated or hit, not in its normal view."""
@@ -268,10 +307,49 @@ def is_overlay(tree_node: TreeNode) -> bool:
         return False
     above = tree_node.parent
     while above is not None:
-        if above.node.name.lower() == "damage":
+        if _is_damage(above.node):
             return True
         above = above.parent
     return False
+
+
+def overlay_meshes(sod: Sod, tree: list[TreeNode] | None = None) -> list[int]:
+    """Indexes of the overlay meshes of ``sod`` (:func:`is_overlay`: every mesh below a node
+    named ``damage``), in file order, from one walk down the tree (``sod.tree()`` where
+    ``tree`` is not given).
+
+    >>> from sodschema.format.model import Node, NodeType, Sod
+    >>> sod = Sod(version="1.8", nodes=[Node(name="ship"), Node(name="damage", parent="ship"),
+    ...       Node(name="plating", parent="damage", node_type=NodeType.MESH)])
+    >>> overlay_meshes(sod)
+    [2]
+    """
+    found: list[int] = []
+    stack = [(root, False) for root in reversed(sod.tree() if tree is None else tree)]
+    while stack:  # top-down, carrying "below a damage node" (a chain may be 65,535 deep)
+        current, below_damage = stack.pop()
+        if below_damage and current.node.node_type == NodeType.MESH:
+            found.append(current.index)
+        below_damage = below_damage or _is_damage(current.node)
+        stack.extend((c, below_damage) for c in reversed(current.children))
+    return sorted(found)
+
+
+def channel_targets(sod: Sod) -> list[int | None]:
+    """The node each animation channel of ``sod`` animates, by index in ``sod.nodes``: the
+    first node of the channel's node name, or None where no node has that name.
+
+    >>> from sodschema.format.model import AnimationChannel, ChannelType, Node, Sod
+    >>> sod = Sod(version="1.8", nodes=[Node(name="a"), Node(name="b"), Node(name="b")],
+    ...           animation_channels=[AnimationChannel(node="b", channel_type=ChannelType.MATRIX),
+    ...                               AnimationChannel(node="c", channel_type=ChannelType.MATRIX)])
+    >>> channel_targets(sod)
+    [1, None]
+    """
+    first_of: dict[str, int] = {}
+    for i, node in enumerate(sod.nodes):
+        first_of.setdefault(node.name, i)
+    return [first_of.get(channel.node) for channel in sod.animation_channels or []]
 
 
 def game_view(sod: Sod, *, lod: LodChoice = "best", overlays: bool = False,
@@ -289,20 +367,21 @@ def game_view(sod: Sod, *, lod: LodChoice = "best", overlays: bool = False,
     """
     memo: dict[int, int] = {}
     kept: list[int] = []
-    stack = [(root, False) for root in reversed(sod.tree() if tree is None else tree)]
-    while stack:  # top-down, carrying "below a damage node" (a chain may be 65,535 deep)
-        current, below_damage = stack.pop()
-        if below_damage and not overlays and current.node.node_type == NodeType.MESH:
-            continue
+    roots = sod.tree() if tree is None else tree
+    hidden = set() if overlays else set(overlay_meshes(sod, roots))
+    stack = list(reversed(roots))
+    while stack:
+        current = stack.pop()
+        if current.index in hidden:
+            continue  # with all that hangs below it
         kept.append(current.index)
-        below_damage = below_damage or current.node.name.lower() == "damage"
         chosen = _chosen_level(sod, current, lod, memo)
         children = current.children
         if chosen is not None:
             control = current.node.node_type == NodeType.LOD_CONTROL
             children = [c for c in children if c is chosen
                         or not (control or c.node.node_type == NodeType.NULL and _LOD.fullmatch(c.node.name))]
-        stack.extend((c, below_damage) for c in reversed(children))
+        stack.extend(reversed(children))
     return sorted(kept)
 
 
