@@ -13,24 +13,28 @@ from typing import Any
 
 import numpy as np
 import pytest
-from construct import Int16ul, Int32ul, Struct, this
+from construct import Construct, Int16ul, Int32ul, Struct, Subconstruct, this
+from construct.core import stream_read, stream_write
 
 from sodschema import codec
+from sodschema.base.errors import SodError
 
 from sodschema.codec import fastpath
 from sodschema.format.hints import Hinted
-from sodschema.format.primitives import VEC3, BulkArray, ByVersion, Count, Float32, Items, Magic, VersionField
+from sodschema.format.primitives import VEC3, BulkArray, ByVersion, Count, FieldError, Float32, Items, Magic, VersionField
 from sodschema.format.records import Record
 from sodschema.format.zfs import ARCHIVE
 from sodschema.format.schema import IDENTIFIER, SOD
 from sodschema.format.versions import MAGICS, SUPPORTED, since, until, version_named
 from sodschema.format.walk import (
     BLOCKS,
+    TEXT,
     WALKERS,
     MissingRule,
     UnknownBlock,
     Walker,
     block_of,
+    declared,
     expr_kaitai,
     expr_words,
     fields_of,
@@ -335,3 +339,156 @@ def test_a_field_view_has_name_versions_hint_description_and_what_it_counts():
     assert nodes.hint.size == "nodes" and nodes.public and nodes.versions is None
     assert [f.name for f in fields_of(SOD) if f.public] == list(SOD.fields)
     assert SUPPORTED  # the table the version sets are drawn from
+
+
+# --------------------------------------------------------------------------------------------
+# a new building block is its class and its entry in BLOCKS
+
+
+class Noted(Subconstruct):
+    """A new wrapper that passes its value through: a field with a note for readers."""
+
+    passes_through = True
+    parts = ("subcon",)
+
+    def __init__(self, subcon, note: str) -> None:
+        super().__init__(subcon)
+        self.note = note
+
+    def _parse(self, stream, context, path):
+        return self.subcon._parsereport(stream, context, path)
+
+    def _build(self, obj, stream, context, path):
+        return self.subcon._build(obj, stream, context, path)
+
+    def _sizeof(self, context, path):
+        return self.subcon._sizeof(context, path)
+
+    def sizeof_value(self, obj, context, path, size_of):
+        return size_of(self.subcon, obj, context, path)
+
+
+class Tag(Construct):
+    """A new leaf of text: ASCII in a fixed number of bytes, NUL-padded; not compiled by the
+    fast path, the same in every version."""
+
+    leaf = True
+    same_in_every_version = True
+    fast = False
+    holds = TEXT
+
+    def __init__(self, length: int) -> None:
+        super().__init__()
+        self.length = length
+        self.encoding = "ascii"
+
+    def _encode(self, obj, path) -> bytes:
+        data = obj.encode(self.encoding) if isinstance(obj, str) else None
+        if data is None or len(data) > self.length or b"\0" in data:
+            raise FieldError(f"a tag is at most {self.length} ASCII characters, not {obj!r}", path=path)
+        return data + bytes(self.length - len(data))
+
+    def _parse(self, stream, context, path):
+        return stream_read(stream, self.length, path).rstrip(b"\0").decode(self.encoding)
+
+    def _build(self, obj, stream, context, path):
+        stream_write(stream, self._encode(obj, path), self.length, path)
+        return obj
+
+    def _sizeof(self, context, path):
+        return self.length
+
+    def sizeof_value(self, obj, context, path, size_of):
+        return len(self._encode(obj, path))
+
+
+@dataclasses.dataclass(eq=False)
+class Labelled:
+    """A test record that uses both new blocks."""
+
+    magic: Any
+    version: Any
+    name: Any
+    label: Any
+    weight: Any
+
+
+LABELLED = Record(Labelled, Struct(
+    "magic" / Magic(MAGICS) * "the magic",
+    "version" / VersionField() * "the version",
+    "name" / IDENTIFIER * "a name",
+    "label" / Noted(Tag(8), "the label a reader sees") * "a label",
+    "weight" / Float32() * "a weight",
+))
+LABEL_BYTES = b"Storm3D_SW" + struct.pack("<I", version_named("1.8").bits) + b"\x01\x00a" + b"hull\0\0\0\0" + b"\0\0\0?"
+
+
+@pytest.fixture
+def planted(monkeypatch):
+    """The two new blocks in the vocabulary: one entry of BLOCKS each, and nothing else."""
+    monkeypatch.setitem(BLOCKS, Noted, declared(Noted, "Noted", "a field with a note for readers"))
+    monkeypatch.setitem(BLOCKS, Tag, declared(Tag, "Tag", "ASCII text in a fixed number of bytes"))
+    _walker_modules()
+
+
+def test_a_new_block_of_each_kind_is_walked_by_every_walker_from_its_declaration(planted):
+    from hypothesis import HealthCheck, given, settings
+
+    from sodschema.derived.docs import markdown
+    from sodschema.derived.explain import explain
+    from sodschema.derived.jsonform import from_json, to_json
+    from sodschema.derived.ksy import ksy_spec
+    from sodschema.derived.strategies import from_schema
+
+    assert {Noted, Tag} <= set(reachable(LABELLED))
+    for walker in WALKERS:  # no walker names either block, and every walker has a rule for both
+        assert Noted not in walker.rules and Tag not in walker.rules
+        walker.check(LABELLED)
+    value = Labelled(magic="Storm3D_SW", version="1.8", name="a", label="hull", weight=np.float32(0.5))
+    # parse, build and the size walk (the size comes from the blocks)
+    assert codec.build_with(LABELLED, value) == LABEL_BYTES
+    assert codec.sizeof_with(LABELLED, value) == len(LABEL_BYTES)
+    assert codec.parse_with(LABELLED, LABEL_BYTES).label == "hull"
+    # the fast path declines the leaf it does not compile: the generated code refuses, no error
+    fast = fastpath.FastCodec(LABELLED, "1.8")
+    with pytest.raises(fastpath.Declined):
+        fast.parse(LABEL_BYTES)
+    # the JSON form, both ways
+    doc = to_json(value, schema=LABELLED)
+    assert doc["label"] == "hull" and from_json(doc, schema=LABELLED).label == "hull"
+    with pytest.raises(SodError, match=r"expected a string.*\$\.label"):
+        from_json({**doc, "label": 7}, schema=LABELLED)
+    # explain: one span for the leaf, looked at through the wrapper
+    span = next(s for s in explain(LABEL_BYTES, schema=LABELLED).spans if s.path == "label")
+    assert (span.start, span.end, span.value) == (17, 25, "hull")
+    # the docs and the Kaitai export
+    row = next(line for line in markdown(None, None, schema=LABELLED).splitlines() if "`label`" in line)
+    assert "CHAR[8]" in row and "| 8 |" in row
+    entry = next(e for e in ksy_spec(schema=LABELLED)["seq"] if e["id"] == "label")
+    assert entry["type"] == "strz" and entry["encoding"] == "ASCII"
+    # resolve keeps both (nothing versioned inside), version conversion copies the value
+    assert resolve(LABELLED, "1.8") is LABELLED
+    conversion = next(w for w in WALKERS if w.name == "version conversion")
+    con, rule = conversion.rule_for(LABELLED.subcon.subcons[3])
+    assert isinstance(con, Tag) and rule(None, con, "hull", {}, {}, "label") == "hull"
+    # the strategies draw labels that build and parse back
+    drawn: list = []
+
+    @settings(max_examples=20, database=None, deadline=None, derandomize=True,
+              suppress_health_check=list(HealthCheck))
+    @given(from_schema(LABELLED, version="1.8"))
+    def collect(labelled):
+        drawn.append(labelled)
+
+    collect()
+    assert drawn and all(codec.parse_with(LABELLED, codec.build_with(LABELLED, d)).label == d.label for d in drawn)
+
+
+def test_a_version_copy_rebuilds_a_new_wrapper_around_what_changes(planted, made_up_version):
+    schema = Record(Name, Struct("text" / IDENTIFIER,
+                                 "weight" / Noted(ByVersion(Int16ul, (since(made_up_version), Int32ul)), "w")))
+    old, new = resolve(schema, "1.93"), resolve(schema, made_up_version)
+    inner = {f.name: f.declared for f in fields_of(old)}["weight"]
+    assert isinstance(inner.subcon, Noted) and inner.subcon.subcon is Int16ul and inner.subcon.note == "w"
+    assert {f.name: f.declared for f in fields_of(new)}["weight"].subcon.subcon is Int32ul
+    assert schema.subcon.subcons[1].subcon.subcon.__class__ is ByVersion  # the schema is not changed

@@ -17,51 +17,20 @@ from __future__ import annotations
 import io
 import os
 import re
-import struct
 from pathlib import Path
 from typing import Any, Callable
 
-from construct import (
-    Bytes,
-    Construct,
-    ConstructError,
-    Container,
-    FormatField,
-    GreedyBytes,
-    Renamed,
-    Struct,
-    Switch,
-    evaluate,
-)
+from construct import Construct, ConstructError, Container
 
 from . import fastpath
 from ..base.errors import SodBuildError, SodError, SodParseError, UnsupportedVersionError
 from ..format.model import Sod
 from ..base.outputs import atomic_write
 from ..base.paths import PathLike
-from ..format.primitives import (
-    At,
-    BulkArray,
-    ByVersion,
-    Ciphered,
-    Count,
-    Directory,
-    FieldError,
-    FixedText,
-    Placed,
-    Float32,
-    Guard,
-    Identifier,
-    IntEnumField,
-    Items,
-    Magic,
-    Unknown,
-    VersionError,
-    VersionField,
-)
+from ..format.primitives import VersionError
 from ..format.records import Record, version_in
 from ..format.schema import SOD
-from ..format.walk import SchemaError, Walker, record_context, root_context
+from ..format.walk import Block, SchemaError, Walker, root_context
 from ..base.words import count
 
 __all__ = ["parse", "build", "sizeof", "load", "save", "size_of", "parse_with", "build_with", "sizeof_with"]
@@ -216,81 +185,21 @@ def sizeof(sod: Sod) -> int:
 
 
 class _Size(Walker):
-    """The size walk: a rule per block, each answering the size of the value it would build.
-
-    A block that holds variable-size data answers for itself (``sizeof_value`` of
-    :mod:`sodschema.format.primitives`); the rules here are for construct's own blocks.
-    """
+    """The size walk: every block answers the size of the value it would build (its
+    ``sizeof_value``, or the size :data:`~sodschema.format.walk.BLOCKS` gives for construct's
+    own blocks), so the walk holds no rule of its own."""
 
     name = "sizeof"
+
+    @classmethod
+    def kind_rule(cls, block: Block) -> Callable[..., Any] | None:
+        return block.size
 
 
 def size_of(con: Construct, obj: Any, context: Container, path: str) -> int:
     """The size in bytes of ``obj`` built by ``con`` in ``context``."""
     con, rule = _Size.rule_for(con)
-    return rule(con, obj, context, path)
-
-
-def _size_renamed(con, obj, context, path):
-    return size_of(con.subcon, obj, context, f"{path} -> {con.name}" if con.name else path)
-
-
-def _size_struct(con, obj, context, path):
-    inner = record_context(context, obj)
-    total = 0
-    for sc in con.subcons:
-        total += size_of(sc, obj.get(sc.name) if sc.name else None, inner, path)
-    return total
-
-
-def _size_format(con, obj, context, path):
-    try:
-        struct.pack(con.fmtstr, obj)
-    except struct.error as exc:
-        raise FieldError(f"cannot store {obj!r} as {con.fmtstr}: {exc}", path=path) from None
-    return con.length
-
-
-def _size_adapter(con, obj, context, path):
-    return size_of(con.subcon, con._encode(obj, context, path), context, path)
-
-
-def _size_bytes(con, obj, context, path):
-    length = evaluate(con.length, context)
-    if not isinstance(obj, (bytes, bytearray)) or len(obj) != length:
-        raise FieldError(f"expected {count(length, 'byte')}, got {obj!r}", path=path)
-    return length
-
-
-def _size_magic(con, obj, context, path):
-    con._encode(obj, context, path)  # refuses what build refuses
-    return con.length
-
-
-def _size_switch(con, obj, context, path):
-    key = evaluate(con.keyfunc, context)
-    return size_of(con.cases.get(key, con.default), obj, context, path)
-
-
-def _own(con, obj, context, path):
-    return con.sizeof_value(obj, context, path, size_of)
-
-
-_Size.rules.update({
-    Renamed: _size_renamed,
-    Struct: _size_struct,
-    FormatField: _size_format,
-    Bytes: _size_bytes,
-    type(GreedyBytes): lambda con, obj, context, path: len(obj),
-    Switch: _size_switch,
-    Magic: _size_magic,
-    VersionField: _size_adapter,
-    IntEnumField: _size_adapter,
-    Record: _size_adapter,
-    **{cls: _own for cls in (Count, Guard, ByVersion, Items, BulkArray, Float32, Identifier, Unknown,
-                             FixedText, Ciphered, At, Placed, Directory)},
-})
-"""Rules with the signature of ``sizeof_value`` (no walker argument): the walk calls them directly."""
+    return rule(con, obj, context, path, size_of)
 
 
 # --------------------------------------------------------------------------------------------

@@ -42,12 +42,7 @@ import numpy as np
 from construct import Bytes, Construct, FormatField, GreedyBytes, ListContainer, Switch
 
 from ..format.primitives import (
-    At,
     BulkArray,
-    Ciphered,
-    Directory,
-    FixedText,
-    Placed,
     Count,
     Float32,
     Guard,
@@ -61,7 +56,7 @@ from ..format.primitives import (
 )
 from ..format.records import Record, version_in
 from ..format.versions import supported
-from ..format.walk import Code, SchemaError, Scope, Walker, expr_python, resolve, source
+from ..format.walk import Block, Code, SchemaError, Scope, Walker, expr_python, resolve, source
 
 __all__ = ["ENABLED", "Declined", "FastCodec", "compiled", "parse", "build", "sizeof"]
 
@@ -204,6 +199,12 @@ class _ParseGen(Walker):
 
     def __init__(self, w: _Writer) -> None:
         self.w = w
+
+    @classmethod
+    def kind_rule(cls, block: Block) -> Callable[..., Any] | None:
+        # a block the fast path does not compile (``fast = False``): the generated code
+        # declines it, as it does an undefined case, and the interpreted schema reads it
+        return None if block.fast else cls.unknown
 
     def value(self, con, scope: Scope) -> str:
         """Emit code reading one value of ``con`` at ``p``; returns the local that holds it."""
@@ -395,9 +396,6 @@ _ParseGen.rules.update({
     Unknown: _ParseGen.unknown,
     Magic: _ParseGen.magic,
     VersionField: _ParseGen.version,
-    # the blocks of the archives: not compiled, the generated code declines them (as it does
-    # an undefined case) and the interpreted schema reads them
-    **{cls: _ParseGen.unknown for cls in (FixedText, Ciphered, At, Placed, Directory)},
 })
 
 
@@ -420,6 +418,10 @@ class _BuildGen(Walker):
         self.sizing = sizing
         self.lengths: dict[str, str] = {}
         """Count locals made as ``len(x)``: count -> x."""
+
+    @classmethod
+    def kind_rule(cls, block: Block) -> Callable[..., Any] | None:
+        return None if block.fast else cls.unknown  # declined, as in parse
 
     def emit(self, data: str, size: str) -> None:
         self.w.line(f"n += {size}" if self.sizing else f"o += {data}")
@@ -659,7 +661,6 @@ _BuildGen.rules.update({
     Unknown: _BuildGen.unknown,
     Magic: _BuildGen.magic,
     VersionField: _BuildGen.version,
-    **{cls: _BuildGen.unknown for cls in (FixedText, Ciphered, At, Placed, Directory)},  # declined, as above
 })
 
 

@@ -44,7 +44,7 @@ from ..format.zfs import ARCHIVE
 from ..format import versions as version_table
 from ..format.versions import REFERENCE_VERSION, VersionSet
 from ..format.walk import Field as SchemaField
-from ..format.walk import Walker, block_of, expr_words, fields_of, records_in, resolve
+from ..format.walk import TEXT, Block, Walker, block_of, expr_words, fields_of, records_in, resolve
 
 __all__ = [
     "Field",
@@ -225,6 +225,16 @@ class _TypeText(Walker):
     name = "docs type"
     through = Walker.through | {Guard, Count, Placed}  # a field's type, whatever its condition
 
+    @classmethod
+    def kind_rule(cls, block: Block) -> Any:
+        return _text_type if block.holds == TEXT else None
+
+
+def _text_type(con, record, link) -> str:
+    """A leaf of text: ``CHAR[n]`` where it takes a fixed number of bytes, else its block's name."""
+    length = getattr(con, "length", None)
+    return block_of(con).name.upper() if length is None else f"CHAR[{expr_text(length, record)}]"
+
 
 def type_text(con: Construct, record: RecordType | None = None, *, link=lambda name: name) -> str:
     """The field's type in the format's words: ``UINT16``, ``VECTOR3 × vertex_count`` ..."""
@@ -256,7 +266,6 @@ _TypeText.rules.update({
     Float32: lambda con, record, link: "FLOAT",
     VersionField: lambda con, record, link: "FLOAT",
     Magic: lambda con, record, link: f"CHAR[{con.length}]",
-    Identifier: lambda con, record, link: "IDENTIFIER",
     IntEnumField: lambda con, record, link: f"{type_text(con.subcon)} ({link(con.enum_type.__name__)})",
     Bytes: lambda con, record, link: f"UINT8[{expr_text(con.length, record)}]",
     type(GreedyBytes): lambda con, record, link: "UINT8[...] to the end of the file",
@@ -266,7 +275,6 @@ _TypeText.rules.update({
     Switch: _switch_type,
     Unknown: lambda con, record, link: "undefined",
     Struct: lambda con, record, link: "a struct",
-    FixedText: lambda con, record, link: f"CHAR[{expr_text(con.length, record)}]",
     Ciphered: lambda con, record, link: f"{type_text(con.subcon, record, link=link)}, ciphered with "
                                         f"{expr_text(con.key, record)}",
     At: lambda con, record, link: f"{type_text(con.subcon, record, link=link)} at offset {expr_text(con.offset, record)}",
@@ -280,6 +288,15 @@ class _FixedSize(Walker):
 
     name = "docs size"
     through = Walker.through | {Count, Ciphered, Placed}  # a cipher keeps the size
+
+    @classmethod
+    def kind_rule(cls, block: Block) -> Any:
+        return _text_size if block.holds == TEXT else None
+
+
+def _text_size(con, version: str | None) -> int | None:
+    length = getattr(con, "length", None)  # a leaf of text: its length where it is a number
+    return length if isinstance(length, int) else None
 
 
 def fixed_size(con: Construct, version: str | None = None) -> int | None:
@@ -346,11 +363,9 @@ _FixedSize.rules.update({
     VersionField: lambda con, version: 4,
     Magic: lambda con, version: con.length,
     Bytes: lambda con, version: con.length if isinstance(con.length, int) else None,
-    Identifier: _varies,
     type(GreedyBytes): _varies,
     Switch: _varies,
     Unknown: _varies,
-    FixedText: lambda con, version: con.length if isinstance(con.length, int) else None,
     At: lambda con, version: 0,  # none where it is declared
     Directory: _varies,
 })
@@ -361,6 +376,15 @@ class _SizeText(Walker):
 
     name = "docs size text"
     through = Walker.through | {Guard, Count, Ciphered, Placed}  # a field's size where it is present
+
+    @classmethod
+    def kind_rule(cls, block: Block) -> Any:
+        return _text_size_text if block.holds == TEXT else None
+
+
+def _text_size_text(con, record) -> str:
+    length = getattr(con, "length", None)  # a leaf of text: its length, a number or an expression
+    return "varies" if length is None else expr_text(length, record)
 
 
 def size_text(con: Construct, record: RecordType | None = None) -> str:
@@ -425,7 +449,6 @@ _SizeText.rules.update({
     BulkArray: _bulk_text,
     Items: _items_text,
     Switch: lambda con, record: " or ".join(size_text(case, record) for case in con.cases.values()),
-    FixedText: lambda con, record: str(con.length) if isinstance(con.length, int) else expr_text(con.length, record),
     At: lambda con, record: f"{size_text(con.subcon, record)}, at {expr_text(con.offset, record)}",
     Directory: _directory_text,
     Bytes: _bytes_text,

@@ -21,32 +21,15 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from construct import Bytes, ConstructError, Container, FormatField, GreedyBytes, ListContainer, Renamed, Struct, Switch, evaluate
+from construct import ConstructError, Container, ListContainer, Renamed, Struct, Switch, evaluate
 
 from ..codec import parse
 from ..base.errors import SodError, SodParseError
 from ..format.model import Sod
-from ..format.primitives import (
-    At,
-    BulkArray,
-    ByVersion,
-    Ciphered,
-    Count,
-    Directory,
-    FixedText,
-    Placed,
-    Float32,
-    Guard,
-    Identifier,
-    IntEnumField,
-    Items,
-    Magic,
-    Unknown,
-    VersionField,
-)
+from ..format.primitives import At, BulkArray, ByVersion, Ciphered, Count, Directory, Guard, IntEnumField, Items, Placed
 from ..format.records import Record
 from ..format.schema import SOD
-from ..format.walk import Walker, record_context, root_context
+from ..format.walk import Block, Walker, record_context, root_context
 
 __all__ = ["Span", "Explanation", "explain"]
 
@@ -151,6 +134,10 @@ class _Walker(Walker):
         self.spans: list[Span] = []
         self.path = ""
         """The path of the field being read (where a failure happened)."""
+
+    @classmethod
+    def kind_rule(cls, block: Block) -> Any:
+        return cls.leaf if block.leaf else None  # one field, parsed by the block itself
 
     def walk(self, con, context: Container, path: str) -> Any:
         return self.visit(con, context, path)
@@ -276,9 +263,8 @@ _Walker.rules.update({
     ByVersion: lambda w, con, context, path: w.walk(con.chosen(context), context, path),
     Switch: _Walker.switch,
     BulkArray: _Walker.bulk_array,
-    # one field each, parsed by the block itself
     At: _Walker.at,
     Directory: _Walker.directory,
-    **{cls: _Walker.leaf for cls in (Count, IntEnumField, FormatField, Float32, Identifier, Bytes,
-                                     type(GreedyBytes), Magic, VersionField, Unknown, FixedText, Ciphered, Placed)},
+    # not leaves, but one field each here, parsed by the block itself (every leaf is one too)
+    **{cls: _Walker.leaf for cls in (Count, IntEnumField, Ciphered, Placed)},
 })

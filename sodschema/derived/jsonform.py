@@ -61,7 +61,6 @@ from ..format.primitives import (
     FieldError,
     Float32,
     Guard,
-    Identifier,
     IntEnumField,
     Items,
     Magic,
@@ -72,7 +71,7 @@ from ..format.records import Record
 from ..format.schema import SOD
 from ..format import versions
 from ..format.versions import version_named
-from ..format.walk import Walker, fields_of, record_context
+from ..format.walk import TEXT, Block, Walker, fields_of, record_context
 
 __all__ = ["to_json", "from_json", "dumps", "loads", "record_to_json", "FLOAT_TAG"]
 
@@ -155,12 +154,20 @@ class _ToJson(Walker):
     name = "JSON encode"
     through = Walker.through | {Count, At, Placed}  # data stored at an offset is the data
 
+    @classmethod
+    def kind_rule(cls, block: Block) -> Any:
+        return _same if block.holds == TEXT else None  # a string is its own JSON
+
 
 class _FromJson(Walker):
     """JSON values to objects, checking them: a rule per block, ``rule(con, value, context, path)``."""
 
     name = "JSON decode"
     through = Walker.through | {Count, At, Placed}
+
+    @classmethod
+    def kind_rule(cls, block: Block) -> Any:
+        return _from_text if block.holds == TEXT else None
 
 
 def _to(con: Construct, obj: Any, context: Container) -> Any:
@@ -323,16 +330,25 @@ def _from_enum(con: IntEnumField, value: Any, context: Container, path: str) -> 
     return con._decode(number, context, path)
 
 
-def _from_string(con: Identifier, value: Any, context: Container, path: str) -> str:
+def _same(con: Construct, obj: Any, context: Container) -> Any:
+    return obj
+
+
+_RANGES = {"latin-1": " (U+0000 to U+00FF)", "ascii": " (U+0000 to U+007F)"}
+
+
+def _from_text(con: Any, value: Any, context: Container, path: str) -> str:
+    """A leaf of text: a string its encoding stores, of at most the block's ``max_length`` bytes."""
     if not isinstance(value, str):
         raise _JsonError(f"expected a string, got {_show(value)}", path)
     try:
         size = len(value.encode(con.encoding))
     except UnicodeEncodeError as exc:
-        raise _JsonError(f"character {value[exc.start]!r} cannot be stored: identifiers are one byte per "
-                         "character (U+0000 to U+00FF)", path) from None
-    if size > con.max_length:
-        raise _JsonError(f"a {len(value)}-character identifier is longer than {con.max_length:,} bytes", path)
+        raise _JsonError(f"character {value[exc.start]!r} cannot be stored: the text is {con.encoding}, "
+                         f"one byte per character{_RANGES.get(con.encoding, '')}", path) from None
+    longest = getattr(con, "max_length", None)
+    if longest is not None and size > longest:
+        raise _JsonError(f"a {len(value)}-character text is longer than {longest:,} bytes", path)
     return value
 
 
@@ -416,7 +432,6 @@ _ToJson.rules.update({
     BulkArray: _to_bulk,
     Float32: lambda con, obj, ctx: _encode_float(obj),
     IntEnumField: lambda con, obj, ctx: int(obj),
-    Identifier: lambda con, obj, ctx: obj,
     Magic: lambda con, obj, ctx: obj,
     VersionField: lambda con, obj, ctx: obj,
     FormatField: lambda con, obj, ctx: int(obj),
@@ -424,7 +439,6 @@ _ToJson.rules.update({
     type(GreedyBytes): _to_bytes,
     Switch: lambda con, obj, ctx: _to(_switch_case(con, ctx), obj, ctx),
     Unknown: _to_unknown,
-    FixedText: lambda con, obj, ctx: obj,
     Ciphered: _to_bytes,  # the plain bytes, in hex
     Directory: lambda con, obj, ctx: [_to(con.item, item, ctx) for item in obj],
 })
@@ -437,7 +451,6 @@ _FromJson.rules.update({
     BulkArray: _from_bulk,
     Float32: lambda con, value, ctx, path: _decode_float(value, path),
     IntEnumField: _from_enum,
-    Identifier: _from_string,
     Magic: _from_magic,
     VersionField: _from_version,
     FormatField: _from_format,

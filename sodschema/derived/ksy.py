@@ -60,7 +60,7 @@ from ..format.schema import SOD
 from ..format.zfs import ARCHIVE
 from ..format import versions as version_table
 from ..format.versions import version_named
-from ..format.walk import SchemaError, Walker, expr_kaitai, kaitai_name, path_of, unwrap
+from ..format.walk import TEXT, Block, SchemaError, Walker, block_of, expr_kaitai, kaitai_name, path_of, unwrap
 
 __all__ = ["KsyError", "ksy_spec", "ksy_text", "archive_ksy_spec", "archive_ksy_text", "kaitai_name",
            "version_enum_name", "VERSION_BITS", "KEY_BYTES", "TAIL", "DIRECTORY_BLOCK"]
@@ -129,6 +129,17 @@ class _KsyType(Walker):
 
     name = "Kaitai"
     through = Walker.through | {Guard, Count, Placed}  # a field's conditions, counts and offsets are read where its record is made
+
+    @classmethod
+    def kind_rule(cls, block: Block) -> Any:
+        return _text if block.holds == TEXT else None
+
+
+def _text(con, record) -> dict[str, Any]:
+    """A leaf of text in a fixed number of bytes: a string padded with NULs."""
+    if getattr(con, "length", None) is None:
+        raise KsyError(f"no Kaitai type for {block_of(con).name}: text that stores its own length")
+    return {"type": "strz", "size": _expr(con.length, record), "encoding": _KAITAI_ENCODINGS[con.encoding]}
 
 
 def _field_type(con: Construct, record: RecordType) -> dict[str, Any]:
@@ -274,8 +285,6 @@ _KsyType.rules.update({
     Struct: _no_type,
     type(GreedyBytes): _no_type,
     Unknown: _no_type,
-    FixedText: lambda con, record: {"type": "strz", "size": _expr(con.length, record),
-                                    "encoding": _KAITAI_ENCODINGS[con.encoding]},
     Ciphered: _ciphered,
     At: _at,
     Directory: _directory,

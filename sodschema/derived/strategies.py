@@ -68,7 +68,6 @@ from ..format.primitives import (
     ByVersion,
     Count,
     Float32,
-    Identifier,
     Guard,
     IntEnumField,
     Items,
@@ -82,7 +81,7 @@ from ..format.zfs import ARCHIVE
 from ..format.tables import derive_tables
 from ..format import versions as version_table
 from ..format.versions import version_named
-from ..format.walk import Walker, fields_of, path_of, record_context, root_context, unwrap
+from ..format.walk import TEXT, Block, Walker, fields_of, path_of, record_context, root_context, unwrap
 
 __all__ = ["sods", "sod_files", "archives", "archive_files", "from_schema", "seeded_examples", "Sizes", "DEFAULT_SIZES"]
 
@@ -266,6 +265,10 @@ class _Walk(Walker):
     name = "strategies"
     through = Walker.through | {Ciphered, At}  # the plain data, wherever it is stored
 
+    @classmethod
+    def kind_rule(cls, block: Block) -> Any:
+        return _text if block.holds == TEXT else None
+
     def __init__(self, draw: Callable, plausible: bool, sizes: Sizes, version: str) -> None:
         self.draw = draw
         self.plausible = plausible
@@ -444,7 +447,9 @@ def _float32(walk, con: Float32, ctx, hint, only, name):
     return np.float32(walk.draw(_s(st.floats, low, high, width=32)))
 
 
-def _string(walk, con: Identifier, ctx, hint, only, name):
+def _text(walk, con, ctx, hint, only, name):
+    """A leaf of text (``holds`` TEXT): at most its ``length`` bytes (then it holds no NUL,
+    the padding) or its ``max_length``, in its encoding."""
     plausible = walk.hinted(hint)
     if plausible.refers_to:
         choice = _reference(walk, ctx, plausible)
@@ -452,13 +457,18 @@ def _string(walk, con: Identifier, ctx, hint, only, name):
             return choice
     if plausible.values:
         return walk.draw(_s(st.sampled_from, tuple(plausible.values)))
+    length = getattr(con, "length", None)
     alphabet = plausible.text or _alphabet(con.encoding)
-    text = _s(st.text, alphabet=alphabet, min_size=min(plausible.min_length or 0, walk.sizes.name),
-              max_size=walk.sizes.name)
+    longest = walk.sizes.name
+    if length is not None:
+        alphabet, longest = alphabet.replace("\0", ""), min(longest, evaluate(length, ctx))
+    elif getattr(con, "max_length", None) is not None:
+        longest = min(longest, con.max_length)
+    text = _s(st.text, alphabet=alphabet, min_size=min(plausible.min_length or 0, longest), max_size=longest)
     value = walk.draw(text)
     if plausible.unique and name:
         taken = {_field_of(item, name) for item in (ctx.get("_siblings") or ())}
-        value = _unique(value, taken, alphabet, walk.sizes.name)
+        value = _unique(value, taken, alphabet, longest)
     return value
 
 
@@ -663,7 +673,6 @@ _Walk.rules.update({
     IntEnumField: _enum,
     FormatField: _format,
     Float32: _float32,
-    Identifier: _string,
     type(GreedyBytes): lambda walk, con, ctx, hint, only, name: walk.draw(_s(st.binary, max_size=walk.sizes.name)),
     Bytes: _bytes,
     BulkArray: _bulk,

@@ -91,6 +91,9 @@ class Hinted(Renamed):
     (2, (0, 2), 0)
     """
 
+    passes_through = True
+    parts = ("subcon",)
+
     def __init__(self, subcon, hint: Hint | None = None, **parts: Any) -> None:
         super().__init__(subcon)
         self.hint = Hint(**parts) if hint is None else hint.merged(Hint(**parts))
@@ -104,6 +107,9 @@ class Hinted(Renamed):
 
     def _sizeof(self, context, path):
         return self.subcon._sizeof(context, path)
+
+    def sizeof_value(self, obj, context, path, size_of):
+        return size_of(self.subcon, obj, context, path)
 
     def __repr__(self) -> str:
         return f"<Hinted {self.hint}>"

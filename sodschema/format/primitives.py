@@ -10,8 +10,11 @@ coercion, fitting to a version) is :mod:`sodschema.format.records`.
 They raise :class:`FieldError` (a construct error carrying the field path) and nothing else;
 the codec turns that into :class:`~sodschema.base.errors.SodError` with the byte offset.
 
-Every class that holds variable-size data also answers ``sizeof_value(obj, context, path,
-size_of)``: its size given the value it would build, which the codec's size walker calls.
+Every class answers ``sizeof_value(obj, context, path, size_of)``: its size given the value
+it would build, which the codec's size walk calls. Each also declares what kind of block it
+is (``leaf``, ``same_in_every_version``, ``fast``, ``parts``, ``holds``; see
+:class:`sodschema.format.walk.Block`): every walker takes its rule for the block from that
+where it has none of its own.
 """
 
 from __future__ import annotations
@@ -211,6 +214,9 @@ class BulkArray(Construct):
     '0000803f0000003f00000000'
     """
 
+    leaf = True
+    same_in_every_version = True
+
     def __init__(self, spec: ArraySpec, count: Any = None) -> None:
         super().__init__()
         self.spec = spec
@@ -254,6 +260,9 @@ class Float32(Construct):
     >>> Float32().parse(bytes.fromhex("0100c07f")).tobytes().hex()   # a NaN, payload and all
     '0100c07f'
     """
+
+    leaf = True
+    same_in_every_version = True
 
     def _parse(self, stream, context, path):
         return np.frombuffer(stream_read(stream, 4, path), dtype="<f4")[0]
@@ -299,6 +308,10 @@ class Identifier(StringEncoded):
     >>> Identifier().max_length
     65535
     """
+
+    leaf = True
+    same_in_every_version = True
+    holds = "text"
 
     def __init__(self, length: Construct = Int16ul, encoding: str = "latin-1") -> None:
         super().__init__(Prefixed(length, GreedyBytes), encoding)
@@ -375,6 +388,8 @@ class IntEnumField(Adapter):
     b'\x01\x00'
     """
 
+    parts = ("subcon",)
+
     def __init__(self, subcon, enum_type: type[enum.IntEnum], stored: tuple[StoredAs, ...] = ()) -> None:
         super().__init__(subcon)
         self.enum_type = enum_type
@@ -389,6 +404,9 @@ class IntEnumField(Adapter):
         if isinstance(obj, (bool, np.bool_)) or not isinstance(obj, (int, np.integer)):
             raise FieldError(f"expected an int or {self.enum_type.__name__}, got {type(obj).__name__}", path=path)
         return int(obj)
+
+    def sizeof_value(self, obj, context, path, size_of):
+        return size_of(self.subcon, self._encode(obj, context, path), context, path)
 
     def shift(self, version: str) -> int:
         """What the stored value adds to the member's value in ``version``."""
@@ -427,6 +445,8 @@ class Items(Subconstruct):
     >>> [entry.a for entry in listed.parse(b"\x02\x05\x06").entries]
     [5, 6]
     """
+
+    parts = ("subcon",)
 
     def __init__(self, count: Any, subcon) -> None:
         super().__init__(subcon)
@@ -531,6 +551,9 @@ class Count(Rebuild):
     '020001006102006263'
     """
 
+    parts = ("subcon",)
+    same_in_every_version = True
+
     def __init__(self, subcon, of: str) -> None:
         super().__init__(subcon, LenOf(of))
         self.of = of
@@ -570,6 +593,9 @@ class Unknown(Construct):
     unknown animation channel type
     """
 
+    leaf = True
+    same_in_every_version = True
+
     def __init__(self, what: str) -> None:
         super().__init__()
         self.what = what
@@ -601,6 +627,8 @@ class Guard(Subconstruct):
     ...     print(str(exc).splitlines()[-1])
     this field does not exist where kind is not 1 (this record); set it to None
     """
+
+    parts = ("subcon",)
 
     flagbuildnone = True
 
@@ -775,6 +803,9 @@ class Magic(Adapter):
     ('StarTrekDB', b'Storm3D_SW')
     """
 
+    leaf = True
+    same_in_every_version = True
+
     def __init__(self, values: tuple[bytes, ...], what: str = "a SOD file") -> None:
         super().__init__(Select(*(Const(v) for v in values)))
         self.values = values
@@ -804,6 +835,10 @@ class Magic(Adapter):
             raise FieldError(f"magic must be one of {[v.decode() for v in self.values]}, got {obj!r}", path=path)
         return data
 
+    def sizeof_value(self, obj, context, path, size_of):
+        self._encode(obj, context, path)  # refuses what build refuses
+        return self.length
+
 
 class VersionField(Adapter):
     """The version FLOAT, decided by its exact UINT32 bits through the version table.
@@ -815,6 +850,9 @@ class VersionField(Adapter):
     >>> VersionField().build("1.93").hex()
     '3d0af73f'
     """
+
+    leaf = True
+    same_in_every_version = True
 
     def __init__(self) -> None:
         super().__init__(Int32ul)
@@ -840,6 +878,9 @@ class VersionField(Adapter):
         if not version.supported:
             raise FieldError(f"version {version.name} cannot be written: {version.note}", path=path)
         return version.bits
+
+    def sizeof_value(self, obj, context, path, size_of):
+        return size_of(self.subcon, self._encode(obj, context, path), context, path)
 
 
 class VersionError(FieldError):
@@ -867,6 +908,11 @@ class FixedText(Construct):
     >>> NAMED.parse(b"\x04abcd").name  # a name that fills its field has no NUL
     'abcd'
     """
+
+    leaf = True
+    same_in_every_version = True
+    fast = False
+    holds = "text"
 
     UNSAFE = frozenset("/\\:") | frozenset(chr(c) for c in range(32))
     """The characters a file name may not hold: separators, the drive colon, controls."""
@@ -953,6 +999,10 @@ class Ciphered(Subconstruct):
     b'abcdef'
     """
 
+    parts = ("subcon",)
+    same_in_every_version = True
+    fast = False
+
     WORD = 4
     """The bytes of one ciphered word."""
 
@@ -1020,6 +1070,10 @@ class At(Subconstruct):
     b'AB'
     """
 
+    parts = ("subcon",)
+    same_in_every_version = True
+    fast = False
+
     def __init__(self, offset: Any, subcon) -> None:
         super().__init__(subcon)
         self.offset = offset
@@ -1074,6 +1128,10 @@ class Placed(Rebuild):
     b'..\x03!'
     """
 
+    parts = ("subcon",)
+    same_in_every_version = True
+    fast = False
+
     def __init__(self, subcon, of: str, *, follows: bool = False) -> None:
         super().__init__(subcon, 0)
         self.of = of
@@ -1125,6 +1183,10 @@ class Directory(Construct):
     >>> LISTED.parse(b"\x03\x02\x05\x07\x08\x00\t\x00")["items"]
     ListContainer([7, 8, 9])
     """
+
+    parts = ("item", "link")
+    same_in_every_version = True
+    fast = False
 
     LINK = "next_block"
     """The name of a block's link in field paths (``entries -> next_block[2]``)."""

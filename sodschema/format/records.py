@@ -290,6 +290,9 @@ class Record(Adapter):
             d[name] = obj[name]
         return record
 
+    def sizeof_value(self, obj, context, path, size_of):
+        return size_of(self.subcon, self._encode(obj, context, path), context, path)
+
     def _encode(self, obj, context, path):
         if not isinstance(obj, self.cls):
             raise FieldError(f"expected a {self.cls.__name__}, got {type(obj).__name__}", path=path)

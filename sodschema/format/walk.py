@@ -30,15 +30,18 @@ True
 
 from __future__ import annotations
 
+import copy
 import enum
 import operator
 import re
+import struct
 from dataclasses import dataclass
 from typing import Any, Callable, ClassVar, Iterator
 
-from construct import Bytes, Container, FormatField, GreedyBytes, Renamed, Struct, Switch
+from construct import Bytes, Container, FormatField, GreedyBytes, Rebuild, Renamed, Struct, Switch, evaluate
 from construct.expr import BinExpr, Path, UniExpr
 
+from ..base.words import count
 from .hints import Hint, Hinted
 from .primitives import (
     At,
@@ -47,6 +50,7 @@ from .primitives import (
     Ciphered,
     Count,
     Directory,
+    FieldError,
     FixedText,
     Float32,
     Guard,
@@ -66,6 +70,8 @@ from .versions import VersionSet, supported, version_named
 __all__ = [
     "Block",
     "BLOCKS",
+    "TEXT",
+    "declared",
     "block_of",
     "reachable",
     "SchemaError",
@@ -93,59 +99,140 @@ __all__ = [
 # the vocabulary
 
 
+TEXT = "text"
+"""What a leaf of text holds: a ``str`` in the block's ``encoding``, taking ``length`` bytes
+(an int or an expression; None when the block stores its own length) and at most
+``max_length`` bytes of text where the block says."""
+
+
 @dataclass(frozen=True)
 class Block:
-    """One building block a schema may use: its construct class and what it holds."""
+    """One building block a schema may use: its construct class, what it holds, and what it
+    declares of itself, from which every walker takes its rule where it has none of its own.
+
+    A class of this package declares its facts as class attributes of the same names
+    (``leaf``, ``passes_through``, ``same_in_every_version``, ``fast``, ``parts``, ``holds``)
+    and its size as ``sizeof_value(obj, context, path, size_of)``; construct's own classes
+    have theirs given here, in :data:`BLOCKS`.
+    """
 
     cls: type
     name: str
     what: str
     children: Callable[[Any], list]
     """The constructs this block holds that are blocks of their own (walked into)."""
+    leaf: bool = False
+    """It holds no block: its value is made by the block itself."""
+    passes_through: bool = False
+    """Its value is its ``subcon``'s, unchanged (a field's name, its hints): a walker with no
+    rule of its own looks through it, as construct's ``Subconstruct`` passes through."""
+    same_in_every_version: bool = False
+    """Its value means the same in every version (version conversion copies it as it is)."""
+    fast: bool = True
+    """The generated fast path compiles it; where false, the generated code declines it and
+    the interpreted schema reads and writes it."""
+    parts: tuple[str, ...] = ()
+    """The attributes that hold its inner blocks: a version's copy (:func:`resolve`) is the
+    block with these replaced."""
+    holds: str | None = None
+    """What a leaf's value is, where walkers share a rule for it: :data:`TEXT`, or None."""
+    size: Callable[..., int] | None = None
+    """``size(con, obj, context, path, size_of)``: the bytes ``obj`` takes when built; by
+    default the class's ``sizeof_value``."""
+
+
+def _facts(cls: type) -> dict[str, Any]:
+    """The facts a class of this package declares of itself (see :class:`Block`)."""
+    names = ("leaf", "passes_through", "same_in_every_version", "fast", "parts", "holds")
+    facts = {name: getattr(cls, name) for name in names if hasattr(cls, name)}
+    if hasattr(cls, "sizeof_value"):
+        facts["size"] = lambda con, obj, context, path, size_of: con.sizeof_value(obj, context, path, size_of)
+    return facts
+
+
+def declared(cls: type, name: str, what: str, children: Callable[[Any], list] | None = None,
+             **given: Any) -> Block:
+    """The :class:`Block` of ``cls``: the facts given here, else those the class declares;
+    its children by default the blocks its ``parts`` hold."""
+    facts = {**_facts(cls), **given}
+    if children is None:
+        names = facts.get("parts", ())
+        children = (lambda con: [getattr(con, n) for n in names]) if names else _none
+    return Block(cls, name, what, children, **facts)
 
 
 def _none(con) -> list:
     return []
 
 
-def _sub(con) -> list:
-    return [con.subcon]
+# the sizes of construct's own blocks (a class of this package answers ``sizeof_value``)
+
+
+def _size_renamed(con, obj, context, path, size_of):
+    return size_of(con.subcon, obj, context, f"{path} -> {con.name}" if con.name else path)
+
+
+def _size_struct(con, obj, context, path, size_of):
+    inner = record_context(context, obj)
+    return sum(size_of(sc, obj.get(sc.name) if sc.name else None, inner, path) for sc in con.subcons)
+
+
+def _size_format(con, obj, context, path, size_of):
+    try:
+        struct.pack(con.fmtstr, obj)
+    except struct.error as exc:
+        raise FieldError(f"cannot store {obj!r} as {con.fmtstr}: {exc}", path=path) from None
+    return con.length
+
+
+def _size_bytes(con, obj, context, path, size_of):
+    length = evaluate(con.length, context)
+    if not isinstance(obj, (bytes, bytearray)) or len(obj) != length:
+        raise FieldError(f"expected {count(length, 'byte')}, got {obj!r}", path=path)
+    return length
+
+
+def _size_switch(con, obj, context, path, size_of):
+    return size_of(con.cases.get(evaluate(con.keyfunc, context), con.default), obj, context, path)
 
 
 BLOCKS: dict[type, Block] = {
     b.cls: b
     for b in (
-        Block(Record, "Record", "a record: a struct whose value is a dataclass; its children are the fields",
-              lambda con: list(con.subcon.subcons)),
-        Block(Struct, "Struct", "fields one after another", lambda con: list(con.subcons)),
-        Block(Renamed, "Renamed", "a field's name and description", _sub),
-        Block(Hinted, "Hinted", "a field's plausible values (sodschema.format.hints)", _sub),
-        Block(Guard, "Guard", "a field present only under a condition (a version set, a node type)", _sub),
-        Block(ByVersion, "ByVersion", "a field whose type or record changes with the version",
-              lambda con: con.alternatives()),
-        Block(Count, "Count", "a count, written from the length of the field it counts", _sub),
-        Block(Items, "Items", "a counted list of records", _sub),
-        Block(Switch, "Switch", "one of several types, chosen by an earlier field",
-              lambda con: [*con.cases.values(), con.default]),
-        Block(IntEnumField, "IntEnumField", "an integer whose known values are an enumeration", _sub),
-        Block(FormatField, "FormatField", "a fixed-size integer (UINT8, UINT16, UINT32)", _none),
-        Block(Float32, "Float32", "a FLOAT, kept bit for bit", _none),
-        Block(Identifier, "Identifier", "an IDENTIFIER: a length, then that many bytes of text", _none),
-        Block(BulkArray, "BulkArray", "a numpy array of fixed-size items", _none),
-        Block(Bytes, "Bytes", "a fixed number of raw bytes", _none),
-        Block(type(GreedyBytes), "GreedyBytes", "raw bytes to the end of the data", _none),
-        Block(Magic, "Magic", "one of several constant byte strings", _none),
-        Block(VersionField, "VersionField", "the version FLOAT, decided by its bits", _none),
-        Block(Unknown, "Unknown", "a case the format does not define: refused", _none),
-        Block(FixedText, "FixedText", "a NUL-terminated name in a fixed number of bytes", _none),
-        Block(Ciphered, "Ciphered", "bytes stored ciphered: 32-bit words XORed with a key", _sub),
-        Block(At, "At", "a field stored at the offset an earlier field gives", _sub),
-        Block(Placed, "Placed", "an offset, written from where the layout places a field", _sub),
-        Block(Directory, "Directory", "records listed in a chain of directory blocks",
-              lambda con: [con.item, con.link]),
+        declared(Record, "Record", "a record: a struct whose value is a dataclass; its children are the fields",
+                 lambda con: list(con.subcon.subcons)),
+        declared(Struct, "Struct", "fields one after another", lambda con: list(con.subcons),
+                 size=_size_struct, same_in_every_version=True),
+        declared(Renamed, "Renamed", "a field's name and description", passes_through=True, parts=("subcon",),
+                 size=_size_renamed),
+        declared(Hinted, "Hinted", "a field's plausible values (sodschema.format.hints)"),
+        declared(Guard, "Guard", "a field present only under a condition (a version set, a node type)"),
+        declared(ByVersion, "ByVersion", "a field whose type or record changes with the version",
+                 lambda con: con.alternatives()),
+        declared(Count, "Count", "a count, written from the length of the field it counts"),
+        declared(Items, "Items", "a counted list of records"),
+        declared(Switch, "Switch", "one of several types, chosen by an earlier field",
+                 lambda con: [*con.cases.values(), con.default], size=_size_switch, same_in_every_version=True),
+        declared(IntEnumField, "IntEnumField", "an integer whose known values are an enumeration"),
+        declared(FormatField, "FormatField", "a fixed-size integer (UINT8, UINT16, UINT32)", leaf=True,
+                 size=_size_format, same_in_every_version=True),
+        declared(Float32, "Float32", "a FLOAT, kept bit for bit"),
+        declared(Identifier, "Identifier", "an IDENTIFIER: a length, then that many bytes of text"),
+        declared(BulkArray, "BulkArray", "a numpy array of fixed-size items"),
+        declared(Bytes, "Bytes", "a fixed number of raw bytes", leaf=True, size=_size_bytes, same_in_every_version=True),
+        declared(type(GreedyBytes), "GreedyBytes", "raw bytes to the end of the data", leaf=True,
+                 size=lambda con, obj, context, path, size_of: len(obj), same_in_every_version=True),
+        declared(Magic, "Magic", "one of several constant byte strings"),
+        declared(VersionField, "VersionField", "the version FLOAT, decided by its bits"),
+        declared(Unknown, "Unknown", "a case the format does not define: refused"),
+        declared(FixedText, "FixedText", "a NUL-terminated name in a fixed number of bytes"),
+        declared(Ciphered, "Ciphered", "bytes stored ciphered: 32-bit words XORed with a key"),
+        declared(At, "At", "a field stored at the offset an earlier field gives"),
+        declared(Placed, "Placed", "an offset, written from where the layout places a field"),
+        declared(Directory, "Directory", "records listed in a chain of directory blocks"),
     )
 }
-"""Every building block a schema may use, by construct class."""
+"""Every building block a schema may use, by construct class, with what each declares."""
 
 
 class SchemaError(Exception):
@@ -199,38 +286,67 @@ class Walker:
     A subclass fills :attr:`rules` (``{block class: function(walker, con, *args)}``) and calls
     :meth:`visit`. A walker that keeps no state of its own (the size walk, the JSON form, the
     docs' wordings) may hold plain functions ``rule(con, *args)`` and find them with
-    :meth:`rule_for`: the table, the check and the error are the same. A block in
-    :attr:`through` that the walker has no rule for is looked through: the rule of the
-    construct inside it applies, with the same arguments (as construct's ``Subconstruct``
-    passes parse, build and sizeof to its inner construct). A walker whose :attr:`resolved`
-    is true walks the output of :func:`resolve`, so it never meets a ``ByVersion``.
+    :meth:`rule_for`: the table, the check and the error are the same.
+
+    Where the table has no rule for a block, the walker takes the rule of what the block
+    declares (:class:`Block`): :meth:`kind_rule` gives it (a leaf, a block the same in every
+    version, one the fast path declines, a leaf of text ...). A block that passes its value
+    through (``Renamed``, ``Hinted``), or is in :attr:`through`, is then looked through: the
+    rule of the construct inside it applies, with the same arguments (as construct's
+    ``Subconstruct`` passes parse, build and sizeof to its inner construct). So a walker's
+    table holds only the blocks that need a rule of their own in that walker. A walker whose
+    :attr:`resolved` is true walks the output of :func:`resolve`, so it never meets a
+    ``ByVersion``.
     """
 
     name: ClassVar[str] = "walker"
     """What the walker makes, for error messages: ``"sizeof"``, ``"JSON"``, ``"Kaitai"`` ..."""
     resolved: ClassVar[bool] = False
     rules: ClassVar[dict[type, Callable[..., Any]]] = {}
-    through: ClassVar[frozenset[type]] = frozenset({Renamed, Hinted})
-    """The wrappers this walker looks through where it has no rule of its own: by default a
-    field's name and its hints, which change nothing of its value. A walker that also does
-    not care about a field's condition or its being a count adds ``Guard`` or ``Count``."""
+    through: ClassVar[frozenset[type]] = frozenset()
+    """Blocks this walker looks through where it has no rule, beside those that pass their
+    value through: a walker that does not care about a field's condition or its being a
+    count adds ``Guard`` or ``Count``."""
 
     def __init_subclass__(cls, register: bool = True, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         cls.rules = dict(cls.rules)
+        cls._by_kind = {}
         if register:  # every tool's walker; a test's own walker passes register=False
             WALKERS.append(cls)
 
     @classmethod
+    def kind_rule(cls, block: Block) -> Callable[..., Any] | None:
+        """The rule for a block this walker's table does not name, from what the block
+        declares; None where its declaration gives this walker no rule."""
+        return None
+
+    _by_kind: ClassVar[dict[type, Callable[..., Any] | None]] = {}
+
+    @classmethod
+    def _rule(cls, con: Any) -> Callable[..., Any] | None:
+        kind = type(con)
+        rule = cls.rules.get(kind)
+        if rule is None and kind in BLOCKS:
+            if kind not in cls._by_kind:
+                cls._by_kind[kind] = cls.kind_rule(BLOCKS[kind])
+            rule = cls._by_kind[kind]
+        return rule
+
+    @classmethod
+    def looks_through(cls, block: type) -> bool:
+        """Whether this walker looks through ``block`` where it has no rule for it."""
+        return block in cls.through or (block in BLOCKS and BLOCKS[block].passes_through)
+
+    @classmethod
     def rule_for(cls, con: Any) -> tuple[Any, Callable[..., Any]]:
         """The rule for ``con`` and the construct it applies to: ``con`` itself, or the
-        construct inside the wrappers of :attr:`through` that have no rule here."""
-        rules = cls.rules
+        construct inside the blocks this walker looks through."""
         while True:
-            rule = rules.get(type(con))
+            rule = cls._rule(con)
             if rule is not None:
                 return con, rule
-            if type(con) not in cls.through:
+            if not cls.looks_through(type(con)):
                 raise cls.missing(con)
             con = con.subcon
 
@@ -254,7 +370,8 @@ class Walker:
         schemas = [resolve(schema, v) for v in supported()] if cls.resolved else [schema]
         for s in schemas:
             for block in reachable(s):
-                if block not in cls.rules and block not in cls.through:
+                if cls.rules.get(block) is None and cls.kind_rule(BLOCKS[block]) is None \
+                        and not cls.looks_through(block):
                     raise MissingRule(f"the {cls.name} walker ({cls.__name__}) has no rule for the block "
                                       f"{BLOCKS[block].name}")
 
@@ -575,6 +692,30 @@ class _Resolve(Walker):
             got = self.done[id(con)] = super().visit(con)
         return got
 
+    @classmethod
+    def kind_rule(cls, block: Block) -> Callable[..., Any] | None:
+        if block.leaf:
+            return _leaf
+        return _rebuilt if block.parts else None
+
+
+def _leaf(w: Walker, con: Any) -> Any:
+    return con
+
+
+def _rebuilt(w: _Resolve, con: Any) -> Any:
+    """The block with its inner blocks (its ``parts``) resolved: itself where none changes."""
+    names = block_of(con).parts
+    inner = {name: w.visit(getattr(con, name)) for name in names}
+    if all(inner[name] is getattr(con, name) for name in names):
+        return con
+    copied = copy.copy(con)
+    for name, value in inner.items():
+        setattr(copied, name, value)
+    if "subcon" in names and not isinstance(con, Rebuild):  # as construct's Subconstruct sets it
+        copied.flagbuildnone = copied.subcon.flagbuildnone
+    return copied
+
 
 def _resolve_record(w: _Resolve, con: Record) -> Any:
     struct = w.visit(con.subcon)
@@ -586,31 +727,11 @@ def _resolve_struct(w: _Resolve, con: Struct) -> Any:
     return con if all(a is b for a, b in zip(subs, con.subcons)) else Struct(*subs)
 
 
-def _resolve_renamed(w: _Resolve, con: Renamed) -> Any:
-    sub = w.visit(con.subcon)
-    return con if sub is con.subcon else Renamed(sub, newname=con.name, newdocs=con.docs)
-
-
-def _resolve_hinted(w: _Resolve, con: Hinted) -> Any:
-    sub = w.visit(con.subcon)
-    return con if sub is con.subcon else Hinted(sub, con.hint)
-
-
 def _resolve_guard(w: _Resolve, con: Guard) -> Any:
     sub, condition = w.visit(con.subcon), decided(con.condition, w.version)
     if sub is con.subcon and condition is con.condition:
         return con
     return Guard(condition, sub, con.absent)
-
-
-def _resolve_count(w: _Resolve, con: Count) -> Any:
-    sub = w.visit(con.subcon)
-    return con if sub is con.subcon else Count(sub, con.of)
-
-
-def _resolve_items(w: _Resolve, con: Items) -> Any:
-    sub = w.visit(con.subcon)
-    return con if sub is con.subcon else Items(con.count, sub)
 
 
 def _resolve_switch(w: _Resolve, con: Switch) -> Any:
@@ -621,54 +742,12 @@ def _resolve_switch(w: _Resolve, con: Switch) -> Any:
     return Switch(con.keyfunc, cases, default)
 
 
-def _resolve_enum(w: _Resolve, con: IntEnumField) -> Any:
-    sub = w.visit(con.subcon)
-    return con if sub is con.subcon else IntEnumField(sub, con.enum_type)
-
-
-def _leaf(w: Walker, con: Any) -> Any:
-    return con
-
-
-def _resolve_ciphered(w: _Resolve, con: Ciphered) -> Any:
-    sub = w.visit(con.subcon)
-    return con if sub is con.subcon else Ciphered(con.key, sub)
-
-
-def _resolve_at(w: _Resolve, con: At) -> Any:
-    sub = w.visit(con.subcon)
-    return con if sub is con.subcon else At(con.offset, sub)
-
-
-def _resolve_placed(w: _Resolve, con: Placed) -> Any:
-    sub = w.visit(con.subcon)
-    return con if sub is con.subcon else Placed(sub, con.of, follows=con.follows)
-
-
-def _resolve_directory(w: _Resolve, con: Directory) -> Any:
-    item, link = w.visit(con.item), w.visit(con.link)
-    if item is con.item and link is con.link:
-        return con
-    return Directory(con.first, con.count, con.per_block, item, link)
-
-
 _Resolve.rules.update({
     Record: _resolve_record,
     Struct: _resolve_struct,
-    Renamed: _resolve_renamed,
-    Hinted: _resolve_hinted,
     Guard: _resolve_guard,
     ByVersion: lambda w, con: w.visit(con.choice(w.version)),
-    Count: _resolve_count,
-    Items: _resolve_items,
     Switch: _resolve_switch,
-    IntEnumField: _resolve_enum,
-    Ciphered: _resolve_ciphered,
-    At: _resolve_at,
-    Placed: _resolve_placed,
-    Directory: _resolve_directory,
-    **{cls: _leaf for cls in (FormatField, Float32, Identifier, BulkArray, Bytes, type(GreedyBytes), Magic,
-                              VersionField, Unknown, FixedText)},
 })
 
 _RESOLVED: dict[tuple[int, str], tuple[Any, Any]] = {}

@@ -79,37 +79,19 @@ import re
 from typing import Any
 
 import numpy as np
-from construct import Bytes, Construct, FormatField, GreedyBytes, Struct, Switch, evaluate
+from construct import Construct, evaluate
 
 from ..base.errors import SodError
 from ..base.words import count as plural
 from ..format.model import Mesh, NodeType, Polygon, Sod, VertexLightingGroup
-from ..format.primitives import (
-    At,
-    BulkArray,
-    Ciphered,
-    Directory,
-    FixedText,
-    Placed,
-    ByVersion,
-    Count,
-    Float32,
-    Guard,
-    Identifier,
-    IntEnumField,
-    Items,
-    Magic,
-    Unknown,
-    VersionField,
-    look_through,
-)
+from ..format.primitives import BulkArray, ByVersion, Count, Guard, IntEnumField, Items, look_through
 from ..format.records import Record, declared_default, make_default, same_value
 from .scene import drops_nothing, matrix34, mesh_groups
 from ..format.schema import LEGACY_ENTRY, LIGHTING_MATERIAL, MESH, NODE, SOD, TEXTURE_LISTS, VERTEX_LIGHTING_GROUP
 from ..format.tables import derived_tables, has_mesh_tables
 from ..format import versions as version_table
 from ..format.versions import MAGICS, REFERENCE_VERSION, VersionSet, version_named
-from ..format.walk import Walker, record_context, root_context, unwrap
+from ..format.walk import Block, Walker, record_context, root_context, unwrap
 
 __all__ = ["convert_version", "summarise_losses", "DEFAULTS", "TEXTURE_LISTS"]
 
@@ -159,6 +141,11 @@ class _Walk(Walker):
     def value(self, con: Construct, obj: Any, src: dict, dst: dict, path: str) -> Any:
         """``obj`` (a value of ``con`` in the source version) as the target version holds it."""
         return self.visit(con, obj, src, dst, path)
+
+    @classmethod
+    def kind_rule(cls, block: Block) -> Any:
+        # a block the same in every version (``same_in_every_version``): its value is copied
+        return cls.copy if block.same_in_every_version else None
 
     def items(self, con: Items, obj: Any, src: dict, dst: dict, path: str) -> Any:
         if obj is None:
@@ -543,9 +530,6 @@ _Walk.rules.update({
     ByVersion: _Walk.by_version,
     IntEnumField: _Walk.enum,
     Items: _Walk.items,
-    **{cls: _Walk.copy for cls in (Struct, Count, Switch, FormatField, Float32, Identifier,
-                                   BulkArray, Bytes, type(GreedyBytes), Magic, VersionField, Unknown,
-                                   FixedText, Ciphered, At, Placed, Directory)},  # the same in every version
 })
 
 _SHAPES: dict[type, Any] = {Sod: _Walk.sod, Mesh: _Walk.mesh}
