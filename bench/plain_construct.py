@@ -39,7 +39,7 @@ from construct import (
 )
 
 from sodschema.format.hints import Hinted
-from sodschema.format.primitives import (
+from sodschema.format.blocks import (
     BulkArray,
     ByVersion,
     Count,

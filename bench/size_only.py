@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from typing import Any, Callable
 
-from sodschema.format.primitives import (
+from sodschema.format.blocks import (
     BulkArray,
     Count,
     Float32,

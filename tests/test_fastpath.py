@@ -27,7 +27,7 @@ from hypothesis import HealthCheck, given, settings
 import sodschema
 from sodschema import codec
 from sodschema.codec import fastpath
-from sodschema.format.primitives import VEC3, BulkArray, Count, Float32, Items
+from sodschema.format.blocks import VEC3, BulkArray, Count, Float32, Items
 from sodschema.format.records import Record
 from sodschema.format.schema import IDENTIFIER, SOD
 from sodschema.derived.strategies import sods

@@ -28,7 +28,7 @@ from construct import Switch
 from sodschema.derived.docs import RecordType, expr_text, layout, record_named
 from sodschema.format.walk import unwrap
 from sodschema.derived.ksy import field_id, kaitai_field, ksy_spec, ksy_text, version_enum_name
-from sodschema.format.primitives import (
+from sodschema.format.blocks import (
     BulkArray,
     ByVersion,
     Count,

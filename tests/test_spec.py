@@ -19,7 +19,7 @@ from sodschema.derived.diagram import place, svg
 from sodschema.derived.docs import enumerations, field_records, field_versions, layout, reference_offsets, type_in
 from sodschema.format.walk import unwrap
 from sodschema.derived.explain import explain
-from sodschema.format.primitives import Items
+from sodschema.format.blocks import Items
 from sodschema.derived.spec import FILES, FORMATS, generate
 from sodschema.format.versions import REFERENCE_VERSION, SUPPORTED, VERSIONS, version_named
 

@@ -23,7 +23,7 @@ from hypothesis import strategies as st
 from sodschema import SodError, build, parse, sizeof
 from sodschema.format.hints import Hinted
 from sodschema.format.model import NodeType, Sod, identity_matrix
-from sodschema.format.primitives import INDEX, VEC3, BulkArray, Count, Float32, Guard, Identifier, IntEnumField, Items, VersionField
+from sodschema.format.blocks import INDEX, VEC3, BulkArray, Count, Float32, Guard, Identifier, IntEnumField, Items, VersionField
 from sodschema.semantics.scene import matrix34, mesh_groups, node_mesh
 from sodschema.format.schema import NAME_CHARACTERS
 from sodschema.derived.strategies import DEFAULT_SIZES, Sizes, from_schema, sod_files, sods

@@ -39,7 +39,7 @@ from conftest import corpus_files, need
 from sodschema import SodError
 from sodschema.derived.explain import explain
 from sodschema.format.hints import Hinted
-from sodschema.format.primitives import Guard, IntEnumField
+from sodschema.format.blocks import Guard, IntEnumField
 from sodschema.format.schema import SOD
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))

@@ -429,13 +429,13 @@ def _shelf_schema(*, hinted: bool):
     from construct import Int16ul, Struct, this
 
     from sodschema.format.hints import Hinted
-    from sodschema.format.primitives import Count, Identifier, Items, VersionField
+    from sodschema.format.blocks import Count, Identifier, Items, VersionField
     from sodschema.format.records import Record
 
     shelf_ref = dict(refers_to="shelves.name", code="X901") if hinted else {}
     slot = dict(indexes=("shelves",), code="X902") if hinted else {}
     shelf = Record(Shelf, Struct("name" / Hinted(Identifier(), text="abc", min_length=1, unique=True)))
-    from sodschema.format.primitives import INDEX, BulkArray
+    from sodschema.format.blocks import INDEX, BulkArray
     thing = Record(Thing, Struct(
         "shelf" / Hinted(Identifier(), text="abcd", min_length=1, **shelf_ref),
         "slot_count" / Count(Int16ul, "slot"),

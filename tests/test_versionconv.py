@@ -22,7 +22,7 @@ from sodschema import (
     Texture,
     VertexLightingGroup,
 )
-from sodschema.format.primitives import Guard
+from sodschema.format.blocks import Guard
 from sodschema.format.records import Record
 from sodschema.format.walk import unwrap
 from sodschema.format.schema import SOD

@@ -21,7 +21,7 @@ from sodschema.base.errors import SodError
 
 from sodschema.codec import fastpath
 from sodschema.format.hints import Hinted
-from sodschema.format.primitives import VEC3, BulkArray, ByVersion, Count, FieldError, Float32, Items, Magic, VersionField
+from sodschema.format.blocks import VEC3, BulkArray, ByVersion, Count, FieldError, Float32, Items, Magic, VersionField
 from sodschema.format.records import Record
 from sodschema.format.zfs import ARCHIVE
 from sodschema.format.schema import IDENTIFIER, SOD
@@ -295,7 +295,7 @@ def test_a_construct_outside_the_vocabulary_is_named():
 def test_identifier_facts_are_read_from_the_block():
     from sodschema.derived.docs import layout, size_text
     from sodschema.derived.ksy import ksy_spec
-    from sodschema.format.primitives import Identifier
+    from sodschema.format.blocks import Identifier
 
     ident = Identifier(Int32ul)
     assert ident.max_length == 0xFFFFFFFF and ident.encoding == "latin-1"

@@ -27,7 +27,7 @@ from ..base.errors import SodBuildError, SodError, SodParseError, UnsupportedVer
 from ..format.model import Sod
 from ..base.outputs import atomic_write
 from ..base.paths import PathLike
-from ..format.primitives import VersionError
+from ..format.blocks import VersionError
 from ..format.records import Record, version_in
 from ..format.schema import SOD
 from ..format.walk import Block, SchemaError, Walker, root_context

@@ -41,7 +41,7 @@ from typing import Any, Callable
 import numpy as np
 from construct import Bytes, Construct, FormatField, GreedyBytes, ListContainer, Switch
 
-from ..format.primitives import (
+from ..format.blocks import (
     BulkArray,
     Count,
     Float32,

@@ -17,7 +17,7 @@ from construct import Construct, Switch
 
 from .docs import Field, RecordType, condition_text, field_records, layout, type_text
 from ..format.walk import unwrap
-from ..format.primitives import Count
+from ..format.blocks import Count
 from ..format.versions import REFERENCE_VERSION
 
 __all__ = ["svg", "Box", "place"]

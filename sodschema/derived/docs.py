@@ -19,7 +19,7 @@ from typing import Any
 
 from construct import Bytes, Construct, Container, FormatField, GreedyBytes, Struct, Switch
 
-from ..format.primitives import (
+from ..format.blocks import (
     ArraySpec,
     At,
     BulkArray,
@@ -613,7 +613,7 @@ def markdown(diagram: str | None = "sod.svg", kaitai: str | None = "sod.ksy", *,
 
 def identifier_doc() -> str:
     """What an IDENTIFIER is, in words: the block's own docstring, its examples left out."""
-    from ..format.primitives import Identifier
+    from ..format.blocks import Identifier
 
     return plain(Identifier.__doc__ or "")
 

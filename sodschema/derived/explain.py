@@ -26,7 +26,7 @@ from construct import ConstructError, Container, ListContainer, Renamed, Struct,
 from ..codec import parse
 from ..base.errors import SodError, SodParseError
 from ..format.model import Sod
-from ..format.primitives import At, BulkArray, ByVersion, Ciphered, Count, Directory, Guard, IntEnumField, Items, Placed
+from ..format.blocks import At, BulkArray, ByVersion, Ciphered, Count, Directory, Guard, IntEnumField, Items, Placed
 from ..format.records import Record
 from ..format.schema import SOD
 from ..format.walk import Block, Walker, record_context, root_context

@@ -49,7 +49,7 @@ from construct import (
 
 from ..base.errors import SodError
 from ..format.model import Sod
-from ..format.primitives import (
+from ..format.blocks import (
     At,
     Ciphered,
     Directory,

@@ -35,7 +35,7 @@ from .docs import (
     layout,
     reference_offsets,
 )
-from ..format.primitives import (
+from ..format.blocks import (
     ArraySpec,
     At,
     BulkArray,

@@ -58,7 +58,7 @@ from hypothesis import strategies as st
 from ..codec import build, build_with
 from ..format.hints import Hint, Hinted
 from ..format.model import Sod
-from ..format.primitives import (
+from ..format.blocks import (
     At,
     BulkArray,
     Ciphered,

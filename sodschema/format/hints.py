@@ -22,7 +22,7 @@ from typing import Any, Iterator
 
 from construct import Renamed
 
-from .primitives import look_through
+from .blocks import look_through
 from .records import Record
 
 __all__ = ["Hint", "Hinted", "hint_of", "field_hint", "Place", "hinted_fields"]

@@ -21,7 +21,7 @@ from typing import Any, Callable, ClassVar
 import numpy as np
 from construct import Adapter, Rebuild, Struct, Switch, evaluate
 
-from .primitives import ArraySpec, BulkArray, ByVersion, FieldError, Float32, Guard, Items, Magic, VersionField, look_through
+from .blocks import ArraySpec, BulkArray, ByVersion, FieldError, Float32, Guard, Items, Magic, VersionField, look_through
 from .versions import REFERENCE_VERSION, Version, VersionSet, supported, version_of_bits
 
 __all__ = [

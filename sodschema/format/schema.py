@@ -30,7 +30,7 @@ import numpy as np
 from construct import Bytes, GreedyBytes, Int8ul, Int16ul, Int32ul, Struct, Switch, this
 
 from .hints import Hinted
-from .primitives import (
+from .blocks import (
     COLOUR,
     CORNER,
     FACE,

@@ -43,7 +43,7 @@ from construct.expr import BinExpr, Path, UniExpr
 
 from ..base.words import count
 from .hints import Hint, Hinted
-from .primitives import (
+from .blocks import (
     At,
     BulkArray,
     ByVersion,
@@ -461,7 +461,7 @@ class Field:
 
 def unwrap(con: Any) -> tuple[Any, tuple[Any, ...], Hint]:
     """The construct under ``Renamed``/``Hinted``/``Guard`` wrappers, the guards' conditions
-    (outermost first) and the hints merged (:func:`~sodschema.format.primitives.look_through`)."""
+    (outermost first) and the hints merged (:func:`~sodschema.format.blocks.look_through`)."""
     seen = look_through(con)
     hint = Hint()
     for h in reversed(seen.hints):

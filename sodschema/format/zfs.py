@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from construct import Bytes, Int32ul, Struct, this
 
 from .hints import Hinted
-from .primitives import At, Ciphered, Count, Directory, FixedText, Magic, Placed
+from .blocks import At, Ciphered, Count, Directory, FixedText, Magic, Placed
 from .records import Record
 
 __all__ = ["Archive", "Entry", "ENTRY", "ARCHIVE", "MAGIC", "NAME_CHARACTERS"]

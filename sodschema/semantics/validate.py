@@ -81,7 +81,7 @@ import numpy as np
 
 from ..format.hints import Hint, Place, hinted_fields
 from ..format.model import ChannelType, Mesh, Sod
-from ..format.primitives import BulkArray, IntEnumField
+from ..format.blocks import BulkArray, IntEnumField
 from ..format.records import Record
 from .scene import drops_nothing, matrix34, texture_names, triangle_count
 from ..format.schema import SOD

@@ -84,7 +84,7 @@ from construct import Construct, evaluate
 from ..base.errors import SodError
 from ..base.words import count as plural
 from ..format.model import Mesh, NodeType, Polygon, Sod, VertexLightingGroup
-from ..format.primitives import BulkArray, ByVersion, Count, Guard, IntEnumField, Items, look_through
+from ..format.blocks import BulkArray, ByVersion, Count, Guard, IntEnumField, Items, look_through
 from ..format.records import Record, declared_default, make_default, same_value
 from .scene import drops_nothing, matrix34, mesh_groups
 from ..format.schema import LEGACY_ENTRY, LIGHTING_MATERIAL, MESH, NODE, SOD, TEXTURE_LISTS, VERTEX_LIGHTING_GROUP
