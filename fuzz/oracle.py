@@ -41,7 +41,7 @@ import sodschema
 from sodschema import SodError
 from sodschema.derived.explain import explain
 from sodschema.derived.jsonform import dumps, from_json, loads, to_json
-from sodschema.format.blocks import Directory
+from sodschema.format.archiveblocks import Directory
 from sodschema.format.schema import SOD
 from sodschema.format.walk import block_of
 from sodschema.format.zfs import ARCHIVE

@@ -15,7 +15,7 @@ from sodschema.base.errors import SodBuildError, SodError, SodParseError
 from sodschema.derived.explain import explain
 from sodschema.derived.jsonform import from_json, to_json
 from sodschema.derived.strategies import archive_files, archives
-from sodschema.format.blocks import Ciphered
+from sodschema.format.archiveblocks import Ciphered
 from sodschema.format.zfs import ARCHIVE
 from sodschema.game import zfs
 from sodschema.game.zfs import Archive, Entry

@@ -21,14 +21,9 @@ from construct import Bytes, Construct, Container, FormatField, GreedyBytes, Str
 
 from ..format.blocks import (
     ArraySpec,
-    At,
     BulkArray,
     ByVersion,
-    Ciphered,
     Count,
-    Directory,
-    FixedText,
-    Placed,
     Float32,
     Guard,
     Identifier,
@@ -38,6 +33,7 @@ from ..format.blocks import (
     Unknown,
     VersionField,
 )
+from ..format.archiveblocks import At, Ciphered, Directory, FixedText, Placed
 from ..format.records import Record
 from ..format.schema import SOD
 from ..format.zfs import ARCHIVE

@@ -26,7 +26,8 @@ from construct import ConstructError, Container, ListContainer, Renamed, Struct,
 from ..codec import parse
 from ..base.errors import SodError, SodParseError
 from ..format.model import Sod
-from ..format.blocks import At, BulkArray, ByVersion, Ciphered, Count, Directory, Guard, IntEnumField, Items, Placed
+from ..format.blocks import BulkArray, ByVersion, Count, Guard, IntEnumField, Items
+from ..format.archiveblocks import At, Ciphered, Directory, Placed
 from ..format.records import Record
 from ..format.schema import SOD
 from ..format.walk import Block, Walker, record_context, root_context

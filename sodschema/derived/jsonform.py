@@ -50,11 +50,6 @@ from construct import (
 from ..base.errors import SodError
 from ..format.model import Sod
 from ..format.blocks import (
-    At,
-    Ciphered,
-    Directory,
-    FixedText,
-    Placed,
     BulkArray,
     ByVersion,
     Count,
@@ -67,6 +62,7 @@ from ..format.blocks import (
     Unknown,
     VersionField,
 )
+from ..format.archiveblocks import At, Ciphered, Directory, FixedText, Placed
 from ..format.records import Record
 from ..format.schema import SOD
 from ..format import versions

@@ -37,14 +37,9 @@ from .docs import (
 )
 from ..format.blocks import (
     ArraySpec,
-    At,
     BulkArray,
     ByVersion,
-    Ciphered,
     Count,
-    Directory,
-    FixedText,
-    Placed,
     Float32,
     Guard,
     Identifier,
@@ -55,6 +50,7 @@ from ..format.blocks import (
     Unknown,
     VersionField,
 )
+from ..format.archiveblocks import At, Ciphered, Directory, FixedText, Placed
 from ..format.records import Record
 from ..format.schema import SOD
 from ..format.zfs import ARCHIVE

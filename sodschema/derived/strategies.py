@@ -59,12 +59,7 @@ from ..codec import build, build_with
 from ..format.hints import Hint, Hinted
 from ..format.model import Sod
 from ..format.blocks import (
-    At,
     BulkArray,
-    Ciphered,
-    Directory,
-    FixedText,
-    Placed,
     ByVersion,
     Count,
     Float32,
@@ -75,6 +70,7 @@ from ..format.blocks import (
     Unknown,
     VersionField,
 )
+from ..format.archiveblocks import At, Ciphered, Directory, FixedText, Placed
 from ..format.records import Record
 from ..format.schema import SOD
 from ..format.zfs import ARCHIVE

@@ -44,14 +44,10 @@ from construct.expr import BinExpr, Path, UniExpr
 from ..base.words import count
 from .hints import Hint, Hinted
 from .blocks import (
-    At,
     BulkArray,
     ByVersion,
-    Ciphered,
     Count,
-    Directory,
     FieldError,
-    FixedText,
     Float32,
     Guard,
     Identifier,
@@ -59,11 +55,11 @@ from .blocks import (
     Items,
     Magic,
     OptIn,
-    Placed,
     Unknown,
     VersionField,
     look_through,
 )
+from .archiveblocks import At, Ciphered, Directory, FixedText, Placed
 from .records import Record
 from .versions import VersionSet, supported, version_named
 

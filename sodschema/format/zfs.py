@@ -17,7 +17,8 @@ from dataclasses import dataclass, field
 from construct import Bytes, Int32ul, Struct, this
 
 from .hints import Hinted
-from .blocks import At, Ciphered, Count, Directory, FixedText, Magic, Placed
+from .blocks import Count, Magic
+from .archiveblocks import At, Ciphered, Directory, FixedText, Placed
 from .records import Record
 
 __all__ = ["Archive", "Entry", "ENTRY", "ARCHIVE", "MAGIC", "NAME_CHARACTERS"]
