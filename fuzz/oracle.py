@@ -44,7 +44,7 @@ from sodschema.derived.jsonform import dumps, from_json, loads, to_json
 from sodschema.format.archiveblocks import Directory
 from sodschema.format.schema import SOD
 from sodschema.format.walk import block_of
-from sodschema.format.zfs import ARCHIVE
+from sodschema.format.archive import ARCHIVE
 from sodschema.game import zfs
 from sodschema.gltf import from_gltf, to_gltf
 from sodschema.semantics.validate import validate

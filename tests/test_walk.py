@@ -23,7 +23,7 @@ from sodschema.codec import fastpath
 from sodschema.format.hints import Hinted
 from sodschema.format.blocks import VEC3, BulkArray, ByVersion, Count, FieldError, Float32, Items, Magic, VersionField
 from sodschema.format.records import Record
-from sodschema.format.zfs import ARCHIVE
+from sodschema.format.archive import ARCHIVE
 from sodschema.format.schema import IDENTIFIER, SOD
 from sodschema.format.versions import MAGICS, SUPPORTED, since, until, version_named
 from sodschema.format.walk import (

@@ -1,4 +1,4 @@
-"""The game's .zfs archives: the schema (sodschema.format.zfs), the API (sodschema.game.zfs)
+"""The game's .zfs archives: the schema (sodschema.format.archive), the API (sodschema.game.zfs)
 and the blocks they add to the vocabulary, on the two stock archives, on archives drawn from
 the schema, and on hostile ones."""
 
@@ -16,7 +16,7 @@ from sodschema.derived.explain import explain
 from sodschema.derived.jsonform import from_json, to_json
 from sodschema.derived.strategies import archive_files, archives
 from sodschema.format.archiveblocks import Ciphered
-from sodschema.format.zfs import ARCHIVE
+from sodschema.format.archive import ARCHIVE
 from sodschema.game import zfs
 from sodschema.game.zfs import Archive, Entry
 

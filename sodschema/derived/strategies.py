@@ -73,7 +73,7 @@ from ..format.blocks import (
 from ..format.archiveblocks import At, Ciphered, Directory, FixedText, Placed
 from ..format.records import Record
 from ..format.schema import SOD
-from ..format.zfs import ARCHIVE
+from ..format.archive import ARCHIVE
 from ..format.tables import derive_tables
 from ..format import versions as version_table
 from ..format.versions import version_named
@@ -690,8 +690,8 @@ name field (structural level), entries per directory block (structural level).""
 def archives(plausible: bool = True, *, max_entries: int = ARCHIVE_SIZES["entries"],
              max_data: int = ARCHIVE_SIZES["data"], max_name: int = ARCHIVE_SIZES["name"],
              max_per_block: int = ARCHIVE_SIZES["block"]) -> st.SearchStrategy[Any]:
-    """:class:`~sodschema.format.zfs.Archive` objects, drawn by walking
-    :data:`~sodschema.format.zfs.ARCHIVE` as :func:`sods` walks the SOD schema.
+    """:class:`~sodschema.format.archive.Archive` objects, drawn by walking
+    :data:`~sodschema.format.archive.ARCHIVE` as :func:`sods` walks the SOD schema.
 
     Plausible: the stock header (names of up to 16 bytes, 100 entries to a block), names of
     the stock characters, unique without case. Structural: any key, stamp and id, header sizes

@@ -1,6 +1,6 @@
 """The game's ``.zfs`` archives: read, write and make them.
 
-The layout is declared once, in :mod:`sodschema.format.zfs` (``ARCHIVE``), in the vocabulary
+The layout is declared once, in :mod:`sodschema.format.archive` (``ARCHIVE``), in the vocabulary
 of the SOD schema; parse, build and sizeof here go through it, so every failure is a located
 :class:`~sodschema.base.errors.SodError` (what, the field path, the byte offset)::
 
@@ -23,7 +23,7 @@ from ..base.errors import SodBuildError, SodError
 from ..base.outputs import atomic_write
 from ..base.paths import PathLike
 from ..codec import build_with, parse_with, sizeof_with
-from ..format.zfs import ARCHIVE, MAGIC, Archive, Entry
+from ..format.archive import ARCHIVE, MAGIC, Archive, Entry
 
 __all__ = ["Archive", "Entry", "ARCHIVE", "MAGIC", "SUFFIX", "parse", "build", "sizeof", "load", "save",
            "from_files", "is_archive"]

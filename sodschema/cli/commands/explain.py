@@ -14,7 +14,7 @@ import numpy as np
 from ..exits import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ...base.errors import SodError
 from ...derived.explain import Explanation, explain
-from ...format.zfs import ARCHIVE
+from ...format.archive import ARCHIVE
 from ...game import zfs
 from ._files import SOD_SUFFIXES, expand_inputs, missing_reason
 from ...base.words import count
