@@ -24,7 +24,7 @@ contract (which carries a SOD's exact values, NaN included). A mutated GLB whose
 fit is also tried with its header and chunk lengths made to fit (:func:`glb_repaired`), so
 that mutations reach the JSON and the accessors instead of stopping at the header check.
 
-``check_zfs(data)`` does it for the game's archives (``sodschema.game.zfs``): an archive or a
+``check_zfs(data)`` does it for the game's archives (``sodschema.game.zfsarchives``): an archive or a
 located ``SodError``; an archive builds, sizes and parses back equal, one in the stock layout
 builds back to exactly its bytes, and every entry's name is one plain file name.
 
@@ -45,7 +45,7 @@ from sodschema.format.archiveblocks import Directory
 from sodschema.format.schema import SOD
 from sodschema.format.walk import block_of
 from sodschema.format.archive import ARCHIVE
-from sodschema.game import zfs
+from sodschema.game import zfsarchives
 from sodschema.gltf import from_gltf, to_gltf
 from sodschema.semantics.validate import validate
 
@@ -199,7 +199,7 @@ def check_gltf(data: bytes) -> None:
 
 
 # --------------------------------------------------------------------------------------------
-# the game's archives (sodschema.game.zfs)
+# the game's archives (sodschema.game.zfsarchives)
 
 
 def _archive_fields() -> frozenset[str]:
@@ -245,7 +245,7 @@ def check_zfs(data: bytes) -> None:
       round-trips.
     """
     try:
-        archive = zfs.parse(data)
+        archive = zfsarchives.parse(data)
     except SodError as exc:
         assert isinstance(exc.offset, int) and 0 <= exc.offset <= len(data), f"offset outside the input: {exc}"
         assert exc.reason and exc.path, f"no reason or no field path: {exc}"
@@ -253,11 +253,11 @@ def check_zfs(data: bytes) -> None:
             match = _PART.match(part)
             assert match and match.group(1) in _ARCHIVE_FIELDS, f"path part {part!r} is not a schema field: {exc}"
         return
-    built = zfs.build(archive)
-    assert zfs.sizeof(archive) == len(built), "sizeof differs from the built length"
-    again = zfs.parse(built)
+    built = zfsarchives.build(archive)
+    assert zfsarchives.sizeof(archive) == len(built), "sizeof differs from the built length"
+    again = zfsarchives.parse(built)
     assert again == archive, "parse(build(archive)) differs from the archive"
-    assert zfs.build(again) == built, "a built archive does not build back to itself"
+    assert zfsarchives.build(again) == built, "a built archive does not build back to itself"
     tiled = _span_paths(data)
     if tiled is not None and tiled == _span_paths(built):
         assert built == data, "an archive in the stock layout does not build back to its bytes"

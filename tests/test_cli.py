@@ -150,6 +150,6 @@ def test_a_double_dash_before_the_files_of_zfs_pack(tmp_path):
     dashed.write_text("b = 2\n")
     archive = tmp_path / "mod.zfs"
     assert main(["zfs", "pack", str(plain), "-o", str(archive), "--", str(dashed)]) == 0
-    from sodschema.game import zfs
+    from sodschema.game import zfsarchives
 
-    assert [e.name for e in zfs.load(archive).entries] == ["plain.odf", "-dashed.odf"]
+    assert [e.name for e in zfsarchives.load(archive).entries] == ["plain.odf", "-dashed.odf"]

@@ -348,25 +348,25 @@ def kaitai_entries(kaitai_zfs, data: bytes) -> list[tuple]:
 def test_kaitai_reads_the_stock_archives_as_sodschema_does(kaitai_zfs):
     from test_zfs import STOCK, stock
 
-    from sodschema.game import zfs
+    from sodschema.game import zfsarchives
 
     for name in STOCK:
         data = stock(name).read_bytes()
-        ours = [(e.name, e.id, e.stamp, e.reserved, e.data) for e in zfs.parse(data).entries]
+        ours = [(e.name, e.id, e.stamp, e.reserved, e.data) for e in zfsarchives.parse(data).entries]
         assert kaitai_entries(kaitai_zfs, data) == ours and len(ours) > 80
 
 
 def test_kaitai_reads_generated_archives_as_sodschema_does(kaitai_zfs):
     """Keys, block sizes and name lengths of every kind: archives drawn from the schema."""
     from sodschema.derived.strategies import archives
-    from sodschema.game import zfs
+    from sodschema.game import zfsarchives
 
     @settings(max_examples=40, deadline=None, database=None,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
     @given(archives(plausible=False, max_entries=7, max_per_block=3))
     def check(archive):
         ours = [(e.name, e.id, e.stamp, e.reserved, e.data) for e in archive.entries]
-        assert kaitai_entries(kaitai_zfs, zfs.build(archive)) == ours
+        assert kaitai_entries(kaitai_zfs, zfsarchives.build(archive)) == ours
 
     check()
 

@@ -16,7 +16,7 @@ from conftest import corpus_root
 from sodschema import Node, NodeType, Sod
 from sodschema.base.errors import SodError
 from sodschema.cli import main
-from sodschema.game import zfs
+from sodschema.game import zfsarchives
 from sodschema.game.check import (CODES, KNOWN_KEYS, OdfFinding, file_facts, known_spelling, model_index,
                                   odf_findings)
 from sodschema.game.odf import Places, Source, odf_name, parse_odf, resolve
@@ -126,7 +126,7 @@ def test_includes_through_an_archive_and_a_mod_folder_before_it(tmp_path):
         "fship.odf": '#include "Battle.odf"\nweapon1 = "phaser"\n',
     })
     archive = tmp_path / "assets.zfs"
-    zfs.save(zfs.from_files(sorted(stock.iterdir()), key=0x9466279B), archive)
+    zfsarchives.save(zfsarchives.from_files(sorted(stock.iterdir()), key=0x9466279B), archive)
     assert b"shieldDelay" not in archive.read_bytes()  # enciphered
     mod = write(tmp_path / "mod", {"CRAFT.odf": 'shieldDelay = 9.0f\n'})
     places = Places([mod, archive])
@@ -423,7 +423,7 @@ def test_the_models_not_found_are_truly_not_in_the_corpus(stock_odf_check):
 def test_planted_faults_in_a_mod_over_the_stock_archive(tmp_path, capsys):
     archive = stock_archive()
     root = corpus_root()
-    text = zfs.load(archive).get("fgalaxy.odf").data.decode("latin-1")
+    text = zfsarchives.load(archive).get("fgalaxy.odf").data.decode("latin-1")
     assert text.count('"hp15"') == 1 and text.count('"hp16"') == 1 and 'ordName' not in text
     planted = (text.replace('"hp15"', '"hp99"')                                   # a hardpoint renamed
                    .replace('"hp16"', '"hp16 "')                                  # a space in the quotes

@@ -1,4 +1,4 @@
-"""The game's .zfs archives: the schema (sodschema.format.archive), the API (sodschema.game.zfs)
+"""The game's .zfs archives: the schema (sodschema.format.archive), the API (sodschema.game.zfsarchives)
 and the blocks they add to the vocabulary, on the two stock archives, on archives drawn from
 the schema, and on hostile ones."""
 
@@ -17,8 +17,8 @@ from sodschema.derived.jsonform import from_json, to_json
 from sodschema.derived.strategies import archive_files, archives
 from sodschema.format.archiveblocks import Ciphered
 from sodschema.format.archive import ARCHIVE
-from sodschema.game import zfs
-from sodschema.game.zfs import Archive, Entry
+from sodschema.game import zfsarchives
+from sodschema.game.zfsarchives import Archive, Entry
 
 from conftest import corpus_root
 
@@ -66,20 +66,20 @@ def by_hand(data: bytes, *, where: bool = False) -> list[tuple]:
 @pytest.mark.parametrize("name", STOCK)
 def test_stock_archive_builds_back_byte_for_byte(name):
     data = stock(name).read_bytes()
-    archive = zfs.parse(data)
-    assert zfs.build(archive) == data
-    assert zfs.sizeof(archive) == len(data)
+    archive = zfsarchives.parse(data)
+    assert zfsarchives.build(archive) == data
+    assert zfsarchives.sizeof(archive) == len(data)
 
 
 @pytest.mark.parametrize("name", STOCK)
 def test_stock_entries_are_what_a_reading_by_hand_gives(name):
     data = stock(name).read_bytes()
-    archive = zfs.load(stock(name))
+    archive = zfsarchives.load(stock(name))
     assert [(e.name, e.id, e.stamp, e.reserved, e.data) for e in archive.entries] == by_hand(data)
 
 
 def test_stock_counts_key_and_blocks():
-    assets, objtxt = (zfs.load(stock(n)) for n in STOCK)
+    assets, objtxt = (zfsarchives.load(stock(n)) for n in STOCK)
     assert len(assets.entries) == 516 and len(objtxt.entries) == 81
     assert assets.key == 0x9466279B and objtxt.key == 0
     names = assets.names()
@@ -93,7 +93,7 @@ def test_stock_counts_key_and_blocks():
 
 def test_every_stock_entry_is_plain_text_once_deciphered():
     for name in STOCK:
-        for entry in zfs.load(stock(name)).entries:
+        for entry in zfsarchives.load(stock(name)).entries:
             text = entry.data.decode("cp1252")  # 28 stock ODFs hold curly quotes (0x91, 0x92)
             assert all(c in "\r\n\t" or c >= " " for c in text), entry.name
             assert text.count("\r\n") == text.count("\n") or "\n" not in text, entry.name
@@ -103,7 +103,7 @@ def test_the_cipher_against_entries_by_hand():
     """Three entries: the stored bytes XORed word by word with the key give the text the
     entry starts with, and the last size % 4 bytes are stored as they are."""
     data = stock("assets.zfs").read_bytes()
-    archive = zfs.parse(data)
+    archive = zfsarchives.parse(data)
     key = struct.pack("<I", archive.key)
     placed = {row[0]: row[-2:] for row in by_hand(data, where=True)}
     for name, start in (("craft.odf", b"//This is the main file for all craft"), ("borg4.tt", b"fbase.odf"),
@@ -116,7 +116,7 @@ def test_the_cipher_against_entries_by_hand():
         assert plain.startswith(start) and plain == entry.data
         assert stored[size - size % 4:] == entry.data[size - size % 4:]
     objtxt = stock("objtxt.zfs").read_bytes()
-    first = zfs.parse(objtxt).entries[0]
+    first = zfsarchives.parse(objtxt).entries[0]
     _, offset, _, size, _, _ = ENTRY.unpack_from(objtxt, 32)
     assert objtxt[offset:offset + size] == first.data  # key 0: stored plain
 
@@ -134,11 +134,11 @@ def test_explain_tiles_a_stock_archive(name):
 
 
 def test_a_full_length_name_has_no_nul():
-    archive = zfs.load(stock("objtxt.zfs"))
+    archive = zfsarchives.load(stock("objtxt.zfs"))
     assert archive.get("TESTOBJECTIVES.T").name == "testobjectives.t"  # 16 bytes: the whole field
-    assert zfs.parse(zfs.build(Archive(entries=[Entry(name="x" * 16)]))).entries[0].name == "x" * 16
+    assert zfsarchives.parse(zfsarchives.build(Archive(entries=[Entry(name="x" * 16)]))).entries[0].name == "x" * 16
     with pytest.raises(SodBuildError, match="at most 16 fit") as err:
-        zfs.build(Archive(entries=[Entry(name="x" * 17)]))
+        zfsarchives.build(Archive(entries=[Entry(name="x" * 17)]))
     assert err.value.path == "entries[0].name"
 
 
@@ -147,15 +147,15 @@ def test_a_full_length_name_has_no_nul():
 
 
 def test_an_archive_of_nothing_has_one_empty_block():
-    data = zfs.build(Archive())
+    data = zfsarchives.build(Archive())
     assert HEADER.unpack_from(data)[4:] == (0, 0, 28)
     assert len(data) == 28 + 4 + 100 * 36 and data[28:] == bytes(len(data) - 28)
-    assert zfs.parse(data) == Archive()
+    assert zfsarchives.parse(data) == Archive()
 
 
 def test_blocks_and_data_are_placed_in_turn():
     entries = [Entry(name=f"f{i}.odf", id=i, data=bytes([i]) * i) for i in range(5)]
-    data = zfs.build(Archive(entries_per_block=2, key=0x01020304, entries=entries))
+    data = zfsarchives.build(Archive(entries_per_block=2, key=0x01020304, entries=entries))
     spans = [(s.path, s.start) for s in explain(data, schema=ARCHIVE).spans if s.path.endswith(("]", ".data"))]
     block = 4 + 2 * 36
     assert spans == [
@@ -163,17 +163,17 @@ def test_blocks_and_data_are_placed_in_turn():
         ("entries.next_block[1]", 28 + block + 1), ("entries[2].data", 29 + 2 * block),
         ("entries[3].data", 31 + 2 * block), ("entries.next_block[2]", 34 + 2 * block),
         ("entries.empty_slots[2]", 34 + 2 * block + 4 + 36), ("entries[4].data", 34 + 3 * block)]
-    assert zfs.parse(data).entries == entries
+    assert zfsarchives.parse(data).entries == entries
 
 
 def test_an_archive_laid_out_otherwise_is_read_and_written_in_the_stock_layout():
-    plain = zfs.build(Archive(entries=[Entry(name="a.odf", data=b"alpha"), Entry(name="b.odf", data=b"beta")]))
+    plain = zfsarchives.build(Archive(entries=[Entry(name="a.odf", data=b"alpha"), Entry(name="b.odf", data=b"beta")]))
     # move the first entry's data to the end of the file, past four bytes nobody points at
     moved = bytearray(plain + b"\xff" * 4 + b"alpha")
     struct.pack_into("<I", moved, 32 + 16, len(plain) + 4)
-    archive = zfs.parse(bytes(moved))
+    archive = zfsarchives.parse(bytes(moved))
     assert [e.data for e in archive.entries] == [b"alpha", b"beta"]
-    assert zfs.build(archive) == plain
+    assert zfsarchives.build(archive) == plain
 
 
 def test_get_compares_names_without_case():
@@ -189,26 +189,26 @@ def test_from_files_ids_stamps_and_names(tmp_path):
         path.write_bytes(name.encode() * (i + 1))
         os.utime(path, (1_000_000 + i, 952_551_972 + i))
         files.append(path)
-    archive = zfs.from_files(files, key=7)
+    archive = zfsarchives.from_files(files, key=7)
     assert [(e.name, e.id, e.stamp, e.data) for e in archive.entries] == [
         ("b.odf", 0, 952_551_972, b"b.odf"), ("A.tt", 1, 952_551_973, b"A.ttA.tt"),
         ("c.txt", 2, 952_551_974, b"c.txtc.txtc.txt")]
-    assert zfs.from_files(files, stamp=5).entries[2].stamp == 5
-    assert zfs.parse(zfs.build(archive)) == archive and archive.key == 7
+    assert zfsarchives.from_files(files, stamp=5).entries[2].stamp == 5
+    assert zfsarchives.parse(zfsarchives.build(archive)) == archive and archive.key == 7
     (tmp_path / "x").mkdir()
     (tmp_path / "x" / "B.ODF").write_bytes(b"")
     with pytest.raises(SodBuildError, match="taken by .*b.odf"):
-        zfs.from_files([*files, tmp_path / "x" / "B.ODF"])
+        zfsarchives.from_files([*files, tmp_path / "x" / "B.ODF"])
     long = tmp_path / "seventeen_chars.x"
     long.write_bytes(b"")
     with pytest.raises(SodBuildError, match="at most 16 fit"):
-        zfs.from_files([long])
+        zfsarchives.from_files([long])
 
 
 def test_save_writes_what_build_makes(tmp_path):
     archive = Archive(key=3, entries=[Entry(name="a", data=b"12345")])
-    assert zfs.save(archive, tmp_path / "a.zfs") == len(zfs.build(archive))
-    assert zfs.load(tmp_path / "a.zfs") == archive
+    assert zfsarchives.save(archive, tmp_path / "a.zfs") == len(zfsarchives.build(archive))
+    assert zfsarchives.load(tmp_path / "a.zfs") == archive
 
 
 def test_build_refuses_what_the_layout_cannot_hold():
@@ -222,10 +222,10 @@ def test_build_refuses_what_the_layout_cannot_hold():
     ]
     for archive, reason, path in cases:
         with pytest.raises(SodBuildError, match=reason) as err:
-            zfs.build(archive)
+            zfsarchives.build(archive)
         assert err.value.path == path
         with pytest.raises(SodBuildError, match=reason):
-            zfs.sizeof(archive)
+            zfsarchives.sizeof(archive)
 
 
 def test_the_json_form_round_trips():
@@ -253,23 +253,23 @@ def test_the_cipher_is_its_own_inverse_and_keeps_the_tail():
 
 @given(archives(plausible=True))
 def test_plausible_archives_round_trip(archive):
-    data = zfs.build(archive)
-    assert zfs.sizeof(archive) == len(data)
-    assert zfs.parse(data) == archive
+    data = zfsarchives.build(archive)
+    assert zfsarchives.sizeof(archive) == len(data)
+    assert zfsarchives.parse(data) == archive
     names = [e.name.lower() for e in archive.entries]
     assert len(set(names)) == len(names)
 
 
 @given(archive_files(plausible=False))
 def test_structural_archive_files_round_trip(data):
-    archive = zfs.parse(data)
-    assert zfs.build(archive) == data
-    assert zfs.sizeof(archive) == len(data)
+    archive = zfsarchives.parse(data)
+    assert zfsarchives.build(archive) == data
+    assert zfsarchives.sizeof(archive) == len(data)
 
 
 @given(archives(plausible=False, max_entries=7, max_per_block=2))
 def test_structural_archives_span_blocks_and_explain_tiles_them(archive):
-    data = zfs.build(archive)
+    data = zfsarchives.build(archive)
     found = explain(data, schema=ARCHIVE)
     assert found.error is None and found.sod == archive
     assert sum(s.end - s.start for s in found.spans) == len(data)
@@ -282,7 +282,7 @@ def test_structural_archives_span_blocks_and_explain_tiles_them(archive):
 def sample() -> bytearray:
     """A small archive of three entries in two blocks (two entries a block), ciphered."""
     entries = [Entry(name=n, id=i, stamp=10 + i, data=n.encode() * 3) for i, n in enumerate(("a.odf", "b.tt", "c.txt"))]
-    return bytearray(zfs.build(Archive(entries_per_block=2, key=0x55AA55AA, entries=entries)))
+    return bytearray(zfsarchives.build(Archive(entries_per_block=2, key=0x55AA55AA, entries=entries)))
 
 
 BLOCK = 4 + 2 * 36
@@ -337,7 +337,7 @@ HOSTILE = [
 def test_a_hostile_archive_is_a_located_error(case):
     what, data, reason, path, offset = case
     with pytest.raises(SodParseError, match=reason) as err:
-        zfs.parse(data)
+        zfsarchives.parse(data)
     assert err.value.path == path, err.value
     if offset is not None:
         assert err.value.offset == offset, err.value
@@ -348,7 +348,7 @@ def test_every_cut_of_an_archive_is_a_located_error():
     data = bytes(sample())
     for end in range(len(data)):
         with pytest.raises(SodParseError) as err:
-            zfs.parse(data[:end])
+            zfsarchives.parse(data[:end])
         assert 0 <= err.value.offset <= end
 
 
@@ -359,18 +359,18 @@ def test_every_flipped_byte_parses_or_is_a_located_error():
             hostile = bytearray(data)
             hostile[i] = value
             try:
-                archive = zfs.parse(bytes(hostile))
+                archive = zfsarchives.parse(bytes(hostile))
             except SodParseError as exc:
                 assert 0 <= exc.offset <= len(data)
                 continue
-            assert zfs.parse(zfs.build(archive)) == archive
+            assert zfsarchives.parse(zfsarchives.build(archive)) == archive
 
 
 def test_load_names_the_file(tmp_path):
     path = tmp_path / "bad.zfs"
     path.write_bytes(patched(SECOND, 28))
     with pytest.raises(SodParseError, match=r"bad\.zfs: the directory block chain loops"):
-        zfs.load(path)
+        zfsarchives.load(path)
 
 
 # --------------------------------------------------------------------------------------------
@@ -389,14 +389,14 @@ def test_extract_writes_every_stock_entry_deciphered(tmp_path, capsys):
     status, out, err = run_sod(capsys, "zfs", "extract", *(str(stock(n)) for n in STOCK), "-o", str(tmp_path / "out"))
     assert status == 0, err
     written = {p.name: p.read_bytes() for p in (tmp_path / "out").iterdir()}
-    expected = {e.name: e.data for n in STOCK for e in zfs.load(stock(n)).entries}
+    expected = {e.name: e.data for n in STOCK for e in zfsarchives.load(stock(n)).entries}
     assert written == expected and len(written) == 597
     assert "extracted 516 of 516 entries" in out
 
 
 def test_extract_replaces_nothing_without_force_and_compares_names_without_case(tmp_path, capsys):
     archive = tmp_path / "a.zfs"
-    zfs.save(Archive(entries=[Entry(name="craft.odf", data=b"new"), Entry(name="other.odf", data=b"o")]), archive)
+    zfsarchives.save(Archive(entries=[Entry(name="craft.odf", data=b"new"), Entry(name="other.odf", data=b"o")]), archive)
     out = tmp_path / "out"
     out.mkdir()
     (out / "CRAFT.ODF").write_bytes(b"mine")
@@ -411,9 +411,9 @@ def test_extract_replaces_nothing_without_force_and_compares_names_without_case(
 
 def test_extract_refuses_a_second_entry_of_a_name_and_names_no_file_may_take(tmp_path, capsys):
     one, two = tmp_path / "one.zfs", tmp_path / "two.zfs"
-    zfs.save(Archive(entries=[Entry(name="a.odf", data=b"1"), Entry(name="A.ODF", data=b"2"),
+    zfsarchives.save(Archive(entries=[Entry(name="a.odf", data=b"1"), Entry(name="A.ODF", data=b"2"),
                               Entry(name="con.odf", data=b"device"), Entry(name="b*.odf", data=b"glob")]), one)
-    zfs.save(Archive(entries=[Entry(name="a.Odf", data=b"3"), Entry(name="c.odf", data=b"4")]), two)
+    zfsarchives.save(Archive(entries=[Entry(name="a.Odf", data=b"3"), Entry(name="c.odf", data=b"4")]), two)
     out = tmp_path / "out"
     status, _, err = run_sod(capsys, "zfs", "extract", str(one), str(two), "-o", str(out), "--force")
     assert status == 1
@@ -485,7 +485,7 @@ def test_pack_refuses_what_it_cannot_make(tmp_path, capsys):
 
 def test_list_reports_a_bad_archive_in_its_place(tmp_path, capsys):
     good = tmp_path / "good.zfs"
-    zfs.save(Archive(entries=[Entry(name="a")]), good)
+    zfsarchives.save(Archive(entries=[Entry(name="a")]), good)
     bad = tmp_path / "bad.zfs"
     bad.write_bytes(patched(28, 28))
     status, out, err = run_sod(capsys, "zfs", "list", "--json", str(bad), str(good))
@@ -503,7 +503,7 @@ def test_the_offsets_spec_zfs_md_states_are_where_the_fields_are():
 
     records = {rt.name: rt for rt in layout(ARCHIVE)}
     stock_values = {"name_length": 16}
-    built = zfs.build(Archive(key=5, entries=[Entry(name="a.odf", data=b"12345")]))
+    built = zfsarchives.build(Archive(key=5, entries=[Entry(name="a.odf", data=b"12345")]))
     datas = [built]
     if corpus_root() is not None:
         datas.append(stock("objtxt.zfs").read_bytes())
@@ -523,7 +523,7 @@ def test_the_offsets_spec_zfs_md_states_are_where_the_fields_are():
 
 def test_sod_explain_shows_an_archive_field_by_field(tmp_path, capsys):
     path = tmp_path / "a.zfs"
-    zfs.save(Archive(key=0x01010101, entries=[Entry(name="a.odf", data=b"hello")]), path)
+    zfsarchives.save(Archive(key=0x01010101, entries=[Entry(name="a.odf", data=b"hello")]), path)
     status, out, _ = run_sod(capsys, "explain", str(path), "--path", "entries[0].data")
     assert status == 0
     lines = out.splitlines()

@@ -34,7 +34,7 @@ Which copy of a key counts (the game's rule is not written down anywhere known h
 
 Where a file is found (:class:`Places`): by name, without case (the game runs on Windows), in
 the places given in order: folders (searched below, the first path in sorted order winning) and
-``.zfs`` archives (read through :mod:`sodschema.game.zfs`); the first place that has a name wins,
+``.zfs`` archives (read through :mod:`sodschema.game.zfsarchives`); the first place that has a name wins,
 so a mod's folder given before the game's archive overrides a stock file. References name an ODF
 with or without ``.odf`` (``weapon1 = "fbphas"``, ``minimalUnits1 = "bconst.odf"``).
 
@@ -330,7 +330,7 @@ class Places:
                 if path.suffix.lower() == ODF_SUFFIX and path.is_file():
                     yield Source(path.name, None, path), None
         elif place.is_file() and place.suffix.lower() == ARCHIVE_SUFFIX:
-            from .zfs import load
+            from .zfsarchives import load
 
             for entry in load(place).entries:
                 yield Source(entry.name, place), bytes(entry.data)

@@ -15,13 +15,13 @@ from ..exits import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ...base.errors import SodError
 from ...derived.explain import Explanation, explain
 from ...format.archive import ARCHIVE
-from ...game import zfs
+from ...game import zfsarchives
 from ._files import SOD_SUFFIXES, expand_inputs, missing_reason
 from ...base.words import count
 
 HELP = "show a SOD file (or a .zfs archive) field by field: offset, raw bytes, field path and decoded value"
 
-SUFFIXES = (*SOD_SUFFIXES, zfs.SUFFIX)
+SUFFIXES = (*SOD_SUFFIXES, zfsarchives.SUFFIX)
 """The files taken from folders: SOD files and archives."""
 
 BYTES_PER_LINE = 16
@@ -83,11 +83,11 @@ def _explain_file(path: Path, args: argparse.Namespace) -> int:
     except OSError as exc:
         print(f"sod explain: {path}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_FAILED
-    archive = zfs.is_archive(data)
+    archive = zfsarchives.is_archive(data)
     result = explain(data, schema=ARCHIVE) if archive else explain(data)
     if archive and result.error is not None:
         try:  # the reader's own error, so that explain and parse word a failure the same way
-            zfs.parse(data)
+            zfsarchives.parse(data)
         except SodError as exc:
             result = Explanation(result.data, result.spans, exc, None)
     first = 0

@@ -15,7 +15,7 @@ entry of the same name (in one archive or another of the same run) is refused ev
 ``sod zfs pack FILE_OR_DIR... -o ARCHIVE [--key K] [--stamp T] [--force]`` makes an archive of
 files (a folder: the files directly in it, by name), in the order given, with the stock
 header; entries' ids are their positions, their stamps the files' modification times unless
-``--stamp`` gives one for all (see :func:`sodschema.game.zfs.from_files`). ``--key`` ciphers
+``--stamp`` gives one for all (see :func:`sodschema.game.zfsarchives.from_files`). ``--key`` ciphers
 the data (0, the default, stores it plain).
 """
 
@@ -32,12 +32,12 @@ from ..exits import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ...base.errors import SodError
 from ...base.outputs import atomic_write, path_inside, refuse_overwriting_inputs, safe_name
 from ...base.words import count
-from ...game import zfs
+from ...game import zfsarchives
 from ._batch import Task, run_batch
 
 HELP = "list, extract and pack the game's .zfs archives"
 
-INPUTS = (zfs.SUFFIX,)
+INPUTS = (zfsarchives.SUFFIX,)
 """The suffix of archives taken from folders."""
 
 UINT32_END = 1 << 32
@@ -73,7 +73,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _archives(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("files", nargs="+", metavar="ARCHIVE", help="archives, folders (searched recursively "
-                        f"for {zfs.SUFFIX} files) or globs")
+                        f"for {zfsarchives.SUFFIX} files) or globs")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
 
 
@@ -97,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
 
 def list_archive(task: Task) -> Any:
     """One archive: its text lines, or (``task.options`` true) a JSON-ready dict."""
-    archive = zfs.load(task.path)
+    archive = zfsarchives.load(task.path)
     if task.options:
         return {"file": str(task.path), "version": archive.version, "key": archive.key,
                 "entries": [{"name": e.name, "id": e.id, "size": len(e.data), "stamp": e.stamp}
@@ -146,7 +146,7 @@ def run_list(args: argparse.Namespace) -> int:
 
 def read_archive(task: Task) -> list[tuple[str, bytes]]:
     """An archive's entries as (name, data), in directory order."""
-    return [(e.name, e.data) for e in zfs.load(task.path).entries]
+    return [(e.name, e.data) for e in zfsarchives.load(task.path).entries]
 
 
 class _Extraction:
@@ -246,8 +246,8 @@ def run_pack(args: argparse.Namespace) -> int:
         refuse_overwriting_inputs(output, files)
         if output.exists() and not args.force:
             raise OSError(f"{output} exists; refusing to replace it (use --force)")
-        archive = zfs.from_files(files, key=args.key, stamp=args.stamp)
-        size = zfs.save(archive, output)
+        archive = zfsarchives.from_files(files, key=args.key, stamp=args.stamp)
+        size = zfsarchives.save(archive, output)
     except (SodError, OSError) as exc:
         print(f"sod zfs pack: {exc}", file=sys.stderr)
         return EXIT_FAILED
