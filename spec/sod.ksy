@@ -154,7 +154,7 @@ types:
         repeat: expr
         repeat-expr: 16
   legacy_entry:
-    doc: "One entry of the table of old files: in 1.0 and 1.2 the texture table (entry *i* is the texture of the *i*-th mesh node in a post-order walk, see `sodschema.format.tables`); in 1.4 to 1.6 a legacy table of the same bytes whose meaning is unknown."
+    doc: "One entry of the table of old files: in 1.0 and 1.2 the texture table (entry *i* is the texture of the *i*-th mesh node in a post-order walk, see `sodschema.format.meshtables`); in 1.4 to 1.6 a legacy table of the same bytes whose meaning is unknown."
     seq:
       - id: first
         type: identifier

@@ -602,7 +602,7 @@ def _accessor(doc: dict, binary: bytearray, index: int, dtype: str, width: int) 
 
 def _valid_12(sod) -> "sodschema.Sod":
     """A 1.2 model that builds, parses back to the same bytes and whose tables go with its meshes."""
-    from sodschema.format.tables import table_mismatches
+    from sodschema.format.meshtables import table_mismatches
 
     assert sod.version == "1.2"
     data = sodschema.build(sod)
@@ -670,7 +670,7 @@ def test_a_moved_vertex_of_a_1_2_export_arrives_moved_in_a_valid_1_2_file(which)
 def test_a_new_texture_in_a_1_2_export_arrives_with_tables_derived_from_the_meshes(which):
     """The texture table of 1.2 is one entry per mesh node in post-order (14.1): a mesh given
     another image in the glTF has that texture, and its entry follows (its 7 bytes kept)."""
-    from sodschema.format.tables import table_meshes
+    from sodschema.format.meshtables import table_meshes
 
     sod = _old_model(which)
     ordered = [index for index, _ in table_meshes(sod)]

@@ -17,7 +17,7 @@ from sodschema.cli import main
 from sodschema.derived import jsonform
 from sodschema.derived.explain import explain
 from sodschema.semantics.scene import lighting_model, mesh_groups, node_mesh, polygon_fans, triangle_count
-from sodschema.format.tables import derive_tables, derived_tables, table_meshes, table_mismatches
+from sodschema.format.meshtables import derive_tables, derived_tables, table_meshes, table_mismatches
 from sodschema.semantics.validate import validate
 from sodschema.semantics.versionconv import convert_version
 

@@ -27,7 +27,7 @@ from sodschema.format.blocks import INDEX, VEC3, BulkArray, Count, Float32, Guar
 from sodschema.semantics.scene import matrix34, mesh_groups, node_mesh
 from sodschema.format.schema import NAME_CHARACTERS
 from sodschema.derived.strategies import DEFAULT_SIZES, Sizes, from_schema, sod_files, sods
-from sodschema.format.tables import has_mesh_tables, table_mismatches
+from sodschema.format.meshtables import has_mesh_tables, table_mismatches
 from sodschema.format.versions import MAGICS, SUPPORTED, since, version_named
 from conftest import corpus_files, need
 

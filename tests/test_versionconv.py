@@ -271,7 +271,7 @@ def test_any_layout_converts_to_any_version_and_builds(sod, version):
 from sodschema.format.model import IDENTITY44, LightingModel, Polygon  # noqa: E402
 from sodschema.semantics.scene import diffuse_texture, lighting_model, polygon_fans  # noqa: E402
 from sodschema.format.records import same_value  # noqa: E402
-from sodschema.format.tables import table_mismatches  # noqa: E402
+from sodschema.format.meshtables import table_mismatches  # noqa: E402
 from sodschema.format.versions import since  # noqa: E402
 
 NEWER = [v for v in SUPPORTED if v in since("1.4").names]

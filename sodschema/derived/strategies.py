@@ -74,7 +74,7 @@ from ..format.archiveblocks import At, Ciphered, Directory, FixedText, Placed
 from ..format.records import Record
 from ..format.schema import SOD
 from ..format.archive import ARCHIVE
-from ..format.tables import derive_tables
+from ..format.meshtables import derive_tables
 from ..format import versions as version_table
 from ..format.versions import version_named
 from ..format.walk import TEXT, Block, Walker, fields_of, path_of, record_context, root_context, unwrap
@@ -151,7 +151,7 @@ def sods(
 
 def _tables_follow_meshes(sod: Sod) -> Sod:
     """A plausible file's tables go with its meshes where the version says they do (1.2): what
-    no hint can say, so it is derived after the walk (:func:`sodschema.format.tables.derive_tables`)."""
+    no hint can say, so it is derived after the walk (:func:`sodschema.format.meshtables.derive_tables`)."""
     derive_tables(sod)
     return sod
 

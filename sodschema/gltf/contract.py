@@ -21,7 +21,7 @@ What the oldest versions store that glTF cannot say is carried the same way: the
 the polygons' fans), the 1.0 mesh list that nodes name (:data:`Key.MESHES`,
 :data:`Key.MESH_NAME`), the 16 numbers of a 1.0 transform (:data:`Key.MATRIX`) and the
 texture and lighting-material tables of 1.2 (kept while they still go with the imported
-meshes, else derived from them: :func:`sodschema.format.tables.derived_tables`).
+meshes, else derived from them: :func:`sodschema.format.meshtables.derived_tables`).
 """
 
 from __future__ import annotations

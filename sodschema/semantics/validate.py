@@ -56,7 +56,7 @@ Tolerances and choices, measured on the 207 corpus files (6,967 node matrices):
   order that the one real file (two identities) cannot settle; a fourth column other than
   ``(0, 0, 0, 1)`` (T404) is where that assumption would not hold.
 - Where faces are polygons, the texture table and the lighting materials go with the mesh
-  nodes in post-order (reference 14.1, :mod:`sodschema.format.tables`): an entry that differs from
+  nodes in post-order (reference 14.1, :mod:`sodschema.format.meshtables`): an entry that differs from
   its mesh (M208, L303) is reported, and a table of the wrong length under the table's path.
   Such a file still parses and builds back as stored.
 - An extension (M205) is one of :data:`IMAGE_EXTENSIONS`: stock Armada backgrounds are named
@@ -85,7 +85,7 @@ from ..format.blocks import BulkArray, IntEnumField
 from ..format.records import Record
 from .scene import drops_nothing, matrix34, texture_names, triangle_count
 from ..format.schema import SOD
-from ..format.tables import has_mesh_tables, table_mismatches
+from ..format.meshtables import has_mesh_tables, table_mismatches
 from ..format.tree import node_tree
 from ..base.words import count as counted
 

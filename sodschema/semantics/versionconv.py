@@ -48,12 +48,12 @@ schema still says where each field exists, and these rules say how a value moves
   matrix equals its transpose: the identity, a pure scale). Going to 1.0 the rows get the column
   (0, 0, 0, 1).
 - **Tables.** In 1.2 the texture table (the schema's ``legacy_table``) and the lighting materials
-  go with the meshes in post-order (:mod:`sodschema.format.tables`). Going to 1.4 to 1.6 (and 1.0),
+  go with the meshes in post-order (:mod:`sodschema.format.meshtables`). Going to 1.4 to 1.6 (and 1.0),
   which hold a table of the same record, it is kept; going to 1.7 and later, which have none,
   every entry the meshes do not imply (a 7-byte block other than zeros, a second name other
   than the first, an entry that is not its mesh's texture) is a loss. Going to 1.2 from any
   other layout the tables become the ones the meshes imply
-  (:func:`sodschema.format.tables.derived_tables`, new materials with the schema's defaults), and a
+  (:func:`sodschema.format.meshtables.derived_tables`, new materials with the schema's defaults), and a
   stored entry or material they do not keep is a loss.
 
 **Stored meanings.** An enumeration whose stored value means another member in some versions
@@ -88,7 +88,7 @@ from ..format.blocks import BulkArray, ByVersion, Count, Guard, IntEnumField, It
 from ..format.records import Record, declared_default, make_default, same_value
 from .scene import drops_nothing, matrix34, mesh_groups
 from ..format.schema import LEGACY_ENTRY, LIGHTING_MATERIAL, MESH, NODE, SOD, TEXTURE_LISTS, VERTEX_LIGHTING_GROUP
-from ..format.tables import derived_tables, has_mesh_tables
+from ..format.meshtables import derived_tables, has_mesh_tables
 from ..format import versions as version_table
 from ..format.versions import MAGICS, REFERENCE_VERSION, VersionSet, version_named
 from ..format.walk import Block, Walker, record_context, root_context, unwrap
@@ -412,7 +412,7 @@ class _Walk(Walker):
 
     def mesh_tables(self, out: Sod, *, had_table: bool) -> None:
         """Going to a version whose tables go with the meshes: the tables the meshes imply
-        (:func:`sodschema.format.tables.derived_tables`); stored entries and materials they do not
+        (:func:`sodschema.format.meshtables.derived_tables`); stored entries and materials they do not
         keep are lost."""
         target = self.target
         entries, materials = derived_tables(out)

@@ -6,7 +6,7 @@ import argparse
 
 from ...codec import build
 from ...derived.jsonform import loads
-from ...format.tables import derive_tables
+from ...format.meshtables import derive_tables
 from ...semantics.validate import validate
 from ._batch import Task, WithWarnings, add_batch_arguments, run_batch, write_output
 from ...base.words import count

@@ -20,7 +20,7 @@ from ...base.words import count
 from ...codec import parse
 from ...format.model import Mesh, NodeType, Sod
 from ...semantics.scene import Role, counts, mesh_counts, meshes, node_mesh, node_role, texture_names
-from ...format.tables import holds_texture_table, table_mismatches
+from ...format.meshtables import holds_texture_table, table_mismatches
 from ...format.tree import TreeNode
 from ._batch import Task, add_batch_arguments, run_batch
 

@@ -75,7 +75,7 @@ The game's conventions, for files from any tool (no extras needed):
   3-corner polygons; a mesh lights all its faces with one material, so primitives of several
   lighting materials are sibling mesh nodes. The texture table and lighting materials of 1.2
   are the contract's while they go with the meshes in post-order, else derived from them
-  (:func:`~sodschema.format.tables.derived_tables`). In 1.0 the meshes form a list that nodes name
+  (:func:`~sodschema.format.meshtables.derived_tables`). In 1.0 the meshes form a list that nodes name
   (``sod_meshes``, ``sod_mesh_name``): nodes showing one glTF mesh name one mesh of it, a
   glTF mesh no node shows is a mesh no node names, a new mesh a new entry named after its
   node; a transform is its MATRIX34 with a fourth column ``0 0 0 1`` unless the contract's

@@ -10,7 +10,7 @@ from typing import cast
 import numpy as np
 
 from ...format.model import AnimationReference, LegacyEntry, Mesh, Node, NodeType, Sod
-from ...format.tables import derived_tables, table_meshes, table_mismatches
+from ...format.meshtables import derived_tables, table_meshes, table_mismatches
 from ..contract import Key, rows_of
 from ..document import fail
 from .meshes import meshes_of
@@ -172,7 +172,7 @@ def file_tables(st: ImportState, sod: Sod) -> None:
 
 def mesh_tables(st: ImportState, sod: Sod) -> None:
     """Where the tables go with the meshes (1.2): the contract's, while they still do; else
-    the ones the meshes imply (:func:`~sodschema.format.tables.derived_tables`), with at most one
+    the ones the meshes imply (:func:`~sodschema.format.meshtables.derived_tables`), with at most one
     material after the meshes' (a stored trailing one such as ``Default`` first): a
     material no mesh names any longer (a tool merged two) is dropped."""
     found = table_mismatches(sod)
