@@ -1,4 +1,4 @@
-"""Texture files found by name (:mod:`sodschema.game.textures`): the true-colour copy of a name
+"""Texture files found by name (:mod:`sodschema.game.texturefiles`): the true-colour copy of a name
 over a palette copy, the first folder over the next, and what ``-v`` says of the choice in
 ``sod render``, ``sod convert --to`` and ``sod check``."""
 
@@ -13,7 +13,7 @@ import pytest
 import sodschema
 from sodschema import LightingMaterial, LightingModel, Mesh, Node, NodeType, Sod, VertexLightingGroup
 from sodschema.cli import main
-from sodschema.game.textures import TextureFolder, colour_kind
+from sodschema.game.texturefiles import TextureFolder, colour_kind
 
 Image = pytest.importorskip("PIL.Image")
 

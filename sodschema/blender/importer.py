@@ -20,7 +20,7 @@ from mathutils import Matrix
 from sodschema.derived.jsonform import to_json
 from sodschema.format.model import ChannelType, Sod
 from sodschema.format.tree import TreeNode
-from sodschema.game.textures import TextureFolder
+from sodschema.game.texturefiles import TextureFolder
 from sodschema.semantics.scene import (
     Role,
     diffuse_texture,

@@ -96,7 +96,7 @@ from ..format.model import LightingMaterial, NodeType, Sod
 from ..semantics.scene import Role, lighting_model, node_role
 from .odf import Odf, OdfProblem, Places, Setting, Source, odf_name, resolve
 from .spr import SpriteTables, load_tables
-from .textures import LOD_LEVELS, TextureFolder
+from .texturefiles import LOD_LEVELS, TextureFolder
 from .tga import HEADER_SIZE, check_tga, read_header
 from ..semantics.scene import texture_names
 from ..semantics.validate import Finding, validate
@@ -272,7 +272,7 @@ class Resources:
 
 
 def find_textures(folders: Iterable[Path | str]) -> dict[str, Path]:
-    """``NAME.tga`` files (any case) in the folders and below (:class:`~sodschema.game.textures.TextureFolder`),
+    """``NAME.tga`` files (any case) in the folders and below (:class:`~sodschema.game.texturefiles.TextureFolder`),
     keyed by lower-cased ``NAME``; where several folders have a name, the first folder's wins,
     and within a folder the true-colour copy (``RGB/``) over a palette one (``Index8/``).
 

@@ -86,7 +86,7 @@ from ..format.model import ChannelType, CullType, LightingMaterial, LightingMode
 from ..base.outputs import atomic_write, path_inside, safe_name
 from ..semantics.scene import (LodChoice, Role, diffuse_texture, game_view, group_triangles, lighting_model,  # noqa: F401
                     drops_nothing, matrix34, mesh_groups, node_mesh, node_role)  # (Role: documented)
-from ..game.textures import TextureFolder
+from ..game.texturefiles import TextureFolder
 from ..base.words import count
 
 __all__ = ["GltfExport", "mirror_matrix", "save_gltf", "to_gltf"]
@@ -115,7 +115,7 @@ class GltfExport:
     """Triangles written."""
     sources: list[str] = field(default_factory=list)
     """Which ``.tga`` file each texture was read from, one line each
-    (:meth:`~sodschema.game.textures.TextureFolder.describe`)."""
+    (:meth:`~sodschema.game.texturefiles.TextureFolder.describe`)."""
 
     @functools.cached_property
     def document(self) -> Any:
@@ -698,7 +698,7 @@ def to_gltf(sod: Sod, *, binary: bool = False, name: str = "model",
     """Export ``sod`` in memory. ``name`` is the stem of the files (``model.gltf``, ``model.bin``).
 
     ``textures`` is a folder (or several, the first that has a name winning) to find
-    ``<texture>.tga`` files in (:class:`~sodschema.game.textures.TextureFolder`: the true-colour
+    ``<texture>.tga`` files in (:class:`~sodschema.game.texturefiles.TextureFolder`: the true-colour
     copy of a name over a palette one); found ones are written as PNG, and
     :attr:`GltfExport.sources` says which file each was.
     ``lod`` and ``overlays`` choose the view the default scene shows

@@ -49,7 +49,7 @@ from ..format.model import LightingModel, NodeType, Sod
 from ..semantics.scene import (LodChoice, Role, blending, diffuse_texture, game_view, group_triangles, lighting_model, mesh_groups,
                     node_mesh, node_role, world_matrices)
 from ..base.outputs import PICTURE_FORMATS
-from ..game.textures import TextureFolder
+from ..game.texturefiles import TextureFolder
 
 
 __all__ = ["View", "VIEWS", "DEFAULT_VIEW", "PICTURE_FORMATS", "parse_view", "parse_size", "Scene", "collect",
