@@ -13,7 +13,7 @@ from ...format.model import AnimationChannel, ChannelType
 from ..contract import FALLBACK_KEY_SPACING, Key, agrees, compose, decompose, key_times
 from ..document import fail
 from .state import ImportState
-from .values import ONE3, UNIT_Q, ZERO3, hint_enum, hint_number, hint_text
+from .readers import ONE3, UNIT_Q, ZERO3, hint_enum, hint_number, hint_text
 
 
 def read(st: ImportState) -> None:

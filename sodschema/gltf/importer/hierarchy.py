@@ -13,7 +13,7 @@ from ..contract import CONTRACT_VERSION, ROLE_TYPES, Key
 from ..document import fail
 from .names import node_name
 from .state import ImportState, NodeOut
-from .values import LIMIT, extras_of, hint_text, hint_u16, sod_name, undo_suffix, version_has
+from .readers import LIMIT, extras_of, hint_text, hint_u16, sod_name, undo_suffix, version_has
 
 
 def read(st: ImportState) -> None:

@@ -18,9 +18,9 @@ from ..document import fail
 from .names import specific
 from .state import ImportState, Material
 from .textures import texture_name
-from .values import SUFFIX, hint_f32s, hint_number, hint_text, hint_u8, extras_of, sod_name
+from .readers import SUFFIX, hint_f32s, hint_number, hint_text, hint_u8, extras_of, sod_name
 from ...base.outputs import safe_name
-from .values import stem
+from .readers import stem
 
 EMISSIVE_STRENGTH = "KHR_materials_emissive_strength"
 TEXTURE_TRANSFORM = "KHR_texture_transform"

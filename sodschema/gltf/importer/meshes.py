@@ -15,7 +15,7 @@ from ...format.model import CullType, Mesh, Node, NodeType, Polygon, Texture, Ve
 from ..contract import Key, alpha_mode, rows_of
 from .primitives import primitive
 from .state import ImportState, Material, NodeOut, Part
-from .values import LIMIT, extras_of, hint_enum, hint_f32s, hint_text, hint_u16, hint_u32, sod_name
+from .readers import LIMIT, extras_of, hint_enum, hint_f32s, hint_text, hint_u16, hint_u32, sod_name
 
 
 def read(st: ImportState) -> None:

@@ -15,7 +15,7 @@ from ..contract import Key, rows_of
 from ..document import fail
 from .meshes import meshes_of
 from .state import IDENTITY, ImportState, NodeOut
-from .values import LIMIT, extras_of, fresh, hint_number, hint_text, hint_u8
+from .readers import LIMIT, extras_of, fresh, hint_number, hint_text, hint_u8
 
 
 def read(st: ImportState) -> None:

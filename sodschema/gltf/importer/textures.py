@@ -18,7 +18,7 @@ from ...base.outputs import atomic_write, path_inside, safe_name
 from ..document import GltfImportError, fail
 from .names import specific
 from .state import GltfImport, ImportState
-from .values import stem, version_has
+from .readers import stem, version_has
 
 WEBP = "EXT_texture_webp"
 MIP_LEVELS = 4

@@ -14,7 +14,7 @@ from ...semantics.scene import matrix34
 from ..contract import agrees, decompose, Key
 from ..document import FLOAT32_MAX, GltfImportError, fail
 from .state import IDENTITY, ImportState, NodeOut
-from .values import ONE3, UNIT_Q, ZERO3, extras_of, hint_f32s
+from .readers import ONE3, UNIT_Q, ZERO3, extras_of, hint_f32s
 
 POSED = 1e-5
 """How near a node's TRS must be to its animation's first key to count as Blender's posed copy
