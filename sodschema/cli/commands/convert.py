@@ -32,7 +32,7 @@ from ...base.errors import SodError
 from ...format.versions import supported
 from ._batch import Task, add_batch_arguments, run_batch, write_output
 from ._files import SOD_SUFFIXES
-from ._views import add_lod_arguments, require_level
+from ._view_options import add_lod_arguments, require_level
 from ...base.words import count
 
 GLTF_SUFFIXES = (".glb", ".gltf")

@@ -19,7 +19,7 @@ from pathlib import Path
 from ..exits import EXIT_USAGE
 from ...codec import load
 from ._batch import Task, WithWarnings, add_batch_arguments, output_is_folder, run_batch, write_output
-from ._views import add_lod_arguments, require_level
+from ._view_options import add_lod_arguments, require_level
 from ...base.words import count
 
 HELP = "draw a preview picture of SOD files (the game's view, shaded or textured, hardpoints marked)"
