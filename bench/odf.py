@@ -32,7 +32,7 @@ TARGET_CPU_S = 3.0
 
 def _in_process(inputs: list[Path], archive: Path, sprites: Path) -> dict[str, float | int]:
     from sodschema.base.errors import SodError
-    from sodschema.cli.commands._files import expand_inputs
+    from sodschema.cli.commands._inputs import expand_inputs
     from sodschema.codec import parse
     from sodschema.game.check import file_facts, model_index, odf_findings
     from sodschema.game.odf import Places

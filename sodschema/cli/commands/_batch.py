@@ -72,7 +72,7 @@ from typing import Any, Callable, Collection, Iterator, TextIO
 from ..exits import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ...base.errors import SodError
 from ...base.outputs import FILE_FORMATS, atomic_write, path_inside, refuse_overwriting_inputs
-from ._files import SOD_SUFFIXES, expand_inputs, missing_reason
+from ._inputs import SOD_SUFFIXES, expand_inputs, missing_reason
 from ...base.words import count
 
 __all__ = ["Task", "WithWarnings", "add_batch_arguments", "run_batch", "write_output", "output_is_folder",

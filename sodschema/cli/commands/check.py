@@ -48,7 +48,7 @@ from ...game.check import (FileFacts, Resources, check, file_facts, load_resourc
 from ...game.odf import ARCHIVE_SUFFIX, ODF_SUFFIX, Places, Source
 from ...semantics.validate import Finding
 from ...codec import parse
-from ._files import expand_inputs
+from ._inputs import expand_inputs
 from ._batch import Task, add_batch_arguments, run_batch
 from ._findings import FindingsReport
 

@@ -31,7 +31,7 @@ from ...codec import build, load
 from ...base.errors import SodError
 from ...format.versions import supported
 from ._batch import Task, add_batch_arguments, run_batch, write_output
-from ._files import SOD_SUFFIXES
+from ._inputs import SOD_SUFFIXES
 from ._view_options import add_lod_arguments, require_level
 from ...base.words import count
 

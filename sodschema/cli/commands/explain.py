@@ -16,7 +16,7 @@ from ...base.errors import SodError
 from ...derived.explain import Explanation, explain
 from ...format.archive import ARCHIVE
 from ...game import zfsarchives
-from ._files import SOD_SUFFIXES, expand_inputs, missing_reason
+from ._inputs import SOD_SUFFIXES, expand_inputs, missing_reason
 from ...base.words import count
 
 HELP = "show a SOD file (or a .zfs archive) field by field: offset, raw bytes, field path and decoded value"
