@@ -6,7 +6,7 @@ from __future__ import annotations
 from hypothesis import given
 from hypothesis import strategies as st
 
-from sodschema.semantics.names import NAME_LIMIT, fit_name, unique_names
+from sodschema.semantics.nodenames import NAME_LIMIT, fit_name, unique_names
 
 
 def test_repeats_take_numbered_suffixes_and_the_first_holder_keeps_its_name():
