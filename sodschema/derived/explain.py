@@ -98,7 +98,7 @@ def explain(data: bytes | bytearray | memoryview, *, schema: Record = SOD) -> Ex
     if not isinstance(data, (bytes, bytearray, memoryview)):
         raise TypeError(f"explain() takes bytes, not {type(data).__name__}")
     data = bytes(data)
-    walker = _Walker(data)
+    walker = _SpanReader(data)
     sod: Sod | None = None
     failure: Exception | None = None
     try:
@@ -124,7 +124,7 @@ def explain(data: bytes | bytearray | memoryview, *, schema: Record = SOD) -> Ex
     return Explanation(data, walker.spans, error, None)
 
 
-class _Walker(Walker):
+class _SpanReader(Walker):
     """Parses by walking the schema, recording a span for every leaf it reads."""
 
     name = "explain"
@@ -255,17 +255,17 @@ def _dotted(path: str) -> str:
     return path.replace(" -> ", ".")
 
 
-_Walker.rules.update({
-    Renamed: _Walker.renamed,
-    Struct: _Walker.struct,
-    Record: _Walker.record,
-    Items: _Walker.items,
-    Guard: _Walker.guard,
+_SpanReader.rules.update({
+    Renamed: _SpanReader.renamed,
+    Struct: _SpanReader.struct,
+    Record: _SpanReader.record,
+    Items: _SpanReader.items,
+    Guard: _SpanReader.guard,
     ByVersion: lambda w, con, context, path: w.walk(con.chosen(context), context, path),
-    Switch: _Walker.switch,
-    BulkArray: _Walker.bulk_array,
-    At: _Walker.at,
-    Directory: _Walker.directory,
+    Switch: _SpanReader.switch,
+    BulkArray: _SpanReader.bulk_array,
+    At: _SpanReader.at,
+    Directory: _SpanReader.directory,
     # not leaves, but one field each here, parsed by the block itself (every leaf is one too)
-    **{cls: _Walker.leaf for cls in (Count, IntEnumField, Ciphered, Placed)},
+    **{cls: _SpanReader.leaf for cls in (Count, IntEnumField, Ciphered, Placed)},
 })

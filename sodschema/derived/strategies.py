@@ -188,7 +188,7 @@ def from_schema(
 
     @st.composite
     def values(draw):
-        walk = _Walk(draw, plausible, sizes, draw(versions))
+        walk = _Drawer(draw, plausible, sizes, draw(versions))
         root = root_context()
         return walk.value(schema, root, _NO_HINT, None, "")
 
@@ -255,7 +255,7 @@ def seeded_examples(strategy: st.SearchStrategy[T], n: int, seed: int | str, *,
 # the walk: one rule per construct class
 
 
-class _Walk(Walker):
+class _Drawer(Walker):
     """Draws a value of the schema: a rule per block, ``rule(walk, con, ctx, hint, only, name)``."""
 
     name = "strategies"
@@ -293,7 +293,7 @@ class _Walk(Walker):
         return self.draw(_s(st.integers, low, high))
 
 
-def _hinted(walk: _Walk, con: Hinted, ctx, hint, only, name):
+def _hinted(walk: _Drawer, con: Hinted, ctx, hint, only, name):
     # the outer (field-level) hint refines the inner (type-level) one
     return walk.value(con.subcon, ctx, _merged(con.hint, hint), only, name)
 
@@ -372,7 +372,7 @@ def _indexed_by_items(con: Items) -> tuple[str, ...]:
 
 
 @st.composite
-def _item(draw: Callable, walk: _Walk, con: Construct, ctx: Container, name: str | None) -> Any:
+def _item(draw: Callable, walk: _Drawer, con: Construct, ctx: Container, name: str | None) -> Any:
     """One item of a counted list, drawn as a strategy of its own so that its draws form one
     span: the shrinker can then drop a whole item (lowering the count and deleting the
     item's span together) instead of misaligning every draw after it."""
@@ -653,7 +653,7 @@ def _nothing(walk, con, ctx, hint, only, name):
     return None  # a count: build derives it
 
 
-_Walk.rules.update({
+_Drawer.rules.update({
     Hinted: _hinted,
     Renamed: _renamed,
     Record: _record,

@@ -116,7 +116,7 @@ MAX_VALUES = 3
 """Values shown for one kind of loss."""
 
 
-class _Walk(Walker):
+class _Conversion(Walker):
     """One conversion: the two versions, the lossy switch and the losses found so far.
 
     A rule per block, ``rule(walk, con, obj, src, dst, path)``: ``obj`` (a value of ``con`` in
@@ -524,21 +524,21 @@ class _Walk(Walker):
             self.lost(here, _show(value), f"version {self.target} has no such field; it exists in {where}")
 
 
-_Walk.rules.update({
-    Record: _Walk.shaped,
+_Conversion.rules.update({
+    Record: _Conversion.shaped,
     Guard: lambda walk, con, obj, src, dst, path: None if obj is None else walk.value(con.subcon, obj, src, dst, path),
-    ByVersion: _Walk.by_version,
-    IntEnumField: _Walk.enum,
-    Items: _Walk.items,
+    ByVersion: _Conversion.by_version,
+    IntEnumField: _Conversion.enum,
+    Items: _Conversion.items,
 })
 
-_SHAPES: dict[type, Any] = {Sod: _Walk.sod, Mesh: _Walk.mesh}
+_SHAPES: dict[type, Any] = {Sod: _Conversion.sod, Mesh: _Conversion.mesh}
 """The records whose shape changes between layouts, each with its hook (nodes are reshaped by
 the file's hook, which knows the mesh list and the tree)."""
 
 _RESHAPES: dict[tuple[str, str], Any] = {
-    ("MATRIX44", "MATRIX34"): _Walk.to_matrix34,
-    ("MATRIX34", "MATRIX44"): _Walk.to_matrix44,
+    ("MATRIX44", "MATRIX34"): _Conversion.to_matrix34,
+    ("MATRIX34", "MATRIX44"): _Conversion.to_matrix44,
 }
 """How a value of one alternative of a ``ByVersion`` field becomes another's, by array type."""
 
@@ -693,7 +693,7 @@ def convert_version(sod: Sod, version: str, *, lossy: bool = False) -> tuple[Sod
         raise SodError(f"version {row.name} cannot be written: {row.note}")
     if sod.version not in version_table.SUPPORTED:
         raise SodError(f"the model's version {sod.version!r} is not a supported version", path="version")
-    walk = _Walk(sod.version, row.name)
+    walk = _Conversion(sod.version, row.name)
     try:
         converted = walk.shaped(SOD, sod, None, None, "")
     except (AttributeError, KeyError, TypeError, ValueError) as exc:  # not a well-formed model
