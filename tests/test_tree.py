@@ -58,3 +58,20 @@ def test_deep_chains_do_not_recurse():
 def test_sod_tree_uses_the_nodes():
     sod = sodschema.Sod(nodes=[Node(name="root"), Node(name="x", parent="root")])
     assert [t.name for t in sod.tree()[0].children] == ["x"]
+
+
+def test_the_tree_imports_no_model_even_for_its_types():
+    """format/model.py -> schema.py -> tree.py: the tree reads a node's name and parent name
+    through a protocol, so no import (not one under TYPE_CHECKING) goes back to the model."""
+    import ast
+    import inspect
+
+    from sodschema.format import tree
+
+    imported = set()
+    for node in ast.walk(ast.parse(inspect.getsource(tree))):
+        if isinstance(node, ast.ImportFrom):
+            imported.add(node.module or "")
+        elif isinstance(node, ast.Import):
+            imported.update(alias.name for alias in node.names)
+    assert not {m for m in imported if m.split(".")[-1] in ("model", "schema", "records")}, imported

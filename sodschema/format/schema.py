@@ -486,7 +486,7 @@ class Sod(Model):
             schema.resolve(self, REFERENCE_VERSION)  # the version's own default
         schema.fit(self, self.version if isinstance(self.version, str) else REFERENCE_VERSION)
 
-    def tree(self) -> list[TreeNode]:
+    def tree(self) -> list[TreeNode[Node]]:
         """The node hierarchy: see :func:`sodschema.format.tree.node_tree`."""
         return node_tree(self.nodes)
 

@@ -15,23 +15,34 @@ cycle is cut, and the node becomes a root with ``cycle`` set.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Iterator, Sequence
+from typing import Generic, Iterator, Protocol, Sequence, TypeVar
 
-if TYPE_CHECKING:  # any objects with a name and a parent name do; the model's nodes are those
-    from .model import Node
+__all__ = ["Linked", "TreeNode", "node_tree"]
 
-__all__ = ["TreeNode", "node_tree"]
+
+class Linked(Protocol):
+    """What the tree reads of a node: its name and its parent's name (``""`` for none). The
+    model's ``Node`` is one; the tree needs nothing else of it, so it does not import it."""
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def parent(self) -> str: ...
+
+
+N = TypeVar("N", bound=Linked)
 
 
 @dataclass(eq=False)
-class TreeNode:
+class TreeNode(Generic[N]):
     """One node in the tree view: the node, its place in the file, its parent and children."""
 
-    node: Node
+    node: N
     index: int
     """Position of the node in ``Sod.nodes`` (its order in the file)."""
-    parent: TreeNode | None = None
-    children: list[TreeNode] = field(default_factory=list)
+    parent: TreeNode[N] | None = None
+    children: list[TreeNode[N]] = field(default_factory=list)
     orphan: bool = False
     """The node names a parent that no node in the file has."""
     cycle: bool = False
@@ -41,9 +52,9 @@ class TreeNode:
     def name(self) -> str:
         return self.node.name
 
-    def walk(self) -> Iterator[tuple[int, TreeNode]]:
+    def walk(self) -> Iterator[tuple[int, TreeNode[N]]]:
         """This node and all below it, depth first in file order, as ``(depth, tree_node)``."""
-        stack: list[tuple[int, TreeNode]] = [(0, self)]
+        stack: list[tuple[int, TreeNode[N]]] = [(0, self)]
         while stack:
             depth, current = stack.pop()
             yield depth, current
@@ -53,7 +64,7 @@ class TreeNode:
         return f"TreeNode({self.index}: {self.node.name!r}, {len(self.children)} children)"
 
 
-def node_tree(nodes: Sequence[Node]) -> list[TreeNode]:
+def node_tree(nodes: Sequence[N]) -> list[TreeNode[N]]:
     """The roots of the hierarchy of ``nodes``, in file order; each holds its children.
 
     Runs in time linear in the number of nodes whatever the file holds.
@@ -91,7 +102,7 @@ def node_tree(nodes: Sequence[Node]) -> list[TreeNode]:
         for j in walk:
             state[j] = 2
 
-    roots: list[TreeNode] = []
+    roots: list[TreeNode[N]] = []
     for i, item in enumerate(items):
         p = parent_of[i]
         if p is None:
