@@ -546,6 +546,8 @@ class Count(Rebuild):
     >>> names = Struct("count" / Count(Int16ul, "names"), "names" / Items(this.count, Identifier()))
     >>> names.build({"names": ["a", "bc"]}).hex()                  # the count is written for you
     '020001006102006263'
+    >>> Count(Int16ul, "names").largest
+    65535
     """
 
     parts = ("subcon",)
@@ -554,6 +556,11 @@ class Count(Rebuild):
     def __init__(self, subcon, of: str) -> None:
         super().__init__(subcon, LenOf(of))
         self.of = of
+
+    @property
+    def largest(self) -> int:
+        """The largest count the count's integer holds (65,535 for a UINT16)."""
+        return (1 << (8 * self.subcon.sizeof())) - 1
 
     def _value(self, context, path):
         try:

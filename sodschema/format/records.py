@@ -340,6 +340,17 @@ class Record(Adapter):
             shape = self._shapes[key] = np.shape(self.default(f, version))
         return shape
 
+    def has_in(self, name: str, version: str) -> bool:
+        """Whether records of ``version`` have the field ``name``: no version condition of its
+        guards leaves it out (any other condition, a node type, is for the record's values).
+
+        >>> from sodschema.format.schema import MESH
+        >>> MESH.has_in("polygons", "1.2"), MESH.has_in("polygons", "1.8")
+        (True, False)
+        """
+        return all(version in g.condition.names for g in self.field_of[name].guards
+                   if isinstance(g.condition, VersionSet))
+
     def fit(self, record: Any, version: str, parent: Any = None) -> None:
         """Fit ``record`` and every record it holds to ``version``: a field the version has that
         holds ``None`` gets its declared default, a field it lacks that holds its default

@@ -59,6 +59,7 @@ from .tree import TreeNode, node_tree
 from .versions import MAGICS, REFERENCE_VERSION, only, since, until, version_named
 
 __all__ = [
+    "MAX_COUNT",
     "NodeType",
     "LightingModel",
     "CullType",
@@ -189,6 +190,11 @@ def magic_of(version: str) -> str:
 def count(of: str, type=Int16ul) -> Count:
     """A count field rebuilt from the length of the field it counts."""
     return Count(type, of)
+
+
+MAX_COUNT = count("items").largest
+"""The most items a count of the format holds: its UINT16 gives 65,535 nodes, vertices,
+faces, materials at most."""
 
 
 OLD_LIGHTING_MODEL = StoredAs(until("1.4"), 1, "probable (14.4): the same materials in older files have a "
@@ -506,7 +512,7 @@ SOD = Record(Sod, Struct(
     "meshes" / Guard(OLDEST, Hinted(Items(this.mesh_count, MESH), default=()), "where meshes belong to their nodes")
     * "meshes, each named by the nodes that show it",
     "node_count" / count("nodes") * "number of nodes",
-    "nodes" / Hinted(Items(this.node_count, NODE), size="nodes", items=(1, 0xFFFF), default=())
+    "nodes" / Hinted(Items(this.node_count, NODE), size="nodes", items=(1, MAX_COUNT), default=())
     * "nodes, parents before children in a depth-first walk from the root",
     "animation_channel_count" / Guard(since("1.4"), count("animation_channels"), "before 1.4")
     * "number of animation channels",

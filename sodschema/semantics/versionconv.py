@@ -750,7 +750,7 @@ def _most(record: Record, counted: str) -> int:
     for sc in record.subcon.subcons:
         con = unwrap(sc)[0]
         if isinstance(con, Count) and con.of == counted:
-            return (1 << (8 * con.subcon.sizeof())) - 1
+            return con.largest
     raise TypeError(f"no count of {counted}")
 
 

@@ -4,8 +4,6 @@ the bump textures of a file without the contract added where that version has a 
 
 from __future__ import annotations
 
-from typing import Any
-
 from ...format.model import Sod, Texture
 from ...format.versions import supported
 from ..document import GltfImportError
@@ -37,26 +35,8 @@ def read(st: ImportState) -> GltfImport:
 
 def fill_by_version(sod: Sod) -> None:
     """Give every field the model's version has and the extras left out its default, and
-    clear the fields the version does not have (the schema's version conditions decide)."""
-    from ...format.schema import ANIMATION_REFERENCE, LIGHTING_MATERIAL, MESH, SOD
-    from ...semantics.versionconv import default_for
-    from ...format.versions import VersionSet
+    clear the defaults of the fields it does not have: the record layer's fitting
+    (:meth:`sodschema.format.records.Record.fit`), whose guards decide."""
+    from ...format.schema import SOD
 
-    def fill(record: Any, obj: Any) -> None:
-        for name in record.fields:
-            guard = record.field_of[name].guard
-            if guard is None or not isinstance(guard.condition, VersionSet):
-                continue
-            if sod.version in guard.condition.names:
-                if getattr(obj, name) is None:
-                    setattr(obj, name, default_for(guard, name))
-            else:
-                setattr(obj, name, None)
-
-    fill(SOD, sod)
-    for lm in sod.lighting_materials:
-        fill(LIGHTING_MATERIAL, lm)
-    for mesh in [n.mesh for n in sod.nodes if n.mesh is not None] + list(sod.meshes or []):
-        fill(MESH, mesh)
-    for ref in sod.animation_references or []:
-        fill(ANIMATION_REFERENCE, ref)
+    SOD.fit(sod, sod.version)

@@ -8,12 +8,13 @@ from __future__ import annotations
 from typing import Any
 
 from ...format.model import Node, NodeType
+from ...format.schema import MESH
 from ...format.versions import REFERENCE_VERSION, supported
 from ..contract import CONTRACT_VERSION, ROLE_TYPES, Key
 from ..document import fail
 from .names import node_name
 from .state import ImportState, NodeOut
-from .readers import LIMIT, extras_of, hint_text, hint_u16, sod_name, undo_suffix, version_has
+from .readers import LIMIT, extras_of, hint_text, hint_u16, sod_name, undo_suffix
 
 
 def read(st: ImportState) -> None:
@@ -77,8 +78,8 @@ def read_contract(st: ImportState) -> None:
     st.hints = hints
     source_version = hints.get(Key.VERSION)
     st.source_version = source_version if source_version in supported() else REFERENCE_VERSION
-    st.oldest = version_has("name", st.source_version)
-    st.polygon_layout = version_has("polygons", st.source_version)
+    st.oldest = MESH.has_in("name", st.source_version)
+    st.polygon_layout = MESH.has_in("polygons", st.source_version)
     listed = hints.get(Key.LIGHTING_MATERIALS)
     st.listed_lighting = {e["name"] for e in listed if isinstance(e, dict) and isinstance(e.get("name"), str)} \
         if isinstance(listed, list) else set()

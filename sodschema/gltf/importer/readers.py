@@ -10,10 +10,12 @@ import numpy as np
 
 from anyascii import anyascii
 
+from ...format.schema import MAX_COUNT
 from ..document import FLOAT32_MAX, fail, finite
 
-LIMIT = 0xFFFF
-"""Most vertices, texture coordinates, faces per group and nodes a SOD file can count."""
+LIMIT = MAX_COUNT
+"""Most vertices, texture coordinates, faces per group and nodes a SOD file can count (the
+format layer's ``MAX_COUNT``; also the most bytes of an IDENTIFIER and the largest UINT16)."""
 SUFFIX = re.compile(r"^(.*)\.\d{3,}$")
 """A tool's ``.NNN`` suffix on a name it made unique (Blender)."""
 ZERO3, ONE3, UNIT_Q = np.zeros(3), np.ones(3), np.array([0.0, 0.0, 0.0, 1.0])
@@ -126,12 +128,3 @@ def stem(name: str) -> str:
     base = re.split(r"[\\/]", name)[-1]
     head, dot, ext = base.rpartition(".")
     return head if dot and head and len(ext) <= 4 else base
-
-
-def version_has(name: str, version: str) -> bool:
-    """Whether the meshes of files of ``version`` hold the field ``name`` (the schema's guard)."""
-    from ...format.schema import MESH
-    from ...format.versions import VersionSet
-
-    guard = MESH.field_of[name].guard
-    return guard is None or not isinstance(guard.condition, VersionSet) or version in guard.condition.names

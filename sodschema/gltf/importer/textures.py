@@ -15,10 +15,11 @@ import numpy as np
 from ...base import words
 from ...base.paths import PathLike
 from ...base.outputs import atomic_write, path_inside, safe_name
+from ...format.schema import MESH
 from ..document import GltfImportError, fail
 from .names import specific
 from .state import GltfImport, ImportState
-from .readers import stem, version_has
+from .readers import stem
 
 WEBP = "EXT_texture_webp"
 MIP_LEVELS = 4
@@ -32,7 +33,7 @@ def read(st: ImportState) -> None:
     """The bytes of every image named (normal textures only where the version made has a bump
     entry), and a note for each picture larger than the stock ones."""
     r = st.doc
-    bumps = version_has("textures", st.asked_version or st.source_version)
+    bumps = MESH.has_in("textures", st.asked_version or st.source_version)
     for source, name in st.image_names.items():
         if source not in st.colour_images and not bumps:
             continue
