@@ -7,8 +7,8 @@ import pytest
 
 import sodschema
 from sodschema import Mesh, Node, NodeType, Sod, VertexLightingGroup
-from sodschema.semantics.scene import (drops_nothing, game_view, is_overlay, lod_levels, most_detailed, node_mesh,
-                                       triangle_count)
+from sodschema.semantics.scene import (channel_targets, drops_nothing, game_view, is_overlay, lod_levels,
+                                       most_detailed, node_mesh, overlay_meshes, triangle_count)
 
 from conftest import corpus_files, need
 
@@ -61,6 +61,28 @@ def test_overlay_is_a_mesh_below_damage():
     by_name = {t.node.name: t for root in roots for _, t in root.walk()}
     assert is_overlay(by_name["Borgbig"]) and is_overlay(by_name["Borgbigglow"])
     assert not is_overlay(by_name["ship_1"]) and not is_overlay(by_name["borg"])
+
+
+def test_the_overlays_are_one_list_the_view_leaves_out():
+    sod = _ship()
+    overlays = overlay_meshes(sod)
+    assert [sod.nodes[i].name for i in overlays] == ["Borgbig", "Borgbigglow"]
+    roots = sod.tree()
+    assert overlays == sorted(t.index for root in roots for _, t in root.walk() if is_overlay(t))
+    assert not set(overlays) & set(game_view(sod, lod="all")) and set(overlays) <= set(game_view(sod, overlays=True))
+
+
+def test_a_channel_animates_the_first_node_of_its_name():
+    from sodschema import AnimationChannel, ChannelType
+
+    sod = _ship()
+    sod.nodes.append(Node(name="hp01", parent="root"))  # a second hp01: the first is animated
+    sod.animation_channels = [AnimationChannel(node=name, channel_type=ChannelType.MATRIX)
+                              for name in ("hp01", "nowhere", "lod2")]
+    first = [n.name for n in sod.nodes].index("hp01")
+    assert channel_targets(sod) == [first, None, [n.name for n in sod.nodes].index("lod2")]
+    sod.animation_channels = None
+    assert channel_targets(sod) == []
 
 
 def test_a_lod_control_node_keeps_its_child_with_most_triangles():

@@ -84,7 +84,7 @@ from .contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIBUTE, 
 from ..format.tree import TreeNode
 from ..format.model import ChannelType, CullType, LightingMaterial, LightingModel, Mesh, Sod
 from ..base.outputs import atomic_write, path_inside, safe_name
-from ..semantics.scene import (LodChoice, Role, diffuse_texture, game_view, group_triangles, lighting_model,  # noqa: F401
+from ..semantics.scene import (LodChoice, Role, channel_targets, diffuse_texture, game_view, group_triangles, lighting_model,  # noqa: F401
                     drops_nothing, matrix34, mesh_groups, node_mesh, node_role)  # (Role: documented)
 from ..game.texturefiles import TextureFolder
 from ..base.words import count
@@ -265,12 +265,9 @@ class _Exporter:
                 self.exact[i] = False
         # an animated node's TRS is what tools rewrite (Blender writes the first key there): its
         # matrix always travels as a hint, which the import also takes beside that first key;
-        first_of: dict[str, int] = {}
-        for i, node in enumerate(self.sod.nodes):
-            first_of.setdefault(node.name, i)
-        for channel in self.sod.animation_channels or []:
-            if len(channel.keys) and channel.node in first_of:
-                self.exact[first_of[channel.node]] = False
+        for channel, target in zip(self.sod.animation_channels or [], channel_targets(self.sod)):
+            if len(channel.keys) and target is not None:
+                self.exact[target] = False
         # a mesh node's too: tools move a mesh's dequantisation into its node (glTF-Transform's
         # quantize), and the import tells that from an edit by the hint
         for i, node in enumerate(self.sod.nodes):
@@ -521,11 +518,9 @@ class _Exporter:
 
     def animations(self) -> list[dict[str, Any]]:
         """The glTF animations; returns every channel's entry for the root's hints."""
-        first_of: dict[str, int] = {}
-        for i, node in enumerate(self.sod.nodes):
-            first_of.setdefault(node.name, i)
         empty = 0
         entries: list[dict[str, Any]] = []
+        targets_of = channel_targets(self.sod)
         for c, channel in enumerate(self.sod.animation_channels or []):
             keys = np.asarray(channel.keys, dtype=np.float64)
             exact = np.asarray(channel.keys)
@@ -537,7 +532,7 @@ class _Exporter:
             if len(keys) == 0:
                 empty += 1
                 continue
-            target = first_of.get(channel.node)
+            target = targets_of[c]
             if target is None:
                 self.notes.append(f"{where}: no node of that name: skipped")
                 entry["keys"] = self.blob.view(exact.tobytes())

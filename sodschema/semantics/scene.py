@@ -38,6 +38,9 @@ __all__ = [
     "mesh_groups",
     "most_detailed",
     "game_view",
+    "overlay_meshes",
+    "channel_targets",
+    "DAMAGE",
     "lod_levels",
     "is_overlay",
     "LodChoice",
@@ -112,7 +115,7 @@ def _marked_by_ancestor(above: TreeNode | None) -> str:
         if name == "hardpoints":
             mark = Role.HARDPOINT
             break
-        if name == "damage":
+        if name == DAMAGE:
             mark = Role.DAMAGE_POINT
             break
         above = above.parent
@@ -261,6 +264,14 @@ def _chosen_level(sod: Sod, current: TreeNode, lod: LodChoice, memo: dict[int, i
     return most[2] if most[0] > 0 else None
 
 
+DAMAGE = "damage"
+"""The name (without case) of the node whose meshes are overlays and whose nulls are damage points."""
+
+
+def _is_damage(node: Node) -> bool:
+    return node.name.lower() == DAMAGE
+
+
 def is_overlay(tree_node: TreeNode) -> bool:
     """A mesh below a node named ``damage``: Borg-assimilation plating and damage meshes, which
     the game shows only when a ship is assimilated or hit, not in its normal view."""
@@ -268,10 +279,49 @@ def is_overlay(tree_node: TreeNode) -> bool:
         return False
     above = tree_node.parent
     while above is not None:
-        if above.node.name.lower() == "damage":
+        if _is_damage(above.node):
             return True
         above = above.parent
     return False
+
+
+def overlay_meshes(sod: Sod, tree: list[TreeNode] | None = None) -> list[int]:
+    """Indexes of the overlay meshes of ``sod`` (:func:`is_overlay`: every mesh below a node
+    named ``damage``), in file order, from one walk down the tree (``sod.tree()`` where
+    ``tree`` is not given).
+
+    >>> from sodschema.format.model import Node, NodeType, Sod
+    >>> sod = Sod(version="1.8", nodes=[Node(name="ship"), Node(name="damage", parent="ship"),
+    ...       Node(name="plating", parent="damage", node_type=NodeType.MESH)])
+    >>> overlay_meshes(sod)
+    [2]
+    """
+    found: list[int] = []
+    stack = [(root, False) for root in reversed(sod.tree() if tree is None else tree)]
+    while stack:  # top-down, carrying "below a damage node" (a chain may be 65,535 deep)
+        current, below_damage = stack.pop()
+        if below_damage and current.node.node_type == NodeType.MESH:
+            found.append(current.index)
+        below_damage = below_damage or _is_damage(current.node)
+        stack.extend((c, below_damage) for c in reversed(current.children))
+    return sorted(found)
+
+
+def channel_targets(sod: Sod) -> list[int | None]:
+    """The node each animation channel of ``sod`` animates, by index in ``sod.nodes``: the
+    first node of the channel's node name, or None where no node has that name.
+
+    >>> from sodschema.format.model import AnimationChannel, ChannelType, Node, Sod
+    >>> sod = Sod(version="1.8", nodes=[Node(name="a"), Node(name="b"), Node(name="b")],
+    ...           animation_channels=[AnimationChannel(node="b", channel_type=ChannelType.MATRIX),
+    ...                               AnimationChannel(node="c", channel_type=ChannelType.MATRIX)])
+    >>> channel_targets(sod)
+    [1, None]
+    """
+    first_of: dict[str, int] = {}
+    for i, node in enumerate(sod.nodes):
+        first_of.setdefault(node.name, i)
+    return [first_of.get(channel.node) for channel in sod.animation_channels or []]
 
 
 def game_view(sod: Sod, *, lod: LodChoice = "best", overlays: bool = False,
@@ -289,20 +339,21 @@ def game_view(sod: Sod, *, lod: LodChoice = "best", overlays: bool = False,
     """
     memo: dict[int, int] = {}
     kept: list[int] = []
-    stack = [(root, False) for root in reversed(sod.tree() if tree is None else tree)]
-    while stack:  # top-down, carrying "below a damage node" (a chain may be 65,535 deep)
-        current, below_damage = stack.pop()
-        if below_damage and not overlays and current.node.node_type == NodeType.MESH:
-            continue
+    roots = sod.tree() if tree is None else tree
+    hidden = set() if overlays else set(overlay_meshes(sod, roots))
+    stack = list(reversed(roots))
+    while stack:
+        current = stack.pop()
+        if current.index in hidden:
+            continue  # with all that hangs below it
         kept.append(current.index)
-        below_damage = below_damage or current.node.name.lower() == "damage"
         chosen = _chosen_level(sod, current, lod, memo)
         children = current.children
         if chosen is not None:
             control = current.node.node_type == NodeType.LOD_CONTROL
             children = [c for c in children if c is chosen
                         or not (control or c.node.node_type == NodeType.NULL and _LOD.fullmatch(c.node.name))]
-        stack.extend((c, below_damage) for c in reversed(children))
+        stack.extend(reversed(children))
     return sorted(kept)
 
 
