@@ -19,22 +19,8 @@ from typing import Any
 
 from construct import Bytes, Construct, Container, FormatField, GreedyBytes, Struct, Switch
 
-from ..format.blocks import (
-    ArraySpec,
-    BulkArray,
-    ByVersion,
-    Count,
-    Float32,
-    Guard,
-    Identifier,
-    IntEnumField,
-    Items,
-    Magic,
-    Unknown,
-    VersionField,
-)
-from ..format.archiveblocks import At, Ciphered, Directory, FixedText, Placed
-from ..format.records import Record
+from ..format import kinds
+from ..format.blocks import ArraySpec
 from ..format.schema import SOD
 from ..format.archive import ARCHIVE
 from ..format import versions as version_table
@@ -86,7 +72,7 @@ class Field(SchemaField):
 class RecordType:
     """A record of the format (a ``Record`` adapter): its name, description and fields."""
 
-    con: Record
+    con: kinds.Record
     name: str
     """``LIGHTING_MATERIAL``: the dataclass name in the format's upper-case words."""
     doc: str
@@ -98,7 +84,7 @@ class RecordType:
 
     def enum_of(self, name: str) -> type[enum.IntEnum] | None:
         for f in self.fields:
-            if f.name == name and isinstance(f.con, IntEnumField):
+            if f.name == name and isinstance(f.con, kinds.IntEnumField):
                 return f.con.enum_type
         return None
 
@@ -107,17 +93,17 @@ def _upper_words(name: str) -> str:
     return re.sub(r"(?<=[a-z0-9])(?=[A-Z])", "_", name).upper()
 
 
-def field_records(f: Field) -> list[Record]:
+def field_records(f: Field) -> list[kinds.Record]:
     """The records a field holds (a counted list of them, one record, a case of a switch)."""
     return list(dict.fromkeys(records_in(f.con)))
 
 
-def layout(root: Record = SOD) -> list[RecordType]:
+def layout(root: kinds.Record = SOD) -> list[RecordType]:
     """Every record reachable from ``root``, depth first in the order of the bytes."""
     seen: dict[int, RecordType] = {}
     order: list[RecordType] = []
 
-    def visit(rec: Record) -> None:
+    def visit(rec: kinds.Record) -> None:
         if id(rec) in seen:
             return
         rt = RecordType(rec, _upper_words(rec.cls.__name__), inspect.cleandoc(rec.cls.__doc__ or ""))
@@ -133,7 +119,7 @@ def layout(root: Record = SOD) -> list[RecordType]:
     return order
 
 
-def record_named(records: list[RecordType], rec: Record) -> RecordType:
+def record_named(records: list[RecordType], rec: kinds.Record) -> RecordType:
     return next(r for r in records if r.con is rec)
 
 
@@ -142,7 +128,7 @@ def enumerations(records: list[RecordType]) -> list[type[enum.IntEnum]]:
     found: list[type[enum.IntEnum]] = []
     for rt in records:
         for f in rt.fields:
-            if isinstance(f.con, IntEnumField) and f.con.enum_type not in found:
+            if isinstance(f.con, kinds.IntEnumField) and f.con.enum_type not in found:
                 found.append(f.con.enum_type)
     return found
 
@@ -169,7 +155,7 @@ def blocks_in(records: list[RecordType]) -> list[Any]:
     found: dict[int, Any] = {}
 
     def visit(con: Any) -> None:
-        if id(con) in found or isinstance(con, Record):
+        if id(con) in found or isinstance(con, kinds.Record):
             return
         found[id(con)] = con
         for child in block_of(con).children(con):
@@ -183,12 +169,12 @@ def blocks_in(records: list[RecordType]) -> list[Any]:
 
 def array_specs(records: list[RecordType]) -> list[ArraySpec]:
     """The bulk element types the schema uses, in the order of first use."""
-    return list(dict.fromkeys(con.spec for con in blocks_in(records) if isinstance(con, BulkArray)))
+    return list(dict.fromkeys(con.spec for con in blocks_in(records) if isinstance(con, kinds.BulkArray)))
 
 
-def identifier_of(records: list[RecordType]) -> Identifier:
+def identifier_of(records: list[RecordType]) -> kinds.Identifier:
     """The IDENTIFIER block the records use: where its facts (length field, encoding) are read."""
-    return next(con for con in blocks_in(records) if isinstance(con, Identifier))
+    return next(con for con in blocks_in(records) if isinstance(con, kinds.Identifier))
 
 
 # --------------------------------------------------------------------------------------------
@@ -210,7 +196,7 @@ def condition_text(f: Field) -> str:
     return "; ".join(parts)
 
 
-def _per_version(con: ByVersion, text: Any) -> str:
+def _per_version(con: kinds.ByVersion, text: Any) -> str:
     """A ``ByVersion``'s alternatives, each with its versions: ``UINT16 in 1.4 to 1.93; UINT32 in 1.94``."""
     return "; ".join(f"{text(alt)} in {versions.describe()}" for versions, alt in con.by_versions())
 
@@ -219,7 +205,7 @@ class _TypeText(Walker):
     """The type of a field in the format's words: a rule per block, ``rule(con, record, link)``."""
 
     name = "docs type"
-    through = Walker.through | {Guard, Count, Placed}  # a field's type, whatever its condition
+    through = Walker.through | {kinds.Guard, kinds.Count, kinds.Placed}  # a field's type, whatever its condition
 
     @classmethod
     def kind_rule(cls, block: Block) -> Any:
@@ -245,36 +231,36 @@ def _switch_type(con: Switch, record, link) -> str:
     for value, case in con.cases.items():
         label = f"{key} == {value}" + (f" ({enum_type(value).name})" if enum_type else "")
         cases.append(f"{type_text(case, record, link=link)} if {label}")
-    if isinstance(con.default, Unknown):
+    if isinstance(con.default, kinds.Unknown):
         cases.append("other values: not defined")
     return "; ".join(cases)
 
 
-def _bulk_type(con: BulkArray, record, link) -> str:
+def _bulk_type(con: kinds.BulkArray, record, link) -> str:
     if con.count is None:
         return con.spec.name
     return f"{con.spec.name} × {expr_text(con.count, record)}"
 
 
 _TypeText.rules.update({
-    ByVersion: lambda con, record, link: _per_version(con, lambda alt: type_text(alt, record, link=link)),
+    kinds.ByVersion: lambda con, record, link: _per_version(con, lambda alt: type_text(alt, record, link=link)),
     FormatField: lambda con, record, link: _FORMATS.get(con.fmtstr, con.fmtstr),
-    Float32: lambda con, record, link: "FLOAT",
-    VersionField: lambda con, record, link: "FLOAT",
-    Magic: lambda con, record, link: f"CHAR[{con.length}]",
-    IntEnumField: lambda con, record, link: f"{type_text(con.subcon)} ({link(con.enum_type.__name__)})",
+    kinds.Float32: lambda con, record, link: "FLOAT",
+    kinds.VersionField: lambda con, record, link: "FLOAT",
+    kinds.Magic: lambda con, record, link: f"CHAR[{con.length}]",
+    kinds.IntEnumField: lambda con, record, link: f"{type_text(con.subcon)} ({link(con.enum_type.__name__)})",
     Bytes: lambda con, record, link: f"UINT8[{expr_text(con.length, record)}]",
     type(GreedyBytes): lambda con, record, link: "UINT8[...] to the end of the file",
-    BulkArray: _bulk_type,
-    Record: lambda con, record, link: link(_upper_words(con.cls.__name__)),
-    Items: lambda con, record, link: f"{type_text(con.subcon, record, link=link)} × {expr_text(con.count, record)}",
+    kinds.BulkArray: _bulk_type,
+    kinds.Record: lambda con, record, link: link(_upper_words(con.cls.__name__)),
+    kinds.Items: lambda con, record, link: f"{type_text(con.subcon, record, link=link)} × {expr_text(con.count, record)}",
     Switch: _switch_type,
-    Unknown: lambda con, record, link: "undefined",
+    kinds.Unknown: lambda con, record, link: "undefined",
     Struct: lambda con, record, link: "a struct",
-    Ciphered: lambda con, record, link: f"{type_text(con.subcon, record, link=link)}, ciphered with "
+    kinds.Ciphered: lambda con, record, link: f"{type_text(con.subcon, record, link=link)}, ciphered with "
                                         f"{expr_text(con.key, record)}",
-    At: lambda con, record, link: f"{type_text(con.subcon, record, link=link)} at offset {expr_text(con.offset, record)}",
-    Directory: lambda con, record, link: (f"{type_text(con.item, record, link=link)} × {expr_text(con.count, record)}"
+    kinds.At: lambda con, record, link: f"{type_text(con.subcon, record, link=link)} at offset {expr_text(con.offset, record)}",
+    kinds.Directory: lambda con, record, link: (f"{type_text(con.item, record, link=link)} × {expr_text(con.count, record)}"
                                           f", in blocks from offset {expr_text(con.first, record)}"),
 })
 
@@ -283,7 +269,7 @@ class _FixedSize(Walker):
     """The size of a block when it does not depend on the data: ``rule(con, version)``."""
 
     name = "docs size"
-    through = Walker.through | {Count, Ciphered, Placed}  # a cipher keeps the size
+    through = Walker.through | {kinds.Count, kinds.Ciphered, kinds.Placed}  # a cipher keeps the size
 
     @classmethod
     def kind_rule(cls, block: Block) -> Any:
@@ -304,13 +290,13 @@ def fixed_size(con: Construct, version: str | None = None) -> int | None:
     return rule(con, version)
 
 
-def _guard_size(con: Guard, version: str | None) -> int | None:
+def _guard_size(con: kinds.Guard, version: str | None) -> int | None:
     if isinstance(con.condition, VersionSet) and version is not None:
         return fixed_size(con.subcon, version) if version in con.condition.names else 0
     return None
 
 
-def _by_version_size(con: ByVersion, version: str | None) -> int | None:
+def _by_version_size(con: kinds.ByVersion, version: str | None) -> int | None:
     if version is not None:
         return fixed_size(con.choice(version), version)
     sizes = {fixed_size(alt) for alt in con.alternatives()}
@@ -327,12 +313,12 @@ def _struct_size(con: Struct, version: str | None) -> int | None:
     return total
 
 
-def _items_size(con: Items, version: str | None) -> int | None:
+def _items_size(con: kinds.Items, version: str | None) -> int | None:
     item = fixed_size(con.subcon, version)
     return item * con.count if item is not None and isinstance(con.count, int) else None
 
 
-def _bulk_size(con: BulkArray, version: str | None) -> int | None:
+def _bulk_size(con: kinds.BulkArray, version: str | None) -> int | None:
     if con.count is None:
         return con.spec.item_size
     return con.spec.item_size * con.count if isinstance(con.count, int) else None
@@ -347,23 +333,23 @@ def _varies(con, version: str | None) -> None:
 
 
 _FixedSize.rules.update({
-    Guard: _guard_size,
-    ByVersion: _by_version_size,
-    IntEnumField: _sub_size,
-    Record: _sub_size,
+    kinds.Guard: _guard_size,
+    kinds.ByVersion: _by_version_size,
+    kinds.IntEnumField: _sub_size,
+    kinds.Record: _sub_size,
     Struct: _struct_size,
-    Items: _items_size,
-    BulkArray: _bulk_size,
+    kinds.Items: _items_size,
+    kinds.BulkArray: _bulk_size,
     FormatField: lambda con, version: con.length,
-    Float32: lambda con, version: 4,
-    VersionField: lambda con, version: 4,
-    Magic: lambda con, version: con.length,
+    kinds.Float32: lambda con, version: 4,
+    kinds.VersionField: lambda con, version: 4,
+    kinds.Magic: lambda con, version: con.length,
     Bytes: lambda con, version: con.length if isinstance(con.length, int) else None,
     type(GreedyBytes): _varies,
     Switch: _varies,
-    Unknown: _varies,
-    At: lambda con, version: 0,  # none where it is declared
-    Directory: _varies,
+    kinds.Unknown: _varies,
+    kinds.At: lambda con, version: 0,  # none where it is declared
+    kinds.Directory: _varies,
 })
 
 
@@ -371,7 +357,7 @@ class _SizeText(Walker):
     """The size of a field in words: ``rule(con, record)``; a fixed size as its number."""
 
     name = "docs size text"
-    through = Walker.through | {Guard, Count, Ciphered, Placed}  # a field's size where it is present
+    through = Walker.through | {kinds.Guard, kinds.Count, kinds.Ciphered, kinds.Placed}  # a field's size where it is present
 
     @classmethod
     def kind_rule(cls, block: Block) -> Any:
@@ -394,13 +380,13 @@ def _fixed_text(con, record) -> str:
     return str(size) if size is not None else "varies"
 
 
-def _items_text(con: Items, record) -> str:
+def _items_text(con: kinds.Items, record) -> str:
     item = fixed_size(con.subcon)
     count = expr_text(con.count, record)
     return f"{item} × {count}" if item is not None else f"sum of {count} records"
 
 
-def _bulk_text(con: BulkArray, record) -> str:
+def _bulk_text(con: kinds.BulkArray, record) -> str:
     if con.count is None:
         return _fixed_text(con, record)
     return f"{con.spec.item_size} × {expr_text(con.count, record)}"
@@ -413,7 +399,7 @@ def _bytes_text(con: Bytes, record) -> str:
 def sum_text(con: Construct, record: RecordType | None = None) -> str:
     """The size of a record as a sum: its fixed fields added up, the others in words
     (``_root.name_length + 20``)."""
-    con = con.subcon if isinstance(con, Record) else con
+    con = con.subcon if isinstance(con, kinds.Record) else con
     fixed, words = 0, []
     for f in fields_of(con):
         size = fixed_size(f.con)
@@ -424,14 +410,14 @@ def sum_text(con: Construct, record: RecordType | None = None) -> str:
     return " + ".join([*words, str(fixed)] if fixed or not words else words)
 
 
-def _directory_text(con: Directory, record) -> str:
+def _directory_text(con: kinds.Directory, record) -> str:
     slot_text = f"({sum_text(con.item, record)})"
     return (f"blocks of {fixed_size(con.link)} + {slot_text} × {expr_text(con.per_block, record)} bytes, "
             f"one for each {expr_text(con.per_block, record)} of the {expr_text(con.count, record)} records "
             "(at least one)")
 
 
-def _by_version_text(con: ByVersion, record) -> str:
+def _by_version_text(con: kinds.ByVersion, record) -> str:
     texts = {size_text(alt, record) for alt in con.alternatives()}
     if len(texts) == 1:
         return texts.pop()
@@ -439,17 +425,17 @@ def _by_version_text(con: ByVersion, record) -> str:
 
 
 _SizeText.rules.update({
-    ByVersion: _by_version_text,
-    Identifier: lambda con, record: f"{con.length_field.sizeof()} + length",
+    kinds.ByVersion: _by_version_text,
+    kinds.Identifier: lambda con, record: f"{con.length_field.sizeof()} + length",
     type(GreedyBytes): lambda con, record: "the rest of the file",
-    BulkArray: _bulk_text,
-    Items: _items_text,
+    kinds.BulkArray: _bulk_text,
+    kinds.Items: _items_text,
     Switch: lambda con, record: " or ".join(size_text(case, record) for case in con.cases.values()),
-    At: lambda con, record: f"{size_text(con.subcon, record)}, at {expr_text(con.offset, record)}",
-    Directory: _directory_text,
+    kinds.At: lambda con, record: f"{size_text(con.subcon, record)}, at {expr_text(con.offset, record)}",
+    kinds.Directory: _directory_text,
     Bytes: _bytes_text,
-    **{cls: _fixed_text for cls in (Record, Struct, IntEnumField, FormatField, Float32, VersionField, Magic,
-                                    Unknown)},
+    **{cls: _fixed_text for cls in (kinds.Record, Struct, kinds.IntEnumField, FormatField, kinds.Float32, kinds.VersionField, kinds.Magic,
+                                    kinds.Unknown)},
 })
 
 
@@ -505,7 +491,7 @@ def _version_label(name: str) -> str:
     return name if row.verified else f"{name} (unverified)"
 
 
-def markdown(diagram: str | None = "sod.svg", kaitai: str | None = "sod.ksy", *, schema: Record = SOD) -> str:
+def markdown(diagram: str | None = "sod.svg", kaitai: str | None = "sod.ksy", *, schema: kinds.Record = SOD) -> str:
     """The whole format reference for the reference version, with every other version's differences."""
     records = layout(schema)
     ref = REFERENCE_VERSION
@@ -572,7 +558,7 @@ def markdown(diagram: str | None = "sod.svg", kaitai: str | None = "sod.ksy", *,
         for f in rt.fields:
             off = offsets[f.name]
             desc = f.doc
-            if isinstance(f.con, Count):
+            if isinstance(f.con, kinds.Count):
                 desc += f" (written from the length of `{f.con.of}`)"
             if ref not in field_versions(f):
                 desc = f"*not in {ref}.* " + desc
@@ -591,14 +577,14 @@ def markdown(diagram: str | None = "sod.svg", kaitai: str | None = "sod.ksy", *,
             ]
     for enum_type in enumerations(records):
         users = [f"`{f.path}`" for rt in records for f in rt.fields
-                 if isinstance(f.con, IntEnumField) and f.con.enum_type is enum_type]
+                 if isinstance(f.con, kinds.IntEnumField) and f.con.enum_type is enum_type]
         docs = enum_member_docs(enum_type)
         out += ["", f"### {enum_type.__name__}", "",
                 plain(enum_type.__doc__ or "") + f" Used by {', '.join(users)}.", ""]
         out += _table(["Value", "Name", "Meaning"],
                       [[str(int(m)), m.name, docs.get(m.name, "")] for m in enum_type])
         for f in (f for rt in records for f in rt.fields
-                  if isinstance(f.con, IntEnumField) and f.con.enum_type is enum_type):
+                  if isinstance(f.con, kinds.IntEnumField) and f.con.enum_type is enum_type):
             for stored in f.con.stored:
                 out += ["", f"In {stored.versions.describe()}, `{f.path}` stores the value plus {stored.plus}"
                         + (f" ({stored.evidence})" if stored.evidence else "") + "."]
@@ -609,9 +595,7 @@ def markdown(diagram: str | None = "sod.svg", kaitai: str | None = "sod.ksy", *,
 
 def identifier_doc() -> str:
     """What an IDENTIFIER is, in words: the block's own docstring, its examples left out."""
-    from ..format.blocks import Identifier
-
-    return plain(Identifier.__doc__ or "")
+    return plain(kinds.Identifier.__doc__ or "")
 
 
 def plain(doc: str) -> str:
@@ -725,13 +709,13 @@ def _format_paragraphs(doc: str | None) -> list[str]:
     return out[:-1]
 
 
-def archive_markdown(kaitai: str | None = "zfs.ksy", *, schema: Record = ARCHIVE) -> str:
+def archive_markdown(kaitai: str | None = "zfs.ksy", *, schema: kinds.Record = ARCHIVE) -> str:
     """The reference of the ``.zfs`` archives, from their schema."""
     records = layout(schema)
     root = records[0]
     stock = {f.name: getattr(schema.cls(), f.name) for f in root.fields if f.public}
     blocks = blocks_in(records)
-    directory = next(con for con in blocks if isinstance(con, Directory))
+    directory = next(con for con in blocks if isinstance(con, kinds.Directory))
     out: list[str] = [
         "# The ZFS archive format (.zfs)",
         "",
@@ -751,16 +735,16 @@ def archive_markdown(kaitai: str | None = "zfs.ksy", *, schema: Record = ARCHIVE
     out += ["", "## Types", ""]
     rows = [["UINT32", "4", "unsigned integer"]]
     for con in blocks:
-        if isinstance(con, FixedText):
+        if isinstance(con, kinds.FixedText):
             rows.append([f"CHAR[{expr_text(con.length)}]", expr_text(con.length),
-                         " ".join(_format_paragraphs(FixedText.__doc__)[::2])])
+                         " ".join(_format_paragraphs(kinds.FixedText.__doc__)[::2])])
             break
     out += _table(["Type", "Size", "Layout"], rows)
-    out += ["", "## Where things are", "", *_format_paragraphs(Directory.__doc__), "",
+    out += ["", "## Where things are", "", *_format_paragraphs(kinds.Directory.__doc__), "",
             f"Size of the directory: {_directory_text(directory, root)}."]
     for con in blocks:
-        if isinstance(con, Ciphered):
-            out += ["", "## The cipher", "", *_format_paragraphs(Ciphered.__doc__)]
+        if isinstance(con, kinds.Ciphered):
+            out += ["", "## The cipher", "", *_format_paragraphs(kinds.Ciphered.__doc__)]
             break
     for rt in records:
         out += ["", f"## {rt.name}", ""]
@@ -770,13 +754,13 @@ def archive_markdown(kaitai: str | None = "zfs.ksy", *, schema: Record = ARCHIVE
         rows = []
         for f in rt.fields:
             desc = f.doc
-            if isinstance(f.con, Count):
+            if isinstance(f.con, kinds.Count):
                 desc += f" (written from the length of `{f.con.of}`)"
-            if isinstance(f.con, Placed):
+            if isinstance(f.con, kinds.Placed):
                 desc += (f" (written: `{f.con.of}` follows this field)" if f.con.follows
                          else f" (written: where the directory places `{f.con.of}`)")
             at = offsets[f.name]
-            stored_elsewhere = isinstance(f.con, At)
+            stored_elsewhere = isinstance(f.con, kinds.At)
             rows.append(["" if at is None or stored_elsewhere else str(at), f"`{f.name}`",
                          type_text(f.con, rt, link=_link), size_text(f.con, rt), desc])
         out += _table(["Offset", "Field", "Type", "Size", "Description"], rows)

@@ -23,12 +23,10 @@ import numpy as np
 
 from construct import ConstructError, Container, ListContainer, Renamed, Struct, Switch, evaluate
 
+from ..format import kinds
 from ..codec import parse
 from ..base.errors import SodError, SodParseError
 from ..format.model import Sod
-from ..format.blocks import BulkArray, ByVersion, Count, Guard, IntEnumField, Items
-from ..format.archiveblocks import At, Ciphered, Directory, Placed
-from ..format.records import Record
 from ..format.schema import SOD
 from ..format.walk import Block, Walker, record_context, root_context
 
@@ -88,7 +86,7 @@ class Explanation:
         return None
 
 
-def explain(data: bytes | bytearray | memoryview, *, schema: Record = SOD) -> Explanation:
+def explain(data: bytes | bytearray | memoryview, *, schema: kinds.Record = SOD) -> Explanation:
     """The byte range, path and value of every field of a SOD file, as the schema parses it.
 
     Never raises for bad data: a file the codec refuses gives the spans up to the failure and
@@ -148,7 +146,7 @@ class _SpanReader(Walker):
         start = self.stream.tell()
         value = con._parsereport(self.stream, context, path)
         meaning = None
-        if isinstance(con, IntEnumField):
+        if isinstance(con, kinds.IntEnumField):
             version = context._root.get("version")
             if version is not None and con.shift(version):
                 meant = con.meaning(value, version)
@@ -173,10 +171,10 @@ class _SpanReader(Walker):
                 inner[sc.name] = value
         return obj
 
-    def record(self, con: Record, context, path):
+    def record(self, con: kinds.Record, context, path):
         return con._decode(self.walk(con.subcon, context, path), context, path)
 
-    def items(self, con: Items, context, path):
+    def items(self, con: kinds.Items, context, path):
         self.path = path
         values = ListContainer()
         for i in range(evaluate(con.count, context)):
@@ -184,7 +182,7 @@ class _SpanReader(Walker):
             values.append(self.walk(con.subcon, context, f"{path}[{i}]"))
         return values
 
-    def guard(self, con: Guard, context, path):
+    def guard(self, con: kinds.Guard, context, path):
         self.path = path
         return self.walk(con.subcon, context, path) if evaluate(con.condition, context) else None
 
@@ -192,7 +190,7 @@ class _SpanReader(Walker):
         self.path = path
         return self.walk(con.cases.get(evaluate(con.keyfunc, context), con.default), context, path)
 
-    def bulk_array(self, con: BulkArray, context, path):
+    def bulk_array(self, con: kinds.BulkArray, context, path):
         if con.count is None:  # one fixed item (a matrix, a colour): a single field
             return self.leaf(con, context, path)
         self.path = path
@@ -205,7 +203,7 @@ class _SpanReader(Walker):
         self._items(array, start, con.spec.item_size, path)
         return array
 
-    def at(self, con: At, context, path):
+    def at(self, con: kinds.At, context, path):
         """A field stored elsewhere: its spans where its offset says (in file order at the end)."""
         self.path = path
         offset = con._offset(self.stream, context, path)
@@ -217,7 +215,7 @@ class _SpanReader(Walker):
         self.stream.seek(here)
         return value
 
-    def directory(self, con: Directory, context, path):
+    def directory(self, con: kinds.Directory, context, path):
         """A chain of directory blocks, followed with the block's own checks; a span for each
         block's link and its empty slots, the records walked field by field."""
         self.path = path
@@ -237,7 +235,7 @@ class _SpanReader(Walker):
         self.spans.extend(Span(start + i * size, start + (i + 1) * size, f"{path}[{i}]", item)
                           for i, item in enumerate(array))
 
-    def _whole_items(self, con: BulkArray, context, start: int) -> np.ndarray:
+    def _whole_items(self, con: kinds.BulkArray, context, start: int) -> np.ndarray:
         """The items of a cut-off array that are in the data in full: fields before the failure."""
         spec = con.spec
         try:
@@ -258,14 +256,14 @@ def _dotted(path: str) -> str:
 _SpanReader.rules.update({
     Renamed: _SpanReader.renamed,
     Struct: _SpanReader.struct,
-    Record: _SpanReader.record,
-    Items: _SpanReader.items,
-    Guard: _SpanReader.guard,
-    ByVersion: lambda w, con, context, path: w.walk(con.chosen(context), context, path),
+    kinds.Record: _SpanReader.record,
+    kinds.Items: _SpanReader.items,
+    kinds.Guard: _SpanReader.guard,
+    kinds.ByVersion: lambda w, con, context, path: w.walk(con.chosen(context), context, path),
     Switch: _SpanReader.switch,
-    BulkArray: _SpanReader.bulk_array,
-    At: _SpanReader.at,
-    Directory: _SpanReader.directory,
+    kinds.BulkArray: _SpanReader.bulk_array,
+    kinds.At: _SpanReader.at,
+    kinds.Directory: _SpanReader.directory,
     # not leaves, but one field each here, parsed by the block itself (every leaf is one too)
-    **{cls: _SpanReader.leaf for cls in (Count, IntEnumField, Ciphered, Placed)},
+    **{cls: _SpanReader.leaf for cls in (kinds.Count, kinds.IntEnumField, kinds.Ciphered, kinds.Placed)},
 })

@@ -47,23 +47,10 @@ from construct import (
     evaluate,
 )
 
+from ..format import kinds
 from ..base.errors import SodError
 from ..format.model import Sod
-from ..format.blocks import (
-    BulkArray,
-    ByVersion,
-    Count,
-    FieldError,
-    Float32,
-    Guard,
-    IntEnumField,
-    Items,
-    Magic,
-    Unknown,
-    VersionField,
-)
-from ..format.archiveblocks import At, Ciphered, Directory, FixedText, Placed
-from ..format.records import Record
+from ..format.blocks import FieldError
 from ..format.schema import SOD
 from ..format import versions
 from ..format.versions import version_named
@@ -148,7 +135,7 @@ class _ToJson(Walker):
     """Objects to JSON values: a rule per block, ``rule(con, obj, context)``."""
 
     name = "JSON encode"
-    through = Walker.through | {Count, At, Placed}  # data stored at an offset is the data
+    through = Walker.through | {kinds.Count, kinds.At, kinds.Placed}  # data stored at an offset is the data
 
     @classmethod
     def kind_rule(cls, block: Block) -> Any:
@@ -159,7 +146,7 @@ class _FromJson(Walker):
     """JSON values to objects, checking them: a rule per block, ``rule(con, value, context, path)``."""
 
     name = "JSON decode"
-    through = Walker.through | {Count, At, Placed}
+    through = Walker.through | {kinds.Count, kinds.At, kinds.Placed}
 
     @classmethod
     def kind_rule(cls, block: Block) -> Any:
@@ -183,14 +170,14 @@ def _fields(struct_: Struct):
             yield f.name, f.declared
 
 
-def _to_record(con: Record, obj: Any, context: Container) -> dict:
+def _to_record(con: kinds.Record, obj: Any, context: Container) -> dict:
     if not isinstance(obj, con.cls):
         raise SodError(f"expected a {con.cls.__name__}, got {type(obj).__name__}")
     inner = record_context(context, obj.__dict__)
     return {name: _to(sc, obj.__dict__[name], inner) for name, sc in _fields(con.subcon)}
 
 
-def _from_record(con: Record, value: Any, context: Container, path: str) -> Any:
+def _from_record(con: kinds.Record, value: Any, context: Container, path: str) -> Any:
     if not isinstance(value, dict):
         raise _JsonError(f"expected an object ({con.cls.__name__}), got {_show(value)}", path)
     names = [name for name, _ in _fields(con.subcon)]
@@ -209,7 +196,7 @@ def _from_record(con: Record, value: Any, context: Container, path: str) -> Any:
     return con._decode(fields, context, path)
 
 
-def _from_guard(con: Guard, value: Any, context: Container, path: str) -> Any:
+def _from_guard(con: kinds.Guard, value: Any, context: Container, path: str) -> Any:
     present = bool(evaluate(con.condition, context))
     if value is None:
         if present and con.nested:
@@ -227,7 +214,7 @@ def _where(context: Container) -> str:
     return f"version {version}" if version is not None else "this record"
 
 
-def _from_items(con: Items, value: Any, context: Container, path: str) -> list:
+def _from_items(con: kinds.Items, value: Any, context: Container, path: str) -> list:
     if not isinstance(value, list):
         raise _JsonError(f"expected an array, got {_show(value)}", path)
     if len(value) > 0xFFFFFFFF:
@@ -235,14 +222,14 @@ def _from_items(con: Items, value: Any, context: Container, path: str) -> list:
     return [_from(con.subcon, item, context, f"{path}[{i}]") for i, item in enumerate(value)]
 
 
-def _to_bulk(con: BulkArray, obj: Any, context: Container) -> list:
+def _to_bulk(con: kinds.BulkArray, obj: Any, context: Container) -> list:
     arr = con.spec.check(obj, None if con.count is None else getattr(obj, "shape", (-1,))[0], "")
     if arr.dtype.kind == "f":
         return _encode_floats(arr)
     return arr.tolist()
 
 
-def _from_bulk(con: BulkArray, value: Any, context: Container, path: str) -> np.ndarray:
+def _from_bulk(con: kinds.BulkArray, value: Any, context: Container, path: str) -> np.ndarray:
     spec = con.spec
     if con.count is None:
         shape = spec.item_shape
@@ -321,7 +308,7 @@ def _from_format(con: FormatField, value: Any, context: Container, path: str) ->
     return _check_int(value, *_int_range(con), path)
 
 
-def _from_enum(con: IntEnumField, value: Any, context: Container, path: str) -> Any:
+def _from_enum(con: kinds.IntEnumField, value: Any, context: Container, path: str) -> Any:
     number = _check_int(value, *_int_range(con.subcon), path)
     return con._decode(number, context, path)
 
@@ -374,14 +361,14 @@ def _from_bytes_error(value: Any, path: str) -> bytes:
     raise _JsonError(f"expected a string of hex digits (two per byte), got {_show(value)}", path)
 
 
-def _from_magic(con: Magic, value: Any, context: Container, path: str) -> str:
+def _from_magic(con: kinds.Magic, value: Any, context: Container, path: str) -> str:
     allowed = [v.decode("latin-1") for v in con.values]
     if value not in allowed:
         raise _JsonError(f"expected one of {', '.join(map(json.dumps, allowed))}, got {_show(value)}", path)
     return value
 
 
-def _from_version(con: VersionField, value: Any, context: Container, path: str) -> str:
+def _from_version(con: kinds.VersionField, value: Any, context: Container, path: str) -> str:
     try:
         ok = isinstance(value, str) and version_named(value).supported
     except KeyError:
@@ -396,15 +383,15 @@ def _switch_case(con: Switch, context: Container) -> Construct:
     return con.cases.get(evaluate(con.keyfunc, context), con.default)
 
 
-def _from_unknown(con: Unknown, value: Any, context: Container, path: str) -> Any:
+def _from_unknown(con: kinds.Unknown, value: Any, context: Container, path: str) -> Any:
     raise _JsonError(con.what, path)
 
 
-def _to_unknown(con: Unknown, obj: Any, context: Container) -> Any:
+def _to_unknown(con: kinds.Unknown, obj: Any, context: Container) -> Any:
     raise SodError(con.what)
 
 
-def _from_name(con: FixedText, value: Any, context: Container, path: str) -> str:
+def _from_name(con: kinds.FixedText, value: Any, context: Container, path: str) -> str:
     if not isinstance(value, str):
         raise _JsonError(f"expected a string, got {_show(value)}", path)
     try:
@@ -414,49 +401,49 @@ def _from_name(con: FixedText, value: Any, context: Container, path: str) -> str
     return value
 
 
-def _from_directory(con: Directory, value: Any, context: Container, path: str) -> list:
+def _from_directory(con: kinds.Directory, value: Any, context: Container, path: str) -> list:
     if not isinstance(value, list):
         raise _JsonError(f"expected an array, got {_show(value)}", path)
     return [_from(con.item, item, context, f"{path}[{i}]") for i, item in enumerate(value)]
 
 
 _ToJson.rules.update({
-    Record: _to_record,
-    Guard: lambda con, obj, ctx: None if obj is None else _to(con.subcon, obj, ctx),
-    ByVersion: lambda con, obj, ctx: _to(con.chosen(ctx), obj, ctx),
-    Items: lambda con, obj, ctx: [_to(con.subcon, item, ctx) for item in obj],
-    BulkArray: _to_bulk,
-    Float32: lambda con, obj, ctx: _encode_float(obj),
-    IntEnumField: lambda con, obj, ctx: int(obj),
-    Magic: lambda con, obj, ctx: obj,
-    VersionField: lambda con, obj, ctx: obj,
+    kinds.Record: _to_record,
+    kinds.Guard: lambda con, obj, ctx: None if obj is None else _to(con.subcon, obj, ctx),
+    kinds.ByVersion: lambda con, obj, ctx: _to(con.chosen(ctx), obj, ctx),
+    kinds.Items: lambda con, obj, ctx: [_to(con.subcon, item, ctx) for item in obj],
+    kinds.BulkArray: _to_bulk,
+    kinds.Float32: lambda con, obj, ctx: _encode_float(obj),
+    kinds.IntEnumField: lambda con, obj, ctx: int(obj),
+    kinds.Magic: lambda con, obj, ctx: obj,
+    kinds.VersionField: lambda con, obj, ctx: obj,
     FormatField: lambda con, obj, ctx: int(obj),
     Bytes: _to_bytes,
     type(GreedyBytes): _to_bytes,
     Switch: lambda con, obj, ctx: _to(_switch_case(con, ctx), obj, ctx),
-    Unknown: _to_unknown,
-    Ciphered: _to_bytes,  # the plain bytes, in hex
-    Directory: lambda con, obj, ctx: [_to(con.item, item, ctx) for item in obj],
+    kinds.Unknown: _to_unknown,
+    kinds.Ciphered: _to_bytes,  # the plain bytes, in hex
+    kinds.Directory: lambda con, obj, ctx: [_to(con.item, item, ctx) for item in obj],
 })
 
 _FromJson.rules.update({
-    Record: _from_record,
-    Guard: _from_guard,
-    ByVersion: lambda con, value, ctx, path: _from(con.chosen(ctx), value, ctx, path),
-    Items: _from_items,
-    BulkArray: _from_bulk,
-    Float32: lambda con, value, ctx, path: _decode_float(value, path),
-    IntEnumField: _from_enum,
-    Magic: _from_magic,
-    VersionField: _from_version,
+    kinds.Record: _from_record,
+    kinds.Guard: _from_guard,
+    kinds.ByVersion: lambda con, value, ctx, path: _from(con.chosen(ctx), value, ctx, path),
+    kinds.Items: _from_items,
+    kinds.BulkArray: _from_bulk,
+    kinds.Float32: lambda con, value, ctx, path: _decode_float(value, path),
+    kinds.IntEnumField: _from_enum,
+    kinds.Magic: _from_magic,
+    kinds.VersionField: _from_version,
     FormatField: _from_format,
     Bytes: _from_bytes,
     type(GreedyBytes): _from_greedy,
     Switch: lambda con, value, ctx, path: _from(_switch_case(con, ctx), value, ctx, path),
-    Unknown: _from_unknown,
-    FixedText: _from_name,
-    Ciphered: _from_greedy,  # any number of bytes: the count is derived from them
-    Directory: _from_directory,
+    kinds.Unknown: _from_unknown,
+    kinds.FixedText: _from_name,
+    kinds.Ciphered: _from_greedy,  # any number of bytes: the count is derived from them
+    kinds.Directory: _from_directory,
 })
 
 
@@ -464,7 +451,7 @@ _FromJson.rules.update({
 # public API
 
 
-def to_json(sod: Sod, *, schema: Record = SOD) -> dict:
+def to_json(sod: Sod, *, schema: kinds.Record = SOD) -> dict:
     """The JSON form of ``sod`` as plain dicts, lists, strings and numbers (``schema``: the
     schema to walk, :data:`sodschema.format.schema.SOD` unless a test gives its own)."""
     if not isinstance(sod, schema.cls):
@@ -479,7 +466,7 @@ def record_to_json(record: Any, version: str) -> dict:
     """The JSON form of one record of a model of ``version`` (a lighting material, a node ...),
     by the same rules as :func:`to_json`: the object that record is in the file's JSON form."""
     con = getattr(type(record), "__schema__", None)
-    if not isinstance(con, Record):
+    if not isinstance(con, kinds.Record):
         raise SodError(f"record_to_json() takes a record of the model, not {type(record).__name__}")
     root = Container(version=version)
     root._root = root
@@ -489,7 +476,7 @@ def record_to_json(record: Any, version: str) -> dict:
         raise SodError(f"cannot encode as JSON: {exc}") from None
 
 
-def from_json(obj: Any, *, schema: Record = SOD) -> Sod:
+def from_json(obj: Any, *, schema: kinds.Record = SOD) -> Sod:
     """A :class:`Sod` from its JSON form (parsed JSON: dicts, lists ...).
 
     Raises:

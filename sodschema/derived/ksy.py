@@ -21,6 +21,7 @@ from typing import Any
 
 from construct import Bytes, Construct, FormatField, GreedyBytes, Struct, Switch
 
+from ..format import kinds
 from .docs import (
     identifier_doc,
     Field,
@@ -35,23 +36,7 @@ from .docs import (
     layout,
     reference_offsets,
 )
-from ..format.blocks import (
-    ArraySpec,
-    BulkArray,
-    ByVersion,
-    Count,
-    Float32,
-    Guard,
-    Identifier,
-    IntEnumField,
-    Items,
-    Magic,
-    OptIn,
-    Unknown,
-    VersionField,
-)
-from ..format.archiveblocks import At, Ciphered, Directory, FixedText, Placed
-from ..format.records import Record
+from ..format.blocks import ArraySpec, OptIn
 from ..format.schema import SOD
 from ..format.archive import ARCHIVE
 from ..format import versions as version_table
@@ -85,7 +70,7 @@ def kaitai_field(f: Field) -> bool:
 
 def field_id(f: Field) -> str:
     """The Kaitai id of a field: its schema name (the version field is ``version_bits``)."""
-    return VERSION_BITS if isinstance(f.con, VersionField) else f.name
+    return VERSION_BITS if isinstance(f.con, kinds.VersionField) else f.name
 
 
 def _expr(expr: Any, record: RecordType) -> str:
@@ -124,7 +109,7 @@ class _KsyType(Walker):
     """The Kaitai keys (type, size, repeat, enum, valid ...) of a block: ``rule(con, record)``."""
 
     name = "Kaitai"
-    through = Walker.through | {Guard, Count, Placed}  # a field's conditions, counts and offsets are read where its record is made
+    through = Walker.through | {kinds.Guard, kinds.Count, kinds.Placed}  # a field's conditions, counts and offsets are read where its record is made
 
     @classmethod
     def kind_rule(cls, block: Block) -> Any:
@@ -204,7 +189,7 @@ def _switch(con: Switch, record: RecordType) -> dict[str, Any]:
     return {"type": {"switch-on": key, "cases": keys.pop("cases")}, **keys}
 
 
-def _by_version(con: ByVersion, record: RecordType) -> dict[str, Any]:
+def _by_version(con: kinds.ByVersion, record: RecordType) -> dict[str, Any]:
     """A type that changes with the version: switched on the version, the default as ``_``."""
     labelled = [(f"sod_version::{version_enum_name(name)}", alt)
                 for versions, alt in con.cases for name in versions.supported()]
@@ -212,7 +197,7 @@ def _by_version(con: ByVersion, record: RecordType) -> dict[str, Any]:
     return {"type": {"switch-on": "_root.version", "cases": keys.pop("cases")}, **keys}
 
 
-def _bulk(con: BulkArray, record: RecordType) -> dict[str, Any]:
+def _bulk(con: kinds.BulkArray, record: RecordType) -> dict[str, Any]:
     keys: dict[str, Any] = {"type": _spec_type(con.spec)}
     if con.count is not None:
         keys.update({"repeat": "expr", "repeat-expr": _expr(con.count, record)})
@@ -230,19 +215,19 @@ DIRECTORY_BLOCK = "directory_block"
 """The Kaitai type of one directory block; its parameter is the block's number."""
 
 
-def _ciphered(con: Ciphered, record: RecordType) -> dict[str, Any]:
+def _ciphered(con: kinds.Ciphered, record: RecordType) -> dict[str, Any]:
     """The whole words XORed with the key's bytes (Kaitai's ``xor`` process), the rest plain:
     two parts, the second under ``TAIL`` (its position is added by :func:`_at`)."""
     size = _field_type(con.subcon, record).get("size")
     key = _expr(con.key, record)
     if size is None or not key.endswith(tuple("abcdefghijklmnopqrstuvwxyz_")):
         raise KsyError(f"a cipher of {record.name} without a size or a key field")
-    word = Ciphered.WORD
+    word = kinds.Ciphered.WORD
     whole = f"{size} - {size} % {word}"
     return {"size": whole, "process": f"xor({key}{KEY_BYTES})", TAIL: {"size": f"{size} % {word}", "whole": whole}}
 
 
-def _at(con: At, record: RecordType) -> dict[str, Any]:
+def _at(con: kinds.At, record: RecordType) -> dict[str, Any]:
     """A field at an offset: an instance at ``pos`` in the file's stream."""
     offset = _expr(con.offset, record)
     keys = {"pos": offset, "io": "_root._io", **_field_type(con.subcon, record)}
@@ -252,7 +237,7 @@ def _at(con: At, record: RecordType) -> dict[str, Any]:
     return keys
 
 
-def _directory(con: Directory, record: RecordType) -> dict[str, Any]:
+def _directory(con: kinds.Directory, record: RecordType) -> dict[str, Any]:
     """The first block of a directory (an instance; each block an instance for the next)."""
     return {"pos": _expr(con.first, record), "type": f"{DIRECTORY_BLOCK}(0)"}
 
@@ -262,28 +247,28 @@ def _no_type(con, record: RecordType) -> dict[str, Any]:
 
 
 _KsyType.rules.update({
-    ByVersion: _by_version,
+    kinds.ByVersion: _by_version,
     FormatField: lambda con, record: {"type": _int_type(con)},
-    Float32: lambda con, record: {"type": "f4"},
-    VersionField: lambda con, record: {"type": "u4", "valid": {"any-of": [version_named(v).bits
+    kinds.Float32: lambda con, record: {"type": "f4"},
+    kinds.VersionField: lambda con, record: {"type": "u4", "valid": {"any-of": [version_named(v).bits
                                                                           for v in version_table.SUPPORTED]}},
-    Magic: lambda con, record: {"type": "str", "size": con.length, "encoding": "ASCII",
+    kinds.Magic: lambda con, record: {"type": "str", "size": con.length, "encoding": "ASCII",
                                 "valid": {"any-of": [json.dumps(v.decode("ascii")) for v in con.values]}},
-    Identifier: lambda con, record: {"type": "identifier"},
-    IntEnumField: lambda con, record: {**_field_type(con.subcon, record),
+    kinds.Identifier: lambda con, record: {"type": "identifier"},
+    kinds.IntEnumField: lambda con, record: {**_field_type(con.subcon, record),
                                        "enum": kaitai_name(con.enum_type.__name__)},
     Bytes: lambda con, record: {"size": con.length if isinstance(con.length, int) else _expr(con.length, record)},
-    BulkArray: _bulk,
-    Record: lambda con, record: {"type": kaitai_name(con.cls.__name__)},
-    Items: lambda con, record: {**_field_type(con.subcon, record), "repeat": "expr",
+    kinds.BulkArray: _bulk,
+    kinds.Record: lambda con, record: {"type": kaitai_name(con.cls.__name__)},
+    kinds.Items: lambda con, record: {**_field_type(con.subcon, record), "repeat": "expr",
                                 "repeat-expr": _expr(con.count, record)},
     Switch: _switch,
     Struct: _no_type,
     type(GreedyBytes): _no_type,
-    Unknown: _no_type,
-    Ciphered: _ciphered,
-    At: _at,
-    Directory: _directory,
+    kinds.Unknown: _no_type,
+    kinds.Ciphered: _ciphered,
+    kinds.At: _at,
+    kinds.Directory: _directory,
 })
 
 
@@ -294,11 +279,11 @@ def _seq_entry(f: Field) -> dict[str, Any]:
         entry["if"] = " and ".join(
             f"({c})" if len(f.conditions) > 1 else c for c in (_expr(c, f.record) for c in f.conditions))
     doc = f.doc
-    if isinstance(f.con, Count):
+    if isinstance(f.con, kinds.Count):
         doc += f" (the count of `{f.con.of}`)"
-    if isinstance(f.con, Placed):
+    if isinstance(f.con, kinds.Placed):
         doc += f" (where `{f.con.of}` is)"
-    if isinstance(_switch_of(f.con), Switch) and isinstance(_switch_of(f.con).default, Unknown):
+    if isinstance(_switch_of(f.con), Switch) and isinstance(_switch_of(f.con).default, kinds.Unknown):
         doc += f"; other values: {_switch_of(f.con).default.what}"
     if doc:
         entry["doc"] = doc
@@ -309,7 +294,7 @@ def _switch_of(con: Construct) -> Construct:
     return unwrap(con)[0]
 
 
-def ksy_spec(*, schema: Record = SOD) -> dict[str, Any]:
+def ksy_spec(*, schema: kinds.Record = SOD) -> dict[str, Any]:
     """The Kaitai spec as plain data (dicts, lists, str, int), in a stable order."""
     records = layout(schema)
     root, rest = records[0], records[1:]
@@ -436,7 +421,7 @@ def _emit(value: Any, indent: int, lines: list[str]) -> None:
         lines.append(pad + _scalar(value))
 
 
-def ksy_text(*, schema: Record = SOD) -> str:
+def ksy_text(*, schema: kinds.Record = SOD) -> str:
     """The ``.ksy`` file: YAML in block style, deterministic."""
     lines: list[str] = ["# generated by `sod doc --format ksy` from sodschema/schema.py; do not edit by hand"]
     _emit(ksy_spec(schema=schema), 0, lines)
@@ -463,7 +448,7 @@ def _entries(rt: RecordType) -> tuple[list[dict[str, Any]], dict[str, Any]]:
         tail = keys.pop(TAIL, None)
         instances[f.name] = {**keys, "doc": f.doc}
         if tail is not None:
-            instances[f.name + TAIL] = {**tail, "doc": f"the last bytes of {f.name} (size % {Ciphered.WORD}), stored plain"}
+            instances[f.name + TAIL] = {**tail, "doc": f"the last bytes of {f.name} (size % {kinds.Ciphered.WORD}), stored plain"}
     return seq, instances
 
 
@@ -471,7 +456,7 @@ def _key_fields(records: list[RecordType]) -> list[str]:
     """The root fields the ciphers of ``records`` take their keys from (``_root.key`` -> ``key``)."""
     names: list[str] = []
     for con in blocks_in(records):
-        if isinstance(con, Ciphered):
+        if isinstance(con, kinds.Ciphered):
             parts = path_of(con.key)
             if parts is None or parts[:-1] not in ((), ("_root",)):
                 raise KsyError(f"a cipher's key that is not a field of the root: {con.key!r}")
@@ -488,7 +473,7 @@ def _in_block(expr: str, root: RecordType) -> str:
     return f"_root.{expr}"
 
 
-def _block_type(con: Directory, root: RecordType) -> dict[str, Any]:
+def _block_type(con: kinds.Directory, root: RecordType) -> dict[str, Any]:
     """One directory block: its link, its records (``used``), its empty slots, the next block."""
     count = _in_block(_expr(con.count, root), root)
     per = _in_block(_expr(con.per_block, root), root)
@@ -498,7 +483,7 @@ def _block_type(con: Directory, root: RecordType) -> dict[str, Any]:
         size = fixed_size(f.con)
         if size is None:
             inner = unwrap(f.con)[0]
-            if not isinstance(inner, FixedText):
+            if not isinstance(inner, kinds.FixedText):
                 raise KsyError(f"a slot of {item.cls.__name__} whose size Kaitai cannot add up ({f.name})")
             slot_parts.append(_expr(inner.length, root))
         else:
@@ -510,20 +495,20 @@ def _block_type(con: Directory, root: RecordType) -> dict[str, Any]:
                "the records first and then empty slots",
         "params": [{"id": "index", "type": "u4", "doc": "the block's number, from 0"}],
         "seq": [
-            {"id": Directory.LINK, "type": _int_type(con.link), "doc": "offset of the next block; 0 after the last"},
+            {"id": kinds.Directory.LINK, "type": _int_type(con.link), "doc": "offset of the next block; 0 after the last"},
             {"id": "records", "type": kaitai_name(item.cls.__name__), "repeat": "expr", "repeat-expr": "used"},
-            {"id": Directory.EMPTY, "size": f"({per} - used) * ({slot})",
+            {"id": kinds.Directory.EMPTY, "size": f"({per} - used) * ({slot})",
              "doc": "the slots after the last record: zero bytes"},
         ],
         "instances": {
             "used": {"value": f"{left} < {per} ? {left} : {per}", "doc": "the records in this block"},
-            "next": {"pos": Directory.LINK, "io": "_root._io", "type": f"{DIRECTORY_BLOCK}(index + 1)",
-                     "if": f"{Directory.LINK} != 0", "doc": "the next block"},
+            "next": {"pos": kinds.Directory.LINK, "io": "_root._io", "type": f"{DIRECTORY_BLOCK}(index + 1)",
+                     "if": f"{kinds.Directory.LINK} != 0", "doc": "the next block"},
         },
     }
 
 
-def archive_ksy_spec(*, schema: Record = ARCHIVE) -> dict[str, Any]:
+def archive_ksy_spec(*, schema: kinds.Record = ARCHIVE) -> dict[str, Any]:
     """The Kaitai spec of the ``.zfs`` archives, as plain data, in a stable order."""
     records = layout(schema)
     root, rest = records[0], records[1:]
@@ -553,7 +538,7 @@ def archive_ksy_spec(*, schema: Record = ARCHIVE) -> dict[str, Any]:
     types = spec["types"]
     for f in root.fields:
         inner = unwrap(f.con)[0]
-        if isinstance(inner, Directory):
+        if isinstance(inner, kinds.Directory):
             types[DIRECTORY_BLOCK] = _block_type(inner, root)
     for rt in rest:
         rec_seq, rec_instances = _entries(rt)
@@ -564,7 +549,7 @@ def archive_ksy_spec(*, schema: Record = ARCHIVE) -> dict[str, Any]:
     return spec
 
 
-def archive_ksy_text(*, schema: Record = ARCHIVE) -> str:
+def archive_ksy_text(*, schema: kinds.Record = ARCHIVE) -> str:
     """The archives' ``.ksy`` file: YAML in block style, deterministic."""
     lines: list[str] = ["# generated by `sod doc` from sodschema/format/archive.py; do not edit by hand"]
     _emit(archive_ksy_spec(schema=schema), 0, lines)

@@ -55,23 +55,10 @@ from construct import (
 from hypothesis import HealthCheck, Phase, Verbosity, given, seed as _seed, settings
 from hypothesis import strategies as st
 
+from ..format import kinds
 from ..codec import build, build_with
-from ..format.hints import Hint, Hinted
+from ..format.hints import Hint
 from ..format.model import Sod
-from ..format.blocks import (
-    BulkArray,
-    ByVersion,
-    Count,
-    Float32,
-    Guard,
-    IntEnumField,
-    Items,
-    Magic,
-    Unknown,
-    VersionField,
-)
-from ..format.archiveblocks import At, Ciphered, Directory, FixedText, Placed
-from ..format.records import Record
 from ..format.schema import SOD
 from ..format.archive import ARCHIVE
 from ..format.meshtables import derive_tables
@@ -259,7 +246,7 @@ class _Drawer(Walker):
     """Draws a value of the schema: a rule per block, ``rule(walk, con, ctx, hint, only, name)``."""
 
     name = "strategies"
-    through = Walker.through | {Ciphered, At}  # the plain data, wherever it is stored
+    through = Walker.through | {kinds.Ciphered, kinds.At}  # the plain data, wherever it is stored
 
     @classmethod
     def kind_rule(cls, block: Block) -> Any:
@@ -293,7 +280,7 @@ class _Drawer(Walker):
         return self.draw(_s(st.integers, low, high))
 
 
-def _hinted(walk: _Drawer, con: Hinted, ctx, hint, only, name):
+def _hinted(walk: _Drawer, con: kinds.Hinted, ctx, hint, only, name):
     # the outer (field-level) hint refines the inner (type-level) one
     return walk.value(con.subcon, ctx, _merged(con.hint, hint), only, name)
 
@@ -307,7 +294,7 @@ def _renamed(walk, con: Renamed, ctx, hint, only, name):
     return walk.value(con.subcon, ctx, hint, only, con.name or name)
 
 
-def _record(walk, con: Record, ctx, hint, only, name):
+def _record(walk, con: kinds.Record, ctx, hint, only, name):
     return con._decode(walk.value(con.subcon, ctx, hint, only, name), ctx, name or "")
 
 
@@ -318,7 +305,7 @@ def _switch_keys(struct: Struct) -> dict[str, tuple]:
     for sc in struct.subcons:
         inner = unwrap(sc)[0]
         key = path_of(inner.keyfunc) if isinstance(inner, Switch) else None
-        if key is not None and len(key) == 1 and isinstance(inner.default, Unknown):
+        if key is not None and len(key) == 1 and isinstance(inner.default, kinds.Unknown):
             keys[key[0]] = tuple(sorted(inner.cases))
     return keys
 
@@ -331,7 +318,7 @@ def _struct(walk, con: Struct, ctx, hint, only, name):
     keys = _switch_keys(con)
     result = Container()
     for sc in con.subcons:
-        if isinstance(unwrap(sc)[0], (Count, Placed)):
+        if isinstance(unwrap(sc)[0], (kinds.Count, kinds.Placed)):
             continue  # derived: build computes it
         value = walk.value(sc, inner, _NO_HINT, keys.get(sc.name), sc.name)
         if sc.name:
@@ -340,13 +327,13 @@ def _struct(walk, con: Struct, ctx, hint, only, name):
     return result
 
 
-def _guard(walk, con: Guard, ctx, hint, only, name):
+def _guard(walk, con: kinds.Guard, ctx, hint, only, name):
     if not evaluate(con.condition, ctx):
         return None
     return walk.value(con.subcon, ctx, hint, only, name)
 
 
-def _items(walk, con: Items, ctx, hint, only, name):
+def _items(walk, con: kinds.Items, ctx, hint, only, name):
     items = ListContainer()
     if name:
         ctx[name] = items  # visible while it grows: later items refer to earlier ones
@@ -362,11 +349,11 @@ def _items(walk, con: Items, ctx, hint, only, name):
 
 
 @functools.lru_cache(maxsize=None)
-def _indexed_by_items(con: Items) -> tuple[str, ...]:
+def _indexed_by_items(con: kinds.Items) -> tuple[str, ...]:
     """The fields that every plausible item of ``con`` indexes: those of an index array of
     its record whose hint asks for at least one item."""
     record = unwrap(con.subcon)[0]
-    if not isinstance(record, Record):
+    if not isinstance(record, kinds.Record):
         return ()
     return tuple(t for f in fields_of(record) if f.hint.items and f.hint.items[0] > 0 for t in f.hint.indexes)
 
@@ -388,15 +375,15 @@ def _switch(walk, con: Switch, ctx, hint, only, name):
     return walk.value(case, ctx, hint, only, name)
 
 
-def _unknown(walk, con: Unknown, ctx, hint, only, name):
+def _unknown(walk, con: kinds.Unknown, ctx, hint, only, name):
     raise TypeError(f"field {name!r}: {con.what}")  # _switch_keys keeps the walk away from it
 
 
-def _version(walk, con: VersionField, ctx, hint, only, name):
+def _version(walk, con: kinds.VersionField, ctx, hint, only, name):
     return walk.version
 
 
-def _magic(walk, con: Magic, ctx, hint, only, name):
+def _magic(walk, con: kinds.Magic, ctx, hint, only, name):
     values = walk.hinted(hint).values or con.values
     if walk.plausible:  # the magic real files of this version carry, where the table knows it
         real = version_named(walk.version).magic
@@ -404,7 +391,7 @@ def _magic(walk, con: Magic, ctx, hint, only, name):
     return con._decode(walk.draw(_s(st.sampled_from, tuple(values))), ctx, name)
 
 
-def _enum(walk, con: IntEnumField, ctx, hint, only, name):
+def _enum(walk, con: kinds.IntEnumField, ctx, hint, only, name):
     if only is not None:
         raw = _s(st.sampled_from, tuple(only))
     elif walk.plausible:
@@ -434,7 +421,7 @@ def _format(walk, con: FormatField, ctx, hint, only, name):
     return walk.draw(_s(st.sampled_from, tuple(values)) if values else _ints(con))
 
 
-def _float32(walk, con: Float32, ctx, hint, only, name):
+def _float32(walk, con: kinds.Float32, ctx, hint, only, name):
     if not walk.plausible:  # any bit pattern: NaN payloads, infinities, subnormals
         return np.uint32(walk.draw(_s(st.integers, 0, 0xFFFFFFFF))).view(np.float32)
     if hint.values:
@@ -542,7 +529,7 @@ def _bytes(walk, con: Bytes, ctx, hint, only, name):
     return walk.draw(_s(st.binary, min_size=n, max_size=n))
 
 
-def _fixed_text(walk, con: FixedText, ctx, hint, only, name):
+def _fixed_text(walk, con: kinds.FixedText, ctx, hint, only, name):
     size = evaluate(con.length, ctx)
     plausible = walk.hinted(hint)
     alphabet = plausible.text or "".join(c for c in _alphabet(con.encoding) if c not in con.UNSAFE and c != "\0")
@@ -557,7 +544,7 @@ def _fixed_text(walk, con: FixedText, ctx, hint, only, name):
     return value
 
 
-def _directory(walk, con: Directory, ctx, hint, only, name):
+def _directory(walk, con: kinds.Directory, ctx, hint, only, name):
     items = ListContainer()
     if name:
         ctx[name] = items
@@ -570,7 +557,7 @@ def _directory(walk, con: Directory, ctx, hint, only, name):
     return items
 
 
-def _bulk(walk, con: BulkArray, ctx, hint, only, name):
+def _bulk(walk, con: kinds.BulkArray, ctx, hint, only, name):
     spec = con.spec
     plausible = walk.hinted(hint)
     bounds = [_length_of(_lookup(ctx, target)) for target in plausible.indexes]
@@ -654,27 +641,27 @@ def _nothing(walk, con, ctx, hint, only, name):
 
 
 _Drawer.rules.update({
-    Hinted: _hinted,
+    kinds.Hinted: _hinted,
     Renamed: _renamed,
-    Record: _record,
+    kinds.Record: _record,
     Struct: _struct,
-    Guard: _guard,
-    ByVersion: lambda walk, con, ctx, hint, only, name: walk.value(con.chosen(ctx), ctx, hint, only, name),
-    Count: _nothing,
-    Items: _items,
+    kinds.Guard: _guard,
+    kinds.ByVersion: lambda walk, con, ctx, hint, only, name: walk.value(con.chosen(ctx), ctx, hint, only, name),
+    kinds.Count: _nothing,
+    kinds.Items: _items,
     Switch: _switch,
-    Unknown: _unknown,
-    VersionField: _version,
-    Magic: _magic,
-    IntEnumField: _enum,
+    kinds.Unknown: _unknown,
+    kinds.VersionField: _version,
+    kinds.Magic: _magic,
+    kinds.IntEnumField: _enum,
     FormatField: _format,
-    Float32: _float32,
+    kinds.Float32: _float32,
     type(GreedyBytes): lambda walk, con, ctx, hint, only, name: walk.draw(_s(st.binary, max_size=walk.sizes.name)),
     Bytes: _bytes,
-    BulkArray: _bulk,
-    FixedText: _fixed_text,
-    Placed: _nothing,
-    Directory: _directory,
+    kinds.BulkArray: _bulk,
+    kinds.FixedText: _fixed_text,
+    kinds.Placed: _nothing,
+    kinds.Directory: _directory,
 })
 
 

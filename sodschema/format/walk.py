@@ -41,26 +41,10 @@ from typing import Any, Callable, ClassVar, Iterator
 from construct import Bytes, Container, FormatField, GreedyBytes, Rebuild, Renamed, Struct, Switch, evaluate
 from construct.expr import BinExpr, Path, UniExpr
 
+from . import kinds
 from ..base.words import count
-from .hints import Hint, Hinted
-from .blocks import (
-    BulkArray,
-    ByVersion,
-    Count,
-    FieldError,
-    Float32,
-    Guard,
-    Identifier,
-    IntEnumField,
-    Items,
-    Magic,
-    OptIn,
-    Unknown,
-    VersionField,
-    look_through,
-)
-from .archiveblocks import At, Ciphered, Directory, FixedText, Placed
-from .records import Record
+from .hints import Hint
+from .blocks import FieldError, OptIn, look_through
 from .versions import VersionSet, supported, version_named
 
 __all__ = [
@@ -195,37 +179,37 @@ def _size_switch(con, obj, context, path, size_of):
 BLOCKS: dict[type, Block] = {
     b.cls: b
     for b in (
-        declared(Record, "Record", "a record: a struct whose value is a dataclass; its children are the fields",
+        declared(kinds.Record, "Record", "a record: a struct whose value is a dataclass; its children are the fields",
                  lambda con: list(con.subcon.subcons)),
         declared(Struct, "Struct", "fields one after another", lambda con: list(con.subcons),
                  size=_size_struct, same_in_every_version=True),
         declared(Renamed, "Renamed", "a field's name and description", passes_through=True, parts=("subcon",),
                  size=_size_renamed),
-        declared(Hinted, "Hinted", "a field's plausible values (sodschema.format.hints)"),
-        declared(Guard, "Guard", "a field present only under a condition (a version set, a node type)"),
-        declared(ByVersion, "ByVersion", "a field whose type or record changes with the version",
+        declared(kinds.Hinted, "Hinted", "a field's plausible values (sodschema.format.hints)"),
+        declared(kinds.Guard, "Guard", "a field present only under a condition (a version set, a node type)"),
+        declared(kinds.ByVersion, "ByVersion", "a field whose type or record changes with the version",
                  lambda con: con.alternatives()),
-        declared(Count, "Count", "a count, written from the length of the field it counts"),
-        declared(Items, "Items", "a counted list of records"),
+        declared(kinds.Count, "Count", "a count, written from the length of the field it counts"),
+        declared(kinds.Items, "Items", "a counted list of records"),
         declared(Switch, "Switch", "one of several types, chosen by an earlier field",
                  lambda con: [*con.cases.values(), con.default], size=_size_switch, same_in_every_version=True),
-        declared(IntEnumField, "IntEnumField", "an integer whose known values are an enumeration"),
+        declared(kinds.IntEnumField, "IntEnumField", "an integer whose known values are an enumeration"),
         declared(FormatField, "FormatField", "a fixed-size integer (UINT8, UINT16, UINT32)", leaf=True,
                  size=_size_format, same_in_every_version=True),
-        declared(Float32, "Float32", "a FLOAT, kept bit for bit"),
-        declared(Identifier, "Identifier", "an IDENTIFIER: a length, then that many bytes of text"),
-        declared(BulkArray, "BulkArray", "a numpy array of fixed-size items"),
+        declared(kinds.Float32, "Float32", "a FLOAT, kept bit for bit"),
+        declared(kinds.Identifier, "Identifier", "an IDENTIFIER: a length, then that many bytes of text"),
+        declared(kinds.BulkArray, "BulkArray", "a numpy array of fixed-size items"),
         declared(Bytes, "Bytes", "a fixed number of raw bytes", leaf=True, size=_size_bytes, same_in_every_version=True),
         declared(type(GreedyBytes), "GreedyBytes", "raw bytes to the end of the data", leaf=True,
                  size=lambda con, obj, context, path, size_of: len(obj), same_in_every_version=True),
-        declared(Magic, "Magic", "one of several constant byte strings"),
-        declared(VersionField, "VersionField", "the version FLOAT, decided by its bits"),
-        declared(Unknown, "Unknown", "a case the format does not define: refused"),
-        declared(FixedText, "FixedText", "a NUL-terminated name in a fixed number of bytes"),
-        declared(Ciphered, "Ciphered", "bytes stored ciphered: 32-bit words XORed with a key"),
-        declared(At, "At", "a field stored at the offset an earlier field gives"),
-        declared(Placed, "Placed", "an offset, written from where the layout places a field"),
-        declared(Directory, "Directory", "records listed in a chain of directory blocks"),
+        declared(kinds.Magic, "Magic", "one of several constant byte strings"),
+        declared(kinds.VersionField, "VersionField", "the version FLOAT, decided by its bits"),
+        declared(kinds.Unknown, "Unknown", "a case the format does not define: refused"),
+        declared(kinds.FixedText, "FixedText", "a NUL-terminated name in a fixed number of bytes"),
+        declared(kinds.Ciphered, "Ciphered", "bytes stored ciphered: 32-bit words XORed with a key"),
+        declared(kinds.At, "At", "a field stored at the offset an earlier field gives"),
+        declared(kinds.Placed, "Placed", "an offset, written from where the layout places a field"),
+        declared(kinds.Directory, "Directory", "records listed in a chain of directory blocks"),
     )
 }
 """Every building block a schema may use, by construct class, with what each declares."""
@@ -437,17 +421,17 @@ class Field:
     @property
     def counts(self) -> str | None:
         """The name of the field this count counts; None for a field that is not a count."""
-        return self.con.of if isinstance(self.con, Count) else None
+        return self.con.of if isinstance(self.con, kinds.Count) else None
 
     @property
     def places(self) -> str | None:
         """The name of the field this offset places; None for a field that is not an offset."""
-        return self.con.of if isinstance(self.con, Placed) else None
+        return self.con.of if isinstance(self.con, kinds.Placed) else None
 
     @property
     def derived(self) -> bool:
         """Whether build derives the value (a count, an offset): the user never sets it."""
-        return isinstance(self.con, (Count, Placed))
+        return isinstance(self.con, (kinds.Count, kinds.Placed))
 
     @property
     def public(self) -> bool:
@@ -470,7 +454,7 @@ _FIELDS: dict[int, tuple[Any, list[Field]]] = {}
 
 def fields_of(con: Any) -> list[Field]:
     """The fields of a record (or a struct), in the order of the bytes."""
-    struct = con.subcon if isinstance(con, Record) else con
+    struct = con.subcon if isinstance(con, kinds.Record) else con
     found = _FIELDS.get(id(struct))
     if found is None:
         out = []
@@ -713,9 +697,9 @@ def _rebuilt(w: _Resolve, con: Any) -> Any:
     return copied
 
 
-def _resolve_record(w: _Resolve, con: Record) -> Any:
+def _resolve_record(w: _Resolve, con: kinds.Record) -> Any:
     struct = w.visit(con.subcon)
-    return con if struct is con.subcon else Record(con.cls, struct)
+    return con if struct is con.subcon else kinds.Record(con.cls, struct)
 
 
 def _resolve_struct(w: _Resolve, con: Struct) -> Any:
@@ -723,11 +707,11 @@ def _resolve_struct(w: _Resolve, con: Struct) -> Any:
     return con if all(a is b for a, b in zip(subs, con.subcons)) else Struct(*subs)
 
 
-def _resolve_guard(w: _Resolve, con: Guard) -> Any:
+def _resolve_guard(w: _Resolve, con: kinds.Guard) -> Any:
     sub, condition = w.visit(con.subcon), decided(con.condition, w.version)
     if sub is con.subcon and condition is con.condition:
         return con
-    return Guard(condition, sub, con.absent)
+    return kinds.Guard(condition, sub, con.absent)
 
 
 def _resolve_switch(w: _Resolve, con: Switch) -> Any:
@@ -739,10 +723,10 @@ def _resolve_switch(w: _Resolve, con: Switch) -> Any:
 
 
 _Resolve.rules.update({
-    Record: _resolve_record,
+    kinds.Record: _resolve_record,
     Struct: _resolve_struct,
-    Guard: _resolve_guard,
-    ByVersion: lambda w, con: w.visit(con.choice(w.version)),
+    kinds.Guard: _resolve_guard,
+    kinds.ByVersion: lambda w, con: w.visit(con.choice(w.version)),
     Switch: _resolve_switch,
 })
 
@@ -761,11 +745,11 @@ def resolve(schema: Any, version: str) -> Any:
     return found[1]
 
 
-def records_in(con: Any) -> Iterator[Record]:
+def records_in(con: Any) -> Iterator[kinds.Record]:
     """The records a field's construct holds (a list of them, one, the cases of a switch or
     of a ``ByVersion``), in byte order, without going into the records themselves."""
     con = unwrap(con)[0]
-    if isinstance(con, Record):
+    if isinstance(con, kinds.Record):
         yield con
         return
     if isinstance(con, Struct):
