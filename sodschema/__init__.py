@@ -77,14 +77,14 @@ MODULES: dict[str, str] = {
     "scene": "semantics.scene",
     "validate": "semantics.validate",
     "versionconv": "semantics.versionconv",
-    "zfs": "game.zfs",
+    "zfs": "game.zfsarchives",
     "odf": "game.odf",
     "check": "game.check",
     "render": "preview.render",
 }
 """The modules users import by a short public name (``import sodschema.strategies``,
 ``from sodschema.zfs import load``), and the module of the folders that holds each. The name
-is the module itself (``sodschema.zfs is sodschema.game.zfs``), imported when first asked
+is the module itself (``sodschema.zfs is sodschema.game.zfsarchives``), imported when first asked
 for; ``sodschema.gltf`` and ``sodschema.blender`` are folders of their own."""
 
 

@@ -36,7 +36,7 @@ from sodschema.format.model import (
 )
 from sodschema.format import versions
 from sodschema.format.versions import version_named
-from sodschema.semantics.names import NAME_LIMIT, unique_names
+from sodschema.semantics.nodenames import NAME_LIMIT, unique_names
 from sodschema.semantics.scene import diffuse_texture, game_view, node_mesh
 from sodschema.semantics.versionconv import convert_version
 from sodschema.blender.fingerprint import (
@@ -195,7 +195,7 @@ class _Export:
                               "no visibility (the game shows what its level-of-detail nodes choose); written as they are")
 
     def _unique_names(self, objects: list[Any]) -> None:
-        """Names the user made unique among all (:func:`~sodschema.semantics.names.unique_names`:
+        """Names the user made unique among all (:func:`~sodschema.semantics.nodenames.unique_names`:
         Blender tells ``Hull`` from ``hull``, the game does not; the game's tools hold 29 bytes):
         of nodes made in Blender, and of the file's nodes renamed in Blender. The file's own
         names are kept as they are, repeated or not, and come first."""

@@ -19,7 +19,7 @@ import numpy as np
 
 from sodschema.format.model import ChannelType, Sod
 from sodschema.format.tree import TreeNode
-from sodschema.game.textures import TextureFolder
+from sodschema.game.texturefiles import TextureFolder
 from sodschema.semantics.scene import (
     Role,
     channel_targets,

@@ -21,32 +21,14 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from construct import Bytes, ConstructError, Container, FormatField, GreedyBytes, ListContainer, Renamed, Struct, Switch, evaluate
+from construct import ConstructError, Container, ListContainer, Renamed, Struct, Switch, evaluate
 
+from ..format import kinds
 from ..codec import parse, parse_with
 from ..base.errors import SodError, SodParseError, TrailingBytesError
 from ..format.model import Sod
-from ..format.primitives import (
-    At,
-    BulkArray,
-    ByVersion,
-    Ciphered,
-    Count,
-    Directory,
-    FixedText,
-    Placed,
-    Float32,
-    Guard,
-    Identifier,
-    IntEnumField,
-    Items,
-    Magic,
-    Unknown,
-    VersionField,
-)
-from ..format.records import Record
 from ..format.schema import SOD
-from ..format.walk import Walker, record_context, root_context
+from ..format.walk import Block, Walker, record_context, root_context
 
 __all__ = ["Span", "Explanation", "explain"]
 
@@ -104,7 +86,7 @@ class Explanation:
         return None
 
 
-def explain(data: bytes | bytearray | memoryview, *, schema: Record = SOD) -> Explanation:
+def explain(data: bytes | bytearray | memoryview, *, schema: kinds.Record = SOD) -> Explanation:
     """The byte range, path and value of every field of a SOD file, as the schema parses it.
 
     Never raises for bad data: a file the codec refuses gives the spans up to the failure and
@@ -114,7 +96,7 @@ def explain(data: bytes | bytearray | memoryview, *, schema: Record = SOD) -> Ex
     if not isinstance(data, (bytes, bytearray, memoryview)):
         raise TypeError(f"explain() takes bytes, not {type(data).__name__}")
     data = bytes(data)
-    walker = _Walker(data)
+    walker = _SpanReader(data)
     sod: Sod | None = None
     failure: Exception | None = None
     try:
@@ -140,7 +122,7 @@ def explain(data: bytes | bytearray | memoryview, *, schema: Record = SOD) -> Ex
     return Explanation(data, walker.spans, error, None)
 
 
-class _Walker(Walker):
+class _SpanReader(Walker):
     """Parses by walking the schema, recording a span for every leaf it reads."""
 
     name = "explain"
@@ -152,6 +134,10 @@ class _Walker(Walker):
         self.path = ""
         """The path of the field being read (where a failure happened)."""
 
+    @classmethod
+    def kind_rule(cls, block: Block) -> Any:
+        return cls.leaf if block.leaf else None  # one field, parsed by the block itself
+
     def walk(self, con, context: Container, path: str) -> Any:
         return self.visit(con, context, path)
 
@@ -160,7 +146,7 @@ class _Walker(Walker):
         start = self.stream.tell()
         value = con._parsereport(self.stream, context, path)
         meaning = None
-        if isinstance(con, IntEnumField):
+        if isinstance(con, kinds.IntEnumField):
             version = context._root.get("version")
             if version is not None and con.shift(version):
                 meant = con.meaning(value, version)
@@ -185,10 +171,10 @@ class _Walker(Walker):
                 inner[sc.name] = value
         return obj
 
-    def record(self, con: Record, context, path):
+    def record(self, con: kinds.Record, context, path):
         return con._decode(self.walk(con.subcon, context, path), context, path)
 
-    def items(self, con: Items, context, path):
+    def items(self, con: kinds.Items, context, path):
         self.path = path
         values = ListContainer()
         for i in range(evaluate(con.count, context)):
@@ -196,7 +182,7 @@ class _Walker(Walker):
             values.append(self.walk(con.subcon, context, f"{path}[{i}]"))
         return values
 
-    def guard(self, con: Guard, context, path):
+    def guard(self, con: kinds.Guard, context, path):
         self.path = path
         return self.walk(con.subcon, context, path) if evaluate(con.condition, context) else None
 
@@ -204,7 +190,7 @@ class _Walker(Walker):
         self.path = path
         return self.walk(con.cases.get(evaluate(con.keyfunc, context), con.default), context, path)
 
-    def bulk_array(self, con: BulkArray, context, path):
+    def bulk_array(self, con: kinds.BulkArray, context, path):
         if con.count is None:  # one fixed item (a matrix, a colour): a single field
             return self.leaf(con, context, path)
         self.path = path
@@ -217,7 +203,7 @@ class _Walker(Walker):
         self._items(array, start, con.spec.item_size, path)
         return array
 
-    def at(self, con: At, context, path):
+    def at(self, con: kinds.At, context, path):
         """A field stored elsewhere: its spans where its offset says (in file order at the end)."""
         self.path = path
         offset = con._offset(self.stream, context, path)
@@ -229,7 +215,7 @@ class _Walker(Walker):
         self.stream.seek(here)
         return value
 
-    def directory(self, con: Directory, context, path):
+    def directory(self, con: kinds.Directory, context, path):
         """A chain of directory blocks, followed with the block's own checks; a span for each
         block's link and its empty slots, the records walked field by field."""
         self.path = path
@@ -249,7 +235,7 @@ class _Walker(Walker):
         self.spans.extend(Span(start + i * size, start + (i + 1) * size, f"{path}[{i}]", item)
                           for i, item in enumerate(array))
 
-    def _whole_items(self, con: BulkArray, context, start: int) -> np.ndarray:
+    def _whole_items(self, con: kinds.BulkArray, context, start: int) -> np.ndarray:
         """The items of a cut-off array that are in the data in full: fields before the failure."""
         spec = con.spec
         try:
@@ -267,18 +253,17 @@ def _dotted(path: str) -> str:
     return path.replace(" -> ", ".")
 
 
-_Walker.rules.update({
-    Renamed: _Walker.renamed,
-    Struct: _Walker.struct,
-    Record: _Walker.record,
-    Items: _Walker.items,
-    Guard: _Walker.guard,
-    ByVersion: lambda w, con, context, path: w.walk(con.chosen(context), context, path),
-    Switch: _Walker.switch,
-    BulkArray: _Walker.bulk_array,
-    # one field each, parsed by the block itself
-    At: _Walker.at,
-    Directory: _Walker.directory,
-    **{cls: _Walker.leaf for cls in (Count, IntEnumField, FormatField, Float32, Identifier, Bytes,
-                                     type(GreedyBytes), Magic, VersionField, Unknown, FixedText, Ciphered, Placed)},
+_SpanReader.rules.update({
+    Renamed: _SpanReader.renamed,
+    Struct: _SpanReader.struct,
+    kinds.Record: _SpanReader.record,
+    kinds.Items: _SpanReader.items,
+    kinds.Guard: _SpanReader.guard,
+    kinds.ByVersion: lambda w, con, context, path: w.walk(con.chosen(context), context, path),
+    Switch: _SpanReader.switch,
+    kinds.BulkArray: _SpanReader.bulk_array,
+    kinds.At: _SpanReader.at,
+    kinds.Directory: _SpanReader.directory,
+    # not leaves, but one field each here, parsed by the block itself (every leaf is one too)
+    **{cls: _SpanReader.leaf for cls in (kinds.Count, kinds.IntEnumField, kinds.Ciphered, kinds.Placed)},
 })

@@ -22,7 +22,7 @@ from typing import Any, Callable, ClassVar
 import numpy as np
 from construct import Adapter, Rebuild, Struct, Switch, evaluate
 
-from .primitives import ArraySpec, BulkArray, ByVersion, FieldError, Float32, Guard, Items, Magic, VersionField, look_through
+from .blocks import ArraySpec, BulkArray, ByVersion, FieldError, Float32, Guard, Items, Magic, VersionField, look_through
 from .versions import REFERENCE_VERSION, Version, VersionSet, supported, version_of_bits
 
 __all__ = [
@@ -294,6 +294,9 @@ class Record(Adapter):
             d[name] = obj[name]
         return record
 
+    def sizeof_value(self, obj, context, path, size_of):
+        return size_of(self.subcon, self._encode(obj, context, path), context, path)
+
     def _encode(self, obj, context, path):
         if not isinstance(obj, self.cls):
             raise FieldError(f"expected a {self.cls.__name__}, got {type(obj).__name__}", path=path)
@@ -340,6 +343,17 @@ class Record(Adapter):
         if shape is None:
             shape = self._shapes[key] = np.shape(self.default(f, version))
         return shape
+
+    def has_in(self, name: str, version: str) -> bool:
+        """Whether records of ``version`` have the field ``name``: no version condition of its
+        guards leaves it out (any other condition, a node type, is for the record's values).
+
+        >>> from sodschema.format.schema import MESH
+        >>> MESH.has_in("polygons", "1.2"), MESH.has_in("polygons", "1.8")
+        (True, False)
+        """
+        return all(version in g.condition.names for g in self.field_of[name].guards
+                   if isinstance(g.condition, VersionSet))
 
     def fit(self, record: Any, version: str, parent: Any = None) -> None:
         """Fit ``record`` and every record it holds to ``version``: a field the version has that

@@ -30,7 +30,7 @@ import numpy as np
 from construct import Bytes, GreedyBytes, Int8ul, Int16ul, Int32ul, Struct, Switch, this
 
 from .hints import Hinted
-from .primitives import (
+from .blocks import (
     COLOUR,
     CORNER,
     FACE,
@@ -59,6 +59,7 @@ from .tree import TreeNode, node_tree
 from .versions import MAGICS, REFERENCE_VERSION, only, since, until, version_named
 
 __all__ = [
+    "MAX_COUNT",
     "NodeType",
     "LightingModel",
     "CullType",
@@ -191,6 +192,11 @@ def count(of: str, type=Int16ul) -> Count:
     return Count(type, of)
 
 
+MAX_COUNT = count("items").largest
+"""The most items a count of the format holds: its UINT16 gives 65,535 nodes, vertices,
+faces, materials at most."""
+
+
 OLD_LIGHTING_MODEL = StoredAs(until("1.4"), 1, "probable (14.4): the same materials in older files have a "
                               "byte one higher, the Default material 2 where newer files have 1")
 """The lighting-model byte of 1.4 and older is the model plus one (1 constant, 2 lambert, 3 phong)."""
@@ -218,7 +224,7 @@ def stored_lambert(version: str) -> LightingModel | int:
 @dataclass(eq=False, repr=False, kw_only=True)
 class LegacyEntry(Model):
     """One entry of the table of old files: in 1.0 and 1.2 the texture table (entry *i* is the
-    texture of the *i*-th mesh node in a post-order walk, see ``sodschema.format.tables``); in 1.4
+    texture of the *i*-th mesh node in a post-order walk, see ``sodschema.format.meshtables``); in 1.4
     to 1.6 a legacy table of the same bytes whose meaning is unknown."""
 
     first: str
@@ -490,7 +496,7 @@ class Sod(Model):
             schema.resolve(self, REFERENCE_VERSION)  # the version's own default
         schema.fit(self, self.version if isinstance(self.version, str) else REFERENCE_VERSION)
 
-    def tree(self) -> list[TreeNode]:
+    def tree(self) -> list[TreeNode[Node]]:
         """The node hierarchy: see :func:`sodschema.format.tree.node_tree`."""
         return node_tree(self.nodes)
 
@@ -510,7 +516,7 @@ SOD = Record(Sod, Struct(
     "meshes" / Guard(OLDEST, Hinted(Items(this.mesh_count, MESH), default=()), "where meshes belong to their nodes")
     * "meshes, each named by the nodes that show it",
     "node_count" / count("nodes") * "number of nodes",
-    "nodes" / Hinted(Items(this.node_count, NODE), size="nodes", items=(1, 0xFFFF), default=())
+    "nodes" / Hinted(Items(this.node_count, NODE), size="nodes", items=(1, MAX_COUNT), default=())
     * "nodes, parents before children in a depth-first walk from the root",
     "animation_channel_count" / Guard(since("1.4"), count("animation_channels"), "before 1.4")
     * "number of animation channels",

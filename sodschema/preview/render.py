@@ -50,7 +50,7 @@ from ..semantics.scene import (LodChoice, Role, blending, diffuse_texture, game_
                     node_mesh, node_role, world_matrices)
 from ..base.errors import SodError
 from ..base.outputs import PICTURE_FORMATS
-from ..game.textures import TextureFolder
+from ..game.texturefiles import TextureFolder
 
 
 __all__ = ["View", "VIEWS", "DEFAULT_VIEW", "PICTURE_FORMATS", "parse_view", "parse_size", "Scene", "collect",

@@ -31,7 +31,7 @@ from ..codec import load
 from ..format.model import NodeType, Sod
 from ..game.check import HARDPOINT_KEYS, key_pattern
 from ..game.odf import Odf, Places, odf_name, resolve
-from ..semantics.names import unique_names
+from ..semantics.nodenames import unique_names
 from ..semantics.scene import Role, node_role, world_matrices
 from .quality import nearest_on_surface, world_triangles
 

@@ -37,7 +37,7 @@ from ..base.errors import SodError
 from ..base.words import count
 from ..format.model import Mesh, Node, NodeType, Sod, VertexLightingGroup
 from ..format.tree import TreeNode
-from ..semantics.names import unique_names
+from ..semantics.nodenames import unique_names
 from ..semantics.scene import game_view, lod_levels, mesh_groups, node_mesh, triangle_count, world_matrices
 
 __all__ = [

@@ -29,7 +29,7 @@ from ..codec import build, load, parse
 from ..format.model import Mesh, Sod
 from ..game.check import FileFacts, check, file_facts, load_resources, lod_findings, model_index, odf_findings
 from ..game.odf import Places
-from ..game.textures import TextureFolder
+from ..game.texturefiles import TextureFolder
 from ..semantics.scene import mesh_groups, texture_names
 from ..semantics.validate import Finding
 from .levels import Levels, make_levels

@@ -50,12 +50,12 @@ schema still says where each field exists, and these rules say how a value moves
   matrix equals its transpose: the identity, a pure scale). Going to 1.0 the rows get the column
   (0, 0, 0, 1).
 - **Tables.** In 1.2 the texture table (the schema's ``legacy_table``) and the lighting materials
-  go with the meshes in post-order (:mod:`sodschema.format.tables`). Going to 1.4 to 1.6 (and 1.0),
+  go with the meshes in post-order (:mod:`sodschema.format.meshtables`). Going to 1.4 to 1.6 (and 1.0),
   which hold a table of the same record, it is kept; going to 1.7 and later, which have none,
   every entry the meshes do not imply (a 7-byte block other than zeros, a second name other
   than the first, an entry that is not its mesh's texture) is a loss. Going to 1.2 from any
   other layout the tables become the ones the meshes imply
-  (:func:`sodschema.format.tables.derived_tables`, new materials with the schema's defaults), and a
+  (:func:`sodschema.format.meshtables.derived_tables`, new materials with the schema's defaults), and a
   stored entry or material they do not keep is a loss. Going up from 1.2, a lighting material
   defined again with the same values (1.2 holds one per mesh node, so meshes sharing one hold
   it twice) is kept once, at its first place, with a note (``notes``); materials of one name
@@ -84,37 +84,19 @@ import re
 from typing import Any
 
 import numpy as np
-from construct import Bytes, Construct, FormatField, GreedyBytes, Struct, Switch, evaluate
+from construct import Construct, evaluate
 
 from ..base.errors import SodError
 from ..base.words import count as plural
 from ..format.model import Mesh, NodeType, Polygon, Sod, VertexLightingGroup
-from ..format.primitives import (
-    At,
-    BulkArray,
-    Ciphered,
-    Directory,
-    FixedText,
-    Placed,
-    ByVersion,
-    Count,
-    Float32,
-    Guard,
-    Identifier,
-    IntEnumField,
-    Items,
-    Magic,
-    Unknown,
-    VersionField,
-    look_through,
-)
+from ..format.blocks import BulkArray, ByVersion, Count, Guard, IntEnumField, Items, look_through
 from ..format.records import Record, declared_default, make_default, same_value
 from .scene import drops_nothing, matrix34, mesh_groups
 from ..format.schema import LEGACY_ENTRY, LIGHTING_MATERIAL, MESH, NODE, SOD, TEXTURE_LISTS, VERTEX_LIGHTING_GROUP
-from ..format.tables import derived_tables, has_mesh_tables
+from ..format.meshtables import derived_tables, has_mesh_tables
 from ..format import versions as version_table
 from ..format.versions import MAGICS, REFERENCE_VERSION, VersionSet, version_named
-from ..format.walk import Walker, record_context, root_context, unwrap
+from ..format.walk import Block, Walker, record_context, root_context, unwrap
 
 __all__ = ["convert_version", "summarise_losses", "texture_list", "DEFAULTS", "TEXTURE_LISTS"]
 
@@ -139,7 +121,7 @@ MAX_VALUES = 3
 """Values shown for one kind of loss."""
 
 
-class _Walk(Walker):
+class _Conversion(Walker):
     """One conversion: the two versions, the lossy switch and the losses found so far.
 
     A rule per block, ``rule(walk, con, obj, src, dst, path)``: ``obj`` (a value of ``con`` in
@@ -165,6 +147,11 @@ class _Walk(Walker):
     def value(self, con: Construct, obj: Any, src: dict, dst: dict, path: str) -> Any:
         """``obj`` (a value of ``con`` in the source version) as the target version holds it."""
         return self.visit(con, obj, src, dst, path)
+
+    @classmethod
+    def kind_rule(cls, block: Block) -> Any:
+        # a block the same in every version (``same_in_every_version``): its value is copied
+        return cls.copy if block.same_in_every_version else None
 
     def items(self, con: Items, obj: Any, src: dict, dst: dict, path: str) -> Any:
         if obj is None:
@@ -433,7 +420,7 @@ class _Walk(Walker):
 
     def mesh_tables(self, out: Sod, *, had_table: bool) -> None:
         """Going to a version whose tables go with the meshes: the tables the meshes imply
-        (:func:`sodschema.format.tables.derived_tables`); stored entries and materials they do not
+        (:func:`sodschema.format.meshtables.derived_tables`); stored entries and materials they do not
         keep are lost."""
         target = self.target
         entries, materials = derived_tables(out)
@@ -562,24 +549,21 @@ class _Walk(Walker):
             self.lost(here, _show(value), f"version {self.target} has no such field; it exists in {where}")
 
 
-_Walk.rules.update({
-    Record: _Walk.shaped,
+_Conversion.rules.update({
+    Record: _Conversion.shaped,
     Guard: lambda walk, con, obj, src, dst, path: None if obj is None else walk.value(con.subcon, obj, src, dst, path),
-    ByVersion: _Walk.by_version,
-    IntEnumField: _Walk.enum,
-    Items: _Walk.items,
-    **{cls: _Walk.copy for cls in (Struct, Count, Switch, FormatField, Float32, Identifier,
-                                   BulkArray, Bytes, type(GreedyBytes), Magic, VersionField, Unknown,
-                                   FixedText, Ciphered, At, Placed, Directory)},  # the same in every version
+    ByVersion: _Conversion.by_version,
+    IntEnumField: _Conversion.enum,
+    Items: _Conversion.items,
 })
 
-_SHAPES: dict[type, Any] = {Sod: _Walk.sod, Mesh: _Walk.mesh}
+_SHAPES: dict[type, Any] = {Sod: _Conversion.sod, Mesh: _Conversion.mesh}
 """The records whose shape changes between layouts, each with its hook (nodes are reshaped by
 the file's hook, which knows the mesh list and the tree)."""
 
 _RESHAPES: dict[tuple[str, str], Any] = {
-    ("MATRIX44", "MATRIX34"): _Walk.to_matrix34,
-    ("MATRIX34", "MATRIX44"): _Walk.to_matrix44,
+    ("MATRIX44", "MATRIX34"): _Conversion.to_matrix34,
+    ("MATRIX34", "MATRIX44"): _Conversion.to_matrix44,
 }
 """How a value of one alternative of a ``ByVersion`` field becomes another's, by array type."""
 
@@ -751,7 +735,7 @@ def convert_version(sod: Sod, version: str, *, lossy: bool = False,
         raise SodError(f"version {row.name} cannot be written: {row.note}")
     if sod.version not in version_table.SUPPORTED:
         raise SodError(f"the model's version {sod.version!r} is not a supported version", path="version")
-    walk = _Walk(sod.version, row.name)
+    walk = _Conversion(sod.version, row.name)
     try:
         converted = walk.shaped(SOD, sod, None, None, "")
     except (AttributeError, KeyError, TypeError, ValueError) as exc:  # not a well-formed model
@@ -810,7 +794,7 @@ def _most(record: Record, counted: str) -> int:
     for sc in record.subcon.subcons:
         con = unwrap(sc)[0]
         if isinstance(con, Count) and con.of == counted:
-            return (1 << (8 * con.subcon.sizeof())) - 1
+            return con.largest
     raise TypeError(f"no count of {counted}")
 
 

@@ -20,7 +20,7 @@ from ...codec import parse
 from ...format.model import NodeType, Sod
 from ...semantics.outline import NodeOutline, model_textures, outline, role_counts
 from ...semantics.scene import Role, counts
-from ...format.tables import holds_texture_table, table_mismatches
+from ...format.meshtables import holds_texture_table, table_mismatches
 from ._batch import Task, add_batch_arguments, run_batch
 
 HELP = "print the version, counts, textures, materials and node tree (with node roles) of SOD files"

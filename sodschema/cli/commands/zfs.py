@@ -6,7 +6,7 @@ stamp, name); ``--json`` one document ``{"archives": [{"file", "version", "key",
 
 ``sod zfs extract ARCHIVE... -o DIR [--force]`` writes every entry's data (deciphered) into
 ``DIR`` under the entry's name, its modification time the entry's stamp, and beside them
-``STEM.zfs.json``, the archive's description (:func:`sodschema.game.zfs.describe`: header
+``STEM.zfs.json``, the archive's description (:func:`sodschema.game.zfsarchives.describe`: header
 values and the entries in directory order). Nothing is written outside ``DIR``: a name that
 is not one plain file name there is refused (the archive reader already refuses separators
 and ``..``). Names are compared without case, as the game's Windows file system compares
@@ -17,14 +17,14 @@ even with ``--force``, since the game reads the first. Each file is written atom
 ``sod zfs pack FILE_OR_DIR... -o ARCHIVE [--key K] [--stamp T] [--force]`` makes an archive of
 files (a folder: the files directly in it, by name), in the order given, with the stock
 header; entries' ids are their positions, their stamps the files' modification times unless
-``--stamp`` gives one for all (see :func:`sodschema.game.zfs.from_files`). ``--key`` ciphers
+``--stamp`` gives one for all (see :func:`sodschema.game.zfsarchives.from_files`). ``--key`` ciphers
 the data (0, the default, stores it plain). An extraction (its ``STEM.zfs.json`` named alone,
 or a folder holding one, named alone) is packed as its description says
-(:func:`sodschema.game.zfs.from_extraction`): the same bytes for files left as they were.
+(:func:`sodschema.game.zfsarchives.from_extraction`): the same bytes for files left as they were.
 
 ``sod zfs add ARCHIVE FILE... [--stamp T]`` replaces the entries of the files' names
 (compared without case) and adds the others after the last entry
-(:func:`sodschema.game.zfs.add_files`), rewriting the archive atomically.
+(:func:`sodschema.game.zfsarchives.add_files`), rewriting the archive atomically.
 """
 
 from __future__ import annotations
@@ -41,12 +41,12 @@ from ..exits import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ...base.errors import SodError
 from ...base.outputs import OutputError, atomic_write, path_inside, refuse_overwriting_inputs, safe_name, same_file_name
 from ...base.words import count
-from ...game import zfs
+from ...game import zfsarchives
 from ._batch import Task, run_batch
 
 HELP = "list, extract, pack and change the game's .zfs archives"
 
-INPUTS = (zfs.SUFFIX,)
+INPUTS = (zfsarchives.SUFFIX,)
 """The suffix of archives taken from folders."""
 
 UINT32_END = 1 << 32
@@ -94,7 +94,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _archives(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("files", nargs="+", metavar="ARCHIVE", help="archives, folders (searched recursively "
-                        f"for {zfs.SUFFIX} files) or globs")
+                        f"for {zfsarchives.SUFFIX} files) or globs")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
 
 
@@ -118,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
 
 def list_archive(task: Task) -> Any:
     """One archive: its text lines, or (``task.options`` true) a JSON-ready dict."""
-    archive = zfs.load(task.path)
+    archive = zfsarchives.load(task.path)
     if task.options:
         return {"file": str(task.path), "version": archive.version, "key": archive.key,
                 "entries": [{"name": e.name, "id": e.id, "size": len(e.data), "stamp": e.stamp}
@@ -165,9 +165,9 @@ def run_list(args: argparse.Namespace) -> int:
 # extract
 
 
-def read_archive(task: Task) -> zfs.Archive:
+def read_archive(task: Task) -> zfsarchives.Archive:
     """An archive, its entries in directory order."""
-    return zfs.load(task.path)
+    return zfsarchives.load(task.path)
 
 
 class _Extraction:
@@ -239,10 +239,10 @@ def run_extract(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     out = _Extraction(folder.resolve(), args.force)
 
-    def report(task: Task, archive: zfs.Archive) -> None:
+    def report(task: Task, archive: zfsarchives.Archive) -> None:
         entries = archive.entries
         done = sum(out.write(task.path, e.name, e.data, e.stamp) for e in entries)
-        described = zfs.extraction_name(task.path)
+        described = zfsarchives.extraction_name(task.path)
         said = f"{task.path}: extracted {done} of {count(len(entries), 'entry', 'entries')} into {folder}"
         if done < len(entries):  # a description packs the files it lists: all of them, or none
             print(f"{said}; {described} not written, since not every entry was")
@@ -252,7 +252,7 @@ def run_extract(args: argparse.Namespace) -> int:
                      "not written (pack the files by name, or rename the archive)")
             print(said)
             return
-        wrote = out.write(task.path, described, _description_text(zfs.describe(archive)).encode("utf-8"))
+        wrote = out.write(task.path, described, _description_text(zfsarchives.describe(archive)).encode("utf-8"))
         print(said + (f", the archive's order and header in {described}" if wrote else ""))
 
     status = run_batch("zfs extract", args, read_archive, report=report, inputs=INPUTS)
@@ -305,8 +305,8 @@ def run_pack(args: argparse.Namespace) -> int:
         refuse_overwriting_inputs(output, files)
         if output.exists() and not args.force:
             raise OutputError(f"{output} exists; refusing to replace it (use --force)")
-        archive = zfs.from_files(files, key=key, stamp=args.stamp)
-        size = zfs.save(archive, output)
+        archive = zfsarchives.from_files(files, key=key, stamp=args.stamp)
+        size = zfsarchives.save(archive, output)
     except (SodError, OSError) as exc:
         print(f"sod zfs pack: {exc}", file=sys.stderr)
         return EXIT_FAILED
@@ -316,7 +316,7 @@ def run_pack(args: argparse.Namespace) -> int:
 
 
 def _described(path: Path) -> bool:
-    return path.name.lower().endswith(zfs.EXTRACTION_SUFFIX)
+    return path.name.lower().endswith(zfsarchives.EXTRACTION_SUFFIX)
 
 
 def find_extraction(inputs: list[str]) -> Path | None:
@@ -356,7 +356,7 @@ def _pack_extraction(args: argparse.Namespace, described: Path) -> int:
         except (UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise SodError(f"{described}: not JSON: {exc}") from None
         try:
-            archive, changed = zfs.from_extraction(description, folder, key=args.key, stamp=args.stamp)
+            archive, changed = zfsarchives.from_extraction(description, folder, key=args.key, stamp=args.stamp)
         except SodError as exc:
             raise type(exc)(f"{described}: {exc.reason}", path=exc.path, offset=exc.offset) from None
         listed = {e.name.lower() for e in archive.entries}
@@ -364,7 +364,7 @@ def _pack_extraction(args: argparse.Namespace, described: Path) -> int:
         refuse_overwriting_inputs(output, inputs)
         if output.exists() and not args.force:
             raise OutputError(f"{output} exists; refusing to replace it (use --force)")
-        size = zfs.save(archive, output)
+        size = zfsarchives.save(archive, output)
     except (SodError, OSError) as exc:
         print(f"sod zfs pack: {exc}", file=sys.stderr)
         return EXIT_FAILED
@@ -404,12 +404,12 @@ def run_add(args: argparse.Namespace) -> int:
             raise OutputError(f"{target} is one of the files to add to it")
         data = target.read_bytes()
         try:
-            archive = zfs.parse(data)
+            archive = zfsarchives.parse(data)
         except SodError as exc:
             raise type(exc)(f"{target}: {exc.reason}", path=exc.path, offset=exc.offset) from None
-        stock = zfs.build(archive) == data
-        replaced, added = zfs.add_files(archive, files, stamp=args.stamp)
-        size = zfs.save(archive, target)
+        stock = zfsarchives.build(archive) == data
+        replaced, added = zfsarchives.add_files(archive, files, stamp=args.stamp)
+        size = zfsarchives.save(archive, target)
     except (SodError, OSError) as exc:
         print(f"sod zfs add: {exc}", file=sys.stderr)
         return EXIT_FAILED

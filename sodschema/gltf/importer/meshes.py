@@ -15,7 +15,7 @@ from ...format.model import CullType, Mesh, Node, NodeType, Polygon, Texture, Ve
 from ..contract import Key, alpha_mode, rows_of
 from .primitives import primitive
 from .state import ImportState, Material, NodeOut, Part
-from .values import LIMIT, extras_of, hint_enum, hint_f32s, hint_text, hint_u16, hint_u32, sod_name, version_has
+from .readers import LIMIT, extras_of, hint_enum, hint_f32s, hint_text, hint_u16, hint_u32, sod_name
 
 
 def read(st: ImportState) -> None:
@@ -317,7 +317,7 @@ def contract_fields(st: ImportState, material: Material, fields: dict[str, Any],
                              (Key.TEXTURE_TRAILER, "texture_trailer", hint_u16)):
         if key in extras and check(extras[key]) is not None:
             fields[attr] = check(extras[key])
-    if "textures" not in fields and version_has("textures", st.source_version):
+    if "textures" not in fields and MESH.has_in("textures", st.source_version):
         # the list edited away: the material's texture as the list (the untextured one where none)
         listed = texture_list(MESH, "textures", material.texture, st.source_version)
         if material.bump:

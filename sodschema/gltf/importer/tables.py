@@ -11,13 +11,13 @@ import numpy as np
 
 from ...base import words
 from ...format.model import AnimationReference, LegacyEntry, Mesh, Node, NodeType, Sod
-from ...format.tables import derived_tables, table_meshes, table_mismatches
-from ...semantics.names import NAME_LIMIT, unique_names
+from ...format.meshtables import derived_tables, table_meshes, table_mismatches
+from ...semantics.nodenames import NAME_LIMIT, unique_names
 from ..contract import Key, rows_of
 from ..document import fail
 from .meshes import meshes_of
 from .state import IDENTITY, ImportState, NodeOut
-from .values import LIMIT, extras_of, fresh, hint_number, hint_text, hint_u8
+from .readers import LIMIT, extras_of, fresh, hint_number, hint_text, hint_u8
 
 
 def read(st: ImportState) -> None:
@@ -51,7 +51,7 @@ def read(st: ImportState) -> None:
 
 def unique_node_names(st: ImportState, outs: list[NodeOut], order: list[int]) -> None:
     """Every node of a file from another tool named as no other node is
-    (:func:`~sodschema.semantics.names.unique_names`, in file order: the first holder keeps a
+    (:func:`~sodschema.semantics.nodenames.unique_names`, in file order: the first holder keeps a
     name), parent links and animation channels following; one note says how many were renamed.
     A SOD file links a node to its parent by name, and the game and the community's readers
     find nodes by name. A sprite's number goes after ``_``: the part before the first ``_``
@@ -210,7 +210,7 @@ def file_tables(st: ImportState, sod: Sod) -> None:
 
 def mesh_tables(st: ImportState, sod: Sod) -> None:
     """Where the tables go with the meshes (1.2): the contract's, while they still do; else
-    the ones the meshes imply (:func:`~sodschema.format.tables.derived_tables`), with at most one
+    the ones the meshes imply (:func:`~sodschema.format.meshtables.derived_tables`), with at most one
     material after the meshes' (a stored trailing one such as ``Default`` first): a
     material no mesh names any longer (a tool merged two) is dropped."""
     found = table_mismatches(sod)

@@ -5,14 +5,18 @@ of value the format holds: the IDENTIFIER string, a float32 that keeps its exact
 numpy arrays of floats or indices, counted lists whose error paths carry the index, fields
 that exist only in some versions or node types or whose type changes with the version, and
 the header's magic and version. What a record does with its values (its dataclass, defaults,
-coercion, fitting to a version) is :mod:`sodschema.format.records`.
+coercion, fitting to a version) is :mod:`sodschema.format.records`; the blocks of the game's
+``.zfs`` archives are :mod:`sodschema.format.archiveblocks`.
 
 They raise :class:`FieldError` (a construct error carrying the field path) and nothing else;
 the codec turns that into :class:`~sodschema.base.errors.SodError` with the byte offset: into
 the error's own kind (``TruncatedError``, ``BadMagicError`` ...) where the block names one.
 
-Every class that holds variable-size data also answers ``sizeof_value(obj, context, path,
-size_of)``: its size given the value it would build, which the codec's size walker calls.
+Every class answers ``sizeof_value(obj, context, path, size_of)``: its size given the value
+it would build, which the codec's size walk calls. Each also declares what kind of block it
+is (``leaf``, ``same_in_every_version``, ``fast``, ``parts``, ``holds``; see
+:class:`sodschema.format.walk.Block`): every walker takes its rule for the block from that
+where it has none of its own.
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ import enum
 import io
 import struct
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -74,15 +78,11 @@ __all__ = [
     "Count",
     "Unknown",
     "Magic",
-    "FixedText",
-    "Ciphered",
-    "At",
-    "Placed",
-    "Directory",
     "VersionField",
     "VersionError",
     "Wrapped",
     "look_through",
+    "bytes_left",
 ]
 
 
@@ -192,7 +192,7 @@ def _read_array(stream, spec: ArraySpec, shape: tuple[int, ...], path: str) -> n
     want = spec.dtype.itemsize * int(np.prod(shape, dtype=np.int64))
     if want == 0:
         return np.empty(shape, dtype=spec.dtype)
-    left = _bytes_left(stream)
+    left = bytes_left(stream)
     if left is not None and left < want:
         # a count says more than the rest of the data holds: refuse before allocating. Reading
         # what is left puts the failure at this array's first byte, where the codec reports it.
@@ -210,7 +210,7 @@ def _read_array(stream, spec: ArraySpec, shape: tuple[int, ...], path: str) -> n
     return np.frombuffer(data, dtype=spec.dtype).reshape(shape).copy()
 
 
-def _bytes_left(stream) -> int | None:
+def bytes_left(stream) -> int | None:
     """Bytes from the position to the end of a seekable stream; ``None`` if it cannot tell."""
     try:
         here = stream.tell()
@@ -235,6 +235,9 @@ class BulkArray(Construct):
     >>> BulkArray(COLOUR).build(np.array([1.0, 0.5, 0.0], "<f4")).hex()
     '0000803f0000003f00000000'
     """
+
+    leaf = True
+    same_in_every_version = True
 
     def __init__(self, spec: ArraySpec, count: Any = None) -> None:
         super().__init__()
@@ -279,6 +282,9 @@ class Float32(Construct):
     >>> Float32().parse(bytes.fromhex("0100c07f")).tobytes().hex()   # a NaN, payload and all
     '0100c07f'
     """
+
+    leaf = True
+    same_in_every_version = True
 
     def _parse(self, stream, context, path):
         return np.frombuffer(stream_read(stream, 4, path), dtype="<f4")[0]
@@ -328,6 +334,10 @@ class Identifier(StringEncoded):
     >>> Identifier().max_length
     65535
     """
+
+    leaf = True
+    same_in_every_version = True
+    holds = "text"
 
     def __init__(self, length: Construct = Int16ul, encoding: str = "latin-1") -> None:
         super().__init__(Prefixed(length, GreedyBytes), encoding)
@@ -405,6 +415,8 @@ class IntEnumField(Adapter):
     b'\x01\x00'
     """
 
+    parts = ("subcon",)
+
     def __init__(self, subcon, enum_type: type[enum.IntEnum], stored: tuple[StoredAs, ...] = ()) -> None:
         super().__init__(subcon)
         self.enum_type = enum_type
@@ -419,6 +431,9 @@ class IntEnumField(Adapter):
         if isinstance(obj, (bool, np.bool_)) or not isinstance(obj, (int, np.integer)):
             raise FieldError(f"expected an int or {self.enum_type.__name__}, got {type(obj).__name__}", path=path)
         return int(obj)
+
+    def sizeof_value(self, obj, context, path, size_of):
+        return size_of(self.subcon, self._encode(obj, context, path), context, path)
 
     def shift(self, version: str) -> int:
         """What the stored value adds to the member's value in ``version``."""
@@ -457,6 +472,8 @@ class Items(Subconstruct):
     >>> [entry.a for entry in listed.parse(b"\x02\x05\x06").entries]
     [5, 6]
     """
+
+    parts = ("subcon",)
 
     def __init__(self, count: Any, subcon) -> None:
         super().__init__(subcon)
@@ -559,11 +576,21 @@ class Count(Rebuild):
     >>> names = Struct("count" / Count(Int16ul, "names"), "names" / Items(this.count, Identifier()))
     >>> names.build({"names": ["a", "bc"]}).hex()                  # the count is written for you
     '020001006102006263'
+    >>> Count(Int16ul, "names").largest
+    65535
     """
+
+    parts = ("subcon",)
+    same_in_every_version = True
 
     def __init__(self, subcon, of: str) -> None:
         super().__init__(subcon, LenOf(of))
         self.of = of
+
+    @property
+    def largest(self) -> int:
+        """The largest count the count's integer holds (65,535 for a UINT16)."""
+        return (1 << (8 * self.subcon.sizeof())) - 1
 
     def _value(self, context, path):
         try:
@@ -599,6 +626,9 @@ class Unknown(Construct):
     ...     print(str(exc).splitlines()[-1])
     unknown animation channel type
     """
+
+    leaf = True
+    same_in_every_version = True
 
     def __init__(self, what: str, *, value: Any = None, named: str = "", allowed: str = "") -> None:
         super().__init__()
@@ -643,6 +673,8 @@ class Guard(Subconstruct):
     ...     print(str(exc).splitlines()[-1])
     this field does not exist where kind is not 1 (this record); set it to None
     """
+
+    parts = ("subcon",)
 
     flagbuildnone = True
 
@@ -817,6 +849,9 @@ class Magic(Adapter):
     ('StarTrekDB', b'Storm3D_SW')
     """
 
+    leaf = True
+    same_in_every_version = True
+
     def __init__(self, values: tuple[bytes, ...], what: str = "a SOD file") -> None:
         super().__init__(Select(*(Const(v) for v in values)))
         self.values = values
@@ -843,6 +878,10 @@ class Magic(Adapter):
             raise FieldError(f"magic must be one of {[v.decode() for v in self.values]}, got {obj!r}", path=path)
         return data
 
+    def sizeof_value(self, obj, context, path, size_of):
+        self._encode(obj, context, path)  # refuses what build refuses
+        return self.length
+
 
 class VersionField(Adapter):
     """The version FLOAT, decided by its exact UINT32 bits through the version table.
@@ -854,6 +893,9 @@ class VersionField(Adapter):
     >>> VersionField().build("1.93").hex()
     '3d0af73f'
     """
+
+    leaf = True
+    same_in_every_version = True
 
     def __init__(self) -> None:
         super().__init__(Int32ul)
@@ -878,420 +920,9 @@ class VersionField(Adapter):
             raise FieldError(f"version {version.name} cannot be written: {version.note}", path=path)
         return version.bits
 
+    def sizeof_value(self, obj, context, path, size_of):
+        return size_of(self.subcon, self._encode(obj, context, path), context, path)
+
 
 class VersionError(FieldError):
     """A version that is not in the table, or not supported."""
-
-
-# --------------------------------------------------------------------------------------------
-# archives: fixed-size names, ciphered data, data placed by offset, a chain of directory blocks
-
-
-class FixedText(Construct):
-    r"""A name in a fixed number of bytes: the text, then NUL bytes to the end of the field (a
-    name that fills the field has no NUL). Text is latin-1, byte for byte.
-
-    Refused, reading and writing alike: a NUL inside the name, padding that is not all NUL
-    (bytes a rewrite would lose) and a name no file could safely take: empty, ``.`` or ``..``,
-    holding a path separator (``/``, ``\``), a drive colon or a control character.
-
-    ``length`` is an expression (an earlier field); ``file_name=False`` takes any name.
-
-    >>> from construct import Int8ul, Struct, this
-    >>> NAMED = Struct("size" / Int8ul, "name" / FixedText(this.size))
-    >>> NAMED.build({"size": 6, "name": "a.odf"})
-    b'\x06a.odf\x00'
-    >>> NAMED.parse(b"\x04abcd").name  # a name that fills its field has no NUL
-    'abcd'
-    """
-
-    UNSAFE = frozenset("/\\:") | frozenset(chr(c) for c in range(32))
-    """The characters a file name may not hold: separators, the drive colon, controls."""
-
-    def __init__(self, length: Any, *, file_name: bool = True, encoding: str = "latin-1") -> None:
-        super().__init__()
-        self.length = length
-        self.file_name = file_name
-        self.encoding = encoding
-
-    def _size(self, context, path) -> int:
-        size = evaluate(self.length, context)
-        if isinstance(size, bool) or not isinstance(size, int) or size < 1:
-            raise FieldError(f"a name field of {size!r} bytes cannot hold a name", path=path)
-        return size
-
-    def check(self, text: str, path: str) -> None:
-        """Refuse a name that is no safe file name (where ``file_name`` is true)."""
-        if not self.file_name:
-            return
-        if text in ("", ".", ".."):
-            raise FieldError(kind=errors.EntryNameError, name=text, problem="is not a file name", path=path)
-        bad = sorted(set(text) & self.UNSAFE)
-        if bad:
-            raise FieldError(kind=errors.EntryNameError, name=text, path=path,
-                             problem=f"holds {', '.join(repr(c) for c in bad)}: a name is one file name, "
-                             "with no path separator, drive colon or control character")
-
-    def _parse(self, stream, context, path):
-        size = self._size(context, path)
-        left = _bytes_left(stream)
-        if left is not None and left < size:
-            stream.read(left)
-            raise FieldError(kind=errors.TruncatedError, needed=size, available=left, what="a name", path=path)
-        raw = stream_read(stream, size, path)
-        end = raw.find(b"\0")
-        if end < 0:
-            end = size  # a name that fills the field has no NUL (one stock name does)
-        if raw[end:].strip(b"\0"):
-            raise FieldError(kind=errors.EntryNameError, name=raw[:end].decode(self.encoding), path=path,
-                             problem=f"is followed by bytes other than NUL padding: {raw[end:]!r}")
-        text = raw[:end].decode(self.encoding)
-        self.check(text, path)
-        return text
-
-    def _encode(self, obj, context, path) -> bytes:
-        if not isinstance(obj, str):
-            raise FieldError(f"expected a str, got {type(obj).__name__}", path=path)
-        self.check(obj, path)
-        try:
-            data = obj.encode(self.encoding)
-        except UnicodeEncodeError as exc:
-            raise FieldError(f"character {obj[exc.start]!r} in {obj!r} cannot be stored: names are 8-bit "
-                             "(one byte per character, U+0000 to U+00FF)", path=path) from None
-        if b"\0" in data:
-            raise FieldError(f"name {obj!r} holds a NUL", path=path)
-        size = self._size(context, path)
-        if len(data) > size:
-            raise FieldError(f"name {obj!r} is {len(data)} bytes: at most {size} fit", path=path)
-        return data + bytes(size - len(data))
-
-    def _build(self, obj, stream, context, path):
-        data = self._encode(obj, context, path)
-        stream_write(stream, data, len(data), path)
-        return obj
-
-    def _sizeof(self, context, path):
-        return self._size(context, path)
-
-    def sizeof_value(self, obj, context, path, size_of):
-        return len(self._encode(obj, context, path))
-
-
-class Ciphered(Subconstruct):
-    """Bytes stored ciphered: every whole 32-bit little-endian word XORed with the key, the
-    last ``size % 4`` bytes stored as they are. A key of 0 stores them unchanged; the cipher
-    is its own inverse.
-
-    The value is the plain bytes; ``key`` is an expression (an earlier field).
-
-    >>> from construct import Bytes
-    >>> Ciphered(0x01020304, Bytes(6)).build(b"abcdef")  # 'abcd' XORed, 'ef' plain
-    b'eaaeef'
-    >>> Ciphered(0x01020304, Bytes(6)).parse(b"eaaeef")
-    b'abcdef'
-    """
-
-    WORD = 4
-    """The bytes of one ciphered word."""
-
-    def __init__(self, key: Any, subcon) -> None:
-        super().__init__(subcon)
-        self.key = key
-
-    @classmethod
-    def apply(cls, data: bytes, key: int) -> bytes:
-        """``data`` ciphered (or deciphered) with ``key``."""
-        whole = len(data) - len(data) % cls.WORD
-        if not key or not whole:
-            return bytes(data)
-        words = np.frombuffer(data, dtype="<u4", count=whole // cls.WORD) ^ np.uint32(key)
-        return words.tobytes() + bytes(data[whole:])
-
-    def _key(self, context, path) -> int:
-        key = evaluate(self.key, context)
-        if isinstance(key, bool) or not isinstance(key, int) or not 0 <= key < 1 << 32:
-            raise FieldError(kind=errors.OutOfRangeError, what="key", value=key,
-                             allowed="a UINT32, 0 to 4,294,967,295", path=path)
-        return key
-
-    def _parse(self, stream, context, path):
-        return self.apply(self.subcon._parsereport(stream, context, path), self._key(context, path))
-
-    def _build(self, obj, stream, context, path):
-        if not isinstance(obj, (bytes, bytearray)):
-            raise FieldError(f"expected bytes, got {type(obj).__name__}", path=path)
-        self.subcon._build(self.apply(obj, self._key(context, path)), stream, context, path)
-        return obj
-
-    def _sizeof(self, context, path):
-        return self.subcon._sizeof(context, path)
-
-    def sizeof_value(self, obj, context, path, size_of):
-        if not isinstance(obj, (bytes, bytearray)):
-            raise FieldError(f"expected bytes, got {type(obj).__name__}", path=path)
-        self._key(context, path)
-        return len(obj)  # the cipher keeps the length
-
-
-def _find(context, key: str) -> Any:
-    """``key`` of the nearest context, from ``context`` outwards; ``None`` where none holds it."""
-    while context is not None:
-        if key in context:
-            return context[key]
-        context = context.get("_")
-    return None
-
-
-CURSOR = "_cursor"
-"""The context key where a :class:`Directory` being built keeps the offset where the next
-placed data goes (a one-item list, moved on by each :class:`At`)."""
-
-
-class At(Subconstruct):
-    r"""A field stored elsewhere: at the absolute byte offset ``offset`` (an expression, an
-    earlier field), not where it is declared, where it takes no bytes.
-
-    Reading, an offset past the end of the data is refused. Building writes the field at its
-    offset and, inside a :class:`Directory`, moves the directory's cursor past it.
-
-    >>> from construct import Bytes, Int8ul, Struct, this
-    >>> Struct("offset" / Int8ul, "data" / At(this.offset, Bytes(2))).parse(b"\x03xyAB").data
-    b'AB'
-    """
-
-    def __init__(self, offset: Any, subcon) -> None:
-        super().__init__(subcon)
-        self.offset = offset
-
-    def _offset(self, stream, context, path) -> int:
-        offset = evaluate(self.offset, context)
-        if isinstance(offset, bool) or not isinstance(offset, int) or offset < 0:
-            raise FieldError(f"offset {offset!r} is not a byte offset", path=path)
-        return offset
-
-    def _parse(self, stream, context, path):
-        offset = self._offset(stream, context, path)
-        here = stream.tell()
-        end = here + (_bytes_left(stream) or 0)
-        if offset > end:
-            raise FieldError(kind=errors.OutOfRangeError, what="offset", value=offset,
-                             allowed=f"at most {end:,}, the end of the data", path=path)
-        stream.seek(offset)
-        value = self.subcon._parsereport(stream, context, path)
-        stream.seek(here)
-        return value
-
-    def _build(self, obj, stream, context, path):
-        offset = self._offset(stream, context, path)
-        here = stream.tell()
-        stream.seek(offset)
-        self.subcon._build(obj, stream, context, path)
-        cursor = _find(context, CURSOR)
-        if cursor is not None:
-            cursor[0] = max(cursor[0], stream.tell())
-        stream.seek(here)
-        return obj
-
-    def _sizeof(self, context, path):
-        return 0  # none where it is declared
-
-    def sizeof_value(self, obj, context, path, size_of):
-        return size_of(self.subcon, obj, context, path)  # the bytes it adds to the file
-
-
-class Placed(Rebuild):
-    r"""An offset, written from where the layout places the field ``of``; never set by a user.
-
-    Reading, an offset past the end of the data is refused, at this field.
-
-    ``follows``: the field ``of`` starts right after this one. Otherwise it is placed data
-    (an :class:`At` field) of a record in a :class:`Directory`, which goes where the
-    directory's cursor is: after its directory block and the data placed before it.
-
-    >>> from construct import Bytes, Int8ul, Struct
-    >>> Struct("skip" / Bytes(2), "first" / Placed(Int8ul, "rest", follows=True), "rest" / Bytes(1)).build(
-    ...     {"skip": b"..", "rest": b"!"})
-    b'..\x03!'
-    """
-
-    def __init__(self, subcon, of: str, *, follows: bool = False) -> None:
-        super().__init__(subcon, 0)
-        self.of = of
-        self.follows = follows
-
-    def _parse(self, stream, context, path):
-        offset = self.subcon._parsereport(stream, context, path)
-        end = stream.tell() + (_bytes_left(stream) or 0)
-        if isinstance(offset, int) and offset > end:  # refused here, where the offset is read
-            raise FieldError(kind=errors.OutOfRangeError, what=f"the offset of {self.of}", value=offset,
-                             allowed=f"at most {end:,}, the end of the data", path=path)
-        return offset
-
-    def _value(self, stream, context, path) -> int:
-        if self.follows:
-            return stream.tell() + self.subcon.sizeof()
-        cursor = _find(context, CURSOR)
-        if cursor is None:
-            raise FieldError(f"the offset of {self.of} is placed by a directory, and there is none here", path=path)
-        return cursor[0]
-
-    def _build(self, obj, stream, context, path):
-        return self.subcon._build(self._value(stream, context, path), stream, context, path)
-
-    def sizeof_value(self, obj, context, path, size_of):
-        return self.subcon.sizeof()
-
-
-class Directory(Construct):
-    r"""Records listed in a chain of directory blocks. A block is the offset of the next block
-    (0 after the last), then a fixed number of record slots; the records fill the slots in
-    order, block after block, and the slots after the last record are zero bytes. There are
-    as many blocks as the records take, and one even for no record.
-
-    Reading follows the offsets wherever they point, and refuses a chain that loops, a block
-    past the end of the data, fewer or more blocks than the records take, slots after the
-    last record that are not empty, and more records than the data could hold (before
-    reading any). Building places each block, then the data its records hold at an offset,
-    in order, then the next block: the layout of both stock archives.
-
-    ``first`` (the first block's offset), ``count`` and ``per_block`` are expressions; the
-    value is the records as one list, ``item`` their record, ``link`` the link's integer.
-
-    >>> from construct import Int8ul, Struct, this
-    >>> LISTED = Struct("count" / Count(Int8ul, "items"), "first" / Placed(Int8ul, "items", follows=True),
-    ...                 "items" / Directory(this.first, this.count, 2, Int8ul, link=Int8ul))
-    >>> LISTED.build({"items": [7, 8, 9]})  # two to a block: blocks at 2 and at 5
-    b'\x03\x02\x05\x07\x08\x00\t\x00'
-    >>> LISTED.parse(b"\x03\x02\x05\x07\x08\x00\t\x00")["items"]
-    ListContainer([7, 8, 9])
-    """
-
-    LINK = "next_block"
-    """The name of a block's link in field paths (``entries -> next_block[2]``)."""
-    EMPTY = "empty_slots"
-    """The name of a block's slots after the last record in field paths."""
-
-    def __init__(self, first: Any, count: Any, per_block: Any, item, link=Int32ul) -> None:
-        super().__init__()
-        self.first = first
-        self.count = count
-        self.per_block = per_block
-        self.item = item
-        self.link = link
-
-    def blocks(self, count: int, per_block: int) -> int:
-        """How many blocks ``count`` records take."""
-        return max(1, -(-count // per_block))
-
-    def _shape(self, context, path) -> tuple[int, int]:
-        """(records per block, bytes of one slot)."""
-        per = evaluate(self.per_block, context)
-        if isinstance(per, bool) or not isinstance(per, int) or per < 1:
-            raise FieldError(kind=errors.DirectoryError, problem="no_slots", at=per, path=path)
-        return per, self.item._sizeof(context, path)
-
-    def block_size(self, per_block: int, slot: int) -> int:
-        return self.link.sizeof() + per_block * slot
-
-    def _parse(self, stream, context, path):
-        return self.follow(stream, context, path,
-                           lambda link_path: self.link._parsereport(stream, context, link_path),
-                           lambda item_path: self.item._parsereport(stream, context, item_path),
-                           lambda empty_path, size: stream_read(stream, size, empty_path))
-
-    def follow(self, stream, context, path: str, read_link: Callable[[str], int], read_item: Callable[[str], Any],
-               read_empty: Callable[[str, int], bytes]) -> ListContainer:
-        """Read the directory by following its chain, with every check: ``read_link(path)``
-        reads a block's link, ``read_item(path)`` one record, ``read_empty(path, size)`` the
-        empty slots after the last record, each where the stream is. The parse reads with the
-        blocks themselves; a tool that records what it reads passes its own readers."""
-        count = evaluate(self.count, context)
-        per, slot = self._shape(context, path)
-        here = stream.tell()
-        end = here + (_bytes_left(stream) or 0)
-        if count * slot > end:
-            raise FieldError(kind=errors.OutOfRangeError, what="record count", value=count,
-                             allowed=f"{slot}-byte records cannot fit in {end:,} bytes of data", path=path)
-        size = self.block_size(per, slot)
-        want = self.blocks(count, per)
-        items = ListContainer()
-        seen: set[int] = set()
-        at = evaluate(self.first, context)
-        link_at = None
-        for block in range(want):
-            if at == 0:
-                _fail_at(stream, link_at, path, problem="short", block=block, records=count, blocks=want)
-            if at in seen:
-                _fail_at(stream, link_at, path, problem="loop", block=block, at=at)
-            if at + size > end:
-                _fail_at(stream, link_at, path, problem="past_end", block=block, at=at, size=size, end=end)
-            seen.add(at)
-            stream.seek(at)
-            link_at = at
-            following = read_link(f"{path} -> {self.LINK}[{block}]")
-            used = min(per, count - len(items))
-            for _ in range(used):
-                index = context._index = len(items)
-                items.append(read_item(f"{path}[{index}]"))
-            empty_at = stream.tell()
-            rest = read_empty(f"{path} -> {self.EMPTY}[{block}]", (per - used) * slot)
-            if rest.strip(b"\0"):
-                _fail_at(stream, empty_at + len(rest) - len(rest.lstrip(b"\0")), path, problem="not_empty",
-                         block=block)
-            at = following
-        if at in seen:
-            _fail_at(stream, link_at, path, problem="loop", at=at)
-        if at != 0:
-            _fail_at(stream, link_at, path, problem="long", at=at, records=count, blocks=want)
-        stream.seek(end)
-        return items
-
-    def _build(self, obj, stream, context, path):
-        if not isinstance(obj, (list, tuple)):
-            raise FieldError(f"expected a list, got {type(obj).__name__}", path=path)
-        count = evaluate(self.count, context)
-        per, slot = self._shape(context, path)
-        if count != len(obj):
-            raise FieldError(f"count {count} does not match {len(obj)} records", path=path)
-        size = self.block_size(per, slot)
-        cursor = [stream.tell()]
-        context[CURSOR] = cursor
-        want = self.blocks(count, per)
-        for block in range(want):
-            at = cursor[0]
-            cursor[0] = at + size
-            stream.seek(at)
-            stream_write(stream, bytes(self.link.sizeof()), self.link.sizeof(), path)
-            group = obj[block * per:(block + 1) * per]
-            for i, item in enumerate(group):
-                index = context._index = block * per + i
-                self.item._build(item, stream, context, f"{path}[{index}]")
-            stream_write(stream, bytes((per - len(group)) * slot), (per - len(group)) * slot, path)
-            stream.seek(at)
-            self.link._build(cursor[0] if block + 1 < want else 0, stream, context, path)
-        stream.seek(cursor[0])
-        del context[CURSOR]
-        return obj
-
-    def _sizeof(self, context, path):
-        raise FieldError("the size of a directory depends on its records", path=path)
-
-    def sizeof_value(self, obj, context, path, size_of):
-        if not isinstance(obj, (list, tuple)):
-            raise FieldError(f"expected a list, got {type(obj).__name__}", path=path)
-        per, slot = self._shape(context, path)
-        want = self.blocks(len(obj), per)
-        total = want * self.link.sizeof() + (want * per - len(obj)) * slot
-        for i, item in enumerate(obj):
-            context._index = i
-            total += size_of(self.item, item, context, f"{path}[{i}]")
-        return total
-
-
-def _fail_at(stream, offset: int | None, path: str, **fields: Any) -> None:
-    """Raise a :class:`~sodschema.base.errors.DirectoryError` of ``fields`` for the bytes at
-    ``offset`` (a read there, so the codec reports it)."""
-    if offset is not None:
-        stream.seek(offset)
-        stream.read(0)
-    raise FieldError(kind=errors.DirectoryError, path=path, **fields)
