@@ -246,7 +246,10 @@ def simplify_mesh(mesh: Mesh, target: int, *, locked: np.ndarray | None = None) 
     the simplifier above its share (one where nearly every vertex is on a seam or a border) is
     simplified again by position alone (meshoptimizer's ``simplify_sloppy``, which merges
     vertices on a grid): its triangles keep the texture coordinates of their corners, which
-    may stretch a texture across a seam. A face of the result that faces away from the
+    may stretch a texture across a seam. The kept vertices are then placed at the quadric
+    optimum of the source faces they stand for (:func:`_placed`) and fitted to the source
+    surface by least squares (:func:`_fitted`), which brings the result closer to the source
+    than meshoptimizer's collapses onto kept vertices leave it. A face of the result that faces away from the
     source surface at its corners (:func:`turned_faces`) is wound back (:func:`_turned_back`)."""
     import meshoptimizer
 
@@ -268,6 +271,8 @@ def simplify_mesh(mesh: Mesh, target: int, *, locked: np.ndarray | None = None) 
     vertices = np.asarray(mesh.vertices, np.float64).reshape(-1, 3)
     frozen = np.zeros(len(vertices), bool) if locked is None else locked.copy()
     placed = _placed(vertices, keys[triangles], keys[result], frozen)
+    if FIT_ROUNDS:
+        placed = _fitted(placed, vertices, keys[triangles], keys[result], frozen)
     moved = placed[keys].astype(np.float32)
     result = _turned_back(moved, result, surface, keys)
     split = [result[owner[result[:, 0]] == k] for k in range(len(groups))]
@@ -349,6 +354,118 @@ def _placed(vertices: np.ndarray, source: np.ndarray, result: np.ndarray, frozen
     limit = PLACEMENT_REACH * reach[movable[ok]]
     step *= np.minimum(1.0, limit / np.maximum(length, 1e-300))[:, None]
     out[movable[ok]] = x0[ok] + step
+    return out
+
+
+FIT_ROUNDS = 8
+"""How many rounds :func:`_fitted` moves the kept vertices towards the source surface (0: not
+at all)."""
+FIT_STEP = 0.7
+"""The share of its least-squares move a vertex makes in one round (all of it overshoots, as
+its neighbours move too)."""
+FIT_MATCH = 8
+"""Every how many rounds the nearest triangle of each point is found again (between, the
+point stays paired with the same triangle, its nearest point on it followed)."""
+FIT_SAMPLES = 8
+"""Points sampled on the source surface per triangle of the result (at least 4,000, at most
+20,000), which the kept vertices are fitted to."""
+
+
+def _barycentric(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """The barycentric weights ``(n, 3)`` of points ``p`` on their triangles (rows paired)."""
+    v0, v1, v2 = b - a, c - a, p - a
+    d00, d01, d11 = (np.einsum("ij,ij->i", x, y) for x, y in ((v0, v0), (v0, v1), (v1, v1)))
+    d20, d21 = np.einsum("ij,ij->i", v2, v0), np.einsum("ij,ij->i", v2, v1)
+    det = d00 * d11 - d01 * d01
+    ok = np.abs(det) > 1e-300
+    v = np.where(ok, (d11 * d20 - d01 * d21) / np.where(ok, det, 1), 1 / 3)
+    w = np.where(ok, (d00 * d21 - d01 * d20) / np.where(ok, det, 1), 1 / 3)
+    return np.clip(np.stack([1 - v - w, v, w], axis=1), 0, 1)
+
+
+def _fitted(placed: np.ndarray, vertices: np.ndarray, source: np.ndarray, result: np.ndarray,
+            frozen: np.ndarray) -> np.ndarray:
+    """The kept vertices of ``result`` (SOD vertices, ``placed`` where they stand) moved to
+    fit the source surface (``vertices``, triangles ``source``) by least squares, both ways:
+    each point sampled on the source pulls the result's triangle nearest it towards it (a
+    part of the source the result cuts off), and each point sampled on the result is pulled
+    onto the plane of the source sample nearest it (a part of the result that stands off the
+    source). A vertex moves by :data:`FIT_STEP` of the weighted mean of what pulls it (the
+    least-squares move of it alone), in :data:`FIT_ROUNDS` rounds; only a source point and a
+    result triangle that face alike (normals within 60 degrees) pull each other; a vertex
+    whose move turns one of its faces against its facing before the round stays where it was. Vertices ``frozen`` (shared with another mesh) and those on an open
+    border of the result stay; the copies of a vertex at a seam are one SOD vertex and move
+    together."""
+    from .quality import closest_on_triangles as _closest_on_triangles
+    from .quality import nearest_triangles, nearest_vertices
+
+    if not len(result) or not len(source):
+        return placed
+    edges = np.sort(np.concatenate([result[:, [0, 1]], result[:, [1, 2]], result[:, [2, 0]]]), axis=1)
+    pairs, uses = np.unique(edges, axis=0, return_counts=True)
+    still = frozen.copy()
+    still[pairs[uses == 1].reshape(-1)] = True
+    count_ = int(np.clip(FIT_SAMPLES * len(result), 4000, 20_000))
+    normals = _normals(vertices, source)
+    areas = np.linalg.norm(normals, axis=1)
+    rng = np.random.default_rng(1)
+    s_tri = rng.choice(len(source), size=count_, p=areas / areas.sum()) if areas.sum() > 0 else rng.integers(0, len(source), count_)
+    u, v = rng.random(count_), rng.random(count_)
+    flip = u + v > 1
+    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+    a, b, c = (vertices[source[s_tri, k]] for k in range(3))
+    cloud = a + u[:, None] * (b - a) + v[:, None] * (c - a)
+    sn = normals[s_tri]
+    sn /= np.maximum(np.linalg.norm(sn, axis=1, keepdims=True), 1e-300)
+    # points on each result triangle: its centroid and towards its corners and edges
+    weights = np.array([[1, 1, 1], [4, 1, 1], [1, 4, 1], [1, 1, 4], [1, 1, 0], [0, 1, 1], [1, 0, 1]], np.float64)
+    weights /= weights.sum(axis=1, keepdims=True)
+    out = placed.astype(np.float64).copy()
+    size = len(out)
+    for round_ in range(FIT_ROUNDS):
+        before = _normals(out, result)
+        live = np.linalg.norm(before, axis=1) > 0  # a face with no area has no facing to keep
+        num, den = np.zeros((size, 3)), np.zeros(size)
+        # the source's points pull the nearest triangle of the result, on its side only
+        if round_ % FIT_MATCH == 0:  # who pulls whom, found again every few rounds
+            tri, _ = nearest_triangles(cloud, out, result)
+        on = _closest_on_triangles(cloud, *(out[result[tri, k]] for k in range(3)))
+        face_n = before[tri] / np.maximum(np.linalg.norm(before[tri], axis=1, keepdims=True), 1e-300)
+        alike = np.einsum("ij,ij->i", face_n, sn) > 0.5
+        bary = _barycentric(on, *(out[result[tri, k]] for k in range(3)))
+        pull = cloud - on
+        for k in range(3):
+            w = bary[alike, k]
+            np.add.at(num, result[tri[alike], k], w[:, None] * pull[alike])
+            np.add.at(den, result[tri[alike], k], w * w)
+        # the result's points are pulled onto the plane of the nearest source point
+        corners = out[result]
+        points = np.einsum("sk,tkj->tsj", weights, corners).reshape(-1, 3)
+        owner = np.repeat(np.arange(len(result)), len(weights))
+        if round_ % FIT_MATCH == 0:
+            near = nearest_vertices(points, cloud)
+        face_n = np.repeat(before / np.maximum(np.linalg.norm(before, axis=1, keepdims=True), 1e-300), len(weights), axis=0)
+        alike = np.einsum("ij,ij->i", face_n, sn[near]) > 0.5
+        offset = np.einsum("ij,ij->i", cloud[near] - points, sn[near])[:, None] * sn[near]
+        w_all = np.tile(weights, (len(result), 1))
+        for k in range(3):
+            w = w_all[alike, k]
+            np.add.at(num, result[owner[alike], k], w[:, None] * offset[alike])
+            np.add.at(den, result[owner[alike], k], w * w)
+        moving = (den > 0) & ~still
+        step = np.zeros_like(out)
+        step[moving] = FIT_STEP * num[moving] / den[moving, None]
+        start = out.copy()
+        out = start + step
+        for _ in range(8):  # undo the moves that turn a face
+            bad = (np.einsum("ij,ij->i", _normals(out, result), before) <= 0) & live
+            if not bad.any():
+                break
+            back = np.unique(result[bad].reshape(-1))
+            out[back] = start[back]
+        else:
+            if ((np.einsum("ij,ij->i", _normals(out, result), before) <= 0) & live).any():
+                return start  # no move left that turns nothing: the round is undone, and the rest
     return out
 
 

@@ -17,7 +17,7 @@ import numpy as np
 from ..format.model import Sod
 from ..semantics.scene import LodChoice, game_view, mesh_groups, node_mesh, world_matrices
 
-__all__ = ["SurfaceError", "closest_distances", "nearest_on_surface", "nearest_vertices", "surface_error", "surface_samples",
+__all__ = ["SurfaceError", "closest_distances", "nearest_on_surface", "nearest_triangles", "closest_on_triangles", "nearest_vertices", "surface_error", "surface_samples",
            "world_triangles"]
 
 
@@ -122,6 +122,21 @@ def nearest_on_surface(points: np.ndarray, positions: np.ndarray,
     n = np.cross(b - a, c - a)
     length = np.linalg.norm(n, axis=1, keepdims=True)
     return on, np.where(length > 0, n / np.maximum(length, 1e-300), 0.0)
+
+
+def nearest_triangles(points: np.ndarray, positions: np.ndarray,
+                      triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each point's nearest triangle (its index) and the point of it nearest the point."""
+    if not len(triangles):
+        raise ValueError("no surface to find the nearest point of")
+    _, nearest = _nearest(points, positions, triangles)
+    a, b, c = (positions[triangles[nearest, k]] for k in range(3))
+    return nearest, _closest_on_triangle(np.asarray(points, np.float64), a, b, c)
+
+
+def closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """The point of each triangle ``(a, b, c)`` nearest its point ``p`` (rows paired)."""
+    return _closest_on_triangle(np.asarray(p, np.float64), a, b, c)
 
 
 def nearest_vertices(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
