@@ -216,6 +216,24 @@ def test_a_model_within_its_budget_is_left_alone():
     assert made.sod is sod and lod_levels(made.sod) == [] and "left alone" in made.summary[0]
 
 
+def test_fitting_the_kept_vertices_to_the_source_brings_each_level_closer(monkeypatch):
+    root = _corpus()
+    duck = next((root / "gltf").rglob("Duck.glb"), None)
+    if duck is None:
+        pytest.fail(f"SOD_CORPUS={root} has no Duck.glb in its gltf folder")
+    sod = sodschema.gltf.load_gltf(duck, version="1.8").sod
+    source = world_triangles(sod)
+    fitted = make_levels(sod, budget=1000, levels=3)
+    monkeypatch.setattr(levels_module, "FIT_ROUNDS", 0)
+    placed = make_levels(sod, budget=1000, levels=3)
+    for number in (2, 0):
+        near = surface_error(source, world_triangles(fitted.sod, lod=number), samples=600)
+        far = surface_error(source, world_triangles(placed.sod, lod=number), samples=600)
+        assert near.mean < 0.85 * far.mean, (number, near, far)
+        got = [m for m in fitted.levels if m.number == number][0]
+        assert got.triangles == [m for m in placed.levels if m.number == number][0].triangles  # only vertices moved
+
+
 def test_budget_shares_follow_area_with_a_floor():
     assert shares([1.0, 1.0, 8.0], [100, 100, 100], 120) == [12, 12, 96]
     assert shares([1.0, 0.0], [10, 500], 100) == [10, 90]
