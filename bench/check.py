@@ -59,7 +59,7 @@ def interleaved(commands: dict[str, list[str]], samples: int) -> tuple[dict[str,
 
 
 def _in_process(inputs: list[Path], textures: Path, sprites: Path) -> dict[str, float]:
-    from sodschema.game.check import check, file_facts, load_resources
+    from sodschema.game.modcheck import check, file_facts, load_resources
     from sodschema.codec import parse
     from sodschema.cli.commands._inputs import expand_inputs
     from sodschema.base.errors import SodError

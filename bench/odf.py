@@ -34,7 +34,7 @@ def _in_process(inputs: list[Path], archive: Path, sprites: Path) -> dict[str, f
     from sodschema.base.errors import SodError
     from sodschema.cli.commands._inputs import expand_inputs
     from sodschema.codec import parse
-    from sodschema.game.check import file_facts, model_index, odf_findings
+    from sodschema.game.modcheck import file_facts, model_index, odf_findings
     from sodschema.game.odf import Places
     from sodschema.game.spr import load_tables
 

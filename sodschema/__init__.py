@@ -79,7 +79,7 @@ MODULES: dict[str, str] = {
     "versionconv": "semantics.versionconv",
     "zfs": "game.zfsarchives",
     "odf": "game.odf",
-    "check": "game.check",
+    "check": "game.modcheck",
     "render": "preview.render",
 }
 """The modules users import by a short public name (``import sodschema.strategies``,

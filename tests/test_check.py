@@ -16,7 +16,7 @@ import pytest
 import sodschema
 from conftest import corpus_files, corpus_root, need
 from sodschema import LightingMaterial, Mesh, Node, NodeType, Sod, Texture, VertexLightingGroup
-from sodschema.game.check import CODES, FileFacts, Resources, check, file_facts, load_resources, sprite_key, table_findings
+from sodschema.game.modcheck import CODES, FileFacts, Resources, check, file_facts, load_resources, sprite_key, table_findings
 from sodschema.cli import main
 from sodschema.game.spr import load_tables
 from sodschema.semantics.validate import CODES as VALIDATE_CODES
@@ -553,7 +553,7 @@ def test_the_benchmark_runs_and_reports_the_target():
 
 
 def test_lod_chains_half_the_size_each_no_gap_no_copy_without_its_base(tmp_path):
-    from sodschema.game.check import lod_findings
+    from sodschema.game.modcheck import lod_findings
 
     textures = tmp_path / "textures"
     textures.mkdir()
@@ -580,7 +580,7 @@ def test_lod_chains_half_the_size_each_no_gap_no_copy_without_its_base(tmp_path)
 
 
 def test_lod_copies_in_a_mod_folder_are_compared_with_the_texture_the_game_takes(tmp_path, capsys):
-    from sodschema.game.check import lod_findings
+    from sodschema.game.modcheck import lod_findings
 
     mod, game = tmp_path / "mod", tmp_path / "game"
     mod.mkdir()
@@ -605,7 +605,7 @@ def test_the_corpus_textures_hold_the_games_complete_lod_chains_and_its_tiles_ar
     every chain complete and halving, so they give no finding, and one stray ``Fpod.6`` (92
     bytes), outside the levels the game reads, which is not taken for a copy. The background
     tiles (``NAME.1.tga``) are textures, not copies."""
-    from sodschema.game.check import lod_findings
+    from sodschema.game.modcheck import lod_findings
 
     root = stock()
     folder = root / "textures" / "armada1"
@@ -624,7 +624,7 @@ def test_the_corpus_textures_hold_the_games_complete_lod_chains_and_its_tiles_ar
 
 
 def test_of_two_copies_of_a_level_in_one_folder_the_one_beside_the_texture_taken_counts(tmp_path):
-    from sodschema.game.check import lod_findings
+    from sodschema.game.modcheck import lod_findings
 
     textures = tmp_path / "Textures"
     for sub in ("Index8", "RGB"):

@@ -477,26 +477,26 @@ def copy(tmp_path) -> Path:
 
 PLANTED = [
     # (rule, where the planted module goes, its source, what the rule must say)
-    ("layers", "semantics/probe.py", "import sodschema.game.check\n", "imports sodschema.game.check"),
-    ("layers", "semantics/probe.py", "from ..game import check\n", "imports sodschema.game.check"),
-    ("layers", "semantics/probe.py", "import importlib\nimportlib.import_module('sodschema.game.check')\n",
-     "imports sodschema.game.check"),
-    ("layers", "semantics/probe.py", "import importlib\nimportlib.import_module('.check', package='sodschema.game')\n",
-     "imports sodschema.game.check"),
+    ("layers", "semantics/probe.py", "import sodschema.game.modcheck\n", "imports sodschema.game.modcheck"),
+    ("layers", "semantics/probe.py", "from ..game import modcheck\n", "imports sodschema.game.modcheck"),
+    ("layers", "semantics/probe.py", "import importlib\nimportlib.import_module('sodschema.game.modcheck')\n",
+     "imports sodschema.game.modcheck"),
+    ("layers", "semantics/probe.py", "import importlib\nimportlib.import_module('.modcheck', package='sodschema.game')\n",
+     "imports sodschema.game.modcheck"),
     ("layers", "semantics/probe.py", "import importlib\nimportlib.import_module('..game.odf', __package__)\n",
      "imports sodschema.game.odf"),
     ("layers", "semantics/probe.py", "from importlib import import_module as load\nload('sodschema.game.odf')\n",
      "imports sodschema.game.odf"),
-    ("layers", "semantics/probe.py", "__import__('sodschema.game.check')\n", "imports sodschema.game.check"),
-    ("layers", "semantics/probe.py", "__import__('game.check', globals(), None, ['x'], 2)\n",
-     "imports sodschema.game.check"),
+    ("layers", "semantics/probe.py", "__import__('sodschema.game.modcheck')\n", "imports sodschema.game.modcheck"),
+    ("layers", "semantics/probe.py", "__import__('game.modcheck', globals(), None, ['x'], 2)\n",
+     "imports sodschema.game.modcheck"),
     ("layers", "semantics/probe.py", "import builtins\nbuiltins.__import__('sodschema.game')\n", "imports sodschema.game"),
     ("layers", "semantics/probe.py", "import importlib\nimportlib.import_module('sodschema.' + 'game.zfs')\n",
      "imports sodschema.game.zfs"),
     ("layers", "semantics/probe.py", "import importlib\nWHICH = 'sodschema.game.tga'\nimportlib.import_module(WHICH)\n",
      "imports sodschema.game.tga"),
     ("layers", "semantics/probe.py", "import importlib\ndef f(n):\n    return importlib.import_module(f'sodschema.game.{n}')\n",
-     "imports sodschema.game.check"),
+     "imports sodschema.game.modcheck"),
     ("layers", "semantics/probe.py", "import importlib\ndef f(n):\n    return importlib.import_module(n)\n",
      f"imports {UNREAD}"),
     ("layers", "semantics/probe.py", "import runpy\nrunpy.run_module('sodschema.cli')\n", "imports sodschema.cli"),
@@ -556,11 +556,11 @@ def test_the_rules_read_a_copy_as_they_read_the_package(copy):
 def test_the_import_reader_finds_what_a_module_takes(copy):
     probe = copy / "semantics" / "probe_for_test.py"
     probe.write_text("from ..format.tree import node_tree\nif TYPE_CHECKING:\n    from .scene import Role\n"
-                     "from .validate import _hidden\nfrom ..game import check\n", encoding="utf-8")
+                     "from .validate import _hidden\nfrom ..game import modcheck\n", encoding="utf-8")
     assert _imports(probe, copy) == [("sodschema.format.tree", ["node_tree"], 1),
                                      ("sodschema.semantics.validate", ["_hidden"], 4),
-                                     ("sodschema.game.check", [], 5)]
-    assert _rank("sodschema.game.check", copy) > _rank(_module(probe, copy), copy)
+                                     ("sodschema.game.modcheck", [], 5)]
+    assert _rank("sodschema.game.modcheck", copy) > _rank(_module(probe, copy), copy)
 
 
 def test_the_rules_read_the_package_without_writing_into_it():

@@ -17,7 +17,7 @@ from sodschema import Node, NodeType, Sod
 from sodschema.base.errors import SodError
 from sodschema.cli import main
 from sodschema.game import zfsarchives
-from sodschema.game.check import (CODES, KNOWN_KEYS, OdfFinding, file_facts, known_spelling, model_index,
+from sodschema.game.modcheck import (CODES, KNOWN_KEYS, OdfFinding, file_facts, known_spelling, model_index,
                                   odf_findings)
 from sodschema.game.odf import Places, Source, odf_name, parse_odf, resolve
 from sodschema.game.spr import load_tables

@@ -2,7 +2,7 @@
 and emitters on the new hull, and an ODF that includes the stock ship's.
 
 Each node the stock ship has in those roles (:func:`~sodschema.semantics.scene.node_role`), and
-each node its ODF names as a hardpoint (:data:`~sodschema.game.check.HARDPOINT_KEYS`), is
+each node its ODF names as a hardpoint (:data:`~sodschema.game.modcheck.HARDPOINT_KEYS`), is
 copied with its name, role and the null nodes above it (``Hardpoints``, ``damage``): placed at
 the same relative position in the new hull's bounds as it has in the stock hull's, then moved
 to the nearest point of the new hull's surface, and turned by the rotation that takes the
@@ -29,7 +29,7 @@ from ..base.paths import PathLike
 from ..base.words import count
 from ..codec import load
 from ..format.model import NodeType, Sod
-from ..game.check import HARDPOINT_KEYS, key_pattern
+from ..game.modcheck import HARDPOINT_KEYS, key_pattern
 from ..game.odf import Odf, Places, odf_name, resolve
 from ..semantics.nodenames import unique_names
 from ..semantics.scene import Role, node_role, world_matrices

@@ -27,7 +27,7 @@ from ..base.paths import PathLike
 from ..base.words import count
 from ..codec import build, load, parse
 from ..format.model import Mesh, Sod
-from ..game.check import FileFacts, check, file_facts, load_resources, lod_findings, model_index, odf_findings
+from ..game.modcheck import FileFacts, check, file_facts, load_resources, lod_findings, model_index, odf_findings
 from ..game.odf import Places
 from ..game.texturefiles import TextureFolder
 from ..semantics.scene import mesh_groups, texture_names

@@ -2,7 +2,7 @@
 
 ``sod check PATH... [--textures DIR]... [--sprites DIR]... [--base DIR]... [--odf PLACE]... [--json] [-q] [-v] [--strict]``
 
-Every finding of ``sod validate`` for each file, then the checks of :mod:`sodschema.game.check`
+Every finding of ``sod validate`` for each file, then the checks of :mod:`sodschema.game.modcheck`
 (codes ``X7xx``): texture names against the ``.tga`` files of the texture folders, sprite and
 emitter names against the sprite tables, lighting materials against the other files (those
 of the check and of ``--base``, which are read for their lighting materials but get no
@@ -43,7 +43,7 @@ from pathlib import Path
 
 from ..exits import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ...base.errors import SodError
-from ...game.check import (FileFacts, Resources, check, file_facts, load_resources, lod_findings, model_index, odf_findings,
+from ...game.modcheck import (FileFacts, Resources, check, file_facts, load_resources, lod_findings, model_index, odf_findings,
                            table_findings)
 from ...game.odf import ARCHIVE_SUFFIX, ODF_SUFFIX, Places, Source
 from ...semantics.validate import Finding
