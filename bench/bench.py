@@ -62,7 +62,7 @@ sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(ROOT))
 
 import sodschema  # noqa: E402
-from sodschema.derived import explain  # noqa: E402
+from sodschema.derived import hexview  # noqa: E402
 from sodschema.codec import fastpath  # noqa: E402
 
 import handwritten  # noqa: E402
@@ -93,14 +93,14 @@ def interpreted(call: Callable, *args: Any) -> Any:
 
 
 # --------------------------------------------------------------------------------------------
-# the floor: where the arrays are, from the schema walk of sodschema.derived.explain (untimed)
+# the floor: where the arrays are, from the schema walk of sodschema.derived.hexview (untimed)
 
 
 def array_regions(data: bytes) -> list[tuple[int, np.dtype, int]]:
     """(offset, dtype, element count) of every array of a file: bulk arrays and fixed items."""
     regions: list[tuple[int, np.dtype, int]] = []
     last_path = None
-    for span in explain.explain(data).spans:
+    for span in hexview.explain(data).spans:
         if not isinstance(span.value, np.ndarray):
             last_path = None
             continue

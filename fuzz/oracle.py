@@ -39,7 +39,7 @@ from construct import Renamed
 
 import sodschema
 from sodschema import SodError
-from sodschema.derived.explain import explain
+from sodschema.derived.hexview import explain
 from sodschema.derived.jsonform import dumps, from_json, loads, to_json
 from sodschema.format.archiveblocks import Directory
 from sodschema.format.schema import SOD

@@ -73,7 +73,7 @@ _FROM: dict[str, str] = {
 MODULES: dict[str, str] = {
     "strategies": "derived.strategies",
     "jsonform": "derived.jsonform",
-    "explain": "derived.explain",
+    "explain": "derived.hexview",
     "scene": "semantics.scene",
     "validate": "semantics.validate",
     "versionconv": "semantics.versionconv",

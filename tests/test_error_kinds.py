@@ -130,7 +130,7 @@ def test_appended_bytes_are_trailing_with_their_count(name):
 
 def test_an_unknown_channel_type_is_a_value_out_of_range():
     data = bytearray(_real("armada1/Borpod1.SOD"))
-    from sodschema.derived.explain import explain
+    from sodschema.derived.hexview import explain
 
     span = next(s for s in explain(bytes(data)).spans if s.path == "animation_channels[0].channel_type")
     struct.pack_into("<H", data, span.start, 9)
@@ -274,7 +274,7 @@ def test_a_key_beyond_uint32_is_a_build_value_out_of_range():
 
 
 def test_explain_of_a_corrupted_archive_gives_the_codec_s_kind():
-    from sodschema.derived.explain import explain
+    from sodschema.derived.hexview import explain
     from sodschema.format.zfs import ARCHIVE
 
     data = bytearray(_archive())

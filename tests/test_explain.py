@@ -1,4 +1,4 @@
-"""`sodschema.derived.explain` (field ranges from the schema) and the `sod explain` command."""
+"""`sodschema.derived.hexview` (field ranges from the schema) and the `sod explain` command."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import sodschema
 from conftest import corpus_files, need
 from sodschema import LightingModel, NodeType, SodParseError, UnsupportedVersionError
 from sodschema.cli import main
-from sodschema.derived.explain import Span, explain
+from sodschema.derived.hexview import Span, explain
 from test_cli import EXAMPLES
 from test_worked_example import REFERENCE_18, worked_example
 

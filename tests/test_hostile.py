@@ -18,7 +18,7 @@ import pytest
 import sodschema
 from sodschema import Mesh, Node, NodeType, Sod, SodBuildError, SodError, SodParseError
 from sodschema.base import outputs
-from sodschema.derived.explain import explain
+from sodschema.derived.hexview import explain
 from sodschema.base.outputs import OutputError, atomic_write, path_inside, safe_name
 from sodschema.format.versions import SUPPORTED, since
 from test_sweep import fields, is_count

@@ -15,7 +15,7 @@ from old_models import oldest_model, polygon_model
 from sodschema import LegacyEntry, LightingMaterial, LightingModel, Mesh, Node, NodeType, Polygon, Sod
 from sodschema.cli import main
 from sodschema.derived import jsonform
-from sodschema.derived.explain import explain
+from sodschema.derived.hexview import explain
 from sodschema.semantics.scene import lighting_model, mesh_groups, node_mesh, polygon_fans, triangle_count
 from sodschema.format.meshtables import derive_tables, derived_tables, table_meshes, table_mismatches
 from sodschema.semantics.validate import validate

@@ -18,7 +18,7 @@ from sodschema.cli import main
 from sodschema.derived.diagram import place, svg
 from sodschema.derived.docs import enumerations, field_records, field_versions, layout, reference_offsets, type_in
 from sodschema.format.walk import unwrap
-from sodschema.derived.explain import explain
+from sodschema.derived.hexview import explain
 from sodschema.format.blocks import Items
 from sodschema.derived.spec import FILES, FORMATS, generate
 from sodschema.format.versions import REFERENCE_VERSION, SUPPORTED, VERSIONS, version_named

@@ -37,7 +37,7 @@ from construct import Rebuild, Renamed
 import sodschema
 from conftest import corpus_files, need
 from sodschema import SodError
-from sodschema.derived.explain import explain
+from sodschema.derived.hexview import explain
 from sodschema.format.hints import Hinted
 from sodschema.format.blocks import Guard, IntEnumField
 from sodschema.format.schema import SOD

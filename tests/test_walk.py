@@ -182,7 +182,7 @@ def test_strategies_draw_values_of_a_widened_count(made_up_version):
 
 
 def test_explain_spans_a_widened_count(made_up_version):
-    from sodschema.derived.explain import explain
+    from sodschema.derived.hexview import explain
 
     schema = widening_schema(made_up_version)
     for version, width in (("1.93", 2), (made_up_version, 4)):
@@ -238,7 +238,7 @@ def _walker_modules() -> None:
     import sodschema.codec  # noqa: F401
     import sodschema.derived.diagram  # noqa: F401
     import sodschema.derived.docs  # noqa: F401
-    import sodschema.derived.explain  # noqa: F401
+    import sodschema.derived.hexview  # noqa: F401
     import sodschema.codec.fastpath  # noqa: F401
     import sodschema.derived.jsonform  # noqa: F401
     import sodschema.derived.ksy  # noqa: F401
@@ -435,7 +435,7 @@ def test_a_new_block_of_each_kind_is_walked_by_every_walker_from_its_declaration
     from hypothesis import HealthCheck, given, settings
 
     from sodschema.derived.docs import markdown
-    from sodschema.derived.explain import explain
+    from sodschema.derived.hexview import explain
     from sodschema.derived.jsonform import from_json, to_json
     from sodschema.derived.ksy import ksy_spec
     from sodschema.derived.strategies import from_schema

@@ -13,7 +13,7 @@ import pytest
 from hypothesis import given
 
 from sodschema.base.errors import SodBuildError, SodError, SodParseError
-from sodschema.derived.explain import explain
+from sodschema.derived.hexview import explain
 from sodschema.derived.jsonform import from_json, to_json
 from sodschema.derived.strategies import archive_files, archives
 from sodschema.format.archiveblocks import Ciphered

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..exits import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ...base.errors import SodError
-from ...derived.explain import Explanation, explain
+from ...derived.hexview import Explanation, explain
 from ...format.archive import ARCHIVE
 from ...game import zfsarchives
 from ._inputs import SOD_SUFFIXES, expand_inputs, missing_reason
