@@ -42,7 +42,7 @@ ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
 
 import sodschema  # noqa: E402
-from sodschema.preview.render import Image, TextureFolder, encode, render  # noqa: E402
+from sodschema.preview.picture import Image, TextureFolder, encode, render  # noqa: E402
 from sodschema.semantics.scene import game_view  # noqa: E402
 
 from bench import startup_table  # noqa: E402  (bench/bench.py)

@@ -80,7 +80,7 @@ MODULES: dict[str, str] = {
     "zfs": "game.zfsarchives",
     "odf": "game.odf",
     "check": "game.modcheck",
-    "render": "preview.render",
+    "render": "preview.picture",
 }
 """The modules users import by a short public name (``import sodschema.strategies``,
 ``from sodschema.zfs import load``), and the module of the folders that holds each. The name

@@ -505,7 +505,7 @@ PLANTED = [
     ("layers", "blender/probe.py", "import importlib\nimportlib.import_module('sodschema.cli')\n",
      "imports its peer sodschema.cli"),
     ("layers", "preview/probe.py", "from ..gltf import export\n", "imports its peer sodschema.gltf.export"),
-    ("layers", "gltf/probe.py", "from ..preview.render import render\n", "imports its peer sodschema.preview.render"),
+    ("layers", "gltf/probe.py", "from ..preview.picture import render\n", "imports its peer sodschema.preview.picture"),
     ("private", "semantics/probe.py", "from .validate import _hidden\n", "takes _hidden from sodschema.semantics.validate"),
     ("private", "semantics/probe.py", "from . import scene\nscene._levels\n", "reaches for _levels of sodschema.semantics.scene"),
     ("private", "semantics/probe.py", "import sodschema.semantics.scene\nsodschema.semantics.scene._levels(None)\n",

@@ -102,7 +102,7 @@ def test_the_first_install_command_installs_what_render_and_gltf_need_and_hints_
     assert {"construct", "numpy", "pillow", "pygltflib"} <= needed
     readme = (TOP / "docs" / "format.md").read_text(encoding="utf-8")
     assert install_hint("generate") in readme and "hypothesis" in " ".join(project["optional-dependencies"]["all"])
-    for module in ("preview/render.py", "game/texturefiles.py", "gltf/export.py", "cli/commands/generate.py"):
+    for module in ("preview/picture.py", "game/texturefiles.py", "gltf/export.py", "cli/commands/generate.py"):
         text = (TOP / "sodschema" / module).read_text(encoding="utf-8")
         assert "sodschema[" not in text, module  # no install command the README does not write
 def test_ci_installs_the_node_tools_the_test_session_installs():

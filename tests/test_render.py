@@ -17,7 +17,7 @@ from conftest import corpus_files, need
 from old_models import oldest_model, polygon_model
 
 Image = pytest.importorskip("PIL.Image")
-from sodschema.preview.render import (  # noqa: E402
+from sodschema.preview.picture import (  # noqa: E402
     BACKGROUND, VIEWS, TextureFolder, View, collect, encode, parse_size, parse_view, render, render_png)
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
@@ -328,7 +328,7 @@ def test_glows_are_hidden_by_the_hull_in_front_of_them(tmp_path):
     hull.name = "hull"
     sod.nodes.append(hull)  # ... behind an untextured hull at z -0.5, seen from the back
     picture = np.asarray(render(sod, size=(200, 200), view=VIEWS["back"], textures=folder, hardpoints=False))
-    from sodschema.preview.render import HULL
+    from sodschema.preview.picture import HULL
     assert np.allclose(picture[25, 25], HULL, atol=1)  # the constant-lit hull, glow not added
     sod.nodes[2].local_transform[3] = (0, 0, 1.0)  # the hull moved behind the glow: the glow adds
     picture = np.asarray(render(sod, size=(200, 200), view=VIEWS["back"], textures=folder, hardpoints=False))

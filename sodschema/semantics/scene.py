@@ -1,7 +1,7 @@
 """What a SOD file shows: world transforms, node roles, the game's view (most detailed LOD, no
 overlays), clean triangles.
 
-The exporters (:mod:`sodschema.gltf`) and the preview renderer (:mod:`sodschema.preview.render`) both
+The exporters (:mod:`sodschema.gltf`) and the preview renderer (:mod:`sodschema.preview.picture`) both
 need these views of a :class:`~sodschema.format.model.Sod`; they are derived here once, from the node
 list and :meth:`Sod.tree` (names are not unique, so nothing here is keyed by name).
 

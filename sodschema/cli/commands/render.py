@@ -1,4 +1,4 @@
-"""``sod render``: a preview picture of each SOD file (see :mod:`sodschema.preview.render`).
+"""``sod render``: a preview picture of each SOD file (see :mod:`sodschema.preview.picture`).
 
 The picture's format is the one its file suffix names (``-o ship.jpg`` writes JPEG; PNG
 beside each input or into an ``-o`` folder); a suffix Pillow is not asked to write is a usage
@@ -50,7 +50,7 @@ class RenderOptions:
 
 
 def _size(text: str) -> tuple[int, int]:
-    from ...preview.render import parse_size
+    from ...preview.picture import parse_size
 
     try:
         return parse_size(text)
@@ -59,7 +59,7 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def _view(text: str):
-    from ...preview.render import parse_view
+    from ...preview.picture import parse_view
 
     try:
         return parse_view(text)
@@ -93,7 +93,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def render_file(task: Task) -> WithWarnings:
     """Render one file to the task's output; the line to print and the warnings. Runs in a
     worker process."""
-    from ...preview.render import TextureFolder, View, collect, encode, render
+    from ...preview.picture import TextureFolder, View, collect, encode, render
 
     options: RenderOptions = task.options
     assert task.output is not None, "the runner plans an output for every file"
@@ -119,7 +119,7 @@ def render_file(task: Task) -> WithWarnings:
 
 def _sheet(task: Task, sod, folder) -> WithWarnings:
     """The levels sheet of one file (``--levels-sheet``)."""
-    from ...preview.render import View, encode, levels_sheet
+    from ...preview.picture import View, encode, levels_sheet
     from ...semantics.scene import lod_levels
 
     options: RenderOptions = task.options
@@ -143,7 +143,7 @@ def _sheet(task: Task, sod, folder) -> WithWarnings:
 
 def run(args: argparse.Namespace) -> int:
     """Render every input; exit status 1 when any failed, 2 for a bad command line."""
-    from ...preview.render import DEFAULT_VIEW, PICTURE_FORMATS
+    from ...preview.picture import DEFAULT_VIEW, PICTURE_FORMATS
     if args.output and args.output != STDOUT and not output_is_folder(args.output):  # the runner refuses -o -
         suffix = Path(args.output).suffix.lower()
         if suffix not in PICTURE_FORMATS:
