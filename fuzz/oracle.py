@@ -47,7 +47,7 @@ from sodschema.format.walk import block_of
 from sodschema.format.archive import ARCHIVE
 from sodschema.game import zfsarchives
 from sodschema.gltf import from_gltf, to_gltf
-from sodschema.semantics.validate import validate
+from sodschema.semantics.checks import validate
 
 __all__ = ["check", "check_error", "check_gltf", "check_json", "check_zfs", "field_names", "glb_repaired"]
 

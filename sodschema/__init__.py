@@ -75,7 +75,7 @@ MODULES: dict[str, str] = {
     "jsonform": "derived.jsonform",
     "explain": "derived.hexview",
     "scene": "semantics.scene",
-    "validate": "semantics.validate",
+    "validate": "semantics.checks",
     "versionconv": "semantics.versionconv",
     "zfs": "game.zfsarchives",
     "odf": "game.odf",

@@ -334,7 +334,7 @@ def test_an_added_hardpoint_and_mesh_are_new_nodes_after_the_files_own(blender_r
     mesh = added[0].mesh
     assert len(mesh.vertices) == 8 and sum(len(g.faces) for g in mesh.vertex_lighting_groups) == 12
     assert np.allclose(np.abs(mesh.vertices), box["size"] / 2, atol=1e-6)
-    from sodschema.semantics.validate import validate
+    from sodschema.semantics.checks import validate
 
     assert [f for f in validate(back) if f.severity == "error"] == []
 

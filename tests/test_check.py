@@ -19,8 +19,8 @@ from sodschema import LightingMaterial, Mesh, Node, NodeType, Sod, Texture, Vert
 from sodschema.game.modcheck import CODES, FileFacts, Resources, check, file_facts, load_resources, sprite_key, table_findings
 from sodschema.cli import main
 from sodschema.game.spr import load_tables
-from sodschema.semantics.validate import CODES as VALIDATE_CODES
-from sodschema.semantics.validate import validate
+from sodschema.semantics.checks import CODES as VALIDATE_CODES
+from sodschema.semantics.checks import validate
 from sodschema.semantics.scene import lighting_model
 from sodschema.format.versions import SUPPORTED
 from sodschema.semantics.versionconv import convert_version

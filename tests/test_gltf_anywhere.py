@@ -30,7 +30,7 @@ from sodschema.format.model import LightingModel
 from sodschema.gltf import GltfImportError, from_gltf, load_gltf, save_textures
 from sodschema.gltf.importer.textures import LARGEST_STOCK_TEXTURE
 from sodschema.semantics.scene import lighting_model
-from sodschema.semantics.validate import validate
+from sodschema.semantics.checks import validate
 
 gl = pytest.importorskip("pygltflib")
 from PIL import Image  # noqa: E402

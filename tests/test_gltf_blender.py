@@ -262,7 +262,7 @@ def test_a_ship_built_in_blender_imports_validates_and_renders(new_ship, version
     from sodschema.cli import main
 
     assert main(["validate", "-q", str(out)]) == 0
-    from sodschema.semantics.validate import validate
+    from sodschema.semantics.checks import validate
 
     assert [f for f in validate(sodschema.load(out)) if f.severity == "error"] == []
     png = tmp_path / "ship.png"

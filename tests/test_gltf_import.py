@@ -18,7 +18,7 @@ from sodschema.cli import main
 pytest.importorskip("pygltflib")
 from sodschema.gltf import GltfImportError, from_gltf, load_gltf, to_gltf
 from sodschema.format.model import Node, Texture
-from sodschema.semantics.validate import validate
+from sodschema.semantics.checks import validate
 from sodschema.semantics.versionconv import convert_version
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"

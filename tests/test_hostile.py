@@ -172,7 +172,7 @@ def test_self_parent_and_two_cycles():
 @pytest.mark.parametrize("cycle", [False, True])
 def test_validate_and_glTF_export_of_deep_and_cyclic_chains_terminate(cycle):
     """3,000 deep: enough for any recursion to fail (Python's limit is 1,000), cheap to export."""
-    from sodschema.semantics.validate import validate
+    from sodschema.semantics.checks import validate
 
     sod = _chain(3_000, cycle=cycle)
     validate(sod)

@@ -506,7 +506,7 @@ PLANTED = [
      "imports its peer sodschema.cli"),
     ("layers", "preview/probe.py", "from ..gltf import export\n", "imports its peer sodschema.gltf.export"),
     ("layers", "gltf/probe.py", "from ..preview.picture import render\n", "imports its peer sodschema.preview.picture"),
-    ("private", "semantics/probe.py", "from .validate import _hidden\n", "takes _hidden from sodschema.semantics.validate"),
+    ("private", "semantics/probe.py", "from .checks import _hidden\n", "takes _hidden from sodschema.semantics.checks"),
     ("private", "semantics/probe.py", "from . import scene\nscene._levels\n", "reaches for _levels of sodschema.semantics.scene"),
     ("private", "semantics/probe.py", "import sodschema.semantics.scene\nsodschema.semantics.scene._levels(None)\n",
      "reaches for _levels of sodschema.semantics.scene"),
@@ -556,9 +556,9 @@ def test_the_rules_read_a_copy_as_they_read_the_package(copy):
 def test_the_import_reader_finds_what_a_module_takes(copy):
     probe = copy / "semantics" / "probe_for_test.py"
     probe.write_text("from ..format.tree import node_tree\nif TYPE_CHECKING:\n    from .scene import Role\n"
-                     "from .validate import _hidden\nfrom ..game import modcheck\n", encoding="utf-8")
+                     "from .checks import _hidden\nfrom ..game import modcheck\n", encoding="utf-8")
     assert _imports(probe, copy) == [("sodschema.format.tree", ["node_tree"], 1),
-                                     ("sodschema.semantics.validate", ["_hidden"], 4),
+                                     ("sodschema.semantics.checks", ["_hidden"], 4),
                                      ("sodschema.game.modcheck", [], 5)]
     assert _rank("sodschema.game.modcheck", copy) > _rank(_module(probe, copy), copy)
 

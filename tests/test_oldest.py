@@ -18,7 +18,7 @@ from sodschema.derived import jsonform
 from sodschema.derived.hexview import explain
 from sodschema.semantics.scene import lighting_model, mesh_groups, node_mesh, polygon_fans, triangle_count
 from sodschema.format.meshtables import derive_tables, derived_tables, table_meshes, table_mismatches
-from sodschema.semantics.validate import validate
+from sodschema.semantics.checks import validate
 from sodschema.semantics.versionconv import convert_version
 
 OLDEST = [p for p in corpus_files() if p.values[0] is None or p.values[0].version in ("1.0", "1.2")]

@@ -266,9 +266,9 @@ def _strings(value, skip=("version",)):
 
 
 def _validator():
-    """``sodschema.semantics.validate.validate`` where another part of the project has landed it."""
+    """``sodschema.semantics.checks.validate`` where another part of the project has landed it."""
     try:
-        return importlib.import_module("sodschema.semantics.validate").validate
+        return importlib.import_module("sodschema.semantics.checks").validate
     except (ImportError, AttributeError):
         return None
 
@@ -386,7 +386,7 @@ def test_the_plausibility_check_itself_can_fail(breakage, words):
 def test_plausible_files_pass_validation(version):
     validate = _validator()
     if validate is None:
-        pytest.skip("sodschema.semantics.validate (semantic checks, issue 5) has not landed yet")
+        pytest.skip("sodschema.semantics.checks (semantic checks, issue 5) has not landed yet")
 
     @settings(max_examples=15)
     @given(sods(version, plausible=True))
@@ -395,7 +395,7 @@ def test_plausible_files_pass_validation(version):
         assert errors == []
         # what the hints state is what plausible generation keeps to: none of their checks fires
         from sodschema.format.schema import SOD
-        from sodschema.semantics.validate import check_hints
+        from sodschema.semantics.checks import check_hints
 
         assert check_hints(SOD, sod) == []
 

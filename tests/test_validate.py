@@ -26,9 +26,9 @@ from sodschema import (
     Texture,
     VertexLightingGroup,
 )
-from sodschema.semantics import validate as validate_module
+from sodschema.semantics import checks as validate_module
 from sodschema.cli import main
-from sodschema.semantics.validate import CODES, SEVERITIES, Finding, validate
+from sodschema.semantics.checks import CODES, SEVERITIES, Finding, validate
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -474,7 +474,7 @@ def _shelf_schema(*, hinted: bool):
 
 def test_a_hint_added_to_a_schema_is_both_a_check_and_a_constraint_of_generation():
     from sodschema.derived.strategies import Sizes, from_schema
-    from sodschema.semantics.validate import check_hints
+    from sodschema.semantics.checks import check_hints
 
     sizes = Sizes(items=4)
     examples = lambda schema: _collect(from_schema(schema, version="1.8", plausible=True, sizes=sizes))  # noqa: E731

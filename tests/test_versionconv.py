@@ -636,7 +636,7 @@ def test_a_1_0_transform_converts_without_loss_only_where_its_element_order_cann
 # --------------------------------------------------------------------------------------------
 # lighting materials a 1.2 file holds again alike (one per mesh node) are kept once going up
 
-from sodschema.semantics.validate import validate  # noqa: E402
+from sodschema.semantics.checks import validate  # noqa: E402
 
 
 def _l302(sod: Sod) -> list[str]:

@@ -13,7 +13,7 @@ import pytest
 from conftest import corpus_files, corpus_root, need
 
 import sodschema
-from sodschema.semantics.validate import validate
+from sodschema.semantics.checks import validate
 from sodschema.semantics.versionconv import convert_version
 
 pytest.importorskip("pygltflib")

@@ -31,7 +31,7 @@ from sodschema.format.model import NodeType
 from sodschema.format.schema import TEXTURE_MATERIALS
 from sodschema.format.versions import supported
 from sodschema.game.modcheck import check, file_facts, load_resources
-from sodschema.semantics.validate import validate
+from sodschema.semantics.checks import validate
 from sodschema.blender.exporter import DEFAULT_VERSION, scene_to_sod
 from sodschema.blender.importer import build_plan
 from sodschema.blender.plan import plan_import

@@ -10,7 +10,7 @@ the schema, on the field, as a :class:`Hint` carried by :class:`Hinted`::
 ``Hinted`` is a ``Renamed`` with no name of its own, so parsing, building, sizing, construct's
 compiler and every schema walker that looks through ``Renamed`` see the field exactly as if it
 were not there. Readers that ask for ``hint`` use it: the Hypothesis strategies generate what
-it calls plausible, :mod:`~sodschema.semantics.validate` reports what it calls implausible (the hints
+it calls plausible, :mod:`~sodschema.semantics.checks` reports what it calls implausible (the hints
 that carry a ``code``), the model takes its defaults from it, and :func:`hinted_fields` walks
 a model along its schema with each field's hint, for any such reader.
 """
@@ -61,7 +61,7 @@ class Hint:
     items: tuple[int, int] | None = None
     """Plausible (fewest, most) items of a list or array, within the size knob."""
     code: str | tuple[str, ...] | None = None
-    """The :mod:`~sodschema.semantics.validate` code of a value outside this hint: a reference to
+    """The :mod:`~sodschema.semantics.checks` code of a value outside this hint: a reference to
     nothing (``refers_to``), an index beyond its field (``indexes``: one code per indexed
     field), an unknown enumeration member or a value not in ``values``. Only hints with a
     code are checked (other hints only shape what is generated)."""

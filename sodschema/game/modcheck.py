@@ -10,9 +10,9 @@ checks those names, in two steps so that the first can run in worker processes:
    duplicate hardpoint names).
 2. :func:`check` resolves every file's names against :class:`Resources` (texture folders,
    sprite tables; :func:`load_resources`) and compares the lighting materials of all files,
-   giving each file its list of :class:`~sodschema.semantics.validate.Finding`.
+   giving each file its list of :class:`~sodschema.semantics.checks.Finding`.
 
-A check's findings include every finding of :func:`~sodschema.semantics.validate.validate` (codes
+A check's findings include every finding of :func:`~sodschema.semantics.checks.validate` (codes
 ``H1xx`` to ``A6xx``, unchanged) followed by these (codes ``X7xx``); :func:`table_findings`
 gives the sprite tables' own findings, one list per table.
 
@@ -99,7 +99,7 @@ from .spr import SpriteTables, load_tables
 from .texturefiles import LOD_LEVELS, TextureFolder
 from .tga import HEADER_SIZE, check_tga, read_header
 from ..semantics.scene import texture_names
-from ..semantics.validate import Finding, validate
+from ..semantics.checks import Finding, validate
 
 __all__ = [
     "CODES",

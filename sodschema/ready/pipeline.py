@@ -31,7 +31,7 @@ from ..game.modcheck import FileFacts, check, file_facts, load_resources, lod_fi
 from ..game.odf import Places
 from ..game.texturefiles import TextureFolder
 from ..semantics.scene import mesh_groups, texture_names
-from ..semantics.validate import Finding
+from ..semantics.checks import Finding
 from .levels import Levels, make_levels
 from .pictures import Picture, colour_picture, open_picture, planned_textures, resized, write_textures
 

@@ -13,7 +13,7 @@ import json
 import sys
 from typing import Any
 
-from ...semantics.validate import SEVERITIES, Finding
+from ...semantics.checks import SEVERITIES, Finding
 from ...base.words import count
 
 __all__ = ["FindingsReport"]

@@ -7,7 +7,7 @@ import argparse
 from ...codec import build
 from ...derived.jsonform import loads
 from ...format.meshtables import derive_tables
-from ...semantics.validate import validate
+from ...semantics.checks import validate
 from ._batch import Task, WithWarnings, add_batch_arguments, run_batch, write_output
 from ...base.words import count
 
@@ -34,7 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def build_file(task: Task) -> WithWarnings:
     """Read one JSON form, build it and write the SOD file; the line to print, and the
-    errors :func:`~sodschema.semantics.validate.validate` finds as warnings (the file is written as asked)."""
+    errors :func:`~sodschema.semantics.checks.validate` finds as warnings (the file is written as asked)."""
     sod = loads(task.path.read_bytes())  # a SodError names the JSON path
     mended = derive_tables(sod) if task.options else []
     written = write_output(task, build(sod))

@@ -46,7 +46,7 @@ from ...base.errors import SodError
 from ...game.modcheck import (FileFacts, Resources, check, file_facts, load_resources, lod_findings, model_index, odf_findings,
                            table_findings)
 from ...game.odf import ARCHIVE_SUFFIX, ODF_SUFFIX, Places, Source
-from ...semantics.validate import Finding
+from ...semantics.checks import Finding
 from ...codec import parse
 from ._inputs import expand_inputs
 from ._batch import Task, add_batch_arguments, run_batch

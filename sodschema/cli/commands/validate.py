@@ -1,7 +1,7 @@
 """``sod validate``: checks beyond the layout (hierarchy, indices, names, matrices), by code.
 
 Each finding is printed as ``FILE: SEVERITY CODE PATH: message`` (codes: see
-:mod:`sodschema.semantics.validate`). ``--json`` prints one JSON document instead: ``{"files": [{"file",
+:mod:`sodschema.semantics.checks`). ``--json`` prints one JSON document instead: ``{"files": [{"file",
 "version", "findings": [{"severity", "code", "message", "path"}]}], "counts": {...}}``; a
 file that does not parse (or an input that matched nothing) is listed in its place as
 ``{"file", "error"}`` and reported on stderr, as by every command.
@@ -18,7 +18,7 @@ import argparse
 
 from ..exits import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ...codec import parse
-from ...semantics.validate import Finding, validate
+from ...semantics.checks import Finding, validate
 from ._batch import Task, add_batch_arguments, run_batch
 from ._findings import FindingsReport
 
