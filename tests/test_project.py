@@ -144,3 +144,16 @@ def test_the_package_names_are_imported_on_first_use_from_where_type_checkers_se
     run = subprocess.run([sys.executable, "-c", "import sys, sodschema; print('numpy' in sys.modules)"],
                          capture_output=True, text=True, cwd=TOP, check=True)
     assert run.stdout.strip() == "False"
+
+
+def test_no_two_modules_of_the_package_share_a_basename():
+    """A module's file name says what it holds once: ``sodschema/cli/commands/check.py`` is the
+    ``sod check`` command, so the mod check below it is ``game/modcheck.py``, not a second
+    ``check.py`` (``__init__.py`` aside, one per folder)."""
+    where: dict[str, list[str]] = {}
+    for path in sorted((TOP / "sodschema").rglob("*.py")):
+        if path.name != "__init__.py":
+            where.setdefault(path.name, []).append(path.relative_to(TOP).as_posix())
+    assert len(where) > 50  # the walk found the package's modules
+    shared = {name: paths for name, paths in where.items() if len(paths) > 1}
+    assert not shared, f"module basenames used more than once: {shared}"
