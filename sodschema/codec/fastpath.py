@@ -145,6 +145,20 @@ def _identifier(con, scope: Scope):
     return con if type(con) is Identifier else None
 
 
+def _run_from(fields: list[tuple[str | None, Construct]], i: int, scope: Scope) -> tuple[list[Any], Identifier | None]:
+    """The run of fields ``struct`` packs in one call from ``fields[i]`` on (their
+    :func:`_atom` values, floats included), and the IDENTIFIER that follows the run, if one does:
+    what parse and build both group before they write a line (the generated code is theirs)."""
+    run: list[Any] = []
+    while i + len(run) < len(fields):
+        atom = _atom(fields[i + len(run)][1], scope, floats=True)
+        if atom is None:
+            break
+        run.append(atom)
+    end = i + len(run)
+    return run, _identifier(fields[end][1], scope) if end < len(fields) else None
+
+
 def _length_char(con: Identifier) -> str:
     """The ``struct`` character of an IDENTIFIER's length field. The generated code reads the
     text as latin-1 (one character per byte); another encoding has no rule here."""
@@ -392,14 +406,8 @@ class _ParseGen(Walker):
         values: dict[str, str] = {}
         i = 0
         while i < len(fields):
-            run: list[Any] = []
-            while i + len(run) < len(fields):
-                atom = _atom(fields[i + len(run)][1], scope, floats=True)
-                if atom is None:
-                    break
-                run.append(atom)
+            run, ident = _run_from(fields, i, scope)
             # an IDENTIFIER after the run: the run reads its length too, then its text follows
-            ident = _identifier(fields[i + len(run)][1], scope) if i + len(run) < len(fields) else None
             text = ident is not None
             if ident is not None:
                 run.append((_length_char(ident), None))
@@ -696,16 +704,11 @@ class _BuildGen(Walker):
             scope[name] = Code(local[name]) if local[name] != "None" else None
         i = 0
         while i < len(fields):
-            run: list[Any] = []
-            while i + len(run) < len(fields):
-                atom = _atom(fields[i + len(run)][1], scope, floats=True)
-                if atom is None:
-                    break
-                run.append((atom, local.get(fields[i + len(run)][0], "None")))
+            atoms, ident = _run_from(fields, i, scope)
+            run: list[Any] = [(atom, local.get(name, "None")) for atom, (name, _) in zip(atoms, fields[i:])]
             conds = [f"{value} is not None" for (atom, value), (name, sub) in zip(run, fields[i:])
                      if atom == ("", None) and not _unrenamed(sub).derived]
             text, before = None, []  # build: an IDENTIFIER after the run; its length ends the run
-            ident = _identifier(fields[i + len(run)][1], scope) if i + len(run) < len(fields) else None
             if not self.sizing and ident is not None:
                 name = local[fields[i + len(run)][0]]
                 text = w.fresh("b")
