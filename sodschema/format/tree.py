@@ -15,9 +15,9 @@ cycle is cut, and the node becomes a root with ``cycle`` set.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Generic, Iterator, Protocol, Sequence, TypeVar
+from typing import Callable, Generic, Iterator, Protocol, Sequence, TypeVar
 
-__all__ = ["Linked", "TreeNode", "node_tree"]
+__all__ = ["Linked", "TreeNode", "node_tree", "cycles"]
 
 
 class Linked(Protocol):
@@ -87,20 +87,9 @@ def node_tree(nodes: Sequence[N]) -> list[TreeNode[N]]:
         parent_of.append(target)
         last_seen[node.name] = i
 
-    # cut cycles: follow parent links, marking each walk; meeting the current walk is a cycle
-    state = [0] * len(items)  # 0 unvisited, 1 on the current walk, 2 done
-    for start in range(len(items)):
-        walk = []
-        at: int | None = start
-        while at is not None and state[at] == 0:
-            state[at] = 1
-            walk.append(at)
-            at = parent_of[at]
-        if at is not None and state[at] == 1:  # `at` is on this walk: a cycle through it
-            parent_of[at] = None
-            items[at].cycle = True
-        for j in walk:
-            state[j] = 2
+    for at in cycles(parent_of.__getitem__, len(items)):  # cut each cycle where it is met
+        parent_of[at] = None
+        items[at].cycle = True
 
     roots: list[TreeNode[N]] = []
     for i, item in enumerate(items):
@@ -111,3 +100,28 @@ def node_tree(nodes: Sequence[N]) -> list[TreeNode[N]]:
             item.parent = items[p]
             items[p].children.append(item)
     return roots
+
+
+def cycles(parent_of: Callable[[int], int | None], count: int) -> Iterator[int]:
+    """The nodes (of ``0 .. count - 1``) where the parent links close a cycle: one per cycle.
+
+    Follows the links up from each node not yet seen, marking the walk; meeting the current
+    walk again is a cycle through that node. ``parent_of`` is asked again after each yield, so
+    a caller that cuts the link it is given (as :func:`node_tree` does) breaks that cycle for
+    the walks after. Linear in ``count``: each node is walked once.
+
+    >>> list(cycles({0: 1, 1: 0, 2: None}.get, 3))
+    [0]
+    """
+    state = [0] * count  # 0 unvisited, 1 on the current walk, 2 done
+    for start in range(count):
+        walk = []
+        at: int | None = start
+        while at is not None and state[at] == 0:
+            state[at] = 1
+            walk.append(at)
+            at = parent_of(at)
+        if at is not None and state[at] == 1:
+            yield at
+        for j in walk:
+            state[j] = 2

@@ -9,6 +9,7 @@ from typing import Any
 
 from ...format.model import Node, NodeType
 from ...format.schema import MESH
+from ...format.tree import cycles
 from ...format.versions import REFERENCE_VERSION, supported
 from ..contract import CONTRACT_VERSION, ROLE_TYPES, Key
 from ..document import fail
@@ -49,18 +50,8 @@ def link(st: ImportState) -> None:
             st.parent_of[c] = i
             out.append(c)
         st.children_of[i] = out
-    state = [0] * len(nodes)  # each node has one parent at most: walk up, 1 = on this walk, 2 = done
-    for i in range(len(nodes)):
-        walk = []
-        at: int | None = i
-        while at is not None and state[at] == 0:
-            state[at] = 1
-            walk.append(at)
-            at = st.parent_of.get(at)
-        if at is not None and state[at] == 1:
-            raise fail(f"nodes[{at}]", "the node hierarchy has a cycle through this node")
-        for j in walk:
-            state[j] = 2
+    for at in cycles(st.parent_of.get, len(nodes)):  # each node has one parent at most (above)
+        raise fail(f"nodes[{at}]", "the node hierarchy has a cycle through this node")
 
 
 def read_contract(st: ImportState) -> None:
