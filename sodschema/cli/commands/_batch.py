@@ -81,8 +81,8 @@ from ...base.outputs import FILE_FORMATS, OutputError, atomic_write, path_inside
 from ._inputs import SOD_SUFFIXES, expand_inputs, missing_reason
 from ...base.words import count
 
-__all__ = ["Task", "WithWarnings", "add_batch_arguments", "run_batch", "write_output", "output_is_folder",
-           "PARALLEL_FROM", "PROGRESS_FROM"]
+__all__ = ["Task", "WithWarnings", "add_batch_arguments", "run_batch", "run_listing", "write_output",
+           "output_is_folder", "PARALLEL_FROM", "PROGRESS_FROM"]
 
 PARALLEL_FROM = 16
 """Fewest files for which the process pool is used when ``--jobs`` is not given."""
@@ -415,3 +415,31 @@ def run_batch(
     if total > 1 or failures:
         print(f"sod {command}: {count(total, 'input')}, {total - failures} ok, {failures} failed", file=err)
     return EXIT_FAILED if failures else EXIT_OK
+
+
+def run_listing(command: str, args: argparse.Namespace, work: Callable[[Task], Any], key: str, **batch: Any) -> int:
+    """:func:`run_batch` for a command that describes its inputs: ``work`` gives an input's lines,
+    printed with a blank line between inputs; with ``--json`` it gives the input's JSON, and the
+    command prints one document ``{key: [...]}`` after, a failed input in it as ``{"file", "error"}``."""
+    listed: list[Any] = []
+
+    def report(task: Task, result: Any) -> None:
+        if args.json:
+            listed.append(result)
+            return
+        if listed:
+            print()
+        listed.append(task.path)
+        print("\n".join(result))
+
+    def failed(name: str, message: str) -> None:
+        if args.json:
+            listed.append({"file": name, "error": message})
+
+    status = run_batch(command, args, work, options=bool(args.json), report=report, failed=failed, **batch)
+    if args.json:
+        import json
+
+        json.dump({key: listed}, sys.stdout, indent=1)
+        print()
+    return status

@@ -12,7 +12,6 @@ that failed is listed in its place as ``{"file", "error"}``, so every input is t
 from __future__ import annotations
 
 import argparse
-import sys
 from typing import Any
 
 from ...base.words import count
@@ -21,7 +20,7 @@ from ...format.model import NodeType, Sod
 from ...semantics.outline import NodeOutline, model_textures, outline, role_counts
 from ...semantics.scene import Role, counts
 from ...format.meshtables import holds_texture_table, table_mismatches
-from ._batch import Task, add_batch_arguments, run_batch
+from ._batch import Task, add_batch_arguments, run_listing
 
 HELP = "print the version, counts, textures, materials and node tree (with node roles) of SOD files"
 
@@ -52,28 +51,7 @@ def info_file(task: Task) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     """Describe every input; exit status 1 when any failed."""
-    described: list[Any] = []
-
-    def report(task: Task, result: Any) -> None:
-        if args.json:
-            described.append(result)
-            return
-        if described:
-            print()
-        described.append(task.path)
-        print("\n".join(result))
-
-    def failed(name: str, message: str) -> None:
-        if args.json:
-            described.append({"file": name, "error": message})
-
-    status = run_batch("info", args, info_file, options=bool(args.json), report=report, failed=failed)
-    if args.json:
-        import json
-
-        json.dump({"files": described}, sys.stdout, indent=1)
-        print()
-    return status
+    return run_listing("info", args, info_file, "files")
 
 
 # --------------------------------------------------------------------------------------------

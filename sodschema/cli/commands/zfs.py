@@ -42,7 +42,7 @@ from ...base.errors import SodError
 from ...base.outputs import OutputError, atomic_write, path_inside, refuse_overwriting_inputs, safe_name, same_file_name
 from ...base.words import count
 from ...game import zfsarchives
-from ._batch import Task, run_batch
+from ._batch import Task, run_batch, run_listing
 
 HELP = "list, extract, pack and change the game's .zfs archives"
 
@@ -138,27 +138,7 @@ def _time(stamp: int) -> str:
 
 
 def run_list(args: argparse.Namespace) -> int:
-    listed: list[Any] = []
-
-    def report(task: Task, result: Any) -> None:
-        if args.json:
-            listed.append(result)
-            return
-        if listed:
-            print()
-        listed.append(task.path)
-        print("\n".join(result))
-
-    def failed(name: str, message: str) -> None:
-        if args.json:
-            listed.append({"file": name, "error": message})
-
-    status = run_batch("zfs list", args, list_archive, options=bool(args.json), report=report, failed=failed,
-                       inputs=INPUTS)
-    if args.json:
-        json.dump({"archives": listed}, sys.stdout, indent=1)
-        print()
-    return status
+    return run_listing("zfs list", args, list_archive, "archives", inputs=INPUTS)
 
 
 # --------------------------------------------------------------------------------------------
