@@ -11,6 +11,7 @@ Hausdorff distance, as far as the samples see it) are the figures ``bench/ready.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -140,35 +141,11 @@ def nearest_vertices(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     for i, cell in enumerate(map(tuple, home)):
         grid.setdefault(cell, []).append(i)
     bins = {key: np.array(value) for key, value in grid.items()}
-    best = np.full(len(points), np.inf)
-    which = np.zeros(len(points), np.int64)
-    cell_of = np.clip(((points - lo) / size).astype(np.int64), 0, shape - 1)
-    keys, members = np.unique(cell_of, axis=0, return_inverse=True)
-    members = members.reshape(-1)
-    order = np.argsort(members, kind="stable")
-    starts = np.searchsorted(members[order], np.arange(len(keys) + 1))
-    for k, cell in enumerate(keys):
-        chosen = order[starts[k]:starts[k + 1]]
-        ring = 0
-        while len(chosen):
-            found = [bins[(x, y, z)]
-                     for x in range(cell[0] - ring, cell[0] + ring + 1)
-                     for y in range(cell[1] - ring, cell[1] + ring + 1)
-                     for z in range(cell[2] - ring, cell[2] + ring + 1)
-                     if max(abs(x - cell[0]), abs(y - cell[1]), abs(z - cell[2])) == ring and (x, y, z) in bins]
-            if found:
-                candidates = np.concatenate(found)
-                d = np.linalg.norm(points[chosen][:, None, :] - vertices[candidates][None, :, :], axis=2)
-                at = d.argmin(axis=1)
-                near = d[np.arange(len(chosen)), at]
-                better = near < best[chosen]
-                best[chosen[better]] = near[better]
-                which[chosen[better]] = candidates[at[better]]
-            if ring > int(shape.max()):
-                break
-            chosen = chosen[best[chosen] > ring * size]
-            ring += 1
-    return which
+
+    def nearest(some: np.ndarray, candidates: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(points[some][:, None, :] - vertices[candidates][None, :, :], axis=2)
+
+    return _ring_search(points, lo, size, shape, bins, np.concatenate, nearest)[1]
 
 
 def _nearest(points: np.ndarray, positions: np.ndarray, triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -193,13 +170,33 @@ def _nearest(points: np.ndarray, positions: np.ndarray, triangles: np.ndarray) -
                     bins.setdefault((x, y, z), []).append(t)
     grid = {key: np.array(value) for key, value in bins.items()}
     a, b, c = (np.ascontiguousarray(corners[:, k]) for k in range(3))
-    out = np.full(len(points), np.inf)
+
+    def nearest(some: np.ndarray, candidates: np.ndarray) -> np.ndarray:
+        p = np.repeat(points[some], len(candidates), axis=0)
+        tri = np.tile(candidates, len(some))
+        return _point_triangle(p, a[tri], b[tri], c[tri]).reshape(len(some), len(candidates))
+
+    return _ring_search(points, lo, size, shape, grid, lambda found: np.unique(np.concatenate(found)), nearest)
+
+
+def _ring_search(points: np.ndarray, lo: np.ndarray, size: float, shape: np.ndarray,
+                 grid: dict[tuple[int, int, int], np.ndarray],
+                 candidates_of: Callable[[list[np.ndarray]], np.ndarray],
+                 distances: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Each point's distance to the nearest item binned in ``grid`` (cells of ``size`` from ``lo``,
+    ``shape`` cells along each axis) and that item's index. The points of one cell search rings
+    of cells around it until no cell further out can hold a nearer item. ``candidates_of`` makes
+    one array of the items of a ring's cells, ``distances(some, items)`` the distance of each of
+    the points ``some`` to each item (at most about 200,000 pairs at a time)."""
+    best = np.full(len(points), np.inf)
     which = np.zeros(len(points), np.int64)
     cell_of = np.clip(((points - lo) / size).astype(np.int64), 0, shape - 1)
     keys, members = np.unique(cell_of, axis=0, return_inverse=True)
     members = members.reshape(-1)
+    order = np.argsort(members, kind="stable")
+    starts = np.searchsorted(members[order], np.arange(len(keys) + 1))
     for k, cell in enumerate(keys):  # the points of one cell search the same rings
-        chosen = np.flatnonzero(members == k)
+        chosen = order[starts[k]:starts[k + 1]]
         ring = 0
         while len(chosen):
             found = [grid[(x, y, z)]
@@ -208,22 +205,21 @@ def _nearest(points: np.ndarray, positions: np.ndarray, triangles: np.ndarray) -
                      for z in range(cell[2] - ring, cell[2] + ring + 1)
                      if max(abs(x - cell[0]), abs(y - cell[1]), abs(z - cell[2])) == ring and (x, y, z) in grid]
             if found:
-                candidates = np.unique(np.concatenate(found))
-                for start in range(0, len(chosen), max(1, 200_000 // len(candidates))):
-                    some = chosen[start:start + max(1, 200_000 // len(candidates))]
-                    p = np.repeat(points[some], len(candidates), axis=0)
-                    tri = np.tile(candidates, len(some))
-                    d = _point_triangle(p, a[tri], b[tri], c[tri]).reshape(len(some), len(candidates))
+                candidates = candidates_of(found)
+                step = max(1, 200_000 // len(candidates))
+                for start in range(0, len(chosen), step):
+                    some = chosen[start:start + step]
+                    d = distances(some, candidates)
                     at = d.argmin(axis=1)
-                    best = d[np.arange(len(some)), at]
-                    better = best < out[some]
-                    out[some[better]] = best[better]
+                    near = d[np.arange(len(some)), at]
+                    better = near < best[some]
+                    best[some[better]] = near[better]
                     which[some[better]] = candidates[at[better]]
             if ring > int(shape.max()):
                 break
-            chosen = chosen[out[chosen] > ring * size]
+            chosen = chosen[best[chosen] > ring * size]
             ring += 1
-    return out, which
+    return best, which
 
 
 def surface_error(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray], samples: int = 2000,
