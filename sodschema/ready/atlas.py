@@ -17,7 +17,7 @@ import numpy as np
 
 from ..base.words import count
 from ..format.model import Mesh, Sod, VertexLightingGroup
-from ..semantics.scene import diffuse_texture, mesh_groups
+from ..semantics.scene import diffuse_colour, diffuse_texture, mesh_groups
 from .pictures import colour_picture, open_picture
 
 __all__ = ["ATLAS_ABOVE", "PADDING", "bake", "pack_atlas"]
@@ -33,16 +33,6 @@ def _set_texture(mesh: Mesh, name: str) -> None:
         mesh.textures[0].name = name
     else:
         mesh.texture = name
-
-
-def _colour(sod: Sod, mesh: Mesh) -> tuple[float, float, float]:
-    materials = {m.name: m for m in sod.lighting_materials}
-    for group in mesh_groups(mesh):
-        material = materials.get(group.lighting_material)
-        if material is not None:
-            r, g, b = (float(c) for c in list(material.diffuse)[:3])
-            return r, g, b
-    return 1.0, 1.0, 1.0
 
 
 def bake(canvas: np.ndarray, corners: np.ndarray, old_uv: np.ndarray, picture: np.ndarray) -> None:
@@ -96,7 +86,7 @@ def pack_atlas(sod: Sod, images: dict[str, bytes], size: int, name: str) -> tupl
         texture = diffuse_texture(mesh)
         if texture.lower() not in pictures:
             data = images.get(texture)
-            picture = open_picture(data) if data is not None else colour_picture(_colour(sod, mesh))
+            picture = open_picture(data) if data is not None else colour_picture(diffuse_colour(sod, mesh))
             pictures[texture.lower()] = np.asarray(picture.convert("RGBA"))
         positions, uv, pairs, owner, groups = unified_vertices(mesh)
         triangles = np.concatenate(groups).astype(np.uint32)

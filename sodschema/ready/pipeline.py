@@ -30,7 +30,7 @@ from ..format.model import Mesh, Sod
 from ..game.modcheck import FileFacts, check, file_facts, load_resources, lod_findings, model_index, odf_findings
 from ..game.odf import Places
 from ..game.texturefiles import TextureFolder
-from ..semantics.scene import mesh_groups, texture_names
+from ..semantics.scene import diffuse_colour, texture_names
 from ..semantics.checks import Finding
 from .levels import Levels, make_levels
 from .pictures import Picture, colour_picture, open_picture, planned_textures, resized, write_textures
@@ -135,17 +135,6 @@ def _meshes(sod: Sod) -> list[Mesh]:
     return [node.mesh for node in sod.nodes if node.mesh is not None]
 
 
-def _diffuse(sod: Sod, mesh: Mesh) -> tuple[float, float, float]:
-    """The diffuse colour of a mesh's first lighting material (white where it names none)."""
-    materials = {m.name: m for m in sod.lighting_materials}
-    for group in mesh_groups(mesh):
-        material = materials.get(group.lighting_material)
-        if material is not None:
-            r, g, b = (float(c) for c in list(material.diffuse)[:3])
-            return r, g, b
-    return 1.0, 1.0, 1.0
-
-
 def game_textures(sod: Sod, images: dict[str, bytes], size: int) -> tuple[list[Picture], list[str]]:
     """A picture for every texture a mesh of ``sod`` names, at the game's size (a power of two
     at most ``size``): its own picture resized, or, where the model ships none (or one that
@@ -166,7 +155,7 @@ def game_textures(sod: Sod, images: dict[str, bytes], size: int) -> tuple[list[P
                     notes.append(f"texture {name!r}: its picture does not read ({type(exc).__name__}); "
                                  "the material's colour is used")
             if picture is None:
-                colour = _diffuse(sod, mesh)
+                colour = diffuse_colour(sod, mesh)
                 picture = Picture(name, colour_picture(colour),
                                   "the model ships no picture: a picture of its material's colour "
                                   f"({', '.join(f'{c:.3g}' for c in colour)})")

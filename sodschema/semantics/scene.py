@@ -49,6 +49,7 @@ __all__ = [
     "group_triangles",
     "texture_names",
     "diffuse_texture",
+    "diffuse_colour",
     "blending",
     "triangle_count",
     "counts",
@@ -500,6 +501,18 @@ def diffuse_texture(mesh: Mesh) -> str:
         if entries:
             return entries[0].name
     return ""
+
+
+def diffuse_colour(sod: Sod, mesh: Mesh) -> tuple[float, float, float]:
+    """The diffuse colour (r, g, b) of the first lighting material a mesh's groups name that the
+    file holds; white where they name none."""
+    materials = {m.name: m for m in sod.lighting_materials}
+    for group in mesh_groups(mesh):
+        material = materials.get(group.lighting_material)
+        if material is not None:
+            r, g, b = (float(c) for c in list(material.diffuse)[:3])
+            return r, g, b
+    return 1.0, 1.0, 1.0
 
 
 def blending(mesh: Mesh) -> str:
