@@ -111,15 +111,31 @@ def _preferences(context: Any) -> Any:
     return addon.preferences if addon is not None else None
 
 
-class SOD_PT_node(bpy.types.Panel):
-    bl_label = "Storm3D SOD node"
+class _PropertiesTab:
+    """A panel on the tab ``bl_context`` of the Properties editor, shown while the tab's data
+    (``context.object``, ``context.material``) is there and :meth:`shows` it."""
+
     bl_space_type = "PROPERTIES"
     bl_region_type = "WINDOW"
-    bl_context = "object"
+    bl_context = ""
 
     @classmethod
     def poll(cls, context: Any) -> bool:
-        return context.object is not None and context.object.type in ("MESH", "EMPTY")
+        data = getattr(context, cls.bl_context, None)
+        return data is not None and cls.shows(data)
+
+    @staticmethod
+    def shows(data: Any) -> bool:
+        return True
+
+
+class SOD_PT_node(_PropertiesTab, bpy.types.Panel):
+    bl_label = "Storm3D SOD node"
+    bl_context = "object"
+
+    @staticmethod
+    def shows(data: Any) -> bool:
+        return data.type in ("MESH", "EMPTY")
 
     def draw(self, context: Any) -> None:
         p = context.object.sod
@@ -136,15 +152,9 @@ class SOD_PT_node(bpy.types.Panel):
             layout.prop(p, "cull_type")
 
 
-class SOD_PT_material(bpy.types.Panel):
+class SOD_PT_material(_PropertiesTab, bpy.types.Panel):
     bl_label = "Storm3D SOD lighting material"
-    bl_space_type = "PROPERTIES"
-    bl_region_type = "WINDOW"
     bl_context = "material"
-
-    @classmethod
-    def poll(cls, context: Any) -> bool:
-        return context.material is not None
 
     def draw(self, context: Any) -> None:
         p = context.material.sod
