@@ -35,6 +35,7 @@ from sodschema.format.model import (
     VertexLightingGroup,
 )
 from sodschema.format import versions
+from sodschema.format.schema import MAX_COUNT
 from sodschema.format.versions import version_named
 from sodschema.semantics.nodenames import NAME_LIMIT, unique_names
 from sodschema.semantics.scene import diffuse_texture, game_view, node_mesh
@@ -53,12 +54,10 @@ from sodschema.blender.fingerprint import (
 )
 from sodschema.blender.frame import blender_matrix, key_values, to_blender_uv, to_sod_matrix, to_sod_points, to_sod_uv
 
-__all__ = ["scene_to_sod", "DEFAULT_VERSION", "LIMIT"]
+__all__ = ["scene_to_sod", "DEFAULT_VERSION"]
 
 DEFAULT_VERSION = "1.8"
 """The version a scene that was not imported is written as, unless another is asked for."""
-LIMIT = 0xFFFF
-"""The most of anything a SOD count (UINT16) can hold."""
 
 
 def scene_to_sod(context: Any, version: str | None = None) -> tuple[Sod, list[str]]:
@@ -930,7 +929,7 @@ def _triangles(data: Any, a: dict) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _fits(faces: np.ndarray) -> bool:
-    return not len(faces) or (faces.min() >= 0 and faces.max() <= LIMIT)
+    return not len(faces) or (faces.min() >= 0 and faces.max() <= MAX_COUNT)
 
 
 def _image_texture(o: Any) -> str:
@@ -965,8 +964,8 @@ def _check(sod: Sod, objects: list[Any]) -> None:
     """What a SOD file cannot hold, named by the object: a name latin-1 cannot write, a count
     or index over 65,535."""
     by_node = {id(n): o for n, o in zip(sod.nodes, objects)}
-    if len(sod.nodes) > LIMIT:
-        raise SodError(f"the scene has {len(sod.nodes):,} objects to write; a SOD file holds at most {LIMIT:,} nodes")
+    if len(sod.nodes) > MAX_COUNT:
+        raise SodError(f"the scene has {len(sod.nodes):,} objects to write; a SOD file holds at most {MAX_COUNT:,} nodes")
     for node in sod.nodes:
         o = by_node.get(id(node))
         label = f"object {o.name!r}" if o is not None else f"node {node.name!r}"
@@ -980,21 +979,21 @@ def _check(sod: Sod, objects: list[Any]) -> None:
         for what, text in (("texture", diffuse_texture(mesh)), ("texture material", mesh.texture_material or "")):
             _latin1(text, f"{label}: its {what}")
         for what, arr in (("vertices", mesh.vertices), ("texture coordinates", mesh.texcoords)):
-            if len(arr) > LIMIT:
-                raise SodError(f"{label}: {len(arr):,} {what}; a SOD mesh holds at most {LIMIT:,}")
+            if len(arr) > MAX_COUNT:
+                raise SodError(f"{label}: {len(arr):,} {what}; a SOD mesh holds at most {MAX_COUNT:,}")
         for g in mesh.vertex_lighting_groups or []:
             _latin1(g.lighting_material, f"{label}: its material name")
-            if len(g.faces) > LIMIT:
+            if len(g.faces) > MAX_COUNT:
                 raise SodError(f"{label}: {len(g.faces):,} triangles of material {g.lighting_material!r}; "
-                               f"a SOD group holds at most {LIMIT:,}")
+                               f"a SOD group holds at most {MAX_COUNT:,}")
             if not _fits(np.asarray(g.faces)):
-                raise SodError(f"{label}: a face indexes past {LIMIT:,}")
-        if mesh.vertex_lighting_groups is not None and len(mesh.vertex_lighting_groups) > LIMIT:
-            raise SodError(f"{label}: {len(mesh.vertex_lighting_groups):,} materials; a SOD mesh holds at most {LIMIT:,}")
+                raise SodError(f"{label}: a face indexes past {MAX_COUNT:,}")
+        if mesh.vertex_lighting_groups is not None and len(mesh.vertex_lighting_groups) > MAX_COUNT:
+            raise SodError(f"{label}: {len(mesh.vertex_lighting_groups):,} materials; a SOD mesh holds at most {MAX_COUNT:,}")
     for m in sod.lighting_materials:
         _latin1(m.name, f"material {m.name!r}: its name")
-    if len(sod.lighting_materials) > LIMIT:
-        raise SodError(f"{len(sod.lighting_materials):,} materials; a SOD file holds at most {LIMIT:,}")
+    if len(sod.lighting_materials) > MAX_COUNT:
+        raise SodError(f"{len(sod.lighting_materials):,} materials; a SOD file holds at most {MAX_COUNT:,}")
 
 
 def _latin1(text: str, where: str) -> None:
