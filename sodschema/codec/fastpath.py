@@ -242,6 +242,17 @@ class _ParseGen(Walker):
         """Emit code reading one value of ``con`` at ``p``; returns the local that holds it."""
         return self.visit(con, scope)
 
+    def nested(self, header: str, con, scope: Scope, put: str) -> None:
+        """The line ``header`` (an ``if`` or a ``for``), then, under it, the code that parses
+        ``con`` and the line ``put`` with that value in place of ``{}``."""
+        self.flush()
+        self.w.line(header)
+        self.w.depth += 1
+        got = self.value(con, scope)
+        self.flush()
+        self.w.line(put.format(got))
+        self.w.depth -= 1
+
     def guard(self, con: Guard, scope: Scope) -> str:
         w = self.w
         present = expr_python(con.condition, scope)
@@ -251,13 +262,7 @@ class _ParseGen(Walker):
         if present is False:
             w.line(f"{out} = None")
             return out
-        self.flush()
-        w.line(f"if {present.src}:")
-        w.depth += 1
-        got = self.value(con.subcon, scope)
-        self.flush()
-        w.line(f"{out} = {got}")
-        w.depth -= 1
+        self.nested(f"if {present.src}:", con.subcon, scope, f"{out} = {{}}")
         w.line("else:")
         w.line(f"    {out} = None")
         return out
@@ -310,12 +315,7 @@ class _ParseGen(Walker):
         self.flush()
         w.line(f"{out} = ListContainer()")
         w.line(f"{add} = {out}.append")
-        w.line(f"for _ in range({count}):")
-        w.depth += 1
-        got = self.value(con.subcon, scope)
-        self.flush()
-        w.line(f"{add}({got})")
-        w.depth -= 1
+        self.nested(f"for _ in range({count}):", con.subcon, scope, f"{add}({{}})")
         return out
 
     def switch(self, con: Switch, scope: Scope) -> str:
