@@ -305,6 +305,7 @@ class Directory(Construct):
     value is the records as one list, ``item`` their record, ``link`` the link's integer.
 
     >>> from construct import Int8ul, Struct, this
+    >>> from sodschema.format.blocks import Count
     >>> LISTED = Struct("count" / Count(Int8ul, "items"), "first" / Placed(Int8ul, "items", follows=True),
     ...                 "items" / Directory(this.first, this.count, 2, Int8ul, link=Int8ul))
     >>> LISTED.build({"items": [7, 8, 9]})  # two to a block: blocks at 2 and at 5
