@@ -27,7 +27,7 @@ from sodschema.base.errors import (
     UnsupportedVersionError,
 )
 from sodschema.codec import fastpath
-from sodschema.game import zfs
+from sodschema.game import zfsarchives as zfs
 
 
 def _real(name: str) -> bytes:
@@ -275,7 +275,7 @@ def test_a_key_beyond_uint32_is_a_build_value_out_of_range():
 
 def test_explain_of_a_corrupted_archive_gives_the_codec_s_kind():
     from sodschema.derived.hexview import explain
-    from sodschema.format.zfs import ARCHIVE
+    from sodschema.format.archive import ARCHIVE
 
     data = bytearray(_archive())
     first = _header(data)[6]
