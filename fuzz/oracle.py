@@ -39,7 +39,7 @@ from construct import Renamed
 
 import sodschema
 from sodschema import SodError
-from sodschema.derived.explain import explain
+from sodschema.derived.hexview import explain
 from sodschema.derived.jsonform import dumps, from_json, loads, to_json
 from sodschema.format.archiveblocks import Directory
 from sodschema.format.schema import SOD
@@ -47,7 +47,7 @@ from sodschema.format.walk import block_of
 from sodschema.format.archive import ARCHIVE
 from sodschema.game import zfsarchives
 from sodschema.gltf import from_gltf, to_gltf
-from sodschema.semantics.validate import validate
+from sodschema.semantics.checks import validate
 
 __all__ = ["check", "check_error", "check_gltf", "check_json", "check_zfs", "field_names", "glb_repaired"]
 

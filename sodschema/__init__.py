@@ -73,14 +73,14 @@ _FROM: dict[str, str] = {
 MODULES: dict[str, str] = {
     "strategies": "derived.strategies",
     "jsonform": "derived.jsonform",
-    "explain": "derived.explain",
+    "explain": "derived.hexview",
     "scene": "semantics.scene",
-    "validate": "semantics.validate",
+    "validate": "semantics.checks",
     "versionconv": "semantics.versionconv",
     "zfs": "game.zfsarchives",
     "odf": "game.odf",
-    "check": "game.check",
-    "render": "preview.render",
+    "check": "game.modcheck",
+    "render": "preview.picture",
 }
 """The modules users import by a short public name (``import sodschema.strategies``,
 ``from sodschema.zfs import load``), and the module of the folders that holds each. The name

@@ -18,7 +18,7 @@ import pytest
 import sodschema
 from sodschema import Mesh, Node, NodeType, Sod, SodBuildError, SodError, SodParseError
 from sodschema.base import outputs
-from sodschema.derived.explain import explain
+from sodschema.derived.hexview import explain
 from sodschema.base.outputs import OutputError, atomic_write, path_inside, safe_name
 from sodschema.format.versions import SUPPORTED, since
 from test_sweep import fields, is_count
@@ -172,7 +172,7 @@ def test_self_parent_and_two_cycles():
 @pytest.mark.parametrize("cycle", [False, True])
 def test_validate_and_glTF_export_of_deep_and_cyclic_chains_terminate(cycle):
     """3,000 deep: enough for any recursion to fail (Python's limit is 1,000), cheap to export."""
-    from sodschema.semantics.validate import validate
+    from sodschema.semantics.checks import validate
 
     sod = _chain(3_000, cycle=cycle)
     validate(sod)

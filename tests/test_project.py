@@ -102,7 +102,7 @@ def test_the_first_install_command_installs_what_render_and_gltf_need_and_hints_
     assert {"construct", "numpy", "pillow", "pygltflib"} <= needed
     readme = (TOP / "docs" / "format.md").read_text(encoding="utf-8")
     assert install_hint("generate") in readme and "hypothesis" in " ".join(project["optional-dependencies"]["all"])
-    for module in ("preview/render.py", "game/texturefiles.py", "gltf/export.py", "cli/commands/generate.py"):
+    for module in ("preview/picture.py", "game/texturefiles.py", "gltf/export.py", "cli/commands/generate.py"):
         text = (TOP / "sodschema" / module).read_text(encoding="utf-8")
         assert "sodschema[" not in text, module  # no install command the README does not write
 def test_ci_installs_the_node_tools_the_test_session_installs():
@@ -144,3 +144,16 @@ def test_the_package_names_are_imported_on_first_use_from_where_type_checkers_se
     run = subprocess.run([sys.executable, "-c", "import sys, sodschema; print('numpy' in sys.modules)"],
                          capture_output=True, text=True, cwd=TOP, check=True)
     assert run.stdout.strip() == "False"
+
+
+def test_no_two_modules_of_the_package_share_a_basename():
+    """A module's file name says what it holds once: ``sodschema/cli/commands/check.py`` is the
+    ``sod check`` command, so the mod check below it is ``game/modcheck.py``, not a second
+    ``check.py`` (``__init__.py`` aside, one per folder)."""
+    where: dict[str, list[str]] = {}
+    for path in sorted((TOP / "sodschema").rglob("*.py")):
+        if path.name != "__init__.py":
+            where.setdefault(path.name, []).append(path.relative_to(TOP).as_posix())
+    assert len(where) > 50  # the walk found the package's modules
+    shared = {name: paths for name, paths in where.items() if len(paths) > 1}
+    assert not shared, f"module basenames used more than once: {shared}"

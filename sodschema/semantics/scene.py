@@ -1,7 +1,7 @@
 """What a SOD file shows: world transforms, node roles, the game's view (most detailed LOD, no
 overlays), clean triangles.
 
-The exporters (:mod:`sodschema.gltf`) and the preview renderer (:mod:`sodschema.preview.render`) both
+The exporters (:mod:`sodschema.gltf`) and the preview renderer (:mod:`sodschema.preview.picture`) both
 need these views of a :class:`~sodschema.format.model.Sod`; they are derived here once, from the node
 list and :meth:`Sod.tree` (names are not unique, so nothing here is keyed by name).
 
@@ -49,6 +49,7 @@ __all__ = [
     "group_triangles",
     "texture_names",
     "diffuse_texture",
+    "diffuse_colour",
     "blending",
     "triangle_count",
     "counts",
@@ -500,6 +501,18 @@ def diffuse_texture(mesh: Mesh) -> str:
         if entries:
             return entries[0].name
     return ""
+
+
+def diffuse_colour(sod: Sod, mesh: Mesh) -> tuple[float, float, float]:
+    """The diffuse colour (r, g, b) of the first lighting material a mesh's groups name that the
+    file holds; white where they name none."""
+    materials = {m.name: m for m in sod.lighting_materials}
+    for group in mesh_groups(mesh):
+        material = materials.get(group.lighting_material)
+        if material is not None:
+            r, g, b = (float(c) for c in list(material.diffuse)[:3])
+            return r, g, b
+    return 1.0, 1.0, 1.0
 
 
 def blending(mesh: Mesh) -> str:
