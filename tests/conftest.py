@@ -83,6 +83,18 @@ def need(corpus_file: CorpusFile | None) -> CorpusFile:
     return corpus_file
 
 
+def stock_archive(name: str) -> Path:
+    """The stock archive ``name`` of the corpus (``archives/armada1/``): skips without
+    SOD_CORPUS, fails where SOD_CORPUS is set and the archive is missing."""
+    root = corpus_root()
+    if root is None:
+        pytest.skip("SOD_CORPUS is not set: the stock archives are not here")
+    path = root / "archives" / "armada1" / name
+    if not path.is_file():
+        pytest.fail(f"SOD_CORPUS={os.environ.get('SOD_CORPUS')!r} has no {path}")
+    return path
+
+
 @pytest.fixture
 def made_up_version(monkeypatch):
     """Add a supported version of our own to the version table, after the last real one, for

@@ -3,14 +3,13 @@ class, with its fields: what a caller reads instead of parsing a message."""
 
 from __future__ import annotations
 
-import os
 import pickle
 import struct
 
 import pytest
 
 import sodschema
-from conftest import corpus_root, need, _FILES
+from conftest import need, _FILES, stock_archive
 from sodschema.base.errors import (
     ArchiveError,
     BadMagicError,
@@ -39,13 +38,7 @@ def _real(name: str) -> bytes:
 
 
 def _archive(name: str = "assets.zfs") -> bytes:
-    root = corpus_root()
-    if root is None:
-        pytest.skip("SOD_CORPUS is not set: the stock archives are not here")
-    path = root / "archives" / "armada1" / name
-    if not path.is_file():
-        pytest.fail(f"SOD_CORPUS={os.environ.get('SOD_CORPUS')!r} has no {path}")
-    return path.read_bytes()
+    return stock_archive(name).read_bytes()
 
 
 def _one_per_version() -> list[str]:

@@ -22,6 +22,7 @@ from sodschema.game import zfsarchives
 from sodschema.game.zfsarchives import Archive, Entry
 
 from conftest import corpus_root
+from conftest import stock_archive as stock
 
 STOCK = ("assets.zfs", "objtxt.zfs")
 HEADER = struct.Struct("<4s6I")
@@ -29,14 +30,6 @@ HEADER = struct.Struct("<4s6I")
 ENTRY = struct.Struct("<16s5I")
 
 
-def stock(name: str) -> Path:
-    root = corpus_root()
-    if root is None:
-        pytest.skip("SOD_CORPUS is not set: the stock archives are not here")
-    path = root / "archives" / "armada1" / name
-    if not path.is_file():
-        pytest.fail(f"SOD_CORPUS={os.environ.get('SOD_CORPUS')!r} has no {path}")
-    return path
 
 
 def by_hand(data: bytes, *, where: bool = False) -> list[tuple]:
