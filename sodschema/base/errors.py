@@ -99,6 +99,11 @@ class SodError(ValueError):
         text = f"{self.reason} [{', '.join(where)}]" if where else self.reason
         return f"{self.file}: {text}" if self.file is not None else text
 
+    def _with_fields(self, where: dict[str, Any], **fields: Any) -> None:
+        """Keep a kind's ``fields`` as attributes and make its reason from them (``reason_of``)."""
+        self.__dict__.update(fields)
+        SodError.__init__(self, type(self).reason_of(**fields), **where)  # type: ignore[attr-defined]
+
     def in_file(self: _E, file: str | os.PathLike[str]) -> _E:
         """This error, of the same class and fields, naming ``file`` (what a loader raises)."""
         other = copy.copy(self)
@@ -129,11 +134,12 @@ class SodBuildError(SodError):
 class TruncatedError(SodParseError):
     """The data ends inside a field: ``needed`` bytes it takes, ``available`` bytes left."""
 
+    needed: int
+    available: int
+    what: str
+
     def __init__(self, needed: int, available: int, *, what: str = "this field", **where: Any) -> None:
-        self.needed = needed
-        self.available = available
-        self.what = what
-        super().__init__(self.reason_of(needed=needed, available=available, what=what), **where)
+        self._with_fields(where, needed=needed, available=available, what=what)
 
     @staticmethod
     def reason_of(*, needed: int, available: int, what: str = "this field") -> str:
@@ -144,11 +150,12 @@ class BadMagicError(SodParseError):
     """The data does not start with the magic of ``what``: ``actual`` is what is there,
     ``expected`` the magics it may be."""
 
+    expected: tuple[bytes, ...]
+    actual: bytes
+    what: str
+
     def __init__(self, expected: tuple[bytes, ...], actual: bytes, *, what: str = "a SOD file", **where: Any) -> None:
-        self.expected = tuple(expected)
-        self.actual = actual
-        self.what = what
-        super().__init__(self.reason_of(expected=self.expected, actual=actual, what=what), **where)
+        self._with_fields(where, expected=tuple(expected), actual=actual, what=what)
 
     @staticmethod
     def reason_of(*, expected: tuple[bytes, ...], actual: bytes, what: str = "a SOD file") -> str:
@@ -159,11 +166,12 @@ class TrailingBytesError(SodParseError):
     """``count`` bytes after the end of the data (``what``), in a file of ``size`` bytes
     (``offset`` is where they start)."""
 
+    count: int
+    size: int
+    what: str
+
     def __init__(self, count: int, size: int, *, what: str = "the SOD data", **where: Any) -> None:
-        self.count = count
-        self.size = size
-        self.what = what
-        super().__init__(self.reason_of(count=count, size=size, what=what), **where)
+        self._with_fields(where, count=count, size=size, what=what)
 
     @staticmethod
     def reason_of(*, count: int, size: int, what: str = "the SOD data") -> str:
@@ -176,11 +184,12 @@ class OutOfRangeError(SodError):
     The kind of :class:`ParseOutOfRangeError` (a stored value) and :class:`BuildOutOfRangeError`
     (a value to store); catch this one for either."""
 
+    value: Any
+    allowed: str
+    what: str
+
     def __init__(self, value: Any, allowed: str, *, what: str = "value", **where: Any) -> None:
-        self.value = value
-        self.allowed = allowed
-        self.what = what
-        super().__init__(self.reason_of(value=value, allowed=allowed, what=what), **where)
+        self._with_fields(where, value=value, allowed=allowed, what=what)
 
     @staticmethod
     def reason_of(*, value: Any, allowed: str, what: str = "value") -> str:
@@ -203,12 +212,12 @@ class UnsupportedVersionError(ParseOutOfRangeError):
     versions the codec reads, ``note`` why a known version is not read (``None`` for an unknown
     one)."""
 
+    bits: int
+    note: str | None
+
     def __init__(self, value: float | str, allowed: str, *, bits: int, note: str | None = None,
                  what: str = "SOD version", **where: Any) -> None:
-        self.bits = bits
-        self.note = note
-        SodError.__init__(self, self.reason_of(value=value, allowed=allowed, bits=bits, note=note), **where)
-        self.value, self.allowed, self.what = value, allowed, what
+        self._with_fields(where, value=value, allowed=allowed, bits=bits, note=note, what=what)
 
     @staticmethod
     def reason_of(*, value: Any, allowed: str, bits: int = 0, note: str | None = None, what: str = "") -> str:
@@ -227,6 +236,14 @@ class DirectoryError(ArchiveError):
     it names; ``records`` and ``blocks`` the counts the chain must hold; ``size`` a block's
     size and ``end`` the data's (where a block ends past it)."""
 
+    problem: str
+    block: int | None
+    at: int | None
+    records: int | None
+    blocks: int | None
+    size: int | None
+    end: int | None
+
     PROBLEMS: ClassVar[dict[str, str]] = {
         "short": "the directory ends after {block} blocks: {records:,} records take {blocks}",
         "loop": "the directory block chain loops back to offset {at:,}",
@@ -241,15 +258,8 @@ class DirectoryError(ArchiveError):
     def __init__(self, problem: str, *, block: int | None = None, at: int | None = None,
                  records: int | None = None, blocks: int | None = None, size: int | None = None,
                  end: int | None = None, **where: Any) -> None:
-        self.problem = problem
-        self.block = block
-        self.at = at
-        self.records = records
-        self.blocks = blocks
-        self.size = size
-        self.end = end
-        super().__init__(self.reason_of(problem=problem, block=block, at=at, records=records, blocks=blocks,
-                                        size=size, end=end), **where)
+        self._with_fields(where, problem=problem, block=block, at=at, records=records, blocks=blocks, size=size,
+                          end=end)
 
     @classmethod
     def reason_of(cls, *, problem: str, **fields: Any) -> str:
@@ -260,10 +270,11 @@ class EntryNameError(ArchiveError):
     """An entry's fixed-size name that is not one safe file name: ``name`` (as read) and
     ``problem`` (what is wrong with it, in words)."""
 
+    name: str
+    problem: str
+
     def __init__(self, name: str, problem: str, **where: Any) -> None:
-        self.name = name
-        self.problem = problem
-        super().__init__(self.reason_of(name=name, problem=problem), **where)
+        self._with_fields(where, name=name, problem=problem)
 
     @staticmethod
     def reason_of(*, name: str, problem: str) -> str:
