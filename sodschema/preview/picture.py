@@ -40,17 +40,18 @@ from __future__ import annotations
 import io
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from ..format.model import LightingModel, NodeType, Sod
-from ..semantics.scene import (LodChoice, Role, blending, diffuse_texture, game_view, group_triangles, lighting_model, mesh_groups,
-                    node_mesh, node_role, world_matrices)
+from ..format.model import Sod
+from ..semantics.scene import LodChoice
 from ..base.errors import SodError
 from ..base.outputs import PICTURE_FORMATS
 from ..game.texturefiles import TextureFolder
+from .previewscene import Scene, collect
+from .raster import HULL, shade_triangles as _shade_triangles
 
 
 __all__ = ["View", "VIEWS", "DEFAULT_VIEW", "PICTURE_FORMATS", "parse_view", "parse_size", "Scene", "collect",
@@ -81,24 +82,17 @@ VIEWS: dict[str, View] = {
 DEFAULT_VIEW = VIEWS["three-quarter"]
 
 BACKGROUND = (246, 247, 249)
-HULL = np.array([150.0, 163.0, 184.0])
 EDGE = (40, 52, 70)
 HARDPOINT = (220, 30, 30)
 MARGIN = 0.06
 """Fraction of the picture's smaller side kept free around the model."""
 MAX_SIDE = 8192
 
-GLOW = np.array([70.0, 80.0, 95.0])
-"""What an untextured glow adds."""
 SPRITE = (235, 190, 20)
 EMITTER = (240, 120, 20)
 LABEL = (30, 30, 30)
 
 
-_OPAQUE, _CUTOUT, _BLEND, _GLOW = 0, 1, 2, 3
-_LAYERS = 32
-"""Most blended layers composed in one pixel (the nearest; a made-up model may stack thousands)."""
-_FRAGMENT_BUDGET = 1 << 20  # pixels per rasteriser batch (memory, not speed)
 _ZBUFFER_WORK = 200
 """Most bounding-box pixels, as a multiple of the picture's, the depth buffer tests; beyond
 that (only made-up models get there) triangles are painted far to near, which bounds the time."""
@@ -129,153 +123,6 @@ def parse_size(text: str) -> tuple[int, int]:
     return width, height
 
 
-@dataclass
-class Scene:
-    """What a preview draws, in the right-handed viewing frame (SOD X mirrored)."""
-
-    triangles: np.ndarray
-    """``(n, 3, 3)`` float64 world-space corners."""
-    hardpoints: np.ndarray
-    """``(m, 3)`` float64 world-space hardpoint positions."""
-    meshes: int = 0
-    """Mesh nodes drawn."""
-    texcoords: np.ndarray = field(default_factory=lambda: np.zeros((0, 3, 2)))
-    """``(n, 3, 2)`` float64 texture coordinates of the corners (0 where a mesh has none)."""
-    kinds: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int8))
-    """``(n,)`` how each triangle is drawn: opaque, alpha-tested, blended or a glow."""
-    images: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
-    """``(n,)`` index into :attr:`textures` of each triangle's texture, -1 for none."""
-    unlit: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
-    """``(n,)`` true where the lighting model is constant (no shading)."""
-    textures: list[np.ndarray] = field(default_factory=list)
-    """``(h, w, 4)`` uint8 RGBA texture images (row 0 the image's top)."""
-    hardpoint_names: list[str] = field(default_factory=list)
-    facings: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    """``(m, 3)`` each hardpoint's +Z axis in world space."""
-    sprites: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    emitters: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    emitter_names: list[str] = field(default_factory=list)
-    notes: list[str] = field(default_factory=list)
-    """What could not be drawn as asked (a texture not found or unreadable)."""
-
-    def __post_init__(self) -> None:  # a scene given triangles alone: opaque, untextured, lit
-        n = len(self.triangles)
-        if len(self.texcoords) != n:
-            self.texcoords = np.zeros((n, 3, 2))
-        if len(self.kinds) != n:
-            self.kinds = np.zeros(n, np.int8)
-        if len(self.images) != n:
-            self.images = np.full(n, -1, np.int64)
-        if len(self.unlit) != n:
-            self.unlit = np.zeros(n, bool)
-
-
-def _kind(drawn: str, lighting_name: str) -> int:
-    """How a group is composed, from how its texture material is drawn (:func:`scene.blending`)."""
-    if drawn == "additive" or "glow" in lighting_name.lower():
-        return _GLOW
-    return {"cutout": _CUTOUT, "blended": _BLEND}.get(drawn, _OPAQUE)
-
-
-class _Images:
-    """Texture images by lower-case name, loaded once; notes for those not found."""
-
-    def __init__(self, folder: TextureFolder | None) -> None:
-        self.folder = folder
-        self.index: dict[str, int] = {}
-        self.arrays: list[np.ndarray] = []
-        self.notes: list[str] = []
-
-    def __call__(self, name: str) -> int:
-        if self.folder is None or not name:
-            return -1
-        key = name.lower()
-        if key not in self.index:
-            image = self.folder.image(name)
-            if isinstance(image, str):
-                self.notes.append(image + ": drawn untextured")
-                self.index[key] = -1
-            else:
-                self.arrays.append(np.asarray(image.convert("RGBA")))
-                self.index[key] = len(self.arrays) - 1
-        return self.index[key]
-
-
-def collect(sod: Sod, *, lod: LodChoice = "best", overlays: bool = False,
-            textures: TextureFolder | None = None) -> Scene:
-    """What is drawn, in world space: the triangles of the game's view (see
-    :func:`~sodschema.semantics.scene.game_view` for ``lod`` and ``overlays``) with how each is drawn,
-    the hardpoints with their names and facings, the sprites and the emitters.
-
-    Faces that :func:`~sodschema.semantics.scene.group_triangles` leaves out (indices out of range,
-    non-finite vertices) are not drawn, nor triangles a transform sends to infinity.
-    """
-    kept = set(game_view(sod, lod=lod, overlays=overlays))
-    world = world_matrices(sod)
-    models: dict[str, LightingModel | None] = {}
-    for lm in sod.lighting_materials:  # the first of a name wins; the byte's meaning depends on the version
-        models.setdefault(lm.name, lighting_model(lm, sod.version))
-    mirror = np.array([-1.0, 1.0, 1.0])
-    images = _Images(textures)
-    parts: list[np.ndarray] = []
-    uvs: list[np.ndarray] = []
-    looks: list[tuple[int, int, bool, int]] = []  # (kind, image, unlit, triangles) per part
-    hardpoints, names, facings, sprites, emitters, emitter_names = [], [], [], [], [], []
-    meshes = 0
-    for root in sod.tree():
-        for _, tree_node in root.walk():
-            index, node = tree_node.index, tree_node.node
-            if index not in kept:
-                continue
-            m = world[index]
-            mesh = node_mesh(sod, node)  # its own, or the one of the list that it names (1.0)
-            if mesh is not None:
-                drawn = False
-                image = images(diffuse_texture(mesh))
-                for group in mesh_groups(mesh):  # vertex-lighting groups, or the polygons' fans
-                    tris = group_triangles(mesh, group)
-                    if not len(tris.indices):
-                        continue
-                    corners = tris.indices.astype(np.int64)
-                    points = tris.positions.astype(np.float64) @ m[:3, :3] + m[3, :3]
-                    parts.append(points[corners] * mirror)
-                    uv = tris.texcoords if tris.texcoords is not None else np.zeros((len(points), 2))
-                    uvs.append(uv.astype(np.float64)[corners])
-                    constant = models.get(group.lighting_material) == LightingModel.CONSTANT
-                    looks.append((_kind(blending(mesh), group.lighting_material), image, constant,
-                                  len(corners)))
-                    drawn = True
-                meshes += drawn
-            elif node_role(tree_node) == Role.HARDPOINT:
-                hardpoints.append(m[3, :3] * mirror)
-                facings.append(m[2, :3] * mirror)
-                names.append(node.name)
-            elif node.node_type == NodeType.SPRITE:
-                sprites.append(m[3, :3] * mirror)
-            elif node.node_type == NodeType.EMITTER:
-                emitters.append(m[3, :3] * mirror)
-                emitter_names.append(node.emitter or node.name)
-    triangles = np.concatenate(parts) if parts else np.zeros((0, 3, 3))
-    texcoords = np.concatenate(uvs) if uvs else np.zeros((0, 3, 2))
-    counts = [n for *_, n in looks]
-    kinds = np.repeat(np.array([k for k, *_ in looks], np.int8), counts)
-    which = np.repeat(np.array([i for _, i, *_ in looks], np.int64), counts)
-    unlit = np.repeat(np.array([u for _, _, u, _ in looks], bool), counts)
-    with np.errstate(invalid="ignore"):
-        good = np.all(np.isfinite(triangles), axis=(1, 2))
-    spots = np.array(hardpoints).reshape(-1, 3)
-    faces = np.array(facings).reshape(-1, 3)
-    seen = np.all(np.isfinite(spots), axis=1)
-    sprite_at = np.array(sprites).reshape(-1, 3)
-    emitter_at = np.array(emitters).reshape(-1, 3)
-    emitter_seen = np.all(np.isfinite(emitter_at), axis=1)
-    return Scene(triangles[good], spots[seen], meshes, texcoords=texcoords[good], kinds=kinds[good],
-                 images=which[good], unlit=unlit[good], textures=images.arrays,
-                 hardpoint_names=[n for n, ok in zip(names, seen) if ok], facings=faces[seen],
-                 sprites=sprite_at[np.all(np.isfinite(sprite_at), axis=1)], emitters=emitter_at[emitter_seen],
-                 emitter_names=[n for n, ok in zip(emitter_names, emitter_seen) if ok], notes=images.notes)
-
-
 def _camera(view: View) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Unit vectors (screen right, screen up, viewing direction) in the viewing frame.
 
@@ -292,170 +139,6 @@ def _camera(view: View) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     screen_up = np.cross(screen_right, forward)
     return screen_right, screen_up, forward
 
-
-def _fragments(screen: np.ndarray, depth: np.ndarray, width: int, height: int, chosen: np.ndarray):
-    """The pixels whose centres the triangles of ``chosen`` cover: batches of
-    ``(pixel, z, triangle, w1, w2)`` (``w1``, ``w2`` the barycentric weights of corners 1 and 2).
-
-    ``screen`` is ``(n, 3, 2)`` pixel coordinates, ``depth`` ``(n, 3)`` (smaller is nearer).
-    Each triangle is cut into one span of pixels per row (where the row's centre line enters
-    and leaves it), and the spans are expanded into pixels, so the work follows the pixels
-    covered; batches hold about :data:`_FRAGMENT_BUDGET` pixels. All of it is numpy.
-    """
-    if not len(chosen):
-        return
-    sub, d_all = screen[chosen], depth[chosen]
-    a, b, c = sub[:, 0], sub[:, 1], sub[:, 2]
-    area = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
-    low, high = sub.min(axis=1), sub.max(axis=1)
-    first_row = np.maximum(np.ceil(low[:, 1] - 0.5), 0)
-    last_row = np.minimum(np.floor(high[:, 1] - 0.5), height - 1)
-    rows = np.maximum(last_row - first_row + 1, 0)
-    ok = (np.abs(area) > 1e-12) & (rows > 0) & (high[:, 0] >= 0) & (low[:, 0] < width)
-    rows = np.where(ok, rows, 0).astype(np.int64)
-    first_row = np.where(ok, first_row, 0).astype(np.int64)
-    estimate = rows * (np.minimum(high[:, 0], width) - np.maximum(low[:, 0], 0) + 2).clip(1)
-    batch = np.cumsum(estimate) // _FRAGMENT_BUDGET
-    edges = ((b, c), (c, a), (a, b))  # opposite corners 0, 1, 2
-    for n in np.unique(batch[ok]) if ok.any() else []:
-        tris = np.flatnonzero(ok & (batch == n))
-        counts = rows[tris]
-        row_tri = np.repeat(tris, counts)
-        row_start = np.cumsum(counts) - counts
-        y = first_row[row_tri] + np.arange(len(row_tri)) - np.repeat(row_start, counts)
-        yc = y + 0.5
-        inv = 1.0 / area[row_tri]
-        left, right = np.full(len(row_tri), -np.inf), np.full(len(row_tri), np.inf)
-        lines = []  # per row, each weight as slope * x + offset
-        for p, q in edges:
-            # the weight across edge p-q at (x, yc) is (slope * x + offset), in units of the area
-            pp, qq = p[row_tri], q[row_tri]
-            slope = -(qq[:, 1] - pp[:, 1]) * inv
-            offset = ((qq[:, 0] - pp[:, 0]) * (yc - pp[:, 1]) + (qq[:, 1] - pp[:, 1]) * pp[:, 0]) * inv
-            with np.errstate(divide="ignore", invalid="ignore"):
-                bound = -offset / slope
-            left = np.where(slope > 0, np.maximum(left, bound), left)
-            right = np.where(slope < 0, np.minimum(right, bound), right)
-            right = np.where((slope == 0) & (offset < 0), -np.inf, right)
-            lines.append((slope, offset))
-        first_col = np.maximum(np.ceil(left - 0.5), 0)
-        last_col = np.minimum(np.floor(right - 0.5), width - 1)
-        span = np.where(last_col >= first_col, last_col - first_col + 1, 0).astype(np.int64)
-        if not span.sum():
-            continue
-        frag_row = np.repeat(np.arange(len(row_tri)), span)
-        col = (first_col.astype(np.int64)[frag_row] + np.arange(len(frag_row))
-               - np.repeat(np.cumsum(span) - span, span))
-        px = col + 0.5
-        (s1, o1), (s2, o2) = lines[1], lines[2]
-        d = d_all[row_tri]
-        dz1, dz2 = d[:, 1] - d[:, 0], d[:, 2] - d[:, 0]
-        z_slope, z_offset = s1 * dz1 + s2 * dz2, d[:, 0] + o1 * dz1 + o2 * dz2  # z is linear along a row too
-        w1 = s1[frag_row] * px + o1[frag_row]
-        w2 = s2[frag_row] * px + o2[frag_row]
-        z = z_slope[frag_row] * px + z_offset[frag_row]
-        yield y[frag_row] * width + col, z, chosen[row_tri[frag_row]], w1, w2
-
-
-def _nearest_into(zbuffer: np.ndarray, owner: np.ndarray, bary: np.ndarray, pixel: np.ndarray, z: np.ndarray,
-                  tri: np.ndarray, w1: np.ndarray, w2: np.ndarray) -> None:
-    """Depth-test fragments into the buffers: each pixel keeps its nearest fragment."""
-    np.minimum.at(zbuffer, pixel, z)
-    won = z <= zbuffer[pixel]
-    pixel = pixel[won]
-    owner[pixel], bary[pixel, 0], bary[pixel, 1] = tri[won], w1[won], w2[won]
-
-
-def _sample(scene: Scene, tri: np.ndarray, w1: np.ndarray, w2: np.ndarray) -> np.ndarray:
-    """``(k, 4)`` float RGBA texels at the fragments (nearest texel, wrapping; V from the top)."""
-    out = np.full((len(tri), 4), 255.0)
-    images = scene.images[tri]
-    for image in np.unique(images):
-        if image < 0:
-            continue
-        sel = images == image
-        t, a1, a2 = tri[sel], w1[sel], w2[sel]
-        uv = scene.texcoords[t]
-        u = uv[:, 0, 0] + a1 * (uv[:, 1, 0] - uv[:, 0, 0]) + a2 * (uv[:, 2, 0] - uv[:, 0, 0])
-        v = uv[:, 0, 1] + a1 * (uv[:, 1, 1] - uv[:, 0, 1]) + a2 * (uv[:, 2, 1] - uv[:, 0, 1])
-        texture = scene.textures[image]
-        h, w = texture.shape[:2]
-        col = np.floor(u * w).astype(np.int64) % w
-        row = np.floor(v * h).astype(np.int64) % h
-        out[sel] = texture[row, col]
-    return out
-
-
-def _colours(scene: Scene, shade: np.ndarray, tri: np.ndarray, texels: np.ndarray) -> np.ndarray:
-    """Shaded RGB of fragments: the texel (or the hull colour) times the triangle's light."""
-    light = np.where(scene.unlit[tri], 1.0, shade[tri] * 1.2)[:, None]
-    textured = (scene.images[tri] >= 0)[:, None]
-    return np.where(textured, texels[:, :3], HULL[None, :]) * light
-
-
-def _shade_triangles(scene: Scene, image: "Image.Image", screen: np.ndarray, depth: np.ndarray,
-                     shade: np.ndarray) -> tuple["Image.Image", np.ndarray]:
-    """Opaque and alpha-tested triangles with a depth buffer, then blended ones far to near,
-    then glows added; the picture and its depth buffer."""
-    width, height = image.size
-    zbuffer = np.full(width * height, np.inf)
-    owner = np.full(width * height, -1, dtype=np.int64)
-    bary = np.zeros((width * height, 2))
-    kinds = scene.kinds
-    for kind in (_OPAQUE, _CUTOUT):
-        for pixel, z, tri, w1, w2 in _fragments(screen, depth, width, height, np.flatnonzero(kinds == kind)):
-            if kind == _CUTOUT:
-                texels = _sample(scene, tri, w1, w2)
-                solid = texels[:, 3] >= 128
-                pixel, z, tri, w1, w2 = pixel[solid], z[solid], tri[solid], w1[solid], w2[solid]
-            _nearest_into(zbuffer, owner, bary, pixel, z, tri, w1, w2)
-    pixels = np.asarray(image).reshape(-1, 3).copy()  # uint8; only touched pixels go through floats
-    covered = np.flatnonzero(owner >= 0)
-    if len(covered):
-        tri = owner[covered]
-        texels = _sample(scene, tri, bary[covered, 0], bary[covered, 1])
-        pixels[covered] = np.clip(_colours(scene, shade, tri, texels), 0, 255).astype(np.uint8)
-    blended = np.flatnonzero(kinds == _BLEND)
-    blended = blended[np.argsort(-depth[blended].mean(axis=1), kind="stable")]  # batches far to near
-    for kind, chosen in ((_BLEND, blended), (_GLOW, np.flatnonzero(kinds == _GLOW))):
-        for pixel, z, tri, w1, w2 in _fragments(screen, depth, width, height, chosen):
-            seen = z < zbuffer[pixel]
-            pixel, z, tri, w1, w2 = pixel[seen], z[seen], tri[seen], w1[seen], w2[seen]
-            if len(pixel):
-                _mix(scene, shade, pixels, kind, pixel, z, tri, _sample(scene, tri, w1, w2))
-    return Image.fromarray(pixels.reshape(height, width, 3), "RGB"), zbuffer.reshape(height, width)
-
-
-def _mix(scene: Scene, shade: np.ndarray, pixels: np.ndarray, kind: int, pixel: np.ndarray, z: np.ndarray,
-         tri: np.ndarray, texels: np.ndarray) -> None:
-    """Blend (far to near within each pixel) or add (glows) one batch of visible fragments."""
-    if kind == _GLOW:
-        textured = (scene.images[tri] >= 0)[:, None]
-        glow = np.where(textured, texels[:, :3] * (texels[:, 3:] / 255.0), GLOW[None, :])
-        touched, slot = np.unique(pixel, return_inverse=True)
-        total = pixels[touched].astype(np.float64)
-        np.add.at(total, slot, glow)
-        pixels[touched] = np.clip(total, 0, 255).astype(np.uint8)
-        return
-    colour = _colours(scene, shade, tri, texels)
-    alpha = np.where(scene.images[tri] >= 0, texels[:, 3] / 255.0, 0.5)[:, None]
-    order = np.lexsort((-z, pixel))  # far to near within each pixel
-    pixel, colour, alpha = pixel[order], colour[order], alpha[order]
-    starts = np.ones(len(pixel), bool)
-    starts[1:] = pixel[1:] != pixel[:-1]
-    touched = pixel[starts]
-    slot = np.cumsum(starts) - 1
-    first = np.flatnonzero(starts)
-    layers = np.diff(np.append(first, len(pixel)))
-    rank = np.arange(len(pixel)) - first[slot] - np.maximum(layers - _LAYERS, 0)[slot]  # nearest _LAYERS kept
-    kept = rank >= 0
-    rank, slot, colour, alpha = rank[kept], slot[kept], colour[kept], alpha[kept]
-    mixed = pixels[touched].astype(np.float64)
-    for r in range(int(rank.max()) + 1 if len(rank) else 0):
-        sel = rank == r
-        at = slot[sel]
-        mixed[at] = mixed[at] * (1 - alpha[sel]) + colour[sel] * alpha[sel]
-    pixels[touched] = np.clip(mixed, 0, 255).astype(np.uint8)
 
 
 def render(sod: Sod, *, size: tuple[int, int] = (800, 600), view: View = DEFAULT_VIEW, wireframe: bool = False,
