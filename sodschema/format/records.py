@@ -6,6 +6,11 @@ back; it also tells the dataclass what the schema says of each field: how an ass
 becomes the format's type (coercion), the default declared beside the field for each version
 (:data:`DEFAULT`, :func:`make_default`) and how a record is fitted to a version
 (:meth:`Record.fit`). :class:`Model` is the base of those dataclasses.
+
+What a field holds whatever the record (the :data:`DEFAULT` marker, equality by bits, the
+coercion rules) is :mod:`sodschema.format.fieldvalues`, and :class:`Model` with the
+``__init__`` a record gives it :mod:`sodschema.format.modelbase`; their public names are
+importable from here, where they always were.
 """
 
 from __future__ import annotations
@@ -17,13 +22,15 @@ import operator
 import struct
 from dataclasses import dataclass
 from itertools import repeat
-from typing import Any, Callable, ClassVar
+from typing import Any, Callable
 
 import numpy as np
-from construct import Adapter, Rebuild, Struct, Switch, evaluate
+from construct import Adapter, Rebuild, Struct, evaluate
 
-from .blocks import ArraySpec, BulkArray, ByVersion, FieldError, Float32, Guard, Items, Magic, VersionField, look_through
-from .versions import REFERENCE_VERSION, Version, VersionSet, supported, version_of_bits
+from .blocks import BulkArray, ByVersion, FieldError, Float32, Guard, Items, Magic, VersionField, look_through
+from .fieldvalues import DEFAULT, DEFAULTED, coercion as _coercion, declared_default, same_value
+from .modelbase import Model, direct_init as _direct_init
+from .versions import Version, VersionSet, supported, version_of_bits
 
 __all__ = [
     "Record",
@@ -46,128 +53,6 @@ def public_fields(struct: Struct) -> list[str]:
         if sc.name and not sc.name.startswith("_") and not isinstance(look_through(sc).inner, Rebuild):
             names.append(sc.name)
     return names
-
-
-DEFAULTED = "_defaulted"
-"""The key under which a record remembers the fields that took a version's default (and the
-value taken), so that a record made on its own and then put in a file of another version takes
-that version's default instead (a lighting model's byte, a 16-FLOAT transform)."""
-
-
-class _Default:
-    """The marker of a model field whose default the schema declares (see :data:`DEFAULT`)."""
-
-    _instance = None
-
-    def __new__(cls):
-        if cls._instance is None:
-            cls._instance = super().__new__(cls)
-        return cls._instance
-
-    def __repr__(self) -> str:
-        return "DEFAULT"
-
-    def __reduce__(self):
-        return (_Default, ())
-
-
-DEFAULT: Any = _Default()
-"""A dataclass field's default that says "the schema's default for this field": the record
-takes the value declared beside the field in the schema (``Hint.default``), for the version
-it is made for, when it is made."""
-
-
-def same_value(a: Any, b: Any) -> bool:
-    """Equality by value and by bits: arrays by dtype, shape and bytes, floats by their bits."""
-    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-        return (
-            isinstance(a, np.ndarray)
-            and isinstance(b, np.ndarray)
-            and a.dtype == b.dtype
-            and a.shape == b.shape
-            and a.tobytes() == b.tobytes()
-        )
-    if isinstance(a, np.floating) or isinstance(b, np.floating):
-        if isinstance(a, np.floating) and isinstance(b, np.floating):
-            return a.dtype == b.dtype and a.tobytes() == b.tobytes()
-        return bool(a == b)
-    if isinstance(a, list) and isinstance(b, list):
-        return len(a) == len(b) and all(same_value(x, y) for x, y in zip(a, b))
-    return bool(a == b)
-
-
-def _coerce_float(value: Any, record: Any) -> Any:
-    if isinstance(value, (int, float)) and not isinstance(value, bool) and not isinstance(value, np.float32):
-        with np.errstate(over="raise"):
-            try:
-                return np.float32(value)
-            except (FloatingPointError, OverflowError):
-                pass
-    return value  # checked, with its field path, when built
-
-
-def _array_rule(spec: ArraySpec, single: bool) -> Callable[[Any, Any], Any]:
-    # A value that cannot be converted is kept as it is: build refuses it, naming its field.
-    def bulk(value: Any, record: Any) -> Any:
-        if isinstance(value, np.ndarray) or value is None:
-            return value  # what spec.coerce keeps as it is
-        try:
-            with np.errstate(over="raise"):
-                return spec.coerce(value)
-        except (ValueError, FloatingPointError):
-            return value
-
-    def single_item(value: Any, record: Any) -> Any:
-        # one fixed-shape item (a COLOUR, a MATRIX34) is a value, as a float is: any numbers
-        # of its shape become a fresh array of the format's type
-        if value is None or (isinstance(value, np.ndarray) and value.dtype == spec.dtype):
-            return value
-        try:
-            with np.errstate(over="raise"):
-                return np.array(value, dtype=spec.dtype)
-        except (TypeError, ValueError, OverflowError, FloatingPointError):
-            return value
-
-    return single_item if single else bulk
-
-
-def _switch_rule(con: Any) -> Callable[[Any, Any], Any] | None:
-    cases = {key: _coercion(case) for key, case in con.cases.items()}
-    if not any(cases.values()):
-        return None
-
-    def by_key(value: Any, record: Any) -> Any:
-        try:
-            key = evaluate(con.keyfunc, record.__dict__)
-        except (KeyError, AttributeError, TypeError):
-            return value  # the key is not set yet
-        rule = cases.get(key)
-        return value if rule is None else rule(value, record)
-
-    return by_key
-
-
-def _coercion(con: Any) -> Callable[[Any, Any], Any] | None:
-    """How a value assigned to a field of construct ``con`` becomes the format's type: lists
-    of numbers become arrays, numbers FLOATs (``None`` where nothing is coerced)."""
-    con = look_through(con).inner
-    if isinstance(con, BulkArray):
-        return _array_rule(con.spec, con.count is None)
-    if isinstance(con, Float32):
-        return _coerce_float
-    if isinstance(con, Switch):
-        return _switch_rule(con)
-    if isinstance(con, ByVersion):
-        # a record does not know its file's version: alternatives that coerce alike share a rule
-        arrays = [look_through(alt).inner for alt in con.alternatives()]
-        if all(isinstance(a, BulkArray) for a in arrays) and len({(a.spec.dtype, a.count is None) for a in arrays}) == 1:
-            return _coercion(arrays[0])
-    return None
-
-
-def declared_default(con: Any) -> Any:
-    """The default declared beside a field (``Hint.default``, outer hints first); ``None``."""
-    return next((h.default for h in look_through(con).hints if h.default is not None), None)
 
 
 def make_default(con: Any, declared: Any, version: str) -> Any:
@@ -389,42 +274,6 @@ def _shape(value: Any) -> tuple[int, ...]:
     return value.shape if isinstance(value, np.ndarray) else np.shape(value)
 
 
-def _direct_init(cls: type, coercions: dict[str, Callable[[Any, Any], Any]]) -> Callable[..., None] | None:
-    """An ``__init__`` for the dataclass ``cls`` that does what its own does (the same keyword
-    parameters and defaults; each value through ``Model.__setattr__``, that is coerced unless it
-    is DEFAULT, in field order; then ``__post_init__``) but writes the record's dict directly.
-    ``None`` where the dataclass is of a form it does not make (positional or non-init fields,
-    default factories)."""
-    if not dataclasses.is_dataclass(cls) or "__init__" not in cls.__dict__:
-        return None  # a class whose __init__ is not its dataclass's own
-    fields = dataclasses.fields(cls)
-    reserved = {"self", "d", "DEFAULT"}
-    if any(f.default_factory is not dataclasses.MISSING or not f.init or not f.kw_only  # type: ignore[misc]
-           or f.name in reserved or f.name.startswith("_") for f in fields):
-        return None
-    namespace: dict[str, Any] = {"DEFAULT": DEFAULT}
-    params, body = [], ["    d = self.__dict__"]
-    for i, f in enumerate(fields):
-        if f.default is dataclasses.MISSING:
-            params.append(f.name)
-        else:
-            namespace[f"_default{i}"] = f.default
-            params.append(f"{f.name}=_default{i}")
-        rule = coercions.get(f.name)
-        if rule is None:
-            body.append(f"    d[{f.name!r}] = {f.name}")
-        else:
-            namespace[f"_coerce{i}"] = rule
-            body.append(f"    d[{f.name!r}] = {f.name} if {f.name} is DEFAULT else _coerce{i}({f.name}, self)")
-    body.append("    self.__post_init__()")
-    exec(f"def __init__(self, *, {', '.join(params)}) -> None:\n" + "\n".join(body), namespace)
-    init = namespace["__init__"]
-    init.__qualname__ = f"{cls.__qualname__}.__init__"
-    init.__module__ = cls.__module__
-    init.__annotations__ = dict(getattr(cls.__dict__["__init__"], "__annotations__", {}))
-    return init
-
-
 def _holds(guards: tuple[Guard, ...], fields: dict, version: str, parent: Any) -> bool:
     """Whether every one of ``guards`` holds for a record of these fields in a file of ``version``."""
     context = _Context(fields)
@@ -486,66 +335,3 @@ def version_in(data: bytes, schema: Record) -> Version | None:
 
 _OFFSETS: dict[int, tuple[Record, int]] = {}
 """The version field's offset by schema (the schema kept, so its id stays its own)."""
-
-
-class Model:
-    """The base of the dataclasses users hold (:mod:`sodschema.format.model`): what every record
-    shares, read from its schema, the :class:`Record` of its layout, which the module defining
-    the class makes right after it (``__schema__``): a value assigned to a field becomes the
-    format's type the same way in the constructor and afterwards (a list of numbers an array,
-    a number a FLOAT); a field left at :data:`DEFAULT` takes the default the schema declares
-    beside it; value equality (bitwise for arrays and floats) and a short repr."""
-
-    __schema__: ClassVar[Record]
-    """The record of this class's layout: :class:`Record` sets it when it is made, in the module
-    that defines the class, so a class is never without it."""
-
-    def __setattr__(self, name: str, value: Any) -> None:
-        if value is not DEFAULT:
-            rule = self.__schema__.coercions.get(name)
-            if rule is not None:
-                value = rule(value, self)
-        defaulted = self.__dict__.get(DEFAULTED)
-        if defaulted:
-            defaulted.pop(name, None)  # set by the user: no longer the default
-        object.__setattr__(self, name, value)
-
-    def __post_init__(self) -> None:
-        type(self).__schema__.resolve(self, REFERENCE_VERSION)
-
-    def __eq__(self, other: object) -> bool:
-        if type(other) is not type(self):
-            return NotImplemented
-        return all(same_value(self.__dict__[f.name], other.__dict__[f.name]) for f in _fields(self))
-
-    __hash__ = None  # type: ignore[assignment]  # mutable
-
-    def __repr__(self) -> str:
-        parts = []
-        for f in _fields(self):
-            value = self.__dict__[f.name]
-            if value is None:
-                continue
-            parts.append(f"{f.name}={_short(value)}")
-        return f"{type(self).__name__}({', '.join(parts)})"
-
-
-def _fields(record: Any) -> tuple[dataclasses.Field, ...]:
-    return dataclasses.fields(record)
-
-
-def _short(value: Any) -> str:
-    if isinstance(value, np.ndarray):
-        if value.size <= 6:
-            return np.array2string(value, separator=", ").replace("\n", "")
-        return f"<{value.dtype.name} array {'x'.join(map(str, value.shape))}>"
-    if isinstance(value, np.floating):
-        return repr(float(value))
-    if isinstance(value, enum.Enum):
-        return f"{type(value).__name__}.{value.name}"
-    if isinstance(value, list):
-        if len(value) <= 2:
-            return "[" + ", ".join(_short(v) for v in value) + "]"
-        kinds = {type(v).__name__ for v in value}
-        return f"[<{len(value)} {'/'.join(sorted(kinds))}>]"
-    return repr(value)
