@@ -7,10 +7,9 @@ becomes the format's type (coercion), the default declared beside the field for 
 (:data:`DEFAULT`, :func:`make_default`) and how a record is fitted to a version
 (:meth:`Record.fit`). :class:`Model` is the base of those dataclasses.
 
-What a field holds whatever the record (the :data:`DEFAULT` marker, equality by bits, the
-coercion rules) is :mod:`sodschema.format.fieldvalues`, and :class:`Model` with the
-``__init__`` a record gives it :mod:`sodschema.format.modelbase`; their public names are
-importable from here, where they always were.
+What a field holds whatever the record (:data:`DEFAULT`, equality by bits, coercion) is
+:mod:`sodschema.format.fieldvalues`, importable from here too; the ``__init__`` a record gives
+its dataclass is :mod:`sodschema.format.modelinit`.
 """
 
 from __future__ import annotations
@@ -22,15 +21,15 @@ import operator
 import struct
 from dataclasses import dataclass
 from itertools import repeat
-from typing import Any, Callable
+from typing import Any, Callable, ClassVar
 
 import numpy as np
 from construct import Adapter, Rebuild, Struct, evaluate
 
 from .blocks import BulkArray, ByVersion, FieldError, Float32, Guard, Items, Magic, VersionField, look_through
 from .fieldvalues import DEFAULT, DEFAULTED, coercion as _coercion, declared_default, same_value
-from .modelbase import Model, direct_init as _direct_init
-from .versions import Version, VersionSet, supported, version_of_bits
+from .modelinit import direct_init as _direct_init
+from .versions import REFERENCE_VERSION, Version, VersionSet, supported, version_of_bits
 
 __all__ = [
     "Record",
@@ -335,3 +334,66 @@ def version_in(data: bytes, schema: Record) -> Version | None:
 
 _OFFSETS: dict[int, tuple[Record, int]] = {}
 """The version field's offset by schema (the schema kept, so its id stays its own)."""
+
+
+class Model:
+    """The base of the dataclasses users hold (:mod:`sodschema.format.model`): what every record
+    shares, read from its schema, the :class:`Record` of its layout, which the module defining
+    the class makes right after it (``__schema__``): a value assigned to a field becomes the
+    format's type the same way in the constructor and afterwards (a list of numbers an array,
+    a number a FLOAT); a field left at :data:`DEFAULT` takes the default the schema declares
+    beside it; value equality (bitwise for arrays and floats) and a short repr."""
+
+    __schema__: ClassVar[Record]
+    """The record of this class's layout: :class:`Record` sets it when it is made, in the module
+    that defines the class, so a class is never without it."""
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if value is not DEFAULT:
+            rule = self.__schema__.coercions.get(name)
+            if rule is not None:
+                value = rule(value, self)
+        defaulted = self.__dict__.get(DEFAULTED)
+        if defaulted:
+            defaulted.pop(name, None)  # set by the user: no longer the default
+        object.__setattr__(self, name, value)
+
+    def __post_init__(self) -> None:
+        type(self).__schema__.resolve(self, REFERENCE_VERSION)
+
+    def __eq__(self, other: object) -> bool:
+        if type(other) is not type(self):
+            return NotImplemented
+        return all(same_value(self.__dict__[f.name], other.__dict__[f.name]) for f in _fields(self))
+
+    __hash__ = None  # type: ignore[assignment]  # mutable
+
+    def __repr__(self) -> str:
+        parts = []
+        for f in _fields(self):
+            value = self.__dict__[f.name]
+            if value is None:
+                continue
+            parts.append(f"{f.name}={_short(value)}")
+        return f"{type(self).__name__}({', '.join(parts)})"
+
+
+def _fields(record: Any) -> tuple[dataclasses.Field, ...]:
+    return dataclasses.fields(record)
+
+
+def _short(value: Any) -> str:
+    if isinstance(value, np.ndarray):
+        if value.size <= 6:
+            return np.array2string(value, separator=", ").replace("\n", "")
+        return f"<{value.dtype.name} array {'x'.join(map(str, value.shape))}>"
+    if isinstance(value, np.floating):
+        return repr(float(value))
+    if isinstance(value, enum.Enum):
+        return f"{type(value).__name__}.{value.name}"
+    if isinstance(value, list):
+        if len(value) <= 2:
+            return "[" + ", ".join(_short(v) for v in value) + "]"
+        kinds = {type(v).__name__ for v in value}
+        return f"[<{len(value)} {'/'.join(sorted(kinds))}>]"
+    return repr(value)

@@ -6,15 +6,12 @@ without its base texture (``docs/check.md`` says how each resolves).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from ..semantics.checks import Finding
 from .checkcodes import TEXTURE_SUFFIX, finding as _finding
+from .modresources import Resources
 from .texturefiles import LOD_LEVELS
 from .tga import HEADER_SIZE, check_tga, read_header
-
-if TYPE_CHECKING:
-    from .modcheck import Resources
 
 __all__ = ["lod_findings"]
 

@@ -58,7 +58,6 @@ from __future__ import annotations
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable
 
 import numpy as np
 
@@ -66,10 +65,10 @@ from ..format.model import LightingMaterial, NodeType, Sod
 from ..semantics.scene import Role, lighting_model, node_role
 from .checkcodes import CODES, TEXTURE_SUFFIX, finding as _finding, nodes_named as _nodes, shown_names as _names
 from .lodcheck import lod_findings
+from .modresources import Resources, find_textures, load_resources
 from .odfcheck import (HARDPOINT_KEYS, KNOWN_KEYS, ODF_REFERENCE_KEYS, SPRITE_KEYS, SPRITE_TABLE_KEYS, OdfFinding,
                        key_pattern, known_spelling, odf_findings)
-from .spr import SpriteTables, load_tables
-from .texturefiles import TextureFolder
+from .spr import SpriteTables
 from .tga import check_tga
 from ..semantics.scene import texture_names
 from ..semantics.checks import Finding, validate
@@ -190,40 +189,6 @@ def _hardpoints(sod: Sod) -> list[Finding]:
 
 # --------------------------------------------------------------------------------------------
 # step 2: against the game's files and each other
-
-
-@dataclass
-class Resources:
-    """What names resolve against; ``None`` means not given, so those names are not checked."""
-
-    textures: TextureFolder | None = None
-    """The texture folders: :attr:`TextureFolder.files` maps each lower-cased texture name (file
-    name without ``.tga``) to its file."""
-    sprites: SpriteTables | None = None
-
-
-def find_textures(folders: Iterable[Path | str]) -> dict[str, Path]:
-    """``NAME.tga`` files (any case) in the folders and below (:class:`~sodschema.game.texturefiles.TextureFolder`),
-    keyed by lower-cased ``NAME``; where several folders have a name, the first folder's wins,
-    and within a folder the true-colour copy (``RGB/``) over a palette one (``Index8/``).
-
-    Raises ``NotADirectoryError`` for a folder that is not one.
-    """
-    return TextureFolder(list(folders)).files
-
-
-def load_resources(textures: Iterable[Path | str] | None = None,
-                   sprites: Iterable[Path | str] | None = None) -> Resources:
-    """Index the texture folders and read the sprite tables (``None``: that check is off)."""
-    resources = Resources()
-    if textures is not None:
-        resources.textures = TextureFolder(list(textures))
-    if sprites is not None:
-        for place in sprites:
-            if not Path(place).exists():
-                raise FileNotFoundError(f"sprite folder {place} does not exist")
-        resources.sprites = load_tables(sprites)
-    return resources
 
 
 def table_findings(resources: Resources) -> dict[Path, list[Finding]]:
