@@ -25,6 +25,7 @@ from sodschema.format.blocks import VEC3, BulkArray, ByVersion, Count, FieldErro
 from sodschema.format.records import Record
 from sodschema.format.archive import ARCHIVE
 from sodschema.format.schema import IDENTIFIER, SOD
+from sodschema.format.valuekinds import Float, Integer, Raw
 from sodschema.format.versions import MAGICS, SUPPORTED, since, until, version_named
 from sodschema.format.walk import (
     BLOCKS,
@@ -492,3 +493,224 @@ def test_a_version_copy_rebuilds_a_new_wrapper_around_what_changes(planted, made
     assert isinstance(inner.subcon, Noted) and inner.subcon.subcon is Int16ul and inner.subcon.note == "w"
     assert {f.name: f.declared for f in fields_of(new)}["weight"].subcon.subcon is Int32ul
     assert schema.subcon.subcons[1].subcon.subcon.__class__ is ByVersion  # the schema is not changed
+
+
+# --------------------------------------------------------------------------------------------
+# a new leaf of any kind of value is its class and its entry in BLOCKS
+
+
+class Int16be(Construct):
+    """A new leaf of an integer: signed, 16 bits, big-endian."""
+
+    leaf = True
+    same_in_every_version = True
+    fast = False
+    holds = Integer
+
+    def value_kind(self) -> Integer:
+        return Integer(2, signed=True, order="big")
+
+    def _parse(self, stream, context, path):
+        return int.from_bytes(stream_read(stream, 2, path), "big", signed=True)
+
+    def _build(self, obj, stream, context, path):
+        stream_write(stream, self._encode(obj, path), 2, path)
+        return obj
+
+    def _encode(self, obj, path) -> bytes:
+        try:
+            return int(obj).to_bytes(2, "big", signed=True)
+        except (OverflowError, TypeError, ValueError):
+            raise FieldError(f"{obj!r} is no INT16", path=path) from None
+
+    def _sizeof(self, context, path):
+        return 2
+
+    def sizeof_value(self, obj, context, path, size_of):
+        return len(self._encode(obj, path))
+
+
+class Float64(Construct):
+    """A new leaf of a float: 8 bytes, little-endian, kept bit for bit as ``numpy.float64``."""
+
+    leaf = True
+    same_in_every_version = True
+    fast = False
+    holds = Float
+
+    def value_kind(self) -> Float:
+        return Float(8)
+
+    def _parse(self, stream, context, path):
+        return np.frombuffer(stream_read(stream, 8, path), dtype="<f8")[0]
+
+    def _build(self, obj, stream, context, path):
+        stream_write(stream, np.float64(obj).tobytes(), 8, path)
+        return obj
+
+    def _sizeof(self, context, path):
+        return 8
+
+    def sizeof_value(self, obj, context, path, size_of):
+        return 8
+
+
+class Blob(Construct):
+    """A new leaf of raw bytes: a fixed number of them."""
+
+    leaf = True
+    same_in_every_version = True
+    fast = False
+    holds = Raw
+
+    def __init__(self, length: int) -> None:
+        super().__init__()
+        self.length = length
+
+    def value_kind(self) -> Raw:
+        return Raw(self.length)
+
+    def _parse(self, stream, context, path):
+        return stream_read(stream, self.length, path)
+
+    def _build(self, obj, stream, context, path):
+        stream_write(stream, self._check(obj, path), self.length, path)
+        return obj
+
+    def _check(self, obj, path) -> bytes:
+        if not isinstance(obj, bytes) or len(obj) != self.length:
+            raise FieldError(f"expected {self.length} bytes, got {obj!r}", path=path)
+        return obj
+
+    def _sizeof(self, context, path):
+        return self.length
+
+    def sizeof_value(self, obj, context, path, size_of):
+        return len(self._check(obj, path))
+
+
+@dataclasses.dataclass(eq=False)
+class Probe:
+    """A test record that uses the three new leaves."""
+
+    magic: Any
+    version: Any
+    name: Any
+    depth: Any
+    mass: Any
+    seal: Any
+
+
+PROBE = Record(Probe, Struct(
+    "magic" / Magic(MAGICS) * "the magic",
+    "version" / VersionField() * "the version",
+    "name" / IDENTIFIER * "a name",
+    "depth" / Int16be() * "a depth",
+    "mass" / Float64() * "a mass",
+    "seal" / Blob(4) * "a seal",
+))
+PROBE_BYTES = (b"Storm3D_SW" + struct.pack("<I", version_named("1.8").bits) + b"\x01\x00a" + struct.pack(">h", -300)
+               + struct.pack("<d", 0.1) + b"\x01\x02\x03\x04")
+NEW_LEAVES = (Int16be, Float64, Blob)
+
+
+@pytest.fixture
+def planted_leaves(monkeypatch):
+    """The three new leaves in the vocabulary: one entry of BLOCKS each (a patched copy of
+    the table, put back after the test), and nothing else."""
+    monkeypatch.setitem(BLOCKS, Int16be, declared(Int16be, "Int16be", "a signed big-endian 16-bit integer"))
+    monkeypatch.setitem(BLOCKS, Float64, declared(Float64, "Float64", "an 8-byte float"))
+    monkeypatch.setitem(BLOCKS, Blob, declared(Blob, "Blob", "a fixed number of raw bytes"))
+    _walker_modules()
+
+
+def test_a_new_leaf_of_each_value_kind_is_walked_by_every_walker_from_its_declaration(planted_leaves):
+    from sodschema.derived.docs import fixed_size, markdown, size_text, type_text
+    from sodschema.derived.hexview import explain
+    from sodschema.derived.jsonform import from_json, to_json
+    from sodschema.derived.ksy import ksy_spec
+    from sodschema.derived.strategies import from_schema
+
+    assert set(NEW_LEAVES) <= set(reachable(PROBE))
+    for walker in WALKERS:  # no walker names a new leaf, and every walker has a rule for each
+        assert not set(NEW_LEAVES) & set(walker.rules)
+        walker.check(PROBE)
+    value = Probe(magic="Storm3D_SW", version="1.8", name="a", depth=-300, mass=np.float64(0.1), seal=b"\x01\x02\x03\x04")
+    # parse, build and the size walk
+    assert codec.build_with(PROBE, value) == PROBE_BYTES
+    assert codec.sizeof_with(PROBE, value) == len(PROBE_BYTES)
+    back = codec.parse_with(PROBE, PROBE_BYTES)
+    assert (back.depth, back.mass, back.seal) == (-300, 0.1, b"\x01\x02\x03\x04")
+    # the JSON form, both ways: the integer's range and the float's bits from the kinds
+    doc = to_json(value, schema=PROBE)
+    assert (doc["depth"], doc["mass"], doc["seal"]) == (-300, 0.1, "01020304")
+    again = from_json(doc, schema=PROBE)
+    assert (again.depth, again.mass, again.seal) == (value.depth, value.mass, value.seal)
+    nan = np.uint64(0x7FF0000000000001).view(np.float64)  # a signalling NaN: kept to the bit
+    tagged = to_json(dataclasses.replace(value, mass=nan), schema=PROBE)["mass"]
+    assert tagged == {"f64": "7ff0000000000001"}
+    assert from_json({**doc, "mass": tagged}, schema=PROBE).mass.tobytes() == nan.tobytes()
+    with pytest.raises(SodError, match=r"-32768 to 32767.*\$\.depth"):
+        from_json({**doc, "depth": 40000}, schema=PROBE)
+    with pytest.raises(SodError, match=r"8 hex digits \(4 bytes\).*\$\.seal"):
+        from_json({**doc, "seal": "01"}, schema=PROBE)
+    # explain: one span per leaf
+    spans = {s.path: (s.start, s.end) for s in explain(PROBE_BYTES, schema=PROBE).spans}
+    assert spans["depth"] == (17, 19) and spans["mass"] == (19, 27) and spans["seal"] == (27, 31)
+    # the docs: each type in the format's words, with its size
+    fields = {f.name: f.declared for f in fields_of(PROBE)}
+    assert [type_text(fields[n]) for n in ("depth", "mass", "seal")] == ["INT16 (big-endian)", "DOUBLE", "UINT8[4]"]
+    assert [fixed_size(fields[n]) for n in ("depth", "mass", "seal")] == [2, 8, 4]
+    assert [size_text(fields[n]) for n in ("depth", "mass", "seal")] == ["2", "8", "4"]
+    rows = [line for line in markdown(None, None, schema=PROBE).splitlines() if "`mass`" in line]
+    assert rows and "DOUBLE" in rows[0] and "| 8 |" in rows[0]
+    # the Kaitai export names each type
+    seq = {e["id"]: e for e in ksy_spec(schema=PROBE)["seq"]}
+    assert seq["depth"]["type"] == "s2be" and seq["mass"]["type"] == "f8" and seq["seal"]["size"] == 4
+    # resolve keeps the leaves; version conversion copies them (the same in every version)
+    assert resolve(PROBE, "1.8") is PROBE
+    conversion = next(w for w in WALKERS if w.name == "version conversion")
+    con, rule = conversion.rule_for(PROBE.subcon.subcons[3])
+    assert isinstance(con, Int16be) and rule(None, con, -300, {}, {}, "depth") == -300
+    # the fast path declines the leaves it does not compile
+    with pytest.raises(fastpath.Declined):
+        fastpath.FastCodec(PROBE, "1.8").parse(PROBE_BYTES)
+    # the strategies draw values of each kind that build and parse back, at both levels
+    for plausible in (True, False):
+        drawn = _examples(from_schema(PROBE, version="1.8", plausible=plausible))
+        assert drawn
+        for d in drawn:
+            got = codec.parse_with(PROBE, codec.build_with(PROBE, d))
+            assert (got.depth, got.mass.tobytes(), got.seal) == (d.depth, np.float64(d.mass).tobytes(), d.seal)
+            assert -32768 <= d.depth <= 32767 and len(d.seal) == 4
+
+
+def _examples(strategy) -> list:
+    """Examples of ``strategy``, the same on every run."""
+    from hypothesis import HealthCheck, given, settings
+
+    drawn: list = []
+
+    @settings(max_examples=30, database=None, deadline=None, derandomize=True,
+              suppress_health_check=list(HealthCheck))
+    @given(strategy)
+    def collect(value):
+        drawn.append(value)
+
+    collect()
+    return drawn
+
+
+def test_a_walker_without_a_rule_for_a_kind_of_value_misses_every_leaf_of_it(planted_leaves):
+    from sodschema.derived.jsonform import _FromJson
+
+    class NoFloats(_FromJson, register=False):
+        name = "partial JSON decode"
+
+    del NoFloats.values[Float]
+    with pytest.raises(MissingRule, match=r"no rule for the block Float64"):
+        NoFloats.check(PROBE)
+    with pytest.raises(MissingRule, match=r"no rule for the block Float32"):
+        NoFloats.check(SOD)
+    NoFloats.values[Float] = _FromJson.values[Float]
+    NoFloats.check(PROBE)

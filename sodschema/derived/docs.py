@@ -17,7 +17,7 @@ import textwrap
 from dataclasses import dataclass, field
 from typing import Any
 
-from construct import Bytes, Construct, Container, FormatField, GreedyBytes, Struct, Switch
+from construct import Construct, Container, Struct, Switch
 
 from ..format import kinds
 from ..format.blocks import ArraySpec
@@ -26,7 +26,8 @@ from ..format.archive import ARCHIVE
 from ..format import versions as version_table
 from ..format.versions import REFERENCE_VERSION, VersionSet
 from ..format.walk import Field as SchemaField
-from ..format.walk import TEXT, Block, Walker, block_of, expr_words, fields_of, records_in, resolve
+from ..format.valuekinds import Float, Integer, Raw, Text
+from ..format.walk import Walker, block_of, expr_words, fields_of, records_in, resolve, value_of
 
 __all__ = [
     "Field",
@@ -47,8 +48,6 @@ __all__ = [
     "record_offsets",
     "sum_text",
 ]
-
-_FORMATS = {"<B": "UINT8", "<H": "UINT16", "<L": "UINT32", "<I": "UINT32"}
 
 
 # --------------------------------------------------------------------------------------------
@@ -207,15 +206,17 @@ class _TypeText(Walker):
     name = "docs type"
     through = Walker.through | {kinds.Guard, kinds.Count, kinds.Placed}  # a field's type, whatever its condition
 
-    @classmethod
-    def kind_rule(cls, block: Block) -> Any:
-        return _text_type if block.holds == TEXT else None
 
 
 def _text_type(con, record, link) -> str:
     """A leaf of text: ``CHAR[n]`` where it takes a fixed number of bytes, else its block's name."""
-    length = getattr(con, "length", None)
+    length = value_of(con).length
     return block_of(con).name.upper() if length is None else f"CHAR[{expr_text(length, record)}]"
+
+
+def _raw_type(con, record, link) -> str:
+    length = value_of(con).length
+    return "UINT8[...] to the end of the file" if length is None else f"UINT8[{expr_text(length, record)}]"
 
 
 def type_text(con: Construct, record: RecordType | None = None, *, link=lambda name: name) -> str:
@@ -244,13 +245,9 @@ def _bulk_type(con: kinds.BulkArray, record, link) -> str:
 
 _TypeText.rules.update({
     kinds.ByVersion: lambda con, record, link: _per_version(con, lambda alt: type_text(alt, record, link=link)),
-    FormatField: lambda con, record, link: _FORMATS.get(con.fmtstr, con.fmtstr),
-    kinds.Float32: lambda con, record, link: "FLOAT",
     kinds.VersionField: lambda con, record, link: "FLOAT",
     kinds.Magic: lambda con, record, link: f"CHAR[{con.length}]",
     kinds.IntEnumField: lambda con, record, link: f"{type_text(con.subcon)} ({link(con.enum_type.__name__)})",
-    Bytes: lambda con, record, link: f"UINT8[{expr_text(con.length, record)}]",
-    type(GreedyBytes): lambda con, record, link: "UINT8[...] to the end of the file",
     kinds.BulkArray: _bulk_type,
     kinds.Record: lambda con, record, link: link(_upper_words(con.cls.__name__)),
     kinds.Items: lambda con, record, link: f"{type_text(con.subcon, record, link=link)} × {expr_text(con.count, record)}",
@@ -264,6 +261,13 @@ _TypeText.rules.update({
                                           f", in blocks from offset {expr_text(con.first, record)}"),
 })
 
+_TypeText.values.update({  # one rule per kind of value a leaf holds
+    Integer: lambda con, record, link: value_of(con).name,
+    Float: lambda con, record, link: value_of(con).name,
+    Raw: _raw_type,
+    Text: _text_type,
+})
+
 
 class _FixedSize(Walker):
     """The size of a block when it does not depend on the data: ``rule(con, version)``."""
@@ -271,13 +275,10 @@ class _FixedSize(Walker):
     name = "docs size"
     through = Walker.through | {kinds.Count, kinds.Ciphered, kinds.Placed}  # a cipher keeps the size
 
-    @classmethod
-    def kind_rule(cls, block: Block) -> Any:
-        return _text_size if block.holds == TEXT else None
 
 
-def _text_size(con, version: str | None) -> int | None:
-    length = getattr(con, "length", None)  # a leaf of text: its length where it is a number
+def _length_size(con, version: str | None) -> int | None:
+    length = value_of(con).length  # raw bytes or text: its length where it is a number
     return length if isinstance(length, int) else None
 
 
@@ -340,16 +341,19 @@ _FixedSize.rules.update({
     Struct: _struct_size,
     kinds.Items: _items_size,
     kinds.BulkArray: _bulk_size,
-    FormatField: lambda con, version: con.length,
-    kinds.Float32: lambda con, version: 4,
     kinds.VersionField: lambda con, version: 4,
     kinds.Magic: lambda con, version: con.length,
-    Bytes: lambda con, version: con.length if isinstance(con.length, int) else None,
-    type(GreedyBytes): _varies,
     Switch: _varies,
     kinds.Unknown: _varies,
     kinds.At: lambda con, version: 0,  # none where it is declared
     kinds.Directory: _varies,
+})
+
+_FixedSize.values.update({  # one rule per kind of value a leaf holds
+    Integer: lambda con, version: value_of(con).size,
+    Float: lambda con, version: value_of(con).size,
+    Raw: _length_size,
+    Text: _length_size,
 })
 
 
@@ -359,14 +363,13 @@ class _SizeText(Walker):
     name = "docs size text"
     through = Walker.through | {kinds.Guard, kinds.Count, kinds.Ciphered, kinds.Placed}  # a field's size where it is present
 
-    @classmethod
-    def kind_rule(cls, block: Block) -> Any:
-        return _text_size_text if block.holds == TEXT else None
 
 
 def _text_size_text(con, record) -> str:
-    length = getattr(con, "length", None)  # a leaf of text: its length, a number or an expression
-    return "varies" if length is None else expr_text(length, record)
+    kind = value_of(con)  # a leaf of text: its length, a number or an expression, or its prefix's
+    if kind.length is None:
+        return "varies" if kind.prefix is None else f"{kind.prefix.size} + length"
+    return expr_text(kind.length, record)
 
 
 def size_text(con: Construct, record: RecordType | None = None) -> str:
@@ -392,8 +395,11 @@ def _bulk_text(con: kinds.BulkArray, record) -> str:
     return f"{con.spec.item_size} × {expr_text(con.count, record)}"
 
 
-def _bytes_text(con: Bytes, record) -> str:
-    return str(con.length) if isinstance(con.length, int) else expr_text(con.length, record)
+def _raw_text(con, record) -> str:
+    length = value_of(con).length
+    if length is None:
+        return "the rest of the file"
+    return str(length) if isinstance(length, int) else expr_text(length, record)
 
 
 def sum_text(con: Construct, record: RecordType | None = None) -> str:
@@ -426,16 +432,20 @@ def _by_version_text(con: kinds.ByVersion, record) -> str:
 
 _SizeText.rules.update({
     kinds.ByVersion: _by_version_text,
-    kinds.Identifier: lambda con, record: f"{con.length_field.sizeof()} + length",
-    type(GreedyBytes): lambda con, record: "the rest of the file",
     kinds.BulkArray: _bulk_text,
     kinds.Items: _items_text,
     Switch: lambda con, record: " or ".join(size_text(case, record) for case in con.cases.values()),
     kinds.At: lambda con, record: f"{size_text(con.subcon, record)}, at {expr_text(con.offset, record)}",
     kinds.Directory: _directory_text,
-    Bytes: _bytes_text,
-    **{cls: _fixed_text for cls in (kinds.Record, Struct, kinds.IntEnumField, FormatField, kinds.Float32, kinds.VersionField, kinds.Magic,
+    **{cls: _fixed_text for cls in (kinds.Record, Struct, kinds.IntEnumField, kinds.VersionField, kinds.Magic,
                                     kinds.Unknown)},
+})
+
+_SizeText.values.update({  # one rule per kind of value a leaf holds
+    Integer: _fixed_text,
+    Float: _fixed_text,
+    Raw: _raw_text,
+    Text: _text_size_text,
 })
 
 

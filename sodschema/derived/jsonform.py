@@ -31,17 +31,13 @@ from __future__ import annotations
 
 import json
 import math
-import struct
 from typing import Any, cast
 
 import numpy as np
 from construct import (
-    Bytes,
     ConstructError,
     Construct,
     Container,
-    FormatField,
-    GreedyBytes,
     Struct,
     Switch,
     evaluate,
@@ -54,12 +50,17 @@ from ..format.blocks import FieldError
 from ..format.schema import SOD
 from ..format import versions
 from ..format.versions import version_named
-from ..format.walk import TEXT, Block, Walker, fields_of, record_context
+from ..format.valuekinds import Float, Integer, Raw, Text
+from ..format.walk import Walker, fields_of, record_context, value_of
 
 __all__ = ["to_json", "from_json", "dumps", "loads", "record_to_json", "FLOAT_TAG"]
 
 FLOAT_TAG = "f32"
 """The key of the tagged form of a float that is not a plain JSON number."""
+
+_FLOAT = Float(4)
+"""A FLOAT: the kind of the floats of bulk arrays."""
+
 
 class _JsonError(Exception):
     def __init__(self, reason: str, path: str) -> None:
@@ -71,13 +72,19 @@ class _JsonError(Exception):
 # floats
 
 
-def _encode_float(value: np.float32) -> Any:
-    bits = int(np.float32(value).view(np.uint32))
-    if math.isfinite(value) and bits != 0x80000000:
-        number = float(str(np.float32(value)))  # numpy prints the shortest form that reads back
-        if int(np.float32(number).view(np.uint32)) == bits:
+def _encode_float(value: np.float32, kind: Float = _FLOAT) -> Any:
+    typed = kind.dtype.type(value)
+    bits = int(typed.view(kind.bits))
+    if math.isfinite(value) and bits != 1 << (8 * kind.size - 1):
+        number = float(str(typed))  # numpy prints the shortest form that reads back
+        if int(kind.dtype.type(number).view(kind.bits)) == bits:
             return number
-    return {FLOAT_TAG: f"{bits:08x}"}
+    return {_tag(kind): f"{bits:0{2 * kind.size}x}"}
+
+
+def _tag(kind: Float) -> str:
+    """The key of the tagged form of a float of ``kind``: ``f32`` for a FLOAT, ``f64`` ..."""
+    return FLOAT_TAG if kind.size == 4 else f"f{8 * kind.size}"
 
 
 def _encode_floats(arr: np.ndarray) -> list:
@@ -99,28 +106,29 @@ def _encode_floats(arr: np.ndarray) -> list:
     return encoded[inverse].reshape(arr.shape).tolist()
 
 
-def _decode_float(value: Any, path: str) -> np.float32:
+def _decode_float(value: Any, path: str, kind: Float = _FLOAT) -> np.float32:
+    tag, digits, word = _tag(kind), 2 * kind.size, f"float{8 * kind.size}"
     if isinstance(value, dict):
-        hex_bits = value.get(FLOAT_TAG)
-        if set(value) != {FLOAT_TAG} or not isinstance(hex_bits, str) or len(hex_bits) != 8:
-            raise _JsonError(f'expected a number or {{"{FLOAT_TAG}": "8 hex digits"}}, got {_show(value)}', path)
+        hex_bits = value.get(tag)
+        if set(value) != {tag} or not isinstance(hex_bits, str) or len(hex_bits) != digits:
+            raise _JsonError(f'expected a number or {{"{tag}": "{digits} hex digits"}}, got {_show(value)}', path)
         try:
-            return np.uint32(int(hex_bits, 16)).view(np.float32)
+            return kind.bits.type(int(hex_bits, 16)).view(kind.dtype)
         except ValueError:
-            raise _JsonError(f"expected 8 hex digits of float32 bits, got {hex_bits!r}", path) from None
+            raise _JsonError(f"expected {digits} hex digits of {word} bits, got {hex_bits!r}", path) from None
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise _JsonError(f"expected a number, got {_show(value)}", path)
     if not math.isfinite(value):
-        raise _JsonError(f'{value} is not a JSON number: write it as {{"{FLOAT_TAG}": "<hex bits>"}}', path)
+        raise _JsonError(f'{value} is not a JSON number: write it as {{"{tag}": "<hex bits>"}}', path)
     with np.errstate(over="ignore"):
-        result = np.float32(value)
+        result = kind.dtype.type(value)
     if np.isinf(result):
-        raise _JsonError(f"{value} is outside the float32 range", path)
+        raise _JsonError(f"{value} is outside the {word} range", path)
     return result
 
 
 # --------------------------------------------------------------------------------------------
-# the walk: one rule per construct class, in both directions
+# the walk: one rule per kind of value and per block that needs its own, in both directions
 
 
 def _show(value: Any) -> str:
@@ -137,9 +145,6 @@ class _ToJson(Walker):
     name = "JSON encode"
     through = Walker.through | {kinds.Count, kinds.At, kinds.Placed}  # data stored at an offset is the data
 
-    @classmethod
-    def kind_rule(cls, block: Block) -> Any:
-        return _same if block.holds == TEXT else None  # a string is its own JSON
 
 
 class _FromJson(Walker):
@@ -148,9 +153,6 @@ class _FromJson(Walker):
     name = "JSON decode"
     through = Walker.through | {kinds.Count, kinds.At, kinds.Placed}
 
-    @classmethod
-    def kind_rule(cls, block: Block) -> Any:
-        return _from_text if block.holds == TEXT else None
 
 
 def _to(con: Construct, obj: Any, context: Container) -> Any:
@@ -295,16 +297,11 @@ def _check_int(value: Any, low: int, high: int, path: str) -> int:
 
 
 def _int_range(con: Construct) -> tuple[int, int]:
-    inner = con
-    while not isinstance(inner, FormatField):
-        inner = inner.subcon
-    size = struct.calcsize(inner.fmtstr)
-    if inner.fmtstr[-1].islower():
-        return -(1 << (8 * size - 1)), (1 << (8 * size - 1)) - 1
-    return 0, (1 << (8 * size)) - 1
+    kind = value_of(con)
+    return kind.low, kind.high
 
 
-def _from_format(con: FormatField, value: Any, context: Container, path: str) -> int:
+def _from_integer(con: Construct, value: Any, context: Container, path: str) -> int:
     return _check_int(value, *_int_range(con), path)
 
 
@@ -335,12 +332,19 @@ def _from_text(con: Any, value: Any, context: Container, path: str) -> str:
     return value
 
 
-def _to_bytes(con: Bytes, obj: Any, context: Container) -> str:
+def _to_bytes(con: Construct, obj: Any, context: Container) -> str:
     return bytes(obj).hex()
 
 
-def _from_bytes(con: Bytes, value: Any, context: Container, path: str) -> bytes:
-    length = evaluate(con.length, context)
+def _from_raw(con: Construct, value: Any, context: Container, path: str) -> bytes:
+    """Raw bytes: a string of hex digits, two for each of the kind's ``length`` bytes (any
+    number of them where the bytes run to the end of the data)."""
+    kind = value_of(con)
+    return _from_greedy(con, value, context, path) if kind.greedy else _from_bytes(kind, value, context, path)
+
+
+def _from_bytes(kind: Raw, value: Any, context: Container, path: str) -> bytes:
+    length = evaluate(kind.length, context)
     try:
         data = bytes.fromhex(value) if isinstance(value, str) else None
     except ValueError:
@@ -413,13 +417,9 @@ _ToJson.rules.update({
     kinds.ByVersion: lambda con, obj, ctx: _to(con.chosen(ctx), obj, ctx),
     kinds.Items: lambda con, obj, ctx: [_to(con.subcon, item, ctx) for item in obj],
     kinds.BulkArray: _to_bulk,
-    kinds.Float32: lambda con, obj, ctx: _encode_float(obj),
     kinds.IntEnumField: lambda con, obj, ctx: int(obj),
     kinds.Magic: lambda con, obj, ctx: obj,
     kinds.VersionField: lambda con, obj, ctx: obj,
-    FormatField: lambda con, obj, ctx: int(obj),
-    Bytes: _to_bytes,
-    type(GreedyBytes): _to_bytes,
     Switch: lambda con, obj, ctx: _to(_switch_case(con, ctx), obj, ctx),
     kinds.Unknown: _to_unknown,
     kinds.Ciphered: _to_bytes,  # the plain bytes, in hex
@@ -432,18 +432,29 @@ _FromJson.rules.update({
     kinds.ByVersion: lambda con, value, ctx, path: _from(con.chosen(ctx), value, ctx, path),
     kinds.Items: _from_items,
     kinds.BulkArray: _from_bulk,
-    kinds.Float32: lambda con, value, ctx, path: _decode_float(value, path),
     kinds.IntEnumField: _from_enum,
     kinds.Magic: _from_magic,
     kinds.VersionField: _from_version,
-    FormatField: _from_format,
-    Bytes: _from_bytes,
-    type(GreedyBytes): _from_greedy,
     Switch: lambda con, value, ctx, path: _from(_switch_case(con, ctx), value, ctx, path),
     kinds.Unknown: _from_unknown,
-    kinds.FixedText: _from_name,
+    kinds.FixedText: _from_name,  # a file name: the block's own checks, not only its text's
     kinds.Ciphered: _from_greedy,  # any number of bytes: the count is derived from them
     kinds.Directory: _from_directory,
+})
+
+# one rule per kind of value a leaf holds (sodschema.format.valuekinds)
+_ToJson.values.update({
+    Integer: lambda con, obj, ctx: int(obj),
+    Float: lambda con, obj, ctx: _encode_float(obj, value_of(con)),
+    Raw: _to_bytes,
+    Text: _same,  # a string is its own JSON
+})
+
+_FromJson.values.update({
+    Integer: _from_integer,
+    Float: lambda con, value, ctx, path: _decode_float(value, path, value_of(con)),
+    Raw: _from_raw,
+    Text: _from_text,
 })
 
 

@@ -19,7 +19,7 @@ import json
 import re
 from typing import Any
 
-from construct import Bytes, Construct, FormatField, GreedyBytes, Struct, Switch
+from construct import Construct, Struct, Switch
 
 from ..base.errors import SodError
 from ..format import kinds
@@ -42,7 +42,8 @@ from ..format.schema import SOD
 from ..format.archive import ARCHIVE
 from ..format import versions as version_table
 from ..format.versions import version_named
-from ..format.walk import TEXT, Block, SchemaError, Walker, block_of, expr_kaitai, kaitai_name, path_of, unwrap
+from ..format.valuekinds import Float, Integer, Raw, Text
+from ..format.walk import SchemaError, Walker, block_of, expr_kaitai, kaitai_name, path_of, unwrap, value_of
 
 __all__ = ["KsyError", "ksy_spec", "ksy_text", "archive_ksy_spec", "archive_ksy_text", "kaitai_name",
            "version_enum_name", "VERSION_BITS", "KEY_BYTES", "TAIL", "DIRECTORY_BLOCK"]
@@ -50,7 +51,8 @@ __all__ = ["KsyError", "ksy_spec", "ksy_text", "archive_ksy_spec", "archive_ksy_
 VERSION_BITS = "version_bits"
 """The Kaitai name of the version field: its raw UINT32 bits."""
 
-_KAITAI_INTS = {"<B": "u1", "<H": "u2", "<L": "u4", "<I": "u4"}
+_ORDERS = {"little": "", "big": "be"}
+"""The suffix of a Kaitai number type in each byte order (the spec's default is little)."""
 _KAITAI_ENCODINGS = {"latin-1": "ISO-8859-1", "ascii": "ASCII"}
 
 
@@ -100,10 +102,32 @@ def _dtype(spec: ArraySpec) -> str:
     return f"{kind}{spec.dtype.itemsize}"
 
 
-def _int_type(con: FormatField) -> str:
-    if con.fmtstr not in _KAITAI_INTS:
-        raise KsyError(f"no Kaitai type for format {con.fmtstr!r}")
-    return _KAITAI_INTS[con.fmtstr]
+def _int_type(con: Construct) -> str:
+    """The Kaitai type of a leaf holding an integer: ``u2``, ``s4``, ``u2be`` ..."""
+    try:
+        kind = value_of(con)
+    except SchemaError as exc:
+        raise KsyError(str(exc)) from None
+    if kind.size not in (1, 2, 4, 8):
+        raise KsyError(f"no Kaitai type for {kind.name}: Kaitai's integers take 1, 2, 4 or 8 bytes")
+    return f"{'s' if kind.signed else 'u'}{kind.size}{_ORDERS[kind.order]}"
+
+
+def _float_type(con: Construct) -> str:
+    """The Kaitai type of a leaf holding a float: ``f4``, ``f8``, ``f4be``."""
+    kind = value_of(con)
+    if kind.size not in (4, 8):
+        raise KsyError(f"no Kaitai type for {kind.name}: Kaitai's floats take 4 or 8 bytes")
+    return f"f{kind.size}{_ORDERS[kind.order]}"
+
+
+def _raw(con, record) -> dict[str, Any]:
+    """Raw bytes of a length: ``size``; to the end of the data, none (as before: a field only
+    a parse option makes exist)."""
+    length = value_of(con).length
+    if length is None:
+        return _no_type(con, record)
+    return {"size": length if isinstance(length, int) else _expr(length, record)}
 
 
 class _KsyType(Walker):
@@ -112,16 +136,14 @@ class _KsyType(Walker):
     name = "Kaitai"
     through = Walker.through | {kinds.Guard, kinds.Count, kinds.Placed}  # a field's conditions, counts and offsets are read where its record is made
 
-    @classmethod
-    def kind_rule(cls, block: Block) -> Any:
-        return _text if block.holds == TEXT else None
 
 
 def _text(con, record) -> dict[str, Any]:
     """A leaf of text in a fixed number of bytes: a string padded with NULs."""
-    if getattr(con, "length", None) is None:
+    kind = value_of(con)
+    if kind.length is None:
         raise KsyError(f"no Kaitai type for {block_of(con).name}: text that stores its own length")
-    return {"type": "strz", "size": _expr(con.length, record), "encoding": _KAITAI_ENCODINGS[con.encoding]}
+    return {"type": "strz", "size": _expr(kind.length, record), "encoding": _KAITAI_ENCODINGS[kind.encoding]}
 
 
 def _field_type(con: Construct, record: RecordType) -> dict[str, Any]:
@@ -249,27 +271,30 @@ def _no_type(con, record: RecordType) -> dict[str, Any]:
 
 _KsyType.rules.update({
     kinds.ByVersion: _by_version,
-    FormatField: lambda con, record: {"type": _int_type(con)},
-    kinds.Float32: lambda con, record: {"type": "f4"},
     kinds.VersionField: lambda con, record: {"type": "u4", "valid": {"any-of": [version_named(v).bits
                                                                           for v in version_table.SUPPORTED]}},
     kinds.Magic: lambda con, record: {"type": "str", "size": con.length, "encoding": "ASCII",
                                 "valid": {"any-of": [json.dumps(v.decode("ascii")) for v in con.values]}},
-    kinds.Identifier: lambda con, record: {"type": "identifier"},
+    kinds.Identifier: lambda con, record: {"type": "identifier"},  # the spec's one user type for it
     kinds.IntEnumField: lambda con, record: {**_field_type(con.subcon, record),
                                        "enum": kaitai_name(con.enum_type.__name__)},
-    Bytes: lambda con, record: {"size": con.length if isinstance(con.length, int) else _expr(con.length, record)},
     kinds.BulkArray: _bulk,
     kinds.Record: lambda con, record: {"type": kaitai_name(con.cls.__name__)},
     kinds.Items: lambda con, record: {**_field_type(con.subcon, record), "repeat": "expr",
                                 "repeat-expr": _expr(con.count, record)},
     Switch: _switch,
     Struct: _no_type,
-    type(GreedyBytes): _no_type,
     kinds.Unknown: _no_type,
     kinds.Ciphered: _ciphered,
     kinds.At: _at,
     kinds.Directory: _directory,
+})
+
+_KsyType.values.update({  # one rule per kind of value a leaf holds
+    Integer: lambda con, record: {"type": _int_type(con)},
+    Float: lambda con, record: {"type": _float_type(con)},
+    Raw: _raw,
+    Text: _text,
 })
 
 

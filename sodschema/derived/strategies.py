@@ -41,11 +41,8 @@ from typing import Any, Callable, Hashable, TypeVar
 
 import numpy as np
 from construct import (
-    Bytes,
     Construct,
     Container,
-    FormatField,
-    GreedyBytes,
     ListContainer,
     Renamed,
     Struct,
@@ -64,7 +61,8 @@ from ..format.archive import ARCHIVE
 from ..format.meshtables import derive_tables
 from ..format import versions as version_table
 from ..format.versions import version_named
-from ..format.walk import TEXT, Block, Walker, fields_of, path_of, record_context, root_context, unwrap
+from ..format.valuekinds import Float, Integer, Raw, Text
+from ..format.walk import Walker, fields_of, path_of, record_context, root_context, unwrap, value_of
 
 __all__ = ["sods", "sod_files", "archives", "archive_files", "from_schema", "seeded_examples", "Sizes", "DEFAULT_SIZES"]
 
@@ -239,7 +237,7 @@ def seeded_examples(strategy: st.SearchStrategy[T], n: int, seed: int | str, *,
 
 
 # --------------------------------------------------------------------------------------------
-# the walk: one rule per construct class
+# the walk: one rule per kind of value and per block that needs its own
 
 
 class _Drawer(Walker):
@@ -247,10 +245,6 @@ class _Drawer(Walker):
 
     name = "strategies"
     through = Walker.through | {kinds.Ciphered, kinds.At}  # the plain data, wherever it is stored
-
-    @classmethod
-    def kind_rule(cls, block: Block) -> Any:
-        return _text if block.holds == TEXT else None
 
     def __init__(self, draw: Callable, plausible: bool, sizes: Sizes, version: str) -> None:
         self.draw = draw
@@ -401,18 +395,14 @@ def _enum(walk, con: kinds.IntEnumField, ctx, hint, only, name):
     return con._decode(walk.draw(raw), ctx, name)
 
 
-def _ints(con: FormatField) -> st.SearchStrategy[int]:
-    bits = 8 * con.length
-    if con.fmtstr[-1].islower():  # b h l q: signed
-        return _s(st.integers, -(1 << (bits - 1)), (1 << (bits - 1)) - 1)
-    return _s(st.integers, 0, (1 << bits) - 1)
+def _ints(con: Construct) -> st.SearchStrategy[int]:
+    kind = value_of(con)  # a leaf holding an Integer
+    return _s(st.integers, kind.low, kind.high)
 
 
-def _format(walk, con: FormatField, ctx, hint, only, name):
+def _integer(walk, con, ctx, hint, only, name):
     if only is not None:
         return walk.draw(_s(st.sampled_from, tuple(only)))
-    if con.fmtstr[-1] in "efd":
-        raise TypeError(f"field {name!r}: a float FormatField; the schema uses Float32 for FLOATs")
     if hint.size is not None and not (walk.plausible and hint.values):
         # an integer that sets a size (bytes of a name, records of a block): at least 1, and
         # bounded by its knob at both levels, so that what is drawn builds and stays small
@@ -421,18 +411,19 @@ def _format(walk, con: FormatField, ctx, hint, only, name):
     return walk.draw(_s(st.sampled_from, tuple(values)) if values else _ints(con))
 
 
-def _float32(walk, con: kinds.Float32, ctx, hint, only, name):
+def _float(walk, con, ctx, hint, only, name):
+    kind = value_of(con)
     if not walk.plausible:  # any bit pattern: NaN payloads, infinities, subnormals
-        return np.uint32(walk.draw(_s(st.integers, 0, 0xFFFFFFFF))).view(np.float32)
+        return kind.bits.type(walk.draw(_s(st.integers, 0, (1 << (8 * kind.size)) - 1))).view(kind.dtype)
     if hint.values:
-        return np.float32(walk.draw(_s(st.sampled_from, tuple(hint.values))))
+        return kind.dtype.type(walk.draw(_s(st.sampled_from, tuple(hint.values))))
     low, high = hint.floats or _PLAUSIBLE_FLOATS
-    return np.float32(walk.draw(_s(st.floats, low, high, width=32)))
+    return kind.dtype.type(walk.draw(_s(st.floats, low, high, width=8 * kind.size)))
 
 
 def _text(walk, con, ctx, hint, only, name):
-    """A leaf of text (``holds`` TEXT): at most its ``length`` bytes (then it holds no NUL,
-    the padding) or its ``max_length``, in its encoding."""
+    """A leaf of text (its kind :class:`~sodschema.format.valuekinds.Text`): at most its
+    ``length`` bytes (then it holds no NUL, the padding) or its ``max_length``, in its encoding."""
     plausible = walk.hinted(hint)
     if plausible.refers_to:
         choice = _reference(walk, ctx, plausible)
@@ -440,13 +431,13 @@ def _text(walk, con, ctx, hint, only, name):
             return choice
     if plausible.values:
         return walk.draw(_s(st.sampled_from, tuple(plausible.values)))
-    length = getattr(con, "length", None)
-    alphabet = plausible.text or _alphabet(con.encoding)
+    kind = value_of(con)
+    alphabet = plausible.text or _alphabet(kind.encoding)
     longest = walk.sizes.name
-    if length is not None:
-        alphabet, longest = alphabet.replace("\0", ""), min(longest, evaluate(length, ctx))
-    elif getattr(con, "max_length", None) is not None:
-        longest = min(longest, con.max_length)
+    if kind.length is not None:
+        alphabet, longest = alphabet.replace("\0", ""), min(longest, evaluate(kind.length, ctx))
+    elif kind.max_length is not None:
+        longest = min(longest, kind.max_length)
     text = _s(st.text, alphabet=alphabet, min_size=min(plausible.min_length or 0, longest), max_size=longest)
     value = walk.draw(text)
     if plausible.unique and name:
@@ -521,11 +512,14 @@ def _alphabet(encoding: str) -> str:
     return "".join(chars)
 
 
-def _bytes(walk, con: Bytes, ctx, hint, only, name):
-    counted = path_of(con.length)
+def _raw_bytes(walk, con, ctx, hint, only, name):
+    kind = value_of(con)
+    if kind.greedy:  # to the end of the data
+        return walk.draw(_s(st.binary, max_size=walk.sizes.name))
+    counted = path_of(kind.length)
     if counted is not None and len(counted) == 1 and counted[0] not in ctx:  # a derived count: drawn here
         return walk.draw(_s(st.binary, max_size=walk.sizes.limit(hint.size)))
-    n = evaluate(con.length, ctx)
+    n = evaluate(kind.length, ctx)
     return walk.draw(_s(st.binary, min_size=n, max_size=n))
 
 
@@ -654,14 +648,18 @@ _Drawer.rules.update({
     kinds.VersionField: _version,
     kinds.Magic: _magic,
     kinds.IntEnumField: _enum,
-    FormatField: _format,
-    kinds.Float32: _float32,
-    type(GreedyBytes): lambda walk, con, ctx, hint, only, name: walk.draw(_s(st.binary, max_size=walk.sizes.name)),
-    Bytes: _bytes,
     kinds.BulkArray: _bulk,
-    kinds.FixedText: _fixed_text,
+    kinds.FixedText: _fixed_text,  # a file name: no separator, unique without case
     kinds.Placed: _nothing,
     kinds.Directory: _directory,
+})
+
+# one rule per kind of value a leaf holds (sodschema.format.valuekinds)
+_Drawer.values.update({
+    Integer: _integer,
+    Float: _float,
+    Raw: _raw_bytes,
+    Text: _text,
 })
 
 

@@ -14,7 +14,7 @@ the error's own kind (``TruncatedError``, ``BadMagicError`` ...) where the block
 
 Every class answers ``sizeof_value(obj, context, path, size_of)``: its size given the value
 it would build, which the codec's size walk calls. Each also declares what kind of block it
-is (``leaf``, ``same_in_every_version``, ``fast``, ``parts``, ``holds``; see
+is (``leaf``, ``same_in_every_version``, ``fast``, ``parts``, ``holds`` and ``value_kind``; see
 :class:`sodschema.format.walk.Block`): every walker takes its rule for the block from that
 where it has none of its own.
 """
@@ -31,6 +31,7 @@ import numpy as np
 
 from ..base import errors
 from ..base.words import count as plural
+from .valuekinds import Float, Integer, Text
 from .versions import VersionSet, every_version, supported, version_named, version_of_bits
 from construct.expr import ExprMixin
 from construct import (
@@ -285,6 +286,10 @@ class Float32(Construct):
 
     leaf = True
     same_in_every_version = True
+    holds = Float
+
+    def value_kind(self) -> Float:
+        return Float(4)
 
     def _parse(self, stream, context, path):
         return np.frombuffer(stream_read(stream, 4, path), dtype="<f4")[0]
@@ -337,7 +342,7 @@ class Identifier(StringEncoded):
 
     leaf = True
     same_in_every_version = True
-    holds = "text"
+    holds = Text
 
     def __init__(self, length: Construct = Int16ul, encoding: str = "latin-1") -> None:
         super().__init__(Prefixed(length, GreedyBytes), encoding)
@@ -345,6 +350,10 @@ class Identifier(StringEncoded):
         """The integer field that holds the byte length (UINT16)."""
         self.max_length = (1 << (8 * length.sizeof())) - 1
         """The longest identifier in bytes: what the length field can hold (65,535)."""
+
+    def value_kind(self) -> Text:
+        """Text stored with its own length: a little-endian unsigned integer before it."""
+        return Text(self.encoding, None, self.max_length, Integer(self.length_field.sizeof()))
 
     def _encode(self, obj, context, path):
         if not isinstance(obj, str):

@@ -46,6 +46,7 @@ from ..base.errors import OutOfRangeError
 from ..base.words import count
 from .hints import Hint
 from .blocks import FieldError, OptIn, look_through
+from .valuekinds import Integer, Raw, Text, text_of
 from .versions import VersionSet, supported, version_named
 
 __all__ = [
@@ -54,6 +55,7 @@ __all__ = [
     "TEXT",
     "declared",
     "block_of",
+    "value_of",
     "reachable",
     "SchemaError",
     "UnknownBlock",
@@ -80,10 +82,9 @@ __all__ = [
 # the vocabulary
 
 
-TEXT = "text"
-"""What a leaf of text holds: a ``str`` in the block's ``encoding``, taking ``length`` bytes
-(an int or an expression; None when the block stores its own length) and at most
-``max_length`` bytes of text where the block says."""
+TEXT = Text
+"""The kind of value a leaf of text holds (:class:`~sodschema.format.valuekinds.Text`), by its
+older name."""
 
 
 @dataclass(frozen=True)
@@ -92,9 +93,10 @@ class Block:
     declares of itself, from which every walker takes its rule where it has none of its own.
 
     A class of this package declares its facts as class attributes of the same names
-    (``leaf``, ``passes_through``, ``same_in_every_version``, ``fast``, ``parts``, ``holds``)
-    and its size as ``sizeof_value(obj, context, path, size_of)``; construct's own classes
-    have theirs given here, in :data:`BLOCKS`.
+    (``leaf``, ``passes_through``, ``same_in_every_version``, ``fast``, ``parts``, ``holds``),
+    the kind of its value as a method ``value_kind()`` and its size as
+    ``sizeof_value(obj, context, path, size_of)``; construct's own classes have theirs given
+    here, in :data:`BLOCKS`.
     """
 
     cls: type
@@ -115,8 +117,13 @@ class Block:
     parts: tuple[str, ...] = ()
     """The attributes that hold its inner blocks: a version's copy (:func:`resolve`) is the
     block with these replaced."""
-    holds: str | None = None
-    """What a leaf's value is, where walkers share a rule for it: :data:`TEXT`, or None."""
+    holds: type | None = None
+    """The kind of value a leaf holds, where walkers share a rule for it: one of
+    :data:`~sodschema.format.valuekinds.VALUE_KINDS` (``Integer``, ``Float``, ``Raw``,
+    ``Text``), or None."""
+    value: Callable[[Any], Any] | None = None
+    """``value(con)``: the kind with its parameters, read from the construct (an ``Integer``
+    of 2 bytes, ``Raw`` bytes of an earlier field's length); :func:`value_of` asks it."""
     size: Callable[..., int] | None = None
     """``size(con, obj, context, path, size_of)``: the bytes ``obj`` takes when built; by
     default the class's ``sizeof_value``."""
@@ -128,6 +135,8 @@ def _facts(cls: type) -> dict[str, Any]:
     facts = {name: getattr(cls, name) for name in names if hasattr(cls, name)}
     if hasattr(cls, "sizeof_value"):
         facts["size"] = lambda con, obj, context, path, size_of: con.sizeof_value(obj, context, path, size_of)
+    if hasattr(cls, "value_kind"):
+        facts["value"] = lambda con: con.value_kind()
     return facts
 
 
@@ -136,6 +145,10 @@ def declared(cls: type, name: str, what: str, children: Callable[[Any], list] | 
     """The :class:`Block` of ``cls``: the facts given here, else those the class declares;
     its children by default the blocks its ``parts`` hold."""
     facts = {**_facts(cls), **given}
+    if facts.get("holds") is Text and facts.get("value") is None:
+        facts["value"] = text_of  # a leaf of text: its encoding, length and max_length
+    if facts.get("holds") is not None and facts.get("value") is None:
+        raise TypeError(f"{name} holds {facts['holds'].__name__} values but gives no value(con) of their kind")
     if children is None:
         names = facts.get("parts", ())
         children = (lambda con: [getattr(con, n) for n in names]) if names else _none
@@ -179,6 +192,14 @@ def _int_range(fmtstr: str) -> tuple[int, int] | None:
     return (-(1 << (bits - 1)), (1 << (bits - 1)) - 1) if code.islower() else (0, (1 << bits) - 1)
 
 
+def _format_integer(con: FormatField) -> Integer:
+    """The integer a ``FormatField`` holds, read from its ``struct`` format (``"<H"``)."""
+    if con.fmtstr[-1] not in "bhilqBHILQ" or con.fmtstr[0] not in "<>":
+        raise SchemaError(f"FormatField {con.fmtstr!r} is not an integer of a byte order (the schema uses "
+                          "Float32 for FLOATs)")
+    return Integer(con.length, con.fmtstr[-1].islower(), "little" if con.fmtstr[0] == "<" else "big")
+
+
 def _size_bytes(con, obj, context, path, size_of):
     length = evaluate(con.length, context)
     if not isinstance(obj, (bytes, bytearray)) or len(obj) != length:
@@ -209,17 +230,19 @@ BLOCKS: dict[type, Block] = {
                  lambda con: [*con.cases.values(), con.default], size=_size_switch, same_in_every_version=True),
         declared(kinds.IntEnumField, "IntEnumField", "an integer whose known values are an enumeration"),
         declared(FormatField, "FormatField", "a fixed-size integer (UINT8, UINT16, UINT32)", leaf=True,
-                 size=_size_format, same_in_every_version=True),
+                 size=_size_format, same_in_every_version=True, holds=Integer, value=_format_integer),
         declared(kinds.Float32, "Float32", "a FLOAT, kept bit for bit"),
         declared(kinds.Identifier, "Identifier", "an IDENTIFIER: a length, then that many bytes of text"),
         declared(kinds.BulkArray, "BulkArray", "a numpy array of fixed-size items"),
-        declared(Bytes, "Bytes", "a fixed number of raw bytes", leaf=True, size=_size_bytes, same_in_every_version=True),
+        declared(Bytes, "Bytes", "a fixed number of raw bytes", leaf=True, size=_size_bytes, same_in_every_version=True,
+                 holds=Raw, value=lambda con: Raw(con.length)),
         declared(type(GreedyBytes), "GreedyBytes", "raw bytes to the end of the data", leaf=True,
-                 size=lambda con, obj, context, path, size_of: len(obj), same_in_every_version=True),
+                 size=lambda con, obj, context, path, size_of: len(obj), same_in_every_version=True,
+                 holds=Raw, value=lambda con: Raw()),
         declared(kinds.Magic, "Magic", "one of several constant byte strings"),
         declared(kinds.VersionField, "VersionField", "the version FLOAT, decided by its bits"),
         declared(kinds.Unknown, "Unknown", "a case the format does not define: refused"),
-        declared(kinds.FixedText, "FixedText", "a NUL-terminated name in a fixed number of bytes"),
+        declared(kinds.FixedText, "FixedText", "a NUL-terminated name in a fixed number of bytes", holds=Text),
         declared(kinds.Ciphered, "Ciphered", "bytes stored ciphered: 32-bit words XORed with a key"),
         declared(kinds.At, "At", "a field stored at the offset an earlier field gives"),
         declared(kinds.Placed, "Placed", "an offset, written from where the layout places a field"),
@@ -248,6 +271,21 @@ def block_of(con: Any) -> Block:
         raise UnknownBlock(f"{type(con).__name__} is not a building block of the schema vocabulary "
                            f"(sodschema.format.walk.BLOCKS)")
     return block
+
+
+_VALUES: dict[int, tuple[Any, Any]] = {}
+
+
+def value_of(con: Any) -> Any:
+    """The kind of value the leaf ``con`` holds, with its parameters (``Integer(2)`` for a
+    UINT16): what its block's ``value`` reads from it, once per construct."""
+    found = _VALUES.get(id(con))
+    if found is None:
+        block = block_of(con)
+        if block.value is None:
+            raise SchemaError(f"the block {block.name} declares no kind of value")
+        found = _VALUES[id(con)] = (con, block.value(con))
+    return found[1]
 
 
 def reachable(schema: Any) -> list[type]:
@@ -283,8 +321,10 @@ class Walker:
     :meth:`rule_for`: the table, the check and the error are the same.
 
     Where the table has no rule for a block, the walker takes the rule of what the block
-    declares (:class:`Block`): :meth:`kind_rule` gives it (a leaf, a block the same in every
-    version, one the fast path declines, a leaf of text ...). A block that passes its value
+    declares (:class:`Block`): for a leaf, the rule of the kind of value it holds, from
+    :attr:`values` (``{Integer: rule, Float: rule, Raw: rule, Text: rule}``; the rule reads
+    the kind's parameters with :func:`value_of`); else :meth:`kind_rule` gives it (a leaf, a
+    block the same in every version, one the fast path declines ...). A block that passes its value
     through (``Renamed``, ``Hinted``), or is in :attr:`through`, is then looked through: the
     rule of the construct inside it applies, with the same arguments (as construct's
     ``Subconstruct`` passes parse, build and sizeof to its inner construct). So a walker's
@@ -297,6 +337,9 @@ class Walker:
     """What the walker makes, for error messages: ``"sizeof"``, ``"JSON"``, ``"Kaitai"`` ..."""
     resolved: ClassVar[bool] = False
     rules: ClassVar[dict[type, Callable[..., Any]]] = {}
+    values: ClassVar[dict[type, Callable[..., Any]]] = {}
+    """One rule per kind of value a leaf holds (:mod:`sodschema.format.valuekinds`), for the
+    leaves :attr:`rules` does not name."""
     through: ClassVar[frozenset[type]] = frozenset()
     """Blocks this walker looks through where it has no rule, beside those that pass their
     value through: a walker that does not care about a field's condition or its being a
@@ -305,6 +348,7 @@ class Walker:
     def __init_subclass__(cls, register: bool = True, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         cls.rules = dict(cls.rules)
+        cls.values = dict(cls.values)
         cls._by_kind = {}
         if register:  # every tool's walker; a test's own walker passes register=False
             WALKERS.append(cls)
@@ -315,6 +359,13 @@ class Walker:
         declares; None where its declaration gives this walker no rule."""
         return None
 
+    @classmethod
+    def declared_rule(cls, block: Block) -> Callable[..., Any] | None:
+        """The rule a block's declaration gives this walker: its kind of value's rule in
+        :attr:`values`, else :meth:`kind_rule`'s."""
+        rule = cls.values.get(block.holds) if block.holds is not None else None
+        return rule if rule is not None else cls.kind_rule(block)
+
     _by_kind: ClassVar[dict[type, Callable[..., Any] | None]] = {}
 
     @classmethod
@@ -323,7 +374,7 @@ class Walker:
         rule = cls.rules.get(kind)
         if rule is None and kind in BLOCKS:
             if kind not in cls._by_kind:
-                cls._by_kind[kind] = cls.kind_rule(BLOCKS[kind])
+                cls._by_kind[kind] = cls.declared_rule(BLOCKS[kind])
             rule = cls._by_kind[kind]
         return rule
 
@@ -364,7 +415,7 @@ class Walker:
         schemas = [resolve(schema, v) for v in supported()] if cls.resolved else [schema]
         for s in schemas:
             for block in reachable(s):
-                if cls.rules.get(block) is None and cls.kind_rule(BLOCKS[block]) is None \
+                if cls.rules.get(block) is None and cls.declared_rule(BLOCKS[block]) is None \
                         and not cls.looks_through(block):
                     raise MissingRule(f"the {cls.name} walker ({cls.__name__}) has no rule for the block "
                                       f"{BLOCKS[block].name}")
