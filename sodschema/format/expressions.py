@@ -6,8 +6,8 @@ the expressions of the vocabulary translate (``this.`` paths and operators, vers
 parse options); anything else is a :class:`~sodschema.format.vocabulary.SchemaError`.
 
 >>> from construct import this
->>> expr_words(this.vertex_count * 3), path_of(this._.vertex_count)
-('vertex_count * 3', ('_', 'vertex_count'))
+>>> expr_words(this.vertex_count == 3), path_of(this._.vertex_count)
+('vertex_count == 3', ('_', 'vertex_count'))
 """
 
 from __future__ import annotations
