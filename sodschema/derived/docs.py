@@ -5,44 +5,74 @@ gives every record of the file, in the order of the bytes, with each field's nam
 condition and description (the ``* "..."`` docs of the schema); the Markdown writer, the
 diagram (``sodschema.derived.diagram``) and the Kaitai export (``sodschema.derived.ksy``) all read that walk.
 Output is deterministic: no dates, no paths, stable order.
+
+The walk is :mod:`sodschema.derived.doclayout`, the words for types, sizes and conditions
+:mod:`sodschema.derived.docwords`, the archives' page :mod:`sodschema.derived.archivedocs`; this
+module writes the SOD page, and every name of the three is importable from here.
 """
 
 from __future__ import annotations
 
-import ast
-import enum
-import inspect
-import re
-import textwrap
-from dataclasses import dataclass, field
 from typing import Any
-
-from construct import Construct, Container, Struct, Switch
 
 from ..format import kinds
 from ..format.blocks import ArraySpec
 from ..format.schema import SOD
-from ..format.archive import ARCHIVE
 from ..format import versions as version_table
-from ..format.versions import REFERENCE_VERSION, VersionSet
-from ..format.walk import Field as SchemaField
-from ..format.valuekinds import Float, Integer, Raw, Text
-from ..format.walk import Walker, block_of, expr_words, fields_of, records_in, resolve, value_of
+from ..format.versions import REFERENCE_VERSION
+from ..format.walk import resolve
+from .archivedocs import archive_markdown, record_offsets
+from .doclayout import (
+    Field,
+    RecordType,
+    array_specs,
+    blocks_in,
+    enum_member_docs,
+    enumerations,
+    field_records,
+    identifier_of,
+    layout,
+    record_named,
+)
+from .docwords import (
+    anchor_of,
+    link_to,
+    condition_text,
+    expr_text,
+    field_versions,
+    first_sentence,
+    fixed_size,
+    plain,
+    reference_offsets,
+    size_text,
+    sum_text,
+    table,
+    type_in,
+    type_text,
+)
 
 __all__ = [
     "Field",
     "RecordType",
     "layout",
     "field_records",
+    "record_named",
     "enumerations",
     "enum_member_docs",
+    "blocks_in",
     "array_specs",
+    "identifier_of",
+    "identifier_doc",
     "type_text",
     "size_text",
     "condition_text",
     "expr_text",
     "fixed_size",
     "field_versions",
+    "type_in",
+    "reference_offsets",
+    "plain",
+    "first_sentence",
     "markdown",
     "archive_markdown",
     "record_offsets",
@@ -51,449 +81,7 @@ __all__ = [
 
 
 # --------------------------------------------------------------------------------------------
-# the walk
-
-
-@dataclass(frozen=True, eq=False)
-class Field(SchemaField):
-    """One field of a record, as the schema declares it (:class:`sodschema.format.walk.Field`), and
-    the record it belongs to."""
-
-    record: Any = None
-    """The :class:`RecordType` the field belongs to."""
-
-    @property
-    def path(self) -> str:
-        return f"{self.record.name}.{self.name}"
-
-
-@dataclass(eq=False)
-class RecordType:
-    """A record of the format (a ``Record`` adapter): its name, description and fields."""
-
-    con: kinds.Record
-    name: str
-    """``LIGHTING_MATERIAL``: the dataclass name in the format's upper-case words."""
-    doc: str
-    fields: list[Field] = field(default_factory=list)
-
-    @property
-    def snake(self) -> str:
-        return self.name.lower()
-
-    def enum_of(self, name: str) -> type[enum.IntEnum] | None:
-        for f in self.fields:
-            if f.name == name and isinstance(f.con, kinds.IntEnumField):
-                return f.con.enum_type
-        return None
-
-
-def _upper_words(name: str) -> str:
-    return re.sub(r"(?<=[a-z0-9])(?=[A-Z])", "_", name).upper()
-
-
-def field_records(f: Field) -> list[kinds.Record]:
-    """The records a field holds (a counted list of them, one record, a case of a switch)."""
-    return list(dict.fromkeys(records_in(f.con)))
-
-
-def layout(root: kinds.Record = SOD) -> list[RecordType]:
-    """Every record reachable from ``root``, depth first in the order of the bytes."""
-    seen: dict[int, RecordType] = {}
-    order: list[RecordType] = []
-
-    def visit(rec: kinds.Record) -> None:
-        if id(rec) in seen:
-            return
-        rt = RecordType(rec, _upper_words(rec.cls.__name__), inspect.cleandoc(rec.cls.__doc__ or ""))
-        seen[id(rec)] = rt
-        order.append(rt)
-        for f in fields_of(rec):
-            rt.fields.append(Field(f.name, f.con, f.declared, f.conditions, f.hint, f.doc, record=rt))
-        for f in rt.fields:
-            for child in records_in(f.con):
-                visit(child)
-
-    visit(root)
-    return order
-
-
-def record_named(records: list[RecordType], rec: kinds.Record) -> RecordType:
-    return next(r for r in records if r.con is rec)
-
-
-def enumerations(records: list[RecordType]) -> list[type[enum.IntEnum]]:
-    """Every enumeration the schema uses, in the order of first use."""
-    found: list[type[enum.IntEnum]] = []
-    for rt in records:
-        for f in rt.fields:
-            if isinstance(f.con, kinds.IntEnumField) and f.con.enum_type not in found:
-                found.append(f.con.enum_type)
-    return found
-
-
-def enum_member_docs(enum_type: type[enum.Enum]) -> dict[str, str]:
-    """The docstrings written under enum members (``NULL = 0`` then ``\"\"\"...\"\"\"``)."""
-    try:
-        source = textwrap.dedent(inspect.getsource(enum_type))
-    except (OSError, TypeError):
-        return {}
-    body = ast.parse(source).body[0]
-    docs: dict[str, str] = {}
-    statements = getattr(body, "body", [])
-    for stmt, nxt in zip(statements, statements[1:]):
-        if (isinstance(stmt, ast.Assign) and len(stmt.targets) == 1 and isinstance(stmt.targets[0], ast.Name)
-                and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant)
-                and isinstance(nxt.value.value, str)):
-            docs[stmt.targets[0].id] = inspect.cleandoc(nxt.value.value)
-    return docs
-
-
-def blocks_in(records: list[RecordType]) -> list[Any]:
-    """Every construct the records' fields hold, records aside, in the order of first use."""
-    found: dict[int, Any] = {}
-
-    def visit(con: Any) -> None:
-        if id(con) in found or isinstance(con, kinds.Record):
-            return
-        found[id(con)] = con
-        for child in block_of(con).children(con):
-            visit(child)
-
-    for rt in records:
-        for f in rt.fields:
-            visit(f.declared)
-    return list(found.values())
-
-
-def array_specs(records: list[RecordType]) -> list[ArraySpec]:
-    """The bulk element types the schema uses, in the order of first use."""
-    return list(dict.fromkeys(con.spec for con in blocks_in(records) if isinstance(con, kinds.BulkArray)))
-
-
-def identifier_of(records: list[RecordType]) -> kinds.Identifier:
-    """The IDENTIFIER block the records use: where its facts (length field, encoding) are read."""
-    return next(con for con in blocks_in(records) if isinstance(con, kinds.Identifier))
-
-
-# --------------------------------------------------------------------------------------------
-# wording of types, sizes and conditions
-
-
-def expr_text(expr: Any, record: RecordType | None = None) -> str:
-    """A construct expression in plain words: ``this.vertex_count`` -> ``vertex_count``; a
-    field of the outermost record (``this._root.name_length``) by its name."""
-    return re.sub(r"\b_root\.", "", expr_words(expr, record.enum_of if record is not None else None))
-
-
-def condition_text(f: Field) -> str:
-    """When the field exists: ``1.9 and later``, ``node_type == 1 (MESH)``, or empty."""
-    parts = []
-    if f.versions is not None:
-        parts.append(f.versions.describe())
-    parts += [expr_text(c, f.record) for c in f.other_conditions]
-    return "; ".join(parts)
-
-
-def _per_version(con: kinds.ByVersion, text: Any) -> str:
-    """A ``ByVersion``'s alternatives, each with its versions: ``UINT16 in 1.4 to 1.93; UINT32 in 1.94``."""
-    return "; ".join(f"{text(alt)} in {versions.describe()}" for versions, alt in con.by_versions())
-
-
-class _TypeText(Walker):
-    """The type of a field in the format's words: a rule per block, ``rule(con, record, link)``."""
-
-    name = "docs type"
-    through = Walker.through | {kinds.Guard, kinds.Count, kinds.Placed}  # a field's type, whatever its condition
-
-
-
-def _text_type(con, record, link) -> str:
-    """A leaf of text: ``CHAR[n]`` where it takes a fixed number of bytes, else its block's name."""
-    length = value_of(con).length
-    return block_of(con).name.upper() if length is None else f"CHAR[{expr_text(length, record)}]"
-
-
-def _raw_type(con, record, link) -> str:
-    length = value_of(con).length
-    return "UINT8[...] to the end of the file" if length is None else f"UINT8[{expr_text(length, record)}]"
-
-
-def type_text(con: Construct, record: RecordType | None = None, *, link=lambda name: name) -> str:
-    """The field's type in the format's words: ``UINT16``, ``VECTOR3 × vertex_count`` ..."""
-    con, rule = _TypeText.rule_for(con)
-    return rule(con, record, link)
-
-
-def _switch_type(con: Switch, record, link) -> str:
-    key = expr_text(con.keyfunc, record)
-    enum_type = record.enum_of(key) if record is not None else None
-    cases = []
-    for value, case in con.cases.items():
-        label = f"{key} == {value}" + (f" ({enum_type(value).name})" if enum_type else "")
-        cases.append(f"{type_text(case, record, link=link)} if {label}")
-    if isinstance(con.default, kinds.Unknown):
-        cases.append("other values: not defined")
-    return "; ".join(cases)
-
-
-def _bulk_type(con: kinds.BulkArray, record, link) -> str:
-    if con.count is None:
-        return con.spec.name
-    return f"{con.spec.name} × {expr_text(con.count, record)}"
-
-
-_TypeText.rules.update({
-    kinds.ByVersion: lambda con, record, link: _per_version(con, lambda alt: type_text(alt, record, link=link)),
-    kinds.VersionField: lambda con, record, link: "FLOAT",
-    kinds.Magic: lambda con, record, link: f"CHAR[{con.length}]",
-    kinds.IntEnumField: lambda con, record, link: f"{type_text(con.subcon)} ({link(con.enum_type.__name__)})",
-    kinds.BulkArray: _bulk_type,
-    kinds.Record: lambda con, record, link: link(_upper_words(con.cls.__name__)),
-    kinds.Items: lambda con, record, link: f"{type_text(con.subcon, record, link=link)} × {expr_text(con.count, record)}",
-    Switch: _switch_type,
-    kinds.Unknown: lambda con, record, link: "undefined",
-    Struct: lambda con, record, link: "a struct",
-    kinds.Ciphered: lambda con, record, link: f"{type_text(con.subcon, record, link=link)}, ciphered with "
-                                        f"{expr_text(con.key, record)}",
-    kinds.At: lambda con, record, link: f"{type_text(con.subcon, record, link=link)} at offset {expr_text(con.offset, record)}",
-    kinds.Directory: lambda con, record, link: (f"{type_text(con.item, record, link=link)} × {expr_text(con.count, record)}"
-                                          f", in blocks from offset {expr_text(con.first, record)}"),
-})
-
-_TypeText.values.update({  # one rule per kind of value a leaf holds
-    Integer: lambda con, record, link: value_of(con).name,
-    Float: lambda con, record, link: value_of(con).name,
-    Raw: _raw_type,
-    Text: _text_type,
-})
-
-
-class _FixedSize(Walker):
-    """The size of a block when it does not depend on the data: ``rule(con, version)``."""
-
-    name = "docs size"
-    through = Walker.through | {kinds.Count, kinds.Ciphered, kinds.Placed}  # a cipher keeps the size
-
-
-
-def _length_size(con, version: str | None) -> int | None:
-    length = value_of(con).length  # raw bytes or text: its length where it is a number
-    return length if isinstance(length, int) else None
-
-
-def fixed_size(con: Construct, version: str | None = None) -> int | None:
-    """The size in bytes when it does not depend on the data; version guards decided by ``version``.
-
-    ``None`` for a variable size, and for a guard that is not a version condition.
-    """
-    con, rule = _FixedSize.rule_for(con)
-    return rule(con, version)
-
-
-def _guard_size(con: kinds.Guard, version: str | None) -> int | None:
-    if isinstance(con.condition, VersionSet) and version is not None:
-        return fixed_size(con.subcon, version) if version in con.condition.names else 0
-    return None
-
-
-def _by_version_size(con: kinds.ByVersion, version: str | None) -> int | None:
-    if version is not None:
-        return fixed_size(con.choice(version), version)
-    sizes = {fixed_size(alt) for alt in con.alternatives()}
-    return sizes.pop() if len(sizes) == 1 else None
-
-
-def _struct_size(con: Struct, version: str | None) -> int | None:
-    total = 0
-    for sc in con.subcons:
-        size = fixed_size(sc, version)
-        if size is None:
-            return None
-        total += size
-    return total
-
-
-def _items_size(con: kinds.Items, version: str | None) -> int | None:
-    item = fixed_size(con.subcon, version)
-    return item * con.count if item is not None and isinstance(con.count, int) else None
-
-
-def _bulk_size(con: kinds.BulkArray, version: str | None) -> int | None:
-    if con.count is None:
-        return con.spec.item_size
-    return con.spec.item_size * con.count if isinstance(con.count, int) else None
-
-
-def _sub_size(con, version: str | None) -> int | None:
-    return fixed_size(con.subcon, version)
-
-
-def _varies(con, version: str | None) -> None:
-    return None
-
-
-_FixedSize.rules.update({
-    kinds.Guard: _guard_size,
-    kinds.ByVersion: _by_version_size,
-    kinds.IntEnumField: _sub_size,
-    kinds.Record: _sub_size,
-    Struct: _struct_size,
-    kinds.Items: _items_size,
-    kinds.BulkArray: _bulk_size,
-    kinds.VersionField: lambda con, version: 4,
-    kinds.Magic: lambda con, version: con.length,
-    Switch: _varies,
-    kinds.Unknown: _varies,
-    kinds.At: lambda con, version: 0,  # none where it is declared
-    kinds.Directory: _varies,
-})
-
-_FixedSize.values.update({  # one rule per kind of value a leaf holds
-    Integer: lambda con, version: value_of(con).size,
-    Float: lambda con, version: value_of(con).size,
-    Raw: _length_size,
-    Text: _length_size,
-})
-
-
-class _SizeText(Walker):
-    """The size of a field in words: ``rule(con, record)``; a fixed size as its number."""
-
-    name = "docs size text"
-    through = Walker.through | {kinds.Guard, kinds.Count, kinds.Ciphered, kinds.Placed}  # a field's size where it is present
-
-
-
-def _text_size_text(con, record) -> str:
-    kind = value_of(con)  # a leaf of text: its length, a number or an expression, or its prefix's
-    if kind.length is None:
-        return "varies" if kind.prefix is None else f"{kind.prefix.size} + length"
-    return expr_text(kind.length, record)
-
-
-def size_text(con: Construct, record: RecordType | None = None) -> str:
-    """The size: a number of bytes, or the expression it depends on (``12 × vertex_count``)."""
-    con, rule = _SizeText.rule_for(con)
-    return rule(con, record)
-
-
-def _fixed_text(con, record) -> str:
-    size = fixed_size(con)
-    return str(size) if size is not None else "varies"
-
-
-def _items_text(con: kinds.Items, record) -> str:
-    item = fixed_size(con.subcon)
-    count = expr_text(con.count, record)
-    return f"{item} × {count}" if item is not None else f"sum of {count} records"
-
-
-def _bulk_text(con: kinds.BulkArray, record) -> str:
-    if con.count is None:
-        return _fixed_text(con, record)
-    return f"{con.spec.item_size} × {expr_text(con.count, record)}"
-
-
-def _raw_text(con, record) -> str:
-    length = value_of(con).length
-    if length is None:
-        return "the rest of the file"
-    return str(length) if isinstance(length, int) else expr_text(length, record)
-
-
-def sum_text(con: Construct, record: RecordType | None = None) -> str:
-    """The size of a record as a sum: its fixed fields added up, the others in words
-    (``_root.name_length + 20``)."""
-    con = con.subcon if isinstance(con, kinds.Record) else con
-    fixed, words = 0, []
-    for f in fields_of(con):
-        size = fixed_size(f.con)
-        if size is None:
-            words.append(size_text(f.con, record))
-        else:
-            fixed += size
-    return " + ".join([*words, str(fixed)] if fixed or not words else words)
-
-
-def _directory_text(con: kinds.Directory, record) -> str:
-    slot_text = f"({sum_text(con.item, record)})"
-    return (f"blocks of {fixed_size(con.link)} + {slot_text} × {expr_text(con.per_block, record)} bytes, "
-            f"one for each {expr_text(con.per_block, record)} of the {expr_text(con.count, record)} records "
-            "(at least one)")
-
-
-def _by_version_text(con: kinds.ByVersion, record) -> str:
-    texts = {size_text(alt, record) for alt in con.alternatives()}
-    if len(texts) == 1:
-        return texts.pop()
-    return _per_version(con, lambda alt: size_text(alt, record))
-
-
-_SizeText.rules.update({
-    kinds.ByVersion: _by_version_text,
-    kinds.BulkArray: _bulk_text,
-    kinds.Items: _items_text,
-    Switch: lambda con, record: " or ".join(size_text(case, record) for case in con.cases.values()),
-    kinds.At: lambda con, record: f"{size_text(con.subcon, record)}, at {expr_text(con.offset, record)}",
-    kinds.Directory: _directory_text,
-    **{cls: _fixed_text for cls in (kinds.Record, Struct, kinds.IntEnumField, kinds.VersionField, kinds.Magic,
-                                    kinds.Unknown)},
-})
-
-_SizeText.values.update({  # one rule per kind of value a leaf holds
-    Integer: _fixed_text,
-    Float: _fixed_text,
-    Raw: _raw_text,
-    Text: _text_size_text,
-})
-
-
-def field_versions(f: Field) -> list[str]:
-    """The supported versions that have this field (node-type conditions aside)."""
-    sets = f.versions
-    return list(version_table.SUPPORTED) if sets is None else sets.supported()
-
-
-def reference_offsets(rt: RecordType, version: str = REFERENCE_VERSION) -> dict[str, int | None]:
-    """Byte offset of each field from the start of its record in ``version``, where it is fixed."""
-    offsets: dict[str, int | None] = {}
-    at: int | None = 0
-    for f in rt.fields:
-        present = version in field_versions(f)
-        offsets[f.name] = at if present else None
-        if at is None or not present:
-            continue
-        size = None if f.other_conditions else fixed_size(f.con, version)
-        at = None if size is None else at + size
-    return offsets
-
-
-def type_in(f: Field, version: str, *, link=lambda name: name) -> str:
-    """The field's type in ``version`` (a ``ByVersion`` decided)."""
-    return type_text(resolve(f.con, version), f.record, link=link)
-
-
-# --------------------------------------------------------------------------------------------
 # the Markdown document
-
-
-def _anchor(name: str) -> str:
-    return "#" + re.sub(r"[^a-z0-9_ -]", "", name.lower()).replace(" ", "-")
-
-
-def _link(name: str) -> str:
-    return f"[{name}]({_anchor(name)})"
-
-
-def _cell(text: str) -> str:
-    return text.replace("|", "\\|").replace("\n", " ")
-
-
-def _table(header: list[str], rows: list[list[str]]) -> list[str]:
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    lines += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in rows]
-    return lines
 
 
 def _version_label(name: str) -> str:
@@ -515,7 +103,7 @@ def markdown(diagram: str | None = "sod.svg", kaitai: str | None = "sod.ksy", *,
         f"from the same schema (`sodschema/schema.py`) that parses every file, so it says nothing the "
         f"code does not do. The reference version is **{ref}**; every other version is told by the "
         "conditions beside the fields it changes (the *Condition* column) and in "
-        f"[Version differences]({_anchor('Version differences')}).",
+        f"[Version differences]({anchor_of('Version differences')}).",
         "",
         "All numbers are little-endian; fields follow each other with no alignment or padding; the file "
         "ends right after its last section. *Offset* is in bytes from the start of the record, given "
@@ -533,7 +121,7 @@ def markdown(diagram: str | None = "sod.svg", kaitai: str | None = "sod.ksy", *,
 
     out += ["", "## Versions", "",
             "The version is a FLOAT, told apart by its exact bit pattern (never by a rounded value).", ""]
-    out += _table(
+    out += table(
         ["Version", "UINT32 bits", "Bytes on disk", "Magic of real files", "Decoded", "Verified against real files",
          "Note"],
         [[v.name, f"0x{v.bits:08X}", " ".join(f"{b:02X}" for b in v.raw), _magic_text(v),
@@ -554,7 +142,7 @@ def markdown(diagram: str | None = "sod.svg", kaitai: str | None = "sod.ksy", *,
         if not spec.item_shape:
             continue  # a plain UINT16 or FLOAT, listed above
         rows.append([spec.name, str(spec.item_size), array_layout(spec)])
-    out += _table(["Type", "Size", "Layout"], rows)
+    out += table(["Type", "Size", "Layout"], rows)
 
     for rt in records:
         out += ["", f"## {rt.name}", ""]
@@ -575,12 +163,12 @@ def markdown(diagram: str | None = "sod.svg", kaitai: str | None = "sod.ksy", *,
             rows.append([
                 "–" if ref not in field_versions(f) else "" if off is None else str(off),
                 f"`{f.name}`",
-                type_text(f.con, rt, link=_link),
+                type_text(f.con, rt, link=link_to),
                 size_text(f.con, rt),
                 condition_text(f) or "always",
                 desc,
             ])
-        out += _table(["Offset", "Field", "Type", "Size", "Condition", "Description"], rows)
+        out += table(["Offset", "Field", "Type", "Size", "Condition", "Description"], rows)
 
     out += ["", "## Enumerations", "",
             "Values outside these lists are kept as plain numbers when read and written back unchanged.",
@@ -591,7 +179,7 @@ def markdown(diagram: str | None = "sod.svg", kaitai: str | None = "sod.ksy", *,
         docs = enum_member_docs(enum_type)
         out += ["", f"### {enum_type.__name__}", "",
                 plain(enum_type.__doc__ or "") + f" Used by {', '.join(users)}.", ""]
-        out += _table(["Value", "Name", "Meaning"],
+        out += table(["Value", "Name", "Meaning"],
                       [[str(int(m)), m.name, docs.get(m.name, "")] for m in enum_type])
         for f in (f for rt in records for f in rt.fields
                   if isinstance(f.con, kinds.IntEnumField) and f.con.enum_type is enum_type):
@@ -606,21 +194,6 @@ def markdown(diagram: str | None = "sod.svg", kaitai: str | None = "sod.ksy", *,
 def identifier_doc() -> str:
     """What an IDENTIFIER is, in words: the block's own docstring, its examples left out."""
     return plain(kinds.Identifier.__doc__ or "")
-
-
-def plain(doc: str) -> str:
-    """A docstring as one line of Markdown: paragraphs joined, ``code`` as `code`; the
-    paragraphs of examples (``>>>``, for doctest) are left out."""
-    paragraphs = re.split(r"\n\s*\n", inspect.cleandoc(doc))
-    text = " ".join(" ".join(p.split()) for p in paragraphs if not p.lstrip().startswith(">>>"))
-    return text.replace("``", "`")
-
-
-def first_sentence(doc: str) -> str:
-    """The first sentence of a docstring: what the thing is (the rest is about the Python API)."""
-    text = plain(doc)
-    end = text.find(". ")
-    return text if end < 0 else text[: end + 1]
 
 
 def array_layout(spec: ArraySpec) -> str:
@@ -650,7 +223,7 @@ def _differences(records: list[RecordType]) -> list[str]:
            "Every field not listed here is in every version. ✓ = the field is present (where its record "
            "is); – = absent. Versions marked unverified have no known real file.", "",
            "### Version matrix", ""]
-    out += _table(
+    out += table(
         ["Field"] + [_version_label(v) for v in version_table.SUPPORTED],
         [[f"`{f.path}`"] + ["✓" if v in field_versions(f) else "–" for v in version_table.SUPPORTED] for f in guarded],
     )
@@ -671,107 +244,12 @@ def _differences(records: list[RecordType]) -> list[str]:
         if not added and not removed and not changed:
             out.append(f"The same layout as {ref}.")
             continue
-        rows = [[f"`{f.path}`", f"adds (not in {ref})", type_text(f.con, f.record, link=_link),
+        rows = [[f"`{f.path}`", f"adds (not in {ref})", type_text(f.con, f.record, link=link_to),
                  size_text(f.con, f.record), f.doc] for f in added]
-        rows += [[f"`{f.path}`", f"has no (in {ref})", type_text(f.con, f.record, link=_link),
+        rows += [[f"`{f.path}`", f"has no (in {ref})", type_text(f.con, f.record, link=link_to),
                   size_text(f.con, f.record), f.doc] for f in removed]
-        rows += [[f"`{f.path}`", f"changes type (in {ref}: {type_in(f, ref, link=_link)})",
-                  type_in(f, v, link=_link), size_text(resolve(f.con, v), f.record), f.doc] for f in changed]
+        rows += [[f"`{f.path}`", f"changes type (in {ref}: {type_in(f, ref, link=link_to)})",
+                  type_in(f, v, link=link_to), size_text(resolve(f.con, v), f.record), f.doc] for f in changed]
         out += [f"Against {ref}, in the order of the bytes:", ""]
-        out += _table(["Field", "Difference", "Type", "Size", "Description"], _byte_order(rows, records))
+        out += table(["Field", "Difference", "Type", "Size", "Description"], _byte_order(rows, records))
     return out
-
-
-# --------------------------------------------------------------------------------------------
-# the game's archives: spec/zfs.md
-
-
-def record_offsets(rt: RecordType, values: dict[str, Any]) -> dict[str, int | None]:
-    """Byte offset of each field from the start of its record, where the root's fields hold
-    ``values`` (an archive's name length decides where an entry's later fields are); ``None``
-    after a field whose size depends on more than those values."""
-    context = Container(_root=Container(values), _params=Container(), _parsing=False, _building=False,
-                        _sizing=True)
-    offsets: dict[str, int | None] = {}
-    at: int | None = 0
-    for f in rt.fields:
-        offsets[f.name] = at
-        if at is None:
-            continue
-        size = fixed_size(f.con)
-        if size is None:
-            try:
-                size = f.declared._sizeof(context, "")
-            except Exception:  # a size that depends on the data: later offsets vary
-                size = None
-        at = None if size is None else at + size
-    return offsets
-
-
-def _format_paragraphs(doc: str | None) -> list[str]:
-    """A block's docstring as Markdown paragraphs (blank lines between), leaving out the last,
-    which says how the block is declared in Python."""
-    paragraphs = [p for p in (plain(p) for p in inspect.cleandoc(doc or "").split("\n\n")) if p]  # no examples
-    kept = paragraphs[:-1] if len(paragraphs) > 1 else paragraphs
-    out: list[str] = []
-    for p in kept:
-        out += [p, ""]
-    return out[:-1]
-
-
-def archive_markdown(kaitai: str | None = "zfs.ksy", *, schema: kinds.Record = ARCHIVE) -> str:
-    """The reference of the ``.zfs`` archives, from their schema."""
-    records = layout(schema)
-    root = records[0]
-    stock = {f.name: getattr(schema.cls(), f.name) for f in root.fields if f.public}
-    blocks = blocks_in(records)
-    directory = next(con for con in blocks if isinstance(con, kinds.Directory))
-    out: list[str] = [
-        "# The ZFS archive format (.zfs)",
-        "",
-        "<!-- generated by `sod doc` from sodschema/format/archive.py; do not edit by hand -->",
-        "",
-        "The byte layout of the game's `.zfs` archives as `sodschema.game.zfsarchives` reads and writes them, "
-        "generated from the same schema (`sodschema/format/archive.py`) that parses every archive. What is known "
-        "comes from the two stock *Armada* archives (`assets.zfs`, `objtxt.zfs`), which this layout reads and "
-        "writes back byte for byte.",
-        "",
-        "All numbers are little-endian. *Offset* is in bytes from the start of the record, with the stock "
-        "header values (" + ", ".join(f"`{k}` {v}" for k, v in stock.items() if isinstance(v, int)) + "); "
-        "it is empty where it depends on the data.",
-    ]
-    if kaitai:
-        out += ["", f"A Kaitai Struct description of the same layout: [`{kaitai}`]({kaitai})."]
-    out += ["", "## Types", ""]
-    rows = [["UINT32", "4", "unsigned integer"]]
-    for con in blocks:
-        if isinstance(con, kinds.FixedText):
-            rows.append([f"CHAR[{expr_text(con.length)}]", expr_text(con.length),
-                         " ".join(_format_paragraphs(kinds.FixedText.__doc__)[::2])])
-            break
-    out += _table(["Type", "Size", "Layout"], rows)
-    out += ["", "## Where things are", "", *_format_paragraphs(kinds.Directory.__doc__), "",
-            f"Size of the directory: {_directory_text(directory, root)}."]
-    for con in blocks:
-        if isinstance(con, kinds.Ciphered):
-            out += ["", "## The cipher", "", *_format_paragraphs(kinds.Ciphered.__doc__)]
-            break
-    for rt in records:
-        out += ["", f"## {rt.name}", ""]
-        if rt.doc:
-            out += [first_sentence(rt.doc), ""]
-        offsets = record_offsets(rt, stock)
-        rows = []
-        for f in rt.fields:
-            desc = f.doc
-            if isinstance(f.con, kinds.Count):
-                desc += f" (written from the length of `{f.con.of}`)"
-            if isinstance(f.con, kinds.Placed):
-                desc += (f" (written: `{f.con.of}` follows this field)" if f.con.follows
-                         else f" (written: where the directory places `{f.con.of}`)")
-            at = offsets[f.name]
-            stored_elsewhere = isinstance(f.con, kinds.At)
-            rows.append(["" if at is None or stored_elsewhere else str(at), f"`{f.name}`",
-                         type_text(f.con, rt, link=_link), size_text(f.con, rt), desc])
-        out += _table(["Offset", "Field", "Type", "Size", "Description"], rows)
-    return "\n".join(out) + "\n"
