@@ -24,16 +24,16 @@ Each error is a :class:`~sodschema.base.errors.SodError` whose path is the JSON 
 
 Functions: :func:`to_json` (a ``Sod`` to plain dicts and lists), :func:`from_json` (back),
 :func:`dumps` / :func:`loads` (the same through JSON text; ``dumps`` keeps each innermost
-array on one line).
+array on one line). The walk of the schema is here, one rule per kind of value a leaf holds and
+per block that needs its own; the JSON values of the leaves and bulk arrays are
+:mod:`sodschema.derived.jsonvalues`.
 """
 
 from __future__ import annotations
 
 import json
-import math
-from typing import Any, cast
+from typing import Any
 
-import numpy as np
 from construct import (
     ConstructError,
     Construct,
@@ -52,91 +52,27 @@ from ..format import versions
 from ..format.versions import version_named
 from ..format.valuekinds import Float, Integer, Raw, Text
 from ..format.walk import Walker, fields_of, record_context, value_of
+from .jsonvalues import (
+    FLOAT_TAG,
+    JsonError,
+    decode_float,
+    encode_float,
+    from_bulk,
+    from_enum,
+    from_greedy,
+    from_integer,
+    from_raw,
+    from_text,
+    same,
+    show,
+    to_bulk,
+    to_bytes,
+)
 
 __all__ = ["to_json", "from_json", "dumps", "loads", "record_to_json", "FLOAT_TAG"]
 
-FLOAT_TAG = "f32"
-"""The key of the tagged form of a float that is not a plain JSON number."""
-
-_FLOAT = Float(4)
-"""A FLOAT: the kind of the floats of bulk arrays."""
-
-
-class _JsonError(Exception):
-    def __init__(self, reason: str, path: str) -> None:
-        super().__init__(reason)
-        self.reason, self.path = reason, path
-
-
-# --------------------------------------------------------------------------------------------
-# floats
-
-
-def _encode_float(value: np.float32, kind: Float = _FLOAT) -> Any:
-    typed = kind.dtype.type(value)
-    bits = int(typed.view(kind.bits))
-    if math.isfinite(value) and bits != 1 << (8 * kind.size - 1):
-        number = float(str(typed))  # numpy prints the shortest form that reads back
-        if int(kind.dtype.type(number).view(kind.bits)) == bits:
-            return number
-    return {_tag(kind): f"{bits:0{2 * kind.size}x}"}
-
-
-def _tag(kind: Float) -> str:
-    """The key of the tagged form of a float of ``kind``: ``f32`` for a FLOAT, ``f64`` ..."""
-    return FLOAT_TAG if kind.size == 4 else f"f{8 * kind.size}"
-
-
-def _encode_floats(arr: np.ndarray) -> list:
-    """Nested lists of encoded floats; each distinct bit pattern is formatted once."""
-    if arr.size == 0:
-        return cast(list, arr.tolist())
-    bits = arr.view(np.uint32).ravel()
-    unique, inverse = np.unique(bits, return_inverse=True)
-    values = unique.view(np.float32)
-    numbers = np.array([float(str(v)) for v in values], dtype=np.float64)
-    with np.errstate(invalid="ignore", over="ignore"):
-        exact = (numbers.astype(np.float32).view(np.uint32) == unique) & np.isfinite(values) & (unique != 0x80000000)
-    if exact.all():
-        return cast(list, numbers[inverse].reshape(arr.shape).tolist())
-    encoded = np.empty(len(unique), dtype=object)
-    encoded[:] = numbers.tolist()
-    for i in np.flatnonzero(~exact):
-        encoded[i] = {FLOAT_TAG: f"{int(unique[i]):08x}"}
-    return encoded[inverse].reshape(arr.shape).tolist()
-
-
-def _decode_float(value: Any, path: str, kind: Float = _FLOAT) -> np.float32:
-    tag, digits, word = _tag(kind), 2 * kind.size, f"float{8 * kind.size}"
-    if isinstance(value, dict):
-        hex_bits = value.get(tag)
-        if set(value) != {tag} or not isinstance(hex_bits, str) or len(hex_bits) != digits:
-            raise _JsonError(f'expected a number or {{"{tag}": "{digits} hex digits"}}, got {_show(value)}', path)
-        try:
-            return kind.bits.type(int(hex_bits, 16)).view(kind.dtype)
-        except ValueError:
-            raise _JsonError(f"expected {digits} hex digits of {word} bits, got {hex_bits!r}", path) from None
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise _JsonError(f"expected a number, got {_show(value)}", path)
-    if not math.isfinite(value):
-        raise _JsonError(f'{value} is not a JSON number: write it as {{"{tag}": "<hex bits>"}}', path)
-    with np.errstate(over="ignore"):
-        result = kind.dtype.type(value)
-    if np.isinf(result):
-        raise _JsonError(f"{value} is outside the {word} range", path)
-    return result
-
-
 # --------------------------------------------------------------------------------------------
 # the walk: one rule per kind of value and per block that needs its own, in both directions
-
-
-def _show(value: Any) -> str:
-    kind = {dict: "an object", list: "an array", str: "a string", bool: "a boolean", type(None): "null"}
-    for cls, word in kind.items():
-        if isinstance(value, cls):
-            return f"{word} {json.dumps(value)[:40]}" if cls is str else word
-    return f"{type(value).__name__} {value!r}"[:60]
 
 
 class _ToJson(Walker):
@@ -181,17 +117,17 @@ def _to_record(con: kinds.Record, obj: Any, context: Container) -> dict:
 
 def _from_record(con: kinds.Record, value: Any, context: Container, path: str) -> Any:
     if not isinstance(value, dict):
-        raise _JsonError(f"expected an object ({con.cls.__name__}), got {_show(value)}", path)
+        raise JsonError(f"expected an object ({con.cls.__name__}), got {show(value)}", path)
     names = [name for name, _ in _fields(con.subcon)]
     unknown = [k for k in value if k not in names]
     if unknown:
-        raise _JsonError(f"unknown key {unknown[0]!r} in {con.cls.__name__}; its keys are {', '.join(names)} "
+        raise JsonError(f"unknown key {unknown[0]!r} in {con.cls.__name__}; its keys are {', '.join(names)} "
                          "(counts are derived, never given)", path)
     inner = record_context(context)
     fields = {}
     for name, sc in _fields(con.subcon):
         if name not in value:
-            raise _JsonError(f"missing key {name!r} in {con.cls.__name__} (use null where the field is absent)",
+            raise JsonError(f"missing key {name!r} in {con.cls.__name__} (use null where the field is absent)",
                              path)
         inner[name] = value[name]  # a condition on the field's own presence (OptIn) sees the raw value
         fields[name] = inner[name] = _from(sc, value[name], inner, f"{path}.{name}")
@@ -204,10 +140,10 @@ def _from_guard(con: kinds.Guard, value: Any, context: Container, path: str) -> 
         if present and con.nested:
             return _from(con.subcon, value, context, path)  # the inner guard decides
         if present:
-            raise _JsonError(f"a value is required here ({_where(context)}), got null", path)
+            raise JsonError(f"a value is required here ({_where(context)}), got null", path)
         return None
     if not present:
-        raise _JsonError(f"this field does not exist {con.absent} ({_where(context)}); it must be null", path)
+        raise JsonError(f"this field does not exist {con.absent} ({_where(context)}); it must be null", path)
     return _from(con.subcon, value, context, path)
 
 
@@ -218,157 +154,16 @@ def _where(context: Container) -> str:
 
 def _from_items(con: kinds.Items, value: Any, context: Container, path: str) -> list:
     if not isinstance(value, list):
-        raise _JsonError(f"expected an array, got {_show(value)}", path)
+        raise JsonError(f"expected an array, got {show(value)}", path)
     if len(value) > 0xFFFFFFFF:
-        raise _JsonError("too many items", path)
+        raise JsonError("too many items", path)
     return [_from(con.subcon, item, context, f"{path}[{i}]") for i, item in enumerate(value)]
-
-
-def _to_bulk(con: kinds.BulkArray, obj: Any, context: Container) -> list:
-    arr = con.spec.check(obj, None if con.count is None else getattr(obj, "shape", (-1,))[0], "")
-    if arr.dtype.kind == "f":
-        return _encode_floats(arr)
-    return arr.tolist()
-
-
-def _from_bulk(con: kinds.BulkArray, value: Any, context: Container, path: str) -> np.ndarray:
-    spec = con.spec
-    if con.count is None:
-        shape = spec.item_shape
-    else:
-        if not isinstance(value, list):
-            raise _JsonError(f"expected an array of {spec.name}, got {_show(value)}", path)
-        shape = (len(value), *spec.item_shape)
-    flat = _flatten(value, shape, spec.name, path)
-    if spec.dtype.kind == "f":
-        if all(type(x) is float or type(x) is int for x in flat):  # the common case, checked at once
-            numbers = np.array(flat, dtype=np.float64)
-            with np.errstate(over="ignore"):
-                out = numbers.astype(spec.dtype)
-            bad = np.flatnonzero(~np.isfinite(out))
-            if len(bad):
-                i = int(bad[0])
-                _decode_float(flat[i], _leaf_path(path, shape, i))  # raises with its path
-            return out.reshape(shape)
-        out = np.empty(len(flat), dtype=spec.dtype)
-        for i, item in enumerate(flat):
-            out[i] = _decode_float(item, _leaf_path(path, shape, i)) if type(item) is not float else item
-        return out.reshape(shape)
-    limit = int(np.iinfo(spec.dtype).max)
-    if not all(type(x) is int and 0 <= x <= limit for x in flat):
-        i = next(i for i, x in enumerate(flat) if not (type(x) is int and 0 <= x <= limit))
-        _check_int(flat[i], 0, limit, _leaf_path(path, shape, i))
-    return np.array(flat, dtype=spec.dtype).reshape(shape)
-
-
-def _flatten(value: Any, shape: tuple, name: str, path: str) -> list:
-    """The leaves of nested arrays of exactly ``shape``; an error names the first place that differs."""
-    level = [value]
-    for depth, size in enumerate(shape):
-        nxt: list = []
-        for i, item in enumerate(level):
-            if type(item) is not list or len(item) != size:
-                where = _leaf_path(path, shape[:depth], i)
-                if not isinstance(item, list):
-                    raise _JsonError(f"expected an array of {size} ({name} has shape {_dims(shape)}), "
-                                     f"got {_show(item)}", where)
-                raise _JsonError(f"expected {size} items ({name} has shape {_dims(shape)}), got {len(item)}", where)
-            nxt.extend(item)
-        level = nxt
-    return level
-
-
-def _leaf_path(path: str, shape: tuple, flat_index: int) -> str:
-    if not shape:
-        return path
-    return path + "".join(f"[{int(i)}]" for i in np.unravel_index(flat_index, shape))
-
-
-def _dims(shape: tuple) -> str:
-    return "(" + ", ".join(str(s) for s in shape) + ")"
-
-
-def _check_int(value: Any, low: int, high: int, path: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise _JsonError(f"expected an integer {low} to {high}, got {_show(value)}", path)
-    if not low <= value <= high:
-        raise _JsonError(f"{value} is out of range: expected an integer {low} to {high}", path)
-    return value
-
-
-def _int_range(con: Construct) -> tuple[int, int]:
-    kind = value_of(con)
-    return kind.low, kind.high
-
-
-def _from_integer(con: Construct, value: Any, context: Container, path: str) -> int:
-    return _check_int(value, *_int_range(con), path)
-
-
-def _from_enum(con: kinds.IntEnumField, value: Any, context: Container, path: str) -> Any:
-    number = _check_int(value, *_int_range(con.subcon), path)
-    return con._decode(number, context, path)
-
-
-def _same(con: Construct, obj: Any, context: Container) -> Any:
-    return obj
-
-
-_RANGES = {"latin-1": " (U+0000 to U+00FF)", "ascii": " (U+0000 to U+007F)"}
-
-
-def _from_text(con: Any, value: Any, context: Container, path: str) -> str:
-    """A leaf of text: a string its encoding stores, of at most the block's ``max_length`` bytes."""
-    if not isinstance(value, str):
-        raise _JsonError(f"expected a string, got {_show(value)}", path)
-    try:
-        size = len(value.encode(con.encoding))
-    except UnicodeEncodeError as exc:
-        raise _JsonError(f"character {value[exc.start]!r} cannot be stored: the text is {con.encoding}, "
-                         f"one byte per character{_RANGES.get(con.encoding, '')}", path) from None
-    longest = getattr(con, "max_length", None)
-    if longest is not None and size > longest:
-        raise _JsonError(f"a {len(value)}-character text is longer than {longest:,} bytes", path)
-    return value
-
-
-def _to_bytes(con: Construct, obj: Any, context: Container) -> str:
-    return bytes(obj).hex()
-
-
-def _from_raw(con: Construct, value: Any, context: Container, path: str) -> bytes:
-    """Raw bytes: a string of hex digits, two for each of the kind's ``length`` bytes (any
-    number of them where the bytes run to the end of the data)."""
-    kind = value_of(con)
-    return _from_greedy(con, value, context, path) if kind.greedy else _from_bytes(kind, value, context, path)
-
-
-def _from_bytes(kind: Raw, value: Any, context: Container, path: str) -> bytes:
-    length = evaluate(kind.length, context)
-    try:
-        data = bytes.fromhex(value) if isinstance(value, str) else None
-    except ValueError:
-        data = None
-    if data is None or len(data) != length:
-        raise _JsonError(f"expected a string of {2 * length} hex digits ({length} bytes), got {_show(value)}", path)
-    return data
-
-
-def _from_greedy(con: Construct, value: Any, context: Container, path: str) -> bytes:
-    try:
-        return bytes.fromhex(value) if isinstance(value, str) else _from_bytes_error(value, path)
-    except ValueError:
-        return _from_bytes_error(value, path)
-
-
-def _from_bytes_error(value: Any, path: str) -> bytes:
-    raise _JsonError(f"expected a string of hex digits (two per byte), got {_show(value)}", path)
 
 
 def _from_magic(con: kinds.Magic, value: Any, context: Container, path: str) -> str:
     allowed = [v.decode("latin-1") for v in con.values]
     if value not in allowed:
-        raise _JsonError(f"expected one of {', '.join(map(json.dumps, allowed))}, got {_show(value)}", path)
+        raise JsonError(f"expected one of {', '.join(map(json.dumps, allowed))}, got {show(value)}", path)
     return value
 
 
@@ -378,8 +173,8 @@ def _from_version(con: kinds.VersionField, value: Any, context: Container, path:
     except KeyError:
         ok = False
     if not ok:
-        raise _JsonError(f"expected a version name, one of {', '.join(map(json.dumps, versions.SUPPORTED))}, "
-                         f"got {_show(value)}", path)
+        raise JsonError(f"expected a version name, one of {', '.join(map(json.dumps, versions.SUPPORTED))}, "
+                         f"got {show(value)}", path)
     return value
 
 
@@ -388,7 +183,7 @@ def _switch_case(con: Switch, context: Container) -> Construct:
 
 
 def _from_unknown(con: kinds.Unknown, value: Any, context: Container, path: str) -> Any:
-    raise _JsonError(con.what, path)
+    raise JsonError(con.what, path)
 
 
 def _to_unknown(con: kinds.Unknown, obj: Any, context: Container) -> Any:
@@ -397,17 +192,17 @@ def _to_unknown(con: kinds.Unknown, obj: Any, context: Container) -> Any:
 
 def _from_name(con: kinds.FixedText, value: Any, context: Container, path: str) -> str:
     if not isinstance(value, str):
-        raise _JsonError(f"expected a string, got {_show(value)}", path)
+        raise JsonError(f"expected a string, got {show(value)}", path)
     try:
         con.check(value, path)
     except FieldError as exc:
-        raise _JsonError(str(exc).split("\n")[-1], path) from None
+        raise JsonError(str(exc).split("\n")[-1], path) from None
     return value
 
 
 def _from_directory(con: kinds.Directory, value: Any, context: Container, path: str) -> list:
     if not isinstance(value, list):
-        raise _JsonError(f"expected an array, got {_show(value)}", path)
+        raise JsonError(f"expected an array, got {show(value)}", path)
     return [_from(con.item, item, context, f"{path}[{i}]") for i, item in enumerate(value)]
 
 
@@ -416,13 +211,13 @@ _ToJson.rules.update({
     kinds.Guard: lambda con, obj, ctx: None if obj is None else _to(con.subcon, obj, ctx),
     kinds.ByVersion: lambda con, obj, ctx: _to(con.chosen(ctx), obj, ctx),
     kinds.Items: lambda con, obj, ctx: [_to(con.subcon, item, ctx) for item in obj],
-    kinds.BulkArray: _to_bulk,
+    kinds.BulkArray: to_bulk,
     kinds.IntEnumField: lambda con, obj, ctx: int(obj),
     kinds.Magic: lambda con, obj, ctx: obj,
     kinds.VersionField: lambda con, obj, ctx: obj,
     Switch: lambda con, obj, ctx: _to(_switch_case(con, ctx), obj, ctx),
     kinds.Unknown: _to_unknown,
-    kinds.Ciphered: _to_bytes,  # the plain bytes, in hex
+    kinds.Ciphered: to_bytes,  # the plain bytes, in hex
     kinds.Directory: lambda con, obj, ctx: [_to(con.item, item, ctx) for item in obj],
 })
 
@@ -431,30 +226,30 @@ _FromJson.rules.update({
     kinds.Guard: _from_guard,
     kinds.ByVersion: lambda con, value, ctx, path: _from(con.chosen(ctx), value, ctx, path),
     kinds.Items: _from_items,
-    kinds.BulkArray: _from_bulk,
-    kinds.IntEnumField: _from_enum,
+    kinds.BulkArray: from_bulk,
+    kinds.IntEnumField: from_enum,
     kinds.Magic: _from_magic,
     kinds.VersionField: _from_version,
     Switch: lambda con, value, ctx, path: _from(_switch_case(con, ctx), value, ctx, path),
     kinds.Unknown: _from_unknown,
     kinds.FixedText: _from_name,  # a file name: the block's own checks, not only its text's
-    kinds.Ciphered: _from_greedy,  # any number of bytes: the count is derived from them
+    kinds.Ciphered: from_greedy,  # any number of bytes: the count is derived from them
     kinds.Directory: _from_directory,
 })
 
 # one rule per kind of value a leaf holds (sodschema.format.valuekinds)
 _ToJson.values.update({
     Integer: lambda con, obj, ctx: int(obj),
-    Float: lambda con, obj, ctx: _encode_float(obj, value_of(con)),
-    Raw: _to_bytes,
-    Text: _same,  # a string is its own JSON
+    Float: lambda con, obj, ctx: encode_float(obj, value_of(con)),
+    Raw: to_bytes,
+    Text: same,  # a string is its own JSON
 })
 
 _FromJson.values.update({
-    Integer: _from_integer,
-    Float: lambda con, value, ctx, path: _decode_float(value, path, value_of(con)),
-    Raw: _from_raw,
-    Text: _from_text,
+    Integer: from_integer,
+    Float: lambda con, value, ctx, path: decode_float(value, path, value_of(con)),
+    Raw: from_raw,
+    Text: from_text,
 })
 
 
@@ -495,7 +290,7 @@ def from_json(obj: Any, *, schema: kinds.Record = SOD) -> Sod:
     """
     try:
         return _from(schema, obj, None, "$")
-    except _JsonError as exc:
+    except JsonError as exc:
         raise SodError(f"bad SOD JSON: {exc.reason}", path=exc.path) from None
 
 
@@ -510,7 +305,7 @@ def loads(text: str | bytes) -> Sod:
         obj = json.loads(text, parse_constant=_refuse_constant)
     except json.JSONDecodeError as exc:
         raise SodError(f"not valid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})") from None
-    except _JsonError as exc:
+    except JsonError as exc:
         raise SodError(f"not valid JSON: {exc.reason}") from None
     except (UnicodeDecodeError, RecursionError) as exc:
         raise SodError(f"not valid JSON: {exc}") from None
@@ -518,7 +313,7 @@ def loads(text: str | bytes) -> Sod:
 
 
 def _refuse_constant(name: str) -> Any:
-    raise _JsonError(f'{name} is not JSON; write such a float as {{"{FLOAT_TAG}": "<hex bits>"}}', "$")
+    raise JsonError(f'{name} is not JSON; write such a float as {{"{FLOAT_TAG}": "<hex bits>"}}', "$")
 
 
 def _write(value: Any, indent: str) -> str:
