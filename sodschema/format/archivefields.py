@@ -13,6 +13,7 @@ import numpy as np
 from construct import Construct, Subconstruct, evaluate, stream_read, stream_write
 
 from .blocks import FieldError, bytes_left
+from .valuekinds import Text
 from ..base import errors
 
 __all__ = ["FixedText", "Ciphered"]
@@ -39,7 +40,7 @@ class FixedText(Construct):
     leaf = True
     same_in_every_version = True
     fast = False
-    holds = "text"
+    holds = Text
 
     UNSAFE = frozenset("/\\:") | frozenset(chr(c) for c in range(32))
     """The characters a file name may not hold: separators, the drive colon, controls."""

@@ -192,7 +192,7 @@ BLOCKS: dict[type, Block] = {
         declared(kinds.Magic, "Magic", "one of several constant byte strings"),
         declared(kinds.VersionField, "VersionField", "the version FLOAT, decided by its bits"),
         declared(kinds.Unknown, "Unknown", "a case the format does not define: refused"),
-        declared(kinds.FixedText, "FixedText", "a NUL-terminated name in a fixed number of bytes", holds=Text),
+        declared(kinds.FixedText, "FixedText", "a NUL-terminated name in a fixed number of bytes"),
         declared(kinds.Ciphered, "Ciphered", "bytes stored ciphered: 32-bit words XORed with a key"),
         declared(kinds.At, "At", "a field stored at the offset an earlier field gives"),
         declared(kinds.Placed, "Placed", "an offset, written from where the layout places a field"),
