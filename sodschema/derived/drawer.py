@@ -146,16 +146,21 @@ def _guard(walk, con: kinds.Guard, ctx, hint, only, name):
 
 
 def _items(walk, con: kinds.Items, ctx, hint, only, name):
-    items = ListContainer()
-    if name:
-        ctx[name] = items  # visible while it grows: later items refer to earlier ones
     n = walk.length(hint)
     if walk.plausible and any(length_of(lookup(ctx, target)) == 0 for target in _indexed_by_items(con)):
         n = 0  # an item needs something to index (a polygon's corners: vertices), and there is none
+    return _list(walk, con.subcon, ctx, name, n)
+
+
+def _list(walk, item, ctx, name, n: int) -> ListContainer:
+    """``n`` items of ``item``, each seeing the list so far (``_items``) and its ``_index``."""
+    items = ListContainer()
+    if name:
+        ctx[name] = items  # visible while it grows: later items refer to earlier ones
     outer_items, outer_index = ctx.get("_items"), ctx.get("_index")
     for i in range(n):
         ctx._items, ctx._index = items, i
-        items.append(walk.draw(_item(walk, con.subcon, ctx, name)))
+        items.append(walk.draw(_item(walk, item, ctx, name)))
     ctx._items, ctx._index = outer_items, outer_index
     return items
 
@@ -251,16 +256,7 @@ def _raw_bytes(walk, con, ctx, hint, only, name):
 
 
 def _directory(walk, con: kinds.Directory, ctx, hint, only, name):
-    items = ListContainer()
-    if name:
-        ctx[name] = items
-    n = walk.length(hint)
-    outer_items, outer_index = ctx.get("_items"), ctx.get("_index")
-    for i in range(n):
-        ctx._items, ctx._index = items, i
-        items.append(walk.draw(_item(walk, con.item, ctx, name)))
-    ctx._items, ctx._index = outer_items, outer_index
-    return items
+    return _list(walk, con.item, ctx, name, walk.length(hint))
 
 
 def _nothing(walk, con, ctx, hint, only, name):
