@@ -19,8 +19,9 @@ from sodschema.format.model import AnimationChannel, ChannelType, Mesh, Node, No
 from sodschema.semantics.scene import channel_targets, game_view, matrix34, overlay_meshes
 
 BLENDER_FREE = ("sodschema.blender", "sodschema.blender.plan", "sodschema.blender.frame",
-                "sodschema.blender.fingerprint")
-"""The add-on's modules that need no Blender: its face, the plan, the frame change, the fingerprints."""
+                "sodschema.blender.fingerprint", "sodschema.blender.exportstate", "sodschema.blender.exportchecks")
+"""The add-on's modules that need no Blender: its face, the plan, the frame change, the fingerprints,
+the export's shared state and its refusals."""
 
 
 def test_the_blender_free_modules_import_where_blender_cannot():
