@@ -80,63 +80,24 @@ Tolerances and choices, measured on the 207 corpus files (6,967 node matrices):
 
 from __future__ import annotations
 
-import re
 from collections import defaultdict
-from dataclasses import dataclass
 from typing import Any, Iterable, Iterator
 
 import numpy as np
 
-from ..format.hints import Hint, Place, hinted_fields
 from ..format.model import ChannelType, Mesh, Sod
-from ..format.blocks import BulkArray, IntEnumField, Items, look_through
 from ..format.records import Record
 from .scene import drops_nothing, matrix34, texture_names, triangle_count
 from ..format.schema import SOD
 from ..format.meshtables import has_mesh_tables, table_mismatches
 from ..format.tree import node_tree
 from ..base.words import count as counted
+from .finding import CODES, SEVERITIES, Finding
+from .finding import finding as _finding
+from .hintchecks import check_hints
 
 __all__ = ["Finding", "validate", "check_hints", "counts", "CODES", "SEVERITIES", "ORTHONORMAL_TOLERANCE",
            "IMAGE_EXTENSIONS"]
-
-SEVERITIES = ("error", "warning", "info")
-"""The severities, most serious first."""
-
-CODES: dict[str, tuple[str, str]] = {
-    "H101": ("error", "missing parent"),
-    "H102": ("warning", "ambiguous parent"),
-    "H103": ("error", "parent cycle"),
-    "H104": ("warning", "several roots"),
-    "H105": ("warning", "child before parent"),
-    "H106": ("error", "no root"),
-    "H107": ("error", "mesh name names no mesh"),
-    "M201": ("error", "vertex index out of range"),
-    "M202": ("error", "texcoord index out of range"),
-    "M203": ("error", "end index out of range"),
-    "M204": ("warning", "empty mesh"),
-    "M205": ("warning", "texture name with path or extension"),
-    "M206": ("error", "non-finite mesh data"),
-    "M207": ("warning", "polygon of fewer than three corners"),
-    "M208": ("warning", "texture table does not follow the meshes"),
-    "M209": ("error", "texture list of no entry or more than two"),
-    "M210": ("warning", "degenerate face"),
-    "L301": ("warning", "lighting material not defined"),
-    "L302": ("warning", "lighting material defined twice"),
-    "L303": ("warning", "lighting materials do not follow the meshes"),
-    "T401": ("warning", "matrix not orthonormal"),
-    "T402": ("info", "mirrored matrix"),
-    "T403": ("error", "non-finite matrix"),
-    "T404": ("info", "16-FLOAT transform of unknown meaning"),
-    "E501": ("warning", "unknown node type"),
-    "E502": ("warning", "unknown lighting model"),
-    "E503": ("warning", "unknown cull type"),
-    "E504": ("warning", "unknown texture material"),
-    "E505": ("warning", "unknown animation reference type"),
-    "A601": ("warning", "animation channel names no node"),
-    "A602": ("warning", "animation reference names no node"),
-}
-"""Every code: its severity and a short title (the module docstring's table)."""
 
 ORTHONORMAL_TOLERANCE = 0.01
 """Largest allowed entry of ``R @ R.T - I`` for a matrix's 3x3 part ``R``."""
@@ -144,37 +105,9 @@ ORTHONORMAL_TOLERANCE = 0.01
 IMAGE_EXTENSIONS = (".tga", ".bmp", ".png", ".jpg", ".jpeg", ".dds", ".tif", ".tiff", ".gif", ".pcx")
 """Endings that make a texture name a file name: the engine adds ``.tga`` itself."""
 
-NOTES: dict[str, str] = {
-    "L301": "the game shares lighting materials by name: it may come from another file",
-    "M209": "readers of 1.93 read 1 or 2 entries; an untextured mesh has one, with a null name",
-}
-"""Words added to the findings of a code, where its severity needs a reason."""
-
 _SHOW = 8  # at most this many indices named in one message
 
-
-@dataclass(frozen=True)
-class Finding:
-    """One thing :func:`validate` found."""
-
-    severity: str
-    """``"error"``, ``"warning"`` or ``"info"``."""
-    code: str
-    """The stable code (``"H101"``): see :data:`CODES`."""
-    message: str
-    """What is wrong, in words, with the values involved."""
-    path: str
-    """The field path it concerns (``nodes[3].parent``); ``""`` for the whole file."""
-
-    def to_dict(self) -> dict:
-        """The finding as a JSON-ready dict."""
-        return {"severity": self.severity, "code": self.code, "message": self.message, "path": self.path}
-
-
-def _finding(code: str, message: str, path: str) -> Finding:
-    severity = CODES[code][0] if code in CODES else "warning"  # a code of another schema's hint
-    note = NOTES.get(code)
-    return Finding(severity, code, f"{message} ({note})" if note else message, path)
+_SOD: Record = SOD
 
 
 def validate(sod: Sod) -> list[Finding]:
@@ -399,136 +332,3 @@ def counts(findings: Iterable[Finding]) -> dict[str, int]:
         out[finding.severity] += 1
     return out
 
-
-# --------------------------------------------------------------------------------------------
-# the checks the schema's hints state
-
-
-_SOD: Record = SOD
-
-
-def check_hints(schema: Record, model: Any) -> list[Finding]:
-    """The findings of the hints of ``schema`` that carry a code, for ``model`` (a record of
-    it), in the order of the bytes: what plausible generation keeps to, checked.
-
-    - ``refers_to="list.field"``: the value names ``field`` of an item of the nearest
-      enclosing ``list`` (null passes where the hint says ``optional`` or ``root``);
-    - ``indexes``: every index below the length of the field it indexes (one code each);
-    - an enumeration: the stored value means a member in the file's version;
-    - ``values``: the value is one of them (null passes where the hint says ``optional``);
-    - ``items`` on a list of records: it holds that many (fewest, most).
-    """
-    version = model.__dict__.get("version")
-    found: list[Finding] = []
-    for place, name, value, hint in hinted_fields(schema, model):
-        if hint.code is None or value is None:
-            continue
-        codes = (hint.code,) if isinstance(hint.code, str) else tuple(hint.code)
-        con = _inner(place.con.field_of[name].con)
-        path = place.field_path(name)
-        if hint.refers_to:
-            found.extend(_reference(place, name, value, hint, codes[0], path))
-        elif hint.indexes and isinstance(con, BulkArray) and isinstance(value, np.ndarray):
-            found.extend(_indexes(place, name, value, hint, codes, path, con))
-        elif isinstance(con, IntEnumField):
-            found.extend(_member(place, name, value, con, codes[0], path, version))
-        elif hint.items is not None and isinstance(value, list) \
-                and isinstance(look_through(place.con.field_of[name].con).inner, Items):
-            fewest, most = hint.items
-            if not fewest <= len(value) <= most:
-                found.append(_finding(codes[0], f"{_label(place)} has {counted(len(value), _singular(name))}, "
-                                                f"not {fewest} to {most}", path))
-        elif hint.values:
-            if not (hint.optional and value == "") and value not in hint.values:
-                found.append(_finding(codes[0], f"{_label(place)} has {_words(name)} {value!r}, not one of: "
-                                                f"{', '.join(str(v) for v in hint.values)}", path))
-    return found
-
-
-def _inner(con: Any) -> Any:
-    while hasattr(con, "subcon") and not isinstance(con, (BulkArray, IntEnumField, Record)):
-        con = con.subcon
-    return con
-
-
-def _reference(place: Place, name: str, value: Any, hint: Hint, code: str, path: str) -> Iterator[Finding]:
-    if value == "" and (hint.optional or hint.root):
-        return  # null: the default, or the root
-    assert hint.refers_to is not None
-    list_name, field_name = hint.refers_to.split(".", 1)
-    items = place.lookup(list_name)
-    if items is not None and any(getattr(item, field_name, None) == value for item in items):
-        return
-    yield _finding(code, f"{_label(place)} names {_words(name)} {value!r}, which no {_item_words(place, list_name)} "
-                         "has", path)
-
-
-def _indexes(place: Place, name: str, value: np.ndarray, hint: Hint, codes: tuple[str, ...], path: str,
-             con: BulkArray) -> Iterator[Finding]:
-    if not value.size or value.ndim == 0:
-        return
-    for column, (target, code) in enumerate(zip(hint.indexes, codes)):
-        indexed = place.lookup(target)
-        count = 0 if indexed is None else len(indexed)
-        indices = value[..., column] if len(hint.indexes) > 1 else value
-        out = indices >= count
-        if not out.any():
-            continue
-        first = tuple(int(x) for x in np.argwhere(out)[0])
-        item = _singular(name)
-        within = "".join(f" {part} {k}" for part, k in zip(con.spec.parts, first[1:]))
-        bad = int(out.reshape(len(out), -1).any(axis=1).sum())
-        items = counted(bad, item, item + "es" if item.endswith("x") else None)
-        verb = "indexes" if bad == 1 else "index"
-        yield _finding(code, f"{items} of {_label(place)} {verb} beyond its {count} {_words(target)} "
-                             f"(first: {item} {first[0]}{within}, index {int(indices[first])})", f"{path}[{first[0]}]")
-
-
-def _member(place: Place, name: str, value: Any, con: IntEnumField, code: str, path: str,
-            version: Any) -> Iterator[Finding]:
-    shown = version if isinstance(version, str) else ""
-    if isinstance(value, (int, np.integer)) and not isinstance(value, bool) and con.meaning(value, shown) is not None:
-        return
-    known = ", ".join(f"{stored} {m.name.lower().replace('_', ' ')}"
-                      for stored, m in zip(con.stored_values(shown), con.enum_type))
-    number = int(value) if isinstance(value, (int, np.integer)) else repr(value)
-    yield _finding(code, f"{_label(place)} has {_words(name)} {number} (known: {known})", path)
-
-
-def _item_words(place: Place | None, list_name: str) -> str:
-    """The items of list field ``list_name`` in words: what their record is called."""
-    while place is not None:
-        if list_name in place.con.fields:
-            children = place.con.field_of[list_name].children
-            if children is not None:
-                return _class_words(children.cls)
-        place = place.outer
-    return _singular(list_name)
-
-
-def _class_words(cls: type) -> str:
-    return re.sub(r"(?<!^)(?=[A-Z])", " ", cls.__name__).lower()
-
-
-def _words(name: str) -> str:
-    return name.replace("_", " ")
-
-
-def _singular(name: str) -> str:
-    """``nodes`` -> ``node``, ``end_indices`` -> ``end index``, ``lighting_materials`` -> ..."""
-    words = _words(name)
-    if words.endswith("ices"):
-        return words[:-4] + "ex"
-    return words[:-1] if words.endswith("s") else words
-
-
-def _label(place: Place) -> str:
-    """A record in words: ``node 'hp01'``, ``animation channel 3``, ``mesh of node 'm_hull'``."""
-    words = _class_words(type(place.record))
-    name = place.record.__dict__.get("name") if "name" in place.con.fields else None
-    if isinstance(name, str) and name:
-        return f"{words} {name!r}"
-    own = words if place.index is None else f"{words} {place.index}"
-    if place.outer is None or place.outer.outer is None:  # held by the file itself
-        return own
-    return f"{own} of {_label(place.outer)}"
