@@ -59,6 +59,16 @@ def _python_blocks() -> list[tuple[str, int, str]]:
     return found
 
 
+_NO_TIMING = """
+from hypothesis import HealthCheck as _HealthCheck, settings as _settings
+_settings.register_profile("docs", deadline=None, derandomize=True, database=None,
+                           suppress_health_check=[_HealthCheck.too_slow, _HealthCheck.data_too_large])
+_settings.load_profile("docs")
+"""
+"""Put before a block that uses Hypothesis: the same examples every run and no timing checks
+(a loaded machine draws slowly; what the example shows does not depend on it), as the test
+session's own profile has."""
+
 _RUN_TESTS = """
 for _name, _value in list(globals().items()):
     if _name.startswith("test_") and callable(_value):
@@ -80,6 +90,8 @@ def test_python_example_runs_in_a_fresh_interpreter(name, number, code, tmp_path
     test session imported); what it saves goes to a temporary folder, and the ``@given``
     tests it defines pass."""
     program = code.replace("/tmp/", f"{tmp_path.as_posix()}/") + _RUN_TESTS
+    if "hypothesis" in code:
+        program = _NO_TIMING + program
     done = subprocess.run([sys.executable, "-c", program], cwd=TOP, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, f"{name} python block {number} failed:\n{done.stderr}"
     if "print(sod.version, len(sod.nodes))" in code:
