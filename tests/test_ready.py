@@ -29,7 +29,7 @@ from sodschema.cli import main
 from sodschema.format.model import NodeType
 from sodschema.game.tga import read_header
 from sodschema.ready import levels as levels_module
-from sodschema.ready.levels import level_targets, make_levels, shares
+from sodschema.ready.levels import level_targets, make_levels, parts_of, shares
 from sodschema.ready.pictures import distant_copies, game_size, tga_bytes
 from sodschema.ready.pipeline import GAMES, check_folder, make_ready
 from sodschema.ready.quality import closest_distances, surface_error, world_triangles
@@ -207,6 +207,69 @@ def test_a_stock_ship_with_levels_gets_new_ones_and_keeps_its_hardpoints(tmp_pat
     hardpoints = sorted(n.name for n in source.nodes if n.name.lower().startswith("hp"))
     assert sorted(n.name for n in sod.nodes if n.name.lower().startswith("hp")) == hardpoints
     assert sodschema.parse(sodschema.build(sod)).nodes[0].name == "root"
+
+
+def _moved_world(sod, index: int, key: int) -> np.ndarray:
+    """Node ``index``'s transform to the world at key ``key`` of the channels moving it (each
+    node of its chain at its matrix key, or at rest where it has none)."""
+    from sodschema.semantics.scene import channel_targets, matrix4
+
+    keys = {t: np.asarray(c.keys, np.float64) for c, t in zip(sod.animation_channels or [], channel_targets(sod))
+            if t is not None and int(c.channel_type) == 0 and len(c.keys)}
+    tree = {t.index: t for r in sod.tree() for _, t in r.walk()}
+    out, at = np.eye(4), tree[index]
+    while at is not None:
+        local = matrix4(keys[at.index][key]) if at.index in keys else matrix4(at.node.local_transform)
+        out, at = out @ local, at.parent
+    return out
+
+
+def _animated_file(name: str):
+    root = _corpus()
+    path = root / "armada1" / name
+    if not path.is_file():
+        pytest.fail(f"SOD_CORPUS={root} has no armada1/{name}")
+    return sodschema.load(path)
+
+
+def test_the_level_copies_of_an_animated_mesh_node_move_as_it_did():
+    source = _animated_file("Rmining.SOD")  # 12 mesh nodes with channels of their own, own levels
+    animated = {c.node for c in source.animation_channels}
+    meshes = {source.nodes[p.index].name for p in parts_of(source)} & animated
+    assert len(meshes) == 12
+    made = make_levels(source, budget=300, levels=2)
+    sod = made.sod
+    by_name = {n.name: i for i, n in enumerate(sod.nodes)}
+    carried = {c.node: c for c in sod.animation_channels}
+    for name in sorted(meshes):
+        for number in (0, 1):
+            copy = carried[f"{name}_lod{number}"]  # KeyError: the copy stands still
+            original = next(c for c in source.animation_channels if c.node == name)
+            assert len(copy.keys) == len(original.keys) and copy.period == original.period
+            for key in (0, len(copy.keys) // 2, len(copy.keys) - 1):
+                want = _moved_world(source, source.nodes.index(next(n for n in source.nodes if n.name == name)), key)
+                got = _moved_world(sod, by_name[f"{name}_lod{number}"], key)
+                assert np.allclose(got, want, atol=1e-4), (name, number, key)
+    assert not [n for n in made.notes if "cannot carry" in n]
+    rebuilt = sodschema.parse(sodschema.build(sod))
+    assert {c.node for c in rebuilt.animation_channels} <= {n.name for n in rebuilt.nodes}
+
+
+def test_a_mesh_node_whose_motion_cannot_be_carried_is_named_in_the_note():
+    source = _animated_file("Zmama.SOD")  # children animated with 36 keys below parents with 40
+    made = make_levels(source, budget=200, levels=2)
+    note = next(n for n in made.notes if "cannot carry" in n)
+    names = {c.node for c in made.sod.animation_channels}
+    lost = [p for p in parts_of(source) if f"{source.nodes[p.index].name}_lod0" not in names
+            and source.nodes[p.index].name in {c.node for c in source.animation_channels}]
+    assert lost and note.startswith(f"{len(lost)} mesh node") and source.nodes[lost[0].index].name in note
+
+
+def test_levels_made_in_place_keep_the_channels_of_their_nodes():
+    source = _animated_file("Ryard2.SOD")  # no levels of its own: one level is made in place
+    made = make_levels(source, budget=300, levels=1)
+    assert lod_levels(made.sod) == []
+    assert [c.node for c in made.sod.animation_channels] == [c.node for c in source.animation_channels]
 
 
 def test_a_model_within_its_budget_is_left_alone():
@@ -631,3 +694,86 @@ def test_a_ship_made_in_blender_becomes_a_checked_mod(tmp_path):
     _assert_textures(tmp_path / "mod" / "Textures" / "RGB", 256)
     found = check_folder(ready, textures=[_stock_textures(root)], odf=[archive], base=[root / "armada1"])
     assert _errors(found) == []
+
+
+class _HeldTimer:
+    """A stand-in for :class:`threading.Timer` whose time passes only when a test says so."""
+
+    made: list["_HeldTimer"] = []
+
+    def __init__(self, interval, function, args=()):
+        self.interval, self.function, self.args = interval, function, args
+        self.started = self.cancelled = False
+        _HeldTimer.made.append(self)
+
+    def start(self):
+        self.started = True
+
+    def cancel(self):
+        self.cancelled = True
+
+    def elapse(self):
+        """The interval has passed: the timer fires unless it was cancelled."""
+        if self.started and not self.cancelled:
+            self.function(*self.args)
+
+
+class _Stream(io.StringIO):
+    def __init__(self, terminal: bool):
+        super().__init__()
+        self.terminal = terminal
+
+    def isatty(self) -> bool:
+        return self.terminal
+
+
+def test_the_progress_line_is_said_on_a_terminal_for_a_stage_outliving_its_delay_only():
+    from sodschema.cli.commands.ready import PROGRESS_AFTER, _Progress
+
+    _HeldTimer.made.clear()
+    terminal = _Stream(terminal=True)
+    progress = _Progress(terminal, timer=_HeldTimer)
+    progress("levels")  # a long stage: its timer runs out before the next stage starts
+    long_stage = _HeldTimer.made[-1]
+    assert long_stage.interval == PROGRESS_AFTER == 1.0
+    long_stage.elapse()
+    progress("textures")  # a short stage: the next one starts before its timer runs out
+    short_stage = _HeldTimer.made[-1]
+    progress.stop()
+    short_stage.elapse()
+    assert terminal.getvalue() == "sod ready: levels ...\n"
+    assert short_stage.cancelled and long_stage is not short_stage
+
+    _HeldTimer.made.clear()
+    piped = _Stream(terminal=False)
+    progress = _Progress(piped, timer=_HeldTimer)
+    progress("levels")
+    progress.stop()
+    assert not _HeldTimer.made and piped.getvalue() == ""
+
+
+class _FiringTimer(_HeldTimer):
+    """A timer whose interval has always passed: every stage counts as long work."""
+
+    def start(self):
+        self.started = True
+        self.elapse()
+
+
+@pytest.mark.parametrize("terminal", [True, False], ids=["terminal", "pipe"])
+def test_the_command_says_each_long_stage_on_a_terminal_and_nothing_on_a_pipe(terminal, tmp_path, monkeypatch):
+    import functools
+
+    from sodschema.cli.commands import ready as command
+
+    stream = _Stream(terminal)
+    monkeypatch.setattr(command, "_Progress", functools.partial(command._Progress, timer=_FiringTimer))
+    monkeypatch.setattr(command.sys, "stderr", stream)
+    status = main(["ready", str(Path(sodschema.__file__).parent.parent / "examples" / "shuttle.sod"), "--game",
+                   "armada1", "-o", str(tmp_path / "mod"), "--triangles", "40", "--levels", "2"])
+    said = [line for line in stream.getvalue().splitlines() if line.endswith(" ...")]
+    assert status in (0, 1), stream.getvalue()
+    if terminal:
+        assert said[:2] == ["sod ready: read ...", "sod ready: levels ..."] and "sod ready: check ..." in said
+    else:
+        assert said == []

@@ -39,6 +39,7 @@ from ..format.model import Mesh, Node, NodeType, Sod, VertexLightingGroup
 from ..format.tree import TreeNode
 from ..semantics.nodenames import unique_names
 from ..semantics.scene import game_view, lod_levels, mesh_groups, node_mesh, triangle_count, world_matrices
+from .motion import copied_channels, motions
 
 __all__ = [
     "FLOOR",
@@ -566,16 +567,19 @@ def merge_meshes(meshes: list[Mesh]) -> Mesh:
 
 def parts_of(sod: Sod) -> list[Part]:
     """The mesh nodes of the game's normal view (the most detailed level, no overlays), with
-    their world transforms and areas, in file order; meshes drawn alike are one part."""
+    their world transforms and areas, in file order; meshes drawn alike and moved alike (by
+    the same animation channels) are one part."""
     world = world_matrices(sod)
+    tree = sod.tree()
+    shown = [i for i in game_view(sod) if sod.nodes[i].node_type == NodeType.MESH]
+    moved = dict(zip(shown, motions(sod, shown, tree[0].index if tree else 0)))
     alike: dict[tuple, list[int]] = {}
-    for i in game_view(sod):
-        node = sod.nodes[i]
-        mesh = node_mesh(sod, node)
-        if node.node_type != NodeType.MESH or mesh is None or mesh.vertex_lighting_groups is None:
+    for i in shown:
+        mesh = node_mesh(sod, sod.nodes[i])
+        if mesh is None or mesh.vertex_lighting_groups is None:
             continue
-        if triangle_count(mesh):
-            alike.setdefault(_drawn_alike(mesh, world[i]), []).append(i)
+        if triangle_count(mesh):  # meshes that move apart are not one part
+            alike.setdefault((*_drawn_alike(mesh, world[i]), moved[i]), []).append(i)
     out = []
     for indices in alike.values():
         first = indices[0]
@@ -795,5 +799,8 @@ def _arranged(sod: Sod, parts: list[Part], made: list[Level], notes: list[str]) 
     out.nodes = nodes
     names_left = {n.name for n in nodes}
     if sod.animation_channels is not None:
-        out.animation_channels = [c for c in sod.animation_channels if c.node in names_left]
+        levels_of = sorted(made, key=lambda lv: lv.number)
+        per_part = [[copy_names[k * len(parts) + j] for k in range(len(levels_of))] for j in range(len(parts))]
+        out.animation_channels = [c for c in sod.animation_channels if c.node in names_left] + copied_channels(
+            sod, [p.index for p in parts], per_part, root.index, notes)
     return out

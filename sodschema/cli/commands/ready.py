@@ -22,6 +22,7 @@ import argparse
 import sys
 import threading
 from pathlib import Path
+from typing import Callable, TextIO
 
 from ..exits import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from ...base.errors import SodError
@@ -62,19 +63,31 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-v", "--verbose", action="store_true", help="print every note")
 
 
-class _Progress:
-    """Says on stderr, on a terminal, a stage still running after a second."""
+PROGRESS_AFTER = 1.0
+"""Seconds a stage runs before the progress line says it."""
 
-    def __init__(self) -> None:
+
+class _Progress:
+    """Says on ``stream`` (stderr), when it is a terminal, a stage still running after
+    ``after`` seconds. ``timer`` makes the timer that says it (:class:`threading.Timer`'s
+    signature): tests give one they fire themselves."""
+
+    def __init__(self, stream: TextIO | None = None, *, after: float = PROGRESS_AFTER,
+                 timer: Callable[..., threading.Timer] = threading.Timer) -> None:
+        self.stream = sys.stderr if stream is None else stream
+        self.after, self.make_timer = after, timer
         self.timer: threading.Timer | None = None
-        self.on = sys.stderr.isatty()
+        self.on = bool(getattr(self.stream, "isatty", lambda: False)())
 
     def __call__(self, stage: str) -> None:
         self.stop()
         if self.on:
-            self.timer = threading.Timer(1.0, lambda: print(f"sod ready: {stage} ...", file=sys.stderr, flush=True))
+            self.timer = self.make_timer(self.after, self.say, args=(stage,))
             self.timer.daemon = True
             self.timer.start()
+
+    def say(self, stage: str) -> None:
+        print(f"sod ready: {stage} ...", file=self.stream, flush=True)
 
     def stop(self) -> None:
         if self.timer is not None:
