@@ -11,6 +11,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import re
 import shutil
 import struct
 import subprocess
@@ -145,7 +146,10 @@ def test_the_command_writes_the_folder_and_prints_the_levels_and_the_check(tmp_p
     out, err = capsys.readouterr()
     assert status == 0, out + err
     assert (tmp_path / "mod" / "SOD" / "duckship.sod").is_file()
-    assert "lod2: 999 triangles" in out or "lod2: 1,000 triangles" in out or "lod2: 1000 triangles" in out
+    said = re.search(r"lod2: ([\d,]+) triangles", out)
+    made = sodschema.load(tmp_path / "mod" / "SOD" / "duckship.sod")
+    assert said and int(said.group(1).replace(",", "")) == _level_triangles(made, 2), out
+    assert 900 <= _level_triangles(made, 2) <= 1000
     assert "sod ready: 0 errors" in err
 
 
@@ -306,6 +310,24 @@ def test_budget_shares_follow_area_with_a_floor():
 
 # --------------------------------------------------------------------------------------------
 # a generated 184,000-triangle ship
+
+
+def test_parts_share_a_level_by_error_above_their_floors(monkeypatch):
+    root = _corpus()
+    sod = sodschema.gltf.load_gltf(root / "gltf" / "Duck.glb", version="1.8").sod
+    parts = parts_of(sod)  # the body and the eyes: two textures
+    assert len(parts) == 2
+    locked = [np.zeros(len(np.asarray(p.mesh.vertices).reshape(-1, 3)), bool) for p in parts]
+    by_error = levels_module.error_shares(parts, locked, 1000)
+    by_area = shares([p.area for p in parts], [p.triangles for p in parts], 1000)
+    assert 990 <= sum(by_error) <= 1000 and min(by_error) >= levels_module.FLOOR
+    assert by_error[1] > by_area[1]  # the eyes are small and curved: more than their area gives
+    assert levels_module.error_shares(parts, locked, 20, floor=12) == [12, 12]  # the floors exceed it
+    monkeypatch.setattr(levels_module, "FIT_ROUNDS", 0)
+    even = make_levels(sod, budget=1000, levels=1).levels[0]
+    monkeypatch.setattr(levels_module, "BY_ERROR", False)
+    area_first = make_levels(sod, budget=1000, levels=1).levels[0]
+    assert even.error < area_first.error  # the worst part's error, lowered by sharing it
 
 
 def ship_glb(rows: int = 230, columns: int = 400) -> bytes:

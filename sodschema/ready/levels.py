@@ -214,8 +214,10 @@ def _simplifier():
 
 
 def _simplify_group(positions: np.ndarray, uv: np.ndarray, triangles: np.ndarray, target: int,
-                    lock: np.ndarray) -> tuple[np.ndarray, float]:
-    """One group's triangles simplified towards ``target``; the simplifier's relative error."""
+                    lock: np.ndarray, limit: float = 1.0, options: int = 0) -> tuple[np.ndarray, float]:
+    """One group's triangles simplified towards ``target``, stopping where the next collapse
+    would exceed the error ``limit`` (relative to the mesh's extent; in its units with
+    :data:`ERROR_ABSOLUTE` in ``options``); the simplifier's error."""
     import ctypes
 
     if target >= len(triangles):
@@ -232,7 +234,7 @@ def _simplify_group(positions: np.ndarray, uv: np.ndarray, triangles: np.ndarray
         destination.ctypes.data_as(ctypes.POINTER(ctypes.c_uint)), indices.ctypes.data_as(ctypes.POINTER(ctypes.c_uint)),
         len(indices), positions.ctypes.data_as(floats), len(positions), 12, uv.ctypes.data_as(floats), 8,
         weights.ctypes.data_as(floats), 2, lock.ctypes.data_as(ctypes.POINTER(ctypes.c_ubyte)),
-        3 * max(1, int(target)), 1.0, 0, ctypes.byref(error))
+        3 * max(1, int(target)), float(limit), int(options), ctypes.byref(error))
     return destination[:n].reshape(-1, 3).copy(), float(error.value)
 
 
@@ -367,9 +369,13 @@ its neighbours move too)."""
 FIT_MATCH = 8
 """Every how many rounds the nearest triangle of each point is found again (between, the
 point stays paired with the same triangle, its nearest point on it followed)."""
-FIT_SAMPLES = 8
-"""Points sampled on the source surface per triangle of the result (at least 4,000, at most
-20,000), which the kept vertices are fitted to."""
+FIT_SAMPLES = 16
+"""Points sampled on the source surface per triangle of the result (at least
+:data:`FIT_FEWEST`, at most :data:`FIT_MOST`), which the kept vertices are fitted to: the
+denser the source is sampled, the closer the fit (CesiumMan's 1,000-triangle level: mean
+distance 1.27 times Decimate's with 8 a triangle, 1.05 with 16, 1.00 with 32)."""
+FIT_FEWEST = 8000
+FIT_MOST = 40_000
 
 
 def _barycentric(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -406,7 +412,7 @@ def _fitted(placed: np.ndarray, vertices: np.ndarray, source: np.ndarray, result
     pairs, uses = np.unique(edges, axis=0, return_counts=True)
     still = frozen.copy()
     still[pairs[uses == 1].reshape(-1)] = True
-    count_ = int(np.clip(FIT_SAMPLES * len(result), 4000, 20_000))
+    count_ = int(np.clip(FIT_SAMPLES * len(result), FIT_FEWEST, FIT_MOST))
     normals = _normals(vertices, source)
     areas = np.linalg.norm(normals, axis=1)
     rng = np.random.default_rng(1)
@@ -435,19 +441,19 @@ def _fitted(placed: np.ndarray, vertices: np.ndarray, source: np.ndarray, result
         alike = np.einsum("ij,ij->i", face_n, sn) > 0.5
         bary = _barycentric(on, *(out[result[tri, k]] for k in range(3)))
         pull = cloud - on
-        for k in range(3):
-            w = bary[alike, k]
-            np.add.at(num, result[tri[alike], k], w[:, None] * pull[alike])
-            np.add.at(den, result[tri[alike], k], w * w)
-        # the result's points are pulled onto the plane of the nearest source point
         corners = out[result]
         points = np.einsum("sk,tkj->tsj", weights, corners).reshape(-1, 3)
         owner = np.repeat(np.arange(len(result)), len(weights))
         if round_ % FIT_MATCH == 0:
             near = nearest_vertices(points, cloud)
+        offset = np.einsum("ij,ij->i", cloud[near] - points, sn[near])[:, None] * sn[near]
+        for k in range(3):
+            w = bary[alike, k]
+            np.add.at(num, result[tri[alike], k], w[:, None] * pull[alike])
+            np.add.at(den, result[tri[alike], k], w * w)
+        # the result's points are pulled onto the plane of the nearest source point
         face_n = np.repeat(before / np.maximum(np.linalg.norm(before, axis=1, keepdims=True), 1e-300), len(weights), axis=0)
         alike = np.einsum("ij,ij->i", face_n, sn[near]) > 0.5
-        offset = np.einsum("ij,ij->i", cloud[near] - points, sn[near])[:, None] * sn[near]
         w_all = np.tile(weights, (len(result), 1))
         for k in range(3):
             w = w_all[alike, k]
@@ -630,6 +636,54 @@ def shares(areas: list[float], triangles: list[int], budget: int, floor: int = F
     return [int(x) for x in give]
 
 
+ERROR_ABSOLUTE = 4
+"""meshoptimizer's ``meshopt_SimplifyErrorAbsolute``: the error limit in the mesh's units."""
+BY_ERROR = True
+"""Whether the parts of a level share its triangles by error (:func:`error_shares`) rather
+than by area (:func:`shares`)."""
+
+
+def error_shares(parts: list[Part], locked: list[np.ndarray], budget: int, floor: int = FLOOR) -> list[int] | None:
+    """Each part's share of ``budget`` triangles by error: one error limit in world units for
+    every part, the least at which the parts simplified until they reach it (each to no fewer
+    than its floor: ``floor`` triangles, or all it has) hold ``budget`` triangles together, found
+    by bisection on meshoptimizer's error limit. The worst point of a level is the worst of its
+    parts, so the same error for each lowers it; a part that is simple for its size gives
+    triangles to one that is not. Where the floors alone exceed the budget, the floors are what
+    is given; a share never exceeds what a part has. None where no limit brings the parts
+    within the budget (their seams stop the simplifier above it)."""
+    inputs = []
+    for part, lock in zip(parts, locked):
+        positions, uv, pairs, _, groups = unified_vertices(part.mesh)
+        triangles = np.concatenate(groups) if groups else np.zeros((0, 3), np.uint32)
+        scale = float(np.abs(np.linalg.det(part.world[:3, :3])) ** (1 / 3)) or 1.0
+        inputs.append((positions, uv, triangles, lock[pairs[:, 0]].astype(np.uint8), scale))
+    low_ = [min(floor, len(t)) for _, _, t, _, _ in inputs]
+    if sum(low_) >= budget or sum(len(t) for _, _, t, _, _ in inputs) <= budget:
+        return low_ if sum(low_) >= budget else [len(t) for _, _, t, _, _ in inputs]
+
+    def sizes(limit: float) -> list[int]:
+        return [len(t) if limit <= 0 else
+                len(_simplify_group(p, uv, t, want, lock, limit / scale, ERROR_ABSOLUTE)[0])
+                for (p, uv, t, lock, scale), want in zip(inputs, low_)]
+
+    extent = max(float(np.ptp(p @ part.world[:3, :3], axis=0).max()) for (p, *_), part in zip(inputs, parts))
+    hi = max(extent, 1e-12)
+    lo = hi * 1e-9
+    while sum(sizes(hi)) > budget:
+        if hi > 1e3 * max(extent, 1e-12):  # seams stop the simplifier above the budget
+            return None
+        hi *= 4
+    for _ in range(ERROR_STEPS):  # on the logarithm of the limit
+        mid = float(np.sqrt(lo * hi))
+        lo, hi = (mid, hi) if sum(sizes(mid)) > budget else (lo, mid)
+    return [max(a, min(b, budget)) for a, b in zip(low_, sizes(hi))]
+
+
+ERROR_STEPS = 14
+"""Bisection steps of :func:`error_shares`: the limit found within a factor of about 1.001."""
+
+
 def level_targets(budget: int, levels: int) -> list[int]:
     """The triangles of each level, most detailed first: ``budget``, then about half each.
 
@@ -684,6 +738,8 @@ def make_levels(sod: Sod, *, budget: int, levels: int, floor: int = FLOOR) -> Le
     sources = [p.mesh for p in parts]
     for k, target in enumerate(level_targets(budget, levels)):
         given = shares([p.area for p in parts], [triangle_count(m) for m in sources], target, floor)
+        if BY_ERROR and len(parts) > 1:
+            given = error_shares(parts, locked, target, floor) or given
         meshes, worst = [], 0.0
         for part, mesh, want, lock in zip(parts, sources, given, locked):
             simplified, error, sloppy = simplify_mesh(mesh, want, locked=lock)
