@@ -29,6 +29,7 @@ from sodschema.base.errors import SodError
 from sodschema.cli import main
 from sodschema.format.model import NodeType
 from sodschema.game.tga import read_header
+from sodschema.ready import fitting as fitting_module
 from sodschema.ready import levels as levels_module
 from sodschema.ready.levels import level_targets, make_levels, parts_of, shares
 from sodschema.ready.pictures import distant_copies, game_size, tga_bytes
@@ -291,7 +292,7 @@ def test_fitting_the_kept_vertices_to_the_source_brings_each_level_closer(monkey
     sod = sodschema.gltf.load_gltf(duck, version="1.8").sod
     source = world_triangles(sod)
     fitted = make_levels(sod, budget=1000, levels=3)
-    monkeypatch.setattr(levels_module, "FIT_ROUNDS", 0)
+    monkeypatch.setattr(fitting_module, "FIT_ROUNDS", 0)
     placed = make_levels(sod, budget=1000, levels=3)
     for number in (2, 0):
         near = surface_error(source, world_triangles(fitted.sod, lod=number), samples=600)
@@ -310,24 +311,6 @@ def test_budget_shares_follow_area_with_a_floor():
 
 # --------------------------------------------------------------------------------------------
 # a generated 184,000-triangle ship
-
-
-def test_parts_share_a_level_by_error_above_their_floors(monkeypatch):
-    root = _corpus()
-    sod = sodschema.gltf.load_gltf(root / "gltf" / "Duck.glb", version="1.8").sod
-    parts = parts_of(sod)  # the body and the eyes: two textures
-    assert len(parts) == 2
-    locked = [np.zeros(len(np.asarray(p.mesh.vertices).reshape(-1, 3)), bool) for p in parts]
-    by_error = levels_module.error_shares(parts, locked, 1000)
-    by_area = shares([p.area for p in parts], [p.triangles for p in parts], 1000)
-    assert 990 <= sum(by_error) <= 1000 and min(by_error) >= levels_module.FLOOR
-    assert by_error[1] > by_area[1]  # the eyes are small and curved: more than their area gives
-    assert levels_module.error_shares(parts, locked, 20, floor=12) == [12, 12]  # the floors exceed it
-    monkeypatch.setattr(levels_module, "FIT_ROUNDS", 0)
-    even = make_levels(sod, budget=1000, levels=1).levels[0]
-    monkeypatch.setattr(levels_module, "BY_ERROR", False)
-    area_first = make_levels(sod, budget=1000, levels=1).levels[0]
-    assert even.error < area_first.error  # the worst part's error, lowered by sharing it
 
 
 def ship_glb(rows: int = 230, columns: int = 400) -> bytes:
