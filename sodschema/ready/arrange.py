@@ -6,23 +6,28 @@ channels carried to the level copies (``ready/motion.py``)."""
 from __future__ import annotations
 
 import copy
-from typing import TYPE_CHECKING
+from typing import Protocol, Sequence
 
 import numpy as np
 
 from ..base.errors import SodError
 from ..base.words import count
-from ..format.model import Node, NodeType, Sod
+from ..format.model import Mesh, Node, NodeType, Sod
 from ..format.tree import TreeNode
 from ..semantics.nodenames import unique_names
 from ..semantics.scene import lod_levels, world_matrices
 from .budgets import Part
 from .motion import copied_channels
 
-if TYPE_CHECKING:
-    from .levels import Level
-
 __all__: list[str] = []
+
+
+class Level(Protocol):
+    """What this module takes of a level made (``ready.levels.Level``): its number and its
+    meshes, one per part."""
+
+    number: int
+    meshes: list[Mesh]
 
 
 def _lod_subtrees(sod: Sod) -> set[int]:
@@ -66,7 +71,7 @@ def _in_place(sod: Sod, parts: list[Part], level: Level) -> Sod:
     return out
 
 
-def arranged(sod: Sod, parts: list[Part], made: list[Level], notes: list[str]) -> Sod:
+def arranged(sod: Sod, parts: list[Part], made: Sequence[Level], notes: list[str]) -> Sod:
     """The model with the parts' nodes replaced by the levels below ``geometry`` (one level
     where the model has none of its own: in place)."""
     if len(made) == 1 and not lod_levels(sod):
