@@ -286,15 +286,15 @@ class _ParseGen(Walker):
         out = w.fresh("v")
         spec = con.spec
         dt = w.const(spec.dtype, "DT")
-        # a copy of its own, aligned: views of one copy of the data parse faster, but numpy
-        # works on unaligned arrays slower after (the glTF export of the corpus, 4%)
+        # a view of ``b``, the parse's one writable copy of the data: each array its own
+        # region of it, so writing one changes no other
         if con.count is None:
-            w.line(f"{out} = ndarray({spec.item_shape!r}, {dt}, d, {self.at()}).copy()")
+            w.line(f"{out} = ndarray({spec.item_shape!r}, {dt}, b, {self.at()})")
             self.k += spec.item_size
         else:
             count = source(expr_python(con.count, scope))
             shape = "(" + ", ".join([count, *map(str, spec.item_shape)]) + ",)"
-            w.line(f"{out} = ndarray({shape}, {dt}, d, {self.at()}).copy()")
+            w.line(f"{out} = ndarray({shape}, {dt}, b, {self.at()})")
             w.line(f"p += {self.k} + {count} * {spec.item_size}" if self.k else f"p += {count} * {spec.item_size}")
             self.k = 0
         return out
@@ -370,7 +370,7 @@ class _ParseGen(Walker):
         w = self.w
         out = w.fresh("v")
         at = self.at()
-        w.line(f"{out} = d[{at}:{at} + {length}].decode('latin-1')")  # a character per byte
+        w.line(f"{out} = t[{at}:{at} + {length}]")  # t: the data as latin-1, a character per byte
         w.line(f"p += {self.k} + {length}" if self.k else f"p += {length}")
         self.k = 0
         return out
@@ -792,6 +792,8 @@ class FastCodec:
         w = _Writer()
         scope = Scope(_root=self._root, _parsing=True, _params=dict(params or {}))
         w.line("p = 0")
+        w.line("b = bytearray(d)")  # the arrays' memory: one copy of the data, writable
+        w.line("t = d.decode('latin-1')")  # the texts: slices of the data read once as latin-1
         gen = _ParseGen(w)
         result = gen.value(self._schema, scope)
         gen.flush()
