@@ -547,13 +547,16 @@ class _BuildGen(Walker):
     def identifier(self, con: Identifier, obj: str, scope: Scope) -> None:
         w = self.w
         char = _length_char(con)
-        b = self.encode(obj)
         if self.sizing:
-            w.line(f"if len({b}) > {con.max_length}: raise Declined")
-            self.sizes += [con.length_field.sizeof(), f"len({b})"]
-        else:  # struct refuses a length the field cannot hold
-            w.line(f"a({w.packer('<' + char)}.pack(len({b})))")
-            w.line(f"a({b})")
+            # latin-1 is a byte per character: the text's length is its size, once it is known
+            # to encode (an ASCII text does; another is encoded, which fails where build fails)
+            w.line(f"if type({obj}) is not str or len({obj}) > {con.max_length}"
+                   f" or not {obj}.isascii() and not {obj}.encode('latin-1'): raise Declined")
+            self.sizes += [con.length_field.sizeof(), f"len({obj})"]
+            return
+        b = self.encode(obj)  # struct refuses a length the field cannot hold
+        w.line(f"a({w.packer('<' + char)}.pack(len({b})))")
+        w.line(f"a({b})")
 
     def bulk(self, con: BulkArray, obj: str, scope: Scope) -> None:
         w = self.w
@@ -726,14 +729,10 @@ class _BuildGen(Walker):
             i += 1
 
     def encode(self, obj: str) -> str:
-        """Check and encode an IDENTIFIER's text; returns the local holding its bytes (sizeof:
-        an ASCII text itself, of the same length, with no bytes made)."""
+        """Check and encode an IDENTIFIER's text (build); returns the local holding its bytes."""
         b = self.w.fresh("b")
         self.w.line(f"if type({obj}) is not str: raise Declined")
-        if self.sizing:
-            self.w.line(f"{b} = {obj} if {obj}.isascii() else {obj}.encode('latin-1')")
-        else:
-            self.w.line(f"{b} = {obj}.encode('latin-1')")
+        self.w.line(f"{b} = {obj}.encode('latin-1')")
         return b
 
 
