@@ -4,8 +4,8 @@ Usage (from the repository root)::
 
     SOD_CORPUS=../shared/corpus python3 bench/fastpath_against.py --against e4b3897 [--rounds 7]
 
-The revision's ``sodschema/codec/fastpath.py`` (from ``git show``) is loaded beside this
-checkout's, over this checkout's schema, so only the generator differs. Both must give the
+The revision's ``sodschema/codec/fastpath.py`` and the ``fast*.py`` modules beside it (from
+``git show``) are loaded beside this checkout's, over this checkout's schema, so only the generator differs. Both must give the
 same objects and bytes on every parseable corpus file (checked first). Then ``--rounds``
 interleaved rounds (after a warm-up), each timing one pass over the corpus of: the revision's
 and this checkout's generated parse, build and sizeof, and the floor of ``bench/bench.py``
@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -38,19 +39,31 @@ from sodschema.format.schema import SOD  # noqa: E402
 
 
 def _generator(rev: str):
-    """The module ``sodschema/codec/fastpath.py`` of git revision ``rev``, loaded beside ours."""
-    text = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:sodschema/codec/fastpath.py"],
-                          capture_output=True, check=True).stdout
-    with tempfile.NamedTemporaryFile("wb", suffix=".py", delete=False) as f:
-        f.write(text)
+    """The fast path of git revision ``rev`` (its ``sodschema/codec/fastpath.py`` and the
+    ``fast*.py`` modules beside it, which later revisions split it into), loaded beside ours
+    as the package ``sodschema._codec_against``, so its relative imports find its own modules
+    and this checkout's schema."""
+    names = subprocess.run(["git", "-C", str(ROOT), "ls-tree", "--name-only", rev, "sodschema/codec/"],
+                           capture_output=True, check=True, text=True).stdout.split()
+    folder = Path(tempfile.mkdtemp(prefix="fastpath-against-"))
     try:
-        spec = importlib.util.spec_from_file_location("sodschema.codec._fastpath_against", f.name)
+        (folder / "__init__.py").write_text("")
+        for name in names:
+            if Path(name).name.startswith("fast") and name.endswith(".py"):
+                text = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:{name}"],
+                                      capture_output=True, check=True).stdout
+                (folder / Path(name).name).write_bytes(text)
+        package = "sodschema._codec_against"
+        for key in [k for k in sys.modules if k == package or k.startswith(package + ".")]:
+            del sys.modules[key]
+        spec = importlib.util.spec_from_file_location(package, folder / "__init__.py",
+                                                      submodule_search_locations=[str(folder)])
         assert spec is not None and spec.loader is not None
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
+        sys.modules[package] = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(sys.modules[package])
+        return importlib.import_module(package + ".fastpath")
     finally:
-        os.unlink(f.name)
-    return module
+        shutil.rmtree(folder)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,263 @@
+"""The fast path's parse generator: the source of ``parse(d) -> (record, end)`` for one version,
+written from the version's resolved schema (see :mod:`sodschema.codec.fastpath`)."""
+
+from __future__ import annotations
+
+import struct
+from typing import Any, Callable
+
+from construct import Bytes, FormatField, GreedyBytes, Switch
+
+from ..format.blocks import BulkArray, Count, Float32, Guard, Identifier, IntEnumField, Items, Magic, Unknown, VersionField
+from ..format.records import Record
+from ..format.walk import Block, Code, SchemaError, Scope, Walker, expr_python, source
+from .fastcode import _Writer, _atom, _fields, _length_char, _run_from, _switch
+
+
+class _ParseGen(Walker):
+    """Source of ``parse(d) -> (record, end)`` for one version. ``d`` is bytes; ``p`` the position.
+
+    Reads of known size in a row advance ``p`` once: each reads at ``p + k``, ``k`` the sizes
+    before it (:meth:`at`), and :meth:`flush` adds them up before anything of a size known only
+    at run time, a branch or a loop, and at the end of each branch and loop body.
+    """
+
+    name = "fast parse"
+    resolved = True
+
+    def __init__(self, w: _Writer) -> None:
+        self.w = w
+        self.k = 0
+
+    def at(self) -> str:
+        """Where the next read starts: ``p`` and the known sizes read since ``p`` last moved."""
+        return f"p + {self.k}" if self.k else "p"
+
+    def flush(self) -> None:
+        """Move ``p`` over the reads of known size since it last moved."""
+        if self.k:
+            self.w.line(f"p += {self.k}")
+            self.k = 0
+
+    @classmethod
+    def kind_rule(cls, block: Block) -> Callable[..., Any] | None:
+        # a block the fast path does not compile (``fast = False``): the generated code
+        # declines it, as it does an undefined case, and the interpreted schema reads it
+        return None if block.fast else cls.unknown
+
+    def value(self, con, scope: Scope) -> str:
+        """Emit code reading one value of ``con`` at ``p``; returns the local that holds it."""
+        return self.visit(con, scope)
+
+    def nested(self, header: str, con, scope: Scope, put: str) -> None:
+        """The line ``header`` (an ``if`` or a ``for``), then, under it, the code that parses
+        ``con`` and the line ``put`` with that value in place of ``{}``."""
+        self.flush()
+        self.w.line(header)
+        self.w.depth += 1
+        got = self.value(con, scope)
+        self.flush()
+        self.w.line(put.format(got))
+        self.w.depth -= 1
+
+    def guard(self, con: Guard, scope: Scope) -> str:
+        w = self.w
+        present = expr_python(con.condition, scope)
+        if present is True:
+            return self.value(con.subcon, scope)
+        out = w.fresh("g")
+        if present is False:
+            w.line(f"{out} = None")
+            return out
+        self.nested(f"if {present.src}:", con.subcon, scope, f"{out} = {{}}")
+        w.line("else:")
+        w.line(f"    {out} = None")
+        return out
+
+    def atom(self, con, scope: Scope) -> str:
+        atom = _atom(con, scope, floats=True)
+        if atom is None:
+            raise SchemaError(f"a {type(con).__name__} of no fixed size")
+        return self.run([atom], scope)[0]
+
+    def identifier(self, con: Identifier, scope: Scope) -> str:
+        w = self.w
+        char = _length_char(con)
+        n = w.fresh("n")
+        w.line(f"{n} = {w.packer('<' + char)}.unpack_from(d, {self.at()})[0]")
+        self.k += con.length_field.sizeof()
+        return self.text(n)
+
+    def bulk(self, con: BulkArray, scope: Scope) -> str:
+        w = self.w
+        out = w.fresh("v")
+        spec = con.spec
+        dt = w.const(spec.dtype, "DT")
+        # a view of ``b``, the parse's one writable copy of the data: each array its own
+        # region of it, so writing one changes no other
+        if con.count is None:
+            w.line(f"{out} = ndarray({spec.item_shape!r}, {dt}, b, {self.at()})")
+            self.k += spec.item_size
+        else:
+            count = source(expr_python(con.count, scope))
+            shape = "(" + ", ".join([count, *map(str, spec.item_shape)]) + ",)"
+            w.line(f"{out} = ndarray({shape}, {dt}, b, {self.at()})")
+            w.line(f"p += {self.k} + {count} * {spec.item_size}" if self.k else f"p += {count} * {spec.item_size}")
+            self.k = 0
+        return out
+
+    def greedy(self, con, scope: Scope) -> str:
+        out = self.w.fresh("v")
+        self.flush()
+        self.w.line("if p > len(d): raise Declined")  # a text cut short before: see text()
+        self.w.line(f"{out} = d[p:]")
+        self.w.line("p = len(d)")
+        return out
+
+    def items(self, con: Items, scope: Scope) -> str:
+        w = self.w
+        out = w.fresh("v")
+        count = source(expr_python(con.count, scope))
+        add = w.fresh("a")
+        self.flush()
+        w.line(f"{out} = ListContainer()")
+        w.line(f"{add} = {out}.append")
+        self.nested(f"for _ in range({count}):", con.subcon, scope, f"{add}({{}})")
+        return out
+
+    def switch(self, con: Switch, scope: Scope) -> str:
+        out = self.w.fresh("v")
+
+        def case(sub):
+            got = self.value(sub, scope)
+            self.flush()
+            self.w.line(f"{out} = {got}")
+
+        self.flush()
+        _switch(self.w, con, scope, case)
+        return out
+
+    def unknown(self, con: Unknown, scope: Scope) -> str:
+        out = self.w.fresh("v")
+        self.w.line("raise Declined")
+        self.w.line(f"{out} = None")
+        return out
+
+    def magic(self, con: Magic, scope: Scope) -> str:
+        w = self.w
+        out = w.fresh("v")
+        if len({len(v) for v in con.values}) != 1:
+            raise SchemaError("magics of different lengths")
+        values = w.const(con.values, "MAGICS")
+        at = self.k
+        w.line(f"{out} = d[p + {at}:p + {at + con.length}]" if at else f"{out} = d[p:p + {con.length}]")
+        w.line(f"if {out} not in {values}: raise Declined")
+        self.k += con.length
+        w.line(f"{out} = {out}.decode('latin-1')")
+        return out
+
+    def version(self, con: VersionField, scope: Scope) -> str:
+        w = self.w
+        out = w.fresh("v")
+        name = scope["_root"]["version"]
+        bits = con._encode(name, None, "")
+        w.line(f"if {w.packer('<I')}.unpack_from(d, {self.at()})[0] != {bits}: raise Declined")
+        self.k += 4
+        w.line(f"{out} = {name!r}")
+        return out
+
+    def text(self, length: str) -> str:
+        """Emit code reading ``length`` bytes at ``p`` as an IDENTIFIER's text (latin-1).
+
+        A text the data ends inside comes out short, unchecked: ``p`` then passes the end of
+        the data, from where every later read fails and ``p`` only grows (the greedy rest
+        checks it), so the parse declines at the latest where its end is compared with the
+        data's length.
+        """
+        w = self.w
+        out = w.fresh("v")
+        at = self.at()
+        w.line(f"{out} = t[{at}:{at} + {length}]")  # t: the data as latin-1, a character per byte
+        w.line(f"p += {self.k} + {length}" if self.k else f"p += {length}")
+        self.k = 0
+        return out
+
+    def run(self, atoms, scope) -> list[str]:
+        """One ``struct`` call for consecutive integer fields; enum values mapped after."""
+        w = self.w
+        fmt = "<" + "".join(a[0] for a in atoms)
+        names = []
+        for char, con in atoms:
+            names.append(w.fresh("i") if char else "None")
+        real = [n for n in names if n != "None"]
+        start = self.k
+        if real:
+            w.line(f"{', '.join(real)}, = {w.packer(fmt)}.unpack_from(d, {self.at()})")
+            self.k += struct.calcsize(fmt)
+        for k, ((char, con), name) in enumerate(zip(atoms, names)):
+            if isinstance(con, IntEnumField):
+                w.line(f"{name} = {w.const(con.members, 'ENUM')}.get({name}, {name})")
+            elif char == "f":
+                # the double struct gives is the float32 exactly, except a NaN, whose payload
+                # the widening may change: that one is read again from its own bytes
+                at = start + struct.calcsize("<" + "".join(a[0] for a in atoms[:k]))
+                v = w.fresh("v")
+                w.line(f"{v} = float32({name}) if {name} == {name} else ndarray((), F32, d, p + {at})[()]")
+                names[k] = v
+        return names
+
+    def record(self, con: Record, parent: Scope) -> str:
+        w = self.w
+        scope = Scope(_=parent, _root=parent["_root"], _parsing=parent["_parsing"], _params=parent["_params"])
+        fields = _fields(con.subcon)
+        values: dict[str, str] = {}
+        i = 0
+        while i < len(fields):
+            run, ident = _run_from(fields, i, scope)
+            # an IDENTIFIER after the run: the run reads its length too, then its text follows
+            text = ident is not None
+            if ident is not None:
+                run.append((_length_char(ident), None))
+            if run:
+                got = self.run(run, scope)
+                if text:
+                    got[-1] = self.text(got[-1])
+                for (name, _), var in zip(fields[i:i + len(run)], got):
+                    if name:
+                        values[name] = var
+                        scope[name] = Code(var) if var != "None" else None
+                i += len(run)
+                continue
+            name, sub = fields[i]
+            var = self.value(sub, scope)
+            if name:
+                values[name] = var
+                scope[name] = Code(var)
+            i += 1
+        # the record made without its constructor, nor its class's __setattr__: its dict
+        # filled in field order, as the constructor fills it (the class's shared keys)
+        out, fill = w.fresh("r"), w.fresh("rd")
+        w.line(f"{out} = new({w.const(con.cls, 'CLS')})")
+        w.line(f"{fill} = {out}.__dict__")
+        for name in con.fields:
+            w.line(f"{fill}[{name!r}] = {values[name]}")
+        return out
+
+
+_ParseGen.rules.update({
+    Record: lambda g, con, scope: g.record(con, scope),
+    Guard: _ParseGen.guard,
+    FormatField: _ParseGen.atom,
+    IntEnumField: _ParseGen.atom,
+    Count: _ParseGen.atom,
+    Bytes: _ParseGen.atom,
+    Float32: _ParseGen.atom,
+    Identifier: _ParseGen.identifier,
+    BulkArray: _ParseGen.bulk,
+    type(GreedyBytes): _ParseGen.greedy,
+    Items: _ParseGen.items,
+    Switch: _ParseGen.switch,
+    Unknown: _ParseGen.unknown,
+    Magic: _ParseGen.magic,
+    VersionField: _ParseGen.version,
+})
