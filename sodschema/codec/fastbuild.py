@@ -13,10 +13,10 @@ from construct import Bytes, FormatField, GreedyBytes, Switch
 from ..format.blocks import BulkArray, Count, Float32, Guard, Identifier, IntEnumField, Items, Magic, Unknown, VersionField
 from ..format.records import Record
 from ..format.walk import Block, Code, SchemaError, Scope, Walker, expr_python, source
-from .fastcode import _LISTS, _Writer, _atom, _fields, _length_char, _run_from, _static_guard, _switch, _unrenamed
+from .fastcode import LISTS, Writer, field_atom, fields_of, length_char, run_from, static_guard, switch_chain, unrenamed
 
 
-class _BuildGen(Walker):
+class BuildGen(Walker):
     """Source of ``build(obj) -> bytes`` (``sizing=False``) or ``size(obj) -> int``.
 
     Build appends the pieces of the output to the list ``o`` (through ``a``, its append),
@@ -29,7 +29,7 @@ class _BuildGen(Walker):
     name = "fast build and sizeof"
     resolved = True
 
-    def __init__(self, w: _Writer, sizing: bool) -> None:
+    def __init__(self, w: Writer, sizing: bool) -> None:
         self.w = w
         self.sizing = sizing
         self.lengths: dict[str, str] = {}
@@ -95,14 +95,14 @@ class _BuildGen(Walker):
         return None
 
     def atom(self, con, obj: str, scope: Scope) -> None:
-        atom = _atom(con, scope)
+        atom = field_atom(con, scope)
         if atom is None:
             raise SchemaError(f"a {type(con).__name__} of no fixed size")
         self.run([(atom, obj)])
 
     def identifier(self, con: Identifier, obj: str, scope: Scope) -> None:
         w = self.w
-        char = _length_char(con)
+        char = length_char(con)
         if self.sizing:
             # latin-1 is a byte per character: the text's length is its size, once it is known
             # to encode (an ASCII text does; another is encoded, which fails where build fails)
@@ -140,7 +140,7 @@ class _BuildGen(Walker):
 
     def items(self, con: Items, obj: str, scope: Scope) -> None:
         w = self.w
-        w.line(f"if type({obj}) not in {w.const(_LISTS, 'LISTS')}: raise Declined")
+        w.line(f"if type({obj}) not in {w.const(LISTS, 'LISTS')}: raise Declined")
         count = source(expr_python(con.count, scope))
         if self.lengths.get(count) != obj:  # a count derived from this very list needs no check
             w.line(f"if len({obj}) != {count}: raise Declined")
@@ -155,7 +155,7 @@ class _BuildGen(Walker):
             self.body(lambda: self.value(sub, obj, scope))
             self.w.line("pass")
 
-        _switch(self.w, con, scope, case)
+        switch_chain(self.w, con, scope, case)
 
     def unknown(self, con: Unknown, obj: str, scope: Scope) -> None:
         self.w.line("raise Declined")
@@ -236,7 +236,7 @@ class _BuildGen(Walker):
         scope = Scope(_=parent, _root=parent["_root"], _parsing=parent["_parsing"], _params=parent["_params"])
         cls = w.const(con.cls, "CLS")
         w.line(f"if type({obj}) is not {cls}: raise Declined")
-        fields = _fields(con.subcon)
+        fields = fields_of(con.subcon)
         local: dict[str | None, str] = {}
         for name, sub in fields:
             if name and name in con.fields:
@@ -247,12 +247,12 @@ class _BuildGen(Walker):
         for name, var in local.items() if len(local) == 1 else ():
             w.line(f"{var} = {obj}.__dict__[{name!r}]")
         for name, sub in fields:  # derived counts: the length of what they count
-            inner = _unrenamed(sub.subcon) if isinstance(sub, Guard) else sub
+            inner = unrenamed(sub.subcon) if isinstance(sub, Guard) else sub
             if isinstance(inner, Count):
-                if _static_guard(sub, scope) is False:
+                if static_guard(sub, scope) is False:
                     local[name] = "None"
                     continue
-                if isinstance(_static_guard(sub, scope), Code):
+                if isinstance(static_guard(sub, scope), Code):
                     raise SchemaError("a count under a record-dependent condition")
                 local[name] = w.fresh("c")
                 w.line(f"{local[name]} = len({local[inner.of]})")
@@ -263,17 +263,17 @@ class _BuildGen(Walker):
             scope[name] = Code(local[name]) if local[name] != "None" else None
         i = 0
         while i < len(fields):
-            atoms, ident = _run_from(fields, i, scope)
+            atoms, ident = run_from(fields, i, scope)
             run: list[Any] = [(atom, local.get(name, "None")) for atom, (name, _) in zip(atoms, fields[i:])]
             conds = [f"{value} is not None" for (atom, value), (name, sub) in zip(run, fields[i:])
-                     if atom == ("", None) and not _unrenamed(sub).derived]
+                     if atom == ("", None) and not unrenamed(sub).derived]
             text, before = None, []  # build: an IDENTIFIER after the run; its length ends the run
             if not self.sizing and ident is not None:
                 name = local[fields[i + len(run)][0]]
                 text = w.fresh("b")
                 conds.append(f"type({name}) is not str")
                 before.append(f"{text} = {name}.encode('latin-1')")
-                run.append(((_length_char(ident), None), f"len({text})"))
+                run.append(((length_char(ident), None), f"len({text})"))
             if run:
                 self.run(run, conds, before)
                 if text is not None:
@@ -292,20 +292,20 @@ class _BuildGen(Walker):
         return b
 
 
-_BuildGen.rules.update({
+BuildGen.rules.update({
     Record: lambda g, con, obj, scope: g.record(con, obj, scope),
-    Guard: _BuildGen.guard,
-    FormatField: _BuildGen.atom,
-    IntEnumField: _BuildGen.atom,
-    Count: _BuildGen.atom,
-    Bytes: _BuildGen.atom,
-    Float32: _BuildGen.float32,
-    Identifier: _BuildGen.identifier,
-    BulkArray: _BuildGen.bulk,
-    type(GreedyBytes): _BuildGen.greedy,
-    Items: _BuildGen.items,
-    Switch: _BuildGen.switch,
-    Unknown: _BuildGen.unknown,
-    Magic: _BuildGen.magic,
-    VersionField: _BuildGen.version,
+    Guard: BuildGen.guard,
+    FormatField: BuildGen.atom,
+    IntEnumField: BuildGen.atom,
+    Count: BuildGen.atom,
+    Bytes: BuildGen.atom,
+    Float32: BuildGen.float32,
+    Identifier: BuildGen.identifier,
+    BulkArray: BuildGen.bulk,
+    type(GreedyBytes): BuildGen.greedy,
+    Items: BuildGen.items,
+    Switch: BuildGen.switch,
+    Unknown: BuildGen.unknown,
+    Magic: BuildGen.magic,
+    VersionField: BuildGen.version,
 })

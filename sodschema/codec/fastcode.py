@@ -22,7 +22,7 @@ class Declined(Exception):
 # the code writer
 
 
-class _Writer:
+class Writer:
     def __init__(self) -> None:
         self.lines: list[str] = []
         self.depth = 1
@@ -51,36 +51,36 @@ class _Writer:
 
 
 _STRUCTS: dict[str, struct.Struct] = {}
-_LISTS = frozenset({list, ListContainer})
+LISTS = frozenset({list, ListContainer})
 """The list types the generated build takes (what parse gives, and plain lists)."""
 
 
-def _fields(struct_con) -> list[tuple[str | None, Construct]]:
+def fields_of(struct_con) -> list[tuple[str | None, Construct]]:
     """(name, construct without its Renamed wrappers) for each field of a Struct."""
     return [(sc.name, look_through(sc).unnamed) for sc in struct_con.subcons]
 
 
-def _unrenamed(con):
+def unrenamed(con):
     return look_through(con).unnamed
 
 
-def _atom(con, scope: Scope, floats: bool = False):
+def field_atom(con, scope: Scope, floats: bool = False):
     """A field ``struct`` can pack in a run: ``(format char, con)``, ``("", None)`` if absent here.
 
     ``None`` when the field is not a fixed-size integer field (in this version), nor, with
     ``floats``, a FLOAT (build packs those in runs too; parse keeps their float32 objects).
     """
-    con = _unrenamed(con)
+    con = unrenamed(con)
     if isinstance(con, Guard):
         present = expr_python(con.condition, scope)
         if isinstance(present, Code):
             return None
         if not present:
             return ("", None)
-        return _atom(con.subcon, scope, floats)
+        return field_atom(con.subcon, scope, floats)
     if floats and type(con) is Float32:
         return ("f", con)
-    inner = _unrenamed(con.subcon) if isinstance(con, (Count, IntEnumField)) else con
+    inner = unrenamed(con.subcon) if isinstance(con, (Count, IntEnumField)) else con
     if type(inner) is FormatField and inner.fmtstr[0] == "<" and len(inner.fmtstr) == 2 and inner.fmtstr[1] in "BHILQbhilq":
         return (inner.fmtstr[1], con)
     if type(inner) is Bytes and type(inner.length) is int:
@@ -88,29 +88,29 @@ def _atom(con, scope: Scope, floats: bool = False):
     return None
 
 
-def _identifier(con, scope: Scope):
+def field_identifier(con, scope: Scope):
     """The IDENTIFIER construct of a field that is one (and present here), else ``None``."""
-    con = _unrenamed(con)
+    con = unrenamed(con)
     if isinstance(con, Guard):
-        return _identifier(con.subcon, scope) if expr_python(con.condition, scope) is True else None
+        return field_identifier(con.subcon, scope) if expr_python(con.condition, scope) is True else None
     return con if type(con) is Identifier else None
 
 
-def _run_from(fields: list[tuple[str | None, Construct]], i: int, scope: Scope) -> tuple[list[Any], Identifier | None]:
+def run_from(fields: list[tuple[str | None, Construct]], i: int, scope: Scope) -> tuple[list[Any], Identifier | None]:
     """The run of fields ``struct`` packs in one call from ``fields[i]`` on (their
-    :func:`_atom` values, floats included), and the IDENTIFIER that follows the run, if one does:
+    :func:`field_atom` values, floats included), and the IDENTIFIER that follows the run, if one does:
     what parse and build both group before they write a line (the generated code is theirs)."""
     run: list[Any] = []
     while i + len(run) < len(fields):
-        atom = _atom(fields[i + len(run)][1], scope, floats=True)
+        atom = field_atom(fields[i + len(run)][1], scope, floats=True)
         if atom is None:
             break
         run.append(atom)
     end = i + len(run)
-    return run, _identifier(fields[end][1], scope) if end < len(fields) else None
+    return run, field_identifier(fields[end][1], scope) if end < len(fields) else None
 
 
-def _length_char(con: Identifier) -> str:
+def length_char(con: Identifier) -> str:
     """The ``struct`` character of an IDENTIFIER's length field. The generated code reads the
     text as latin-1 (one character per byte); another encoding has no rule here."""
     length = con.length_field
@@ -120,15 +120,15 @@ def _length_char(con: Identifier) -> str:
     return length.fmtstr[1]
 
 
-def _static_guard(con, scope):
+def static_guard(con, scope):
     """For a Guard: True/False when decided here, or a Code; for any other field: True."""
-    con = _unrenamed(con)
+    con = unrenamed(con)
     if isinstance(con, Guard):
         return expr_python(con.condition, scope)
     return True
 
 
-def _switch(w: "_Writer", con: Switch, scope: "Scope", case: Callable[[Construct], Any]) -> None:
+def switch_chain(w: "Writer", con: Switch, scope: "Scope", case: Callable[[Construct], Any]) -> None:
     """An if/elif chain over a Switch's int cases; ``case(sub)`` writes one branch's body. A
     default that is ``Unknown`` declines, any other default is one more branch."""
     key = expr_python(con.keyfunc, scope)
@@ -145,7 +145,7 @@ def _switch(w: "_Writer", con: Switch, scope: "Scope", case: Callable[[Construct
         w.depth -= 1
     w.line("else:")
     w.depth += 1
-    default = _unrenamed(con.default)
+    default = unrenamed(con.default)
     if isinstance(default, Unknown):
         w.line("raise Declined")
     else:

@@ -11,10 +11,10 @@ from construct import Bytes, FormatField, GreedyBytes, Switch
 from ..format.blocks import BulkArray, Count, Float32, Guard, Identifier, IntEnumField, Items, Magic, Unknown, VersionField
 from ..format.records import Record
 from ..format.walk import Block, Code, SchemaError, Scope, Walker, expr_python, source
-from .fastcode import _Writer, _atom, _fields, _length_char, _run_from, _switch
+from .fastcode import Writer, field_atom, fields_of, length_char, run_from, switch_chain
 
 
-class _ParseGen(Walker):
+class ParseGen(Walker):
     """Source of ``parse(d) -> (record, end)`` for one version. ``d`` is bytes; ``p`` the position.
 
     Reads of known size in a row advance ``p`` once: each reads at ``p + k``, ``k`` the sizes
@@ -25,7 +25,7 @@ class _ParseGen(Walker):
     name = "fast parse"
     resolved = True
 
-    def __init__(self, w: _Writer) -> None:
+    def __init__(self, w: Writer) -> None:
         self.w = w
         self.k = 0
 
@@ -75,14 +75,14 @@ class _ParseGen(Walker):
         return out
 
     def atom(self, con, scope: Scope) -> str:
-        atom = _atom(con, scope, floats=True)
+        atom = field_atom(con, scope, floats=True)
         if atom is None:
             raise SchemaError(f"a {type(con).__name__} of no fixed size")
         return self.run([atom], scope)[0]
 
     def identifier(self, con: Identifier, scope: Scope) -> str:
         w = self.w
-        char = _length_char(con)
+        char = length_char(con)
         n = w.fresh("n")
         w.line(f"{n} = {w.packer('<' + char)}.unpack_from(d, {self.at()})[0]")
         self.k += con.length_field.sizeof()
@@ -134,7 +134,7 @@ class _ParseGen(Walker):
             self.w.line(f"{out} = {got}")
 
         self.flush()
-        _switch(self.w, con, scope, case)
+        switch_chain(self.w, con, scope, case)
         return out
 
     def unknown(self, con: Unknown, scope: Scope) -> str:
@@ -209,15 +209,15 @@ class _ParseGen(Walker):
     def record(self, con: Record, parent: Scope) -> str:
         w = self.w
         scope = Scope(_=parent, _root=parent["_root"], _parsing=parent["_parsing"], _params=parent["_params"])
-        fields = _fields(con.subcon)
+        fields = fields_of(con.subcon)
         values: dict[str, str] = {}
         i = 0
         while i < len(fields):
-            run, ident = _run_from(fields, i, scope)
+            run, ident = run_from(fields, i, scope)
             # an IDENTIFIER after the run: the run reads its length too, then its text follows
             text = ident is not None
             if ident is not None:
-                run.append((_length_char(ident), None))
+                run.append((length_char(ident), None))
             if run:
                 got = self.run(run, scope)
                 if text:
@@ -244,20 +244,20 @@ class _ParseGen(Walker):
         return out
 
 
-_ParseGen.rules.update({
+ParseGen.rules.update({
     Record: lambda g, con, scope: g.record(con, scope),
-    Guard: _ParseGen.guard,
-    FormatField: _ParseGen.atom,
-    IntEnumField: _ParseGen.atom,
-    Count: _ParseGen.atom,
-    Bytes: _ParseGen.atom,
-    Float32: _ParseGen.atom,
-    Identifier: _ParseGen.identifier,
-    BulkArray: _ParseGen.bulk,
-    type(GreedyBytes): _ParseGen.greedy,
-    Items: _ParseGen.items,
-    Switch: _ParseGen.switch,
-    Unknown: _ParseGen.unknown,
-    Magic: _ParseGen.magic,
-    VersionField: _ParseGen.version,
+    Guard: ParseGen.guard,
+    FormatField: ParseGen.atom,
+    IntEnumField: ParseGen.atom,
+    Count: ParseGen.atom,
+    Bytes: ParseGen.atom,
+    Float32: ParseGen.atom,
+    Identifier: ParseGen.identifier,
+    BulkArray: ParseGen.bulk,
+    type(GreedyBytes): ParseGen.greedy,
+    Items: ParseGen.items,
+    Switch: ParseGen.switch,
+    Unknown: ParseGen.unknown,
+    Magic: ParseGen.magic,
+    VersionField: ParseGen.version,
 })

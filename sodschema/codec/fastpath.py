@@ -48,9 +48,9 @@ from construct import ListContainer
 from ..format.records import Record, version_in
 from ..format.versions import supported
 from ..format.walk import Scope, resolve
-from .fastbuild import _BuildGen
-from .fastcode import Declined, _Writer
-from .fastparse import _ParseGen
+from .fastbuild import BuildGen
+from .fastcode import Declined, Writer
+from .fastparse import ParseGen
 
 __all__ = ["ENABLED", "Declined", "FastCodec", "compiled", "parse", "build", "sizeof"]
 
@@ -88,12 +88,12 @@ class FastCodec:
         self.source: dict[str, str] = {}
         self._schema = resolve(schema, version)
         self._root = {"version": version}
-        w = _Writer()
+        w = Writer()
         scope = Scope(_root=self._root, _parsing=True, _params=dict(params or {}))
         w.line("p = 0")
         w.line("b = bytearray(d)")  # the arrays' memory: one copy of the data, writable
         w.line("t = d.decode('latin-1')")  # the texts: slices of the data read once as latin-1
-        gen = _ParseGen(w)
+        gen = ParseGen(w)
         result = gen.value(self._schema, scope)
         gen.flush()
         w.line(f"return {result}, p")
@@ -108,18 +108,18 @@ class FastCodec:
         return self._writer(sizing=True)
 
     def _writer(self, sizing: bool):
-        w = _Writer()
+        w = Writer()
         scope = Scope(_root=self._root, _parsing=False, _params={})
         w.line("n = 0" if sizing else "o = []")
         if not sizing:
             w.line("a = o.append")
-        gen = _BuildGen(w, sizing)
+        gen = BuildGen(w, sizing)
         gen.value(self._schema, "obj", scope)
         gen.flush()
         w.line("return n" if sizing else "return join(o)")
         return self._define("size" if sizing else "build", "obj", w)
 
-    def _define(self, name: str, arg: str, w: _Writer):
+    def _define(self, name: str, arg: str, w: Writer):
         source = f"def {name}({arg}):\n" + "\n".join(w.lines) + "\n"
         self.source[name] = source
         namespace = dict(_GLOBALS, **w.consts)
