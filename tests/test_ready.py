@@ -302,6 +302,21 @@ def test_fitting_the_kept_vertices_to_the_source_brings_each_level_closer(monkey
         assert got.triangles == [m for m in placed.levels if m.number == number][0].triangles  # only vertices moved
 
 
+def test_closest_distances_are_those_of_every_triangle_measured():
+    from sodschema.ready.quality import closest_on_triangles
+
+    rng = np.random.default_rng(4)
+    # triangles of very different sizes (long slivers among small ones), points near and far
+    corners = rng.random((300, 1, 3)) * 10 + rng.normal(0, 1, (300, 3, 3)) * rng.choice([0.05, 0.5, 4.0], (300, 1, 1))
+    positions, triangles = corners.reshape(-1, 3), np.arange(900).reshape(300, 3)
+    points = np.concatenate([rng.random((400, 3)) * 10, rng.random((100, 3)) * 40 - 15])
+    got = closest_distances(points, positions, triangles)
+    p = np.repeat(points, len(triangles), axis=0)
+    t = np.tile(triangles, (len(points), 1))
+    every = np.linalg.norm(p - closest_on_triangles(p, *(positions[t[:, k]] for k in range(3))), axis=1)
+    assert np.allclose(got, every.reshape(len(points), -1).min(axis=1), rtol=0, atol=1e-12)
+
+
 def test_budget_shares_follow_area_with_a_floor():
     assert shares([1.0, 1.0, 8.0], [100, 100, 100], 120) == [12, 12, 96]
     assert shares([1.0, 0.0], [10, 500], 100) == [10, 90]

@@ -4,7 +4,8 @@ surfaces, both ways.
 :func:`surface_error` samples points evenly by area on each surface (a fixed seed, so a run
 is reproducible) and measures each point's distance to the nearest point of the other
 surface (exactly, point to triangle, with a uniform grid of the triangles to search near
-the point first). The mean of both directions and the largest distance of either (the
+the point first, and only the triangles whose bounding sphere about the centroid may hold the
+nearest point measured exactly). The mean of both directions and the largest distance of either (the
 Hausdorff distance, as far as the samples see it) are the figures ``bench/ready.py`` reports.
 """
 
@@ -185,11 +186,20 @@ def _nearest(points: np.ndarray, positions: np.ndarray, triangles: np.ndarray) -
                     bins.setdefault((x, y, z), []).append(t)
     grid = {key: np.array(value) for key, value in bins.items()}
     a, b, c = (np.ascontiguousarray(corners[:, k]) for k in range(3))
+    centre = (a + b + c) / 3
+    radius = np.sqrt(np.max([np.einsum("ij,ij->i", x - centre, x - centre) for x in (a, b, c)], axis=0))
 
     def nearest(some: np.ndarray, candidates: np.ndarray) -> np.ndarray:
-        p = np.repeat(points[some], len(candidates), axis=0)
-        tri = np.tile(candidates, len(some))
-        return _point_triangle(p, a[tri], b[tri], c[tri]).reshape(len(some), len(candidates))
+        # a triangle lies within its sphere about its centroid: one whose sphere is further
+        # from the point than another's far side cannot be the nearest, and is not measured
+        apart = np.linalg.norm(points[some][:, None, :] - centre[candidates][None, :, :], axis=2)
+        low = apart - radius[candidates][None, :]
+        bound = (apart + radius[candidates][None, :]).min(axis=1, keepdims=True)
+        row, col = np.nonzero(low <= bound)
+        out = np.full((len(some), len(candidates)), np.inf)
+        tri = candidates[col]
+        out[row, col] = _point_triangle(points[some][row], a[tri], b[tri], c[tri])
+        return out
 
     return _ring_search(points, lo, size, shape, grid, lambda found: np.unique(np.concatenate(found)), nearest)
 
