@@ -1,7 +1,9 @@
-"""The kept vertices of a simplified mesh moved back onto the surface they stand for: each
-to the quadric optimum of the source faces it replaces (:func:`quadric_placed`), then all fitted to
-the source surface by least squares, both ways (:func:`fitted_to_source`). :func:`~sodschema.ready.
-simplify.simplify_mesh` runs both after meshoptimizer's collapses."""
+"""The kept vertices of a simplified mesh moved back onto the surface they stand for: all
+fitted to the source surface by least squares, both ways (:func:`fitted_to_source`), or, with
+:data:`FIT_ROUNDS` 0, each moved to the quadric optimum of the source faces it replaces
+(:func:`quadric_placed`). :func:`~sodschema.ready.simplify.simplify_mesh` runs one of them after
+meshoptimizer's collapses: the fit from where the simplifier kept the vertices, as placing them
+first raised the levels' Hausdorff distance (``bench/README.md``)."""
 
 from __future__ import annotations
 

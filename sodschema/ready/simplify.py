@@ -150,10 +150,14 @@ def simplify_mesh(mesh: Mesh, target: int, *, locked: np.ndarray | None = None) 
     the simplifier above its share (one where nearly every vertex is on a seam or a border) is
     simplified again by position alone (meshoptimizer's ``simplify_sloppy``, which merges
     vertices on a grid): its triangles keep the texture coordinates of their corners, which
-    may stretch a texture across a seam. The kept vertices are then placed at the quadric
-    optimum of the source faces they stand for (:func:`quadric_placed`) and fitted to the source
-    surface by least squares (:func:`fitted_to_source`), which brings the result closer to the source
-    than meshoptimizer's collapses onto kept vertices leave it. A face of the result that faces away from the
+    may stretch a texture across a seam. The kept vertices are then fitted to the source
+    surface by least squares (:func:`fitted_to_source`), from where the simplifier kept them,
+    which brings the result closer to the source than meshoptimizer's collapses onto kept
+    vertices leave it. Placing them first at the quadric optimum of the source faces they
+    stand for (:func:`quadric_placed`) left the mean distance about where it is (its ratios to Decimate's within 0.04) and
+    raised its Hausdorff distance (CesiumMan's three levels 1.57 to 1.76, 1.91, 1.22 times
+    Decimate's against 1.06, 0.94, 0.65 without: ``bench/README.md``); that placement is what stands
+    in for the fit when :data:`~sodschema.ready.fitting.FIT_ROUNDS` is 0. A face of the result that faces away from the
     source surface at its corners (:func:`turned_faces`) is wound back (:func:`_turned_back`)."""
     import meshoptimizer
 
@@ -174,9 +178,10 @@ def simplify_mesh(mesh: Mesh, target: int, *, locked: np.ndarray | None = None) 
             result, error, sloppy = loose, loose_error, True
     vertices = np.asarray(mesh.vertices, np.float64).reshape(-1, 3)
     frozen = np.zeros(len(vertices), bool) if locked is None else locked.copy()
-    placed = quadric_placed(vertices, keys[triangles], keys[result], frozen)
-    if fitting.FIT_ROUNDS:
-        placed = fitted_to_source(placed, vertices, keys[triangles], keys[result], frozen)
+    if fitting.FIT_ROUNDS:  # fitted from where the simplifier kept them (see the docstring)
+        placed = fitted_to_source(vertices, vertices, keys[triangles], keys[result], frozen)
+    else:
+        placed = quadric_placed(vertices, keys[triangles], keys[result], frozen)
     moved = placed[keys].astype(np.float32)
     result = _turned_back(moved, result, surface, keys)
     split = [result[owner[result[:, 0]] == k] for k in range(len(groups))]
