@@ -90,7 +90,8 @@ MAX_SIDE = 8192
 
 SPRITE = (235, 190, 20)
 EMITTER = (240, 120, 20)
-LABEL = (30, 30, 30)
+LABEL = (40, 40, 40)
+"""The colour of the labels: hardpoint names and a level sheet's captions."""
 
 
 _ZBUFFER_WORK = 200
@@ -298,9 +299,6 @@ def render_png(sod: Sod, **options) -> bytes:
     """:func:`render` as PNG bytes (the same model and options give the same bytes)."""
     return encode(render(sod, **options), ".png")
 
-
-LABEL = (40, 40, 40)
-"""The colour of a level sheet's labels."""
 
 
 def levels_sheet(sod: Sod, *, source: Sod | None = None, size: tuple[int, int] = (400, 300),
