@@ -19,7 +19,7 @@ import numpy as np
 from ..format.model import Sod
 from ..semantics.scene import LodChoice, game_view, mesh_groups, node_mesh, world_matrices
 
-__all__ = ["SurfaceError", "closest_distances", "nearest_on_surface", "nearest_triangles", "closest_on_triangles", "nearest_vertices", "surface_error", "surface_samples",
+__all__ = ["SurfaceError", "TriangleIndex", "closest_distances", "nearest_on_surface", "nearest_triangles", "closest_on_triangles", "nearest_vertices", "surface_error", "surface_samples",
            "world_triangles"]
 
 
@@ -202,6 +202,72 @@ def _nearest(points: np.ndarray, positions: np.ndarray, triangles: np.ndarray) -
         return out
 
     return _ring_search(points, lo, size, shape, grid, lambda found: np.unique(np.concatenate(found)), nearest)
+
+
+class TriangleIndex:
+    """Triangles kept for the nearest triangle of many points asked in several calls: a k-d
+    tree of their centroids (``scipy.spatial.cKDTree``) finds the few nearest each point,
+    whose exact distance bounds the search; then every triangle whose bounding sphere about
+    its centroid may hold a nearer point is measured exactly, so the answer is exact. The
+    triangles are kept in trees by size (radii within a factor of two of each other), so that
+    a few large triangles do not widen every point's search."""
+
+    NEAREST = 8
+    """How many triangles by centroid each point measures first, for its first bound."""
+
+    def __init__(self, positions: np.ndarray, triangles: np.ndarray) -> None:
+        from scipy.spatial import cKDTree
+
+        if not len(triangles):
+            raise ValueError("no surface to find the nearest point of")
+        corners = np.asarray(positions, np.float64)[triangles]
+        self._corners = tuple(np.ascontiguousarray(corners[:, k]) for k in range(3))
+        a, b, c = self._corners
+        self._centre = (a + b + c) / 3
+        self._radius = np.sqrt(np.max([np.einsum("ij,ij->i", x - self._centre, x - self._centre) for x in (a, b, c)], axis=0))
+        self._tree = cKDTree(self._centre)
+        smallest = max(float(self._radius.min()), 1e-12 * max(float(self._radius.max()), 1e-300))
+        size = np.clip(np.floor(np.log2(np.maximum(self._radius, smallest) / smallest)), 0, 40).astype(np.int64)
+        self._sizes = []
+        for s in np.unique(size):
+            members = np.nonzero(size == s)[0]
+            self._sizes.append((members, cKDTree(self._centre[members]), float(self._radius[members].max())))
+
+    def _distances(self, points: np.ndarray, tri: np.ndarray) -> np.ndarray:
+        a, b, c = (x[tri] for x in self._corners)
+        return _point_triangle(points, a, b, c)
+
+    def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each point's distance to the nearest triangle, and that triangle's index."""
+        points = np.asarray(points, np.float64).reshape(-1, 3)
+        if not len(points):
+            return np.zeros(0), np.zeros(0, np.int64)
+        k = min(self.NEAREST, len(self._centre))
+        _, first = self._tree.query(points, k=k)
+        first = np.asarray(first).reshape(len(points), k)
+        rows = np.repeat(np.arange(len(points)), k)
+        d = self._distances(points[rows], first.reshape(-1)).reshape(len(points), k)
+        at = d.argmin(axis=1)
+        best, which = d[np.arange(len(points)), at], first[np.arange(len(points)), at]
+        # any triangle nearer than the bound has its centroid within the bound plus its radius
+        rows_all, tri_all = [], []
+        for members, tree, reach in self._sizes:
+            found = tree.query_ball_point(points, best + reach)
+            lengths = np.fromiter(map(len, found), np.int64, len(found))
+            rows_all.append(np.repeat(np.arange(len(points)), lengths))
+            tri_all.append(members[np.concatenate([np.asarray(f, np.int64) for f in found])])
+        rows, tri = np.concatenate(rows_all), np.concatenate(tri_all)
+        maybe = np.linalg.norm(points[rows] - self._centre[tri], axis=1) - self._radius[tri] <= best[rows]
+        rows, tri = rows[maybe], tri[maybe]
+        d = self._distances(points[rows], tri)
+        order = np.lexsort((d, rows))
+        rows, tri, d = rows[order], tri[order], d[order]
+        head = np.ones(len(rows), bool)
+        head[1:] = rows[1:] != rows[:-1]
+        better = d[head] < best[rows[head]]
+        best[rows[head][better]] = d[head][better]
+        which[rows[head][better]] = tri[head][better]
+        return best, which
 
 
 def _ring_search(points: np.ndarray, lo: np.ndarray, size: float, shape: np.ndarray,

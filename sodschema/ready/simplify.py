@@ -13,6 +13,9 @@ from ..format.model import Mesh, VertexLightingGroup
 from ..semantics.scene import mesh_groups, triangle_count
 from . import fitting
 from .fitting import fitted_to_source, face_normals, quadric_placed
+from .flips import flipped_to_source
+
+FLIPS = True
 
 __all__ = ["MESH_VERTICES", "SLACK", "UV_WEIGHT", "area", "simplify_mesh", "turned_faces",
            "unified_vertices"]
@@ -183,6 +186,8 @@ def simplify_mesh(mesh: Mesh, target: int, *, locked: np.ndarray | None = None) 
     else:
         placed = quadric_placed(vertices, keys[triangles], keys[result], frozen)
     moved = placed[keys].astype(np.float32)
+    if FLIPS:
+        result = flipped_to_source(moved, result, vertices, keys[triangles])
     result = _turned_back(moved, result, surface, keys)
     split = [result[owner[result[:, 0]] == k] for k in range(len(groups))]
     return _compacted(mesh, pairs, split, placed.astype(np.float32)), error * scale, sloppy
