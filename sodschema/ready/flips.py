@@ -20,7 +20,8 @@ FLIP_GAIN = 0.01
 """The least share of a pair's squared distance to the source that a turn must save."""
 FLIP_FAR = 2.0
 """Which edges are looked at: those whose middle is farther from the source than this many
-times the median of all edges'."""
+times the median of all edges' (``bench/README.md``: 1.0 measured no better on the shared
+models, at more CPU)."""
 _POINTS = np.array([[1, 1, 1], [4, 1, 1], [1, 4, 1], [1, 1, 4], [1, 1, 0], [0, 1, 1], [1, 0, 1]], np.float64)
 _POINTS /= _POINTS.sum(axis=1, keepdims=True)
 """Where each triangle of the result is measured against the source: its centroid and
@@ -59,8 +60,8 @@ def flipped_to_source(positions: np.ndarray, result: np.ndarray, vertices: np.nd
     the two triangles lies nearer the source surface (``vertices``, triangles ``source``).
 
     The edges looked at are those whose middle stands off the source farther than
-    :data:`FLIP_FAR` times the median of all edges' (the few a level's largest distances come
-    from). A pair's distance is the sum of the squared distances to the source of points on
+    :data:`FLIP_FAR` times the median of all the level's edges' (its open borders' too): the
+    few a level's largest distances come from. A pair's distance is the sum of the squared distances to the source of points on
     its two triangles (:data:`_POINTS`, each weighted by its triangle's area), measured
     exactly. A turn is made when it saves at least :data:`FLIP_GAIN` of that, neither new
     triangle is turned against the pair it replaces or has no area, and the new edge is not an
@@ -89,8 +90,11 @@ def flipped_to_source(positions: np.ndarray, result: np.ndarray, vertices: np.nd
             break
         t1, k1, t2 = edges.T
         a, b, c = out[t1, k1], out[t1, (k1 + 1) % 3], out[t1, (k1 + 2) % 3]
-        middle = index.nearest((p[a] + p[b]) / 2)[0]
-        far = middle > FLIP_FAR * np.median(middle)
+        present = np.sort(np.concatenate([out[:, [0, 1]], out[:, [1, 2]], out[:, [2, 0]]]), axis=1)
+        present_keys, first = np.unique(present[:, 0] * size + present[:, 1], return_index=True)
+        middles = index.nearest((p[present[first, 0]] + p[present[first, 1]]) / 2)[0]
+        middle = middles[np.searchsorted(present_keys, np.minimum(a, b) * size + np.maximum(a, b))]
+        far = middle > FLIP_FAR * np.median(middles)
         t1, t2, a, b, c = t1[far], t2[far], a[far], b[far], c[far]
         row = out[t2]  # d: the corner of t2 on neither end of the edge
         d = np.where((row[:, 0] != a) & (row[:, 0] != b), row[:, 0],
@@ -102,8 +106,6 @@ def flipped_to_source(positions: np.ndarray, result: np.ndarray, vertices: np.nd
         least = 1e-6 * (np.linalg.norm(old1, axis=1) + np.linalg.norm(old2, axis=1))
         fine = ((c != d) & (np.einsum("ij,ij->i", n1, old_n) > 0) & (np.einsum("ij,ij->i", n2, old_n) > 0)
                 & (np.linalg.norm(n1, axis=1) > least) & (np.linalg.norm(n2, axis=1) > least))
-        present = np.sort(np.concatenate([out[:, [0, 1]], out[:, [1, 2]], out[:, [2, 0]]]), axis=1)
-        present_keys = np.unique(present[:, 0] * size + present[:, 1])
         wanted = np.minimum(c, d) * size + np.maximum(c, d)
         at = np.clip(np.searchsorted(present_keys, wanted), 0, len(present_keys) - 1)
         fine &= present_keys[at] != wanted  # the new edge must not be an edge already

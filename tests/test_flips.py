@@ -1,0 +1,92 @@
+"""The edges of a level turned to follow the source (``sodschema/ready/flips.py``), and the
+exact nearest-triangle search they measure with (``quality.TriangleIndex``)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sodschema.ready.fitting import face_normals
+from sodschema.ready.flips import flipped_to_source
+from sodschema.ready.quality import TriangleIndex, closest_distances, surface_error
+
+# four corners of a square, the two on one diagonal lifted: the surface folds along (1, 3)
+CORNERS = np.array([[0, 0, 0], [1, 0, 0.5], [1, 1, 0], [0, 1, 0.5]], np.float64)
+FOLDED = np.array([[0, 1, 3], [1, 2, 3]])  # the source: its edge runs along the fold
+ACROSS = np.array([[0, 1, 2], [0, 2, 3]])  # a level whose edge cuts across the fold
+
+
+def _edges(triangles: np.ndarray) -> set[tuple[int, int]]:
+    return {tuple(sorted((int(t[k]), int(t[(k + 1) % 3])))) for t in triangles for k in range(3)}
+
+
+def _ring(around: int) -> tuple[np.ndarray, np.ndarray]:
+    """A source of many triangles: a folded strip of ``around`` squares, each folded as
+    :data:`CORNERS`, side by side along x."""
+    positions, triangles = [], []
+    for i in range(around):
+        at = len(positions)
+        positions.extend(CORNERS + [i, 0, 0])
+        triangles.extend((FOLDED + at).tolist())
+    return np.array(positions), np.array(triangles)
+
+
+def test_an_edge_across_a_fold_is_turned_to_run_along_it() -> None:
+    before = surface_error((CORNERS, FOLDED), (CORNERS, ACROSS), 2000)
+    turned = flipped_to_source(CORNERS, ACROSS, CORNERS, FOLDED)
+    after = surface_error((CORNERS, FOLDED), (CORNERS, turned), 2000)
+    assert (1, 3) in _edges(turned) and (0, 2) not in _edges(turned)
+    assert before.hausdorff > 0.1 and after.hausdorff < 1e-9
+    # the turned faces face as the pair they replace
+    assert (face_normals(CORNERS, turned) @ face_normals(CORNERS, ACROSS).sum(axis=0) > 0).all()
+    assert turned.dtype == ACROSS.dtype
+
+
+def test_an_edge_already_along_the_surface_stays() -> None:
+    assert np.array_equal(flipped_to_source(CORNERS, FOLDED, CORNERS, FOLDED), FOLDED)
+
+
+def test_an_edge_on_a_seam_is_not_turned() -> None:
+    # the same level, its two triangles on different copies of the edge's ends (a texture
+    # seam): the edge is no edge the two triangles share
+    seamed = np.vstack([CORNERS, CORNERS[[0, 2]]])
+    level = np.array([[0, 1, 2], [4, 5, 3]])
+    assert np.array_equal(flipped_to_source(seamed, level, CORNERS, FOLDED), level)
+
+
+def test_a_turn_that_would_fold_the_pair_over_is_not_made() -> None:
+    # a dart: the other diagonal of a quad that is not convex leaves the quad
+    dart = np.array([[0, 0, 0], [2, 0, 0], [0.2, 0.2, 0], [0, 2, 0]], np.float64)
+    level = np.array([[0, 1, 2], [0, 2, 3]])
+    source = dart + [0, 0, 0]
+    source[2, 2] = -1.0  # the source dips at the inner corner: the turn would pay but folds
+    assert np.array_equal(flipped_to_source(dart, level, source, level), level)
+
+
+def test_each_fold_of_a_strip_is_turned() -> None:
+    positions, source = _ring(6)
+    level = np.concatenate([ACROSS + 4 * i for i in range(6)])
+    turned = flipped_to_source(positions, level, positions, source)
+    assert surface_error((positions, source), (positions, turned), 3000).hausdorff < 1e-9
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_index_finds_the_distances_the_grid_search_finds(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    positions = rng.normal(size=(200, 3))
+    positions[:10] *= 20  # a few large triangles among small ones
+    triangles = rng.integers(0, len(positions), (300, 3))
+    points = rng.normal(size=(1000, 3)) * 3
+    index = TriangleIndex(positions, triangles)
+    distance, which = index.nearest(points)
+    assert np.allclose(distance, closest_distances(points, positions, triangles), rtol=0, atol=1e-12)
+    corners = positions[triangles[which]]
+    from sodschema.ready.quality import closest_on_triangles
+
+    on = closest_on_triangles(points, corners[:, 0], corners[:, 1], corners[:, 2])
+    assert np.allclose(np.linalg.norm(points - on, axis=1), distance, rtol=0, atol=1e-12)
+
+
+def test_an_index_of_no_triangles_is_refused() -> None:
+    with pytest.raises(ValueError, match="no surface"):
+        TriangleIndex(np.zeros((3, 3)), np.zeros((0, 3), np.int64))
