@@ -54,6 +54,30 @@ def _interior_edges(result: np.ndarray, size: int) -> np.ndarray:
     return np.stack([first // 3, first % 3, second // 3], axis=1) if m else np.zeros((0, 3), np.int64)
 
 
+class _Memo:
+    """Values measured once by key (an int64 per row): :meth:`get` measures only the rows
+    whose key it has not seen."""
+
+    def __init__(self) -> None:
+        self._keys = np.zeros(0, np.int64)
+        self._values = np.zeros(0)
+
+    def get(self, keys: np.ndarray, rows: np.ndarray, measure) -> np.ndarray:  # type: ignore[no-untyped-def]
+        at = np.clip(np.searchsorted(self._keys, keys), 0, max(len(self._keys) - 1, 0))
+        known = (self._keys[at] == keys) if len(self._keys) else np.zeros(len(keys), bool)
+        out = np.empty(len(keys))
+        out[known] = self._values[at[known]]
+        new = np.nonzero(~known)[0]
+        if len(new):
+            fresh_keys, first = np.unique(keys[new], return_index=True)
+            fresh = measure(rows[new[first]])
+            out[new] = fresh[np.searchsorted(fresh_keys, keys[new])]
+            keys_all = np.concatenate([self._keys, fresh_keys])
+            order = np.argsort(keys_all, kind="stable")
+            self._keys, self._values = keys_all[order], np.concatenate([self._values, fresh])[order]
+        return out
+
+
 def flipped_to_source(positions: np.ndarray, result: np.ndarray, vertices: np.ndarray,
                       source: np.ndarray) -> np.ndarray:
     """``result`` (triangles into ``positions``) with edges turned where the other diagonal of
@@ -77,12 +101,24 @@ def flipped_to_source(positions: np.ndarray, result: np.ndarray, vertices: np.nd
     index = TriangleIndex(np.asarray(vertices, np.float64), source)
     size = len(p)
 
+    # what a triangle and an edge measured, by their corners: most stay from round to round
+    triangles_seen, edges_seen = _Memo(), _Memo()
+
     def distance(tris: np.ndarray) -> np.ndarray:
         """Each triangle's area-weighted sum of squared distances of its points to the source."""
-        points = np.einsum("sk,tkj->tsj", _POINTS, p[tris]).reshape(-1, 3)
-        far = index.nearest(points)[0].reshape(len(tris), -1)
-        area = np.linalg.norm(face_normals(p, tris), axis=1) / 2
-        return (far ** 2).mean(axis=1) * area
+        def measure(some: np.ndarray) -> np.ndarray:
+            points = np.einsum("sk,tkj->tsj", _POINTS, p[some]).reshape(-1, 3)
+            far = index.nearest(points)[0].reshape(len(some), -1)
+            area = np.linalg.norm(face_normals(p, some), axis=1) / 2
+            return (far ** 2).mean(axis=1) * area
+
+        ordered = np.sort(tris, axis=1)
+        return triangles_seen.get((ordered[:, 0] * size + ordered[:, 1]) * size + ordered[:, 2], tris, measure)
+
+    def middle_distance(ends: np.ndarray) -> np.ndarray:
+        """Each edge's middle's distance to the source (``ends`` sorted in each row)."""
+        return edges_seen.get(ends[:, 0] * size + ends[:, 1], ends,
+                        lambda some: index.nearest((p[some[:, 0]] + p[some[:, 1]]) / 2)[0])
 
     for _ in range(FLIP_ROUNDS):
         edges = _interior_edges(out, size)
@@ -92,7 +128,7 @@ def flipped_to_source(positions: np.ndarray, result: np.ndarray, vertices: np.nd
         a, b, c = out[t1, k1], out[t1, (k1 + 1) % 3], out[t1, (k1 + 2) % 3]
         present = np.sort(np.concatenate([out[:, [0, 1]], out[:, [1, 2]], out[:, [2, 0]]]), axis=1)
         present_keys, first = np.unique(present[:, 0] * size + present[:, 1], return_index=True)
-        middles = index.nearest((p[present[first, 0]] + p[present[first, 1]]) / 2)[0]
+        middles = middle_distance(present[first])
         middle = middles[np.searchsorted(present_keys, np.minimum(a, b) * size + np.maximum(a, b))]
         far = middle > FLIP_FAR * np.median(middles)
         t1, t2, a, b, c = t1[far], t2[far], a[far], b[far], c[far]

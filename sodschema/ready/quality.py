@@ -12,6 +12,7 @@ Hausdorff distance, as far as the samples see it) are the figures ``bench/ready.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import chain
 from typing import Callable
 
 import numpy as np
@@ -209,7 +210,7 @@ class TriangleIndex:
     tree of their centroids (``scipy.spatial.cKDTree``) finds the few nearest each point,
     whose exact distance bounds the search; then every triangle whose bounding sphere about
     its centroid may hold a nearer point is measured exactly, so the answer is exact. The
-    triangles are kept in trees by size (radii within a factor of two of each other), so that
+    triangles are kept in trees by size (radii within a factor of four of each other), so that
     a few large triangles do not widen every point's search."""
 
     NEAREST = 8
@@ -227,7 +228,7 @@ class TriangleIndex:
         self._radius = np.sqrt(np.max([np.einsum("ij,ij->i", x - self._centre, x - self._centre) for x in (a, b, c)], axis=0))
         self._tree = cKDTree(self._centre)
         smallest = max(float(self._radius.min()), 1e-12 * max(float(self._radius.max()), 1e-300))
-        size = np.clip(np.floor(np.log2(np.maximum(self._radius, smallest) / smallest)), 0, 40).astype(np.int64)
+        size = np.clip(np.floor(np.log2(np.maximum(self._radius, smallest) / smallest) / 2), 0, 20).astype(np.int64)
         self._sizes = []
         for s in np.unique(size):
             members = np.nonzero(size == s)[0]
@@ -255,7 +256,7 @@ class TriangleIndex:
             found = tree.query_ball_point(points, best + reach)
             lengths = np.fromiter(map(len, found), np.int64, len(found))
             rows_all.append(np.repeat(np.arange(len(points)), lengths))
-            tri_all.append(members[np.concatenate([np.asarray(f, np.int64) for f in found])])
+            tri_all.append(members[np.fromiter(chain.from_iterable(found), np.int64, int(lengths.sum()))])
         rows, tri = np.concatenate(rows_all), np.concatenate(tri_all)
         maybe = np.linalg.norm(points[rows] - self._centre[tri], axis=1) - self._radius[tri] <= best[rows]
         rows, tri = rows[maybe], tri[maybe]
