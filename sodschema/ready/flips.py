@@ -7,6 +7,8 @@ ways; no vertex moves."""
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 
 from .fitting import face_normals
@@ -62,7 +64,7 @@ class _Memo:
         self._keys = np.zeros(0, np.int64)
         self._values = np.zeros(0)
 
-    def get(self, keys: np.ndarray, rows: np.ndarray, measure) -> np.ndarray:  # type: ignore[no-untyped-def]
+    def get(self, keys: np.ndarray, rows: np.ndarray, measure: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
         at = np.clip(np.searchsorted(self._keys, keys), 0, max(len(self._keys) - 1, 0))
         known = (self._keys[at] == keys) if len(self._keys) else np.zeros(len(keys), bool)
         out = np.empty(len(keys))
