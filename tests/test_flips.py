@@ -8,7 +8,7 @@ import pytest
 
 from sodschema.ready.fitting import face_normals
 from sodschema.ready.flips import flipped_to_source
-from sodschema.ready.quality import TriangleIndex, closest_distances, surface_error
+from sodschema.ready.quality import TriangleIndex, surface_error
 
 # four corners of a square, the two on one diagonal lifted: the surface folds along (1, 3)
 CORNERS = np.array([[0, 0, 0], [1, 0, 0.5], [1, 1, 0], [0, 1, 0.5]], np.float64)
@@ -68,23 +68,6 @@ def test_each_fold_of_a_strip_is_turned() -> None:
     level = np.concatenate([ACROSS + 4 * i for i in range(6)])
     turned = flipped_to_source(positions, level, positions, source)
     assert surface_error((positions, source), (positions, turned), 3000).hausdorff < 1e-9
-
-
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_the_index_finds_the_distances_the_grid_search_finds(seed: int) -> None:
-    rng = np.random.default_rng(seed)
-    positions = rng.normal(size=(200, 3))
-    positions[:10] *= 20  # a few large triangles among small ones
-    triangles = rng.integers(0, len(positions), (300, 3))
-    points = rng.normal(size=(1000, 3)) * 3
-    index = TriangleIndex(positions, triangles)
-    distance, which = index.nearest(points)
-    assert np.allclose(distance, closest_distances(points, positions, triangles), rtol=0, atol=1e-12)
-    corners = positions[triangles[which]]
-    from sodschema.ready.quality import closest_on_triangles
-
-    on = closest_on_triangles(points, corners[:, 0], corners[:, 1], corners[:, 2])
-    assert np.allclose(np.linalg.norm(points - on, axis=1), distance, rtol=0, atol=1e-12)
 
 
 def test_an_index_of_no_triangles_is_refused() -> None:

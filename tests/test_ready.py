@@ -34,7 +34,7 @@ from sodschema.ready import levels as levels_module
 from sodschema.ready.levels import level_targets, make_levels, parts_of, shares
 from sodschema.ready.pictures import distant_copies, game_size, tga_bytes
 from sodschema.ready.pipeline import GAMES, check_folder, make_ready
-from sodschema.ready.quality import closest_distances, surface_error, world_triangles
+from sodschema.ready.quality import TriangleIndex, closest_distances, nearest_vertices, surface_error, world_triangles
 from sodschema.semantics.scene import game_view, lod_levels, node_mesh, texture_names, triangle_count
 
 FOOTER = b"TRUEVISION-XFILE.\x00"
@@ -315,6 +315,17 @@ def test_closest_distances_are_those_of_every_triangle_measured():
     t = np.tile(triangles, (len(points), 1))
     every = np.linalg.norm(p - closest_on_triangles(p, *(positions[t[:, k]] for k in range(3))), axis=1)
     assert np.allclose(got, every.reshape(len(points), -1).min(axis=1), rtol=0, atol=1e-12)
+    # the index says which triangle: the one at that distance
+    distance, which = TriangleIndex(positions, triangles).nearest(points)
+    assert np.array_equal(distance, got)
+    assert np.allclose(every.reshape(len(points), -1)[np.arange(len(points)), which], got, rtol=0, atol=1e-12)
+
+
+def test_nearest_vertices_are_those_of_every_vertex_measured():
+    rng = np.random.default_rng(5)
+    vertices, points = rng.normal(size=(500, 3)), rng.normal(size=(800, 3)) * 2
+    every = np.linalg.norm(points[:, None, :] - vertices[None, :, :], axis=2)
+    assert np.array_equal(nearest_vertices(points, vertices), every.argmin(axis=1))
 
 
 def test_budget_shares_follow_area_with_a_floor():

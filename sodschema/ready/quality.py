@@ -3,9 +3,9 @@ surfaces, both ways.
 
 :func:`surface_error` samples points evenly by area on each surface (a fixed seed, so a run
 is reproducible) and measures each point's distance to the nearest point of the other
-surface (exactly, point to triangle, with a uniform grid of the triangles to search near
-the point first, and only the triangles whose bounding sphere about the centroid may hold the
-nearest point measured exactly). The mean of both directions and the largest distance of either (the
+surface (exactly, point to triangle: :class:`TriangleIndex` finds the triangles near the
+point by a k-d tree of their centroids, and measures exactly only those whose bounding
+sphere about the centroid may hold the nearest point). The mean of both directions and the largest distance of either (the
 Hausdorff distance, as far as the samples see it) are the figures ``bench/ready.py`` reports.
 """
 
@@ -13,7 +13,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from itertools import chain
-from typing import Callable
 
 import numpy as np
 
@@ -107,9 +106,7 @@ def _closest_on_triangle(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndar
 
 
 def closest_distances(points: np.ndarray, positions: np.ndarray, triangles: np.ndarray) -> np.ndarray:
-    """Each point's distance to the nearest point of the triangles: the triangles binned in a
-    uniform grid (about 4 a cell), each point searching rings of cells around its own until
-    no cell further out can hold anything nearer."""
+    """Each point's distance to the nearest point of the triangles (:class:`TriangleIndex`)."""
     return _nearest(points, positions, triangles)[0]
 
 
@@ -143,66 +140,21 @@ def closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndar
 
 
 def nearest_vertices(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
-    """The index of each point's nearest vertex: the vertices binned in a uniform grid (about
-    2 a cell), each cell's points searching rings of cells around it until no cell further out
-    can hold a nearer vertex."""
+    """The index of each point's nearest vertex (a k-d tree of the vertices,
+    ``scipy.spatial.cKDTree``)."""
+    from scipy.spatial import cKDTree
+
     points, vertices = np.asarray(points, np.float64), np.asarray(vertices, np.float64)
     if not len(vertices) or not len(points):
         return np.zeros(len(points), np.int64)
-    lo = np.minimum(vertices.min(axis=0), points.min(axis=0))
-    span = np.maximum(np.maximum(vertices.max(axis=0), points.max(axis=0)) - lo, 1e-12)
-    size = max(float(np.prod(span) / max(1.0, len(vertices) / 2)) ** (1 / 3), float(span.max()) / 256, 1e-12)
-    shape = np.maximum(1, np.ceil(span / size).astype(np.int64))
-    home = np.clip(((vertices - lo) / size).astype(np.int64), 0, shape - 1)
-    grid: dict[tuple[int, int, int], list[int]] = {}
-    for i, cell in enumerate(map(tuple, home)):
-        grid.setdefault(cell, []).append(i)
-    bins = {key: np.array(value) for key, value in grid.items()}
-
-    def nearest(some: np.ndarray, candidates: np.ndarray) -> np.ndarray:
-        return np.linalg.norm(points[some][:, None, :] - vertices[candidates][None, :, :], axis=2)
-
-    return _ring_search(points, lo, size, shape, bins, np.concatenate, nearest)[1]
+    return np.asarray(cKDTree(vertices).query(points)[1], np.int64)
 
 
 def _nearest(points: np.ndarray, positions: np.ndarray, triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Each point's distance to the triangles and the index of the nearest triangle."""
     if not len(triangles) or not len(points):
         return np.full(len(points), np.inf), np.zeros(len(points), np.int64)
-    corners = positions[triangles]
-    low, high = corners.min(axis=1), corners.max(axis=1)
-    lo = np.minimum(low.min(axis=0), points.min(axis=0))
-    span = np.maximum(np.maximum(high.max(axis=0), points.max(axis=0)) - lo, 1e-12)
-    cells_wanted = max(1.0, len(triangles) / 4)
-    size = max(float(np.prod(span) / cells_wanted) ** (1 / 3), float(span.max()) / 256, 1e-12)
-    shape = np.maximum(1, np.ceil(span / size).astype(np.int64))
-    first = np.clip(((low - lo) / size).astype(np.int64), 0, shape - 1)
-    last = np.clip(((high - lo) / size).astype(np.int64), 0, shape - 1)
-    bins: dict[tuple[int, int, int], list[int]] = {}
-    for t in range(len(triangles)):
-        f, e = first[t], last[t]
-        for x in range(f[0], e[0] + 1):
-            for y in range(f[1], e[1] + 1):
-                for z in range(f[2], e[2] + 1):
-                    bins.setdefault((x, y, z), []).append(t)
-    grid = {key: np.array(value) for key, value in bins.items()}
-    a, b, c = (np.ascontiguousarray(corners[:, k]) for k in range(3))
-    centre = (a + b + c) / 3
-    radius = np.sqrt(np.max([np.einsum("ij,ij->i", x - centre, x - centre) for x in (a, b, c)], axis=0))
-
-    def nearest(some: np.ndarray, candidates: np.ndarray) -> np.ndarray:
-        # a triangle lies within its sphere about its centroid: one whose sphere is further
-        # from the point than another's far side cannot be the nearest, and is not measured
-        apart = np.linalg.norm(points[some][:, None, :] - centre[candidates][None, :, :], axis=2)
-        low = apart - radius[candidates][None, :]
-        bound = (apart + radius[candidates][None, :]).min(axis=1, keepdims=True)
-        row, col = np.nonzero(low <= bound)
-        out = np.full((len(some), len(candidates)), np.inf)
-        tri = candidates[col]
-        out[row, col] = _point_triangle(points[some][row], a[tri], b[tri], c[tri])
-        return out
-
-    return _ring_search(points, lo, size, shape, grid, lambda found: np.unique(np.concatenate(found)), nearest)
+    return TriangleIndex(positions, triangles).nearest(points)
 
 
 class TriangleIndex:
@@ -269,49 +221,6 @@ class TriangleIndex:
         best[rows[head][better]] = d[head][better]
         which[rows[head][better]] = tri[head][better]
         return best, which
-
-
-def _ring_search(points: np.ndarray, lo: np.ndarray, size: float, shape: np.ndarray,
-                 grid: dict[tuple[int, int, int], np.ndarray],
-                 candidates_of: Callable[[list[np.ndarray]], np.ndarray],
-                 distances: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """Each point's distance to the nearest item binned in ``grid`` (cells of ``size`` from ``lo``,
-    ``shape`` cells along each axis) and that item's index. The points of one cell search rings
-    of cells around it until no cell further out can hold a nearer item. ``candidates_of`` makes
-    one array of the items of a ring's cells, ``distances(some, items)`` the distance of each of
-    the points ``some`` to each item (at most about 200,000 pairs at a time)."""
-    best = np.full(len(points), np.inf)
-    which = np.zeros(len(points), np.int64)
-    cell_of = np.clip(((points - lo) / size).astype(np.int64), 0, shape - 1)
-    keys, members = np.unique(cell_of, axis=0, return_inverse=True)
-    members = members.reshape(-1)
-    order = np.argsort(members, kind="stable")
-    starts = np.searchsorted(members[order], np.arange(len(keys) + 1))
-    for k, cell in enumerate(keys):  # the points of one cell search the same rings
-        chosen = order[starts[k]:starts[k + 1]]
-        ring = 0
-        while len(chosen):
-            found = [grid[(x, y, z)]
-                     for x in range(cell[0] - ring, cell[0] + ring + 1)
-                     for y in range(cell[1] - ring, cell[1] + ring + 1)
-                     for z in range(cell[2] - ring, cell[2] + ring + 1)
-                     if max(abs(x - cell[0]), abs(y - cell[1]), abs(z - cell[2])) == ring and (x, y, z) in grid]
-            if found:
-                candidates = candidates_of(found)
-                step = max(1, 200_000 // len(candidates))
-                for start in range(0, len(chosen), step):
-                    some = chosen[start:start + step]
-                    d = distances(some, candidates)
-                    at = d.argmin(axis=1)
-                    near = d[np.arange(len(some)), at]
-                    better = near < best[some]
-                    best[some[better]] = near[better]
-                    which[some[better]] = candidates[at[better]]
-            if ring > int(shape.max()):
-                break
-            chosen = chosen[best[chosen] > ring * size]
-            ring += 1
-    return best, which
 
 
 def surface_error(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray], samples: int = 2000,
