@@ -415,6 +415,27 @@ def test_the_generated_ship_is_brought_within_the_budget_level_by_level(ship, re
     assert _errors(check_folder(ready_ship)) == []
 
 
+def test_a_seam_whose_two_sides_are_a_rounding_apart_stays_closed(tmp_path):
+    # the torus's seam round the tube (where its rows wrap) has its two sides at y 0 and at
+    # y sin(2 pi) = -2.4e-16: two open borders to a simplifier that takes positions as they are
+    from sodschema.ready.simplify import simplify_mesh
+
+    path = tmp_path / "torus.glb"
+    path.write_bytes(ship_glb(60, 80))
+    sod = sodschema.gltf.load_gltf(path, version="1.8").sod
+    (mesh,) = [node_mesh(sod, n) for n in sod.nodes if node_mesh(sod, n) is not None]
+    v = np.asarray(mesh.vertices, np.float64).reshape(-1, 3)
+    assert len(np.unique(v, axis=0)) > len(np.unique(np.round(v, 6), axis=0))  # the seam is there
+    out, _, _ = simplify_mesh(mesh, 800)
+    positions = np.asarray(out.vertices, np.float64).reshape(-1, 3)
+    _, point = np.unique(positions, axis=0, return_inverse=True)  # after the level, exactly one
+    faces = np.concatenate([np.asarray(g.faces, np.int64).reshape(-1, 3, 2)[:, :, 0] for g in out.vertex_lighting_groups])
+    faces = point.reshape(-1)[faces]
+    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    _, uses = np.unique(edges, axis=0, return_counts=True)
+    assert triangle_count(out) <= 800 and (uses == 2).all()  # closed: every edge on two faces, no crack
+
+
 def _outward(positions: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     """Whether each face of the torus looks away from the tube's centre circle (radius 4)."""
     a, b, c = (positions[triangles[:, k]] for k in range(3))

@@ -169,6 +169,16 @@ def simplify_mesh(mesh: Mesh, target: int, *, locked: np.ndarray | None = None) 
         return mesh, 0.0, False
     positions, uv, pairs, owner, groups = unified_vertices(mesh)
     keys = pairs[:, 0]
+    vertices = np.asarray(mesh.vertices, np.float64).reshape(-1, 3)
+    # SOD vertices at one position (a seam's two sides, as a glTF file holds them, to within
+    # WELD of the mesh's size) are one point of the surface: the simplifier is given them at
+    # one position, so it takes them for a seam (collapsed alike on both sides, so the seam
+    # stays closed) and not for two open borders, and the fit moves them as one
+    point = _welded(vertices)
+    points = np.zeros((int(point.max(initial=-1)) + 1, 3))
+    points[point] = vertices
+    at = point[keys]
+    positions = np.ascontiguousarray(points[at], np.float32)
     lock = np.zeros(len(pairs), np.uint8) if locked is None else locked[keys].astype(np.uint8)
     triangles = np.concatenate(groups) if groups else np.zeros((0, 3), np.uint32)
     surface = _corner_normals(positions, triangles, keys)
@@ -179,12 +189,13 @@ def simplify_mesh(mesh: Mesh, target: int, *, locked: np.ndarray | None = None) 
         loose, loose_error = _sloppy_group(positions, triangles, target)
         if 0 < len(loose) < len(result):
             result, error, sloppy = loose, loose_error, True
-    vertices = np.asarray(mesh.vertices, np.float64).reshape(-1, 3)
-    frozen = np.zeros(len(vertices), bool) if locked is None else locked.copy()
+    frozen = np.zeros(len(points), bool)
+    if locked is not None:
+        np.logical_or.at(frozen, point, locked)
     if fitting.FIT_ROUNDS:  # fitted from where the simplifier kept them (see the docstring)
-        placed = fitted_to_source(vertices, vertices, keys[triangles], keys[result], frozen)
+        placed = fitted_to_source(points, points, at[triangles], at[result], frozen)[point]
     else:
-        placed = quadric_placed(vertices, keys[triangles], keys[result], frozen)
+        placed = quadric_placed(points, at[triangles], at[result], frozen)[point]
     moved = placed[keys].astype(np.float32)
     if FLIPS:
         result = flipped_to_source(moved, result, vertices, keys[triangles])
@@ -192,6 +203,22 @@ def simplify_mesh(mesh: Mesh, target: int, *, locked: np.ndarray | None = None) 
     split = [result[owner[result[:, 0]] == k] for k in range(len(groups))]
     return _compacted(mesh, pairs, split, placed.astype(np.float32)), error * scale, sloppy
 
+
+
+WELD = 1e-6
+"""How near two SOD vertices must be, as a share of the mesh's bounding-box diagonal, to be
+fitted as one point (the two sides of a seam, whose positions a file may hold a rounding
+apart)."""
+
+
+def _welded(vertices: np.ndarray) -> np.ndarray:
+    """The point each vertex is, vertices within :data:`WELD` of the mesh's size one point
+    (by their positions rounded to a grid of that size)."""
+    if not len(vertices):
+        return np.zeros(0, np.int64)
+    span = float(np.linalg.norm(np.ptp(vertices, axis=0))) * WELD
+    grid = np.round((vertices - vertices.min(axis=0)) / span) if span > 0 else np.zeros_like(vertices)
+    return np.unique(grid, axis=0, return_inverse=True)[1].reshape(-1)
 
 
 SLACK = 1.1
