@@ -104,13 +104,14 @@ its neighbours move too)."""
 FIT_MATCH = 8
 """Every how many rounds the nearest triangle of each point is found again (between, the
 point stays paired with the same triangle, its nearest point on it followed)."""
-FIT_SAMPLES = 16
+FIT_SAMPLES = 32
 """Points sampled on the source surface per triangle of the result (at least
 :data:`FIT_FEWEST`, at most :data:`FIT_MOST`), which the kept vertices are fitted to: the
 denser the source is sampled, the closer the fit (CesiumMan's 1,000-triangle level: mean
-distance 1.27 times Decimate's with 8 a triangle, 1.05 with 16, 1.00 with 32)."""
+distance 1.27 times Decimate's with 8 a triangle, 1.05 with 16, 1.00 with 32; 32 taken once
+the nearest-point searches became k-d trees and it cost about a second a model)."""
 FIT_FEWEST = 8000
-FIT_MOST = 40_000
+FIT_MOST = 80_000
 
 
 def _barycentric(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
