@@ -16,8 +16,13 @@ from .fitting import fitted_to_source, face_normals, quadric_placed
 from .flips import flipped_to_source
 
 FLIPS = True
+"""Whether edges of a level are turned where the other diagonal lies nearer the source
+(:func:`~sodschema.ready.flips.flipped_to_source`)."""
+REFIT = True
+"""Whether the kept vertices are fitted again after the turns, from where the first fit left
+them (the pairs of source points and triangles found anew for the new edges)."""
 
-__all__ = ["MESH_VERTICES", "SLACK", "UV_WEIGHT", "area", "simplify_mesh", "turned_faces",
+__all__ = ["FLIPS", "MESH_VERTICES", "REFIT", "SLACK", "UV_WEIGHT", "WELD", "area", "simplify_mesh", "turned_faces",
            "unified_vertices"]
 
 UV_WEIGHT = 0.5
@@ -193,12 +198,16 @@ def simplify_mesh(mesh: Mesh, target: int, *, locked: np.ndarray | None = None) 
     if locked is not None:
         np.logical_or.at(frozen, point, locked)
     if fitting.FIT_ROUNDS:  # fitted from where the simplifier kept them (see the docstring)
-        placed = fitted_to_source(points, points, at[triangles], at[result], frozen)[point]
+        fitted = fitted_to_source(points, points, at[triangles], at[result], frozen)
     else:
-        placed = quadric_placed(points, at[triangles], at[result], frozen)[point]
-    moved = placed[keys].astype(np.float32)
+        fitted = quadric_placed(points, at[triangles], at[result], frozen)
+    moved = fitted[at].astype(np.float32)
     if FLIPS:
         result = flipped_to_source(moved, result, vertices, keys[triangles])
+        if REFIT and fitting.FIT_ROUNDS:
+            fitted = fitted_to_source(fitted, points, at[triangles], at[result], frozen)
+            moved = fitted[at].astype(np.float32)
+    placed = fitted[point]
     result = _turned_back(moved, result, surface, keys)
     split = [result[owner[result[:, 0]] == k] for k in range(len(groups))]
     return _compacted(mesh, pairs, split, placed.astype(np.float32)), error * scale, sloppy
