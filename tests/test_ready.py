@@ -34,7 +34,7 @@ from sodschema.ready import levels as levels_module
 from sodschema.ready.levels import level_targets, make_levels, parts_of, shares
 from sodschema.ready.pictures import distant_copies, game_size, tga_bytes
 from sodschema.ready.pipeline import GAMES, check_folder, make_ready
-from sodschema.ready.quality import closest_distances, surface_error, world_triangles
+from sodschema.ready.quality import TriangleIndex, closest_distances, nearest_vertices, surface_error, world_triangles
 from sodschema.semantics.scene import game_view, lod_levels, node_mesh, texture_names, triangle_count
 
 FOOTER = b"TRUEVISION-XFILE.\x00"
@@ -315,6 +315,17 @@ def test_closest_distances_are_those_of_every_triangle_measured():
     t = np.tile(triangles, (len(points), 1))
     every = np.linalg.norm(p - closest_on_triangles(p, *(positions[t[:, k]] for k in range(3))), axis=1)
     assert np.allclose(got, every.reshape(len(points), -1).min(axis=1), rtol=0, atol=1e-12)
+    # the index says which triangle: the one at that distance
+    distance, which = TriangleIndex(positions, triangles).nearest(points)
+    assert np.array_equal(distance, got)
+    assert np.allclose(every.reshape(len(points), -1)[np.arange(len(points)), which], got, rtol=0, atol=1e-12)
+
+
+def test_nearest_vertices_are_those_of_every_vertex_measured():
+    rng = np.random.default_rng(5)
+    vertices, points = rng.normal(size=(500, 3)), rng.normal(size=(800, 3)) * 2
+    every = np.linalg.norm(points[:, None, :] - vertices[None, :, :], axis=2)
+    assert np.array_equal(nearest_vertices(points, vertices), every.argmin(axis=1))
 
 
 def test_budget_shares_follow_area_with_a_floor():
@@ -402,6 +413,27 @@ def test_the_generated_ship_is_brought_within_the_budget_level_by_level(ship, re
     _assert_textures(ready_ship.folder / "Textures" / "RGB", 256)
     assert (ready_ship.folder / "Textures" / "RGB" / "torus_hullskin.4").is_file()  # named for the model; 256 -> 128, 64, 32, 16
     assert _errors(check_folder(ready_ship)) == []
+
+
+def test_a_seam_whose_two_sides_are_a_rounding_apart_stays_closed(tmp_path):
+    # the torus's seam round the tube (where its rows wrap) has its two sides at y 0 and at
+    # y sin(2 pi) = -2.4e-16: two open borders to a simplifier that takes positions as they are
+    from sodschema.ready.simplify import simplify_mesh
+
+    path = tmp_path / "torus.glb"
+    path.write_bytes(ship_glb(60, 80))
+    sod = sodschema.gltf.load_gltf(path, version="1.8").sod
+    (mesh,) = [node_mesh(sod, n) for n in sod.nodes if node_mesh(sod, n) is not None]
+    v = np.asarray(mesh.vertices, np.float64).reshape(-1, 3)
+    assert len(np.unique(v, axis=0)) > len(np.unique(np.round(v, 6), axis=0))  # the seam is there
+    out, _, _ = simplify_mesh(mesh, 800)
+    positions = np.asarray(out.vertices, np.float64).reshape(-1, 3)
+    _, point = np.unique(positions, axis=0, return_inverse=True)  # after the level, exactly one
+    faces = np.concatenate([np.asarray(g.faces, np.int64).reshape(-1, 3, 2)[:, :, 0] for g in out.vertex_lighting_groups])
+    faces = point.reshape(-1)[faces]
+    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    _, uses = np.unique(edges, axis=0, return_counts=True)
+    assert triangle_count(out) <= 800 and (uses == 2).all()  # closed: every edge on two faces, no crack
 
 
 def _outward(positions: np.ndarray, triangles: np.ndarray) -> np.ndarray:

@@ -3,23 +3,23 @@ surfaces, both ways.
 
 :func:`surface_error` samples points evenly by area on each surface (a fixed seed, so a run
 is reproducible) and measures each point's distance to the nearest point of the other
-surface (exactly, point to triangle, with a uniform grid of the triangles to search near
-the point first, and only the triangles whose bounding sphere about the centroid may hold the
-nearest point measured exactly). The mean of both directions and the largest distance of either (the
+surface (exactly, point to triangle: :class:`TriangleIndex` finds the triangles near the
+point by a k-d tree of their centroids, and measures exactly only those whose bounding
+sphere about the centroid may hold the nearest point). The mean of both directions and the largest distance of either (the
 Hausdorff distance, as far as the samples see it) are the figures ``bench/ready.py`` reports.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from itertools import chain
 
 import numpy as np
 
 from ..format.model import Sod
 from ..semantics.scene import LodChoice, game_view, mesh_groups, node_mesh, world_matrices
 
-__all__ = ["SurfaceError", "closest_distances", "nearest_on_surface", "nearest_triangles", "closest_on_triangles", "nearest_vertices", "surface_error", "surface_samples",
+__all__ = ["SurfaceError", "TriangleIndex", "closest_distances", "nearest_on_surface", "nearest_triangles", "closest_on_triangles", "nearest_vertices", "surface_error", "surface_samples",
            "world_triangles"]
 
 
@@ -106,9 +106,7 @@ def _closest_on_triangle(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndar
 
 
 def closest_distances(points: np.ndarray, positions: np.ndarray, triangles: np.ndarray) -> np.ndarray:
-    """Each point's distance to the nearest point of the triangles: the triangles binned in a
-    uniform grid (about 4 a cell), each point searching rings of cells around its own until
-    no cell further out can hold anything nearer."""
+    """Each point's distance to the nearest point of the triangles (:class:`TriangleIndex`)."""
     return _nearest(points, positions, triangles)[0]
 
 
@@ -142,109 +140,87 @@ def closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndar
 
 
 def nearest_vertices(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
-    """The index of each point's nearest vertex: the vertices binned in a uniform grid (about
-    2 a cell), each cell's points searching rings of cells around it until no cell further out
-    can hold a nearer vertex."""
+    """The index of each point's nearest vertex (a k-d tree of the vertices,
+    ``scipy.spatial.cKDTree``)."""
+    from scipy.spatial import cKDTree
+
     points, vertices = np.asarray(points, np.float64), np.asarray(vertices, np.float64)
     if not len(vertices) or not len(points):
         return np.zeros(len(points), np.int64)
-    lo = np.minimum(vertices.min(axis=0), points.min(axis=0))
-    span = np.maximum(np.maximum(vertices.max(axis=0), points.max(axis=0)) - lo, 1e-12)
-    size = max(float(np.prod(span) / max(1.0, len(vertices) / 2)) ** (1 / 3), float(span.max()) / 256, 1e-12)
-    shape = np.maximum(1, np.ceil(span / size).astype(np.int64))
-    home = np.clip(((vertices - lo) / size).astype(np.int64), 0, shape - 1)
-    grid: dict[tuple[int, int, int], list[int]] = {}
-    for i, cell in enumerate(map(tuple, home)):
-        grid.setdefault(cell, []).append(i)
-    bins = {key: np.array(value) for key, value in grid.items()}
-
-    def nearest(some: np.ndarray, candidates: np.ndarray) -> np.ndarray:
-        return np.linalg.norm(points[some][:, None, :] - vertices[candidates][None, :, :], axis=2)
-
-    return _ring_search(points, lo, size, shape, bins, np.concatenate, nearest)[1]
+    return np.asarray(cKDTree(vertices).query(points)[1], np.int64)
 
 
 def _nearest(points: np.ndarray, positions: np.ndarray, triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Each point's distance to the triangles and the index of the nearest triangle."""
     if not len(triangles) or not len(points):
         return np.full(len(points), np.inf), np.zeros(len(points), np.int64)
-    corners = positions[triangles]
-    low, high = corners.min(axis=1), corners.max(axis=1)
-    lo = np.minimum(low.min(axis=0), points.min(axis=0))
-    span = np.maximum(np.maximum(high.max(axis=0), points.max(axis=0)) - lo, 1e-12)
-    cells_wanted = max(1.0, len(triangles) / 4)
-    size = max(float(np.prod(span) / cells_wanted) ** (1 / 3), float(span.max()) / 256, 1e-12)
-    shape = np.maximum(1, np.ceil(span / size).astype(np.int64))
-    first = np.clip(((low - lo) / size).astype(np.int64), 0, shape - 1)
-    last = np.clip(((high - lo) / size).astype(np.int64), 0, shape - 1)
-    bins: dict[tuple[int, int, int], list[int]] = {}
-    for t in range(len(triangles)):
-        f, e = first[t], last[t]
-        for x in range(f[0], e[0] + 1):
-            for y in range(f[1], e[1] + 1):
-                for z in range(f[2], e[2] + 1):
-                    bins.setdefault((x, y, z), []).append(t)
-    grid = {key: np.array(value) for key, value in bins.items()}
-    a, b, c = (np.ascontiguousarray(corners[:, k]) for k in range(3))
-    centre = (a + b + c) / 3
-    radius = np.sqrt(np.max([np.einsum("ij,ij->i", x - centre, x - centre) for x in (a, b, c)], axis=0))
-
-    def nearest(some: np.ndarray, candidates: np.ndarray) -> np.ndarray:
-        # a triangle lies within its sphere about its centroid: one whose sphere is further
-        # from the point than another's far side cannot be the nearest, and is not measured
-        apart = np.linalg.norm(points[some][:, None, :] - centre[candidates][None, :, :], axis=2)
-        low = apart - radius[candidates][None, :]
-        bound = (apart + radius[candidates][None, :]).min(axis=1, keepdims=True)
-        row, col = np.nonzero(low <= bound)
-        out = np.full((len(some), len(candidates)), np.inf)
-        tri = candidates[col]
-        out[row, col] = _point_triangle(points[some][row], a[tri], b[tri], c[tri])
-        return out
-
-    return _ring_search(points, lo, size, shape, grid, lambda found: np.unique(np.concatenate(found)), nearest)
+    return TriangleIndex(positions, triangles).nearest(points)
 
 
-def _ring_search(points: np.ndarray, lo: np.ndarray, size: float, shape: np.ndarray,
-                 grid: dict[tuple[int, int, int], np.ndarray],
-                 candidates_of: Callable[[list[np.ndarray]], np.ndarray],
-                 distances: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """Each point's distance to the nearest item binned in ``grid`` (cells of ``size`` from ``lo``,
-    ``shape`` cells along each axis) and that item's index. The points of one cell search rings
-    of cells around it until no cell further out can hold a nearer item. ``candidates_of`` makes
-    one array of the items of a ring's cells, ``distances(some, items)`` the distance of each of
-    the points ``some`` to each item (at most about 200,000 pairs at a time)."""
-    best = np.full(len(points), np.inf)
-    which = np.zeros(len(points), np.int64)
-    cell_of = np.clip(((points - lo) / size).astype(np.int64), 0, shape - 1)
-    keys, members = np.unique(cell_of, axis=0, return_inverse=True)
-    members = members.reshape(-1)
-    order = np.argsort(members, kind="stable")
-    starts = np.searchsorted(members[order], np.arange(len(keys) + 1))
-    for k, cell in enumerate(keys):  # the points of one cell search the same rings
-        chosen = order[starts[k]:starts[k + 1]]
-        ring = 0
-        while len(chosen):
-            found = [grid[(x, y, z)]
-                     for x in range(cell[0] - ring, cell[0] + ring + 1)
-                     for y in range(cell[1] - ring, cell[1] + ring + 1)
-                     for z in range(cell[2] - ring, cell[2] + ring + 1)
-                     if max(abs(x - cell[0]), abs(y - cell[1]), abs(z - cell[2])) == ring and (x, y, z) in grid]
-            if found:
-                candidates = candidates_of(found)
-                step = max(1, 200_000 // len(candidates))
-                for start in range(0, len(chosen), step):
-                    some = chosen[start:start + step]
-                    d = distances(some, candidates)
-                    at = d.argmin(axis=1)
-                    near = d[np.arange(len(some)), at]
-                    better = near < best[some]
-                    best[some[better]] = near[better]
-                    which[some[better]] = candidates[at[better]]
-            if ring > int(shape.max()):
-                break
-            chosen = chosen[best[chosen] > ring * size]
-            ring += 1
-    return best, which
+class TriangleIndex:
+    """Triangles kept for the nearest triangle of many points asked in several calls: a k-d
+    tree of their centroids (``scipy.spatial.cKDTree``) finds the few nearest each point,
+    whose exact distance bounds the search; then every triangle whose bounding sphere about
+    its centroid may hold a nearer point is measured exactly, so the answer is exact. The
+    triangles are kept in trees by size (radii within a factor of four of each other), so that
+    a few large triangles do not widen every point's search."""
+
+    NEAREST = 8
+    """How many triangles by centroid each point measures first, for its first bound."""
+
+    def __init__(self, positions: np.ndarray, triangles: np.ndarray) -> None:
+        from scipy.spatial import cKDTree
+
+        if not len(triangles):
+            raise ValueError("no surface to find the nearest point of")
+        corners = np.asarray(positions, np.float64)[triangles]
+        self._corners = tuple(np.ascontiguousarray(corners[:, k]) for k in range(3))
+        a, b, c = self._corners
+        self._centre = (a + b + c) / 3
+        self._radius = np.sqrt(np.max([np.einsum("ij,ij->i", x - self._centre, x - self._centre) for x in (a, b, c)], axis=0))
+        self._tree = cKDTree(self._centre)
+        smallest = max(float(self._radius.min()), 1e-12 * max(float(self._radius.max()), 1e-300))
+        size = np.clip(np.floor(np.log2(np.maximum(self._radius, smallest) / smallest) / 2), 0, 20).astype(np.int64)
+        self._sizes = []
+        for s in np.unique(size):
+            members = np.nonzero(size == s)[0]
+            self._sizes.append((members, cKDTree(self._centre[members]), float(self._radius[members].max())))
+
+    def _distances(self, points: np.ndarray, tri: np.ndarray) -> np.ndarray:
+        a, b, c = (x[tri] for x in self._corners)
+        return _point_triangle(points, a, b, c)
+
+    def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each point's distance to the nearest triangle, and that triangle's index."""
+        points = np.asarray(points, np.float64).reshape(-1, 3)
+        if not len(points):
+            return np.zeros(0), np.zeros(0, np.int64)
+        k = min(self.NEAREST, len(self._centre))
+        _, first = self._tree.query(points, k=k)
+        first = np.asarray(first).reshape(len(points), k)
+        rows = np.repeat(np.arange(len(points)), k)
+        d = self._distances(points[rows], first.reshape(-1)).reshape(len(points), k)
+        at = d.argmin(axis=1)
+        best, which = d[np.arange(len(points)), at], first[np.arange(len(points)), at]
+        # any triangle nearer than the bound has its centroid within the bound plus its radius
+        rows_all, tri_all = [], []
+        for members, tree, reach in self._sizes:
+            found = tree.query_ball_point(points, best + reach)
+            lengths = np.fromiter(map(len, found), np.int64, len(found))
+            rows_all.append(np.repeat(np.arange(len(points)), lengths))
+            tri_all.append(members[np.fromiter(chain.from_iterable(found), np.int64, int(lengths.sum()))])
+        rows, tri = np.concatenate(rows_all), np.concatenate(tri_all)
+        maybe = np.linalg.norm(points[rows] - self._centre[tri], axis=1) - self._radius[tri] <= best[rows]
+        rows, tri = rows[maybe], tri[maybe]
+        d = self._distances(points[rows], tri)
+        order = np.lexsort((d, rows))
+        rows, tri, d = rows[order], tri[order], d[order]
+        head = np.ones(len(rows), bool)
+        head[1:] = rows[1:] != rows[:-1]
+        better = d[head] < best[rows[head]]
+        best[rows[head][better]] = d[head][better]
+        which[rows[head][better]] = tri[head][better]
+        return best, which
 
 
 def surface_error(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray], samples: int = 2000,
