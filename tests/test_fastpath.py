@@ -386,6 +386,26 @@ def test_float_payloads_survive_the_packed_build():
     assert fastpath.parse(data) == _interpreted(sodschema.parse, data)
 
 
+def test_lengths_and_counts_past_the_table_of_small_ones():
+    # build writes a text's length or a list's count under 256 from a table of their bytes and
+    # a larger one with struct: both give the interpreted bytes; past the field's range the
+    # fast path declines and the interpreted path refuses, as it does without the table
+    sod = worked_example()
+    sod.lighting_materials = sod.lighting_materials * 300  # a count of 300
+    for length in (0, 255, 256, 300, 65_535):
+        sod.nodes[1].name = "n" * length
+        data = fastpath.build(sod)
+        assert data == _interpreted(sodschema.build, sod)
+        assert fastpath.sizeof(sod) == len(data) == _interpreted(sodschema.sizeof, sod)
+    sod.nodes[1].name = "n" * 65_536
+    for call in (fastpath.build, fastpath.sizeof):
+        with pytest.raises(Exception):
+            call(sod)
+    for call in (sodschema.build, sodschema.sizeof):
+        outcome = _outcome(call, sod)
+        assert outcome[0] != "ok" and outcome == _outcome(lambda s: _interpreted(call, s), sod)  # noqa: B023  (called at once)
+
+
 def test_parsed_arrays_are_the_callers_to_write():
     # each array the fast parse gives is writable, and a write changes that array alone,
     # never another array, the caller's bytes or the next parse

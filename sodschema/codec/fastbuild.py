@@ -16,6 +16,11 @@ from ..format.walk import Block, Code, SchemaError, Scope, Walker, expr_python, 
 from .fastcode import LISTS, Writer, field_atom, fields_of, length_char, run_from, static_guard, switch_chain, unrenamed
 
 
+_TABLES: dict[str, tuple[bytes, ...]] = {}
+"""A ``struct`` character -> the bytes of the values 0 to 255 in that format (see ``small``)."""
+_UNSIGNED = frozenset("BHILQ")
+
+
 class BuildGen(Walker):
     """Source of ``build(obj) -> bytes`` (``sizing=False``) or ``size(obj) -> int``.
 
@@ -36,6 +41,8 @@ class BuildGen(Walker):
         """Count locals made as ``len(x)``: count -> x."""
         self.sizes: list[int | str] = []
         """sizeof: the sizes since ``n`` last grew, numbers and Python expressions."""
+        self.packs: dict[str, str] = {}
+        """build: a ``struct`` format -> the global name of its bound ``pack``."""
 
     @classmethod
     def kind_rule(cls, block: Block) -> Callable[..., Any] | None:
@@ -72,6 +79,29 @@ class BuildGen(Walker):
                 outer.append(f"{fixed} * {times}")
         self.sizes = outer
 
+    def pack(self, fmt: str) -> str:
+        """The global name of the bound ``pack`` of the ``struct`` format ``fmt`` (a call of it
+        skips the method lookup a ``Struct(...).pack(...)`` does each time)."""
+        if fmt not in self.packs:
+            self.packs[fmt] = self.w.const(struct.Struct(fmt).pack, "P")
+        return self.packs[fmt]
+
+    def small(self, char: str, value: str, natural: bool) -> str:
+        """The bytes of one unsigned integer field of format ``char`` holding ``value`` (an
+        exact ``int``; ``natural``: known not negative, a length), looked up in a table of the
+        first 256 values' bytes where it is one of them, else packed: a table lookup costs a
+        fraction of a ``struct`` call, and most lengths and counts are small. The table gives
+        what ``struct`` gives; a value out of the field's range still goes to ``struct``,
+        which refuses it. ``value`` is evaluated once (a name, or bound to one here)."""
+        table = self.w.const(_TABLES.setdefault(char, tuple(struct.pack("<" + char, i) for i in range(256))), "T")
+        if not value.isidentifier():
+            v = self.w.fresh("v")
+            value, test = v, f"({v} := {value})"
+        else:
+            test = value
+        low = "" if natural else "0 <= "
+        return f"{table}[{value}] if {low}{test} < 256 else {self.pack('<' + char)}({value})"
+
     def value(self, con, obj: str, scope: Scope) -> None:
         """Emit code building (or sizing) ``obj``, the local holding a value of ``con``."""
         self.visit(con, obj, scope)
@@ -106,12 +136,13 @@ class BuildGen(Walker):
         if self.sizing:
             # latin-1 is a byte per character: the text's length is its size, once it is known
             # to encode (an ASCII text does; another is encoded, which fails where build fails)
-            w.line(f"if type({obj}) is not str or len({obj}) > {con.max_length}"
+            n = w.fresh("l")  # the length, measured once for the check and the size
+            w.line(f"if type({obj}) is not str or ({n} := len({obj})) > {con.max_length}"
                    f" or not {obj}.isascii() and not {obj}.encode('latin-1'): raise Declined")
-            self.sizes += [con.length_field.sizeof(), f"len({obj})"]
+            self.sizes += [con.length_field.sizeof(), n]
             return
         b = self.encode(obj)  # struct refuses a length the field cannot hold
-        w.line(f"a({w.packer('<' + char)}.pack(len({b})))")
+        w.line(f"a({self.small(char, f'len({b})', True)})")
         w.line(f"a({b})")
 
     def bulk(self, con: BulkArray, obj: str, scope: Scope) -> None:
@@ -184,6 +215,7 @@ class BuildGen(Walker):
         conds = list(conds or ())
         converts: list[str] = []
         nans: list[tuple[str, str, str]] = []
+        exact: bool | None = None  # the last value: a len() (True), a checked int (False), else None
         for (char, con), obj in items:
             if not char:
                 continue
@@ -199,6 +231,8 @@ class BuildGen(Walker):
                     args[-1] = x
                     nans.append((x, obj, fmt[:-1]))
                 continue
+            # a len() (an IDENTIFIER's length, a count), or an int this code checks, or neither
+            exact = True if con is None or isinstance(con, Count) else False if isinstance(con, IntEnumField) else None
             if con is None:  # an IDENTIFIER's length: struct refuses one over 65,535
                 continue
             if isinstance(con, IntEnumField):
@@ -214,7 +248,10 @@ class BuildGen(Walker):
                 else:
                     bits = struct.calcsize("<" + char) * 8
                     lo, hi = (0, 2**bits - 1) if char.isupper() else (-(2 ** (bits - 1)), 2 ** (bits - 1) - 1)
-                    conds.append(f"not {lo} <= {obj} <= {hi}")
+                    fits = isinstance(con, IntEnumField) and all(lo <= int(m) <= hi for m in con.enum_type)
+                    # a member of an enum whose members all fit needs no range check (an int does)
+                    skip = f"type({obj}) is not {w.const(con.enum_type, 'ENUM')} and " if fits else ""
+                    conds.append(f"{skip}not {lo} <= {obj} <= {hi}")
             elif char.endswith("s"):
                 # struct pads or cuts a wrong length silently; construct refuses it
                 conds.append(f"type({obj}) is not bytes or len({obj}) != {char[:-1]}")
@@ -227,7 +264,10 @@ class BuildGen(Walker):
         if self.sizing:
             self.sizes.append(struct.calcsize(fmt))
             return
-        w.line(f"a({w.packer(fmt)}.pack({', '.join(args)}))")
+        if len(args) == 1 and fmt[1:] in _UNSIGNED and exact is not None:
+            w.line(f"a({self.small(fmt[1:], args[0], exact)})")  # a length, a count or a checked enum
+            return
+        w.line(f"a({self.pack(fmt)}({', '.join(args)}))")
         for x, obj, head in nans:
             w.line(f"if {x} != {x}: o[-1] = nan_bits(o[-1], {struct.calcsize(head)}, {obj})")
 
