@@ -387,13 +387,14 @@ def test_float_payloads_survive_the_packed_build():
 
 
 def test_lengths_and_counts_past_the_table_of_small_ones():
-    # build writes a text's length or a list's count under 256 from a table of their bytes and
-    # a larger one with struct: both give the interpreted bytes; past the field's range the
-    # fast path declines and the interpreted path refuses, as it does without the table
+    # build writes a text's length or a list's count under 256 from a table of their bytes
+    # and a larger one with struct, an ASCII text's bytes by UTF-8 (the same bytes) and any
+    # other's by latin-1: all give the interpreted bytes; past the field's range the fast path
+    # declines and the interpreted path refuses, as it does without the table
     sod = worked_example()
     sod.lighting_materials = sod.lighting_materials * 300  # a count of 300
-    for length in (0, 255, 256, 300, 65_535):
-        sod.nodes[1].name = "n" * length
+    for length, letter in [(0, "n"), (255, "n"), (256, "n"), (300, "é"), (65_535, "n"), (65_535, "ÿ")]:
+        sod.nodes[1].name = letter * length  # ASCII, and latin-1 beyond it (one byte each)
         data = fastpath.build(sod)
         assert data == _interpreted(sodschema.build, sod)
         assert fastpath.sizeof(sod) == len(data) == _interpreted(sodschema.sizeof, sod)

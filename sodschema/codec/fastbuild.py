@@ -16,6 +16,12 @@ from ..format.walk import Block, Code, SchemaError, Scope, Walker, expr_python, 
 from .fastcode import LISTS, Writer, field_atom, fields_of, length_char, run_from, static_guard, switch_chain, unrenamed
 
 
+def latin1(text: str) -> str:
+    """The expression of the latin-1 bytes of the str ``text``: an ASCII text's are its UTF-8
+    bytes, which ``encode()`` gives without looking an encoding up by its name."""
+    return f"{text}.encode() if {text}.isascii() else {text}.encode('latin-1')"
+
+
 _TABLES: dict[str, tuple[bytes, ...]] = {}
 """A ``struct`` character -> the bytes of the values 0 to 255 in that format (see ``small``)."""
 _UNSIGNED = frozenset("BHILQ")
@@ -312,7 +318,7 @@ class BuildGen(Walker):
                 name = local[fields[i + len(run)][0]]
                 text = w.fresh("b")
                 conds.append(f"type({name}) is not str")
-                before.append(f"{text} = {name}.encode('latin-1')")
+                before.append(f"{text} = {latin1(name)}")
                 run.append(((length_char(ident), None), f"len({text})"))
             if run:
                 self.run(run, conds, before)
@@ -328,7 +334,7 @@ class BuildGen(Walker):
         """Check and encode an IDENTIFIER's text (build); returns the local holding its bytes."""
         b = self.w.fresh("b")
         self.w.line(f"if type({obj}) is not str: raise Declined")
-        self.w.line(f"{b} = {obj}.encode('latin-1')")
+        self.w.line(f"{b} = {latin1(obj)}")
         return b
 
 
