@@ -35,6 +35,8 @@ class BuildGen(Walker):
     the sizes it gathers (:meth:`flush`): one sum per record part, and the sizes a list's
     items always have multiplied by its length, outside the loop. Both check the same things:
     exact types, the exact dtype object, shapes, ``None`` exactly where a field is absent.
+    Build writes a length or count under 256 from a table of its bytes (:meth:`small`) and an
+    ASCII text's bytes by ``encode()`` (:func:`latin1`), each cheaper than the general call.
     """
 
     name = "fast build and sizeof"
