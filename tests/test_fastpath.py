@@ -386,6 +386,27 @@ def test_float_payloads_survive_the_packed_build():
     assert fastpath.parse(data) == _interpreted(sodschema.parse, data)
 
 
+def test_lengths_and_counts_past_the_table_of_small_ones():
+    # build writes a text's length or a list's count under 256 from a table of their bytes
+    # and a larger one with struct, an ASCII text's bytes by UTF-8 (the same bytes) and any
+    # other's by latin-1: all give the interpreted bytes; past the field's range the fast path
+    # declines and the interpreted path refuses, as it does without the table
+    sod = worked_example()
+    sod.lighting_materials = sod.lighting_materials * 300  # a count of 300
+    for length, letter in [(0, "n"), (255, "n"), (256, "n"), (300, "é"), (65_535, "n"), (65_535, "ÿ")]:
+        sod.nodes[1].name = letter * length  # ASCII, and latin-1 beyond it (one byte each)
+        data = fastpath.build(sod)
+        assert data == _interpreted(sodschema.build, sod)
+        assert fastpath.sizeof(sod) == len(data) == _interpreted(sodschema.sizeof, sod)
+    sod.nodes[1].name = "n" * 65_536
+    for call in (fastpath.build, fastpath.sizeof):
+        with pytest.raises(Exception):
+            call(sod)
+    for call in (sodschema.build, sodschema.sizeof):
+        outcome = _outcome(call, sod)
+        assert outcome[0] != "ok" and outcome == _outcome(lambda s: _interpreted(call, s), sod)  # noqa: B023  (called at once)
+
+
 def test_parsed_arrays_are_the_callers_to_write():
     # each array the fast parse gives is writable, and a write changes that array alone,
     # never another array, the caller's bytes or the next parse
