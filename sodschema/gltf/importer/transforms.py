@@ -29,15 +29,24 @@ def read(st: ImportState) -> None:
     (the world matrices skins need are made on demand: :func:`world_of`)."""
     r = st.doc
     st.first_keys = animation_first_keys(st)
+    gns = []
     for out in st.outs:
+        assert out.gltf is not None  # the hierarchy makes a node per glTF node; splits come later
+        gns.append(r.item("nodes", out.gltf))
+    known = locals_at_once(gns)
+    agreeing = agreeing_hints(gns, known) if st.contract is not None else {}
+    for k, (out, gn) in enumerate(zip(st.outs, gns)):
         g = out.gltf
-        assert g is not None  # the hierarchy makes a node per glTF node; splits come later
+        assert g is not None
         if out.mesh_at is not None and out.mesh_at != g:  # a folded child: its transform into the vertices
             st.affine[g] = local(st, r.item("nodes", out.mesh_at), f"nodes[{out.mesh_at}]")[0]
         parent_g = st.parent_of.get(g)
         parent = st.outs[st.index_of[parent_g]] if parent_g is not None and parent_g in st.index_of else None
-        gn = r.item("nodes", g)
-        out.node.local_transform, out.carried = transform(st, g, gn, f"nodes[{g}]", extras_of(gn), parent)
+        exact = agreeing.get(k)
+        if exact is not None:  # what transform() finds first for it: the exact matrix agrees with the TRS
+            out.node.local_transform, out.carried = exact, IDENTITY
+            continue
+        out.node.local_transform, out.carried = transform(st, g, gn, f"nodes[{g}]", extras_of(gn), parent, known[k])
 
 
 def world_of(st: ImportState, g: int) -> np.ndarray:
@@ -86,9 +95,10 @@ def animation_first_keys(st: ImportState) -> dict[int, dict[str, np.ndarray]]:
 
 
 def transform(st: ImportState, g: int, gn: dict, where: str, extras: dict,
-              parent: NodeOut | None) -> tuple[np.ndarray, np.ndarray]:
-    """The SOD MATRIX34 (float32) of a node and what it carries down (see :class:`NodeOut`)."""
-    sod, trs, linear, translation = local(st, gn, where)
+              parent: NodeOut | None, known: Local | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The SOD MATRIX34 (float32) of a node and what it carries down (see :class:`NodeOut`);
+    ``known``: :func:`local` of the node where :func:`locals_at_once` made it."""
+    sod, trs, linear, translation = local(st, gn, where) if known is None else known
     carried_above = parent.carried if parent is not None else IDENTITY
     if st.contract is not None:
         exact = hint_f32s(extras.get(Key.MATRIX), 12)
@@ -123,7 +133,74 @@ def transform(st: ImportState, g: int, gn: dict, where: str, extras: dict,
     return baked(st, sod, trs, carried_above, where)
 
 
-def local(st: ImportState, gn: dict, where: str) -> tuple[np.ndarray, Any, np.ndarray, np.ndarray]:
+Local = tuple[np.ndarray, Any, np.ndarray, np.ndarray]
+"""What :func:`local` gives: the SOD-frame MATRIX34, the TRS (or ``None``), the glTF-frame 3x3
+and translation."""
+_PARTS = (("translation", 3, ZERO3), ("rotation", 4, UNIT_Q), ("scale", 3, ONE3))
+
+
+def _plain(value: Any, n: int) -> bool:
+    """Whether ``value`` is what :meth:`~sodschema.gltf.document.Document.numbers` takes at once:
+    a list of ``n`` numbers within the float32 range."""
+    return type(value) is list and len(value) == n and all(
+        (type(v) is float or type(v) is int) and -FLOAT32_MAX <= v <= FLOAT32_MAX for v in value)
+
+
+def locals_at_once(gns: list[dict]) -> list[Local | None]:
+    """:func:`local` of every node given as a TRS of plain numbers, made for all of them at once,
+    the same floats as one by one (the same operations in the same order, element by element;
+    the frame change is a product with one non-zero term per element, so its order of
+    summation cannot change a bit); ``None`` for any other node, which :func:`local` reads
+    (and names what is wrong)."""
+    known: list[Local | None] = [None] * len(gns)
+    taken = [k for k, gn in enumerate(gns) if "matrix" not in gn and all(
+        key not in gn or _plain(gn[key], n) for key, n, _ in _PARTS)]
+    if not taken:
+        return known
+    t, q, s = (np.array([gns[k][key] if key in gns[k] else default for k in taken], dtype=np.float64)
+               for key, _, default in _PARTS)
+    x, y, z, w = q.T
+    norm = np.sqrt(x * x + y * y + z * z + w * w)  # as rotation_of, element by element
+    with np.errstate(invalid="ignore", divide="ignore"):
+        x, y, z, w = x / norm, y / norm, z / norm, w / norm
+    rotation = np.empty((len(taken), 3, 3))
+    rotation[:, 0, 0], rotation[:, 0, 1], rotation[:, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+    rotation[:, 1, 0], rotation[:, 1, 1], rotation[:, 1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+    rotation[:, 2, 0], rotation[:, 2, 1], rotation[:, 2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    rotation[norm == 0] = np.eye(3)  # (and the rotation of UNIT_Q is the identity, bit for bit)
+    linear = rotation * s[:, None, :]
+    sod = np.empty((len(taken), 4, 3))
+    sod[:, :3] = np.swapaxes(FLIP3 @ linear @ FLIP3, 1, 2)
+    sod[:, 3] = t * FLIP_X
+    for row, k in enumerate(taken):
+        gn = gns[k]
+        trs = tuple(v[row] if key in gn else default for v, (key, _, default) in zip((t, q, s), _PARTS))
+        known[k] = (sod[row], trs, linear[row], trs[0])
+    return known
+
+
+def agreeing_hints(gns: list[dict], known: list[Local | None]) -> dict[int, np.ndarray]:
+    """Node -> its exact matrix hint (float32 MATRIX34), for the nodes whose hint is 12 plain
+    floats that agree with the TRS :func:`locals_at_once` made (what :func:`transform` takes
+    first), checked for all of them at once."""
+    taken, hints = [], []
+    for k, (gn, made) in enumerate(zip(gns, known)):
+        extras = gn.get("extras") if made is not None else None
+        hint = extras.get(Key.MATRIX) if type(extras) is dict else None
+        if type(hint) is list and len(hint) == 12 and all(
+                type(v) is float and -FLOAT32_MAX <= v <= FLOAT32_MAX for v in hint):  # as hint_f32s
+            taken.append(k)
+            hints.append(hint)
+    if not taken:
+        return {}
+    exact = np.array(hints, dtype="<f4").reshape(-1, 4, 3)
+    sod = np.stack([known[k][0] for k in taken])  # type: ignore[index]  # taken only where made
+    wide = exact.astype(np.float64)
+    ok = np.isfinite(exact).all(axis=(1, 2)) & (np.abs(sod - wide) <= 1e-6 * np.maximum(1.0, np.abs(wide))).all(axis=(1, 2))
+    return {k: exact[row].copy() for row, k in enumerate(taken) if ok[row]}
+
+
+def local(st: ImportState, gn: dict, where: str) -> Local:
     """A node's own transform: the SOD-frame MATRIX34 (float64), its TRS (or None for a
     ``matrix``), and the glTF-frame 3x3 and translation."""
     r = st.doc
