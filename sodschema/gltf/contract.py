@@ -306,7 +306,6 @@ def quaternions(r: np.ndarray) -> np.ndarray:
     by_trace = trace > 0
     by_x = ~by_trace & (m00 > m11) & (m00 > m22)
     by_y = ~by_trace & ~by_x & (m11 > m22)
-    by_z = ~(by_trace | by_x | by_y)
     with np.errstate(invalid="ignore", divide="ignore"):  # the formulas a matrix does not take
         s = 2.0 * np.sqrt(1.0 + trace)
         w = np.stack([(m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s, s / 4], axis=1)
@@ -316,7 +315,8 @@ def quaternions(r: np.ndarray) -> np.ndarray:
         y = np.stack([(m01 + m10) / s, s / 4, (m12 + m21) / s, (m02 - m20) / s], axis=1)
         s = 2.0 * np.sqrt(1.0 + m22 - m00 - m11)
         z = np.stack([(m02 + m20) / s, (m12 + m21) / s, s / 4, (m10 - m01) / s], axis=1)
-    q = np.select([by_trace[:, None], by_x[:, None], by_y[:, None], by_z[:, None]], [w, x, y, z])
+    # each matrix takes the first formula whose condition holds (the four exclude each other)
+    q = np.where(by_trace[:, None], w, np.where(by_x[:, None], x, np.where(by_y[:, None], y, z)))
     q /= np.linalg.norm(q, axis=1, keepdims=True)
     q[q[:, 3] < 0] *= -1
     return q
@@ -328,11 +328,11 @@ def rotation_matrices(q: np.ndarray) -> np.ndarray:
     norm = np.linalg.norm(q, axis=1, keepdims=True)
     q = np.divide(q, norm, out=np.tile([0.0, 0, 0, 1], (len(q), 1)), where=norm > 0)
     x, y, z, w = q.T
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-    ], 1)
+    out = np.empty((len(q), 3, 3))
+    out[:, 0, 0], out[:, 0, 1], out[:, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+    out[:, 1, 0], out[:, 1, 1], out[:, 1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+    out[:, 2, 0], out[:, 2, 1], out[:, 2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    return out
 
 
 def compose(translation: np.ndarray, rotation: np.ndarray, scale: np.ndarray) -> np.ndarray:

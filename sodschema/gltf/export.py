@@ -256,7 +256,8 @@ class _Exporter:
                                                                np.zeros(0))
         self.trs = (t, r, s)
         defaults = (np.zeros(3), np.array([0.0, 0, 0, 1]), np.ones(3))
-        self.written = [~np.all(np.isclose(v, d), axis=1) for v, d in zip(self.trs, defaults)]
+        # np.isclose(v, d) of a finite d, without its checks: |v - d| <= atol + rtol * |d|
+        self.written = [~np.all(np.abs(v - d) <= 1e-08 + 1e-05 * np.abs(d), axis=1) for v, d in zip(self.trs, defaults)]
         kept = [np.where(w[:, None], v, d) for w, v, d in zip(self.written, self.trs, defaults)]
         back = compose(*kept).astype("<f4") if len(m) else stored
         self.exact = np.all(back.view("<u4") == stored.view("<u4"), axis=(1, 2)) & self.finite
