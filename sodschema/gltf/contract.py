@@ -308,15 +308,17 @@ def quaternions(r: np.ndarray) -> np.ndarray:
     by_y = ~by_trace & ~by_x & (m11 > m22)
     with np.errstate(invalid="ignore", divide="ignore"):  # the formulas a matrix does not take
         s = 2.0 * np.sqrt(1.0 + trace)
-        w = np.stack([(m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s, s / 4], axis=1)
+        w = ((m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s, s / 4)
         s = 2.0 * np.sqrt(1.0 + m00 - m11 - m22)
-        x = np.stack([s / 4, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s], axis=1)
+        x = (s / 4, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s)
         s = 2.0 * np.sqrt(1.0 + m11 - m00 - m22)
-        y = np.stack([(m01 + m10) / s, s / 4, (m12 + m21) / s, (m02 - m20) / s], axis=1)
+        y = ((m01 + m10) / s, s / 4, (m12 + m21) / s, (m02 - m20) / s)
         s = 2.0 * np.sqrt(1.0 + m22 - m00 - m11)
-        z = np.stack([(m02 + m20) / s, (m12 + m21) / s, s / 4, (m10 - m01) / s], axis=1)
+        z = ((m02 + m20) / s, (m12 + m21) / s, s / 4, (m10 - m01) / s)
     # each matrix takes the first formula whose condition holds (the four exclude each other)
-    q = np.where(by_trace[:, None], w, np.where(by_x[:, None], x, np.where(by_y[:, None], y, z)))
+    q = np.empty((len(r), 4))
+    for c in range(4):
+        q[:, c] = np.where(by_trace, w[c], np.where(by_x, x[c], np.where(by_y, y[c], z[c])))
     q /= np.linalg.norm(q, axis=1, keepdims=True)
     q[q[:, 3] < 0] *= -1
     return q

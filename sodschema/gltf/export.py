@@ -143,6 +143,9 @@ def mirror_matrix(local_transform: np.ndarray) -> np.ndarray:
 
 def _json_value(value: Any) -> Any:
     """A value for ``extras``: JSON has no NaN or infinity, so those become strings."""
+    kind = type(value)
+    if kind is str or kind is int or kind is bool or value is None:
+        return value  # the plain values first, as they are (the checks below would give them back)
     if isinstance(value, dict):
         return {k: _json_value(v) for k, v in value.items()}
     if isinstance(value, np.ndarray):
@@ -247,7 +250,19 @@ class _Exporter:
         """Every node's TRS at once (decomposing one by one costs most of an export's time):
         which parts are written (the export leaves out one that is nearly its default), and
         whether the written TRS gives the exact MATRIX34 back (else ``sod_matrix`` holds it)."""
-        stored = np.array([matrix34(n.local_transform) for n in self.sod.nodes], dtype="<f4").reshape(-1, 4, 3)
+        flat = [np.asarray(n.local_transform, dtype="<f4").reshape(-1) for n in self.sod.nodes]
+        twelve = [i for i, f in enumerate(flat) if f.size == 12]
+        block = np.stack([flat[i] for i in twelve]) if twelve else np.zeros((0, 12), "<f4")
+        # each node's ``sod_matrix`` as _json_value writes it, for the MATRIX34s of finite
+        # FLOATs at once (Python floats of one tolist); None for the others (_json_value's own)
+        self.matrix_hints: list[list[float] | None] = [None] * len(flat)
+        for i, ok, row in zip(twelve, np.isfinite(block).all(axis=1).tolist(), block.tolist()):
+            if ok:
+                self.matrix_hints[i] = row
+        if len(twelve) == len(flat):
+            stored = block.reshape(-1, 4, 3)
+        else:
+            stored = np.array([matrix34(n.local_transform) for n in self.sod.nodes], dtype="<f4").reshape(-1, 4, 3)
         m = stored.astype(np.float64)
         self.finite = np.all(np.isfinite(m), axis=(1, 2))
         self.residual: np.ndarray
@@ -262,7 +277,7 @@ class _Exporter:
         back = compose(*kept).astype("<f4") if len(m) else stored
         self.exact = np.all(back.view("<u4") == stored.view("<u4"), axis=(1, 2)) & self.finite
         for i, node in enumerate(self.sod.nodes):  # 16 FLOATs: the MATRIX34 says all only with a last column 0 0 0 1
-            if not drops_nothing(node.local_transform, bits=True):
+            if flat[i].size != 12 and not drops_nothing(node.local_transform, bits=True):
                 self.exact[i] = False
         # an animated node's TRS is what tools rewrite (Blender writes the first key there): its
         # matrix always travels as a hint, which the import also takes beside that first key;
@@ -392,7 +407,8 @@ class _Exporter:
             if self.written[2][i]:
                 out["scale"] = s[i].tolist()
         if not self.exact[i]:
-            extras[Key.MATRIX] = _json_value(np.asarray(node.local_transform, "<f4").reshape(-1))
+            hint = self.matrix_hints[i]
+            extras[Key.MATRIX] = hint if hint is not None else _json_value(np.asarray(node.local_transform, "<f4").reshape(-1))
         mesh = node_mesh(self.sod, node)
         if mesh is not None:
             if id(mesh) not in self.mesh_of:

@@ -262,9 +262,12 @@ def continuous(q: np.ndarray) -> None:
     for unsure in np.flatnonzero(~(np.abs(dots) > 1e-9 * np.abs(products).sum(axis=1))).tolist():
         dots[unsure] = np.dot(q[unsure], q[unsure + 1])
     negated = np.zeros(len(q), bool)
-    before = False
-    for k, d in enumerate(dots.tolist(), 1):
-        before = negated[k] = d > 0 if before else d < 0
+    if (np.abs(dots) > 0).all():  # no 0 nor NaN: a key is negated where the products so far hold an odd number of negative ones
+        negated[1:] = np.cumsum(dots < 0) % 2 == 1
+    else:  # a product of 0 (or NaN) negates nothing and starts again
+        before = False
+        for k, d in enumerate(dots.tolist(), 1):
+            before = negated[k] = d > 0 if before else d < 0
     q[negated] = -q[negated]
 
 
