@@ -289,6 +289,12 @@ class _Exporter:
         for i, node in enumerate(self.sod.nodes):
             if node_mesh(self.sod, node) is not None:
                 self.exact[i] = False
+        # what node() writes of each node, as Python values (one tolist per array, not per node)
+        lists = [v.tolist() for v in self.trs]
+        written = [w.tolist() for w in self.written]
+        self.written_parts = [tuple(part[i] if w[i] else None for part, w in zip(lists, written))
+                              for i in range(len(self.sod.nodes))]
+        self.node_facts = list(zip(self.finite.tolist(), (self.residual > 1e-4).tolist(), self.exact.tolist()))
 
     def run(self) -> GltfExport:
         sod, doc = self.sod, self.doc
@@ -394,19 +400,20 @@ class _Exporter:
         if (tree_node.orphan or tree_node.cycle) and node.parent:
             extras[Key.PARENT] = node.parent
         i = tree_node.index
-        if not self.finite[i]:
+        finite, off, exact = self.node_facts[i]
+        if not finite:
             notes.append("non-finite transform: replaced by the identity")
         else:
-            t, r, s = self.trs
-            if self.residual[i] > 1e-4:
+            if off:
                 notes.append(f"transform is not rotation and scale (off by {self.residual[i]:.3g}): nearest one used")
-            if self.written[0][i]:
-                out["translation"] = t[i].tolist()
-            if self.written[1][i]:
-                out["rotation"] = r[i].tolist()
-            if self.written[2][i]:
-                out["scale"] = s[i].tolist()
-        if not self.exact[i]:
+            t, r, s = self.written_parts[i]
+            if t is not None:
+                out["translation"] = t
+            if r is not None:
+                out["rotation"] = r
+            if s is not None:
+                out["scale"] = s
+        if not exact:
             hint = self.matrix_hints[i]
             extras[Key.MATRIX] = hint if hint is not None else _json_value(np.asarray(node.local_transform, "<f4").reshape(-1))
         mesh = node_mesh(self.sod, node)

@@ -355,7 +355,7 @@ def scatter(target: np.ndarray, have: np.ndarray, index: np.ndarray, values: np.
     bits_t = target.view("<u4")
     bits_v = np.ascontiguousarray(values).view("<u4")
     seen = have[index]
-    if (bits_t[index[seen]] != bits_v[seen]).any():
+    if seen.any() and (bits_t[index[seen]] != bits_v[seen]).any():  # (nothing to compare in a mesh's first part)
         return False
     target[index] = values
     if (target.view("<u4")[index] != bits_v).any():  # one index given two values within this part
