@@ -93,6 +93,7 @@ __all__ = ["GltfExport", "mirror_matrix", "save_gltf", "to_gltf"]
 
 
 _MIRROR = np.diag([-1.0, 1.0, 1.0, 1.0])
+_MIRROR_X = np.array([-1, 1, 1], "<f4")
 _UNLIT = UNLIT
 _LISTS = ("scenes", "nodes", "meshes", "materials", "textures", "images", "samplers", "animations",
           "accessors", "bufferViews", "buffers")
@@ -437,10 +438,11 @@ class _Exporter:
             if not len(tris.indices):
                 continue
             attributes = {"POSITION": self.blob.accessor(
-                tris.positions * np.array([-1, 1, 1], "<f4"), "VEC3", target=ARRAY_BUFFER, bounds=True)}
+                tris.positions * _MIRROR_X, "VEC3", target=ARRAY_BUFFER, bounds=True)}
             if tris.texcoords is not None:
                 attributes["TEXCOORD_0"] = self.blob.accessor(tris.texcoords, "VEC2", target=ARRAY_BUFFER)
-            sod_index = np.stack([tris.source_vertices, tris.source_texcoords], axis=1).astype("<u2")
+            sod_index = np.empty((len(tris.source_vertices), 2), "<u2")
+            sod_index[:, 0], sod_index[:, 1] = tris.source_vertices, tris.source_texcoords
             attributes[INDEX_ATTRIBUTE] = self.blob.accessor(sod_index, "VEC2", target=ARRAY_BUFFER)
             indices = self.blob.accessor(tris.indices.reshape(-1), "SCALAR", target=ELEMENT_ARRAY_BUFFER)
             material = self.material(group.lighting_material, mesh)
@@ -633,10 +635,10 @@ class _Exporter:
         doc["scenes"] = _pruned(doc["scenes"])
         document = {"asset": self.asset, "scene": 0, **{name: items for name, items in doc.items() if items}}
         if self.binary:
-            text = json.dumps(document, allow_nan=False, separators=(",", ":"))
+            text = json.dumps(document, allow_nan=False, separators=(",", ":"), check_circular=False)  # (made here: no cycle)
             self.files = {self.name + ".glb": glb(text.encode("utf-8"), data or None)}
         else:
-            text = json.dumps(document, allow_nan=False)
+            text = json.dumps(document, allow_nan=False, check_circular=False)
             self.files = {self.name + ".gltf": text.encode("utf-8"), **self.files}
         return document
 
