@@ -36,6 +36,8 @@ COMPONENT_TYPES: dict[int, tuple[str, float | None]] = {
     BYTE: ("<i1", 127.0), UNSIGNED_BYTE: ("<u1", 255.0), SHORT: ("<i2", 32767.0),
     UNSIGNED_SHORT: ("<u2", 65535.0), UNSIGNED_INT: ("<u4", None), FLOAT: ("<f4", None)}
 """Component type -> numpy type and the divisor of a normalised value (none for ints above 16 bits and floats)."""
+_ITEM_SIZES = {dtype: np.dtype(dtype).itemsize for dtype, _ in COMPONENT_TYPES.values()}
+"""Numpy type of a component -> its size in bytes."""
 INDEX_TYPES = (UNSIGNED_BYTE, UNSIGNED_SHORT, UNSIGNED_INT)
 """The component types of indices (and sparse indices)."""
 TYPE_WIDTHS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
@@ -480,7 +482,7 @@ class Document:
             if normalised and scale is None:
                 raise fail(where + ".normalized", "only integer components are normalised")
             width = TYPE_WIDTHS[kind]
-            item = np.dtype(dtype).itemsize
+            item = _ITEM_SIZES[dtype]
             if kind.startswith("MAT") and item < 4:
                 raise fail(where + ".type", "matrices of bytes and shorts have column padding; not read")
             if "bufferView" in acc:

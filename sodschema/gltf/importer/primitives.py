@@ -19,6 +19,7 @@ from .state import IDENTITY, ImportState, Material, Part
 MOST_VERTICES = 16 * 1024 * 1024
 """Most vertices one primitive may have (a bound on what this import reads), instances included."""
 INSTANCING = "EXT_mesh_gpu_instancing"
+_MIRROR_X = np.array([-1.0, 1.0, 1.0])
 
 
 class Attributes:
@@ -99,7 +100,7 @@ def primitive(st: ImportState, prim: dict, where: str, carried: np.ndarray, affi
         raw = attributes.get(INDEX_ATTRIBUTE)
         if raw.shape == (n, 2) and raw.dtype == np.dtype("<u2"):
             sod_index = raw.astype(np.int64)
-    sod_pos = position * np.array([-1.0, 1.0, 1.0])  # the export's mirror, undone
+    sod_pos = position * _MIRROR_X  # the export's mirror, undone
     if affine is not None:
         sod_pos = sod_pos @ affine[:3] + affine[3]
         if not (np.abs(sod_pos) <= FLOAT32_MAX).all():
