@@ -139,11 +139,18 @@ and translation."""
 _PARTS = (("translation", 3, ZERO3), ("rotation", 4, UNIT_Q), ("scale", 3, ONE3))
 
 
+_FLOATS = {float}
+
+
 def _plain(value: Any, n: int) -> bool:
-    """Whether ``value`` is what :meth:`~sodschema.gltf.document.Document.numbers` takes at once:
-    a list of ``n`` numbers within the float32 range."""
-    return type(value) is list and len(value) == n and all(
-        (type(v) is float or type(v) is int) and -FLOAT32_MAX <= v <= FLOAT32_MAX for v in value)
+    """Whether ``value`` may be what :meth:`~sodschema.gltf.document.Document.numbers` takes at
+    once, a list of ``n`` numbers within the float32 range: a list of ``n`` floats (their range
+    is checked for all nodes at once, by :func:`locals_at_once`) or of numbers in range."""
+    if type(value) is not list or len(value) != n:
+        return False
+    if set(map(type, value)) == _FLOATS:
+        return True
+    return all((type(v) is float or type(v) is int) and -FLOAT32_MAX <= v <= FLOAT32_MAX for v in value)
 
 
 def locals_at_once(gns: list[dict]) -> list[Local | None]:
@@ -159,20 +166,24 @@ def locals_at_once(gns: list[dict]) -> list[Local | None]:
         return known
     t, q, s = (np.array([gns[k][key] if key in gns[k] else default for k in taken], dtype=np.float64)
                for key, _, default in _PARTS)
+    in_range = ((np.abs(t) <= FLOAT32_MAX).all(axis=1) & (np.abs(q) <= FLOAT32_MAX).all(axis=1)
+                & (np.abs(s) <= FLOAT32_MAX).all(axis=1)).tolist()  # (NaN is not)
     x, y, z, w = q.T
-    norm = np.sqrt(x * x + y * y + z * z + w * w)  # as rotation_of, element by element
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # (the rows out of range are not taken)
+        norm = np.sqrt(x * x + y * y + z * z + w * w)  # as rotation_of, element by element
         x, y, z, w = x / norm, y / norm, z / norm, w / norm
-    rotation = np.empty((len(taken), 3, 3))
-    rotation[:, 0, 0], rotation[:, 0, 1], rotation[:, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
-    rotation[:, 1, 0], rotation[:, 1, 1], rotation[:, 1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
-    rotation[:, 2, 0], rotation[:, 2, 1], rotation[:, 2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
-    rotation[norm == 0] = np.eye(3)  # (and the rotation of UNIT_Q is the identity, bit for bit)
-    linear = rotation * s[:, None, :]
-    sod = np.empty((len(taken), 4, 3))
-    sod[:, :3] = np.swapaxes(FLIP3 @ linear @ FLIP3, 1, 2)
-    sod[:, 3] = t * FLIP_X
+        rotation = np.empty((len(taken), 3, 3))
+        rotation[:, 0, 0], rotation[:, 0, 1], rotation[:, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+        rotation[:, 1, 0], rotation[:, 1, 1], rotation[:, 1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+        rotation[:, 2, 0], rotation[:, 2, 1], rotation[:, 2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+        rotation[norm == 0] = np.eye(3)  # (and the rotation of UNIT_Q is the identity, bit for bit)
+        linear = rotation * s[:, None, :]
+        sod = np.empty((len(taken), 4, 3))
+        sod[:, :3] = np.swapaxes(FLIP3 @ linear @ FLIP3, 1, 2)
+        sod[:, 3] = t * FLIP_X
     for row, k in enumerate(taken):
+        if not in_range[row]:
+            continue
         gn = gns[k]
         trs = tuple(v[row] if key in gn else default for v, (key, _, default) in zip((t, q, s), _PARTS))
         known[k] = (sod[row], trs, linear[row], trs[0])
@@ -180,24 +191,27 @@ def locals_at_once(gns: list[dict]) -> list[Local | None]:
 
 
 def agreeing_hints(gns: list[dict], known: list[Local | None]) -> dict[int, np.ndarray]:
-    """Node -> its exact matrix hint (float32 MATRIX34), for the nodes whose hint is 12 plain
-    floats that agree with the TRS :func:`locals_at_once` made (what :func:`transform` takes
-    first), checked for all of them at once."""
+    """Node -> its exact matrix hint (float32 MATRIX34), for the nodes whose hint is 12 floats
+    within the float32 range (:func:`~.readers.hint_f32s` at once) that agree with the TRS
+    :func:`locals_at_once` made (what :func:`transform` takes first), checked for all of them
+    at once."""
     taken, hints = [], []
     for k, (gn, made) in enumerate(zip(gns, known)):
         extras = gn.get("extras") if made is not None else None
         hint = extras.get(Key.MATRIX) if type(extras) is dict else None
-        if type(hint) is list and len(hint) == 12 and all(
-                type(v) is float and -FLOAT32_MAX <= v <= FLOAT32_MAX for v in hint):  # as hint_f32s
+        if type(hint) is list and len(hint) == 12 and set(map(type, hint)) == _FLOATS:
             taken.append(k)
             hints.append(hint)
     if not taken:
         return {}
-    exact = np.array(hints, dtype="<f4").reshape(-1, 4, 3)
-    sod = np.stack([known[k][0] for k in taken])  # type: ignore[index]  # taken only where made
+    given = np.array(hints, dtype=np.float64).reshape(-1, 4, 3)
+    in_range = (np.abs(given) <= FLOAT32_MAX).all(axis=(1, 2))  # (NaN is not)
+    rows = np.flatnonzero(in_range)
+    exact = given[rows].astype("<f4")  # as hint_f32s: each Python float made a float32
+    sod = np.stack([known[taken[row]][0] for row in rows.tolist()]) if len(rows) else np.zeros((0, 4, 3))  # type: ignore[index]
     wide = exact.astype(np.float64)
     ok = np.isfinite(exact).all(axis=(1, 2)) & (np.abs(sod - wide) <= 1e-6 * np.maximum(1.0, np.abs(wide))).all(axis=(1, 2))
-    return {k: exact[row].copy() for row, k in enumerate(taken) if ok[row]}
+    return {taken[row]: exact[i].copy() for i, row in enumerate(rows.tolist()) if ok[i]}
 
 
 def local(st: ImportState, gn: dict, where: str) -> Local:
