@@ -33,7 +33,7 @@ def read(st: ImportState) -> None:
     for out in st.outs:
         assert out.gltf is not None  # the hierarchy makes a node per glTF node; splits come later
         gns.append(r.item("nodes", out.gltf))
-    known = locals_at_once(gns)
+    known = Locals(gns)
     agreeing = agreeing_hints(gns, known) if st.contract is not None else {}
     for k, (out, gn) in enumerate(zip(st.outs, gns)):
         g = out.gltf
@@ -46,7 +46,7 @@ def read(st: ImportState) -> None:
         if exact is not None:  # what transform() finds first for it: the exact matrix agrees with the TRS
             out.node.local_transform, out.carried = exact, IDENTITY
             continue
-        out.node.local_transform, out.carried = transform(st, g, gn, f"nodes[{g}]", extras_of(gn), parent, known[k])
+        out.node.local_transform, out.carried = transform(st, g, gn, f"nodes[{g}]", extras_of(gn), parent, known.of(k))
 
 
 def world_of(st: ImportState, g: int) -> np.ndarray:
@@ -97,7 +97,7 @@ def animation_first_keys(st: ImportState) -> dict[int, dict[str, np.ndarray]]:
 def transform(st: ImportState, g: int, gn: dict, where: str, extras: dict,
               parent: NodeOut | None, known: Local | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The SOD MATRIX34 (float32) of a node and what it carries down (see :class:`NodeOut`);
-    ``known``: :func:`local` of the node where :func:`locals_at_once` made it."""
+    ``known``: :func:`local` of the node where :class:`Locals` made it."""
     sod, trs, linear, translation = local(st, gn, where) if known is None else known
     carried_above = parent.carried if parent is not None else IDENTITY
     if st.contract is not None:
@@ -145,7 +145,7 @@ _FLOATS = {float}
 def _plain(value: Any, n: int) -> bool:
     """Whether ``value`` may be what :meth:`~sodschema.gltf.document.Document.numbers` takes at
     once, a list of ``n`` numbers within the float32 range: a list of ``n`` floats (their range
-    is checked for all nodes at once, by :func:`locals_at_once`) or of numbers in range."""
+    is checked for all nodes at once, by :class:`Locals`) or of numbers in range."""
     if type(value) is not list or len(value) != n:
         return False
     if set(map(type, value)) == _FLOATS:
@@ -153,65 +153,80 @@ def _plain(value: Any, n: int) -> bool:
     return all((type(v) is float or type(v) is int) and -FLOAT32_MAX <= v <= FLOAT32_MAX for v in value)
 
 
-def locals_at_once(gns: list[dict]) -> list[Local | None]:
+class Locals:
     """:func:`local` of every node given as a TRS of plain numbers, made for all of them at once,
     the same floats as one by one (the same operations in the same order, element by element;
     the frame change is a product with one non-zero term per element, so its order of
-    summation cannot change a bit); ``None`` for any other node, which :func:`local` reads
-    (and names what is wrong)."""
-    known: list[Local | None] = [None] * len(gns)
-    taken = [k for k, gn in enumerate(gns) if "matrix" not in gn and all(
-        key not in gn or _plain(gn[key], n) for key, n, _ in _PARTS)]
-    if not taken:
-        return known
-    t, q, s = (np.array([gns[k][key] if key in gns[k] else default for k in taken], dtype=np.float64)
-               for key, _, default in _PARTS)
-    in_range = ((np.abs(t) <= FLOAT32_MAX).all(axis=1) & (np.abs(q) <= FLOAT32_MAX).all(axis=1)
-                & (np.abs(s) <= FLOAT32_MAX).all(axis=1)).tolist()  # (NaN is not)
-    x, y, z, w = q.T
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # (the rows out of range are not taken)
-        norm = np.sqrt(x * x + y * y + z * z + w * w)  # as rotation_of, element by element
-        x, y, z, w = x / norm, y / norm, z / norm, w / norm
-        rotation = np.empty((len(taken), 3, 3))
-        rotation[:, 0, 0], rotation[:, 0, 1], rotation[:, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
-        rotation[:, 1, 0], rotation[:, 1, 1], rotation[:, 1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
-        rotation[:, 2, 0], rotation[:, 2, 1], rotation[:, 2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
-        rotation[norm == 0] = np.eye(3)  # (and the rotation of UNIT_Q is the identity, bit for bit)
-        linear = rotation * s[:, None, :]
-        sod = np.empty((len(taken), 4, 3))
-        sod[:, :3] = np.swapaxes(FLIP3 @ linear @ FLIP3, 1, 2)
-        sod[:, 3] = t * FLIP_X
-    for row, k in enumerate(taken):
-        if not in_range[row]:
-            continue
-        gn = gns[k]
-        trs = tuple(v[row] if key in gn else default for v, (key, _, default) in zip((t, q, s), _PARTS))
-        known[k] = (sod[row], trs, linear[row], trs[0])
-    return known
+    summation cannot change a bit). :meth:`of` gives a node's; ``None`` for any other node,
+    which :func:`local` reads (and names what is wrong)."""
+
+    def __init__(self, gns: list[dict]) -> None:
+        self.gns = gns
+        taken = []
+        for k, gn in enumerate(gns):  # (the three parts written out: this runs for every node)
+            if "matrix" in gn:
+                continue
+            if "translation" in gn and not _plain(gn["translation"], 3):
+                continue
+            if "rotation" in gn and not _plain(gn["rotation"], 4):
+                continue
+            if "scale" in gn and not _plain(gn["scale"], 3):
+                continue
+            taken.append(k)
+        t, q, s = (np.array([gns[k][key] if key in gns[k] else default for k in taken], dtype=np.float64).reshape(-1, n)
+                   for key, n, default in _PARTS)
+        in_range = ((np.abs(t) <= FLOAT32_MAX).all(axis=1) & (np.abs(q) <= FLOAT32_MAX).all(axis=1)
+                    & (np.abs(s) <= FLOAT32_MAX).all(axis=1)).tolist()  # (NaN is not)
+        self.row = {k: row for row, k in enumerate(taken) if in_range[row]}
+        """Node -> its row of the arrays."""
+        x, y, z, w = q.T
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # (the rows out of range are not taken)
+            norm = np.sqrt(x * x + y * y + z * z + w * w)  # as rotation_of, element by element
+            x, y, z, w = x / norm, y / norm, z / norm, w / norm
+            rotation = np.empty((len(taken), 3, 3))
+            rotation[:, 0, 0], rotation[:, 0, 1], rotation[:, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+            rotation[:, 1, 0], rotation[:, 1, 1], rotation[:, 1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+            rotation[:, 2, 0], rotation[:, 2, 1], rotation[:, 2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+            rotation[norm == 0] = np.eye(3)  # (and the rotation of UNIT_Q is the identity, bit for bit)
+            self.linear = rotation * s[:, None, :]
+            self.sod = np.empty((len(taken), 4, 3))
+            self.sod[:, :3] = np.swapaxes(FLIP3 @ self.linear @ FLIP3, 1, 2)
+            self.sod[:, 3] = t * FLIP_X
+        self.trs = (t, q, s)
+
+    def of(self, k: int) -> Local | None:
+        """What :func:`local` gives for node ``k`` of the list, or ``None`` where it is not made here."""
+        row = self.row.get(k)
+        if row is None:
+            return None
+        gn = self.gns[k]
+        trs = tuple(v[row] if key in gn else default for v, (key, _, default) in zip(self.trs, _PARTS))
+        return self.sod[row], trs, self.linear[row], trs[0]
 
 
-def agreeing_hints(gns: list[dict], known: list[Local | None]) -> dict[int, np.ndarray]:
+def agreeing_hints(gns: list[dict], known: Locals) -> dict[int, np.ndarray]:
     """Node -> its exact matrix hint (float32 MATRIX34), for the nodes whose hint is 12 floats
     within the float32 range (:func:`~.readers.hint_f32s` at once) that agree with the TRS
-    :func:`locals_at_once` made (what :func:`transform` takes first), checked for all of them
-    at once."""
-    taken, hints = [], []
-    for k, (gn, made) in enumerate(zip(gns, known)):
-        extras = gn.get("extras") if made is not None else None
+    ``known`` made (what :func:`transform` takes first), checked for all of them at once."""
+    taken, hints, rows = [], [], []
+    for k, gn in enumerate(gns):
+        row = known.row.get(k)
+        extras = gn.get("extras") if row is not None else None
         hint = extras.get(Key.MATRIX) if type(extras) is dict else None
         if type(hint) is list and len(hint) == 12 and set(map(type, hint)) == _FLOATS:
             taken.append(k)
             hints.append(hint)
+            rows.append(row)
     if not taken:
         return {}
     given = np.array(hints, dtype=np.float64).reshape(-1, 4, 3)
-    in_range = (np.abs(given) <= FLOAT32_MAX).all(axis=(1, 2))  # (NaN is not)
-    rows = np.flatnonzero(in_range)
-    exact = given[rows].astype("<f4")  # as hint_f32s: each Python float made a float32
-    sod = np.stack([known[taken[row]][0] for row in rows.tolist()]) if len(rows) else np.zeros((0, 4, 3))  # type: ignore[index]
+    in_range = np.flatnonzero((np.abs(given) <= FLOAT32_MAX).all(axis=(1, 2)))  # (NaN is not)
+    exact = given[in_range].astype("<f4")  # as hint_f32s: each Python float made a float32
+    sod = known.sod[np.array(rows, dtype=np.intp)[in_range]]
     wide = exact.astype(np.float64)
-    ok = np.isfinite(exact).all(axis=(1, 2)) & (np.abs(sod - wide) <= 1e-6 * np.maximum(1.0, np.abs(wide))).all(axis=(1, 2))
-    return {taken[row]: exact[i].copy() for i, row in enumerate(rows.tolist()) if ok[i]}
+    ok = (np.isfinite(exact).all(axis=(1, 2))
+          & (np.abs(sod - wide) <= 1e-6 * np.maximum(1.0, np.abs(wide))).all(axis=(1, 2))).tolist()
+    return {taken[at]: exact[i].copy() for i, at in enumerate(in_range.tolist()) if ok[i]}
 
 
 def local(st: ImportState, gn: dict, where: str) -> Local:
