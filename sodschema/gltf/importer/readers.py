@@ -72,12 +72,18 @@ def hint_text(value: Any) -> str | None:
     return None
 
 
+_WORDS: dict[Any, dict[str, Any]] = {}
+"""Enum -> its members by lower-case name (the first member of a name, in the enum's order)."""
+
+
 def hint_enum(word: Any, enum: Any) -> Any:
     if isinstance(word, str):
-        for member in enum:
-            if member.name.lower() == word:
-                return member
-        return None
+        words = _WORDS.get(enum)
+        if words is None:
+            words = _WORDS[enum] = {}
+            for member in enum:
+                words.setdefault(member.name.lower(), member)
+        return words.get(word)
     value = hint_u16(word)
     if value is None:
         return None
