@@ -175,8 +175,8 @@ class Locals:
             taken.append(k)
         t, q, s = (np.array([gns[k][key] if key in gns[k] else default for k in taken], dtype=np.float64).reshape(-1, n)
                    for key, n, default in _PARTS)
-        in_range = ((np.abs(t) <= FLOAT32_MAX).all(axis=1) & (np.abs(q) <= FLOAT32_MAX).all(axis=1)
-                    & (np.abs(s) <= FLOAT32_MAX).all(axis=1)).tolist()  # (NaN is not)
+        in_range: list[bool] = ((np.abs(t) <= FLOAT32_MAX).all(axis=1) & (np.abs(q) <= FLOAT32_MAX).all(axis=1)
+                                & (np.abs(s) <= FLOAT32_MAX).all(axis=1)).tolist()  # (NaN is not)
         self.row = {k: row for row, k in enumerate(taken) if in_range[row]}
         """Node -> its row of the arrays."""
         x, y, z, w = q.T
