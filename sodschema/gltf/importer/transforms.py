@@ -6,7 +6,7 @@ and every node's world matrix in the glTF frame (what skins are posed by)."""
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -175,8 +175,8 @@ class Locals:
             taken.append(k)
         t, q, s = (np.array([gns[k][key] if key in gns[k] else default for k in taken], dtype=np.float64).reshape(-1, n)
                    for key, n, default in _PARTS)
-        in_range: list[bool] = ((np.abs(t) <= FLOAT32_MAX).all(axis=1) & (np.abs(q) <= FLOAT32_MAX).all(axis=1)
-                                & (np.abs(s) <= FLOAT32_MAX).all(axis=1)).tolist()  # (NaN is not)
+        in_range = cast(list, ((np.abs(t) <= FLOAT32_MAX).all(axis=1) & (np.abs(q) <= FLOAT32_MAX).all(axis=1)
+                               & (np.abs(s) <= FLOAT32_MAX).all(axis=1)).tolist())  # (NaN is not)
         self.row = {k: row for row, k in enumerate(taken) if in_range[row]}
         """Node -> its row of the arrays."""
         x, y, z, w = q.T
