@@ -422,6 +422,19 @@ class Triangles:
                 + [f"replaced {count(n, what)} by 0" for what, n in self.sanitised.items()])
 
 
+def _first_and_inverse(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(keys, return_index=True, return_inverse=True)[1:]`` of a 1-D integer array,
+    as ``np.unique`` makes them (a stable sort, the first of each run), without its wrapping."""
+    order = keys.argsort(kind="stable")
+    ordered = keys[order]
+    starts = np.empty(len(keys), bool)
+    starts[:1] = True
+    np.not_equal(ordered[1:], ordered[:-1], out=starts[1:])
+    inverse = np.empty(len(keys), np.intp)
+    inverse[order] = np.cumsum(starts) - 1
+    return order[starts], inverse
+
+
 def group_triangles(mesh: Mesh, group: VertexLightingGroup) -> Triangles:
     """The triangles of ``group`` with their own vertex list; bad faces are skipped and counted."""
     faces = np.asarray(group.faces, dtype=np.int64).reshape(-1, 3, 2)
@@ -439,16 +452,15 @@ def group_triangles(mesh: Mesh, group: VertexLightingGroup) -> Triangles:
             ok &= (uvs < len(texcoords)).all(axis=1)
         skipped["index out of range"] = int(np.count_nonzero(~ok))
         faces = faces[ok]
-    finite = np.isfinite(vertices).all(axis=1)
-    if len(faces) and not finite.all():
-        ok = finite[faces[:, :, 0]].all(axis=1)
+    if len(faces) and not np.isfinite(vertices).all():
+        ok = np.isfinite(vertices).all(axis=1)[faces[:, :, 0]].all(axis=1)
         if (bad := int(np.count_nonzero(~ok))):
             skipped["non-finite vertex"] = bad
         faces = faces[ok]
 
     corners = faces.reshape(-1, 2)
     keys = corners[:, 0] * 65536 + corners[:, 1] if use_uv else corners[:, 0]
-    _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
+    first, inverse = _first_and_inverse(keys)
     pairs = corners[first]
     sanitised: dict[str, int] = {}
     uv = None
