@@ -216,6 +216,30 @@ class _Blob:
         return len(self.accessors) - 1
 
 
+def _matrix_hints(flat: list[np.ndarray]) -> tuple[np.ndarray | None, list[Any]]:
+    """The nodes' transforms (``flat``: float32, one row each) as a stack of MATRIX34s where all
+    are one (else ``None``), and each node's ``sod_matrix``, :func:`_json_value` of its row:
+    for the MATRIX34s of finite FLOATs made at once (the Python floats of one ``tolist``)."""
+    twelve = [i for i, f in enumerate(flat) if f.size == 12]
+    block = np.stack([flat[i] for i in twelve]) if twelve else np.zeros((0, 12), "<f4")
+    hints: list[Any] = [None] * len(flat)
+    for i, ok, row in zip(twelve, np.isfinite(block).all(axis=1).tolist(), block.tolist()):
+        if ok:
+            hints[i] = row
+    for i, f in enumerate(flat):
+        if hints[i] is None:
+            hints[i] = _json_value(f)
+    return (block.reshape(-1, 4, 3) if len(twelve) == len(flat) else None), hints
+
+
+def _written_parts(trs: tuple[np.ndarray, ...], written: list[np.ndarray]) -> list[tuple]:
+    """Per node, its translation, rotation and scale as the node's JSON holds them (lists of
+    Python floats), ``None`` for a part not written: one ``tolist`` per array, not per node."""
+    lists = [v.tolist() for v in trs]
+    flags = [w.tolist() for w in written]
+    return [tuple(part[i] if w[i] else None for part, w in zip(lists, flags)) for i in range(len(flags[0]))]
+
+
 def _png(folder: TextureFolder, name: str) -> bytes | str:
     """A texture of the folder as PNG bytes, or why not (a string)."""
     image = folder.image(name)
@@ -252,18 +276,9 @@ class _Exporter:
         which parts are written (the export leaves out one that is nearly its default), and
         whether the written TRS gives the exact MATRIX34 back (else ``sod_matrix`` holds it)."""
         flat = [np.asarray(n.local_transform, dtype="<f4").reshape(-1) for n in self.sod.nodes]
-        twelve = [i for i, f in enumerate(flat) if f.size == 12]
-        block = np.stack([flat[i] for i in twelve]) if twelve else np.zeros((0, 12), "<f4")
-        # each node's ``sod_matrix`` as _json_value writes it, for the MATRIX34s of finite
-        # FLOATs at once (Python floats of one tolist); None for the others (_json_value's own)
-        self.matrix_hints: list[list[float] | None] = [None] * len(flat)
-        for i, ok, row in zip(twelve, np.isfinite(block).all(axis=1).tolist(), block.tolist()):
-            if ok:
-                self.matrix_hints[i] = row
-        if len(twelve) == len(flat):
-            stored = block.reshape(-1, 4, 3)
-        else:
-            stored = np.array([matrix34(n.local_transform) for n in self.sod.nodes], dtype="<f4").reshape(-1, 4, 3)
+        stacked, self.matrix_hints = _matrix_hints(flat)
+        stored = stacked if stacked is not None else np.array(
+            [matrix34(n.local_transform) for n in self.sod.nodes], dtype="<f4").reshape(-1, 4, 3)
         m = stored.astype(np.float64)
         self.finite = np.all(np.isfinite(m), axis=(1, 2))
         self.residual: np.ndarray
@@ -290,12 +305,8 @@ class _Exporter:
         for i, node in enumerate(self.sod.nodes):
             if node_mesh(self.sod, node) is not None:
                 self.exact[i] = False
-        # what node() writes of each node, as Python values (one tolist per array, not per node)
-        lists = [v.tolist() for v in self.trs]
-        written = [w.tolist() for w in self.written]
-        self.written_parts = [tuple(part[i] if w[i] else None for part, w in zip(lists, written))
-                              for i in range(len(self.sod.nodes))]
-        self.node_facts = list(zip(self.finite.tolist(), (self.residual > 1e-4).tolist(), self.exact.tolist()))
+        self.node_facts = list(zip(self.finite.tolist(), (self.residual > 1e-4).tolist(), self.exact.tolist(),
+                                   _written_parts(self.trs, self.written)))  # what node() writes of each node
 
     def run(self) -> GltfExport:
         sod, doc = self.sod, self.doc
@@ -401,13 +412,12 @@ class _Exporter:
         if (tree_node.orphan or tree_node.cycle) and node.parent:
             extras[Key.PARENT] = node.parent
         i = tree_node.index
-        finite, off, exact = self.node_facts[i]
+        finite, off, exact, (t, r, s) = self.node_facts[i]
         if not finite:
             notes.append("non-finite transform: replaced by the identity")
         else:
             if off:
                 notes.append(f"transform is not rotation and scale (off by {self.residual[i]:.3g}): nearest one used")
-            t, r, s = self.written_parts[i]
             if t is not None:
                 out["translation"] = t
             if r is not None:
@@ -415,8 +425,7 @@ class _Exporter:
             if s is not None:
                 out["scale"] = s
         if not exact:
-            hint = self.matrix_hints[i]
-            extras[Key.MATRIX] = hint if hint is not None else _json_value(np.asarray(node.local_transform, "<f4").reshape(-1))
+            extras[Key.MATRIX] = self.matrix_hints[i]
         mesh = node_mesh(self.sod, node)
         if mesh is not None:
             if id(mesh) not in self.mesh_of:
