@@ -93,6 +93,7 @@ __all__ = ["GltfExport", "mirror_matrix", "save_gltf", "to_gltf"]
 
 
 _MIRROR = np.diag([-1.0, 1.0, 1.0, 1.0])
+_MIRROR_X = np.array([-1, 1, 1], "<f4")
 _UNLIT = UNLIT
 _LISTS = ("scenes", "nodes", "meshes", "materials", "textures", "images", "samplers", "animations",
           "accessors", "bufferViews", "buffers")
@@ -143,6 +144,9 @@ def mirror_matrix(local_transform: np.ndarray) -> np.ndarray:
 
 def _json_value(value: Any) -> Any:
     """A value for ``extras``: JSON has no NaN or infinity, so those become strings."""
+    kind = type(value)
+    if kind is str or kind is int or kind is bool or value is None:
+        return value  # the plain values first, as they are (the checks below would give them back)
     if isinstance(value, dict):
         return {k: _json_value(v) for k, v in value.items()}
     if isinstance(value, np.ndarray):
@@ -212,6 +216,30 @@ class _Blob:
         return len(self.accessors) - 1
 
 
+def _matrix_hints(flat: list[np.ndarray]) -> tuple[np.ndarray | None, list[Any]]:
+    """The nodes' transforms (``flat``: float32, one row each) as a stack of MATRIX34s where all
+    are one (else ``None``), and each node's ``sod_matrix``, :func:`_json_value` of its row:
+    for the MATRIX34s of finite FLOATs made at once (the Python floats of one ``tolist``)."""
+    twelve = [i for i, f in enumerate(flat) if f.size == 12]
+    block = np.stack([flat[i] for i in twelve]) if twelve else np.zeros((0, 12), "<f4")
+    hints: list[Any] = [None] * len(flat)
+    for i, ok, row in zip(twelve, np.isfinite(block).all(axis=1).tolist(), block.tolist()):
+        if ok:
+            hints[i] = row
+    for i, f in enumerate(flat):
+        if hints[i] is None:
+            hints[i] = _json_value(f)
+    return (block.reshape(-1, 4, 3) if len(twelve) == len(flat) else None), hints
+
+
+def _written_parts(trs: tuple[np.ndarray, ...], written: list[np.ndarray]) -> list[tuple]:
+    """Per node, its translation, rotation and scale as the node's JSON holds them (lists of
+    Python floats), ``None`` for a part not written: one ``tolist`` per array, not per node."""
+    lists = [v.tolist() for v in trs]
+    flags = [w.tolist() for w in written]
+    return [tuple(part[i] if w[i] else None for part, w in zip(lists, flags)) for i in range(len(flags[0]))]
+
+
 def _png(folder: TextureFolder, name: str) -> bytes | str:
     """A texture of the folder as PNG bytes, or why not (a string)."""
     image = folder.image(name)
@@ -247,7 +275,10 @@ class _Exporter:
         """Every node's TRS at once (decomposing one by one costs most of an export's time):
         which parts are written (the export leaves out one that is nearly its default), and
         whether the written TRS gives the exact MATRIX34 back (else ``sod_matrix`` holds it)."""
-        stored = np.array([matrix34(n.local_transform) for n in self.sod.nodes], dtype="<f4").reshape(-1, 4, 3)
+        flat = [np.asarray(n.local_transform, dtype="<f4").reshape(-1) for n in self.sod.nodes]
+        stacked, self.matrix_hints = _matrix_hints(flat)
+        stored = stacked if stacked is not None else np.array(
+            [matrix34(n.local_transform) for n in self.sod.nodes], dtype="<f4").reshape(-1, 4, 3)
         m = stored.astype(np.float64)
         self.finite = np.all(np.isfinite(m), axis=(1, 2))
         self.residual: np.ndarray
@@ -256,12 +287,13 @@ class _Exporter:
                                                                np.zeros(0))
         self.trs = (t, r, s)
         defaults = (np.zeros(3), np.array([0.0, 0, 0, 1]), np.ones(3))
-        self.written = [~np.all(np.isclose(v, d), axis=1) for v, d in zip(self.trs, defaults)]
+        # np.isclose(v, d) of a finite d, without its checks: |v - d| <= atol + rtol * |d|
+        self.written = [~np.all(np.abs(v - d) <= 1e-08 + 1e-05 * np.abs(d), axis=1) for v, d in zip(self.trs, defaults)]
         kept = [np.where(w[:, None], v, d) for w, v, d in zip(self.written, self.trs, defaults)]
         back = compose(*kept).astype("<f4") if len(m) else stored
         self.exact = np.all(back.view("<u4") == stored.view("<u4"), axis=(1, 2)) & self.finite
         for i, node in enumerate(self.sod.nodes):  # 16 FLOATs: the MATRIX34 says all only with a last column 0 0 0 1
-            if not drops_nothing(node.local_transform, bits=True):
+            if flat[i].size != 12 and not drops_nothing(node.local_transform, bits=True):
                 self.exact[i] = False
         # an animated node's TRS is what tools rewrite (Blender writes the first key there): its
         # matrix always travels as a hint, which the import also takes beside that first key;
@@ -273,6 +305,8 @@ class _Exporter:
         for i, node in enumerate(self.sod.nodes):
             if node_mesh(self.sod, node) is not None:
                 self.exact[i] = False
+        self.node_facts = list(zip(self.finite.tolist(), (self.residual > 1e-4).tolist(), self.exact.tolist(),
+                                   _written_parts(self.trs, self.written)))  # what node() writes of each node
 
     def run(self) -> GltfExport:
         sod, doc = self.sod, self.doc
@@ -378,20 +412,20 @@ class _Exporter:
         if (tree_node.orphan or tree_node.cycle) and node.parent:
             extras[Key.PARENT] = node.parent
         i = tree_node.index
-        if not self.finite[i]:
+        finite, off, exact, (t, r, s) = self.node_facts[i]
+        if not finite:
             notes.append("non-finite transform: replaced by the identity")
         else:
-            t, r, s = self.trs
-            if self.residual[i] > 1e-4:
+            if off:
                 notes.append(f"transform is not rotation and scale (off by {self.residual[i]:.3g}): nearest one used")
-            if self.written[0][i]:
-                out["translation"] = t[i].tolist()
-            if self.written[1][i]:
-                out["rotation"] = r[i].tolist()
-            if self.written[2][i]:
-                out["scale"] = s[i].tolist()
-        if not self.exact[i]:
-            extras[Key.MATRIX] = _json_value(np.asarray(node.local_transform, "<f4").reshape(-1))
+            if t is not None:
+                out["translation"] = t
+            if r is not None:
+                out["rotation"] = r
+            if s is not None:
+                out["scale"] = s
+        if not exact:
+            extras[Key.MATRIX] = self.matrix_hints[i]
         mesh = node_mesh(self.sod, node)
         if mesh is not None:
             if id(mesh) not in self.mesh_of:
@@ -413,10 +447,11 @@ class _Exporter:
             if not len(tris.indices):
                 continue
             attributes = {"POSITION": self.blob.accessor(
-                tris.positions * np.array([-1, 1, 1], "<f4"), "VEC3", target=ARRAY_BUFFER, bounds=True)}
+                tris.positions * _MIRROR_X, "VEC3", target=ARRAY_BUFFER, bounds=True)}
             if tris.texcoords is not None:
                 attributes["TEXCOORD_0"] = self.blob.accessor(tris.texcoords, "VEC2", target=ARRAY_BUFFER)
-            sod_index = np.stack([tris.source_vertices, tris.source_texcoords], axis=1).astype("<u2")
+            sod_index = np.empty((len(tris.source_vertices), 2), "<u2")
+            sod_index[:, 0], sod_index[:, 1] = tris.source_vertices, tris.source_texcoords
             attributes[INDEX_ATTRIBUTE] = self.blob.accessor(sod_index, "VEC2", target=ARRAY_BUFFER)
             indices = self.blob.accessor(tris.indices.reshape(-1), "SCALAR", target=ELEMENT_ARRAY_BUFFER)
             material = self.material(group.lighting_material, mesh)
@@ -609,10 +644,10 @@ class _Exporter:
         doc["scenes"] = _pruned(doc["scenes"])
         document = {"asset": self.asset, "scene": 0, **{name: items for name, items in doc.items() if items}}
         if self.binary:
-            text = json.dumps(document, allow_nan=False, separators=(",", ":"))
+            text = json.dumps(document, allow_nan=False, separators=(",", ":"), check_circular=False)  # (made here: no cycle)
             self.files = {self.name + ".glb": glb(text.encode("utf-8"), data or None)}
         else:
-            text = json.dumps(document, allow_nan=False)
+            text = json.dumps(document, allow_nan=False, check_circular=False)
             self.files = {self.name + ".gltf": text.encode("utf-8"), **self.files}
         return document
 

@@ -6,7 +6,7 @@ and every node's world matrix in the glTF frame (what skins are posed by)."""
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -29,15 +29,24 @@ def read(st: ImportState) -> None:
     (the world matrices skins need are made on demand: :func:`world_of`)."""
     r = st.doc
     st.first_keys = animation_first_keys(st)
+    gns = []
     for out in st.outs:
+        assert out.gltf is not None  # the hierarchy makes a node per glTF node; splits come later
+        gns.append(r.item("nodes", out.gltf))
+    known = Locals(gns)
+    agreeing = agreeing_hints(gns, known) if st.contract is not None else {}
+    for k, (out, gn) in enumerate(zip(st.outs, gns)):
         g = out.gltf
-        assert g is not None  # the hierarchy makes a node per glTF node; splits come later
+        assert g is not None
         if out.mesh_at is not None and out.mesh_at != g:  # a folded child: its transform into the vertices
             st.affine[g] = local(st, r.item("nodes", out.mesh_at), f"nodes[{out.mesh_at}]")[0]
         parent_g = st.parent_of.get(g)
         parent = st.outs[st.index_of[parent_g]] if parent_g is not None and parent_g in st.index_of else None
-        gn = r.item("nodes", g)
-        out.node.local_transform, out.carried = transform(st, g, gn, f"nodes[{g}]", extras_of(gn), parent)
+        exact = agreeing.get(k)
+        if exact is not None:  # what transform() finds first for it: the exact matrix agrees with the TRS
+            out.node.local_transform, out.carried = exact, IDENTITY
+            continue
+        out.node.local_transform, out.carried = transform(st, g, gn, f"nodes[{g}]", extras_of(gn), parent, known.of(k))
 
 
 def world_of(st: ImportState, g: int) -> np.ndarray:
@@ -86,9 +95,10 @@ def animation_first_keys(st: ImportState) -> dict[int, dict[str, np.ndarray]]:
 
 
 def transform(st: ImportState, g: int, gn: dict, where: str, extras: dict,
-              parent: NodeOut | None) -> tuple[np.ndarray, np.ndarray]:
-    """The SOD MATRIX34 (float32) of a node and what it carries down (see :class:`NodeOut`)."""
-    sod, trs, linear, translation = local(st, gn, where)
+              parent: NodeOut | None, known: Local | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The SOD MATRIX34 (float32) of a node and what it carries down (see :class:`NodeOut`);
+    ``known``: :func:`local` of the node where :class:`Locals` made it."""
+    sod, trs, linear, translation = local(st, gn, where) if known is None else known
     carried_above = parent.carried if parent is not None else IDENTITY
     if st.contract is not None:
         exact = hint_f32s(extras.get(Key.MATRIX), 12)
@@ -123,7 +133,103 @@ def transform(st: ImportState, g: int, gn: dict, where: str, extras: dict,
     return baked(st, sod, trs, carried_above, where)
 
 
-def local(st: ImportState, gn: dict, where: str) -> tuple[np.ndarray, Any, np.ndarray, np.ndarray]:
+Local = tuple[np.ndarray, Any, np.ndarray, np.ndarray]
+"""What :func:`local` gives: the SOD-frame MATRIX34, the TRS (or ``None``), the glTF-frame 3x3
+and translation."""
+_PARTS = (("translation", 3, ZERO3), ("rotation", 4, UNIT_Q), ("scale", 3, ONE3))
+
+
+_FLOATS = {float}
+
+
+def _plain(value: Any, n: int) -> bool:
+    """Whether ``value`` may be what :meth:`~sodschema.gltf.document.Document.numbers` takes at
+    once, a list of ``n`` numbers within the float32 range: a list of ``n`` floats (their range
+    is checked for all nodes at once, by :class:`Locals`) or of numbers in range."""
+    if type(value) is not list or len(value) != n:
+        return False
+    if set(map(type, value)) == _FLOATS:
+        return True
+    return all((type(v) is float or type(v) is int) and -FLOAT32_MAX <= v <= FLOAT32_MAX for v in value)
+
+
+class Locals:
+    """:func:`local` of every node given as a TRS of plain numbers, made for all of them at once,
+    the same floats as one by one (the same operations in the same order, element by element;
+    the frame change is a product with one non-zero term per element, so its order of
+    summation cannot change a bit). :meth:`of` gives a node's; ``None`` for any other node,
+    which :func:`local` reads (and names what is wrong)."""
+
+    def __init__(self, gns: list[dict]) -> None:
+        self.gns = gns
+        taken = []
+        for k, gn in enumerate(gns):  # (the three parts written out: this runs for every node)
+            if "matrix" in gn:
+                continue
+            if "translation" in gn and not _plain(gn["translation"], 3):
+                continue
+            if "rotation" in gn and not _plain(gn["rotation"], 4):
+                continue
+            if "scale" in gn and not _plain(gn["scale"], 3):
+                continue
+            taken.append(k)
+        t, q, s = (np.array([gns[k][key] if key in gns[k] else default for k in taken], dtype=np.float64).reshape(-1, n)
+                   for key, n, default in _PARTS)
+        in_range = cast(list, ((np.abs(t) <= FLOAT32_MAX).all(axis=1) & (np.abs(q) <= FLOAT32_MAX).all(axis=1)
+                               & (np.abs(s) <= FLOAT32_MAX).all(axis=1)).tolist())  # (NaN is not)
+        self.row = {k: row for row, k in enumerate(taken) if in_range[row]}
+        """Node -> its row of the arrays."""
+        x, y, z, w = q.T
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # (the rows out of range are not taken)
+            norm = np.sqrt(x * x + y * y + z * z + w * w)  # as rotation_of, element by element
+            x, y, z, w = x / norm, y / norm, z / norm, w / norm
+            rotation = np.empty((len(taken), 3, 3))
+            rotation[:, 0, 0], rotation[:, 0, 1], rotation[:, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+            rotation[:, 1, 0], rotation[:, 1, 1], rotation[:, 1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+            rotation[:, 2, 0], rotation[:, 2, 1], rotation[:, 2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+            rotation[norm == 0] = np.eye(3)  # (and the rotation of UNIT_Q is the identity, bit for bit)
+            self.linear = rotation * s[:, None, :]
+            self.sod = np.empty((len(taken), 4, 3))
+            self.sod[:, :3] = np.swapaxes(FLIP3 @ self.linear @ FLIP3, 1, 2)
+            self.sod[:, 3] = t * FLIP_X
+        self.trs = (t, q, s)
+
+    def of(self, k: int) -> Local | None:
+        """What :func:`local` gives for node ``k`` of the list, or ``None`` where it is not made here."""
+        row = self.row.get(k)
+        if row is None:
+            return None
+        gn = self.gns[k]
+        trs = tuple(v[row] if key in gn else default for v, (key, _, default) in zip(self.trs, _PARTS))
+        return self.sod[row], trs, self.linear[row], trs[0]
+
+
+def agreeing_hints(gns: list[dict], known: Locals) -> dict[int, np.ndarray]:
+    """Node -> its exact matrix hint (float32 MATRIX34), for the nodes whose hint is 12 floats
+    within the float32 range (:func:`~.readers.hint_f32s` at once) that agree with the TRS
+    ``known`` made (what :func:`transform` takes first), checked for all of them at once."""
+    taken, hints, rows = [], [], []
+    for k, gn in enumerate(gns):
+        row = known.row.get(k)
+        extras = gn.get("extras") if row is not None else None
+        hint = extras.get(Key.MATRIX) if type(extras) is dict else None
+        if type(hint) is list and len(hint) == 12 and set(map(type, hint)) == _FLOATS:
+            taken.append(k)
+            hints.append(hint)
+            rows.append(row)
+    if not taken:
+        return {}
+    given = np.array(hints, dtype=np.float64).reshape(-1, 4, 3)
+    in_range = np.flatnonzero((np.abs(given) <= FLOAT32_MAX).all(axis=(1, 2)))  # (NaN is not)
+    exact = given[in_range].astype("<f4")  # as hint_f32s: each Python float made a float32
+    sod = known.sod[np.array(rows, dtype=np.intp)[in_range]]
+    wide = exact.astype(np.float64)
+    ok = (np.isfinite(exact).all(axis=(1, 2))
+          & (np.abs(sod - wide) <= 1e-6 * np.maximum(1.0, np.abs(wide))).all(axis=(1, 2))).tolist()
+    return {taken[at]: exact[i].copy() for i, at in enumerate(in_range.tolist()) if ok[i]}
+
+
+def local(st: ImportState, gn: dict, where: str) -> Local:
     """A node's own transform: the SOD-frame MATRIX34 (float64), its TRS (or None for a
     ``matrix``), and the glTF-frame 3x3 and translation."""
     r = st.doc
