@@ -12,13 +12,14 @@ size are derived from it::
 from __future__ import annotations
 
 import importlib
-import importlib.abc
 import importlib.machinery
 import sys
 from types import ModuleType
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence, cast
 
 if TYPE_CHECKING:  # the names, for type checkers; at run time they are imported on first use
+    import importlib.abc
+
     from .codec import build, load, parse, save, sizeof
     from .base.errors import (
         ArchiveError,
@@ -88,12 +89,15 @@ is the module itself (``sodschema.zfs is sodschema.game.zfsarchives``), imported
 for; ``sodschema.gltf`` and ``sodschema.blender`` are folders of their own."""
 
 
-class _PublicNames(importlib.abc.MetaPathFinder, importlib.abc.Loader):
-    """Finds ``sodschema.<name>`` of :data:`MODULES`: the module behind it, under both names."""
+class _PublicNames:
+    """Finds ``sodschema.<name>`` of :data:`MODULES`: the module behind it, under both names.
+    A meta path finder and loader by its methods (``find_spec``, ``create_module``,
+    ``exec_module``); not derived from ``importlib.abc``, whose import costs every command's
+    start-up about 18 ms (``python -X importtime``)."""
 
     def find_spec(self, fullname: str, path: Sequence[str] | None, target: ModuleType | None = None):
         if fullname.startswith(f"{__name__}.") and fullname[len(__name__) + 1:] in MODULES:
-            return importlib.machinery.ModuleSpec(fullname, self)
+            return importlib.machinery.ModuleSpec(fullname, cast("importlib.abc.Loader", self))
         return None
 
     def __init__(self) -> None:
