@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import inspect
 import os
+import re
 import shutil
 import struct
 import subprocess
@@ -250,7 +251,8 @@ def test_the_generated_code_follows_the_schema():
     fast_plain = fastpath.FastCodec(plain, "1.8")
     fast_flagged = fastpath.FastCodec(flagged, "1.8")
     assert fast_plain.source != fast_flagged.source
-    assert "'flags'" in fast_flagged.source["parse"] and "'flags'" not in fast_plain.source["parse"]
+    # the field's name is in the generated parse (as the attribute it sets) only where the schema has it
+    assert re.search(r"\bflags\b", fast_flagged.source["parse"]) and not re.search(r"\bflags\b", fast_plain.source["parse"])
 
     data = b"\x07\x00\x03\x00abc" + np.float32(2.5).tobytes() + np.arange(3, dtype="<f4").tobytes()
     point, end = fast_plain.parse(data)
@@ -407,6 +409,53 @@ def test_parsed_arrays_are_the_callers_to_write():
     mesh.vertices += 1
     assert fastpath.parse(data) == _interpreted(sodschema.parse, data) != sod
     assert sodschema.build(sod) == _interpreted(sodschema.build, sod) != data
+
+
+@pytest.mark.parametrize("version", sodschema.SUPPORTED)
+def test_parsed_records_are_their_classes_own(version):
+    # the fast parse sets a record's fields on a plain stand-in that then takes the record's
+    # class: every record is exactly its class, its dict in field order as the interpreted
+    # parse makes it, and a field set afterwards goes through the class's own coercion
+    data = _interpreted(sodschema.build, full_model(version))
+    fast, slow = fastpath.parse(data), _interpreted(sodschema.parse, data)
+    pairs = list(zip(_records(fast), _records(slow), strict=True))
+    assert len(pairs) > 5
+    for (path, got), (_, want) in pairs:
+        assert type(got) is type(want), path
+        assert list(vars(got)) == list(vars(want)) == [f.name for f in dataclasses.fields(want)], path
+    node = fast.nodes[0]
+    node.local_transform = [[1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, 0]]
+    assert type(node.local_transform) is np.ndarray and node.local_transform.dtype == np.dtype("<f4")
+
+
+class _Open:
+    """A base that gives its subclasses a ``__dict__``."""
+
+
+@dataclasses.dataclass(eq=False)
+class _SlottedPoint(_Open):
+    __slots__ = ("note",)  # one slot beside the dict: a layout no plain object can take
+    kind: Any
+    name: Any
+    weight: Any
+    position: Any
+
+
+def test_a_class_without_a_stand_in_still_parses_fast():
+    # a record class no plain object can become has no stand-in: its records are made by
+    # filling their dict, and the parse still agrees with the interpreted one
+    from sodschema.codec.fastparse import stand_in
+
+    fields = ["kind", "name", "weight", "position"]
+    assert stand_in(_SlottedPoint, fields) is None and stand_in(_Point, fields) is not None
+    record = Record(_SlottedPoint, Struct("kind" / Int16ul, "name" / IDENTIFIER, "weight" / Float32(),
+                                          "position" / BulkArray(VEC3)))
+    fast = fastpath.FastCodec(record, "1.8")
+    assert "PLAIN" not in fast.source["parse"] and "__dict__" in fast.source["parse"]
+    data = b"\x07\x00\x03\x00abc" + np.float32(2.5).tobytes() + np.arange(3, dtype="<f4").tobytes()
+    point, end = fast.parse(data)
+    assert end == len(data) and type(point) is _SlottedPoint
+    assert _fields_of(point) == _fields_of(record.parse(data))
 
 
 _BAD_VALUES = [None, "x", "Ω", b"xy", 1.5, np.float64(2.0), 1e39, -1, 70_000, 2**40, True, [], [1],

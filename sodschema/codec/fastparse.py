@@ -4,14 +4,20 @@ written from the version's resolved schema (see :mod:`sodschema.codec.fastpath`)
 from __future__ import annotations
 
 import struct
+import weakref
 from typing import Any, Callable
 
+import numpy as np
 from construct import Bytes, FormatField, GreedyBytes, Switch
 
 from ..format.blocks import BulkArray, Count, Float32, Guard, Identifier, IntEnumField, Items, Magic, Unknown, VersionField
 from ..format.records import Record
 from ..format.walk import Block, Code, SchemaError, Scope, Walker, expr_python, source
 from .fastcode import Writer, field_atom, fields_of, length_char, run_from, switch_chain
+
+
+F32 = np.dtype("<f4")
+"""The dtype of a FLOAT read on its own (its value a float32 scalar)."""
 
 
 class ParseGen(Walker):
@@ -28,6 +34,34 @@ class ParseGen(Walker):
     def __init__(self, w: Writer) -> None:
         self.w = w
         self.k = 0
+        self.top = len(w.lines)  # where :meth:`declare_views` puts the views it names
+        self.views: dict[tuple[str, tuple[int, ...]], tuple[str, int, tuple[int, ...]]] = {}
+
+    def view(self, dtype, item_shape: tuple[int, ...]) -> str:
+        """The local naming a view of ``b`` whose entry ``i`` is the item of ``dtype`` and
+        ``item_shape`` at byte ``i`` (strides of one byte on its first axis): an item at
+        ``q`` is ``view[q]``, ``n`` of them in a row ``view[q:q + n * size:size]``, each a
+        view of its own region of ``b``, where ``ndarray(shape, dtype, b, q)`` costs about
+        twice as much. The slice of a run that passes the end of the data comes out short,
+        as a text does (see :meth:`text`): ``p`` then passes the end, and the parse declines.
+        """
+        dt = self.w.const(dtype, "DT")
+        key = (dt, tuple(item_shape))
+        if key not in self.views:
+            strides = [dtype.itemsize]
+            for n in reversed(item_shape[1:]):
+                strides.insert(0, strides[0] * n)
+            size = dtype.itemsize * int(np.prod(item_shape, dtype=np.int64))
+            self.views[key] = (self.w.fresh("w"), size, tuple(strides[:len(item_shape)]))
+        return self.views[key][0]
+
+    def declare_views(self) -> None:
+        """Insert, where the parse starts, the views :meth:`view` named."""
+        lines = []
+        for (dt, shape), (name, size, strides) in self.views.items():
+            dims = ", ".join([f"max(len(b) - {size - 1}, 0)", *map(str, shape)])
+            lines.append(f"    {name} = ndarray(({dims},), {dt}, b, 0, {(1, *strides)!r})")
+        self.w.lines[self.top:self.top] = lines
 
     def at(self) -> str:
         """Where the next read starts: ``p`` and the known sizes read since ``p`` last moved."""
@@ -92,17 +126,18 @@ class ParseGen(Walker):
         w = self.w
         out = w.fresh("v")
         spec = con.spec
-        dt = w.const(spec.dtype, "DT")
         # a view of ``b``, the parse's one writable copy of the data: each array its own
         # region of it, so writing one changes no other
+        items = self.view(spec.dtype, spec.item_shape)
         if con.count is None:
-            w.line(f"{out} = ndarray({spec.item_shape!r}, {dt}, b, {self.at()})")
+            w.line(f"{out} = {items}[{self.at()}]")
             self.k += spec.item_size
         else:
             count = source(expr_python(con.count, scope))
-            shape = "(" + ", ".join([count, *map(str, spec.item_shape)]) + ",)"
-            w.line(f"{out} = ndarray({shape}, {dt}, b, {self.at()})")
-            w.line(f"p += {self.k} + {count} * {spec.item_size}" if self.k else f"p += {count} * {spec.item_size}")
+            q = w.fresh("q")
+            w.line(f"{q} = {self.at()}")
+            w.line(f"p = {q} + {count} * {spec.item_size}")
+            w.line(f"{out} = {items}[{q}:p:{spec.item_size}]")
             self.k = 0
         return out
 
@@ -183,27 +218,26 @@ class ParseGen(Walker):
         return out
 
     def run(self, atoms, scope) -> list[str]:
-        """One ``struct`` call for consecutive integer fields; enum values mapped after."""
+        """One ``struct`` call for consecutive integer fields; enum values mapped after. A
+        FLOAT is skipped by the call (``struct`` would widen it to a double, a NaN's payload
+        with it) and taken as a float32 of its own bytes from a view (:meth:`view`)."""
         w = self.w
-        fmt = "<" + "".join(a[0] for a in atoms)
+        chars = ["4x" if char == "f" else char for char, _ in atoms]
+        fmt = "<" + "".join(chars)
         names = []
         for char, con in atoms:
-            names.append(w.fresh("i") if char else "None")
-        real = [n for n in names if n != "None"]
+            names.append(w.fresh("v" if char == "f" else "i") if char else "None")
+        real = [n for c, n in zip(chars, names) if n != "None" and c != "4x"]
         start = self.k
         if real:
             w.line(f"{', '.join(real)}, = {w.packer(fmt)}.unpack_from(d, {self.at()})")
-            self.k += struct.calcsize(fmt)
+        self.k += struct.calcsize(fmt)
         for k, ((char, con), name) in enumerate(zip(atoms, names)):
             if isinstance(con, IntEnumField):
                 w.line(f"{name} = {w.const(con.members, 'ENUM')}.get({name}, {name})")
             elif char == "f":
-                # the double struct gives is the float32 exactly, except a NaN, whose payload
-                # the widening may change: that one is read again from its own bytes
-                at = start + struct.calcsize("<" + "".join(a[0] for a in atoms[:k]))
-                v = w.fresh("v")
-                w.line(f"{v} = float32({name}) if {name} == {name} else ndarray((), F32, d, p + {at})[()]")
-                names[k] = v
+                at = start + struct.calcsize("<" + "".join(chars[:k]))
+                w.line(f"{name} = {self.view(F32, ())}[{f'p + {at}' if at else 'p'}]")
         return names
 
     def record(self, con: Record, parent: Scope) -> str:
@@ -234,14 +268,49 @@ class ParseGen(Walker):
                 values[name] = var
                 scope[name] = Code(var)
             i += 1
-        # the record made without its constructor, nor its class's __setattr__: its dict
-        # filled in field order, as the constructor fills it (the class's shared keys)
-        out, fill = w.fresh("r"), w.fresh("rd")
+        # the record made without its constructor, nor its class's __setattr__: its fields
+        # set in field order, as the constructor sets them, on an object of a plain class of
+        # the same layout, which then becomes the record's class (see ``stand_in``); where
+        # the class allows no stand-in, its dict filled key by key
+        out = w.fresh("r")
+        plain = stand_in(con.cls, con.fields)
+        if plain is not None:
+            w.line(f"{out} = {w.const(plain, 'PLAIN')}()")
+            for name in con.fields:
+                w.line(f"{out}.{name} = {values[name]}")
+            w.line(f"{out}.__class__ = {w.const(con.cls, 'CLS')}")
+            return out
+        fill = w.fresh("rd")
         w.line(f"{out} = new({w.const(con.cls, 'CLS')})")
         w.line(f"{fill} = {out}.__dict__")
         for name in con.fields:
             w.line(f"{fill}[{name!r}] = {values[name]}")
         return out
+
+
+_STAND_INS: "weakref.WeakKeyDictionary[type, type | None]" = weakref.WeakKeyDictionary()
+
+
+def stand_in(cls: type, fields: list[str]) -> type | None:
+    """A plain class (no ``__setattr__``, no attributes of its own) whose objects can become
+    ``cls`` objects by assigning ``__class__``: the generated parse sets a record's fields on
+    one of those, each a plain attribute store, then assigns the class, in less time than
+    filling the record's dict key by key (an attribute store on ``cls`` itself would run its
+    ``__setattr__``). ``None`` where Python refuses the assignment (another layout, as one
+    with slots) or a field would not be a plain instance attribute of it."""
+    if cls not in _STAND_INS:
+        plain = type(cls.__name__, (), {"__module__": __name__, "__qualname__": f"stand_in({cls.__qualname__})"})
+        try:
+            probe = plain()
+            probe.__class__ = cls
+            fits = True
+        except TypeError:
+            fits = False
+        _STAND_INS[cls] = plain if fits else None
+    made = _STAND_INS[cls]
+    if made is None or any(not name.isidentifier() or hasattr(made, name) for name in fields):
+        return None
+    return made
 
 
 ParseGen.rules.update({

@@ -5,9 +5,10 @@ This module walks that same schema (two walkers, :class:`~sodschema.format.walk.
 building block) and writes straight-line Python source for each supported version: it starts
 from the version's resolved schema (:func:`~sodschema.format.walk.resolve`: version guards decided,
 ``ByVersion`` chosen), runs of fixed-size integer and float fields (with the
-length of an IDENTIFIER that follows them) become one ``struct`` call, bulk arrays one numpy
-call, records are made without their constructor (their dict filled in field order), and
-the size of fixed parts is summed ahead of time. No field name, count or byte size
+length of an IDENTIFIER that follows them) become one ``struct`` call, bulk arrays and FLOATs
+an index or a slice of a view of the data made once per parse, records are made without their
+constructor (their fields set in field order on an object of a plain class of their layout,
+which then takes the record's class), and the size of fixed parts is summed ahead of time. No field name, count or byte size
 is written here: all come from the schema.
 
 The generated code checks less than construct does, so it is only allowed to *decline*:
@@ -71,7 +72,6 @@ _GLOBALS = {
     "nan_bits": _nan_bits,
     "ndarray": np.ndarray,
     "float32": np.float32,
-    "F32": np.dtype("<f4"),
     "ListContainer": ListContainer,
     "new": object.__new__,
 }
@@ -96,6 +96,7 @@ class FastCodec:
         gen = ParseGen(w)
         result = gen.value(self._schema, scope)
         gen.flush()
+        gen.declare_views()
         w.line(f"return {result}, p")
         self.parse: Callable[[bytes], tuple[Any, int]] = self._define("parse", "d", w)
 
