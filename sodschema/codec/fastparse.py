@@ -210,10 +210,12 @@ class ParseGen(Walker):
         data's length.
         """
         w = self.w
-        out = w.fresh("v")
-        at = self.at()
-        w.line(f"{out} = t[{at}:{at} + {length}]")  # t: the data as latin-1, a character per byte
-        w.line(f"p += {self.k} + {length}" if self.k else f"p += {length}")
+        out, q = w.fresh("v"), w.fresh("q")
+        # where the text starts, then its end as the new p: two additions where the slice
+        # and the move of p apart took four
+        w.line(f"{q} = {self.at()}")
+        w.line(f"p = {q} + {length}")
+        w.line(f"{out} = t[{q}:p]")  # t: the data as latin-1, a character per byte
         self.k = 0
         return out
 
