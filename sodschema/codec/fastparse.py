@@ -57,9 +57,13 @@ class ParseGen(Walker):
 
     def declare_views(self) -> None:
         """Insert, where the parse starts, the views :meth:`view` named."""
-        lines = []
+        if not self.views:
+            return
+        n = self.w.fresh("n")
+        lines = [f"    {n} = len(b)"]
         for (dt, shape), (name, size, strides) in self.views.items():
-            dims = ", ".join([f"max(len(b) - {size - 1}, 0)", *map(str, shape)])
+            items = f"{n} - {size - 1} if {n} > {size - 1} else 0" if size > 1 else n
+            dims = ", ".join([items, *map(str, shape)])
             lines.append(f"    {name} = ndarray(({dims},), {dt}, b, 0, {(1, *strides)!r})")
         self.w.lines[self.top:self.top] = lines
 
