@@ -55,12 +55,16 @@ def test_an_edge_on_a_seam_is_not_turned() -> None:
 
 
 def test_a_turn_that_would_fold_the_pair_over_is_not_made() -> None:
-    # a dart: the other diagonal of a quad that is not convex leaves the quad
-    dart = np.array([[0, 0, 0], [2, 0, 0], [0.2, 0.2, 0], [0, 2, 0]], np.float64)
+    # a dart: its inner corner (2) inside the triangle of the other three, a little above it.
+    # The source is the other diagonal's pair, so the turn would bring the level onto it, but
+    # its triangle (1, 2, 3) would lie folded back over (0, 1, 3)
     level = np.array([[0, 1, 2], [0, 2, 3]])
-    source = dart + [0, 0, 0]
-    source[2, 2] = -1.0  # the source dips at the inner corner: the turn would pay but folds
-    assert np.array_equal(flipped_to_source(dart, level, source, level), level)
+    turned = np.array([[0, 1, 3], [1, 2, 3]])
+    dart = np.array([[0, 0, 0], [2, 0, 0], [0.2, 0.2, 0.3], [0, 2, 0]], np.float64)
+    assert np.array_equal(flipped_to_source(dart, level, dart, turned), level)
+    # raised higher, the same four corners make a tent and the same turn is made
+    tent = dart + [0, 0, 0.7] * np.array([[0], [0], [1], [0]])
+    assert (1, 3) in _edges(flipped_to_source(tent, level, tent, turned))
 
 
 def test_each_fold_of_a_strip_is_turned() -> None:
