@@ -28,29 +28,13 @@ from sodschema.format.blocks import (
     Magic,
     VersionField,
 )
+from sodschema.codec.fastcode import Writer
 from sodschema.format.records import Record
 from sodschema.format.schema import SOD
 from sodschema.format.walk import Code, SchemaError, Scope, expr_python, fields_of, resolve
 from construct import Bytes, FormatField, GreedyBytes, Renamed, Switch
 
 __all__ = ["size_only"]
-
-
-class _Writer:
-    """Lines of generated code at an indentation depth, and the names they use."""
-
-    def __init__(self) -> None:
-        self.lines: list[str] = []
-        self.depth = 1
-        self.consts: dict[str, Any] = {}
-        self._n = 0
-
-    def line(self, text: str) -> None:
-        self.lines.append("    " * self.depth + text)
-
-    def fresh(self, stem: str) -> str:
-        self._n += 1
-        return f"{stem}{self._n}"
 
 
 def _unrenamed(con):
@@ -100,7 +84,7 @@ def _fixed(con, scope: Scope) -> int | None:
 
 
 class _Gen:
-    def __init__(self, w: _Writer) -> None:
+    def __init__(self, w: Writer) -> None:
         self.w = w
 
     def value(self, con, obj: str, scope: Scope) -> None:
@@ -178,7 +162,7 @@ def size_only(sod) -> int:
     """The size of ``sod``, from counts and lengths only (no checks at all)."""
     fn = _CACHE.get(sod.version)
     if fn is None:
-        w = _Writer()
+        w = Writer()
         w.line("n = 0")
         _Gen(w).value(resolve(SOD, sod.version), "obj", Scope(_root={"version": sod.version}, _parsing=False, _params={}))
         w.line("return n")
