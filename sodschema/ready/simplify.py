@@ -1,7 +1,8 @@
 """One mesh simplified to a triangle count: meshoptimizer's ``simplify_with_attributes`` over
 the mesh's distinct (position, texcoord, group) corners, so UV seams and material borders are
-seams it keeps, then its kept vertices placed and fitted to the source (``ready/fitting.py``)
-and any face turned over wound back."""
+seams it keeps, then its kept vertices placed and fitted to the source (``ready/fitting.py``),
+its edges turned where the other diagonal lies nearer the source and the vertices fitted again
+(``ready/flips.py``), and any face turned over wound back."""
 
 from __future__ import annotations
 
@@ -208,6 +209,8 @@ def simplify_mesh(mesh: Mesh, target: int, *, locked: np.ndarray | None = None) 
             fitted = fitted_to_source(fitted, points, at[triangles], at[result], frozen)
             moved = fitted[at].astype(np.float32)
     placed = fitted[point]
+    if locked is not None:  # a vertex shared with another mesh stays exactly where it was
+        placed[locked] = vertices[locked]
     result = _turned_back(moved, result, surface, keys)
     split = [result[owner[result[:, 0]] == k] for k in range(len(groups))]
     return _compacted(mesh, pairs, split, placed.astype(np.float32)), error * scale, sloppy
