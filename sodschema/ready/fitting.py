@@ -137,7 +137,7 @@ def fitted_to_source(placed: np.ndarray, vertices: np.ndarray, source: np.ndarra
     least-squares move of it alone), in :data:`FIT_ROUNDS` rounds; only a source point and a
     result triangle that face alike (normals within 60 degrees) pull each other; a vertex
     whose move turns one of its faces against its facing before the round stays where it was. Vertices ``frozen`` (shared with another mesh) and those on an open
-    border of the result stay; the copies of a vertex at a seam are one SOD vertex and move
+    border of the result stay; the copies of a vertex at a seam are one point (``vertices``) and move
     together."""
     from .quality import closest_on_triangles as _closest_on_triangles
     from .quality import nearest_triangles, nearest_vertices
