@@ -117,15 +117,26 @@ def measure(name: str, model: Path, samples: int) -> dict:
         return {"model": name, "source": len(source[1]), "levels": rows, "cpu": dict(ready.cpu)}
 
 
+SAMPLES = 30_000
+"""Points sampled on each surface. The Hausdorff distance is the largest over them, so it is
+found only where a sample falls near the worst point: with 3,000, Duck's ``lod2`` ratio to
+Decimate's was anywhere from 1.10 to 1.40 over four seeds, and Decimate's own distance there
+0.00493 of the diagonal, where 30,000 find 0.00650 (``bench/README.md``)."""
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="the shared models only, 500 samples a surface")
+    parser.add_argument("--samples", type=int, default=SAMPLES, metavar="N",
+                        help=f"points sampled on each surface, both ways (default {SAMPLES:,})")
     args = parser.parse_args()
     root = Path(os.environ.get("SOD_CORPUS", ""))
     if not os.environ.get("SOD_CORPUS") or not (root / "gltf").is_dir():
         print("bench/ready.py: set SOD_CORPUS to the corpus folder (its gltf/ models are measured)", file=sys.stderr)
         return 2
-    samples = 500 if args.quick else 3000
+    if args.samples < 1:
+        parser.error(f"--samples {args.samples}: at least 1 point a surface")
+    samples = 500 if args.quick else args.samples
     models = []
     for path in sorted((root / "gltf").rglob("*")):
         if path.suffix.lower() in (".glb", ".gltf"):

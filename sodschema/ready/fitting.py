@@ -7,9 +7,14 @@ first raised the levels' Hausdorff distance (``bench/README.md``)."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-__all__ = ["FIT_ROUNDS", "FIT_SAMPLES", "PLACEMENT_REACH"]
+if TYPE_CHECKING:
+    from .quality import TriangleIndex
+
+__all__ = ["FIT_ROUNDS", "FIT_SAMPLES", "HOLD", "PLACEMENT_REACH", "held_near_source"]
 
 
 def face_normals(positions: np.ndarray, triangles: np.ndarray) -> np.ndarray:
@@ -210,3 +215,39 @@ def fitted_to_source(placed: np.ndarray, vertices: np.ndarray, source: np.ndarra
             if ((np.einsum("ij,ij->i", face_normals(out, result), before) <= 0) & live).any():
                 return start  # no move left that turns nothing: the round is undone, and the rest
     return out
+
+
+HOLD = 0.9
+"""Which share of a fitted level's vertices may stand as far off the source surface as the fit
+put them: the rest are brought back to the distance of the farthest of those
+(:func:`held_near_source`; 1: none brought back)."""
+
+
+def held_near_source(fitted: np.ndarray, result: np.ndarray, index: TriangleIndex, hold: float = HOLD) -> np.ndarray:
+    """``fitted`` with each vertex of ``result`` that stands farther off the source surface
+    (``index``, the source's triangles) than the ``hold`` quantile of their distances moved
+    back towards its nearest source point, to that distance. The fit minimises the squared
+    distances summed, so at a sharp corner of the source it may carry a vertex past the
+    corner, where it alone is the level's largest distance. A vertex whose move would turn
+    one of its faces stays where the fit put it."""
+    used = np.unique(result)
+    if not len(used) or hold >= 1:
+        return fitted
+    at = fitted[used].astype(np.float64)
+    on, distance = index.closest(at)
+    most = float(np.quantile(distance, hold))
+    over = distance > most
+    if not over.any():
+        return fitted
+    out = fitted.astype(np.float64).copy()
+    moved = used[over]
+    out[moved] = on[over] + (at[over] - on[over]) * (most / distance[over])[:, None]
+    before = face_normals(fitted, result)
+    live = np.linalg.norm(before, axis=1) > 0
+    for _ in range(8):  # a vertex whose move turns one of its faces goes back
+        bad = (np.einsum("ij,ij->i", face_normals(out, result), before) <= 0) & live
+        if not bad.any():
+            break
+        back = np.unique(result[bad].reshape(-1))
+        out[back] = fitted[back]
+    return out.astype(fitted.dtype, copy=False)

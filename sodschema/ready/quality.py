@@ -190,6 +190,13 @@ class TriangleIndex:
         a, b, c = (x[tri] for x in self._corners)
         return _point_triangle(points, a, b, c)
 
+    def closest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each point's nearest point on the triangles, and its distance from it."""
+        points = np.asarray(points, np.float64).reshape(-1, 3)
+        distance, which = self.nearest(points)
+        a, b, c = (x[which] for x in self._corners)
+        return _closest_on_triangle(points, a, b, c), distance
+
     def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Each point's distance to the nearest triangle, and that triangle's index."""
         points = np.asarray(points, np.float64).reshape(-1, 3)

@@ -12,8 +12,10 @@ import numpy as np
 
 from ..format.model import Mesh, VertexLightingGroup
 from ..semantics.scene import mesh_groups, triangle_count
-from . import fitting
-from .fitting import fitted_to_source, face_normals, quadric_placed
+from . import borders, fitting
+from .borders import kept_on_borders
+from .fitting import face_normals, fitted_to_source, held_near_source, quadric_placed
+from .quality import TriangleIndex
 from .flips import flipped_to_source
 
 FLIPS = True
@@ -190,6 +192,9 @@ def simplify_mesh(mesh: Mesh, target: int, *, locked: np.ndarray | None = None) 
     surface = _corner_normals(positions, triangles, keys)
     scale = float(meshoptimizer.simplify_scale(positions)) if len(positions) else 0.0
     result, error = simplify_group(positions, uv, triangles, target, lock)
+    if borders.BORDER_SHARE > 0 and len(result):
+        result, error = _borders_kept(points, at, uv, triangles, target, lock, result, error,
+                                      borders.BORDER_SHARE * error * scale)
     sloppy = False
     if len(result) > SLACK * target:
         loose, loose_error = _sloppy_group(positions, triangles, target)
@@ -198,15 +203,20 @@ def simplify_mesh(mesh: Mesh, target: int, *, locked: np.ndarray | None = None) 
     frozen = np.zeros(len(points), bool)
     if locked is not None:
         np.logical_or.at(frozen, point, locked)
+    index = TriangleIndex(points, at[triangles]) if fitting.HOLD < 1 else None
     if fitting.FIT_ROUNDS:  # fitted from where the simplifier kept them (see the docstring)
         fitted = fitted_to_source(points, points, at[triangles], at[result], frozen)
     else:
         fitted = quadric_placed(points, at[triangles], at[result], frozen)
+    if index is not None:
+        fitted = held_near_source(fitted, at[result], index)
     moved = fitted[at].astype(np.float32)
     if FLIPS:
         result = flipped_to_source(moved, result, vertices, keys[triangles])
         if REFIT and fitting.FIT_ROUNDS:
             fitted = fitted_to_source(fitted, points, at[triangles], at[result], frozen)
+            if index is not None:
+                fitted = held_near_source(fitted, at[result], index)
             moved = fitted[at].astype(np.float32)
     placed = fitted[point]
     if locked is not None:  # a vertex shared with another mesh stays exactly where it was
@@ -215,6 +225,22 @@ def simplify_mesh(mesh: Mesh, target: int, *, locked: np.ndarray | None = None) 
     split = [result[owner[result[:, 0]] == k] for k in range(len(groups))]
     return _compacted(mesh, pairs, split, placed.astype(np.float32)), error * scale, sloppy
 
+
+
+def _borders_kept(points: np.ndarray, at: np.ndarray, uv: np.ndarray, triangles: np.ndarray, target: int,
+                  lock: np.ndarray, result: np.ndarray, error: float, tolerance: float) -> tuple[np.ndarray, float]:
+    """The simplifier's ``result`` (its relative ``error``) made again with the open borders'
+    vertices locked that keep each border within ``tolerance`` of the source's
+    (:func:`~sodschema.ready.borders.kept_on_borders`), and its error; the first result where
+    the locks leave more triangles than it and the target."""
+    keep = kept_on_borders(points, at[triangles], tolerance)
+    if not keep[at].any():
+        return result, error
+    positions = np.ascontiguousarray(points[at], np.float32)
+    again, again_error = simplify_group(positions, uv, triangles, target, lock | keep[at].astype(np.uint8))
+    if not len(again) or len(again) > max(len(result), target):
+        return result, error
+    return again, again_error
 
 
 WELD = 1e-6
