@@ -1,8 +1,10 @@
 """One mesh simplified to a triangle count: meshoptimizer's ``simplify_with_attributes`` over
 the mesh's distinct (position, texcoord, group) corners, so UV seams and material borders are
-seams it keeps, then its kept vertices placed and fitted to the source (``ready/fitting.py``),
-its edges turned where the other diagonal lies nearer the source and the vertices fitted again
-(``ready/flips.py``), and any face turned over wound back."""
+seams it keeps, made again with the vertices locked that keep its open borders within the
+simplifier's error (``ready/borders.py``), then its kept vertices placed and fitted to the
+source and held near it (``ready/fitting.py``), its edges turned where the other diagonal lies
+nearer the source and the vertices fitted again (``ready/flips.py``), and any face turned over
+wound back."""
 
 from __future__ import annotations
 
@@ -164,7 +166,11 @@ def simplify_mesh(mesh: Mesh, target: int, *, locked: np.ndarray | None = None) 
     may stretch a texture across a seam. The kept vertices are then fitted to the source
     surface by least squares (:func:`fitted_to_source`), from where the simplifier kept them,
     which brings the result closer to the source than meshoptimizer's collapses onto kept
-    vertices leave it. Placing them first at the quadric optimum of the source faces they
+    vertices leave it, and the farthest tenth of them brought back towards the source
+    (:func:`~sodschema.ready.fitting.held_near_source`). Before that, the mesh is simplified
+    again with the vertices locked that keep each open border within
+    :data:`~sodschema.ready.borders.BORDER_SHARE` of the simplifier's error
+    (:func:`_borders_kept`), since the fit does not move border vertices. Placing them first at the quadric optimum of the source faces they
     stand for (:func:`quadric_placed`) left the mean distance about where it is (its ratios to Decimate's within 0.04) and
     raised its Hausdorff distance (CesiumMan's three levels 1.57 to 1.76, 1.91, 1.22 times
     Decimate's against 1.06, 0.94, 0.65 without: ``bench/README.md``); that placement is what stands
