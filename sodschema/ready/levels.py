@@ -44,7 +44,8 @@ from ..format.model import Mesh, Sod
 from ..semantics.scene import triangle_count
 from .arrange import arranged
 from .budgets import FLOOR, Part, merge_meshes, parts_of, shared_positions, shares
-from .simplify import MESH_VERTICES, UV_WEIGHT, simplify_mesh, unified_vertices
+from .quality import TriangleIndex
+from .simplify import MESH_VERTICES, UV_WEIGHT, simplify_mesh, source_index, unified_vertices
 
 __all__ = [
     "FLOOR",
@@ -126,11 +127,14 @@ def make_levels(sod: Sod, *, budget: int, levels: int, floor: int = FLOOR) -> Le
     locked = shared_positions(parts)
     made: list[Level] = []
     sources = [p.mesh for p in parts]
+    surfaces: dict[int, TriangleIndex] = {}  # each source mesh's triangles, indexed once for all levels
     for k, target in enumerate(level_targets(budget, levels)):
         given = shares([p.area for p in parts], [triangle_count(m) for m in sources], target, floor)
         meshes, worst = [], 0.0
-        for part, mesh, want, lock in zip(parts, sources, given, locked):
-            simplified, error, sloppy = simplify_mesh(mesh, want, locked=lock)
+        for at, (part, mesh, want, lock) in enumerate(zip(parts, sources, given, locked)):
+            if want < triangle_count(mesh) and at not in surfaces:
+                surfaces[at] = source_index(mesh)
+            simplified, error, sloppy = simplify_mesh(mesh, want, locked=lock, indexed=surfaces.get(at))
             if len(simplified.vertices) > MESH_VERTICES:
                 raise SodError(f"lod{levels - 1 - k}: {part.name!r} keeps {len(simplified.vertices)} vertices, more "
                                f"than a SOD mesh holds ({MESH_VERTICES}); a smaller budget makes it fit",

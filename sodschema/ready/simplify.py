@@ -27,8 +27,8 @@ REFIT = True
 """Whether the kept vertices are fitted again after the turns, from where the first fit left
 them (the pairs of source points and triangles found anew for the new edges)."""
 
-__all__ = ["FLIPS", "MESH_VERTICES", "REFIT", "SLACK", "UV_WEIGHT", "WELD", "area", "simplify_mesh", "turned_faces",
-           "unified_vertices"]
+__all__ = ["FLIPS", "MESH_VERTICES", "REFIT", "SLACK", "UV_WEIGHT", "WELD", "area", "simplify_mesh", "source_index",
+           "turned_faces", "unified_vertices"]
 
 UV_WEIGHT = 0.5
 """The weight of the texture coordinates in the simplifier's error metric, against positions
@@ -152,10 +152,21 @@ def simplify_group(positions: np.ndarray, uv: np.ndarray, triangles: np.ndarray,
     return destination[:n].reshape(-1, 3).copy(), float(error.value)
 
 
-def simplify_mesh(mesh: Mesh, target: int, *, locked: np.ndarray | None = None) -> tuple[Mesh, float, bool]:
+def source_index(mesh: Mesh) -> TriangleIndex:
+    """The triangles of ``mesh`` (its SOD vertices, every group) as a :class:`TriangleIndex`,
+    which :func:`simplify_mesh` holds the fitted vertices near."""
+    vertices = np.asarray(mesh.vertices, np.float64).reshape(-1, 3)
+    faces = [np.asarray(g.faces, np.int64).reshape(-1, 3, 2)[:, :, 0] for g in mesh_groups(mesh)]
+    return TriangleIndex(vertices, np.concatenate(faces) if faces else np.zeros((0, 3), np.int64))
+
+
+def simplify_mesh(mesh: Mesh, target: int, *, locked: np.ndarray | None = None,
+                  indexed: TriangleIndex | None = None) -> tuple[Mesh, float, bool]:
     """``mesh`` simplified to about ``target`` triangles; its geometric error in the mesh's
     units; whether it had to be simplified without keeping its seams (:data:`SLACK`).
-    ``locked``: a flag per SOD vertex that must stay (shared with another mesh). A mesh at or
+    ``locked``: a flag per SOD vertex that must stay (shared with another mesh). ``indexed``:
+    :func:`source_index` of ``mesh``, made here when not given (a caller that simplifies one
+    mesh to several levels makes it once). A mesh at or
     under ``target`` comes back as it is.
 
     The mesh is simplified as one, its material borders kept as seams (:func:`unified_vertices`), so
@@ -209,7 +220,7 @@ def simplify_mesh(mesh: Mesh, target: int, *, locked: np.ndarray | None = None) 
     frozen = np.zeros(len(points), bool)
     if locked is not None:
         np.logical_or.at(frozen, point, locked)
-    index = TriangleIndex(points, at[triangles]) if fitting.HOLD < 1 else None
+    index = (indexed or source_index(mesh)) if fitting.HOLD < 1 else None
     if fitting.FIT_ROUNDS:  # fitted from where the simplifier kept them (see the docstring)
         fitted = fitted_to_source(points, points, at[triangles], at[result], frozen)
     else:
