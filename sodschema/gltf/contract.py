@@ -285,56 +285,75 @@ def decompose(local_transforms: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.
     u, _, vt = np.linalg.svd(linear)
     rotation = u @ vt
     improper = np.linalg.det(rotation) < 0
-    u[improper, :, 2] *= -1  # make a proper rotation; the reflection goes into the scale
-    rotation = u @ vt
+    if improper.any():
+        u[improper, :, 2] *= -1  # make a proper rotation; the reflection goes into the scale
+        rotation = u @ vt
     scale = np.einsum("nji,nji->ni", rotation, linear)  # diag(R^T L)
     residual = np.abs(rotation * scale[:, None, :] - linear).max(axis=(1, 2))
     return translation, quaternions(rotation), scale, residual
+
+
+# quaternions(): per formula (by trace, by m00, m11, m22), the flat 3x3 entries a, b of each
+# component as a + sign * b (for the component that is s / 4: any, overwritten), and the entries
+# whose sum with 1 is s's radicand: 1 + trace, or 1 + mii - mjj - mkk
+_Q_A = np.array([[7, 2, 3, 0], [0, 1, 2, 7], [1, 0, 5, 2], [2, 5, 0, 3]])
+_Q_B = np.array([[5, 6, 1, 0], [0, 3, 6, 5], [3, 0, 7, 6], [6, 7, 0, 1]])
+_Q_SIGN = np.array([[-1.0, -1, -1, 1], [1, 1, 1, -1], [1, 1, 1, -1], [1, 1, 1, -1]])
+_Q_QUARTER = np.array([3, 0, 1, 2])  # which component is s / 4
+_Q_DIAGONAL = np.array([[0, 4, 8], [0, 4, 8], [4, 0, 8], [8, 0, 4]])
 
 
 def quaternions(r: np.ndarray) -> np.ndarray:
     """Unit quaternions (x, y, z, w) of proper rotation matrices ``(n, 3, 3)``.
 
     Each matrix takes the formula of its largest of trace, ``m00``, ``m11`` and ``m22`` (in that
-    order of preference), the one whose divisor is far from 0; all four are computed for the
-    whole stack at once and each matrix keeps its own."""
+    order of preference), the one whose divisor is far from 0. The formulas are gathered per
+    matrix from tables (:data:`_Q_A` and the rest), so the whole stack takes the same dozen
+    numpy calls; every number is the same sum, difference and quotient as the formula's written
+    out (``a - b`` is ``a + (-b)`` to the bit)."""
     r = np.asarray(r, dtype=np.float64).reshape(-1, 3, 3)
-    m00, m01, m02 = r[:, 0, 0], r[:, 0, 1], r[:, 0, 2]
-    m10, m11, m12 = r[:, 1, 0], r[:, 1, 1], r[:, 1, 2]
-    m20, m21, m22 = r[:, 2, 0], r[:, 2, 1], r[:, 2, 2]
+    flat = r.reshape(-1, 9)
+    m00, m11, m22 = flat[:, 0], flat[:, 4], flat[:, 8]
     trace = m00 + m11 + m22
     by_trace = trace > 0
     by_x = ~by_trace & (m00 > m11) & (m00 > m22)
     by_y = ~by_trace & ~by_x & (m11 > m22)
-    with np.errstate(invalid="ignore", divide="ignore"):  # the formulas a matrix does not take
-        s = 2.0 * np.sqrt(1.0 + trace)
-        w = ((m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s, s / 4)
-        s = 2.0 * np.sqrt(1.0 + m00 - m11 - m22)
-        x = (s / 4, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s)
-        s = 2.0 * np.sqrt(1.0 + m11 - m00 - m22)
-        y = ((m01 + m10) / s, s / 4, (m12 + m21) / s, (m02 - m20) / s)
-        s = 2.0 * np.sqrt(1.0 + m22 - m00 - m11)
-        z = ((m02 + m20) / s, (m12 + m21) / s, s / 4, (m10 - m01) / s)
-    # each matrix takes the first formula whose condition holds (the four exclude each other)
-    q = np.empty((len(r), 4))
-    for c in range(4):
-        q[:, c] = np.where(by_trace, w[c], np.where(by_x, x[c], np.where(by_y, y[c], z[c])))
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    formula = np.where(by_trace, 0, np.where(by_x, 1, np.where(by_y, 2, 3)))
+    rows = np.arange(len(r))
+    diagonal = flat[rows[:, None], _Q_DIAGONAL[formula]]
+    radicand = np.where(by_trace, 1.0 + trace, 1.0 + diagonal[:, 0] - diagonal[:, 1] - diagonal[:, 2])
+    with np.errstate(invalid="ignore", divide="ignore"):  # a matrix that is no rotation
+        s = 2.0 * np.sqrt(radicand)
+        q = (flat[rows[:, None], _Q_A[formula]] + _Q_SIGN[formula] * flat[rows[:, None], _Q_B[formula]]) / s[:, None]
+    q[rows, _Q_QUARTER[formula]] = s / 4
+    q /= np.sqrt(np.add.reduce(q * q, axis=1, keepdims=True))  # np.linalg.norm's own sum, without its checks
     q[q[:, 3] < 0] *= -1
     return q
 
 
+# rotation_matrices(): the ten products of two components (xx xy xz xw yy yz yw zz zw ww),
+# and each of the nine entries as 2 (a + sign * b), from which the diagonal's is 1 minus it
+_R_I = np.array([0, 0, 0, 0, 1, 1, 1, 2, 2, 3])
+_R_J = np.array([0, 1, 2, 3, 1, 2, 3, 2, 3, 3])
+_R_A = np.array([4, 1, 2, 1, 0, 5, 2, 5, 0])
+_R_B = np.array([7, 8, 6, 8, 7, 3, 6, 3, 4])
+_R_SIGN = np.array([1.0, -1, 1, 1, 1, -1, -1, 1, 1])
+_R_DIAGONAL = np.array([0, 4, 8])
+
+
 def rotation_matrices(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices ``(n, 3, 3)`` of quaternions ``(n, 4)`` (x y z w; normalised here)."""
+    """Rotation matrices ``(n, 3, 3)`` of quaternions ``(n, 4)`` (x y z w; normalised here).
+
+    Entry by entry the written-out formula (``1 - 2 (y y + z z)``, ``2 (x y - z w)``, ...), its
+    products and sums made for all nine at once from tables (:data:`_R_A` and the rest; ``a -
+    b`` is ``a + (-b)`` to the bit)."""
     q = np.asarray(q, dtype=np.float64).reshape(-1, 4)
-    norm = np.linalg.norm(q, axis=1, keepdims=True)
+    norm = np.sqrt(np.add.reduce(q * q, axis=1, keepdims=True))  # np.linalg.norm's own sum
     q = np.divide(q, norm, out=np.tile([0.0, 0, 0, 1], (len(q), 1)), where=norm > 0)
-    x, y, z, w = q.T
-    out = np.empty((len(q), 3, 3))
-    out[:, 0, 0], out[:, 0, 1], out[:, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
-    out[:, 1, 0], out[:, 1, 1], out[:, 1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
-    out[:, 2, 0], out[:, 2, 1], out[:, 2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
-    return out
+    products = q[:, _R_I] * q[:, _R_J]
+    out = 2.0 * (products[:, _R_A] + _R_SIGN * products[:, _R_B])
+    out[:, _R_DIAGONAL] = 1.0 - out[:, _R_DIAGONAL]
+    return out.reshape(-1, 3, 3)
 
 
 def compose(translation: np.ndarray, rotation: np.ndarray, scale: np.ndarray) -> np.ndarray:
