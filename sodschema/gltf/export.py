@@ -95,6 +95,7 @@ __all__ = ["GltfExport", "mirror_matrix", "save_gltf", "to_gltf"]
 _MIRROR = np.diag([-1.0, 1.0, 1.0, 1.0])
 _MIRROR_X = np.array([-1, 1, 1], "<f4")
 _UNLIT = UNLIT
+_IDENTITY34 = np.array([[1.0, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, 0]])
 _LISTS = ("scenes", "nodes", "meshes", "materials", "textures", "images", "samplers", "animations",
           "accessors", "bufferViews", "buffers")
 """The glTF document's arrays, in the order the export writes them."""
@@ -282,15 +283,35 @@ class _Exporter:
         m = stored.astype(np.float64)
         self.finite = np.all(np.isfinite(m), axis=(1, 2))
         self.residual: np.ndarray
-        m[~self.finite] = np.array([[1.0, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, 0]])
-        t, r, s, self.residual = decompose(m) if len(m) else (np.zeros((0, 3)), np.zeros((0, 4)), np.zeros((0, 3)),
-                                                               np.zeros(0))
-        self.trs = (t, r, s)
+        m[~self.finite] = _IDENTITY34
+        # the matrix keys of the animation channels go through the same decompose and compose
+        # (one numpy call each per file, not one per channel: each matrix's numbers are its own)
+        self.channel_keys = self.matrix_keys()
+        keys = [k for k in self.channel_keys.values()]
+        n = len(m)
+        t, r, s, residual = decompose(np.concatenate([m, *keys])) if n or keys else (
+            np.zeros((0, 3)), np.zeros((0, 4)), np.zeros((0, 3)), np.zeros(0))
+        self.trs, self.residual = (t[:n], r[:n], s[:n]), residual[:n]
         defaults = (np.zeros(3), np.array([0.0, 0, 0, 1]), np.ones(3))
         # np.isclose(v, d) of a finite d, without its checks: |v - d| <= atol + rtol * |d|
         self.written = [~np.all(np.abs(v - d) <= 1e-08 + 1e-05 * np.abs(d), axis=1) for v, d in zip(self.trs, defaults)]
         kept = [np.where(w[:, None], v, d) for w, v, d in zip(self.written, self.trs, defaults)]
-        back = compose(*kept).astype("<f4") if len(m) else stored
+        # a channel's keys as written (float32), the rotations on the shortest path
+        self.channel_trs: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        start = n
+        for c, k in self.channel_keys.items():
+            part = slice(start, start + len(k))
+            start += len(k)
+            self.channel_trs[c] = (t[part], _shortest_paths(r[part]), s[part])
+        stored_keys = [[v.astype("<f4").astype(np.float64) for v in trs] for trs in self.channel_trs.values()]
+        back = compose(*(np.concatenate([kept[p], *(k[p] for k in stored_keys)]) for p in range(3))) if n or keys else (
+            stored.astype(np.float64))
+        self.keys_back: dict[int, np.ndarray] = {}
+        start = n
+        for c, k in self.channel_keys.items():
+            self.keys_back[c] = back[start:start + len(k)]
+            start += len(k)
+        back = back[:n].astype("<f4")
         self.exact = np.all(back.view("<u4") == stored.view("<u4"), axis=(1, 2)) & self.finite
         for i, node in enumerate(self.sod.nodes):  # 16 FLOATs: the MATRIX34 says all only with a last column 0 0 0 1
             if flat[i].size != 12 and not drops_nothing(node.local_transform, bits=True):
@@ -307,6 +328,21 @@ class _Exporter:
                 self.exact[i] = False
         self.node_facts = list(zip(self.finite.tolist(), (self.residual > 1e-4).tolist(), self.exact.tolist(),
                                    _written_parts(self.trs, self.written)))  # what node() writes of each node
+
+    def matrix_keys(self) -> dict[int, np.ndarray]:
+        """Channel index -> the keys of each matrix channel the export writes, as
+        :meth:`animations` decomposes them: float64 ``(n + 1, 4, 3)``, a non-finite key replaced
+        by the identity, the first key again at the end (the loop's closing key)."""
+        out: dict[int, np.ndarray] = {}
+        for c, (channel, target) in enumerate(zip(self.sod.animation_channels or [], channel_targets(self.sod))):
+            if channel.channel_type != ChannelType.MATRIX or not len(channel.keys) or target is None:
+                continue
+            keys = np.asarray(channel.keys, dtype=np.float64).reshape(-1, 4, 3)
+            bad = ~np.all(np.isfinite(keys), axis=(1, 2))
+            if bad.any():
+                keys[bad] = _IDENTITY34
+            out[c] = np.concatenate([keys, keys[:1]])
+        return out
 
     def run(self) -> GltfExport:
         sod, doc = self.sod, self.doc
@@ -575,19 +611,14 @@ class _Exporter:
             if self.name_counts[channel.node] > 1:
                 self.notes.append(f"{where}: {self.name_counts[channel.node]} nodes have that name: the first is animated")
             times = self.key_times(len(keys), float(channel.period), where)
-            if channel.channel_type == ChannelType.MATRIX:
-                keys = keys.reshape(-1, 4, 3)
-                bad = ~np.all(np.isfinite(keys), axis=(1, 2))
+            if channel.channel_type == ChannelType.MATRIX:  # decomposed with the nodes (transforms)
+                bad = ~np.all(np.isfinite(keys.reshape(-1, 4, 3)), axis=(1, 2))
                 if bad.any():
                     self.notes.append(f"{where}: {count(int(bad.sum()), 'non-finite key')} replaced by the identity")
-                    keys[bad] = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, 0]])
-                keys = np.concatenate([keys, keys[:1]])
-                t, r, s, _ = decompose(keys)
-                r = _shortest_paths(r)
+                t, r, s = self.channel_trs[c]
                 outputs = {"translation": (t, "VEC3"), "rotation": (r, "VEC4"), "scale": (s, "VEC3")}
                 kind = "matrix"
-                stored = [v.astype("<f4").astype(np.float64) for v in (t, r, s)]
-                if compose(*stored)[:-1].astype("<f4").tobytes() != exact.astype("<f4").tobytes():
+                if self.keys_back[c][:-1].astype("<f4").tobytes() != exact.astype("<f4").tobytes():
                     entry["keys"] = self.blob.view(exact.tobytes())
             elif channel.channel_type == ChannelType.SCALE:
                 keys = keys.reshape(-1)
