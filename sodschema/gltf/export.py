@@ -84,8 +84,8 @@ from .contract import (CONTRACT_VERSION, FALLBACK_KEY_SPACING, INDEX_ATTRIBUTE, 
 from ..format.tree import TreeNode
 from ..format.model import ChannelType, CullType, LightingMaterial, LightingModel, Mesh, Sod
 from ..base.outputs import atomic_write, path_inside, safe_name
-from ..semantics.scene import (LodChoice, Role, channel_targets, diffuse_texture, game_view, group_triangles, lighting_model,  # noqa: F401
-                    drops_nothing, matrix34, mesh_groups, node_mesh, node_role)  # (Role: documented)
+from ..semantics.scene import (LodChoice, Role, Triangles, channel_targets, diffuse_texture, game_view, lighting_model,  # noqa: F401
+                    drops_nothing, matrix34, mesh_groups, node_mesh, node_role, triangles_of_groups)  # (Role: documented)
 from ..game.texturefiles import TextureFolder
 from ..base.words import count
 
@@ -344,9 +344,24 @@ class _Exporter:
             out[c] = np.concatenate([keys, keys[:1]])
         return out
 
+    def group_triangles(self) -> None:
+        """Every mesh's vertex-lighting groups and their triangles, for all the meshes of the
+        file at once (:func:`~sodschema.semantics.scene.triangles_of_groups`)."""
+        items: list[tuple[Mesh, Any]] = []
+        self.groups_of: dict[int, tuple[list, list[Triangles]]] = {}
+        meshes = [node_mesh(self.sod, node) for node in self.sod.nodes] + list(self.sod.meshes or [])
+        for mesh in meshes:
+            if mesh is not None and id(mesh) not in self.groups_of:
+                groups = mesh_groups(mesh)
+                self.groups_of[id(mesh)] = (groups, [])
+                items.extend((mesh, group) for group in groups)
+        for (mesh, _), tris in zip(items, triangles_of_groups(items)):
+            self.groups_of[id(mesh)][1].append(tris)
+
     def run(self) -> GltfExport:
         sod, doc = self.sod, self.doc
         self.transforms()
+        self.group_triangles()
         doc["nodes"] = [{"name": node.name} if node.name else {} for node in sod.nodes]
         roots = self.roots
         for root in roots:
@@ -475,9 +490,8 @@ class _Exporter:
 
     def mesh(self, name: str, mesh: Mesh, notes: list[str]) -> int | None:
         primitives = []
-        groups = mesh_groups(mesh)
-        for g, group in enumerate(groups):
-            tris = group_triangles(mesh, group)
+        groups, triangles = self.groups_of[id(mesh)]
+        for g, (group, tris) in enumerate(zip(groups, triangles)):
             notes.extend((f"vertex-lighting group {g}: {n}" if mesh.polygons is None else f"polygons: {n}")
                          for n in tris.notes())
             if not len(tris.indices):

@@ -15,7 +15,7 @@ from __future__ import annotations
 import re
 import weakref
 from dataclasses import dataclass, field
-from typing import Union
+from typing import Sequence, Union
 
 import numpy as np
 
@@ -47,6 +47,7 @@ __all__ = [
     "LodChoice",
     "Triangles",
     "group_triangles",
+    "triangles_of_groups",
     "texture_names",
     "diffuse_texture",
     "diffuse_colour",
@@ -479,6 +480,80 @@ def group_triangles(mesh: Mesh, group: VertexLightingGroup) -> Triangles:
         skipped=skipped,
         sanitised=sanitised,
     )
+
+
+def triangles_of_groups(items: Sequence[tuple[Mesh, VertexLightingGroup]]) -> list[Triangles]:
+    """``[group_triangles(mesh, group) for mesh, group in items]``, the same arrays, made for all
+    the groups at once (the groups of every mesh of a file: one sort instead of one per group).
+
+    The corners of every well-formed group (indices in range, finite vertices and texture
+    coordinates, below 65,536) are keyed by group, then pair, and sorted once; each group's
+    arrays are its part of the results. Any other group, and an empty one, takes
+    :func:`group_triangles` itself (with its counts of what was skipped or replaced)."""
+    out: list[Triangles | None] = [None] * len(items)
+    arrays: dict[int, tuple[np.ndarray, np.ndarray, int, int]] = {}  # id(mesh) -> vertices, texcoords, offsets
+    vertex_parts: list[np.ndarray] = []
+    texcoord_parts: list[np.ndarray] = []
+    sizes = [0, 0]
+    batch: list[tuple[int, np.ndarray, int, int, int, int, bool]] = []
+    for k, (mesh, group) in enumerate(items):
+        found = arrays.get(id(mesh))
+        if found is None:
+            vertices = np.asarray(mesh.vertices, dtype="<f4").reshape(-1, 3)
+            texcoords = np.asarray(mesh.texcoords, dtype="<f4").reshape(-1, 2)
+            found = arrays[id(mesh)] = (vertices, texcoords, sizes[0], sizes[1])
+            vertex_parts.append(vertices)
+            texcoord_parts.append(texcoords)
+            sizes[0] += len(vertices)
+            sizes[1] += len(texcoords)
+        vertices, texcoords, vertex_offset, texcoord_offset = found
+        faces = np.asarray(group.faces, dtype=np.int64).reshape(-1, 3, 2)
+        if not len(faces) or not len(vertices):
+            continue  # the single group's own path (an empty group, or faces without vertices)
+        batch.append((k, faces, len(vertices), len(texcoords), vertex_offset, texcoord_offset, len(texcoords) > 0))
+    if batch:
+        corners = np.concatenate([b[1] for b in batch]).reshape(-1, 2)
+        counts = np.array([3 * len(b[1]) for b in batch])
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        limits = np.array([(b[2], b[3] if b[6] else 65536, b[4], b[5], b[6]) for b in batch], np.int64)
+        highest = np.maximum.reduceat(corners, starts, axis=0)
+        ok = (highest[:, 0] < np.minimum(limits[:, 0], 65536)) & (highest[:, 1] < np.minimum(limits[:, 1], 65536))
+        ok &= (np.minimum.reduceat(corners, starts, axis=0) >= 0).all(axis=1)
+        all_vertices = np.concatenate(vertex_parts)
+        finite = np.isfinite(all_vertices).all(axis=1)
+        if not finite.all():  # a group of a mesh with a non-finite vertex takes the single path
+            bad_before = np.concatenate([[0], np.cumsum(~finite)])
+            ok &= bad_before[limits[:, 2] + limits[:, 0]] == bad_before[limits[:, 2]]
+        group_of = np.repeat(np.arange(len(batch)), counts)
+        uv_of = limits[group_of, 4] == 1
+        keys = (group_of << 32) + corners[:, 0] * 65536 + np.where(uv_of, corners[:, 1], 0)
+        first, inverse = _first_and_inverse(keys)
+        pairs = corners[first]
+        unique_group = group_of[first]
+        positions = all_vertices[np.where(ok[unique_group], pairs[:, 0] + limits[unique_group, 2], 0)]
+        uv = None
+        if sizes[1]:
+            uv_unique = uv_of[first]
+            uv = np.concatenate(texcoord_parts)[np.where(uv_unique & ok[unique_group],
+                                                         pairs[:, 1] + limits[unique_group, 3], 0)]
+            bad_uv = ~np.isfinite(uv).all(axis=1) & uv_unique
+            if bad_uv.any():  # replaced by 0 and counted by the single path
+                ok[unique_group[bad_uv]] = False
+        unique_starts = np.searchsorted(unique_group, np.arange(len(batch) + 1))
+        local = (inverse - unique_starts[group_of]).astype(np.uint32)
+        sources = pairs.T.copy()
+        for g, (k, *_, use_uv) in enumerate(batch):
+            if not ok[g]:
+                continue
+            at = slice(unique_starts[g], unique_starts[g + 1])
+            out[k] = Triangles(
+                positions=positions[at],
+                texcoords=uv[at] if use_uv and uv is not None else None,
+                indices=local[starts[g]:starts[g] + counts[g]].reshape(-1, 3),
+                source_vertices=sources[0, at],
+                source_texcoords=sources[1, at],
+            )
+    return [t if t is not None else group_triangles(*items[k]) for k, t in enumerate(out)]
 
 
 # --------------------------------------------------------------------------------------------
