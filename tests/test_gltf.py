@@ -8,7 +8,9 @@ The Khronos glTF Validator runs once, in one node process, over every file writt
 
 from __future__ import annotations
 
+import itertools
 import json
+import math
 import os
 import subprocess
 from pathlib import Path
@@ -401,6 +403,55 @@ def test_matrix_conversion_is_a_mirror_of_the_sod_frame():
     t, r, scale, residual = decompose(m)
     assert t[0] == pytest.approx([-1, 2, 3]) and scale[0] == pytest.approx([1, 1, 1]) and residual[0] < 1e-9
     assert np.linalg.norm(r[0]) == pytest.approx(1.0)
+
+
+def _quaternion_written_out(m: list[list[float]]) -> tuple[list[float], int]:
+    """The quaternion of one rotation matrix, the branch formulas in Python floats (and which
+    branch: 0 by the trace, 1 to 3 by m00, m11, m22)."""
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = m
+    trace = m00 + m11 + m22
+    if trace > 0:
+        s = 2.0 * math.sqrt(1.0 + trace)
+        return [(m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s, s / 4], 0
+    elif m00 > m11 and m00 > m22:
+        s = 2.0 * math.sqrt(1.0 + m00 - m11 - m22)
+        return [s / 4, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s], 1
+    elif m11 > m22:
+        s = 2.0 * math.sqrt(1.0 + m11 - m00 - m22)
+        return [(m01 + m10) / s, s / 4, (m12 + m21) / s, (m02 - m20) / s], 2
+    else:
+        s = 2.0 * math.sqrt(1.0 + m22 - m00 - m11)
+        return [(m02 + m20) / s, (m12 + m21) / s, s / 4, (m10 - m01) / s], 3
+
+
+def test_quaternions_and_rotation_matrices_are_the_written_out_formulas_to_the_bit():
+    """The stacked forms (formulas gathered from tables) give each number the formula gives:
+    random rotations, the 48 axis-aligned ones (each formula taken, signed zeros) and float32
+    roundings of rotations (not quite orthogonal)."""
+    from sodschema.gltf.contract import quaternions, rotation_matrices
+
+    rng = np.random.default_rng(3)
+    q = rng.normal(size=(400, 4))
+    r = rotation_matrices(q)
+    axes = np.array([np.diag(signs)[list(order)] for order in itertools.permutations(range(3))
+                     for signs in itertools.product([-1.0, 1.0], repeat=3)])
+    stack = np.concatenate([r, axes, r.astype("<f4").astype(np.float64)])
+    got = quaternions(stack)
+    taken = set()
+    for m, row in zip(stack.tolist(), got):
+        formula, branch = _quaternion_written_out(m)
+        taken.add(branch)
+        raw = np.array(formula)
+        want = raw / np.sqrt(np.add.reduce(raw * raw))
+        want = -want if want[3] < 0 else want
+        assert row.tobytes() == want.tobytes(), m
+    assert taken == {0, 1, 2, 3}  # every formula taken
+    for row, m in zip(q, r):
+        x, y, z, w = (row / np.sqrt(np.add.reduce(row * row))).tolist()
+        want = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+        assert m.tobytes() == np.array(want).tobytes()
 
 
 def test_animation_channel_becomes_a_looping_animation():

@@ -7,8 +7,9 @@ import pytest
 
 import sodschema
 from sodschema import Mesh, Node, NodeType, Sod, VertexLightingGroup
-from sodschema.semantics.scene import (channel_targets, drops_nothing, game_view, is_overlay, lod_levels,
-                                       most_detailed, node_mesh, overlay_meshes, triangle_count)
+from sodschema.semantics.scene import (channel_targets, drops_nothing, game_view, group_triangles, is_overlay, lod_levels,
+                                       mesh_groups, most_detailed, node_mesh, overlay_meshes, triangle_count,
+                                       triangles_of_groups)
 
 from conftest import corpus_files, need
 
@@ -148,3 +149,54 @@ def test_drops_nothing_reads_the_fourth_column_by_value_or_by_bits():
     projective[2, 3] = 0.5
     assert not drops_nothing(projective) and not drops_nothing(projective, bits=True)
     assert not drops_nothing(identity * np.float32(2))  # (0, 0, 0, 2)
+
+
+_TRIANGLE_ARRAYS = ("positions", "texcoords", "indices", "source_vertices", "source_texcoords")
+
+
+def _same_triangles(batched, single) -> None:
+    for name in _TRIANGLE_ARRAYS:
+        a, b = getattr(batched, name), getattr(single, name)
+        assert (a is None) == (b is None), name
+        if a is not None:
+            assert (a.dtype, a.shape, a.tobytes()) == (b.dtype, b.shape, b.tobytes()), name
+    assert (batched.skipped, batched.sanitised) == (single.skipped, single.sanitised)
+
+
+def _groups_of(sod: Sod) -> list:
+    meshes = {id(m): m for m in [node_mesh(sod, n) for n in sod.nodes] + list(sod.meshes or []) if m is not None}
+    return [(mesh, group) for mesh in meshes.values() for group in mesh_groups(mesh)]
+
+
+def test_the_triangles_of_all_groups_at_once_are_those_of_each_group():
+    """Groups that share a mesh, groups without texture coordinates, empty ones, and groups
+    the single path must mend (an index out of range, a non-finite vertex or texcoord)."""
+    rng = np.random.default_rng(28)
+    items, mended = [], 0
+    for trial in range(200):
+        vertices, texcoords = int(rng.integers(0, 10)), int(rng.choice([0, int(rng.integers(1, 10))]))
+        mesh = Mesh(vertices=rng.normal(size=(vertices, 3)).astype("<f4"),
+                    texcoords=rng.normal(size=(texcoords, 2)).astype("<f4"))
+        if vertices and trial % 7 == 0:
+            mesh.vertices[rng.integers(vertices), 1] = np.nan
+        if texcoords and trial % 5 == 0:
+            mesh.texcoords[rng.integers(texcoords), 0] = np.inf
+        for _ in range(int(rng.integers(1, 4))):
+            top = max(vertices, texcoords, 1) + (2 if trial % 3 == 0 else 0)
+            faces = rng.integers(0, top, size=(int(rng.integers(0, 8)), 3, 2)).astype("<u2")
+            items.append((mesh, VertexLightingGroup(lighting_material="m", faces=faces)))
+    batched = triangles_of_groups(items)
+    assert len(batched) == len(items)
+    for got, (mesh, group) in zip(batched, items):
+        single = group_triangles(mesh, group)
+        _same_triangles(got, single)
+        mended += bool(single.skipped or single.sanitised)
+    assert 0 < mended < len(items)  # both paths taken
+
+
+@pytest.mark.parametrize("corpus_file", corpus_files())
+def test_the_triangles_of_a_files_groups_at_once_are_those_of_each_group(corpus_file):
+    sod = sodschema.load(need(corpus_file).path)
+    items = _groups_of(sod)
+    for got, (mesh, group) in zip(triangles_of_groups(items), items, strict=True):
+        _same_triangles(got, group_triangles(mesh, group))
