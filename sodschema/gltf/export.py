@@ -241,6 +241,67 @@ def _written_parts(trs: tuple[np.ndarray, ...], written: list[np.ndarray]) -> li
     return [tuple(part[i] if w[i] else None for part, w in zip(lists, flags)) for i in range(len(flags[0]))]
 
 
+def _always_hinted(sod: Sod, flat: list[np.ndarray]) -> np.ndarray:
+    """Which nodes carry their exact matrix as a hint whatever their TRS gives back."""
+    hinted = np.zeros(len(sod.nodes), bool)
+    for i, node in enumerate(sod.nodes):  # 16 FLOATs: the MATRIX34 says all only with a last column 0 0 0 1
+        if flat[i].size != 12 and not drops_nothing(node.local_transform, bits=True):
+            hinted[i] = True
+    # an animated node's TRS is what tools rewrite (Blender writes the first key there): its
+    # matrix always travels as a hint, which the import also takes beside that first key;
+    for channel, target in zip(sod.animation_channels or [], channel_targets(sod)):
+        if len(channel.keys) and target is not None:
+            hinted[target] = True
+    # a mesh node's too: tools move a mesh's dequantisation into its node (glTF-Transform's
+    # quantize), and the import tells that from an edit by the hint
+    for i, node in enumerate(sod.nodes):
+        if node_mesh(sod, node) is not None:
+            hinted[i] = True
+    return hinted
+
+
+def _matrix_keys(sod: Sod) -> dict[int, np.ndarray]:
+    """Channel index -> the keys of each matrix channel the export writes, as
+    :meth:`_Exporter.transforms` decomposes them: float64 ``(n + 1, 4, 3)``, a non-finite key
+    replaced by the identity, the first key again at the end (the loop's closing key)."""
+    out: dict[int, np.ndarray] = {}
+    for c, (channel, target) in enumerate(zip(sod.animation_channels or [], channel_targets(sod))):
+        if channel.channel_type != ChannelType.MATRIX or not len(channel.keys) or target is None:
+            continue
+        keys = np.asarray(channel.keys, dtype=np.float64).reshape(-1, 4, 3)
+        bad = ~np.all(np.isfinite(keys), axis=(1, 2))
+        if bad.any():
+            keys[bad] = _IDENTITY34
+        out[c] = np.concatenate([keys, keys[:1]])
+    return out
+
+
+def _per_channel(array: np.ndarray, n: int, keys: dict[int, np.ndarray]) -> dict[int, np.ndarray]:
+    """The rows of ``array`` after its first ``n``, one part per channel of ``keys``, in order."""
+    out: dict[int, np.ndarray] = {}
+    start = n
+    for c, k in keys.items():
+        out[c] = array[start:start + len(k)]
+        start += len(k)
+    return out
+
+
+def _mesh_triangles(sod: Sod) -> dict[int, tuple[list, list[Triangles]]]:
+    """id(mesh) -> every mesh's vertex-lighting groups and their triangles, for all the meshes of
+    the file at once (:func:`~sodschema.semantics.scene.triangles_of_groups`)."""
+    items: list[tuple[Mesh, Any]] = []
+    groups_of: dict[int, tuple[list, list[Triangles]]] = {}
+    meshes = [node_mesh(sod, node) for node in sod.nodes] + list(sod.meshes or [])
+    for mesh in meshes:
+        if mesh is not None and id(mesh) not in groups_of:
+            groups = mesh_groups(mesh)
+            groups_of[id(mesh)] = (groups, [])
+            items.extend((mesh, group) for group in groups)
+    for (mesh, _), tris in zip(items, triangles_of_groups(items)):
+        groups_of[id(mesh)][1].append(tris)
+    return groups_of
+
+
 def _png(folder: TextureFolder, name: str) -> bytes | str:
     """A texture of the folder as PNG bytes, or why not (a string)."""
     image = folder.image(name)
@@ -286,8 +347,8 @@ class _Exporter:
         m[~self.finite] = _IDENTITY34
         # the matrix keys of the animation channels go through the same decompose and compose
         # (one numpy call each per file, not one per channel: each matrix's numbers are its own)
-        self.channel_keys = self.matrix_keys()
-        keys = [k for k in self.channel_keys.values()]
+        self.channel_keys = _matrix_keys(self.sod)
+        keys = list(self.channel_keys.values())
         n = len(m)
         t, r, s, residual = decompose(np.concatenate([m, *keys])) if n or keys else (
             np.zeros((0, 3)), np.zeros((0, 4)), np.zeros((0, 3)), np.zeros(0))
@@ -297,71 +358,21 @@ class _Exporter:
         self.written = [~np.all(np.abs(v - d) <= 1e-08 + 1e-05 * np.abs(d), axis=1) for v, d in zip(self.trs, defaults)]
         kept = [np.where(w[:, None], v, d) for w, v, d in zip(self.written, self.trs, defaults)]
         # a channel's keys as written (float32), the rotations on the shortest path
-        self.channel_trs: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-        start = n
-        for c, k in self.channel_keys.items():
-            part = slice(start, start + len(k))
-            start += len(k)
-            self.channel_trs[c] = (t[part], _shortest_paths(r[part]), s[part])
+        parts = [_per_channel(v, n, self.channel_keys) for v in (t, r, s)]
+        self.channel_trs = {c: (parts[0][c], _shortest_paths(parts[1][c]), parts[2][c]) for c in self.channel_keys}
         stored_keys = [[v.astype("<f4").astype(np.float64) for v in trs] for trs in self.channel_trs.values()]
         back = compose(*(np.concatenate([kept[p], *(k[p] for k in stored_keys)]) for p in range(3))) if n or keys else (
             stored.astype(np.float64))
-        self.keys_back: dict[int, np.ndarray] = {}
-        start = n
-        for c, k in self.channel_keys.items():
-            self.keys_back[c] = back[start:start + len(k)]
-            start += len(k)
+        self.keys_back = _per_channel(back, n, self.channel_keys)
         back = back[:n].astype("<f4")
-        self.exact = np.all(back.view("<u4") == stored.view("<u4"), axis=(1, 2)) & self.finite
-        for i, node in enumerate(self.sod.nodes):  # 16 FLOATs: the MATRIX34 says all only with a last column 0 0 0 1
-            if flat[i].size != 12 and not drops_nothing(node.local_transform, bits=True):
-                self.exact[i] = False
-        # an animated node's TRS is what tools rewrite (Blender writes the first key there): its
-        # matrix always travels as a hint, which the import also takes beside that first key;
-        for channel, target in zip(self.sod.animation_channels or [], channel_targets(self.sod)):
-            if len(channel.keys) and target is not None:
-                self.exact[target] = False
-        # a mesh node's too: tools move a mesh's dequantisation into its node (glTF-Transform's
-        # quantize), and the import tells that from an edit by the hint
-        for i, node in enumerate(self.sod.nodes):
-            if node_mesh(self.sod, node) is not None:
-                self.exact[i] = False
+        self.exact = np.all(back.view("<u4") == stored.view("<u4"), axis=(1, 2)) & self.finite & ~_always_hinted(self.sod, flat)
         self.node_facts = list(zip(self.finite.tolist(), (self.residual > 1e-4).tolist(), self.exact.tolist(),
                                    _written_parts(self.trs, self.written)))  # what node() writes of each node
-
-    def matrix_keys(self) -> dict[int, np.ndarray]:
-        """Channel index -> the keys of each matrix channel the export writes, as
-        :meth:`animations` decomposes them: float64 ``(n + 1, 4, 3)``, a non-finite key replaced
-        by the identity, the first key again at the end (the loop's closing key)."""
-        out: dict[int, np.ndarray] = {}
-        for c, (channel, target) in enumerate(zip(self.sod.animation_channels or [], channel_targets(self.sod))):
-            if channel.channel_type != ChannelType.MATRIX or not len(channel.keys) or target is None:
-                continue
-            keys = np.asarray(channel.keys, dtype=np.float64).reshape(-1, 4, 3)
-            bad = ~np.all(np.isfinite(keys), axis=(1, 2))
-            if bad.any():
-                keys[bad] = _IDENTITY34
-            out[c] = np.concatenate([keys, keys[:1]])
-        return out
-
-    def group_triangles(self) -> None:
-        """Every mesh's vertex-lighting groups and their triangles, for all the meshes of the
-        file at once (:func:`~sodschema.semantics.scene.triangles_of_groups`)."""
-        items: list[tuple[Mesh, Any]] = []
-        self.groups_of: dict[int, tuple[list, list[Triangles]]] = {}
-        meshes = [node_mesh(self.sod, node) for node in self.sod.nodes] + list(self.sod.meshes or [])
-        for mesh in meshes:
-            if mesh is not None and id(mesh) not in self.groups_of:
-                groups = mesh_groups(mesh)
-                self.groups_of[id(mesh)] = (groups, [])
-                items.extend((mesh, group) for group in groups)
-        for (mesh, _), tris in zip(items, triangles_of_groups(items)):
-            self.groups_of[id(mesh)][1].append(tris)
 
     def run(self) -> GltfExport:
         sod, doc = self.sod, self.doc
         self.transforms()
-        self.group_triangles()
+        self.groups_of = _mesh_triangles(sod)
         doc["nodes"] = [{"name": node.name} if node.name else {} for node in sod.nodes]
         roots = self.roots
         for root in roots:
