@@ -8,15 +8,14 @@ import copy
 import numpy as np
 import pytest
 
-import sodschema.gltf
 from sodschema.format.model import VertexLightingGroup
 from sodschema.ready import borders as borders_module
 from sodschema.ready.borders import border_runs, kept_on_borders, reduced_polyline
 from sodschema.ready.fitting import held_near_source
 from sodschema.ready.quality import TriangleIndex, closest_distances
 from sodschema.ready.simplify import simplify_mesh
-from sodschema.semantics.scene import mesh_groups, node_mesh, triangle_count
-from test_ready import ship_glb
+from sodschema.semantics.scene import mesh_groups, triangle_count
+from test_ready import torus_mesh
 
 
 def _disc(around: int, radius: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
@@ -89,10 +88,9 @@ def test_the_rim_kept_stays_within_the_tolerance_of_the_circle() -> None:
 
 
 def _band_mesh(tmp_path):
-    path = tmp_path / "torus.glb"
-    path.write_bytes(ship_glb(40, 80))
-    sod = sodschema.gltf.load_gltf(path, version="1.8").sod
-    (mesh,) = [node_mesh(sod, n) for n in sod.nodes if node_mesh(sod, n) is not None]
+    """The bumpy torus of the ready tests with its outer band cut away: a tube bent round
+    the ring, with two open rims along it."""
+    mesh = torus_mesh(tmp_path, 40, 80)
     v = np.asarray(mesh.vertices, np.float64).reshape(-1, 3)
     cut = copy.copy(mesh)
     groups = []

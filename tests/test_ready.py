@@ -339,6 +339,16 @@ def test_budget_shares_follow_area_with_a_floor():
 # a generated 184,000-triangle ship
 
 
+def torus_mesh(folder: Path, rows: int, columns: int):
+    """The one mesh of :func:`ship_glb` as the glTF import gives it (the file written in
+    ``folder``)."""
+    path = folder / "torus.glb"
+    path.write_bytes(ship_glb(rows, columns))
+    sod = sodschema.gltf.load_gltf(path, version="1.8").sod
+    (mesh,) = [node_mesh(sod, n) for n in sod.nodes if node_mesh(sod, n) is not None]
+    return mesh
+
+
 def ship_glb(rows: int = 230, columns: int = 400) -> bytes:
     """A bumpy torus of ``2 * rows * columns`` triangles as a GLB: one mesh, two materials
     (the halves of the ring), one 1024 x 512 texture wrapped once round (a UV seam)."""
@@ -420,10 +430,7 @@ def test_a_seam_whose_two_sides_are_a_rounding_apart_stays_closed(tmp_path):
     # y sin(2 pi) = -2.4e-16: two open borders to a simplifier that takes positions as they are
     from sodschema.ready.simplify import simplify_mesh
 
-    path = tmp_path / "torus.glb"
-    path.write_bytes(ship_glb(60, 80))
-    sod = sodschema.gltf.load_gltf(path, version="1.8").sod
-    (mesh,) = [node_mesh(sod, n) for n in sod.nodes if node_mesh(sod, n) is not None]
+    mesh = torus_mesh(tmp_path, 60, 80)
     v = np.asarray(mesh.vertices, np.float64).reshape(-1, 3)
     assert len(np.unique(v, axis=0)) > len(np.unique(np.round(v, 6), axis=0))  # the seam is there
     out, _, _ = simplify_mesh(mesh, 800)
