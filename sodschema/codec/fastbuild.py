@@ -27,6 +27,12 @@ _TABLES: dict[str, tuple[bytes, ...]] = {}
 _UNSIGNED = frozenset("BHILQ")
 
 
+def _bounds(char: str) -> tuple[int, int]:
+    """The least and the greatest value of the ``struct`` integer format ``char``."""
+    bits = struct.calcsize("<" + char) * 8
+    return (0, 2**bits - 1) if char.isupper() else (-(2 ** (bits - 1)), 2 ** (bits - 1) - 1)
+
+
 class BuildGen(Walker):
     """Source of ``build(obj) -> bytes`` (``sizing=False``) or ``size(obj) -> int``.
 
@@ -243,6 +249,9 @@ class BuildGen(Walker):
             exact = True if con is None or isinstance(con, Count) else False if isinstance(con, IntEnumField) else None
             if con is None:  # an IDENTIFIER's length: struct refuses one over 65,535
                 continue
+            if self.sizing and isinstance(con, IntEnumField) and not char.endswith("s"):
+                conds.append(self.enum_in_range(char, con, obj))
+                continue
             if isinstance(con, IntEnumField):
                 conds.append(f"type({obj}) not in {w.const(frozenset({int, con.enum_type}), 'INTS')}")
             elif self.sizing and not isinstance(con, Count):  # a count is a len(): an int >= 0
@@ -254,12 +263,8 @@ class BuildGen(Walker):
                 elif char.endswith("s"):
                     conds.append(f"len({obj}) != {char[:-1]}")
                 else:
-                    bits = struct.calcsize("<" + char) * 8
-                    lo, hi = (0, 2**bits - 1) if char.isupper() else (-(2 ** (bits - 1)), 2 ** (bits - 1) - 1)
-                    fits = isinstance(con, IntEnumField) and all(lo <= int(m) <= hi for m in con.enum_type)
-                    # a member of an enum whose members all fit needs no range check (an int does)
-                    skip = f"type({obj}) is not {w.const(con.enum_type, 'ENUM')} and " if fits else ""
-                    conds.append(f"{skip}not {lo} <= {obj} <= {hi}")
+                    lo, hi = _bounds(char)
+                    conds.append(f"not {lo} <= {obj} <= {hi}")
             elif char.endswith("s"):
                 # struct pads or cuts a wrong length silently; construct refuses it
                 conds.append(f"type({obj}) is not bytes or len({obj}) != {char[:-1]}")
@@ -278,6 +283,19 @@ class BuildGen(Walker):
         w.line(f"a({self.pack(fmt)}({', '.join(args)}))")
         for x, obj, head in nans:
             w.line(f"if {x} != {x}: o[-1] = nan_bits(o[-1], {struct.calcsize(head)}, {obj})")
+
+    def enum_in_range(self, char: str, con: IntEnumField, obj: str) -> str:
+        """sizeof: the test that ``obj``, the value of an enumerated integer field of format
+        ``char``, is not what build takes: neither a member of the enum nor an int, or out of
+        the field's range. Where every member fits the field (the usual case), a member needs
+        no range check, and the test is one ``type()`` call for it (what parse gives) where
+        the membership test and the member test were two."""
+        w = self.w
+        lo, hi = _bounds(char)
+        if all(lo <= int(m) <= hi for m in con.enum_type):
+            return f"type({obj}) is not {w.const(con.enum_type, 'ENUM')} and (type({obj}) is not int or not {lo} <= {obj} <= {hi})"
+        ints = w.const(frozenset({int, con.enum_type}), "INTS")
+        return f"type({obj}) not in {ints} or not {lo} <= {obj} <= {hi}"
 
     def record(self, con: Record, obj: str, parent: Scope) -> None:
         w = self.w
