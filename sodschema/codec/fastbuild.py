@@ -33,6 +33,28 @@ def _bounds(char: str) -> tuple[int, int]:
     return (0, 2**bits - 1) if char.isupper() else (-(2 ** (bits - 1)), 2 ** (bits - 1) - 1)
 
 
+def shape_test(obj: str, count: str | None, item: tuple[int, ...], counted: bool) -> str:
+    """The test that the array ``obj`` (of the right type and dtype) has not the shape
+    ``(count, *item)`` (``item`` alone where ``count`` is ``None``); ``counted``: ``count`` is
+    ``len(obj)`` itself. An array's ``shape`` is a new tuple at each access, its ``ndim``, ``size``
+    and ``len()`` are numbers, several times cheaper (callgrind), so the shapes of one or two
+    axes are fixed by those: ``ndim`` says the axes, ``len()`` the first one and ``size`` the
+    second, except where the first is 0 (then ``size`` is 0 whatever the second), which the
+    shape itself decides. Deeper shapes are compared whole."""
+    if count is None:
+        if len(item) == 1:
+            return f"{obj}.ndim != 1 or len({obj}) != {item[0]}"
+        return f"{obj}.shape != {item!r}"
+    count = count if count.isidentifier() else f"({count})"
+    first = "" if counted else f" or len({obj}) != {count}"
+    if not item:
+        return f"{obj}.ndim != 1{first}"
+    if len(item) == 1:
+        return (f"{obj}.ndim != 2{first} or {obj}.size != {count} * {item[0]}"
+                f" or not {count} and {obj}.shape != (0, {item[0]})")
+    return f"{obj}.shape != ({', '.join([count, *map(str, item)])},)"
+
+
 class BuildGen(Walker):
     """Source of ``build(obj) -> bytes`` (``sizing=False``) or ``size(obj) -> int``.
 
@@ -165,12 +187,12 @@ class BuildGen(Walker):
         dt = w.const(spec.dtype, "DT")
         size: int | str = spec.item_size  # of an array of exactly this dtype and shape
         if con.count is None:
-            shape = repr(spec.item_shape)
+            shape = shape_test(obj, None, spec.item_shape, False)
         else:
             count = source(expr_python(con.count, scope))
-            shape = "(" + ", ".join([count, *map(str, spec.item_shape)]) + ",)"
+            shape = shape_test(obj, count, spec.item_shape, self.lengths.get(count) == obj)
             size = f"{count} * {spec.item_size}" if count.isidentifier() else f"({count}) * {spec.item_size}"
-        w.line(f"if type({obj}) is not ndarray or {obj}.dtype is not {dt} or {obj}.shape != {shape}: raise Declined")
+        w.line(f"if type({obj}) is not ndarray or {obj}.dtype is not {dt} or {shape}: raise Declined")
         # the array itself: join takes its buffer (one that is not C-contiguous is refused,
         # and declined, where tobytes would have copied it in C order)
         self.emit(obj, size)
