@@ -77,8 +77,6 @@ class BuildGen(Walker):
         """Count locals made as ``len(x)``: count -> x."""
         self.sizes: list[int | str] = []
         """sizeof: the sizes since ``n`` last grew, numbers and Python expressions."""
-        self.texts: list[tuple[str, int]] = []
-        """sizeof: the IDENTIFIERs' texts since ``n`` last grew, with their longest lengths."""
         self.packs: dict[str, str] = {}
         """build: a ``struct`` format -> the global name of its bound ``pack``."""
 
@@ -93,11 +91,8 @@ class BuildGen(Walker):
             self.w.line(f"a({data})")
 
     def flush(self) -> int:
-        """sizeof: check the gathered texts (:meth:`measure`) and add the gathered sizes to ``n``,
-        in one statement (the numbers summed here); returns the sum of the numbers."""
-        if self.texts:
-            self.sizes.append(self.measure(self.texts))
-            self.texts = []
+        """sizeof: add the gathered sizes to ``n``, in one statement (the numbers summed here);
+        returns the sum of the numbers."""
         fixed = sum(s for s in self.sizes if isinstance(s, int))
         terms = [s for s in self.sizes if isinstance(s, str)] + ([str(fixed)] if fixed else [])
         if terms:
@@ -105,32 +100,10 @@ class BuildGen(Walker):
         self.sizes = []
         return fixed
 
-    def measure(self, texts: list[tuple[str, int]]) -> str:
-        """sizeof: the line that checks the texts of one part of a record (``(local, longest)``
-        each) as build would take them, and the name of the local holding their total length.
-
-        latin-1 is a byte per character, so a text's length is its size once it is known to
-        encode (an ASCII text does; another is encoded, which fails where build fails). The
-        texts' lengths are added in the check; a total within the least of their longest
-        lengths has every text within its own, and only a greater total (which no model
-        holds: texts of tens of thousands of characters) tests each text's length alone."""
-        n = self.w.fresh("l")
-        types = " or ".join(f"type({t}) is not str" for t, _ in texts)
-        codes = " or ".join(f"not {t}.isascii() and not {t}.encode('latin-1')" for t, _ in texts)
-        if len(texts) == 1:
-            lengths = f"({n} := len({texts[0][0]})) > {texts[0][1]}"
-        else:
-            total = " + ".join(f"len({t})" for t, _ in texts)
-            each = " or ".join(f"len({t}) > {m}" for t, m in texts)
-            lengths = f"({n} := {total}) > {min(m for _, m in texts)} and ({each})"
-        self.w.line(f"if {types} or {lengths} or {codes}: raise Declined")
-        return n
-
     def body(self, emit: Callable[[], None], times: str | None = None) -> None:
         """Emit a branch's or a loop's body (``emit``) with sizes of its own, added up inside it;
         for a loop run ``times`` times, the numbers are multiplied by that outside it instead."""
         outer, self.sizes = self.sizes, []
-        outer_texts, self.texts = self.texts, []
         emit()
         if times is None or not self.sizing:
             self.flush()
@@ -141,7 +114,6 @@ class BuildGen(Walker):
             if fixed:
                 outer.append(f"{fixed} * {times}")
         self.sizes = outer
-        self.texts = outer_texts
 
     def pack(self, fmt: str) -> str:
         """The global name of the bound ``pack`` of the ``struct`` format ``fmt`` (a call of it
@@ -197,9 +169,13 @@ class BuildGen(Walker):
     def identifier(self, con: Identifier, obj: str, scope: Scope) -> None:
         w = self.w
         char = length_char(con)
-        if self.sizing:  # checked and measured with the other texts of its part (flush)
-            self.texts.append((obj, con.max_length))
-            self.sizes.append(con.length_field.sizeof())
+        if self.sizing:
+            # latin-1 is a byte per character: the text's length is its size, once it is known
+            # to encode (an ASCII text does; another is encoded, which fails where build fails)
+            n = w.fresh("l")  # the length, measured once for the check and the size
+            w.line(f"if type({obj}) is not str or ({n} := len({obj})) > {con.max_length}"
+                   f" or not {obj}.isascii() and not {obj}.encode('latin-1'): raise Declined")
+            self.sizes += [con.length_field.sizeof(), n]
             return
         b = self.encode(obj)  # struct refuses a length the field cannot hold
         w.line(f"a({self.small(char, f'len({b})', True)})")
